@@ -1,0 +1,54 @@
+cmake_minimum_required(VERSION 3.25)
+project(tbt VERSION 0.1.0 LANGUAGES C CXX)
+
+# One build for every process, library and test of TbT. Layout: see README.md.
+set(CMAKE_CXX_STANDARD 23)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+include(CTest)
+
+find_package(fastcdr REQUIRED)
+find_package(fastrtps REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Bullet REQUIRED)
+find_package(urdfdom REQUIRED)
+find_package(tinyxml2 REQUIRED)
+find_package(Threads REQUIRED)
+if(BUILD_TESTING)
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+endif()
+find_package(benchmark QUIET)
+
+# Warnings for our own code only (generated code is built without them).
+add_library(tbt_warnings INTERFACE)
+target_compile_options(tbt_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-missing-field-initializers)
+add_library(tbt::warnings ALIAS tbt_warnings)
+
+# Where the shipped data lives, for defaults baked into the binaries (overridable at run time).
+set(TBT_SOURCE_ROOT "${CMAKE_CURRENT_SOURCE_DIR}")
+set(TBT_DEFAULT_ROBOT "${CMAKE_CURRENT_SOURCE_DIR}/common/robot/models/m3neony")
+set(TBT_DEFAULT_DDS_PROFILES "${CMAKE_CURRENT_SOURCE_DIR}/deploy/dds/profiles.xml")
+
+# Process-level tests each get a DDS domain id of their own, so `ctest -j` never mixes samples.
+set_property(GLOBAL PROPERTY TBT_NEXT_DOMAIN_ID 10)
+function(tbt_next_domain_id out_var)
+  get_property(id GLOBAL PROPERTY TBT_NEXT_DOMAIN_ID)
+  math(EXPR next "${id} + 1")
+  set_property(GLOBAL PROPERTY TBT_NEXT_DOMAIN_ID ${next})
+  set(${out_var} ${id} PARENT_SCOPE)
+endfunction()
+
+add_subdirectory(idl)
+add_subdirectory(common)
+add_subdirectory(hw)
+add_subdirectory(sim)
+add_subdirectory(services)
+if(BUILD_TESTING)
+  add_subdirectory(tests)
+endif()

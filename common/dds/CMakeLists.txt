@@ -1,0 +1,13 @@
+add_library(tbt_dds STATIC src/participant.cpp src/shutdown.cpp src/diagnostics.cpp)
+add_library(tbt::dds ALIAS tbt_dds)
+target_include_directories(tbt_dds PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
+target_link_libraries(tbt_dds PUBLIC tbt::idl tbt::core fastrtps Threads::Threads PRIVATE tinyxml2::tinyxml2 tbt::warnings)
+target_compile_definitions(tbt_dds PRIVATE TBT_DEFAULT_DDS_PROFILES="${TBT_DEFAULT_DDS_PROFILES}")
+
+if(BUILD_TESTING)
+  add_executable(tbt_dds_test tests/profiles_test.cpp tests/pubsub_test.cpp)
+  target_link_libraries(tbt_dds_test PRIVATE tbt::dds GTest::gtest_main tbt::warnings)
+  target_compile_definitions(tbt_dds_test PRIVATE TBT_DEFAULT_DDS_PROFILES="${TBT_DEFAULT_DDS_PROFILES}")
+  tbt_next_domain_id(dds_test_domain)
+  gtest_discover_tests(tbt_dds_test PROPERTIES ENVIRONMENT "TBT_DOMAIN_ID=${dds_test_domain}" RUN_SERIAL FALSE)
+endif()

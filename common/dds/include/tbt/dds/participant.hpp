@@ -1,0 +1,221 @@
+#pragma once
+// The small DDS layer every TbT process uses: one participant per process, typed writers and
+// readers, QoS by profile name from the one Fast DDS XML file (deploy/dds/profiles.xml).
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+
+#include <chrono>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "tbt/core/error.hpp"
+#include "tbt/dds/topics.hpp"
+
+namespace tbt::dds {
+
+struct ParticipantOptions {
+  // -1: from $TBT_DOMAIN_ID, else 0.
+  int domain_id = -1;
+  // Empty: from $TBT_DDS_PROFILES, else the build's deploy/dds/profiles.xml.
+  std::string profiles_file;
+  // Participant name shown by discovery tools, e.g. "tbt-sim".
+  std::string name = "tbt";
+};
+
+// The domain id a process uses when not told otherwise: $TBT_DOMAIN_ID or 0.
+Result<int> default_domain_id();
+// The profiles file a process loads when not told otherwise.
+std::string default_profiles_file();
+
+// Loads a profiles file and checks that every QoS profile TbT's topics name is in it, for both
+// writers and readers. Returns the list of profile names found.
+Result<std::vector<std::string>> load_profiles(const std::string& path);
+
+class Participant;
+
+template <class Spec>
+class Writer {
+ public:
+  using Type = typename Spec::Type;
+  Writer(const Writer&) = delete;
+  Writer& operator=(const Writer&) = delete;
+  ~Writer();
+
+  // Returns false when the middleware refused the sample (e.g. resources exhausted).
+  bool write(const Type& sample) { return writer_->write(const_cast<Type*>(&sample)); }
+  std::size_t matched() const;
+  // Waits until at least `count` readers match; false on timeout.
+  bool wait_for_matched(std::size_t count, std::chrono::milliseconds timeout) const;
+  eprosima::fastdds::dds::DataWriter* raw() const { return writer_; }
+
+ private:
+  friend class Participant;
+  Writer(Participant& p, eprosima::fastdds::dds::DataWriter* w) : participant_(p), writer_(w) {}
+  Participant& participant_;
+  eprosima::fastdds::dds::DataWriter* writer_;
+};
+
+// A reader that hands every sample to a callback, on the middleware's thread. The callback must
+// be quick and must not block on this reader.
+template <class Spec>
+class Reader {
+ public:
+  using Type = typename Spec::Type;
+  using Callback = std::function<void(const Type&, const eprosima::fastdds::dds::SampleInfo&)>;
+  Reader(const Reader&) = delete;
+  Reader& operator=(const Reader&) = delete;
+  ~Reader();
+
+  std::size_t matched() const;
+  bool wait_for_matched(std::size_t count, std::chrono::milliseconds timeout) const;
+
+ private:
+  friend class Participant;
+  class Listener : public eprosima::fastdds::dds::DataReaderListener {
+   public:
+    explicit Listener(Callback cb) : callback_(std::move(cb)) {}
+    void on_data_available(eprosima::fastdds::dds::DataReader* reader) override {
+      eprosima::fastdds::dds::SampleInfo info;
+      while (reader->take_next_sample(&sample_, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+        if (info.valid_data) callback_(sample_, info);
+      }
+    }
+
+   private:
+    Callback callback_;
+    Type sample_;  // reused: no allocation per sample once sequences reached their size
+  };
+  Reader(Participant& p, std::unique_ptr<Listener> l)
+      : participant_(p), listener_(std::move(l)) {}
+  Participant& participant_;
+  std::unique_ptr<Listener> listener_;
+  eprosima::fastdds::dds::DataReader* reader_ = nullptr;
+};
+
+class Participant {
+ public:
+  static Result<std::unique_ptr<Participant>> create(ParticipantOptions options = {});
+  Participant(const Participant&) = delete;
+  Participant& operator=(const Participant&) = delete;
+  ~Participant();
+
+  int domain_id() const { return domain_id_; }
+  const std::string& name() const { return name_; }
+
+  // Writers and readers with the QoS profile of the topic's spec (or `profile` when given).
+  template <class Spec>
+  Result<std::unique_ptr<Writer<Spec>>> make_writer(const Spec& spec, std::string profile = {});
+  template <class Spec>
+  Result<std::unique_ptr<Reader<Spec>>> make_reader(const Spec& spec,
+                                                    typename Reader<Spec>::Callback callback,
+                                                    std::string profile = {});
+
+  eprosima::fastdds::dds::DomainParticipant* raw() const { return participant_; }
+
+ private:
+  template <class Spec>
+  friend class Writer;
+  template <class Spec>
+  friend class Reader;
+  Participant() = default;
+  Result<eprosima::fastdds::dds::Topic*> topic(const std::string& name, const std::string& type,
+                                               const std::function<eprosima::fastdds::dds::TypeSupport()>& make_type);
+  void delete_writer(eprosima::fastdds::dds::DataWriter* w);
+  void delete_reader(eprosima::fastdds::dds::DataReader* r);
+
+  int domain_id_ = 0;
+  std::string name_;
+  eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
+  eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
+  eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
+  std::mutex mutex_;
+  std::map<std::string, eprosima::fastdds::dds::Topic*> topics_;
+};
+
+// ---- implementation of the templates -------------------------------------------------------
+
+namespace detail {
+bool wait_until(const std::function<bool()>& done, std::chrono::milliseconds timeout);
+}
+
+template <class Spec>
+Writer<Spec>::~Writer() {
+  participant_.delete_writer(writer_);
+}
+
+template <class Spec>
+std::size_t Writer<Spec>::matched() const {
+  eprosima::fastdds::dds::PublicationMatchedStatus status;
+  writer_->get_publication_matched_status(status);
+  return static_cast<std::size_t>(status.current_count);
+}
+
+template <class Spec>
+bool Writer<Spec>::wait_for_matched(std::size_t count, std::chrono::milliseconds timeout) const {
+  return detail::wait_until([&] { return matched() >= count; }, timeout);
+}
+
+template <class Spec>
+Reader<Spec>::~Reader() {
+  participant_.delete_reader(reader_);
+}
+
+template <class Spec>
+std::size_t Reader<Spec>::matched() const {
+  eprosima::fastdds::dds::SubscriptionMatchedStatus status;
+  reader_->get_subscription_matched_status(status);
+  return static_cast<std::size_t>(status.current_count);
+}
+
+template <class Spec>
+bool Reader<Spec>::wait_for_matched(std::size_t count, std::chrono::milliseconds timeout) const {
+  return detail::wait_until([&] { return matched() >= count; }, timeout);
+}
+
+template <class Spec>
+Result<std::unique_ptr<Writer<Spec>>> Participant::make_writer(const Spec& spec,
+                                                               std::string profile) {
+  using PubSub = typename Spec::PubSubType;
+  auto t = topic(spec.name, PubSub().getName(),
+                 [] { return eprosima::fastdds::dds::TypeSupport(new PubSub()); });
+  if (!t) return std::unexpected(t.error());
+  if (profile.empty()) profile = spec.profile;
+  auto* w = publisher_->create_datawriter_with_profile(*t, profile);
+  if (w == nullptr) {
+    return make_error("cannot create a writer for " + std::string(spec.name) + " with QoS profile '" +
+                      profile + "' (is it in the profiles file?)");
+  }
+  return std::unique_ptr<Writer<Spec>>(new Writer<Spec>(*this, w));
+}
+
+template <class Spec>
+Result<std::unique_ptr<Reader<Spec>>> Participant::make_reader(
+    const Spec& spec, typename Reader<Spec>::Callback callback, std::string profile) {
+  using PubSub = typename Spec::PubSubType;
+  auto t = topic(spec.name, PubSub().getName(),
+                 [] { return eprosima::fastdds::dds::TypeSupport(new PubSub()); });
+  if (!t) return std::unexpected(t.error());
+  if (profile.empty()) profile = spec.profile;
+  auto listener = std::make_unique<typename Reader<Spec>::Listener>(std::move(callback));
+  auto reader = std::unique_ptr<Reader<Spec>>(new Reader<Spec>(*this, std::move(listener)));
+  reader->reader_ = subscriber_->create_datareader_with_profile(*t, profile, reader->listener_.get(),
+                                                                 eprosima::fastdds::dds::StatusMask::data_available());
+  if (reader->reader_ == nullptr) {
+    reader->listener_.reset();
+    return make_error("cannot create a reader for " + std::string(spec.name) + " with QoS profile '" +
+                      profile + "' (is it in the profiles file?)");
+  }
+  return reader;
+}
+
+}  // namespace tbt::dds

@@ -1,0 +1,50 @@
+#pragma once
+// Every TbT topic: its ROS 2 wire name, its generated type and its QoS profile name. The one
+// place a topic name or a profile choice is written.
+#include "sensor_msgs.h"
+#include "sensor_msgsPubSubTypes.h"
+#include "tbt_msgs.h"
+#include "tbt_msgsPubSubTypes.h"
+
+namespace tbt::topics {
+
+template <class T, class PubSub>
+struct TopicSpec {
+  using Type = T;
+  using PubSubType = PubSub;
+  const char* name;
+  const char* profile;
+};
+
+namespace smsg = sensor_msgs::msg::dds_;
+namespace tmsg = tbt_msgs::msg::dds_;
+
+inline constexpr TopicSpec<smsg::JointState_, smsg::JointState_PubSubType> kJointStates{
+    "rt/joint_states", "sensor"};
+inline constexpr TopicSpec<smsg::Imu_, smsg::Imu_PubSubType> kImu{"rt/imu", "sensor"};
+inline constexpr TopicSpec<tmsg::TactileFrame_, tmsg::TactileFrame_PubSubType> kTactile{
+    "rt/tbt/tactile", "sensor"};
+inline constexpr TopicSpec<tmsg::Pedal_, tmsg::Pedal_PubSubType> kPedal{"rt/tbt/pedal", "state"};
+inline constexpr TopicSpec<tmsg::JointCommand_, tmsg::JointCommand_PubSubType> kJointCommand{
+    "rt/tbt/joint_command", "command"};
+inline constexpr TopicSpec<tmsg::Interpretation_, tmsg::Interpretation_PubSubType> kInterpretation{
+    "rt/tbt/interpretation", "event"};
+inline constexpr TopicSpec<tmsg::TeachRequest_, tmsg::TeachRequest_PubSubType> kTeach{"rt/tbt/teach",
+                                                                                  "event"};
+inline constexpr TopicSpec<tmsg::TeachingExample_, tmsg::TeachingExample_PubSubType> kExamples{
+    "rt/tbt/examples", "history"};
+inline constexpr TopicSpec<tmsg::Motion_, tmsg::Motion_PubSubType> kMotion{"rt/tbt/motion", "state"};
+inline constexpr TopicSpec<tmsg::EditorState_, tmsg::EditorState_PubSubType> kEditorState{
+    "rt/tbt/editor_state", "state"};
+inline constexpr TopicSpec<tmsg::TouchStimulus_, tmsg::TouchStimulus_PubSubType> kSimTouch{
+    "rt/tbt/sim/touch", "event"};
+inline constexpr TopicSpec<tmsg::SimControl_, tmsg::SimControl_PubSubType> kSimControl{
+    "rt/tbt/sim/control", "event"};
+inline constexpr TopicSpec<tmsg::Diagnostics_, tmsg::Diagnostics_PubSubType> kDiagnostics{
+    "rt/tbt/diagnostics", "event"};
+
+// The QoS profile names the topics above use; the profiles file must define each one for both
+// writers and readers.
+inline constexpr const char* kProfileNames[] = {"sensor", "state", "history", "command", "event"};
+
+}  // namespace tbt::topics

@@ -1,0 +1,54 @@
+#include "tbt/dds/diagnostics.hpp"
+
+#include <unistd.h>
+
+#include "tbt/dds/time.hpp"
+
+namespace tbt::dds {
+
+Result<std::unique_ptr<DiagnosticsPublisher>> DiagnosticsPublisher::create(Participant& participant,
+                                                                           std::string process) {
+  std::unique_ptr<DiagnosticsPublisher> d(new DiagnosticsPublisher());
+  auto w = participant.make_writer(topics::kDiagnostics);
+  if (!w) return std::unexpected(w.error());
+  d->writer_ = std::move(*w);
+  char host[256] = {0};
+  ::gethostname(host, sizeof(host) - 1);
+  d->msg_.process(std::move(process));
+  d->msg_.host(host);
+  d->msg_.pid(static_cast<uint32_t>(::getpid()));
+  d->msg_.idl_version(tbt_msgs::msg::IDL_VERSION);
+  d->msg_.level(tbt_msgs::msg::DIAG_OK);
+  return d;
+}
+
+void DiagnosticsPublisher::set(uint8_t level, std::string message) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  msg_.level(level);
+  msg_.message(std::move(message));
+}
+
+void DiagnosticsPublisher::set_value(const std::string& key, std::string value) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  values_[key] = std::move(value);
+}
+
+void DiagnosticsPublisher::publish() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  msg_.header().stamp(stamp_now());
+  msg_.values().clear();
+  for (const auto& [k, v] : values_) {
+    tbt_msgs::msg::dds_::KeyValue_ kv;
+    kv.key(k);
+    kv.value(v);
+    msg_.values().push_back(std::move(kv));
+  }
+  writer_->write(msg_);
+  last_ = std::chrono::steady_clock::now();
+}
+
+void DiagnosticsPublisher::publish_if_due() {
+  if (std::chrono::steady_clock::now() - last_ >= std::chrono::seconds(1)) publish();
+}
+
+}  // namespace tbt::dds

@@ -1,0 +1,156 @@
+#include "tbt/dds/participant.hpp"
+
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
+#include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
+#include <tinyxml2.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <mutex>
+#include <set>
+#include <thread>
+
+namespace tbt::dds {
+
+using eprosima::fastdds::dds::DomainParticipantFactory;
+using eprosima::fastrtps::types::ReturnCode_t;
+
+namespace detail {
+bool wait_until(const std::function<bool()>& done, std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (!done()) {
+    if (std::chrono::steady_clock::now() >= deadline) return false;
+    // Matching is a discovery event with no portable waitable here; a short poll is bounded.
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return true;
+}
+}  // namespace detail
+
+Result<int> default_domain_id() {
+  const char* env = std::getenv("TBT_DOMAIN_ID");
+  if (env == nullptr || *env == '\0') return 0;
+  char* end = nullptr;
+  long v = std::strtol(env, &end, 10);
+  if (*end != '\0' || v < 0 || v > 232) {
+    return make_error(std::string("TBT_DOMAIN_ID='") + env + "' is not a DDS domain id (0..232)");
+  }
+  return static_cast<int>(v);
+}
+
+std::string default_profiles_file() {
+  const char* env = std::getenv("TBT_DDS_PROFILES");
+  if (env != nullptr && *env != '\0') return env;
+  return TBT_DEFAULT_DDS_PROFILES;
+}
+
+namespace {
+// Fast DDS keeps loaded profiles process-wide; load each file once.
+std::mutex g_profiles_mutex;
+std::set<std::string> g_loaded_profiles;
+}  // namespace
+
+Result<std::vector<std::string>> load_profiles(const std::string& path) {
+  std::lock_guard<std::mutex> lock(g_profiles_mutex);
+  if (!std::filesystem::exists(path)) {
+    return make_error("DDS profiles file '" + path + "' does not exist");
+  }
+  auto* factory = DomainParticipantFactory::get_instance();
+  if (!g_loaded_profiles.count(path)) {
+    if (factory->load_XML_profiles_file(path) != ReturnCode_t::RETCODE_OK) {
+      return make_error("DDS profiles file '" + path + "' could not be parsed (see the XML parser's message above)");
+    }
+    g_loaded_profiles.insert(path);
+  }
+  // Check the file itself (the middleware's registry is process-wide and would hide a file
+  // that lacks a profile another file already defined).
+  tinyxml2::XMLDocument doc;
+  if (doc.LoadFile(path.c_str()) != tinyxml2::XML_SUCCESS) {
+    return make_error("DDS profiles file '" + path + "': " + doc.ErrorStr());
+  }
+  std::set<std::string> writers, readers;
+  std::function<void(const tinyxml2::XMLElement*)> walk = [&](const tinyxml2::XMLElement* e) {
+    for (; e != nullptr; e = e->NextSiblingElement()) {
+      const char* n = e->Attribute("profile_name");
+      if (n != nullptr && std::string(e->Name()) == "data_writer") writers.insert(n);
+      if (n != nullptr && std::string(e->Name()) == "data_reader") readers.insert(n);
+      walk(e->FirstChildElement());
+    }
+  };
+  walk(doc.RootElement());
+  std::vector<std::string> found;
+  for (const char* name : topics::kProfileNames) {
+    if (!writers.count(name)) {
+      return make_error("DDS profiles file '" + path + "' has no <data_writer profile_name=\"" + name + "\">");
+    }
+    if (!readers.count(name)) {
+      return make_error("DDS profiles file '" + path + "' has no <data_reader profile_name=\"" + name + "\">");
+    }
+    found.emplace_back(name);
+  }
+  return found;
+}
+
+Result<std::unique_ptr<Participant>> Participant::create(ParticipantOptions options) {
+  int domain = options.domain_id;
+  if (domain < 0) {
+    auto d = default_domain_id();
+    if (!d) return std::unexpected(d.error());
+    domain = *d;
+  }
+  std::string profiles = options.profiles_file.empty() ? default_profiles_file() : options.profiles_file;
+  auto loaded = load_profiles(profiles);
+  if (!loaded) return std::unexpected(loaded.error());
+
+  auto* factory = DomainParticipantFactory::get_instance();
+  // Start from the XML default profile: a QoS built from scratch would ignore the file.
+  eprosima::fastdds::dds::DomainParticipantQos qos = factory->get_default_participant_qos();
+  qos.name(options.name);
+  std::unique_ptr<Participant> p(new Participant());
+  p->domain_id_ = domain;
+  p->name_ = options.name;
+  p->participant_ = factory->create_participant(domain, qos);
+  if (p->participant_ == nullptr) {
+    return make_error("cannot create a DDS participant on domain " + std::to_string(domain) +
+                      " with profiles '" + profiles + "'");
+  }
+  p->publisher_ = p->participant_->create_publisher(eprosima::fastdds::dds::PUBLISHER_QOS_DEFAULT);
+  p->subscriber_ = p->participant_->create_subscriber(eprosima::fastdds::dds::SUBSCRIBER_QOS_DEFAULT);
+  if (p->publisher_ == nullptr || p->subscriber_ == nullptr) {
+    return make_error("cannot create a DDS publisher/subscriber");
+  }
+  return p;
+}
+
+Participant::~Participant() {
+  if (participant_ == nullptr) return;
+  participant_->delete_contained_entities();
+  DomainParticipantFactory::get_instance()->delete_participant(participant_);
+}
+
+Result<eprosima::fastdds::dds::Topic*> Participant::topic(
+    const std::string& name, const std::string& type,
+    const std::function<eprosima::fastdds::dds::TypeSupport()>& make_type) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (auto it = topics_.find(name); it != topics_.end()) return it->second;
+  if (participant_->find_type(type).empty()) {
+    if (make_type().register_type(participant_) != ReturnCode_t::RETCODE_OK) {
+      return make_error("cannot register DDS type " + type);
+    }
+  }
+  auto* t = participant_->create_topic(name, type, eprosima::fastdds::dds::TOPIC_QOS_DEFAULT);
+  if (t == nullptr) return make_error("cannot create DDS topic " + name + " of type " + type);
+  topics_[name] = t;
+  return t;
+}
+
+void Participant::delete_writer(eprosima::fastdds::dds::DataWriter* w) {
+  if (w != nullptr) publisher_->delete_datawriter(w);
+}
+
+void Participant::delete_reader(eprosima::fastdds::dds::DataReader* r) {
+  if (r != nullptr) subscriber_->delete_datareader(r);
+}
+
+}  // namespace tbt::dds

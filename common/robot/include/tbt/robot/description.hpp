@@ -1,0 +1,118 @@
+#pragma once
+// One robot description — a URDF (links, joints, limits, masses, box geometry) plus a skin map
+// (tactile sensor patches) — read by the simulator, the bridge, the interpreter and the editor
+// alike. A second robot is a second description directory, not new code: nothing here knows how
+// many motors or sensors there are.
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "tbt/core/error.hpp"
+
+namespace tbt::robot {
+
+// An axis-aligned box in its link's frame (after `origin`), as the URDF <collision><box> gives it.
+struct Box {
+  Eigen::Isometry3d origin = Eigen::Isometry3d::Identity();  // link frame -> box centre frame
+  Eigen::Vector3d size = Eigen::Vector3d::Zero();            // full edge lengths, m
+};
+
+struct Inertial {
+  double mass = 0.0;                                  // kg, > 0
+  Eigen::Vector3d com = Eigen::Vector3d::Zero();      // centre of mass in the link frame, m
+  Eigen::Matrix3d inertia = Eigen::Matrix3d::Zero();  // about the COM, link axes, kg m^2
+};
+
+struct Link {
+  std::string name;
+  int parent_joint = -1;            // index into Description::joints(); -1 for the root link
+  std::vector<int> child_joints;    // indices into Description::joints()
+  Inertial inertial;
+  std::vector<Box> collision;       // may be empty (no contact)
+};
+
+enum class JointType { kRevolute, kContinuous, kPrismatic, kFixed };
+
+struct Joint {
+  std::string name;                 // e.g. "m12.rHipP"
+  JointType type = JointType::kFixed;
+  int parent_link = -1;             // index into Description::links()
+  int child_link = -1;
+  Eigen::Isometry3d origin = Eigen::Isometry3d::Identity();  // parent link frame -> joint frame
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();           // unit, joint frame
+  double lower = 0.0;               // rad (or m); for continuous joints -inf
+  double upper = 0.0;               // rad (or m); for continuous joints +inf
+  double max_effort = 0.0;          // servo torque limit, N m (> 0 for actuated joints)
+  double max_velocity = 0.0;        // servo speed limit, rad/s (> 0 for actuated joints)
+  double damping = 0.0;             // N m s / rad
+  double friction = 0.0;            // N m
+  int motor = -1;                   // index into Description::motors(); -1 when not actuated
+};
+
+struct Sensor {
+  int id = -1;                      // == its index in Description::sensors()
+  std::string name;                 // e.g. "s00.lHipB"
+  int link = -1;                    // index into Description::links()
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();  // patch centre, link frame, m (on the surface)
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ(); // unit outward normal, link frame
+  Eigen::Vector2d size = Eigen::Vector2d::Zero();    // patch extent in its plane, m (u, v)
+  Eigen::Vector3d u_axis = Eigen::Vector3d::UnitX(); // unit, in the patch plane; v = normal x u
+  double full_scale = 0.0;          // N that reads 1.0
+  double noise = 0.0;               // standard deviation of the reading, fraction of full scale
+};
+
+struct Imu {
+  int link = -1;                                            // index into Description::links()
+  Eigen::Isometry3d origin = Eigen::Isometry3d::Identity(); // link frame -> sensor frame
+};
+
+class Description {
+ public:
+  // Loads `<dir>/robot.urdf` and `<dir>/skin.csv` (or, given a .urdf file, the skin.csv beside
+  // it) and validates them. Every error names the file, the element (joint/link name, or the CSV
+  // line and field) and what is wrong, e.g.
+  //   "skin.csv:14: field 'link': link 'lHandX' is not in robot.urdf".
+  static Result<Description> load(const std::filesystem::path& dir_or_urdf);
+
+  const std::string& name() const { return name_; }            // URDF <robot name>
+  const std::filesystem::path& directory() const { return directory_; }
+  const std::vector<Link>& links() const { return links_; }     // links_[0] is the root
+  const std::vector<Joint>& joints() const { return joints_; }  // every URDF joint, fixed included
+  const std::vector<int>& motors() const { return motors_; }    // joint index per motor, file order
+  const std::vector<Sensor>& sensors() const { return sensors_; }
+  const Imu& imu() const { return imu_; }
+
+  std::size_t motor_count() const { return motors_.size(); }
+  std::size_t sensor_count() const { return sensors_.size(); }
+  const Joint& motor_joint(std::size_t motor) const { return joints_[motors_[motor]]; }
+
+  std::optional<int> link_index(std::string_view name) const;
+  std::optional<int> joint_index(std::string_view name) const;
+  std::optional<int> motor_index(std::string_view name) const;  // by joint name
+  std::optional<int> sensor_index(std::string_view name) const;
+
+  double total_mass() const;
+
+  // The sensors of `link` whose patch contains `point` (link frame): within the patch rectangle
+  // and within `depth` of its plane. Used by the skin model for each contact point.
+  std::vector<int> patches_at(int link, const Eigen::Vector3d& point, double depth = 0.005) const;
+
+  // A hash of what makes data from this robot comparable (motor names in order, sensor names in
+  // order): stored with examples and recordings so data of another robot is refused, not misread.
+  std::uint64_t fingerprint() const;
+
+ private:
+  std::string name_;
+  std::filesystem::path directory_;
+  std::vector<Link> links_;
+  std::vector<Joint> joints_;
+  std::vector<int> motors_;
+  std::vector<Sensor> sensors_;
+  std::vector<std::vector<int>> sensors_by_link_;
+  Imu imu_;
+};
+
+}  // namespace tbt::robot

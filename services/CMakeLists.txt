@@ -1,0 +1,1 @@
+# services: see README.md (layout). Nothing built here yet.

@@ -1,0 +1,1 @@
+# tbt-sim: Bullet articulated humanoid, servo, skin and IMU models.

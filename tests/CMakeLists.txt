@@ -1,0 +1,1 @@
+# tests: see README.md (layout). Nothing built here yet.
