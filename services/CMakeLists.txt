@@ -1,1 +1,2 @@
-# services: see README.md (layout). Nothing built here yet.
+# Services on the bus: the interpreter, the editor and the recorder arrive with their issues.
+add_subdirectory(monitor)

@@ -1,1 +1,15 @@
-# tbt-sim: Bullet articulated humanoid, servo, skin and IMU models.
+# tbt-sim: Bullet articulated humanoid, servo, skin and IMU models (library), and the process.
+add_library(tbt_sim_world STATIC src/world.cpp)
+add_library(tbt::sim_world ALIAS tbt_sim_world)
+target_include_directories(tbt_sim_world PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
+target_include_directories(tbt_sim_world SYSTEM PRIVATE ${BULLET_INCLUDE_DIRS})
+target_link_libraries(tbt_sim_world PUBLIC tbt::robot Eigen3::Eigen
+                      PRIVATE BulletDynamics BulletCollision LinearMath tbt::warnings)
+
+add_executable(tbt-sim src/main.cpp)
+target_link_libraries(tbt-sim PRIVATE tbt::sim_world tbt::dds tbt::cli tbt::warnings)
+
+if(benchmark_FOUND)
+  add_executable(tbt_sim_bench bench/sim_bench.cpp)
+  target_link_libraries(tbt_sim_bench PRIVATE tbt::sim_world tbt::dds benchmark::benchmark tbt::warnings)
+endif()

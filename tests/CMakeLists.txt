@@ -1,1 +1,25 @@
-# tests: see README.md (layout). Nothing built here yet.
+# Integration tests that start real processes. Each test executable is one ctest test with a DDS
+# domain id of its own (tbt_next_domain_id), so `ctest -j2` never mixes their samples.
+add_subdirectory(support)
+
+set(TBT_TEST_OUTPUT "${CMAKE_BINARY_DIR}/test-output")
+
+function(tbt_add_process_test name)
+  cmake_parse_arguments(T "" "TIMEOUT" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE tbt::test_support GTest::gtest_main tbt::warnings ${T_LIBS})
+  target_compile_definitions(${name} PRIVATE TBT_SIM_EXE="$<TARGET_FILE:tbt-sim>")
+  tbt_next_domain_id(domain)
+  if(NOT T_TIMEOUT)
+    set(T_TIMEOUT 300)
+  endif()
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES TIMEOUT ${T_TIMEOUT}
+    ENVIRONMENT "TBT_DOMAIN_ID=${domain};TBT_TEST_OUTPUT=${TBT_TEST_OUTPUT}")
+endfunction()
+
+tbt_add_process_test(tbt_sim_process_test SOURCES sim/sim_process_test.cpp LIBS tbt::robot)
+
+if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/interop/CMakeLists.txt")
+  add_subdirectory(interop)
+endif()

@@ -101,6 +101,8 @@
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
+      <!-- Fast DDS defaults to 3 s: an unacknowledged sample would wait that long for repair. -->
+      <times><heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod></times>
     </data_writer>
     <data_reader profile_name="state">
       <topic>
@@ -126,6 +128,8 @@
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
+      <!-- Fast DDS defaults to 3 s: an unacknowledged sample would wait that long for repair. -->
+      <times><heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod></times>
     </data_writer>
     <data_reader profile_name="history">
       <topic>
@@ -152,6 +156,8 @@
         <durability><kind>VOLATILE</kind></durability>
         <deadline><period><sec>1</sec></period></deadline>
       </qos>
+      <!-- Fast DDS defaults to 3 s: an unacknowledged sample would wait that long for repair. -->
+      <times><heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod></times>
     </data_writer>
     <data_reader profile_name="command">
       <topic>
@@ -172,6 +178,8 @@
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>
+      <!-- Fast DDS defaults to 3 s: an unacknowledged sample would wait that long for repair. -->
+      <times><heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod></times>
     </data_writer>
     <data_reader profile_name="event">
       <topic>

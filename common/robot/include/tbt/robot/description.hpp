@@ -7,7 +7,9 @@
 #include <cstdint>
 #include <filesystem>
 #include <optional>
+#include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "tbt/core/error.hpp"
@@ -69,8 +71,15 @@ struct Imu {
   Eigen::Isometry3d origin = Eigen::Isometry3d::Identity(); // link frame -> sensor frame
 };
 
+// The pose of a joint's child link frame in its parent link frame at joint position `position`
+// (rad or m): origin * rotation about (or translation along) the axis. Fixed joints ignore it.
+Eigen::Isometry3d joint_transform(const Joint& joint, double position);
+
 class Description {
  public:
+  // The skin.csv format version this build reads (see common/robot/README.md).
+  static constexpr int kSkinFormatVersion = 1;
+
   // Loads `<dir>/robot.urdf` and `<dir>/skin.csv` (or, given a .urdf file, the skin.csv beside
   // it) and validates them. Every error names the file, the element (joint/link name, or the CSV
   // line and field) and what is wrong, e.g.
@@ -79,8 +88,12 @@ class Description {
 
   const std::string& name() const { return name_; }            // URDF <robot name>
   const std::filesystem::path& directory() const { return directory_; }
-  const std::vector<Link>& links() const { return links_; }     // links_[0] is the root
+  const std::filesystem::path& urdf_path() const { return urdf_path_; }
+  const std::filesystem::path& skin_path() const { return skin_path_; }
+  // Links in tree order: links_[0] is the root and every link comes after its parent.
+  const std::vector<Link>& links() const { return links_; }
   const std::vector<Joint>& joints() const { return joints_; }  // every URDF joint, fixed included
+  // Motors are the actuated (revolute, continuous, prismatic) joints, numbered in file order.
   const std::vector<int>& motors() const { return motors_; }    // joint index per motor, file order
   const std::vector<Sensor>& sensors() const { return sensors_; }
   const Imu& imu() const { return imu_; }
@@ -96,17 +109,35 @@ class Description {
 
   double total_mass() const;
 
+  // Link poses (indexed like links()) with the root at `root` and motor i at motor_positions[i];
+  // an empty span means every joint at 0. A span of another size than motor_count() is a
+  // programming error (std::invalid_argument).
+  std::vector<Eigen::Isometry3d> forward_kinematics(
+      std::span<const double> motor_positions = {},
+      const Eigen::Isometry3d& root = Eigen::Isometry3d::Identity()) const;
+
+  // The height of the root link origin above the floor that puts the lowest point of any
+  // collision box at z = 0 with every joint at 0 and the root axes aligned with the world.
+  double standing_height() const;
+
+  // The sensors (indices into sensors()) on `link`, in id order; empty for a bad index.
+  const std::vector<int>& link_sensors(int link) const;
+
   // The sensors of `link` whose patch contains `point` (link frame): within the patch rectangle
   // and within `depth` of its plane. Used by the skin model for each contact point.
   std::vector<int> patches_at(int link, const Eigen::Vector3d& point, double depth = 0.005) const;
 
   // A hash of what makes data from this robot comparable (motor names in order, sensor names in
   // order): stored with examples and recordings so data of another robot is refused, not misread.
+  // FNV-1a 64 over: each motor joint name followed by a 0 byte, one 1 byte, then each sensor
+  // name followed by a 0 byte (the separators keep {"ab"},{} apart from {"a"},{"b"}).
   std::uint64_t fingerprint() const;
 
  private:
   std::string name_;
   std::filesystem::path directory_;
+  std::filesystem::path urdf_path_;
+  std::filesystem::path skin_path_;
   std::vector<Link> links_;
   std::vector<Joint> joints_;
   std::vector<int> motors_;

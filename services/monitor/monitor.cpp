@@ -1,0 +1,123 @@
+// tbt-monitor: a live console summary of what is on the bus — per-topic rates, the tactile skin,
+// the joints, the IMU and each process's diagnostics. Works the same against tbt-sim or a board.
+#include <Eigen/Geometry>
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <mutex>
+#include <string>
+
+#include "tbt/cli/args.hpp"
+#include "tbt/dds/participant.hpp"
+#include "tbt/dds/shutdown.hpp"
+
+namespace {
+
+namespace tmsg = tbt_msgs::msg::dds_;
+namespace smsg = sensor_msgs::msg::dds_;
+
+struct State {
+  std::mutex mutex;
+  std::map<std::string, std::uint64_t> counts;
+  std::vector<float> pressure;
+  std::uint64_t tactile_seq = 0, tactile_lost = 0;
+  std::vector<std::string> joint_names;
+  std::vector<double> joint_pos;
+  Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d accel = Eigen::Vector3d::Zero();
+  std::map<std::string, std::string> diagnostics;  // process -> one-line summary
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  auto args = tbt::cli::Args::parse(argc, argv, {"domain", "profiles", "count"}, {"help", "once"});
+  if (!args || args->flag("help")) {
+    if (!args) std::fprintf(stderr, "tbt-monitor: %s\n", args.error().message.c_str());
+    std::fprintf(stderr, "usage: tbt-monitor [--domain N] [--profiles FILE] [--count N]\n"
+                         "  prints a summary of the bus every second (N times; default: until Ctrl-C)\n");
+    return args ? 0 : 2;
+  }
+  auto domain = args->number("domain", -1, -1, 232);
+  auto count = args->number("count", 0, 0, 1e9);
+  if (!domain || !count) {
+    std::fprintf(stderr, "tbt-monitor: %s\n", (!domain ? domain : count).error().message.c_str());
+    return 2;
+  }
+  tbt::dds::ShutdownSignal::install();
+  tbt::dds::ParticipantOptions po;
+  po.domain_id = static_cast<int>(*domain);
+  po.profiles_file = args->get("profiles");
+  po.name = "tbt-monitor";
+  auto participant = tbt::dds::Participant::create(po);
+  if (!participant) {
+    std::fprintf(stderr, "tbt-monitor: %s\n", participant.error().message.c_str());
+    return 2;
+  }
+  State st;
+  auto& p = **participant;
+  auto tactile = p.make_reader(tbt::topics::kTactile, [&](const tmsg::TactileFrame_& f, const auto&) {
+    std::lock_guard<std::mutex> l(st.mutex);
+    ++st.counts["tactile"];
+    if (st.tactile_seq != 0 && f.seq() > st.tactile_seq + 1) st.tactile_lost += f.seq() - st.tactile_seq - 1;
+    st.tactile_seq = f.seq();
+    st.pressure = f.pressure();
+  });
+  auto joints = p.make_reader(tbt::topics::kJointStates, [&](const smsg::JointState_& j, const auto&) {
+    std::lock_guard<std::mutex> l(st.mutex);
+    ++st.counts["joint_states"];
+    st.joint_names = j.name();
+    st.joint_pos = j.position();
+  });
+  auto imu = p.make_reader(tbt::topics::kImu, [&](const smsg::Imu_& m, const auto&) {
+    std::lock_guard<std::mutex> l(st.mutex);
+    ++st.counts["imu"];
+    st.orientation = Eigen::Quaterniond(m.orientation().w(), m.orientation().x(), m.orientation().y(),
+                                        m.orientation().z());
+    st.accel = {m.linear_acceleration().x(), m.linear_acceleration().y(), m.linear_acceleration().z()};
+  });
+  auto diag = p.make_reader(tbt::topics::kDiagnostics, [&](const tmsg::Diagnostics_& d, const auto&) {
+    std::string line = "level " + std::to_string(d.level());
+    for (const auto& kv : d.values()) {
+      if (kv.key() == "mode" || kv.key() == "sim_time" || kv.key() == "real_time_factor" ||
+          kv.key() == "rejected") {
+        line += " " + kv.key() + "=" + kv.value();
+      }
+    }
+    std::lock_guard<std::mutex> l(st.mutex);
+    ++st.counts["diagnostics"];
+    st.diagnostics[d.process() + "@" + d.host() + ":" + std::to_string(d.pid())] = line;
+  });
+  if (!tactile || !joints || !imu || !diag) {
+    std::fprintf(stderr, "tbt-monitor: cannot subscribe\n");
+    return 2;
+  }
+  std::map<std::string, std::uint64_t> last;
+  std::printf("tbt-monitor on domain %d; Ctrl-C to stop\n", p.domain_id());
+  std::fflush(stdout);
+  for (long n = 1; !tbt::dds::ShutdownSignal::wait_for(std::chrono::seconds(1)); ++n) {
+    std::lock_guard<std::mutex> l(st.mutex);
+    std::string rates;
+    for (const char* t : {"tactile", "joint_states", "imu", "diagnostics"}) {
+      rates += std::string(" ") + t + " " + std::to_string(st.counts[t] - last[t]) + "/s";
+    }
+    last = st.counts;
+    int pressed = 0;
+    int top = -1;
+    for (std::size_t i = 0; i < st.pressure.size(); ++i) {
+      if (st.pressure[i] > 0.05f) ++pressed;
+      if (top < 0 || st.pressure[i] > st.pressure[top]) top = static_cast<int>(i);
+    }
+    const Eigen::Vector3d z = st.orientation * Eigen::Vector3d::UnitZ();
+    const double incl = std::acos(std::clamp(z.z(), -1.0, 1.0)) * 180.0 / M_PI;
+    std::printf("[%4lds]%s | skin %zu sensors, %d pressed, max %.2f (sensor %d), lost %llu | %zu joints | "
+                "IMU tilt %.1f° |a| %.2f m/s²\n",
+                n, rates.c_str(), st.pressure.size(), pressed, top >= 0 ? st.pressure[top] : 0.0f, top,
+                static_cast<unsigned long long>(st.tactile_lost), st.joint_pos.size(), incl, st.accel.norm());
+    for (const auto& [who, line] : st.diagnostics) std::printf("        %s %s\n", who.c_str(), line.c_str());
+    std::fflush(stdout);
+    if (*count > 0 && n >= static_cast<long>(*count)) break;
+  }
+  return 0;
+}

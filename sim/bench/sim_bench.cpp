@@ -1,0 +1,161 @@
+// Real-time factor of the simulator at a 1 kHz physics step, on one core, as a Markdown table.
+//
+// Configurations, each running the same workload (the robot standing, arms waving, a finger
+// pressing the chest every half second), interleaved over several rounds so the machine's noise
+// hits them alike; the median round is reported:
+//   bare       btMultiBody of the same robot with the servos, no skin, no IMU, nothing published
+//   +skin      the skin model (contacts -> patches, every step; readout at 1 kHz)
+//   +skin+imu  and the IMU
+//   full       skin + IMU + publishing on DDS at full rates (tactile 1 kHz, joints and IMU 500 Hz)
+//              to a subscriber in this process
+// The goal: full >= 10x real time, and full within +15 % of bare.
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "tbt/dds/participant.hpp"
+#include "tbt/dds/time.hpp"
+#include "tbt/robot/description.hpp"
+#include "tbt/sim/world.hpp"
+
+namespace {
+
+struct Config {
+  const char* name;
+  bool skin;
+  bool imu;
+  bool publish;
+};
+
+struct Publishers {
+  std::unique_ptr<tbt::dds::Participant> pub, sub;
+  std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kTactile)>>> tactile;
+  std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kJointStates)>>> joints;
+  std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kImu)>>> imu;
+  std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<decltype(tbt::topics::kTactile)>>> tactile_r;
+  std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<decltype(tbt::topics::kJointStates)>>> joints_r;
+  std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<decltype(tbt::topics::kImu)>>> imu_r;
+  std::atomic<std::uint64_t> received{0};
+  tbt_msgs::msg::dds_::TactileFrame_ tactile_msg;
+  sensor_msgs::msg::dds_::JointState_ joint_msg;
+  sensor_msgs::msg::dds_::Imu_ imu_msg;
+};
+
+double run(const tbt::robot::Description& d, const Config& c, int steps, Publishers* pubs) {
+  tbt::sim::WorldOptions o;
+  o.skin = c.skin;
+  o.imu = c.imu;
+  auto world = tbt::sim::World::create(d, o);
+  if (!world) {
+    std::fprintf(stderr, "%s\n", world.error().message.c_str());
+    std::exit(1);
+  }
+  auto& w = **world;
+  const int chest = d.sensor_index(d.sensors()[d.sensor_count() / 3].name).value_or(0);
+  // Settle first: the measured part starts standing.
+  for (int i = 0; i < 300; ++i) w.step();
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int i = 0; i < steps; ++i) {
+    if (i % 20 == 0) {
+      for (std::size_t m = d.motor_count() - 6; m < d.motor_count(); ++m) {
+        w.set_target(m, 0.4 * std::sin(w.time() * 3.0 + m));
+      }
+    }
+    if (i % 500 == 0) w.touch_sensor(chest, 3.0, 0.2);
+    w.step();
+    if (c.skin) w.update_skin();  // 1 kHz readout
+    if (c.publish && pubs != nullptr) {
+      auto& p = *pubs;
+      const auto stamp = tbt::dds::to_stamp(w.time());
+      p.tactile_msg.header().stamp(stamp);
+      std::copy(w.skin().begin(), w.skin().end(), p.tactile_msg.pressure().begin());
+      p.tactile->write(p.tactile_msg);
+      if (i % 2 == 0) {
+        p.joint_msg.header().stamp(stamp);
+        for (std::size_t m = 0; m < d.motor_count(); ++m) {
+          p.joint_msg.position()[m] = w.joint_position(m);
+          p.joint_msg.velocity()[m] = w.joint_velocity(m);
+          p.joint_msg.effort()[m] = w.joint_effort(m);
+        }
+        p.joints->write(p.joint_msg);
+        p.imu_msg.header().stamp(stamp);
+        p.imu_msg.linear_acceleration().z(w.imu().linear_acceleration.z());
+        p.imu->write(p.imu_msg);
+      }
+    }
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return wall / steps;  // s per step
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const int steps = argc > 1 ? std::atoi(argv[1]) : 5000;
+  const int rounds = argc > 2 ? std::atoi(argv[2]) : 5;
+  auto d = tbt::robot::Description::load(TBT_DEFAULT_ROBOT);
+  if (!d) {
+    std::fprintf(stderr, "%s\n", d.error().message.c_str());
+    return 1;
+  }
+  Publishers pubs;
+  {
+    tbt::dds::ParticipantOptions po;
+    po.name = "bench-pub";
+    auto pub = tbt::dds::Participant::create(po);
+    po.name = "bench-sub";
+    auto sub = tbt::dds::Participant::create(po);
+    if (!pub || !sub) {
+      std::fprintf(stderr, "cannot create DDS participants\n");
+      return 1;
+    }
+    pubs.pub = std::move(*pub);
+    pubs.sub = std::move(*sub);
+    pubs.tactile = std::move(*pubs.pub->make_writer(tbt::topics::kTactile));
+    pubs.joints = std::move(*pubs.pub->make_writer(tbt::topics::kJointStates));
+    pubs.imu = std::move(*pubs.pub->make_writer(tbt::topics::kImu));
+    auto count = [&pubs](const auto&, const auto&) { pubs.received.fetch_add(1, std::memory_order_relaxed); };
+    pubs.tactile_r = std::move(*pubs.sub->make_reader(tbt::topics::kTactile, count));
+    pubs.joints_r = std::move(*pubs.sub->make_reader(tbt::topics::kJointStates, count));
+    pubs.imu_r = std::move(*pubs.sub->make_reader(tbt::topics::kImu, count));
+    pubs.tactile->wait_for_matched(1, std::chrono::seconds(10));
+    pubs.joints->wait_for_matched(1, std::chrono::seconds(10));
+    pubs.imu->wait_for_matched(1, std::chrono::seconds(10));
+    pubs.tactile_msg.pressure().resize(d->sensor_count());
+    for (std::size_t m = 0; m < d->motor_count(); ++m) pubs.joint_msg.name().push_back(d->motor_joint(m).name);
+    pubs.joint_msg.position().resize(d->motor_count());
+    pubs.joint_msg.velocity().resize(d->motor_count());
+    pubs.joint_msg.effort().resize(d->motor_count());
+  }
+
+  const std::vector<Config> configs = {{"bare btMultiBody (baseline)", false, false, false},
+                                       {"+ skin", true, false, false},
+                                       {"+ skin + IMU", true, true, false},
+                                       {"full: skin + IMU + DDS publishing", true, true, true}};
+  std::vector<std::vector<double>> times(configs.size());
+  for (int r = 0; r < rounds; ++r) {
+    for (std::size_t c = 0; c < configs.size(); ++c) times[c].push_back(run(*d, configs[c], steps, &pubs));
+  }
+  std::vector<double> med;
+  for (auto& t : times) {
+    std::sort(t.begin(), t.end());
+    med.push_back(t[t.size() / 2]);
+  }
+  std::printf("robot: %s, %zu motors, %zu sensors; 1 kHz step, 10 solver iterations; %d steps x %d rounds (median)\n\n",
+              d->name().c_str(), d->motor_count(), d->sensor_count(), steps, rounds);
+  std::printf("| configuration | µs/step | steps/s | real-time factor | vs bare |\n");
+  std::printf("|---|---:|---:|---:|---:|\n");
+  for (std::size_t c = 0; c < configs.size(); ++c) {
+    std::printf("| %s | %.1f | %.0f | %.1f× | %+.1f %% |\n", configs[c].name, med[c] * 1e6, 1.0 / med[c],
+                0.001 / med[c], (med[c] / med[0] - 1.0) * 100.0);
+  }
+  std::printf("\nshare of the full step spent in the skin model: %.1f %%\n", (med[1] - med[0]) / med[3] * 100.0);
+  std::printf("samples received by the subscriber: %llu\n",
+              static_cast<unsigned long long>(pubs.received.load()));
+  return 0;
+}

@@ -1,0 +1,111 @@
+#pragma once
+// The simulated robot: a Bullet btMultiBody built from the robot description, standing on a floor,
+// with position servos (torque and speed limited), per-joint compliance, a tactile skin that reads
+// contact normal forces on its patches, an IMU on its trunk, and a virtual finger.
+//
+// No DDS here: tbt-sim wraps it in topics, the benchmark drives it bare. Not thread-safe: one
+// thread owns a World.
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <random>
+#include <vector>
+
+#include "tbt/robot/description.hpp"
+
+namespace tbt::sim {
+
+enum class JointMode : std::uint8_t { kPosition = 0, kCompliant = 1, kTorqueOff = 2 };
+
+struct WorldOptions {
+  double step = 0.001;            // physics step, s
+  int solver_iterations = 10;
+  bool skin = true;               // compute the tactile skin (off: the bare-physics baseline)
+  bool imu = true;
+  std::uint64_t seed = 1;         // sensor noise; same seed, same run
+  double servo_gain = 0.3;        // position gain of the servo's velocity loop (Bullet ERP-like)
+  double compliant_torque = 0.02; // N m of resistance left in a compliant joint (back-drivable)
+  double floor_friction = 0.9;
+};
+
+struct ImuReading {
+  Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();  // sensor frame -> world
+  Eigen::Vector3d angular_velocity = Eigen::Vector3d::Zero();       // rad/s, sensor frame
+  Eigen::Vector3d linear_acceleration = Eigen::Vector3d::Zero();    // specific force, m/s^2
+};
+
+// A virtual finger: presses `force` N along the inward normal at a point of a link for `duration`.
+struct Touch {
+  int link = -1;
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();   // link frame
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ(); // outward surface normal, link frame
+  double force = 0.0;
+  double duration = 0.0;
+};
+
+class World {
+ public:
+  static Result<std::unique_ptr<World>> create(const robot::Description& description,
+                                               WorldOptions options = {});
+  ~World();
+  World(const World&) = delete;
+  World& operator=(const World&) = delete;
+
+  const robot::Description& description() const { return description_; }
+  const WorldOptions& options() const { return options_; }
+
+  // Robot back to `posture` (one angle per motor; empty = all zero) with its base at `base` (the
+  // default: upright, feet on the floor), at rest, servos holding that posture, touches cleared.
+  void reset(const std::vector<double>& posture = {},
+             const std::optional<Eigen::Isometry3d>& base = std::nullopt);
+  Eigen::Isometry3d standing_base() const;
+
+  // Servo targets, clamped here to the joint limits (the one place the simulator enforces them).
+  void set_target(std::size_t motor, double position, double max_velocity = 0.0);
+  void set_mode(std::size_t motor, JointMode mode);
+  JointMode mode(std::size_t motor) const { return modes_[motor]; }
+  // Returns false when the touch names no link of this robot or has a non-positive force.
+  bool add_touch(const Touch& touch);
+  // The touch at the centre of sensor `id`'s patch.
+  bool touch_sensor(int id, double force, double duration);
+
+  void step();
+  double time() const { return time_; }
+  std::uint64_t steps() const { return steps_; }
+
+  double joint_position(std::size_t motor) const;
+  double joint_velocity(std::size_t motor) const;
+  double joint_effort(std::size_t motor) const;  // servo torque applied in the last step, N m
+  // Per-sensor pressure in [0,1] of full scale, noise included; refreshed by update_skin().
+  const std::vector<float>& skin() const { return skin_; }
+  void update_skin();
+  const ImuReading& imu() const { return imu_; }
+  // World pose of a link's URDF frame.
+  Eigen::Isometry3d link_pose(int link) const;
+  // Centre of mass of the whole robot, world frame.
+  Eigen::Vector3d centre_of_mass() const;
+
+ private:
+  World(const robot::Description& d, WorldOptions o);
+  Result<void> build();
+  void apply_servos();
+  void apply_touches();
+  void update_imu();
+  void accumulate_contacts();
+
+  struct Impl;
+  const robot::Description& description_;
+  WorldOptions options_;
+  std::unique_ptr<Impl> impl_;
+  std::vector<JointMode> modes_;
+  std::vector<float> skin_;
+  std::vector<double> skin_force_;  // N per sensor, accumulated over the steps since update_skin
+  int skin_samples_ = 0;
+  ImuReading imu_;
+  double time_ = 0.0;
+  std::uint64_t steps_ = 0;
+  std::mt19937_64 rng_;
+};
+
+}  // namespace tbt::sim

@@ -1,0 +1,443 @@
+// tbt-sim: the simulated robot on the bus. Publishes exactly what the board's bridge publishes
+// (joint_states, imu, tactile, diagnostics), obeys joint_command, and adds the sim-only topics:
+// a virtual finger (sim/touch) and lock-step control (sim/control).
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <deque>
+#include <iostream>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+#include "tbt/cli/args.hpp"
+#include "tbt/dds/diagnostics.hpp"
+#include "tbt/dds/participant.hpp"
+#include "tbt/dds/shutdown.hpp"
+#include "tbt/dds/time.hpp"
+#include "tbt/robot/description.hpp"
+#include "tbt/sim/world.hpp"
+
+namespace {
+
+namespace tmsg = tbt_msgs::msg::dds_;
+namespace smsg = sensor_msgs::msg::dds_;
+using tbt::dds::ShutdownSignal;
+using Clock = std::chrono::steady_clock;
+
+constexpr const char* kUsage =
+    "usage: tbt-sim [--robot DIR] [--domain N] [--profiles FILE] [--lockstep]\n"
+    "               [--physics-rate HZ] [--iterations N] [--tactile-rate HZ] [--joint-rate HZ]\n"
+    "               [--imu-rate HZ] [--seed N] [--quiet]\n"
+    "  --robot DIR        robot description (robot.urdf + skin.csv); default: the shipped M3-Neony\n"
+    "  --lockstep         start paused; advance only on rt/tbt/sim/control STEP (deterministic)\n"
+    "  --physics-rate HZ  physics steps per simulated second (default 1000)\n"
+    "  --tactile-rate, --joint-rate, --imu-rate HZ  publishing rates (default 200, 100, 100; 0 = off)\n";
+
+// What the middleware's threads hand to the simulation thread.
+struct Inbox {
+  std::mutex mutex;
+  std::condition_variable wake;
+  std::optional<tmsg::JointCommand_> command;
+  std::vector<tmsg::TouchStimulus_> touches;
+  std::deque<tmsg::SimControl_> controls;
+};
+
+struct Rates {
+  int tactile_every = 0;  // physics steps per sample; 0 = off
+  int joint_every = 0;
+  int imu_every = 0;
+};
+
+int every(double physics_rate, double rate) {
+  if (rate <= 0.0) return 0;
+  return std::max(1, static_cast<int>(std::lround(physics_rate / rate)));
+}
+
+class Sim {
+ public:
+  Sim(tbt::sim::World& world, tbt::dds::Participant& participant, Rates rates, bool quiet)
+      : world_(world), participant_(participant), rates_(rates), quiet_(quiet) {}
+
+  tbt::Result<void> start() {
+    auto js = participant_.make_writer(tbt::topics::kJointStates);
+    auto imu = participant_.make_writer(tbt::topics::kImu);
+    auto tac = participant_.make_writer(tbt::topics::kTactile);
+    if (!js) return std::unexpected(js.error());
+    if (!imu) return std::unexpected(imu.error());
+    if (!tac) return std::unexpected(tac.error());
+    joint_writer_ = std::move(*js);
+    imu_writer_ = std::move(*imu);
+    tactile_writer_ = std::move(*tac);
+    auto diag = tbt::dds::DiagnosticsPublisher::create(participant_, "tbt-sim");
+    if (!diag) return std::unexpected(diag.error());
+    diagnostics_ = std::move(*diag);
+
+    auto cmd = participant_.make_reader(tbt::topics::kJointCommand,
+                                        [this](const tmsg::JointCommand_& c, const auto&) {
+                                          std::lock_guard<std::mutex> l(inbox_.mutex);
+                                          inbox_.command = c;
+                                          inbox_.wake.notify_one();
+                                        });
+    auto touch = participant_.make_reader(tbt::topics::kSimTouch,
+                                          [this](const tmsg::TouchStimulus_& t, const auto&) {
+                                            std::lock_guard<std::mutex> l(inbox_.mutex);
+                                            inbox_.touches.push_back(t);
+                                            inbox_.wake.notify_one();
+                                          });
+    auto control = participant_.make_reader(tbt::topics::kSimControl,
+                                            [this](const tmsg::SimControl_& c, const auto&) {
+                                              std::lock_guard<std::mutex> l(inbox_.mutex);
+                                              inbox_.controls.push_back(c);
+                                              inbox_.wake.notify_one();
+                                            });
+    if (!cmd) return std::unexpected(cmd.error());
+    if (!touch) return std::unexpected(touch.error());
+    if (!control) return std::unexpected(control.error());
+    command_reader_ = std::move(*cmd);
+    touch_reader_ = std::move(*touch);
+    control_reader_ = std::move(*control);
+
+    const auto& d = world_.description();
+    joint_msg_.header().frame_id(d.name());
+    for (std::size_t k = 0; k < d.motor_count(); ++k) joint_msg_.name().push_back(d.motor_joint(k).name);
+    joint_msg_.position().resize(d.motor_count());
+    joint_msg_.velocity().resize(d.motor_count());
+    joint_msg_.effort().resize(d.motor_count());
+    imu_msg_.header().frame_id("imu_link");
+    tactile_msg_.header().frame_id(d.name());
+    tactile_msg_.pressure().resize(d.sensor_count());
+    epoch_ = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+    diagnostics_->set_value("robot", d.name());
+    diagnostics_->set_value("motors", std::to_string(d.motor_count()));
+    diagnostics_->set_value("sensors", std::to_string(d.sensor_count()));
+    return {};
+  }
+
+  void run(bool lockstep) {
+    paused_ = lockstep;
+    const auto dt = std::chrono::duration_cast<Clock::duration>(
+        std::chrono::duration<double>(world_.options().step));
+    auto next = Clock::now();
+    auto last_idle_publish = Clock::now() - std::chrono::seconds(1);
+    auto rtf_t0 = Clock::now();
+    double rtf_sim0 = world_.time();
+    publish_all();
+    while (!ShutdownSignal::requested()) {
+      drain_inbox();
+      if (paused_ && pending_steps_ == 0) {
+        // Paused: keep reporting the (unchanging) state so late or lossy readers still see it.
+        if (Clock::now() - last_idle_publish >= std::chrono::milliseconds(100)) {
+          publish_all();
+          last_idle_publish = Clock::now();
+        }
+        report();
+        std::unique_lock<std::mutex> l(inbox_.mutex);
+        inbox_.wake.wait_for(l, std::chrono::milliseconds(20), [this] {
+          return inbox_.command || !inbox_.touches.empty() || !inbox_.controls.empty();
+        });
+        next = Clock::now();
+        continue;
+      }
+      world_.step();
+      publish_due();
+      if (pending_steps_ > 0 && --pending_steps_ == 0) {
+        publish_all();  // a STEP batch ends with every topic at its final instant
+        last_idle_publish = Clock::now();
+      }
+      if (!paused_) {
+        // Paced to the wall clock; if far behind (machine busy), drop the debt instead of racing.
+        next += dt;
+        auto now = Clock::now();
+        if (next > now) {
+          std::this_thread::sleep_until(next);
+        } else if (now - next > std::chrono::milliseconds(100)) {
+          next = now;
+          ++overruns_;
+        }
+      }
+      if (world_.steps() % 1000 == 0) {
+        auto now = Clock::now();
+        double wall = std::chrono::duration<double>(now - rtf_t0).count();
+        if (wall > 0) rtf_ = (world_.time() - rtf_sim0) / wall;
+        rtf_t0 = now;
+        rtf_sim0 = world_.time();
+        report();
+      }
+    }
+  }
+
+ private:
+  void drain_inbox() {
+    std::optional<tmsg::JointCommand_> command;
+    std::vector<tmsg::TouchStimulus_> touches;
+    std::deque<tmsg::SimControl_> controls;
+    {
+      std::lock_guard<std::mutex> l(inbox_.mutex);
+      command.swap(inbox_.command);
+      touches.swap(inbox_.touches);
+      controls.swap(inbox_.controls);
+    }
+    if (command) apply_command(*command);
+    for (const auto& t : touches) apply_touch(t);
+    for (const auto& c : controls) apply_control(c);
+  }
+
+  void reject(const std::string& what) {
+    ++rejected_;
+    if (!quiet_) std::fprintf(stderr, "tbt-sim: rejected %s\n", what.c_str());
+    diagnostics_->set_value("rejected", std::to_string(rejected_));
+    diagnostics_->set_value("last_rejected", what);
+  }
+
+  void apply_command(const tmsg::JointCommand_& c) {
+    const auto& d = world_.description();
+    const std::size_t n = c.name().size();
+    if (c.position().size() != n || (!c.max_velocity().empty() && c.max_velocity().size() != n) ||
+        (!c.mode().empty() && c.mode().size() != n)) {
+      return reject("joint_command: " + std::to_string(n) + " names but " +
+                    std::to_string(c.position().size()) + " positions, " +
+                    std::to_string(c.max_velocity().size()) + " max_velocity, " +
+                    std::to_string(c.mode().size()) + " modes");
+    }
+    // Validate everything first: a command is applied whole or not at all.
+    std::vector<std::size_t> motors(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      auto m = d.motor_index(c.name()[i]);
+      if (!m) return reject("joint_command: unknown joint '" + c.name()[i] + "'");
+      if (!std::isfinite(c.position()[i])) {
+        return reject("joint_command: joint '" + c.name()[i] + "' position is not finite");
+      }
+      if (!c.mode().empty() && c.mode()[i] > tbt_msgs::msg::JOINT_MODE_TORQUE_OFF) {
+        return reject("joint_command: joint '" + c.name()[i] + "' has unknown mode " +
+                      std::to_string(c.mode()[i]));
+      }
+      motors[i] = static_cast<std::size_t>(*m);
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto mode = c.mode().empty() ? tbt::sim::JointMode::kPosition
+                                         : static_cast<tbt::sim::JointMode>(c.mode()[i]);
+      world_.set_mode(motors[i], mode);
+      if (mode == tbt::sim::JointMode::kPosition) {
+        world_.set_target(motors[i], c.position()[i], c.max_velocity().empty() ? 0.0 : c.max_velocity()[i]);
+      }
+    }
+    ++commands_;
+  }
+
+  void apply_touch(const tmsg::TouchStimulus_& t) {
+    const auto& d = world_.description();
+    if (!(t.force() > 0.0) || !(t.duration() > 0.0) || !std::isfinite(t.force()) ||
+        !std::isfinite(t.duration())) {
+      return reject("sim/touch: force and duration must be positive");
+    }
+    if (t.sensor_id() >= 0) {
+      if (!world_.touch_sensor(t.sensor_id(), t.force(), t.duration())) {
+        return reject("sim/touch: no sensor " + std::to_string(t.sensor_id()));
+      }
+      ++touches_;
+      return;
+    }
+    auto link = d.link_index(t.link());
+    if (!link) return reject("sim/touch: unknown link '" + t.link() + "'");
+    Eigen::Vector3d p(t.point().x(), t.point().y(), t.point().z());
+    // The surface normal there: that of the nearest patch of the link, else away from its COM.
+    Eigen::Vector3d normal = p - d.links()[*link].inertial.com;
+    double best = 1e9;
+    for (const auto& s : d.sensors()) {
+      if (s.link != *link) continue;
+      double dist = (s.centre - p).norm();
+      if (dist < best) {
+        best = dist;
+        normal = s.normal;
+      }
+    }
+    if (normal.norm() < 1e-9) normal = Eigen::Vector3d::UnitZ();
+    if (!world_.add_touch({*link, p, normal.normalized(), t.force(), t.duration()})) {
+      return reject("sim/touch: invalid touch on link '" + t.link() + "'");
+    }
+    ++touches_;
+  }
+
+  void apply_control(const tmsg::SimControl_& c) {
+    switch (c.command()) {
+      case tbt_msgs::msg::SIM_PAUSE:
+        paused_ = true;
+        pending_steps_ = 0;
+        break;
+      case tbt_msgs::msg::SIM_RESUME:
+        paused_ = false;
+        pending_steps_ = 0;
+        break;
+      case tbt_msgs::msg::SIM_STEP:
+        paused_ = true;
+        pending_steps_ += c.steps();
+        if (c.steps() == 0) publish_all();
+        break;
+      case tbt_msgs::msg::SIM_RESET: {
+        const auto& q = c.base_orientation();
+        std::optional<Eigen::Isometry3d> base;
+        const bool any_orientation = q.x() != 0 || q.y() != 0 || q.z() != 0 || q.w() != 0;
+        const auto& p = c.base_position();
+        if (any_orientation || p.x() != 0 || p.y() != 0 || p.z() != 0) {
+          Eigen::Isometry3d b = world_.standing_base();
+          if (any_orientation) {
+            b.linear() = Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z()).normalized().toRotationMatrix();
+          }
+          if (p.x() != 0 || p.y() != 0 || p.z() != 0) b.translation() = Eigen::Vector3d(p.x(), p.y(), p.z());
+          base = b;
+        }
+        world_.reset({}, base);
+        publish_all();
+        break;
+      }
+      default:
+        reject("sim/control: unknown command " + std::to_string(c.command()));
+    }
+  }
+
+  void publish_due() {
+    const auto s = world_.steps();
+    if (rates_.joint_every && s % rates_.joint_every == 0) publish_joints();
+    if (rates_.imu_every && s % rates_.imu_every == 0) publish_imu();
+    if (rates_.tactile_every && s % rates_.tactile_every == 0) publish_tactile();
+  }
+
+  void publish_all() {
+    publish_joints();
+    publish_imu();
+    publish_tactile();
+  }
+
+  builtin_interfaces::msg::dds_::Time_ stamp() const { return tbt::dds::to_stamp(epoch_ + world_.time()); }
+
+  void publish_joints() {
+    joint_msg_.header().stamp(stamp());
+    for (std::size_t k = 0; k < joint_msg_.position().size(); ++k) {
+      joint_msg_.position()[k] = world_.joint_position(k);
+      joint_msg_.velocity()[k] = world_.joint_velocity(k);
+      joint_msg_.effort()[k] = world_.joint_effort(k);
+    }
+    joint_writer_->write(joint_msg_);
+  }
+
+  void publish_imu() {
+    const auto& r = world_.imu();
+    imu_msg_.header().stamp(stamp());
+    imu_msg_.orientation().x(r.orientation.x());
+    imu_msg_.orientation().y(r.orientation.y());
+    imu_msg_.orientation().z(r.orientation.z());
+    imu_msg_.orientation().w(r.orientation.w());
+    imu_msg_.angular_velocity().x(r.angular_velocity.x());
+    imu_msg_.angular_velocity().y(r.angular_velocity.y());
+    imu_msg_.angular_velocity().z(r.angular_velocity.z());
+    imu_msg_.linear_acceleration().x(r.linear_acceleration.x());
+    imu_msg_.linear_acceleration().y(r.linear_acceleration.y());
+    imu_msg_.linear_acceleration().z(r.linear_acceleration.z());
+    imu_writer_->write(imu_msg_);
+  }
+
+  void publish_tactile() {
+    world_.update_skin();
+    const auto& skin = world_.skin();
+    tactile_msg_.header().stamp(stamp());
+    tactile_msg_.seq(++tactile_seq_);
+    std::copy(skin.begin(), skin.end(), tactile_msg_.pressure().begin());
+    tactile_writer_->write(tactile_msg_);
+  }
+
+  void report() {
+    diagnostics_->set_value("mode", paused_ ? "paused" : "running");
+    diagnostics_->set_value("sim_time", std::to_string(world_.time()));
+    diagnostics_->set_value("steps", std::to_string(world_.steps()));
+    diagnostics_->set_value("real_time_factor", std::to_string(rtf_));
+    diagnostics_->set_value("overruns", std::to_string(overruns_));
+    diagnostics_->set_value("commands", std::to_string(commands_));
+    diagnostics_->set_value("touches", std::to_string(touches_));
+    diagnostics_->publish_if_due();
+  }
+
+  tbt::sim::World& world_;
+  tbt::dds::Participant& participant_;
+  Rates rates_;
+  bool quiet_;
+  Inbox inbox_;
+  bool paused_ = false;
+  std::uint64_t pending_steps_ = 0;
+  double epoch_ = 0.0;
+  double rtf_ = 0.0;
+  std::uint64_t overruns_ = 0, rejected_ = 0, commands_ = 0, touches_ = 0, tactile_seq_ = 0;
+  std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kJointStates)>>> joint_writer_;
+  std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kImu)>>> imu_writer_;
+  std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kTactile)>>> tactile_writer_;
+  std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<decltype(tbt::topics::kJointCommand)>>> command_reader_;
+  std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<decltype(tbt::topics::kSimTouch)>>> touch_reader_;
+  std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<decltype(tbt::topics::kSimControl)>>> control_reader_;
+  std::unique_ptr<tbt::dds::DiagnosticsPublisher> diagnostics_;
+  smsg::JointState_ joint_msg_;
+  smsg::Imu_ imu_msg_;
+  tmsg::TactileFrame_ tactile_msg_;
+};
+
+int fail(const std::string& message) {
+  std::fprintf(stderr, "tbt-sim: %s\n", message.c_str());
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  auto args = tbt::cli::Args::parse(
+      argc, argv,
+      {"robot", "domain", "profiles", "physics-rate", "iterations", "tactile-rate", "joint-rate",
+       "imu-rate", "seed"},
+      {"lockstep", "quiet", "help"});
+  if (!args) {
+    std::fprintf(stderr, "tbt-sim: %s\n%s", args.error().message.c_str(), kUsage);
+    return 2;
+  }
+  if (args->flag("help")) {
+    std::fputs(kUsage, stdout);
+    return 0;
+  }
+  auto physics = args->number("physics-rate", 1000, 100, 10000);
+  auto iterations = args->number("iterations", 10, 1, 1000);
+  auto tactile = args->number("tactile-rate", 200, 0, 10000);
+  auto joint = args->number("joint-rate", 100, 0, 10000);
+  auto imu = args->number("imu-rate", 100, 0, 10000);
+  auto seed = args->number("seed", 1, 0, 1e15);
+  auto domain = args->number("domain", -1, -1, 232);
+  for (const auto* r : {&physics, &iterations, &tactile, &joint, &imu, &seed, &domain}) {
+    if (!*r) return fail(r->error().message);
+  }
+
+  auto description = tbt::robot::Description::load(args->get("robot", TBT_DEFAULT_ROBOT));
+  if (!description) return fail(description.error().message);
+
+  tbt::sim::WorldOptions wo;
+  wo.step = 1.0 / *physics;
+  wo.solver_iterations = static_cast<int>(*iterations);
+  wo.seed = static_cast<std::uint64_t>(*seed);
+  auto world = tbt::sim::World::create(*description, wo);
+  if (!world) return fail(world.error().message);
+
+  ShutdownSignal::install();
+  tbt::dds::ParticipantOptions po;
+  po.domain_id = static_cast<int>(*domain);
+  po.profiles_file = args->get("profiles");
+  po.name = "tbt-sim";
+  auto participant = tbt::dds::Participant::create(po);
+  if (!participant) return fail(participant.error().message);
+
+  Rates rates{every(*physics, *tactile), every(*physics, *joint), every(*physics, *imu)};
+  Sim sim(**world, **participant, rates, args->flag("quiet"));
+  if (auto started = sim.start(); !started) return fail(started.error().message);
+  std::fprintf(stderr, "tbt-sim: robot '%s' (%zu motors, %zu sensors) on domain %d, %s\n",
+               description->name().c_str(), description->motor_count(), description->sensor_count(),
+               (*participant)->domain_id(), args->flag("lockstep") ? "lock-step (paused)" : "real time");
+  sim.run(args->flag("lockstep"));
+  std::fprintf(stderr, "tbt-sim: stopped at t=%.3f s after %llu steps\n", (*world)->time(),
+               static_cast<unsigned long long>((*world)->steps()));
+  return 0;
+}

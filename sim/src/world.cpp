@@ -1,0 +1,578 @@
+#include "tbt/sim/world.hpp"
+
+#include <BulletCollision/CollisionShapes/btBoxShape.h>
+#include <BulletCollision/CollisionShapes/btCompoundShape.h>
+#include <BulletDynamics/Featherstone/btMultiBody.h>
+#include <BulletDynamics/Featherstone/btMultiBodyConstraintSolver.h>
+#include <BulletDynamics/Featherstone/btMultiBodyDynamicsWorld.h>
+#include <BulletDynamics/Featherstone/btMultiBodyJointLimitConstraint.h>
+#include <BulletDynamics/Featherstone/btMultiBodyJointMotor.h>
+#include <BulletDynamics/Featherstone/btMultiBodyLinkCollider.h>
+#include <btBulletDynamicsCommon.h>
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <limits>
+
+namespace tbt::sim {
+namespace {
+
+btVector3 to_bt(const Eigen::Vector3d& v) { return btVector3(v.x(), v.y(), v.z()); }
+Eigen::Vector3d to_eigen(const btVector3& v) { return Eigen::Vector3d(v.x(), v.y(), v.z()); }
+btQuaternion to_bt(const Eigen::Quaterniond& q) { return btQuaternion(q.x(), q.y(), q.z(), q.w()); }
+Eigen::Quaterniond to_eigen(const btQuaternion& q) {
+  return Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z());
+}
+btTransform to_bt(const Eigen::Isometry3d& t) {
+  return btTransform(to_bt(Eigen::Quaterniond(t.rotation())), to_bt(Eigen::Vector3d(t.translation())));
+}
+Eigen::Isometry3d to_eigen(const btTransform& t) {
+  Eigen::Isometry3d r = Eigen::Isometry3d::Identity();
+  r.linear() = to_eigen(t.getRotation()).normalized().toRotationMatrix();
+  r.translation() = to_eigen(t.getOrigin());
+  return r;
+}
+
+constexpr int kFloorGroup = 1;
+constexpr int kRobotGroup = 2;
+constexpr double kGravity = 9.81;
+
+// A contact or finger force on the robot's surface, in a link's URDF frame.
+struct SurfaceForce {
+  int link;
+  Eigen::Vector3d point;
+  Eigen::Vector3d outward_normal;
+  double force;
+};
+
+}  // namespace
+
+struct World::Impl {
+  btDefaultCollisionConfiguration config;
+  btCollisionDispatcher dispatcher{&config};
+  btDbvtBroadphase broadphase;
+  btMultiBodyConstraintSolver solver;
+  std::unique_ptr<btMultiBodyDynamicsWorld> world;
+  std::unique_ptr<btMultiBody> body;
+  std::vector<std::unique_ptr<btCollisionShape>> shapes;
+  std::vector<std::unique_ptr<btMultiBodyLinkCollider>> colliders;
+  std::vector<std::unique_ptr<btMultiBodyConstraint>> constraints;
+  std::unique_ptr<btCollisionShape> floor_shape;
+  std::unique_ptr<btCollisionObject> floor;
+
+  // Description link index -> Bullet link index (-1: base). Links without a Bullet body (massless,
+  // fixed to a parent: e.g. the IMU frame) map to -2 and are placed through their parent.
+  std::vector<int> bullet_link;
+  // Bullet link index + 1 -> description link index.
+  std::vector<int> desc_link;
+  std::vector<int> motor_bullet_link;            // per motor
+  std::vector<btMultiBodyJointMotor*> motors;    // per motor, owned by `constraints`
+  std::vector<double> setpoint, target, max_velocity;
+  std::vector<double> effort;  // N m, from the last step (Bullet has no rows before the first)
+
+  // Patches by link, for the skin: sensor ids.
+  std::vector<std::vector<int>> patches_by_link;
+
+  // Active virtual-finger touches and their remaining time.
+  struct ActiveTouch {
+    Touch touch;
+    double elapsed = 0.0;
+  };
+  std::vector<ActiveTouch> touches;
+  std::vector<SurfaceForce> forces;  // scratch, reused every step
+
+  // IMU state for finite differences (filtered).
+  bool imu_primed = false;
+  Eigen::Vector3d imu_prev_pos = Eigen::Vector3d::Zero();
+  Eigen::Vector3d imu_prev_vel = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond imu_prev_rot = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d imu_acc_world = Eigen::Vector3d::Zero();
+  Eigen::Vector3d imu_gyro = Eigen::Vector3d::Zero();
+
+  btAlignedObjectArray<btQuaternion> scratch_q;
+  btAlignedObjectArray<btVector3> scratch_m;
+};
+
+World::World(const robot::Description& d, WorldOptions o)
+    : description_(d), options_(o), impl_(std::make_unique<Impl>()), rng_(o.seed) {}
+
+World::~World() {
+  if (impl_ && impl_->world) {
+    for (auto& c : impl_->constraints) impl_->world->removeMultiBodyConstraint(c.get());
+    if (impl_->body) impl_->world->removeMultiBody(impl_->body.get());
+    for (auto& c : impl_->colliders) impl_->world->removeCollisionObject(c.get());
+    if (impl_->floor) impl_->world->removeCollisionObject(impl_->floor.get());
+  }
+}
+
+Result<std::unique_ptr<World>> World::create(const robot::Description& description,
+                                             WorldOptions options) {
+  if (options.step <= 0.0 || options.step > 0.01) {
+    return make_error("physics step " + std::to_string(options.step) + " s is outside (0, 0.01]");
+  }
+  std::unique_ptr<World> w(new World(description, options));
+  auto built = w->build();
+  if (!built) return std::unexpected(built.error());
+  w->reset();
+  return w;
+}
+
+Result<void> World::build() {
+  const auto& links = description_.links();
+  const auto& joints = description_.joints();
+  auto& im = *impl_;
+  im.world = std::make_unique<btMultiBodyDynamicsWorld>(&im.dispatcher, &im.broadphase, &im.solver,
+                                                        &im.config);
+  im.world->setGravity(btVector3(0, 0, -kGravity));
+  im.world->getSolverInfo().m_numIterations = options_.solver_iterations;
+
+  // Breadth-first from the root, so every Bullet parent index precedes its children.
+  im.bullet_link.assign(links.size(), -2);
+  std::vector<int> order;  // description link indices of Bullet links, in Bullet order
+  std::deque<int> queue{0};
+  im.bullet_link[0] = -1;
+  while (!queue.empty()) {
+    int l = queue.front();
+    queue.pop_front();
+    for (int j : links[l].child_joints) {
+      int c = joints[j].child_link;
+      const bool massless = links[c].inertial.mass <= 0.0;
+      if (massless) {
+        if (joints[j].type != robot::JointType::kFixed) {
+          return make_error("link '" + links[c].name + "' moves on joint '" + joints[j].name +
+                            "' but has no mass");
+        }
+        continue;  // placed through its parent; has no children of its own in Bullet
+      }
+      im.bullet_link[c] = static_cast<int>(order.size());
+      order.push_back(c);
+      queue.push_back(c);
+    }
+  }
+  im.desc_link.assign(order.size() + 1, 0);
+  im.desc_link[0] = 0;
+  for (std::size_t i = 0; i < order.size(); ++i) im.desc_link[i + 1] = order[i];
+
+  auto diag_inertia = [](const robot::Inertial& in) {
+    // Box links are built with principal axes along the link axes; off-diagonal terms are dropped.
+    return btVector3(in.inertia(0, 0), in.inertia(1, 1), in.inertia(2, 2));
+  };
+  const auto& root = links[0];
+  im.body = std::make_unique<btMultiBody>(static_cast<int>(order.size()), root.inertial.mass,
+                                          diag_inertia(root.inertial), false, false);
+  im.body->setHasSelfCollision(false);
+  im.body->setUseGyroTerm(true);
+  im.body->setLinearDamping(0.0);
+  im.body->setAngularDamping(0.0);
+  im.body->setMaxCoordinateVelocity(100.0);
+
+  for (std::size_t i = 0; i < order.size(); ++i) {
+    const auto& link = links[order[i]];
+    const auto& joint = joints[link.parent_joint];
+    const auto& parent = links[joint.parent_link];
+    const int parent_bullet = im.bullet_link[joint.parent_link];
+    // Bullet's link frame is at the COM, axes as the URDF link frame.
+    const Eigen::Quaterniond rot_parent_to_this(joint.origin.rotation().transpose());
+    const Eigen::Vector3d parent_com_to_pivot = joint.origin.translation() - parent.inertial.com;
+    const Eigen::Vector3d pivot_to_com = link.inertial.com;
+    const int bi = static_cast<int>(i);
+    switch (joint.type) {
+      case robot::JointType::kRevolute:
+      case robot::JointType::kContinuous:
+        im.body->setupRevolute(bi, link.inertial.mass, diag_inertia(link.inertial), parent_bullet,
+                               to_bt(rot_parent_to_this), to_bt(joint.axis.normalized()),
+                               to_bt(parent_com_to_pivot), to_bt(pivot_to_com), true);
+        break;
+      case robot::JointType::kPrismatic:
+        im.body->setupPrismatic(bi, link.inertial.mass, diag_inertia(link.inertial), parent_bullet,
+                                to_bt(rot_parent_to_this), to_bt(joint.axis.normalized()),
+                                to_bt(parent_com_to_pivot), to_bt(pivot_to_com), true);
+        break;
+      case robot::JointType::kFixed:
+        im.body->setupFixed(bi, link.inertial.mass, diag_inertia(link.inertial), parent_bullet,
+                            to_bt(rot_parent_to_this), to_bt(parent_com_to_pivot),
+                            to_bt(pivot_to_com));
+        break;
+    }
+  }
+  im.body->finalizeMultiDof();
+  im.world->addMultiBody(im.body.get());
+
+  // Colliders: the link's boxes in its COM frame.
+  for (std::size_t bi = 0; bi <= order.size(); ++bi) {
+    const auto& link = links[im.desc_link[bi]];
+    if (link.collision.empty()) continue;
+    auto compound = std::make_unique<btCompoundShape>();
+    for (const auto& box : link.collision) {
+      auto shape = std::make_unique<btBoxShape>(to_bt(Eigen::Vector3d(box.size * 0.5)));
+      Eigen::Isometry3d in_com = Eigen::Translation3d(-link.inertial.com) * box.origin;
+      compound->addChildShape(to_bt(in_com), shape.get());
+      im.shapes.push_back(std::move(shape));
+    }
+    const int bullet_index = static_cast<int>(bi) - 1;
+    auto collider = std::make_unique<btMultiBodyLinkCollider>(im.body.get(), bullet_index);
+    collider->setCollisionShape(compound.get());
+    collider->setFriction(options_.floor_friction);
+    im.world->addCollisionObject(collider.get(), kRobotGroup, kFloorGroup);
+    if (bullet_index < 0) {
+      im.body->setBaseCollider(collider.get());
+    } else {
+      im.body->getLink(bullet_index).m_collider = collider.get();
+    }
+    im.shapes.push_back(std::move(compound));
+    im.colliders.push_back(std::move(collider));
+  }
+
+  // The floor: a large static box whose top face is z = 0.
+  im.floor_shape = std::make_unique<btBoxShape>(btVector3(50, 50, 0.5));
+  im.floor = std::make_unique<btCollisionObject>();
+  im.floor->setCollisionShape(im.floor_shape.get());
+  im.floor->setWorldTransform(btTransform(btQuaternion::getIdentity(), btVector3(0, 0, -0.5)));
+  im.floor->setFriction(options_.floor_friction);
+  im.world->addCollisionObject(im.floor.get(), kFloorGroup, kRobotGroup);
+
+  // Servos and joint limits per motor.
+  const std::size_t m = description_.motor_count();
+  im.motors.assign(m, nullptr);
+  im.motor_bullet_link.assign(m, -1);
+  im.setpoint.assign(m, 0.0);
+  im.target.assign(m, 0.0);
+  im.max_velocity.assign(m, 0.0);
+  im.effort.assign(m, 0.0);
+  modes_.assign(m, JointMode::kPosition);
+  for (std::size_t k = 0; k < m; ++k) {
+    const auto& joint = description_.motor_joint(k);
+    const int bl = im.bullet_link[joint.child_link];
+    if (bl < 0) return make_error("motor joint '" + joint.name + "' moves a link without mass");
+    im.motor_bullet_link[k] = bl;
+    auto motor = std::make_unique<btMultiBodyJointMotor>(im.body.get(), bl, 0.0,
+                                                         joint.max_effort * options_.step);
+    im.motors[k] = motor.get();
+    im.world->addMultiBodyConstraint(motor.get());
+    im.constraints.push_back(std::move(motor));
+    if (joint.type != robot::JointType::kContinuous) {
+      auto limit = std::make_unique<btMultiBodyJointLimitConstraint>(im.body.get(), bl, joint.lower,
+                                                                     joint.upper);
+      im.world->addMultiBodyConstraint(limit.get());
+      im.constraints.push_back(std::move(limit));
+    }
+  }
+
+  im.patches_by_link.assign(links.size(), {});
+  for (const auto& s : description_.sensors()) im.patches_by_link[s.link].push_back(s.id);
+  skin_.assign(description_.sensor_count(), 0.0f);
+  skin_force_.assign(description_.sensor_count(), 0.0);
+  return {};
+}
+
+Eigen::Isometry3d World::standing_base() const {
+  Eigen::Isometry3d base = Eigen::Isometry3d::Identity();
+  // A millimetre of clearance: the robot settles onto its soles in the first steps.
+  base.translation().z() = description_.standing_height() + 0.001;
+  return base;
+}
+
+void World::reset(const std::vector<double>& posture, const std::optional<Eigen::Isometry3d>& base) {
+  auto& im = *impl_;
+  const Eigen::Isometry3d root_pose = base.value_or(standing_base());
+  const Eigen::Isometry3d com_pose = root_pose * Eigen::Translation3d(description_.links()[0].inertial.com);
+  im.body->setBaseWorldTransform(to_bt(com_pose));
+  im.body->setBaseVel(btVector3(0, 0, 0));
+  im.body->setBaseOmega(btVector3(0, 0, 0));
+  for (int i = 0; i < im.body->getNumLinks(); ++i) {
+    im.body->setJointPos(i, 0.0);
+    im.body->setJointVel(i, 0.0);
+  }
+  for (std::size_t k = 0; k < description_.motor_count(); ++k) {
+    const auto& joint = description_.motor_joint(k);
+    double q = k < posture.size() ? posture[k] : 0.0;
+    q = std::clamp(q, joint.lower, joint.upper);
+    im.body->setJointPos(im.motor_bullet_link[k], q);
+    im.setpoint[k] = im.target[k] = q;
+    im.effort[k] = 0.0;
+    im.max_velocity[k] = joint.max_velocity;
+    modes_[k] = JointMode::kPosition;
+  }
+  im.body->clearForcesAndTorques();
+  im.body->clearVelocities();
+  im.body->forwardKinematics(im.scratch_q, im.scratch_m);
+  im.body->updateCollisionObjectWorldTransforms(im.scratch_q, im.scratch_m);
+  // Forget contacts from before the reset.
+  for (auto& c : im.colliders) {
+    if (c->getBroadphaseHandle() != nullptr) {
+      im.world->getBroadphase()->getOverlappingPairCache()->cleanProxyFromPairs(
+          c->getBroadphaseHandle(), &im.dispatcher);
+    }
+  }
+  im.touches.clear();
+  im.imu_primed = false;
+  std::fill(skin_force_.begin(), skin_force_.end(), 0.0);
+  skin_samples_ = 0;
+  std::fill(skin_.begin(), skin_.end(), 0.0f);
+  update_imu();
+}
+
+void World::set_target(std::size_t motor, double position, double max_velocity) {
+  auto& im = *impl_;
+  const auto& joint = description_.motor_joint(motor);
+  im.target[motor] = std::clamp(position, joint.lower, joint.upper);
+  // A command may ask for slower than the servo, never faster.
+  im.max_velocity[motor] = (max_velocity > 0.0) ? std::min(max_velocity, joint.max_velocity)
+                                                : joint.max_velocity;
+}
+
+void World::set_mode(std::size_t motor, JointMode mode) {
+  auto& im = *impl_;
+  if (mode != JointMode::kPosition || modes_[motor] != JointMode::kPosition) {
+    // Leaving or entering compliance: hold where the joint is now, never snap back.
+    im.setpoint[motor] = joint_position(motor);
+    if (mode == JointMode::kPosition && modes_[motor] != JointMode::kPosition) {
+      im.target[motor] = im.setpoint[motor];
+    }
+  }
+  modes_[motor] = mode;
+}
+
+bool World::add_touch(const Touch& touch) {
+  if (touch.link < 0 || touch.link >= static_cast<int>(description_.links().size())) return false;
+  if (!(touch.force > 0.0) || !(touch.duration > 0.0) || !std::isfinite(touch.force)) return false;
+  Touch t = touch;
+  if (t.normal.norm() < 1e-9) return false;
+  t.normal.normalize();
+  impl_->touches.push_back({t, 0.0});
+  return true;
+}
+
+bool World::touch_sensor(int id, double force, double duration) {
+  if (id < 0 || id >= static_cast<int>(description_.sensor_count())) return false;
+  const auto& s = description_.sensors()[id];
+  return add_touch(Touch{s.link, s.centre, s.normal, force, duration});
+}
+
+void World::apply_servos() {
+  auto& im = *impl_;
+  const double dt = options_.step;
+  for (std::size_t k = 0; k < im.motors.size(); ++k) {
+    const auto& joint = description_.motor_joint(k);
+    auto* motor = im.motors[k];
+    const int bl = im.motor_bullet_link[k];
+    const double q = im.body->getJointPos(bl);
+    const double v = im.body->getJointVel(bl);
+    // Viscous damping of the gearbox (Bullet leaves it to the user).
+    if (joint.damping > 0.0) im.body->addJointTorque(bl, -joint.damping * v);
+    switch (modes_[k]) {
+      case JointMode::kPosition: {
+        // The servo's setpoint slews toward the target at no more than its speed limit.
+        const double step = std::clamp(im.target[k] - im.setpoint[k], -im.max_velocity[k] * dt,
+                                       im.max_velocity[k] * dt);
+        im.setpoint[k] += step;
+        motor->setPositionTarget(im.setpoint[k], options_.servo_gain);
+        motor->setVelocityTarget(step / dt, 1.0);
+        motor->setMaxAppliedImpulse(joint.max_effort * dt);
+        break;
+      }
+      case JointMode::kCompliant:
+        // Back-drivable: only a little friction resists a push; remember where it was left.
+        im.setpoint[k] = im.target[k] = q;
+        motor->setPositionTarget(q, 0.0);
+        motor->setVelocityTarget(0.0, 1.0);
+        motor->setMaxAppliedImpulse((options_.compliant_torque + joint.friction) * dt);
+        break;
+      case JointMode::kTorqueOff:
+        im.setpoint[k] = im.target[k] = q;
+        motor->setPositionTarget(q, 0.0);
+        motor->setVelocityTarget(0.0, 1.0);
+        motor->setMaxAppliedImpulse(joint.friction * dt);
+        break;
+    }
+  }
+}
+
+Eigen::Isometry3d World::link_pose(int link) const {
+  const auto& im = *impl_;
+  const int bl = im.bullet_link[link];
+  if (bl == -2) {
+    const auto& joint = description_.joints()[description_.links()[link].parent_joint];
+    return link_pose(joint.parent_link) * joint.origin;
+  }
+  btTransform com = (bl < 0) ? im.body->getBaseWorldTransform()
+                             : im.body->getLink(bl).m_cachedWorldTransform;
+  return to_eigen(com) * Eigen::Translation3d(-description_.links()[link].inertial.com);
+}
+
+void World::apply_touches() {
+  auto& im = *impl_;
+  const double dt = options_.step;
+  for (auto& at : im.touches) {
+    const Touch& t = at.touch;
+    // A 10 ms ramp at both ends: a finger does not strike like a hammer.
+    constexpr double kRamp = 0.01;
+    const double ramp = std::min({1.0, (at.elapsed + dt) / kRamp, std::max(0.0, (t.duration - at.elapsed) / kRamp)});
+    const double f = t.force * ramp;
+    const Eigen::Isometry3d pose = link_pose(t.link);
+    const Eigen::Vector3d point_w = pose * t.point;
+    const Eigen::Vector3d force_w = -(pose.linear() * t.normal) * f;  // pressing inward
+    const int bl = im.bullet_link[t.link];
+    // Forces act at the COM in Bullet: add the moment of the off-centre push.
+    int owner = t.link;
+    int owner_bl = bl;
+    while (owner_bl == -2) {
+      owner = description_.joints()[description_.links()[owner].parent_joint].parent_link;
+      owner_bl = im.bullet_link[owner];
+    }
+    const Eigen::Vector3d com_w = link_pose(owner) * description_.links()[owner].inertial.com;
+    const Eigen::Vector3d torque_w = (point_w - com_w).cross(force_w);
+    if (owner_bl < 0) {
+      im.body->addBaseForce(to_bt(force_w));
+      im.body->addBaseTorque(to_bt(torque_w));
+    } else {
+      im.body->addLinkForce(owner_bl, to_bt(force_w));
+      im.body->addLinkTorque(owner_bl, to_bt(torque_w));
+    }
+    if (options_.skin && f > 0.0) im.forces.push_back({t.link, t.point, t.normal, f});
+    at.elapsed += dt;
+  }
+  std::erase_if(im.touches, [](const Impl::ActiveTouch& a) { return a.elapsed >= a.touch.duration; });
+}
+
+void World::accumulate_contacts() {
+  auto& im = *impl_;
+  const double dt = options_.step;
+  const int n = im.dispatcher.getNumManifolds();
+  for (int i = 0; i < n; ++i) {
+    const btPersistentManifold* mf = im.dispatcher.getManifoldByIndexInternal(i);
+    const auto* a = btMultiBodyLinkCollider::upcast(mf->getBody0());
+    const auto* b = btMultiBodyLinkCollider::upcast(mf->getBody1());
+    const bool robot_is_a = a != nullptr && a->m_multiBody == im.body.get();
+    const bool robot_is_b = b != nullptr && b->m_multiBody == im.body.get();
+    if (!robot_is_a && !robot_is_b) continue;
+    const auto* collider = robot_is_a ? a : b;
+    const int link = im.desc_link[collider->m_link + 1];
+    if (im.patches_by_link[link].empty()) continue;
+    const Eigen::Isometry3d inv = link_pose(link).inverse();
+    for (int p = 0; p < mf->getNumContacts(); ++p) {
+      const btManifoldPoint& pt = mf->getContactPoint(p);
+      const double force = pt.getAppliedImpulse() / dt;
+      if (force <= 0.0) continue;
+      const Eigen::Vector3d pw = to_eigen(robot_is_a ? pt.getPositionWorldOnA() : pt.getPositionWorldOnB());
+      // m_normalWorldOnB points from B toward A: out of B's surface.
+      const Eigen::Vector3d nw = to_eigen(pt.m_normalWorldOnB) * (robot_is_a ? -1.0 : 1.0);
+      im.forces.push_back({link, inv * pw, inv.linear() * nw, force});
+    }
+  }
+  // Each surface force goes to the nearest patch of its link that faces the same way, if close:
+  // Bullet reports box contacts at face corners, which a real skin would feel on the nearby patch.
+  constexpr double kReach = 0.015;  // m from the patch's edge
+  constexpr double kPlane = 0.01;   // m off the patch's plane
+  for (const auto& f : im.forces) {
+    int best = -1;
+    double best_d = kReach;
+    for (int id : im.patches_by_link[f.link]) {
+      const auto& s = description_.sensors()[id];
+      if (s.normal.dot(f.outward_normal) < 0.7) continue;
+      const Eigen::Vector3d d = f.point - s.centre;
+      if (std::abs(d.dot(s.normal)) > kPlane) continue;
+      const Eigen::Vector3d v_axis = s.normal.cross(s.u_axis);
+      const double du = std::max(0.0, std::abs(d.dot(s.u_axis)) - 0.5 * s.size.x());
+      const double dv = std::max(0.0, std::abs(d.dot(v_axis)) - 0.5 * s.size.y());
+      const double dist = std::hypot(du, dv);
+      if (dist < best_d || (dist == 0.0 && best_d == 0.0 && best < 0)) {
+        best_d = dist;
+        best = id;
+      }
+    }
+    if (best >= 0) skin_force_[best] += f.force;
+  }
+  im.forces.clear();
+  ++skin_samples_;
+}
+
+void World::update_skin() {
+  if (skin_samples_ == 0) return;
+  const auto& sensors = description_.sensors();
+  for (std::size_t i = 0; i < sensors.size(); ++i) {
+    // The sensor integrates over the sampling interval, as a real one does.
+    const double mean = skin_force_[i] / skin_samples_;
+    double p = mean / sensors[i].full_scale;
+    if (sensors[i].noise > 0.0) p += std::normal_distribution<double>(0.0, sensors[i].noise)(rng_);
+    skin_[i] = static_cast<float>(std::clamp(p, 0.0, 1.0));
+    skin_force_[i] = 0.0;
+  }
+  skin_samples_ = 0;
+}
+
+void World::update_imu() {
+  auto& im = *impl_;
+  const auto& imu = description_.imu();
+  const Eigen::Isometry3d pose = link_pose(imu.link) * imu.origin;
+  const Eigen::Vector3d pos = pose.translation();
+  const Eigen::Quaterniond rot(pose.linear());
+  const double dt = options_.step;
+  if (!im.imu_primed) {
+    im.imu_prev_pos = pos;
+    im.imu_prev_vel.setZero();
+    im.imu_prev_rot = rot;
+    im.imu_acc_world.setZero();
+    im.imu_gyro.setZero();
+    im.imu_primed = true;
+  } else {
+    const Eigen::Vector3d vel = (pos - im.imu_prev_pos) / dt;
+    const Eigen::Vector3d acc = (vel - im.imu_prev_vel) / dt;
+    const Eigen::AngleAxisd delta(im.imu_prev_rot.conjugate() * rot);
+    const Eigen::Vector3d omega = delta.axis() * (delta.angle() / dt);
+    // A 5 ms first-order filter: the finite differences of a stiff contact solver are spiky, and a
+    // real MEMS IMU band-limits the same way.
+    const double alpha = dt / (0.005 + dt);
+    im.imu_acc_world += alpha * (acc - im.imu_acc_world);
+    im.imu_gyro += alpha * (omega - im.imu_gyro);
+    im.imu_prev_pos = pos;
+    im.imu_prev_vel = vel;
+    im.imu_prev_rot = rot;
+  }
+  imu_.orientation = rot;
+  imu_.angular_velocity = im.imu_gyro;
+  imu_.linear_acceleration = rot.conjugate() * (im.imu_acc_world + Eigen::Vector3d(0, 0, kGravity));
+}
+
+void World::step() {
+  auto& im = *impl_;
+  apply_servos();
+  apply_touches();
+  im.world->stepSimulation(options_.step, 0, options_.step);
+  time_ += options_.step;
+  ++steps_;
+  for (std::size_t k = 0; k < im.motors.size(); ++k) {
+    im.effort[k] = im.motors[k]->getAppliedImpulse(0) / options_.step;
+  }
+  if (options_.skin) {
+    accumulate_contacts();
+  } else {
+    im.forces.clear();
+  }
+  if (options_.imu) update_imu();
+}
+
+double World::joint_position(std::size_t motor) const {
+  return impl_->body->getJointPos(impl_->motor_bullet_link[motor]);
+}
+
+double World::joint_velocity(std::size_t motor) const {
+  return impl_->body->getJointVel(impl_->motor_bullet_link[motor]);
+}
+
+double World::joint_effort(std::size_t motor) const { return impl_->effort[motor]; }
+
+Eigen::Vector3d World::centre_of_mass() const {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  double mass = 0.0;
+  for (std::size_t l = 0; l < description_.links().size(); ++l) {
+    const auto& in = description_.links()[l].inertial;
+    if (in.mass <= 0.0) continue;
+    sum += in.mass * (link_pose(static_cast<int>(l)) * in.com);
+    mass += in.mass;
+  }
+  return mass > 0.0 ? Eigen::Vector3d(sum / mass) : Eigen::Vector3d::Zero();
+}
+
+}  // namespace tbt::sim

@@ -1,0 +1,216 @@
+// tbt-sim as its own process, driven over DDS in lock-step, exactly as any test or tool drives it.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+
+#include "tbt/robot/description.hpp"
+#include "tbt/testing/process.hpp"
+#include "tbt/testing/sim_client.hpp"
+
+namespace {
+
+using tbt::testing::Process;
+using tbt::testing::SimClient;
+constexpr double kG = 9.81;
+
+class SimProcess : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    auto d = tbt::robot::Description::load(TBT_DEFAULT_ROBOT);
+    ASSERT_TRUE(d) << d.error().message;
+    robot_ = std::make_unique<tbt::robot::Description>(std::move(*d));
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    sim_ = std::make_unique<Process>(TBT_SIM_EXE, std::vector<std::string>{"--lockstep"},
+                                     tbt::testing::log_path(std::string("sim_") + info->name()));
+    client_ = std::make_unique<SimClient>();
+    ASSERT_TRUE(client_->wait_ready()) << "tbt-sim was not discovered";
+  }
+  void TearDown() override {
+    client_.reset();
+    if (sim_) {
+      EXPECT_EQ(sim_->stop(), 0) << "tbt-sim did not stop cleanly on SIGTERM";
+    }
+  }
+
+  int motor(const std::string& name) const {
+    auto m = robot_->motor_index(name);
+    EXPECT_TRUE(m) << name;
+    return m.value_or(0);
+  }
+  double position(int m) { return client_->joints().position()[m]; }
+  // Sensors on links whose name contains `part`.
+  std::vector<int> sensors_on(const std::string& part) const {
+    std::vector<int> ids;
+    for (const auto& s : robot_->sensors()) {
+      if (robot_->links()[s.link].name.find(part) != std::string::npos) ids.push_back(s.id);
+    }
+    return ids;
+  }
+
+  std::unique_ptr<tbt::robot::Description> robot_;
+  std::unique_ptr<Process> sim_;
+  std::unique_ptr<SimClient> client_;
+};
+
+TEST_F(SimProcess, PublishesEveryJointAndSensorOfTheDescription) {
+  ASSERT_TRUE(client_->step(10));
+  auto j = client_->joints();
+  ASSERT_EQ(j.name().size(), robot_->motor_count());
+  for (std::size_t m = 0; m < robot_->motor_count(); ++m) EXPECT_EQ(j.name()[m], robot_->motor_joint(m).name);
+  EXPECT_EQ(j.position().size(), robot_->motor_count());
+  EXPECT_EQ(client_->tactile().pressure().size(), robot_->sensor_count());
+}
+
+TEST_F(SimProcess, CommandedPostureIsReachedWithinServoLimits) {
+  ASSERT_TRUE(client_->step(300));
+  const int neck = motor("m00.neckY");
+  const int shoulder = motor("m16.lShP");
+  const int elbow = motor("m21.rElbow");
+  const auto& jn = robot_->motor_joint(neck);
+  const auto& js = robot_->motor_joint(shoulder);
+  const auto& je = robot_->motor_joint(elbow);
+  // The neck is asked past its limit: it must stop at the limit.
+  const double neck_goal = jn.upper + 0.5;
+  const double shoulder_goal = std::clamp(0.9, js.lower, js.upper);
+  const double elbow_goal = 0.5 * (je.lower + je.upper);
+  const double q0 = position(shoulder);
+  ASSERT_TRUE(client_->command({jn.name, js.name, je.name}, {neck_goal, shoulder_goal, elbow_goal}));
+  ASSERT_TRUE(client_->step(100));
+  // After 0.1 s no joint has moved faster than its servo's speed limit.
+  EXPECT_LE(std::abs(position(shoulder) - q0), js.max_velocity * 0.1 + 0.02);
+  EXPECT_GT(std::abs(position(shoulder) - q0), 0.05) << "the shoulder did not start moving";
+  ASSERT_TRUE(client_->step(1900));
+  EXPECT_NEAR(position(neck), jn.upper, 0.03);
+  EXPECT_NEAR(position(shoulder), shoulder_goal, 0.03);
+  EXPECT_NEAR(position(elbow), elbow_goal, 0.03);
+  EXPECT_LE(position(neck), jn.upper + 0.01);
+  auto j = client_->joints();
+  for (std::size_t m = 0; m < robot_->motor_count(); ++m) {
+    EXPECT_LE(std::abs(j.effort()[m]), robot_->motor_joint(m).max_effort * 1.001) << robot_->motor_joint(m).name;
+  }
+}
+
+TEST_F(SimProcess, CommandNamingAnUnknownJointIsRefusedWhole) {
+  ASSERT_TRUE(client_->step(100));
+  const int neck = motor("m00.neckY");
+  const double before = position(neck);
+  ASSERT_TRUE(client_->command({robot_->motor_joint(neck).name, "m99.noSuchJoint"}, {0.5, 0.0}));
+  ASSERT_TRUE(client_->step(500));
+  EXPECT_NEAR(position(neck), before, 0.01) << "a malformed command was partly applied";
+}
+
+TEST_F(SimProcess, FingerPressReadsOnThatSensorAndNotOnDistantOnes) {
+  ASSERT_TRUE(client_->step(300));
+  // The top of the head, pressed downward: a press that does not tip the robot over.
+  int target = -1;
+  for (int id : sensors_on("head")) {
+    if (robot_->sensors()[id].normal.z() > 0.9) target = id;
+  }
+  ASSERT_GE(target, 0) << "no sensor on the top of the head";
+  const auto& s = robot_->sensors()[target];
+  const double force = 0.4 * s.full_scale;
+  ASSERT_TRUE(client_->touch_sensor(target, force, 1.0));
+  ASSERT_TRUE(client_->step(200));
+  auto f = client_->tactile().pressure();
+  EXPECT_NEAR(f[target], 0.4, 0.06) << s.name;
+  for (const auto& other : robot_->sensors()) {
+    if (other.id == target) continue;
+    const std::string& link = robot_->links()[other.link].name;
+    if (link.find("foot") != std::string::npos) continue;  // the soles carry the extra weight
+    EXPECT_LT(f[other.id], 0.05) << other.name << " read a press on " << s.name;
+  }
+  // Released: the reading goes back to noise.
+  ASSERT_TRUE(client_->step(900));
+  EXPECT_LT(client_->tactile().pressure()[target], 0.05);
+}
+
+TEST_F(SimProcess, PressOnACompliantArmMovesItAndOnAStiffArmDoesNot) {
+  // The front of the left forearm, pushed backward.
+  int target = -1;
+  for (int id : sensors_on("l_forearm")) {
+    if (robot_->sensors()[id].normal.x() > 0.9) target = id;
+  }
+  ASSERT_GE(target, 0) << "no sensor on the front of the left forearm";
+  const std::vector<std::string> arm = {"m16.lShP", "m17.lShR", "m18.lElbow"};
+  auto arm_motion = [&](bool compliant) {
+    EXPECT_TRUE(client_->reset());
+    EXPECT_TRUE(client_->step(300));
+    if (compliant) {
+      std::vector<double> q;
+      for (const auto& n : arm) q.push_back(position(motor(n)));
+      const std::uint8_t c = tbt_msgs::msg::JOINT_MODE_COMPLIANT;
+      EXPECT_TRUE(client_->command(arm, q, {c, c, c}));
+      EXPECT_TRUE(client_->step(100));
+    }
+    std::vector<double> before;
+    for (const auto& n : arm) before.push_back(position(motor(n)));
+    EXPECT_TRUE(client_->touch_sensor(target, 2.0, 0.5));
+    EXPECT_TRUE(client_->step(500));
+    double moved = 0.0;
+    for (std::size_t i = 0; i < arm.size(); ++i) {
+      moved = std::max(moved, std::abs(position(motor(arm[i])) - before[i]));
+    }
+    return moved;
+  };
+  const double stiff = arm_motion(false);
+  const double compliant = arm_motion(true);
+  EXPECT_LT(stiff, 0.05) << "a stiff arm gave way to a 2 N push";
+  EXPECT_GT(compliant, 0.2) << "a compliant arm did not follow a 2 N push";
+}
+
+TEST_F(SimProcess, LyingDownChangesTheImuOrientation) {
+  auto tilt_deg = [](const sensor_msgs::msg::dds_::Imu_& m) {
+    Eigen::Quaterniond q(m.orientation().w(), m.orientation().x(), m.orientation().y(), m.orientation().z());
+    return std::acos(std::clamp((q * Eigen::Vector3d::UnitZ()).z(), -1.0, 1.0)) * 180.0 / M_PI;
+  };
+  ASSERT_TRUE(client_->step(500));
+  auto up = client_->imu();
+  EXPECT_LT(tilt_deg(up), 10.0);
+  // Standing still, the accelerometer reads gravity along the trunk's up axis.
+  EXPECT_NEAR(up.linear_acceleration().z(), kG, 1.0);
+
+  Eigen::Isometry3d lying = Eigen::Isometry3d::Identity();
+  lying.linear() = Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  lying.translation() = Eigen::Vector3d(0, 0, 0.12);
+  ASSERT_TRUE(client_->reset(&lying));
+  ASSERT_TRUE(client_->step(1500));
+  auto down = client_->imu();
+  EXPECT_GT(tilt_deg(down), 60.0);
+  const Eigen::Vector3d a(down.linear_acceleration().x(), down.linear_acceleration().y(),
+                          down.linear_acceleration().z());
+  EXPECT_NEAR(a.norm(), kG, 1.5) << "at rest the accelerometer reads gravity";
+  EXPECT_LT(std::abs(a.z()), 0.5 * kG) << "lying down, gravity is no longer along the trunk's up axis";
+}
+
+TEST_F(SimProcess, StandingStillTheSolesReadItsWeightAndTheHeadDoesNot) {
+  ASSERT_TRUE(client_->step(1000));
+  auto f = client_->tactile().pressure();
+  double sole_force = 0.0;
+  bool left = false, right = false;
+  for (int id : sensors_on("foot")) {
+    const auto& s = robot_->sensors()[id];
+    if (s.normal.z() > -0.9) continue;  // only the undersides
+    sole_force += f[id] * s.full_scale;
+    if (f[id] > 0.05) (robot_->links()[s.link].name.find("l_") == 0 ? left : right) = true;
+  }
+  EXPECT_TRUE(left && right) << "both feet must read";
+  EXPECT_NEAR(sole_force, robot_->total_mass() * kG, 0.25 * robot_->total_mass() * kG);
+  for (int id : sensors_on("head")) EXPECT_LT(f[id], 0.05) << robot_->sensors()[id].name;
+}
+
+TEST_F(SimProcess, SameSeedSameRun) {
+  // Lock-step is deterministic: two resets and the same steps give the same joint angles.
+  auto run = [&] {
+    EXPECT_TRUE(client_->reset());
+    EXPECT_TRUE(client_->command({"m16.lShP"}, {0.7}));
+    EXPECT_TRUE(client_->step(400));
+    return client_->joints().position();
+  };
+  auto a = run();
+  auto b = run();
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) EXPECT_NEAR(a[i], b[i], 1e-9) << i;
+}
+
+}  // namespace

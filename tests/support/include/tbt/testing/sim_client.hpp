@@ -1,0 +1,55 @@
+#pragma once
+// Drives a running tbt-sim over its topics, as any test or tool would: lock-step control, the
+// virtual finger, joint commands; and reads what it publishes.
+#include <Eigen/Geometry>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "tbt/dds/participant.hpp"
+#include "tbt/testing/topic_probe.hpp"
+
+namespace tbt::testing {
+
+template <class Spec>
+using WriterPtr = std::unique_ptr<dds::Writer<std::remove_cvref_t<Spec>>>;
+
+class SimClient {
+ public:
+  // Joins the domain of $TBT_DOMAIN_ID with the shipped profiles.
+  SimClient();
+  ~SimClient();
+
+  // Waits until the sim is discovered (its control reader matched, a state sample received).
+  bool wait_ready(std::chrono::milliseconds timeout = std::chrono::seconds(20));
+  // Runs `steps` physics steps in lock-step and waits until every sensor topic reports their end.
+  // Returns false on timeout.
+  bool step(std::uint32_t steps, std::chrono::milliseconds timeout = std::chrono::seconds(30));
+  bool reset(const Eigen::Isometry3d* base = nullptr);
+  // Sends a command and waits until the sim acknowledged it (reliable), so a following step sees it.
+  bool command(const std::vector<std::string>& names, const std::vector<double>& positions,
+               const std::vector<std::uint8_t>& modes = {}, const std::vector<double>& max_velocity = {});
+  bool touch_sensor(int sensor_id, double force, double duration);
+
+  double state_time();  // stamp of the latest joint_states, s
+  sensor_msgs::msg::dds_::JointState_ joints();
+  sensor_msgs::msg::dds_::Imu_ imu();
+  tbt_msgs::msg::dds_::TactileFrame_ tactile();
+
+  dds::Participant& participant() { return *participant_; }
+  TopicProbe<std::remove_cvref_t<decltype(topics::kJointStates)>>& joint_probe() { return *joints_; }
+  TopicProbe<std::remove_cvref_t<decltype(topics::kImu)>>& imu_probe() { return *imu_; }
+  TopicProbe<std::remove_cvref_t<decltype(topics::kTactile)>>& tactile_probe() { return *tactile_; }
+
+ private:
+  bool send_control(const tbt_msgs::msg::dds_::SimControl_& c);
+  std::unique_ptr<dds::Participant> participant_;
+  WriterPtr<decltype(topics::kSimControl)> control_;
+  WriterPtr<decltype(topics::kSimTouch)> touch_;
+  WriterPtr<decltype(topics::kJointCommand)> command_;
+  std::unique_ptr<TopicProbe<std::remove_cvref_t<decltype(topics::kJointStates)>>> joints_;
+  std::unique_ptr<TopicProbe<std::remove_cvref_t<decltype(topics::kImu)>>> imu_;
+  std::unique_ptr<TopicProbe<std::remove_cvref_t<decltype(topics::kTactile)>>> tactile_;
+};
+
+}  // namespace tbt::testing
