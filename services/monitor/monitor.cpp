@@ -35,8 +35,9 @@ int main(int argc, char** argv) {
   auto args = tbt::cli::Args::parse(argc, argv, {"domain", "profiles", "count"}, {"help", "once"});
   if (!args || args->flag("help")) {
     if (!args) std::fprintf(stderr, "tbt-monitor: %s\n", args.error().message.c_str());
-    std::fprintf(stderr, "usage: tbt-monitor [--domain N] [--profiles FILE] [--count N]\n"
-                         "  prints a summary of the bus every second (N times; default: until Ctrl-C)\n");
+    std::fprintf(stderr,
+                 "usage: tbt-monitor [--domain N] [--profiles FILE] [--count N]\n"
+                 "  prints a summary of the bus every second (N times; default: until Ctrl-C)\n");
     return args ? 0 : 2;
   }
   auto domain = args->number("domain", -1, -1, 232);
@@ -57,38 +58,43 @@ int main(int argc, char** argv) {
   }
   State st;
   auto& p = **participant;
-  auto tactile = p.make_reader(tbt::topics::kTactile, [&](const tmsg::TactileFrame_& f, const auto&) {
-    std::lock_guard<std::mutex> l(st.mutex);
-    ++st.counts["tactile"];
-    if (st.tactile_seq != 0 && f.seq() > st.tactile_seq + 1) st.tactile_lost += f.seq() - st.tactile_seq - 1;
-    st.tactile_seq = f.seq();
-    st.pressure = f.pressure();
-  });
-  auto joints = p.make_reader(tbt::topics::kJointStates, [&](const smsg::JointState_& j, const auto&) {
-    std::lock_guard<std::mutex> l(st.mutex);
-    ++st.counts["joint_states"];
-    st.joint_names = j.name();
-    st.joint_pos = j.position();
-  });
+  auto tactile =
+      p.make_reader(tbt::topics::kTactile, [&](const tmsg::TactileFrame_& f, const auto&) {
+        std::lock_guard<std::mutex> l(st.mutex);
+        ++st.counts["tactile"];
+        if (st.tactile_seq != 0 && f.seq() > st.tactile_seq + 1)
+          st.tactile_lost += f.seq() - st.tactile_seq - 1;
+        st.tactile_seq = f.seq();
+        st.pressure = f.pressure();
+      });
+  auto joints =
+      p.make_reader(tbt::topics::kJointStates, [&](const smsg::JointState_& j, const auto&) {
+        std::lock_guard<std::mutex> l(st.mutex);
+        ++st.counts["joint_states"];
+        st.joint_names = j.name();
+        st.joint_pos = j.position();
+      });
   auto imu = p.make_reader(tbt::topics::kImu, [&](const smsg::Imu_& m, const auto&) {
     std::lock_guard<std::mutex> l(st.mutex);
     ++st.counts["imu"];
-    st.orientation = Eigen::Quaterniond(m.orientation().w(), m.orientation().x(), m.orientation().y(),
-                                        m.orientation().z());
-    st.accel = {m.linear_acceleration().x(), m.linear_acceleration().y(), m.linear_acceleration().z()};
+    st.orientation = Eigen::Quaterniond(m.orientation().w(), m.orientation().x(),
+                                        m.orientation().y(), m.orientation().z());
+    st.accel = {m.linear_acceleration().x(), m.linear_acceleration().y(),
+                m.linear_acceleration().z()};
   });
-  auto diag = p.make_reader(tbt::topics::kDiagnostics, [&](const tmsg::Diagnostics_& d, const auto&) {
-    std::string line = "level " + std::to_string(d.level());
-    for (const auto& kv : d.values()) {
-      if (kv.key() == "mode" || kv.key() == "sim_time" || kv.key() == "real_time_factor" ||
-          kv.key() == "rejected") {
-        line += " " + kv.key() + "=" + kv.value();
-      }
-    }
-    std::lock_guard<std::mutex> l(st.mutex);
-    ++st.counts["diagnostics"];
-    st.diagnostics[d.process() + "@" + d.host() + ":" + std::to_string(d.pid())] = line;
-  });
+  auto diag =
+      p.make_reader(tbt::topics::kDiagnostics, [&](const tmsg::Diagnostics_& d, const auto&) {
+        std::string line = "level " + std::to_string(d.level());
+        for (const auto& kv : d.values()) {
+          if (kv.key() == "mode" || kv.key() == "sim_time" || kv.key() == "real_time_factor" ||
+              kv.key() == "rejected") {
+            line += " " + kv.key() + "=" + kv.value();
+          }
+        }
+        std::lock_guard<std::mutex> l(st.mutex);
+        ++st.counts["diagnostics"];
+        st.diagnostics[d.process() + "@" + d.host() + ":" + std::to_string(d.pid())] = line;
+      });
   if (!tactile || !joints || !imu || !diag) {
     std::fprintf(stderr, "tbt-monitor: cannot subscribe\n");
     return 2;
@@ -111,11 +117,14 @@ int main(int argc, char** argv) {
     }
     const Eigen::Vector3d z = st.orientation * Eigen::Vector3d::UnitZ();
     const double incl = std::acos(std::clamp(z.z(), -1.0, 1.0)) * 180.0 / M_PI;
-    std::printf("[%4lds]%s | skin %zu sensors, %d pressed, max %.2f (sensor %d), lost %llu | %zu joints | "
-                "IMU tilt %.1f° |a| %.2f m/s²\n",
-                n, rates.c_str(), st.pressure.size(), pressed, top >= 0 ? st.pressure[top] : 0.0f, top,
-                static_cast<unsigned long long>(st.tactile_lost), st.joint_pos.size(), incl, st.accel.norm());
-    for (const auto& [who, line] : st.diagnostics) std::printf("        %s %s\n", who.c_str(), line.c_str());
+    std::printf(
+        "[%4lds]%s | skin %zu sensors, %d pressed, max %.2f (sensor %d), lost %llu | %zu joints | "
+        "IMU tilt %.1f° |a| %.2f m/s²\n",
+        n, rates.c_str(), st.pressure.size(), pressed, top >= 0 ? st.pressure[top] : 0.0f, top,
+        static_cast<unsigned long long>(st.tactile_lost), st.joint_pos.size(), incl,
+        st.accel.norm());
+    for (const auto& [who, line] : st.diagnostics)
+      std::printf("        %s %s\n", who.c_str(), line.c_str());
     std::fflush(stdout);
     if (*count > 0 && n >= static_cast<long>(*count)) break;
   }

@@ -35,10 +35,12 @@ struct Config {
 struct Publishers {
   std::unique_ptr<tbt::dds::Participant> pub, sub;
   std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kTactile)>>> tactile;
-  std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kJointStates)>>> joints;
+  std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kJointStates)>>>
+      joints;
   std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kImu)>>> imu;
   std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<decltype(tbt::topics::kTactile)>>> tactile_r;
-  std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<decltype(tbt::topics::kJointStates)>>> joints_r;
+  std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<decltype(tbt::topics::kJointStates)>>>
+      joints_r;
   std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<decltype(tbt::topics::kImu)>>> imu_r;
   std::atomic<std::uint64_t> received{0};
   tbt_msgs::msg::dds_::TactileFrame_ tactile_msg;
@@ -46,10 +48,12 @@ struct Publishers {
   sensor_msgs::msg::dds_::Imu_ imu_msg;
 };
 
-double run(const tbt::robot::Description& d, const Config& c, int steps, Publishers* pubs) {
+double run(const tbt::robot::Description& d, const Config& c, int steps, int iterations,
+           Publishers* pubs) {
   tbt::sim::WorldOptions o;
   o.skin = c.skin;
   o.imu = c.imu;
+  o.solver_iterations = iterations;
   auto world = tbt::sim::World::create(d, o);
   if (!world) {
     std::fprintf(stderr, "%s\n", world.error().message.c_str());
@@ -98,6 +102,7 @@ double run(const tbt::robot::Description& d, const Config& c, int steps, Publish
 int main(int argc, char** argv) {
   const int steps = argc > 1 ? std::atoi(argv[1]) : 5000;
   const int rounds = argc > 2 ? std::atoi(argv[2]) : 5;
+  const int iterations = argc > 3 ? std::atoi(argv[3]) : 10;
   auto d = tbt::robot::Description::load(TBT_DEFAULT_ROBOT);
   if (!d) {
     std::fprintf(stderr, "%s\n", d.error().message.c_str());
@@ -119,7 +124,9 @@ int main(int argc, char** argv) {
     pubs.tactile = std::move(*pubs.pub->make_writer(tbt::topics::kTactile));
     pubs.joints = std::move(*pubs.pub->make_writer(tbt::topics::kJointStates));
     pubs.imu = std::move(*pubs.pub->make_writer(tbt::topics::kImu));
-    auto count = [&pubs](const auto&, const auto&) { pubs.received.fetch_add(1, std::memory_order_relaxed); };
+    auto count = [&pubs](const auto&, const auto&) {
+      pubs.received.fetch_add(1, std::memory_order_relaxed);
+    };
     pubs.tactile_r = std::move(*pubs.sub->make_reader(tbt::topics::kTactile, count));
     pubs.joints_r = std::move(*pubs.sub->make_reader(tbt::topics::kJointStates, count));
     pubs.imu_r = std::move(*pubs.sub->make_reader(tbt::topics::kImu, count));
@@ -127,7 +134,8 @@ int main(int argc, char** argv) {
     pubs.joints->wait_for_matched(1, std::chrono::seconds(10));
     pubs.imu->wait_for_matched(1, std::chrono::seconds(10));
     pubs.tactile_msg.pressure().resize(d->sensor_count());
-    for (std::size_t m = 0; m < d->motor_count(); ++m) pubs.joint_msg.name().push_back(d->motor_joint(m).name);
+    for (std::size_t m = 0; m < d->motor_count(); ++m)
+      pubs.joint_msg.name().push_back(d->motor_joint(m).name);
     pubs.joint_msg.position().resize(d->motor_count());
     pubs.joint_msg.velocity().resize(d->motor_count());
     pubs.joint_msg.effort().resize(d->motor_count());
@@ -139,22 +147,26 @@ int main(int argc, char** argv) {
                                        {"full: skin + IMU + DDS publishing", true, true, true}};
   std::vector<std::vector<double>> times(configs.size());
   for (int r = 0; r < rounds; ++r) {
-    for (std::size_t c = 0; c < configs.size(); ++c) times[c].push_back(run(*d, configs[c], steps, &pubs));
+    for (std::size_t c = 0; c < configs.size(); ++c)
+      times[c].push_back(run(*d, configs[c], steps, iterations, &pubs));
   }
   std::vector<double> med;
   for (auto& t : times) {
     std::sort(t.begin(), t.end());
     med.push_back(t[t.size() / 2]);
   }
-  std::printf("robot: %s, %zu motors, %zu sensors; 1 kHz step, 10 solver iterations; %d steps x %d rounds (median)\n\n",
-              d->name().c_str(), d->motor_count(), d->sensor_count(), steps, rounds);
+  std::printf(
+      "robot: %s, %zu motors, %zu sensors; 1 kHz step, 10 solver iterations; %d steps x %d rounds "
+      "(median)\n\n",
+      d->name().c_str(), d->motor_count(), d->sensor_count(), iterations, steps, rounds);
   std::printf("| configuration | µs/step | steps/s | real-time factor | vs bare |\n");
   std::printf("|---|---:|---:|---:|---:|\n");
   for (std::size_t c = 0; c < configs.size(); ++c) {
-    std::printf("| %s | %.1f | %.0f | %.1f× | %+.1f %% |\n", configs[c].name, med[c] * 1e6, 1.0 / med[c],
-                0.001 / med[c], (med[c] / med[0] - 1.0) * 100.0);
+    std::printf("| %s | %.1f | %.0f | %.1f× | %+.1f %% |\n", configs[c].name, med[c] * 1e6,
+                1.0 / med[c], 0.001 / med[c], (med[c] / med[0] - 1.0) * 100.0);
   }
-  std::printf("\nshare of the full step spent in the skin model: %.1f %%\n", (med[1] - med[0]) / med[3] * 100.0);
+  std::printf("\nshare of the full step spent in the skin model: %.1f %%\n",
+              (med[1] - med[0]) / med[3] * 100.0);
   std::printf("samples received by the subscriber: %llu\n",
               static_cast<unsigned long long>(pubs.received.load()));
   return 0;

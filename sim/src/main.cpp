@@ -30,10 +30,12 @@ constexpr const char* kUsage =
     "usage: tbt-sim [--robot DIR] [--domain N] [--profiles FILE] [--lockstep]\n"
     "               [--physics-rate HZ] [--iterations N] [--tactile-rate HZ] [--joint-rate HZ]\n"
     "               [--imu-rate HZ] [--seed N] [--quiet]\n"
-    "  --robot DIR        robot description (robot.urdf + skin.csv); default: the shipped M3-Neony\n"
+    "  --robot DIR        robot description (robot.urdf + skin.csv); default: the shipped "
+    "M3-Neony\n"
     "  --lockstep         start paused; advance only on rt/tbt/sim/control STEP (deterministic)\n"
     "  --physics-rate HZ  physics steps per simulated second (default 1000)\n"
-    "  --tactile-rate, --joint-rate, --imu-rate HZ  publishing rates (default 200, 100, 100; 0 = off)\n";
+    "  --tactile-rate, --joint-rate, --imu-rate HZ  publishing rates (default 200, 100, 100; 0 = "
+    "off)\n";
 
 // What the middleware's threads hand to the simulation thread.
 struct Inbox {
@@ -101,14 +103,16 @@ class Sim {
 
     const auto& d = world_.description();
     joint_msg_.header().frame_id(d.name());
-    for (std::size_t k = 0; k < d.motor_count(); ++k) joint_msg_.name().push_back(d.motor_joint(k).name);
+    for (std::size_t k = 0; k < d.motor_count(); ++k)
+      joint_msg_.name().push_back(d.motor_joint(k).name);
     joint_msg_.position().resize(d.motor_count());
     joint_msg_.velocity().resize(d.motor_count());
     joint_msg_.effort().resize(d.motor_count());
     imu_msg_.header().frame_id("imu_link");
     tactile_msg_.header().frame_id(d.name());
     tactile_msg_.pressure().resize(d.sensor_count());
-    epoch_ = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+    epoch_ =
+        std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
     diagnostics_->set_value("robot", d.name());
     diagnostics_->set_value("motors", std::to_string(d.motor_count()));
     diagnostics_->set_value("sensors", std::to_string(d.sensor_count()));
@@ -220,7 +224,8 @@ class Sim {
                                          : static_cast<tbt::sim::JointMode>(c.mode()[i]);
       world_.set_mode(motors[i], mode);
       if (mode == tbt::sim::JointMode::kPosition) {
-        world_.set_target(motors[i], c.position()[i], c.max_velocity().empty() ? 0.0 : c.max_velocity()[i]);
+        world_.set_target(motors[i], c.position()[i],
+                          c.max_velocity().empty() ? 0.0 : c.max_velocity()[i]);
       }
     }
     ++commands_;
@@ -283,9 +288,11 @@ class Sim {
         if (any_orientation || p.x() != 0 || p.y() != 0 || p.z() != 0) {
           Eigen::Isometry3d b = world_.standing_base();
           if (any_orientation) {
-            b.linear() = Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z()).normalized().toRotationMatrix();
+            b.linear() =
+                Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z()).normalized().toRotationMatrix();
           }
-          if (p.x() != 0 || p.y() != 0 || p.z() != 0) b.translation() = Eigen::Vector3d(p.x(), p.y(), p.z());
+          if (p.x() != 0 || p.y() != 0 || p.z() != 0)
+            b.translation() = Eigen::Vector3d(p.x(), p.y(), p.z());
           base = b;
         }
         world_.reset({}, base);
@@ -310,7 +317,9 @@ class Sim {
     publish_tactile();
   }
 
-  builtin_interfaces::msg::dds_::Time_ stamp() const { return tbt::dds::to_stamp(epoch_ + world_.time()); }
+  builtin_interfaces::msg::dds_::Time_ stamp() const {
+    return tbt::dds::to_stamp(epoch_ + world_.time());
+  }
 
   void publish_joints() {
     joint_msg_.header().stamp(stamp());
@@ -368,12 +377,17 @@ class Sim {
   double epoch_ = 0.0;
   double rtf_ = 0.0;
   std::uint64_t overruns_ = 0, rejected_ = 0, commands_ = 0, touches_ = 0, tactile_seq_ = 0;
-  std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kJointStates)>>> joint_writer_;
+  std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kJointStates)>>>
+      joint_writer_;
   std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kImu)>>> imu_writer_;
-  std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kTactile)>>> tactile_writer_;
-  std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<decltype(tbt::topics::kJointCommand)>>> command_reader_;
-  std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<decltype(tbt::topics::kSimTouch)>>> touch_reader_;
-  std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<decltype(tbt::topics::kSimControl)>>> control_reader_;
+  std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kTactile)>>>
+      tactile_writer_;
+  std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<decltype(tbt::topics::kJointCommand)>>>
+      command_reader_;
+  std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<decltype(tbt::topics::kSimTouch)>>>
+      touch_reader_;
+  std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<decltype(tbt::topics::kSimControl)>>>
+      control_reader_;
   std::unique_ptr<tbt::dds::DiagnosticsPublisher> diagnostics_;
   smsg::JointState_ joint_msg_;
   smsg::Imu_ imu_msg_;
@@ -388,11 +402,10 @@ int fail(const std::string& message) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  auto args = tbt::cli::Args::parse(
-      argc, argv,
-      {"robot", "domain", "profiles", "physics-rate", "iterations", "tactile-rate", "joint-rate",
-       "imu-rate", "seed"},
-      {"lockstep", "quiet", "help"});
+  auto args = tbt::cli::Args::parse(argc, argv,
+                                    {"robot", "domain", "profiles", "physics-rate", "iterations",
+                                     "tactile-rate", "joint-rate", "imu-rate", "seed"},
+                                    {"lockstep", "quiet", "help"});
   if (!args) {
     std::fprintf(stderr, "tbt-sim: %s\n%s", args.error().message.c_str(), kUsage);
     return 2;
@@ -435,7 +448,8 @@ int main(int argc, char** argv) {
   if (auto started = sim.start(); !started) return fail(started.error().message);
   std::fprintf(stderr, "tbt-sim: robot '%s' (%zu motors, %zu sensors) on domain %d, %s\n",
                description->name().c_str(), description->motor_count(), description->sensor_count(),
-               (*participant)->domain_id(), args->flag("lockstep") ? "lock-step (paused)" : "real time");
+               (*participant)->domain_id(),
+               args->flag("lockstep") ? "lock-step (paused)" : "real time");
   sim.run(args->flag("lockstep"));
   std::fprintf(stderr, "tbt-sim: stopped at t=%.3f s after %llu steps\n", (*world)->time(),
                static_cast<unsigned long long>((*world)->steps()));

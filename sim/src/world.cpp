@@ -18,14 +18,21 @@
 namespace tbt::sim {
 namespace {
 
-btVector3 to_bt(const Eigen::Vector3d& v) { return btVector3(v.x(), v.y(), v.z()); }
-Eigen::Vector3d to_eigen(const btVector3& v) { return Eigen::Vector3d(v.x(), v.y(), v.z()); }
-btQuaternion to_bt(const Eigen::Quaterniond& q) { return btQuaternion(q.x(), q.y(), q.z(), q.w()); }
+btVector3 to_bt(const Eigen::Vector3d& v) {
+  return btVector3(v.x(), v.y(), v.z());
+}
+Eigen::Vector3d to_eigen(const btVector3& v) {
+  return Eigen::Vector3d(v.x(), v.y(), v.z());
+}
+btQuaternion to_bt(const Eigen::Quaterniond& q) {
+  return btQuaternion(q.x(), q.y(), q.z(), q.w());
+}
 Eigen::Quaterniond to_eigen(const btQuaternion& q) {
   return Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z());
 }
 btTransform to_bt(const Eigen::Isometry3d& t) {
-  return btTransform(to_bt(Eigen::Quaterniond(t.rotation())), to_bt(Eigen::Vector3d(t.translation())));
+  return btTransform(to_bt(Eigen::Quaterniond(t.rotation())),
+                     to_bt(Eigen::Vector3d(t.translation())));
 }
 Eigen::Isometry3d to_eigen(const btTransform& t) {
   Eigen::Isometry3d r = Eigen::Isometry3d::Identity();
@@ -66,8 +73,13 @@ struct World::Impl {
   std::vector<int> bullet_link;
   // Bullet link index + 1 -> description link index.
   std::vector<int> desc_link;
-  std::vector<int> motor_bullet_link;            // per motor
-  std::vector<btMultiBodyJointMotor*> motors;    // per motor, owned by `constraints`
+  std::vector<int> motor_bullet_link;          // per motor
+  std::vector<btMultiBodyJointMotor*> motors;  // per motor, owned by `constraints`
+  // Joint limits per motor (null for continuous joints), owned by `constraints`. A limit
+  // constraint costs two solver rows every step, near its limit or not, and the rows dominate
+  // the step: it is in the world only while the joint is close to a limit.
+  std::vector<btMultiBodyJointLimitConstraint*> limits;
+  std::vector<bool> limit_active;
   std::vector<double> setpoint, target, max_velocity;
   std::vector<double> effort;  // N m, from the last step (Bullet has no rows before the first)
 
@@ -99,7 +111,10 @@ World::World(const robot::Description& d, WorldOptions o)
 
 World::~World() {
   if (impl_ && impl_->world) {
-    for (auto& c : impl_->constraints) impl_->world->removeMultiBodyConstraint(c.get());
+    for (auto* c : impl_->motors) impl_->world->removeMultiBodyConstraint(c);
+    for (std::size_t k = 0; k < impl_->limits.size(); ++k) {
+      if (impl_->limit_active[k]) impl_->world->removeMultiBodyConstraint(impl_->limits[k]);
+    }
     if (impl_->body) impl_->world->removeMultiBody(impl_->body.get());
     for (auto& c : impl_->colliders) impl_->world->removeCollisionObject(c.get());
     if (impl_->floor) impl_->world->removeCollisionObject(impl_->floor.get());
@@ -235,6 +250,8 @@ Result<void> World::build() {
   // Servos and joint limits per motor.
   const std::size_t m = description_.motor_count();
   im.motors.assign(m, nullptr);
+  im.limits.assign(m, nullptr);
+  im.limit_active.assign(m, false);
   im.motor_bullet_link.assign(m, -1);
   im.setpoint.assign(m, 0.0);
   im.target.assign(m, 0.0);
@@ -252,9 +269,10 @@ Result<void> World::build() {
     im.world->addMultiBodyConstraint(motor.get());
     im.constraints.push_back(std::move(motor));
     if (joint.type != robot::JointType::kContinuous) {
-      auto limit = std::make_unique<btMultiBodyJointLimitConstraint>(im.body.get(), bl, joint.lower,
-                                                                     joint.upper);
-      im.world->addMultiBodyConstraint(limit.get());
+      auto limit = std::make_unique<btMultiBodyJointLimitConstraint>(im.body.get(), bl,
+                                                                     joint.lower, joint.upper);
+      // Added to the world only while the joint is near a limit (see update_limits()).
+      im.limits[k] = limit.get();
       im.constraints.push_back(std::move(limit));
     }
   }
@@ -273,10 +291,12 @@ Eigen::Isometry3d World::standing_base() const {
   return base;
 }
 
-void World::reset(const std::vector<double>& posture, const std::optional<Eigen::Isometry3d>& base) {
+void World::reset(const std::vector<double>& posture,
+                  const std::optional<Eigen::Isometry3d>& base) {
   auto& im = *impl_;
   const Eigen::Isometry3d root_pose = base.value_or(standing_base());
-  const Eigen::Isometry3d com_pose = root_pose * Eigen::Translation3d(description_.links()[0].inertial.com);
+  const Eigen::Isometry3d com_pose =
+      root_pose * Eigen::Translation3d(description_.links()[0].inertial.com);
   im.body->setBaseWorldTransform(to_bt(com_pose));
   im.body->setBaseVel(btVector3(0, 0, 0));
   im.body->setBaseOmega(btVector3(0, 0, 0));
@@ -318,8 +338,8 @@ void World::set_target(std::size_t motor, double position, double max_velocity) 
   const auto& joint = description_.motor_joint(motor);
   im.target[motor] = std::clamp(position, joint.lower, joint.upper);
   // A command may ask for slower than the servo, never faster.
-  im.max_velocity[motor] = (max_velocity > 0.0) ? std::min(max_velocity, joint.max_velocity)
-                                                : joint.max_velocity;
+  im.max_velocity[motor] =
+      (max_velocity > 0.0) ? std::min(max_velocity, joint.max_velocity) : joint.max_velocity;
 }
 
 void World::set_mode(std::size_t motor, JointMode mode) {
@@ -396,8 +416,8 @@ Eigen::Isometry3d World::link_pose(int link) const {
     const auto& joint = description_.joints()[description_.links()[link].parent_joint];
     return link_pose(joint.parent_link) * joint.origin;
   }
-  btTransform com = (bl < 0) ? im.body->getBaseWorldTransform()
-                             : im.body->getLink(bl).m_cachedWorldTransform;
+  btTransform com =
+      (bl < 0) ? im.body->getBaseWorldTransform() : im.body->getLink(bl).m_cachedWorldTransform;
   return to_eigen(com) * Eigen::Translation3d(-description_.links()[link].inertial.com);
 }
 
@@ -408,7 +428,8 @@ void World::apply_touches() {
     const Touch& t = at.touch;
     // A 10 ms ramp at both ends: a finger does not strike like a hammer.
     constexpr double kRamp = 0.01;
-    const double ramp = std::min({1.0, (at.elapsed + dt) / kRamp, std::max(0.0, (t.duration - at.elapsed) / kRamp)});
+    const double ramp = std::min(
+        {1.0, (at.elapsed + dt) / kRamp, std::max(0.0, (t.duration - at.elapsed) / kRamp)});
     const double f = t.force * ramp;
     const Eigen::Isometry3d pose = link_pose(t.link);
     const Eigen::Vector3d point_w = pose * t.point;
@@ -433,7 +454,8 @@ void World::apply_touches() {
     if (options_.skin && f > 0.0) im.forces.push_back({t.link, t.point, t.normal, f});
     at.elapsed += dt;
   }
-  std::erase_if(im.touches, [](const Impl::ActiveTouch& a) { return a.elapsed >= a.touch.duration; });
+  std::erase_if(im.touches,
+                [](const Impl::ActiveTouch& a) { return a.elapsed >= a.touch.duration; });
 }
 
 void World::accumulate_contacts() {
@@ -455,7 +477,8 @@ void World::accumulate_contacts() {
       const btManifoldPoint& pt = mf->getContactPoint(p);
       const double force = pt.getAppliedImpulse() / dt;
       if (force <= 0.0) continue;
-      const Eigen::Vector3d pw = to_eigen(robot_is_a ? pt.getPositionWorldOnA() : pt.getPositionWorldOnB());
+      const Eigen::Vector3d pw =
+          to_eigen(robot_is_a ? pt.getPositionWorldOnA() : pt.getPositionWorldOnB());
       // m_normalWorldOnB points from B toward A: out of B's surface.
       const Eigen::Vector3d nw = to_eigen(pt.m_normalWorldOnB) * (robot_is_a ? -1.0 : 1.0);
       im.forces.push_back({link, inv * pw, inv.linear() * nw, force});
@@ -535,8 +558,30 @@ void World::update_imu() {
   imu_.linear_acceleration = rot.conjugate() * (im.imu_acc_world + Eigen::Vector3d(0, 0, kGravity));
 }
 
+void World::update_limits() {
+  auto& im = *impl_;
+  for (std::size_t k = 0; k < im.limits.size(); ++k) {
+    if (im.limits[k] == nullptr) continue;
+    const auto& joint = description_.motor_joint(k);
+    const int bl = im.motor_bullet_link[k];
+    const double q = im.body->getJointPos(bl);
+    // Near means: within 0.03 rad, or within ten steps at the joint's present speed.
+    const double margin = 0.03 + std::abs(im.body->getJointVel(bl)) * 10.0 * options_.step;
+    const bool near = q < joint.lower + margin || q > joint.upper - margin;
+    if (near != im.limit_active[k]) {
+      if (near) {
+        im.world->addMultiBodyConstraint(im.limits[k]);
+      } else {
+        im.world->removeMultiBodyConstraint(im.limits[k]);
+      }
+      im.limit_active[k] = near;
+    }
+  }
+}
+
 void World::step() {
   auto& im = *impl_;
+  update_limits();
   apply_servos();
   apply_touches();
   im.world->stepSimulation(options_.step, 0, options_.step);
@@ -561,7 +606,9 @@ double World::joint_velocity(std::size_t motor) const {
   return impl_->body->getJointVel(impl_->motor_bullet_link[motor]);
 }
 
-double World::joint_effort(std::size_t motor) const { return impl_->effort[motor]; }
+double World::joint_effort(std::size_t motor) const {
+  return impl_->effort[motor];
+}
 
 Eigen::Vector3d World::centre_of_mass() const {
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();

@@ -46,13 +46,14 @@ struct Options {
 };
 
 void usage(std::FILE* out) {
-  std::fprintf(out,
-               "usage: tbt_cyclone_tactile_probe --domain N [--expect-values 90] [--samples 5] "
-               "[--timeout 20]\n"
-               "Subscribes %s with Cyclone DDS (best effort) and checks --samples frames of\n"
-               "--expect-values pressures each, all finite and in [0,1]. CYCLONEDDS_URI, when set,\n"
-               "replaces the built-in loopback-only configuration.\n",
-               kTopic);
+  std::fprintf(
+      out,
+      "usage: tbt_cyclone_tactile_probe --domain N [--expect-values 90] [--samples 5] "
+      "[--timeout 20]\n"
+      "Subscribes %s with Cyclone DDS (best effort) and checks --samples frames of\n"
+      "--expect-values pressures each, all finite and in [0,1]. CYCLONEDDS_URI, when set,\n"
+      "replaces the built-in loopback-only configuration.\n",
+      kTopic);
 }
 
 bool parse_long(const char* s, long min, long max, long& out) {
@@ -124,10 +125,11 @@ void report_publications(dds_entity_t pubs_reader) {
     dds_return_loan(pubs_reader, samples, n);
   }
   if (found == 0) {
-    std::fprintf(stderr,
-                 "  discovered no writer at all on this domain (note: a Fast DDS 2.9 participant on a "
-                 "host with other interfaces announces their addresses, not 127.0.0.1, and this "
-                 "loopback-only Cyclone ignores it; run_interop.sh uses a network namespace)\n");
+    std::fprintf(
+        stderr,
+        "  discovered no writer at all on this domain (note: a Fast DDS 2.9 participant on a "
+        "host with other interfaces announces their addresses, not 127.0.0.1, and this "
+        "loopback-only Cyclone ignores it; run_interop.sh uses a network namespace)\n");
   }
 }
 
@@ -145,7 +147,8 @@ int main(int argc, char** argv) {
   const dds_entity_t participant =
       dds_create_participant(static_cast<dds_domainid_t>(opt.domain), nullptr, nullptr);
   if (participant < 0) {
-    std::fprintf(stderr, "tbt_cyclone_tactile_probe: cannot create a participant on domain %ld: %s\n",
+    std::fprintf(stderr,
+                 "tbt_cyclone_tactile_probe: cannot create a participant on domain %ld: %s\n",
                  opt.domain, dds_strretcode(-participant));
     return 2;
   }
@@ -155,8 +158,8 @@ int main(int argc, char** argv) {
     return rc;
   };
 
-  const dds_entity_t topic =
-      dds_create_topic(participant, &tbt_msgs_msg_dds__TactileFrame__desc, kTopic, nullptr, nullptr);
+  const dds_entity_t topic = dds_create_topic(participant, &tbt_msgs_msg_dds__TactileFrame__desc,
+                                              kTopic, nullptr, nullptr);
   if (topic < 0) {
     std::fprintf(stderr, "tbt_cyclone_tactile_probe: cannot create topic %s: %s\n", kTopic,
                  dds_strretcode(-topic));
@@ -224,9 +227,10 @@ int main(int argc, char** argv) {
       const auto* f = static_cast<const tbt_msgs_msg_dds__TactileFrame_*>(samples[i]);
       const unsigned long long seq = f->seq;
       if (f->pressure._length != static_cast<uint32_t>(opt.expect_values)) {
-        std::fprintf(stderr,
-                     "tbt_cyclone_tactile_probe: FAIL sample seq=%llu has %u pressures, expected %ld\n",
-                     seq, f->pressure._length, opt.expect_values);
+        std::fprintf(
+            stderr,
+            "tbt_cyclone_tactile_probe: FAIL sample seq=%llu has %u pressures, expected %ld\n", seq,
+            f->pressure._length, opt.expect_values);
         bad = 1;
         break;
       }
@@ -261,6 +265,7 @@ int main(int argc, char** argv) {
       "seq %llu..%llu (%ld gaps), max pressure %.4f, first sample after %.2f s, config %s\n",
       received, tbt_msgs_msg_dds__TactileFrame__desc.m_typename, kTopic, opt.domain,
       opt.expect_values, seq_first, seq_last, seq_gaps, static_cast<double>(max_pressure),
-      static_cast<double>(first_at - start) / 1e9, own_config ? "built-in loopback" : "$CYCLONEDDS_URI");
+      static_cast<double>(first_at - start) / 1e9,
+      own_config ? "built-in loopback" : "$CYCLONEDDS_URI");
   return finish(0);
 }

@@ -6,17 +6,15 @@
 #   run_interop.sh <tbt-sim> <probe> <domain> [probe options...]
 #   (default probe options: --expect-values 90 --samples 5 --timeout 20)
 #
-# Both processes run in a private network namespace holding only `lo`. Why: Fast DDS 2.9
-# announces this host's non-loopback addresses (e.g. eth0's) in discovery even when every
-# locator in profiles.xml is 127.0.0.1, and a Cyclone participant restricted to loopback cannot
-# use those, so on an ordinary host the two never match (ros2/rmw_cyclonedds#318). With only
-# `lo` present Fast DDS announces 127.0.0.1, and no packet can reach any other interface.
-# TBT_INTEROP_NETNS=0 runs on the host's network instead (to check a Fast DDS-side fix).
+# Both processes run on this host's loopback, as a third-party subscriber on the robot's host
+# would. TBT_INTEROP_NETNS=1 runs them instead in a private network namespace holding only `lo`
+# (a belt-and-braces isolation; earlier, before the participant profile was applied by name, Fast
+# DDS announced eth0 addresses and only the namespace made Cyclone match).
 # Exit 77 (ctest: skipped) when no network namespace can be created here.
 # TBT_INTEROP_LIMIT_S bounds the probe process itself (default 45 s), in case it hangs.
 set -u
 
-if [[ ${TBT_INTEROP_NETNS:-1} == 1 ]]; then
+if [[ ${TBT_INTEROP_NETNS:-0} == 1 ]]; then
   # unshare without --fork execs in place: same pid, so ctest's timeout still reaches us.
   if unshare --net true 2>/dev/null; then
     exec unshare --net -- env TBT_INTEROP_NETNS=inside bash "$0" "$@"
@@ -80,7 +78,7 @@ trap 'exit 143' TERM
 
 "$sim" --domain "$domain" >"$sim_log" 2>&1 &
 sim_pid=$!
-echo "run_interop: tbt-sim pid $sim_pid on domain $domain (netns: ${TBT_INTEROP_NETNS:-1}); probe ${probe_args[*]}"
+echo "run_interop: tbt-sim pid $sim_pid on domain $domain (netns: ${TBT_INTEROP_NETNS:-0}); probe ${probe_args[*]}"
 
 timeout --kill-after=5 "$limit_s" "$probe" --domain "$domain" "${probe_args[@]}" &
 probe_pid=$!

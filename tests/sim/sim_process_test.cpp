@@ -57,7 +57,8 @@ TEST_F(SimProcess, PublishesEveryJointAndSensorOfTheDescription) {
   ASSERT_TRUE(client_->step(10));
   auto j = client_->joints();
   ASSERT_EQ(j.name().size(), robot_->motor_count());
-  for (std::size_t m = 0; m < robot_->motor_count(); ++m) EXPECT_EQ(j.name()[m], robot_->motor_joint(m).name);
+  for (std::size_t m = 0; m < robot_->motor_count(); ++m)
+    EXPECT_EQ(j.name()[m], robot_->motor_joint(m).name);
   EXPECT_EQ(j.position().size(), robot_->motor_count());
   EXPECT_EQ(client_->tactile().pressure().size(), robot_->sensor_count());
 }
@@ -75,7 +76,8 @@ TEST_F(SimProcess, CommandedPostureIsReachedWithinServoLimits) {
   const double shoulder_goal = std::clamp(0.9, js.lower, js.upper);
   const double elbow_goal = 0.5 * (je.lower + je.upper);
   const double q0 = position(shoulder);
-  ASSERT_TRUE(client_->command({jn.name, js.name, je.name}, {neck_goal, shoulder_goal, elbow_goal}));
+  ASSERT_TRUE(
+      client_->command({jn.name, js.name, je.name}, {neck_goal, shoulder_goal, elbow_goal}));
   ASSERT_TRUE(client_->step(100));
   // After 0.1 s no joint has moved faster than its servo's speed limit.
   EXPECT_LE(std::abs(position(shoulder) - q0), js.max_velocity * 0.1 + 0.02);
@@ -87,7 +89,8 @@ TEST_F(SimProcess, CommandedPostureIsReachedWithinServoLimits) {
   EXPECT_LE(position(neck), jn.upper + 0.01);
   auto j = client_->joints();
   for (std::size_t m = 0; m < robot_->motor_count(); ++m) {
-    EXPECT_LE(std::abs(j.effort()[m]), robot_->motor_joint(m).max_effort * 1.001) << robot_->motor_joint(m).name;
+    EXPECT_LE(std::abs(j.effort()[m]), robot_->motor_joint(m).max_effort * 1.001)
+        << robot_->motor_joint(m).name;
   }
 }
 
@@ -161,7 +164,8 @@ TEST_F(SimProcess, PressOnACompliantArmMovesItAndOnAStiffArmDoesNot) {
 
 TEST_F(SimProcess, LyingDownChangesTheImuOrientation) {
   auto tilt_deg = [](const sensor_msgs::msg::dds_::Imu_& m) {
-    Eigen::Quaterniond q(m.orientation().w(), m.orientation().x(), m.orientation().y(), m.orientation().z());
+    Eigen::Quaterniond q(m.orientation().w(), m.orientation().x(), m.orientation().y(),
+                         m.orientation().z());
     return std::acos(std::clamp((q * Eigen::Vector3d::UnitZ()).z(), -1.0, 1.0)) * 180.0 / M_PI;
   };
   ASSERT_TRUE(client_->step(500));
@@ -180,7 +184,8 @@ TEST_F(SimProcess, LyingDownChangesTheImuOrientation) {
   const Eigen::Vector3d a(down.linear_acceleration().x(), down.linear_acceleration().y(),
                           down.linear_acceleration().z());
   EXPECT_NEAR(a.norm(), kG, 1.5) << "at rest the accelerometer reads gravity";
-  EXPECT_LT(std::abs(a.z()), 0.5 * kG) << "lying down, gravity is no longer along the trunk's up axis";
+  EXPECT_LT(std::abs(a.z()), 0.5 * kG)
+      << "lying down, gravity is no longer along the trunk's up axis";
 }
 
 TEST_F(SimProcess, StandingStillTheSolesReadItsWeightAndTheHeadDoesNot) {

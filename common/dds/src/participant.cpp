@@ -1,9 +1,9 @@
 #include "tbt/dds/participant.hpp"
 
+#include <tinyxml2.h>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
-#include <tinyxml2.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -46,6 +46,7 @@ std::string default_profiles_file() {
 }
 
 namespace {
+constexpr const char* kParticipantProfile = "tbt_participant";
 // Fast DDS keeps loaded profiles process-wide; load each file once.
 std::mutex g_profiles_mutex;
 std::set<std::string> g_loaded_profiles;
@@ -59,7 +60,8 @@ Result<std::vector<std::string>> load_profiles(const std::string& path) {
   auto* factory = DomainParticipantFactory::get_instance();
   if (!g_loaded_profiles.count(path)) {
     if (factory->load_XML_profiles_file(path) != ReturnCode_t::RETCODE_OK) {
-      return make_error("DDS profiles file '" + path + "' could not be parsed (see the XML parser's message above)");
+      return make_error("DDS profiles file '" + path +
+                        "' could not be parsed (see the XML parser's message above)");
     }
     g_loaded_profiles.insert(path);
   }
@@ -82,10 +84,12 @@ Result<std::vector<std::string>> load_profiles(const std::string& path) {
   std::vector<std::string> found;
   for (const char* name : topics::kProfileNames) {
     if (!writers.count(name)) {
-      return make_error("DDS profiles file '" + path + "' has no <data_writer profile_name=\"" + name + "\">");
+      return make_error("DDS profiles file '" + path + "' has no <data_writer profile_name=\"" +
+                        name + "\">");
     }
     if (!readers.count(name)) {
-      return make_error("DDS profiles file '" + path + "' has no <data_reader profile_name=\"" + name + "\">");
+      return make_error("DDS profiles file '" + path + "' has no <data_reader profile_name=\"" +
+                        name + "\">");
     }
     found.emplace_back(name);
   }
@@ -99,13 +103,19 @@ Result<std::unique_ptr<Participant>> Participant::create(ParticipantOptions opti
     if (!d) return std::unexpected(d.error());
     domain = *d;
   }
-  std::string profiles = options.profiles_file.empty() ? default_profiles_file() : options.profiles_file;
+  std::string profiles =
+      options.profiles_file.empty() ? default_profiles_file() : options.profiles_file;
   auto loaded = load_profiles(profiles);
   if (!loaded) return std::unexpected(loaded.error());
 
   auto* factory = DomainParticipantFactory::get_instance();
-  // Start from the XML default profile: a QoS built from scratch would ignore the file.
-  eprosima::fastdds::dds::DomainParticipantQos qos = factory->get_default_participant_qos();
+  // Start from the file's participant profile: a QoS built from scratch would ignore the file.
+  eprosima::fastdds::dds::DomainParticipantQos qos;
+  if (factory->get_participant_qos_from_profile(kParticipantProfile, qos) !=
+      ReturnCode_t::RETCODE_OK) {
+    return make_error("DDS profiles file '" + profiles + "' has no <participant profile_name=\"" +
+                      kParticipantProfile + "\">");
+  }
   qos.name(options.name);
   std::unique_ptr<Participant> p(new Participant());
   p->domain_id_ = domain;
@@ -116,7 +126,8 @@ Result<std::unique_ptr<Participant>> Participant::create(ParticipantOptions opti
                       " with profiles '" + profiles + "'");
   }
   p->publisher_ = p->participant_->create_publisher(eprosima::fastdds::dds::PUBLISHER_QOS_DEFAULT);
-  p->subscriber_ = p->participant_->create_subscriber(eprosima::fastdds::dds::SUBSCRIBER_QOS_DEFAULT);
+  p->subscriber_ =
+      p->participant_->create_subscriber(eprosima::fastdds::dds::SUBSCRIBER_QOS_DEFAULT);
   if (p->publisher_ == nullptr || p->subscriber_ == nullptr) {
     return make_error("cannot create a DDS publisher/subscriber");
   }

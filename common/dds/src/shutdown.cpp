@@ -33,7 +33,9 @@ void ShutdownSignal::install() {
   });
 }
 
-bool ShutdownSignal::requested() { return g_requested.load(); }
+bool ShutdownSignal::requested() {
+  return g_requested.load();
+}
 
 void ShutdownSignal::request() {
   install();
@@ -44,7 +46,8 @@ bool ShutdownSignal::wait_for(std::chrono::nanoseconds timeout) {
   install();
   if (g_requested.load()) return true;
   pollfd pfd{g_pipe[0], POLLIN, 0};
-  const int ms = static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(timeout).count());
+  const int ms =
+      static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(timeout).count());
   // The pipe is never drained, so every later wait also returns at once.
   int r = ::poll(&pfd, 1, ms < 0 ? 0 : ms);
   (void)r;

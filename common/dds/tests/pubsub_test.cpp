@@ -53,3 +53,43 @@ TEST(PubSub, TactileFrameArrivesWhole) {
 }
 
 }  // namespace
+
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+namespace {
+
+// The shipped profiles keep a process on loopback: every UDP socket this process opens is bound
+// to 127.0.0.1 (nothing reaches another interface unless an operator picks another profile).
+TEST(PubSub, ShippedProfilesBindOnlyLoopback) {
+  tbt::dds::ParticipantOptions o;
+  o.name = "loopback-check";
+  auto p = tbt::dds::Participant::create(o);
+  ASSERT_TRUE(p) << p.error().message;
+  auto w = (*p)->make_writer(tbt::topics::kTactile);
+  ASSERT_TRUE(w);
+  std::set<std::string> ours;  // socket inodes of this process
+  for (const auto& fd : std::filesystem::directory_iterator("/proc/self/fd")) {
+    std::error_code ec;
+    auto target = std::filesystem::read_symlink(fd.path(), ec).string();
+    if (target.rfind("socket:[", 0) == 0) ours.insert(target.substr(8, target.size() - 9));
+  }
+  std::ifstream udp("/proc/self/net/udp");
+  std::string line;
+  std::getline(udp, line);  // header
+  int checked = 0;
+  while (std::getline(udp, line)) {
+    std::istringstream in(line);
+    std::string slot, local, remote, state, queues, timer, retr, uid, timeout, inode;
+    in >> slot >> local >> remote >> state >> queues >> timer >> retr >> uid >> timeout >> inode;
+    if (!ours.count(inode)) continue;
+    ++checked;
+    // Little-endian hex: 0100007F is 127.0.0.1.
+    EXPECT_EQ(local.substr(0, 8), "0100007F") << "a UDP socket bound to " << local;
+  }
+  EXPECT_GT(checked, 0) << "no UDP socket found: the check saw nothing";
+}
+
+}  // namespace

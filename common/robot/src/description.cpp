@@ -72,7 +72,9 @@ std::string num(double value) {
   return out.str();
 }
 
-bool is_actuated(JointType type) { return type != JointType::kFixed; }
+bool is_actuated(JointType type) {
+  return type != JointType::kFixed;
+}
 
 }  // namespace
 

@@ -75,7 +75,8 @@ bool SimClient::reset(const Eigen::Isometry3d* base) {
 }
 
 bool SimClient::command(const std::vector<std::string>& names, const std::vector<double>& positions,
-                        const std::vector<std::uint8_t>& modes, const std::vector<double>& max_velocity) {
+                        const std::vector<std::uint8_t>& modes,
+                        const std::vector<double>& max_velocity) {
   tbt_msgs::msg::dds_::JointCommand_ c;
   c.header().stamp(dds::stamp_now());
   c.name(names);
@@ -103,8 +104,14 @@ double SimClient::state_time() {
   return l ? dds::to_seconds(l->header().stamp()) : 0.0;
 }
 
-sensor_msgs::msg::dds_::JointState_ SimClient::joints() { return joints_->latest().value(); }
-sensor_msgs::msg::dds_::Imu_ SimClient::imu() { return imu_->latest().value(); }
-tbt_msgs::msg::dds_::TactileFrame_ SimClient::tactile() { return tactile_->latest().value(); }
+sensor_msgs::msg::dds_::JointState_ SimClient::joints() {
+  return joints_->latest().value();
+}
+sensor_msgs::msg::dds_::Imu_ SimClient::imu() {
+  return imu_->latest().value();
+}
+tbt_msgs::msg::dds_::TactileFrame_ SimClient::tactile() {
+  return tactile_->latest().value();
+}
 
 }  // namespace tbt::testing

@@ -19,13 +19,13 @@ namespace tbt::sim {
 enum class JointMode : std::uint8_t { kPosition = 0, kCompliant = 1, kTorqueOff = 2 };
 
 struct WorldOptions {
-  double step = 0.001;            // physics step, s
+  double step = 0.001;  // physics step, s
   int solver_iterations = 10;
-  bool skin = true;               // compute the tactile skin (off: the bare-physics baseline)
+  bool skin = true;  // compute the tactile skin (off: the bare-physics baseline)
   bool imu = true;
-  std::uint64_t seed = 1;         // sensor noise; same seed, same run
-  double servo_gain = 0.3;        // position gain of the servo's velocity loop (Bullet ERP-like)
-  double compliant_torque = 0.02; // N m of resistance left in a compliant joint (back-drivable)
+  std::uint64_t seed = 1;          // sensor noise; same seed, same run
+  double servo_gain = 0.3;         // position gain of the servo's velocity loop (Bullet ERP-like)
+  double compliant_torque = 0.02;  // N m of resistance left in a compliant joint (back-drivable)
   double floor_friction = 0.9;
 };
 
@@ -38,8 +38,8 @@ struct ImuReading {
 // A virtual finger: presses `force` N along the inward normal at a point of a link for `duration`.
 struct Touch {
   int link = -1;
-  Eigen::Vector3d point = Eigen::Vector3d::Zero();   // link frame
-  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ(); // outward surface normal, link frame
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();    // link frame
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  // outward surface normal, link frame
   double force = 0.0;
   double duration = 0.0;
 };
@@ -90,6 +90,7 @@ class World {
   World(const robot::Description& d, WorldOptions o);
   Result<void> build();
   void apply_servos();
+  void update_limits();
   void apply_touches();
   void update_imu();
   void accumulate_contacts();

@@ -60,8 +60,8 @@ class Args {
       return make_error("option --" + name + ": '" + s + "' is not a number");
     }
     if (v < lo || v > hi) {
-      return make_error("option --" + name + ": " + s + " is outside [" + std::to_string(lo) + ", " +
-                        std::to_string(hi) + "]");
+      return make_error("option --" + name + ": " + s + " is outside [" + std::to_string(lo) +
+                        ", " + std::to_string(hi) + "]");
     }
     return v;
   }

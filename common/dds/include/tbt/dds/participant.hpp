@@ -86,7 +86,8 @@ class Reader {
     explicit Listener(Callback cb) : callback_(std::move(cb)) {}
     void on_data_available(eprosima::fastdds::dds::DataReader* reader) override {
       eprosima::fastdds::dds::SampleInfo info;
-      while (reader->take_next_sample(&sample_, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+      while (reader->take_next_sample(&sample_, &info) ==
+             eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
         if (info.valid_data) callback_(sample_, info);
       }
     }
@@ -95,8 +96,7 @@ class Reader {
     Callback callback_;
     Type sample_;  // reused: no allocation per sample once sequences reached their size
   };
-  Reader(Participant& p, std::unique_ptr<Listener> l)
-      : participant_(p), listener_(std::move(l)) {}
+  Reader(Participant& p, std::unique_ptr<Listener> l) : participant_(p), listener_(std::move(l)) {}
   Participant& participant_;
   std::unique_ptr<Listener> listener_;
   eprosima::fastdds::dds::DataReader* reader_ = nullptr;
@@ -128,8 +128,9 @@ class Participant {
   template <class Spec>
   friend class Reader;
   Participant() = default;
-  Result<eprosima::fastdds::dds::Topic*> topic(const std::string& name, const std::string& type,
-                                               const std::function<eprosima::fastdds::dds::TypeSupport()>& make_type);
+  Result<eprosima::fastdds::dds::Topic*> topic(
+      const std::string& name, const std::string& type,
+      const std::function<eprosima::fastdds::dds::TypeSupport()>& make_type);
   void delete_writer(eprosima::fastdds::dds::DataWriter* w);
   void delete_reader(eprosima::fastdds::dds::DataReader* r);
 
@@ -192,8 +193,8 @@ Result<std::unique_ptr<Writer<Spec>>> Participant::make_writer(const Spec& spec,
   if (profile.empty()) profile = spec.profile;
   auto* w = publisher_->create_datawriter_with_profile(*t, profile);
   if (w == nullptr) {
-    return make_error("cannot create a writer for " + std::string(spec.name) + " with QoS profile '" +
-                      profile + "' (is it in the profiles file?)");
+    return make_error("cannot create a writer for " + std::string(spec.name) +
+                      " with QoS profile '" + profile + "' (is it in the profiles file?)");
   }
   return std::unique_ptr<Writer<Spec>>(new Writer<Spec>(*this, w));
 }
@@ -208,12 +209,12 @@ Result<std::unique_ptr<Reader<Spec>>> Participant::make_reader(
   if (profile.empty()) profile = spec.profile;
   auto listener = std::make_unique<typename Reader<Spec>::Listener>(std::move(callback));
   auto reader = std::unique_ptr<Reader<Spec>>(new Reader<Spec>(*this, std::move(listener)));
-  reader->reader_ = subscriber_->create_datareader_with_profile(*t, profile, reader->listener_.get(),
-                                                                 eprosima::fastdds::dds::StatusMask::data_available());
+  reader->reader_ = subscriber_->create_datareader_with_profile(
+      *t, profile, reader->listener_.get(), eprosima::fastdds::dds::StatusMask::data_available());
   if (reader->reader_ == nullptr) {
     reader->listener_.reset();
-    return make_error("cannot create a reader for " + std::string(spec.name) + " with QoS profile '" +
-                      profile + "' (is it in the profiles file?)");
+    return make_error("cannot create a reader for " + std::string(spec.name) +
+                      " with QoS profile '" + profile + "' (is it in the profiles file?)");
   }
   return reader;
 }

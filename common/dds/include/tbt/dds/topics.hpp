@@ -29,11 +29,12 @@ inline constexpr TopicSpec<tmsg::JointCommand_, tmsg::JointCommand_PubSubType> k
     "rt/tbt/joint_command", "command"};
 inline constexpr TopicSpec<tmsg::Interpretation_, tmsg::Interpretation_PubSubType> kInterpretation{
     "rt/tbt/interpretation", "event"};
-inline constexpr TopicSpec<tmsg::TeachRequest_, tmsg::TeachRequest_PubSubType> kTeach{"rt/tbt/teach",
-                                                                                  "event"};
+inline constexpr TopicSpec<tmsg::TeachRequest_, tmsg::TeachRequest_PubSubType> kTeach{
+    "rt/tbt/teach", "event"};
 inline constexpr TopicSpec<tmsg::TeachingExample_, tmsg::TeachingExample_PubSubType> kExamples{
     "rt/tbt/examples", "history"};
-inline constexpr TopicSpec<tmsg::Motion_, tmsg::Motion_PubSubType> kMotion{"rt/tbt/motion", "state"};
+inline constexpr TopicSpec<tmsg::Motion_, tmsg::Motion_PubSubType> kMotion{"rt/tbt/motion",
+                                                                           "state"};
 inline constexpr TopicSpec<tmsg::EditorState_, tmsg::EditorState_PubSubType> kEditorState{
     "rt/tbt/editor_state", "state"};
 inline constexpr TopicSpec<tmsg::TouchStimulus_, tmsg::TouchStimulus_PubSubType> kSimTouch{

@@ -30,45 +30,45 @@ struct Inertial {
 
 struct Link {
   std::string name;
-  int parent_joint = -1;            // index into Description::joints(); -1 for the root link
-  std::vector<int> child_joints;    // indices into Description::joints()
+  int parent_joint = -1;          // index into Description::joints(); -1 for the root link
+  std::vector<int> child_joints;  // indices into Description::joints()
   Inertial inertial;
-  std::vector<Box> collision;       // may be empty (no contact)
+  std::vector<Box> collision;  // may be empty (no contact)
 };
 
 enum class JointType { kRevolute, kContinuous, kPrismatic, kFixed };
 
 struct Joint {
-  std::string name;                 // e.g. "m12.rHipP"
+  std::string name;  // e.g. "m12.rHipP"
   JointType type = JointType::kFixed;
-  int parent_link = -1;             // index into Description::links()
+  int parent_link = -1;  // index into Description::links()
   int child_link = -1;
   Eigen::Isometry3d origin = Eigen::Isometry3d::Identity();  // parent link frame -> joint frame
   Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();           // unit, joint frame
-  double lower = 0.0;               // rad (or m); for continuous joints -inf
-  double upper = 0.0;               // rad (or m); for continuous joints +inf
-  double max_effort = 0.0;          // servo torque limit, N m (> 0 for actuated joints)
-  double max_velocity = 0.0;        // servo speed limit, rad/s (> 0 for actuated joints)
-  double damping = 0.0;             // N m s / rad
-  double friction = 0.0;            // N m
-  int motor = -1;                   // index into Description::motors(); -1 when not actuated
+  double lower = 0.0;         // rad (or m); for continuous joints -inf
+  double upper = 0.0;         // rad (or m); for continuous joints +inf
+  double max_effort = 0.0;    // servo torque limit, N m (> 0 for actuated joints)
+  double max_velocity = 0.0;  // servo speed limit, rad/s (> 0 for actuated joints)
+  double damping = 0.0;       // N m s / rad
+  double friction = 0.0;      // N m
+  int motor = -1;             // index into Description::motors(); -1 when not actuated
 };
 
 struct Sensor {
-  int id = -1;                      // == its index in Description::sensors()
-  std::string name;                 // e.g. "s00.lHipB"
-  int link = -1;                    // index into Description::links()
+  int id = -1;                                       // == its index in Description::sensors()
+  std::string name;                                  // e.g. "s00.lHipB"
+  int link = -1;                                     // index into Description::links()
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();  // patch centre, link frame, m (on the surface)
-  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ(); // unit outward normal, link frame
-  Eigen::Vector2d size = Eigen::Vector2d::Zero();    // patch extent in its plane, m (u, v)
-  Eigen::Vector3d u_axis = Eigen::Vector3d::UnitX(); // unit, in the patch plane; v = normal x u
-  double full_scale = 0.0;          // N that reads 1.0
-  double noise = 0.0;               // standard deviation of the reading, fraction of full scale
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  // unit outward normal, link frame
+  Eigen::Vector2d size = Eigen::Vector2d::Zero();     // patch extent in its plane, m (u, v)
+  Eigen::Vector3d u_axis = Eigen::Vector3d::UnitX();  // unit, in the patch plane; v = normal x u
+  double full_scale = 0.0;                            // N that reads 1.0
+  double noise = 0.0;  // standard deviation of the reading, fraction of full scale
 };
 
 struct Imu {
-  int link = -1;                                            // index into Description::links()
-  Eigen::Isometry3d origin = Eigen::Isometry3d::Identity(); // link frame -> sensor frame
+  int link = -1;                                             // index into Description::links()
+  Eigen::Isometry3d origin = Eigen::Isometry3d::Identity();  // link frame -> sensor frame
 };
 
 // The pose of a joint's child link frame in its parent link frame at joint position `position`
@@ -86,7 +86,7 @@ class Description {
   //   "skin.csv:14: field 'link': link 'lHandX' is not in robot.urdf".
   static Result<Description> load(const std::filesystem::path& dir_or_urdf);
 
-  const std::string& name() const { return name_; }            // URDF <robot name>
+  const std::string& name() const { return name_; }  // URDF <robot name>
   const std::filesystem::path& directory() const { return directory_; }
   const std::filesystem::path& urdf_path() const { return urdf_path_; }
   const std::filesystem::path& skin_path() const { return skin_path_; }
@@ -94,7 +94,7 @@ class Description {
   const std::vector<Link>& links() const { return links_; }
   const std::vector<Joint>& joints() const { return joints_; }  // every URDF joint, fixed included
   // Motors are the actuated (revolute, continuous, prismatic) joints, numbered in file order.
-  const std::vector<int>& motors() const { return motors_; }    // joint index per motor, file order
+  const std::vector<int>& motors() const { return motors_; }  // joint index per motor, file order
   const std::vector<Sensor>& sensors() const { return sensors_; }
   const Imu& imu() const { return imu_; }
 

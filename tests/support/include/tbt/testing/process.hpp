@@ -11,7 +11,8 @@ namespace tbt::testing {
 class Process {
  public:
   // Starts `path` with `args`; stdout+stderr go to `log_path` (appended) when not empty.
-  Process(const std::string& path, const std::vector<std::string>& args, const std::string& log_path = {});
+  Process(const std::string& path, const std::vector<std::string>& args,
+          const std::string& log_path = {});
   ~Process();
   Process(const Process&) = delete;
   Process& operator=(const Process&) = delete;

@@ -26,9 +26,11 @@ class SimClient {
   // Returns false on timeout.
   bool step(std::uint32_t steps, std::chrono::milliseconds timeout = std::chrono::seconds(30));
   bool reset(const Eigen::Isometry3d* base = nullptr);
-  // Sends a command and waits until the sim acknowledged it (reliable), so a following step sees it.
+  // Sends a command and waits until the sim acknowledged it (reliable), so a following step sees
+  // it.
   bool command(const std::vector<std::string>& names, const std::vector<double>& positions,
-               const std::vector<std::uint8_t>& modes = {}, const std::vector<double>& max_velocity = {});
+               const std::vector<std::uint8_t>& modes = {},
+               const std::vector<double>& max_velocity = {});
   bool touch_sensor(int sensor_id, double force, double duration);
 
   double state_time();  // stamp of the latest joint_states, s
@@ -37,7 +39,9 @@ class SimClient {
   tbt_msgs::msg::dds_::TactileFrame_ tactile();
 
   dds::Participant& participant() { return *participant_; }
-  TopicProbe<std::remove_cvref_t<decltype(topics::kJointStates)>>& joint_probe() { return *joints_; }
+  TopicProbe<std::remove_cvref_t<decltype(topics::kJointStates)>>& joint_probe() {
+    return *joints_;
+  }
   TopicProbe<std::remove_cvref_t<decltype(topics::kImu)>>& imu_probe() { return *imu_; }
   TopicProbe<std::remove_cvref_t<decltype(topics::kTactile)>>& tactile_probe() { return *tactile_; }
 

@@ -19,13 +19,16 @@ class TopicProbe {
  public:
   using Type = typename Spec::Type;
   TopicProbe(dds::Participant& p, const Spec& spec, std::string profile = {}) {
-    auto r = p.make_reader(spec, [this](const Type& s, const auto&) {
-      std::lock_guard<std::mutex> l(mutex_);
-      latest_ = s;
-      ++count_;
-      if (keep_all_) all_.push_back(s);
-      cv_.notify_all();
-    }, std::move(profile));
+    auto r = p.make_reader(
+        spec,
+        [this](const Type& s, const auto&) {
+          std::lock_guard<std::mutex> l(mutex_);
+          latest_ = s;
+          ++count_;
+          if (keep_all_) all_.push_back(s);
+          cv_.notify_all();
+        },
+        std::move(profile));
     if (!r) throw std::runtime_error(r.error().message);
     reader_ = std::move(*r);
   }

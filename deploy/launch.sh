@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# Starts the TbT processes of one host role from an existing build, supervises them, and stops
+# them all (SIGTERM, then SIGKILL after 5 s) when one dies or on Ctrl-C.
+#   launch.sh all        simulator + monitor on this machine (the main job)
+#   launch.sh sim        the simulator only (a simulator host)
+#   launch.sh monitor    the console monitor only
+# Extra arguments go to tbt-sim.
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+build=${TBT_BUILD_DIR:-$root/build}
+role=${1:-all}
+shift || true
+export TBT_DOMAIN_ID=${TBT_DOMAIN_ID:-0}
+export TBT_DDS_PROFILES=${TBT_DDS_PROFILES:-$root/deploy/dds/profiles.xml}
+robot_args=()
+[[ -n ${TBT_ROBOT:-} ]] && robot_args=(--robot "$TBT_ROBOT")
+
+pids=()
+stop_all() {
+  trap - INT TERM EXIT
+  for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
+  for _ in $(seq 50); do
+    alive=0
+    for p in "${pids[@]}"; do kill -0 "$p" 2>/dev/null && alive=1; done
+    [[ $alive == 0 ]] && break
+    sleep 0.1
+  done
+  for p in "${pids[@]}"; do kill -KILL "$p" 2>/dev/null || true; done
+  wait 2>/dev/null || true
+  echo "tbt: stopped"
+}
+trap stop_all INT TERM EXIT
+
+start() {  # start <name> <command...>
+  local name=$1
+  shift
+  "$@" &
+  pids+=($!)
+  echo "tbt: started $name (pid $!)"
+}
+
+case $role in
+  all)
+    start tbt-sim "$build/sim/tbt-sim" "${robot_args[@]}" "$@"
+    start tbt-monitor "$build/services/monitor/tbt-monitor"
+    ;;
+  sim) start tbt-sim "$build/sim/tbt-sim" "${robot_args[@]}" "$@" ;;
+  monitor) start tbt-monitor "$build/services/monitor/tbt-monitor" ;;
+  *) echo "launch.sh: unknown role '$role' (all, sim, monitor)" >&2; exit 2 ;;
+esac
+echo "tbt: domain $TBT_DOMAIN_ID, profiles $TBT_DDS_PROFILES; Ctrl-C to stop"
+# Whichever process ends first ends the stack: a half-running stack is worse than none.
+wait -n "${pids[@]}" || true
