@@ -16,12 +16,13 @@ constexpr double kG = 9.81;
 
 class SimProcess : public ::testing::Test {
  protected:
+  virtual std::string robot_dir() const { return TBT_DEFAULT_ROBOT; }
   void SetUp() override {
-    auto d = tbt::robot::Description::load(TBT_DEFAULT_ROBOT);
+    auto d = tbt::robot::Description::load(robot_dir());
     ASSERT_TRUE(d) << d.error().message;
     robot_ = std::make_unique<tbt::robot::Description>(std::move(*d));
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    sim_ = std::make_unique<Process>(TBT_SIM_EXE, std::vector<std::string>{"--lockstep"},
+    sim_ = std::make_unique<Process>(TBT_SIM_EXE, std::vector<std::string>{"--lockstep", "--robot", robot_dir()},
                                      tbt::testing::log_path(std::string("sim_") + info->name()));
     client_ = std::make_unique<SimClient>();
     ASSERT_TRUE(client_->wait_ready()) << "tbt-sim was not discovered";
@@ -216,6 +217,28 @@ TEST_F(SimProcess, SameSeedSameRun) {
   auto b = run();
   ASSERT_EQ(a.size(), b.size());
   for (std::size_t i = 0; i < a.size(); ++i) EXPECT_NEAR(a[i], b[i], 1e-9) << i;
+}
+
+// A second description, nothing like the humanoid: the same simulator runs it unchanged.
+class TurntableSim : public SimProcess {
+ protected:
+  std::string robot_dir() const override { return std::string(TBT_DEFAULT_ROBOT) + "/../turntable"; }
+};
+
+TEST_F(TurntableSim, RunsASecondRobotWithItsOwnCounts) {
+  ASSERT_TRUE(client_->step(100));
+  auto j = client_->joints();
+  ASSERT_EQ(j.name().size(), 2u);
+  EXPECT_EQ(j.name()[0], "spin");
+  ASSERT_EQ(client_->tactile().pressure().size(), 3u);
+  // Its continuous joint turns past a half turn (no limit), its slider stops at its limit.
+  ASSERT_TRUE(client_->command({"spin", "slide"}, {3.5, 0.2}));
+  ASSERT_TRUE(client_->step(3000));
+  EXPECT_NEAR(position(0), 3.5, 0.05);
+  EXPECT_NEAR(position(1), 0.05, 0.005);
+  ASSERT_TRUE(client_->touch_sensor(0, 2.5, 1.0));
+  ASSERT_TRUE(client_->step(200));
+  EXPECT_NEAR(client_->tactile().pressure()[0], 0.5, 0.08);
 }
 
 }  // namespace
