@@ -12,7 +12,7 @@ packages=(
   libsqlite3-dev sqlite3
   libgtest-dev libgmock-dev libbenchmark-dev
   cyclonedds-dev cyclonedds-tools
-  libtinyxml2-dev
+  libtinyxml2-dev nlohmann-json3-dev
   iproute2 procps
 )
 

@@ -1,0 +1,50 @@
+#pragma once
+// Refinements applied to a predicted posture change, each optional (DESIGN.md section 4):
+// keyframe-subspace projection with an L1 penalty, left/right mirror symmetry, joint limits and a
+// maximum change per instruction, and keeping the centre of mass over the support polygon.
+#include <Eigen/Core>
+#include <span>
+#include <vector>
+
+#include "tbt/core/error.hpp"
+#include "tbt/robot/description.hpp"
+
+namespace tbt::interp {
+
+// Minimises ||change - G rho||^2 + gamma ||rho||_1 over rho, G = [keyframe postures as columns]
+// (papers: gamma ~ 3.5 best), and replaces `change` by G rho. No keyframes: unchanged.
+// Returns rho.
+Eigen::VectorXd project_onto_keyframes(std::span<double> change,
+                                       const std::vector<std::vector<double>>& keyframes,
+                                       double gamma);
+
+// Left/right partners derived from the description's geometry (a joint whose origin and axis are
+// the mirror image, through the x-z plane, of another's), with the sign that maps one angle onto
+// the other. A joint on the plane of symmetry (e.g. neck yaw) is its own partner.
+struct MirrorPair {
+  int a = -1;
+  int b = -1;
+  double sign = 1.0;  // posture_b = sign * posture_a for a symmetric posture
+};
+std::vector<MirrorPair> mirror_pairs(const robot::Description& robot);
+
+// Makes posture + change symmetric (each pair averaged), changing `change` only.
+void symmetrize(std::span<const double> posture, std::span<double> change,
+                const std::vector<MirrorPair>& pairs);
+
+// Clamps each |change| to max_change (<= 0: no such limit) and posture + change into the joint
+// limits.
+void clamp_change(const robot::Description& robot, std::span<const double> posture,
+                  std::span<double> change, double max_change);
+
+// Centre of mass of the robot at `posture` with its root at `root` (world frame).
+Eigen::Vector3d centre_of_mass(const robot::Description& robot, std::span<const double> posture,
+                               const Eigen::Isometry3d& root = Eigen::Isometry3d::Identity());
+
+// If the projection of the centre of mass at posture + change falls outside the support polygon
+// of the feet (the lowest boxes' bottom faces at the new posture, shrunk by `margin` m), adjusts
+// `change` (least-squares on the leg joints) until it is inside. Returns false when it cannot.
+bool keep_balance(const robot::Description& robot, std::span<const double> posture,
+                  std::span<double> change, double margin = 0.005);
+
+}  // namespace tbt::interp
