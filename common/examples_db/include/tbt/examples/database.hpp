@@ -35,6 +35,9 @@ struct Record {
   std::string motion;             // motion name, may be empty
   int keyframe = -1;              // keyframe index, -1 when none
   std::string config;             // interpreter configuration it was taught under (free text)
+  // Provenance of an imported example: its id in the database it was exported from. 0 when it was
+  // taught here. insert() stores it as given; import_file() sets it from the file's `id`.
+  std::uint64_t original_id = 0;
 };
 
 class Database {
@@ -51,11 +54,16 @@ class Database {
   Database& operator=(const Database&) = delete;
 
   // Validates lengths against the robot (and finiteness), assigns the id, commits. Durable on return.
+  // Also refused: keyframe < -1, strings that are not valid UTF-8 (they could not be exported).
+  // On success record.id is the new id; on failure nothing is written and record is unchanged.
   Result<std::uint64_t> insert(Record& record);
   Result<std::vector<Record>> all() const;
   Result<std::size_t> count() const;
   const std::filesystem::path& path() const;
   const RobotInfo& robot() const;
+  // SQLite's `PRAGMA integrity_check` plus a decode of every row (lengths, finiteness): an error
+  // names the file and the first problem found.
+  Result<void> integrity_check() const;
 
   // The documented interchange file (see common/examples_db/README.md): a JSON-lines text file, a
   // header line (format, version, robot) then one example per line. Export writes to a temporary

@@ -1,0 +1,19 @@
+# The examples database (SQLite, one file per user profile) and its JSON-lines interchange file.
+find_package(SQLite3 REQUIRED)
+find_package(nlohmann_json REQUIRED)
+
+add_library(tbt_examples_db STATIC src/database.cpp)
+add_library(tbt::examples_db ALIAS tbt_examples_db)
+target_include_directories(tbt_examples_db PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
+target_link_libraries(tbt_examples_db
+  PUBLIC tbt::core
+  PRIVATE SQLite::SQLite3 nlohmann_json::nlohmann_json tbt::warnings)
+
+if(BUILD_TESTING)
+  add_executable(tbt_examples_db_test tests/database_test.cpp tests/crash_test.cpp)
+  # SQLite directly too: the tests damage files on purpose (newer schema, dropped tables).
+  target_link_libraries(tbt_examples_db_test
+    PRIVATE tbt::examples_db SQLite::SQLite3 nlohmann_json::nlohmann_json GTest::gtest_main
+            tbt::warnings)
+  gtest_discover_tests(tbt_examples_db_test)
+endif()

@@ -1,0 +1,1012 @@
+#include "tbt/examples/database.hpp"
+
+#include <fcntl.h>
+#include <sqlite3.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <bit>
+#include <cerrno>
+#include <charconv>
+#include <chrono>
+#include <climits>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <ctime>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <sstream>
+#include <string_view>
+#include <thread>
+
+namespace tbt::examples {
+namespace {
+
+// "TbTE" in the SQLite header: tells our files from other applications' SQLite files.
+constexpr std::int32_t kApplicationId = 0x54625445;
+// Long enough that a second process (editor + interpreter on one profile) waits instead of failing.
+constexpr int kBusyTimeoutMs = 10000;
+constexpr std::string_view kFormat = "tbt-examples";
+constexpr int kFileVersion = 1;
+
+template <class... A>
+std::string cat(const A&... parts) {
+  std::ostringstream out;
+  (out << ... << parts);
+  return out.str();
+}
+
+std::string hex16(std::uint64_t v) {
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(v));
+  return buf;
+}
+
+std::optional<std::uint64_t> parse_hex16(std::string_view s) {
+  if (s.size() != 16) return std::nullopt;
+  std::uint64_t v = 0;
+  auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v, 16);
+  if (ec != std::errc{} || end != s.data() + s.size()) return std::nullopt;
+  return v;
+}
+
+// SQLite TEXT and JSON strings are UTF-8: a string that isn't could be stored but never exported.
+bool valid_utf8(std::string_view s) {
+  std::size_t i = 0;
+  while (i < s.size()) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    std::size_t n = 0;
+    std::uint32_t cp = 0;
+    if (c < 0x80) {
+      ++i;
+      continue;
+    } else if ((c & 0xE0) == 0xC0) {
+      n = 1, cp = c & 0x1F;
+    } else if ((c & 0xF0) == 0xE0) {
+      n = 2, cp = c & 0x0F;
+    } else if ((c & 0xF8) == 0xF0) {
+      n = 3, cp = c & 0x07;
+    } else {
+      return false;
+    }
+    if (i + n >= s.size()) return false;  // truncated sequence
+    for (std::size_t k = 1; k <= n; ++k) {
+      const auto d = static_cast<unsigned char>(s[i + k]);
+      if ((d & 0xC0) != 0x80) return false;
+      cp = (cp << 6) | (d & 0x3F);
+    }
+    // Overlong forms, surrogates and values past U+10FFFF are not UTF-8.
+    if ((n == 1 && cp < 0x80) || (n == 2 && cp < 0x800) || (n == 3 && cp < 0x10000)) return false;
+    if (cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return false;
+    i += n + 1;
+  }
+  return true;
+}
+
+// ---- vectors as little-endian BLOBs (explicit byte order: the file is portable) ----
+
+template <class T>
+using Bits = std::conditional_t<sizeof(T) == 4, std::uint32_t, std::uint64_t>;
+
+template <class T>
+std::vector<unsigned char> encode(const std::vector<T>& v) {
+  std::vector<unsigned char> out(v.size() * sizeof(T));
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const auto bits = std::bit_cast<Bits<T>>(v[i]);
+    for (std::size_t b = 0; b < sizeof(T); ++b) {
+      out[i * sizeof(T) + b] = static_cast<unsigned char>(bits >> (8 * b));
+    }
+  }
+  return out;
+}
+
+template <class T>
+std::vector<T> decode(const unsigned char* p, std::size_t count) {
+  std::vector<T> out(count);
+  for (std::size_t i = 0; i < count; ++i) {
+    Bits<T> bits = 0;
+    for (std::size_t b = 0; b < sizeof(T); ++b) {
+      bits |= static_cast<Bits<T>>(p[i * sizeof(T) + b]) << (8 * b);
+    }
+    out[i] = std::bit_cast<T>(bits);
+  }
+  return out;
+}
+
+template <class T>
+bool all_finite(const std::vector<T>& v) {
+  for (T x : v) {
+    if (!std::isfinite(x)) return false;
+  }
+  return true;
+}
+
+// The one set of rules for an example, shared by insert(), import and the reading of rows.
+// Returns what is wrong, or nothing.
+std::optional<std::string> check_record(const Record& r, const RobotInfo& robot) {
+  auto length = [](const char* field, std::size_t got, std::size_t want, const char* per) {
+    return cat("field '", field, "': ", got, " values, expected ", want, " (one per ", per, ")");
+  };
+  if (r.touch.size() != robot.sensors)
+    return length("touch", r.touch.size(), robot.sensors, "sensor");
+  if (r.context.size() != robot.context) {
+    return length("context", r.context.size(), robot.context, "context component");
+  }
+  const std::pair<const char*, const std::vector<double>*> motor_fields[] = {
+      {"shown", &r.shown}, {"stored", &r.stored}, {"prediction_before", &r.prediction_before}};
+  for (auto [name, v] : motor_fields) {
+    if (v->size() != robot.motors) return length(name, v->size(), robot.motors, "motor");
+  }
+  if (!all_finite(r.touch)) return std::string("field 'touch': not finite (NaN or infinity)");
+  if (!all_finite(r.context)) return std::string("field 'context': not finite (NaN or infinity)");
+  for (auto [name, v] : motor_fields) {
+    if (!all_finite(*v)) return cat("field '", name, "': not finite (NaN or infinity)");
+  }
+  if (!std::isfinite(r.time)) return std::string("field 'time': not finite (NaN or infinity)");
+  if (r.keyframe < -1) return cat("field 'keyframe': ", r.keyframe, " (an index, or -1 for none)");
+  const std::pair<const char*, const std::string*> text_fields[] = {
+      {"user", &r.user}, {"motion", &r.motion}, {"config", &r.config}};
+  for (auto [name, s] : text_fields) {
+    if (!valid_utf8(*s)) return cat("field '", name, "': not valid UTF-8");
+  }
+  return std::nullopt;
+}
+
+std::string describe(const RobotInfo& r, const char* verb) {
+  return cat("'", r.name, "' ", verb, " ", r.motors, " motors, ", r.sensors,
+             " sensors and context ", r.context, " (fingerprint ", hex16(r.fingerprint), ")");
+}
+
+// Compatibility is the fingerprint and the lengths; the name is informative only.
+std::optional<std::string> robot_mismatch(const RobotInfo& theirs, const RobotInfo& ours) {
+  std::string differs;
+  auto add = [&](bool d, const char* what) {
+    if (d) differs += differs.empty() ? what : cat(", ", what);
+  };
+  add(theirs.fingerprint != ours.fingerprint, "fingerprint");
+  add(theirs.motors != ours.motors, "motors");
+  add(theirs.sensors != ours.sensors, "sensors");
+  add(theirs.context != ours.context, "context");
+  if (differs.empty()) return std::nullopt;
+  return cat("made for robot ", describe(theirs, "with"), ", this robot ", describe(ours, "has"),
+             " (differs in ", differs, ")");
+}
+
+Result<void> fsync_dir(const std::filesystem::path& dir) {
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0)
+    return make_error(cat(dir.string(), ": cannot open directory: ", std::strerror(errno)));
+  const int rc = ::fsync(fd);
+  const int err = errno;
+  ::close(fd);
+  if (rc != 0) return make_error(cat(dir.string(), ": fsync of directory: ", std::strerror(err)));
+  return {};
+}
+
+std::filesystem::path dir_of(const std::filesystem::path& file) {
+  auto dir = file.parent_path();
+  return dir.empty() ? std::filesystem::path(".") : dir;
+}
+
+// Temp file in the same directory, fsync, rename over the target, fsync the directory: a crash
+// leaves the old file or the whole new one, never a part.
+Result<void> write_atomically(const std::filesystem::path& file, std::string_view content) {
+  static std::atomic<unsigned> counter{0};
+  const auto dir = dir_of(file);
+  const auto tmp = dir / cat(".", file.filename().string(), ".tmp-", ::getpid(), "-", counter++);
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+  if (fd < 0) {
+    return make_error(
+        cat(file.string(), ": cannot create ", tmp.string(), ": ", std::strerror(errno)));
+  }
+  auto fail = [&](const char* what, int err) {
+    ::close(fd);
+    ::unlink(tmp.c_str());
+    return make_error(cat(file.string(), ": ", what, ": ", std::strerror(err)));
+  };
+  std::size_t done = 0;
+  while (done < content.size()) {
+    const ssize_t n = ::write(fd, content.data() + done, content.size() - done);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      return fail("write", errno);
+    }
+    done += static_cast<std::size_t>(n);
+  }
+  if (::fsync(fd) != 0) return fail("fsync", errno);
+  if (::close(fd) != 0) {
+    const int err = errno;
+    ::unlink(tmp.c_str());
+    return make_error(cat(file.string(), ": close: ", std::strerror(err)));
+  }
+  if (::rename(tmp.c_str(), file.c_str()) != 0) {
+    const int err = errno;
+    ::unlink(tmp.c_str());
+    return make_error(cat(file.string(), ": rename: ", std::strerror(err)));
+  }
+  return fsync_dir(dir);
+}
+
+struct DbClose {
+  void operator()(sqlite3* db) const { sqlite3_close_v2(db); }
+};
+struct StmtFinalize {
+  void operator()(sqlite3_stmt* s) const { sqlite3_finalize(s); }
+};
+using DbPtr = std::unique_ptr<sqlite3, DbClose>;
+using StmtPtr = std::unique_ptr<sqlite3_stmt, StmtFinalize>;
+
+// A kept statement is reset (and its bindings cleared) whatever path leaves the scope.
+class Use {
+ public:
+  explicit Use(sqlite3_stmt* s) : s_(s) {}
+  ~Use() {
+    sqlite3_reset(s_);
+    sqlite3_clear_bindings(s_);
+  }
+  Use(const Use&) = delete;
+  Use& operator=(const Use&) = delete;
+
+ private:
+  sqlite3_stmt* s_;
+};
+
+enum class State { kFresh, kOurs };
+
+constexpr const char* kCreateSchema = R"sql(
+CREATE TABLE meta (
+  singleton INTEGER PRIMARY KEY CHECK (singleton = 1),
+  schema_version INTEGER NOT NULL,
+  robot_name TEXT NOT NULL,
+  fingerprint TEXT NOT NULL,
+  motors INTEGER NOT NULL,
+  sensors INTEGER NOT NULL,
+  context INTEGER NOT NULL,
+  created REAL NOT NULL
+);
+CREATE TABLE examples (
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  episode INTEGER NOT NULL,
+  user TEXT NOT NULL,
+  time REAL NOT NULL,
+  touch BLOB NOT NULL,
+  context BLOB NOT NULL,
+  shown BLOB NOT NULL,
+  stored BLOB NOT NULL,
+  prediction_before BLOB NOT NULL,
+  motion TEXT NOT NULL,
+  keyframe INTEGER NOT NULL,
+  config TEXT NOT NULL,
+  original_id INTEGER
+);
+)sql";
+
+constexpr const char* kSelectAll =
+    "SELECT id, episode, user, time, touch, context, shown, stored, prediction_before, motion, "
+    "keyframe, config, original_id FROM examples ORDER BY id";
+
+double unix_now() {
+  using namespace std::chrono;
+  return duration<double>(system_clock::now().time_since_epoch()).count();
+}
+
+}  // namespace
+
+struct Database::Impl {
+  std::filesystem::path path;
+  std::string name;  // the path as text, for messages
+  RobotInfo robot;
+  DbPtr db;  // declared before the statements: destroyed after them
+  StmtPtr begin, commit, rollback, insert, select_all, count;
+  mutable std::mutex mutex;  // one statement set, so one user at a time
+
+  std::string sql_error(std::string_view what) const {
+    return cat(name, ": ", what, ": ", sqlite3_errmsg(db.get()));
+  }
+
+  std::unexpected<Error> not_sqlite() const {
+    return make_error(cat(name, ": not a TbT examples database (not an SQLite file: ",
+                          sqlite3_errmsg(db.get()), ")"));
+  }
+
+  Result<void> exec(const char* sql, std::string_view what) const {
+    char* msg = nullptr;
+    if (sqlite3_exec(db.get(), sql, nullptr, nullptr, &msg) != SQLITE_OK) {
+      std::string text = msg ? msg : sqlite3_errmsg(db.get());
+      sqlite3_free(msg);
+      return make_error(cat(name, ": ", what, ": ", text));
+    }
+    return {};
+  }
+
+  Result<StmtPtr> prepare(const char* sql, bool keep) const {
+    sqlite3_stmt* s = nullptr;
+    const unsigned flags = keep ? SQLITE_PREPARE_PERSISTENT : 0;
+    const int rc = sqlite3_prepare_v3(db.get(), sql, -1, flags, &s, nullptr);
+    if (rc == SQLITE_NOTADB) return not_sqlite();
+    if (rc != SQLITE_OK) return make_error(sql_error(cat("cannot prepare '", sql, "'")));
+    return StmtPtr(s);
+  }
+
+  // The one value of a single-row query, e.g. a PRAGMA. SQLITE_NOTADB is the "not SQLite" case.
+  Result<std::int64_t> query_int(const char* sql) const {
+    auto s = prepare(sql, false);
+    if (!s) return std::unexpected(s.error());
+    const int rc = sqlite3_step(s->get());
+    if (rc == SQLITE_NOTADB) return not_sqlite();
+    if (rc != SQLITE_ROW) return make_error(sql_error(cat("cannot read (", sql, ")")));
+    return sqlite3_column_int64(s->get(), 0);
+  }
+
+  Result<RobotInfo> read_meta(std::int64_t user_version) const {
+    auto s = prepare(
+        "SELECT schema_version, robot_name, fingerprint, motors, sensors, context FROM meta "
+        "WHERE singleton = 1",
+        false);
+    if (!s) return std::unexpected(s.error());
+    const int rc = sqlite3_step(s->get());
+    if (rc == SQLITE_DONE) return make_error(cat(name, ": damaged: the meta table is empty"));
+    if (rc != SQLITE_ROW) return make_error(sql_error("cannot read the meta table"));
+    sqlite3_stmt* q = s->get();
+    const auto version = sqlite3_column_int64(q, 0);
+    if (version != user_version) {
+      return make_error(cat(name, ": damaged: the meta table says schema version ", version,
+                            ", the file header ", user_version));
+    }
+    RobotInfo r;
+    const auto* text = sqlite3_column_text(q, 1);
+    r.name = text ? reinterpret_cast<const char*>(text) : "";
+    const auto* fp = sqlite3_column_text(q, 2);
+    auto fingerprint = parse_hex16(fp ? reinterpret_cast<const char*>(fp) : "");
+    if (!fingerprint)
+      return make_error(cat(name, ": damaged: the meta fingerprint is not 16 hex digits"));
+    r.fingerprint = *fingerprint;
+    for (int col = 3; col <= 5; ++col) {
+      if (sqlite3_column_type(q, col) != SQLITE_INTEGER || sqlite3_column_int64(q, col) < 0) {
+        return make_error(
+            cat(name, ": damaged: meta column ", sqlite3_column_name(q, col), " is not a count"));
+      }
+    }
+    r.motors = static_cast<std::size_t>(sqlite3_column_int64(q, 3));
+    r.sensors = static_cast<std::size_t>(sqlite3_column_int64(q, 4));
+    r.context = static_cast<std::size_t>(sqlite3_column_int64(q, 5));
+    return r;
+  }
+
+  // What the file is: fresh (to be created), or ours and for this robot; anything else refused.
+  // Reads only, so a refused file is left exactly as it was.
+  Result<State> inspect() const {
+    auto app = query_int("PRAGMA application_id");
+    if (!app) return std::unexpected(app.error());
+    auto version = query_int("PRAGMA user_version");
+    if (!version) return std::unexpected(version.error());
+    auto objects = query_int("SELECT count(*) FROM sqlite_master");
+    if (!objects) return std::unexpected(objects.error());
+    if (*app == 0 && *version == 0 && *objects == 0) return State::kFresh;
+    if (*app != kApplicationId) {
+      return make_error(cat(name,
+                            ": not a TbT examples database (an SQLite file of another "
+                            "application: application_id ",
+                            *app, ", ", *objects, " schema objects)"));
+    }
+    if (*version > kSchemaVersion) {
+      return make_error(cat(name, ": schema version ", *version, " is newer than this build's (",
+                            kSchemaVersion, "); open it with a newer TbT (the file is unchanged)"));
+    }
+    if (*version < 1) {
+      return make_error(cat(name, ": not a TbT examples database (schema version ", *version, ")"));
+    }
+    for (const char* table : {"meta", "examples"}) {
+      auto has = query_int(
+          cat("SELECT count(*) FROM sqlite_master WHERE type = 'table' AND name = '", table, "'")
+              .c_str());
+      if (!has) return std::unexpected(has.error());
+      if (*has == 0) {
+        return make_error(
+            cat(name, ": not a TbT examples database (or damaged): no '", table, "' table"));
+      }
+    }
+    auto theirs = read_meta(*version);
+    if (!theirs) return std::unexpected(theirs.error());
+    if (auto m = robot_mismatch(*theirs, robot)) return make_error(cat(name, ": ", *m));
+    return State::kOurs;
+  }
+
+  Result<void> create_schema() const {
+    if (auto r = exec(kCreateSchema, "cannot create the schema"); !r) return r;
+    auto s = prepare(
+        "INSERT INTO meta (singleton, schema_version, robot_name, fingerprint, motors, sensors, "
+        "context, created) VALUES (1, ?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+        false);
+    if (!s) return std::unexpected(s.error());
+    sqlite3_stmt* q = s->get();
+    const auto fp = hex16(robot.fingerprint);
+    sqlite3_bind_int(q, 1, kSchemaVersion);
+    sqlite3_bind_text(q, 2, robot.name.data(), static_cast<int>(robot.name.size()),
+                      SQLITE_TRANSIENT);
+    sqlite3_bind_text(q, 3, fp.data(), static_cast<int>(fp.size()), SQLITE_TRANSIENT);
+    sqlite3_bind_int64(q, 4, static_cast<std::int64_t>(robot.motors));
+    sqlite3_bind_int64(q, 5, static_cast<std::int64_t>(robot.sensors));
+    sqlite3_bind_int64(q, 6, static_cast<std::int64_t>(robot.context));
+    sqlite3_bind_double(q, 7, unix_now());
+    if (sqlite3_step(q) != SQLITE_DONE) return make_error(sql_error("cannot write the meta table"));
+    const auto header = cat("PRAGMA application_id = ", kApplicationId,
+                            "; PRAGMA user_version = ", kSchemaVersion, ";");
+    return exec(header.c_str(), "cannot write the schema version");
+  }
+
+  Result<void> step_done(sqlite3_stmt* s, std::string_view what) const {
+    Use use(s);
+    if (sqlite3_step(s) != SQLITE_DONE) return make_error(sql_error(what));
+    return {};
+  }
+
+  void rollback_if_open() const {
+    if (!sqlite3_get_autocommit(db.get())) {
+      Use use(rollback.get());
+      sqlite3_step(rollback.get());
+    }
+  }
+
+  // One row, no transaction of its own: insert() and import_file() wrap it.
+  Result<std::uint64_t> insert_row(const Record& r) const {
+    sqlite3_stmt* q = insert.get();
+    Use use(q);
+    auto bind_blob = [q](int i, const std::vector<unsigned char>& b) {
+      // A null pointer would bind NULL; an empty vector must still be a (zero-length) BLOB.
+      if (b.empty()) return sqlite3_bind_zeroblob(q, i, 0);
+      return sqlite3_bind_blob(q, i, b.data(), static_cast<int>(b.size()), SQLITE_TRANSIENT);
+    };
+    auto bind_text = [q](int i, const std::string& s) {
+      return sqlite3_bind_text(q, i, s.data(), static_cast<int>(s.size()), SQLITE_TRANSIENT);
+    };
+    sqlite3_bind_int64(q, 1, static_cast<std::int64_t>(r.episode));  // bit pattern kept
+    bind_text(2, r.user);
+    sqlite3_bind_double(q, 3, r.time);
+    bind_blob(4, encode(r.touch));
+    bind_blob(5, encode(r.context));
+    bind_blob(6, encode(r.shown));
+    bind_blob(7, encode(r.stored));
+    bind_blob(8, encode(r.prediction_before));
+    bind_text(9, r.motion);
+    sqlite3_bind_int(q, 10, r.keyframe);
+    bind_text(11, r.config);
+    if (r.original_id != 0) {
+      sqlite3_bind_int64(q, 12, static_cast<std::int64_t>(r.original_id));
+    } else {
+      sqlite3_bind_null(q, 12);
+    }
+    if (sqlite3_step(q) != SQLITE_DONE) return make_error(sql_error("cannot insert the example"));
+    return static_cast<std::uint64_t>(sqlite3_last_insert_rowid(db.get()));
+  }
+
+  // A row back into a Record, every column checked: a damaged row is an error naming its id.
+  Result<Record> read_row(sqlite3_stmt* q) const {
+    Record r;
+    r.id = static_cast<std::uint64_t>(sqlite3_column_int64(q, 0));
+    auto damaged = [&](const std::string& what) {
+      return make_error(cat(name, ": example ", r.id, " is damaged: ", what));
+    };
+    auto text = [&](int col, std::string& out) -> bool {
+      if (sqlite3_column_type(q, col) != SQLITE_TEXT) return false;
+      const auto* p = sqlite3_column_text(q, col);
+      out.assign(reinterpret_cast<const char*>(p),
+                 static_cast<std::size_t>(sqlite3_column_bytes(q, col)));
+      return true;
+    };
+    auto blob = [&]<class T>(int col, std::size_t count, std::vector<T>& out) -> Result<void> {
+      const char* field = sqlite3_column_name(q, col);
+      if (sqlite3_column_type(q, col) != SQLITE_BLOB) {
+        return damaged(cat("field '", field, "' is not a BLOB"));
+      }
+      const auto* p = static_cast<const unsigned char*>(sqlite3_column_blob(q, col));
+      const auto bytes = static_cast<std::size_t>(sqlite3_column_bytes(q, col));
+      if (bytes != count * sizeof(T)) {
+        return damaged(cat("field '", field, "' is ", bytes, " bytes, expected ", count * sizeof(T),
+                           " (", count, " float", 8 * sizeof(T), ")"));
+      }
+      out = decode<T>(p, count);
+      return {};
+    };
+    if (sqlite3_column_type(q, 1) != SQLITE_INTEGER)
+      return damaged("field 'episode' is not an integer");
+    r.episode = static_cast<std::uint64_t>(sqlite3_column_int64(q, 1));
+    if (!text(2, r.user)) return damaged("field 'user' is not text");
+    const int time_type = sqlite3_column_type(q, 3);
+    if (time_type != SQLITE_FLOAT && time_type != SQLITE_INTEGER) {
+      return damaged("field 'time' is not a number");
+    }
+    r.time = sqlite3_column_double(q, 3);
+    if (auto b = blob(4, robot.sensors, r.touch); !b) return std::unexpected(b.error());
+    if (auto b = blob(5, robot.context, r.context); !b) return std::unexpected(b.error());
+    if (auto b = blob(6, robot.motors, r.shown); !b) return std::unexpected(b.error());
+    if (auto b = blob(7, robot.motors, r.stored); !b) return std::unexpected(b.error());
+    if (auto b = blob(8, robot.motors, r.prediction_before); !b) return std::unexpected(b.error());
+    if (!text(9, r.motion)) return damaged("field 'motion' is not text");
+    const auto keyframe = sqlite3_column_int64(q, 10);
+    if (sqlite3_column_type(q, 10) != SQLITE_INTEGER || keyframe > INT_MAX || keyframe < INT_MIN) {
+      return damaged("field 'keyframe' is not an int");
+    }
+    r.keyframe = static_cast<int>(keyframe);
+    if (!text(11, r.config)) return damaged("field 'config' is not text");
+    const int orig_type = sqlite3_column_type(q, 12);
+    if (orig_type == SQLITE_INTEGER && sqlite3_column_int64(q, 12) > 0) {
+      r.original_id = static_cast<std::uint64_t>(sqlite3_column_int64(q, 12));
+    } else if (orig_type != SQLITE_NULL) {
+      return damaged("field 'original_id' is not a positive integer or NULL");
+    }
+    if (auto problem = check_record(r, robot)) return damaged(*problem);
+    return r;
+  }
+
+  Result<std::vector<Record>> all_locked() const {
+    sqlite3_stmt* q = select_all.get();
+    Use use(q);
+    std::vector<Record> out;
+    for (;;) {
+      const int rc = sqlite3_step(q);
+      if (rc == SQLITE_DONE) break;
+      if (rc != SQLITE_ROW) return make_error(sql_error("cannot read the examples"));
+      auto r = read_row(q);
+      if (!r) return std::unexpected(r.error());
+      out.push_back(std::move(*r));
+    }
+    return out;
+  }
+};
+
+Database::~Database() = default;
+
+Result<std::unique_ptr<Database>> Database::open(const std::filesystem::path& file,
+                                                 const RobotInfo& robot) {
+  std::unique_ptr<Database> self(new Database());
+  self->impl_ = std::make_unique<Impl>();
+  Impl& im = *self->impl_;
+  im.path = file;
+  im.name = file.string();
+  im.robot = robot;
+  if (!valid_utf8(robot.name))
+    return make_error(cat(im.name, ": the robot name is not valid UTF-8"));
+
+  sqlite3* raw = nullptr;
+  const int rc =
+      sqlite3_open_v2(file.c_str(), &raw, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr);
+  im.db.reset(raw);
+  if (rc != SQLITE_OK) {
+    return make_error(
+        cat(im.name, ": cannot open: ", raw ? sqlite3_errmsg(raw) : sqlite3_errstr(rc)));
+  }
+  sqlite3_busy_timeout(raw, kBusyTimeoutMs);
+
+  // Look first, change nothing until the file is known to be ours (or empty). One read
+  // transaction, so another process creating the file meanwhile is seen before or after, whole.
+  if (auto r = im.exec("BEGIN DEFERRED", "cannot begin"); !r) return std::unexpected(r.error());
+  auto looked = im.inspect();
+  (void)im.exec("ROLLBACK", "rollback");
+  if (!looked) return std::unexpected(looked.error());
+
+  // Switching a new file to WAL needs an exclusive lock, and SQLite does not call the busy
+  // handler for it: wait here, so a second process creating the same file at once doesn't fail.
+  std::string journal;
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::milliseconds(kBusyTimeoutMs);
+  for (;;) {
+    auto mode = im.prepare("PRAGMA journal_mode = WAL", false);
+    if (!mode) return std::unexpected(mode.error());
+    const int step = sqlite3_step(mode->get());
+    if (step == SQLITE_ROW) {
+      const auto* got = sqlite3_column_text(mode->get(), 0);
+      journal = got ? reinterpret_cast<const char*>(got) : "";
+      break;
+    }
+    if ((step & 0xff) != SQLITE_BUSY && (step & 0xff) != SQLITE_LOCKED) {
+      return make_error(im.sql_error("cannot set the WAL journal"));
+    }
+    if (std::chrono::steady_clock::now() > give_up) {
+      return make_error(im.sql_error("cannot set the WAL journal (busy)"));
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  if (journal != "wal") {
+    return make_error(
+        cat(im.name, ": the file system refused the WAL journal (journal mode '", journal, "')"));
+  }
+  // FULL: every commit fsyncs the WAL, so an acknowledged example survives power loss too.
+  if (auto r = im.exec("PRAGMA synchronous = FULL; PRAGMA cell_size_check = ON;", "pragma"); !r) {
+    return std::unexpected(r.error());
+  }
+
+  // Creation under a write lock, re-inspected inside it: two processes creating at once is fine.
+  if (auto r = im.exec("BEGIN IMMEDIATE", "cannot lock"); !r) return std::unexpected(r.error());
+  auto state = im.inspect();
+  if (state && *state == State::kFresh) {
+    if (auto r = im.create_schema(); !r) state = std::unexpected(r.error());
+  }
+  if (!state) {
+    (void)im.exec("ROLLBACK", "rollback");
+    return std::unexpected(state.error());
+  }
+  if (auto r = im.exec("COMMIT", "cannot commit the schema"); !r) {
+    (void)im.exec("ROLLBACK", "rollback");
+    return std::unexpected(r.error());
+  }
+  // SQLite syncs the directory for its WAL file, not for the database file it created.
+  if (auto r = fsync_dir(dir_of(file)); !r) return std::unexpected(r.error());
+
+  struct Kept {
+    StmtPtr* slot;
+    const char* sql;
+  };
+  const Kept kept[] = {
+      {&im.begin, "BEGIN IMMEDIATE"},
+      {&im.commit, "COMMIT"},
+      {&im.rollback, "ROLLBACK"},
+      {&im.insert,
+       "INSERT INTO examples (episode, user, time, touch, context, shown, stored, "
+       "prediction_before, motion, keyframe, config, original_id) "
+       "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)"},
+      {&im.select_all, kSelectAll},
+      {&im.count, "SELECT count(*) FROM examples"},
+  };
+  for (const auto& k : kept) {
+    auto s = im.prepare(k.sql, true);
+    if (!s) return std::unexpected(s.error());
+    *k.slot = std::move(*s);
+  }
+  return self;
+}
+
+const std::filesystem::path& Database::path() const {
+  return impl_->path;
+}
+
+const RobotInfo& Database::robot() const {
+  return impl_->robot;
+}
+
+Result<std::uint64_t> Database::insert(Record& record) {
+  Impl& im = *impl_;
+  if (auto problem = check_record(record, im.robot)) {
+    return make_error(cat(im.name, ": example not inserted: ", *problem));
+  }
+  std::lock_guard lock(im.mutex);
+  if (auto r = im.step_done(im.begin.get(), "cannot begin a transaction"); !r) {
+    return std::unexpected(r.error());
+  }
+  auto id = im.insert_row(record);
+  if (!id) {
+    im.rollback_if_open();
+    return id;
+  }
+  if (auto r = im.step_done(im.commit.get(), "cannot commit the example"); !r) {
+    im.rollback_if_open();
+    return std::unexpected(r.error());
+  }
+  record.id = *id;
+  return id;
+}
+
+Result<std::vector<Record>> Database::all() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->all_locked();
+}
+
+Result<std::size_t> Database::count() const {
+  Impl& im = *impl_;
+  std::lock_guard lock(im.mutex);
+  Use use(im.count.get());
+  if (sqlite3_step(im.count.get()) != SQLITE_ROW) return make_error(im.sql_error("cannot count"));
+  return static_cast<std::size_t>(sqlite3_column_int64(im.count.get(), 0));
+}
+
+Result<void> Database::integrity_check() const {
+  Impl& im = *impl_;
+  std::lock_guard lock(im.mutex);
+  auto s = im.prepare("PRAGMA integrity_check", false);
+  if (!s) return std::unexpected(s.error());
+  std::string problems;
+  for (;;) {
+    const int rc = sqlite3_step(s->get());
+    if (rc == SQLITE_DONE) break;
+    if (rc != SQLITE_ROW) return make_error(im.sql_error("integrity check"));
+    const auto* t = sqlite3_column_text(s->get(), 0);
+    const std::string line = t ? reinterpret_cast<const char*>(t) : "";
+    if (line != "ok") problems += problems.empty() ? line : "; " + line;
+  }
+  if (!problems.empty()) return make_error(cat(im.name, ": integrity check failed: ", problems));
+  auto rows = im.all_locked();
+  if (!rows) return std::unexpected(rows.error());
+  return {};
+}
+
+// ---- the interchange file ----
+
+Result<void> Database::export_file(const std::filesystem::path& file) const {
+  auto records = all();
+  if (!records) return std::unexpected(records.error());
+  const RobotInfo& r = impl_->robot;
+  using nlohmann::ordered_json;
+  std::string out;
+  try {
+    const ordered_json header = {
+        {"format", std::string(kFormat)},
+        {"version", kFileVersion},
+        {"robot",
+         {{"name", r.name},
+          {"fingerprint", hex16(r.fingerprint)},
+          {"motors", r.motors},
+          {"sensors", r.sensors},
+          {"context", r.context}}},
+        {"exported", static_cast<std::int64_t>(std::time(nullptr))},
+        {"count", records->size()},
+    };
+    out += header.dump();
+    out += '\n';
+    for (const Record& e : *records) {
+      const ordered_json line = {
+          {"id", e.id},
+          {"episode", e.episode},
+          {"user", e.user},
+          {"time", e.time},
+          {"touch", e.touch},
+          {"context", e.context},
+          {"shown", e.shown},
+          {"stored", e.stored},
+          {"prediction_before", e.prediction_before},
+          {"motion", e.motion},
+          {"keyframe", e.keyframe},
+          {"config", e.config},
+      };
+      out += line.dump();
+      out += '\n';
+    }
+  } catch (const std::exception& ex) {
+    return make_error(cat(file.string(), ": cannot export: ", ex.what()));
+  }
+  return write_atomically(file, out);
+}
+
+namespace {
+
+using nlohmann::json;
+
+// Reads fields of one line, with messages "file:line: field 'x': what".
+class LineReader {
+ public:
+  LineReader(const std::string& file, std::size_t line) : file_(file), line_(line) {}
+
+  std::unexpected<Error> error(std::string_view field, const std::string& what) const {
+    if (field.empty()) return make_error(cat(file_, ":", line_, ": ", what));
+    return make_error(cat(file_, ":", line_, ": field '", field, "': ", what));
+  }
+
+  Result<const json*> field(const json& obj, const char* key, std::string_view path) const {
+    auto it = obj.find(key);
+    if (it == obj.end()) return error(path, "missing");
+    return &*it;
+  }
+
+  Result<std::string> string(const json& obj, const char* key, std::string_view path = {}) const {
+    const std::string_view p = path.empty() ? key : path;
+    auto f = field(obj, key, p);
+    if (!f) return std::unexpected(f.error());
+    if (!(*f)->is_string()) return error(p, cat("not a string (", (*f)->type_name(), ")"));
+    return (*f)->get<std::string>();
+  }
+
+  Result<std::uint64_t> unsigned_int(const json& obj, const char* key,
+                                     std::string_view path = {}) const {
+    const std::string_view p = path.empty() ? key : path;
+    auto f = field(obj, key, p);
+    if (!f) return std::unexpected(f.error());
+    if (!(*f)->is_number_unsigned()) return error(p, "not a non-negative integer");
+    return (*f)->get<std::uint64_t>();
+  }
+
+  Result<int> signed_int(const json& obj, const char* key) const {
+    auto f = field(obj, key, key);
+    if (!f) return std::unexpected(f.error());
+    const json& v = **f;
+    if (!v.is_number_integer()) return error(key, "not an integer");
+    if (v.is_number_unsigned()
+            ? v.get<std::uint64_t>() > INT_MAX
+            : (v.get<std::int64_t>() < INT_MIN || v.get<std::int64_t>() > INT_MAX)) {
+      return error(key, "out of range");
+    }
+    return static_cast<int>(v.get<std::int64_t>());
+  }
+
+  Result<double> number(const json& obj, const char* key) const {
+    auto f = field(obj, key, key);
+    if (!f) return std::unexpected(f.error());
+    if (!(*f)->is_number()) return error(key, cat("not a number (", (*f)->type_name(), ")"));
+    const double v = (*f)->get<double>();
+    if (!std::isfinite(v)) return error(key, "not finite");
+    return v;
+  }
+
+  template <class T>
+  Result<std::vector<T>> array(const json& obj, const char* key, std::size_t want,
+                               const char* per) const {
+    auto f = field(obj, key, key);
+    if (!f) return std::unexpected(f.error());
+    const json& a = **f;
+    if (!a.is_array()) return error(key, cat("not an array (", a.type_name(), ")"));
+    if (a.size() != want) {
+      return error(key, cat(a.size(), " values, expected ", want, " (one per ", per, ")"));
+    }
+    std::vector<T> out;
+    out.reserve(want);
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      if (!a[i].is_number()) {
+        return error(key, cat("value ", i, " is not a number (", a[i].type_name(), ")"));
+      }
+      const T v = static_cast<T>(a[i].get<double>());
+      if (!std::isfinite(v)) return error(key, cat("value ", i, " is not finite"));
+      out.push_back(v);
+    }
+    return out;
+  }
+
+ private:
+  const std::string& file_;
+  std::size_t line_;
+};
+
+#define TBT_TRY_ASSIGN(lhs, expr)                            \
+  do {                                                       \
+    auto tbt_tmp_ = (expr);                                  \
+    if (!tbt_tmp_) return std::unexpected(tbt_tmp_.error()); \
+    lhs = std::move(*tbt_tmp_);                              \
+  } while (false)
+
+Result<json> parse_line(const LineReader& in, const std::string& text) {
+  try {
+    json j = json::parse(text);
+    if (!j.is_object()) return in.error({}, cat("not a JSON object (", j.type_name(), ")"));
+    return j;
+  } catch (const json::parse_error& e) {
+    return in.error({}, cat("malformed JSON: ", e.what()));
+  }
+}
+
+struct Header {
+  RobotInfo robot;
+  std::optional<std::uint64_t> count;
+};
+
+Result<Header> read_header(const LineReader& in, const std::string& text) {
+  json j;
+  TBT_TRY_ASSIGN(j, parse_line(in, text));
+  std::string format;
+  TBT_TRY_ASSIGN(format, in.string(j, "format"));
+  if (format != kFormat) return in.error("format", cat("'", format, "' is not '", kFormat, "'"));
+  std::uint64_t version = 0;
+  TBT_TRY_ASSIGN(version, in.unsigned_int(j, "version"));
+  if (version != static_cast<std::uint64_t>(kFileVersion)) {
+    return in.error("version", cat(version, " is not a version this build reads (", kFileVersion,
+                                   version > kFileVersion ? "; use a newer TbT)" : ")"));
+  }
+  const json* robot = nullptr;
+  TBT_TRY_ASSIGN(robot, in.field(j, "robot", "robot"));
+  if (!robot->is_object()) return in.error("robot", "not an object");
+  Header h;
+  TBT_TRY_ASSIGN(h.robot.name, in.string(*robot, "name", "robot.name"));
+  std::string fp;
+  TBT_TRY_ASSIGN(fp, in.string(*robot, "fingerprint", "robot.fingerprint"));
+  auto parsed = parse_hex16(fp);
+  if (!parsed) return in.error("robot.fingerprint", cat("'", fp, "' is not 16 hex digits"));
+  h.robot.fingerprint = *parsed;
+  TBT_TRY_ASSIGN(h.robot.motors, in.unsigned_int(*robot, "motors", "robot.motors"));
+  TBT_TRY_ASSIGN(h.robot.sensors, in.unsigned_int(*robot, "sensors", "robot.sensors"));
+  TBT_TRY_ASSIGN(h.robot.context, in.unsigned_int(*robot, "context", "robot.context"));
+  if (j.contains("count")) {
+    std::uint64_t n = 0;
+    TBT_TRY_ASSIGN(n, in.unsigned_int(j, "count"));
+    h.count = n;
+  }
+  return h;
+}
+
+Result<Record> read_example(const LineReader& in, const std::string& text, const RobotInfo& robot) {
+  json j;
+  TBT_TRY_ASSIGN(j, parse_line(in, text));
+  Record r;
+  std::uint64_t id = 0;
+  TBT_TRY_ASSIGN(id, in.unsigned_int(j, "id"));
+  if (id == 0) return in.error("id", "0 (ids start at 1)");
+  r.original_id = id;
+  TBT_TRY_ASSIGN(r.episode, in.unsigned_int(j, "episode"));
+  TBT_TRY_ASSIGN(r.user, in.string(j, "user"));
+  TBT_TRY_ASSIGN(r.time, in.number(j, "time"));
+  TBT_TRY_ASSIGN(r.touch, in.array<float>(j, "touch", robot.sensors, "sensor"));
+  TBT_TRY_ASSIGN(r.context, in.array<double>(j, "context", robot.context, "context component"));
+  TBT_TRY_ASSIGN(r.shown, in.array<double>(j, "shown", robot.motors, "motor"));
+  TBT_TRY_ASSIGN(r.stored, in.array<double>(j, "stored", robot.motors, "motor"));
+  TBT_TRY_ASSIGN(r.prediction_before,
+                 in.array<double>(j, "prediction_before", robot.motors, "motor"));
+  TBT_TRY_ASSIGN(r.motion, in.string(j, "motion"));
+  TBT_TRY_ASSIGN(r.keyframe, in.signed_int(j, "keyframe"));
+  TBT_TRY_ASSIGN(r.config, in.string(j, "config"));
+  if (auto problem = check_record(r, robot)) return in.error({}, *problem);
+  return r;
+}
+
+bool blank(std::string_view s) {
+  return s.find_first_not_of(" \t\r") == std::string_view::npos;
+}
+
+}  // namespace
+
+Result<std::size_t> Database::import_file(const std::filesystem::path& file) {
+  Impl& im = *impl_;
+  const std::string name = file.string();
+  std::ifstream in(file, std::ios::binary);
+  if (!in) return make_error(cat(name, ": cannot read: ", std::strerror(errno)));
+  std::ostringstream buffer;
+  buffer << in.rdbuf();
+  if (in.bad()) return make_error(cat(name, ": cannot read"));
+  const std::string content = buffer.str();
+
+  // Validate every line before touching the database.
+  std::vector<Record> records;
+  std::map<std::uint64_t, std::size_t> line_of_id;
+  bool have_header = false;
+  std::optional<std::uint64_t> announced;
+  std::size_t line_no = 0;
+  std::size_t pos = 0;
+  while (pos < content.size()) {
+    std::size_t end = content.find('\n', pos);
+    if (end == std::string::npos) end = content.size();
+    std::string text = content.substr(pos, end - pos);
+    pos = end + 1;
+    ++line_no;
+    if (!text.empty() && text.back() == '\r') text.pop_back();
+    const LineReader reader(name, line_no);
+    if (!have_header) {
+      Header h;
+      TBT_TRY_ASSIGN(h, read_header(reader, text));
+      if (auto m = robot_mismatch(h.robot, im.robot)) return reader.error("robot", *m);
+      announced = h.count;
+      have_header = true;
+      continue;
+    }
+    if (blank(text)) continue;
+    Record r;
+    TBT_TRY_ASSIGN(r, read_example(reader, text, im.robot));
+    auto [it, fresh] = line_of_id.emplace(r.original_id, line_no);
+    if (!fresh) return reader.error("id", cat(r.original_id, " repeats line ", it->second));
+    records.push_back(std::move(r));
+  }
+  if (!have_header) return make_error(cat(name, ":1: empty file, no header line"));
+  if (announced && *announced != records.size()) {
+    return make_error(cat(name, ":", line_no, ": the header announces ", *announced,
+                          " examples, the file holds ", records.size(), " (truncated?)"));
+  }
+
+  // All or nothing: one transaction.
+  std::lock_guard lock(im.mutex);
+  if (auto r = im.step_done(im.begin.get(), "cannot begin a transaction"); !r) {
+    return std::unexpected(r.error());
+  }
+  for (const Record& r : records) {
+    if (auto id = im.insert_row(r); !id) {
+      im.rollback_if_open();
+      return make_error(cat(id.error().message, " (importing ", name, " line ",
+                            line_of_id[r.original_id], "; nothing imported)"));
+    }
+  }
+  if (auto r = im.step_done(im.commit.get(), "cannot commit the import"); !r) {
+    im.rollback_if_open();
+    return make_error(cat(r.error().message, " (importing ", name, "; nothing imported)"));
+  }
+  return records.size();
+}
+
+#undef TBT_TRY_ASSIGN
+
+}  // namespace tbt::examples
