@@ -2,6 +2,10 @@
 add_subdirectory(core)
 add_subdirectory(cli)
 add_subdirectory(dds)
-if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/robot/CMakeLists.txt")
-  add_subdirectory(robot)
-endif()
+add_subdirectory(robot)
+# Guarded while they are being written in parallel; both exist on main.
+foreach(dir interp examples_db)
+  if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt")
+    add_subdirectory(${dir})
+  endif()
+endforeach()

@@ -1,10 +1,13 @@
 #!/usr/bin/env bash
 # Starts the TbT processes of one host role from an existing build, supervises them, and stops
 # them all (SIGTERM, then SIGKILL after 5 s) when one dies or on Ctrl-C.
-#   launch.sh all        simulator + monitor on this machine (the main job)
-#   launch.sh sim        the simulator only (a simulator host)
-#   launch.sh monitor    the console monitor only
-# Extra arguments go to tbt-sim.
+#   launch.sh all          simulator + interpreter + monitor on this machine (the main job)
+#   launch.sh sim          the simulator only (a simulator host)
+#   launch.sh interpreter  the interpreter only (a workstation)
+#   launch.sh monitor      the console monitor only
+# Extra arguments go to tbt-sim (role all, sim) or tbt-interpreter (role interpreter).
+#   TBT_USER       user profile of the interpreter (default: default)
+#   TBT_DATA_DIR   where examples databases live (default: $HOME/.local/share/tbt)
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build=${TBT_BUILD_DIR:-$root/build}
@@ -39,14 +42,21 @@ start() {  # start <name> <command...>
   echo "tbt: started $name (pid $!)"
 }
 
+interpreter_args=(--user "${TBT_USER:-default}")
+[[ -n ${TBT_DATA_DIR:-} ]] && interpreter_args+=(--data-dir "$TBT_DATA_DIR")
+
 case $role in
   all)
     start tbt-sim "$build/sim/tbt-sim" "${robot_args[@]}" "$@"
+    start tbt-interpreter "$build/services/interpreter/tbt-interpreter" "${robot_args[@]}" "${interpreter_args[@]}"
     start tbt-monitor "$build/services/monitor/tbt-monitor"
     ;;
   sim) start tbt-sim "$build/sim/tbt-sim" "${robot_args[@]}" "$@" ;;
+  interpreter)
+    start tbt-interpreter "$build/services/interpreter/tbt-interpreter" "${robot_args[@]}" "${interpreter_args[@]}" "$@"
+    ;;
   monitor) start tbt-monitor "$build/services/monitor/tbt-monitor" ;;
-  *) echo "launch.sh: unknown role '$role' (all, sim, monitor)" >&2; exit 2 ;;
+  *) echo "launch.sh: unknown role '$role' (all, sim, interpreter, monitor)" >&2; exit 2 ;;
 esac
 echo "tbt: domain $TBT_DOMAIN_ID, profiles $TBT_DDS_PROFILES; Ctrl-C to stop"
 # Whichever process ends first ends the stack: a half-running stack is worse than none.

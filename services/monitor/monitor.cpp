@@ -27,6 +27,8 @@ struct State {
   Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();
   Eigen::Vector3d accel = Eigen::Vector3d::Zero();
   std::map<std::string, std::string> diagnostics;  // process -> one-line summary
+  std::string last_interpretation;
+  std::uint64_t examples = 0;
 };
 
 }  // namespace
@@ -99,7 +101,25 @@ int main(int argc, char** argv) {
         ++st.counts["diagnostics"];
         st.diagnostics[d.process() + "@" + d.host() + ":" + std::to_string(d.pid())] = line;
       });
-  if (!tactile || !joints || !imu || !diag) {
+  auto interp = p.make_reader(tbt::topics::kInterpretation, [&](const tmsg::Interpretation_& m, const auto&) {
+    // The joint that moves most, in degrees, and how many examples produced it.
+    int top = -1;
+    for (std::size_t i = 0; i < m.change().size(); ++i) {
+      if (top < 0 || std::abs(m.change()[i]) > std::abs(m.change()[top])) top = static_cast<int>(i);
+    }
+    char line[160];
+    std::snprintf(line, sizeof(line), "episode %llu %s: largest change %+.1f° on motor %d from %zu examples",
+                  static_cast<unsigned long long>(m.episode_id()), m.is_final() ? "final" : "live",
+                  top >= 0 ? m.change()[top] * 180.0 / M_PI : 0.0, top, m.example_ids().size());
+    std::lock_guard<std::mutex> l(st.mutex);
+    ++st.counts["interpretation"];
+    st.last_interpretation = line;
+  });
+  auto examples = p.make_reader(tbt::topics::kExamples, [&](const tmsg::TeachingExample_&, const auto&) {
+    std::lock_guard<std::mutex> l(st.mutex);
+    ++st.examples;
+  });
+  if (!tactile || !joints || !imu || !diag || !interp || !examples) {
     std::fprintf(stderr, "tbt-monitor: cannot subscribe\n");
     return 2;
   }
@@ -129,6 +149,11 @@ int main(int argc, char** argv) {
         st.accel.norm());
     for (const auto& [who, line] : st.diagnostics)
       std::printf("        %s %s\n", who.c_str(), line.c_str());
+    if (!st.last_interpretation.empty() || st.examples > 0) {
+      std::printf("        interpretations %llu, examples %llu; last: %s\n",
+                  static_cast<unsigned long long>(st.counts["interpretation"]),
+                  static_cast<unsigned long long>(st.examples), st.last_interpretation.c_str());
+    }
     std::fflush(stdout);
     if (*count > 0 && n >= static_cast<long>(*count)) break;
   }

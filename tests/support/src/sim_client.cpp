@@ -15,7 +15,7 @@ T must(Result<T> r) {
 constexpr auto kAck = std::chrono::seconds(10);
 }  // namespace
 
-SimClient::SimClient() {
+SimClient::SimClient(double physics_step) : physics_step_(physics_step) {
   dds::ParticipantOptions o;
   o.name = "tbt-test";
   participant_ = must(dds::Participant::create(o));
@@ -48,7 +48,7 @@ bool SimClient::step(std::uint32_t steps, std::chrono::milliseconds timeout) {
   auto latest = joints_->latest();
   if (!latest) return false;
   // Stamps are the sim's epoch + sim time; the end of the batch is known from the start.
-  const double target = dds::to_seconds(latest->header().stamp()) + steps * 0.001 - 0.0005;
+  const double target = dds::to_seconds(latest->header().stamp()) + steps * physics_step_ - 0.5 * physics_step_;
   tbt_msgs::msg::dds_::SimControl_ c;
   c.command(tbt_msgs::msg::SIM_STEP);
   c.steps(steps);

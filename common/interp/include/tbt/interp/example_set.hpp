@@ -3,6 +3,10 @@
 // without DDS. Examples are stored column-wise with a bit mask of pressed sensors each, so the
 // subset rule is checked on masks before any arithmetic, and a query allocates nothing once the
 // caller's Prediction buffers have grown to size.
+//
+// Cost of a TbT query: the examples whose lowest pressed sensor is pressed now are scanned (mask
+// test), and only those that pass are weighed; the naive and k-NN kernels weigh every example.
+// add() is O(dimension) (amortised): the scales are running sums.
 #include <cstddef>
 #include <cstdint>
 #include <optional>
@@ -31,12 +35,16 @@ struct Contribution {
   double weight = 0.0;
 };
 
-// Output of a query, owned by the caller and reused: no allocation once grown.
+// Output of a query, owned by the caller and reused: no allocation once grown. Contributions
+// with equal weights are ordered by id; k-NN's (all 1/k) come nearest first.
 struct Prediction {
   std::vector<double> change;               // one per motor
   std::vector<Contribution> contributions;  // every example with a non-zero weight, heaviest first
 };
 
+// Not thread-safe: predict() is const but reuses mutable scratch buffers, so concurrent predicts
+// (or a predict concurrent with add) on one ExampleSet need the caller's lock or one set per
+// thread.
 class ExampleSet {
  public:
   ExampleSet(std::size_t sensors, std::size_t context, std::size_t motors);
@@ -69,7 +77,56 @@ class ExampleSet {
   double bytes_per_example() const;
 
  private:
-  // (implementation-defined members)
+  // Examples live in buckets by their lowest pressed sensor: an example can pass the subset rule
+  // only if that sensor is pressed in the query, so a sparse query scans only the buckets of its
+  // own pressed sensors. A bucket holds everything its examples need, column by column (one
+  // contiguous run per example), so a query streams through a few small arrays rather than
+  // gathering rows from all over the database. The touch is kept sparse only: the pressed
+  // sensors and their intensities (it is mostly zeros).
+  struct Bucket {
+    std::vector<std::uint64_t> ids;
+    std::vector<std::uint64_t> masks;             // words_ per example
+    std::vector<std::uint32_t> pressed_begin{0};  // size + 1 offsets into pressed_*
+    std::vector<std::uint16_t> pressed_sensor;    // ascending per example
+    std::vector<float> pressed_value;
+    std::vector<double> context;  // context_size_ per example
+    std::vector<double> change;   // motors_ per example
+  };
+
+  // (bucket + 1) << 32 | index in the bucket; 0 = absent.
+  std::uint64_t locate(std::uint64_t id) const;
+  void insert_id(std::uint64_t id, std::uint64_t location);
+  // Fills the scratch query (scaled touch, mask, pressed list); returns sum_{s in Psi*} q_s^2.
+  double load_query(std::span<const float> touch) const;
+  double full_distance2(const Bucket& b, std::size_t i, std::span<const double> context,
+                        double query_sq) const;
+  void accumulate(const Bucket& b, std::size_t i, double weight, Prediction& out) const;
+
+  std::size_t sensors_;
+  std::size_t context_size_;
+  std::size_t motors_;
+  std::size_t words_;  // 64-bit mask words per example: ceil(sensors / 64)
+  std::size_t size_ = 0;
+  std::vector<Bucket> buckets_;  // one per sensor
+
+  // id -> location, open addressing with linear probing, at most half full.
+  std::vector<std::uint64_t> id_slots_;
+
+  // Running sums for the population standard deviation, shifted by a reference value per
+  // component (0 for touch, the first example's value for context) against cancellation.
+  std::vector<double> touch_sum_;
+  std::vector<double> touch_sum2_;
+  std::vector<double> context_ref_;
+  std::vector<double> context_sum_;
+  std::vector<double> context_sum2_;
+  std::vector<double> inv_touch_scale_;    // 1 / touch_scale(s)
+  std::vector<double> inv_context_scale_;  // 1 / context_scale(j)
+
+  // Query scratch, sized at construction (predict is const and allocation-free).
+  mutable std::vector<double> query_scaled_;  // t*_s / sigma_s, dense
+  mutable std::vector<std::uint64_t> query_mask_;
+  mutable std::vector<std::uint16_t> query_pressed_;
+  mutable std::vector<std::uint32_t> passing_;  // indices in one bucket, sized by add()
 };
 
 }  // namespace tbt::interp

@@ -16,8 +16,9 @@ using WriterPtr = std::unique_ptr<dds::Writer<std::remove_cvref_t<Spec>>>;
 
 class SimClient {
  public:
-  // Joins the domain of $TBT_DOMAIN_ID with the shipped profiles.
-  SimClient();
+  // Joins the domain of $TBT_DOMAIN_ID with the shipped profiles; `physics_step` is the sim's
+  // (tbt-sim --physics-rate), used to know when a STEP batch has ended.
+  explicit SimClient(double physics_step = 0.001);
   ~SimClient();
 
   // Waits until the sim is discovered (its control reader matched, a state sample received).
@@ -47,6 +48,7 @@ class SimClient {
 
  private:
   bool send_control(const tbt_msgs::msg::dds_::SimControl_& c);
+  double physics_step_;
   std::unique_ptr<dds::Participant> participant_;
   WriterPtr<decltype(topics::kSimControl)> control_;
   WriterPtr<decltype(topics::kSimTouch)> touch_;

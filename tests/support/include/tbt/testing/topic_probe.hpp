@@ -43,6 +43,12 @@ class TopicProbe {
   std::optional<Type> wait_any(std::chrono::milliseconds timeout = std::chrono::seconds(10)) {
     return wait([](const Type&) { return true; }, timeout);
   }
+  // Waits until at least `n` samples have arrived in all. (Predicates given to wait() must not
+  // call back into the probe: they run under its lock.)
+  bool wait_count(std::uint64_t n, std::chrono::milliseconds timeout = std::chrono::seconds(10)) {
+    std::unique_lock<std::mutex> l(mutex_);
+    return cv_.wait_for(l, timeout, [&] { return count_ >= n; });
+  }
   std::optional<Type> latest() {
     std::lock_guard<std::mutex> l(mutex_);
     return latest_;

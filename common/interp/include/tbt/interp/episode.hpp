@@ -1,0 +1,70 @@
+#pragma once
+// Touch episodes from the tactile stream (DESIGN.md section 4): an episode begins when any sensor
+// rises above its noise threshold over the baseline present before the touch (feet on the floor
+// press the soles all the time), and ends when every sensor has been released for a hold time.
+// Its intensity per sensor is the peak pressure over the baseline, or the integral over the press.
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "tbt/core/error.hpp"
+
+namespace tbt::interp {
+
+struct EpisodeOptions {
+  float on_threshold = 0.05f;   // fraction of full scale over the baseline that starts a press
+  float off_threshold = 0.03f;  // below this a sensor counts as released (hysteresis)
+  double hold = 0.25;           // s with every sensor released before the episode ends
+  bool integral = false;        // intensity = integral of (p - baseline) dt over the press
+  double baseline_tau = 1.0;    // s, how fast the baseline follows the skin between episodes
+  // Sensors on a support link (a link one of whose sensors is loaded before the touch: the soles
+  // of a standing robot) need this much more over their baseline to count as pressed: a touch
+  // elsewhere shifts the robot's weight between them, which is not an instruction.
+  float support_margin = 0.2f;
+  // s after the first frame during which the baseline simply follows the skin and no episode
+  // starts: a robot that was just switched on or dropped onto its feet is still settling.
+  double settle = 0.5;
+};
+
+enum class EpisodeEvent { kNone, kStarted, kUpdated, kEnded };
+
+class EpisodeDetector {
+ public:
+  // `groups`: for each sensor, the link (or any group id) it sits on; empty: no support logic.
+  EpisodeDetector(std::size_t sensors, EpisodeOptions options = {}, std::vector<int> groups = {});
+
+  // One tactile frame at time t (s, increasing). Rejects wrong lengths, NaN and negative values
+  // (the frame is then ignored entirely).
+  Result<EpisodeEvent> update(double t, std::span<const float> pressure);
+
+  bool active() const { return active_; }
+  // True once the settling time after the first frame has passed: touches are seen from then on.
+  bool settled() const { return primed_ && last_t_ - primed_at_ >= options_.settle; }
+  // Id of the current (or last ended) episode; 0 before the first.
+  std::uint64_t id() const { return id_; }
+  // Intensity per sensor of the current or last episode: 0 for sensors never pressed in it.
+  const std::vector<float>& intensity() const { return intensity_; }
+  const std::vector<float>& baseline() const { return baseline_; }
+  double started_at() const { return started_at_; }
+  // Continues numbering after `id` (e.g. the last episode id a restarted service remembers).
+  void set_next_id(std::uint64_t id) { id_ = id; }
+
+ private:
+  EpisodeOptions options_;
+  std::vector<float> baseline_;
+  std::vector<float> intensity_;
+  std::vector<bool> engaged_;  // crossed the on-threshold during this episode
+  std::vector<int> groups_;
+  std::vector<float> extra_;   // per sensor: support margin in force for this episode, or 0
+  void update_support();
+  bool primed_ = false;
+  bool active_ = false;
+  std::uint64_t id_ = 0;
+  double last_t_ = 0.0;
+  double released_since_ = -1.0;  // < 0: some sensor still pressed
+  double started_at_ = 0.0;
+  double primed_at_ = 0.0;
+};
+
+}  // namespace tbt::interp

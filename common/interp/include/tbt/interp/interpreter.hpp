@@ -1,0 +1,79 @@
+#pragma once
+// The touch interpreter: the kernel over the examples plus the optional refinements, configured
+// once, for one robot description. No DDS and no disk here (tbt-interpreter adds both), so tests,
+// the analysis tools and simulated teachers use exactly what the service uses.
+#include <Eigen/Core>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "tbt/interp/example_set.hpp"
+#include "tbt/interp/refine.hpp"
+#include "tbt/robot/description.hpp"
+
+namespace tbt::interp {
+
+struct Options {
+  Kernel kernel = Kernel::kTbt;
+  int knn_k = 3;
+  bool residual = false;          // store shown - prediction, so a taught example reproduces exactly
+  double projection_gamma = -1.0; // >= 0: project onto the motion's keyframes with this L1 penalty
+  bool symmetry = false;          // left/right mirror symmetry of the resulting posture
+  double max_change = 0.0;        // rad per joint per instruction; <= 0: none
+  bool clamp_limits = true;       // resulting posture within the joint limits
+  bool balance = false;           // keep the centre of mass over the support polygon
+  bool cog_velocity = false;      // context carries the CoG velocity (3 more values), as in the
+                                  // papers' touch-duration variant
+
+  // One line naming every option, stored with each example taught under it.
+  std::string describe() const;
+};
+
+// Parses a kernel name: "tbt", "naive", "knn".
+Result<Kernel> parse_kernel(const std::string& name);
+
+// The orientation part of the context from the accelerometer's specific force (sensor frame): the
+// papers' inclination from vertical θ and its azimuth φ, as the tilt vector θ·(cos φ, sin φ) (rad).
+// Why not (θ, φ) as such: upright, φ is the angle of sensor noise, anywhere in (-π, π], and two
+// touches of a robot standing still would look as far apart as standing and lying.
+Eigen::Vector2d orientation_from_accelerometer(const Eigen::Vector3d& specific_force);
+
+class Interpreter {
+ public:
+  Interpreter(const robot::Description& robot, Options options);
+
+  const Options& options() const { return options_; }
+  const robot::Description& robot() const { return robot_; }
+  std::size_t context_size() const;  // motors + 2 (+ 3 with cog_velocity)
+  const ExampleSet& examples() const { return examples_; }
+
+  // Adds a stored example (e.g. loaded from the database). Rejects bad input, changes nothing then.
+  Result<void> add(const Example& example);
+  // Keyframe postures of the motion being edited (for the projection refinement).
+  void set_keyframes(std::vector<std::vector<double>> keyframes) { keyframes_ = std::move(keyframes); }
+
+  // Kernel, then the enabled refinements. The posture is the first motors() values of the context.
+  Result<void> interpret(std::span<const float> touch, std::span<const double> context,
+                         Prediction& out) const;
+
+  struct Taught {
+    std::vector<double> prediction_before;  // what interpret() gave before this example
+    std::vector<double> stored;             // the change stored in the kernel's database
+  };
+  // Adds the example `id` for a correction: the teacher showed `shown` for this touch in this
+  // context. With the residual option the stored change is shown minus what the other examples
+  // predict at this input (normalised with this example included), so that the kernel alone
+  // reproduces `shown` exactly here.
+  Result<Taught> teach(std::uint64_t id, std::span<const float> touch,
+                       std::span<const double> context, std::span<const double> shown);
+
+ private:
+  const robot::Description& robot_;
+  Options options_;
+  ExampleSet examples_;
+  std::vector<MirrorPair> mirror_;
+  std::vector<std::vector<double>> keyframes_;
+  mutable Prediction scratch_;
+};
+
+}  // namespace tbt::interp

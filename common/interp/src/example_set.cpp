@@ -1,0 +1,494 @@
+#include "tbt/interp/example_set.hpp"
+
+#include <algorithm>
+#include <array>
+#include <bit>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+#include <utility>
+
+namespace tbt::interp {
+namespace {
+
+// A spread below this (std 1e-12) is rounding, not data: it counts as zero, i.e. scale 1.
+constexpr double kMinVariance = 1e-24;
+
+std::uint64_t mix(std::uint64_t x) {  // splitmix64 finaliser: ids are often sequential
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+
+// std::format is not in this toolchain's library (GCC 12).
+template <class... Args>
+std::string cat(const Args&... args) {
+  std::ostringstream out;
+  (out << ... << args);
+  return out.str();
+}
+
+double scale_from(double sum, double sum2, double n) {
+  if (n <= 0.0) return 1.0;
+  const double mean = sum / n;
+  const double var = sum2 / n - mean * mean;
+  return var > kMinVariance ? std::sqrt(var) : 1.0;
+}
+
+template <class T>
+bool all_finite(std::span<const T> values) {
+  return std::ranges::all_of(values, [](T v) { return std::isfinite(v); });
+}
+
+template <class T>
+std::size_t bytes_of(const std::vector<T>& v) {
+  return v.capacity() * sizeof(T);
+}
+
+// Heaviest first; equal weights by id so that the order never depends on insertion history.
+// (A lambda, not a function, so that the sort inlines it.)
+constexpr auto heavier = [](const Contribution& a, const Contribution& b) {
+  return a.weight != b.weight ? a.weight > b.weight : a.id < b.id;
+};
+
+// sum_j ((a_j - b_j) * inv_j)^2 with four partial sums: one running sum would chain every
+// addition's latency (this is the hot loop of a query).
+inline double scaled_distance2(const double* a, const double* b, const double* inv, std::size_t n) {
+  std::array<double, 4> d2{};
+  std::size_t j = 0;
+  for (; j + 4 <= n; j += 4) {
+    for (std::size_t u = 0; u < 4; ++u) {
+      const double d = (a[j + u] - b[j + u]) * inv[j + u];
+      d2[u] += d * d;
+    }
+  }
+  for (; j < n; ++j) {
+    const double d = (a[j] - b[j]) * inv[j];
+    d2[0] += d * d;
+  }
+  return (d2[0] + d2[1]) + (d2[2] + d2[3]);
+}
+
+// Heaviest first, ties by id, in linear time for the large outputs (a dense touch, the naive
+// kernel): an LSD radix sort on the upper 32 bits of the weights (non-negative doubles order
+// like their bit patterns), then an insertion pass for weights equal in those bits, which the
+// radix sort left nearly in place. Needs capacity for 2 n: the upper half is its buffer.
+void sort_heaviest_first(std::vector<Contribution>& v) {
+  const std::size_t n = v.size();
+  if (n < 64) {
+    std::ranges::sort(v, heavier);
+    return;
+  }
+  v.resize(2 * n);
+  Contribution* from = v.data();
+  Contribution* to = from + n;
+  const auto key = [](const Contribution& c) {
+    return ~static_cast<std::uint32_t>(std::bit_cast<std::uint64_t>(c.weight) >> 32);
+  };
+  std::array<std::array<std::uint32_t, 256>, 4> count{};
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint32_t k = key(from[i]);
+    for (std::size_t d = 0; d < 4; ++d) ++count[d][(k >> (8 * d)) & 255];
+  }
+  for (std::size_t d = 0; d < 4; ++d) {
+    if (std::ranges::find(count[d], n) != count[d].end()) continue;  // one digit for all
+    std::uint32_t offset = 0;
+    for (std::uint32_t& c : count[d]) offset += std::exchange(c, offset);
+    for (std::size_t i = 0; i < n; ++i) to[count[d][(key(from[i]) >> (8 * d)) & 255]++] = from[i];
+    std::swap(from, to);
+  }
+  if (from != v.data()) std::copy(from, from + n, v.data());
+  v.resize(n);
+  for (std::size_t i = 1; i < n; ++i) {
+    if (!heavier(v[i], v[i - 1])) continue;
+    const Contribution c = v[i];
+    std::size_t j = i;
+    for (; j > 0 && heavier(c, v[j - 1]); --j) v[j] = v[j - 1];
+    v[j] = c;
+  }
+}
+
+}  // namespace
+
+ExampleSet::ExampleSet(std::size_t sensors, std::size_t context, std::size_t motors)
+    : sensors_(sensors), context_size_(context), motors_(motors), words_((sensors + 63) / 64) {
+  // Sensor indices are stored as 16 bits (the robot has 90).
+  if (sensors > std::numeric_limits<std::uint16_t>::max()) {
+    throw std::invalid_argument("ExampleSet: at most 65535 sensors");
+  }
+  buckets_.resize(sensors_);
+  touch_sum_.assign(sensors_, 0.0);
+  touch_sum2_.assign(sensors_, 0.0);
+  context_ref_.assign(context_size_, 0.0);
+  context_sum_.assign(context_size_, 0.0);
+  context_sum2_.assign(context_size_, 0.0);
+  inv_touch_scale_.assign(sensors_, 1.0);
+  inv_context_scale_.assign(context_size_, 1.0);
+  query_scaled_.assign(sensors_, 0.0);
+  query_mask_.assign(words_, 0);
+  query_pressed_.reserve(sensors_);
+}
+
+std::size_t ExampleSet::sensors() const {
+  return sensors_;
+}
+std::size_t ExampleSet::context_size() const {
+  return context_size_;
+}
+std::size_t ExampleSet::motors() const {
+  return motors_;
+}
+std::size_t ExampleSet::size() const {
+  return size_;
+}
+
+namespace {
+std::size_t bucket_of(std::uint64_t location) {
+  return (location >> 32) - 1;
+}
+std::size_t index_of(std::uint64_t location) {
+  return location & 0xffffffffULL;
+}
+}  // namespace
+
+std::uint64_t ExampleSet::locate(std::uint64_t id) const {
+  if (id_slots_.empty()) return 0;
+  const std::size_t mask = id_slots_.size() - 1;
+  for (std::size_t slot = mix(id) & mask;; slot = (slot + 1) & mask) {
+    const std::uint64_t entry = id_slots_[slot];
+    if (entry == 0 || buckets_[bucket_of(entry)].ids[index_of(entry)] == id) return entry;
+  }
+}
+
+void ExampleSet::insert_id(std::uint64_t id, std::uint64_t location) {
+  // Keep the table at most half full so probes stay short; rehash by doubling.
+  if ((size_ + 1) * 2 > id_slots_.size()) {
+    std::vector<std::uint64_t> slots(std::max<std::size_t>(16, id_slots_.size() * 2), 0);
+    const std::size_t mask = slots.size() - 1;
+    for (std::size_t b = 0; b < buckets_.size(); ++b) {
+      for (std::size_t i = 0; i < buckets_[b].ids.size(); ++i) {
+        std::size_t slot = mix(buckets_[b].ids[i]) & mask;
+        while (slots[slot] != 0) slot = (slot + 1) & mask;
+        slots[slot] = (static_cast<std::uint64_t>(b + 1) << 32) | i;
+      }
+    }
+    id_slots_.swap(slots);
+  }
+  const std::size_t mask = id_slots_.size() - 1;
+  std::size_t slot = mix(id) & mask;
+  while (id_slots_[slot] != 0) slot = (slot + 1) & mask;
+  id_slots_[slot] = location;
+}
+
+Result<void> ExampleSet::add(const Example& example) {
+  if (example.touch.size() != sensors_ || example.context.size() != context_size_ ||
+      example.change.size() != motors_) {
+    return make_error(cat("example ", example.id, ": lengths touch ", example.touch.size(),
+                          " context ", example.context.size(), " change ", example.change.size(),
+                          ", expected ", sensors_, " ", context_size_, " ", motors_));
+  }
+  if (!all_finite<float>(example.touch) || !all_finite<double>(example.context) ||
+      !all_finite<double>(example.change)) {
+    return make_error(cat("example ", example.id, ": a value is not finite"));
+  }
+  std::size_t pressed = 0;
+  for (std::size_t s = 0; s < sensors_; ++s) {
+    if (example.touch[s] < 0.0f) {
+      return make_error(cat("example ", example.id, ": sensor ", s, " has a negative pressure ",
+                            example.touch[s]));
+    }
+    if (example.touch[s] > 0.0f) ++pressed;
+  }
+  if (pressed == 0) return make_error(cat("example ", example.id, ": no sensor pressed"));
+  if (locate(example.id) != 0) {
+    return make_error(cat("example ", example.id, ": id already present"));
+  }
+  std::size_t lowest = 0;
+  while (!(example.touch[lowest] > 0.0f)) ++lowest;
+  Bucket& b = buckets_[lowest];
+  if (b.ids.size() >= std::numeric_limits<std::uint32_t>::max() ||
+      b.pressed_sensor.size() + pressed >= std::numeric_limits<std::uint32_t>::max()) {
+    return make_error("example set is full");
+  }
+
+  // Everything validated: from here on nothing can fail (short of memory).
+  const std::size_t index = b.ids.size();
+  if (passing_.size() < index + 1) passing_.resize(std::max<std::size_t>(64, 2 * (index + 1)));
+  b.ids.push_back(example.id);
+  const std::size_t mask_at = b.masks.size();
+  b.masks.resize(mask_at + words_, 0);
+  for (std::size_t s = lowest; s < sensors_; ++s) {
+    const float v = example.touch[s];
+    if (!(v > 0.0f)) continue;
+    b.pressed_sensor.push_back(static_cast<std::uint16_t>(s));
+    b.pressed_value.push_back(v);
+    b.masks[mask_at + s / 64] |= std::uint64_t{1} << (s % 64);
+    touch_sum_[s] += v;
+    touch_sum2_[s] += static_cast<double>(v) * v;
+  }
+  b.pressed_begin.push_back(static_cast<std::uint32_t>(b.pressed_sensor.size()));
+  b.context.insert(b.context.end(), example.context.begin(), example.context.end());
+  b.change.insert(b.change.end(), example.change.begin(), example.change.end());
+  if (size_ == 0) context_ref_ = example.context;
+  for (std::size_t j = 0; j < context_size_; ++j) {
+    const double d = example.context[j] - context_ref_[j];
+    context_sum_[j] += d;
+    context_sum2_[j] += d * d;
+  }
+  insert_id(example.id, (static_cast<std::uint64_t>(lowest + 1) << 32) | index);
+  ++size_;
+
+  // The count changed, so every scale did: O(dimension).
+  const auto n = static_cast<double>(size_);
+  for (std::size_t s = 0; s < sensors_; ++s) {
+    inv_touch_scale_[s] = 1.0 / scale_from(touch_sum_[s], touch_sum2_[s], n);
+  }
+  for (std::size_t j = 0; j < context_size_; ++j) {
+    inv_context_scale_[j] = 1.0 / scale_from(context_sum_[j], context_sum2_[j], n);
+  }
+  return {};
+}
+
+Result<void> ExampleSet::set_change(std::uint64_t id, std::span<const double> change) {
+  if (change.size() != motors_) {
+    return make_error(cat("set_change ", id, ": ", change.size(), " values, expected ", motors_));
+  }
+  if (!all_finite(change)) return make_error(cat("set_change ", id, ": not finite"));
+  const std::uint64_t at = locate(id);
+  if (at == 0) return make_error(cat("set_change ", id, ": no such example"));
+  Bucket& b = buckets_[bucket_of(at)];
+  std::ranges::copy(change, b.change.begin() + static_cast<std::ptrdiff_t>(index_of(at) * motors_));
+  return {};
+}
+
+void ExampleSet::clear() {
+  for (Bucket& b : buckets_) b = Bucket{};
+  passing_.clear();
+  size_ = 0;
+  id_slots_.clear();
+  std::ranges::fill(touch_sum_, 0.0);
+  std::ranges::fill(touch_sum2_, 0.0);
+  std::ranges::fill(context_ref_, 0.0);
+  std::ranges::fill(context_sum_, 0.0);
+  std::ranges::fill(context_sum2_, 0.0);
+  std::ranges::fill(inv_touch_scale_, 1.0);
+  std::ranges::fill(inv_context_scale_, 1.0);
+}
+
+std::optional<Example> ExampleSet::get(std::uint64_t id) const {
+  const std::uint64_t at = locate(id);
+  if (at == 0) return std::nullopt;
+  const Bucket& b = buckets_[bucket_of(at)];
+  const std::size_t i = index_of(at);
+  Example e;
+  e.id = id;
+  e.touch.assign(sensors_, 0.0f);
+  for (std::uint32_t k = b.pressed_begin[i]; k < b.pressed_begin[i + 1]; ++k) {
+    e.touch[b.pressed_sensor[k]] = b.pressed_value[k];
+  }
+  const auto c0 = b.context.begin() + static_cast<std::ptrdiff_t>(i * context_size_);
+  e.context.assign(c0, c0 + static_cast<std::ptrdiff_t>(context_size_));
+  const auto m0 = b.change.begin() + static_cast<std::ptrdiff_t>(i * motors_);
+  e.change.assign(m0, m0 + static_cast<std::ptrdiff_t>(motors_));
+  return e;
+}
+
+double ExampleSet::touch_scale(std::size_t sensor) const {
+  return 1.0 / inv_touch_scale_.at(sensor);
+}
+double ExampleSet::context_scale(std::size_t index) const {
+  return 1.0 / inv_context_scale_.at(index);
+}
+
+double ExampleSet::load_query(std::span<const float> touch) const {
+  std::ranges::fill(query_mask_, 0);
+  query_pressed_.clear();
+  double sum2 = 0.0;
+  for (std::size_t s = 0; s < sensors_; ++s) {
+    const double q = static_cast<double>(touch[s]) * inv_touch_scale_[s];
+    query_scaled_[s] = q;
+    if (touch[s] > 0.0f) {
+      query_mask_[s / 64] |= std::uint64_t{1} << (s % 64);
+      query_pressed_.push_back(static_cast<std::uint16_t>(s));
+      sum2 += q * q;  // ascending s: the same order as each example's pressed list
+    }
+  }
+  return sum2;
+}
+
+// ||x* - x_i||^2 over the whole normalised input, touching only the example's pressed sensors:
+// the query's other pressed sensors enter through query_sq minus the part the example covers.
+double ExampleSet::full_distance2(const Bucket& b, std::size_t i, std::span<const double> context,
+                                  double query_sq) const {
+  double covered = 0.0;
+  double own = 0.0;
+  for (std::uint32_t k = b.pressed_begin[i]; k < b.pressed_begin[i + 1]; ++k) {
+    const std::size_t s = b.pressed_sensor[k];
+    const double q = query_scaled_[s];
+    const double d = q - static_cast<double>(b.pressed_value[k]) * inv_touch_scale_[s];
+    own += d * d;
+    covered += q * q;
+  }
+  return own + std::max(0.0, query_sq - covered) +
+         scaled_distance2(context.data(), b.context.data() + i * context_size_,
+                          inv_context_scale_.data(), context_size_);
+}
+
+void ExampleSet::accumulate(const Bucket& b, std::size_t i, double weight, Prediction& out) const {
+  const double* m = b.change.data() + i * motors_;
+  double* o = out.change.data();
+  for (std::size_t j = 0; j < motors_; ++j) o[j] += weight * m[j];
+}
+
+Result<void> ExampleSet::predict(Kernel kernel, std::span<const float> touch,
+                                 std::span<const double> context, Prediction& out, int knn_k,
+                                 std::optional<std::uint64_t> exclude) const {
+  if (touch.size() != sensors_ || context.size() != context_size_) {
+    return make_error(cat("predict: lengths touch ", touch.size(), " context ", context.size(),
+                          ", expected ", sensors_, " ", context_size_));
+  }
+  if (!all_finite(touch) || !all_finite(context)) {
+    return make_error("predict: a value is not finite");
+  }
+  if (std::ranges::any_of(touch, [](float v) { return v < 0.0f; })) {
+    return make_error("predict: a negative pressure");
+  }
+  if (kernel == Kernel::kKnn && knn_k < 1) {
+    return make_error(cat("predict: k-NN needs k >= 1, got ", knn_k));
+  }
+
+  out.change.assign(motors_, 0.0);
+  out.contributions.clear();
+  // Excluding an id that is not there excludes nothing; comparing ids costs one load.
+  const bool excluding = exclude && locate(*exclude) != 0;
+  const std::uint64_t excluded = excluding ? *exclude : 0;
+  const double query_sq = load_query(touch);
+
+  switch (kernel) {
+    case Kernel::kTbt: {
+      std::size_t bound = 0;
+      for (const std::uint16_t s : query_pressed_) bound += buckets_[s].ids.size();
+      out.contributions.reserve(2 * bound);  // twice: the sort's buffer
+      const std::uint64_t* qmask = query_mask_.data();
+      for (const std::uint16_t s : query_pressed_) {
+        const Bucket& b = buckets_[s];
+        // Subset rule on the masks first (any sensor pressed in the example but not now),
+        // branch-free: the passing indices go to the scratch list, then only they are weighed.
+        const std::uint64_t* mask = b.masks.data();
+        std::uint32_t* passing = passing_.data();
+        std::size_t count = 0;
+        for (std::size_t i = 0; i < b.ids.size(); ++i, mask += words_) {
+          std::uint64_t outside = 0;
+          for (std::size_t w = 0; w < words_; ++w) outside |= mask[w] & ~qmask[w];
+          passing[count] = static_cast<std::uint32_t>(i);
+          count += outside == 0 ? 1 : 0;
+        }
+        for (std::size_t c = 0; c < count; ++c) {
+          const std::size_t i = passing[c];
+          const std::uint64_t id = b.ids[i];
+          if (excluding && id == excluded) continue;
+          // Pressure ratios as one quotient of products (the scales cancel, so raw
+          // intensities). The example's own sensors leave the unmatched-touch term.
+          double num = 1.0;
+          double den = 1.0;
+          double covered = 0.0;
+          for (std::uint32_t k = b.pressed_begin[i]; k < b.pressed_begin[i + 1]; ++k) {
+            const std::size_t t = b.pressed_sensor[k];
+            num *= static_cast<double>(touch[t]);
+            den *= static_cast<double>(b.pressed_value[k]);
+            covered += query_scaled_[t] * query_scaled_[t];
+          }
+          const double unmatched = std::max(0.0, query_sq - covered);
+          const double d2 = scaled_distance2(context.data(), b.context.data() + i * context_size_,
+                                             inv_context_scale_.data(), context_size_);
+          const double beta = 1.0 + std::sqrt(d2 + unmatched);
+          double weight = num / (den * beta);
+          if (!std::isnormal(num) || !std::isnormal(den)) {
+            // A product under- or overflowed (absurd intensities): factor by factor instead.
+            double ratio = 1.0;
+            for (std::uint32_t k = b.pressed_begin[i]; k < b.pressed_begin[i + 1]; ++k) {
+              ratio *= static_cast<double>(touch[b.pressed_sensor[k]]) /
+                       static_cast<double>(b.pressed_value[k]);
+            }
+            weight = ratio / beta;
+          }
+          if (!(weight > 0.0)) continue;  // underflow: only non-zero weights are reported
+          accumulate(b, i, weight, out);
+          out.contributions.push_back({id, weight});
+        }
+      }
+      sort_heaviest_first(out.contributions);
+      break;
+    }
+    case Kernel::kNaive: {
+      out.contributions.reserve(2 * size_);  // twice: the sort's buffer
+      for (const Bucket& b : buckets_) {
+        for (std::size_t i = 0; i < b.ids.size(); ++i) {
+          if (excluding && b.ids[i] == excluded) continue;
+          const double weight = 1.0 / (1.0 + std::sqrt(full_distance2(b, i, context, query_sq)));
+          accumulate(b, i, weight, out);
+          out.contributions.push_back({b.ids[i], weight});
+        }
+      }
+      sort_heaviest_first(out.contributions);
+      break;
+    }
+    case Kernel::kKnn: {
+      // A bounded max-heap of (distance^2, location) kept in out.contributions itself (weight
+      // holds the distance, id the location until the end), so no scratch allocation. Equal
+      // distances are ordered by id.
+      const std::size_t available = size_ - (excluding ? 1 : 0);
+      const std::size_t k = std::min<std::size_t>(static_cast<std::size_t>(knn_k), available);
+      if (k == 0) break;
+      out.contributions.reserve(k);
+      const auto id_at = [&](std::uint64_t at) {
+        return buckets_[bucket_of(at)].ids[index_of(at)];
+      };
+      const auto nearer = [&](const Contribution& a, const Contribution& b) {
+        return a.weight != b.weight ? a.weight < b.weight : id_at(a.id) < id_at(b.id);
+      };
+      auto& heap = out.contributions;
+      for (std::size_t bi = 0; bi < buckets_.size(); ++bi) {
+        const Bucket& b = buckets_[bi];
+        for (std::size_t i = 0; i < b.ids.size(); ++i) {
+          if (excluding && b.ids[i] == excluded) continue;
+          const Contribution c{(static_cast<std::uint64_t>(bi + 1) << 32) | i,
+                               full_distance2(b, i, context, query_sq)};
+          if (heap.size() < k) {
+            heap.push_back(c);
+            std::ranges::push_heap(heap, nearer);
+          } else if (nearer(c, heap.front())) {
+            std::ranges::pop_heap(heap, nearer);
+            heap.back() = c;
+            std::ranges::push_heap(heap, nearer);
+          }
+        }
+      }
+      std::ranges::sort_heap(heap, nearer);  // nearest first
+      const double weight = 1.0 / static_cast<double>(k);
+      for (Contribution& c : heap) {
+        const std::uint64_t at = c.id;
+        accumulate(buckets_[bucket_of(at)], index_of(at), weight, out);
+        c = {id_at(at), weight};
+      }
+      break;
+    }
+  }
+  return {};
+}
+
+double ExampleSet::bytes_per_example() const {
+  if (size_ == 0) return 0.0;
+  std::size_t bytes =
+      bytes_of(id_slots_) + bytes_of(passing_) + buckets_.capacity() * sizeof(Bucket);
+  for (const Bucket& b : buckets_) {
+    bytes += bytes_of(b.ids) + bytes_of(b.masks) + bytes_of(b.pressed_begin) +
+             bytes_of(b.pressed_sensor) + bytes_of(b.pressed_value) + bytes_of(b.context) +
+             bytes_of(b.change);
+  }
+  return static_cast<double>(bytes) / static_cast<double>(size_);
+}
+
+}  // namespace tbt::interp

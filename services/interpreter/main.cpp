@@ -1,0 +1,495 @@
+// tbt-interpreter: turns touches into posture changes and learns new meanings from the teacher's
+// corrections (DESIGN.md section 4). Subscribes tactile, joint_states, imu, teach and motion;
+// publishes live and final interpretations and the examples (late joiners get the whole history);
+// keeps the examples of one user profile in an SQLite database, acknowledging each only once it is
+// durable.
+#include <Eigen/Geometry>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <cstdlib>
+#include <deque>
+#include <filesystem>
+#include <map>
+#include <mutex>
+#include <optional>
+
+#include "tbt/cli/args.hpp"
+#include "tbt/dds/diagnostics.hpp"
+#include "tbt/dds/participant.hpp"
+#include "tbt/dds/shutdown.hpp"
+#include "tbt/dds/time.hpp"
+#include "tbt/examples/database.hpp"
+#include "tbt/interp/episode.hpp"
+#include "tbt/interp/interpreter.hpp"
+#include "tbt/robot/description.hpp"
+
+namespace {
+
+namespace tmsg = tbt_msgs::msg::dds_;
+namespace smsg = sensor_msgs::msg::dds_;
+using tbt::dds::ShutdownSignal;
+
+constexpr const char* kUsage =
+    "usage: tbt-interpreter [--robot DIR] [--domain N] [--profiles FILE] [--user NAME]\n"
+    "         [--data-dir DIR] [--kernel tbt|naive|knn] [--knn-k K] [--residual] [--gamma G]\n"
+    "         [--symmetry] [--max-change RAD] [--no-clamp] [--balance] [--threshold X]\n"
+    "         [--release-threshold X] [--hold S] [--intensity peak|integral] [--live-rate HZ]\n"
+    "  --user NAME      user profile: examples live in DATA_DIR/NAME.sqlite (default: default)\n"
+    "  --data-dir DIR   default $TBT_DATA_DIR, else $HOME/.local/share/tbt\n"
+    "  --kernel         tbt (default), naive or knn, for comparison\n"
+    "  --residual       store shown change minus prediction (a taught example reproduces exactly)\n"
+    "  --gamma G        project predictions onto the motion's keyframes with L1 penalty G\n"
+    "  --threshold X    fraction of full scale over the baseline that starts a touch (0.05)\n"
+    "  --support-margin X  extra threshold on links loaded before the touch (soles; 0.2)\n";
+
+constexpr std::size_t kMaxContributions = 64;
+constexpr std::size_t kEpisodesKept = 256;
+
+struct Frame {
+  double t;
+  std::uint64_t seq;
+  std::vector<float> pressure;
+};
+
+std::vector<int> sensor_links(const tbt::robot::Description& robot) {
+  std::vector<int> links;
+  for (const auto& s : robot.sensors()) links.push_back(s.link);
+  return links;
+}
+
+struct EpisodeRecord {
+  std::vector<float> touch;
+  std::vector<double> context;
+};
+
+class Service {
+ public:
+  Service(const tbt::robot::Description& robot, tbt::interp::Options options,
+          tbt::interp::EpisodeOptions episode_options, double live_rate, std::string user,
+          tbt::examples::Database& db, tbt::dds::Participant& participant)
+      : robot_(robot),
+        interpreter_(std::make_unique<tbt::interp::Interpreter>(robot, options)),
+        detector_(robot.sensor_count(), episode_options, sensor_links(robot)),
+        live_period_(live_rate > 0 ? 1.0 / live_rate : 0.0),
+        user_(std::move(user)),
+        db_(db),
+        participant_(participant) {}
+
+  tbt::Result<void> start() {
+    // The database first: nothing is published before the history is loaded.
+    auto records = db_.all();
+    if (!records) return std::unexpected(records.error());
+    for (const auto& r : *records) {
+      tbt::interp::Example e{r.id, r.touch, r.context, r.stored};
+      if (auto ok = interpreter_->add(e); !ok) {
+        return tbt::make_error(db_.path().string() + ": example " + std::to_string(r.id) + ": " +
+                               ok.error().message);
+      }
+      last_id_ = std::max(last_id_, r.id);
+      last_episode_ = std::max(last_episode_, r.episode);
+    }
+    // Episode ids continue after the last one taught, so a restart never reuses one.
+    detector_.set_next_id(last_episode_);
+
+    auto iw = participant_.make_writer(tbt::topics::kInterpretation);
+    auto ew = participant_.make_writer(tbt::topics::kExamples);
+    auto diag = tbt::dds::DiagnosticsPublisher::create(participant_, "tbt-interpreter");
+    if (!iw) return std::unexpected(iw.error());
+    if (!ew) return std::unexpected(ew.error());
+    if (!diag) return std::unexpected(diag.error());
+    interpretation_writer_ = std::move(*iw);
+    examples_writer_ = std::move(*ew);
+    diagnostics_ = std::move(*diag);
+    for (const auto& r : *records) publish_example(r);
+
+    auto tactile = participant_.make_reader(
+        tbt::topics::kTactile, [this](const tmsg::TactileFrame_& f, const auto&) {
+          std::lock_guard<std::mutex> l(mutex_);
+          frames_.push_back({tbt::dds::to_seconds(f.header().stamp()), f.seq(), f.pressure()});
+          wake_.notify_one();
+        });
+    auto joints = participant_.make_reader(
+        tbt::topics::kJointStates, [this](const smsg::JointState_& j, const auto&) {
+          std::lock_guard<std::mutex> l(mutex_);
+          joints_ = j;
+        });
+    auto imu = participant_.make_reader(tbt::topics::kImu, [this](const smsg::Imu_& m, const auto&) {
+      std::lock_guard<std::mutex> l(mutex_);
+      accel_ = Eigen::Vector3d(m.linear_acceleration().x(), m.linear_acceleration().y(),
+                               m.linear_acceleration().z());
+    });
+    auto teach = participant_.make_reader(
+        tbt::topics::kTeach, [this](const tmsg::TeachRequest_& r, const auto&) {
+          std::lock_guard<std::mutex> l(mutex_);
+          teaches_.push_back(r);
+          wake_.notify_one();
+        });
+    auto motion = participant_.make_reader(
+        tbt::topics::kMotion, [this](const tmsg::Motion_& m, const auto&) {
+          std::lock_guard<std::mutex> l(mutex_);
+          motion_ = m;
+          wake_.notify_one();
+        });
+    if (!tactile || !joints || !imu || !teach || !motion) {
+      return tbt::make_error("cannot subscribe to the interpreter's inputs");
+    }
+    tactile_reader_ = std::move(*tactile);
+    joint_reader_ = std::move(*joints);
+    imu_reader_ = std::move(*imu);
+    teach_reader_ = std::move(*teach);
+    motion_reader_ = std::move(*motion);
+    diagnostics_->set_value("user", user_);
+    diagnostics_->set_value("database", db_.path().string());
+    diagnostics_->set_value("config", interpreter_->options().describe());
+    report();
+    diagnostics_->publish();
+    return {};
+  }
+
+  void run() {
+    while (!ShutdownSignal::requested()) {
+      std::deque<Frame> frames;
+      std::deque<tmsg::TeachRequest_> teaches;
+      std::optional<tmsg::Motion_> motion;
+      {
+        std::unique_lock<std::mutex> l(mutex_);
+        wake_.wait_for(l, std::chrono::milliseconds(100),
+                       [this] { return !frames_.empty() || !teaches_.empty() || motion_; });
+        frames.swap(frames_);
+        teaches.swap(teaches_);
+        motion.swap(motion_);
+      }
+      if (motion) apply_motion(*motion);
+      for (const auto& f : frames) on_frame(f);
+      for (const auto& t : teaches) on_teach(t);
+      report();
+      diagnostics_->publish_if_due();
+    }
+  }
+
+ private:
+  void reject(const std::string& what) {
+    ++rejected_;
+    std::fprintf(stderr, "tbt-interpreter: rejected %s\n", what.c_str());
+    diagnostics_->set(tbt_msgs::msg::DIAG_WARN, "rejected " + what);
+    diagnostics_->publish();
+  }
+
+  // The context now: joint angles in motor order, then the orientation from the accelerometer.
+  std::optional<std::vector<double>> context() {
+    std::lock_guard<std::mutex> l(mutex_);
+    if (!joints_ || !accel_) return std::nullopt;
+    std::vector<double> c(interpreter_->context_size(), 0.0);
+    const auto& names = joints_->name();
+    std::size_t found = 0;
+    for (std::size_t i = 0; i < names.size() && i < joints_->position().size(); ++i) {
+      if (auto m = robot_.motor_index(names[i])) {
+        c[*m] = joints_->position()[i];
+        ++found;
+      }
+    }
+    if (found < robot_.motor_count()) return std::nullopt;
+    const Eigen::Vector2d o = tbt::interp::orientation_from_accelerometer(*accel_);
+    c[robot_.motor_count()] = o.x();
+    c[robot_.motor_count() + 1] = o.y();
+    return c;
+  }
+
+  void on_frame(const Frame& f) {
+    auto event = detector_.update(f.t, f.pressure);
+    if (!event) return reject("tactile frame " + std::to_string(f.seq) + ": " + event.error().message);
+    if (*event == tbt::interp::EpisodeEvent::kNone) return;
+    if (verbose_ && *event != tbt::interp::EpisodeEvent::kUpdated) {
+      std::fprintf(stderr, "tbt-interpreter: episode %llu %s at t=%.3f\n",
+                   static_cast<unsigned long long>(detector_.id()),
+                   *event == tbt::interp::EpisodeEvent::kStarted ? "started" : "ended", f.t);
+    }
+    if (*event == tbt::interp::EpisodeEvent::kStarted) {
+      // The context of a touch is the robot's state when the touch began.
+      auto c = context();
+      if (!c) {
+        diagnostics_->set(tbt_msgs::msg::DIAG_WARN, "touch while no joint_states/imu: not interpreted");
+        episode_context_.reset();
+        return;
+      }
+      episode_context_ = std::move(*c);
+      ++episodes_;
+      last_live_ = -1e9;
+    }
+    if (!episode_context_) return;
+    const bool final = *event == tbt::interp::EpisodeEvent::kEnded;
+    if (verbose_ && f.t - detector_.started_at() > 0.6 && f.t - last_debug_ > 0.1) {
+      last_debug_ = f.t;
+      std::string over;
+      for (std::size_t s = 0; s < f.pressure.size(); ++s) {
+        const float o = f.pressure[s] - detector_.baseline()[s];
+        if (detector_.intensity()[s] > 0.0f) over += " " + robot_.sensors()[s].name + "=" + std::to_string(o);
+      }
+      std::fprintf(stderr, "tbt-interpreter: episode %llu still on after %.1f s:%s\n",
+                   static_cast<unsigned long long>(detector_.id()), f.t - detector_.started_at(), over.c_str());
+    }
+    if (!final && f.t - last_live_ < live_period_) return;
+    last_live_ = f.t;
+    if (auto r = interpreter_->interpret(detector_.intensity(), *episode_context_, prediction_); !r) {
+      return reject("interpretation of episode " + std::to_string(detector_.id()) + ": " + r.error().message);
+    }
+    publish_interpretation(detector_.id(), final);
+    if (final) {
+      episodes_kept_[detector_.id()] = {detector_.intensity(), *episode_context_};
+      while (episodes_kept_.size() > kEpisodesKept) episodes_kept_.erase(episodes_kept_.begin());
+    }
+  }
+
+  void on_teach(const tmsg::TeachRequest_& r) {
+    const std::string what = "teach request for episode " + std::to_string(r.episode_id());
+    if (!r.user().empty() && r.user() != user_) {
+      return reject(what + ": it is for user '" + r.user() + "', this interpreter serves '" + user_ + "'");
+    }
+    auto ep = episodes_kept_.find(r.episode_id());
+    if (ep == episodes_kept_.end()) return reject(what + ": unknown episode");
+    // The request may carry the touch and context the editor captured; else the episode's own.
+    std::vector<float> touch = r.touch().empty() ? ep->second.touch : r.touch();
+    std::vector<double> context = r.context_values().empty() ? ep->second.context : r.context_values();
+    if (touch.size() != robot_.sensor_count() || context.size() != interpreter_->context_size() ||
+        r.shown_change().size() != robot_.motor_count()) {
+      return reject(what + ": " + std::to_string(touch.size()) + " touch, " +
+                    std::to_string(context.size()) + " context, " +
+                    std::to_string(r.shown_change().size()) + " change values (expected " +
+                    std::to_string(robot_.sensor_count()) + ", " +
+                    std::to_string(interpreter_->context_size()) + ", " +
+                    std::to_string(robot_.motor_count()) + ")");
+    }
+    const std::uint64_t provisional = last_id_ + 1;
+    auto taught = interpreter_->teach(provisional, touch, context, r.shown_change());
+    if (!taught) return reject(what + ": " + taught.error().message);
+    tbt::examples::Record rec;
+    rec.episode = r.episode_id();
+    rec.user = user_;
+    rec.time = std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+    rec.touch = touch;
+    rec.context = context;
+    rec.shown = r.shown_change();
+    rec.stored = taught->stored;
+    rec.prediction_before = taught->prediction_before;
+    rec.motion = r.motion();
+    rec.keyframe = r.keyframe();
+    rec.config = interpreter_->options().describe();
+    auto id = db_.insert(rec);
+    if (!id || *id != provisional) {
+      // Rare (disk full, another writer): the kernel's copy must match the disk again.
+      reload();
+      if (!id) return reject(what + ": not stored: " + id.error().message);
+    }
+    last_id_ = std::max(last_id_, *id);
+    ++taught_;
+    publish_example(rec);  // acknowledged only now that it is durable
+  }
+
+  void reload() {
+    auto fresh = std::make_unique<tbt::interp::Interpreter>(robot_, interpreter_->options());
+    auto records = db_.all();
+    if (records) {
+      for (const auto& r : *records) {
+        (void)fresh->add({r.id, r.touch, r.context, r.stored});
+        last_id_ = std::max(last_id_, r.id);
+      }
+    }
+    fresh->set_keyframes(keyframes_);
+    interpreter_ = std::move(fresh);
+  }
+
+  void apply_motion(const tmsg::Motion_& m) {
+    std::vector<std::vector<double>> keyframes;
+    for (const auto& k : m.keyframes()) {
+      std::vector<double> p(robot_.motor_count(), 0.0);
+      for (std::size_t i = 0; i < m.joint_names().size() && i < k.position().size(); ++i) {
+        if (auto idx = robot_.motor_index(m.joint_names()[i])) p[*idx] = k.position()[i];
+      }
+      keyframes.push_back(std::move(p));
+    }
+    keyframes_ = keyframes;
+    interpreter_->set_keyframes(std::move(keyframes));
+  }
+
+  void publish_interpretation(std::uint64_t episode, bool final) {
+    tmsg::Interpretation_ msg;
+    msg.header().stamp(tbt::dds::stamp_now());
+    msg.episode_id(episode);
+    msg.is_final(final);
+    msg.touch(detector_.intensity());
+    msg.context_values(*episode_context_);
+    msg.change(prediction_.change);
+    for (std::size_t i = 0; i < prediction_.contributions.size() && i < kMaxContributions; ++i) {
+      msg.example_ids().push_back(prediction_.contributions[i].id);
+      msg.weights().push_back(prediction_.contributions[i].weight);
+    }
+    interpretation_writer_->write(msg);
+    ++interpretations_;
+  }
+
+  void publish_example(const tbt::examples::Record& r) {
+    tmsg::TeachingExample_ msg;
+    msg.header().stamp(tbt::dds::to_stamp(r.time));
+    msg.id(r.id);
+    msg.episode_id(r.episode);
+    msg.user(r.user);
+    msg.touch(r.touch);
+    msg.context_values(r.context);
+    msg.shown_change(r.shown);
+    msg.stored_change(r.stored);
+    msg.prediction_before(r.prediction_before);
+    msg.motion(r.motion);
+    msg.keyframe(r.keyframe);
+    examples_writer_->write(msg);
+  }
+
+  void report() {
+    diagnostics_->set_value("examples", std::to_string(interpreter_->examples().size()));
+    diagnostics_->set_value("episodes", std::to_string(episodes_));
+    diagnostics_->set_value("taught", std::to_string(taught_));
+    diagnostics_->set_value("interpretations", std::to_string(interpretations_));
+    diagnostics_->set_value("rejected", std::to_string(rejected_));
+    const char* skin = detector_.settled() ? "ready" : "settling";
+    if (skin != last_skin_state_) {
+      last_skin_state_ = skin;
+      diagnostics_->set_value("skin", skin);
+      diagnostics_->publish();  // a state change is announced at once
+    }
+  }
+
+  const tbt::robot::Description& robot_;
+  std::unique_ptr<tbt::interp::Interpreter> interpreter_;
+  std::vector<std::vector<double>> keyframes_;
+  tbt::interp::EpisodeDetector detector_;
+  double live_period_;
+  std::string user_;
+ public:
+  bool verbose_ = false;
+
+ private:
+  tbt::examples::Database& db_;
+  tbt::dds::Participant& participant_;
+
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  std::deque<Frame> frames_;
+  std::deque<tmsg::TeachRequest_> teaches_;
+  std::optional<tmsg::Motion_> motion_;
+  std::optional<smsg::JointState_> joints_;
+  std::optional<Eigen::Vector3d> accel_;
+
+  std::optional<std::vector<double>> episode_context_;
+  std::map<std::uint64_t, EpisodeRecord> episodes_kept_;
+  tbt::interp::Prediction prediction_;
+  double last_live_ = -1e9;
+  double last_debug_ = -1e9;
+  const char* last_skin_state_ = "";
+  std::uint64_t last_id_ = 0, last_episode_ = 0;
+  std::uint64_t episodes_ = 0, taught_ = 0, interpretations_ = 0, rejected_ = 0;
+
+  std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kInterpretation)>>>
+      interpretation_writer_;
+  std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kExamples)>>> examples_writer_;
+  std::unique_ptr<tbt::dds::DiagnosticsPublisher> diagnostics_;
+  std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<decltype(tbt::topics::kTactile)>>> tactile_reader_;
+  std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<decltype(tbt::topics::kJointStates)>>> joint_reader_;
+  std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<decltype(tbt::topics::kImu)>>> imu_reader_;
+  std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<decltype(tbt::topics::kTeach)>>> teach_reader_;
+  std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<decltype(tbt::topics::kMotion)>>> motion_reader_;
+};
+
+int fail(const std::string& message) {
+  std::fprintf(stderr, "tbt-interpreter: %s\n", message.c_str());
+  return 2;
+}
+
+std::filesystem::path default_data_dir() {
+  if (const char* d = std::getenv("TBT_DATA_DIR"); d != nullptr && *d != '\0') return d;
+  const char* home = std::getenv("HOME");
+  return std::filesystem::path(home != nullptr ? home : "/tmp") / ".local/share/tbt";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  auto args = tbt::cli::Args::parse(
+      argc, argv,
+      {"robot", "domain", "profiles", "user", "data-dir", "kernel", "knn-k", "gamma", "max-change",
+       "threshold", "release-threshold", "hold", "support-margin", "intensity", "live-rate"},
+      {"residual", "symmetry", "no-clamp", "balance", "verbose", "help"});
+  if (!args) {
+    std::fprintf(stderr, "tbt-interpreter: %s\n%s", args.error().message.c_str(), kUsage);
+    return 2;
+  }
+  if (args->flag("help")) {
+    std::fputs(kUsage, stdout);
+    return 0;
+  }
+  tbt::interp::Options options;
+  auto kernel = tbt::interp::parse_kernel(args->get("kernel", "tbt"));
+  if (!kernel) return fail(kernel.error().message);
+  options.kernel = *kernel;
+  auto knn = args->number("knn-k", 3, 1, 1000);
+  auto gamma = args->number("gamma", -1, -1, 1e6);
+  auto max_change = args->number("max-change", 0, 0, 10);
+  auto threshold = args->number("threshold", 0.05, 0.001, 1);
+  auto release = args->number("release-threshold", 0.03, 0.0, 1);
+  auto hold = args->number("hold", 0.25, 0.0, 10);
+  auto support = args->number("support-margin", 0.2, 0.0, 1);
+  auto live = args->number("live-rate", 20, 0, 1000);
+  auto domain = args->number("domain", -1, -1, 232);
+  for (const auto* r : {&knn, &gamma, &max_change, &threshold, &release, &hold, &support, &live, &domain}) {
+    if (!*r) return fail(r->error().message);
+  }
+  if (*release > *threshold) return fail("--release-threshold must not exceed --threshold");
+  options.knn_k = static_cast<int>(*knn);
+  options.projection_gamma = *gamma;
+  options.max_change = *max_change;
+  options.residual = args->flag("residual");
+  options.symmetry = args->flag("symmetry");
+  options.clamp_limits = !args->flag("no-clamp");
+  options.balance = args->flag("balance");
+  tbt::interp::EpisodeOptions eo;
+  eo.on_threshold = static_cast<float>(*threshold);
+  eo.off_threshold = static_cast<float>(*release);
+  eo.hold = *hold;
+  eo.support_margin = static_cast<float>(*support);
+  const std::string intensity = args->get("intensity", "peak");
+  if (intensity != "peak" && intensity != "integral") {
+    return fail("--intensity must be peak or integral, not '" + intensity + "'");
+  }
+  eo.integral = intensity == "integral";
+
+  auto robot = tbt::robot::Description::load(args->get("robot", TBT_DEFAULT_ROBOT));
+  if (!robot) return fail(robot.error().message);
+  const std::string user = args->get("user", "default");
+  if (user.empty() || user.find_first_of("/\\") != std::string::npos || user[0] == '.') {
+    return fail("--user '" + user + "' is not a valid profile name");
+  }
+  const std::filesystem::path dir = args->get("data-dir", default_data_dir().string());
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return fail("cannot create data directory " + dir.string() + ": " + ec.message());
+  tbt::examples::RobotInfo info{robot->name(), robot->fingerprint(), robot->motor_count(),
+                                robot->sensor_count(), robot->motor_count() + 2};
+  auto db = tbt::examples::Database::open(dir / (user + ".sqlite"), info);
+  if (!db) return fail(db.error().message);
+
+  ShutdownSignal::install();
+  tbt::dds::ParticipantOptions po;
+  po.domain_id = static_cast<int>(*domain);
+  po.profiles_file = args->get("profiles");
+  po.name = "tbt-interpreter";
+  auto participant = tbt::dds::Participant::create(po);
+  if (!participant) return fail(participant.error().message);
+
+  Service service(*robot, options, eo, *live, user, **db, **participant);
+  service.verbose_ = args->flag("verbose");
+  if (auto s = service.start(); !s) return fail(s.error().message);
+  std::fprintf(stderr, "tbt-interpreter: user '%s', %s, database %s, domain %d\n", user.c_str(),
+               options.describe().c_str(), (*db)->path().c_str(), (*participant)->domain_id());
+  service.run();
+  std::fprintf(stderr, "tbt-interpreter: stopped\n");
+  return 0;
+}

@@ -1,0 +1,200 @@
+// tbt-interpreter with tbt-sim, as processes: a press through the virtual finger is interpreted,
+// a correction is taught, and the same press then means what was taught; a kill -9 during a burst
+// of teaching loses no acknowledged example.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <map>
+#include <memory>
+
+#include "tbt/dds/time.hpp"
+#include "tbt/robot/description.hpp"
+#include "tbt/testing/process.hpp"
+#include "tbt/testing/sim_client.hpp"
+#include "tbt/testing/topic_probe.hpp"
+
+namespace {
+
+using tbt::testing::Process;
+using tbt::testing::SimClient;
+using tbt::testing::TopicProbe;
+namespace tmsg = tbt_msgs::msg::dds_;
+using InterpretationProbe = TopicProbe<std::remove_cvref_t<decltype(tbt::topics::kInterpretation)>>;
+using ExamplesProbe = TopicProbe<std::remove_cvref_t<decltype(tbt::topics::kExamples)>>;
+using DiagnosticsProbe = TopicProbe<std::remove_cvref_t<decltype(tbt::topics::kDiagnostics)>>;
+
+class InterpreterProcess : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    auto d = tbt::robot::Description::load(TBT_DEFAULT_ROBOT);
+    ASSERT_TRUE(d) << d.error().message;
+    robot_ = std::make_unique<tbt::robot::Description>(std::move(*d));
+    name_ = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    data_dir_ = std::filesystem::path(tbt::testing::log_path("interp_" + name_ + "_data")).replace_extension();
+    std::filesystem::remove_all(data_dir_);
+    std::filesystem::create_directories(data_dir_);
+    sim_ = std::make_unique<Process>(TBT_SIM_EXE, std::vector<std::string>{"--lockstep"},
+                                     tbt::testing::log_path("interp_sim_" + name_));
+    start_interpreter();
+    client_ = std::make_unique<SimClient>();
+    interpretations_ = std::make_unique<InterpretationProbe>(client_->participant(), tbt::topics::kInterpretation);
+    interpretations_->keep_all(true);
+    diagnostics_ = std::make_unique<DiagnosticsProbe>(client_->participant(), tbt::topics::kDiagnostics);
+    examples_ = std::make_unique<ExamplesProbe>(client_->participant(), tbt::topics::kExamples);
+    examples_->keep_all(true);
+    auto w = client_->participant().make_writer(tbt::topics::kTeach);
+    ASSERT_TRUE(w) << w.error().message;
+    teach_ = std::move(*w);
+    ASSERT_TRUE(client_->wait_ready()) << "tbt-sim was not discovered";
+    ASSERT_TRUE(teach_->wait_for_matched(1, std::chrono::seconds(20))) << "tbt-interpreter was not discovered";
+    ASSERT_TRUE(interpretations_->reader().wait_for_matched(1, std::chrono::seconds(20)));
+    // Standing, and the interpreter's skin baseline settled (it counts in sim time from the first
+    // frame it saw, which depends on when it discovered the sim).
+    bool ready = false;
+    for (int i = 0; i < 20 && !ready; ++i) {
+      ASSERT_TRUE(client_->step(250));
+      ready = diagnostics_->wait(
+                  [](const tmsg::Diagnostics_& d) {
+                    if (d.process() != "tbt-interpreter") return false;
+                    for (const auto& kv : d.values()) {
+                      if (kv.key() == "skin" && kv.value() == "ready") return true;
+                    }
+                    return false;
+                  },
+                  std::chrono::milliseconds(500))
+                  .has_value();
+    }
+    ASSERT_TRUE(ready) << "the interpreter never reported its skin baseline ready";
+  }
+  void TearDown() override {
+    teach_.reset();
+    diagnostics_.reset();
+    interpretations_.reset();
+    examples_.reset();
+    client_.reset();
+    if (interpreter_) EXPECT_EQ(interpreter_->stop(), 0) << "tbt-interpreter did not stop cleanly";
+    if (sim_) EXPECT_EQ(sim_->stop(), 0);
+  }
+
+  void start_interpreter() {
+    interpreter_ = std::make_unique<Process>(
+        TBT_INTERPRETER_EXE, std::vector<std::string>{"--data-dir", data_dir_.string(), "--user", "tester", "--verbose"},
+        tbt::testing::log_path("interp_interpreter_" + name_));
+  }
+
+  // The sensor on the top of the head.
+  int head_top() const {
+    for (const auto& s : robot_->sensors()) {
+      if (robot_->links()[s.link].name == "head" && s.normal.z() > 0.9) return s.id;
+    }
+    return -1;
+  }
+
+  // Presses `sensor` and steps until the interpreter's final interpretation of that episode.
+  std::optional<tmsg::Interpretation_> press(int sensor, double fraction) {
+    const std::uint64_t last = last_episode_;
+    if (!client_->touch_sensor(sensor, fraction * robot_->sensors()[sensor].full_scale, 0.3)) return std::nullopt;
+    // 0.3 s press + 0.25 s hold + margin, in lock-step.
+    if (!client_->step(800)) return std::nullopt;
+    auto final = interpretations_->wait(
+        [&](const tmsg::Interpretation_& i) { return i.is_final() && i.episode_id() > last; },
+        std::chrono::seconds(10));
+    if (final) last_episode_ = final->episode_id();
+    return final;
+  }
+
+  bool teach(std::uint64_t episode, const std::vector<double>& shown) {
+    tmsg::TeachRequest_ r;
+    r.header().stamp(tbt::dds::stamp_now());
+    r.episode_id(episode);
+    r.shown_change(shown);
+    r.user("tester");
+    r.keyframe(-1);
+    return teach_->write(r);
+  }
+
+  std::unique_ptr<tbt::robot::Description> robot_;
+  std::string name_;
+  std::uint64_t last_episode_ = 0;
+  std::filesystem::path data_dir_;
+  std::unique_ptr<Process> sim_, interpreter_;
+  std::unique_ptr<SimClient> client_;
+  std::unique_ptr<InterpretationProbe> interpretations_;
+  std::unique_ptr<DiagnosticsProbe> diagnostics_;
+  std::unique_ptr<ExamplesProbe> examples_;
+  std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kTeach)>>> teach_;
+};
+
+TEST_F(InterpreterProcess, PressTeachPressAgainGivesWhatWasTaught) {
+  const int sensor = head_top();
+  ASSERT_GE(sensor, 0);
+  const int neck_pitch = *robot_->motor_index("m01.neckP");
+
+  auto first = press(sensor, 0.5);
+  ASSERT_TRUE(first) << "no final interpretation of the first press";
+  ASSERT_EQ(first->touch().size(), robot_->sensor_count());
+  EXPECT_GT(first->touch()[sensor], 0.3f) << "the episode's intensity did not see the press";
+  for (std::size_t s = 0; s < first->touch().size(); ++s) {
+    if (static_cast<int>(s) != sensor) EXPECT_EQ(first->touch()[s], 0.0f) << robot_->sensors()[s].name;
+  }
+  for (double c : first->change()) EXPECT_EQ(c, 0.0) << "nothing taught yet, yet something moves";
+  EXPECT_TRUE(first->example_ids().empty());
+
+  std::vector<double> shown(robot_->motor_count(), 0.0);
+  shown[neck_pitch] = 0.3;
+  ASSERT_TRUE(teach(first->episode_id(), shown));
+  auto ack = examples_->wait([&](const tmsg::TeachingExample_& e) { return e.episode_id() == first->episode_id(); });
+  ASSERT_TRUE(ack) << "the example was not acknowledged";
+  EXPECT_EQ(ack->shown_change(), shown);
+
+  auto second = press(sensor, 0.5);
+  ASSERT_TRUE(second);
+  EXPECT_NE(second->episode_id(), first->episode_id());
+  EXPECT_NEAR(second->change()[neck_pitch], 0.3, 0.06) << "the same press should now mean the taught change";
+  ASSERT_EQ(second->example_ids().size(), 1u);
+  EXPECT_EQ(second->example_ids()[0], ack->id());
+
+  // A teach request for an episode the interpreter never saw changes nothing.
+  ASSERT_TRUE(teach(9999, shown));
+  auto third = press(sensor, 0.5);
+  ASSERT_TRUE(third);
+  EXPECT_EQ(third->example_ids().size(), 1u);
+  EXPECT_EQ(examples_->count(), 1u);
+}
+
+TEST_F(InterpreterProcess, KillDuringABurstOfTeachingLosesNoAcknowledgedExample) {
+  const int sensor = head_top();
+  auto episode = press(sensor, 0.5);
+  ASSERT_TRUE(episode);
+  const int burst = 40;
+  for (int i = 0; i < burst; ++i) {
+    std::vector<double> shown(robot_->motor_count(), 0.0);
+    shown[i % shown.size()] = 0.01 * (i + 1);
+    ASSERT_TRUE(teach(episode->episode_id(), shown));
+  }
+  // Kill it mid-burst: as soon as a few acknowledgements are in.
+  ASSERT_TRUE(examples_->wait_count(5, std::chrono::seconds(20)));
+  interpreter_->kill_hard();
+  const auto acked = examples_->all();
+  ASSERT_GE(acked.size(), 5u);
+  std::map<std::uint64_t, std::vector<double>> before;
+  for (const auto& e : acked) before[e.id()] = e.shown_change();
+
+  // Restarted on the same database: its history (transient local) is everything acknowledged.
+  examples_.reset();
+  start_interpreter();
+  auto history = std::make_unique<ExamplesProbe>(client_->participant(), tbt::topics::kExamples);
+  history->keep_all(true);
+  ASSERT_TRUE(history->wait_count(before.size(), std::chrono::seconds(20)))
+      << "after the restart only " << history->count() << " of " << before.size() << " acknowledged examples";
+  std::map<std::uint64_t, std::vector<double>> after;
+  for (const auto& e : history->all()) after[e.id()] = e.shown_change();
+  for (const auto& [id, shown] : before) {
+    ASSERT_TRUE(after.count(id)) << "acknowledged example " << id << " was lost";
+    EXPECT_EQ(after[id], shown) << "example " << id << " changed";
+  }
+  std::printf("acknowledged before the kill: %zu, in the database after: %zu (of %d sent)\n", before.size(),
+              after.size(), burst);
+}
+
+}  // namespace
