@@ -5,5 +5,5 @@ set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build=${TBT_BUILD_DIR:-$root/build}
 bash "$root/deploy/bootstrap.sh"
-cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE="${TBT_BUILD_TYPE:-RelWithDebInfo}" >/dev/null
+cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE="${TBT_BUILD_TYPE:-Release}" >/dev/null
 cmake --build "$build" -j "${TBT_JOBS:-$(nproc)}"

@@ -148,6 +148,14 @@ class Service {
   }
 
   void run() {
+    run_loop();
+    if (verbose_) {
+      std::fprintf(stderr, "tbt-interpreter: %llu tactile frames seen, %llu episodes\n",
+                   static_cast<unsigned long long>(frames_seen_), static_cast<unsigned long long>(episodes_));
+    }
+  }
+
+  void run_loop() {
     while (!ShutdownSignal::requested()) {
       std::deque<Frame> frames;
       std::deque<tmsg::TeachRequest_> teaches;
@@ -198,6 +206,9 @@ class Service {
 
   void on_frame(const Frame& f) {
     auto event = detector_.update(f.t, f.pressure);
+    if (++frames_seen_ == 1 && verbose_) {
+      std::fprintf(stderr, "tbt-interpreter: first tactile frame at t=%.3f (%zu values)\n", f.t, f.pressure.size());
+    }
     if (!event) return reject("tactile frame " + std::to_string(f.seq) + ": " + event.error().message);
     if (*event == tbt::interp::EpisodeEvent::kNone) return;
     if (verbose_ && *event != tbt::interp::EpisodeEvent::kUpdated) {
@@ -385,6 +396,7 @@ class Service {
   double last_live_ = -1e9;
   double last_debug_ = -1e9;
   const char* last_skin_state_ = "";
+  std::uint64_t frames_seen_ = 0;
   std::uint64_t last_id_ = 0, last_episode_ = 0;
   std::uint64_t episodes_ = 0, taught_ = 0, interpretations_ = 0, rejected_ = 0;
 
@@ -416,7 +428,7 @@ int main(int argc, char** argv) {
   auto args = tbt::cli::Args::parse(
       argc, argv,
       {"robot", "domain", "profiles", "user", "data-dir", "kernel", "knn-k", "gamma", "max-change",
-       "threshold", "release-threshold", "hold", "support-margin", "intensity", "live-rate"},
+       "threshold", "release-threshold", "hold", "support-margin", "settle", "intensity", "live-rate"},
       {"residual", "symmetry", "no-clamp", "balance", "verbose", "help"});
   if (!args) {
     std::fprintf(stderr, "tbt-interpreter: %s\n%s", args.error().message.c_str(), kUsage);
@@ -437,9 +449,10 @@ int main(int argc, char** argv) {
   auto release = args->number("release-threshold", 0.03, 0.0, 1);
   auto hold = args->number("hold", 0.25, 0.0, 10);
   auto support = args->number("support-margin", 0.2, 0.0, 1);
+  auto settle = args->number("settle", 0.5, 0.0, 60);
   auto live = args->number("live-rate", 20, 0, 1000);
   auto domain = args->number("domain", -1, -1, 232);
-  for (const auto* r : {&knn, &gamma, &max_change, &threshold, &release, &hold, &support, &live, &domain}) {
+  for (const auto* r : {&knn, &gamma, &max_change, &threshold, &release, &hold, &support, &settle, &live, &domain}) {
     if (!*r) return fail(r->error().message);
   }
   if (*release > *threshold) return fail("--release-threshold must not exceed --threshold");
@@ -455,6 +468,7 @@ int main(int argc, char** argv) {
   eo.off_threshold = static_cast<float>(*release);
   eo.hold = *hold;
   eo.support_margin = static_cast<float>(*support);
+  eo.settle = *settle;
   const std::string intensity = args->get("intensity", "peak");
   if (intensity != "peak" && intensity != "integral") {
     return fail("--intensity must be peak or integral, not '" + intensity + "'");

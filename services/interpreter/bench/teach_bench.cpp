@@ -1,0 +1,130 @@
+// Teach latency of tbt-interpreter: a TeachRequest written -> the example durable in SQLite ->
+// acknowledged on rt/tbt/examples, measured end to end from outside the process, as the editor
+// sees it. Baseline in the same run: a plain reliable DDS round trip through the same kind of
+// participants (this harness echoing to itself), so the table separates DDS from the service.
+//
+// The harness stands in for the robot: it publishes joint_states, imu and a tactile stream with
+// one press, so the interpreter knows an episode to teach.
+#include <algorithm>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <filesystem>
+#include <mutex>
+#include <optional>
+#include <thread>
+#include <vector>
+
+#include "tbt/dds/participant.hpp"
+#include "tbt/dds/time.hpp"
+#include "tbt/robot/description.hpp"
+#include "tbt/testing/process.hpp"
+#include "tbt/testing/topic_probe.hpp"
+
+namespace {
+
+namespace tmsg = tbt_msgs::msg::dds_;
+using Clock = std::chrono::steady_clock;
+
+double percentile(std::vector<double> v, double p) {
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(p * v.size()))];
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const int n = argc > 1 ? std::atoi(argv[1]) : 200;
+  auto robot = tbt::robot::Description::load(TBT_DEFAULT_ROBOT);
+  if (!robot) return 1;
+  const auto dir = std::filesystem::temp_directory_path() / ("tbt_teach_bench_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  if (!std::getenv("TBT_DOMAIN_ID")) ::setenv("TBT_DOMAIN_ID", "201", 1);
+  tbt::testing::Process interpreter(TBT_INTERPRETER_EXE,
+                                    {"--data-dir", dir.string(), "--user", "bench", "--settle", "0", "--verbose"},
+                                    (dir / "interpreter.log").string());
+  tbt::dds::ParticipantOptions po;
+  po.name = "teach-bench";
+  auto p = tbt::dds::Participant::create(po);
+  if (!p) return 1;
+  auto& part = **p;
+  auto tactile = std::move(*part.make_writer(tbt::topics::kTactile));
+  auto joints = std::move(*part.make_writer(tbt::topics::kJointStates));
+  auto imu = std::move(*part.make_writer(tbt::topics::kImu));
+  auto teach = std::move(*part.make_writer(tbt::topics::kTeach));
+  tbt::testing::TopicProbe<std::remove_cvref_t<decltype(tbt::topics::kInterpretation)>> interp(
+      part, tbt::topics::kInterpretation);
+  tbt::testing::TopicProbe<std::remove_cvref_t<decltype(tbt::topics::kExamples)>> examples(
+      part, tbt::topics::kExamples);
+  if (!teach->wait_for_matched(1, std::chrono::seconds(20)) ||
+      !tactile->wait_for_matched(1, std::chrono::seconds(20)) ||
+      !joints->wait_for_matched(1, std::chrono::seconds(20)) ||
+      !imu->wait_for_matched(1, std::chrono::seconds(20)) ||
+      !examples.reader().wait_for_matched(1, std::chrono::seconds(20))) {
+    std::fprintf(stderr, "tbt-interpreter was not discovered\n");
+    return 1;
+  }
+  // The robot's state, then a press: frames at 100 Hz of simulated time.
+  sensor_msgs::msg::dds_::JointState_ js;
+  for (std::size_t m = 0; m < robot->motor_count(); ++m) {
+    js.name().push_back(robot->motor_joint(m).name);
+    js.position().push_back(0.0);
+  }
+  sensor_msgs::msg::dds_::Imu_ im;
+  im.linear_acceleration().z(9.81);
+  tmsg::TactileFrame_ f;
+  f.pressure().assign(robot->sensor_count(), 0.0f);
+  double t = 1000.0;
+  std::optional<tmsg::Interpretation_> final;
+  // Best effort: frames right after discovery may be lost, so press again if need be.
+  for (int attempt = 0; attempt < 3 && !final; ++attempt) {
+    for (int i = 0; i < 250; ++i, t += 0.01) {
+      js.header().stamp(tbt::dds::to_stamp(t));
+      joints->write(js);
+      imu->write(im);
+      f.header().stamp(tbt::dds::to_stamp(t));
+      f.seq(f.seq() + 1);
+      f.pressure()[0] = (i >= 100 && i < 130) ? 0.5f : 0.0f;
+      tactile->write(f);
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    final = interp.wait([](const tmsg::Interpretation_& i) { return i.is_final(); }, std::chrono::seconds(2));
+  }
+  if (!final) {
+    std::fprintf(stderr, "no episode was interpreted\n");
+    return 1;
+  }
+  std::vector<double> teach_ms, echo_ms;
+  tmsg::TeachRequest_ r;
+  r.episode_id(final->episode_id());
+  r.shown_change(std::vector<double>(robot->motor_count(), 0.0));
+  r.keyframe(-1);
+  for (int i = 0; i < n; ++i) {
+    r.shown_change()[i % robot->motor_count()] = 0.001 * i;
+    const auto t0 = Clock::now();
+    teach->write(r);
+    if (!examples.wait_count(i + 1, std::chrono::seconds(10))) {
+      std::fprintf(stderr, "example %d was not acknowledged\n", i + 1);
+      return 1;
+    }
+    teach_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+  }
+  // Baseline: a reliable sample to a reader in this process, same profiles.
+  tbt::testing::TopicProbe<std::remove_cvref_t<decltype(tbt::topics::kTeach)>> echo(part, tbt::topics::kTeach);
+  teach->wait_for_matched(2, std::chrono::seconds(10));
+  for (int i = 0; i < n; ++i) {
+    const auto t0 = Clock::now();
+    teach->write(r);
+    if (!echo.wait_count(i + 1, std::chrono::seconds(10))) return 1;
+    echo_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+  }
+  interpreter.stop();
+  std::printf("teach latency, %d requests (request written -> durable in SQLite -> acknowledged)\n\n", n);
+  std::printf("| path | p50 ms | p99 ms | max ms |\n|---|---:|---:|---:|\n");
+  std::printf("| teach: request -> durable -> acknowledged | %.2f | %.2f | %.2f |\n", percentile(teach_ms, 0.5),
+              percentile(teach_ms, 0.99), percentile(teach_ms, 1.0));
+  std::printf("| baseline: reliable DDS sample to a local reader | %.3f | %.3f | %.3f |\n",
+              percentile(echo_ms, 0.5), percentile(echo_ms, 0.99), percentile(echo_ms, 1.0));
+  std::filesystem::remove_all(dir);
+  return 0;
+}
