@@ -41,7 +41,9 @@ constexpr const char* kUsage =
     "  --residual       store shown change minus prediction (a taught example reproduces exactly)\n"
     "  --gamma G        project predictions onto the motion's keyframes with L1 penalty G\n"
     "  --threshold X    fraction of full scale over the baseline that starts a touch (0.05)\n"
-    "  --support-margin X  extra threshold on links loaded before the touch (soles; 0.2)\n";
+    "  --support-margin X  extra threshold on links loaded before the touch (soles; 0.2)\n"
+    "  --export FILE    write the user's examples to FILE (JSON lines, see common/examples_db) and exit\n"
+    "  --import FILE    add FILE's examples to the user's database (all or none) and exit\n";
 
 constexpr std::size_t kMaxContributions = 64;
 constexpr std::size_t kEpisodesKept = 256;
@@ -428,7 +430,8 @@ int main(int argc, char** argv) {
   auto args = tbt::cli::Args::parse(
       argc, argv,
       {"robot", "domain", "profiles", "user", "data-dir", "kernel", "knn-k", "gamma", "max-change",
-       "threshold", "release-threshold", "hold", "support-margin", "settle", "intensity", "live-rate"},
+       "threshold", "release-threshold", "hold", "support-margin", "settle", "intensity", "live-rate",
+       "export", "import"},
       {"residual", "symmetry", "no-clamp", "balance", "verbose", "help"});
   if (!args) {
     std::fprintf(stderr, "tbt-interpreter: %s\n%s", args.error().message.c_str(), kUsage);
@@ -489,6 +492,20 @@ int main(int argc, char** argv) {
                                 robot->sensor_count(), robot->motor_count() + 2};
   auto db = tbt::examples::Database::open(dir / (user + ".sqlite"), info);
   if (!db) return fail(db.error().message);
+  if (args->has("export")) {
+    if (auto r = (*db)->export_file(args->get("export")); !r) return fail(r.error().message);
+    auto n = (*db)->count();
+    std::fprintf(stderr, "tbt-interpreter: exported %zu examples of user '%s' to %s\n", n ? *n : 0,
+                 user.c_str(), args->get("export").c_str());
+    return 0;
+  }
+  if (args->has("import")) {
+    auto n = (*db)->import_file(args->get("import"));
+    if (!n) return fail(n.error().message);
+    std::fprintf(stderr, "tbt-interpreter: imported %zu examples into user '%s' (%s)\n", *n,
+                 user.c_str(), (*db)->path().c_str());
+    return 0;
+  }
 
   ShutdownSignal::install();
   tbt::dds::ParticipantOptions po;

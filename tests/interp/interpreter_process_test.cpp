@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <memory>
 
@@ -160,6 +161,29 @@ TEST_F(InterpreterProcess, PressTeachPressAgainGivesWhatWasTaught) {
   ASSERT_TRUE(third);
   EXPECT_EQ(third->example_ids().size(), 1u);
   EXPECT_EQ(examples_->count(), 1u);
+
+  // The user's examples export to the documented file, and import into another profile.
+  ASSERT_EQ(interpreter_->stop(), 0);
+  interpreter_.reset();
+  const auto file = data_dir_ / "tester.jsonl";
+  auto run = [&](std::vector<std::string> args) {
+    Process p(TBT_INTERPRETER_EXE, args, tbt::testing::log_path("interp_cli_" + name_));
+    int status = -1;
+    EXPECT_TRUE(p.wait_exit(std::chrono::seconds(20), &status));
+    return status;
+  };
+  ASSERT_EQ(run({"--data-dir", data_dir_.string(), "--user", "tester", "--export", file.string()}), 0);
+  std::ifstream in(file);
+  std::string header, line;
+  std::getline(in, header);
+  EXPECT_NE(header.find("\"tbt-examples\""), std::string::npos) << header;
+  int lines = 0;
+  while (std::getline(in, line)) lines += line.empty() ? 0 : 1;
+  EXPECT_EQ(lines, 1) << "one taught example";
+  EXPECT_EQ(run({"--data-dir", data_dir_.string(), "--user", "copy", "--import", file.string()}), 0);
+  EXPECT_NE(run({"--data-dir", data_dir_.string(), "--user", "copy", "--import",
+                 (data_dir_ / "missing.jsonl").string()}),
+            0);
 }
 
 TEST_F(InterpreterProcess, KillDuringABurstOfTeachingLosesNoAcknowledgedExample) {

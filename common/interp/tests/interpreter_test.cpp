@@ -1,0 +1,95 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "tbt/interp/interpreter.hpp"
+
+namespace tbt::interp {
+namespace {
+
+const robot::Description& robot() {
+  static const auto d = robot::Description::load(TBT_DEFAULT_ROBOT);
+  return *d;
+}
+
+std::vector<float> touch(std::initializer_list<std::pair<int, float>> pressed) {
+  std::vector<float> t(robot().sensor_count(), 0.0f);
+  for (auto [s, v] : pressed) t[s] = v;
+  return t;
+}
+
+std::vector<double> context(double knee = 0.0) {
+  std::vector<double> c(robot().motor_count() + 2, 0.0);
+  c[*robot().motor_index("m07.lKnee")] = knee;
+  return c;
+}
+
+std::vector<double> change(std::initializer_list<std::pair<const char*, double>> moves) {
+  std::vector<double> m(robot().motor_count(), 0.0);
+  for (auto [name, v] : moves) m[*robot().motor_index(name)] = v;
+  return m;
+}
+
+// Without the residual option, a second example that overlaps a first one is not reproduced: the
+// first still contributes at the second's input. With it, the kernel gives exactly what was shown.
+TEST(Interpreter, ResidualOptionReproducesATaughtChangeExactly) {
+  const auto t1 = touch({{0, 0.5f}});
+  const auto t2 = touch({{0, 0.5f}, {1, 0.4f}});
+  const auto c = context(0.2);
+  const auto shown1 = change({{"m06.lHipP", 0.3}});
+  const auto shown2 = change({{"m06.lHipP", -0.1}, {"m07.lKnee", 0.4}});
+  for (bool residual : {false, true}) {
+    Options o;
+    o.residual = residual;
+    o.clamp_limits = false;  // compare the kernel's output itself
+    Interpreter in(robot(), o);
+    ASSERT_TRUE(in.teach(1, t1, c, shown1));
+    auto taught = in.teach(2, t2, c, shown2);
+    ASSERT_TRUE(taught) << taught.error().message;
+    Prediction p;
+    ASSERT_TRUE(in.interpret(t2, c, p));
+    double err = 0.0;
+    for (std::size_t j = 0; j < p.change.size(); ++j) err = std::max(err, std::abs(p.change[j] - shown2[j]));
+    if (residual) {
+      EXPECT_LT(err, 1e-9) << "the residual option must reproduce the taught change";
+      // What was stored is the shown change minus what the first example predicted there.
+      EXPECT_NE(taught->stored, shown2);
+    } else {
+      EXPECT_GT(err, 0.05) << "without the residual the first example should still pull";
+      EXPECT_EQ(taught->stored, shown2);
+    }
+    // The prediction before teaching is recorded: the first example's share at that input.
+    EXPECT_GT(std::abs(taught->prediction_before[*robot().motor_index("m06.lHipP")]), 0.0);
+  }
+}
+
+TEST(Interpreter, ClampingNeverInventsAMoveFromANoisyPosture) {
+  Interpreter in(robot(), Options{});
+  auto c = context();
+  // The knee a hair past its lower limit, as a servo reads it: nothing taught, nothing moves.
+  c[*robot().motor_index("m07.lKnee")] = robot().motor_joint(*robot().motor_index("m07.lKnee")).lower - 1e-4;
+  Prediction p;
+  ASSERT_TRUE(in.interpret(touch({{3, 0.5f}}), c, p));
+  for (double v : p.change) EXPECT_EQ(v, 0.0);
+}
+
+TEST(Interpreter, OrientationIsATiltVectorWithoutASpuriousAzimuth) {
+  // Upright with a little noise either way: both near zero, whatever the noise's direction.
+  const auto a = orientation_from_accelerometer({1e-3, 0.0, 9.81});
+  const auto b = orientation_from_accelerometer({-1e-3, -1e-3, 9.81});
+  EXPECT_LT((a - b).norm(), 1e-3);
+  // Lying on its back (gravity along the trunk's x): inclination 90 degrees.
+  EXPECT_NEAR(orientation_from_accelerometer({9.81, 0.0, 0.0}).norm(), M_PI / 2, 1e-9);
+}
+
+TEST(Interpreter, TeachRejectsABadShownChangeAndAddsNothing) {
+  Interpreter in(robot(), Options{});
+  std::vector<double> shown(robot().motor_count(), 0.0);
+  shown[0] = std::nan("");
+  EXPECT_FALSE(in.teach(1, touch({{0, 0.5f}}), context(), shown));
+  EXPECT_FALSE(in.teach(1, touch({{0, 0.5f}}), context(), std::vector<double>(3, 0.0)));
+  EXPECT_EQ(in.examples().size(), 0u);
+}
+
+}  // namespace
+}  // namespace tbt::interp
