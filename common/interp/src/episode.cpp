@@ -14,16 +14,24 @@ EpisodeDetector::EpisodeDetector(std::size_t sensors, EpisodeOptions options, st
       groups_(std::move(groups)),
       extra_(sensors, 0.0f) {
   if (!groups_.empty() && groups_.size() != sensors) groups_.clear();
+  for (int g : groups_) {
+    if (g < 0) {
+      groups_.clear();
+      break;
+    }
+    loaded_.resize(std::max<std::size_t>(loaded_.size(), static_cast<std::size_t>(g) + 1), false);
+  }
 }
 
 void EpisodeDetector::update_support() {
   if (groups_.empty()) return;
-  std::fill(extra_.begin(), extra_.end(), 0.0f);
+  // A group (link) is support when any of its sensors is loaded; two passes, O(sensors).
+  loaded_.assign(loaded_.size(), false);
   for (std::size_t s = 0; s < baseline_.size(); ++s) {
-    if (baseline_[s] <= options_.on_threshold) continue;
-    for (std::size_t o = 0; o < baseline_.size(); ++o) {
-      if (groups_[o] == groups_[s]) extra_[o] = options_.support_margin;
-    }
+    if (baseline_[s] > options_.on_threshold) loaded_[groups_[s]] = true;
+  }
+  for (std::size_t s = 0; s < baseline_.size(); ++s) {
+    extra_[s] = loaded_[groups_[s]] ? options_.support_margin : 0.0f;
   }
 }
 

@@ -57,6 +57,7 @@ class EpisodeDetector {
   std::vector<bool> engaged_;  // crossed the on-threshold during this episode
   std::vector<int> groups_;
   std::vector<float> extra_;   // per sensor: support margin in force for this episode, or 0
+  std::vector<bool> loaded_;   // per group: some sensor of it is loaded
   void update_support();
   bool primed_ = false;
   bool active_ = false;
