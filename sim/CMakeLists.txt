@@ -9,7 +9,6 @@ target_link_libraries(tbt_sim_world PUBLIC tbt::robot Eigen3::Eigen
 add_executable(tbt-sim src/main.cpp)
 target_link_libraries(tbt-sim PRIVATE tbt::sim_world tbt::dds tbt::cli tbt::warnings)
 
-if(benchmark_FOUND)
-  add_executable(tbt_sim_bench bench/sim_bench.cpp)
-  target_link_libraries(tbt_sim_bench PRIVATE tbt::sim_world tbt::dds benchmark::benchmark tbt::warnings)
-endif()
+# A plain harness printing a Markdown table.
+add_executable(tbt_sim_bench bench/sim_bench.cpp)
+target_link_libraries(tbt_sim_bench PRIVATE tbt::sim_world tbt::dds tbt::warnings)

@@ -1,13 +1,6 @@
 # tbt::interp — the touch interpreter's kernel, refinements and episode logic (DESIGN.md section 4).
-set(tbt_interp_sources src/example_set.cpp src/refine.cpp)
-# episode.cpp and interpreter.cpp are written separately; build whichever is already there.
-foreach(optional_source src/episode.cpp src/interpreter.cpp)
-  if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${optional_source}")
-    list(APPEND tbt_interp_sources ${optional_source})
-  endif()
-endforeach()
-
-add_library(tbt_interp STATIC ${tbt_interp_sources})
+add_library(tbt_interp STATIC src/example_set.cpp src/refine.cpp src/episode.cpp
+                              src/interpreter.cpp)
 add_library(tbt::interp ALIAS tbt_interp)
 target_include_directories(tbt_interp PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
 target_link_libraries(tbt_interp PUBLIC tbt::core tbt::robot Eigen3::Eigen PRIVATE tbt::warnings)
@@ -19,7 +12,6 @@ if(BUILD_TESTING)
   gtest_discover_tests(tbt_interp_test)
 endif()
 
-if(benchmark_FOUND)
-  add_executable(tbt_interp_bench bench/interp_bench.cpp)
-  target_link_libraries(tbt_interp_bench PRIVATE tbt::interp tbt::warnings)
-endif()
+# A plain harness printing Markdown tables (no Google Benchmark needed).
+add_executable(tbt_interp_bench bench/interp_bench.cpp)
+target_link_libraries(tbt_interp_bench PRIVATE tbt::interp tbt::warnings)
