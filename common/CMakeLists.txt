@@ -5,7 +5,4 @@ add_subdirectory(dds)
 add_subdirectory(robot)
 add_subdirectory(interp)
 add_subdirectory(examples_db)
-# motion: being written; guarded until it lands.
-if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/motion/CMakeLists.txt")
-  add_subdirectory(motion)
-endif()
+add_subdirectory(motion)

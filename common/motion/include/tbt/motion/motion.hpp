@@ -1,0 +1,122 @@
+#pragma once
+// tbt::motion — a keyframed motion, its edits with undo/redo, interpolation, and its file format
+// (DESIGN.md section 5). No DDS and nothing robot-specific: joints are just named columns.
+#include <cstddef>
+#include <deque>
+#include <filesystem>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "tbt/core/error.hpp"
+
+namespace tbt::motion {
+
+enum class Interpolation {
+  kLinear,
+  // Monotone cubic Hermite (Fritsch–Butland tangents) with zero slope at the first and last
+  // keyframe of each joint: C1, passes through every keyframe, never overshoots between two
+  // keyframes (so it cannot push a joint past the values the user chose).
+  kSmooth,
+};
+
+std::string_view to_string(Interpolation interpolation);
+Result<Interpolation> interpolation_from_string(std::string_view text);
+
+// Times closer than this count as the same instant: keeps Hermite segments well conditioned.
+inline constexpr double kMinKeyframeSpacing = 1e-6;
+// Undo depth: the oldest edit is forgotten beyond this.
+inline constexpr std::size_t kMaxHistory = 1000;
+
+struct Keyframe {
+  double time = 0.0;
+  std::vector<double> position;  // one value per joint (unset joints' values are ignored)
+  std::vector<bool> mask;        // empty: sets every joint; else one flag per joint
+
+  bool sets(std::size_t joint) const { return mask.empty() || mask[joint]; }
+  bool operator==(const Keyframe&) const = default;
+};
+
+struct JointValue {
+  std::size_t joint;
+  double value;
+};
+
+// Mirror pair: after mirroring, joint a takes sign * old b and b takes sign * old a (with its
+// set/unset flag). a == b is a centre joint: its value is multiplied by sign.
+struct MirrorPair {
+  std::size_t a;
+  std::size_t b;
+  double sign;
+};
+
+class Motion {
+ public:
+  // Joint names must be non-empty and unique (a programming error otherwise:
+  // std::invalid_argument). Use load() for names that come from outside.
+  Motion(std::string name, std::vector<std::string> joint_names);
+
+  const std::string& name() const { return state_.name; }
+  const std::vector<std::string>& joint_names() const { return joint_names_; }
+  std::size_t joint_count() const { return joint_names_.size(); }
+  const std::vector<Keyframe>& keyframes() const { return state_.keyframes; }
+  Interpolation interpolation() const { return state_.interpolation; }
+  // Last keyframe time; 0 for an empty motion.
+  double duration() const;
+  // Index of the keyframe at `time` (within kMinKeyframeSpacing), if any.
+  std::optional<std::size_t> find_keyframe(double time) const;
+
+  // Edits. Each validates first and, on error, changes nothing (history included); on success
+  // it is recorded for undo and clears the redo stack.
+  Result<std::size_t> insert_keyframe(Keyframe keyframe);  // returns its index
+  Result<std::size_t> move_keyframe(std::size_t index, double new_time);  // returns new index
+  Result<void> delete_keyframe(std::size_t index);
+  // Sets the given joints (which become set in a partial keyframe); other joints untouched.
+  Result<void> set_joints(std::size_t index, std::span<const JointValue> values);
+  Result<void> mirror_keyframe(std::size_t index, std::span<const MirrorPair> pairs);
+  Result<void> set_name(std::string name);
+  void set_interpolation(Interpolation interpolation);  // the default saved with the file
+
+  bool can_undo() const { return !undo_.empty(); }
+  bool can_redo() const { return !redo_.empty(); }
+  bool undo();  // false when there is nothing to undo
+  bool redo();
+
+  // Posture at time t: per joint, interpolated between the keyframes that set that joint, held
+  // before the first and after the last of them. A joint no keyframe sets reads 0.
+  // Errors: empty motion, non-finite t.
+  Result<std::vector<double>> posture_at(double t, Interpolation interpolation) const;
+
+  // File format: see common/motion/README.md. save() writes a temporary file then renames it.
+  std::string to_json_text() const;
+  // `source` names the text in error messages (the file path for load()).
+  static Result<Motion> from_json_text(std::string_view text, std::string_view source);
+  Result<void> save(const std::filesystem::path& path) const;
+  static Result<Motion> load(const std::filesystem::path& path);
+  // CSV: "time,<joints>" then rows at i / rate_hz from 0, the last row at exactly duration().
+  Result<void> export_csv(const std::filesystem::path& path, double rate_hz,
+                          Interpolation interpolation) const;
+
+ private:
+  // Undo stores whole snapshots: motions are small (hundreds of keyframes), and a snapshot
+  // restores exactly, with no inverse operation to get wrong.
+  struct State {
+    std::string name;
+    Interpolation interpolation = Interpolation::kLinear;
+    std::vector<Keyframe> keyframes;
+    bool operator==(const State&) const = default;
+  };
+
+  Result<void> validate(const Keyframe& keyframe) const;
+  bool time_taken(double time, std::optional<std::size_t> except) const;
+  void commit(State next);
+
+  std::vector<std::string> joint_names_;
+  State state_;
+  std::deque<State> undo_;
+  std::vector<State> redo_;
+};
+
+}  // namespace tbt::motion

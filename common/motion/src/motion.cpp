@@ -1,0 +1,279 @@
+// Motion edits, undo/redo and interpolation.
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+#include <unordered_set>
+#include <utility>
+
+#include "tbt/motion/motion.hpp"
+
+namespace tbt::motion {
+
+std::string_view to_string(Interpolation interpolation) {
+  return interpolation == Interpolation::kSmooth ? "smooth" : "linear";
+}
+
+Result<Interpolation> interpolation_from_string(std::string_view text) {
+  if (text == "linear") return Interpolation::kLinear;
+  if (text == "smooth") return Interpolation::kSmooth;
+  return make_error("unknown interpolation \"" + std::string(text) +
+                    "\" (expected \"linear\" or \"smooth\")");
+}
+
+Motion::Motion(std::string name, std::vector<std::string> joint_names)
+    : joint_names_(std::move(joint_names)) {
+  state_.name = std::move(name);
+  std::unordered_set<std::string> seen;
+  for (const auto& joint : joint_names_) {
+    if (joint.empty()) throw std::invalid_argument("tbt::motion::Motion: empty joint name");
+    if (!seen.insert(joint).second) {
+      throw std::invalid_argument("tbt::motion::Motion: duplicate joint name " + joint);
+    }
+  }
+}
+
+double Motion::duration() const {
+  return state_.keyframes.empty() ? 0.0 : state_.keyframes.back().time;
+}
+
+std::optional<std::size_t> Motion::find_keyframe(double time) const {
+  for (std::size_t i = 0; i < state_.keyframes.size(); ++i) {
+    if (std::abs(state_.keyframes[i].time - time) < kMinKeyframeSpacing) return i;
+  }
+  return std::nullopt;
+}
+
+bool Motion::time_taken(double time, std::optional<std::size_t> except) const {
+  for (std::size_t i = 0; i < state_.keyframes.size(); ++i) {
+    if (except && *except == i) continue;
+    if (std::abs(state_.keyframes[i].time - time) < kMinKeyframeSpacing) return true;
+  }
+  return false;
+}
+
+static Result<void> check_time(double time) {
+  if (!std::isfinite(time)) return make_error("keyframe time is not a finite number");
+  if (time < 0.0) return make_error("keyframe time " + std::to_string(time) + " is negative");
+  return {};
+}
+
+Result<void> Motion::validate(const Keyframe& keyframe) const {
+  const std::size_t n = joint_count();
+  if (auto ok = check_time(keyframe.time); !ok) return ok;
+  if (keyframe.position.size() != n) {
+    return make_error("keyframe position has " + std::to_string(keyframe.position.size()) +
+                      " values, expected " + std::to_string(n));
+  }
+  if (!keyframe.mask.empty() && keyframe.mask.size() != n) {
+    return make_error("keyframe mask has " + std::to_string(keyframe.mask.size()) +
+                      " flags, expected 0 or " + std::to_string(n));
+  }
+  for (std::size_t j = 0; j < n; ++j) {
+    if (!std::isfinite(keyframe.position[j])) {
+      return make_error("keyframe position of joint " + joint_names_[j] + " is not finite");
+    }
+  }
+  // An all-false mask would be an invisible keyframe that only blocks its instant.
+  if (!keyframe.mask.empty() && std::ranges::none_of(keyframe.mask, [](bool b) { return b; })) {
+    return make_error("keyframe sets no joint (mask is all false)");
+  }
+  return {};
+}
+
+void Motion::commit(State next) {
+  undo_.push_back(std::move(state_));
+  if (undo_.size() > kMaxHistory) undo_.pop_front();
+  redo_.clear();
+  state_ = std::move(next);
+}
+
+static std::size_t sorted_insert(std::vector<Keyframe>& keyframes, Keyframe keyframe) {
+  auto at = std::ranges::upper_bound(keyframes, keyframe.time, {}, &Keyframe::time);
+  // Two statements: begin() must be read after insert() may have reallocated.
+  const auto inserted = keyframes.insert(at, std::move(keyframe));
+  return static_cast<std::size_t>(inserted - keyframes.begin());
+}
+
+static Result<void> check_index(std::size_t index, std::size_t count) {
+  if (index >= count) {
+    return make_error("keyframe index " + std::to_string(index) + " out of range (" +
+                      std::to_string(count) + " keyframes)");
+  }
+  return {};
+}
+
+Result<std::size_t> Motion::insert_keyframe(Keyframe keyframe) {
+  if (auto ok = validate(keyframe); !ok) return std::unexpected(ok.error());
+  if (time_taken(keyframe.time, std::nullopt)) {
+    return make_error("a keyframe already exists at time " + std::to_string(keyframe.time));
+  }
+  State next = state_;
+  const std::size_t index = sorted_insert(next.keyframes, std::move(keyframe));
+  commit(std::move(next));
+  return index;
+}
+
+Result<std::size_t> Motion::move_keyframe(std::size_t index, double new_time) {
+  if (auto ok = check_index(index, state_.keyframes.size()); !ok) {
+    return std::unexpected(ok.error());
+  }
+  if (auto ok = check_time(new_time); !ok) return std::unexpected(ok.error());
+  if (time_taken(new_time, index)) {
+    return make_error("a keyframe already exists at time " + std::to_string(new_time));
+  }
+  State next = state_;
+  Keyframe moved = std::move(next.keyframes[index]);
+  next.keyframes.erase(next.keyframes.begin() + static_cast<std::ptrdiff_t>(index));
+  moved.time = new_time;
+  const std::size_t new_index = sorted_insert(next.keyframes, std::move(moved));
+  commit(std::move(next));
+  return new_index;
+}
+
+Result<void> Motion::delete_keyframe(std::size_t index) {
+  if (auto ok = check_index(index, state_.keyframes.size()); !ok) return ok;
+  State next = state_;
+  next.keyframes.erase(next.keyframes.begin() + static_cast<std::ptrdiff_t>(index));
+  commit(std::move(next));
+  return {};
+}
+
+Result<void> Motion::set_joints(std::size_t index, std::span<const JointValue> values) {
+  if (auto ok = check_index(index, state_.keyframes.size()); !ok) return ok;
+  if (values.empty()) return make_error("set_joints: no joint given");
+  for (const auto& v : values) {
+    if (v.joint >= joint_count()) {
+      return make_error("set_joints: joint index " + std::to_string(v.joint) + " out of range");
+    }
+    if (!std::isfinite(v.value)) {
+      return make_error("set_joints: value of joint " + joint_names_[v.joint] + " is not finite");
+    }
+  }
+  State next = state_;
+  Keyframe& keyframe = next.keyframes[index];
+  for (const auto& v : values) {
+    keyframe.position[v.joint] = v.value;
+    if (!keyframe.mask.empty()) keyframe.mask[v.joint] = true;
+  }
+  commit(std::move(next));
+  return {};
+}
+
+Result<void> Motion::mirror_keyframe(std::size_t index, std::span<const MirrorPair> pairs) {
+  if (auto ok = check_index(index, state_.keyframes.size()); !ok) return ok;
+  const std::size_t n = joint_count();
+  std::vector<bool> used(n, false);
+  for (const auto& p : pairs) {
+    if (p.a >= n || p.b >= n) return make_error("mirror: joint index out of range");
+    if (!std::isfinite(p.sign)) return make_error("mirror: sign is not finite");
+    // A joint in two pairs would make the result depend on the order of the pairs.
+    if (used[p.a] || used[p.b]) {
+      return make_error("mirror: joint " + joint_names_[used[p.a] ? p.a : p.b] +
+                        " appears in more than one pair");
+    }
+    used[p.a] = true;
+    used[p.b] = true;
+  }
+  State next = state_;
+  const Keyframe& old = state_.keyframes[index];
+  Keyframe& out = next.keyframes[index];
+  for (const auto& p : pairs) {
+    out.position[p.a] = p.sign * old.position[p.b];
+    out.position[p.b] = p.sign * old.position[p.a];
+    if (!out.mask.empty()) {
+      out.mask[p.a] = old.mask[p.b];
+      out.mask[p.b] = old.mask[p.a];
+    }
+  }
+  commit(std::move(next));
+  return {};
+}
+
+Result<void> Motion::set_name(std::string name) {
+  State next = state_;
+  next.name = std::move(name);
+  commit(std::move(next));
+  return {};
+}
+
+void Motion::set_interpolation(Interpolation interpolation) {
+  State next = state_;
+  next.interpolation = interpolation;
+  commit(std::move(next));
+}
+
+bool Motion::undo() {
+  if (undo_.empty()) return false;
+  redo_.push_back(std::move(state_));
+  state_ = std::move(undo_.back());
+  undo_.pop_back();
+  return true;
+}
+
+bool Motion::redo() {
+  if (redo_.empty()) return false;
+  undo_.push_back(std::move(state_));
+  state_ = std::move(redo_.back());
+  redo_.pop_back();
+  return true;
+}
+
+namespace {
+
+// Fritsch–Butland tangent at knot k of (t, v): zero at the ends (clamped, so holding outside
+// the keyframes stays C1) and at local extrema (no overshoot).
+double hermite_tangent(const std::vector<double>& t, const std::vector<double>& v, std::size_t k) {
+  if (k == 0 || k + 1 == t.size()) return 0.0;
+  const double h0 = t[k] - t[k - 1];
+  const double h1 = t[k + 1] - t[k];
+  const double d0 = (v[k] - v[k - 1]) / h0;
+  const double d1 = (v[k + 1] - v[k]) / h1;
+  if (d0 * d1 <= 0.0) return 0.0;
+  return 3.0 * (h0 + h1) / ((2.0 * h1 + h0) / d0 + (h1 + 2.0 * h0) / d1);
+}
+
+}  // namespace
+
+Result<std::vector<double>> Motion::posture_at(double t, Interpolation interpolation) const {
+  if (state_.keyframes.empty()) return make_error("posture_at: the motion has no keyframe");
+  if (!std::isfinite(t)) return make_error("posture_at: time is not finite");
+  const std::size_t n = joint_count();
+  std::vector<double> posture(n, 0.0);
+  std::vector<double> times;
+  std::vector<double> values;
+  for (std::size_t j = 0; j < n; ++j) {
+    times.clear();
+    values.clear();
+    for (const auto& keyframe : state_.keyframes) {
+      if (!keyframe.sets(j)) continue;
+      times.push_back(keyframe.time);
+      values.push_back(keyframe.position[j]);
+    }
+    if (times.empty()) continue;  // no keyframe sets this joint: 0
+    if (t <= times.front()) {
+      posture[j] = values.front();
+      continue;
+    }
+    if (t >= times.back()) {
+      posture[j] = values.back();
+      continue;
+    }
+    const auto k = static_cast<std::size_t>(std::ranges::upper_bound(times, t) - times.begin()) - 1;
+    const double h = times[k + 1] - times[k];
+    const double s = (t - times[k]) / h;
+    if (interpolation == Interpolation::kLinear) {
+      posture[j] = values[k] + s * (values[k + 1] - values[k]);
+      continue;
+    }
+    const double m0 = hermite_tangent(times, values, k);
+    const double m1 = hermite_tangent(times, values, k + 1);
+    const double s2 = s * s;
+    const double s3 = s2 * s;
+    posture[j] = (2 * s3 - 3 * s2 + 1) * values[k] + (s3 - 2 * s2 + s) * h * m0 +
+                 (-2 * s3 + 3 * s2) * values[k + 1] + (s3 - s2) * h * m1;
+  }
+  return posture;
+}
+
+}  // namespace tbt::motion
