@@ -221,14 +221,21 @@ Result<void> Motion::export_csv(const std::filesystem::path& path, double rate_h
   // The tiny slack keeps a duration that is a whole number of periods from getting an extra row.
   const auto last = static_cast<std::size_t>(std::ceil(end * rate_hz - 1e-9));
   std::string text = "time";
-  for (const auto& joint : joint_names_) text += "," + joint;
+  for (const auto& joint : joint_names_) {
+    text += ',';
+    text += joint;
+  }
   text += "\n";
   for (std::size_t i = 0; i <= last; ++i) {
     const double t = i == last ? end : static_cast<double>(i) / rate_hz;
     auto posture = posture_at(t, interpolation);
     if (!posture) return std::unexpected(posture.error());
     text += format_double(t);
-    for (double value : *posture) text += "," + format_double(value);
+    for (double value : *posture) {
+      // Appended piecewise: `"," + string` trips GCC 12's false -Wrestrict (PR 105329) at -O3.
+      text += ',';
+      text += format_double(value);
+    }
     text += "\n";
   }
   return write_atomically(path, text);
