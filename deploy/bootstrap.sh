@@ -12,7 +12,7 @@ packages=(
   libsqlite3-dev sqlite3
   libgtest-dev libgmock-dev libbenchmark-dev
   cyclonedds-dev cyclonedds-tools
-  libtinyxml2-dev nlohmann-json3-dev
+  libtinyxml2-dev nlohmann-json3-dev libcpp-httplib-dev
   iproute2 procps
 )
 
