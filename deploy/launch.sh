@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Starts the TbT processes of one host role from an existing build, supervises them, and stops
 # them all (SIGTERM, then SIGKILL after 5 s) when one dies or on Ctrl-C.
-#   launch.sh all          simulator + interpreter + monitor on this machine (the main job)
+#   launch.sh all          simulator + interpreter + editor + monitor on this machine (the main job)
 #   launch.sh sim          the simulator only (a simulator host)
 #   launch.sh interpreter  the interpreter only (a workstation)
+#   launch.sh editor       the editor only (a workstation); its API on TBT_EDITOR_PORT (8080)
 #   launch.sh monitor      the console monitor only
 # Extra arguments go to tbt-sim (role all, sim) or tbt-interpreter (role interpreter).
 #   TBT_USER       user profile of the interpreter (default: default)
@@ -49,14 +50,19 @@ case $role in
   all)
     start tbt-sim "$build/sim/tbt-sim" "${robot_args[@]}" "$@"
     start tbt-interpreter "$build/services/interpreter/tbt-interpreter" "${robot_args[@]}" "${interpreter_args[@]}"
+    start tbt-editor "$build/services/editor/tbt-editor" "${robot_args[@]}" --http-port "${TBT_EDITOR_PORT:-8080}"
     start tbt-monitor "$build/services/monitor/tbt-monitor"
+    echo "tbt: editor API at http://127.0.0.1:${TBT_EDITOR_PORT:-8080}/api/state"
+    ;;
+  editor)
+    start tbt-editor "$build/services/editor/tbt-editor" "${robot_args[@]}" --http-port "${TBT_EDITOR_PORT:-8080}" "$@"
     ;;
   sim) start tbt-sim "$build/sim/tbt-sim" "${robot_args[@]}" "$@" ;;
   interpreter)
     start tbt-interpreter "$build/services/interpreter/tbt-interpreter" "${robot_args[@]}" "${interpreter_args[@]}" "$@"
     ;;
   monitor) start tbt-monitor "$build/services/monitor/tbt-monitor" ;;
-  *) echo "launch.sh: unknown role '$role' (all, sim, interpreter, monitor)" >&2; exit 2 ;;
+  *) echo "launch.sh: unknown role '$role' (all, sim, interpreter, editor, monitor)" >&2; exit 2 ;;
 esac
 echo "tbt: domain $TBT_DOMAIN_ID, profiles $TBT_DDS_PROFILES; Ctrl-C to stop"
 # Whichever process ends first ends the stack: a half-running stack is worse than none.

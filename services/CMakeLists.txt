@@ -1,3 +1,4 @@
 # Services on the bus: the console monitor, the interpreter; the editor and recorder come later.
 add_subdirectory(monitor)
 add_subdirectory(interpreter)
+add_subdirectory(editor)

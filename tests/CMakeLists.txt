@@ -9,7 +9,8 @@ function(tbt_add_process_test name)
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE tbt::test_support GTest::gtest_main tbt::warnings ${T_LIBS})
   target_compile_definitions(${name} PRIVATE TBT_SIM_EXE="$<TARGET_FILE:tbt-sim>")
-  target_compile_definitions(${name} PRIVATE TBT_INTERPRETER_EXE="$<TARGET_FILE:tbt-interpreter>")
+  target_compile_definitions(${name} PRIVATE TBT_INTERPRETER_EXE="$<TARGET_FILE:tbt-interpreter>"
+                                             TBT_EDITOR_EXE="$<TARGET_FILE:tbt-editor>")
   tbt_next_domain_id(domain)
   if(NOT T_TIMEOUT)
     set(T_TIMEOUT 300)
@@ -22,5 +23,8 @@ endfunction()
 tbt_add_process_test(tbt_sim_process_test SOURCES sim/sim_process_test.cpp LIBS tbt::robot)
 tbt_add_process_test(tbt_interpreter_process_test SOURCES interp/interpreter_process_test.cpp
                      LIBS tbt::robot)
+
+tbt_add_process_test(tbt_editor_process_test SOURCES editor/editor_process_test.cpp
+                     LIBS PkgConfig::CPP_HTTPLIB nlohmann_json::nlohmann_json)
 
 add_subdirectory(interop)
