@@ -279,7 +279,8 @@ void install_api(httplib::Server& server, Editor& editor) {
     bool ok = false;
     json b = parse_body(req, res, ok);
     if (!ok) return req.body.empty() ? reply_error(res, 400, "a body {\"time\": seconds} is required") : void();
-    if (!b.contains("time") || !b["time"].is_number()) return reply_error(res, 400, "'time' (seconds) is required");
+    if (!b.contains("time")) return reply_error(res, 400, "'time' (seconds) is required");
+    if (!b["time"].is_number()) return reply_error(res, 400, "'time' must be a number (seconds)");
     if (auto r = editor.seek(b["time"].get<double>()); !r) return reply_error(res, 400, r.error().message);
     ok_state(res);
   });
