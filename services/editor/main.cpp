@@ -3,6 +3,7 @@
 // default). Still to come with issue 4: applying interpretations at the paused instant, the pedal
 // and teaching, undo over the API, the event stream, soft start.
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -47,6 +48,19 @@ class Editor {
     auto d = tbt::dds::DiagnosticsPublisher::create(participant_, "tbt-editor");
     if (!w || !s || !m || !d) return tbt::make_error("cannot create the editor's writers");
     command_writer_ = std::move(*w);
+    auto t = participant_.make_writer(tbt::topics::kTeach);
+    if (!t) return std::unexpected(t.error());
+    teach_writer_ = std::move(*t);
+    auto ir = participant_.make_reader(tbt::topics::kInterpretation,
+                                       [this](const tmsg::Interpretation_& i, const auto&) {
+                                         if (i.is_final()) on_final_interpretation(i);
+                                       });
+    auto pr = participant_.make_reader(tbt::topics::kPedal, [this](const tmsg::Pedal_& p, const auto&) {
+      on_pedal(p.pressed());
+    });
+    if (!ir || !pr) return tbt::make_error("cannot subscribe to interpretations and the pedal");
+    interpretation_reader_ = std::move(*ir);
+    pedal_reader_ = std::move(*pr);
     state_writer_ = std::move(*s);
     motion_writer_ = std::move(*m);
     diagnostics_ = std::move(*d);
@@ -79,7 +93,9 @@ class Editor {
   json state() {
     std::lock_guard<std::mutex> l(mutex_);
     return {{"playhead", playhead_},
-            {"mode", playing_ ? "play" : "pause"},
+            {"mode", playing_ ? "play" : teaching_ ? "teach" : "pause"},
+            {"touches", touches_},
+            {"taught", taught_},
             {"loop", loop_},
             {"speed", speed_},
             {"motion", motion_.name()},
@@ -129,6 +145,23 @@ class Editor {
     return *r;
   }
 
+  // Sliders: sets joints of the posture at the playhead (in a keyframe there, created if none).
+  // While teaching (pedal held) this is how the teacher shows the intended posture.
+  tbt::Result<void> set_joints(const std::vector<std::pair<std::string, double>>& values) {
+    std::lock_guard<std::mutex> l(mutex_);
+    if (playing_) return tbt::make_error("pause before editing the posture");
+    std::vector<tbt::motion::JointValue> jv;
+    for (const auto& [name, v] : values) {
+      auto it = std::find(motion_.joint_names().begin(), motion_.joint_names().end(), name);
+      if (it == motion_.joint_names().end()) return tbt::make_error("joint '" + name + "' is not in the motion");
+      jv.push_back({static_cast<std::size_t>(it - motion_.joint_names().begin()), v});
+    }
+    auto r = edit_at_playhead_locked(jv);
+    if (!r) return r;
+    send_once_ = true;
+    return {};
+  }
+
   // The playback loop: a steady rate, paced on the clock, until shutdown.
   void run() {
     auto next = Clock::now();
@@ -161,6 +194,83 @@ class Editor {
   }
 
  private:
+  // Writes `values` into the keyframe at the playhead, inserting one (at the interpolated posture)
+  // when there is none: one undoable edit either way.
+  tbt::Result<void> edit_at_playhead_locked(const std::vector<tbt::motion::JointValue>& values) {
+    if (auto k = motion_.find_keyframe(playhead_)) {
+      auto r = motion_.set_joints(*k, values);
+      if (!r) return r;
+    } else {
+      auto base = motion_.posture_at(playhead_, motion_.interpolation());
+      std::vector<double> p = base ? *base : std::vector<double>(motion_.joint_count(), 0.0);
+      for (const auto& v : values) p[v.joint] = v.value;
+      auto r = motion_.insert_keyframe({playhead_, p, {}});
+      if (!r) return std::unexpected(r.error());
+    }
+    ++revision_;
+    publish_motion_locked();
+    return {};
+  }
+
+  // At the paused instant, the interpreter's final interpretation is applied to the posture there.
+  void on_final_interpretation(const tmsg::Interpretation_& i) {
+    std::lock_guard<std::mutex> l(mutex_);
+    ++touches_;
+    last_episode_ = i.episode_id();
+    if (playing_ || teaching_) return;
+    auto base = motion_.posture_at(playhead_, motion_.interpolation());
+    base_ = base ? *base : std::vector<double>(motion_.joint_count(), 0.0);
+    applied_ = false;
+    std::vector<tbt::motion::JointValue> values;
+    for (std::size_t j = 0; j < motion_.joint_count(); ++j) {
+      auto m = robot_.motor_index(motion_.joint_names()[j]);
+      if (!m || static_cast<std::size_t>(*m) >= i.change().size()) continue;
+      const double c = i.change()[*m];
+      if (std::abs(c) > 1e-9) values.push_back({j, base_[j] + c});
+    }
+    if (values.empty()) return;  // nothing to apply: nothing moves
+    if (edit_at_playhead_locked(values)) {
+      applied_ = true;
+      send_once_ = true;
+    }
+  }
+
+  // Pedal pressed: the change just applied is undone and the sliders take over. Released: the
+  // shown change (the posture now minus the one before the interpretation) is taught.
+  void on_pedal(bool pressed) {
+    std::lock_guard<std::mutex> l(mutex_);
+    if (pressed == teaching_ || playing_) return;
+    if (pressed) {
+      if (last_episode_ == 0) return;  // nothing was touched: nothing to teach
+      if (applied_) motion_.undo();
+      applied_ = false;
+      ++revision_;
+      publish_motion_locked();
+      auto base = motion_.posture_at(playhead_, motion_.interpolation());
+      base_ = base ? *base : std::vector<double>(motion_.joint_count(), 0.0);
+      teach_episode_ = last_episode_;
+      teaching_ = true;
+      send_once_ = true;
+      return;
+    }
+    teaching_ = false;
+    auto now = motion_.posture_at(playhead_, motion_.interpolation());
+    if (!now) return;
+    tmsg::TeachRequest_ r;
+    r.header().stamp(tbt::dds::stamp_now());
+    r.episode_id(teach_episode_);
+    std::vector<double> shown(robot_.motor_count(), 0.0);
+    for (std::size_t j = 0; j < motion_.joint_count(); ++j) {
+      if (auto m = robot_.motor_index(motion_.joint_names()[j])) shown[*m] = (*now)[j] - base_[j];
+    }
+    r.shown_change(shown);
+    r.motion(motion_.name());
+    auto k = motion_.find_keyframe(playhead_);
+    r.keyframe(k ? static_cast<int32_t>(*k) : -1);
+    teach_writer_->write(r);
+    ++taught_;
+  }
+
   void send_posture_locked() {
     auto posture = motion_.posture_at(playhead_, motion_.interpolation());
     if (!posture) return;
@@ -213,6 +323,16 @@ class Editor {
   bool loop_ = false;
   bool send_once_ = false;
   std::uint32_t revision_ = 0;
+  // Teaching loop state.
+  std::uint64_t last_episode_ = 0, teach_episode_ = 0;
+  std::vector<double> base_;  // posture at the playhead before the last interpretation was applied
+  bool applied_ = false;
+  bool teaching_ = false;
+  std::uint64_t touches_ = 0, taught_ = 0;
+  std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kTeach)>>> teach_writer_;
+  std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<decltype(tbt::topics::kInterpretation)>>>
+      interpretation_reader_;
+  std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<decltype(tbt::topics::kPedal)>>> pedal_reader_;
   std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kJointCommand)>>> command_writer_;
   std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kEditorState)>>> state_writer_;
   std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kMotion)>>> motion_writer_;
@@ -282,6 +402,19 @@ void install_api(httplib::Server& server, Editor& editor) {
     if (!b.contains("time")) return reply_error(res, 400, "'time' (seconds) is required");
     if (!b["time"].is_number()) return reply_error(res, 400, "'time' must be a number (seconds)");
     if (auto r = editor.seek(b["time"].get<double>()); !r) return reply_error(res, 400, r.error().message);
+    ok_state(res);
+  });
+  server.Post("/api/joints", [&editor, ok_state](const httplib::Request& req, httplib::Response& res) {
+    bool ok = false;
+    json b = parse_body(req, res, ok);
+    if (!ok) return req.body.empty() ? reply_error(res, 400, "a body {\"joint name\": rad, ...} is required") : void();
+    std::vector<std::pair<std::string, double>> values;
+    for (const auto& [name, v] : b.items()) {
+      if (!v.is_number()) return reply_error(res, 400, "joint '" + name + "': the value must be a number (rad)");
+      values.emplace_back(name, v.get<double>());
+    }
+    if (values.empty()) return reply_error(res, 400, "no joints given");
+    if (auto r = editor.set_joints(values); !r) return reply_error(res, 422, r.error().message);
     ok_state(res);
   });
   server.Post("/api/keyframes", [&editor](const httplib::Request& req, httplib::Response& res) {

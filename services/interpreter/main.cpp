@@ -47,6 +47,7 @@ constexpr const char* kUsage =
 
 constexpr std::size_t kMaxContributions = 64;
 constexpr std::size_t kEpisodesKept = 256;
+constexpr double kMovingSpeed = 0.5;  // rad/s: a joint this fast is being moved (a push only jiggles)
 
 struct Frame {
   double t;
@@ -206,8 +207,18 @@ class Service {
     return c;
   }
 
+  bool moving() {
+    std::lock_guard<std::mutex> l(mutex_);
+    if (!joints_) return false;
+    for (double v : joints_->velocity()) {
+      if (std::abs(v) > kMovingSpeed) return true;
+    }
+    return false;
+  }
+
   void on_frame(const Frame& f) {
-    auto event = detector_.update(f.t, f.pressure);
+    // While the robot moves, its new posture loads the soles anew: re-tare, no new episode.
+    auto event = moving() ? detector_.retare(f.t, f.pressure) : detector_.update(f.t, f.pressure);
     if (++frames_seen_ == 1 && verbose_) {
       std::fprintf(stderr, "tbt-interpreter: first tactile frame at t=%.3f (%zu values)\n", f.t, f.pressure.size());
     }

@@ -35,6 +35,17 @@ void EpisodeDetector::update_support() {
   }
 }
 
+Result<EpisodeEvent> EpisodeDetector::retare(double t, std::span<const float> pressure) {
+  if (active_ || !primed_ || pressure.size() != baseline_.size()) return update(t, pressure);
+  for (float p : pressure) {
+    if (!std::isfinite(p) || p < 0.0f) return update(t, pressure);  // update() says what is wrong
+  }
+  std::copy(pressure.begin(), pressure.end(), baseline_.begin());
+  update_support();
+  last_t_ = t;
+  return EpisodeEvent::kNone;
+}
+
 Result<EpisodeEvent> EpisodeDetector::update(double t, std::span<const float> pressure) {
   if (pressure.size() != baseline_.size()) {
     return make_error("tactile frame has " + std::to_string(pressure.size()) +

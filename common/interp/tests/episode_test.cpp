@@ -157,3 +157,23 @@ TEST(Episode, NothingStartsWhileTheRobotSettlesOntoItsFeet) {
 
 }  // namespace
 }  // namespace tbt::interp
+
+namespace tbt::interp {
+namespace {
+
+TEST(Episode, RetareWhileTheRobotMovesStartsNothingAndTakesTheNewLoad) {
+  EpisodeDetector d(2, quick(), {0, 1});
+  ASSERT_TRUE(d.update(0.0, std::vector<float>{0.0f, 0.3f}));
+  // The robot leans: its sole reads 0.6 now; fed through retare(), that is no touch.
+  for (int i = 1; i <= 20; ++i) {
+    ASSERT_EQ(*d.retare(i * 0.01, std::vector<float>{0.0f, 0.3f + 0.015f * i}), EpisodeEvent::kNone);
+  }
+  EXPECT_FLOAT_EQ(d.baseline()[1], 0.6f);
+  // Standing still again: the new load is the baseline, and a real touch is still seen.
+  EXPECT_EQ(*d.update(0.3, std::vector<float>{0.0f, 0.6f}), EpisodeEvent::kNone);
+  EXPECT_EQ(*d.update(0.31, std::vector<float>{0.4f, 0.6f}), EpisodeEvent::kStarted);
+  EXPECT_EQ(d.intensity()[1], 0.0f);
+}
+
+}  // namespace
+}  // namespace tbt::interp

@@ -38,6 +38,11 @@ class EpisodeDetector {
   // (the frame is then ignored entirely).
   Result<EpisodeEvent> update(double t, std::span<const float> pressure);
 
+  // While the robot moves (a posture change loads the soles anew), the caller feeds frames here
+  // instead of update(): between episodes the baseline takes the frame as it is and no episode
+  // starts; during an episode it is the same as update().
+  Result<EpisodeEvent> retare(double t, std::span<const float> pressure);
+
   bool active() const { return active_; }
   // True once the settling time after the first frame has passed: touches are seen from then on.
   bool settled() const { return primed_ && last_t_ - primed_at_ >= options_.settle; }
