@@ -162,6 +162,17 @@ class Editor {
     return {};
   }
 
+  // Undo/redo of the motion's edits (the keyframe the interpretation created included).
+  tbt::Result<void> undo(bool redo) {
+    std::lock_guard<std::mutex> l(mutex_);
+    if (playing_) return tbt::make_error("pause before undoing");
+    if (!(redo ? motion_.redo() : motion_.undo())) return tbt::make_error(redo ? "nothing to redo" : "nothing to undo");
+    ++revision_;
+    publish_motion_locked();
+    send_once_ = true;
+    return {};
+  }
+
   // The playback loop: a steady rate, paced on the clock, until shutdown.
   void run() {
     auto next = Clock::now();
@@ -417,6 +428,12 @@ void install_api(httplib::Server& server, Editor& editor) {
     if (auto r = editor.set_joints(values); !r) return reply_error(res, 422, r.error().message);
     ok_state(res);
   });
+  for (const bool redo : {false, true}) {
+    server.Post(redo ? "/api/redo" : "/api/undo", [&editor, ok_state, redo](const httplib::Request&, httplib::Response& res) {
+      if (auto r = editor.undo(redo); !r) return reply_error(res, 409, r.error().message);
+      ok_state(res);
+    });
+  }
   server.Post("/api/keyframes", [&editor](const httplib::Request& req, httplib::Response& res) {
     bool ok = false;
     json b = parse_body(req, res, ok);

@@ -110,4 +110,23 @@ TEST_F(EditorProcess, InvalidRequestsGetA4xxWithAReasonAndChangeNothing) {
   EXPECT_EQ(state()["motion"], "untitled") << "a refused motion must not replace the current one";
 }
 
+TEST_F(EditorProcess, KeyframeEditsUndoAndRedo) {
+  auto nothing = http_->Post("/api/undo", "", "application/json");
+  ASSERT_TRUE(nothing);
+  EXPECT_EQ(nothing->status, 409) << "nothing to undo yet";
+  std::vector<double> zero(22, 0.0);
+  auto add = http_->Post("/api/keyframes", json{{"time", 0.5}, {"position", zero}}.dump(), "application/json");
+  ASSERT_TRUE(add);
+  ASSERT_EQ(add->status, 200) << add->body;
+  EXPECT_EQ(state()["keyframes"], 1);
+  ASSERT_EQ(http_->Post("/api/undo", "", "application/json")->status, 200);
+  EXPECT_EQ(state()["keyframes"], 0);
+  ASSERT_EQ(http_->Post("/api/redo", "", "application/json")->status, 200);
+  EXPECT_EQ(state()["keyframes"], 1);
+  auto bad = http_->Post("/api/keyframes", json{{"time", 1.0}, {"position", {0.1}}}.dump(), "application/json");
+  ASSERT_TRUE(bad);
+  EXPECT_EQ(bad->status, 422) << "a keyframe with 1 of 22 joints";
+  EXPECT_EQ(state()["keyframes"], 1);
+}
+
 }  // namespace
