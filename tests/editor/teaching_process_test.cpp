@@ -9,6 +9,7 @@
 
 #include "tbt/dds/time.hpp"
 #include "tbt/robot/description.hpp"
+#include "tbt/testing/interpreter_helpers.hpp"
 #include "tbt/testing/process.hpp"
 #include "tbt/testing/sim_client.hpp"
 
@@ -63,22 +64,8 @@ class TeachingLoop : public ::testing::Test {
       if (!up) std::this_thread::sleep_for(std::chrono::milliseconds(100));
     }
     ASSERT_TRUE(up);
-    bool ready = false;
-    for (int i = 0; i < 20 && !ready; ++i) {
-      ASSERT_TRUE(client_->step(250));
-      ready = diagnostics_
-                  ->wait(
-                      [](const tmsg::Diagnostics_& d) {
-                        if (d.process() != "tbt-interpreter") return false;
-                        for (const auto& kv : d.values()) {
-                          if (kv.key() == "skin" && kv.value() == "ready") return true;
-                        }
-                        return false;
-                      },
-                      std::chrono::milliseconds(500))
-                  .has_value();
-    }
-    ASSERT_TRUE(ready);
+    ASSERT_TRUE(tbt::testing::step_until_interpreter_ready(*client_, *diagnostics_))
+        << "the interpreter never reported its skin baseline ready";
   }
   void TearDown() override {
     pedal_.reset();
@@ -91,12 +78,7 @@ class TeachingLoop : public ::testing::Test {
     }
   }
 
-  int head_top() const {
-    for (const auto& s : robot_->sensors()) {
-      if (robot_->links()[s.link].name == "head" && s.normal.z() > 0.9) return s.id;
-    }
-    return -1;
-  }
+  int head_top() const { return tbt::testing::head_top_sensor(*robot_); }
   std::optional<tmsg::Interpretation_> press(int sensor) {
     const std::uint64_t last = last_episode_;
     if (!client_->touch_sensor(sensor, 0.5 * robot_->sensors()[sensor].full_scale, 0.3)) return std::nullopt;

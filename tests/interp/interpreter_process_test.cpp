@@ -10,6 +10,7 @@
 
 #include "tbt/dds/time.hpp"
 #include "tbt/robot/description.hpp"
+#include "tbt/testing/interpreter_helpers.hpp"
 #include "tbt/testing/process.hpp"
 #include "tbt/testing/sim_client.hpp"
 #include "tbt/testing/topic_probe.hpp"
@@ -22,7 +23,7 @@ using tbt::testing::TopicProbe;
 namespace tmsg = tbt_msgs::msg::dds_;
 using InterpretationProbe = TopicProbe<std::remove_cvref_t<decltype(tbt::topics::kInterpretation)>>;
 using ExamplesProbe = TopicProbe<std::remove_cvref_t<decltype(tbt::topics::kExamples)>>;
-using DiagnosticsProbe = TopicProbe<std::remove_cvref_t<decltype(tbt::topics::kDiagnostics)>>;
+using tbt::testing::DiagnosticsProbe;
 
 class InterpreterProcess : public ::testing::Test {
  protected:
@@ -51,21 +52,8 @@ class InterpreterProcess : public ::testing::Test {
     ASSERT_TRUE(interpretations_->reader().wait_for_matched(1, std::chrono::seconds(20)));
     // Standing, and the interpreter's skin baseline settled (it counts in sim time from the first
     // frame it saw, which depends on when it discovered the sim).
-    bool ready = false;
-    for (int i = 0; i < 20 && !ready; ++i) {
-      ASSERT_TRUE(client_->step(250));
-      ready = diagnostics_->wait(
-                  [](const tmsg::Diagnostics_& d) {
-                    if (d.process() != "tbt-interpreter") return false;
-                    for (const auto& kv : d.values()) {
-                      if (kv.key() == "skin" && kv.value() == "ready") return true;
-                    }
-                    return false;
-                  },
-                  std::chrono::milliseconds(500))
-                  .has_value();
-    }
-    ASSERT_TRUE(ready) << "the interpreter never reported its skin baseline ready";
+    ASSERT_TRUE(tbt::testing::step_until_interpreter_ready(*client_, *diagnostics_))
+        << "the interpreter never reported its skin baseline ready";
   }
   void TearDown() override {
     teach_.reset();
@@ -83,13 +71,7 @@ class InterpreterProcess : public ::testing::Test {
         tbt::testing::log_path("interp_interpreter_" + name_));
   }
 
-  // The sensor on the top of the head.
-  int head_top() const {
-    for (const auto& s : robot_->sensors()) {
-      if (robot_->links()[s.link].name == "head" && s.normal.z() > 0.9) return s.id;
-    }
-    return -1;
-  }
+  int head_top() const { return tbt::testing::head_top_sensor(*robot_); }
 
   // Presses `sensor` and steps until the interpreter's final interpretation of that episode.
   std::optional<tmsg::Interpretation_> press(int sensor, double fraction) {

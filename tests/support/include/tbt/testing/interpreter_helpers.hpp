@@ -1,0 +1,18 @@
+#pragma once
+// Shared by the process tests that run tbt-interpreter against tbt-sim.
+#include "tbt/robot/description.hpp"
+#include "tbt/testing/sim_client.hpp"
+#include "tbt/testing/topic_probe.hpp"
+
+namespace tbt::testing {
+
+using DiagnosticsProbe = TopicProbe<std::remove_cvref_t<decltype(topics::kDiagnostics)>>;
+
+// The sensor on the top of the head (pressed downward, it does not tip the robot over); -1 if none.
+int head_top_sensor(const robot::Description& robot);
+
+// Steps the lock-step sim in batches until tbt-interpreter reports its skin baseline ready (it
+// counts in sim time from the first frame it saw, which depends on when it discovered the sim).
+bool step_until_interpreter_ready(SimClient& sim, DiagnosticsProbe& diagnostics);
+
+}  // namespace tbt::testing
