@@ -48,7 +48,7 @@ std::string pm(const Stat& s, int digits, double scale = 1.0) {
 }  // namespace
 
 Result<Config> make_config(const std::string& kernel, bool residual, double gamma, bool symmetry,
-                           bool balance) {
+                           bool balance, double context_floor) {
   auto k = interp::parse_kernel(kernel);
   if (!k) return std::unexpected(k.error());
   Config c;
@@ -57,11 +57,13 @@ Result<Config> make_config(const std::string& kernel, bool residual, double gamm
   c.options.projection_gamma = gamma;
   c.options.symmetry = symmetry;
   c.options.balance = balance;
+  c.options.context_floor = context_floor;
   c.name = kernel;
   if (residual) c.name += "+residual";
   if (gamma >= 0.0) c.name += "+gamma";
   if (symmetry) c.name += "+symmetry";
   if (balance) c.name += "+balance";
+  if (context_floor > 0.0) c.name += "+floor";
   return c;
 }
 
@@ -78,7 +80,7 @@ std::vector<Config> standard_configs(double gamma) {
       {false, false, true, false},  {false, false, false, true}, {true, true, false, false},
       {true, false, true, false},   {true, false, false, true},  {true, true, true, true}};
   std::vector<Config> out;
-  for (const char* kernel : {"tbt", "naive", "knn"}) {
+  for (const char* kernel : {"tbt", "tbt-norm", "naive", "knn"}) {
     for (const Set& s : sets) {
       out.push_back(
           *make_config(kernel, s.residual, s.gamma ? gamma : -1.0, s.symmetry, s.balance));

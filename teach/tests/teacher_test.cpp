@@ -327,7 +327,7 @@ TEST(Sweep, MatrixOutputsAndBest) {
   EXPECT_EQ(make_config("tbt", true, 0.001, true, true)->name,
             "tbt+residual+gamma+symmetry+balance");
   EXPECT_FALSE(make_config("fancy", false, -1.0, false, false));
-  EXPECT_EQ(standard_configs(0.001).size(), 27u);
+  EXPECT_EQ(standard_configs(0.001).size(), 36u);
 }
 
 }  // namespace

@@ -229,7 +229,7 @@ int main(int argc, char** argv) {
   auto parsed = cli::Args::parse(
       argc, argv,
       {"teacher", "teachers", "robot", "kernel", "knn-k", "gamma", "max-change", "intensity",
-       "seed", "seeds", "out", "jobs", "configs", "bins", "editor", "from"},
+       "seed", "seeds", "out", "jobs", "configs", "bins", "editor", "from", "context-floor"},
       {"residual", "symmetry", "balance", "sweep", "check", "help"});
   if (!parsed) return usage_error(parsed.error().message);
   const cli::Args& args = *parsed;
@@ -249,13 +249,14 @@ int main(int argc, char** argv) {
   auto gamma = args.number("gamma", -1.0, 0.0, 1e6);
   auto knn_k = args.number("knn-k", 3, 1, 1000);
   auto max_change = args.number("max-change", 0.0, 0.0, 10.0);
+  auto floor = args.number("context-floor", 0.0, 0.0, 10.0);
   auto seed = args.number("seed", static_cast<double>(profile->seed), 0, 9.007199254740992e15);
-  for (const auto* r : {&gamma, &knn_k, &max_change, &seed}) {
+  for (const auto* r : {&gamma, &knn_k, &max_change, &floor, &seed}) {
     if (!*r) return usage_error(r->error().message);
   }
   auto config = teach::make_config(args.get("kernel", "tbt"), args.flag("residual"),
                                    args.has("gamma") ? *gamma : -1.0, args.flag("symmetry"),
-                                   args.flag("balance"));
+                                   args.flag("balance"), *floor);
   if (!config) return usage_error(config.error().message);
   config->options.knn_k = static_cast<int>(*knn_k);
   config->options.max_change = *max_change;

@@ -30,10 +30,11 @@ std::string cat(const Args&... args) {
   return out.str();
 }
 
-double scale_from(double sum, double sum2, double n) {
-  if (n <= 0.0) return 1.0;
-  const double mean = sum / n;
-  const double var = sum2 / n - mean * mean;
+// floor > 0: max(spread, floor), a zero spread included (see set_context_floor).
+double scale_from(double sum, double sum2, double n, double floor = 0.0) {
+  const double mean = n > 0.0 ? sum / n : 0.0;
+  const double var = n > 0.0 ? sum2 / n - mean * mean : 0.0;
+  if (floor > 0.0) return std::max(var > kMinVariance ? std::sqrt(var) : 0.0, floor);
   return var > kMinVariance ? std::sqrt(var) : 1.0;
 }
 
@@ -215,7 +216,12 @@ Result<void> ExampleSet::add(const Example& example) {
 
   // Everything validated: from here on nothing can fail (short of memory).
   const std::size_t index = b.ids.size();
-  if (passing_.size() < index + 1) passing_.resize(std::max<std::size_t>(64, 2 * (index + 1)));
+  if (passing_.size() < index + 1) {
+    const std::size_t grown = std::max<std::size_t>(64, 2 * (index + 1));
+    passing_.resize(grown);
+    passing_weight_.resize(grown);
+    passing_kappa_.resize(grown);
+  }
   b.ids.push_back(example.id);
   const std::size_t mask_at = b.masks.size();
   b.masks.resize(mask_at + words_, 0);
@@ -228,6 +234,18 @@ Result<void> ExampleSet::add(const Example& example) {
     touch_sum_[s] += v;
     touch_sum2_[s] += static_cast<double>(v) * v;
   }
+  const std::uint64_t* own_mask = b.masks.data() + mask_at;
+  std::size_t pattern = 0;
+  const std::size_t patterns = b.pattern_masks.size() / words_;
+  while (pattern < patterns &&
+         !std::equal(own_mask, own_mask + words_, b.pattern_masks.data() + pattern * words_)) {
+    ++pattern;
+  }
+  if (pattern == patterns) {
+    b.pattern_masks.insert(b.pattern_masks.end(), own_mask, own_mask + words_);
+    if (pattern_kappa_.size() < patterns + 1) pattern_kappa_.resize(2 * (patterns + 1));
+  }
+  b.pattern.push_back(static_cast<std::uint32_t>(pattern));
   b.pressed_begin.push_back(static_cast<std::uint32_t>(b.pressed_sensor.size()));
   b.context.insert(b.context.end(), example.context.begin(), example.context.end());
   b.change.insert(b.change.end(), example.change.begin(), example.change.end());
@@ -246,9 +264,20 @@ Result<void> ExampleSet::add(const Example& example) {
     inv_touch_scale_[s] = 1.0 / scale_from(touch_sum_[s], touch_sum2_[s], n);
   }
   for (std::size_t j = 0; j < context_size_; ++j) {
-    inv_context_scale_[j] = 1.0 / scale_from(context_sum_[j], context_sum2_[j], n);
+    inv_context_scale_[j] = 1.0 / scale_from(context_sum_[j], context_sum2_[j], n, context_floor_);
   }
   return {};
+}
+
+void ExampleSet::set_context_floor(double floor) {
+  if (!(floor >= 0.0) || !std::isfinite(floor)) {
+    throw std::invalid_argument("ExampleSet::set_context_floor: floor must be finite and >= 0");
+  }
+  context_floor_ = floor;
+  const auto n = static_cast<double>(size_);
+  for (std::size_t j = 0; j < context_size_; ++j) {
+    inv_context_scale_[j] = 1.0 / scale_from(context_sum_[j], context_sum2_[j], n, context_floor_);
+  }
 }
 
 Result<void> ExampleSet::set_change(std::uint64_t id, std::span<const double> change) {
@@ -274,7 +303,7 @@ void ExampleSet::clear() {
   std::ranges::fill(context_sum_, 0.0);
   std::ranges::fill(context_sum2_, 0.0);
   std::ranges::fill(inv_touch_scale_, 1.0);
-  std::ranges::fill(inv_context_scale_, 1.0);
+  std::ranges::fill(inv_context_scale_, context_floor_ > 0.0 ? 1.0 / context_floor_ : 1.0);
 }
 
 std::optional<Example> ExampleSet::get(std::uint64_t id) const {
@@ -367,7 +396,9 @@ Result<void> ExampleSet::predict(Kernel kernel, std::span<const float> touch,
   const double query_sq = load_query(touch);
 
   switch (kernel) {
-    case Kernel::kTbt: {
+    case Kernel::kTbt:
+    case Kernel::kTbtNormalised: {
+      const bool normalised = kernel == Kernel::kTbtNormalised;
       std::size_t bound = 0;
       for (const std::uint16_t s : query_pressed_) bound += buckets_[s].ids.size();
       out.contributions.reserve(2 * bound);  // twice: the sort's buffer
@@ -385,9 +416,13 @@ Result<void> ExampleSet::predict(Kernel kernel, std::span<const float> touch,
           passing[count] = static_cast<std::uint32_t>(i);
           count += outside == 0 ? 1 : 0;
         }
+        if (normalised) {
+          std::fill_n(pattern_kappa_.begin(), b.pattern_masks.size() / words_, 0.0);
+        }
         for (std::size_t c = 0; c < count; ++c) {
           const std::size_t i = passing[c];
           const std::uint64_t id = b.ids[i];
+          passing_weight_[c] = 0.0;
           if (excluding && id == excluded) continue;
           // Pressure ratios as one quotient of products (the scales cancel, so raw
           // intensities). The example's own sensors leave the unmatched-touch term.
@@ -415,8 +450,24 @@ Result<void> ExampleSet::predict(Kernel kernel, std::span<const float> touch,
             weight = ratio / beta;
           }
           if (!(weight > 0.0)) continue;  // underflow: only non-zero weights are reported
+          if (normalised) {
+            // Weighed once the pattern's context weights are summed (second loop).
+            passing_weight_[c] = weight;
+            passing_kappa_[c] = 1.0 / (1.0 + std::sqrt(d2));
+            pattern_kappa_[b.pattern[i]] += passing_kappa_[c];
+            continue;
+          }
           accumulate(b, i, weight, out);
           out.contributions.push_back({id, weight});
+        }
+        if (!normalised) continue;
+        for (std::size_t c = 0; c < count; ++c) {
+          if (!(passing_weight_[c] > 0.0)) continue;
+          const std::size_t i = passing[c];
+          const double sum = pattern_kappa_[b.pattern[i]];
+          const double weight = sum < 1.0 ? passing_weight_[c] / sum : passing_weight_[c];
+          accumulate(b, i, weight, out);
+          out.contributions.push_back({b.ids[i], weight});
         }
       }
       sort_heaviest_first(out.contributions);

@@ -1,5 +1,6 @@
 #include "tbt/interp/interpreter.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -7,19 +8,29 @@ namespace tbt::interp {
 
 std::string Options::describe() const {
   std::ostringstream s;
-  s << "kernel=" << (kernel == Kernel::kTbt ? "tbt" : kernel == Kernel::kNaive ? "naive" : "knn");
+  s << "kernel=" << kernel_name(kernel);
   if (kernel == Kernel::kKnn) s << " k=" << knn_k;
   s << " residual=" << residual << " gamma=" << projection_gamma << " symmetry=" << symmetry
     << " max_change=" << max_change << " clamp=" << clamp_limits << " balance=" << balance
-    << " cog_velocity=" << cog_velocity;
+    << " context_floor=" << context_floor << " cog_velocity=" << cog_velocity;
   return s.str();
 }
 
 Result<Kernel> parse_kernel(const std::string& name) {
-  if (name == "tbt") return Kernel::kTbt;
-  if (name == "naive") return Kernel::kNaive;
-  if (name == "knn") return Kernel::kKnn;
-  return make_error("unknown kernel '" + name + "' (tbt, naive, knn)");
+  for (Kernel k : {Kernel::kTbt, Kernel::kTbtNormalised, Kernel::kNaive, Kernel::kKnn}) {
+    if (name == kernel_name(k)) return k;
+  }
+  return make_error("unknown kernel '" + name + "' (tbt, tbt-norm, naive, knn)");
+}
+
+const char* kernel_name(Kernel kernel) {
+  switch (kernel) {
+    case Kernel::kTbt: return "tbt";
+    case Kernel::kTbtNormalised: return "tbt-norm";
+    case Kernel::kNaive: return "naive";
+    case Kernel::kKnn: return "knn";
+  }
+  return "?";
 }
 
 Eigen::Vector2d orientation_from_accelerometer(const Eigen::Vector3d& a) {
@@ -38,6 +49,7 @@ Interpreter::Interpreter(const robot::Description& robot, Options options)
       examples_(robot.sensor_count(), robot.motor_count() + 2 + (options.cog_velocity ? 3 : 0),
                 robot.motor_count()),
       mirror_(mirror_pairs(robot)) {
+  examples_.set_context_floor(options.context_floor);
   scratch_.change.reserve(robot.motor_count());
 }
 
@@ -87,7 +99,25 @@ Result<Interpreter::Taught> Interpreter::teach(std::uint64_t id, std::span<const
   e.context.assign(context.begin(), context.end());
   e.change.assign(shown.begin(), shown.end());
   if (auto r = examples_.add(e); !r) return std::unexpected(r.error());
-  if (options_.residual) {
+  if (options_.residual && options_.kernel == Kernel::kTbtNormalised) {
+    // The prediction is linear in the stored changes, but this example's presence changes the
+    // others' weights (its pattern's context weights sum to at least 1 with it), so "shown minus
+    // the others without it" would not reproduce. Instead: with a zero change stored, the
+    // prediction here is `base`, and this example's own weight is `a`; store (shown - base) / a.
+    const std::vector<double> zero(e.change.size(), 0.0);
+    if (auto r = examples_.set_change(id, zero); !r) return std::unexpected(r.error());
+    Prediction base;
+    if (auto r = examples_.predict(options_.kernel, touch, context, base, options_.knn_k); !r) {
+      return std::unexpected(r.error());
+    }
+    const auto own = std::ranges::find(base.contributions, id, &Contribution::id);
+    const double a = own != base.contributions.end() ? own->weight : 0.0;
+    if (!(a > 0.0)) return make_error("residual: the new example has no weight at its own input");
+    for (std::size_t j = 0; j < e.change.size(); ++j) {
+      e.change[j] = (shown[j] - base.change[j]) / a;
+    }
+    if (auto r = examples_.set_change(id, e.change); !r) return std::unexpected(r.error());
+  } else if (options_.residual) {
     // Predicted by the others, with the normalisation that now includes this example's input.
     Prediction others;
     if (auto r = examples_.predict(options_.kernel, touch, context, others, options_.knn_k, id);

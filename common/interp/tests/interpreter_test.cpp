@@ -63,6 +63,26 @@ TEST(Interpreter, ResidualOptionReproducesATaughtChangeExactly) {
   }
 }
 
+// The same for the normalised kernel, whose weights change when an example joins its pattern.
+TEST(Interpreter, ResidualOptionReproducesExactlyWithTheNormalisedKernel) {
+  Options o;
+  o.kernel = Kernel::kTbtNormalised;
+  o.residual = true;
+  o.clamp_limits = false;
+  Interpreter in(robot(), o);
+  const auto t = touch({{0, 0.5f}});
+  // Three examples of one pattern at three postures, then a fourth elsewhere: each reproduces.
+  double knee = 0.0;
+  for (std::uint64_t id = 1; id <= 4; ++id, knee += 0.4) {
+    const auto c = context(knee);
+    const auto s = change({{"m06.lHipP", 0.1 * static_cast<double>(id)}, {"m07.lKnee", 0.05}});
+    ASSERT_TRUE(in.teach(id, t, c, s));
+    Prediction p;
+    ASSERT_TRUE(in.interpret(t, c, p));
+    for (std::size_t j = 0; j < p.change.size(); ++j) EXPECT_NEAR(p.change[j], s[j], 1e-9) << id;
+  }
+}
+
 TEST(Interpreter, ClampingNeverInventsAMoveFromANoisyPosture) {
   Interpreter in(robot(), Options{});
   auto c = context();

@@ -554,11 +554,145 @@ TEST_F(KernelTest, AQueryAllocatesNothingOnceGrown) {
   ASSERT_TRUE(set.predict(Kernel::kNaive, touch({{"s83.chin", 0.5f}}), context(), p));
   const double* change = p.change.data();
   const Contribution* contributions = p.contributions.data();
-  for (Kernel k : {Kernel::kTbt, Kernel::kNaive, Kernel::kKnn}) {
+  for (Kernel k : {Kernel::kTbt, Kernel::kTbtNormalised, Kernel::kNaive, Kernel::kKnn}) {
     ASSERT_TRUE(set.predict(k, touch({{"s83.chin", 0.4f}}), context(), p, 2));
     EXPECT_EQ(p.change.data(), change);
     EXPECT_EQ(p.contributions.data(), contributions);
   }
+}
+
+// The normalised TbT kernel: a taught touch keeps its size in an unfamiliar posture, while the
+// papers' kernel lets it fade by 1 / (1 + d); within one pattern nearer contexts still count more.
+TEST_F(KernelTest, NormalisedKernelKeepsATouchsSizeFarFromItsContext) {
+  ExampleSet set = make_set();
+  const auto t = touch({{"s83.chin", 0.5f}});
+  ASSERT_TRUE(set.add({1, t, context(), change({{"m01.neckP", 0.3}})}));
+  // A second, unrelated example so that the knee has a spread (0.5 rad).
+  ASSERT_TRUE(set.add({2, touch({{"s06.lShinF", 0.3f}}), context({{"m07.lKnee", 1.0}}),
+                       change({{"m07.lKnee", 0.2}})}));
+  const auto squatting = context({{"m07.lKnee", 1.0}});  // 2 sigma from the chin's example
+  const Prediction plain = predict(set, Kernel::kTbt, t, squatting);
+  const Prediction norm = predict(set, Kernel::kTbtNormalised, t, squatting);
+  EXPECT_NEAR(plain.change[motor("m01.neckP")], 0.3 / 3.0, 1e-12);
+  EXPECT_NEAR(norm.change[motor("m01.neckP")], 0.3, 1e-12);
+  // Pressing harder still moves further, linearly, and the subset rule still holds.
+  const Prediction harder = predict(set, Kernel::kTbtNormalised, touch({{"s83.chin", 1.0f}}), squatting);
+  EXPECT_NEAR(harder.change[motor("m01.neckP")], 0.6, 1e-12);
+  EXPECT_EQ(norm.change[motor("m07.lKnee")], 0.0);
+
+  // Two examples of the chin at two postures: each dominates near its own, and far from both
+  // their mixture has the full size (a weighted average), not a faded sum.
+  ASSERT_TRUE(set.add({3, t, context({{"m07.lKnee", 1.0}}), change({{"m01.neckP", 0.1}})}));
+  const Prediction near1 = predict(set, Kernel::kTbtNormalised, t, context({{"m07.lKnee", 0.1}}));
+  const Prediction near3 = predict(set, Kernel::kTbtNormalised, t, context({{"m07.lKnee", 0.9}}));
+  EXPECT_GT(near1.change[motor("m01.neckP")], near3.change[motor("m01.neckP")]);
+  ASSERT_EQ(near1.contributions.size(), 2u);
+  EXPECT_EQ(near1.contributions[0].id, 1u);
+  EXPECT_EQ(near3.contributions[0].id, 3u);
+  const Prediction far = predict(set, Kernel::kTbtNormalised, t,
+                                 context({{"m07.lKnee", 0.5}, {"m16.lShP", -2.0}}));
+  const double pitch = far.change[motor("m01.neckP")];
+  EXPECT_GT(pitch, 0.1 - 1e-12);
+  EXPECT_LT(pitch, 0.3 + 1e-12);
+}
+
+TEST_F(KernelTest, NormalisedKernelSuperposesInstructionsAtFullSizeButKeepsTheUnmatchedTerm) {
+  ExampleSet set = make_set();
+  ASSERT_TRUE(set.add({1, touch({{"s83.chin", 0.5f}}), context(), change({{"m01.neckP", 0.3}})}));
+  ASSERT_TRUE(set.add({2, touch({{"s85.rCheek", 0.5f}}), context(), change({{"m00.neckY", 0.4}})}));
+  // Pressed together: each pattern's context weight is 1 (same context), so the unmatched other
+  // press attenuates both as in the papers' kernel (1 / 3 each, see TaughtInstructionsSuperpose):
+  // a combination that was never taught is not mistaken for its parts at full size.
+  const Prediction both = predict(set, Kernel::kTbtNormalised,
+                                  touch({{"s83.chin", 0.5f}, {"s85.rCheek", 0.5f}}), context());
+  EXPECT_NEAR(both.change[motor("m01.neckP")], 0.1, 1e-12);
+  EXPECT_NEAR(both.change[motor("m00.neckY")], 0.4 / 3.0, 1e-12);
+  // A taught combination has a pattern of its own, normalised apart from its parts'.
+  ASSERT_TRUE(set.add({3, touch({{"s83.chin", 0.5f}, {"s85.rCheek", 0.5f}}), context(),
+                       change({{"m02.waistY", 0.2}})}));
+  const Prediction combo = predict(set, Kernel::kTbtNormalised,
+                                   touch({{"s83.chin", 0.5f}, {"s85.rCheek", 0.5f}}), context());
+  EXPECT_NEAR(combo.change[motor("m02.waistY")], 0.2, 1e-12);
+}
+
+TEST_F(KernelTest, NormalisedKernelMatchesABruteForceEvaluation) {
+  // Random examples over a few patterns; the kernel against the formula written out.
+  ExampleSet set = make_set();
+  std::vector<Example> all;
+  std::uint64_t state = 12345;
+  const auto uniform = [&] {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<double>(state >> 11) / 9007199254740992.0;
+  };
+  const std::vector<std::vector<std::string>> patterns = {
+      {"s83.chin"}, {"s83.chin", "s85.rCheek"}, {"s85.rCheek"}, {"s06.lShinF"}};
+  for (std::uint64_t id = 1; id <= 12; ++id) {
+    Example e{id, std::vector<float>(n(), 0.0f), std::vector<double>(c(), 0.0),
+              std::vector<double>(m(), 0.0)};
+    for (const auto& name : patterns[id % patterns.size()]) {
+      e.touch[sensor(name)] = static_cast<float>(0.1 + 0.8 * uniform());
+    }
+    for (std::size_t j = 0; j < 4; ++j) e.context[j] = uniform() - 0.5;
+    for (std::size_t j = 0; j < m(); ++j) e.change[j] = uniform() - 0.5;
+    ASSERT_TRUE(set.add(e));
+    all.push_back(e);
+  }
+  const auto q = touch({{"s83.chin", 0.4f}, {"s85.rCheek", 0.3f}});
+  auto ctx = context();
+  ctx[0] = 0.7;
+  ctx[2] = -0.4;
+  std::vector<double> expected(m(), 0.0);
+  std::vector<double> kappa_sum(patterns.size(), 0.0);
+  std::vector<double> weight(all.size(), 0.0), kappa(all.size(), 0.0);
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    const Example& e = all[i];
+    double ratio = 1.0, unmatched = 0.0, d2 = 0.0;
+    bool subset = true;
+    for (std::size_t s = 0; s < n(); ++s) {
+      const double qs = q[s] / set.touch_scale(s);
+      if (e.touch[s] > 0.0f) {
+        if (!(q[s] > 0.0f)) subset = false;
+        ratio *= static_cast<double>(q[s]) / e.touch[s];
+      } else if (q[s] > 0.0f) {
+        unmatched += qs * qs;
+      }
+    }
+    if (!subset) continue;
+    for (std::size_t j = 0; j < c(); ++j) {
+      const double d = (ctx[j] - e.context[j]) / set.context_scale(j);
+      d2 += d * d;
+    }
+    weight[i] = ratio / (1.0 + std::sqrt(d2 + unmatched));
+    kappa[i] = 1.0 / (1.0 + std::sqrt(d2));
+    kappa_sum[e.id % patterns.size()] += kappa[i];
+  }
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    if (weight[i] == 0.0) continue;  // failed the subset rule
+    const double sum = kappa_sum[all[i].id % patterns.size()];
+    const double w = sum < 1.0 ? weight[i] / sum : weight[i];
+    for (std::size_t j = 0; j < m(); ++j) expected[j] += w * all[i].change[j];
+  }
+  const Prediction p = predict(set, Kernel::kTbtNormalised, q, ctx);
+  for (std::size_t j = 0; j < m(); ++j) EXPECT_NEAR(p.change[j], expected[j], 1e-12) << j;
+  // The shin examples do not pass the subset rule: 9 of the 12 do.
+  EXPECT_EQ(p.contributions.size(), 9u);
+  // The query is far enough for the scaling to act on every passing pattern.
+  for (std::size_t k = 0; k < 3; ++k) EXPECT_LT(kappa_sum[k], 1.0) << k;
+}
+
+TEST_F(KernelTest, AContextFloorKeepsABarelyMovedJointFromDominatingTheDistance) {
+  ExampleSet set = make_set();
+  const auto t = touch({{"s83.chin", 0.5f}});
+  ASSERT_TRUE(set.add({1, t, context({{"m01.neckP", 0.0}}), change({{"m01.neckP", 0.3}})}));
+  ASSERT_TRUE(set.add({2, t, context({{"m01.neckP", 0.01}}), change({{"m01.neckP", 0.3}})}));
+  EXPECT_NEAR(set.context_scale(motor("m01.neckP")), 0.005, 1e-12);
+  EXPECT_EQ(set.context_scale(motor("m07.lKnee")), 1.0);  // zero spread counts as 1
+  set.set_context_floor(0.1);
+  EXPECT_NEAR(set.context_scale(motor("m01.neckP")), 0.1, 1e-12);
+  EXPECT_NEAR(set.context_scale(motor("m07.lKnee")), 0.1, 1e-12);  // continuous from 0 on
+  set.set_context_floor(0.0);
+  EXPECT_NEAR(set.context_scale(motor("m01.neckP")), 0.005, 1e-12);
+  EXPECT_THROW(set.set_context_floor(-1.0), std::invalid_argument);
 }
 
 }  // namespace

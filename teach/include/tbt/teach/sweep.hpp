@@ -19,8 +19,9 @@ struct Config {
 };
 
 // "tbt", "naive" or "knn" plus the refinements asked for; the name lists them in a fixed order.
+// context_floor > 0 adds "+floor" (interp::Options::context_floor, rad).
 Result<Config> make_config(const std::string& kernel, bool residual, double gamma, bool symmetry,
-                           bool balance);
+                           bool balance, double context_floor = 0.0);
 
 // The configuration the sweep recommends as the interpreter's default (teach/README.md): the
 // TbT kernel with residual storage. Symmetry is for symmetric motions, on request.

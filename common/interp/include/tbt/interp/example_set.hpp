@@ -21,6 +21,12 @@ enum class Kernel {
   kTbt,    // the papers' kernel: subset rule, product of pressure ratios, context + unmatched touch
   kNaive,  // 1 / (1 + ||x* - x_i||) over the whole normalised input, every example contributes
   kKnn,    // plain average of the changes of the k nearest examples (same normalised distance)
+  // The TbT kernel whose context falloff is relative among the examples of one touch pattern
+  // (the same set of pressed sensors): where the pattern's context weights 1/(1 + d_c) sum to
+  // less than 1 they are scaled up to sum to 1 (a Nadaraya-Watson average within the pattern),
+  // so a taught touch keeps its size in a posture unlike any taught one; pressure ratios, the
+  // subset rule and the unmatched-touch term stay as in kTbt. A refinement to evaluate (teach/).
+  kTbtNormalised,
 };
 
 struct Example {
@@ -67,6 +73,15 @@ class ExampleSet {
   double touch_scale(std::size_t sensor) const;
   double context_scale(std::size_t index) const;
 
+  // A refinement of the design's normalisation (off by default, 0): no context component's scale
+  // below `floor` (rad for joints and tilt). Why: a joint that barely moved over the examples has a
+  // spread of a few mrad, so any posture where it differs by a few degrees is "far" from every
+  // example and the response fades; and the design's "zero spread counts as 1" makes the scale
+  // jump from 1 rad to mrad when the second example differs slightly. With a floor the scale is
+  // max(spread, floor), continuous from zero spread on. Recomputes every scale: O(dimension).
+  void set_context_floor(double floor);
+  double context_floor() const { return context_floor_; }
+
   // M* = sum_i w_i M_i for the chosen kernel. `exclude` leaves one example out (the residual
   // option predicts "without me"). Rejects wrong lengths and non-finite or negative input.
   Result<void> predict(Kernel kernel, std::span<const float> touch, std::span<const double> context,
@@ -91,6 +106,8 @@ class ExampleSet {
     std::vector<float> pressed_value;
     std::vector<double> context;  // context_size_ per example
     std::vector<double> change;   // motors_ per example
+    std::vector<std::uint32_t> pattern;       // per example: index of its mask among the distinct
+    std::vector<std::uint64_t> pattern_masks;  // ones of this bucket (words_ each)
   };
 
   // (bucket + 1) << 32 | index in the bucket; 0 = absent.
@@ -121,12 +138,16 @@ class ExampleSet {
   std::vector<double> context_sum2_;
   std::vector<double> inv_touch_scale_;    // 1 / touch_scale(s)
   std::vector<double> inv_context_scale_;  // 1 / context_scale(j)
+  double context_floor_ = 0.0;
 
   // Query scratch, sized at construction (predict is const and allocation-free).
   mutable std::vector<double> query_scaled_;  // t*_s / sigma_s, dense
   mutable std::vector<std::uint64_t> query_mask_;
   mutable std::vector<std::uint16_t> query_pressed_;
   mutable std::vector<std::uint32_t> passing_;  // indices in one bucket, sized by add()
+  mutable std::vector<double> passing_weight_;   // kTbtNormalised: weight of each passing one,
+  mutable std::vector<double> passing_kappa_;    // and its context weight 1 / (1 + d_c)
+  mutable std::vector<double> pattern_kappa_;    // sum of kappa per pattern, sized by add()
 };
 
 }  // namespace tbt::interp

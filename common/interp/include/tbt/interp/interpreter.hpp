@@ -22,6 +22,7 @@ struct Options {
   double max_change = 0.0;        // rad per joint per instruction; <= 0: none
   bool clamp_limits = true;       // resulting posture within the joint limits
   bool balance = false;           // keep the centre of mass over the support polygon
+  double context_floor = 0.0;     // rad: no context scale below this (ExampleSet::set_context_floor)
   bool cog_velocity = false;      // context carries the CoG velocity (3 more values), as in the
                                   // papers' touch-duration variant
 
@@ -29,8 +30,9 @@ struct Options {
   std::string describe() const;
 };
 
-// Parses a kernel name: "tbt", "naive", "knn".
+// Parses a kernel name: "tbt", "tbt-norm", "naive", "knn" (kernel_name's inverse).
 Result<Kernel> parse_kernel(const std::string& name);
+const char* kernel_name(Kernel kernel);
 
 // The orientation part of the context from the accelerometer's specific force (sensor frame): the
 // papers' inclination from vertical θ and its azimuth φ, as the tilt vector θ·(cos φ, sin φ) (rad).
