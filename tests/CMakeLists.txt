@@ -40,3 +40,11 @@ add_subdirectory(deploy)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/security/CMakeLists.txt)
   add_subdirectory(security)
 endif()
+
+# tbt-teach's DDS mode against the real stack (teach/README.md).
+if(TARGET tbt-teach)
+  tbt_add_process_test(tbt_teach_dds_process_test SOURCES teach/teach_dds_process_test.cpp
+                       LIBS tbt::robot TIMEOUT 300)
+  target_compile_definitions(tbt_teach_dds_process_test PRIVATE
+                             TBT_TEACH_EXE="$<TARGET_FILE:tbt-teach>")
+endif()

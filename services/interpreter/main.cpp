@@ -32,14 +32,19 @@ using tbt::dds::ShutdownSignal;
 
 constexpr const char* kUsage =
     "usage: tbt-interpreter [--robot DIR] [--domain N] [--profiles FILE] [--user NAME]\n"
-    "         [--data-dir DIR] [--kernel tbt|naive|knn] [--knn-k K] [--residual] [--gamma G]\n"
-    "         [--symmetry] [--max-change RAD] [--no-clamp] [--balance] [--threshold X]\n"
+    "         [--data-dir DIR] [--kernel tbt-norm|tbt|naive|knn] [--knn-k K] [--no-residual]\n"
+    "         [--gamma G] [--symmetry] [--max-change RAD] [--no-clamp] [--balance]\n"
+    "         [--context-floor RAD] [--threshold X]\n"
     "         [--release-threshold X] [--hold S] [--intensity peak|integral] [--live-rate HZ]\n"
     "  --user NAME      user profile: examples live in DATA_DIR/NAME.sqlite (default: default)\n"
     "  --data-dir DIR   default $TBT_DATA_DIR, else $HOME/.local/share/tbt\n"
-    "  --kernel         tbt (default), naive or knn, for comparison\n"
-    "  --residual       store shown change minus prediction (a taught example reproduces exactly)\n"
+    "  --kernel         tbt-norm (default: the papers' kernel, context falloff relative within a\n"
+    "                   touch pattern), tbt (the papers' kernel as written), naive or knn\n"
+    "  --no-residual    store the shown change as such (default: shown minus prediction, so a\n"
+    "                   taught example reproduces exactly; --residual is accepted)\n"
     "  --gamma G        project predictions onto the motion's keyframes with L1 penalty G\n"
+    "  --context-floor RAD  no context component's scale below RAD (0.1; 0: the design's rule,\n"
+    "                   which measured joints that never repeat exactly defeat)\n"
     "  --threshold X    fraction of full scale over the baseline that starts a touch (0.05)\n"
     "  --support-margin X  extra threshold on links loaded before the touch (soles; 0.2)\n"
     "  --export FILE    write the user's examples to FILE (JSON lines, see common/examples_db) and "
@@ -473,9 +478,10 @@ int main(int argc, char** argv) {
   auto args = tbt::cli::Args::parse(
       argc, argv,
       {"robot", "domain", "profiles", "user", "data-dir", "kernel", "knn-k", "gamma", "max-change",
+       "context-floor",
        "threshold", "release-threshold", "hold", "support-margin", "settle", "intensity",
        "live-rate", "export", "import"},
-      {"residual", "symmetry", "no-clamp", "balance", "verbose", "help"});
+      {"residual", "no-residual", "symmetry", "no-clamp", "balance", "verbose", "help"});
   if (!args) {
     std::fprintf(stderr, "tbt-interpreter: %s\n%s", args.error().message.c_str(), kUsage);
     return 2;
@@ -485,12 +491,14 @@ int main(int argc, char** argv) {
     return 0;
   }
   tbt::interp::Options options;
-  auto kernel = tbt::interp::parse_kernel(args->get("kernel", "tbt"));
+  // The defaults are the configuration the simulated teachers' sweep recommends (teach/README.md).
+  auto kernel = tbt::interp::parse_kernel(args->get("kernel", "tbt-norm"));
   if (!kernel) return fail(kernel.error().message);
   options.kernel = *kernel;
   auto knn = args->number("knn-k", 3, 1, 1000);
   auto gamma = args->number("gamma", -1, -1, 1e6);
   auto max_change = args->number("max-change", 0, 0, 10);
+  auto floor = args->number("context-floor", tbt::interp::kDefaultContextFloor, 0, 10);
   auto threshold = args->number("threshold", 0.05, 0.001, 1);
   auto release = args->number("release-threshold", 0.03, 0.0, 1);
   auto hold = args->number("hold", 0.25, 0.0, 10);
@@ -498,7 +506,7 @@ int main(int argc, char** argv) {
   auto settle = args->number("settle", 0.5, 0.0, 60);
   auto live = args->number("live-rate", 20, 0, 1000);
   auto domain = args->number("domain", -1, -1, 232);
-  for (const auto* r : {&knn, &gamma, &max_change, &threshold, &release, &hold, &support, &settle,
+  for (const auto* r : {&knn, &gamma, &max_change, &floor, &threshold, &release, &hold, &support, &settle,
                         &live, &domain}) {
     if (!*r) return fail(r->error().message);
   }
@@ -506,7 +514,11 @@ int main(int argc, char** argv) {
   options.knn_k = static_cast<int>(*knn);
   options.projection_gamma = *gamma;
   options.max_change = *max_change;
-  options.residual = args->flag("residual");
+  options.context_floor = *floor;
+  if (args->flag("residual") && args->flag("no-residual")) {
+    return fail("--residual and --no-residual together");
+  }
+  options.residual = !args->flag("no-residual");
   options.symmetry = args->flag("symmetry");
   options.clamp_limits = !args->flag("no-clamp");
   options.balance = args->flag("balance");

@@ -27,12 +27,14 @@ std::vector<int> sensor_links(const robot::Description& robot) {
 
 FastStudio::FastStudio(const robot::Description& robot, interp::Options options,
                        std::vector<double> start, std::uint64_t seed,
-                       interp::EpisodeOptions episode)
+                       interp::EpisodeOptions episode, Measurement measurement)
     : robot_(robot),
       interpreter_(robot, options),
       detector_(robot.sensor_count(), episode, sensor_links(robot)),
       motion_("teach", motor_names(robot)),
       skin_noise_(seed, 10),
+      context_noise_(seed, 11),
+      measurement_(measurement),
       baseline_(robot.sensor_count(), 0.0f),
       scratch_(robot.sensor_count(), 0.0f) {
   start.resize(robot.motor_count(), 0.0);
@@ -127,6 +129,12 @@ Result<Studio::Response> FastStudio::touch(std::span<const Press> presses) {
   last_context_ = *before;
   last_context_.push_back(0.0);  // upright: no inclination
   last_context_.push_back(0.0);
+  if (measurement_.joint_sd > 0.0 || measurement_.tilt_sd > 0.0) {
+    const std::size_t m = robot_.motor_count();
+    for (std::size_t j = 0; j < m; ++j) last_context_[j] += context_noise_.normal(0.0, measurement_.joint_sd);
+    last_context_[m] += context_noise_.normal(0.0, measurement_.tilt_sd);
+    last_context_[m + 1] += context_noise_.normal(0.0, measurement_.tilt_sd);
+  }
   if (interpreter_.options().cog_velocity) last_context_.resize(interpreter_.context_size(), 0.0);
   interp::Prediction prediction;
   if (auto ok = interpreter_.interpret(last_touch_, last_context_, prediction); !ok) {
@@ -188,8 +196,8 @@ Result<void> FastStudio::commit(const std::vector<double>& posture) {
 
 Result<RunMetrics> run_fast(const Profile& profile, const robot::Description& robot,
                             const interp::Options& options, std::uint64_t seed,
-                            interp::EpisodeOptions episode) {
-  FastStudio studio(robot, options, profile.start, seed, episode);
+                            interp::EpisodeOptions episode, Measurement measurement) {
+  FastStudio studio(robot, options, profile.start, seed, episode, measurement);
   return run_teacher(profile, robot, studio, seed);
 }
 

@@ -63,15 +63,19 @@ Result<Config> make_config(const std::string& kernel, bool residual, double gamm
   if (gamma >= 0.0) c.name += "+gamma";
   if (symmetry) c.name += "+symmetry";
   if (balance) c.name += "+balance";
-  if (context_floor > 0.0) c.name += "+floor";
+  if (context_floor <= 0.0) {
+    c.name += "+nofloor";
+  } else if (context_floor != interp::kDefaultContextFloor) {
+    c.name += "+floor=" + fixed(context_floor, 3);
+  }
   return c;
 }
 
 Config recommended_config() {
-  return *make_config("tbt", true, -1.0, false, false);
+  return *make_config("tbt-norm", true, -1.0, false, false);
 }
 
-std::vector<Config> standard_configs(double gamma) {
+std::vector<Config> standard_configs(double gamma, double context_floor) {
   struct Set {
     bool residual, gamma, symmetry, balance;
   };
@@ -83,15 +87,21 @@ std::vector<Config> standard_configs(double gamma) {
   for (const char* kernel : {"tbt", "tbt-norm", "naive", "knn"}) {
     for (const Set& s : sets) {
       out.push_back(
-          *make_config(kernel, s.residual, s.gamma ? gamma : -1.0, s.symmetry, s.balance));
+          *make_config(kernel, s.residual, s.gamma ? gamma : -1.0, s.symmetry, s.balance,
+                       context_floor));
     }
+  }
+  if (context_floor > 0.0) {
+    out.push_back(*make_config("tbt", false, -1.0, false, false, 0.0));
+    out.push_back(*make_config("tbt-norm", true, -1.0, false, false, 0.0));
   }
   return out;
 }
 
 Result<std::vector<RunRow>> run_sweep(const std::vector<Profile>& profiles,
                                       const robot::Description& robot,
-                                      const std::vector<Config>& configs, int seeds, int jobs) {
+                                      const std::vector<Config>& configs, int seeds, int jobs,
+                                      Measurement measurement) {
   struct Job {
     std::size_t config, profile;
     std::uint64_t seed;
@@ -111,7 +121,8 @@ Result<std::vector<RunRow>> run_sweep(const std::vector<Profile>& profiles,
   const auto worker = [&] {
     for (std::size_t i = next++; i < work.size(); i = next++) {
       const Job& job = work[i];
-      auto m = run_fast(profiles[job.profile], robot, configs[job.config].options, job.seed);
+      auto m = run_fast(profiles[job.profile], robot, configs[job.config].options, job.seed, {},
+                        measurement);
       if (!m) {
         std::lock_guard lock(error_mutex);
         if (!first_error) first_error = m.error();

@@ -287,7 +287,7 @@ TEST(Sweep, MatrixOutputsAndBest) {
   auto rows = run_sweep({p}, robot(), configs, 2, 2);
   ASSERT_TRUE(rows) << rows.error().message;
   ASSERT_EQ(rows->size(), 4u);
-  EXPECT_EQ((*rows)[0].config, "tbt+residual");
+  EXPECT_EQ((*rows)[0].config, "tbt-norm+residual");
   EXPECT_EQ((*rows)[0].seed, p.seed);
   EXPECT_EQ((*rows)[1].seed, p.seed + 1);
   EXPECT_EQ((*rows)[2].config, "naive");
@@ -314,7 +314,7 @@ TEST(Sweep, MatrixOutputsAndBest) {
   EXPECT_FALSE(parse_runs_csv(stranger, {p})) << "a teacher not among the profiles";
   // (On a session this short the kernels hardly differ: no claim about which is best here.)
   const std::string best = best_config(*rows, configs);
-  EXPECT_TRUE(best == "tbt+residual" || best == "naive") << best;
+  EXPECT_TRUE(best == "tbt-norm+residual" || best == "naive") << best;
   const std::string md = summary_markdown(*rows, configs, {p}, best);
   EXPECT_NE(md.find("### Teacher `arms`"), std::string::npos);
   EXPECT_NE(md.find("| **" + best + "** |"), std::string::npos);
@@ -327,7 +327,7 @@ TEST(Sweep, MatrixOutputsAndBest) {
   EXPECT_EQ(make_config("tbt", true, 0.001, true, true)->name,
             "tbt+residual+gamma+symmetry+balance");
   EXPECT_FALSE(make_config("fancy", false, -1.0, false, false));
-  EXPECT_EQ(standard_configs(0.001).size(), 36u);
+  EXPECT_EQ(standard_configs(0.001).size(), 38u);
 }
 
 }  // namespace

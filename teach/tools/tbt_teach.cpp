@@ -26,11 +26,13 @@ namespace fs = std::filesystem;
 
 constexpr const char* kUsage =
     "usage:\n"
-    "  tbt-teach --teacher FILE [--robot DIR] [--kernel tbt|naive|knn] [--knn-k K] [--residual]\n"
-    "            [--gamma G] [--symmetry] [--balance] [--max-change RAD]\n"
-    "            [--intensity peak|integral] [--seed N] [--out CSV]\n"
+    "  tbt-teach --teacher FILE [--robot DIR] [--kernel tbt-norm|tbt|naive|knn] [--knn-k K]\n"
+    "            [--residual] [--gamma G] [--symmetry] [--balance] [--max-change RAD]\n"
+    "            [--context-floor RAD] [--intensity peak|integral] [--seed N] [--out CSV]\n"
+    "            [--joint-noise RAD] [--tilt-noise RAD]\n"
     "  tbt-teach --sweep --teachers DIR --seeds N --out DIR [--robot DIR] [--gamma G]\n"
     "            [--configs NAME,NAME,...] [--jobs N] [--bins N] [--from RUNS.csv]\n"
+    "            [--context-floor RAD] [--joint-noise RAD] [--tilt-noise RAD]\n"
     "  tbt-teach --check --teacher FILE [--robot DIR]\n"
     "  tbt-teach --teacher FILE --editor HOST:PORT [--robot DIR] [--seed N] [--out CSV]\n"
     "            (DDS mode: the running tbt-editor, tbt-interpreter and tbt-sim)\n";
@@ -119,6 +121,18 @@ int check(const teach::Profile& p, const robot::Description& robot) {
   return gaps.empty() && unbalanced == 0 ? 0 : 1;
 }
 
+// The measured context's noise in fast mode (teach::Measurement; defaults from the DDS run).
+Result<teach::Measurement> measurement_of(const cli::Args& args) {
+  teach::Measurement m;
+  auto joint = args.number("joint-noise", m.joint_sd, 0.0, 1.0);
+  auto tilt = args.number("tilt-noise", m.tilt_sd, 0.0, 1.0);
+  if (!joint) return std::unexpected(joint.error());
+  if (!tilt) return std::unexpected(tilt.error());
+  m.joint_sd = *joint;
+  m.tilt_sd = *tilt;
+  return m;
+}
+
 int sweep(const cli::Args& args, const robot::Description& robot) {
   if (!args.has("teachers") || !args.has("out")) {
     return usage_error("--sweep needs --teachers DIR and --out DIR");
@@ -130,6 +144,8 @@ int sweep(const cli::Args& args, const robot::Description& robot) {
   for (const auto* r : {&seeds, &jobs, &gamma, &bins}) {
     if (!*r) return usage_error(r->error().message);
   }
+  auto measurement = measurement_of(args);
+  if (!measurement) return usage_error(measurement.error().message);
   std::vector<fs::path> files;
   std::error_code ec;
   for (const auto& entry : fs::directory_iterator(args.get("teachers"), ec)) {
@@ -144,7 +160,9 @@ int sweep(const cli::Args& args, const robot::Description& robot) {
     if (!p) return failure(p.error().message);
     profiles.push_back(std::move(*p));
   }
-  std::vector<teach::Config> configs = teach::standard_configs(*gamma);
+  auto floor = args.number("context-floor", interp::kDefaultContextFloor, 0.0, 10.0);
+  if (!floor) return usage_error(floor.error().message);
+  std::vector<teach::Config> configs = teach::standard_configs(*gamma, *floor);
   if (args.has("configs")) {
     std::vector<teach::Config> chosen;
     std::stringstream list(args.get("configs"));
@@ -173,7 +191,7 @@ int sweep(const cli::Args& args, const robot::Description& robot) {
     }
   } else {
     rows = teach::run_sweep(profiles, robot, configs, static_cast<int>(*seeds),
-                            static_cast<int>(*jobs));
+                            static_cast<int>(*jobs), *measurement);
   }
   if (!rows) return failure(rows.error().message);
   const double wall =
@@ -189,7 +207,8 @@ int sweep(const cli::Args& args, const robot::Description& robot) {
      << configs.size() << " configurations x " << profiles.size() << " teachers, " << rows->size()
      << " runs";
   if (!args.has("from")) md << " in " << fixed(wall, 1) << " s (" << *jobs << " thread(s))";
-  md << "; gamma = " << *gamma << " rad^2. Fewest teachings among the configurations with at "
+  md << "; gamma = " << *gamma << " rad^2; measured context noise: joints "
+     << measurement->joint_sd << " rad, tilt " << measurement->tilt_sd << " rad (sd). Fewest teachings among the configurations with at "
      << "least 90 % of the runs within 1.5 x tolerance: **" << best << "**.\n\n"
      << teach::summary_markdown(*rows, configs, profiles, best);
   if (args.has("from")) {
@@ -229,7 +248,8 @@ int main(int argc, char** argv) {
   auto parsed = cli::Args::parse(
       argc, argv,
       {"teacher", "teachers", "robot", "kernel", "knn-k", "gamma", "max-change", "intensity",
-       "seed", "seeds", "out", "jobs", "configs", "bins", "editor", "from", "context-floor"},
+       "seed", "seeds", "out", "jobs", "configs", "bins", "editor", "from", "context-floor",
+       "joint-noise", "tilt-noise"},
       {"residual", "symmetry", "balance", "sweep", "check", "help"});
   if (!parsed) return usage_error(parsed.error().message);
   const cli::Args& args = *parsed;
@@ -249,7 +269,7 @@ int main(int argc, char** argv) {
   auto gamma = args.number("gamma", -1.0, 0.0, 1e6);
   auto knn_k = args.number("knn-k", 3, 1, 1000);
   auto max_change = args.number("max-change", 0.0, 0.0, 10.0);
-  auto floor = args.number("context-floor", 0.0, 0.0, 10.0);
+  auto floor = args.number("context-floor", interp::kDefaultContextFloor, 0.0, 10.0);
   auto seed = args.number("seed", static_cast<double>(profile->seed), 0, 9.007199254740992e15);
   for (const auto* r : {&gamma, &knn_k, &max_change, &floor, &seed}) {
     if (!*r) return usage_error(r->error().message);
@@ -292,7 +312,9 @@ int main(int argc, char** argv) {
     }
     return 0;
   }
-  auto metrics = teach::run_fast(*profile, *robot, config->options, s, episode);
+  auto measurement = measurement_of(args);
+  if (!measurement) return usage_error(measurement.error().message);
+  auto metrics = teach::run_fast(*profile, *robot, config->options, s, episode, *measurement);
   if (!metrics) return failure(metrics.error().message);
   print_metrics(*profile, config->name, s, *metrics);
   if (args.has("out")) {

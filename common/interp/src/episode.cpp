@@ -41,10 +41,15 @@ Result<EpisodeEvent> EpisodeDetector::retare(double t, std::span<const float> pr
   for (float p : pressure) {
     if (!std::isfinite(p) || p < 0.0f) return update(t, pressure);  // update() says what is wrong
   }
-  std::copy(pressure.begin(), pressure.end(), baseline_.begin());
+  // Only the links that carry the robot (loaded before) take the new load as it is: a posture
+  // change moves the weight between them. Every other sensor may only go down — a press that
+  // starts while the robot still moves is a touch, not a new baseline (it used to be absorbed,
+  // and its episode was lost when it ended below that baseline).
+  for (std::size_t s = 0; s < baseline_.size(); ++s) {
+    baseline_[s] = loaded_[groups_[s]] ? pressure[s] : std::min(baseline_[s], pressure[s]);
+  }
   update_support();
-  last_t_ = t;
-  return EpisodeEvent::kNone;
+  return update(t, pressure);
 }
 
 Result<EpisodeEvent> EpisodeDetector::update(double t, std::span<const float> pressure) {

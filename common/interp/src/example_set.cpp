@@ -15,6 +15,14 @@ namespace {
 // A spread below this (std 1e-12) is rounding, not data: it counts as zero, i.e. scale 1.
 constexpr double kMinVariance = 1e-24;
 
+// kTbtNormalised scales a pattern's weights up by at most this much: far from every taught
+// context a touch keeps at least half its size instead of fading as 1 / (1 + d). Why a cap: the
+// residual option stores corrections of the other examples, which are right only near where they
+// were taught, and scaling them up without bound carried them everywhere. The teachers' sweep
+// (teach/README.md) over caps 1.5, 2, 3, 5 and none: 416, 388, 360, 337, 340 teachings, the
+// session's ratio falling by half in 15, 15, 8, 11, 10 of 20 runs; 2 is the default's.
+constexpr double kMaxScaleUp = 2.0;
+
 std::uint64_t mix(std::uint64_t x) {  // splitmix64 finaliser: ids are often sequential
   x += 0x9e3779b97f4a7c15ULL;
   x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
@@ -465,7 +473,8 @@ Result<void> ExampleSet::predict(Kernel kernel, std::span<const float> touch,
           if (!(passing_weight_[c] > 0.0)) continue;
           const std::size_t i = passing[c];
           const double sum = pattern_kappa_[b.pattern[i]];
-          const double weight = sum < 1.0 ? passing_weight_[c] / sum : passing_weight_[c];
+          const double weight =
+              sum < 1.0 ? passing_weight_[c] / std::max(sum, 1.0 / kMaxScaleUp) : passing_weight_[c];
           accumulate(b, i, weight, out);
           out.contributions.push_back({b.ids[i], weight});
         }

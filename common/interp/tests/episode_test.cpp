@@ -199,5 +199,24 @@ TEST(Episode, RetareWhileTheRobotMovesStartsNothingAndTakesTheNewLoad) {
   EXPECT_EQ(d.intensity()[1], 0.0f);
 }
 
+// A press that begins while the robot still moves (the editor's soft move after a seek) is a
+// touch: only support links re-tare, so it starts an episode, and it ends on release.
+TEST(Episode, APressThatStartsWhileTheRobotMovesIsStillATouch) {
+  EpisodeDetector d(2, quick(), {0, 1});
+  ASSERT_TRUE(d.update(0.0, std::vector<float>{0.0f, 0.3f}));
+  ASSERT_EQ(*d.retare(0.01, std::vector<float>{0.0f, 0.35f}), EpisodeEvent::kNone);
+  EXPECT_EQ(*d.retare(0.02, std::vector<float>{0.4f, 0.4f}), EpisodeEvent::kStarted);
+  for (int i = 3; i <= 10; ++i) ASSERT_TRUE(d.retare(i * 0.01, std::vector<float>{0.4f, 0.4f}));
+  bool ended = false;
+  for (int i = 11; i <= 60 && !ended; ++i) {
+    auto e = d.update(i * 0.01, std::vector<float>{0.0f, 0.4f});
+    ASSERT_TRUE(e);
+    ended = *e == EpisodeEvent::kEnded;
+  }
+  EXPECT_TRUE(ended) << "the press's episode never ended";
+  EXPECT_NEAR(d.intensity()[0], 0.4f, 1e-6);
+  EXPECT_EQ(d.intensity()[1], 0.0f);  // the sole's new load is not part of the touch
+}
+
 }  // namespace
 }  // namespace tbt::interp

@@ -561,9 +561,10 @@ TEST_F(KernelTest, AQueryAllocatesNothingOnceGrown) {
   }
 }
 
-// The normalised TbT kernel: a taught touch keeps its size in an unfamiliar posture, while the
-// papers' kernel lets it fade by 1 / (1 + d); within one pattern nearer contexts still count more.
-TEST_F(KernelTest, NormalisedKernelKeepsATouchsSizeFarFromItsContext) {
+// The normalised TbT kernel: a taught touch keeps (up to twice) more of its size in an unfamiliar
+// posture, where the papers' kernel lets it fade by 1 / (1 + d); within one pattern nearer
+// contexts still count more.
+TEST_F(KernelTest, NormalisedKernelKeepsMoreOfATouchsSizeFarFromItsContext) {
   ExampleSet set = make_set();
   const auto t = touch({{"s83.chin", 0.5f}});
   ASSERT_TRUE(set.add({1, t, context(), change({{"m01.neckP", 0.3}})}));
@@ -574,14 +575,17 @@ TEST_F(KernelTest, NormalisedKernelKeepsATouchsSizeFarFromItsContext) {
   const Prediction plain = predict(set, Kernel::kTbt, t, squatting);
   const Prediction norm = predict(set, Kernel::kTbtNormalised, t, squatting);
   EXPECT_NEAR(plain.change[motor("m01.neckP")], 0.3 / 3.0, 1e-12);
-  EXPECT_NEAR(norm.change[motor("m01.neckP")], 0.3, 1e-12);
+  EXPECT_NEAR(norm.change[motor("m01.neckP")], 2.0 * 0.3 / 3.0, 1e-12);  // scaled up, capped at 2
+  // Nearer (1 sigma: weight 1/2), the scaling brings the full size back.
+  const Prediction nearer = predict(set, Kernel::kTbtNormalised, t, context({{"m07.lKnee", 0.5}}));
+  EXPECT_NEAR(nearer.change[motor("m01.neckP")], 0.3, 1e-12);
   // Pressing harder still moves further, linearly, and the subset rule still holds.
   const Prediction harder = predict(set, Kernel::kTbtNormalised, touch({{"s83.chin", 1.0f}}), squatting);
-  EXPECT_NEAR(harder.change[motor("m01.neckP")], 0.6, 1e-12);
+  EXPECT_NEAR(harder.change[motor("m01.neckP")], 2.0 * norm.change[motor("m01.neckP")], 1e-12);
   EXPECT_EQ(norm.change[motor("m07.lKnee")], 0.0);
 
   // Two examples of the chin at two postures: each dominates near its own, and far from both
-  // their mixture has the full size (a weighted average), not a faded sum.
+  // their mixture keeps more of its size than the papers' faded sum.
   ASSERT_TRUE(set.add({3, t, context({{"m07.lKnee", 1.0}}), change({{"m01.neckP", 0.1}})}));
   const Prediction near1 = predict(set, Kernel::kTbtNormalised, t, context({{"m07.lKnee", 0.1}}));
   const Prediction near3 = predict(set, Kernel::kTbtNormalised, t, context({{"m07.lKnee", 0.9}}));
@@ -591,8 +595,10 @@ TEST_F(KernelTest, NormalisedKernelKeepsATouchsSizeFarFromItsContext) {
   EXPECT_EQ(near3.contributions[0].id, 3u);
   const Prediction far = predict(set, Kernel::kTbtNormalised, t,
                                  context({{"m07.lKnee", 0.5}, {"m16.lShP", -2.0}}));
+  const Prediction far_plain = predict(set, Kernel::kTbt, t,
+                                       context({{"m07.lKnee", 0.5}, {"m16.lShP", -2.0}}));
   const double pitch = far.change[motor("m01.neckP")];
-  EXPECT_GT(pitch, 0.1 - 1e-12);
+  EXPECT_GT(pitch, far_plain.change[motor("m01.neckP")] * 1.5);
   EXPECT_LT(pitch, 0.3 + 1e-12);
 }
 
@@ -669,7 +675,7 @@ TEST_F(KernelTest, NormalisedKernelMatchesABruteForceEvaluation) {
   for (std::size_t i = 0; i < all.size(); ++i) {
     if (weight[i] == 0.0) continue;  // failed the subset rule
     const double sum = kappa_sum[all[i].id % patterns.size()];
-    const double w = sum < 1.0 ? weight[i] / sum : weight[i];
+    const double w = sum < 1.0 ? weight[i] / std::max(sum, 0.5) : weight[i];
     for (std::size_t j = 0; j < m(); ++j) expected[j] += w * all[i].change[j];
   }
   const Prediction p = predict(set, Kernel::kTbtNormalised, q, ctx);

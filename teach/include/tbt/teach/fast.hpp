@@ -3,7 +3,8 @@
 // DDS, no physics. A press becomes the tactile frames the skin would send (the soles loaded by
 // the robot's weight, each sensor's noise, a 10 ms ramp, the hold, the release), fed through the
 // interpreter's own EpisodeDetector, so the touch vector is what tbt-interpreter would see. The
-// context is the posture at the playhead plus an upright orientation. The motion is a
+// context is the posture at the playhead plus an upright orientation, as a robot measures them:
+// with noise (Measurement). The motion is a
 // tbt::motion::Motion edited like the editor edits it: a change at the playhead sets the
 // keyframe there (created if none), and its keyframes go to the interpreter for the projection.
 #include <cstdint>
@@ -17,11 +18,21 @@
 
 namespace tbt::teach {
 
+// What the interpreter's context carries besides the commanded posture on the real stack: the
+// measured joints are off by a servo's error and sag, the tilt from the IMU by the robot's sway.
+// The defaults are what tbt-sim gave in the DDS-mode test (tests/teach: joints sd 0.34 mrad,
+// max 1.1; tilt sd 0.031 rad, max 0.059), rounded up. Zero: the exact posture, upright.
+struct Measurement {
+  double joint_sd = 0.0005;  // rad, per joint, independent per touch
+  double tilt_sd = 0.03;     // rad, per tilt component
+};
+
 class FastStudio : public Studio {
  public:
   // `start`: the motion's posture before teaching (one keyframe at time 0).
   FastStudio(const robot::Description& robot, interp::Options options, std::vector<double> start,
-             std::uint64_t seed, interp::EpisodeOptions episode = {});
+             std::uint64_t seed, interp::EpisodeOptions episode = {},
+             Measurement measurement = {});
 
   Result<std::vector<double>> seek(double time) override;
   Result<Response> touch(std::span<const Press> presses) override;
@@ -41,6 +52,8 @@ class FastStudio : public Studio {
   interp::EpisodeDetector detector_;
   motion::Motion motion_;
   Rng skin_noise_;
+  Rng context_noise_;
+  Measurement measurement_;
   std::vector<float> baseline_;  // the soles carry the robot's weight
   std::vector<float> scratch_;
   double clock_ = 0.0;
@@ -56,6 +69,6 @@ class FastStudio : public Studio {
 // Convenience: one run of the profile's teacher in fast mode.
 Result<RunMetrics> run_fast(const Profile& profile, const robot::Description& robot,
                             const interp::Options& options, std::uint64_t seed,
-                            interp::EpisodeOptions episode = {});
+                            interp::EpisodeOptions episode = {}, Measurement measurement = {});
 
 }  // namespace tbt::teach

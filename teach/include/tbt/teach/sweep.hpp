@@ -8,6 +8,7 @@
 
 #include "tbt/core/error.hpp"
 #include "tbt/interp/interpreter.hpp"
+#include "tbt/teach/fast.hpp"
 #include "tbt/teach/profile.hpp"
 #include "tbt/teach/teacher.hpp"
 
@@ -19,17 +20,21 @@ struct Config {
 };
 
 // "tbt", "naive" or "knn" plus the refinements asked for; the name lists them in a fixed order.
-// context_floor > 0 adds "+floor" (interp::Options::context_floor, rad).
+// The context floor (interp::Options::context_floor, rad) is tbt-interpreter's default unless
+// given: 0 adds "+nofloor" to the name, another value "+floor=<value>".
 Result<Config> make_config(const std::string& kernel, bool residual, double gamma, bool symmetry,
-                           bool balance, double context_floor = 0.0);
+                           bool balance, double context_floor = interp::kDefaultContextFloor);
 
 // The configuration the sweep recommends as the interpreter's default (teach/README.md): the
-// TbT kernel with residual storage. Symmetry is for symmetric motions, on request.
+// normalised TbT kernel with residual storage (tbt-interpreter's default). Symmetry is for
+// symmetric motions, on request.
 Config recommended_config();
 
 // The matrix: each kernel with no refinement, each refinement alone, residual with each other
-// one, and all of them (gamma is the projection's penalty, in rad^2).
-std::vector<Config> standard_configs(double gamma);
+// one, and all of them (gamma is the projection's penalty, in rad^2), all with the default
+// context floor (or the one given); then the plain kernel and the default without the floor.
+std::vector<Config> standard_configs(double gamma,
+                                     double context_floor = interp::kDefaultContextFloor);
 
 struct RunRow {
   std::string config;
@@ -43,7 +48,8 @@ struct RunRow {
 // Rows come back in matrix order whatever the threads did.
 Result<std::vector<RunRow>> run_sweep(const std::vector<Profile>& profiles,
                                       const robot::Description& robot,
-                                      const std::vector<Config>& configs, int seeds, int jobs);
+                                      const std::vector<Config>& configs, int seeds, int jobs,
+                                      Measurement measurement = {});
 
 // The goals of issue 9 for one run: the last quarter's ratio below half of the first quarter's,
 // the whole session below 11 % (the papers: 96 instructions for 868 touches), the final error

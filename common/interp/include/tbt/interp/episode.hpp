@@ -39,8 +39,9 @@ class EpisodeDetector {
   Result<EpisodeEvent> update(double t, std::span<const float> pressure);
 
   // While the robot moves (a posture change loads the soles anew), the caller feeds frames here
-  // instead of update(): between episodes the baseline takes the frame as it is and no episode
-  // starts; during an episode it is the same as update().
+  // instead of update(): between episodes the sensors of loaded (support) links take the frame
+  // as their baseline, the others only follow it down, so a press elsewhere still starts an
+  // episode; during an episode it is the same as update().
   Result<EpisodeEvent> retare(double t, std::span<const float> pressure);
   // The source restarted (a new simulator or board process): forget the baseline and any open
   // episode; the next frame primes afresh and the settling period starts again.

@@ -23,9 +23,10 @@ enum class Kernel {
   kKnn,    // plain average of the changes of the k nearest examples (same normalised distance)
   // The TbT kernel whose context falloff is relative among the examples of one touch pattern
   // (the same set of pressed sensors): where the pattern's context weights 1/(1 + d_c) sum to
-  // less than 1 they are scaled up to sum to 1 (a Nadaraya-Watson average within the pattern),
-  // so a taught touch keeps its size in a posture unlike any taught one; pressure ratios, the
-  // subset rule and the unmatched-touch term stay as in kTbt. A refinement to evaluate (teach/).
+  // less than 1 they are scaled up towards 1 (a Nadaraya-Watson average within the pattern), by
+  // at most 2, so a taught touch keeps at least half its size in a posture unlike any taught
+  // one; pressure ratios, the subset rule and the unmatched-touch term stay as in kTbt.
+  // tbt-interpreter's default (the teachers' sweep, teach/README.md).
   kTbtNormalised,
 };
 

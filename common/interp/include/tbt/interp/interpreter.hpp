@@ -13,6 +13,14 @@
 
 namespace tbt::interp {
 
+// tbt-interpreter's default context floor (Options::context_floor): measured joints never repeat
+// exactly, so without a floor a joint held still over the examples has a spread of a fraction of
+// a milliradian and any posture 0.1 rad away is thousands of spreads "far" (found by tbt-teach's
+// DDS mode, teach/README.md). 0.1 rad (6 degrees) is what the teachers' sweep chose (floors 0.02,
+// 0.05, 0.1, 0.2 rad: 436, 433, 397, 378 teachings against 486 without, 3 seeds); it keeps
+// posture-dependent meanings (standing and squatting differ by 0.35 rad and more) apart.
+inline constexpr double kDefaultContextFloor = 0.1;
+
 struct Options {
   Kernel kernel = Kernel::kTbt;
   int knn_k = 3;
