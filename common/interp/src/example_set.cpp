@@ -136,6 +136,7 @@ ExampleSet::ExampleSet(std::size_t sensors, std::size_t context, std::size_t mot
   inv_touch_scale_.assign(sensors_, 1.0);
   inv_context_scale_.assign(context_size_, 1.0);
   query_scaled_.assign(sensors_, 0.0);
+  explained_.assign(words_, 0);
   query_mask_.assign(words_, 0);
   query_pressed_.reserve(sensors_);
 }
@@ -251,7 +252,14 @@ Result<void> ExampleSet::add(const Example& example) {
   }
   if (pattern == patterns) {
     b.pattern_masks.insert(b.pattern_masks.end(), own_mask, own_mask + words_);
-    if (pattern_kappa_.size() < patterns + 1) pattern_kappa_.resize(2 * (patterns + 1));
+    if (pattern_kappa_.size() < patterns + 1) {
+      pattern_kappa_.resize(2 * (patterns + 1));
+      pattern_maximal_.resize(2 * (patterns + 1));
+    }
+    ++total_patterns_;
+    if (passing_patterns_.size() < total_patterns_ * words_) {
+      passing_patterns_.resize(2 * total_patterns_ * words_);
+    }
   }
   b.pattern.push_back(static_cast<std::uint32_t>(pattern));
   b.pressed_begin.push_back(static_cast<std::uint32_t>(b.pressed_sensor.size()));
@@ -303,6 +311,7 @@ Result<void> ExampleSet::set_change(std::uint64_t id, std::span<const double> ch
 void ExampleSet::clear() {
   for (Bucket& b : buckets_) b = Bucket{};
   passing_.clear();
+  total_patterns_ = 0;
   size_ = 0;
   id_slots_.clear();
   std::ranges::fill(touch_sum_, 0.0);
@@ -373,6 +382,20 @@ double ExampleSet::full_distance2(const Bucket& b, std::size_t i, std::span<cons
                           inv_context_scale_.data(), context_size_);
 }
 
+bool ExampleSet::has_strict_superset(const std::uint64_t* mask, std::size_t patterns) const {
+  for (std::size_t q = 0; q < patterns; ++q) {
+    const std::uint64_t* other = passing_patterns_.data() + q * words_;
+    bool superset = true;
+    bool larger = false;
+    for (std::size_t w = 0; w < words_; ++w) {
+      superset = superset && (mask[w] & ~other[w]) == 0;
+      larger = larger || (other[w] & ~mask[w]) != 0;
+    }
+    if (superset && larger) return true;
+  }
+  return false;
+}
+
 void ExampleSet::accumulate(const Bucket& b, std::size_t i, double weight, Prediction& out) const {
   const double* m = b.change.data() + i * motors_;
   double* o = out.change.data();
@@ -411,6 +434,36 @@ Result<void> ExampleSet::predict(Kernel kernel, std::span<const float> touch,
       for (const std::uint16_t s : query_pressed_) bound += buckets_[s].ids.size();
       out.contributions.reserve(2 * bound);  // twice: the sort's buffer
       const std::uint64_t* qmask = query_mask_.data();
+      // The normalised kernel's superposition: the patterns that pass the subset rule and are
+      // no part of a larger passing one are the instructions this touch is made of; pressure
+      // on sensors one of them explains is no "unmatched touch" for them. (Parts of a larger
+      // passing pattern — a taught combination — keep the design's term.)
+      std::size_t passing_patterns = 0;
+      double unexplained = query_sq;
+      if (normalised) {
+        for (const std::uint16_t s : query_pressed_) {
+          const Bucket& b = buckets_[s];
+          const std::size_t n = b.pattern_masks.size() / words_;
+          for (std::size_t p = 0; p < n; ++p) {
+            const std::uint64_t* pm = b.pattern_masks.data() + p * words_;
+            std::uint64_t outside = 0;
+            for (std::size_t w = 0; w < words_; ++w) outside |= pm[w] & ~qmask[w];
+            if (outside != 0) continue;
+            std::copy(pm, pm + words_, passing_patterns_.data() + passing_patterns * words_);
+            ++passing_patterns;
+          }
+        }
+        std::ranges::fill(explained_, 0);
+        for (std::size_t p = 0; p < passing_patterns; ++p) {
+          const std::uint64_t* pm = passing_patterns_.data() + p * words_;
+          if (has_strict_superset(pm, passing_patterns)) continue;
+          for (std::size_t w = 0; w < words_; ++w) explained_[w] |= pm[w];
+        }
+        unexplained = 0.0;
+        for (const std::uint16_t s : query_pressed_) {
+          if ((explained_[s / 64] >> (s % 64) & 1U) == 0) unexplained += query_scaled_[s] * query_scaled_[s];
+        }
+      }
       for (const std::uint16_t s : query_pressed_) {
         const Bucket& b = buckets_[s];
         // Subset rule on the masks first (any sensor pressed in the example but not now),
@@ -425,7 +478,12 @@ Result<void> ExampleSet::predict(Kernel kernel, std::span<const float> touch,
           count += outside == 0 ? 1 : 0;
         }
         if (normalised) {
-          std::fill_n(pattern_kappa_.begin(), b.pattern_masks.size() / words_, 0.0);
+          const std::size_t n = b.pattern_masks.size() / words_;
+          std::fill_n(pattern_kappa_.begin(), n, 0.0);
+          for (std::size_t p = 0; p < n; ++p) {
+            pattern_maximal_[p] =
+                has_strict_superset(b.pattern_masks.data() + p * words_, passing_patterns) ? 0 : 1;
+          }
         }
         for (std::size_t c = 0; c < count; ++c) {
           const std::size_t i = passing[c];
@@ -443,7 +501,9 @@ Result<void> ExampleSet::predict(Kernel kernel, std::span<const float> touch,
             den *= static_cast<double>(b.pressed_value[k]);
             covered += query_scaled_[t] * query_scaled_[t];
           }
-          const double unmatched = std::max(0.0, query_sq - covered);
+          const double unmatched = normalised && pattern_maximal_[b.pattern[i]] != 0
+                                       ? unexplained
+                                       : std::max(0.0, query_sq - covered);
           const double d2 = scaled_distance2(context.data(), b.context.data() + i * context_size_,
                                              inv_context_scale_.data(), context_size_);
           const double beta = 1.0 + std::sqrt(d2 + unmatched);

@@ -602,23 +602,35 @@ TEST_F(KernelTest, NormalisedKernelKeepsMoreOfATouchsSizeFarFromItsContext) {
   EXPECT_LT(pitch, 0.3 + 1e-12);
 }
 
-TEST_F(KernelTest, NormalisedKernelSuperposesInstructionsAtFullSizeButKeepsTheUnmatchedTerm) {
+TEST_F(KernelTest, NormalisedKernelSuperposesInstructionsAtFullSize) {
   ExampleSet set = make_set();
   ASSERT_TRUE(set.add({1, touch({{"s83.chin", 0.5f}}), context(), change({{"m01.neckP", 0.3}})}));
   ASSERT_TRUE(set.add({2, touch({{"s85.rCheek", 0.5f}}), context(), change({{"m00.neckY", 0.4}})}));
-  // Pressed together: each pattern's context weight is 1 (same context), so the unmatched other
-  // press attenuates both as in the papers' kernel (1 / 3 each, see TaughtInstructionsSuperpose):
-  // a combination that was never taught is not mistaken for its parts at full size.
+  ASSERT_TRUE(set.add({3, touch({{"s06.lShinF", 0.5f}}), context(), change({{"m07.lKnee", 0.2}})}));
+  // Pressed together, each explains the other's pressure: both whole (the papers' kernel gives a
+  // third of each, see TaughtInstructionsSuperpose).
   const Prediction both = predict(set, Kernel::kTbtNormalised,
                                   touch({{"s83.chin", 0.5f}, {"s85.rCheek", 0.5f}}), context());
-  EXPECT_NEAR(both.change[motor("m01.neckP")], 0.1, 1e-12);
-  EXPECT_NEAR(both.change[motor("m00.neckY")], 0.4 / 3.0, 1e-12);
-  // A taught combination has a pattern of its own, normalised apart from its parts'.
-  ASSERT_TRUE(set.add({3, touch({{"s83.chin", 0.5f}, {"s85.rCheek", 0.5f}}), context(),
+  EXPECT_NEAR(both.change[motor("m01.neckP")], 0.3, 1e-12);
+  EXPECT_NEAR(both.change[motor("m00.neckY")], 0.4, 1e-12);
+  EXPECT_EQ(both.change[motor("m07.lKnee")], 0.0);
+  // Pressure no instruction explains (the forehead, never taught) still attenuates both alike:
+  // sigma of the forehead is 1 (zero spread), so 0.5 adds 0.25 to the squared distance.
+  const Prediction extra =
+      predict(set, Kernel::kTbtNormalised,
+              touch({{"s83.chin", 0.5f}, {"s85.rCheek", 0.5f}, {"s82.forehead", 0.5f}}), context());
+  EXPECT_NEAR(extra.change[motor("m01.neckP")], 0.3 / 1.5, 1e-12);
+  EXPECT_NEAR(extra.change[motor("m00.neckY")], 0.4 / 1.5, 1e-12);
+  // A taught combination is an instruction of its own: pressed, it is whole, and its parts keep
+  // the papers' attenuation (a third each), so the combination is not mistaken for its parts.
+  ASSERT_TRUE(set.add({4, touch({{"s83.chin", 0.5f}, {"s85.rCheek", 0.5f}}), context(),
                        change({{"m02.waistY", 0.2}})}));
   const Prediction combo = predict(set, Kernel::kTbtNormalised,
                                    touch({{"s83.chin", 0.5f}, {"s85.rCheek", 0.5f}}), context());
   EXPECT_NEAR(combo.change[motor("m02.waistY")], 0.2, 1e-12);
+  const double part = 1.0 / (1.0 + 0.5 / set.touch_scale(sensor("s85.rCheek")));  // cheek / sigma
+  EXPECT_NEAR(combo.change[motor("m01.neckP")], 0.3 * part, 1e-12);
+  EXPECT_LT(part, 0.5);
 }
 
 TEST_F(KernelTest, NormalisedKernelMatchesABruteForceEvaluation) {

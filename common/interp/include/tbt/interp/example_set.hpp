@@ -25,8 +25,12 @@ enum class Kernel {
   // (the same set of pressed sensors): where the pattern's context weights 1/(1 + d_c) sum to
   // less than 1 they are scaled up towards 1 (a Nadaraya-Watson average within the pattern), by
   // at most 2, so a taught touch keeps at least half its size in a posture unlike any taught
-  // one; pressure ratios, the subset rule and the unmatched-touch term stay as in kTbt.
-  // tbt-interpreter's default (the teachers' sweep, teach/README.md).
+  // one. Superposition at full size: the passing patterns that are no part of a larger passing
+  // one are the instructions the touch is made of, and for their examples the unmatched-touch
+  // term counts only pressure none of them explains (chin and cheek pressed together give both
+  // whole, where kTbt gives a third of each); parts of a taught combination that is pressed keep
+  // kTbt's term. Pressure ratios and the subset rule stay as in kTbt. tbt-interpreter's default
+  // (the teachers' sweep, teach/README.md).
   kTbtNormalised,
 };
 
@@ -119,6 +123,8 @@ class ExampleSet {
   double full_distance2(const Bucket& b, std::size_t i, std::span<const double> context,
                         double query_sq) const;
   void accumulate(const Bucket& b, std::size_t i, double weight, Prediction& out) const;
+  // True when one of the first `patterns` masks of passing_patterns_ strictly contains `mask`.
+  bool has_strict_superset(const std::uint64_t* mask, std::size_t patterns) const;
 
   std::size_t sensors_;
   std::size_t context_size_;
@@ -149,6 +155,10 @@ class ExampleSet {
   mutable std::vector<double> passing_weight_;   // kTbtNormalised: weight of each passing one,
   mutable std::vector<double> passing_kappa_;    // and its context weight 1 / (1 + d_c)
   mutable std::vector<double> pattern_kappa_;    // sum of kappa per pattern, sized by add()
+  mutable std::vector<char> pattern_maximal_;    // per pattern of a bucket: no passing superset
+  mutable std::vector<std::uint64_t> passing_patterns_;  // masks of the passing patterns
+  mutable std::vector<std::uint64_t> explained_;          // union of the maximal ones
+  std::size_t total_patterns_ = 0;
 };
 
 }  // namespace tbt::interp
