@@ -625,8 +625,20 @@ void Editor::count_locked() {
 
 void Editor::on_interpretation_event(const tmsg::Interpretation_& i) {
   if (!events_.has_subscribers()) return;
+  // The touch as the interpreter read it (pressed sensors, strongest first), so the page can
+  // show where the finger actually landed: a press on a neighbouring patch means that patch's.
+  json touch = json::array();
+  std::vector<std::pair<float, std::size_t>> pressed;
+  for (std::size_t s = 0; s < i.touch().size() && s < robot_.sensor_count(); ++s) {
+    if (i.touch()[s] > 0.0f) pressed.emplace_back(i.touch()[s], s);
+  }
+  std::ranges::sort(pressed, std::greater<>());
+  for (const auto& [v, s] : pressed) {
+    touch.push_back({{"sensor", s}, {"name", robot_.sensors()[s].name}, {"intensity", v}});
+  }
   json j{{"episode", i.episode_id()},
          {"final", i.is_final()},
+         {"touch", std::move(touch)},
          {"change", vector_json(i.change())},
          {"example_ids", i.example_ids()},
          {"weights", vector_json(i.weights())}};

@@ -183,7 +183,14 @@ TEST_F(TeachingLoop, UntaughtTouchMovesNothingTeachThenTheSameTouchMovesAsTaught
   const auto keyframes_before = keyframes();
   auto second = press(sensor);
   ASSERT_TRUE(second);
-  EXPECT_NEAR(second->change()[neck], 0.3, 0.06);
+  // The taught change comes back in proportion to the pressure read (the same force reads a
+  // little differently once the robot has moved), and the posture here differs from the taught
+  // one (the neck is half-way, 0.15 rad, 1.5 context floors): the default kernel keeps at least
+  // half of the taught size anywhere and never more than it (one example).
+  const double ratio = second->touch()[sensor] / first->touch()[sensor];
+  EXPECT_NEAR(ratio, 1.0, 0.35) << "the same press should read about the same";
+  EXPECT_GE(second->change()[neck], 0.5 * 0.3 * ratio - 0.01) << "ratio " << ratio;
+  EXPECT_LE(second->change()[neck], 0.3 * ratio + 0.01) << "ratio " << ratio;
   ASSERT_TRUE(wait_state([](const json& s) { return s["touches"] == 2 && s["keyframes"] == 3; }));
   ASSERT_TRUE(client_->step(300));
   EXPECT_NEAR(joint(neck), neck_at_1 + second->change()[neck], 0.07)
@@ -276,9 +283,12 @@ TEST_F(TeachingLoop, KilledInterpreterIsReportedTheMotionIsKeptAndTeachingResume
       tbt::testing::step_until_interpreter_ready(*client_, *diagnostics_, interpreter_->pid()));
   auto again = press(sensor);
   ASSERT_TRUE(again);
-  EXPECT_NEAR(again->change()[neck], 0.3, 0.06) << "the example survived the crash";
+  // (At the taught posture again: the taught change, in proportion to the pressure read.)
+  const double ratio = again->touch()[sensor] / first->touch()[sensor];
+  EXPECT_NEAR(ratio, 1.0, 0.35) << "the same press should read about the same";
+  EXPECT_NEAR(again->change()[neck], 0.3 * ratio, 0.03) << "the example survived the crash";
   ASSERT_TRUE(client_->step(300));
-  EXPECT_NEAR(joint(neck), 0.3, 0.07) << "and the editor applies it";
+  EXPECT_NEAR(joint(neck), again->change()[neck], 0.07) << "and the editor applies it";
 }
 
 }  // namespace

@@ -277,6 +277,12 @@ async function run() {
   check(elsewhere.length === 0, `only the head (and the soles carrying the weight) are red (others: ${elsewhere})`);
   await onPage('the final interpretation of the press (touches + 1)', (n) => window.tbt.state().touches === n + 1, touchesBefore, 15);
   await onPage('the interpretation panel', () => /episode \d+$/.test(document.querySelector('#interp-episode').textContent));
+  const headName = robot.sensors.find((s) => s.id === head).name;
+  const readText = await onPage('the panel names the sensor the skin read', (name) => {
+    const t = document.querySelector('#interp-touch').textContent;
+    return t.includes(name) ? t : false;
+  }, headName);
+  check(/^touch read: /.test(readText), `the panel shows the touch as read: ${readText}`);
   check((await pageState()).keyframes === 4, 'an untaught press adds no keyframe');
 
   // --- 5. pedal (space) + slider + release teaches ---

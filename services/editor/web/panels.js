@@ -7,6 +7,10 @@ const NS = 'http://www.w3.org/2000/svg';
 export function showInterpretation(interp, motorNames) {
   document.getElementById('interp-episode').textContent =
     `episode ${interp.episode}${interp.final ? '' : ' (live)'}`;
+  // Where the finger landed as the skin read it (a neighbouring patch means its own instruction).
+  const read = (interp.touch || []).slice(0, 4).map((t) => `${t.name} ${t.intensity.toFixed(2)}`);
+  document.getElementById('interp-touch').textContent =
+    read.length ? `touch read: ${read.join(', ')}${interp.touch.length > 4 ? ', …' : ''}` : '';
   const table = document.getElementById('interp-change');
   table.replaceChildren();
   const changed = interp.change.map((c, k) => [motorNames[k], c]).filter(([, c]) => Math.abs(c) > 1e-4);
