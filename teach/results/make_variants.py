@@ -2,11 +2,12 @@
 """Variants of the shipped limb-local teacher for the sensitivity runs in teach/README.md.
 
   python3 make_variants.py OUT_DIR
-  tbt-teach --sweep --teachers OUT_DIR/rounds --seeds 3 --configs tbt+residual,naive --out ...
+  tbt-teach --sweep --teachers OUT_DIR/rounds --seeds 3 --configs tbt-norm+residual,naive --out ...
 
 rounds/: 1, 2, 3 (the shipped one) and 6 rounds of its exercise (session length);
 placement/: placement noise 0, 0.05 (shipped), 0.1; patience/: outcome judge min_progress 0.2,
-0.4 (shipped), 0.6, 0.8. Everything else as shipped.
+0.4 (shipped), 0.6, 0.8; notice/: judge.notice_misplaced 0 (a teacher who does not look at the
+page's touch read-out), 0.5, 0.8 (shipped), 1. Everything else as shipped.
 """
 import copy
 import json
@@ -45,6 +46,10 @@ def main():
         p = copy.deepcopy(base)
         p["judge"]["min_progress"] = progress
         write("patience", "patience-%.1f" % progress, p)
+    for notice in (0.0, 0.5, 0.8, 1.0):
+        p = copy.deepcopy(base)
+        p["judge"]["notice_misplaced"] = notice
+        write("notice", "notice-%.1f" % notice, p)
 
 
 if __name__ == "__main__":

@@ -503,7 +503,9 @@ Result<void> read_noise(const Reader& r, const json& v, Profile& p) {
 Result<void> read_judge(const Reader& r, const json& v, Profile& p) {
   const std::string path = "judge";
   if (!v.is_object()) return r.fail(path, "expected an object");
-  if (auto ok = r.only(v, path, {"kind", "slack", "min_progress"}); !ok) return ok;
+  if (auto ok = r.only(v, path, {"kind", "slack", "min_progress", "notice_misplaced"}); !ok) {
+    return ok;
+  }
   if (const json* k = member(v, "kind")) {
     auto s = r.string(*k, "judge.kind");
     if (!s) return std::unexpected(s.error());
@@ -524,6 +526,11 @@ Result<void> read_judge(const Reader& r, const json& v, Profile& p) {
     auto n = r.number(*x, "judge.min_progress", 0.0, 1.0);
     if (!n) return std::unexpected(n.error());
     p.min_progress = *n;
+  }
+  if (const json* x = member(v, "notice_misplaced")) {
+    auto n = r.number(*x, "judge.notice_misplaced", 0.0, 1.0);
+    if (!n) return std::unexpected(n.error());
+    p.notice_misplaced = *n;
   }
   return {};
 }

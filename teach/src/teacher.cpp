@@ -219,6 +219,7 @@ Result<RunMetrics> run_teacher(const Profile& profile, const robot::Description&
   Rng placement(seed, 1);
   Rng pressure(seed, 2);
   Rng show(seed, 3);
+  Rng notice(seed, 4);
   const auto neighbours = sensor_neighbours(robot);
   const double tol = profile.tolerance;
 
@@ -316,6 +317,14 @@ Result<RunMetrics> run_teacher(const Profile& profile, const robot::Description&
         p = response->posture;
         ++out.accepted;
         if (max_abs(got) > 0.0) ++out.edits;
+      } else if (misplaced && notice.chance(profile.notice_misplaced)) {
+        // The page shows the touch as read: the finger was on the wrong patch. Undo, press again.
+        if (max_abs(got) > 0.0) {
+          if (auto ok = studio.set_posture(p); !ok) return std::unexpected(ok.error());
+          ++out.edits;
+        }
+        ++out.noticed;
+        record.why = "noticed";
       } else {
         // Pedal: show what was meant, as well as a hand on sliders does it.
         std::vector<double> shown(m, 0.0);

@@ -69,6 +69,12 @@ def arm_rules(step=0.3):
     ]
 
 
+# Every teacher watches the editor's page, which shows the touch as the skin read it: 8 times in
+# 10 it sees that a wrong response came from a finger on the neighbouring patch, undoes it and
+# presses again instead of teaching the neighbour (teach/README.md, "judge.notice_misplaced").
+LOOKS = 0.8
+
+
 def profile(name, description, seed, tolerance, figures, protocol, noise, judge, limit=40):
     return {
         "format": "tbt-teacher",
@@ -168,7 +174,7 @@ def limb_local():
             "rules": arm_rules() + leg_rules() + body,
         },
         {"pressure": 0.03, "placement": 0.05, "show": 0.01, "show_fraction": [0.95, 1.0]},
-        {"kind": "outcome", "min_progress": 0.4},
+        {"kind": "outcome", "min_progress": 0.4, "notice_misplaced": LOOKS},
     )
 
 
@@ -232,7 +238,7 @@ def head_squat():
             "rules": rules,
         },
         {"pressure": 0.03, "placement": 0.05, "show": 0.01, "show_fraction": [0.9, 1.0]},
-        {"kind": "outcome", "min_progress": 0.4},
+        {"kind": "outcome", "min_progress": 0.4, "notice_misplaced": LOOKS},
     )
 
 
@@ -303,7 +309,7 @@ def combo():
             "rules": rules,
         },
         {"pressure": 0.03, "placement": 0.04, "show": 0.01, "show_fraction": [0.9, 1.0]},
-        {"kind": "outcome", "min_progress": 0.4},
+        {"kind": "outcome", "min_progress": 0.4, "notice_misplaced": LOOKS},
     )
 
 
@@ -373,7 +379,7 @@ def steady():
             "rules": rules,
         },
         {"pressure": 0.05, "placement": 0.08, "show": 0.02, "show_fraction": [0.85, 1.0]},
-        {"kind": "intent", "slack": 0.3},
+        {"kind": "intent", "slack": 0.3, "notice_misplaced": LOOKS},
         limit=60,
     )
 

@@ -46,7 +46,7 @@ const char* const kGood = R"({
     ]
   },
   "noise": {"pressure": 0.02, "placement": 0.1, "show": 0.01, "show_fraction": [0.9, 1.0]},
-  "judge": {"kind": "intent", "slack": 0.2},
+  "judge": {"kind": "intent", "slack": 0.2, "notice_misplaced": 0.7},
   "limits": {"touches_per_keyframe": 12},
   "time": {"touch": 3}
 })";
@@ -101,6 +101,7 @@ TEST(Profile, GoodProfileResolvesNamesDefaultsMirrorAndHolds) {
   EXPECT_EQ(p->superpose, 2);
   EXPECT_EQ(p->judge, Judge::kIntent);
   EXPECT_DOUBLE_EQ(p->slack, 0.2);
+  EXPECT_DOUBLE_EQ(p->notice_misplaced, 0.7);
   EXPECT_DOUBLE_EQ(p->noise.placement, 0.1);
   EXPECT_DOUBLE_EQ(p->noise.show_min, 0.9);
   EXPECT_EQ(p->touches_per_keyframe, 12);
@@ -175,6 +176,9 @@ TEST(Profile, RangesAndEnumsAreChecked) {
                 .find("protocol.rules[1].magnitude: unknown magnitude 'huge'"),
             std::string::npos);
   EXPECT_NE(error_of(replaced(kGood, "\"intent\"", "\"mood\"")).find("judge.kind: unknown judge"),
+            std::string::npos);
+  EXPECT_NE(error_of(replaced(kGood, "\"notice_misplaced\": 0.7", "\"notice_misplaced\": 1.5"))
+                .find("judge.notice_misplaced"),
             std::string::npos);
   EXPECT_NE(error_of(replaced(kGood, "\"keyframes\": [1]", "\"keyframes\": [5]"))
                 .find("protocol.rules[1].when.keyframes[0]: keyframe 5 does not exist"),

@@ -270,6 +270,32 @@ TEST(Evaluation, TaughtPerTouchFallsOverTheSessionForTheDefault) {
       << "Q1 " << m->ratio_first_quarter << " Q4 " << m->ratio_last_quarter;
 }
 
+// A teacher who looks at the page's touch read-out undoes a wrong response to a misplaced press
+// and presses again: no teaching for the neighbour, and (on this session) fewer teachings in all.
+TEST(Teacher, NoticingAMisplacedPressUndoesItInsteadOfTeachingIt) {
+  Profile p = shipped("limb_local.json");
+  p.notice_misplaced = 0.0;
+  auto blind = run_fast(p, robot(), recommended_config().options, p.seed);
+  p.notice_misplaced = 1.0;
+  auto looking = run_fast(p, robot(), recommended_config().options, p.seed);
+  ASSERT_TRUE(blind && looking);
+  EXPECT_EQ(blind->noticed, 0u);
+  EXPECT_GT(blind->taught_misplaced, 0u);
+  EXPECT_GT(looking->noticed, 0u);
+  EXPECT_EQ(looking->taught_misplaced, 0u);
+  std::size_t misplaced_taught = 0;
+  for (const TouchRecord& r : looking->log) {
+    if (r.misplaced && r.taught) ++misplaced_taught;
+    if (r.why == "noticed") {
+      EXPECT_TRUE(r.misplaced);
+      EXPECT_FALSE(r.taught);
+    }
+  }
+  EXPECT_EQ(misplaced_taught, 0u);
+  EXPECT_LE(looking->final_error, p.tolerance);
+  EXPECT_LT(looking->taught, blind->taught);
+}
+
 TEST(Evaluation, DefaultNeedsMarkedlyFewerTeachingsThanTheNaiveKernel) {
   const Profile p = shipped("limb_local.json");
   auto tbt = run_fast(p, robot(), recommended_config().options, p.seed);

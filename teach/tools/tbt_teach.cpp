@@ -27,7 +27,7 @@ namespace fs = std::filesystem;
 constexpr const char* kUsage =
     "usage:\n"
     "  tbt-teach --teacher FILE [--robot DIR] [--kernel tbt-norm|tbt|naive|knn] [--knn-k K]\n"
-    "            [--residual] [--gamma G] [--symmetry] [--balance] [--max-change RAD]\n"
+    "            [--no-residual] [--gamma G] [--symmetry] [--balance] [--max-change RAD]\n"
     "            [--context-floor RAD] [--intensity peak|integral] [--seed N] [--out CSV]\n"
     "            [--joint-noise RAD] [--tilt-noise RAD]\n"
     "  tbt-teach --sweep --teachers DIR --seeds N --out DIR [--robot DIR] [--gamma G]\n"
@@ -67,7 +67,7 @@ void print_metrics(const teach::Profile& p, const std::string& config, std::uint
   std::cout << "teacher " << p.name << "  config " << config << "  seed " << seed << "\n"
             << "  touches " << m.touches << "  taught " << m.taught << "  accepted " << m.accepted
             << "  missed " << m.missed << "  misplaced " << m.misplaced << "  slider joints "
-            << m.slider_joints << "  edits " << m.edits << "\n"
+            << m.slider_joints << "  noticed " << m.noticed << "  edits " << m.edits << "\n"
             << "  why taught: new pattern " << m.taught_new << ", misplaced " << m.taught_misplaced
             << ", moved other joints " << m.taught_wrong << ", too small " << m.taught_small
             << ", too large " << m.taught_large << "\n"
@@ -250,7 +250,7 @@ int main(int argc, char** argv) {
       {"teacher", "teachers", "robot", "kernel", "knn-k", "gamma", "max-change", "intensity",
        "seed", "seeds", "out", "jobs", "configs", "bins", "editor", "from", "context-floor",
        "joint-noise", "tilt-noise"},
-      {"residual", "symmetry", "balance", "sweep", "check", "help"});
+      {"residual", "no-residual", "symmetry", "balance", "sweep", "check", "help"});
   if (!parsed) return usage_error(parsed.error().message);
   const cli::Args& args = *parsed;
   if (args.flag("help")) {
@@ -274,7 +274,11 @@ int main(int argc, char** argv) {
   for (const auto* r : {&gamma, &knn_k, &max_change, &floor, &seed}) {
     if (!*r) return usage_error(r->error().message);
   }
-  auto config = teach::make_config(args.get("kernel", "tbt"), args.flag("residual"),
+  if (args.flag("residual") && args.flag("no-residual")) {
+    return usage_error("--residual and --no-residual together");
+  }
+  // The defaults are tbt-interpreter's: tbt-norm, residual storage, the context floor.
+  auto config = teach::make_config(args.get("kernel", "tbt-norm"), !args.flag("no-residual"),
                                    args.has("gamma") ? *gamma : -1.0, args.flag("symmetry"),
                                    args.flag("balance"), *floor);
   if (!config) return usage_error(config.error().message);

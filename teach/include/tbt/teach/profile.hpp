@@ -110,6 +110,10 @@ struct Profile {
   Judge judge = Judge::kOutcome;
   double slack = 0.0;             // kIntent
   double min_progress = 0.5;      // kOutcome
+  // Probability that the teacher sees, on the editor's page (the touch as read), that a wrong
+  // response came from a finger on a neighbouring patch, and undoes it and presses again
+  // instead of teaching the neighbour (0: never looks).
+  double notice_misplaced = 0.0;
   int touches_per_keyframe = 40;  // the teacher moves on after this many touches at one instant
   TimeModel time;
 };

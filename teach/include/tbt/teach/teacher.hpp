@@ -67,6 +67,7 @@ struct RunMetrics {
   std::size_t missed = 0;         // presses too light to make an episode
   std::size_t misplaced = 0;      // touches where a neighbouring sensor was pressed
   std::size_t slider_joints = 0;  // joints set by sliders where no rule could help
+  std::size_t noticed = 0;  // wrong responses to a misplaced press undone (judge.notice_misplaced)
   std::size_t edits = 0;  // changes to the motion: kept responses + teachings + slider edits
   // Why each teaching was needed (they sum to `taught`): the sensors pressed had never been
   // taught together before; the finger landed on a neighbour; the response moved other joints
