@@ -23,6 +23,10 @@ constexpr double kMinVariance = 1e-24;
 // session's ratio falling by half in 15, 15, 8, 11, 10 of 20 runs; 2 is the default's.
 constexpr double kMaxScaleUp = 2.0;
 
+// kTbtNormalised works out which passing patterns are maximal pairwise, for touches made of at
+// most this many distinct taught patterns (any touch of up to 6 sensors qualifies).
+constexpr std::size_t kMaxExplainedPatterns = 64;
+
 std::uint64_t mix(std::uint64_t x) {  // splitmix64 finaliser: ids are often sequential
   x += 0x9e3779b97f4a7c15ULL;
   x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
@@ -137,6 +141,7 @@ ExampleSet::ExampleSet(std::size_t sensors, std::size_t context, std::size_t mot
   inv_context_scale_.assign(context_size_, 1.0);
   query_scaled_.assign(sensors_, 0.0);
   explained_.assign(words_, 0);
+  bucket_start_.assign(sensors_ + 1, 0);
   query_mask_.assign(words_, 0);
   query_pressed_.reserve(sensors_);
 }
@@ -259,6 +264,8 @@ Result<void> ExampleSet::add(const Example& example) {
     ++total_patterns_;
     if (passing_patterns_.size() < total_patterns_ * words_) {
       passing_patterns_.resize(2 * total_patterns_ * words_);
+      passing_pattern_ref_.resize(2 * total_patterns_);
+      passing_maximal_.resize(2 * total_patterns_);
     }
   }
   b.pattern.push_back(static_cast<std::uint32_t>(pattern));
@@ -437,12 +444,15 @@ Result<void> ExampleSet::predict(Kernel kernel, std::span<const float> touch,
       // The normalised kernel's superposition: the patterns that pass the subset rule and are
       // no part of a larger passing one are the instructions this touch is made of; pressure
       // on sensors one of them explains is no "unmatched touch" for them. (Parts of a larger
-      // passing pattern — a taught combination — keep the design's term.)
+      // passing pattern — a taught combination — keep the design's term.) The sensors explained
+      // are the union of every passing pattern (each lies within a maximal one).
       std::size_t passing_patterns = 0;
       double unexplained = query_sq;
       if (normalised) {
-        for (const std::uint16_t s : query_pressed_) {
-          const Bucket& b = buckets_[s];
+        std::ranges::fill(explained_, 0);
+        for (std::size_t v = 0; v < query_pressed_.size(); ++v) {
+          const Bucket& b = buckets_[query_pressed_[v]];
+          bucket_start_[v] = static_cast<std::uint32_t>(passing_patterns);
           const std::size_t n = b.pattern_masks.size() / words_;
           for (std::size_t p = 0; p < n; ++p) {
             const std::uint64_t* pm = b.pattern_masks.data() + p * words_;
@@ -450,22 +460,30 @@ Result<void> ExampleSet::predict(Kernel kernel, std::span<const float> touch,
             for (std::size_t w = 0; w < words_; ++w) outside |= pm[w] & ~qmask[w];
             if (outside != 0) continue;
             std::copy(pm, pm + words_, passing_patterns_.data() + passing_patterns * words_);
-            ++passing_patterns;
+            for (std::size_t w = 0; w < words_; ++w) explained_[w] |= pm[w];
+            passing_pattern_ref_[passing_patterns++] = static_cast<std::uint32_t>(p);
           }
         }
-        std::ranges::fill(explained_, 0);
-        for (std::size_t p = 0; p < passing_patterns; ++p) {
-          const std::uint64_t* pm = passing_patterns_.data() + p * words_;
-          if (has_strict_superset(pm, passing_patterns)) continue;
-          for (std::size_t w = 0; w < words_; ++w) explained_[w] |= pm[w];
+        bucket_start_[query_pressed_.size()] = static_cast<std::uint32_t>(passing_patterns);
+        // Which are maximal: pairwise, so only for a touch made of few patterns (any touch of up
+        // to 6 sensors has at most 63); a near-whole-body touch keeps the design's term.
+        const bool explain = passing_patterns <= kMaxExplainedPatterns;
+        for (std::size_t k = 0; k < passing_patterns; ++k) {
+          passing_maximal_[k] =
+              explain && !has_strict_superset(passing_patterns_.data() + k * words_,
+                                              passing_patterns)
+                  ? 1
+                  : 0;
         }
         unexplained = 0.0;
         for (const std::uint16_t s : query_pressed_) {
-          if ((explained_[s / 64] >> (s % 64) & 1U) == 0) unexplained += query_scaled_[s] * query_scaled_[s];
+          if ((explained_[s / 64] >> (s % 64) & 1U) == 0) {
+            unexplained += query_scaled_[s] * query_scaled_[s];
+          }
         }
       }
-      for (const std::uint16_t s : query_pressed_) {
-        const Bucket& b = buckets_[s];
+      for (std::size_t v = 0; v < query_pressed_.size(); ++v) {
+        const Bucket& b = buckets_[query_pressed_[v]];
         // Subset rule on the masks first (any sensor pressed in the example but not now),
         // branch-free: the passing indices go to the scratch list, then only they are weighed.
         const std::uint64_t* mask = b.masks.data();
@@ -478,11 +496,10 @@ Result<void> ExampleSet::predict(Kernel kernel, std::span<const float> touch,
           count += outside == 0 ? 1 : 0;
         }
         if (normalised) {
-          const std::size_t n = b.pattern_masks.size() / words_;
-          std::fill_n(pattern_kappa_.begin(), n, 0.0);
-          for (std::size_t p = 0; p < n; ++p) {
-            pattern_maximal_[p] =
-                has_strict_superset(b.pattern_masks.data() + p * words_, passing_patterns) ? 0 : 1;
+          // Only passing patterns are read below (an example passes iff its pattern does).
+          for (std::uint32_t k = bucket_start_[v]; k < bucket_start_[v + 1]; ++k) {
+            pattern_kappa_[passing_pattern_ref_[k]] = 0.0;
+            pattern_maximal_[passing_pattern_ref_[k]] = passing_maximal_[k];
           }
         }
         for (std::size_t c = 0; c < count; ++c) {

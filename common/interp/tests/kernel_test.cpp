@@ -713,5 +713,36 @@ TEST_F(KernelTest, AContextFloorKeepsABarelyMovedJointFromDominatingTheDistance)
   EXPECT_THROW(set.set_context_floor(-1.0), std::invalid_argument);
 }
 
+// A touch made of more than 64 distinct taught patterns (a near-whole-body press) keeps the
+// design's unmatched term: at the taught context the normalised kernel then equals kTbt.
+TEST_F(KernelTest, NormalisedKernelKeepsTheDesignsTermForATouchOfVeryManyPatterns) {
+  ExampleSet set = make_set();
+  const std::vector<std::string> seven = {"s80.headTopF", "s81.headTopB", "s82.forehead", "s83.chin",
+                                          "s84.lCheek",   "s85.rCheek",   "s88.backHead"};
+  std::uint64_t id = 1;
+  for (unsigned bits = 1; bits < 128 && id <= 70; ++bits) {
+    std::vector<float> t(n(), 0.0f);
+    for (std::size_t k = 0; k < seven.size(); ++k) {
+      if (bits >> k & 1U) t[sensor(seven[k])] = 0.5f;
+    }
+    std::vector<double> ch(m(), 0.0);
+    ch[id % m()] = 0.01 * static_cast<double>(id);
+    ASSERT_TRUE(set.add({id++, t, context(), ch}));
+  }
+  std::vector<float> all(n(), 0.0f);
+  for (const auto& name : seven) all[sensor(name)] = 0.5f;
+  const Prediction plain = predict(set, Kernel::kTbt, all, context());
+  const Prediction norm = predict(set, Kernel::kTbtNormalised, all, context());
+  for (std::size_t j = 0; j < m(); ++j) EXPECT_NEAR(norm.change[j], plain.change[j], 1e-12) << j;
+  // Two of those sensors whose pair was not taught (bits 5 and 6: pattern 96 > 70): few
+  // patterns, each explains the other, and the result differs from the design's.
+  const auto two = touch({{"s85.rCheek", 0.5f}, {"s88.backHead", 0.5f}});
+  const Prediction plain2 = predict(set, Kernel::kTbt, two, context());
+  const Prediction norm2 = predict(set, Kernel::kTbtNormalised, two, context());
+  bool differs = false;
+  for (std::size_t j = 0; j < m(); ++j) differs = differs || std::abs(norm2.change[j] - plain2.change[j]) > 1e-9;
+  EXPECT_TRUE(differs);
+}
+
 }  // namespace
 }  // namespace tbt::interp

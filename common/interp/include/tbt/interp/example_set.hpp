@@ -29,8 +29,9 @@ enum class Kernel {
   // one are the instructions the touch is made of, and for their examples the unmatched-touch
   // term counts only pressure none of them explains (chin and cheek pressed together give both
   // whole, where kTbt gives a third of each); parts of a taught combination that is pressed keep
-  // kTbt's term. Pressure ratios and the subset rule stay as in kTbt. tbt-interpreter's default
-  // (the teachers' sweep, teach/README.md).
+  // kTbt's term (so does every example of a touch made of more than 64 distinct taught patterns,
+  // a near-whole-body press: maximality is worked out pairwise). Pressure ratios and the subset
+  // rule stay as in kTbt. tbt-interpreter's default (the teachers' sweep, teach/README.md).
   kTbtNormalised,
 };
 
@@ -156,7 +157,10 @@ class ExampleSet {
   mutable std::vector<double> passing_kappa_;    // and its context weight 1 / (1 + d_c)
   mutable std::vector<double> pattern_kappa_;    // sum of kappa per pattern, sized by add()
   mutable std::vector<char> pattern_maximal_;    // per pattern of a bucket: no passing superset
-  mutable std::vector<std::uint64_t> passing_patterns_;  // masks of the passing patterns
+  mutable std::vector<std::uint64_t> passing_patterns_;  // masks of the passing patterns,
+  mutable std::vector<std::uint32_t> passing_pattern_ref_;  // their index in their bucket,
+  mutable std::vector<char> passing_maximal_;               // whether no other one contains them,
+  mutable std::vector<std::uint32_t> bucket_start_;         // and where each bucket's begin
   mutable std::vector<std::uint64_t> explained_;          // union of the maximal ones
   std::size_t total_patterns_ = 0;
 };
