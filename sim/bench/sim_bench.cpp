@@ -156,7 +156,7 @@ int main(int argc, char** argv) {
     med.push_back(t[t.size() / 2]);
   }
   std::printf(
-      "robot: %s, %zu motors, %zu sensors; 1 kHz step, 10 solver iterations; %d steps x %d rounds "
+      "robot: %s, %zu motors, %zu sensors; 1 kHz step, %d solver iterations; %d steps x %d rounds "
       "(median)\n\n",
       d->name().c_str(), d->motor_count(), d->sensor_count(), iterations, steps, rounds);
   std::printf("| configuration | µs/step | steps/s | real-time factor | vs bare |\n");
