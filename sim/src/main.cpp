@@ -9,6 +9,7 @@
 #include <sys/eventfd.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -449,6 +450,25 @@ class Sim {
       diagnostics_->set_value("board_frames_out", std::to_string(t.frames_sent));
       diagnostics_->set_value("board_datagrams_malformed", std::to_string(t.datagrams_malformed));
     }
+    // A fallen robot explains a session where touches stop working (a press at shoulder height
+    // can topple it); the trunk's tilt from the IMU, fallen beyond 45 degrees.
+    const Eigen::Vector3d up = world_.imu().orientation * Eigen::Vector3d::UnitZ();
+    const double tilt = std::acos(std::clamp(up.z(), -1.0, 1.0)) * 180.0 / M_PI;
+    const bool fallen = tilt > kFallenTiltDeg;
+    char text[32];
+    std::snprintf(text, sizeof text, "%.1f", tilt);
+    diagnostics_->set_value("tilt_deg", text);
+    diagnostics_->set_value("fallen", fallen ? "yes" : "no");
+    if (fallen != fallen_) {
+      fallen_ = fallen;
+      diagnostics_->set(fallen ? tbt_msgs::msg::DIAG_WARN : tbt_msgs::msg::DIAG_OK,
+                        fallen ? std::string("the robot has fallen (trunk tilted ") + text + " deg)"
+                               : std::string());
+      if (fallen || !quiet_) {
+        std::fprintf(stderr, "tbt-sim: %s (trunk tilted %s deg)\n",
+                     fallen ? "the robot has fallen" : "the robot is up again", text);
+      }
+    }
     diagnostics_->set_value("mode", paused_ ? "paused" : "running");
     diagnostics_->set_value("sim_time", std::to_string(world_.time()));
     diagnostics_->set_value("steps", std::to_string(world_.steps()));
@@ -468,6 +488,8 @@ class Sim {
   Rates rates_;
   bool quiet_;
   tbt::sim::BoardLink* board_ = nullptr;  // board mode when set
+  static constexpr double kFallenTiltDeg = 45.0;
+  bool fallen_ = false;
   int board_every_ = 0;                   // physics steps per state cycle
   Inbox inbox_;
   bool paused_ = false;

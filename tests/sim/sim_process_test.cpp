@@ -6,6 +6,7 @@
 
 #include "tbt/robot/description.hpp"
 #include "tbt/testing/process.hpp"
+#include "tbt/testing/interpreter_helpers.hpp"
 #include "tbt/testing/sim_client.hpp"
 
 namespace {
@@ -169,9 +170,21 @@ TEST_F(SimProcess, LyingDownChangesTheImuOrientation) {
                          m.orientation().z());
     return std::acos(std::clamp((q * Eigen::Vector3d::UnitZ()).z(), -1.0, 1.0)) * 180.0 / M_PI;
   };
+  tbt::testing::DiagnosticsProbe diagnostics(client_->participant(), tbt::topics::kDiagnostics);
+  ASSERT_TRUE(diagnostics.reader().wait_for_matched(1, std::chrono::seconds(10)));
   ASSERT_TRUE(client_->step(500));
   auto up = client_->imu();
   EXPECT_LT(tilt_deg(up), 10.0);
+  // Standing, tbt-sim reports the robot up.
+  auto standing = diagnostics.wait(
+      [](const tbt_msgs::msg::dds_::Diagnostics_& d) {
+        for (const auto& kv : d.values()) {
+          if (kv.key() == "fallen") return d.process() == "tbt-sim" && kv.value() == "no";
+        }
+        return false;
+      },
+      std::chrono::seconds(5));
+  EXPECT_TRUE(standing) << "no diagnostics with fallen=no while standing";
   // Standing still, the accelerometer reads gravity along the trunk's up axis.
   EXPECT_NEAR(up.linear_acceleration().z(), kG, 1.0);
 
@@ -187,6 +200,20 @@ TEST_F(SimProcess, LyingDownChangesTheImuOrientation) {
   EXPECT_NEAR(a.norm(), kG, 1.5) << "at rest the accelerometer reads gravity";
   EXPECT_LT(std::abs(a.z()), 0.5 * kG)
       << "lying down, gravity is no longer along the trunk's up axis";
+  // And tbt-sim says so on its diagnostics (a session where touches stop working is explained).
+  ASSERT_TRUE(client_->step(100));
+  auto fallen = diagnostics.wait(
+      [](const tbt_msgs::msg::dds_::Diagnostics_& d) {
+        if (d.process() != "tbt-sim") return false;
+        for (const auto& kv : d.values()) {
+          if (kv.key() == "fallen" && kv.value() == "yes") return true;
+        }
+        return false;
+      },
+      std::chrono::seconds(5));
+  ASSERT_TRUE(fallen) << "no diagnostics with fallen=yes from tbt-sim";
+  EXPECT_EQ(fallen->level(), tbt_msgs::msg::DIAG_WARN);
+  EXPECT_NE(fallen->message().find("fallen"), std::string::npos) << fallen->message();
 }
 
 TEST_F(SimProcess, StandingStillTheSolesReadItsWeightAndTheHeadDoesNot) {
