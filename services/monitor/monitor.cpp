@@ -87,13 +87,14 @@ int main(int argc, char** argv) {
   auto diag =
       p.make_reader(tbt::topics::kDiagnostics, [&](const tmsg::Diagnostics_& d, const auto&) {
         std::string line = "level " + std::to_string(d.level());
+        if (!d.message().empty()) line += " \"" + d.message() + "\"";
     if (d.idl_version() != tbt_msgs::msg::IDL_VERSION) {
       line += " IDL VERSION MISMATCH: it speaks " + std::to_string(d.idl_version()) + ", this monitor " +
               std::to_string(tbt_msgs::msg::IDL_VERSION);
     }
         for (const auto& kv : d.values()) {
           if (kv.key() == "mode" || kv.key() == "sim_time" || kv.key() == "real_time_factor" ||
-              kv.key() == "rejected") {
+              kv.key() == "rejected" || kv.key() == "fallen") {
             line += " " + kv.key() + "=" + kv.value();
           }
         }
