@@ -146,6 +146,7 @@ json Editor::health_locked(Clock::time_point now) const {
           {"interpreter", interpreter},
           {"interpreter_ready", interpreter && interpreter_skin_ == "ready"},
           {"simulator", simulator},
+          {"fallen", simulator && robot_fallen_},
           {"robot_source", robot_source_}};
 }
 
@@ -782,6 +783,9 @@ void Editor::on_diagnostics(const tmsg::Diagnostics_& d) {
   } else if (d.process() == "tbt-sim" || d.process() == "tbt-bridge") {
     simulator_seen_ = now;
     robot_source_ = d.process();
+    for (const auto& kv : d.values()) {
+      if (kv.key() == "fallen") robot_fallen_ = kv.value() == "yes";
+    }
   }
 }
 

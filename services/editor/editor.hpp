@@ -178,6 +178,7 @@ class Editor {
   Clock::time_point last_joint_states_{};
   std::vector<float> tactile_peak_;  // per sensor, the maximum since the last event
   std::optional<Clock::time_point> interpreter_seen_, simulator_seen_;
+  bool robot_fallen_ = false;  // tbt-sim's diagnostics say fallen (trunk tilted past 45 deg)
   std::string interpreter_user_, interpreter_config_, interpreter_skin_, interpreter_host_;
   std::uint32_t interpreter_pid_ = 0;
   std::string robot_source_;  // "tbt-sim" or "tbt-bridge"

@@ -200,6 +200,10 @@ Result<Studio::Response> HttpStudio::touch(std::span<const Press> presses) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
     auto now = state();
     if (!now) return std::unexpected(now.error());
+    const json& health = now->body["health"];
+    if (health.is_object() && health.value("fallen", false)) {
+      return make_error("the robot has fallen (the simulator says so): the session cannot go on");
+    }
     if (now->body.value("touches", 0) <= touches) continue;
     // Counted: the final interpretation arrived and was applied at the playhead.
     auto after = posture_of(*now);

@@ -272,6 +272,23 @@ TEST_F(EditorProcess, SaveLoadExportAndAutosaveRecovery) {
   EXPECT_EQ(keyframes(), edited) << "recovered after kill -9";
 }
 
+// A fallen simulated robot is in the editor's health (the page shows a banner, tbt-teach stops).
+TEST_F(EditorProcess, AFallenRobotIsInTheHealth) {
+  ASSERT_TRUE(api_->wait_state([](const json& s) { return s["health"]["simulator"] == true; }));
+  EXPECT_EQ(state()["health"]["fallen"], false);
+  Eigen::Isometry3d lying = Eigen::Isometry3d::Identity();
+  lying.linear() = Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  lying.translation() = Eigen::Vector3d(0, 0, 0.12);
+  ASSERT_TRUE(client_->reset(&lying));
+  EXPECT_TRUE(api_->wait_state([](const json& s) { return s["health"]["fallen"] == true; },
+                               std::chrono::seconds(10)))
+      << "the editor did not report the fallen robot: " << state()["health"].dump();
+  ASSERT_TRUE(client_->reset());
+  EXPECT_TRUE(api_->wait_state([](const json& s) { return s["health"]["fallen"] == false; },
+                               std::chrono::seconds(10)))
+      << "standing again, the robot is not fallen: " << state()["health"].dump();
+}
+
 TEST_F(EditorProcess, EventStreamCarriesStateJointsSkinAndEdits) {
   std::atomic<bool> edited{false};
   std::thread editor_user([&] {

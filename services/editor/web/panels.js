@@ -117,8 +117,11 @@ export class HealthBanner {
       if (!h.interpreter) lost.push('the interpreter (tbt-interpreter silent for 3 s)');
       if (!h.simulator && (this.simSeen || h.robot_source === 'tbt-sim')) lost.push('the simulator (tbt-sim silent for 3 s)');
     }
-    this.banner.hidden = lost.length === 0;
-    this.banner.textContent = lost.length ? 'LOST: ' + lost.join(' · ') : '';
+    const fallen = h && this.connected && h.fallen;
+    this.banner.hidden = lost.length === 0 && !fallen;
+    this.banner.textContent = [lost.length ? 'LOST: ' + lost.join(' · ') : '',
+      fallen ? 'The robot has fallen (the simulator reports its trunk tilted past 45°)' : '']
+      .filter(Boolean).join(' · ');
     this.banner.dataset.lost = lost.map((s) => s.split(' ')[1]).join(',');
     if (h) {
       this.summary.replaceChildren();
