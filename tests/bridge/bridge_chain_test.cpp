@@ -157,21 +157,9 @@ TEST_F(BridgeEditorChain, TheSoftStartAndAPlayedMotionGoThroughTheBridge) {
       200);
   const int neck = motor("m00.neckY");
   ASSERT_EQ(api_->post("/api/play").status, 200);
-  double peak = 0.0, t0 = -1.0, p0 = 0.0, last = 0.0;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(15);
-  while (std::chrono::steady_clock::now() < deadline && last < 0.78) {
-    auto j = client_->joint_probe().wait_any(std::chrono::seconds(1));
-    ASSERT_TRUE(j);
-    const double t = tbt::dds::to_seconds(j->header().stamp());
-    last = j->position()[neck];
-    if (t0 < 0.0) {
-      t0 = t, p0 = last;
-    } else if (t - t0 >= 0.02) {
-      peak = std::max(peak, std::abs(last - p0) / (t - t0));
-      t0 = t, p0 = last;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
+  const auto run = client_->follow_joint(neck, 0.78, std::chrono::seconds(15));
+  ASSERT_TRUE(run.states);
+  const double last = run.last, peak = run.peak_speed;
   EXPECT_GT(last, 0.78) << "the soft start must reach its first frame through the bridge";
   EXPECT_LT(peak, 0.5 * 1.3) << "at the soft speed";
   // Then the motion plays to its end, and the robot follows to the last keyframe.

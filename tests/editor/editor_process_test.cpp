@@ -112,21 +112,9 @@ TEST_F(EditorProcess, SoftStartGoesToTheFirstFrameAtTheSoftSpeed) {
   ASSERT_EQ(api_->post("/api/play").status, 200);
   EXPECT_EQ(state()["mode"], "soft_start");
   // Joint speed from consecutive samples' own stamps (simulated time), 20 ms apart at least.
-  double peak = 0.0, t0 = -1.0, p0 = 0.0, last = 0.0;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(15);
-  while (std::chrono::steady_clock::now() < deadline && last < 0.78) {
-    auto j = client_->joint_probe().wait_any(std::chrono::seconds(1));
-    ASSERT_TRUE(j);
-    const double t = tbt::dds::to_seconds(j->header().stamp());
-    last = j->position()[0];
-    if (t0 < 0.0) {
-      t0 = t, p0 = last;
-    } else if (t - t0 >= 0.02) {
-      peak = std::max(peak, std::abs(last - p0) / (t - t0));
-      t0 = t, p0 = last;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
+  const auto run = client_->follow_joint(0, 0.78, std::chrono::seconds(15));
+  ASSERT_TRUE(run.states);
+  const double last = run.last, peak = run.peak_speed;
   EXPECT_GT(last, 0.78) << "the robot reaches the first frame";
   EXPECT_LT(peak, 0.5 * 1.3) << "at the soft speed, not the servo's 6 rad/s";
   EXPECT_GT(peak, 0.5 * 0.5);

@@ -61,7 +61,9 @@ class InterpreterProcess : public ::testing::Test {
     interpretations_.reset();
     examples_.reset();
     client_.reset();
-    if (interpreter_) EXPECT_EQ(interpreter_->stop(), 0) << "tbt-interpreter did not stop cleanly";
+    if (interpreter_) {
+      EXPECT_EQ(interpreter_->stop(), 0) << "tbt-interpreter did not stop cleanly";
+    }
     if (sim_) {
       EXPECT_EQ(sim_->stop(), 0);
     }
@@ -120,7 +122,9 @@ TEST_F(InterpreterProcess, PressTeachPressAgainGivesWhatWasTaught) {
   ASSERT_EQ(first->touch().size(), robot_->sensor_count());
   EXPECT_GT(first->touch()[sensor], 0.3f) << "the episode's intensity did not see the press";
   for (std::size_t s = 0; s < first->touch().size(); ++s) {
-    if (static_cast<int>(s) != sensor) EXPECT_EQ(first->touch()[s], 0.0f) << robot_->sensors()[s].name;
+    if (static_cast<int>(s) != sensor) {
+      EXPECT_EQ(first->touch()[s], 0.0f) << robot_->sensors()[s].name;
+    }
   }
   for (double c : first->change()) EXPECT_EQ(c, 0.0) << "nothing taught yet, yet something moves";
   EXPECT_TRUE(first->example_ids().empty());

@@ -194,7 +194,9 @@ TEST_F(RecorderProcess, PlayPutsTheRecordingBackOnTheBus) {
   ASSERT_GT(received.size(), recorded.size() / 2) << "best effort, but on one machine most arrive";
   for (std::size_t i = 0; i < received.size(); ++i) {
     ASSERT_TRUE(recorded.contains(received[i])) << "frame " << received[i] << " was not recorded";
-    if (i > 0) ASSERT_GT(received[i], received[i - 1]) << "in the recorded order";
+    if (i > 0) {
+      ASSERT_GT(received[i], received[i - 1]) << "in the recorded order";
+    }
   }
 }
 

@@ -234,7 +234,6 @@ Result<void> ExampleSet::add(const Example& example) {
     const std::size_t grown = std::max<std::size_t>(64, 2 * (index + 1));
     passing_.resize(grown);
     passing_weight_.resize(grown);
-    passing_kappa_.resize(grown);
   }
   b.ids.push_back(example.id);
   const std::size_t mask_at = b.masks.size();
@@ -286,10 +285,15 @@ Result<void> ExampleSet::add(const Example& example) {
   for (std::size_t s = 0; s < sensors_; ++s) {
     inv_touch_scale_[s] = 1.0 / scale_from(touch_sum_[s], touch_sum2_[s], n);
   }
+  update_context_scales();
+  return {};
+}
+
+void ExampleSet::update_context_scales() {
+  const auto n = static_cast<double>(size_);
   for (std::size_t j = 0; j < context_size_; ++j) {
     inv_context_scale_[j] = 1.0 / scale_from(context_sum_[j], context_sum2_[j], n, context_floor_);
   }
-  return {};
 }
 
 void ExampleSet::set_context_floor(double floor) {
@@ -297,10 +301,7 @@ void ExampleSet::set_context_floor(double floor) {
     throw std::invalid_argument("ExampleSet::set_context_floor: floor must be finite and >= 0");
   }
   context_floor_ = floor;
-  const auto n = static_cast<double>(size_);
-  for (std::size_t j = 0; j < context_size_; ++j) {
-    inv_context_scale_[j] = 1.0 / scale_from(context_sum_[j], context_sum2_[j], n, context_floor_);
-  }
+  update_context_scales();
 }
 
 Result<void> ExampleSet::set_change(std::uint64_t id, std::span<const double> change) {
@@ -327,7 +328,7 @@ void ExampleSet::clear() {
   std::ranges::fill(context_sum_, 0.0);
   std::ranges::fill(context_sum2_, 0.0);
   std::ranges::fill(inv_touch_scale_, 1.0);
-  std::ranges::fill(inv_context_scale_, context_floor_ > 0.0 ? 1.0 / context_floor_ : 1.0);
+  update_context_scales();
 }
 
 std::optional<Example> ExampleSet::get(std::uint64_t id) const {
@@ -538,8 +539,7 @@ Result<void> ExampleSet::predict(Kernel kernel, std::span<const float> touch,
           if (normalised) {
             // Weighed once the pattern's context weights are summed (second loop).
             passing_weight_[c] = weight;
-            passing_kappa_[c] = 1.0 / (1.0 + std::sqrt(d2));
-            pattern_kappa_[b.pattern[i]] += passing_kappa_[c];
+            pattern_kappa_[b.pattern[i]] += 1.0 / (1.0 + std::sqrt(d2));
             continue;
           }
           accumulate(b, i, weight, out);

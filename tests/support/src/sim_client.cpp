@@ -1,6 +1,10 @@
 #include "tbt/testing/sim_client.hpp"
 
+#include <algorithm>
+#include <chrono>
+#include <cmath>
 #include <stdexcept>
+#include <thread>
 
 #include "tbt/dds/time.hpp"
 
@@ -112,6 +116,30 @@ sensor_msgs::msg::dds_::Imu_ SimClient::imu() {
 }
 tbt_msgs::msg::dds_::TactileFrame_ SimClient::tactile() {
   return tactile_->latest().value();
+}
+
+SimClient::JointRun SimClient::follow_joint(int motor, double until,
+                                           std::chrono::milliseconds timeout) {
+  JointRun run;
+  double t0 = -1.0, p0 = 0.0;
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < deadline && run.last < until) {
+    auto j = joints_->wait_any(std::chrono::seconds(1));
+    if (!j) {
+      run.states = false;
+      return run;
+    }
+    const double t = dds::to_seconds(j->header().stamp());
+    run.last = j->position()[motor];
+    if (t0 < 0.0) {
+      t0 = t, p0 = run.last;
+    } else if (t - t0 >= 0.02) {
+      run.peak_speed = std::max(run.peak_speed, std::abs(run.last - p0) / (t - t0));
+      t0 = t, p0 = run.last;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return run;
 }
 
 }  // namespace tbt::testing

@@ -124,6 +124,8 @@ class ExampleSet {
   double full_distance2(const Bucket& b, std::size_t i, std::span<const double> context,
                         double query_sq) const;
   void accumulate(const Bucket& b, std::size_t i, double weight, Prediction& out) const;
+  // The context scales from the running sums, the floor and the count.
+  void update_context_scales();
   // True when one of the first `patterns` masks of passing_patterns_ strictly contains `mask`.
   bool has_strict_superset(const std::uint64_t* mask, std::size_t patterns) const;
 
@@ -153,9 +155,8 @@ class ExampleSet {
   mutable std::vector<std::uint64_t> query_mask_;
   mutable std::vector<std::uint16_t> query_pressed_;
   mutable std::vector<std::uint32_t> passing_;  // indices in one bucket, sized by add()
-  mutable std::vector<double> passing_weight_;   // kTbtNormalised: weight of each passing one,
-  mutable std::vector<double> passing_kappa_;    // and its context weight 1 / (1 + d_c)
-  mutable std::vector<double> pattern_kappa_;    // sum of kappa per pattern, sized by add()
+  mutable std::vector<double> passing_weight_;   // kTbtNormalised: weight of each passing one
+  mutable std::vector<double> pattern_kappa_;    // sum of 1 / (1 + d_c) per pattern, by add()
   mutable std::vector<char> pattern_maximal_;    // per pattern of a bucket: no passing superset
   mutable std::vector<std::uint64_t> passing_patterns_;  // masks of the passing patterns,
   mutable std::vector<std::uint32_t> passing_pattern_ref_;  // their index in their bucket,

@@ -39,6 +39,16 @@ class SimClient {
   sensor_msgs::msg::dds_::Imu_ imu();
   tbt_msgs::msg::dds_::TactileFrame_ tactile();
 
+  // Follows joint `motor` on joint_states (real-time sim) until its position reaches `until` or
+  // `timeout` passes: the last position, and the peak speed measured from the states' own stamps
+  // over steps of at least 20 ms. `states` is false when a second went by without a state.
+  struct JointRun {
+    bool states = true;
+    double last = 0.0;
+    double peak_speed = 0.0;
+  };
+  JointRun follow_joint(int motor, double until, std::chrono::milliseconds timeout);
+
   dds::Participant& participant() { return *participant_; }
   TopicProbe<std::remove_cvref_t<decltype(topics::kJointStates)>>& joint_probe() {
     return *joints_;
