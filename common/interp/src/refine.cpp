@@ -13,10 +13,6 @@ void require(bool condition, const char* what) {
   if (!condition) throw std::invalid_argument(what);
 }
 
-double soft_threshold(double x, double t) {
-  return x > t ? x - t : (x < -t ? x + t : 0.0);
-}
-
 // ---- 2-D convex geometry for the support polygon ------------------------------------------
 
 using Point = Eigen::Vector2d;
@@ -207,25 +203,82 @@ Eigen::VectorXd project_onto_keyframes(std::span<double> change,
   }
   const Eigen::Map<Eigen::VectorXd> y(change.data(), m);
   Eigen::VectorXd rho = Eigen::VectorXd::Zero(k);
+  const Eigen::VectorXd norm2 = g.colwise().squaredNorm().transpose();
   if (!(gamma > 0.0)) {
     // Least squares; the minimum-norm solution when keyframes are linearly dependent.
     rho = g.completeOrthogonalDecomposition().solve(y);
   } else {
-    // Lasso by cyclic coordinate descent on the Gram matrix (K is small):
-    // d/d rho_j of ||y - G rho||^2 + gamma |rho|_1 gives rho_j = S(b_j, gamma/2) / A_jj.
-    const Eigen::MatrixXd a = g.transpose() * g;
-    const Eigen::VectorXd b = g.transpose() * y;
-    const double tolerance = 1e-14 * (1.0 + y.norm());
-    for (int sweep = 0; sweep < 100000; ++sweep) {
-      double largest_step = 0.0;
-      for (Eigen::Index j = 0; j < k; ++j) {
-        if (!(a(j, j) > 0.0)) continue;  // an all-zero keyframe cannot help
-        const double partial = b(j) - a.col(j).dot(rho) + a(j, j) * rho(j);
-        const double next = soft_threshold(partial, 0.5 * gamma) / a(j, j);
-        largest_step = std::max(largest_step, std::abs(next - rho(j)) * std::sqrt(a(j, j)));
-        rho(j) = next;
+    // The lasso's dual: the residual r = y - G rho is the point of the polytope
+    // {u : |g_j . u| <= gamma / 2 for every keyframe j} nearest y, and rho_j is the multiplier of
+    // keyframe j's constraint (its sign the side that holds). A primal active-set method from
+    // u = 0 (feasible): at most M constraints are ever active, so each step solves at most an
+    // M x M system and the whole takes a few dozen steps, however many (and however dependent)
+    // the keyframes — cyclic coordinate descent on rho crawled there (25 ms a call for 54
+    // keyframes, seconds for hundreds).
+    const double bound = 0.5 * gamma;
+    const double eps = 1e-13 * (1.0 + y.norm());
+    Eigen::VectorXd u = Eigen::VectorXd::Zero(m);
+    std::vector<Eigen::Index> active;  // keyframe of each active constraint
+    std::vector<double> side;          // +1: g_j . u = bound, -1: g_j . u = -bound
+    Eigen::MatrixXd normals;           // side * g_j of each active constraint, as columns
+    // The multipliers of the nearest point to y on the active constraints' planes.
+    const auto multipliers = [&] {
+      const auto n = static_cast<Eigen::Index>(active.size());
+      normals.resize(m, n);
+      for (Eigen::Index i = 0; i < n; ++i) {
+        const auto at = static_cast<std::size_t>(i);
+        normals.col(i) = side[at] * g.col(active[at]);
       }
-      if (largest_step <= tolerance) break;
+      if (n == 0) return Eigen::VectorXd();
+      return Eigen::VectorXd((normals.transpose() * normals)
+                                 .ldlt()
+                                 .solve(normals.transpose() * y - Eigen::VectorXd::Constant(n, bound)));
+    };
+    const int max_steps = 10 * static_cast<int>(k + m);
+    for (int step = 0; step < max_steps; ++step) {
+      const Eigen::VectorXd lambda = multipliers();
+      const Eigen::VectorXd direction =
+          (active.empty() ? Eigen::VectorXd(y) : Eigen::VectorXd(y - normals * lambda)) - u;
+      if (direction.norm() <= eps) {
+        // At the minimum on these planes: optimal unless a constraint pulls the wrong way.
+        Eigen::Index worst = -1;
+        for (Eigen::Index i = 0; i < lambda.size(); ++i) {
+          if (lambda(i) < 0.0 && (worst < 0 || lambda(i) < lambda(worst))) worst = i;
+        }
+        if (worst < 0) break;
+        active.erase(active.begin() + worst);
+        side.erase(side.begin() + worst);
+        continue;
+      }
+      // Walk towards it until a constraint blocks (its normal is independent of the active
+      // ones': they are all orthogonal to the direction).
+      double alpha = 1.0;
+      Eigen::Index blocking = -1;
+      double blocking_side = 0.0;
+      for (Eigen::Index j = 0; j < k; ++j) {
+        const double along = g.col(j).dot(direction);
+        if (std::abs(along) <= eps * std::sqrt(norm2(j)) ||
+            std::ranges::find(active, j) != active.end()) {
+          continue;
+        }
+        const double s = along > 0.0 ? 1.0 : -1.0;
+        const double room = std::max(0.0, bound - s * g.col(j).dot(u));
+        if (room < alpha * std::abs(along)) {
+          alpha = room / std::abs(along);
+          blocking = j;
+          blocking_side = s;
+        }
+      }
+      u += alpha * direction;
+      if (blocking >= 0) {
+        active.push_back(blocking);
+        side.push_back(blocking_side);
+      }
+    }
+    // The final active set's multipliers (the loop may also stop at its step bound).
+    const Eigen::VectorXd lambda = multipliers();
+    for (std::size_t i = 0; i < active.size(); ++i) {
+      rho(active[i]) = side[i] * std::max(0.0, lambda(static_cast<Eigen::Index>(i)));
     }
   }
   const Eigen::VectorXd projected = g * rho;

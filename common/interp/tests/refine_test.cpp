@@ -110,6 +110,43 @@ TEST_F(RefineTest, LassoSolutionSatisfiesItsOptimalityConditions) {
   EXPECT_LT(zeros, 4);  // some, not all, shrunk away at this gamma
 }
 
+// The teachers' long sessions: hundreds of keyframes over 22 joints, many repeated or scaled
+// copies of each other, only some joints moving (a rank-deficient, badly conditioned G) — where
+// coordinate descent stopped far from the optimum. The optimality conditions must still hold.
+TEST_F(RefineTest, LassoOverManyDependentKeyframesIsOptimal) {
+  std::vector<std::vector<double>> frames;
+  for (std::uint64_t f = 0; f < 60; ++f) {
+    std::vector<double> v = pseudo_random(22, 100 + f);
+    for (std::size_t j = 15; j < 22; ++j) v[j] = 0.0;  // joints no keyframe moves
+    frames.push_back(v);
+  }
+  for (std::size_t f = 0; f < 180; ++f) {
+    std::vector<double> v = frames[f % 60];
+    for (double& x : v) x *= 0.8 + 0.1 * static_cast<double>(f % 3);  // 0.8, 0.9, 1.0 (a duplicate)
+    frames.push_back(v);
+  }
+  for (const double gamma : {0.001, 0.05, 0.35}) {
+    const std::vector<double> y = pseudo_random(22, 999);
+    std::vector<double> change = y;
+    const Eigen::VectorXd rho = project_onto_keyframes(change, frames, gamma);
+    int nonzero = 0;
+    for (std::size_t k = 0; k < frames.size(); ++k) {
+      double g = 0.0;
+      for (std::size_t j = 0; j < 22; ++j) g += 2.0 * frames[k][j] * (y[j] - change[j]);
+      const auto r = rho(static_cast<Eigen::Index>(k));
+      if (r != 0.0) {
+        EXPECT_NEAR(g, gamma * (r > 0.0 ? 1.0 : -1.0), 1e-9) << "gamma " << gamma << " keyframe " << k;
+        ++nonzero;
+      } else {
+        EXPECT_LE(std::abs(g), gamma + 1e-9) << "gamma " << gamma << " keyframe " << k;
+      }
+    }
+    EXPECT_LE(nonzero, 15) << "at most as many keyframes as the dimension they span";
+    EXPECT_GT(nonzero, 0);
+    for (std::size_t j = 15; j < 22; ++j) EXPECT_EQ(change[j], 0.0);  // outside the span
+  }
+}
+
 TEST_F(RefineTest, OrthonormalKeyframesGiveTheSoftThreshold) {
   std::vector<std::vector<double>> frames(2, std::vector<double>(22, 0.0));
   frames[0][0] = 1.0;

@@ -14,7 +14,7 @@ namespace tbt::interp {
 // Minimises ||change - G rho||^2 + gamma ||rho||_1 over rho, G = [keyframe postures as columns]
 // (papers: gamma ~ 3.5 best), and replaces `change` by G rho. No keyframes: unchanged.
 // Returns rho. gamma <= 0 is least squares (minimum-norm rho if the keyframes are dependent);
-// otherwise cyclic coordinate descent to a tight tolerance. A keyframe of another length than
+// otherwise exactly (an active-set method on the dual, refine.cpp). A keyframe of another length than
 // `change` is a programming error (std::invalid_argument).
 Eigen::VectorXd project_onto_keyframes(std::span<double> change,
                                        const std::vector<std::vector<double>>& keyframes,
