@@ -32,16 +32,17 @@ using tbt::dds::ShutdownSignal;
 
 constexpr const char* kUsage =
     "usage: tbt-interpreter [--robot DIR] [--domain N] [--profiles FILE] [--user NAME]\n"
-    "         [--data-dir DIR] [--kernel tbt-norm|tbt|naive|knn] [--knn-k K] [--no-residual]\n"
+    "         [--data-dir DIR] [--kernel tbt-avg|tbt-norm|tbt|naive|knn] [--knn-k K] [--residual]\n"
     "         [--gamma G] [--symmetry] [--max-change RAD] [--no-clamp] [--balance]\n"
     "         [--context-floor RAD] [--threshold X]\n"
     "         [--release-threshold X] [--hold S] [--intensity peak|integral] [--live-rate HZ]\n"
     "  --user NAME      user profile: examples live in DATA_DIR/NAME.sqlite (default: default)\n"
     "  --data-dir DIR   default $TBT_DATA_DIR, else $HOME/.local/share/tbt\n"
-    "  --kernel         tbt-norm (default: the papers' kernel, context falloff relative within a\n"
-    "                   touch pattern), tbt (the papers' kernel as written), naive or knn\n"
-    "  --no-residual    store the shown change as such (default: shown minus prediction, so a\n"
-    "                   taught example reproduces exactly; --residual is accepted)\n"
+    "  --kernel         tbt-avg (default: the papers' kernel, averaging the examples of a touch\n"
+    "                   pattern by context), tbt-norm, tbt (the papers' kernel as written), naive\n"
+    "                   or knn (common/interp/README.md)\n"
+    "  --residual       store shown minus prediction, so a taught example reproduces exactly\n"
+    "                   (default: the shown change as such; --no-residual is accepted)\n"
     "  --gamma G        project predictions onto the motion's keyframes with L1 penalty G\n"
     "  --context-floor RAD  no context component's scale below RAD (0.1; 0: the design's rule,\n"
     "                   which measured joints that never repeat exactly defeat)\n"
@@ -492,7 +493,7 @@ int main(int argc, char** argv) {
   }
   tbt::interp::Options options;
   // The defaults are the configuration the simulated teachers' sweep recommends (teach/README.md).
-  auto kernel = tbt::interp::parse_kernel(args->get("kernel", "tbt-norm"));
+  auto kernel = tbt::interp::parse_kernel(args->get("kernel", "tbt-avg"));
   if (!kernel) return fail(kernel.error().message);
   options.kernel = *kernel;
   auto knn = args->number("knn-k", 3, 1, 1000);
@@ -518,7 +519,7 @@ int main(int argc, char** argv) {
   if (args->flag("residual") && args->flag("no-residual")) {
     return fail("--residual and --no-residual together");
   }
-  options.residual = !args->flag("no-residual");
+  options.residual = args->flag("residual");
   options.symmetry = args->flag("symmetry");
   options.clamp_limits = !args->flag("no-clamp");
   options.balance = args->flag("balance");

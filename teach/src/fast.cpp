@@ -137,7 +137,9 @@ Result<Studio::Response> FastStudio::touch(std::span<const Press> presses) {
   }
   if (interpreter_.options().cog_velocity) last_context_.resize(interpreter_.context_size(), 0.0);
   interp::Prediction prediction;
-  if (auto ok = interpreter_.interpret(last_touch_, last_context_, prediction); !ok) {
+  if (protocol_ != nullptr) {
+    prediction.change = read_protocol(*protocol_, robot_, presses, *before);
+  } else if (auto ok = interpreter_.interpret(last_touch_, last_context_, prediction); !ok) {
     return std::unexpected(ok.error());
   }
   std::vector<double> after = *before;
@@ -166,8 +168,10 @@ Result<std::vector<double>> FastStudio::teach(std::span<const double> shown) {
     change[j] = after[j] - last_before_[j];
   }
   if (auto ok = commit(after); !ok) return std::unexpected(ok.error());
-  auto taught = interpreter_.teach(next_id_++, last_touch_, last_context_, change);
-  if (!taught) return std::unexpected(taught.error());
+  if (protocol_ == nullptr) {
+    auto taught = interpreter_.teach(next_id_++, last_touch_, last_context_, change);
+    if (!taught) return std::unexpected(taught.error());
+  }
   last_seen_ = false;
   return after;
 }
@@ -196,8 +200,10 @@ Result<void> FastStudio::commit(const std::vector<double>& posture) {
 
 Result<RunMetrics> run_fast(const Profile& profile, const robot::Description& robot,
                             const interp::Options& options, std::uint64_t seed,
-                            interp::EpisodeOptions episode, Measurement measurement) {
+                            interp::EpisodeOptions episode, Measurement measurement,
+                            bool protocol) {
   FastStudio studio(robot, options, profile.start, seed, episode, measurement);
+  if (protocol) studio.read_protocol_instead(&profile);
   return run_teacher(profile, robot, studio, seed);
 }
 

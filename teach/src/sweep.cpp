@@ -49,6 +49,15 @@ std::string pm(const Stat& s, int digits, double scale = 1.0) {
 
 Result<Config> make_config(const std::string& kernel, bool residual, double gamma, bool symmetry,
                            bool balance, double context_floor) {
+  if (kernel == "protocol") {
+    if (residual || gamma >= 0.0 || symmetry || balance) {
+      return make_error("the protocol reader takes no refinements");
+    }
+    Config c;
+    c.name = kernel;
+    c.protocol = true;
+    return c;
+  }
   auto k = interp::parse_kernel(kernel);
   if (!k) return std::unexpected(k.error());
   Config c;
@@ -72,7 +81,7 @@ Result<Config> make_config(const std::string& kernel, bool residual, double gamm
 }
 
 Config recommended_config() {
-  return *make_config("tbt-norm", true, -1.0, false, false);
+  return *make_config("tbt-avg", false, -1.0, false, false);
 }
 
 std::vector<Config> standard_configs(double gamma, double context_floor) {
@@ -84,7 +93,7 @@ std::vector<Config> standard_configs(double gamma, double context_floor) {
       {false, false, true, false},  {false, false, false, true}, {true, true, false, false},
       {true, false, true, false},   {true, false, false, true},  {true, true, true, true}};
   std::vector<Config> out;
-  for (const char* kernel : {"tbt", "tbt-norm", "naive", "knn"}) {
+  for (const char* kernel : {"tbt", "tbt-norm", "tbt-avg", "naive", "knn"}) {
     for (const Set& s : sets) {
       out.push_back(
           *make_config(kernel, s.residual, s.gamma ? gamma : -1.0, s.symmetry, s.balance,
@@ -94,7 +103,9 @@ std::vector<Config> standard_configs(double gamma, double context_floor) {
   if (context_floor > 0.0) {
     out.push_back(*make_config("tbt", false, -1.0, false, false, 0.0));
     out.push_back(*make_config("tbt-norm", true, -1.0, false, false, 0.0));
+    out.push_back(*make_config("tbt-avg", false, -1.0, false, false, 0.0));
   }
+  out.push_back(*make_config("protocol", false, -1.0, false, false));
   return out;
 }
 
@@ -122,7 +133,7 @@ Result<std::vector<RunRow>> run_sweep(const std::vector<Profile>& profiles,
     for (std::size_t i = next++; i < work.size(); i = next++) {
       const Job& job = work[i];
       auto m = run_fast(profiles[job.profile], robot, configs[job.config].options, job.seed, {},
-                        measurement);
+                        measurement, configs[job.config].protocol);
       if (!m) {
         std::lock_guard lock(error_mutex);
         if (!first_error) first_error = m.error();
@@ -174,6 +185,7 @@ std::string best_config(const std::vector<RunRow>& rows, const std::vector<Confi
   double best_taught = 1e300;
   bool best_ok = false;
   for (const Config& c : configs) {
+    if (c.protocol) continue;
     // Sum over teachers of the mean over seeds.
     std::map<std::string, std::pair<double, int>> per_teacher;
     int runs = 0, within = 0;

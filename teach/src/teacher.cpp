@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <limits>
 
 #include "tbt/teach/rng.hpp"
@@ -180,6 +181,44 @@ std::string join_rules(const Profile& profile, const std::vector<int>& rules) {
 }
 
 }  // namespace
+
+std::vector<double> read_protocol(const Profile& profile, const robot::Description& robot,
+                                  std::span<const Press> presses, std::span<const double> posture) {
+  const std::size_t m = robot.motor_count();
+  std::vector<double> pressure(robot.sensor_count(), 0.0);
+  for (const Press& p : presses) {
+    if (p.sensor >= 0 && static_cast<std::size_t>(p.sensor) < pressure.size()) {
+      pressure[static_cast<std::size_t>(p.sensor)] += p.pressure;
+    }
+  }
+  std::vector<const Rule*> order;
+  for (const Rule& r : profile.rules) order.push_back(&r);
+  std::ranges::stable_sort(order, std::greater{}, [](const Rule* r) { return r->sensors.size(); });
+  std::vector<double> change(m, 0.0);
+  std::vector<bool> used(pressure.size(), false);
+  const std::vector<double> q(posture.begin(), posture.end());
+  for (const Rule* r : order) {
+    const bool pressed = std::ranges::all_of(r->sensors, [&](int s) {
+      return pressure[static_cast<std::size_t>(s)] > 0.0 && !used[static_cast<std::size_t>(s)];
+    });
+    if (!pressed) continue;
+    Condition joints_only = r->when;
+    joints_only.keyframes.clear();
+    if (!joints_only.holds(q, -1)) continue;
+    double mean = 0.0;
+    for (int s : r->sensors) {
+      used[static_cast<std::size_t>(s)] = true;
+      mean += pressure[static_cast<std::size_t>(s)] / static_cast<double>(r->sensors.size());
+    }
+    const double scale = r->magnitude == Magnitude::kProportional ? mean / r->nominal : 1.0;
+    for (std::size_t j = 0; j < m; ++j) change[j] += scale * r->change[j];
+  }
+  for (std::size_t j = 0; j < m; ++j) {
+    const robot::Joint& joint = robot.motor_joint(j);
+    change[j] = std::clamp(posture[j] + change[j], joint.lower, joint.upper) - posture[j];
+  }
+  return change;
+}
 
 std::vector<std::vector<int>> sensor_neighbours(const robot::Description& robot) {
   constexpr double kReach = 0.06;  // m

@@ -14,6 +14,7 @@ the toes down: hip -a, knee 2a, ankle -a squats with flat feet.
 """
 import json
 import os
+import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
@@ -73,6 +74,18 @@ def arm_rules(step=0.3):
 # 10 it sees that a wrong response came from a finger on the neighbouring patch, undoes it and
 # presses again instead of teaching the neighbour (teach/README.md, "judge.notice_misplaced").
 LOOKS = 0.8
+
+# Each round of a dance varies its amplitudes by the next scale (the first three rounds are those
+# of the profiles before the sessions were lengthened).
+SCALES = [1.0, 0.8, 1.0, 0.9, 0.7, 0.95, 0.85, 0.75]
+
+# Rounds per teacher: so that a session of the default interpreter is about as long as the
+# papers' (about 868 touches per user, paper 000 section IV); teach/README.md "shipped teachers".
+ROUNDS = {"exercise": 7, "squat_dance": 9, "combo_dance": 15, "steady_dance": 7}
+
+
+def rounds(dance, n):
+    return [figure for r in range(n) for figure in dance(SCALES[r % len(SCALES)])]
 
 
 def profile(name, description, seed, tolerance, figures, protocol, noise, judge, limit=40):
@@ -163,7 +176,7 @@ def limb_local():
         "rounds of an arm-and-body exercise (54 keyframes), judging by how the robot looks.",
         1,
         0.05,
-        exercise(1.0) + exercise(0.8) + exercise(1.0),
+        rounds(exercise, ROUNDS["exercise"]),
         {
             "superpose": 1,
             "defaults": {
@@ -227,7 +240,7 @@ def head_squat():
         "a squat dance (45 keyframes).",
         2,
         0.05,
-        squat_dance(1.0) + squat_dance(0.8) + squat_dance(1.0),
+        rounds(squat_dance, ROUNDS["squat_dance"]),
         {
             "superpose": 1,
             "defaults": {
@@ -298,7 +311,7 @@ def combo():
         "of a dance of twists, leans, hugs, squats and toe turns (48 keyframes).",
         3,
         0.06,
-        combo_dance(1.0) + combo_dance(0.8) + combo_dance(1.0),
+        rounds(combo_dance, ROUNDS["combo_dance"]),
         {
             "superpose": 2,
             "defaults": {
@@ -372,7 +385,7 @@ def steady():
         "(39 keyframes).",
         4,
         0.06,
-        steady_dance(1.0) + steady_dance(0.8) + steady_dance(1.0),
+        rounds(steady_dance, ROUNDS["steady_dance"]),
         {
             "superpose": 1,
             "defaults": {"pressure": 0.6, "duration": 0.3, "magnitude": "fixed"},
@@ -385,9 +398,23 @@ def steady():
 
 
 def main():
+    # generate.py [--rounds N] [--out DIR]: N rounds of every dance (variants), elsewhere.
+    args = sys.argv[1:]
+    out = HERE
+    while args:
+        flag, value = args[0], args[1]
+        args = args[2:]
+        if flag == "--rounds":
+            for k in ROUNDS:
+                ROUNDS[k] = int(value)
+        elif flag == "--out":
+            out = value
+            os.makedirs(out, exist_ok=True)
+        else:
+            sys.exit("usage: generate.py [--rounds N] [--out DIR]")
     for file, p in [("limb_local.json", limb_local()), ("head_squat.json", head_squat()),
                     ("combo.json", combo()), ("steady.json", steady())]:
-        with open(os.path.join(HERE, file), "w") as f:
+        with open(os.path.join(out, file), "w") as f:
             json.dump(p, f, indent=1)
             f.write("\n")
 

@@ -306,6 +306,66 @@ TEST(Evaluation, DefaultNeedsMarkedlyFewerTeachingsThanTheNaiveKernel) {
       << "default " << tbt->taught << " naive " << naive->taught;
 }
 
+// The protocol read exactly: the rules the pressed sensors make, a combination before its parts,
+// conditions on the posture, proportional to the mean pressure, within the joint limits.
+TEST(Protocol, ReadsTheRulesThePressedSensorsMake) {
+  const Profile p = parse(R"({
+    "format": "tbt-teacher", "version": 1, "name": "read", "tolerance": 0.05,
+    "target": {"keyframes": [{"time": 0.5, "posture": {"m16.lShP": -1.0}}]},
+    "protocol": {"defaults": {"pressure": 0.5}, "rules": [
+      {"name": "l-fwd", "sensors": ["s61.lUpArmB"], "change": {"m16.lShP": -0.3}},
+      {"name": "r-fwd", "sensors": ["s71.rUpArmB"], "change": {"m19.rShP": -0.3}},
+      {"name": "both", "sensors": ["s61.lUpArmB", "s71.rUpArmB"], "change": {"m03.waistP": 0.2}},
+      {"name": "nod", "sensors": ["s80.headTopF"], "change": {"m01.neckP": 0.1},
+       "magnitude": "fixed", "when": {"joints": {"m07.lKnee": {"max": 0.35}}}},
+      {"name": "squat", "sensors": ["s80.headTopF"], "change": {"m07.lKnee": 0.3},
+       "magnitude": "fixed", "when": {"joints": {"m07.lKnee": {"min": 0.35}}}}
+    ]}
+  })");
+  const std::vector<double> standing(robot().motor_count(), 0.0);
+  const auto read = [&](std::vector<Press> presses, const std::vector<double>& at) {
+    return read_protocol(p, robot(), presses, at);
+  };
+  const int l = sensor("s61.lUpArmB"), r = sensor("s71.rUpArmB"), head = sensor("s80.headTopF");
+  // One rule, proportional: 0.25 of a 0.5 nominal is half the change.
+  std::vector<double> got = read({{l, 0.25, 0.3}}, standing);
+  EXPECT_NEAR(got[motor("m16.lShP")], -0.15, 1e-12);
+  // Both arms: the combination alone, at the mean pressure (0.75 / 0.5 = 1.5 x).
+  got = read({{l, 0.5, 0.3}, {r, 1.0, 0.3}}, standing);
+  EXPECT_NEAR(got[motor("m03.waistP")], 0.3, 1e-12);
+  EXPECT_EQ(got[motor("m16.lShP")], 0.0);
+  EXPECT_EQ(got[motor("m19.rShP")], 0.0);
+  // The same touch means one thing standing and another squatting; fixed: whatever the pressure.
+  got = read({{head, 0.9, 0.3}}, standing);
+  EXPECT_NEAR(got[motor("m01.neckP")], 0.1, 1e-12);
+  std::vector<double> squatting = standing;
+  squatting[motor("m07.lKnee")] = 0.5;
+  got = read({{head, 0.2, 0.3}}, squatting);
+  EXPECT_NEAR(got[motor("m07.lKnee")], 0.3, 1e-12);
+  EXPECT_EQ(got[motor("m01.neckP")], 0.0);
+  // A sensor no rule names means nothing; the joint limits hold.
+  got = read({{sensor("s83.chin"), 0.5, 0.3}}, standing);
+  EXPECT_TRUE(std::ranges::all_of(got, [](double v) { return v == 0.0; }));
+  std::vector<double> at_limit = standing;
+  at_limit[motor("m16.lShP")] = robot().motor_joint(static_cast<std::size_t>(motor("m16.lShP"))).lower + 0.1;
+  got = read({{l, 0.5, 0.3}}, at_limit);
+  EXPECT_NEAR(got[motor("m16.lShP")], -0.1, 1e-12);
+}
+
+// Against the protocol read exactly the teacher teaches only what no reader of its protocol
+// could know (a neighbouring patch): the floor under every interpreter configuration.
+TEST(Protocol, IsTheFloorUnderTheDefault) {
+  const Profile p = shipped("limb_local.json");
+  auto floor = run_fast(p, robot(), {}, p.seed, {}, {}, /*protocol=*/true);
+  auto m = run_fast(p, robot(), recommended_config().options, p.seed);
+  ASSERT_TRUE(floor && m);
+  EXPECT_EQ(floor->keyframes_within, p.keyframes.size());
+  EXPECT_EQ(floor->taught_wrong + floor->taught_small + floor->taught_large, 0u);
+  EXPECT_GT(floor->taught, 0u) << "presses on neighbouring patches mean nothing to it";
+  EXPECT_LT(floor->taught, m->taught);
+  EXPECT_LE(floor->taught, floor->taught_new + floor->taught_misplaced);
+}
+
 TEST(Sweep, MatrixOutputsAndBest) {
   const Profile p = parse(kArms);
   const std::vector<Config> configs = {recommended_config(),
@@ -313,7 +373,7 @@ TEST(Sweep, MatrixOutputsAndBest) {
   auto rows = run_sweep({p}, robot(), configs, 2, 2);
   ASSERT_TRUE(rows) << rows.error().message;
   ASSERT_EQ(rows->size(), 4u);
-  EXPECT_EQ((*rows)[0].config, "tbt-norm+residual");
+  EXPECT_EQ((*rows)[0].config, "tbt-avg");
   EXPECT_EQ((*rows)[0].seed, p.seed);
   EXPECT_EQ((*rows)[1].seed, p.seed + 1);
   EXPECT_EQ((*rows)[2].config, "naive");
@@ -340,7 +400,7 @@ TEST(Sweep, MatrixOutputsAndBest) {
   EXPECT_FALSE(parse_runs_csv(stranger, {p})) << "a teacher not among the profiles";
   // (On a session this short the kernels hardly differ: no claim about which is best here.)
   const std::string best = best_config(*rows, configs);
-  EXPECT_TRUE(best == "tbt-norm+residual" || best == "naive") << best;
+  EXPECT_TRUE(best == "tbt-avg" || best == "naive") << best;
   const std::string md = summary_markdown(*rows, configs, {p}, best);
   EXPECT_NE(md.find("### Teacher `arms`"), std::string::npos);
   EXPECT_NE(md.find("| **" + best + "** |"), std::string::npos);
@@ -353,7 +413,11 @@ TEST(Sweep, MatrixOutputsAndBest) {
   EXPECT_EQ(make_config("tbt", true, 0.001, true, true)->name,
             "tbt+residual+gamma+symmetry+balance");
   EXPECT_FALSE(make_config("fancy", false, -1.0, false, false));
-  EXPECT_EQ(standard_configs(0.001).size(), 38u);
+  const std::vector<Config> all = standard_configs(0.001);
+  EXPECT_EQ(all.size(), 5u * 9u + 3u + 1u);
+  EXPECT_EQ(all.back().name, "protocol");
+  EXPECT_TRUE(all.back().protocol);
+  EXPECT_FALSE(make_config("protocol", true, -1.0, false, false)) << "no refinements";
 }
 
 }  // namespace

@@ -26,8 +26,8 @@ namespace fs = std::filesystem;
 
 constexpr const char* kUsage =
     "usage:\n"
-    "  tbt-teach --teacher FILE [--robot DIR] [--kernel tbt-norm|tbt|naive|knn] [--knn-k K]\n"
-    "            [--no-residual] [--gamma G] [--symmetry] [--balance] [--max-change RAD]\n"
+    "  tbt-teach --teacher FILE [--robot DIR] [--kernel tbt-avg|tbt-norm|tbt|naive|knn|protocol]\n"
+    "            [--knn-k K] [--residual] [--gamma G] [--symmetry] [--balance] [--max-change RAD]\n"
     "            [--context-floor RAD] [--intensity peak|integral] [--seed N] [--out CSV]\n"
     "            [--joint-noise RAD] [--tilt-noise RAD]\n"
     "  tbt-teach --sweep --teachers DIR --seeds N --out DIR [--robot DIR] [--gamma G]\n"
@@ -277,8 +277,8 @@ int main(int argc, char** argv) {
   if (args.flag("residual") && args.flag("no-residual")) {
     return usage_error("--residual and --no-residual together");
   }
-  // The defaults are tbt-interpreter's: tbt-norm, residual storage, the context floor.
-  auto config = teach::make_config(args.get("kernel", "tbt-norm"), !args.flag("no-residual"),
+  // The defaults are tbt-interpreter's: tbt-avg, no residual storage, the context floor.
+  auto config = teach::make_config(args.get("kernel", "tbt-avg"), args.flag("residual"),
                                    args.has("gamma") ? *gamma : -1.0, args.flag("symmetry"),
                                    args.flag("balance"), *floor);
   if (!config) return usage_error(config.error().message);
@@ -318,7 +318,8 @@ int main(int argc, char** argv) {
   }
   auto measurement = measurement_of(args);
   if (!measurement) return usage_error(measurement.error().message);
-  auto metrics = teach::run_fast(*profile, *robot, config->options, s, episode, *measurement);
+  auto metrics =
+      teach::run_fast(*profile, *robot, config->options, s, episode, *measurement, config->protocol);
   if (!metrics) return failure(metrics.error().message);
   print_metrics(*profile, config->name, s, *metrics);
   if (args.has("out")) {

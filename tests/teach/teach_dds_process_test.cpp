@@ -77,7 +77,7 @@ TEST(TeachDds, ASimulatedTeacherDevelopsATargetThroughTheEditorAndTheSimulator) 
   const std::string report = slurp(log);
   ASSERT_EQ(status, 0) << report;
   // The DDS mode reports the interpreter's own configuration: the service's defaults.
-  EXPECT_NE(report.find("kernel=tbt-norm residual=1"), std::string::npos) << report;
+  EXPECT_NE(report.find("kernel=tbt-avg residual=0"), std::string::npos) << report;
   EXPECT_NE(report.find("context_floor=0.1 "), std::string::npos) << report;
   EXPECT_NE(report.find("keyframes within tolerance 5/5"), std::string::npos) << report;
 

@@ -27,6 +27,12 @@ constexpr double kMaxScaleUp = 2.0;
 // most this many distinct taught patterns (any touch of up to 6 sensors qualifies).
 constexpr std::size_t kMaxExplainedPatterns = 64;
 
+// kTbtAverage weighs the examples of one pattern by (1 + d_c)^-p, relative to the nearest. The
+// teachers' sweep (teach/README.md) over p = 1, 2, 4, 8, 16: 1276, 1184, 1070, 1034, 1013
+// teachings in 20 runs; 8 keeps a blend between examples at comparable distances (16 is all
+// but the nearest example alone).
+constexpr double kAverageSharpness = 8.0;
+
 std::uint64_t mix(std::uint64_t x) {  // splitmix64 finaliser: ids are often sequential
   x += 0x9e3779b97f4a7c15ULL;
   x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
@@ -234,6 +240,7 @@ Result<void> ExampleSet::add(const Example& example) {
     const std::size_t grown = std::max<std::size_t>(64, 2 * (index + 1));
     passing_.resize(grown);
     passing_weight_.resize(grown);
+    passing_distance_.resize(grown);
   }
   b.ids.push_back(example.id);
   const std::size_t mask_at = b.masks.size();
@@ -259,6 +266,7 @@ Result<void> ExampleSet::add(const Example& example) {
     if (pattern_kappa_.size() < patterns + 1) {
       pattern_kappa_.resize(2 * (patterns + 1));
       pattern_maximal_.resize(2 * (patterns + 1));
+      pattern_nearest_.resize(2 * (patterns + 1));
     }
     ++total_patterns_;
     if (passing_patterns_.size() < total_patterns_ * words_) {
@@ -436,8 +444,10 @@ Result<void> ExampleSet::predict(Kernel kernel, std::span<const float> touch,
 
   switch (kernel) {
     case Kernel::kTbt:
-    case Kernel::kTbtNormalised: {
-      const bool normalised = kernel == Kernel::kTbtNormalised;
+    case Kernel::kTbtNormalised:
+    case Kernel::kTbtAverage: {
+      const bool average = kernel == Kernel::kTbtAverage;
+      const bool normalised = kernel == Kernel::kTbtNormalised || average;
       std::size_t bound = 0;
       for (const std::uint16_t s : query_pressed_) bound += buckets_[s].ids.size();
       out.contributions.reserve(2 * bound);  // twice: the sort's buffer
@@ -466,15 +476,16 @@ Result<void> ExampleSet::predict(Kernel kernel, std::span<const float> touch,
           }
         }
         bucket_start_[query_pressed_.size()] = static_cast<std::uint32_t>(passing_patterns);
-        // Which are maximal: pairwise, so only for a touch made of few patterns (any touch of up
-        // to 6 sensors has at most 63); a near-whole-body touch keeps the design's term.
+        // Which are maximal (1) or part of a larger passing one (2): pairwise, so only for a
+        // touch made of few patterns (any touch of up to 6 sensors has at most 63); a
+        // near-whole-body touch keeps the design's term (0).
         const bool explain = passing_patterns <= kMaxExplainedPatterns;
         for (std::size_t k = 0; k < passing_patterns; ++k) {
           passing_maximal_[k] =
-              explain && !has_strict_superset(passing_patterns_.data() + k * words_,
-                                              passing_patterns)
-                  ? 1
-                  : 0;
+              !explain ? 0
+              : has_strict_superset(passing_patterns_.data() + k * words_, passing_patterns)
+                  ? 2
+                  : 1;
         }
         unexplained = 0.0;
         for (const std::uint16_t s : query_pressed_) {
@@ -500,6 +511,7 @@ Result<void> ExampleSet::predict(Kernel kernel, std::span<const float> touch,
           // Only passing patterns are read below (an example passes iff its pattern does).
           for (std::uint32_t k = bucket_start_[v]; k < bucket_start_[v + 1]; ++k) {
             pattern_kappa_[passing_pattern_ref_[k]] = 0.0;
+            pattern_nearest_[passing_pattern_ref_[k]] = std::numeric_limits<double>::infinity();
             pattern_maximal_[passing_pattern_ref_[k]] = passing_maximal_[k];
           }
         }
@@ -508,6 +520,9 @@ Result<void> ExampleSet::predict(Kernel kernel, std::span<const float> touch,
           const std::uint64_t id = b.ids[i];
           passing_weight_[c] = 0.0;
           if (excluding && id == excluded) continue;
+          // kTbtAverage: a taught combination pressed means what it was taught, not that plus
+          // its parts.
+          if (average && pattern_maximal_[b.pattern[i]] == 2) continue;
           // Pressure ratios as one quotient of products (the scales cancel, so raw
           // intensities). The example's own sensors leave the unmatched-touch term.
           double num = 1.0;
@@ -519,12 +534,14 @@ Result<void> ExampleSet::predict(Kernel kernel, std::span<const float> touch,
             den *= static_cast<double>(b.pressed_value[k]);
             covered += query_scaled_[t] * query_scaled_[t];
           }
-          const double unmatched = normalised && pattern_maximal_[b.pattern[i]] != 0
+          const double unmatched = normalised && pattern_maximal_[b.pattern[i]] == 1
                                        ? unexplained
                                        : std::max(0.0, query_sq - covered);
           const double d2 = scaled_distance2(context.data(), b.context.data() + i * context_size_,
                                              inv_context_scale_.data(), context_size_);
-          const double beta = 1.0 + std::sqrt(d2 + unmatched);
+          // kTbtAverage: the context enters the weights relative to the pattern's nearest
+          // example (below), the unmatched touch as the design's distance alone.
+          const double beta = 1.0 + std::sqrt((average ? 0.0 : d2) + unmatched);
           double weight = num / (den * beta);
           if (!std::isnormal(num) || !std::isnormal(den)) {
             // A product under- or overflowed (absurd intensities): factor by factor instead.
@@ -535,23 +552,47 @@ Result<void> ExampleSet::predict(Kernel kernel, std::span<const float> touch,
             }
             weight = ratio / beta;
           }
+          if (average && b.pressed_begin[i + 1] - b.pressed_begin[i] > 1) {
+            // The geometric mean of the ratios: pressing a combination twice as hard means twice
+            // as much (the product would mean four times).
+            weight = std::pow(weight * beta, 1.0 / (b.pressed_begin[i + 1] - b.pressed_begin[i])) / beta;
+          }
           if (!(weight > 0.0)) continue;  // underflow: only non-zero weights are reported
           if (normalised) {
-            // Weighed once the pattern's context weights are summed (second loop).
+            // Weighed once the pattern's context weights are summed (loops below).
             passing_weight_[c] = weight;
-            pattern_kappa_[b.pattern[i]] += 1.0 / (1.0 + std::sqrt(d2));
+            const double falloff = 1.0 + std::sqrt(d2);
+            if (average) {
+              passing_distance_[c] = falloff;
+              double& nearest = pattern_nearest_[b.pattern[i]];
+              nearest = std::min(nearest, falloff);
+            } else {
+              pattern_kappa_[b.pattern[i]] += 1.0 / falloff;
+            }
             continue;
           }
           accumulate(b, i, weight, out);
           out.contributions.push_back({id, weight});
         }
         if (!normalised) continue;
+        if (average) {
+          // Relative to the nearest (whose factor is 1), so no pattern underflows to nothing.
+          for (std::size_t c = 0; c < count; ++c) {
+            if (!(passing_weight_[c] > 0.0)) continue;
+            const std::size_t p = b.pattern[passing[c]];
+            passing_distance_[c] =
+                std::pow(pattern_nearest_[p] / passing_distance_[c], kAverageSharpness);
+            pattern_kappa_[p] += passing_distance_[c];
+          }
+        }
         for (std::size_t c = 0; c < count; ++c) {
           if (!(passing_weight_[c] > 0.0)) continue;
           const std::size_t i = passing[c];
           const double sum = pattern_kappa_[b.pattern[i]];
           const double weight =
-              sum < 1.0 ? passing_weight_[c] / std::max(sum, 1.0 / kMaxScaleUp) : passing_weight_[c];
+              average     ? passing_weight_[c] * passing_distance_[c] / sum
+              : sum < 1.0 ? passing_weight_[c] / std::max(sum, 1.0 / kMaxScaleUp)
+                          : passing_weight_[c];
           accumulate(b, i, weight, out);
           out.contributions.push_back({b.ids[i], weight});
         }

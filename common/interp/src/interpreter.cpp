@@ -17,16 +17,17 @@ std::string Options::describe() const {
 }
 
 Result<Kernel> parse_kernel(const std::string& name) {
-  for (Kernel k : {Kernel::kTbt, Kernel::kTbtNormalised, Kernel::kNaive, Kernel::kKnn}) {
+  for (Kernel k : {Kernel::kTbt, Kernel::kTbtNormalised, Kernel::kTbtAverage, Kernel::kNaive, Kernel::kKnn}) {
     if (name == kernel_name(k)) return k;
   }
-  return make_error("unknown kernel '" + name + "' (tbt, tbt-norm, naive, knn)");
+  return make_error("unknown kernel '" + name + "' (tbt-avg, tbt-norm, tbt, naive, knn)");
 }
 
 const char* kernel_name(Kernel kernel) {
   switch (kernel) {
     case Kernel::kTbt: return "tbt";
     case Kernel::kTbtNormalised: return "tbt-norm";
+    case Kernel::kTbtAverage: return "tbt-avg";
     case Kernel::kNaive: return "naive";
     case Kernel::kKnn: return "knn";
   }
@@ -99,7 +100,7 @@ Result<Interpreter::Taught> Interpreter::teach(std::uint64_t id, std::span<const
   e.context.assign(context.begin(), context.end());
   e.change.assign(shown.begin(), shown.end());
   if (auto r = examples_.add(e); !r) return std::unexpected(r.error());
-  if (options_.residual && options_.kernel == Kernel::kTbtNormalised) {
+  if (options_.residual && (options_.kernel == Kernel::kTbtNormalised || options_.kernel == Kernel::kTbtAverage)) {
     // The prediction is linear in the stored changes, but this example's presence changes the
     // others' weights (its pattern's context weights sum to at least 1 with it), so "shown minus
     // the others without it" would not reproduce. Instead: with a zero change stored, the

@@ -554,7 +554,8 @@ TEST_F(KernelTest, AQueryAllocatesNothingOnceGrown) {
   ASSERT_TRUE(set.predict(Kernel::kNaive, touch({{"s83.chin", 0.5f}}), context(), p));
   const double* change = p.change.data();
   const Contribution* contributions = p.contributions.data();
-  for (Kernel k : {Kernel::kTbt, Kernel::kTbtNormalised, Kernel::kNaive, Kernel::kKnn}) {
+  for (Kernel k : {Kernel::kTbt, Kernel::kTbtNormalised, Kernel::kTbtAverage, Kernel::kNaive,
+                   Kernel::kKnn}) {
     ASSERT_TRUE(set.predict(k, touch({{"s83.chin", 0.4f}}), context(), p, 2));
     EXPECT_EQ(p.change.data(), change);
     EXPECT_EQ(p.contributions.data(), contributions);
@@ -742,6 +743,151 @@ TEST_F(KernelTest, NormalisedKernelKeepsTheDesignsTermForATouchOfVeryManyPattern
   bool differs = false;
   for (std::size_t j = 0; j < m(); ++j) differs = differs || std::abs(norm2.change[j] - plain2.change[j]) > 1e-9;
   EXPECT_TRUE(differs);
+}
+
+// The averaging kernel (the default): a taught touch means the same in any posture — its
+// examples are averaged, not faded — unless it was taught differently elsewhere, where the
+// nearest taught posture wins.
+TEST_F(KernelTest, AveragingKernelKeepsATouchWholeAnywhereAndTheNearestMeaningWins) {
+  ExampleSet set = make_set();
+  const auto t = touch({{"s83.chin", 0.5f}});
+  ASSERT_TRUE(set.add({1, t, context(), change({{"m01.neckP", 0.3}})}));
+  ASSERT_TRUE(set.add({2, touch({{"s06.lShinF", 0.3f}}), context({{"m07.lKnee", 1.0}}),
+                       change({{"m07.lKnee", 0.2}})}));
+  // Far from the chin's only example (2 sigma on the knee, 4 on the shoulder): whole.
+  const auto far = context({{"m07.lKnee", 1.0}, {"m16.lShP", -2.0}});
+  EXPECT_NEAR(predict(set, Kernel::kTbtAverage, t, far).change[motor("m01.neckP")], 0.3, 1e-12);
+  EXPECT_LT(predict(set, Kernel::kTbt, t, far).change[motor("m01.neckP")], 0.3 / 2.0);
+  // Pressure-proportional, and the subset rule holds.
+  const Prediction harder = predict(set, Kernel::kTbtAverage, touch({{"s83.chin", 1.0f}}), far);
+  EXPECT_NEAR(harder.change[motor("m01.neckP")], 0.6, 1e-12);
+  EXPECT_EQ(harder.change[motor("m07.lKnee")], 0.0);
+
+  // Taught again squatting with another meaning (a rise): near each posture its own meaning,
+  // almost alone — weights (1 + d)^-8 relative to the nearest.
+  ASSERT_TRUE(set.add({3, t, context({{"m07.lKnee", 1.0}}), change({{"m07.lKnee", -0.3}})}));
+  const double sigma = set.context_scale(motor("m07.lKnee"));
+  const Prediction standing = predict(set, Kernel::kTbtAverage, t, context({{"m07.lKnee", 0.1}}));
+  const Prediction squatting = predict(set, Kernel::kTbtAverage, t, context({{"m07.lKnee", 0.9}}));
+  const double d1 = 0.1 / sigma, d3 = 0.9 / sigma;  // standing: from example 1, and from 3
+  const double w3 = std::pow((1.0 + d1) / (1.0 + d3), 8.0);
+  EXPECT_NEAR(standing.change[motor("m01.neckP")], 0.3 / (1.0 + w3), 1e-12);
+  EXPECT_NEAR(standing.change[motor("m07.lKnee")], -0.3 * w3 / (1.0 + w3), 1e-12);
+  EXPECT_GT(standing.change[motor("m01.neckP")], 0.29);
+  EXPECT_LT(squatting.change[motor("m07.lKnee")], -0.29);
+  EXPECT_GT(squatting.change[motor("m01.neckP")], 0.0);
+  EXPECT_LT(squatting.change[motor("m01.neckP")], 0.01);
+  ASSERT_EQ(squatting.contributions.size(), 2u);
+  EXPECT_EQ(squatting.contributions[0].id, 3u);
+  // Half way: the two meanings at half size each (a blend, never their sum).
+  const Prediction half = predict(set, Kernel::kTbtAverage, t, context({{"m07.lKnee", 0.5}}));
+  EXPECT_NEAR(half.change[motor("m01.neckP")], 0.15, 1e-12);
+  EXPECT_NEAR(half.change[motor("m07.lKnee")], -0.15, 1e-12);
+}
+
+TEST_F(KernelTest, AveragingKernelAveragesATouchTaughtTwiceInsteadOfAddingItUp) {
+  ExampleSet set = make_set();
+  const auto t = touch({{"s83.chin", 0.5f}});
+  ASSERT_TRUE(set.add({1, t, context(), change({{"m01.neckP", 0.3}})}));
+  ASSERT_TRUE(set.add({2, t, context(), change({{"m01.neckP", 0.2}})}));
+  // Same touch, same posture: their mean (kTbt adds them up).
+  EXPECT_NEAR(predict(set, Kernel::kTbtAverage, t, context()).change[motor("m01.neckP")], 0.25,
+              1e-12);
+  EXPECT_NEAR(predict(set, Kernel::kTbt, t, context()).change[motor("m01.neckP")], 0.5, 1e-12);
+  // An example taught at a lighter press counts for its pressure: pressed at 0.25 it meant 0.1,
+  // i.e. 0.2 at 0.5.
+  ASSERT_TRUE(set.add({3, touch({{"s83.chin", 0.25f}}), context(), change({{"m01.neckP", 0.1}})}));
+  EXPECT_NEAR(predict(set, Kernel::kTbtAverage, t, context()).change[motor("m01.neckP")],
+              (0.3 + 0.2 + 0.2) / 3.0, 1e-12);
+}
+
+TEST_F(KernelTest, AveragingKernelReadsATaughtCombinationAsItselfAndScalesItLinearly) {
+  ExampleSet set = make_set();
+  ASSERT_TRUE(set.add({1, touch({{"s83.chin", 0.5f}}), context(), change({{"m01.neckP", 0.3}})}));
+  ASSERT_TRUE(set.add({2, touch({{"s85.rCheek", 0.5f}}), context(), change({{"m00.neckY", 0.4}})}));
+  const auto pair = touch({{"s83.chin", 0.5f}, {"s85.rCheek", 0.5f}});
+  // Not taught as a pair: both instructions whole.
+  const Prediction both = predict(set, Kernel::kTbtAverage, pair, context());
+  EXPECT_NEAR(both.change[motor("m01.neckP")], 0.3, 1e-12);
+  EXPECT_NEAR(both.change[motor("m00.neckY")], 0.4, 1e-12);
+  // Taught as a pair with a meaning of its own: pressed, it means that alone — its parts do not
+  // add theirs (kTbtNormalised keeps them at the design's attenuation).
+  ASSERT_TRUE(set.add({3, pair, context(), change({{"m02.waistY", 0.2}})}));
+  const Prediction combo = predict(set, Kernel::kTbtAverage, pair, context());
+  EXPECT_NEAR(combo.change[motor("m02.waistY")], 0.2, 1e-12);
+  EXPECT_EQ(combo.change[motor("m01.neckP")], 0.0);
+  EXPECT_EQ(combo.change[motor("m00.neckY")], 0.0);
+  ASSERT_EQ(combo.contributions.size(), 1u);
+  EXPECT_EQ(combo.contributions[0].id, 3u);
+  EXPECT_GT(predict(set, Kernel::kTbtNormalised, pair, context()).change[motor("m01.neckP")], 0.0);
+  // Both pressed twice as hard: twice the meaning (the geometric mean of the pressure ratios;
+  // their product would give four times).
+  const auto harder = touch({{"s83.chin", 1.0f}, {"s85.rCheek", 1.0f}});
+  EXPECT_NEAR(predict(set, Kernel::kTbtAverage, harder, context()).change[motor("m02.waistY")], 0.4,
+              1e-12);
+  EXPECT_NEAR(predict(set, Kernel::kTbt, harder, context()).change[motor("m02.waistY")], 0.8, 1e-12);
+  // A part pressed alone is still itself.
+  EXPECT_NEAR(predict(set, Kernel::kTbtAverage, touch({{"s83.chin", 0.5f}}), context())
+                  .change[motor("m01.neckP")],
+              0.3, 1e-12);
+}
+
+TEST_F(KernelTest, AveragingKernelMatchesABruteForceEvaluation) {
+  ExampleSet set = make_set();
+  std::vector<Example> all;
+  std::uint64_t state = 777;
+  const auto uniform = [&] {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<double>(state >> 11) / 9007199254740992.0;
+  };
+  const std::vector<std::vector<std::string>> patterns = {
+      {"s83.chin"}, {"s83.chin", "s85.rCheek"}, {"s85.rCheek"}, {"s06.lShinF"}, {"s82.forehead"}};
+  for (std::uint64_t id = 1; id <= 15; ++id) {
+    Example e{id, std::vector<float>(n(), 0.0f), std::vector<double>(c(), 0.0),
+              std::vector<double>(m(), 0.0)};
+    for (const auto& name : patterns[id % patterns.size()]) {
+      e.touch[sensor(name)] = static_cast<float>(0.1 + 0.8 * uniform());
+    }
+    for (std::size_t j = 0; j < 4; ++j) e.context[j] = uniform() - 0.5;
+    for (std::size_t j = 0; j < m(); ++j) e.change[j] = uniform() - 0.5;
+    ASSERT_TRUE(set.add(e));
+    all.push_back(e);
+  }
+  // The chin and the cheek (a taught pair: its parts are left out) and the back of the head,
+  // never taught (unmatched pressure for the pair, the only maximal pattern).
+  const auto q = touch({{"s83.chin", 0.4f}, {"s85.rCheek", 0.3f}, {"s88.backHead", 0.2f}});
+  auto ctx = context();
+  ctx[0] = 0.7;
+  ctx[2] = -0.4;
+  double unexplained = q[sensor("s88.backHead")] / set.touch_scale(sensor("s88.backHead"));
+  unexplained *= unexplained;
+  std::vector<double> expected(m(), 0.0);
+  double nearest = 1e300, sum = 0.0;
+  std::vector<double> falloff(all.size(), 0.0);
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    if (all[i].id % patterns.size() != 1) continue;  // only the pair's examples count
+    double d2 = 0.0;
+    for (std::size_t j = 0; j < c(); ++j) {
+      const double d = (ctx[j] - all[i].context[j]) / set.context_scale(j);
+      d2 += d * d;
+    }
+    falloff[i] = 1.0 + std::sqrt(d2);
+    nearest = std::min(nearest, falloff[i]);
+  }
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    if (falloff[i] > 0.0) sum += std::pow(nearest / falloff[i], 8.0);
+  }
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    if (!(falloff[i] > 0.0)) continue;
+    const Example& e = all[i];
+    const double ratio = std::sqrt(static_cast<double>(q[sensor("s83.chin")]) / e.touch[sensor("s83.chin")] *
+                                   static_cast<double>(q[sensor("s85.rCheek")]) / e.touch[sensor("s85.rCheek")]);
+    const double w = ratio / (1.0 + std::sqrt(unexplained)) * std::pow(nearest / falloff[i], 8.0) / sum;
+    for (std::size_t j = 0; j < m(); ++j) expected[j] += w * e.change[j];
+  }
+  const Prediction p = predict(set, Kernel::kTbtAverage, q, ctx);
+  for (std::size_t j = 0; j < m(); ++j) EXPECT_NEAR(p.change[j], expected[j], 1e-12) << j;
+  EXPECT_EQ(p.contributions.size(), 3u);  // ids 1, 6, 11
 }
 
 }  // namespace

@@ -39,6 +39,11 @@ class FastStudio : public Studio {
   Result<std::vector<double>> teach(std::span<const double> shown) override;
   Result<void> set_posture(std::span<const double> posture) override;
 
+  // Responds with the protocol read exactly (read_protocol, teacher.hpp) instead of the
+  // interpreter's interpretation, and learns nothing: the sweep's `protocol` floor. nullptr: the
+  // interpreter (the default). The profile must outlive the studio.
+  void read_protocol_instead(const Profile* profile) { protocol_ = profile; }
+
   const interp::Interpreter& interpreter() const { return interpreter_; }
   const motion::Motion& motion() const { return motion_; }
 
@@ -54,6 +59,7 @@ class FastStudio : public Studio {
   Rng skin_noise_;
   Rng context_noise_;
   Measurement measurement_;
+  const Profile* protocol_ = nullptr;
   std::vector<float> baseline_;  // the soles carry the robot's weight
   std::vector<float> scratch_;
   double clock_ = 0.0;
@@ -66,9 +72,11 @@ class FastStudio : public Studio {
   std::vector<double> last_before_;
 };
 
-// Convenience: one run of the profile's teacher in fast mode.
+// Convenience: one run of the profile's teacher in fast mode (`protocol`: against the protocol
+// read exactly instead of the interpreter).
 Result<RunMetrics> run_fast(const Profile& profile, const robot::Description& robot,
                             const interp::Options& options, std::uint64_t seed,
-                            interp::EpisodeOptions episode = {}, Measurement measurement = {});
+                            interp::EpisodeOptions episode = {}, Measurement measurement = {},
+                            bool protocol = false);
 
 }  // namespace tbt::teach

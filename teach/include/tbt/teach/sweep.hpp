@@ -17,6 +17,9 @@ namespace tbt::teach {
 struct Config {
   std::string name;  // e.g. "tbt+residual+gamma"
   interp::Options options;
+  // Not an interpreter: the protocol read exactly (read_protocol), a floor for the others; never
+  // the best configuration.
+  bool protocol = false;
 };
 
 // "tbt", "naive" or "knn" plus the refinements asked for; the name lists them in a fixed order.
@@ -26,13 +29,14 @@ Result<Config> make_config(const std::string& kernel, bool residual, double gamm
                            bool balance, double context_floor = interp::kDefaultContextFloor);
 
 // The configuration the sweep recommends as the interpreter's default (teach/README.md): the
-// normalised TbT kernel with residual storage (tbt-interpreter's default). Symmetry is for
-// symmetric motions, on request.
+// TbT kernel averaging within a touch pattern (tbt-avg), the shown changes stored as such, the
+// context floor (tbt-interpreter's defaults). Symmetry is for symmetric motions, on request.
 Config recommended_config();
 
 // The matrix: each kernel with no refinement, each refinement alone, residual with each other
 // one, and all of them (gamma is the projection's penalty, in rad^2), all with the default
-// context floor (or the one given); then the plain kernel and the default without the floor.
+// context floor (or the one given); then the plain kernel, tbt-norm with residual storage and
+// the default without the floor; last the protocol read exactly (a floor, not an interpreter).
 std::vector<Config> standard_configs(double gamma,
                                      double context_floor = interp::kDefaultContextFloor);
 

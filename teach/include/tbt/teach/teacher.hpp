@@ -95,6 +95,17 @@ struct RunMetrics {
 Result<RunMetrics> run_teacher(const Profile& profile, const robot::Description& robot,
                                Studio& studio, std::uint64_t seed);
 
+// The protocol read exactly — the best any interpreter could do for a teacher whose touches mean
+// what its rules say (the sweep's `protocol` row, a floor for the other configurations): the
+// pressed sensors (as the finger actually landed, pressures as applied) split into the rules they
+// make, the largest first (a combination before its parts), each rule only where its condition's
+// joint ranges hold at `posture` (keyframe conditions count as holding: a reader of the touch
+// cannot know which keyframe the teacher is developing); a rule means its change × the mean
+// pressure of its sensors / nominal (`proportional`) or its change (`fixed`, and `to_target`: the
+// reader cannot know the target). Sensors no rule explains mean nothing. Within the joint limits.
+std::vector<double> read_protocol(const Profile& profile, const robot::Description& robot,
+                                  std::span<const Press> presses, std::span<const double> posture);
+
 // Each sensor's neighbours (by distance between patch centres at the zero posture, within 6 cm,
 // nearest first, at most 3): where a finger lands when it misses.
 std::vector<std::vector<int>> sensor_neighbours(const robot::Description& robot);

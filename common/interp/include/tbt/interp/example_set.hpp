@@ -31,8 +31,19 @@ enum class Kernel {
   // whole, where kTbt gives a third of each); parts of a taught combination that is pressed keep
   // kTbt's term (so does every example of a touch made of more than 64 distinct taught patterns,
   // a near-whole-body press: maximality is worked out pairwise). Pressure ratios and the subset
-  // rule stay as in kTbt. tbt-interpreter's default (the teachers' sweep, teach/README.md).
+  // rule stay as in kTbt. tbt-interpreter's default before kTbtAverage.
   kTbtNormalised,
+  // The context weighs the examples of one touch pattern against each other only: the pattern's
+  // changes, each scaled by its pressure ratio, are averaged with weights (1 + d_c)^-8 normalised
+  // to sum 1 (Nadaraya-Watson within the pattern, nearly the nearest example's), times the
+  // design's 1 / (1 + unmatched touch), superposed whole as in kTbtNormalised. So a taught touch
+  // keeps its full size in any posture; where it was taught different meanings at different
+  // postures, the nearest taught posture's wins; one meaning taught again averages instead of
+  // adding up. A pressed taught combination means what it was taught, without its parts'
+  // meanings; and a pattern of several sensors scales with the geometric mean of their pressure
+  // ratios (twice as hard, twice as much). tbt-interpreter's default (the teachers' sweep,
+  // teach/README.md).
+  kTbtAverage,
 };
 
 struct Example {
@@ -156,7 +167,9 @@ class ExampleSet {
   mutable std::vector<std::uint16_t> query_pressed_;
   mutable std::vector<std::uint32_t> passing_;  // indices in one bucket, sized by add()
   mutable std::vector<double> passing_weight_;   // kTbtNormalised: weight of each passing one
+  mutable std::vector<double> passing_distance_;  // kTbtAverage: its 1 + d_c, then its factor
   mutable std::vector<double> pattern_kappa_;    // sum of 1 / (1 + d_c) per pattern, by add()
+  mutable std::vector<double> pattern_nearest_;  // kTbtAverage: smallest 1 + d_c per pattern
   mutable std::vector<char> pattern_maximal_;    // per pattern of a bucket: no passing superset
   mutable std::vector<std::uint64_t> passing_patterns_;  // masks of the passing patterns,
   mutable std::vector<std::uint32_t> passing_pattern_ref_;  // their index in their bucket,

@@ -38,7 +38,7 @@ struct Options {
   std::string describe() const;
 };
 
-// Parses a kernel name: "tbt", "tbt-norm", "naive", "knn" (kernel_name's inverse).
+// Parses a kernel name: "tbt", "tbt-norm", "tbt-avg", "naive", "knn" (kernel_name's inverse).
 Result<Kernel> parse_kernel(const std::string& name);
 const char* kernel_name(Kernel kernel);
 
