@@ -40,7 +40,7 @@ constexpr const char* kUsage =
     "  --data-dir DIR   default $TBT_DATA_DIR, else $HOME/.local/share/tbt\n"
     "  --kernel         tbt-avg (default: the papers' kernel, averaging the examples of a touch\n"
     "                   pattern by context), tbt-norm, tbt (the papers' kernel as written), naive\n"
-    "                   or knn (common/interp/README.md)\n"
+    "                   or knn (README.md, tbt-interpreter)\n"
     "  --residual       store shown minus prediction, so a taught example reproduces exactly\n"
     "                   (default: the shown change as such; --no-residual is accepted)\n"
     "  --gamma G        project predictions onto the motion's keyframes with L1 penalty G\n"

@@ -2,9 +2,9 @@
 """Variants of the shipped limb-local teacher for the sensitivity runs in teach/README.md.
 
   python3 make_variants.py OUT_DIR
-  tbt-teach --sweep --teachers OUT_DIR/rounds --seeds 3 --configs tbt-norm+residual,naive --out ...
+  tbt-teach --sweep --teachers OUT_DIR/rounds --seeds 3 --configs tbt-avg,naive --out ...
 
-rounds/: 1, 2, 3 (the shipped one) and 6 rounds of its exercise (session length);
+rounds/: 1, 3, 7 (the shipped one) and 14 rounds of its exercise (session length);
 placement/: placement noise 0, 0.05 (shipped), 0.1; patience/: outcome judge min_progress 0.2,
 0.4 (shipped), 0.6, 0.8; notice/: judge.notice_misplaced 0 (a teacher who does not look at the
 page's touch read-out), 0.5, 0.8 (shipped), 1. Everything else as shipped.
@@ -20,7 +20,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 def main():
     out = sys.argv[1] if len(sys.argv) > 1 else "variants"
     base = json.load(open(os.path.join(HERE, "..", "teachers", "limb_local.json")))
-    rounds_of = [base["target"]["keyframes"][r * 18:(r + 1) * 18] for r in range(3)]
+    shipped_rounds = len(base["target"]["keyframes"]) // 18
+    rounds_of = [base["target"]["keyframes"][r * 18:(r + 1) * 18] for r in range(shipped_rounds)]
 
     def write(group, name, p):
         os.makedirs(os.path.join(out, group), exist_ok=True)
@@ -28,11 +29,11 @@ def main():
         with open(os.path.join(out, group, name + ".json"), "w") as f:
             json.dump(p, f, indent=1)
 
-    for n in (1, 2, 3, 6):
+    for n in (1, 3, 7, 14):
         p = copy.deepcopy(base)
         keyframes = []
         for r in range(n):
-            for k in rounds_of[r % 3]:
+            for k in rounds_of[r % shipped_rounds]:
                 k = copy.deepcopy(k)
                 k["time"] = round(0.5 * (len(keyframes) + 1), 3)
                 keyframes.append(k)

@@ -211,19 +211,20 @@ int sweep(const cli::Args& args, const robot::Description& robot) {
      << measurement->joint_sd << " rad, tilt " << measurement->tilt_sd << " rad (sd). Fewest teachings among the configurations with at "
      << "least 90 % of the runs within 1.5 x tolerance: **" << best << "**.\n\n"
      << teach::summary_markdown(*rows, configs, profiles, best);
-  if (args.has("from")) {
-    if (auto ok = write_file(out / "summary.md", md.str()); !ok) return failure(ok.error().message);
-    std::cout << md.str();
-    return 0;
+  // From an earlier sweep's runs: everything but runs.csv again.
+  if (!args.has("from")) {
+    if (auto ok = write_file(out / "runs.csv", teach::runs_csv(*rows)); !ok) {
+      return failure(ok.error().message);
+    }
   }
-  for (const auto& [name, text] :
-       {std::pair{"runs.csv", teach::runs_csv(*rows)}, std::pair{"summary.md", md.str()},
-        std::pair{"curves.csv", teach::curves_csv(curves)}}) {
+  for (const auto& [name, text] : {std::pair{"summary.md", md.str()},
+                                   std::pair{"curves.csv", teach::curves_csv(curves)}}) {
     if (auto ok = write_file(out / name, text); !ok) return failure(ok.error().message);
   }
-  // Curves of the best configuration, the plain kernels and the plain TbT kernel.
+  // Curves of the best configuration, the default, the plain kernels and the protocol's floor.
   std::vector<std::string> shown = {best};
-  for (const char* c : {"tbt", "tbt+residual", "naive", "knn"}) {
+  for (const std::string& c : {teach::recommended_config().name, std::string("tbt"),
+                               std::string("naive"), std::string("knn"), std::string("protocol")}) {
     if (std::ranges::find(shown, c) == shown.end() &&
         std::ranges::find(configs, c, &teach::Config::name) != configs.end()) {
       shown.push_back(c);
@@ -237,7 +238,8 @@ int sweep(const cli::Args& args, const robot::Description& robot) {
     }
   }
   std::cout << md.str();
-  std::cerr << "tbt-teach: wrote runs.csv, summary.md, curves.csv and curves-*.svg to "
+  std::cerr << "tbt-teach: wrote " << (args.has("from") ? "" : "runs.csv, ")
+            << "summary.md, curves.csv and curves-*.svg to "
             << out.string() << "\n";
   return 0;
 }

@@ -171,7 +171,7 @@ int main(int argc, char** argv) {
   std::printf("TbT kernel query latency, microseconds (%d sensors, %d context, %d motors)\n\n",
               kSensors, kContext, kMotors);
   std::printf(
-      "| E | touch | TbT p50 | TbT p99 | tbt-norm p50 | tbt-norm p99 | dense p50 | dense p99 | "
+      "| E | touch | TbT p50 | TbT p99 | tbt-avg p50 | tbt-avg p99 | dense p50 | dense p99 | "
       "dense/TbT (p50) | passing examples (mean) | max rel. diff |\n");
   std::printf("|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   struct Memory {
@@ -213,9 +213,9 @@ int main(int argc, char** argv) {
       const Quantiles tbt = time_each(queries, [&](std::size_t q) {
         if (!set.predict(Kernel::kTbt, touches[q], contexts[q], p)) std::abort();
       });
-      // The service's default kernel (normalised: one more pass over the passing patterns).
-      const Quantiles norm = time_each(queries, [&](std::size_t q) {
-        if (!set.predict(Kernel::kTbtNormalised, touches[q], contexts[q], p)) std::abort();
+      // The service's default kernel (averaging: passes over the passing patterns and examples).
+      const Quantiles avg = time_each(queries, [&](std::size_t q) {
+        if (!set.predict(Kernel::kTbtAverage, touches[q], contexts[q], p)) std::abort();
       });
       Eigen::VectorXf out(kMotors);
       const Quantiles base =
@@ -239,8 +239,8 @@ int main(int argc, char** argv) {
         if (norm > 0.0) max_diff = std::max(max_diff, diff / norm);
       }
       std::printf("| %zu | %s | %.2f | %.2f | %.2f | %.2f | %.1f | %.1f | %.1fx | %.1f | %.1e |\n",
-                  e, all_pressed ? "all 90 (dense)" : "1-5 clustered", tbt.p50, tbt.p99, norm.p50,
-                  norm.p99, base.p50, base.p99, base.p50 / tbt.p50, passing / static_cast<double>(queries), max_diff);
+                  e, all_pressed ? "all 90 (dense)" : "1-5 clustered", tbt.p50, tbt.p99, avg.p50,
+                  avg.p99, base.p50, base.p99, base.p50 / tbt.p50, passing / static_cast<double>(queries), max_diff);
       std::fflush(stdout);
     }
   }
