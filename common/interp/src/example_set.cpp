@@ -33,6 +33,14 @@ constexpr std::size_t kMaxExplainedPatterns = 64;
 // but the nearest example alone).
 constexpr double kAverageSharpness = 8.0;
 
+// x^kAverageSharpness by three squarings (std::pow doubled the dense query's cost).
+double sharpened(double x) {
+  static_assert(kAverageSharpness == 8.0);
+  x *= x;
+  x *= x;
+  return x * x;
+}
+
 std::uint64_t mix(std::uint64_t x) {  // splitmix64 finaliser: ids are often sequential
   x += 0x9e3779b97f4a7c15ULL;
   x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
@@ -580,8 +588,7 @@ Result<void> ExampleSet::predict(Kernel kernel, std::span<const float> touch,
           for (std::size_t c = 0; c < count; ++c) {
             if (!(passing_weight_[c] > 0.0)) continue;
             const std::size_t p = b.pattern[passing[c]];
-            passing_distance_[c] =
-                std::pow(pattern_nearest_[p] / passing_distance_[c], kAverageSharpness);
+            passing_distance_[c] = sharpened(pattern_nearest_[p] / passing_distance_[c]);
             pattern_kappa_[p] += passing_distance_[c];
           }
         }
