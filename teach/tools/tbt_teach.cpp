@@ -201,7 +201,6 @@ int sweep(const cli::Args& args, const robot::Description& robot) {
   fs::create_directories(out, ec);
   if (ec) return failure(out.string() + ": " + ec.message());
   const std::string best = teach::best_config(*rows, configs);
-  const auto curves = teach::learning_curves(*rows, static_cast<int>(*bins));
   std::ostringstream md;
   md << "# tbt-teach sweep\n\n"
      << configs.size() << " configurations x " << profiles.size() << " teachers, " << rows->size()
@@ -211,14 +210,16 @@ int sweep(const cli::Args& args, const robot::Description& robot) {
      << measurement->joint_sd << " rad, tilt " << measurement->tilt_sd << " rad (sd). Fewest teachings among the configurations with at "
      << "least 90 % of the runs within 1.5 x tolerance: **" << best << "**.\n\n"
      << teach::summary_markdown(*rows, configs, profiles, best);
-  // From an earlier sweep's runs: everything but runs.csv again.
-  if (!args.has("from")) {
-    if (auto ok = write_file(out / "runs.csv", teach::runs_csv(*rows)); !ok) {
-      return failure(ok.error().message);
-    }
+  // From an earlier sweep's runs: the summary only (runs.csv holds no per-touch log, so no curves).
+  if (args.has("from")) {
+    if (auto ok = write_file(out / "summary.md", md.str()); !ok) return failure(ok.error().message);
+    std::cout << md.str();
+    return 0;
   }
-  for (const auto& [name, text] : {std::pair{"summary.md", md.str()},
-                                   std::pair{"curves.csv", teach::curves_csv(curves)}}) {
+  const auto curves = teach::learning_curves(*rows, static_cast<int>(*bins));
+  for (const auto& [name, text] :
+       {std::pair{"runs.csv", teach::runs_csv(*rows)}, std::pair{"summary.md", md.str()},
+        std::pair{"curves.csv", teach::curves_csv(curves)}}) {
     if (auto ok = write_file(out / name, text); !ok) return failure(ok.error().message);
   }
   // Curves of the best configuration, the default, the plain kernels and the protocol's floor.
@@ -238,8 +239,7 @@ int sweep(const cli::Args& args, const robot::Description& robot) {
     }
   }
   std::cout << md.str();
-  std::cerr << "tbt-teach: wrote " << (args.has("from") ? "" : "runs.csv, ")
-            << "summary.md, curves.csv and curves-*.svg to "
+  std::cerr << "tbt-teach: wrote runs.csv, summary.md, curves.csv and curves-*.svg to "
             << out.string() << "\n";
   return 0;
 }
