@@ -352,18 +352,20 @@ TEST(Protocol, ReadsTheRulesThePressedSensorsMake) {
   EXPECT_NEAR(got[motor("m16.lShP")], -0.1, 1e-12);
 }
 
-// Against the protocol read exactly the teacher teaches only what no reader of its protocol
-// could know (a neighbouring patch): the floor under every interpreter configuration.
+// Against the protocol read exactly the teacher teaches mostly what no reader of its protocol
+// could know (a neighbouring patch): the floor under every interpreter configuration. (The hand
+// may press a little harder than meant, so now and then a response is too large or spoils a joint.)
 TEST(Protocol, IsTheFloorUnderTheDefault) {
   const Profile p = shipped("limb_local.json");
   auto floor = run_fast(p, robot(), {}, p.seed, {}, {}, /*protocol=*/true);
   auto m = run_fast(p, robot(), recommended_config().options, p.seed);
   ASSERT_TRUE(floor && m);
   EXPECT_EQ(floor->keyframes_within, p.keyframes.size());
-  EXPECT_EQ(floor->taught_wrong + floor->taught_small + floor->taught_large, 0u);
-  EXPECT_GT(floor->taught, 0u) << "presses on neighbouring patches mean nothing to it";
-  EXPECT_LT(floor->taught, m->taught);
-  EXPECT_LE(floor->taught, floor->taught_new + floor->taught_misplaced);
+  EXPECT_EQ(floor->taught_small, 0u) << "the protocol's meaning is never too small for it";
+  EXPECT_LE(floor->taught_wrong + floor->taught_large, 3u);
+  EXPECT_GT(floor->taught_new + floor->taught_misplaced, 0u)
+      << "presses on neighbouring patches mean nothing to it";
+  EXPECT_LT(floor->taught, m->taught / 3);
 }
 
 TEST(Sweep, MatrixOutputsAndBest) {

@@ -588,7 +588,10 @@ Result<void> ExampleSet::predict(Kernel kernel, std::span<const float> touch,
           for (std::size_t c = 0; c < count; ++c) {
             if (!(passing_weight_[c] > 0.0)) continue;
             const std::size_t p = b.pattern[passing[c]];
-            passing_distance_[c] = sharpened(pattern_nearest_[p] / passing_distance_[c]);
+            // (A context so far out that every distance overflows: all alike.)
+            passing_distance_[c] = std::isfinite(pattern_nearest_[p])
+                                       ? sharpened(pattern_nearest_[p] / passing_distance_[c])
+                                       : 1.0;
             pattern_kappa_[p] += passing_distance_[c];
           }
         }

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 
 namespace tbt::interp {
@@ -187,6 +188,168 @@ Point balance_target(const Support& s, double goal) {
   return s.com + std::min(t, 1.0) * (centre - s.com);
 }
 
+// ---- the keyframe projection's lasso: min ||y - G rho||^2 + gamma |rho|_1 -----------------
+
+// Its optimality conditions, to a relative tolerance: |g_j . r| <= gamma/2 for every keyframe,
+// = sign(rho_j) gamma/2 where rho_j != 0 (r = y - G rho).
+bool lasso_optimal(const Eigen::MatrixXd& g, const Eigen::VectorXd& y, double gamma,
+                   const Eigen::VectorXd& rho) {
+  const Eigen::VectorXd r = y - g * rho;
+  const double bound = 0.5 * gamma;
+  for (Eigen::Index j = 0; j < g.cols(); ++j) {
+    const double slack = 1e-6 * (bound + g.col(j).norm() * y.norm());
+    const double c = g.col(j).dot(r);
+    if (std::abs(c) > bound + slack) return false;
+    if (rho(j) != 0.0 && std::abs(c - std::copysign(bound, rho(j))) > slack) return false;
+  }
+  return true;
+}
+
+// The lasso's dual: the residual r = y - G rho is the point of the polytope
+// {u : |g_j . u| <= gamma / 2 for every keyframe j} nearest y, and rho_j is the multiplier of
+// keyframe j's constraint (its sign the side that holds). A primal active-set method from
+// u = 0 (feasible): at most M constraints are active, so each step solves at most an M x M
+// system (by QR of the active normals, not their Gram matrix, which squares the conditioning)
+// and the whole takes a few dozen steps however many the keyframes — cyclic coordinate descent
+// crawled there (25 ms a call for 54 keyframes, seconds for hundreds). A constraint whose normal
+// is nearly a combination of the active ones (nearly parallel keyframes) is not added: it would
+// make the system singular and the method cycle; it may then be exceeded by a hair. Nothing when
+// it cycles all the same or reaches its step bound.
+std::optional<Eigen::VectorXd> lasso_active_set(const Eigen::MatrixXd& g, const Eigen::VectorXd& y,
+                                                double gamma) {
+  constexpr double kDependent = 1e-6;  // relative residual of a normal on the active ones' span
+  const Eigen::Index m = g.rows();
+  const Eigen::Index k = g.cols();
+  const double bound = 0.5 * gamma;
+  const double eps = 1e-13 * (1.0 + y.norm());
+  Eigen::VectorXd u = Eigen::VectorXd::Zero(m);
+  std::vector<Eigen::Index> active;  // keyframe of each active constraint
+  std::vector<double> side;          // +1: g_j . u = bound, -1: g_j . u = -bound
+  std::vector<char> ignored(static_cast<std::size_t>(k), 0);  // dependent on the active ones
+  Eigen::MatrixXd normals;           // side * g_j of each active constraint, as columns
+  Eigen::HouseholderQR<Eigen::MatrixXd> qr;
+  const auto refactor = [&] {
+    const auto n = static_cast<Eigen::Index>(active.size());
+    normals.resize(m, n);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const auto at = static_cast<std::size_t>(i);
+      normals.col(i) = side[at] * g.col(active[at]);
+    }
+    if (n > 0) qr.compute(normals);
+  };
+  // The multipliers of the nearest point to y on the active planes: N^T N l = N^T y - bound,
+  // i.e. R^T R l = N^T y - bound with N = Q R.
+  const auto multipliers = [&] {
+    const auto n = static_cast<Eigen::Index>(active.size());
+    if (n == 0) return Eigen::VectorXd();
+    const auto r = qr.matrixQR().topLeftCorner(n, n).triangularView<Eigen::Upper>();
+    Eigen::VectorXd l = normals.transpose() * y - Eigen::VectorXd::Constant(n, bound);
+    r.transpose().solveInPlace(l);
+    r.solveInPlace(l);
+    return l;
+  };
+  const auto dependent = [&](Eigen::Index j) {
+    if (active.empty()) return false;
+    const Eigen::VectorXd c = qr.solve(Eigen::VectorXd(g.col(j)));
+    return (g.col(j) - normals * c).norm() <= kDependent * g.col(j).norm();
+  };
+  Eigen::Index dropped = -1;  // the constraint the last step left
+  const int max_steps = 10 * static_cast<int>(k + m);
+  for (int step = 0; step < max_steps; ++step) {
+    const Eigen::VectorXd lambda = multipliers();
+    const Eigen::VectorXd direction =
+        (active.empty() ? Eigen::VectorXd(y) : Eigen::VectorXd(y - normals * lambda)) - u;
+    if (direction.norm() <= eps) {
+      // At the minimum on these planes: optimal unless a constraint pulls the wrong way.
+      Eigen::Index worst = -1;
+      for (Eigen::Index i = 0; i < lambda.size(); ++i) {
+        if (lambda(i) < 0.0 && (worst < 0 || lambda(i) < lambda(worst))) worst = i;
+      }
+      if (worst < 0) {
+        Eigen::VectorXd rho = Eigen::VectorXd::Zero(k);
+        for (std::size_t i = 0; i < active.size(); ++i) {
+          rho(active[i]) = side[i] * lambda(static_cast<Eigen::Index>(i));
+        }
+        return rho;
+      }
+      dropped = active[static_cast<std::size_t>(worst)];
+      active.erase(active.begin() + worst);
+      side.erase(side.begin() + worst);
+      std::ranges::fill(ignored, 0);
+      refactor();
+      continue;
+    }
+    // Walk towards it until a constraint blocks (an independent one: the active ones are all
+    // orthogonal to the direction).
+    double alpha = 1.0;
+    Eigen::Index blocking = -1;
+    double blocking_side = 0.0;
+    while (true) {
+      alpha = 1.0;
+      blocking = -1;
+      for (Eigen::Index j = 0; j < k; ++j) {
+        const double along = g.col(j).dot(direction);
+        if (ignored[static_cast<std::size_t>(j)] != 0 || std::abs(along) <= eps * g.col(j).norm() ||
+            std::ranges::find(active, j) != active.end()) {
+          continue;
+        }
+        const double s = along > 0.0 ? 1.0 : -1.0;
+        const double room = std::max(0.0, bound - s * g.col(j).dot(u));
+        if (room < alpha * std::abs(along)) {
+          alpha = room / std::abs(along);
+          blocking = j;
+          blocking_side = s;
+        }
+      }
+      if (blocking < 0 || !dependent(blocking)) break;
+      ignored[static_cast<std::size_t>(blocking)] = 1;
+    }
+    if (alpha == 0.0 && blocking == dropped) return std::nullopt;  // cycling at a vertex
+    u += alpha * direction;
+    if (blocking >= 0) {
+      active.push_back(blocking);
+      side.push_back(blocking_side);
+      refactor();
+    }
+    dropped = -1;
+  }
+  return std::nullopt;
+}
+
+// Cyclic coordinate descent keeping r = y - G rho (O(M) a coordinate), from rho = 0: slow on
+// dependent keyframes but every sweep lowers the objective, so it never returns worse than no
+// projection. The active-set method's fallback.
+Eigen::VectorXd lasso_coordinate_descent(const Eigen::MatrixXd& g, const Eigen::VectorXd& y,
+                                         double gamma) {
+  const Eigen::Index k = g.cols();
+  const Eigen::VectorXd norm2 = g.colwise().squaredNorm().transpose();
+  const double tolerance = 1e-12 * (1.0 + y.norm());
+  Eigen::VectorXd rho = Eigen::VectorXd::Zero(k);
+  Eigen::VectorXd r = y;
+  for (int sweep = 0; sweep < 2000; ++sweep) {
+    double largest = 0.0;
+    for (Eigen::Index j = 0; j < k; ++j) {
+      if (!(norm2(j) > 0.0)) continue;  // an all-zero keyframe cannot help
+      const double c = g.col(j).dot(r) + norm2(j) * rho(j);
+      const double next =
+          (c > 0.5 * gamma ? c - 0.5 * gamma : c < -0.5 * gamma ? c + 0.5 * gamma : 0.0) / norm2(j);
+      const double delta = next - rho(j);
+      if (delta == 0.0) continue;
+      r.noalias() -= delta * g.col(j);
+      rho(j) = next;
+      largest = std::max(largest, std::abs(delta) * std::sqrt(norm2(j)));
+    }
+    if (largest <= tolerance) break;
+  }
+  return rho;
+}
+
+Eigen::VectorXd lasso(const Eigen::MatrixXd& g, const Eigen::VectorXd& y, double gamma) {
+  std::optional<Eigen::VectorXd> rho = lasso_active_set(g, y, gamma);
+  if (rho && lasso_optimal(g, y, gamma, *rho)) return *rho;
+  return lasso_coordinate_descent(g, y, gamma);
+}
+
 }  // namespace
 
 Eigen::VectorXd project_onto_keyframes(std::span<double> change,
@@ -203,83 +366,11 @@ Eigen::VectorXd project_onto_keyframes(std::span<double> change,
   }
   const Eigen::Map<Eigen::VectorXd> y(change.data(), m);
   Eigen::VectorXd rho = Eigen::VectorXd::Zero(k);
-  const Eigen::VectorXd norm2 = g.colwise().squaredNorm().transpose();
   if (!(gamma > 0.0)) {
     // Least squares; the minimum-norm solution when keyframes are linearly dependent.
     rho = g.completeOrthogonalDecomposition().solve(y);
   } else {
-    // The lasso's dual: the residual r = y - G rho is the point of the polytope
-    // {u : |g_j . u| <= gamma / 2 for every keyframe j} nearest y, and rho_j is the multiplier of
-    // keyframe j's constraint (its sign the side that holds). A primal active-set method from
-    // u = 0 (feasible): at most M constraints are ever active, so each step solves at most an
-    // M x M system and the whole takes a few dozen steps, however many (and however dependent)
-    // the keyframes — cyclic coordinate descent on rho crawled there (25 ms a call for 54
-    // keyframes, seconds for hundreds).
-    const double bound = 0.5 * gamma;
-    const double eps = 1e-13 * (1.0 + y.norm());
-    Eigen::VectorXd u = Eigen::VectorXd::Zero(m);
-    std::vector<Eigen::Index> active;  // keyframe of each active constraint
-    std::vector<double> side;          // +1: g_j . u = bound, -1: g_j . u = -bound
-    Eigen::MatrixXd normals;           // side * g_j of each active constraint, as columns
-    // The multipliers of the nearest point to y on the active constraints' planes.
-    const auto multipliers = [&] {
-      const auto n = static_cast<Eigen::Index>(active.size());
-      normals.resize(m, n);
-      for (Eigen::Index i = 0; i < n; ++i) {
-        const auto at = static_cast<std::size_t>(i);
-        normals.col(i) = side[at] * g.col(active[at]);
-      }
-      if (n == 0) return Eigen::VectorXd();
-      return Eigen::VectorXd((normals.transpose() * normals)
-                                 .ldlt()
-                                 .solve(normals.transpose() * y - Eigen::VectorXd::Constant(n, bound)));
-    };
-    const int max_steps = 10 * static_cast<int>(k + m);
-    for (int step = 0; step < max_steps; ++step) {
-      const Eigen::VectorXd lambda = multipliers();
-      const Eigen::VectorXd direction =
-          (active.empty() ? Eigen::VectorXd(y) : Eigen::VectorXd(y - normals * lambda)) - u;
-      if (direction.norm() <= eps) {
-        // At the minimum on these planes: optimal unless a constraint pulls the wrong way.
-        Eigen::Index worst = -1;
-        for (Eigen::Index i = 0; i < lambda.size(); ++i) {
-          if (lambda(i) < 0.0 && (worst < 0 || lambda(i) < lambda(worst))) worst = i;
-        }
-        if (worst < 0) break;
-        active.erase(active.begin() + worst);
-        side.erase(side.begin() + worst);
-        continue;
-      }
-      // Walk towards it until a constraint blocks (its normal is independent of the active
-      // ones': they are all orthogonal to the direction).
-      double alpha = 1.0;
-      Eigen::Index blocking = -1;
-      double blocking_side = 0.0;
-      for (Eigen::Index j = 0; j < k; ++j) {
-        const double along = g.col(j).dot(direction);
-        if (std::abs(along) <= eps * std::sqrt(norm2(j)) ||
-            std::ranges::find(active, j) != active.end()) {
-          continue;
-        }
-        const double s = along > 0.0 ? 1.0 : -1.0;
-        const double room = std::max(0.0, bound - s * g.col(j).dot(u));
-        if (room < alpha * std::abs(along)) {
-          alpha = room / std::abs(along);
-          blocking = j;
-          blocking_side = s;
-        }
-      }
-      u += alpha * direction;
-      if (blocking >= 0) {
-        active.push_back(blocking);
-        side.push_back(blocking_side);
-      }
-    }
-    // The final active set's multipliers (the loop may also stop at its step bound).
-    const Eigen::VectorXd lambda = multipliers();
-    for (std::size_t i = 0; i < active.size(); ++i) {
-      rho(active[i]) = side[i] * std::max(0.0, lambda(static_cast<Eigen::Index>(i)));
-    }
+    rho = lasso(g, y, gamma);
   }
   const Eigen::VectorXd projected = g * rho;
   std::ranges::copy(projected, change.begin());

@@ -147,6 +147,51 @@ TEST_F(RefineTest, LassoOverManyDependentKeyframesIsOptimal) {
   }
 }
 
+// Nearly parallel keyframes (pairs differing in one joint by 1e-2 ... 1e-8 rad, or not at all)
+// make degenerate vertices of the dual, where an active-set method can cycle (a first version
+// returned changes 4e4 times the input): the result must be the optimum — and so never worse
+// than no projection, the projected change never longer than the change (0 is feasible).
+TEST_F(RefineTest, LassoOverNearlyParallelKeyframesStaysOptimal) {
+  int optimal = 0, cases = 0;
+  std::uint64_t seed = 5000;
+  for (const double offset : {1e-2, 1e-4, 1e-6, 1e-8, 0.0}) {
+    for (const double gamma : {0.001, 0.05, 1.0}) {
+      for (int trial = 0; trial < 10; ++trial) {
+        std::vector<std::vector<double>> frames;
+        for (int f = 0; f < 20; ++f) {
+          std::vector<double> v = pseudo_random(22, ++seed);
+          frames.push_back(v);
+          v[static_cast<std::size_t>(seed % 22)] += offset;
+          frames.push_back(v);
+        }
+        const std::vector<double> y = pseudo_random(22, ++seed);
+        std::vector<double> change = y;
+        const Eigen::VectorXd rho = project_onto_keyframes(change, frames, gamma);
+        double y2 = 0.0, c2 = 0.0, r2 = 0.0;
+        for (std::size_t j = 0; j < 22; ++j) {
+          y2 += y[j] * y[j];
+          c2 += change[j] * change[j];
+          r2 += (y[j] - change[j]) * (y[j] - change[j]);
+        }
+        EXPECT_LE(c2, y2 * (1.0 + 1e-9)) << "offset " << offset << " gamma " << gamma;
+        EXPECT_LE(r2 + gamma * rho.lpNorm<1>(), y2 * (1.0 + 1e-9)) << "worse than no projection";
+        // The optimality conditions, as in LassoSolutionSatisfiesItsOptimalityConditions.
+        bool kkt = true;
+        for (std::size_t k = 0; k < frames.size(); ++k) {
+          double g = 0.0;
+          for (std::size_t j = 0; j < 22; ++j) g += 2.0 * frames[k][j] * (y[j] - change[j]);
+          const auto r = rho(static_cast<Eigen::Index>(k));
+          kkt = kkt && (r != 0.0 ? std::abs(g - gamma * (r > 0.0 ? 1.0 : -1.0)) <= 1e-6
+                                 : std::abs(g) <= gamma + 1e-6);
+        }
+        optimal += kkt ? 1 : 0;
+        ++cases;
+      }
+    }
+  }
+  EXPECT_EQ(optimal, cases) << "cases not at the optimum";
+}
+
 TEST_F(RefineTest, OrthonormalKeyframesGiveTheSoftThreshold) {
   std::vector<std::vector<double>> frames(2, std::vector<double>(22, 0.0));
   frames[0][0] = 1.0;

@@ -99,8 +99,10 @@ class ExampleSet {
   void set_context_floor(double floor);
   double context_floor() const { return context_floor_; }
 
-  // M* = sum_i w_i M_i for the chosen kernel. `exclude` leaves one example out (the residual
-  // option predicts "without me"). Rejects wrong lengths and non-finite or negative input.
+  // M* = sum_i w_i M_i for the chosen kernel. `exclude` leaves one example's contribution out
+  // (the residual option of kTbt, kNaive, kKnn predicts "without me"); for kTbtNormalised and
+  // kTbtAverage its pattern still counts as taught when working out which patterns a touch is
+  // made of. Rejects wrong lengths and non-finite or negative input.
   Result<void> predict(Kernel kernel, std::span<const float> touch, std::span<const double> context,
                        Prediction& out, int knn_k = 3,
                        std::optional<std::uint64_t> exclude = std::nullopt) const;
