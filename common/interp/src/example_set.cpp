@@ -560,10 +560,22 @@ Result<void> ExampleSet::predict(Kernel kernel, std::span<const float> touch,
             }
             weight = ratio / beta;
           }
-          if (average && b.pressed_begin[i + 1] - b.pressed_begin[i] > 1) {
+          if (const std::uint32_t sensors = b.pressed_begin[i + 1] - b.pressed_begin[i];
+              average && sensors > 1) {
             // The geometric mean of the ratios: pressing a combination twice as hard means twice
-            // as much (the product would mean four times).
-            weight = std::pow(weight * beta, 1.0 / (b.pressed_begin[i + 1] - b.pressed_begin[i])) / beta;
+            // as much (the product would mean four times). Where the product of absurd
+            // intensities under- or overflowed, by logarithms.
+            const double product = weight * beta;
+            if (std::isnormal(product) && std::isfinite(product)) {
+              weight = std::pow(product, 1.0 / sensors) / beta;
+            } else {
+              double logs = 0.0;
+              for (std::uint32_t k = b.pressed_begin[i]; k < b.pressed_begin[i + 1]; ++k) {
+                logs += std::log(static_cast<double>(touch[b.pressed_sensor[k]])) -
+                        std::log(static_cast<double>(b.pressed_value[k]));
+              }
+              weight = std::exp(logs / sensors) / beta;
+            }
           }
           if (!(weight > 0.0)) continue;  // underflow: only non-zero weights are reported
           if (normalised) {

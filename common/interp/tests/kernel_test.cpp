@@ -826,6 +826,17 @@ TEST_F(KernelTest, AveragingKernelReadsATaughtCombinationAsItselfAndScalesItLine
   EXPECT_NEAR(predict(set, Kernel::kTbtAverage, harder, context()).change[motor("m02.waistY")], 0.4,
               1e-12);
   EXPECT_NEAR(predict(set, Kernel::kTbt, harder, context()).change[motor("m02.waistY")], 0.8, 1e-12);
+  // Absurd intensities whose product overflows a double still average to the right size.
+  ExampleSet wide = make_set();
+  std::vector<float> tiny(n(), 0.0f), huge(n(), 0.0f);
+  for (const char* name : {"s80.headTopF", "s81.headTopB", "s82.forehead", "s83.chin",
+                           "s84.lCheek", "s85.rCheek", "s88.backHead"}) {
+    tiny[sensor(name)] = 1e-30f;
+    huge[sensor(name)] = 2e30f;
+  }
+  ASSERT_TRUE(wide.add({1, tiny, context(), change({{"m01.neckP", 1e-61}})}));
+  const Prediction absurd = predict(wide, Kernel::kTbtAverage, huge, context());
+  EXPECT_NEAR(absurd.change[motor("m01.neckP")] / 2e-1, 1.0, 1e-5);  // 2e60 x 1e-61
   // A part pressed alone is still itself.
   EXPECT_NEAR(predict(set, Kernel::kTbtAverage, touch({{"s83.chin", 0.5f}}), context())
                   .change[motor("m01.neckP")],
