@@ -14,6 +14,10 @@ void require(bool condition, const char* what) {
   if (!condition) throw std::invalid_argument(what);
 }
 
+double soft_threshold(double x, double t) {
+  return x > t ? x - t : (x < -t ? x + t : 0.0);
+}
+
 // ---- 2-D convex geometry for the support polygon ------------------------------------------
 
 using Point = Eigen::Vector2d;
@@ -331,8 +335,7 @@ Eigen::VectorXd lasso_coordinate_descent(const Eigen::MatrixXd& g, const Eigen::
     for (Eigen::Index j = 0; j < k; ++j) {
       if (!(norm2(j) > 0.0)) continue;  // an all-zero keyframe cannot help
       const double c = g.col(j).dot(r) + norm2(j) * rho(j);
-      const double next =
-          (c > 0.5 * gamma ? c - 0.5 * gamma : c < -0.5 * gamma ? c + 0.5 * gamma : 0.0) / norm2(j);
+      const double next = soft_threshold(c, 0.5 * gamma) / norm2(j);
       const double delta = next - rho(j);
       if (delta == 0.0) continue;
       r.noalias() -= delta * g.col(j);

@@ -59,6 +59,30 @@ class KernelTest : public ::testing::Test {
     return ch;
   }
 
+  // Random examples over `patterns` (example id i presses patterns[i % size]) added to `set` and
+  // to `all`: intensities in [0.1, 0.9], the first four context values and every change in
+  // [-0.5, 0.5], from a fixed generator for `seed`.
+  static void add_random_examples(ExampleSet& set,
+                                  const std::vector<std::vector<std::string>>& patterns,
+                                  std::uint64_t count, std::uint64_t seed, std::vector<Example>& all) {
+    std::uint64_t state = seed;
+    const auto uniform = [&] {
+      state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+      return static_cast<double>(state >> 11) / 9007199254740992.0;
+    };
+    for (std::uint64_t id = 1; id <= count; ++id) {
+      Example e{id, std::vector<float>(n(), 0.0f), std::vector<double>(c(), 0.0),
+                std::vector<double>(m(), 0.0)};
+      for (const auto& name : patterns[id % patterns.size()]) {
+        e.touch[sensor(name)] = static_cast<float>(0.1 + 0.8 * uniform());
+      }
+      for (std::size_t j = 0; j < 4; ++j) e.context[j] = uniform() - 0.5;
+      for (std::size_t j = 0; j < m(); ++j) e.change[j] = uniform() - 0.5;
+      ASSERT_TRUE(set.add(e));
+      all.push_back(e);
+    }
+  }
+
   static robot::Description* robot_;
 };
 robot::Description* KernelTest::robot_ = nullptr;
@@ -638,24 +662,9 @@ TEST_F(KernelTest, NormalisedKernelMatchesABruteForceEvaluation) {
   // Random examples over a few patterns; the kernel against the formula written out.
   ExampleSet set = make_set();
   std::vector<Example> all;
-  std::uint64_t state = 12345;
-  const auto uniform = [&] {
-    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
-    return static_cast<double>(state >> 11) / 9007199254740992.0;
-  };
   const std::vector<std::vector<std::string>> patterns = {
       {"s83.chin"}, {"s83.chin", "s85.rCheek"}, {"s85.rCheek"}, {"s06.lShinF"}};
-  for (std::uint64_t id = 1; id <= 12; ++id) {
-    Example e{id, std::vector<float>(n(), 0.0f), std::vector<double>(c(), 0.0),
-              std::vector<double>(m(), 0.0)};
-    for (const auto& name : patterns[id % patterns.size()]) {
-      e.touch[sensor(name)] = static_cast<float>(0.1 + 0.8 * uniform());
-    }
-    for (std::size_t j = 0; j < 4; ++j) e.context[j] = uniform() - 0.5;
-    for (std::size_t j = 0; j < m(); ++j) e.change[j] = uniform() - 0.5;
-    ASSERT_TRUE(set.add(e));
-    all.push_back(e);
-  }
+  ASSERT_NO_FATAL_FAILURE(add_random_examples(set, patterns, 12, 12345, all));
   const auto q = touch({{"s83.chin", 0.4f}, {"s85.rCheek", 0.3f}});
   auto ctx = context();
   ctx[0] = 0.7;
@@ -846,24 +855,9 @@ TEST_F(KernelTest, AveragingKernelReadsATaughtCombinationAsItselfAndScalesItLine
 TEST_F(KernelTest, AveragingKernelMatchesABruteForceEvaluation) {
   ExampleSet set = make_set();
   std::vector<Example> all;
-  std::uint64_t state = 777;
-  const auto uniform = [&] {
-    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
-    return static_cast<double>(state >> 11) / 9007199254740992.0;
-  };
   const std::vector<std::vector<std::string>> patterns = {
       {"s83.chin"}, {"s83.chin", "s85.rCheek"}, {"s85.rCheek"}, {"s06.lShinF"}, {"s82.forehead"}};
-  for (std::uint64_t id = 1; id <= 15; ++id) {
-    Example e{id, std::vector<float>(n(), 0.0f), std::vector<double>(c(), 0.0),
-              std::vector<double>(m(), 0.0)};
-    for (const auto& name : patterns[id % patterns.size()]) {
-      e.touch[sensor(name)] = static_cast<float>(0.1 + 0.8 * uniform());
-    }
-    for (std::size_t j = 0; j < 4; ++j) e.context[j] = uniform() - 0.5;
-    for (std::size_t j = 0; j < m(); ++j) e.change[j] = uniform() - 0.5;
-    ASSERT_TRUE(set.add(e));
-    all.push_back(e);
-  }
+  ASSERT_NO_FATAL_FAILURE(add_random_examples(set, patterns, 15, 777, all));
   // The chin and the cheek (a taught pair: its parts are left out) and the back of the head,
   // never taught (unmatched pressure for the pair, the only maximal pattern).
   const auto q = touch({{"s83.chin", 0.4f}, {"s85.rCheek", 0.3f}, {"s88.backHead", 0.2f}});
