@@ -17,3 +17,9 @@ target_link_libraries(tbt-sim PRIVATE tbt::sim_world tbt::dds tbt::cli tbt::can_
 # A plain harness printing a Markdown table.
 add_executable(tbt_sim_bench bench/sim_bench.cpp)
 target_link_libraries(tbt_sim_bench PRIVATE tbt::sim_world tbt::dds tbt::warnings)
+
+if(BUILD_TESTING)
+  add_executable(tbt_sim_world_test tests/world_test.cpp)
+  target_link_libraries(tbt_sim_world_test PRIVATE tbt::sim_world GTest::gtest_main tbt::warnings)
+  gtest_discover_tests(tbt_sim_world_test)
+endif()

@@ -2,6 +2,7 @@
 
 #include <BulletCollision/CollisionShapes/btBoxShape.h>
 #include <BulletCollision/CollisionShapes/btCompoundShape.h>
+#include <BulletCollision/CollisionShapes/btSphereShape.h>
 #include <BulletDynamics/Featherstone/btMultiBody.h>
 #include <BulletDynamics/Featherstone/btMultiBodyConstraintSolver.h>
 #include <BulletDynamics/Featherstone/btMultiBodyDynamicsWorld.h>
@@ -45,6 +46,28 @@ constexpr int kFloorGroup = 1;
 constexpr int kRobotGroup = 2;
 constexpr double kGravity = 9.81;
 
+// Which pairs of the robot's own links may touch: not neighbours on a joint (their boxes meet at
+// the joint's housing), and not pairs already touching in the zero posture. Everything else
+// collides, so an arm pressed against the trunk stops there and the skin on both feels it.
+struct SelfCollisionFilter final : btOverlapFilterCallback {
+  const btMultiBody* body = nullptr;
+  std::vector<std::vector<char>> allowed;  // [bullet link + 1][bullet link + 1]
+
+  bool needBroadphaseCollision(btBroadphaseProxy* p0, btBroadphaseProxy* p1) const override {
+    if ((p0->m_collisionFilterGroup & p1->m_collisionFilterMask) == 0 ||
+        (p1->m_collisionFilterGroup & p0->m_collisionFilterMask) == 0) {
+      return false;
+    }
+    const auto* a =
+        btMultiBodyLinkCollider::upcast(static_cast<const btCollisionObject*>(p0->m_clientObject));
+    const auto* b =
+        btMultiBodyLinkCollider::upcast(static_cast<const btCollisionObject*>(p1->m_clientObject));
+    if (a == nullptr || b == nullptr || a->m_multiBody != b->m_multiBody) return true;
+    if (a->m_multiBody != body || allowed.empty()) return false;
+    return allowed[a->m_link + 1][b->m_link + 1] != 0;
+  }
+};
+
 // A contact or finger force on the robot's surface, in a link's URDF frame.
 struct SurfaceForce {
   int link;
@@ -54,6 +77,20 @@ struct SurfaceForce {
 };
 
 }  // namespace
+
+std::vector<int> find_support_pads(const robot::Description& d) {
+  // The sensors a standing robot stands on: facing straight down at the lowest level of the
+  // zero posture (the soles), found from the description so nothing names a sensor.
+  const auto poses = d.forward_kinematics();
+  const double floor = -d.standing_height();
+  std::vector<int> pads;
+  for (const auto& s : d.sensors()) {
+    const Eigen::Vector3d c = poses[s.link] * s.centre;
+    const Eigen::Vector3d n = poses[s.link].linear() * s.normal;
+    if (n.z() < -0.99 && std::abs(c.z() - floor) < 0.002) pads.push_back(s.id);
+  }
+  return pads;
+}
 
 struct World::Impl {
   btDefaultCollisionConfiguration config;
@@ -67,6 +104,7 @@ struct World::Impl {
   std::vector<std::unique_ptr<btMultiBodyConstraint>> constraints;
   std::unique_ptr<btCollisionShape> floor_shape;
   std::unique_ptr<btCollisionObject> floor;
+  SelfCollisionFilter self_filter;
 
   // Description link index -> Bullet link index (-1: base). Links without a Bullet body (massless,
   // fixed to a parent: e.g. the IMU frame) map to -2 and are placed through their parent.
@@ -142,6 +180,8 @@ Result<void> World::build() {
   im.world->setGravity(btVector3(0, 0, -kGravity));
   im.world->getSolverInfo().m_numIterations = options_.solver_iterations;
 
+  support_pads_ = find_support_pads(description_);
+
   // Breadth-first from the root, so every Bullet parent index precedes its children.
   im.bullet_link.assign(links.size(), -2);
   std::vector<int> order;  // description link indices of Bullet links, in Bullet order
@@ -176,7 +216,7 @@ Result<void> World::build() {
   const auto& root = links[0];
   im.body = std::make_unique<btMultiBody>(static_cast<int>(order.size()), root.inertial.mass,
                                           diag_inertia(root.inertial), false, false);
-  im.body->setHasSelfCollision(false);
+  im.body->setHasSelfCollision(true);  // which pairs: SelfCollisionFilter
   im.body->setUseGyroTerm(true);
   im.body->setLinearDamping(0.0);
   im.body->setAngularDamping(0.0);
@@ -225,11 +265,35 @@ Result<void> World::build() {
       compound->addChildShape(to_bt(in_com), shape.get());
       im.shapes.push_back(std::move(shape));
     }
+    // Support pads: a sphere under each sole sensor, protruding a little below the sole, so the
+    // robot stands on its sensors as a real one stands on its load cells. A flat box on a flat
+    // floor touches at its four corners only, and how the weight is split between corners (and
+    // between the feet) is left to the solver's iteration order: the readings wandered by up to
+    // a third of full scale at a fixed posture. On soft pads the split is the statics' one.
+    const int desc_index = im.desc_link[bi];
+    bool has_pads = false;
+    for (int id : support_pads_) {
+      const auto& s = description_.sensors()[id];
+      if (s.link != desc_index) continue;
+      const double r = std::min({kPadRadius, 0.5 * s.size.x(), 0.5 * s.size.y()});
+      auto sphere = std::make_unique<btSphereShape>(r);
+      const Eigen::Vector3d centre = s.centre + s.normal * (kPadProtrusion - r);
+      compound->addChildShape(
+          btTransform(btQuaternion::getIdentity(), to_bt(Eigen::Vector3d(centre - link.inertial.com))),
+          sphere.get());
+      im.shapes.push_back(std::move(sphere));
+      has_pads = true;
+    }
     const int bullet_index = static_cast<int>(bi) - 1;
     auto collider = std::make_unique<btMultiBodyLinkCollider>(im.body.get(), bullet_index);
     collider->setCollisionShape(compound.get());
     collider->setFriction(options_.floor_friction);
-    im.world->addCollisionObject(collider.get(), kRobotGroup, kFloorGroup);
+    if (has_pads) {
+      // A pad is a stiff spring (a load cell under a rubber sole), not a rigid constraint: the
+      // statically indeterminate split of the weight over many contacts becomes determinate.
+      collider->setContactStiffnessAndDamping(options_.pad_stiffness, options_.pad_damping);
+    }
+    im.world->addCollisionObject(collider.get(), kRobotGroup, kFloorGroup | kRobotGroup);
     if (bullet_index < 0) {
       im.body->setBaseCollider(collider.get());
     } else {
@@ -238,6 +302,8 @@ Result<void> World::build() {
     im.shapes.push_back(std::move(compound));
     im.colliders.push_back(std::move(collider));
   }
+
+  find_self_collision_pairs();
 
   // The floor: a large static box whose top face is z = 0.
   im.floor_shape = std::make_unique<btBoxShape>(btVector3(50, 50, 0.5));
@@ -284,10 +350,57 @@ Result<void> World::build() {
   return {};
 }
 
+void World::find_self_collision_pairs() {
+  auto& im = *impl_;
+  const int n = im.body->getNumLinks() + 1;
+  im.self_filter.body = im.body.get();
+  im.self_filter.allowed.assign(n, std::vector<char>(n, 0));
+  im.world->getPairCache()->setOverlapFilterCallback(&im.self_filter);
+  // Every pair that is not a parent and its child, first; then the zero posture shows which of
+  // them are in contact already (closer than 2 mm): those never collide.
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) {
+      const int li = i - 1, lj = j - 1;
+      const bool adjacent = i == j || (li >= 0 && im.body->getLink(li).m_parent == lj) ||
+                            (lj >= 0 && im.body->getLink(lj).m_parent == li);
+      im.self_filter.allowed[i][j] = adjacent ? 0 : 1;
+    }
+  }
+  im.body->setBaseWorldTransform(btTransform::getIdentity());
+  for (int i = 0; i < im.body->getNumLinks(); ++i) im.body->setJointPos(i, 0.0);
+  im.body->forwardKinematics(im.scratch_q, im.scratch_m);
+  im.body->updateCollisionObjectWorldTransforms(im.scratch_q, im.scratch_m);
+  im.world->performDiscreteCollisionDetection();
+  for (int k = 0; k < im.dispatcher.getNumManifolds(); ++k) {
+    const btPersistentManifold* mf = im.dispatcher.getManifoldByIndexInternal(k);
+    const auto* a = btMultiBodyLinkCollider::upcast(mf->getBody0());
+    const auto* b = btMultiBodyLinkCollider::upcast(mf->getBody1());
+    if (a == nullptr || b == nullptr || a->m_multiBody != b->m_multiBody) continue;
+    for (int p = 0; p < mf->getNumContacts(); ++p) {
+      if (mf->getContactPoint(p).getDistance() < 0.002) {
+        im.self_filter.allowed[a->m_link + 1][b->m_link + 1] = 0;
+        im.self_filter.allowed[b->m_link + 1][a->m_link + 1] = 0;
+      }
+    }
+  }
+  self_pairs_.clear();
+  for (int i = 0; i < n; ++i) {
+    for (int j = i + 1; j < n; ++j) {
+      if (im.self_filter.allowed[i][j] != 0) self_pairs_.emplace_back(im.desc_link[i], im.desc_link[j]);
+    }
+  }
+  // Forget the pairs found at the zero posture: reset() poses the robot for real.
+  for (auto& c : im.colliders) {
+    im.world->getBroadphase()->getOverlappingPairCache()->cleanProxyFromPairs(
+        c->getBroadphaseHandle(), &im.dispatcher);
+  }
+}
+
 Eigen::Isometry3d World::standing_base() const {
   Eigen::Isometry3d base = Eigen::Isometry3d::Identity();
   // A millimetre of clearance: the robot settles onto its soles in the first steps.
-  base.translation().z() = description_.standing_height() + 0.001;
+  base.translation().z() =
+      description_.standing_height() + (support_pads_.empty() ? 0.0 : kPadProtrusion) + 0.001;
   return base;
 }
 
@@ -387,8 +500,13 @@ void World::apply_servos() {
         const double step = std::clamp(im.target[k] - im.setpoint[k], -im.max_velocity[k] * dt,
                                        im.max_velocity[k] * dt);
         im.setpoint[k] += step;
-        motor->setPositionTarget(im.setpoint[k], options_.servo_gain);
-        motor->setVelocityTarget(step / dt, 1.0);
+        // A velocity loop closed on the position error, its output clamped to the speed limit: a
+        // joint lagging its setpoint (held back, or just released) catches up no faster than the
+        // servo can turn. (Bullet's position term is not clamped and overshot by 70 %.)
+        const double v = std::clamp(step / dt + options_.servo_gain * (im.setpoint[k] - q) / dt,
+                                    -im.max_velocity[k], im.max_velocity[k]);
+        motor->setPositionTarget(im.setpoint[k], 0.0);
+        motor->setVelocityTarget(v, 1.0);
         motor->setMaxAppliedImpulse(joint.max_effort * dt);
         break;
       }
@@ -468,20 +586,23 @@ void World::accumulate_contacts() {
     const auto* b = btMultiBodyLinkCollider::upcast(mf->getBody1());
     const bool robot_is_a = a != nullptr && a->m_multiBody == im.body.get();
     const bool robot_is_b = b != nullptr && b->m_multiBody == im.body.get();
-    if (!robot_is_a && !robot_is_b) continue;
-    const auto* collider = robot_is_a ? a : b;
-    const int link = im.desc_link[collider->m_link + 1];
-    if (im.patches_by_link[link].empty()) continue;
-    const Eigen::Isometry3d inv = link_pose(link).inverse();
-    for (int p = 0; p < mf->getNumContacts(); ++p) {
-      const btManifoldPoint& pt = mf->getContactPoint(p);
-      const double force = pt.getAppliedImpulse() / dt;
-      if (force <= 0.0) continue;
-      const Eigen::Vector3d pw =
-          to_eigen(robot_is_a ? pt.getPositionWorldOnA() : pt.getPositionWorldOnB());
-      // m_normalWorldOnB points from B toward A: out of B's surface.
-      const Eigen::Vector3d nw = to_eigen(pt.m_normalWorldOnB) * (robot_is_a ? -1.0 : 1.0);
-      im.forces.push_back({link, inv * pw, inv.linear() * nw, force});
+    // Self-contact: both sides are the robot's, and both sides' skin feels it.
+    for (int side = 0; side < 2; ++side) {
+      const bool on_a = side == 0;
+      if (on_a ? !robot_is_a : !robot_is_b) continue;
+      const auto* collider = on_a ? a : b;
+      const int link = im.desc_link[collider->m_link + 1];
+      if (im.patches_by_link[link].empty()) continue;
+      const Eigen::Isometry3d inv = link_pose(link).inverse();
+      for (int p = 0; p < mf->getNumContacts(); ++p) {
+        const btManifoldPoint& pt = mf->getContactPoint(p);
+        const double force = pt.getAppliedImpulse() / dt;
+        if (force <= 0.0) continue;
+        const Eigen::Vector3d pw = to_eigen(on_a ? pt.getPositionWorldOnA() : pt.getPositionWorldOnB());
+        // m_normalWorldOnB points from B toward A: out of B's surface.
+        const Eigen::Vector3d nw = to_eigen(pt.m_normalWorldOnB) * (on_a ? -1.0 : 1.0);
+        im.forces.push_back({link, inv * pw, inv.linear() * nw, force});
+      }
     }
   }
   // Each surface force goes to the nearest patch of its link that faces the same way, if close:

@@ -10,6 +10,7 @@
 #include <memory>
 #include <optional>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include "tbt/robot/description.hpp"
@@ -20,14 +21,28 @@ enum class JointMode : std::uint8_t { kPosition = 0, kCompliant = 1, kTorqueOff 
 
 struct WorldOptions {
   double step = 0.001;  // physics step, s
-  int solver_iterations = 10;
+  int solver_iterations = 20;
   bool skin = true;  // compute the tactile skin (off: the bare-physics baseline)
   bool imu = true;
   std::uint64_t seed = 1;          // sensor noise; same seed, same run
   double servo_gain = 0.3;         // position gain of the servo's velocity loop (Bullet ERP-like)
   double compliant_torque = 0.02;  // N m of resistance left in a compliant joint (back-drivable)
   double floor_friction = 0.9;
+  // The sole pads' contact: N/m per pad and N s/m (critically damped for a sixteenth of the
+  // robot's mass at about 50 Hz). Soft enough for a determinate split of the weight, stiff
+  // enough that the robot sinks a tenth of a millimetre.
+  double pad_stiffness = 2.0e4;
+  double pad_damping = 60.0;
 };
+
+// Pads under the sole sensors: radius (capped by the patch) and how far they stand out below the
+// sole, m.
+inline constexpr double kPadRadius = 0.006;
+inline constexpr double kPadProtrusion = 0.0015;
+
+// The sensors the robot stands on in its zero posture (facing down at the lowest level): the
+// simulator puts a pad under each.
+std::vector<int> find_support_pads(const robot::Description& description);
 
 struct ImuReading {
   Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();  // sensor frame -> world
@@ -81,6 +96,9 @@ class World {
   const std::vector<float>& skin() const { return skin_; }
   void update_skin();
   const ImuReading& imu() const { return imu_; }
+  const std::vector<int>& support_pads() const { return support_pads_; }
+  // Pairs of description links that may touch each other (self-contact).
+  const std::vector<std::pair<int, int>>& self_contact_pairs() const { return self_pairs_; }
   // World pose of a link's URDF frame.
   Eigen::Isometry3d link_pose(int link) const;
   // Centre of mass of the whole robot, world frame.
@@ -94,12 +112,15 @@ class World {
   void apply_touches();
   void update_imu();
   void accumulate_contacts();
+  void find_self_collision_pairs();
 
   struct Impl;
   const robot::Description& description_;
   WorldOptions options_;
   std::unique_ptr<Impl> impl_;
   std::vector<JointMode> modes_;
+  std::vector<int> support_pads_;
+  std::vector<std::pair<int, int>> self_pairs_;
   std::vector<float> skin_;
   std::vector<double> skin_force_;  // N per sensor, accumulated over the steps since update_skin
   int skin_samples_ = 0;

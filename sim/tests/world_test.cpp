@@ -1,0 +1,299 @@
+// The simulated robot's physics against the model it is built from: statics, settling, servo
+// limits, compliance, falls and self-contact (the table in sim/README.md). Lock-step, no DDS.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <string>
+
+#include "tbt/robot/description.hpp"
+#include "tbt/sim/world.hpp"
+
+namespace {
+
+using tbt::robot::Description;
+using tbt::sim::World;
+
+class WorldPhysics : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    auto d = Description::load(TBT_DEFAULT_ROBOT);
+    ASSERT_TRUE(d) << d.error().message;
+    robot_ = std::make_unique<Description>(std::move(*d));
+    auto w = World::create(*robot_);
+    ASSERT_TRUE(w) << w.error().message;
+    world_ = std::move(*w);
+  }
+
+  std::size_t motor(const std::string& suffix) const {
+    for (std::size_t k = 0; k < robot_->motor_count(); ++k) {
+      const auto& n = robot_->motor_joint(k).name;
+      if (n.size() >= suffix.size() && n.compare(n.size() - suffix.size(), suffix.size(), suffix) == 0) return k;
+    }
+    ADD_FAILURE() << "no motor " << suffix;
+    return 0;
+  }
+  int sensor(const std::string& name) const {
+    for (const auto& s : robot_->sensors()) {
+      if (s.name == name) return s.id;
+    }
+    ADD_FAILURE() << "no sensor " << name;
+    return 0;
+  }
+
+  void run(double seconds) {
+    const int n = static_cast<int>(std::lround(seconds / world_->options().step));
+    for (int i = 0; i < n; ++i) world_->step();
+  }
+  // As the editor plays a motion: targets interpolated at 50 Hz over `seconds`.
+  void ramp_to(const std::map<std::size_t, double>& targets, double seconds) {
+    std::map<std::size_t, double> from;
+    for (auto [k, v] : targets) from[k] = world_->joint_position(k);
+    const int ticks = std::max(1, static_cast<int>(std::lround(seconds / 0.02)));
+    for (int i = 1; i <= ticks; ++i) {
+      const double a = static_cast<double>(i) / ticks;
+      for (auto [k, v] : targets) world_->set_target(k, from[k] + a * (v - from[k]));
+      run(0.02);
+    }
+  }
+
+  double base_tilt_deg() const {
+    const Eigen::Vector3d up = world_->link_pose(0).linear() * Eigen::Vector3d::UnitZ();
+    return std::acos(std::clamp(up.z(), -1.0, 1.0)) * 180.0 / M_PI;
+  }
+
+  // The centre of mass from the URDF at the measured joint angles and the base pose.
+  Eigen::Vector3d model_com() const {
+    std::vector<double> q(robot_->motor_count());
+    for (std::size_t k = 0; k < q.size(); ++k) q[k] = world_->joint_position(k);
+    const auto poses = robot_->forward_kinematics(q, world_->link_pose(0));
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    double mass = 0.0;
+    for (std::size_t l = 0; l < robot_->links().size(); ++l) {
+      const auto& in = robot_->links()[l].inertial;
+      sum += in.mass * (poses[l] * in.com);
+      mass += in.mass;
+    }
+    return sum / mass;
+  }
+
+  struct Soles {
+    double load = 0.0;  // N
+    Eigen::Vector2d cop = Eigen::Vector2d::Zero();
+    std::vector<double> reading;  // per pad, mean fraction of full scale
+  };
+  // The sole sensors as a 200 Hz reader sees them, averaged over `seconds`.
+  Soles soles(double seconds) {
+    Soles out;
+    const auto& pads = world_->support_pads();
+    out.reading.assign(pads.size(), 0.0);
+    int frames = 0;
+    Eigen::Vector2d moment = Eigen::Vector2d::Zero();
+    for (int i = 0; i < static_cast<int>(seconds / 0.005); ++i) {
+      run(0.005);
+      world_->update_skin();
+      ++frames;
+      for (std::size_t p = 0; p < pads.size(); ++p) {
+        const auto& s = robot_->sensors()[pads[p]];
+        const double f = world_->skin()[pads[p]] * s.full_scale;
+        const Eigen::Vector3d at = world_->link_pose(s.link) * s.centre;
+        out.load += f;
+        moment += f * at.head<2>();
+        out.reading[p] += world_->skin()[pads[p]];
+      }
+    }
+    out.cop = moment / out.load;
+    out.load /= frames;
+    for (double& r : out.reading) r /= frames;
+    return out;
+  }
+
+  std::unique_ptr<Description> robot_;
+  std::unique_ptr<World> world_;
+};
+
+struct Posture {
+  const char* name;
+  std::map<std::string, double> joints;
+};
+
+const std::vector<Posture>& balanced_postures() {
+  static const std::vector<Posture> p = {
+      {"standing", {}},
+      {"neck pitched", {{"neckP", 0.3}}},
+      {"arms forward", {{"lShP", -1.5}, {"rShP", -1.5}}},
+      {"leaning", {{"waistP", 0.4}}},
+      {"squatting", {{"lHipP", -0.6}, {"rHipP", -0.6}, {"lKnee", 1.2}, {"rKnee", 1.2},
+                     {"lAnkP", -0.6}, {"rAnkP", -0.6}}},
+      {"twisted, arm out", {{"lShR", 1.5}, {"waistY", 0.5}}},
+  };
+  return p;
+}
+
+TEST_F(WorldPhysics, StandingTheSolesCarryTheWeightUnderTheCentreOfMass) {
+  const double weight = robot_->total_mass() * 9.81;
+  ASSERT_EQ(world_->support_pads().size(), 16u);  // eight sole sensors per foot
+  for (const auto& posture : balanced_postures()) {
+    world_->reset();
+    run(0.5);
+    std::map<std::size_t, double> targets;
+    for (const auto& [j, v] : posture.joints) targets[motor(j)] = v;
+    ramp_to(targets, 0.5);
+    run(1.0);
+    const Eigen::Vector3d com = model_com();
+    const Soles s = soles(0.5);
+    const double cop_error_mm = 1000.0 * (s.cop - com.head<2>()).norm();
+    std::printf("[physics] %-18s load %.2f N of %.2f (%.2f %%), CoP - CoM %.2f mm, tilt %.3f deg\n",
+                posture.name, s.load, weight, 100.0 * (s.load / weight - 1.0), cop_error_mm,
+                base_tilt_deg());
+    EXPECT_NEAR(s.load, weight, 0.02 * weight) << posture.name;
+    EXPECT_LT(cop_error_mm, 3.0) << posture.name;
+    EXPECT_LT(base_tilt_deg(), 0.5) << posture.name;
+  }
+}
+
+TEST_F(WorldPhysics, AStillRobotReadsTheSameOnItsSolesWhicheverWayItGotThere) {
+  // The same posture reached twice by different paths: each sole sensor reads the same (within
+  // its noise), as load cells under a rigid robot do. Rigid box contacts split the weight over
+  // four corners in whatever way the solver's iterations left it.
+  world_->reset();
+  run(1.0);
+  const Soles direct = soles(0.5);
+  ramp_to({{motor("lShP"), -1.5}, {motor("neckP"), 0.4}}, 0.3);
+  run(0.5);
+  ramp_to({{motor("lShP"), 0.0}, {motor("neckP"), 0.0}}, 0.3);
+  run(1.0);
+  const Soles back = soles(0.5);
+  double worst = 0.0;
+  for (std::size_t p = 0; p < direct.reading.size(); ++p) {
+    worst = std::max(worst, std::abs(direct.reading[p] - back.reading[p]));
+    EXPECT_GT(direct.reading[p], 0.02) << "pad " << p << " carries nothing";
+  }
+  std::printf("[physics] same posture, two paths: largest sole difference %.4f of full scale\n",
+              worst);
+  EXPECT_LT(worst, 0.02);  // friction keeps a little shear from the path taken
+}
+
+TEST_F(WorldPhysics, AfterABalancedPostureChangeItSettlesWithinAFractionOfASecond) {
+  for (const auto& posture : balanced_postures()) {
+    if (posture.joints.empty()) continue;
+    world_->reset();
+    run(0.5);
+    std::map<std::size_t, double> targets;
+    for (const auto& [j, v] : posture.joints) targets[motor(j)] = v;
+    ramp_to(targets, 0.5);
+    // From the end of the move: the last moment the tilt was off its final value by > 0.5 deg or
+    // the centre of pressure off the centre of mass by > 5 mm (10 ms windows).
+    std::vector<double> tilt, cop;
+    for (int i = 0; i < 200; ++i) {
+      const Soles s = soles(0.01);
+      tilt.push_back(base_tilt_deg());
+      cop.push_back(1000.0 * (s.cop - model_com().head<2>()).norm());
+    }
+    double tilt_settled = 0.0, cop_settled = 0.0;
+    for (std::size_t i = 0; i < tilt.size(); ++i) {
+      if (std::abs(tilt[i] - tilt.back()) > 0.5) tilt_settled = 0.01 * (i + 1);
+      if (cop[i] > 5.0) cop_settled = 0.01 * (i + 1);
+    }
+    std::printf("[physics] %-18s tilt settled %.2f s, CoP within 5 mm %.2f s after the move\n",
+                posture.name, tilt_settled, cop_settled);
+    if (std::getenv("TBT_PHYSICS_TRACE") != nullptr) {
+      for (std::size_t i = 0; i < tilt.size(); i += 5) std::printf("  %.2f tilt %.3f cop %.2f\n", 0.01 * i, tilt[i], cop[i]);
+    }
+    EXPECT_LT(tilt_settled, 0.3) << posture.name;
+    // The trunk and arms ring for a while after a fast move (a few millimetres of CoP).
+    EXPECT_LT(cop_settled, 1.5) << posture.name;
+  }
+}
+
+TEST_F(WorldPhysics, ServosKeepTheirSpeedAndTorqueLimits) {
+  world_->reset();
+  run(0.5);
+  const std::size_t k = motor("lShP");
+  const auto& joint = robot_->motor_joint(k);
+  world_->set_target(k, joint.lower);  // a step: the servo slews at its speed limit
+  double fastest = 0.0, strongest = 0.0;
+  for (int i = 0; i < 1000; ++i) {
+    world_->step();
+    fastest = std::max(fastest, std::abs(world_->joint_velocity(k)));
+    strongest = std::max(strongest, std::abs(world_->joint_effort(k)));
+  }
+  std::printf("[physics] step command: peak %.2f rad/s (limit %.2f), %.3f N m (limit %.3f)\n",
+              fastest, joint.max_velocity, strongest, joint.max_effort);
+  EXPECT_LT(fastest, joint.max_velocity * 1.05);
+  EXPECT_GT(fastest, joint.max_velocity * 0.8);  // and it does use its speed
+  EXPECT_LE(strongest, joint.max_effort * (1.0 + 1e-6));
+  EXPECT_NEAR(world_->joint_position(k), joint.lower, 0.02);
+}
+
+TEST_F(WorldPhysics, APushMovesACompliantArmAndNotAStiffOne) {
+  const std::size_t k = motor("lShP");
+  const int forearm = sensor("s64.lForearmF");
+  for (auto mode : {tbt::sim::JointMode::kPosition, tbt::sim::JointMode::kCompliant}) {
+    world_->reset();
+    run(0.5);
+    ramp_to({{k, -1.0}}, 0.3);
+    run(0.3);
+    world_->set_mode(k, mode);
+    const double before = world_->joint_position(k);
+    ASSERT_TRUE(world_->touch_sensor(forearm, 2.0, 0.5));
+    run(0.6);
+    const double moved = std::abs(world_->joint_position(k) - before);
+    std::printf("[physics] 2 N on the forearm for 0.5 s, %s shoulder: moved %.3f rad\n",
+                mode == tbt::sim::JointMode::kPosition ? "stiff" : "compliant", moved);
+    if (mode == tbt::sim::JointMode::kPosition) {
+      EXPECT_LT(moved, 0.02);
+    } else {
+      EXPECT_GT(moved, 0.1);
+    }
+  }
+}
+
+TEST_F(WorldPhysics, ItFallsWhenAPushTakesItsCentreOfMassOffItsFeetAndNotBefore) {
+  const int back = sensor("s43.upBack");
+  for (double force : {1.0, 15.0}) {
+    world_->reset();
+    run(0.5);
+    ASSERT_TRUE(world_->touch_sensor(back, force, 0.4));
+    double worst = 0.0;
+    for (int i = 0; i < 300; ++i) {
+      run(0.01);
+      worst = std::max(worst, base_tilt_deg());
+    }
+    std::printf("[physics] %.0f N on the upper back for 0.4 s: largest tilt %.1f deg\n", force,
+                worst);
+    if (force < 5.0) {
+      EXPECT_LT(worst, 2.0);
+    } else {
+      EXPECT_GT(worst, 45.0);
+    }
+  }
+}
+
+TEST_F(WorldPhysics, SelfContactReadsOnBothSkinsAndNothingElseTouches) {
+  world_->reset();
+  run(1.0);
+  const Soles idle = soles(0.2);
+  (void)idle;
+  std::vector<bool> pad(robot_->sensor_count(), false);
+  for (int p : world_->support_pads()) pad[p] = true;
+  for (std::size_t s = 0; s < robot_->sensor_count(); ++s) {
+    if (!pad[s]) {
+      EXPECT_LT(world_->skin()[s], 0.025) << robot_->sensors()[s].name << " standing";
+    }
+  }
+  // The left arm rolled in as far as it goes: the palm lands on the thigh's outer side.
+  ramp_to({{motor("lShR"), robot_->motor_joint(motor("lShR")).lower}}, 0.3);
+  run(0.5);
+  soles(0.2);
+  const int palm = sensor("s68.lPalm"), thigh = sensor("s04.lThighOut");
+  const double f_palm = world_->skin()[palm] * robot_->sensors()[palm].full_scale;
+  const double f_thigh = world_->skin()[thigh] * robot_->sensors()[thigh].full_scale;
+  std::printf("[physics] arm rolled in: palm %.2f N, thigh %.2f N\n", f_palm, f_thigh);
+  EXPECT_GT(f_palm, 1.0);
+  EXPECT_NEAR(f_thigh, f_palm, 0.2 * f_palm);  // action and reaction
+}
+
+}  // namespace
