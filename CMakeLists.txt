@@ -39,7 +39,10 @@ set(TBT_DEFAULT_ROBOT "${CMAKE_CURRENT_SOURCE_DIR}/common/robot/models/m3neony")
 set(TBT_DEFAULT_DDS_PROFILES "${CMAKE_CURRENT_SOURCE_DIR}/deploy/dds/profiles.xml")
 
 # Process-level tests each get a DDS domain id of their own, so `ctest -j` never mixes samples.
-set_property(GLOBAL PROPERTY TBT_NEXT_DOMAIN_ID 10)
+# A second build tree whose tests run at the same time as this one's needs ids (and the HTTP
+# ports derived from them) of its own: configure it with e.g. -DTBT_FIRST_DOMAIN_ID=120.
+set(TBT_FIRST_DOMAIN_ID 10 CACHE STRING "DDS domain id of the first process-level test")
+set_property(GLOBAL PROPERTY TBT_NEXT_DOMAIN_ID ${TBT_FIRST_DOMAIN_ID})
 function(tbt_next_domain_id out_var)
   get_property(id GLOBAL PROPERTY TBT_NEXT_DOMAIN_ID)
   math(EXPR next "${id} + 1")
