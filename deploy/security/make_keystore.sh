@@ -44,9 +44,9 @@ T_JOINTS=rt/joint_states T_IMU=rt/imu T_TACTILE=rt/tbt/tactile T_PEDAL=rt/tbt/pe
 T_COMMAND=rt/tbt/joint_command T_INTERP=rt/tbt/interpretation T_TEACH=rt/tbt/teach
 T_EXAMPLES=rt/tbt/examples T_MOTION=rt/tbt/motion T_EDITOR=rt/tbt/editor_state
 T_TOUCH=rt/tbt/sim/touch T_CONTROL=rt/tbt/sim/control T_DIAG=rt/tbt/diagnostics
-T_ESTOP=rt/tbt/bridge/estop
+T_ESTOP=rt/tbt/bridge/estop T_EXEDIT=rt/tbt/example_edit
 ALL_TABLE="$T_JOINTS $T_IMU $T_TACTILE $T_PEDAL $T_COMMAND $T_INTERP $T_TEACH $T_EXAMPLES $T_MOTION
-  $T_EDITOR $T_TOUCH $T_CONTROL $T_DIAG $T_ESTOP"
+  $T_EDITOR $T_TOUCH $T_CONTROL $T_DIAG $T_ESTOP $T_EXEDIT"
 
 ENCLAVES=(tbt-sim tbt-bridge tbt-interpreter tbt-editor tbt-recorder tbt-monitor)
 declare -A PUBLISH SUBSCRIBE
@@ -56,8 +56,8 @@ SUBSCRIBE[tbt-sim]="$T_COMMAND $T_TOUCH $T_CONTROL"
 PUBLISH[tbt-bridge]="$T_JOINTS $T_IMU $T_TACTILE $T_PEDAL $T_DIAG $T_ESTOP"
 SUBSCRIBE[tbt-bridge]="$T_COMMAND $T_ESTOP"
 PUBLISH[tbt-interpreter]="$T_INTERP $T_EXAMPLES $T_DIAG"
-SUBSCRIBE[tbt-interpreter]="$T_TACTILE $T_JOINTS $T_IMU $T_TEACH $T_MOTION"
-PUBLISH[tbt-editor]="$T_COMMAND $T_EDITOR $T_MOTION $T_TEACH $T_PEDAL $T_TOUCH $T_DIAG"
+SUBSCRIBE[tbt-interpreter]="$T_TACTILE $T_JOINTS $T_IMU $T_TEACH $T_MOTION $T_EXEDIT"
+PUBLISH[tbt-editor]="$T_COMMAND $T_EDITOR $T_MOTION $T_TEACH $T_PEDAL $T_TOUCH $T_DIAG $T_EXEDIT"
 SUBSCRIBE[tbt-editor]="$T_INTERP $T_PEDAL $T_EXAMPLES $T_JOINTS $T_TACTILE $T_DIAG"
 # `tbt-recorder record` only; `play` would need writers and gets none with this identity.
 PUBLISH[tbt-recorder]="$T_DIAG"

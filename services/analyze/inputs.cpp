@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <map>
 #include <set>
 
 #include "tbt/analysis/from_record.hpp"
@@ -96,7 +97,22 @@ Result<Dataset> load_database(const std::filesystem::path& file, const robot::De
   if (!records) return std::unexpected(records.error());
   Dataset out;
   out.source = file.string();
-  out.examples = analysis::to_examples(*records);
+  // What the interpreter uses: deleted examples are not in the database any more, disabled ones
+  // are left out here as they are from its kernel.
+  std::vector<examples::Record> active;
+  std::size_t disabled = 0;
+  for (auto& r : *records) {
+    if (r.state == examples::ExampleState::kActive) {
+      active.push_back(std::move(r));
+    } else {
+      ++disabled;
+    }
+  }
+  if (disabled > 0) {
+    out.warnings.push_back(std::to_string(disabled) +
+                           " disabled examples left out (the interpreter does not use them)");
+  }
+  out.examples = analysis::to_examples(active);
   analysis::sort_by_time(out.examples);
   return out;
 }
@@ -107,6 +123,8 @@ Result<Dataset> load_recording(const std::filesystem::path& file, const robot::D
   out.source = file.string();
   std::vector<double> touches;
   std::set<std::uint64_t> seen_ids;
+  std::vector<std::uint64_t> example_ids;           // parallel to out.examples
+  std::map<std::uint64_t, std::uint8_t> state_of;  // the latest state published per id
   std::string decode_error;
   auto report = mcap::scan(file, [&](const mcap::MessageView& m) {
     if (!decode_error.empty() || m.channel == nullptr) return;
@@ -117,7 +135,12 @@ Result<Dataset> load_recording(const std::filesystem::path& file, const robot::D
         decode_error = "a message on rt/tbt/examples is not a TeachingExample_";
         return;
       }
+      // An example is republished after an edit with its new state (a deleted one as a tombstone,
+      // without data): the latest state of an id decides, the first sample gives the data.
+      state_of[s.id()] = s.state();
+      if (s.state() == tbt_msgs::msg::EXAMPLE_DELETED) return;
       if (!seen_ids.insert(s.id()).second) return;  // republished: the same example
+      example_ids.push_back(s.id());
       analysis::Example e;
       e.touch.assign(s.touch().begin(), s.touch().end());
       e.change = s.shown_change();
@@ -149,6 +172,22 @@ Result<Dataset> load_recording(const std::filesystem::path& file, const robot::D
   });
   if (!report) return std::unexpected(report.error());  // names the file already
   if (!decode_error.empty()) return make_error(file.string() + ": " + decode_error);
+  // Disabled and deleted examples are left out, as the interpreter leaves them out.
+  std::vector<analysis::Example> kept;
+  std::size_t left_out = 0;
+  for (std::size_t i = 0; i < out.examples.size(); ++i) {
+    if (state_of[example_ids[i]] == tbt_msgs::msg::EXAMPLE_ACTIVE) {
+      kept.push_back(std::move(out.examples[i]));
+    } else {
+      ++left_out;
+    }
+  }
+  out.examples = std::move(kept);
+  if (left_out > 0) {
+    out.warnings.push_back(std::to_string(left_out) +
+                           " disabled or deleted examples left out (the interpreter does not use "
+                           "them)");
+  }
   if (!report->cut_short.empty()) {
     out.warnings.push_back("the recording was cut short (" + report->cut_short +
                            "): only its readable part was analysed");

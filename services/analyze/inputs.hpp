@@ -27,11 +27,13 @@ struct Dataset {
   std::vector<std::string> warnings;    // e.g. a recording cut short
 };
 
-// Errors name the file: missing, empty, not a TbT examples database, another robot.
+// Errors name the file: missing, empty, not a TbT examples database, another robot. Disabled
+// examples are left out (a warning says how many); deleted ones are not in the database.
 Result<Dataset> load_database(const std::filesystem::path& file, const robot::Description& robot);
 
 // Errors name the file: missing, not MCAP, a sample that does not decode. Examples come from
-// rt/tbt/examples (deduplicated by id), touches from rt/tbt/interpretation with is_final, keyframes
+// rt/tbt/examples (deduplicated by id; the latest state of an id decides: disabled and deleted
+// ones are left out, with a warning), touches from rt/tbt/interpretation with is_final, keyframes
 // from rt/tbt/motion (joints mapped to motors by name).
 Result<Dataset> load_recording(const std::filesystem::path& file, const robot::Description& robot);
 

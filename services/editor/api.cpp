@@ -244,12 +244,20 @@ void install_api(httplib::Server& server, Editor& editor, const std::filesystem:
   }
 
   server.Post("/api/pedal", [e](const Req& req, Res& res) {
-    auto b = body(req, res, true, "{\"pressed\": true | false}");
+    auto b = body(req, res, true, "{\"pressed\": true | false, \"episode\"?: shown episode id}");
     if (!b) return;
     if (!b->contains("pressed") || !(*b)["pressed"].is_boolean()) {
       return reply_error(res, 400, "'pressed' (true or false) is required");
     }
-    answer(res, *e, e->pedal((*b)["pressed"].get<bool>()));
+    std::optional<std::uint64_t> episode;
+    if (b->contains("episode") && !(*b)["episode"].is_null()) {
+      const json& v = (*b)["episode"];
+      if (!v.is_number_unsigned() || v.get<std::uint64_t>() == 0) {
+        return reply_error(res, 400, "'episode' must be the shown episode's id (an integer >= 1)");
+      }
+      episode = v.get<std::uint64_t>();
+    }
+    answer(res, *e, e->pedal((*b)["pressed"].get<bool>(), episode));
   });
   server.Post("/api/compliant", [e](const Req& req, Res& res) {
     auto b = body(req, res, true, "{\"joints\": [names]}");
@@ -276,8 +284,24 @@ void install_api(httplib::Server& server, Editor& editor, const std::filesystem:
     answer(res, *e, e->touch((*b)["sensor"].get<int>(), *force, duration.value_or(0.3)));
   });
 
+  server.Get("/api/examples", [e](const Req&, Res& res) { reply(res, e->examples()); });
+  // /api/examples/<id>/<action>: the id is digits only (at most 19: below 2^63), the action one
+  // of three; anything else is no endpoint (404).
+  server.Post(R"(/api/examples/([0-9]{1,19})/(enable|disable|delete))",
+              [e](const Req& req, Res& res) {
+                const std::uint64_t id = std::stoull(req.matches[1].str());
+                if (id == 0) return reply_error(res, 404, "no example 0 (ids start at 1)");
+                const std::string a = req.matches[2].str();
+                const auto action = a == "enable"    ? Editor::ExampleAction::kEnable
+                                    : a == "disable" ? Editor::ExampleAction::kDisable
+                                                     : Editor::ExampleAction::kDelete;
+                auto r = e->edit_example(id, action);
+                if (!r) return reply_error(res, r.error().status, r.error().message);
+                reply(res, *r);
+              });
+
   // The live event stream (Server-Sent Events): state, joints, tactile (~20 Hz), interpretation,
-  // motion, taught, teach_failed, counters, health. A comment line every second keeps it alive.
+  // motion, taught, teach_failed, counters, health, example. A comment line every second keeps it alive.
   server.Get("/api/events", [e](const Req&, Res& res) {
     auto sub = e->events().subscribe();
     res.set_header("Cache-Control", "no-cache");

@@ -24,6 +24,8 @@ constexpr auto kRobotTimeout = std::chrono::milliseconds(1000);
 // Autosave: every edit is on disk before the API answers it (see api.cpp); edits that come from
 // the bus (an applied interpretation, the pedal) are written by the loop's next tick.
 constexpr auto kAutosaveDelay = std::chrono::milliseconds(0);
+// Episode ids remembered to tell a stale episode (one seen) from an unknown one.
+constexpr std::size_t kEpisodesRemembered = 256;
 
 json vector_json(const std::vector<double>& v) {
   json a = json::array();
@@ -90,9 +92,11 @@ Result<void> Editor::start() {
   auto tw = participant_.make_writer(topics::kTeach);
   auto pw = participant_.make_writer(topics::kPedal);
   auto fw = participant_.make_writer(topics::kSimTouch);
+  auto xw = participant_.make_writer(topics::kExampleEdit);
   auto d = dds::DiagnosticsPublisher::create(participant_, "tbt-editor");
-  if (!cw || !sw || !mw || !tw || !pw || !fw || !d)
+  if (!cw || !sw || !mw || !tw || !pw || !fw || !xw || !d)
     return make_error("cannot create the editor's writers");
+  edit_writer_ = std::move(*xw);
   command_writer_ = std::move(*cw);
   state_writer_ = std::move(*sw);
   motion_writer_ = std::move(*mw);
@@ -157,6 +161,13 @@ json Editor::state_locked() {
   }
   const double ratio =
       touches_ ? static_cast<double>(taught_) / static_cast<double>(touches_) : 0.0;
+  // The episode the pedal teaches (held: is teaching), with the touch as the skin read it.
+  json teach_episode_json;
+  if (mode_ == Mode::kTeach) {
+    teach_episode_json = {{"episode", teach_episode_}, {"touch", teach_touch_}};
+  } else if (last_episode_ != 0) {
+    teach_episode_json = {{"episode", last_episode_}, {"touch", last_touch_}};
+  }
   return {{"playhead", playhead_},
           {"mode", mode_name(mode_)},
           {"touches", touches_},
@@ -180,6 +191,10 @@ json Editor::state_locked() {
           {"user", options_.user.empty() ? interpreter_user_ : options_.user},
           {"interpreter_config", interpreter_config_},
           {"health", health_locked(Clock::now())},
+          {"teach_episode", teach_episode_json},
+          {"latest_episode", latest_episode_ ? json{{"episode", latest_episode_},
+                                                    {"final", latest_final_}}
+                                             : json()},
           {"last_error", last_error_},
           {"posture", vector_json(posture_locked())}};
 }
@@ -566,13 +581,47 @@ ApiResult<void> Editor::undo(bool redo) {
 // ---- teaching
 // ------------------------------------------------------------------------------------
 
-ApiResult<void> Editor::pedal(bool pressed) {
+std::string Editor::pedal_refusal_locked(std::uint64_t episode) const {
+  const std::string shown = "episode " + std::to_string(episode);
+  const std::string would = last_episode_ ? "episode " + std::to_string(last_episode_)
+                                          : "no episode (nothing touched yet)";
+  if (mode_ == Mode::kTeach) {
+    if (episode == teach_episode_) return {};
+    return "the pedal is already teaching episode " + std::to_string(teach_episode_) +
+           ", not the shown " + shown;
+  }
+  if (mode_ != Mode::kPause) return "pause before teaching (the page shows " + shown + ")";
+  auto seen = seen_episodes_.find(episode);
+  if (seen == seen_episodes_.end()) {
+    return shown + " is not a touch this editor has seen; the pedal would teach " + would;
+  }
+  if (episode != latest_episode_) {
+    return "the page shows " + shown + ", but a newer touch, episode " +
+           std::to_string(latest_episode_) + (latest_final_ ? ", ended" : ", started") +
+           " since; the pedal would teach " + would;
+  }
+  if (!seen->second) {
+    return shown + " is still live (the touch has not ended): it can be taught once it ends; "
+                   "the pedal would now teach " + would;
+  }
+  return {};
+}
+
+ApiResult<void> Editor::pedal(bool pressed, std::optional<std::uint64_t> episode) {
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    if (pressed && episode) {
+      // Refused before anything is published: our own pedal coming back through the bus would
+      // otherwise start teaching the episode the page did not show.
+      if (auto why = pedal_refusal_locked(*episode); !why.empty()) return api_error(409, why);
+    }
+    on_pedal_locked(pressed, "tbt-editor");
+  }
   tmsg::Pedal_ p;
   p.header().stamp(dds::stamp_now());
   p.pressed(pressed);
   p.source("tbt-editor");
   pedal_writer_->write(p);  // others (recorder, page) see it; our own reader ignores a repeat
-  on_pedal(pressed, "tbt-editor");
   return {};
 }
 
@@ -624,19 +673,36 @@ void Editor::count_locked() {
       json{{"touches", touches_}, {"taught", taught_}, {"teach_failed", failed_}}.dump());
 }
 
-void Editor::on_interpretation_event(const tmsg::Interpretation_& i) {
-  if (!events_.has_subscribers()) return;
-  // The touch as the interpreter read it (pressed sensors, strongest first), so the page can
-  // show where the finger actually landed: a press on a neighbouring patch means that patch's.
+// The touch as the interpreter read it (pressed sensors, strongest first), so the page can show
+// where the finger actually landed: a press on a neighbouring patch means that patch's.
+json Editor::touch_json(const tmsg::Interpretation_& i) const {
+  return touch_json(i.touch());
+}
+
+json Editor::touch_json(const std::vector<float>& t) const {
   json touch = json::array();
   std::vector<std::pair<float, std::size_t>> pressed;
-  for (std::size_t s = 0; s < i.touch().size() && s < robot_.sensor_count(); ++s) {
-    if (i.touch()[s] > 0.0f) pressed.emplace_back(i.touch()[s], s);
+  for (std::size_t s = 0; s < t.size() && s < robot_.sensor_count(); ++s) {
+    if (std::isfinite(t[s]) && t[s] > 0.0f) pressed.emplace_back(t[s], s);
   }
   std::ranges::sort(pressed, std::greater<>());
   for (const auto& [v, s] : pressed) {
     touch.push_back({{"sensor", s}, {"name", robot_.sensors()[s].name}, {"intensity", v}});
   }
+  return touch;
+}
+
+void Editor::on_interpretation_event(const tmsg::Interpretation_& i) {
+  json touch = touch_json(i);
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    latest_episode_ = i.episode_id();
+    latest_final_ = i.is_final();
+    seen_episodes_[i.episode_id()] = i.is_final();
+    while (seen_episodes_.size() > kEpisodesRemembered) seen_episodes_.erase(seen_episodes_.begin());
+    if (i.is_final()) last_touch_ = touch;
+  }
+  if (!events_.has_subscribers()) return;
   json j{{"episode", i.episode_id()},
          {"final", i.is_final()},
          {"touch", std::move(touch)},
@@ -675,6 +741,10 @@ void Editor::on_final_interpretation(const tmsg::Interpretation_& i) {
 // interpretation) is sent with the episode's touch as a TeachRequest.
 void Editor::on_pedal(bool pressed, const std::string& source) {
   std::lock_guard<std::mutex> l(mutex_);
+  on_pedal_locked(pressed, source);
+}
+
+void Editor::on_pedal_locked(bool pressed, const std::string& source) {
   const bool teaching = mode_ == Mode::kTeach;
   if (pressed == teaching) return;  // a repeat (our own pedal comes back through the bus)
   if (pressed) {
@@ -693,6 +763,7 @@ void Editor::on_pedal(bool pressed, const std::string& source) {
     applied_ = false;
     base_ = posture_locked();
     teach_episode_ = last_episode_;
+    teach_touch_ = last_touch_;
     mode_ = Mode::kTeach;
     last_error_.clear();
     send_once_ = true;
@@ -730,7 +801,18 @@ void Editor::on_pedal(bool pressed, const std::string& source) {
 
 void Editor::on_example(const tmsg::TeachingExample_& e) {
   std::lock_guard<std::mutex> l(mutex_);
-  // Examples are history (transient local): only ours, still pending, count.
+  if (e.id() == 0 || e.state() > tbt_msgs::msg::EXAMPLE_DELETED) return;  // not an example
+  const bool fresh = examples_.find(e.id()) == examples_.end();
+  examples_[e.id()] = e;
+  events_.publish("example", example_json(e).dump());
+  // An edit acknowledged: the example republished with the state asked for.
+  for (auto& p : edits_) {
+    if (p->id == e.id() && p->state == e.state()) p->acked = true;
+  }
+  edit_acked_.notify_all();
+  // Examples are history (transient local): only ours, new, still pending, count as taught (an
+  // example republished after an edit or an interpreter restart is not taught again).
+  if (!fresh || e.state() != tbt_msgs::msg::EXAMPLE_ACTIVE) return;
   auto it = std::find_if(pending_.begin(), pending_.end(),
                          [&](const PendingTeach& p) { return p.episode == e.episode_id(); });
   if (it == pending_.end()) return;
@@ -738,6 +820,135 @@ void Editor::on_example(const tmsg::TeachingExample_& e) {
   ++taught_;
   count_locked();
   events_.publish("taught", json{{"episode", e.episode_id()}, {"example", e.id()}}.dump());
+}
+
+std::string Editor::user_locked() const {
+  return options_.user.empty() ? interpreter_user_ : options_.user;
+}
+
+// An example as the page lists it: the touch as read, the posture it was taught at (its largest
+// joint angles, the trunk's tilt, the keyframe), the shown change as its largest joint changes.
+json Editor::example_json(const tmsg::TeachingExample_& e) const {
+  constexpr double kDeg = 180.0 / M_PI;
+  constexpr std::size_t kLargest = 4;
+  const char* state = e.state() == tbt_msgs::msg::EXAMPLE_DISABLED  ? "disabled"
+                      : e.state() == tbt_msgs::msg::EXAMPLE_DELETED ? "deleted"
+                                                                    : "active";
+  // The joints of `v` (robot motor order) with the largest magnitudes, in degrees.
+  auto largest = [&](const std::vector<double>& v, double at_least_deg) {
+    std::vector<std::pair<double, std::size_t>> by_size;
+    for (std::size_t k = 0; k < v.size() && k < robot_.motor_count(); ++k) {
+      if (std::isfinite(v[k]) && std::abs(v[k]) * kDeg >= at_least_deg)
+        by_size.emplace_back(std::abs(v[k]), k);
+    }
+    std::ranges::sort(by_size, std::greater<>());
+    json out = json::array();
+    for (std::size_t i = 0; i < by_size.size() && i < kLargest; ++i) {
+      const std::size_t k = by_size[i].second;
+      out.push_back({{"joint", robot_.motor_joint(k).name},
+                     {"deg", std::round(v[k] * kDeg * 10.0) / 10.0}});
+    }
+    return out;
+  };
+  std::vector<double> posture, orientation;
+  const auto& c = e.context_values();
+  for (std::size_t k = 0; k < c.size(); ++k)
+    (k < robot_.motor_count() ? posture : orientation).push_back(c[k]);
+  json tilt;  // the context's orientation is the tilt vector theta (cos phi, sin phi), rad
+  if (orientation.size() >= 2 && std::isfinite(orientation[0]) && std::isfinite(orientation[1]))
+    tilt = std::round(std::hypot(orientation[0], orientation[1]) * kDeg * 10.0) / 10.0;
+  return {{"id", e.id()},
+          {"episode", e.episode_id()},
+          {"user", e.user()},
+          {"time", dds::to_seconds(e.header().stamp())},
+          {"state", state},
+          {"touch", touch_json(e.touch())},
+          {"posture", largest(posture, 0.5)},
+          {"tilt_deg", tilt},
+          {"motion", e.motion()},
+          {"keyframe", e.keyframe()},
+          {"change", largest(e.shown_change(), 0.05)}};
+}
+
+json Editor::examples() {
+  std::lock_guard<std::mutex> l(mutex_);
+  const std::string user = user_locked();
+  std::vector<const tmsg::TeachingExample_*> list;
+  std::size_t deleted = 0;
+  for (const auto& [id, e] : examples_) {
+    if (!user.empty() && e.user() != user) continue;  // another profile's interpreter
+    if (e.state() == tbt_msgs::msg::EXAMPLE_DELETED) {
+      ++deleted;
+      continue;
+    }
+    list.push_back(&e);
+  }
+  // Newest first: by the time it was taught, then by id (ids increase).
+  std::ranges::sort(list, [](const auto* a, const auto* b) {
+    const double ta = dds::to_seconds(a->header().stamp()), tb = dds::to_seconds(b->header().stamp());
+    return ta != tb ? ta > tb : a->id() > b->id();
+  });
+  json out = json::array();
+  for (const auto* e : list) out.push_back(example_json(*e));
+  return {{"user", user}, {"examples", out}, {"deleted", deleted}};
+}
+
+ApiResult<json> Editor::edit_example(std::uint64_t id, ExampleAction action) {
+  const std::uint8_t want = action == ExampleAction::kDelete    ? tbt_msgs::msg::EXAMPLE_DELETED
+                            : action == ExampleAction::kDisable ? tbt_msgs::msg::EXAMPLE_DISABLED
+                                                                : tbt_msgs::msg::EXAMPLE_ACTIVE;
+  const std::string what = "example " + std::to_string(id);
+  auto pending = std::make_shared<PendingEdit>(PendingEdit{id, want});
+  tmsg::ExampleEdit_ edit;
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    auto it = examples_.find(id);
+    const std::string user = user_locked();
+    if (it == examples_.end() || (!user.empty() && it->second.user() != user)) {
+      return api_error(404, "no " + what + (user.empty() ? "" : " of user '" + user + "'"));
+    }
+    if (it->second.state() == tbt_msgs::msg::EXAMPLE_DELETED) {
+      if (action == ExampleAction::kDelete) return example_json(it->second);  // done already
+      return api_error(404, what + " was deleted");
+    }
+    edit.header().stamp(dds::stamp_now());
+    edit.user(options_.user);
+    edit.id(id);
+    edit.action(action == ExampleAction::kDelete    ? tbt_msgs::msg::EXAMPLE_DELETE
+                : action == ExampleAction::kDisable ? tbt_msgs::msg::EXAMPLE_DISABLE
+                                                    : tbt_msgs::msg::EXAMPLE_ENABLE);
+    edits_.push_back(pending);
+  }
+  auto forget = [&] {
+    std::lock_guard<std::mutex> l(mutex_);
+    std::erase(edits_, pending);
+  };
+  const auto timeout = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(options_.teach_ack_timeout));
+  const auto deadline = Clock::now() + timeout;
+  // Just after a start discovery may still be matching us with the interpreter (bounded).
+  const auto match_wait = std::min<Clock::duration>(timeout, std::chrono::seconds(3));
+  if (!edit_writer_->wait_for_matched(
+          1, std::chrono::duration_cast<std::chrono::milliseconds>(match_wait))) {
+    forget();
+    return api_error(504, what + ": no acknowledgement: no interpreter subscribes to " +
+                              std::string(topics::kExampleEdit.name) +
+                              " (is tbt-interpreter running?)");
+  }
+  if (!edit_writer_->write(edit)) {
+    forget();
+    return api_error(504, what + ": the edit could not be sent");
+  }
+  std::unique_lock<std::mutex> l(mutex_);
+  const bool acked = edit_acked_.wait_until(l, deadline, [&] { return pending->acked; });
+  std::erase(edits_, pending);
+  if (!acked) {
+    char seconds[32];
+    std::snprintf(seconds, sizeof seconds, "%.1f", options_.teach_ack_timeout);
+    return api_error(504, what + ": the interpreter did not acknowledge the edit within " +
+                              seconds + " s (it is down, or refused it: see its log)");
+  }
+  return example_json(examples_.at(id));
 }
 
 void Editor::on_joint_states(const sensor_msgs::msg::dds_::JointState_& s) {

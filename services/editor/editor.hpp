@@ -3,8 +3,10 @@
 // final interpretations at the paused instant and runs the pedal's teaching loop (DESIGN.md
 // section 5). Thread-safe: DDS callbacks, HTTP handlers and the playback loop share one mutex.
 #include <chrono>
+#include <condition_variable>
 #include <expected>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -99,9 +101,20 @@ class Editor {
   ApiResult<void> undo(bool redo);
 
   // Teaching.
-  ApiResult<void> pedal(bool pressed);  // the editor's own pedal: published on rt/tbt/pedal too
+  // The editor's own pedal: published on rt/tbt/pedal too. `episode` is the episode the page
+  // shows: pressed with one, the pedal teaches exactly that episode or is refused (409) when it
+  // is not the one it would teach (unknown, stale, or still live). Without one, as the bus pedal.
+  ApiResult<void> pedal(bool pressed, std::optional<std::uint64_t> episode = std::nullopt);
   ApiResult<void> set_compliant(const std::vector<std::string>& joints);
   ApiResult<void> touch(int sensor, double force, double duration);  // the simulator's finger
+
+  // The user's taught examples (from rt/tbt/examples), newest first, deleted ones left out.
+  json examples();
+  enum class ExampleAction { kEnable, kDisable, kDelete };
+  // Sends the edit to the interpreter and waits (bounded) for its acknowledgement: the example
+  // republished with its new state. 404 no such example (or deleted), 504 no acknowledgement.
+  // Returns the example as GET /api/examples lists it.
+  ApiResult<json> edit_example(std::uint64_t id, ExampleAction action);
 
  private:
   using Clock = std::chrono::steady_clock;
@@ -114,6 +127,13 @@ class Editor {
   void on_final_interpretation(const tbt_msgs::msg::dds_::Interpretation_& i);
   void on_interpretation_event(const tbt_msgs::msg::dds_::Interpretation_& i);
   void on_pedal(bool pressed, const std::string& source);
+  void on_pedal_locked(bool pressed, const std::string& source);
+  // Why the pedal may not teach `episode` now (empty: it may).
+  std::string pedal_refusal_locked(std::uint64_t episode) const;
+  json touch_json(const tbt_msgs::msg::dds_::Interpretation_& i) const;
+  json touch_json(const std::vector<float>& touch) const;
+  json example_json(const tbt_msgs::msg::dds_::TeachingExample_& e) const;
+  std::string user_locked() const;  // the user profile in use ("" when not known yet)
   void on_example(const tbt_msgs::msg::dds_::TeachingExample_& e);
   void on_joint_states(const sensor_msgs::msg::dds_::JointState_& s);
   void on_tactile(const tbt_msgs::msg::dds_::TactileFrame_& t);
@@ -151,8 +171,12 @@ class Editor {
   Clock::time_point last_edit_{};
   std::string last_error_;
 
-  // Teaching loop.
-  std::uint64_t last_episode_ = 0, teach_episode_ = 0;
+  // Teaching loop. last_episode_: the last final interpretation (what the pedal teaches);
+  // latest_episode_: the last interpretation received at all (live or final).
+  std::uint64_t last_episode_ = 0, teach_episode_ = 0, latest_episode_ = 0;
+  bool latest_final_ = false;
+  json last_touch_ = json::array(), teach_touch_ = json::array();  // the touch as read
+  std::map<std::uint64_t, bool> seen_episodes_;  // recent episode ids -> final (bounded)
   std::vector<double> base_;  // posture at the playhead before the last interpretation was applied
   bool applied_ = false;
   std::vector<bool> compliant_;  // per motion joint: goes compliant while the pedal is held
@@ -161,6 +185,15 @@ class Editor {
     Clock::time_point sent;
   };
   std::vector<PendingTeach> pending_;
+  // The examples as last published (latest sample per id; tombstones are EXAMPLE_DELETED).
+  std::map<std::uint64_t, tbt_msgs::msg::dds_::TeachingExample_> examples_;
+  struct PendingEdit {
+    std::uint64_t id;
+    std::uint8_t state;  // EXAMPLE_* the acknowledgement carries
+    bool acked = false;
+  };
+  std::vector<std::shared_ptr<PendingEdit>> edits_;
+  std::condition_variable edit_acked_;
   std::uint64_t touches_ = 0, taught_ = 0, failed_ = 0;
   struct CounterSample {
     double t;
@@ -193,6 +226,7 @@ class Editor {
   WriterOf<decltype(topics::kTeach)> teach_writer_;
   WriterOf<decltype(topics::kPedal)> pedal_writer_;
   WriterOf<decltype(topics::kSimTouch)> touch_writer_;
+  WriterOf<decltype(topics::kExampleEdit)> edit_writer_;
   ReaderOf<decltype(topics::kInterpretation)> interpretation_reader_;
   ReaderOf<decltype(topics::kPedal)> pedal_reader_;
   ReaderOf<decltype(topics::kExamples)> example_reader_;

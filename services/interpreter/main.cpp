@@ -1,6 +1,7 @@
 // tbt-interpreter: turns touches into posture changes and learns new meanings from the teacher's
 // corrections (DESIGN.md section 4). Subscribes tactile, joint_states, imu, teach and motion;
 // publishes live and final interpretations and the examples (late joiners get the whole history);
+// applies the user's example edits (enable, disable, delete: rt/tbt/example_edit);
 // keeps the examples of one user profile in an SQLite database, acknowledging each only once it is
 // durable.
 #include <Eigen/Geometry>
@@ -93,12 +94,21 @@ class Service {
     if (!records) return std::unexpected(records.error());
     for (const auto& r : *records) {
       tbt::interp::Example e{r.id, r.touch, r.context, r.stored};
-      if (auto ok = interpreter_->add(e); !ok) {
+      if (r.state != tbt::examples::ExampleState::kActive) {
+        // Disabled: kept and published, not used by the kernel.
+      } else if (auto ok = interpreter_->add(e); !ok) {
         return tbt::make_error(db_.path().string() + ": example " + std::to_string(r.id) + ": " +
                                ok.error().message);
       }
       last_id_ = std::max(last_id_, r.id);
       last_episode_ = std::max(last_episode_, r.episode);
+    }
+    // Deleted examples: their ids and episodes are never handed out again.
+    auto deleted = db_.tombstones();
+    if (!deleted) return std::unexpected(deleted.error());
+    for (const auto& t : *deleted) {
+      last_id_ = std::max(last_id_, t.id);
+      last_episode_ = std::max(last_episode_, t.episode);
     }
     // Episode ids continue after the last one taught, so a restart never reuses one.
     detector_.set_next_id(last_episode_);
@@ -113,6 +123,7 @@ class Service {
     examples_writer_ = std::move(*ew);
     diagnostics_ = std::move(*diag);
     for (const auto& r : *records) publish_example(r);
+    for (const auto& t : *deleted) publish_tombstone(t);
 
     auto tactile = participant_.make_reader(
         tbt::topics::kTactile, [this](const tmsg::TactileFrame_& f, const auto&) {
@@ -143,9 +154,16 @@ class Service {
           motion_ = m;
           wake_.notify_one();
         });
-    if (!tactile || !joints || !imu || !teach || !motion) {
+    auto edit = participant_.make_reader(tbt::topics::kExampleEdit,
+                                         [this](const tmsg::ExampleEdit_& e, const auto&) {
+                                           std::lock_guard<std::mutex> l(mutex_);
+                                           edits_.push_back(e);
+                                           wake_.notify_one();
+                                         });
+    if (!tactile || !joints || !imu || !teach || !motion || !edit) {
       return tbt::make_error("cannot subscribe to the interpreter's inputs");
     }
+    edit_reader_ = std::move(*edit);
     tactile_reader_ = std::move(*tactile);
     joint_reader_ = std::move(*joints);
     imu_reader_ = std::move(*imu);
@@ -172,18 +190,22 @@ class Service {
     while (!ShutdownSignal::requested()) {
       std::deque<Frame> frames;
       std::deque<tmsg::TeachRequest_> teaches;
+      std::deque<tmsg::ExampleEdit_> edits;
       std::optional<tmsg::Motion_> motion;
       {
         std::unique_lock<std::mutex> l(mutex_);
-        wake_.wait_for(l, std::chrono::milliseconds(100),
-                       [this] { return !frames_.empty() || !teaches_.empty() || motion_; });
+        wake_.wait_for(l, std::chrono::milliseconds(100), [this] {
+          return !frames_.empty() || !teaches_.empty() || !edits_.empty() || motion_;
+        });
         frames.swap(frames_);
         teaches.swap(teaches_);
+        edits.swap(edits_);
         motion.swap(motion_);
       }
       if (motion) apply_motion(*motion);
       for (const auto& f : frames) on_frame(f);
       for (const auto& t : teaches) on_teach(t);
+      for (const auto& e : edits) on_edit(e);
       report();
       diagnostics_->publish_if_due();
     }
@@ -341,12 +363,50 @@ class Service {
     publish_example(rec);  // acknowledged only now that it is durable
   }
 
+  // The user enables, disables or deletes an example (the editor's page): applied to the
+  // database durably, the kernel reloaded without the inactive ones, and only then the example
+  // republished with its new state, which acknowledges the edit.
+  void on_edit(const tmsg::ExampleEdit_& e) {
+    const std::string what = "edit of example " + std::to_string(e.id());
+    if (!e.user().empty() && e.user() != user_) {
+      return reject(what + ": it is for user '" + e.user() + "', this interpreter serves '" +
+                    user_ + "'");
+    }
+    if (e.action() == tbt_msgs::msg::EXAMPLE_DELETE) {
+      auto gone = db_.remove(e.id());
+      if (!gone) return reject(what + ": " + gone.error().message);
+      if (!*gone) {
+        // Already deleted (a repeated request): acknowledged again; never taught: refused.
+        auto deleted = db_.tombstones();
+        if (!deleted) return reject(what + ": " + deleted.error().message);
+        for (const auto& t : *deleted) {
+          if (t.id == e.id()) return publish_tombstone(t);
+        }
+        return reject(what + ": no such example");
+      }
+      reload();
+      return publish_tombstone(**gone);
+    }
+    if (e.action() != tbt_msgs::msg::EXAMPLE_ENABLE && e.action() != tbt_msgs::msg::EXAMPLE_DISABLE) {
+      return reject(what + ": unknown action " + std::to_string(e.action()));
+    }
+    const auto state = e.action() == tbt_msgs::msg::EXAMPLE_ENABLE
+                           ? tbt::examples::ExampleState::kActive
+                           : tbt::examples::ExampleState::kDisabled;
+    auto changed = db_.set_state(e.id(), state);
+    if (!changed) return reject(what + ": " + changed.error().message);
+    if (!*changed) return reject(what + ": no such example (never taught, or deleted)");
+    reload();
+    publish_example(**changed);
+  }
+
   void reload() {
     auto fresh = std::make_unique<tbt::interp::Interpreter>(robot_, interpreter_->options());
     auto records = db_.all();
     if (records) {
       for (const auto& r : *records) {
-        (void)fresh->add({r.id, r.touch, r.context, r.stored});
+        if (r.state == tbt::examples::ExampleState::kActive)
+          (void)fresh->add({r.id, r.touch, r.context, r.stored});
         last_id_ = std::max(last_id_, r.id);
       }
     }
@@ -396,6 +456,20 @@ class Service {
     msg.prediction_before(r.prediction_before);
     msg.motion(r.motion);
     msg.keyframe(r.keyframe);
+    msg.state(r.state == tbt::examples::ExampleState::kDisabled ? tbt_msgs::msg::EXAMPLE_DISABLED
+                                                                 : tbt_msgs::msg::EXAMPLE_ACTIVE);
+    examples_writer_->write(msg);
+  }
+
+  // A deleted example on rt/tbt/examples: its id, episode and user, no data.
+  void publish_tombstone(const tbt::examples::Tombstone& t) {
+    tmsg::TeachingExample_ msg;
+    msg.header().stamp(tbt::dds::to_stamp(t.time));
+    msg.id(t.id);
+    msg.episode_id(t.episode);
+    msg.user(t.user);
+    msg.keyframe(-1);
+    msg.state(tbt_msgs::msg::EXAMPLE_DELETED);
     examples_writer_->write(msg);
   }
 
@@ -431,6 +505,7 @@ class Service {
   std::condition_variable wake_;
   std::deque<Frame> frames_;
   std::deque<tmsg::TeachRequest_> teaches_;
+  std::deque<tmsg::ExampleEdit_> edits_;
   std::optional<tmsg::Motion_> motion_;
   std::optional<smsg::JointState_> joints_;
   std::optional<Eigen::Vector3d> accel_;
@@ -460,6 +535,8 @@ class Service {
       teach_reader_;
   std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<decltype(tbt::topics::kMotion)>>>
       motion_reader_;
+  std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<decltype(tbt::topics::kExampleEdit)>>>
+      edit_reader_;
 };
 
 int fail(const std::string& message) {

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "tbt/dds/time.hpp"
@@ -289,6 +290,252 @@ TEST_F(TeachingLoop, KilledInterpreterIsReportedTheMotionIsKeptAndTeachingResume
   EXPECT_NEAR(again->change()[neck], 0.3 * ratio, 0.03) << "the example survived the crash";
   ASSERT_TRUE(client_->step(300));
   EXPECT_NEAR(joint(neck), again->change()[neck], 0.07) << "and the editor applies it";
+}
+
+// The page sends the episode it shows with the pedal: that episode is taught, and one that is not
+// the pedal's (unknown, stale since a newer touch, or still live) is refused with the reason and
+// sends nothing. Without an episode the state says which touch the pedal will teach.
+TEST_F(TeachingLoop, PedalTeachesTheShownEpisodeAndRefusesOthers) {
+  const int sensor = head_top();
+  const int neck = *robot_->motor_index("m01.neckP");
+  tbt::testing::TopicProbe<std::remove_cvref_t<decltype(tbt::topics::kTeach)>> teaches(
+      client_->participant(), tbt::topics::kTeach);
+  teaches.keep_all(true);
+  ASSERT_TRUE(teaches.reader().wait_for_matched(1, std::chrono::seconds(20)));
+  ASSERT_EQ(api_->post("/api/keyframes", {{"time", 0.0}}).status, 200);
+  auto teach_episode_is = [&](std::uint64_t id) {
+    return wait_state([id](const json& s) {
+      return s["teach_episode"].is_object() && s["teach_episode"]["episode"] == id;
+    });
+  };
+  auto pedal_for = [&](std::uint64_t id) {
+    return api_->post("/api/pedal", {{"pressed", true}, {"episode", id}});
+  };
+  auto says = [](const tbt::testing::ApiReply& r, const std::string& what) {
+    return r.body.is_object() && r.body["error"].is_string() &&
+           r.body["error"].get<std::string>().find(what) != std::string::npos;
+  };
+
+  auto first = press(sensor);
+  ASSERT_TRUE(first);
+  const std::string e1 = "episode " + std::to_string(first->episode_id());
+  ASSERT_TRUE(teach_episode_is(first->episode_id())) << state().dump();
+  const json te = state()["teach_episode"];
+  ASSERT_FALSE(te["touch"].empty()) << te.dump();
+  EXPECT_EQ(te["touch"][0]["name"], robot_->sensors()[sensor].name) << "strongest first";
+  EXPECT_NEAR(te["touch"][0]["intensity"].get<double>(), first->touch()[sensor], 1e-6);
+
+  // An episode the editor never saw.
+  auto unknown = pedal_for(first->episode_id() + 1000);
+  EXPECT_EQ(unknown.status, 409) << unknown.text;
+  EXPECT_TRUE(says(unknown, "the pedal would teach " + e1)) << unknown.text;
+  EXPECT_EQ(api_->post("/api/pedal", {{"pressed", true}, {"episode", "12"}}).status, 400);
+  EXPECT_EQ(api_->post("/api/pedal", {{"pressed", true}, {"episode", 0}}).status, 400);
+
+  // A newer touch since: the first one, still on the page, is stale.
+  auto second = press(sensor);
+  ASSERT_TRUE(second);
+  const std::string e2 = "episode " + std::to_string(second->episode_id());
+  ASSERT_TRUE(teach_episode_is(second->episode_id()));
+  auto stale = pedal_for(first->episode_id());
+  EXPECT_EQ(stale.status, 409) << stale.text;
+  EXPECT_TRUE(says(stale, "the page shows " + e1)) << stale.text;
+  EXPECT_TRUE(says(stale, "the pedal would teach " + e2)) << stale.text;
+  EXPECT_EQ(state()["mode"], "pause");
+
+  // A touch still going on (live) cannot be taught.
+  const std::uint64_t before_live = second->episode_id();
+  ASSERT_TRUE(client_->touch_sensor(sensor, 0.5 * robot_->sensors()[sensor].full_scale, 1.5));
+  ASSERT_TRUE(client_->step(400));
+  auto live = interpretations_->wait(
+      [&](const tmsg::Interpretation_& i) { return !i.is_final() && i.episode_id() > before_live; },
+      std::chrono::seconds(10));
+  ASSERT_TRUE(live) << "no live interpretation while the finger presses";
+  ASSERT_TRUE(wait_state([&](const json& s) {
+    return s["latest_episode"].is_object() && s["latest_episode"]["episode"] == live->episode_id() &&
+           s["latest_episode"]["final"] == false;
+  }));
+  auto during = pedal_for(live->episode_id());
+  EXPECT_EQ(during.status, 409) << during.text;
+  EXPECT_TRUE(says(during, "is still live")) << during.text;
+  EXPECT_TRUE(says(during, "would now teach " + e2)) << during.text;
+  auto stale_during = pedal_for(second->episode_id());
+  EXPECT_EQ(stale_during.status, 409) << "a newer touch has started: " << stale_during.text;
+  ASSERT_TRUE(client_->step(1800));
+  auto third = interpretations_->wait(
+      [&](const tmsg::Interpretation_& i) { return i.is_final() && i.episode_id() == live->episode_id(); },
+      std::chrono::seconds(10));
+  ASSERT_TRUE(third) << "the long touch did not end";
+  last_episode_ = third->episode_id();
+  ASSERT_TRUE(teach_episode_is(third->episode_id()));
+
+  // The shown (latest, final) episode is taught: the TeachRequest names it.
+  auto ok = pedal_for(third->episode_id());
+  ASSERT_EQ(ok.status, 200) << ok.text;
+  EXPECT_EQ(ok.body["mode"], "teach");
+  EXPECT_EQ(ok.body["teach_episode"]["episode"], third->episode_id());
+  ASSERT_EQ(api_->post("/api/joints", {{"m01.neckP", 0.3}}).status, 200);
+  ASSERT_TRUE(client_->step(300));
+  ASSERT_EQ(api_->post("/api/pedal", {{"pressed", false}}).status, 200);
+  auto request = teaches.wait([](const tmsg::TeachRequest_&) { return true; });
+  ASSERT_TRUE(request) << "no TeachRequest after the release";
+  auto ack = examples_->wait(
+      [&](const tmsg::TeachingExample_& e) { return e.episode_id() == third->episode_id(); },
+      std::chrono::seconds(10));
+  ASSERT_TRUE(ack);
+  EXPECT_NEAR(ack->shown_change()[neck], 0.3, 0.03) << "shown = slider posture - keyframe's";
+  // Exactly one request went out, for the shown episode: the refusals sent nothing (a request
+  // they had sent would have arrived before this one: one writer, reliable, in order).
+  const auto sent = teaches.all();
+  ASSERT_EQ(sent.size(), 1U);
+  EXPECT_EQ(sent[0].episode_id(), third->episode_id());
+}
+
+// The user's examples are listed (GET /api/examples) and can be disabled (the same touch then
+// gives no taught change, also after the interpreter restarts), enabled, and deleted (gone from
+// the list and from the export); an edit nobody acknowledges is a 504.
+TEST_F(TeachingLoop, TaughtExamplesAreListedAndCanBeDisabledEnabledAndDeleted) {
+  const int sensor = head_top();
+  const int neck = *robot_->motor_index("m01.neckP");
+  ASSERT_EQ(api_->post("/api/keyframes", {{"time", 0.0}}).status, 200);
+  auto first = press(sensor);
+  ASSERT_TRUE(first);
+  teach_neck(first->episode_id(), 0.3);
+  ASSERT_EQ(api_->post("/api/joints", {{"m01.neckP", 0.0}}).status, 200);  // the posture taught at
+  ASSERT_TRUE(client_->step(300));
+
+  // A press after `since` (wall clock; episode ids start again after the last taught one when
+  // the interpreter restarts), its final interpretation; a change it applied is undone.
+  auto press_now = [&]() -> std::optional<tmsg::Interpretation_> {
+    const double since = tbt::dds::to_seconds(tbt::dds::stamp_now());
+    const auto touches = state()["touches"].get<int>();
+    if (!client_->touch_sensor(sensor, 0.5 * robot_->sensors()[sensor].full_scale, 0.3))
+      return std::nullopt;
+    if (!client_->step(800)) return std::nullopt;
+    auto f = interpretations_->wait(
+        [&](const tmsg::Interpretation_& i) {
+          return i.is_final() && tbt::dds::to_seconds(i.header().stamp()) > since;
+        },
+        std::chrono::seconds(10));
+    if (!f || !wait_state([&](const json& s) { return s["touches"] == touches + 1; })) return f;
+    if (state()["can_undo"] == true && std::abs(f->change()[neck]) > 1e-9) {
+      EXPECT_EQ(api_->post("/api/undo").status, 200);
+      EXPECT_TRUE(client_->step(600));
+    }
+    return f;
+  };
+  auto listed = [&](std::size_t n) {
+    json list;
+    const bool ok = wait_state([&](const json&) {
+      list = api_->get("/api/examples").body;
+      return list.is_object() && list["examples"].size() == n;
+    });
+    return ok ? list : json();
+  };
+  auto restart_interpreter = [&](bool hard) {
+    if (hard) {
+      interpreter_->kill_hard();
+    } else {
+      EXPECT_EQ(interpreter_->stop(), 0);
+    }
+    start_interpreter();
+    return api_->wait_state([](const json& s) { return s["health"]["interpreter"] == true; },
+                            std::chrono::seconds(20)) &&
+           tbt::testing::step_until_interpreter_ready(*client_, *diagnostics_, interpreter_->pid());
+  };
+  auto edit = [&](std::uint64_t id, const std::string& action) {
+    return api_->post("/api/examples/" + std::to_string(id) + "/" + action);
+  };
+  auto republished = [&](std::uint64_t id, std::uint8_t state) {
+    return examples_
+        ->wait([&](const tmsg::TeachingExample_& e) { return e.id() == id && e.state() == state; },
+               std::chrono::seconds(10))
+        .has_value();
+  };
+
+  const json list = listed(1);
+  ASSERT_TRUE(list.is_object()) << api_->get("/api/examples").text;
+  EXPECT_EQ(list["user"], "teacher");
+  const json ex = list["examples"][0];
+  const std::uint64_t id = ex["id"].get<std::uint64_t>();
+  EXPECT_EQ(ex["episode"], first->episode_id());
+  EXPECT_EQ(ex["state"], "active");
+  EXPECT_EQ(ex["user"], "teacher");
+  EXPECT_GT(ex["time"].get<double>(), 1.7e9);
+  ASSERT_FALSE(ex["touch"].empty());
+  EXPECT_EQ(ex["touch"][0]["name"], robot_->sensors()[sensor].name);
+  ASSERT_FALSE(ex["change"].empty()) << ex.dump();
+  EXPECT_EQ(ex["change"][0]["joint"], "m01.neckP") << "the largest change first";
+  EXPECT_NEAR(ex["change"][0]["deg"].get<double>(), 0.3 * 180.0 / M_PI, 2.0);
+  EXPECT_EQ(ex["keyframe"], 0);
+
+  auto taught = press_now();
+  ASSERT_TRUE(taught);
+  EXPECT_GT(taught->change()[neck], 0.15) << "the taught touch moves the neck";
+
+  // Disabled: acknowledged once durable, and the same touch gives no taught change.
+  auto off = edit(id, "disable");
+  ASSERT_EQ(off.status, 200) << off.text;
+  EXPECT_EQ(off.body["state"], "disabled");
+  EXPECT_TRUE(republished(id, tbt_msgs::msg::EXAMPLE_DISABLED));
+  EXPECT_EQ(listed(1)["examples"][0]["state"], "disabled");
+  auto disabled = press_now();
+  ASSERT_TRUE(disabled);
+  EXPECT_NEAR(disabled->change()[neck], 0.0, 1e-9) << "a disabled example is not used";
+  EXPECT_TRUE(disabled->example_ids().empty());
+  // Unknown ids and actions are 404 and send nothing.
+  EXPECT_EQ(edit(id + 100, "disable").status, 404);
+  EXPECT_EQ(edit(id, "forget").status, 404);
+  EXPECT_EQ(api_->post("/api/examples/x/disable").status, 404);
+  EXPECT_EQ(api_->post("/api/examples/99999999999999999999/disable").status, 404);
+
+  // The interpreter restarted on the same database: still disabled.
+  ASSERT_TRUE(restart_interpreter(false));
+  EXPECT_TRUE(republished(id, tbt_msgs::msg::EXAMPLE_DISABLED)) << "republished with its state";
+  auto still = press_now();
+  ASSERT_TRUE(still);
+  EXPECT_NEAR(still->change()[neck], 0.0, 1e-9) << "still disabled after a restart";
+
+  // Enabled again: the taught change comes back.
+  auto on = edit(id, "enable");
+  ASSERT_EQ(on.status, 200) << on.text;
+  EXPECT_EQ(on.body["state"], "active");
+  auto again = press_now();
+  ASSERT_TRUE(again);
+  EXPECT_GT(again->change()[neck], 0.15);
+
+  // Nobody to acknowledge: 504, and the editor's list is unchanged.
+  interpreter_->kill_hard();
+  auto lost = edit(id, "disable");
+  EXPECT_EQ(lost.status, 504) << lost.text;
+  EXPECT_EQ(listed(1)["examples"][0]["state"], "active");
+  ASSERT_TRUE(restart_interpreter(true));
+
+  // Deleted: gone from the list, from the kernel and from the export, for good.
+  auto gone = edit(id, "delete");
+  ASSERT_EQ(gone.status, 200) << gone.text;
+  EXPECT_EQ(gone.body["state"], "deleted");
+  EXPECT_TRUE(republished(id, tbt_msgs::msg::EXAMPLE_DELETED));
+  const json after = listed(0);
+  ASSERT_TRUE(after.is_object());
+  EXPECT_EQ(after["deleted"], 1);
+  EXPECT_EQ(edit(id, "enable").status, 404) << "a deleted example does not come back";
+  EXPECT_EQ(edit(id, "delete").status, 200) << "deleting twice is deleting";
+  auto forgotten = press_now();
+  ASSERT_TRUE(forgotten);
+  EXPECT_NEAR(forgotten->change()[neck], 0.0, 1e-9);
+  const auto file = data_ / "export.jsonl";
+  Process exporter(TBT_INTERPRETER_EXE,
+                   {"--data-dir", data_.string(), "--user", "teacher", "--export", file.string()},
+                   tbt::testing::log_path("teach_export_TaughtExamples"));
+  int status = -1;
+  ASSERT_TRUE(exporter.wait_exit(std::chrono::seconds(30), &status));
+  ASSERT_EQ(status, 0);
+  std::ifstream in(file);
+  std::string header, line;
+  ASSERT_TRUE(std::getline(in, header));
+  EXPECT_EQ(json::parse(header)["count"], 0) << header;
+  EXPECT_FALSE(std::getline(in, line)) << "the deleted example is not exported: " << line;
 }
 
 }  // namespace

@@ -90,7 +90,7 @@ bash "$script" --enclaves tbt-recorder "$ks" >"$out/third.log"
 grep -Eq "new |wrote |signed " <<<"$(grep -v "tbt-recorder" "$out/third.log")" && fail "adding an enclave changed others: $(cat "$out/third.log")"
 grep -q "<topic>rt/tbt/diagnostics</topic>" <<<"$(publish tbt-recorder)" || fail "the recorder cannot publish diagnostics"
 [[ $(grep -c "<topic>" <<<"$(publish tbt-recorder)") == 1 ]] || fail "the recorder publishes more than diagnostics"
-[[ $(grep -c "<topic>" <<<"$(subscribe tbt-recorder)") == 14 ]] || fail "the recorder does not subscribe to all 14 topics of the table"
+[[ $(grep -c "<topic>" <<<"$(subscribe tbt-recorder)") == 15 ]] || fail "the recorder does not subscribe to all 15 topics of the table"
 pass "enclave added"
 
 # A hand-edited permissions file is put back and re-signed.

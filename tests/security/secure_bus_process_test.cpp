@@ -211,10 +211,11 @@ const std::vector<Grant>& matrix() {
        {"rt/tbt/joint_command", "rt/tbt/bridge/estop"}},
       {"tbt-interpreter",
        {"rt/tbt/interpretation", "rt/tbt/examples", "rt/tbt/diagnostics"},
-       {"rt/tbt/tactile", "rt/joint_states", "rt/imu", "rt/tbt/teach", "rt/tbt/motion"}},
+       {"rt/tbt/tactile", "rt/joint_states", "rt/imu", "rt/tbt/teach", "rt/tbt/motion",
+        "rt/tbt/example_edit"}},
       {"tbt-editor",
        {"rt/tbt/joint_command", "rt/tbt/editor_state", "rt/tbt/motion", "rt/tbt/teach",
-        "rt/tbt/pedal", "rt/tbt/sim/touch", "rt/tbt/diagnostics"},
+        "rt/tbt/pedal", "rt/tbt/sim/touch", "rt/tbt/diagnostics", "rt/tbt/example_edit"},
        {"rt/tbt/interpretation", "rt/tbt/pedal", "rt/tbt/examples", "rt/joint_states",
         "rt/tbt/tactile", "rt/tbt/diagnostics"}},
       {"tbt-recorder",
@@ -222,7 +223,7 @@ const std::vector<Grant>& matrix() {
        {"rt/joint_states", "rt/imu", "rt/tbt/tactile", "rt/tbt/pedal", "rt/tbt/joint_command",
         "rt/tbt/interpretation", "rt/tbt/teach", "rt/tbt/examples", "rt/tbt/motion",
         "rt/tbt/editor_state", "rt/tbt/sim/touch", "rt/tbt/sim/control", "rt/tbt/diagnostics",
-        "rt/tbt/bridge/estop"}},
+        "rt/tbt/bridge/estop", "rt/tbt/example_edit"}},
       {"tbt-monitor",
        {},
        {"rt/tbt/tactile", "rt/joint_states", "rt/imu", "rt/tbt/diagnostics",
@@ -238,7 +239,8 @@ TEST(SecurePermissions, EachIdentityGetsExactlyItsWritersAndReaders) {
   const auto specs = std::make_tuple(
       topics::kJointStates, topics::kImu, topics::kTactile, topics::kPedal, topics::kJointCommand,
       topics::kInterpretation, topics::kTeach, topics::kExamples, topics::kMotion,
-      topics::kEditorState, topics::kSimTouch, topics::kSimControl, topics::kDiagnostics, kEstop);
+      topics::kEditorState, topics::kSimTouch, topics::kSimControl, topics::kDiagnostics, kEstop,
+      topics::kExampleEdit);
   for (const auto& g : matrix()) {
     SCOPED_TRACE(g.enclave);
     auto p = must(participant(keystore(), g.enclave));

@@ -2,8 +2,9 @@
 // against tbt-editor served on loopback with tbt-sim (real time) and tbt-interpreter running —
 // all three started here. Walks the teaching loop through the page only (except creating the
 // first motion over the API): the robot is drawn, play moves it, pause stops it, a click on the
-// head lights its sensor, pedal (space) + slider + release teaches, the same click later moves
-// the neck as taught, undo restores it, and a lost interpreter shows the banner. A screenshot of
+// head lights its sensor, pedal (space) + slider + release teaches the shown touch, the same
+// click later moves the neck as taught, undo restores it, the taught example is listed and
+// disabled with a click, and a lost interpreter shows the banner. A screenshot of
 // each step goes to --out.
 //
 // node page_test.mjs --sim EXE --interpreter EXE --editor EXE --port N --out DIR --web DIR
@@ -107,6 +108,7 @@ let context = null;
 let page = null;
 let shot = 0;
 const pageErrors = [];
+const pedalBodies = [];   // what the page sent to POST /api/pedal
 
 async function screenshot(name) {
   const file = path.join(opt.out, `${String(++shot).padStart(2, '0')}_${name}.png`);
@@ -197,6 +199,9 @@ async function run() {
   page.on('console', (m) => consoleLog.write(`${m.type()}: ${m.text()}\n`));
   page.on('pageerror', (e) => { pageErrors.push(e.message); consoleLog.write(`pageerror: ${e.message}\n`); });
   page.on('requestfailed', (r) => consoleLog.write(`requestfailed: ${r.url()}\n`));
+  page.on('request', (r) => {
+    if (r.method() === 'POST' && new URL(r.url()).pathname === '/api/pedal') pedalBodies.push(JSON.parse(r.postData()));
+  });
   await page.goto(base + '/');
   await onPage('the page to start (window.tbt.ready)', () => window.tbt && window.tbt.ready, null, 20);
   const scene = await onPage('the robot drawn and posed from the joints event', () => {
@@ -287,10 +292,22 @@ async function run() {
 
   // --- 5. pedal (space) + slider + release teaches ---
   const teachDeg = 17;                             // ≈ 0.3 rad (the slider's step is 0.5°)
+  const shownEpisode = await onPage('the shown episode, final', () => {
+    const e = window.tbt.shownEpisode();
+    return e && e.final ? e.episode : false;
+  });
   await page.keyboard.down('Space');
   await onPage('mode teach while the space key is held', () => window.tbt.state().mode === 'teach');
   check(await page.locator('#teaching').isVisible(), 'the page says it is teaching');
   check(/TEACHING/.test(await page.locator('#teaching').textContent()), 'the teaching banner reads TEACHING');
+  const pressedBody = pedalBodies.filter((b) => b.pressed).at(-1);
+  check(pressedBody && pressedBody.episode === shownEpisode,
+    `the pedal asks to teach the episode the panel shows (${JSON.stringify(pressedBody)}, shown ${shownEpisode})`);
+  const teachText = await onPage('the page says which touch is taught', ([ep, name]) => {
+    const t = document.querySelector('#teach-touch');
+    return !t.hidden && t.textContent.startsWith(`Teaching touch #${ep}: ${name} `) ? t.textContent : false;
+  }, [shownEpisode, headName]);
+  check(/^Teaching touch #\d+: \S+ \d\.\d\d/.test(teachText), `the touch to be taught is shown: ${teachText}`);
   await page.fill(`[data-testid="slider-${neck}"]`, String(teachDeg));   // the range input itself
   await onPage(`the posture's ${neck} at ${teachDeg}° and the robot drawn there`, ([j, d]) => {
     const s = window.tbt.state(), m = window.tbt.motion();
@@ -343,6 +360,25 @@ async function run() {
   check(JSON.stringify((await api('GET', '/api/motion')).keyframes) === motionBefore, 'undo restores the keyframes exactly');
   await onPage('the robot drawn back', ([j, v]) => Math.abs(window.tbt.sceneInfo().angles[j] - v) < 0.05, [neck, neckBefore], 10);
   await screenshot('undone');
+
+  // --- 7b. the taught example is listed, and disabling it is one click ---
+  const listed = await onPage('the taught example listed with its touch and change', ([name, j]) => {
+    const rows = [...document.querySelectorAll('#examples .ex-row')];
+    if (rows.length !== 1) return false;
+    const t = rows[0].textContent;
+    return t.includes(name) && t.includes(j) ? { id: Number(rows[0].dataset.testid.split('-')[1]), text: t } : false;
+  }, [headName, neck]);
+  check(/change: m01\.neckP \+1[6-8]\.\d°/.test(listed.text), `the example shows the shown change in degrees: ${listed.text}`);
+  await page.click(`[data-testid="example-toggle-${listed.id}"]`);
+  await onPage('the example shown disabled', (id) => {
+    const r = document.querySelector(`[data-testid="example-${id}"]`);
+    return r && r.dataset.state === 'disabled' &&
+      document.querySelector(`[data-testid="example-toggle-${id}"]`).textContent === 'enable';
+  }, listed.id);
+  const afterDisable = await api('GET', '/api/examples');
+  check(afterDisable.examples.length === 1 && afterDisable.examples[0].state === 'disabled',
+    `the editor lists example #${listed.id} disabled`);
+  await screenshot('example_disabled');
 
   // --- 8. keyframes on the timeline: drag one, add one at the playhead, delete it ---
   const times = () => page.evaluate(() => window.tbt.motion().keyframes.map((k) => k.time));

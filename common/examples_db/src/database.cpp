@@ -32,7 +32,9 @@ constexpr std::int32_t kApplicationId = 0x54625445;
 // Long enough that a second process (editor + interpreter on one profile) waits instead of failing.
 constexpr int kBusyTimeoutMs = 10000;
 constexpr std::string_view kFormat = "tbt-examples";
-constexpr int kFileVersion = 1;
+// 2 adds each example's "state"; version-1 files (every example active) are still read.
+constexpr int kFileVersion = 2;
+constexpr int kOldestFileVersion = 1;
 
 template <class... A>
 std::string cat(const A&... parts) {
@@ -126,6 +128,18 @@ bool all_finite(const std::vector<T>& v) {
   return true;
 }
 
+std::optional<ExampleState> state_from_int(std::int64_t v) {
+  if (v == static_cast<int>(ExampleState::kActive)) return ExampleState::kActive;
+  if (v == static_cast<int>(ExampleState::kDisabled)) return ExampleState::kDisabled;
+  return std::nullopt;
+}
+
+std::optional<ExampleState> state_from_string(std::string_view s) {
+  if (s == "active") return ExampleState::kActive;
+  if (s == "disabled") return ExampleState::kDisabled;
+  return std::nullopt;
+}
+
 // The one set of rules for an example, shared by insert(), import and the reading of rows.
 // Returns what is wrong, or nothing.
 std::optional<std::string> check_record(const Record& r, const RobotInfo& robot) {
@@ -153,6 +167,9 @@ std::optional<std::string> check_record(const Record& r, const RobotInfo& robot)
       {"user", &r.user}, {"motion", &r.motion}, {"config", &r.config}};
   for (auto [name, s] : text_fields) {
     if (!valid_utf8(*s)) return cat("field '", name, "': not valid UTF-8");
+  }
+  if (!state_from_int(static_cast<int>(r.state))) {
+    return cat("field 'state': ", static_cast<int>(r.state), " (0 active or 1 disabled)");
   }
   return std::nullopt;
 }
@@ -256,7 +273,8 @@ class Use {
   sqlite3_stmt* s_;
 };
 
-enum class State { kFresh, kOurs };
+// What open() found: nothing yet, ours at this build's schema, or ours at an older one.
+enum class State { kFresh, kOurs, kOlder };
 
 constexpr const char* kCreateSchema = R"sql(
 CREATE TABLE meta (
@@ -282,13 +300,37 @@ CREATE TABLE examples (
   motion TEXT NOT NULL,
   keyframe INTEGER NOT NULL,
   config TEXT NOT NULL,
-  original_id INTEGER
+  original_id INTEGER,
+  state INTEGER NOT NULL DEFAULT 0 CHECK (state IN (0, 1))
+);
+CREATE TABLE deleted (
+  id INTEGER PRIMARY KEY,
+  episode INTEGER NOT NULL,
+  user TEXT NOT NULL,
+  time REAL NOT NULL
 );
 )sql";
 
-constexpr const char* kSelectAll =
-    "SELECT id, episode, user, time, touch, context, shown, stored, prediction_before, motion, "
-    "keyframe, config, original_id FROM examples ORDER BY id";
+// Schema 1 -> 2: every example active, no tombstones yet. In open()'s write transaction, with the
+// version in the header and in meta, so the migration happens whole or not at all.
+constexpr const char* kMigrate1To2 = R"sql(
+ALTER TABLE examples ADD COLUMN state INTEGER NOT NULL DEFAULT 0 CHECK (state IN (0, 1));
+CREATE TABLE deleted (
+  id INTEGER PRIMARY KEY,
+  episode INTEGER NOT NULL,
+  user TEXT NOT NULL,
+  time REAL NOT NULL
+);
+UPDATE meta SET schema_version = 2 WHERE singleton = 1;
+PRAGMA user_version = 2;
+)sql";
+
+#define TBT_EXAMPLE_COLUMNS                                                                   \
+  "SELECT id, episode, user, time, touch, context, shown, stored, prediction_before, motion, " \
+  "keyframe, config, original_id, state FROM examples "
+constexpr const char* kSelectAll = TBT_EXAMPLE_COLUMNS "ORDER BY id";
+constexpr const char* kSelectOne = TBT_EXAMPLE_COLUMNS "WHERE id = ?1";
+#undef TBT_EXAMPLE_COLUMNS
 
 double unix_now() {
   using namespace std::chrono;
@@ -302,7 +344,8 @@ struct Database::Impl {
   std::string name;  // the path as text, for messages
   RobotInfo robot;
   DbPtr db;  // declared before the statements: destroyed after them
-  StmtPtr begin, commit, rollback, insert, select_all, count;
+  StmtPtr begin, commit, rollback, insert, select_all, select_one, count, update_state, drop_row,
+      add_tombstone, select_tombstones;
   mutable std::mutex mutex;  // one statement set, so one user at a time
 
   std::string sql_error(std::string_view what) const {
@@ -401,7 +444,9 @@ struct Database::Impl {
     if (*version < 1) {
       return make_error(cat(name, ": not a TbT examples database (schema version ", *version, ")"));
     }
-    for (const char* table : {"meta", "examples"}) {
+    std::vector<const char*> tables = {"meta", "examples"};
+    if (*version >= 2) tables.push_back("deleted");
+    for (const char* table : tables) {
       auto has = query_int(
           cat("SELECT count(*) FROM sqlite_master WHERE type = 'table' AND name = '", table, "'")
               .c_str());
@@ -414,7 +459,17 @@ struct Database::Impl {
     auto theirs = read_meta(*version);
     if (!theirs) return std::unexpected(theirs.error());
     if (auto m = robot_mismatch(*theirs, robot)) return make_error(cat(name, ": ", *m));
-    return State::kOurs;
+    return *version < kSchemaVersion ? State::kOlder : State::kOurs;
+  }
+
+  // Brings a file of an older schema to this build's, inside the caller's write transaction.
+  Result<void> migrate() const {
+    auto version = query_int("PRAGMA user_version");
+    if (!version) return std::unexpected(version.error());
+    if (*version == 1) {
+      if (auto r = exec(kMigrate1To2, "cannot migrate schema 1 to 2"); !r) return r;
+    }
+    return {};
   }
 
   Result<void> create_schema() const {
@@ -481,6 +536,7 @@ struct Database::Impl {
     } else {
       sqlite3_bind_null(q, 12);
     }
+    sqlite3_bind_int(q, 13, static_cast<int>(r.state));
     if (sqlite3_step(q) != SQLITE_DONE) return make_error(sql_error("cannot insert the example"));
     return static_cast<std::uint64_t>(sqlite3_last_insert_rowid(db.get()));
   }
@@ -540,8 +596,49 @@ struct Database::Impl {
     } else if (orig_type != SQLITE_NULL) {
       return damaged("field 'original_id' is not a positive integer or NULL");
     }
+    const auto state = state_from_int(sqlite3_column_int64(q, 13));
+    if (sqlite3_column_type(q, 13) != SQLITE_INTEGER || !state) {
+      return damaged("field 'state' is not 0 (active) or 1 (disabled)");
+    }
+    r.state = *state;
     if (auto problem = check_record(r, robot)) return damaged(*problem);
     return r;
+  }
+
+  Result<std::optional<Record>> one_locked(std::uint64_t id) const {
+    sqlite3_stmt* q = select_one.get();
+    Use use(q);
+    sqlite3_bind_int64(q, 1, static_cast<std::int64_t>(id));
+    const int rc = sqlite3_step(q);
+    if (rc == SQLITE_DONE) return std::optional<Record>();
+    if (rc != SQLITE_ROW) return make_error(sql_error(cat("cannot read example ", id)));
+    auto r = read_row(q);
+    if (!r) return std::unexpected(r.error());
+    return std::optional<Record>(std::move(*r));
+  }
+
+  Result<std::vector<Tombstone>> tombstones_locked() const {
+    sqlite3_stmt* q = select_tombstones.get();
+    Use use(q);
+    std::vector<Tombstone> out;
+    for (;;) {
+      const int rc = sqlite3_step(q);
+      if (rc == SQLITE_DONE) break;
+      if (rc != SQLITE_ROW) return make_error(sql_error("cannot read the deleted examples"));
+      Tombstone t;
+      t.id = static_cast<std::uint64_t>(sqlite3_column_int64(q, 0));
+      const int time_type = sqlite3_column_type(q, 3);
+      if (sqlite3_column_type(q, 1) != SQLITE_INTEGER || sqlite3_column_type(q, 2) != SQLITE_TEXT ||
+          (time_type != SQLITE_FLOAT && time_type != SQLITE_INTEGER)) {
+        return make_error(cat(name, ": deleted example ", t.id, " is damaged"));
+      }
+      t.episode = static_cast<std::uint64_t>(sqlite3_column_int64(q, 1));
+      t.user.assign(reinterpret_cast<const char*>(sqlite3_column_text(q, 2)),
+                    static_cast<std::size_t>(sqlite3_column_bytes(q, 2)));
+      t.time = sqlite3_column_double(q, 3);
+      out.push_back(std::move(t));
+    }
+    return out;
   }
 
   Result<std::vector<Record>> all_locked() const {
@@ -625,6 +722,8 @@ Result<std::unique_ptr<Database>> Database::open(const std::filesystem::path& fi
   auto state = im.inspect();
   if (state && *state == State::kFresh) {
     if (auto r = im.create_schema(); !r) state = std::unexpected(r.error());
+  } else if (state && *state == State::kOlder) {
+    if (auto r = im.migrate(); !r) state = std::unexpected(r.error());
   }
   if (!state) {
     (void)im.exec("ROLLBACK", "rollback");
@@ -647,10 +746,15 @@ Result<std::unique_ptr<Database>> Database::open(const std::filesystem::path& fi
       {&im.rollback, "ROLLBACK"},
       {&im.insert,
        "INSERT INTO examples (episode, user, time, touch, context, shown, stored, "
-       "prediction_before, motion, keyframe, config, original_id) "
-       "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)"},
+       "prediction_before, motion, keyframe, config, original_id, state) "
+       "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13)"},
       {&im.select_all, kSelectAll},
+      {&im.select_one, kSelectOne},
       {&im.count, "SELECT count(*) FROM examples"},
+      {&im.update_state, "UPDATE examples SET state = ?2 WHERE id = ?1"},
+      {&im.drop_row, "DELETE FROM examples WHERE id = ?1"},
+      {&im.add_tombstone, "INSERT INTO deleted (id, episode, user, time) VALUES (?1, ?2, ?3, ?4)"},
+      {&im.select_tombstones, "SELECT id, episode, user, time FROM deleted ORDER BY id"},
   };
   for (const auto& k : kept) {
     auto s = im.prepare(k.sql, true);
@@ -695,6 +799,94 @@ Result<std::vector<Record>> Database::all() const {
   return impl_->all_locked();
 }
 
+const char* to_string(ExampleState state) {
+  return state == ExampleState::kDisabled ? "disabled" : "active";
+}
+
+Result<std::optional<Record>> Database::set_state(std::uint64_t id, ExampleState state) {
+  Impl& im = *impl_;
+  if (!state_from_int(static_cast<int>(state))) {
+    return make_error(cat(im.name, ": example ", id, ": state ", static_cast<int>(state),
+                          " is not active or disabled"));
+  }
+  std::lock_guard lock(im.mutex);
+  if (auto r = im.step_done(im.begin.get(), "cannot begin a transaction"); !r) {
+    return std::unexpected(r.error());
+  }
+  {
+    Use use(im.update_state.get());
+    sqlite3_bind_int64(im.update_state.get(), 1, static_cast<std::int64_t>(id));
+    sqlite3_bind_int(im.update_state.get(), 2, static_cast<int>(state));
+    if (sqlite3_step(im.update_state.get()) != SQLITE_DONE) {
+      auto e = make_error(im.sql_error(cat("cannot set the state of example ", id)));
+      im.rollback_if_open();
+      return e;
+    }
+  }
+  if (sqlite3_changes(im.db.get()) == 0) {
+    im.rollback_if_open();
+    return std::optional<Record>();
+  }
+  auto record = im.one_locked(id);
+  if (!record) {
+    im.rollback_if_open();
+    return std::unexpected(record.error());
+  }
+  if (auto r = im.step_done(im.commit.get(), "cannot commit the state"); !r) {
+    im.rollback_if_open();
+    return std::unexpected(r.error());
+  }
+  return record;
+}
+
+Result<std::optional<Tombstone>> Database::remove(std::uint64_t id) {
+  Impl& im = *impl_;
+  std::lock_guard lock(im.mutex);
+  if (auto r = im.step_done(im.begin.get(), "cannot begin a transaction"); !r) {
+    return std::unexpected(r.error());
+  }
+  auto fail = [&](std::string_view what) {
+    auto e = make_error(im.sql_error(cat("cannot delete example ", id, ": ", what)));
+    im.rollback_if_open();
+    return e;
+  };
+  auto record = im.one_locked(id);
+  if (!record) {
+    im.rollback_if_open();
+    return std::unexpected(record.error());
+  }
+  if (!*record) {
+    im.rollback_if_open();
+    return std::optional<Tombstone>();
+  }
+  Tombstone t{id, (*record)->episode, (*record)->user, unix_now()};
+  {
+    sqlite3_stmt* q = im.add_tombstone.get();
+    Use use(q);
+    sqlite3_bind_int64(q, 1, static_cast<std::int64_t>(t.id));
+    sqlite3_bind_int64(q, 2, static_cast<std::int64_t>(t.episode));
+    sqlite3_bind_text(q, 3, t.user.data(), static_cast<int>(t.user.size()), SQLITE_TRANSIENT);
+    sqlite3_bind_double(q, 4, t.time);
+    if (sqlite3_step(q) != SQLITE_DONE) return fail("tombstone");
+  }
+  {
+    sqlite3_stmt* q = im.drop_row.get();
+    Use use(q);
+    sqlite3_bind_int64(q, 1, static_cast<std::int64_t>(id));
+    if (sqlite3_step(q) != SQLITE_DONE) return fail("row");
+  }
+  if (auto r = im.step_done(im.commit.get(), "cannot commit the deletion"); !r) {
+    im.rollback_if_open();
+    return std::unexpected(r.error());
+  }
+  return std::optional<Tombstone>(std::move(t));
+}
+
+Result<std::vector<Tombstone>> Database::tombstones() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->tombstones_locked();
+}
+
 Result<std::size_t> Database::count() const {
   Impl& im = *impl_;
   std::lock_guard lock(im.mutex);
@@ -720,6 +912,8 @@ Result<void> Database::integrity_check() const {
   if (!problems.empty()) return make_error(cat(im.name, ": integrity check failed: ", problems));
   auto rows = im.all_locked();
   if (!rows) return std::unexpected(rows.error());
+  auto deleted = im.tombstones_locked();
+  if (!deleted) return std::unexpected(deleted.error());
   return {};
 }
 
@@ -760,6 +954,7 @@ Result<void> Database::export_file(const std::filesystem::path& file) const {
           {"motion", e.motion},
           {"keyframe", e.keyframe},
           {"config", e.config},
+          {"state", to_string(e.state)},
       };
       out += line.dump();
       out += '\n';
@@ -877,6 +1072,7 @@ Result<json> parse_line(const LineReader& in, const std::string& text) {
 struct Header {
   RobotInfo robot;
   std::optional<std::uint64_t> count;
+  std::uint64_t version = 0;
 };
 
 Result<Header> read_header(const LineReader& in, const std::string& text) {
@@ -887,14 +1083,17 @@ Result<Header> read_header(const LineReader& in, const std::string& text) {
   if (format != kFormat) return in.error("format", cat("'", format, "' is not '", kFormat, "'"));
   std::uint64_t version = 0;
   TBT_TRY_ASSIGN(version, in.unsigned_int(j, "version"));
-  if (version != static_cast<std::uint64_t>(kFileVersion)) {
-    return in.error("version", cat(version, " is not a version this build reads (", kFileVersion,
+  if (version < static_cast<std::uint64_t>(kOldestFileVersion) ||
+      version > static_cast<std::uint64_t>(kFileVersion)) {
+    return in.error("version", cat(version, " is not a version this build reads (",
+                                   kOldestFileVersion, " to ", kFileVersion,
                                    version > kFileVersion ? "; use a newer TbT)" : ")"));
   }
   const json* robot = nullptr;
   TBT_TRY_ASSIGN(robot, in.field(j, "robot", "robot"));
   if (!robot->is_object()) return in.error("robot", "not an object");
   Header h;
+  h.version = version;
   TBT_TRY_ASSIGN(h.robot.name, in.string(*robot, "name", "robot.name"));
   std::string fp;
   TBT_TRY_ASSIGN(fp, in.string(*robot, "fingerprint", "robot.fingerprint"));
@@ -912,7 +1111,8 @@ Result<Header> read_header(const LineReader& in, const std::string& text) {
   return h;
 }
 
-Result<Record> read_example(const LineReader& in, const std::string& text, const RobotInfo& robot) {
+Result<Record> read_example(const LineReader& in, const std::string& text, const RobotInfo& robot,
+                            std::uint64_t version) {
   json j;
   TBT_TRY_ASSIGN(j, parse_line(in, text));
   Record r;
@@ -932,6 +1132,13 @@ Result<Record> read_example(const LineReader& in, const std::string& text, const
   TBT_TRY_ASSIGN(r.motion, in.string(j, "motion"));
   TBT_TRY_ASSIGN(r.keyframe, in.signed_int(j, "keyframe"));
   TBT_TRY_ASSIGN(r.config, in.string(j, "config"));
+  if (version >= 2) {  // version 1 had no state: every example active
+    std::string state;
+    TBT_TRY_ASSIGN(state, in.string(j, "state"));
+    auto parsed = state_from_string(state);
+    if (!parsed) return in.error("state", cat("'", state, "' is not 'active' or 'disabled'"));
+    r.state = *parsed;
+  }
   if (auto problem = check_record(r, robot)) return in.error({}, *problem);
   return r;
 }
@@ -957,6 +1164,7 @@ Result<std::size_t> Database::import_file(const std::filesystem::path& file) {
   std::map<std::uint64_t, std::size_t> line_of_id;
   bool have_header = false;
   std::optional<std::uint64_t> announced;
+  std::uint64_t version = 0;
   std::size_t line_no = 0;
   std::size_t pos = 0;
   while (pos < content.size()) {
@@ -972,12 +1180,13 @@ Result<std::size_t> Database::import_file(const std::filesystem::path& file) {
       TBT_TRY_ASSIGN(h, read_header(reader, text));
       if (auto m = robot_mismatch(h.robot, im.robot)) return reader.error("robot", *m);
       announced = h.count;
+      version = h.version;
       have_header = true;
       continue;
     }
     if (blank(text)) continue;
     Record r;
-    TBT_TRY_ASSIGN(r, read_example(reader, text, im.robot));
+    TBT_TRY_ASSIGN(r, read_example(reader, text, im.robot, version));
     auto [it, fresh] = line_of_id.emplace(r.original_id, line_no);
     if (!fresh) return reader.error("id", cat(r.original_id, " repeats line ", it->second));
     records.push_back(std::move(r));

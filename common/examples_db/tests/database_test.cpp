@@ -153,13 +153,13 @@ TEST_F(DatabaseTest, RefusesAnotherRobotNamingWhatDiffers) {
 
 TEST_F(DatabaseTest, RefusesNewerSchemaAndLeavesItUnchanged) {
   { auto db = open_ok(db_file()); }
-  test::raw_sql(db_file(), "PRAGMA user_version = 2");
+  test::raw_sql(db_file(), "PRAGMA user_version = 3");
   auto refused = Database::open(db_file(), m3neony());
   ASSERT_FALSE(refused.has_value());
   const std::string& m = refused.error().message;
   EXPECT_NE(m.find(db_file().string()), std::string::npos) << m;
-  EXPECT_NE(m.find("schema version 2 is newer than this build's (1)"), std::string::npos) << m;
-  test::raw_sql(db_file(), "PRAGMA user_version = 1");
+  EXPECT_NE(m.find("schema version 3 is newer than this build's (2)"), std::string::npos) << m;
+  test::raw_sql(db_file(), "PRAGMA user_version = 2");
   EXPECT_TRUE(Database::open(db_file(), m3neony()).has_value());
 }
 
@@ -289,7 +289,7 @@ TEST_F(DatabaseTest, ExportThenImportIntoAFreshDatabaseRoundTrips) {
   ASSERT_EQ(lines.size(), 11u);
   const auto header = nlohmann::json::parse(lines[0]);
   EXPECT_EQ(header["format"], "tbt-examples");
-  EXPECT_EQ(header["version"], 1);
+  EXPECT_EQ(header["version"], 2);
   EXPECT_EQ(header["robot"]["name"], "m3neony");
   EXPECT_EQ(header["robot"]["fingerprint"], "0123456789abcdef");
   EXPECT_EQ(header["robot"]["motors"], 22);
@@ -299,7 +299,7 @@ TEST_F(DatabaseTest, ExportThenImportIntoAFreshDatabaseRoundTrips) {
   EXPECT_EQ(header["count"], 10);
   const auto first = nlohmann::json::parse(lines[1]);
   for (const char* key : {"id", "episode", "user", "time", "touch", "context", "shown", "stored",
-                          "prediction_before", "motion", "keyframe", "config"}) {
+                          "prediction_before", "motion", "keyframe", "config", "state"}) {
     EXPECT_TRUE(first.contains(key)) << key;
   }
   EXPECT_EQ(first["touch"].size(), 90u);
@@ -423,8 +423,10 @@ TEST_F(DatabaseTest, ImportRefusesUnknownFormatVersionAndTruncation) {
   const std::pair<std::string, std::string> cases[] = {
       {with_header([](auto& h) { h["format"] = "csv"; }),
        ":1: field 'format': 'csv' is not 'tbt-examples'"},
-      {with_header([](auto& h) { h["version"] = 2; }),
-       ":1: field 'version': 2 is not a version this build reads (1; use a newer TbT)"},
+      {with_header([](auto& h) { h["version"] = 3; }),
+       ":1: field 'version': 3 is not a version this build reads (1 to 2; use a newer TbT)"},
+      {with_header([](auto& h) { h["version"] = 0; }),
+       ":1: field 'version': 0 is not a version this build reads (1 to 2)"},
       {with_header([](auto& h) { h["robot"].erase("sensors"); }),
        ":1: field 'robot.sensors': missing"},
       {with_header([](auto& h) { h["robot"]["fingerprint"] = "12"; }),
@@ -449,6 +451,217 @@ TEST_F(DatabaseTest, ImportRefusesUnknownFormatVersionAndTruncation) {
   auto missing = db->import_file(dir_ / "absent.jsonl");
   ASSERT_FALSE(missing.has_value());
   EXPECT_NE(missing.error().message.find("absent.jsonl: cannot read"), std::string::npos);
+}
+
+TEST_F(DatabaseTest, DisabledAndDeletedExamplesAreDurableAndDeletedIdsStayDeleted) {
+  {
+    auto db = open_ok(db_file());
+    ASSERT_TRUE(db);
+    for (std::uint64_t k = 1; k <= 4; ++k) {
+      auto r = make_record(m3neony(), k);
+      ASSERT_EQ(db->insert(r).value(), k);
+    }
+    auto disabled = db->set_state(2, ExampleState::kDisabled);
+    ASSERT_TRUE(disabled.has_value()) << disabled.error().message;
+    ASSERT_TRUE(disabled->has_value());
+    EXPECT_EQ((*disabled)->id, 2u);
+    EXPECT_EQ((*disabled)->state, ExampleState::kDisabled);
+    expect_same_content(**disabled, make_record(m3neony(), 2));
+    auto gone = db->remove(3);
+    ASSERT_TRUE(gone.has_value()) << gone.error().message;
+    ASSERT_TRUE(gone->has_value());
+    EXPECT_EQ((*gone)->id, 3u);
+    EXPECT_EQ((*gone)->episode, make_record(m3neony(), 3).episode);
+    EXPECT_EQ((*gone)->user, make_record(m3neony(), 3).user);
+    auto newest = db->remove(4);  // the newest id: still never handed out again
+    ASSERT_TRUE(newest.has_value() && newest->has_value());
+  }
+  // Reopened (as a restarted interpreter would): the states and the tombstones are on disk.
+  auto db = open_ok(db_file());
+  ASSERT_TRUE(db);
+  auto all = db->all().value();
+  ASSERT_EQ(all.size(), 2u);
+  EXPECT_EQ(all[0].id, 1u);
+  EXPECT_EQ(all[0].state, ExampleState::kActive);
+  EXPECT_EQ(all[1].id, 2u);
+  EXPECT_EQ(all[1].state, ExampleState::kDisabled);
+  EXPECT_EQ(db->count().value(), 2u);
+  auto tombstones = db->tombstones().value();
+  ASSERT_EQ(tombstones.size(), 2u);
+  EXPECT_EQ(tombstones[0].id, 3u);
+  EXPECT_EQ(tombstones[1].id, 4u);
+  EXPECT_GT(tombstones[0].time, 1.7e9);
+  // A deleted example cannot come back, nor be deleted twice; unknown ids are nothing too.
+  EXPECT_FALSE(db->set_state(3, ExampleState::kActive).value().has_value());
+  EXPECT_FALSE(db->remove(3).value().has_value());
+  EXPECT_FALSE(db->set_state(99, ExampleState::kDisabled).value().has_value());
+  EXPECT_FALSE(db->remove(99).value().has_value());
+  // Enabled again, and the next example gets a fresh id, not a deleted one.
+  auto enabled = db->set_state(2, ExampleState::kActive).value();
+  ASSERT_TRUE(enabled.has_value());
+  EXPECT_EQ(enabled->state, ExampleState::kActive);
+  auto r = make_record(m3neony(), 5);
+  EXPECT_EQ(db->insert(r).value(), 5u);
+  // A state outside the enumeration is refused, not stored.
+  auto bad = make_record(m3neony(), 6);
+  bad.state = static_cast<ExampleState>(7);
+  auto refused = db->insert(bad);
+  ASSERT_FALSE(refused.has_value());
+  EXPECT_NE(refused.error().message.find("field 'state': 7"), std::string::npos)
+      << refused.error().message;
+  EXPECT_FALSE(db->set_state(1, static_cast<ExampleState>(7)).has_value());
+  EXPECT_TRUE(db->integrity_check().has_value());
+  EXPECT_EQ(test::raw_integrity(db_file()), "ok");
+}
+
+// A database written by an older build (schema 1: no state, no tombstones), made here with that
+// schema's own SQL, is migrated by open(): its examples are kept bit for bit and active.
+TEST_F(DatabaseTest, MigratesASchemaOneFile) {
+  const std::string v1 = R"sql(
+    CREATE TABLE meta (
+      singleton INTEGER PRIMARY KEY CHECK (singleton = 1),
+      schema_version INTEGER NOT NULL, robot_name TEXT NOT NULL, fingerprint TEXT NOT NULL,
+      motors INTEGER NOT NULL, sensors INTEGER NOT NULL, context INTEGER NOT NULL,
+      created REAL NOT NULL);
+    CREATE TABLE examples (
+      id INTEGER PRIMARY KEY AUTOINCREMENT, episode INTEGER NOT NULL, user TEXT NOT NULL,
+      time REAL NOT NULL, touch BLOB NOT NULL, context BLOB NOT NULL, shown BLOB NOT NULL,
+      stored BLOB NOT NULL, prediction_before BLOB NOT NULL, motion TEXT NOT NULL,
+      keyframe INTEGER NOT NULL, config TEXT NOT NULL, original_id INTEGER);
+    INSERT INTO meta VALUES (1, 1, 'm3neony', '0123456789abcdef', 22, 90, 24, 1700000000.0);
+    INSERT INTO examples VALUES (NULL, 7, 'anna', 1700000001.5, zeroblob(360), zeroblob(192),
+      zeroblob(176), zeroblob(176), zeroblob(176), 'wave', 2, 'kernel=papers', NULL);
+    INSERT INTO examples VALUES (NULL, 9, 'anna', 1700000002.5, zeroblob(360), zeroblob(192),
+      zeroblob(176), zeroblob(176), zeroblob(176), '', -1, 'kernel=papers', 41);
+    PRAGMA application_id = 1415730245;
+    PRAGMA user_version = 1;
+  )sql";
+  test::raw_sql(db_file(), v1);
+  // Another robot's old file is refused and left as it was (still schema 1).
+  auto refused = Database::open(db_file(), small_robot());
+  ASSERT_FALSE(refused.has_value());
+  auto version = [&] {
+    sqlite3* raw = nullptr;
+    EXPECT_EQ(sqlite3_open(db_file().c_str(), &raw), SQLITE_OK);
+    sqlite3_stmt* q = nullptr;
+    sqlite3_prepare_v2(raw, "SELECT (SELECT user_version FROM pragma_user_version), "
+                       "(SELECT schema_version FROM meta)", -1, &q, nullptr);
+    std::pair<int, int> v{-1, -1};
+    if (sqlite3_step(q) == SQLITE_ROW) v = {sqlite3_column_int(q, 0), sqlite3_column_int(q, 1)};
+    sqlite3_finalize(q);
+    sqlite3_close(raw);
+    return v;
+  };
+  EXPECT_EQ(version(), std::make_pair(1, 1));
+  {
+    auto db = open_ok(db_file());
+    ASSERT_TRUE(db);
+    auto all = db->all().value();
+    ASSERT_EQ(all.size(), 2u);
+    EXPECT_EQ(all[0].episode, 7u);
+    EXPECT_EQ(all[0].motion, "wave");
+    EXPECT_EQ(all[0].keyframe, 2);
+    EXPECT_EQ(all[0].touch, std::vector<float>(90, 0.0f));
+    EXPECT_EQ(all[1].original_id, 41u);
+    for (const auto& r : all) EXPECT_EQ(r.state, ExampleState::kActive);
+    EXPECT_TRUE(db->tombstones().value().empty());
+    // The migrated file takes the new operations and new examples after the old ids.
+    ASSERT_TRUE(db->set_state(1, ExampleState::kDisabled).value().has_value());
+    ASSERT_TRUE(db->remove(2).value().has_value());
+    auto r = make_record(m3neony(), 3);
+    EXPECT_EQ(db->insert(r).value(), 3u);
+  }
+  EXPECT_EQ(version(), std::make_pair(2, 2));
+  EXPECT_EQ(test::raw_integrity(db_file()), "ok");
+  auto db = open_ok(db_file());  // and opens again as a current file
+  ASSERT_TRUE(db);
+  auto all = db->all().value();
+  ASSERT_EQ(all.size(), 2u);
+  EXPECT_EQ(all[0].state, ExampleState::kDisabled);
+  EXPECT_EQ(db->tombstones().value().at(0).id, 2u);
+}
+
+TEST_F(DatabaseTest, ExportWritesStatesLeavesDeletedOutAndImportKeepsThem) {
+  const auto file = dir_ / "states.jsonl";
+  {
+    auto db = open_ok(dir_ / "source.sqlite");
+    ASSERT_TRUE(db);
+    for (std::uint64_t k = 1; k <= 4; ++k) {
+      auto r = make_record(m3neony(), k);
+      ASSERT_TRUE(db->insert(r).has_value());
+    }
+    ASSERT_TRUE(db->set_state(2, ExampleState::kDisabled).value().has_value());
+    ASSERT_TRUE(db->remove(3).value().has_value());
+    ASSERT_TRUE(db->export_file(file).has_value());
+  }
+  std::vector<std::string> lines;
+  {
+    std::istringstream in(test::read_text(file));
+    for (std::string line; std::getline(in, line);) lines.push_back(line);
+  }
+  ASSERT_EQ(lines.size(), 4u);
+  EXPECT_EQ(nlohmann::json::parse(lines[0])["count"], 3);
+  std::vector<std::pair<std::uint64_t, std::string>> seen;
+  for (std::size_t i = 1; i < lines.size(); ++i) {
+    auto j = nlohmann::json::parse(lines[i]);
+    seen.emplace_back(j["id"].get<std::uint64_t>(), j["state"].get<std::string>());
+  }
+  const std::vector<std::pair<std::uint64_t, std::string>> want = {
+      {1, "active"}, {2, "disabled"}, {4, "active"}};
+  EXPECT_EQ(seen, want) << "the deleted example 3 is not exported";
+
+  auto fresh = open_ok(db_file());
+  ASSERT_TRUE(fresh);
+  ASSERT_EQ(fresh->import_file(file).value(), 3u);
+  auto all = fresh->all().value();
+  ASSERT_EQ(all.size(), 3u);
+  EXPECT_EQ(all[0].state, ExampleState::kActive);
+  EXPECT_EQ(all[1].state, ExampleState::kDisabled);
+  EXPECT_EQ(all[1].original_id, 2u);
+  expect_same_content(all[1], make_record(m3neony(), 2));
+  EXPECT_EQ(all[2].state, ExampleState::kActive);
+
+  // A version-1 file (no state) still imports, every example active.
+  auto v1 = lines;
+  auto h = nlohmann::json::parse(v1[0]);
+  h["version"] = 1;
+  v1[0] = h.dump();
+  for (std::size_t i = 1; i < v1.size(); ++i) {
+    auto j = nlohmann::json::parse(v1[i]);
+    j.erase("state");
+    v1[i] = j.dump();
+  }
+  test::write_text(file, join(v1));
+  auto old_db = open_ok(dir_ / "old.sqlite");
+  ASSERT_EQ(old_db->import_file(file).value(), 3u);
+  const auto imported_v1 = old_db->all().value();
+  for (const auto& r : imported_v1) EXPECT_EQ(r.state, ExampleState::kActive);
+
+  // A version-2 file with an unknown or missing state is refused whole, naming line and field.
+  auto with_line3 = [&](const std::function<void(nlohmann::json&)>& f) {
+    auto copy = lines;
+    auto j = nlohmann::json::parse(copy[3]);
+    f(j);
+    copy[3] = j.dump();
+    return join(copy);
+  };
+  const std::pair<std::string, std::string> cases[] = {
+      {with_line3([](auto& j) { j["state"] = "deleted"; }),
+       ":4: field 'state': 'deleted' is not 'active' or 'disabled'"},
+      {with_line3([](auto& j) { j["state"] = "zombie"; }),
+       ":4: field 'state': 'zombie' is not 'active' or 'disabled'"},
+      {with_line3([](auto& j) { j["state"] = 1; }), ":4: field 'state': not a string"},
+      {with_line3([](auto& j) { j.erase("state"); }), ":4: field 'state': missing"},
+  };
+  auto target = open_ok(dir_ / "target.sqlite");
+  for (const auto& [text, expect] : cases) {
+    test::write_text(file, text);
+    auto n = target->import_file(file);
+    ASSERT_FALSE(n.has_value()) << expect;
+    EXPECT_NE(n.error().message.find(file.string() + expect), std::string::npos)
+        << "want '" << expect << "', got: " << n.error().message;
+  }
+  EXPECT_EQ(target->count().value(), 0u);
 }
 
 // Two processes creating and filling one file at once: the busy timeout makes them take turns.

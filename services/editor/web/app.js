@@ -6,7 +6,7 @@ import { parseUrdf, parseSkin, limbs } from './urdf.js';
 import { RobotView } from './robot_view.js';
 import { Timeline } from './timeline.js';
 import { Sliders } from './sliders.js';
-import { showInterpretation, plotCounters, HealthBanner } from './panels.js';
+import { showInterpretation, showExamples, plotCounters, HealthBanner } from './panels.js';
 
 const $ = (id) => document.getElementById(id);
 const TOUCH_FORCE = 0.5;            // fraction of the sensor's full scale a click presses with
@@ -21,6 +21,8 @@ let motion = null;
 let motionRevision = -1;
 let measured = {};      // joint name -> measured rad
 let pedalHeld = false;
+let pedalRefused = '';   // why the editor refused the pedal just pressed ('' when it did not)
+let shownEpisode = null; // the episode the interpretation panel shows: { episode, final }
 let lastError = '';
 let messageTimer = null;
 const shown = { loop: null, speed: null };   // the editor's loop and speed last shown
@@ -55,6 +57,41 @@ async function refreshMotion() {
   if (state) sliders.update(state.posture, measured, editable());
 }
 
+// The user's taught examples: loaded once, then kept by the `example` events (one per example
+// published, the latest state of an id holds); drawn at most once per frame.
+const examples = new Map();
+let examplesDrawn = false;
+function drawExamples() {
+  if (examplesDrawn) return;
+  examplesDrawn = true;
+  requestAnimationFrame(() => {
+    examplesDrawn = false;
+    const user = state && state.user;
+    const list = [...examples.values()]
+      .filter((e) => e.state !== 'deleted' && (!user || e.user === user))
+      .sort((a, b) => (b.time - a.time) || (b.id - a.id));
+    showExamples($('examples'), $('examples-count'), list, editExample);
+  });
+}
+function onExample(e) {
+  examples.set(e.id, e);
+  drawExamples();
+}
+async function refreshExamples() {
+  try {
+    const r = await api.get('/api/examples');
+    for (const e of r.examples) examples.set(e.id, e);
+    drawExamples();
+  } catch (e) { message(e.message, true); }
+}
+async function editExample(id, action, button) {
+  if (action === 'delete' && !window.confirm(`Delete example #${id} for good?`)) return;
+  button.disabled = true;
+  const r = await act(`/api/examples/${id}/${action}`);
+  button.disabled = false;
+  if (r) { onExample(r); message(`example #${id} ${action === 'delete' ? 'deleted' : action + 'd'}`); }
+}
+
 async function refreshCounters() {
   try { plotCounters($('counters-plot'), await api.get('/api/counters')); } catch { /* shown by the banner */ }
 }
@@ -80,8 +117,11 @@ function onState(s) {
   const teaching = s.mode === 'teach';
   $('teaching').hidden = !teaching && !pedalHeld;
   $('teaching').textContent = teaching ? 'TEACHING — show the posture, release the pedal to teach'
-    : 'pedal held, not teaching: ' + (s.last_error || 'waiting for the editor');
+    : 'pedal held, not teaching: ' + (pedalRefused || s.last_error || 'waiting for the editor');
   $('teaching').className = teaching ? 'on' : 'off';
+  // Which touch the pedal teaches (the editor says; the page asked for the one it shows).
+  $('teach-touch').hidden = !teaching;
+  $('teach-touch').textContent = teaching ? teachTouchText(s.teach_episode) : '';
   $('pedal').classList.toggle('held', pedalHeld || teaching);
   $('playhead').textContent = s.playhead.toFixed(2);
   $('duration').textContent = s.duration.toFixed(2);
@@ -99,6 +139,19 @@ function onState(s) {
   banner.setHealth(s.health);
   if (s.last_error && s.last_error !== lastError) message(s.last_error, true);
   lastError = s.last_error;
+}
+
+// "Teaching touch #13: s05.forehead 0.42, …" from the state's teach_episode.
+function teachTouchText(t) {
+  if (!t) return 'Teaching: no touch';
+  const read = (t.touch || []).slice(0, 4).map((x) => `${x.name} ${x.intensity.toFixed(2)}`);
+  const more = t.touch && t.touch.length > 4 ? ', …' : '';
+  return `Teaching touch #${t.episode}: ${read.length ? read.join(', ') + more : '(nothing read)'}`;
+}
+
+function onInterpretation(i) {
+  shownEpisode = { episode: i.episode, final: i.final };
+  showInterpretation(i, info.motors.map((m) => m.name));
 }
 
 function onJoints(j) {
@@ -152,9 +205,19 @@ function setupTouch() {
 async function setPedal(pressed) {
   if (pressed === pedalHeld) return;
   pedalHeld = pressed;
+  pedalRefused = '';
   $('pedal').classList.toggle('held', pressed);
   if (state) onState(state);
-  await act('/api/pedal', { pressed });
+  // Pressed: teach the episode the panel shows, not whatever touch the editor saw last; the
+  // editor refuses (409, with the reason) when that is not the one it would teach.
+  const body = pressed && shownEpisode ? { pressed, episode: shownEpisode.episode } : { pressed };
+  try {
+    await api.post('/api/pedal', body);
+  } catch (e) {
+    if (pressed && pedalHeld) pedalRefused = e.reason || e.message;
+    message(e.reason || e.message, true);
+    if (state) onState(state);
+  }
 }
 
 const typing = (e) => e.target instanceof HTMLElement &&
@@ -278,13 +341,15 @@ async function main() {
   await refreshMotion();
   refreshCounters();
   refreshMotions();
+  refreshExamples();
   api.subscribe({
     state: (s) => { window.tbt.stateCount += 1; onState(s); },
     joints: onJoints,
     tactile: (t) => view && view.setPressure(t.pressure),
-    interpretation: (i) => showInterpretation(i, info.motors.map((m) => m.name)),
+    interpretation: onInterpretation,
     motion: () => refreshMotion(),
     counters: () => refreshCounters(),
+    example: onExample,
     taught: (t) => message(`taught: example #${t.example} (episode ${t.episode})`),
     teach_failed: (t) => message(`not taught (episode ${t.episode}): ${t.reason}`, true),
     health: (h) => banner.setHealth(h),
@@ -302,8 +367,10 @@ window.tbt = {
   timelineMarkY: () => timeline.markY(),
   stateCount: 0,
   state: () => state,
+  shownEpisode: () => shownEpisode,
   motion: () => motion,
   robot: () => info,
+  examples: () => [...examples.values()],
 };
 
 main().catch((e) => {

@@ -1,5 +1,5 @@
-// The feedback panels: the last interpretation, the learning curve (touches, taught, ratio over
-// time) and the banner saying which process is lost.
+// The feedback panels: the last interpretation, the taught examples, the learning curve (touches,
+// taught, ratio over time) and the banner saying which process is lost.
 const DEG = 180 / Math.PI;
 const NS = 'http://www.w3.org/2000/svg';
 
@@ -45,6 +45,65 @@ export function showInterpretation(interp, motorNames) {
       row.append(text, bar);
       ex.appendChild(row);
     });
+  }
+}
+
+const two = (n) => String(n).padStart(2, '0');
+function when(t) {
+  const d = new Date(t * 1000);
+  return `${d.getFullYear()}-${two(d.getMonth() + 1)}-${two(d.getDate())} ${two(d.getHours())}:${two(d.getMinutes())}:${two(d.getSeconds())}`;
+}
+const signed = (deg) => `${deg > 0 ? '+' : ''}${deg.toFixed(1)}°`;
+
+// examples: the examples as GET /api/examples lists them (newest first); onEdit(id, action)
+// with action 'enable' | 'disable' | 'delete'.
+export function showExamples(container, count, examples, onEdit) {
+  const shown = examples.slice(0, 300);
+  count.textContent = `(${examples.length}${examples.length ? `, ${examples.filter((e) => e.state === 'disabled').length} disabled` : ''})`;
+  container.replaceChildren();
+  if (!shown.length) {
+    const none = document.createElement('div');
+    none.className = 'empty';
+    none.textContent = 'nothing taught yet: hold the pedal after a touch to teach it';
+    container.appendChild(none);
+    return;
+  }
+  for (const e of shown) {
+    const row = document.createElement('div');
+    row.className = `ex-row ${e.state}`;
+    row.dataset.testid = `example-${e.id}`;
+    row.dataset.state = e.state;
+    const line = (cls, text) => {
+      const d = document.createElement('div');
+      d.className = cls;
+      d.textContent = text;
+      row.appendChild(d);
+      return d;
+    };
+    line('ex-head', `#${e.id} · ${when(e.time)}`);
+    const touch = e.touch.slice(0, 3).map((t) => `${t.name} ${t.intensity.toFixed(2)}`).join(', ');
+    line('ex-line ex-touch', `touch: ${touch || '(nothing read)'}${e.touch.length > 3 ? ', …' : ''}`);
+    const posture = e.posture.slice(0, 3).map((p) => `${p.joint} ${p.deg.toFixed(0)}°`).join(', ');
+    const where = e.keyframe >= 0 ? `keyframe ${e.keyframe}${e.motion ? ` of ${e.motion}` : ''}` : (e.motion || 'no keyframe');
+    const tilt = e.tilt_deg !== null && e.tilt_deg !== undefined ? `, tilt ${e.tilt_deg.toFixed(0)}°` : '';
+    line('ex-line ex-posture', `at: ${where}; ${posture || 'standing straight'}${tilt}`);
+    const change = e.change.map((c) => `${c.joint} ${signed(c.deg)}`).join(', ');
+    line('ex-line ex-change', `change: ${change || 'none'}`);
+    const buttons = document.createElement('div');
+    buttons.className = 'ex-buttons';
+    const toggle = document.createElement('button');
+    toggle.textContent = e.state === 'disabled' ? 'enable' : 'disable';
+    toggle.dataset.testid = `example-toggle-${e.id}`;
+    toggle.title = e.state === 'disabled' ? 'Use this example again' : 'Stop using this example (it is kept)';
+    toggle.onclick = () => onEdit(e.id, e.state === 'disabled' ? 'enable' : 'disable', toggle);
+    const del = document.createElement('button');
+    del.textContent = 'delete';
+    del.dataset.testid = `example-delete-${e.id}`;
+    del.title = 'Forget this example for good';
+    del.onclick = () => onEdit(e.id, 'delete', del);
+    buttons.append(toggle, del);
+    row.appendChild(buttons);
+    container.appendChild(row);
   }
 }
 

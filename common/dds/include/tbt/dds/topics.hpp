@@ -33,6 +33,9 @@ inline constexpr TopicSpec<tmsg::TeachRequest_, tmsg::TeachRequest_PubSubType> k
     "rt/tbt/teach", "event"};
 inline constexpr TopicSpec<tmsg::TeachingExample_, tmsg::TeachingExample_PubSubType> kExamples{
     "rt/tbt/examples", "history"};
+// The editor's request to enable, disable or delete an example (acknowledged on kExamples).
+inline constexpr TopicSpec<tmsg::ExampleEdit_, tmsg::ExampleEdit_PubSubType> kExampleEdit{
+    "rt/tbt/example_edit", "event"};
 inline constexpr TopicSpec<tmsg::Motion_, tmsg::Motion_PubSubType> kMotion{"rt/tbt/motion",
                                                                            "state"};
 inline constexpr TopicSpec<tmsg::EditorState_, tmsg::EditorState_PubSubType> kEditorState{
