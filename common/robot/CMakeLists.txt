@@ -1,5 +1,6 @@
 # tbt::robot — the robot description (URDF + skin map) every process reads.
 add_library(tbt_robot
+  src/contact_model.cpp
   src/description.cpp
   src/skin.cpp
   src/urdf_scan.cpp)

@@ -536,7 +536,7 @@ int main(int argc, char** argv) {
     return 0;
   }
   auto physics = args->number("physics-rate", 1000, 100, 10000);
-  auto iterations = args->number("iterations", 10, 1, 1000);
+  auto iterations = args->number("iterations", tbt::sim::WorldOptions{}.solver_iterations, 1, 1000);
   auto tactile = args->number("tactile-rate", 200, 0, 10000);
   auto joint = args->number("joint-rate", 100, 0, 10000);
   auto imu = args->number("imu-rate", 100, 0, 10000);

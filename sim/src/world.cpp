@@ -1,5 +1,7 @@
 #include "tbt/sim/world.hpp"
 
+#include "tbt/robot/contact_model.hpp"
+
 #include <BulletCollision/CollisionShapes/btBoxShape.h>
 #include <BulletCollision/CollisionShapes/btCompoundShape.h>
 #include <BulletCollision/CollisionShapes/btSphereShape.h>
@@ -79,17 +81,7 @@ struct SurfaceForce {
 }  // namespace
 
 std::vector<int> find_support_pads(const robot::Description& d) {
-  // The sensors a standing robot stands on: facing straight down at the lowest level of the
-  // zero posture (the soles), found from the description so nothing names a sensor.
-  const auto poses = d.forward_kinematics();
-  const double floor = -d.standing_height();
-  std::vector<int> pads;
-  for (const auto& s : d.sensors()) {
-    const Eigen::Vector3d c = poses[s.link] * s.centre;
-    const Eigen::Vector3d n = poses[s.link].linear() * s.normal;
-    if (n.z() < -0.99 && std::abs(c.z() - floor) < 0.002) pads.push_back(s.id);
-  }
-  return pads;
+  return robot::support_sensors(d);
 }
 
 struct World::Impl {
@@ -356,43 +348,13 @@ void World::find_self_collision_pairs() {
   im.self_filter.body = im.body.get();
   im.self_filter.allowed.assign(n, std::vector<char>(n, 0));
   im.world->getPairCache()->setOverlapFilterCallback(&im.self_filter);
-  // Every pair that is not a parent and its child, first; then the zero posture shows which of
-  // them are in contact already (closer than 2 mm): those never collide.
-  for (int i = 0; i < n; ++i) {
-    for (int j = 0; j < n; ++j) {
-      const int li = i - 1, lj = j - 1;
-      const bool adjacent = i == j || (li >= 0 && im.body->getLink(li).m_parent == lj) ||
-                            (lj >= 0 && im.body->getLink(lj).m_parent == li);
-      im.self_filter.allowed[i][j] = adjacent ? 0 : 1;
-    }
-  }
-  im.body->setBaseWorldTransform(btTransform::getIdentity());
-  for (int i = 0; i < im.body->getNumLinks(); ++i) im.body->setJointPos(i, 0.0);
-  im.body->forwardKinematics(im.scratch_q, im.scratch_m);
-  im.body->updateCollisionObjectWorldTransforms(im.scratch_q, im.scratch_m);
-  im.world->performDiscreteCollisionDetection();
-  for (int k = 0; k < im.dispatcher.getNumManifolds(); ++k) {
-    const btPersistentManifold* mf = im.dispatcher.getManifoldByIndexInternal(k);
-    const auto* a = btMultiBodyLinkCollider::upcast(mf->getBody0());
-    const auto* b = btMultiBodyLinkCollider::upcast(mf->getBody1());
-    if (a == nullptr || b == nullptr || a->m_multiBody != b->m_multiBody) continue;
-    for (int p = 0; p < mf->getNumContacts(); ++p) {
-      if (mf->getContactPoint(p).getDistance() < 0.002) {
-        im.self_filter.allowed[a->m_link + 1][b->m_link + 1] = 0;
-        im.self_filter.allowed[b->m_link + 1][a->m_link + 1] = 0;
-      }
-    }
-  }
-  self_pairs_.clear();
-  for (int i = 0; i < n; ++i) {
-    for (int j = i + 1; j < n; ++j) {
-      if (im.self_filter.allowed[i][j] != 0) self_pairs_.emplace_back(im.desc_link[i], im.desc_link[j]);
-    }
-  }
-  // Forget the pairs found at the zero posture: reset() poses the robot for real.
-  for (auto& c : im.colliders) {
-    im.world->getBroadphase()->getOverlappingPairCache()->cleanProxyFromPairs(
-        c->getBroadphaseHandle(), &im.dispatcher);
+  // The same pairs the interpreter's contact model predicts self-contact for.
+  self_pairs_ = robot::self_contact_pairs(description_);
+  for (auto [a, b] : self_pairs_) {
+    const int ba = im.bullet_link[a], bb = im.bullet_link[b];
+    if (ba == -2 || bb == -2) continue;
+    im.self_filter.allowed[ba + 1][bb + 1] = 1;
+    im.self_filter.allowed[bb + 1][ba + 1] = 1;
   }
 }
 
@@ -544,8 +506,10 @@ void World::apply_touches() {
   const double dt = options_.step;
   for (auto& at : im.touches) {
     const Touch& t = at.touch;
-    // A 10 ms ramp at both ends: a finger does not strike like a hammer.
-    constexpr double kRamp = 0.01;
+    // A 50 ms ramp at both ends: a finger presses in, it does not strike like a hammer (with
+    // 10 ms the step's overshoot toppled the robot at 2 N on the forehead, below the static
+    // limit of about 2.9 N that its feet allow there).
+    constexpr double kRamp = 0.05;
     const double ramp = std::min(
         {1.0, (at.elapsed + dt) / kRamp, std::max(0.0, (t.duration - at.elapsed) / kRamp)});
     const double f = t.force * ramp;

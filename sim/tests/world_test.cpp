@@ -8,6 +8,7 @@
 #include <map>
 #include <string>
 
+#include "tbt/robot/contact_model.hpp"
 #include "tbt/robot/description.hpp"
 #include "tbt/sim/world.hpp"
 
@@ -294,6 +295,87 @@ TEST_F(WorldPhysics, SelfContactReadsOnBothSkinsAndNothingElseTouches) {
   std::printf("[physics] arm rolled in: palm %.2f N, thigh %.2f N\n", f_palm, f_thigh);
   EXPECT_GT(f_palm, 1.0);
   EXPECT_NEAR(f_thigh, f_palm, 0.2 * f_palm);  // action and reaction
+}
+
+// The interpreter's contact model, from the robot's own sensors only (joint angles, the IMU's
+// gravity direction), against what the simulated skin reads.
+TEST_F(WorldPhysics, TheContactModelPredictsWhatTheSolesReadAndWhereTheBodyTouchesItself) {
+  tbt::robot::ContactModel model(*robot_);
+  tbt::robot::ExpectedContact expected;
+  auto predict = [&](std::span<const float> skin) {
+    std::vector<double> q(robot_->motor_count());
+    for (std::size_t k = 0; k < q.size(); ++k) q[k] = world_->joint_position(k);
+    // Up in the root frame, as a resting accelerometer on the root would give it.
+    const Eigen::Vector3d up = world_->link_pose(0).linear().transpose() * Eigen::Vector3d::UnitZ();
+    model.predict(q, up, skin, expected);
+  };
+  auto worst_pad_error = [&](const Soles& s) {
+    double worst = 0.0;
+    for (std::size_t p = 0; p < s.reading.size(); ++p) {
+      worst = std::max(worst, std::abs(s.reading[p] - expected.pressure[world_->support_pads()[p]]));
+    }
+    return worst;
+  };
+  EXPECT_EQ(model.support(), world_->support_pads());
+  for (const auto& posture : balanced_postures()) {
+    world_->reset();
+    run(0.5);
+    std::map<std::size_t, double> targets;
+    for (const auto& [j, v] : posture.joints) targets[motor(j)] = v;
+    ramp_to(targets, 0.5);
+    run(1.0);
+    const Soles s = soles(0.5);
+    predict(world_->skin());
+    const double worst = worst_pad_error(s);
+    std::printf("[physics] %-18s model vs soles: largest difference %.4f of full scale\n",
+                posture.name, worst);
+    EXPECT_TRUE(expected.standing) << posture.name;
+    // Within 0.6 N per sole sensor, a good deal below the 0.05 of full scale that makes a touch.
+    EXPECT_LT(worst, 0.03) << posture.name;
+    for (std::size_t id = 0; id < robot_->sensor_count(); ++id) {
+      EXPECT_FALSE(expected.self_contact[id]) << posture.name << ": " << robot_->sensors()[id].name;
+    }
+  }
+  // A steady 1 N push on the forehead moves the weight toward the heels; the model, told what the
+  // forehead reads, predicts it.
+  world_->reset();
+  run(1.0);
+  const int forehead = sensor("s82.forehead");
+  ASSERT_TRUE(world_->touch_sensor(forehead, 1.0, 2.0));
+  run(1.0);
+  const Soles pushed = soles(0.3);
+  predict(world_->skin());
+  const double worst_pushed = worst_pad_error(pushed);
+  std::vector<float> untouched(world_->skin().begin(), world_->skin().end());
+  untouched[forehead] = 0.0f;
+  tbt::robot::ExpectedContact ignorant;
+  {
+    std::vector<double> q(robot_->motor_count());
+    for (std::size_t k = 0; k < q.size(); ++k) q[k] = world_->joint_position(k);
+    model.predict(q, world_->link_pose(0).linear().transpose() * Eigen::Vector3d::UnitZ(),
+                  untouched, ignorant);
+  }
+  double worst_ignorant = 0.0;
+  for (std::size_t p = 0; p < pushed.reading.size(); ++p) {
+    worst_ignorant = std::max(
+        worst_ignorant, std::abs(pushed.reading[p] - ignorant.pressure[world_->support_pads()[p]]));
+  }
+  std::printf("[physics] 1 N on the forehead (reads %.3f, CoP %.1f mm, model %.1f mm): model vs "
+              "soles %.4f (without the push: %.4f)\n",
+              world_->skin()[forehead], 1000 * pushed.cop.x(), 1000 * expected.centre_of_pressure.x(),
+              worst_pushed, worst_ignorant);
+  EXPECT_LT(worst_pushed, 0.03);
+  EXPECT_GT(worst_ignorant, 2.0 * worst_pushed);
+  // Self-contact: the arm rolled in against the thigh.
+  world_->reset();
+  run(0.5);
+  ramp_to({{motor("lShR"), robot_->motor_joint(motor("lShR")).lower}}, 0.3);
+  run(0.5);
+  soles(0.1);
+  predict(world_->skin());
+  EXPECT_TRUE(expected.self_contact[sensor("s68.lPalm")]);
+  EXPECT_TRUE(expected.self_contact[sensor("s04.lThighOut")]);
+  EXPECT_FALSE(expected.self_contact[sensor("s82.forehead")]);
 }
 
 }  // namespace

@@ -38,7 +38,7 @@ struct WorldOptions {
 // Pads under the sole sensors: radius (capped by the patch) and how far they stand out below the
 // sole, m.
 inline constexpr double kPadRadius = 0.006;
-inline constexpr double kPadProtrusion = 0.0015;
+inline constexpr double kPadProtrusion = 0.0005;
 
 // The sensors the robot stands on in its zero posture (facing down at the lowest level): the
 // simulator puts a pad under each.
