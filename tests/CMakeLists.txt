@@ -26,7 +26,8 @@ tbt_add_process_test(tbt_sim_process_test SOURCES sim/sim_process_test.cpp LIBS 
 tbt_add_process_test(tbt_interpreter_process_test SOURCES interp/interpreter_process_test.cpp
                      LIBS tbt::robot)
 
-tbt_add_process_test(tbt_editor_process_test SOURCES editor/editor_process_test.cpp LIBS tbt::motion)
+tbt_add_process_test(tbt_editor_process_test SOURCES editor/editor_process_test.cpp
+                     LIBS tbt::motion tbt::robot)
 tbt_add_process_test(tbt_recorder_process_test SOURCES recorder/recorder_process_test.cpp LIBS tbt::mcap)
 tbt_add_process_test(tbt_fault_process_test SOURCES faults/fault_process_test.cpp LIBS tbt::mcap)
 tbt_add_process_test(tbt_teaching_process_test SOURCES editor/teaching_process_test.cpp LIBS tbt::robot)

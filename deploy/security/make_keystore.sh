@@ -57,8 +57,11 @@ PUBLISH[tbt-bridge]="$T_JOINTS $T_IMU $T_TACTILE $T_PEDAL $T_DIAG $T_ESTOP"
 SUBSCRIBE[tbt-bridge]="$T_COMMAND $T_ESTOP"
 PUBLISH[tbt-interpreter]="$T_INTERP $T_EXAMPLES $T_DIAG"
 SUBSCRIBE[tbt-interpreter]="$T_TACTILE $T_JOINTS $T_IMU $T_TEACH $T_MOTION $T_EXEDIT"
-PUBLISH[tbt-editor]="$T_COMMAND $T_EDITOR $T_MOTION $T_TEACH $T_PEDAL $T_TOUCH $T_DIAG $T_EXEDIT"
-SUBSCRIBE[tbt-editor]="$T_INTERP $T_PEDAL $T_EXAMPLES $T_JOINTS $T_TACTILE $T_DIAG"
+# The editor resets the simulator to stand a fallen robot up (sim/control) and reads the IMU for
+# the robot's base pose on its page.
+PUBLISH[tbt-editor]="$T_COMMAND $T_EDITOR $T_MOTION $T_TEACH $T_PEDAL $T_TOUCH $T_DIAG $T_EXEDIT
+  $T_CONTROL"
+SUBSCRIBE[tbt-editor]="$T_INTERP $T_PEDAL $T_EXAMPLES $T_JOINTS $T_TACTILE $T_DIAG $T_IMU"
 # `tbt-recorder record` only; `play` would need writers and gets none with this identity.
 PUBLISH[tbt-recorder]="$T_DIAG"
 SUBSCRIBE[tbt-recorder]="$ALL_TABLE"

@@ -259,6 +259,7 @@ void install_api(httplib::Server& server, Editor& editor, const std::filesystem:
     }
     answer(res, *e, e->pedal((*b)["pressed"].get<bool>(), episode));
   });
+  server.Post("/api/stand_up", [e](const Req&, Res& res) { answer(res, *e, e->stand_up()); });
   server.Post("/api/compliant", [e](const Req& req, Res& res) {
     auto b = body(req, res, true, "{\"joints\": [names]}");
     if (!b) return;

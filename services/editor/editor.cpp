@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <regex>
 #include <thread>
 
@@ -93,10 +94,12 @@ Result<void> Editor::start() {
   auto pw = participant_.make_writer(topics::kPedal);
   auto fw = participant_.make_writer(topics::kSimTouch);
   auto xw = participant_.make_writer(topics::kExampleEdit);
+  auto sc = participant_.make_writer(topics::kSimControl);
   auto d = dds::DiagnosticsPublisher::create(participant_, "tbt-editor");
-  if (!cw || !sw || !mw || !tw || !pw || !fw || !xw || !d)
+  if (!cw || !sw || !mw || !tw || !pw || !fw || !xw || !sc || !d)
     return make_error("cannot create the editor's writers");
   edit_writer_ = std::move(*xw);
+  control_writer_ = std::move(*sc);
   command_writer_ = std::move(*cw);
   state_writer_ = std::move(*sw);
   motion_writer_ = std::move(*mw);
@@ -123,8 +126,11 @@ Result<void> Editor::start() {
   auto dr = participant_.make_reader(
       topics::kDiagnostics,
       [this](const tmsg::Diagnostics_& x, const auto&) { on_diagnostics(x); });
-  if (!ir || !pr || !er || !jr || !tr || !dr)
+  auto mr = participant_.make_reader(
+      topics::kImu, [this](const sensor_msgs::msg::dds_::Imu_& m, const auto&) { on_imu(m); });
+  if (!ir || !pr || !er || !jr || !tr || !dr || !mr)
     return make_error("cannot create the editor's readers");
+  imu_reader_ = std::move(*mr);
   interpretation_reader_ = std::move(*ir);
   pedal_reader_ = std::move(*pr);
   example_reader_ = std::move(*er);
@@ -975,6 +981,75 @@ void Editor::on_tactile(const tmsg::TactileFrame_& t) {
     tactile_peak_[i] = std::max(tactile_peak_[i], t.pressure()[i]);
 }
 
+void Editor::on_imu(const sensor_msgs::msg::dds_::Imu_& m) {
+  const auto& o = m.orientation();
+  const Eigen::Quaterniond q(o.w(), o.x(), o.y(), o.z());
+  // ROS's convention: orientation_covariance[0] = -1 says there is no orientation estimate.
+  const bool known = m.orientation_covariance()[0] != -1.0 && std::isfinite(q.w()) &&
+                     std::isfinite(q.x()) && std::isfinite(q.y()) && std::isfinite(q.z()) &&
+                     std::abs(q.norm() - 1.0) < 0.1;
+  std::lock_guard<std::mutex> l(mutex_);
+  if (!known) return;
+  imu_orientation_ = q.normalized();
+  last_imu_ = Clock::now();
+}
+
+json Editor::base_pose_locked(Clock::time_point now) const {
+  if (!imu_orientation_ || now - last_imu_ > kRobotTimeout) return json();
+  for (bool k : measured_known_) {
+    if (!k) return json();
+  }
+  const auto poses = robot_.forward_kinematics(measured_);  // root frame
+  const auto& imu = robot_.imu();
+  if (imu.link < 0 || static_cast<std::size_t>(imu.link) >= poses.size()) return json();
+  const Eigen::Matrix3d root_imu = (poses[imu.link] * imu.origin).rotation();
+  const Eigen::Quaterniond world_root(imu_orientation_->toRotationMatrix() * root_imu.transpose());
+  const Eigen::Matrix3d r = world_root.toRotationMatrix();
+  double lowest = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    for (const auto& box : robot_.links()[i].collision) {
+      const Eigen::Isometry3d frame = poses[i] * box.origin;
+      for (int corner = 0; corner < 8; ++corner) {
+        const Eigen::Vector3d sign((corner & 1) ? 1 : -1, (corner & 2) ? 1 : -1,
+                                   (corner & 4) ? 1 : -1);
+        lowest = std::min(lowest, (r * (frame * (sign.cwiseProduct(box.size) / 2.0))).z());
+      }
+    }
+  }
+  if (!std::isfinite(lowest)) lowest = 0.0;  // no collision boxes: the root on the floor
+  const Eigen::Quaterniond q = world_root.normalized();
+  return {{"position", {0.0, 0.0, -lowest}}, {"orientation", {q.x(), q.y(), q.z(), q.w()}}};
+}
+
+ApiResult<void> Editor::stand_up() {
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    if (mode_ == Mode::kTeach) return api_error(409, "release the pedal before standing the robot up");
+    if (mode_ == Mode::kPlay || mode_ == Mode::kSoftStart) mode_ = Mode::kPause;
+  }
+  // Only the simulator can be reset; a real robot is stood up by hand.
+  if (!control_writer_->wait_for_matched(1, std::chrono::seconds(2))) {
+    return api_error(409,
+                     "no simulator subscribes to rt/tbt/sim/control: stand the robot up by hand");
+  }
+  tmsg::SimControl_ c;  // base pose all zero: tbt-sim's upright standing pose
+  c.header().stamp(dds::stamp_now());
+  c.command(tbt_msgs::msg::SIM_RESET);
+  // The reset must be applied before the posture is sent, or it would undo the posture: wait
+  // for the simulator's acknowledgement (reliable), bounded.
+  if (!control_writer_->write(c) ||
+      control_writer_->raw()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(2, 0)) !=
+          eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+    return api_error(504, "the simulator did not acknowledge the reset");
+  }
+  std::lock_guard<std::mutex> l(mutex_);
+  // Back at the posture at the playhead, at the soft speed (as after a seek).
+  applied_ = false;
+  send_once_ = true;
+  send_velocity_ = options_.soft_speed;
+  return {};
+}
+
 void Editor::on_diagnostics(const tmsg::Diagnostics_& d) {
   std::lock_guard<std::mutex> l(mutex_);
   const auto now = Clock::now();
@@ -1107,8 +1182,9 @@ void Editor::run() {
       if (ticks % events_every == 0 && events_.has_subscribers()) {
         events_.publish("state", state_locked().dump());
         if (last_joint_states_ != Clock::time_point{}) {
-          events_.publish("joints",
-                          json{{"position", vector_json(measured_)}}.dump());  // robot motor order
+          json joints{{"position", vector_json(measured_)}};  // robot motor order
+          if (json base = base_pose_locked(now); !base.is_null()) joints["base"] = std::move(base);
+          events_.publish("joints", joints.dump());
         }
         json p = json::array();
         for (float x : tactile_peak_) p.push_back(std::round(x * 1000.0F) / 1000.0F);

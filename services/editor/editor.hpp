@@ -108,6 +108,11 @@ class Editor {
   ApiResult<void> set_compliant(const std::vector<std::string>& joints);
   ApiResult<void> touch(int sensor, double force, double duration);  // the simulator's finger
 
+  // The simulated robot back on its feet: pauses, resets the simulator (tbt-sim's reset: upright
+  // at its standing height, every joint at 0) and then moves it at the soft speed to the posture
+  // at the playhead. 409 while teaching or without a simulator, 504 when it does not acknowledge.
+  ApiResult<void> stand_up();
+
   // The user's taught examples (from rt/tbt/examples), newest first, deleted ones left out.
   json examples();
   enum class ExampleAction { kEnable, kDisable, kDelete };
@@ -137,6 +142,11 @@ class Editor {
   void on_example(const tbt_msgs::msg::dds_::TeachingExample_& e);
   void on_joint_states(const sensor_msgs::msg::dds_::JointState_& s);
   void on_tactile(const tbt_msgs::msg::dds_::TactileFrame_& t);
+  void on_imu(const sensor_msgs::msg::dds_::Imu_& m);
+  // The robot's base pose for the page: the orientation from the IMU, the position such that the
+  // lowest collision-box corner (forward kinematics of the measured joints) is on the floor, x
+  // and y at 0. Null while the IMU or the joints are not known.
+  json base_pose_locked(Clock::time_point now) const;
   void on_diagnostics(const tbt_msgs::msg::dds_::Diagnostics_& d);
   void tick_locked(Clock::time_point now);
   void send_posture_locked(double max_velocity);
@@ -212,6 +222,8 @@ class Editor {
   std::vector<float> tactile_peak_;  // per sensor, the maximum since the last event
   std::optional<Clock::time_point> interpreter_seen_, simulator_seen_;
   bool robot_fallen_ = false;  // tbt-sim's diagnostics say fallen (trunk tilted past 45 deg)
+  std::optional<Eigen::Quaterniond> imu_orientation_;  // world <- IMU frame
+  Clock::time_point last_imu_{};
   std::string interpreter_user_, interpreter_config_, interpreter_skin_, interpreter_host_;
   std::uint32_t interpreter_pid_ = 0;
   std::string robot_source_;  // "tbt-sim" or "tbt-bridge"
@@ -227,11 +239,13 @@ class Editor {
   WriterOf<decltype(topics::kPedal)> pedal_writer_;
   WriterOf<decltype(topics::kSimTouch)> touch_writer_;
   WriterOf<decltype(topics::kExampleEdit)> edit_writer_;
+  WriterOf<decltype(topics::kSimControl)> control_writer_;
   ReaderOf<decltype(topics::kInterpretation)> interpretation_reader_;
   ReaderOf<decltype(topics::kPedal)> pedal_reader_;
   ReaderOf<decltype(topics::kExamples)> example_reader_;
   ReaderOf<decltype(topics::kJointStates)> joint_state_reader_;
   ReaderOf<decltype(topics::kTactile)> tactile_reader_;
+  ReaderOf<decltype(topics::kImu)> imu_reader_;
   ReaderOf<decltype(topics::kDiagnostics)> diagnostics_reader_;
   std::unique_ptr<dds::DiagnosticsPublisher> diagnostics_;
 };

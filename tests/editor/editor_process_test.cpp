@@ -2,6 +2,7 @@
 // page or a script drives it.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -9,6 +10,7 @@
 
 #include "tbt/dds/time.hpp"
 #include "tbt/motion/motion.hpp"
+#include "tbt/robot/description.hpp"
 #include "tbt/testing/editor_client.hpp"
 #include "tbt/testing/process.hpp"
 #include "tbt/testing/sim_client.hpp"
@@ -275,6 +277,69 @@ TEST_F(EditorProcess, AFallenRobotIsInTheHealth) {
   EXPECT_TRUE(api_->wait_state([](const json& s) { return s["health"]["fallen"] == false; },
                                std::chrono::seconds(10)))
       << "standing again, the robot is not fallen: " << state()["health"].dump();
+}
+
+// The base pose on the event stream follows the robot (from its IMU, the lowest collision-box
+// corner on the floor), and POST /api/stand_up puts a fallen simulated robot back on its feet:
+// the simulator's reset (upright, joints at 0), then the posture at the playhead.
+TEST_F(EditorProcess, StandUpPutsAFallenRobotBackAtThePostureAtThePlayhead) {
+  auto robot = tbt::robot::Description::load(TBT_DEFAULT_ROBOT);
+  ASSERT_TRUE(robot) << robot.error().message;
+  const int neck = *robot->motor_index("m01.neckP");
+  ASSERT_TRUE(api_->wait_state([](const json& s) { return s["health"]["simulator"] == true; }));
+  ASSERT_EQ(api_->post("/api/keyframes", {{"time", 0.0}}).status, 200);
+  ASSERT_EQ(api_->post("/api/joints", {{"m01.neckP", 0.3}}).status, 200);
+  ASSERT_TRUE(client_->joint_probe().wait(
+      [&](const auto& j) { return std::abs(j.position()[neck] - 0.3) < 0.03; }))
+      << "the posture at the playhead";
+  // The trunk's tilt from the vertical (degrees) and the root's height of an event's base pose.
+  auto tilt = [](const json& base) {
+    const double x = base["orientation"][0], y = base["orientation"][1];
+    return std::acos(std::clamp(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0)) * 180.0 / M_PI;
+  };
+  auto base_when = [&](const std::function<bool(const json&)>& pred) -> std::optional<json> {
+    std::optional<json> found;
+    api_->read_events(
+        [&](const std::vector<tbt::testing::SseEvent>& ev) {
+          const auto& e = ev.back();
+          if (e.type == "joints" && e.data.contains("base") && pred(e.data["base"]))
+            found = e.data["base"];
+          return found.has_value();
+        },
+        std::chrono::seconds(10));
+    return found;
+  };
+  const double standing = robot->standing_height();
+  auto upright = base_when([&](const json& b) { return tilt(b) < 5.0; });
+  ASSERT_TRUE(upright) << "no upright base pose on the event stream";
+  EXPECT_NEAR((*upright)["position"][2].get<double>(), standing, 0.02) << upright->dump();
+  EXPECT_EQ((*upright)["position"][0], 0.0);
+
+  Eigen::Isometry3d lying = Eigen::Isometry3d::Identity();
+  lying.linear() = Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  lying.translation() = Eigen::Vector3d(0, 0, 0.12);
+  ASSERT_TRUE(client_->reset(&lying));
+  ASSERT_TRUE(api_->wait_state([](const json& s) { return s["health"]["fallen"] == true; },
+                               std::chrono::seconds(10)));
+  auto down = base_when([&](const json& b) { return tilt(b) > 70.0; });
+  ASSERT_TRUE(down) << "the base pose does not show the robot lying";
+  EXPECT_LT((*down)["position"][2].get<double>(), 0.6 * standing)
+      << "lying, the root is low: " << down->dump();
+
+  auto up = api_->post("/api/stand_up");
+  ASSERT_EQ(up.status, 200) << up.text;
+  EXPECT_EQ(up.body["mode"], "pause");
+  EXPECT_TRUE(api_->wait_state([](const json& s) { return s["health"]["fallen"] == false; },
+                               std::chrono::seconds(10)))
+      << "still fallen: " << state()["health"].dump();
+  EXPECT_TRUE(client_->joint_probe().wait(
+      [&](const auto& j) { return std::abs(j.position()[neck] - 0.3) < 0.03; },
+      std::chrono::seconds(10)))
+      << "the joints go back to the posture at the playhead";
+  auto again = base_when([&](const json& b) {
+    return tilt(b) < 5.0 && std::abs(b["position"][2].get<double>() - standing) < 0.02;
+  });
+  EXPECT_TRUE(again) << "the base pose is upright again at the standing height";
 }
 
 TEST_F(EditorProcess, EventStreamCarriesStateJointsSkinAndEdits) {

@@ -374,6 +374,8 @@ TEST_F(TeachingLoop, PedalTeachesTheShownEpisodeAndRefusesOthers) {
   ASSERT_EQ(ok.status, 200) << ok.text;
   EXPECT_EQ(ok.body["mode"], "teach");
   EXPECT_EQ(ok.body["teach_episode"]["episode"], third->episode_id());
+  auto stand = api_->post("/api/stand_up");
+  EXPECT_EQ(stand.status, 409) << "no reset while teaching: " << stand.text;
   ASSERT_EQ(api_->post("/api/joints", {{"m01.neckP", 0.3}}).status, 200);
   ASSERT_TRUE(client_->step(300));
   ASSERT_EQ(api_->post("/api/pedal", {{"pressed", false}}).status, 200);

@@ -4,7 +4,8 @@
 // first motion over the API): the robot is drawn, play moves it, pause stops it, a click on the
 // head lights its sensor, pedal (space) + slider + release teaches the shown touch, the same
 // click later moves the neck as taught, undo restores it, the taught example is listed and
-// disabled with a click, and a lost interpreter shows the banner. A screenshot of
+// disabled with a click, the robot is drawn at the editor's base pose and Stand up resets it, and
+// a lost interpreter shows the banner. A screenshot of
 // each step goes to --out.
 //
 // node page_test.mjs --sim EXE --interpreter EXE --editor EXE --port N --out DIR --web DIR
@@ -403,6 +404,27 @@ async function run() {
   await onPage('the selected keyframe deleted', (k) => window.tbt.motion().keyframes.length === k, n);
   log('ok: + keyframe added one at the playhead, delete removed it');
   await screenshot('keyframes_edited');
+
+  // --- 8b. the robot is drawn where the editor's base pose puts it; Stand up resets it ---
+  const drawnBase = await onPage('the root posed from the base pose of the joints event', () => {
+    const i = window.tbt.sceneInfo();
+    return i.basePose ? i : false;
+  });
+  check(drawnBase.root.tiltDeg < 5 && drawnBase.root.position[2] > 0.1,
+    `standing, the root is drawn upright (${drawnBase.root.tiltDeg.toFixed(1)}°, z ${drawnBase.root.position[2].toFixed(3)} m)`);
+  const standResponse = page.waitForResponse((r) => new URL(r.url()).pathname === '/api/stand_up');
+  await page.click('#stand-up');
+  const stood = await standResponse;
+  check(stood.status() === 200, `Stand up sends POST /api/stand_up (${stood.status()})`);
+  await onPage('the message that the robot is stood up', () => /standing the robot up/.test(document.querySelector('#message').textContent));
+  await settled();
+  const afterStand = await onPage('the root drawn upright after the reset', () => {
+    const i = window.tbt.sceneInfo();
+    return i.basePose && i.root.tiltDeg < 5 ? i : false;
+  });
+  check(Math.abs(afterStand.root.position[2] - drawnBase.root.position[2]) < 0.03,
+    `after Stand up the root is at its standing height again (z ${afterStand.root.position[2].toFixed(3)} m)`);
+  await screenshot('stood_up');
 
   // --- 9. a lost interpreter shows the banner ---
   interpreter.expectedExit = true;

@@ -128,6 +128,8 @@ function onState(s) {
   $('undo').disabled = !s.can_undo || s.mode !== 'pause';
   $('redo').disabled = !s.can_redo || s.mode !== 'pause';
   $('play').disabled = s.keyframes === 0 || s.mode === 'teach';
+  $('stand-up').disabled = s.mode === 'teach';
+  $('stand-up').classList.toggle('urgent', Boolean(s.health && s.health.fallen));
   // Loop and speed follow the editor when it changes them, and keep the user's choice otherwise
   // (the API takes them with play only).
   if (s.loop !== shown.loop) { $('loop').checked = s.loop; shown.loop = s.loop; }
@@ -156,7 +158,7 @@ function onInterpretation(i) {
 
 function onJoints(j) {
   info.motors.forEach((m, k) => { measured[m.name] = j.position[k]; });
-  if (view) view.setJoints(j.position);
+  if (view) view.setJoints(j.position, j.base);
 }
 
 // ---- touching the robot on the screen ------------------------------------------------------
@@ -260,6 +262,9 @@ function setupControls() {
   $('loop').onchange = () => { if (state && state.mode === 'play') act('/api/play', playBody()); };
   $('speed').onchange = () => { if (state && state.mode === 'play') act('/api/play', playBody()); };
   $('undo').onclick = () => act('/api/undo');
+  $('stand-up').onclick = async () => {
+    if (await act('/api/stand_up')) message('standing the robot up: reset upright, then to the posture at the playhead');
+  };
   $('redo').onclick = () => act('/api/redo');
   $('kf-add').onclick = async () => {
     const r = await act('/api/keyframes');

@@ -179,7 +179,7 @@ export class HealthBanner {
     const fallen = h && this.connected && h.fallen;
     this.banner.hidden = lost.length === 0 && !fallen;
     this.banner.textContent = [lost.length ? 'LOST: ' + lost.join(' · ') : '',
-      fallen ? 'The robot has fallen (the simulator reports its trunk tilted past 45°)' : '']
+      fallen ? 'The robot has fallen (the simulator reports its trunk tilted past 45°): Stand up puts it back' : '']
       .filter(Boolean).join(' · ');
     this.banner.dataset.lost = lost.map((s) => s.split(' ')[1]).join(',');
     if (h) {

@@ -26,6 +26,7 @@ export class RobotView {
     this.lastRed = new Map();        // sensor id -> performance.now() when last drawn red
     this.pickable = [];
     this.stance = null;
+    this.basePose = null;            // the editor's base pose ({position, orientation}), if any
     this.dirty = true;
 
     this.renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
@@ -144,9 +145,18 @@ export class RobotView {
     return [...feet.values()];
   }
 
-  // There is no base pose on the API (no IMU stream), so the robot is drawn standing flat on its
-  // stance foot (the sole carrying more pressure): legs bending lower the body as they would.
+  // The base pose the editor computes (IMU orientation, lowest collision-box corner on the floor)
+  // poses the root, so a fallen robot is drawn lying. Without one (no IMU yet), the robot is
+  // drawn standing flat on its stance foot (the sole carrying more pressure).
   placeBase() {
+    if (this.basePose) {
+      const [x, y, z] = this.basePose.position, [qx, qy, qz, qw] = this.basePose.orientation;
+      this.base.matrix.compose(new THREE.Vector3(x, y, z), new THREE.Quaternion(qx, qy, qz, qw).normalize(),
+        new THREE.Vector3(1, 1, 1));
+      this.base.updateMatrixWorld(true);
+      this.updateCom();
+      return;
+    }
     const load = (f) => f.ids.reduce((a, id) => a + this.pressure[id], 0);
     if (this.feet.length) {
       if (!this.stance) this.stance = this.feet[0];
@@ -194,8 +204,11 @@ export class RobotView {
     this.comLine.computeLineDistances();
   }
 
-  // positions: radians in robot motor order (the `joints` event).
-  setJoints(positions) {
+  // positions: radians in robot motor order; base: {position, orientation} or undefined (the
+  // `joints` event).
+  setJoints(positions, base) {
+    const ok = (a, n) => Array.isArray(a) && a.length === n && a.every(Number.isFinite);
+    this.basePose = base && ok(base.position, 3) && ok(base.orientation, 4) ? base : null;
     this.robot.motors.forEach((m, k) => {
       const q = positions[k];
       if (!Number.isFinite(q)) return;
@@ -286,6 +299,14 @@ export class RobotView {
       colors,
       com: this.com.toArray(),
       stance: this.stance && this.stance.link,
+      basePose: this.basePose,
+      // The drawn root: its position and how far its z axis is from the vertical (degrees).
+      root: (() => {
+        const p = new THREE.Vector3(), q = new THREE.Quaternion(), s = new THREE.Vector3();
+        this.base.matrix.decompose(p, q, s);
+        const up = new THREE.Vector3(0, 0, 1).applyQuaternion(q);
+        return { position: p.toArray(), tiltDeg: Math.acos(Math.max(-1, Math.min(1, up.z))) * 180 / Math.PI };
+      })(),
     };
   }
 
