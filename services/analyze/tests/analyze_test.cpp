@@ -205,6 +205,28 @@ TEST_F(AnalyzeTest, UserSelection) {
   EXPECT_NE(o.output.find("no examples for user 'carol'"), std::string::npos) << o.output;
 }
 
+// What the interpreter does not use is not analysed: a disabled example (bob's only one) and a
+// deleted one are left out, and the index says how many disabled ones.
+TEST_F(AnalyzeTest, DisabledAndDeletedExamplesAreLeftOut) {
+  const fs::path db = make_database();
+  {
+    tbt::examples::RobotInfo info{robot_->name(), robot_->fingerprint(), m_, n_, m_ + 2};
+    auto d = tbt::examples::Database::open(db, info);
+    ASSERT_TRUE(d.has_value()) << d.error().message;
+    ASSERT_TRUE((*d)->set_state(31, tbt::examples::ExampleState::kDisabled).value().has_value());
+    ASSERT_TRUE((*d)->remove(1).value().has_value());
+  }
+  const fs::path out = dir_ / "out";
+  Outcome o = run_tool({"--db", db.string(), "--out", out.string(), "--user", "bob"}, dir_);
+  EXPECT_EQ(o.code, 1);
+  EXPECT_NE(o.output.find("no examples for user 'bob'"), std::string::npos) << o.output;
+  o = run_tool({"--db", db.string(), "--out", out.string()}, dir_);
+  ASSERT_EQ(o.code, 0) << o.output;
+  EXPECT_FALSE(fs::exists(out / "bob")) << "bob's disabled example is not analysed";
+  const std::string index = read(out / "index.md");
+  EXPECT_NE(index.find("1 disabled examples left out"), std::string::npos) << index;
+}
+
 TEST_F(AnalyzeTest, BadInputsAreMessagesNotCrashes) {
   const fs::path db = make_database();
   const fs::path out = (dir_ / "out").string();
