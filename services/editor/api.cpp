@@ -21,7 +21,8 @@ void reply_error(Res& res, int status, const std::string& why) {
   res.set_content(json{{"error", why}}.dump(), "application/json");
 }
 void reply(Res& res, const json& j) {
-  res.set_content(j.dump(), "application/json");
+  // Strings that came from the bus (users, motions) may hold bytes that are not UTF-8: replaced.
+  res.set_content(j.dump(-1, ' ', false, json::error_handler_t::replace), "application/json");
 }
 
 // The body as a JSON object; an empty body is {} when `required` is false.

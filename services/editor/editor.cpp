@@ -27,6 +27,9 @@ constexpr auto kRobotTimeout = std::chrono::milliseconds(1000);
 constexpr auto kAutosaveDelay = std::chrono::milliseconds(0);
 // Episode ids remembered to tell a stale episode (one seen) from an unknown one.
 constexpr std::size_t kEpisodesRemembered = 256;
+// Examples kept for the list (the oldest ids go first beyond it: memory stays bounded whatever
+// is published on rt/tbt/examples).
+constexpr std::size_t kExamplesKept = 100000;
 
 json vector_json(const std::vector<double>& v) {
   json a = json::array();
@@ -111,7 +114,11 @@ Result<void> Editor::start() {
   auto ir = participant_.make_reader(topics::kInterpretation,
                                      [this](const tmsg::Interpretation_& i, const auto&) {
                                        on_interpretation_event(i);
-                                       if (i.is_final()) on_final_interpretation(i);
+                                       // An aborted episode (too long, the robot fell
+                                       // or moved) has no meaning to apply or teach.
+                                       if (i.is_final() && i.end_reason().empty()) {
+                                         on_final_interpretation(i);
+                                       }
                                      });
   auto pr = participant_.make_reader(topics::kPedal, [this](const tmsg::Pedal_& p, const auto&) {
     on_pedal(p.pressed(), p.source());
@@ -606,6 +613,9 @@ std::string Editor::pedal_refusal_locked(std::uint64_t episode) const {
            std::to_string(latest_episode_) + (latest_final_ ? ", ended" : ", started") +
            " since; the pedal would teach " + would;
   }
+  if (!seen->second && latest_final_) {  // ended, but not as a touch to apply (aborted)
+    return shown + " ended without a meaning to teach; the pedal would teach " + would;
+  }
   if (!seen->second) {
     return shown + " is still live (the touch has not ended): it can be taught once it ends; "
                    "the pedal would now teach " + would;
@@ -704,7 +714,7 @@ void Editor::on_interpretation_event(const tmsg::Interpretation_& i) {
     std::lock_guard<std::mutex> l(mutex_);
     latest_episode_ = i.episode_id();
     latest_final_ = i.is_final();
-    seen_episodes_[i.episode_id()] = i.is_final();
+    seen_episodes_[i.episode_id()] = i.is_final() && i.end_reason().empty();
     while (seen_episodes_.size() > kEpisodesRemembered) seen_episodes_.erase(seen_episodes_.begin());
     if (i.is_final()) last_touch_ = touch;
   }
@@ -714,8 +724,10 @@ void Editor::on_interpretation_event(const tmsg::Interpretation_& i) {
          {"touch", std::move(touch)},
          {"change", vector_json(i.change())},
          {"example_ids", i.example_ids()},
-         {"weights", vector_json(i.weights())}};
-  events_.publish("interpretation", j.dump());
+         {"weights", vector_json(i.weights())},
+         {"end_reason", i.end_reason()}};
+  // Text from the bus may hold any bytes: invalid UTF-8 is replaced, never thrown.
+  events_.publish("interpretation", j.dump(-1, ' ', false, json::error_handler_t::replace));
 }
 
 // At the paused instant, the interpreter's final interpretation is applied to the posture there.
@@ -810,7 +822,9 @@ void Editor::on_example(const tmsg::TeachingExample_& e) {
   if (e.id() == 0 || e.state() > tbt_msgs::msg::EXAMPLE_DELETED) return;  // not an example
   const bool fresh = examples_.find(e.id()) == examples_.end();
   examples_[e.id()] = e;
-  events_.publish("example", example_json(e).dump());
+  while (examples_.size() > kExamplesKept) examples_.erase(examples_.begin());
+  // Text from the bus (user, motion) may hold any bytes: invalid UTF-8 is replaced, never thrown.
+  events_.publish("example", example_json(e).dump(-1, ' ', false, json::error_handler_t::replace));
   // An edit acknowledged: the example republished with the state asked for.
   for (auto& p : edits_) {
     if (p->id == e.id() && p->state == e.state()) p->acked = true;
@@ -954,7 +968,9 @@ ApiResult<json> Editor::edit_example(std::uint64_t id, ExampleAction action) {
     return api_error(504, what + ": the interpreter did not acknowledge the edit within " +
                               seconds + " s (it is down, or refused it: see its log)");
   }
-  return example_json(examples_.at(id));
+  auto it = examples_.find(id);
+  if (it == examples_.end()) return api_error(404, "no " + what + " any more");
+  return example_json(it->second);
 }
 
 void Editor::on_joint_states(const sensor_msgs::msg::dds_::JointState_& s) {

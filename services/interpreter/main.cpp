@@ -23,6 +23,7 @@
 #include "tbt/examples/database.hpp"
 #include "tbt/interp/episode.hpp"
 #include "tbt/interp/interpreter.hpp"
+#include "tbt/robot/contact_model.hpp"
 #include "tbt/robot/description.hpp"
 
 namespace {
@@ -48,13 +49,19 @@ constexpr const char* kUsage =
     "  --context-floor RAD  no context component's scale below RAD (0.1; 0: the design's rule,\n"
     "                   which measured joints that never repeat exactly defeat)\n"
     "  --threshold X    fraction of full scale over the baseline that starts a touch (0.05)\n"
-    "  --support-margin X  extra threshold on links loaded before the touch (soles; 0.2)\n"
+    "  --support-margin X  how far a sole may read over what the contact model predicts\n"
+    "                   for the robot's weight before it counts as touched (0.05)\n"
+    "  --max-episode S  a touch still on after S seconds ends without a meaning (10)\n"
     "  --export FILE    write the user's examples to FILE (JSON lines, see common/examples_db) and "
     "exit\n"
     "  --import FILE    add FILE's examples to the user's database (all or none) and exit\n";
 
 constexpr std::size_t kMaxContributions = 64;
 constexpr std::size_t kEpisodesKept = 256;
+constexpr double kGravity = 9.81;
+constexpr double kSettleAfterMotion = 0.3;  // s after a motion during which soles re-tare
+constexpr double kMovingAbort = 0.3;  // s of the robot moving that end a touch (not a push)
+constexpr double kFallenTilt = 45.0 * 3.14159265358979 / 180.0;  // rad from upright: fallen
 constexpr double kMovingSpeed =
     0.5;  // rad/s: a joint this fast is being moved (a push only jiggles)
 
@@ -141,6 +148,17 @@ class Service {
           std::lock_guard<std::mutex> l(mutex_);
           accel_ = Eigen::Vector3d(m.linear_acceleration().x(), m.linear_acceleration().y(),
                                    m.linear_acceleration().z());
+          // Up in the IMU's frame from its orientation estimate when it gives one (a moving body
+          // accelerates, and the accelerometer alone then tilts by a lot: 22 deg seen at the end
+          // of a soft move); else from the accelerometer.
+          const Eigen::Quaterniond q(m.orientation().w(), m.orientation().x(),
+                                     m.orientation().y(), m.orientation().z());
+          const double n = q.norm();
+          if (std::isfinite(n) && std::abs(n - 1.0) < 0.01) {
+            imu_up_ = q.normalized().conjugate() * Eigen::Vector3d::UnitZ();
+          } else {
+            imu_up_.reset();
+          }
         });
     auto teach = participant_.make_reader(tbt::topics::kTeach,
                                           [this](const tmsg::TeachRequest_& r, const auto&) {
@@ -252,6 +270,7 @@ class Service {
     // A frame counter that goes back means a restarted source (its robot settling anew would
     // otherwise look like a touch that never ends).
     if (frames_seen_ > 0 && f.seq < last_seq_) {
+      abort_episode("the tactile source restarted");
       detector_.restart();
       report();  // "settling" at once: a touch now would be taken for the new baseline
       if (verbose_)
@@ -260,8 +279,26 @@ class Service {
                      static_cast<unsigned long long>(last_seq_));
     }
     last_seq_ = f.seq;
+    const bool is_moving = moving();
+    // The contact model is static: while the robot moves, and for a moment after, what its
+    // soles read is its own motion; they re-tare then, and only the rest of the skin can touch.
+    if (is_moving) support_quiet_until_ = f.t + kSettleAfterMotion;
+    const std::vector<float>& skin = unexplained(f, f.t < support_quiet_until_);
+    if (fallen_) {
+      // Lying on its skin is no touch; once up again, the skin settles afresh.
+      abort_episode("the robot fell");
+      detector_.restart();
+      return;
+    }
+    if (!is_moving) {
+      moving_since_ = -1.0;
+    } else if (moving_since_ < 0.0) {
+      moving_since_ = f.t;
+    } else if (detector_.active() && f.t - moving_since_ > kMovingAbort) {
+      abort_episode("the robot moved during the touch");
+    }
     // While the robot moves, its new posture loads the soles anew: re-tare, no new episode.
-    auto event = moving() ? detector_.retare(f.t, f.pressure) : detector_.update(f.t, f.pressure);
+    auto event = is_moving ? detector_.retare(f.t, skin) : detector_.update(f.t, skin);
     if (++frames_seen_ == 1 && verbose_) {
       std::fprintf(stderr, "tbt-interpreter: first tactile frame at t=%.3f (%zu values)\n", f.t,
                    f.pressure.size());
@@ -269,10 +306,28 @@ class Service {
     if (!event)
       return reject("tactile frame " + std::to_string(f.seq) + ": " + event.error().message);
     if (*event == tbt::interp::EpisodeEvent::kNone) return;
+    if (*event == tbt::interp::EpisodeEvent::kAborted) return publish_aborted();
     if (verbose_ && *event != tbt::interp::EpisodeEvent::kUpdated) {
       std::fprintf(stderr, "tbt-interpreter: episode %llu %s at t=%.3f\n",
                    static_cast<unsigned long long>(detector_.id()),
                    *event == tbt::interp::EpisodeEvent::kStarted ? "started" : "ended", f.t);
+    }
+    if (*event == tbt::interp::EpisodeEvent::kStarted && verbose_) {
+      std::string why;
+      for (std::size_t s = 0; s < skin.size(); ++s) {
+        if (skin[s] - detector_.baseline()[s] > 0.03f) {
+          char buf[128];
+          std::snprintf(buf, sizeof buf, " %s read %.3f predicted %.3f%s",
+                        robot_.sensors()[s].name.c_str(), f.pressure[s], expected_.pressure[s],
+                        expected_.support[s] ? " (sole)" : "");
+          why += buf;
+        }
+      }
+      std::fprintf(stderr,
+                   "tbt-interpreter: episode %llu: unexplained contact:%s (model: standing %s, "
+                   "load %.2f N, up %.3f %.3f %.3f)\n",
+                   static_cast<unsigned long long>(detector_.id()), why.c_str(),
+                   expected_.standing ? "yes" : "no", expected_.load, up_.x(), up_.y(), up_.z());
     }
     if (*event == tbt::interp::EpisodeEvent::kStarted) {
       // The context of a touch is the robot's state when the touch began.
@@ -293,7 +348,7 @@ class Service {
       last_debug_ = f.t;
       std::string over;
       for (std::size_t s = 0; s < f.pressure.size(); ++s) {
-        const float o = f.pressure[s] - detector_.baseline()[s];
+        const float o = residual_[s] - detector_.baseline()[s];
         if (detector_.intensity()[s] > 0.0f)
           over += " " + robot_.sensors()[s].name + "=" + std::to_string(o);
       }
@@ -313,6 +368,117 @@ class Service {
       episodes_kept_[detector_.id()] = {detector_.intensity(), *episode_context_};
       while (episodes_kept_.size() > kEpisodesKept) episodes_kept_.erase(episodes_kept_.begin());
     }
+  }
+
+  // The skin less what the robot's own body presses on it (its weight on the soles, shifted by
+  // the touches read elsewhere; a limb lying against another): what is left is contact nobody
+  // predicted. Without joint states and IMU yet, the raw skin (the baseline tare still applies).
+  const std::vector<float>& unexplained(const Frame& f, bool soles_quiet) {
+    residual_ = f.pressure;
+    Eigen::Vector3d accel;
+    {
+      std::lock_guard<std::mutex> l(mutex_);
+      if (!joints_ || !accel_) return residual_;
+      q_.assign(robot_.motor_count(), 0.0);
+      std::size_t found = 0;
+      for (std::size_t i = 0; i < joints_->name().size() && i < joints_->position().size(); ++i) {
+        if (auto m = robot_.motor_index(joints_->name()[i])) {
+          q_[*m] = joints_->position()[i];
+          ++found;
+        }
+      }
+      if (found < robot_.motor_count()) return residual_;
+      accel = imu_up_ ? Eigen::Vector3d(*imu_up_ * kGravity) : *accel_;
+    }
+    if (f.pressure.size() != robot_.sensor_count() || accel.norm() < 1.0 || !accel.allFinite()) {
+      return residual_;  // the detector says what is wrong with the frame
+    }
+    for (float p : f.pressure) {
+      if (!std::isfinite(p) || p < 0.0f) return residual_;
+    }
+    for (double q : q_) {
+      if (!std::isfinite(q)) return residual_;
+    }
+    // Up in the root frame: the accelerometer at rest reads +g along up, in the IMU's frame.
+    const auto& imu = robot_.imu();
+    const Eigen::Isometry3d imu_in_root = robot_.forward_kinematics(q_)[imu.link] * imu.origin;
+    const Eigen::Vector3d up = imu_in_root.linear() * accel.normalized();
+    up_ = up;
+    fallen_ = up.z() < std::cos(kFallenTilt);
+    contact_model_.predict(q_, up, f.pressure, expected_);
+    for (std::size_t s = 0; s < residual_.size(); ++s) {
+      if (expected_.self_contact[s]) {
+        residual_[s] = 0.0f;
+      } else if (expected_.support[s]) {
+        residual_[s] = soles_quiet ? 0.0f
+                                   : std::max(0.0f, f.pressure[s] - expected_.pressure[s] -
+                                                        support_margin_);
+      }
+    }
+    if (f.t - last_contact_report_ >= 0.5) report_contact(f);
+    return residual_;
+  }
+
+  // What the contact model predicted against what the skin read, on diagnostics: why something
+  // was or was not a touch.
+  void report_contact(const Frame& f) {
+    last_contact_report_ = f.t;
+    double measured = 0.0;
+    int worst = -1;
+    float worst_gap = 0.0f;
+    std::string self;
+    for (std::size_t s = 0; s < f.pressure.size(); ++s) {
+      const auto& sensor = robot_.sensors()[s];
+      if (expected_.support[s]) {
+        measured += f.pressure[s] * sensor.full_scale;
+        const float gap = std::abs(f.pressure[s] - expected_.pressure[s]);
+        if (gap > worst_gap) {
+          worst_gap = gap;
+          worst = static_cast<int>(s);
+        }
+      }
+      if (expected_.self_contact[s]) self += (self.empty() ? "" : " ") + sensor.name;
+    }
+    char buf[160];
+    diagnostics_->set_value("contact.fallen", fallen_ ? "yes" : "no");
+    diagnostics_->set_value("contact.standing", expected_.standing ? "yes" : "no");
+    std::snprintf(buf, sizeof buf, "%.2f", expected_.load);
+    diagnostics_->set_value("contact.load_predicted_N", buf);
+    std::snprintf(buf, sizeof buf, "%.2f", measured);
+    diagnostics_->set_value("contact.load_measured_N", buf);
+    if (worst >= 0) {
+      std::snprintf(buf, sizeof buf, "%s read %.3f, predicted %.3f",
+                    robot_.sensors()[worst].name.c_str(), f.pressure[worst],
+                    expected_.pressure[worst]);
+      diagnostics_->set_value("contact.worst_support", buf);
+    }
+    diagnostics_->set_value("contact.self", self.empty() ? "none" : self);
+    if (verbose_ && f.t - last_contact_print_ >= 5.0) {
+      last_contact_print_ = f.t;
+      std::fprintf(stderr,
+                   "tbt-interpreter: contact model: standing %s, fallen %s, soles carry %.2f N "
+                   "(predicted %.2f), worst %s, self-contact: %s\n",
+                   expected_.standing ? "yes" : "no", fallen_ ? "yes" : "no", measured,
+                   expected_.load, worst >= 0 ? buf : "-", self.empty() ? "none" : self.c_str());
+    }
+  }
+
+  // Ends the episode that is on, if any, without a meaning, and says so.
+  void abort_episode(const std::string& reason) {
+    if (detector_.abort(reason)) publish_aborted();
+  }
+
+  void publish_aborted() {
+    ++aborted_;
+    const std::string what = "episode " + std::to_string(detector_.id()) + " ended without a "
+                             "meaning: " + detector_.end_reason();
+    std::fprintf(stderr, "tbt-interpreter: %s\n", what.c_str());
+    diagnostics_->set_value("episode.last", what);
+    diagnostics_->publish();
+    if (!episode_context_) return;
+    std::fill(prediction_.change.begin(), prediction_.change.end(), 0.0);
+    prediction_.contributions.clear();
+    publish_interpretation(detector_.id(), true, detector_.end_reason());
   }
 
   void on_teach(const tmsg::TeachRequest_& r) {
@@ -427,8 +593,9 @@ class Service {
     interpreter_->set_keyframes(std::move(keyframes));
   }
 
-  void publish_interpretation(std::uint64_t episode, bool final) {
+  void publish_interpretation(std::uint64_t episode, bool final, const std::string& reason = {}) {
     tmsg::Interpretation_ msg;
+    msg.end_reason(reason);
     msg.header().stamp(tbt::dds::stamp_now());
     msg.episode_id(episode);
     msg.is_final(final);
@@ -479,6 +646,7 @@ class Service {
     diagnostics_->set_value("taught", std::to_string(taught_));
     diagnostics_->set_value("interpretations", std::to_string(interpretations_));
     diagnostics_->set_value("rejected", std::to_string(rejected_));
+    diagnostics_->set_value("episodes_aborted", std::to_string(aborted_));
     const char* skin = detector_.settled() ? "ready" : "settling";
     if (skin != last_skin_state_) {
       last_skin_state_ = skin;
@@ -509,6 +677,25 @@ class Service {
   std::optional<tmsg::Motion_> motion_;
   std::optional<smsg::JointState_> joints_;
   std::optional<Eigen::Vector3d> accel_;
+  std::optional<Eigen::Vector3d> imu_up_;  // up in the IMU frame, from its orientation
+
+  tbt::robot::ContactModel contact_model_{robot_};
+  tbt::robot::ExpectedContact expected_;
+  std::vector<float> residual_;
+  std::vector<double> q_;
+  float support_margin_ = 0.0f;
+  bool fallen_ = false;
+  double moving_since_ = -1.0;
+  double support_quiet_until_ = -1e9;
+  double last_contact_report_ = -1e9;
+  double last_contact_print_ = -1e9;
+  Eigen::Vector3d up_ = Eigen::Vector3d::Zero();
+  std::uint64_t aborted_ = 0;
+
+ public:
+  void set_support_margin(float m) { support_margin_ = m; }
+
+ private:
 
   std::optional<std::vector<double>> episode_context_;
   std::map<std::uint64_t, EpisodeRecord> episodes_kept_;
@@ -557,7 +744,8 @@ int main(int argc, char** argv) {
       argc, argv,
       {"robot", "domain", "profiles", "user", "data-dir", "kernel", "knn-k", "gamma", "max-change",
        "context-floor",
-       "threshold", "release-threshold", "hold", "support-margin", "settle", "intensity",
+       "threshold", "release-threshold", "hold", "support-margin", "max-episode", "settle",
+       "intensity",
        "live-rate", "export", "import"},
       {"residual", "no-residual", "symmetry", "no-clamp", "balance", "verbose", "help"});
   if (!args) {
@@ -580,7 +768,9 @@ int main(int argc, char** argv) {
   auto threshold = args->number("threshold", 0.05, 0.001, 1);
   auto release = args->number("release-threshold", 0.03, 0.0, 1);
   auto hold = args->number("hold", 0.25, 0.0, 10);
-  auto support = args->number("support-margin", 0.2, 0.0, 1);
+  auto support = args->number("support-margin", 0.05, 0.0, 1);
+  auto max_episode = args->number("max-episode", 10, 0.5, 3600);
+  if (!max_episode) return fail(max_episode.error().message);
   auto settle = args->number("settle", 0.5, 0.0, 60);
   auto live = args->number("live-rate", 20, 0, 1000);
   auto domain = args->number("domain", -1, -1, 232);
@@ -604,7 +794,10 @@ int main(int argc, char** argv) {
   eo.on_threshold = static_cast<float>(*threshold);
   eo.off_threshold = static_cast<float>(*release);
   eo.hold = *hold;
-  eo.support_margin = static_cast<float>(*support);
+  // The soles are predicted by the contact model (their residual is what the detector sees), so
+  // the detector's own "loaded before the touch" margin is off.
+  eo.support_margin = 0.0f;
+  eo.max_duration = *max_episode;
   eo.settle = *settle;
   const std::string intensity = args->get("intensity", "peak");
   if (intensity != "peak" && intensity != "integral") {
@@ -651,6 +844,7 @@ int main(int argc, char** argv) {
 
   Service service(*robot, options, eo, *live, user, **db, **participant);
   service.verbose_ = args->flag("verbose");
+  service.set_support_margin(static_cast<float>(*support));
   if (auto s = service.start(); !s) return fail(s.error().message);
   std::fprintf(stderr, "tbt-interpreter: user '%s', %s, database %s, domain %d\n", user.c_str(),
                options.describe().c_str(), (*db)->path().c_str(), (*participant)->domain_id());

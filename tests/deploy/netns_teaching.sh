@@ -86,8 +86,7 @@ if [[ $mode == discovery ]]; then
   grep -q "Server is running" "$out/sim-discovery.log" || fail "the discovery server did not start"
 fi
 launch sim sim
-# The simulated robot sways after a posture change: see the README's known limits.
-launch int interpreter --support-margin 0.6
+launch int interpreter
 launch ed editor
 
 api() {  # api <method> <path> [json]: the editor's API from inside its host

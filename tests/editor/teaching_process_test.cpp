@@ -79,11 +79,8 @@ class TeachingLoop : public ::testing::Test {
     const std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
     interpreter_ = std::make_unique<Process>(
         TBT_INTERPRETER_EXE,
-        // This test is about the editor-interpreter loop; the simulated robot sways after a posture
-        // change (weight moving between sole sensors by up to ~0.3 FS), which the default
-        // --support-margin 0.2 does not absorb: see the README's known limits.
-        std::vector<std::string>{"--data-dir", data_.string(), "--user", "teacher", "--verbose",
-                                 "--support-margin", "0.6"},
+        // The interpreter's own defaults, as the main job runs it.
+        std::vector<std::string>{"--data-dir", data_.string(), "--user", "teacher", "--verbose"},
         tbt::testing::log_path("teach_interpreter_" + name));
   }
   std::vector<json> keyframes() {

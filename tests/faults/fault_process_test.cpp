@@ -57,12 +57,10 @@ class Faults : public ::testing::Test {
     if (name == "sim") {
       processes_[name] = std::make_unique<Process>(TBT_SIM_EXE, std::vector<std::string>{}, log);
     } else if (name == "interpreter") {
-      // --support-margin 0.6: the simulated robot sways after posture changes (README, known
-      // limits).
       processes_[name] = std::make_unique<Process>(
           TBT_INTERPRETER_EXE,
           std::vector<std::string>{"--data-dir", data_.string(), "--user", "teacher",
-                                   "--support-margin", "0.6", "--verbose"},
+                                   "--verbose"},
           log);
     } else if (name == "editor") {
       processes_[name] =

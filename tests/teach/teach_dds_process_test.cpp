@@ -51,10 +51,8 @@ TEST(TeachDds, ASimulatedTeacherDevelopsATargetThroughTheEditorAndTheSimulator) 
   const std::string profile = std::string(TBT_SOURCE_ROOT) + "/tests/teach/neck.json";
 
   Process sim(TBT_SIM_EXE, {}, tbt::testing::log_path("teach_dds_sim"));
-  // --support-margin 0.6: the simulated robot sways after a posture change (README known limits).
   Process interpreter(TBT_INTERPRETER_EXE,
-                      {"--data-dir", out.string(), "--user", "teach-neck", "--support-margin", "0.6",
-                       "--verbose"},
+                      {"--data-dir", out.string(), "--user", "teach-neck", "--verbose"},
                       tbt::testing::log_path("teach_dds_interpreter"));
   Process editor(TBT_EDITOR_EXE,
                  {"--http-port", std::to_string(port), "--data-dir", out.string(), "--user",

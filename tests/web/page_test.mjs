@@ -164,9 +164,8 @@ async function run() {
   fs.mkdirSync(editorDir);
   log(`domain ${process.env.TBT_DOMAIN_ID ?? '(default)'}, port ${opt.port}, output ${opt.out}`);
   start('sim', opt.sim, []);
-  // --support-margin 0.6: the simulated robot sways after a posture change (README known limits).
   const interpreter = start('interpreter', opt.interpreter,
-    ['--data-dir', robotDir, '--user', 'teacher', '--support-margin', '0.6']);
+    ['--data-dir', robotDir, '--user', 'teacher']);
   start('editor', opt.editor, ['--http-port', opt.port, '--data-dir', editorDir, '--web', opt.web]);
   await until('the editor to see the robot and the interpreter (GET /api/state health)', async () => {
     const s = await api('GET', '/api/state');

@@ -102,6 +102,7 @@ Result<EpisodeEvent> EpisodeDetector::update(double t, std::span<const float> pr
     }
     active_ = true;
     ++id_;
+    end_reason_.clear();
     started_at_ = t;
     released_since_ = -1.0;
     std::fill(intensity_.begin(), intensity_.end(), 0.0f);
@@ -122,6 +123,15 @@ Result<EpisodeEvent> EpisodeDetector::update(double t, std::span<const float> pr
     }
   }
   const bool just_started = started_at_ == t;
+  if (t - started_at_ > options_.max_duration) {
+    active_ = false;
+    // What presses all the time becomes the baseline, or the next frame would start it again.
+    std::copy(pressure.begin(), pressure.end(), baseline_.begin());
+    update_support();
+    end_reason_ = "still on after " + std::to_string(static_cast<int>(options_.max_duration)) +
+                  " s (something presses the skin all the time)";
+    return EpisodeEvent::kAborted;
+  }
   if (any_pressed) {
     released_since_ = -1.0;
   } else if (released_since_ < 0.0) {

@@ -68,6 +68,34 @@ TEST(Episode, ARestartedSourceWhoseClockGoesBackStartsAfreshInsteadOfStayingStuc
   EXPECT_EQ(last, EpisodeEvent::kEnded);
 }
 
+TEST(Episode, AnEpisodeThatNeverEndsIsAbortedWithAReasonAndTheNextTouchWorks) {
+  EpisodeOptions o = quick();
+  o.max_duration = 2.0;
+  EpisodeDetector d(4, o);
+  double t = 0.0;
+  for (int i = 0; i < 10; ++i, t += 0.01) (void)*d.update(t, frame(0.0f));
+  ASSERT_EQ(*d.update(t, frame(0.3f)), EpisodeEvent::kStarted);
+  EpisodeEvent last = EpisodeEvent::kUpdated;
+  int frames = 0;
+  for (t += 0.01; last == EpisodeEvent::kUpdated && frames < 1000; t += 0.01, ++frames) {
+    last = *d.update(t, frame(0.3f));  // pressed for good (a limb resting on the skin)
+  }
+  ASSERT_EQ(last, EpisodeEvent::kAborted);
+  EXPECT_NEAR(frames * 0.01, 2.0, 0.03);
+  EXPECT_NE(d.end_reason().find("still on after 2 s"), std::string::npos) << d.end_reason();
+  EXPECT_FALSE(d.active());
+  // Still pressed: that is the baseline now, not a new episode.
+  for (int i = 0; i < 100; ++i, t += 0.01) EXPECT_EQ(*d.update(t, frame(0.3f)), EpisodeEvent::kNone);
+  // Released, then a new touch starts a new episode, with no reason attached.
+  for (int i = 0; i < 200; ++i, t += 0.01) (void)*d.update(t, frame(0.0f));
+  EXPECT_EQ(*d.update(t, frame(0.0f, 0.3f)), EpisodeEvent::kStarted);
+  EXPECT_EQ(d.id(), 2u);
+  EXPECT_TRUE(d.end_reason().empty());
+  EXPECT_TRUE(d.abort("the robot fell"));
+  EXPECT_EQ(d.end_reason(), "the robot fell");
+  EXPECT_FALSE(d.abort("twice"));
+}
+
 TEST(Episode, ABriefLiftWithinTheHoldTimeDoesNotSplitTheEpisode) {
   EpisodeDetector d(4, quick());
   ASSERT_TRUE(d.update(0.0, frame(0.0f)));

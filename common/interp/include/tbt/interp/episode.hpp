@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "tbt/core/error.hpp"
@@ -25,9 +26,14 @@ struct EpisodeOptions {
   // s after the first frame during which the baseline simply follows the skin and no episode
   // starts: a robot that was just switched on or dropped onto its feet is still settling.
   double settle = 0.5;
+  // s: an episode still on after this long ends without a meaning (kAborted): a touch is a few
+  // seconds at most, and one that never ends blocks every touch after it.
+  double max_duration = 10.0;
 };
 
-enum class EpisodeEvent { kNone, kStarted, kUpdated, kEnded };
+// kAborted: the episode ended without a meaning (too long, or abort() was called: the robot moved
+// or fell, the source restarted); end_reason() says why. It must not be applied or taught.
+enum class EpisodeEvent { kNone, kStarted, kUpdated, kEnded, kAborted };
 
 class EpisodeDetector {
  public:
@@ -49,6 +55,15 @@ class EpisodeDetector {
     primed_ = false;
     active_ = false;
   }
+  // Ends the current episode without a meaning; returns false when none was on.
+  bool abort(std::string reason) {
+    if (!active_) return false;
+    active_ = false;
+    end_reason_ = std::move(reason);
+    return true;
+  }
+  // Why the last episode was aborted ("" when it ended normally).
+  const std::string& end_reason() const { return end_reason_; }
 
   bool active() const { return active_; }
   // True once the settling time after the first frame has passed: touches are seen from then on.
@@ -78,6 +93,7 @@ class EpisodeDetector {
   double released_since_ = -1.0;  // < 0: some sensor still pressed
   double started_at_ = 0.0;
   double primed_at_ = 0.0;
+  std::string end_reason_;
 };
 
 }  // namespace tbt::interp
