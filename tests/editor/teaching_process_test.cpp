@@ -411,11 +411,18 @@ TEST_F(TeachingLoop, TaughtExamplesAreListedAndCanBeDisabledEnabledAndDeleted) {
     if (!client_->touch_sensor(sensor, 0.5 * robot_->sensors()[sensor].full_scale, 0.3))
       return std::nullopt;
     if (!client_->step(800)) return std::nullopt;
-    auto f = interpretations_->wait(
-        [&](const tmsg::Interpretation_& i) {
-          return i.is_final() && tbt::dds::to_seconds(i.header().stamp()) > since;
-        },
-        std::chrono::seconds(10));
+    // The final interpretation, stepping the lock-step simulator on (bounded: 2 s more of sim
+    // time) while the episode has not ended yet: on a busy machine (tests in parallel) it was
+    // seen to end later in sim time than 0.8 s.
+    std::optional<tmsg::Interpretation_> f;
+    for (int more = 0; more <= 10 && !f; ++more) {
+      if (more > 0 && !client_->step(200)) return std::nullopt;
+      f = interpretations_->wait(
+          [&](const tmsg::Interpretation_& i) {
+            return i.is_final() && tbt::dds::to_seconds(i.header().stamp()) > since;
+          },
+          std::chrono::seconds(more == 0 ? 5 : 1));
+    }
     if (!f || !wait_state([&](const json& s) { return s["touches"] == touches + 1; })) return f;
     if (state()["can_undo"] == true && std::abs(f->change()[neck]) > 1e-9) {
       EXPECT_EQ(api_->post("/api/undo").status, 200);
