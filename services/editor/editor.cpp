@@ -574,7 +574,7 @@ ApiResult<void> Editor::set_joints(const std::vector<std::pair<std::string, doub
   if (auto r = edit_at_playhead_locked(jv); !r) return r;
   if (mode_ != Mode::kTeach) applied_ = false;  // a manual edit is not the interpretation's
   send_once_ = true;
-  send_velocity_ = 0.0;
+  send_velocity_ = options_.soft_speed;  // never a jump: the robot would fall
   return {};
 }
 
@@ -750,7 +750,7 @@ void Editor::on_final_interpretation(const tmsg::Interpretation_& i) {
   if (edit_at_playhead_locked(values)) {
     applied_ = true;
     send_once_ = true;
-    send_velocity_ = 0.0;
+    send_velocity_ = options_.soft_speed;  // never a jump: the robot would fall
   }
 }
 
@@ -785,7 +785,7 @@ void Editor::on_pedal_locked(bool pressed, const std::string& source) {
     mode_ = Mode::kTeach;
     last_error_.clear();
     send_once_ = true;
-    send_velocity_ = 0.0;
+    send_velocity_ = options_.soft_speed;  // never a jump: the robot would fall
     publish_state_locked();
     return;
   }
@@ -813,7 +813,7 @@ void Editor::on_pedal_locked(bool pressed, const std::string& source) {
   teach_writer_->write(r);
   pending_.push_back({teach_episode_, Clock::now()});
   send_once_ = true;  // stiff again, at the shown posture
-  send_velocity_ = 0.0;
+  send_velocity_ = options_.soft_speed;  // never a jump: the robot would fall
   publish_state_locked();
 }
 
@@ -1099,7 +1099,26 @@ void Editor::send_posture_locked(double max_velocity) {
   c.header().stamp(dds::stamp_now());
   c.name(motion_.joint_names());
   c.position(posture_locked());
-  if (max_velocity > 0.0) c.max_velocity(std::vector<double>(motion_.joint_count(), max_velocity));
+  if (max_velocity > 0.0) {
+    // A straight line in joint space: every joint arrives together, the one with the farthest to
+    // go at the soft speed. Joints each at the full soft speed arrive one after another, and the
+    // postures on the way are not the motion's: from a squat the hips and ankles straightened
+    // before the knees and the robot fell backwards.
+    std::vector<double> v(motion_.joint_count(), max_velocity);
+    if (auto measured = measured_locked()) {
+      double farthest = 0.0;
+      for (std::size_t j = 0; j < v.size(); ++j) {
+        farthest = std::max(farthest, std::abs(c.position()[j] - (*measured)[j]));
+      }
+      if (farthest > 0.02) {
+        for (std::size_t j = 0; j < v.size(); ++j) {
+          const double share = std::abs(c.position()[j] - (*measured)[j]) / farthest;
+          v[j] = max_velocity * std::max(share, 0.05);  // never 0: a small residual still closes
+        }
+      }
+    }
+    c.max_velocity(std::move(v));
+  }
   if (mode_ == Mode::kTeach &&
       std::find(compliant_.begin(), compliant_.end(), true) != compliant_.end()) {
     std::vector<uint8_t> modes(motion_.joint_count(), tbt_msgs::msg::JOINT_MODE_POSITION);

@@ -49,8 +49,6 @@ constexpr const char* kUsage =
     "  --context-floor RAD  no context component's scale below RAD (0.1; 0: the design's rule,\n"
     "                   which measured joints that never repeat exactly defeat)\n"
     "  --threshold X    fraction of full scale over the baseline that starts a touch (0.05)\n"
-    "  --support-margin X  how far a sole may read over what the contact model predicts\n"
-    "                   for the robot's weight before it counts as touched (0.05)\n"
     "  --max-episode S  a touch still on after S seconds ends without a meaning (10)\n"
     "  --export FILE    write the user's examples to FILE (JSON lines, see common/examples_db) and "
     "exit\n"
@@ -59,7 +57,6 @@ constexpr const char* kUsage =
 constexpr std::size_t kMaxContributions = 64;
 constexpr std::size_t kEpisodesKept = 256;
 constexpr double kGravity = 9.81;
-constexpr double kSettleAfterMotion = 0.3;  // s after a motion during which soles re-tare
 constexpr double kMovingAbort = 0.3;  // s of the robot moving that end a touch (not a push)
 constexpr double kFallenTilt = 45.0 * 3.14159265358979 / 180.0;  // rad from upright: fallen
 constexpr double kMovingSpeed =
@@ -280,10 +277,7 @@ class Service {
     }
     last_seq_ = f.seq;
     const bool is_moving = moving();
-    // The contact model is static: while the robot moves, and for a moment after, what its
-    // soles read is its own motion; they re-tare then, and only the rest of the skin can touch.
-    if (is_moving) support_quiet_until_ = f.t + kSettleAfterMotion;
-    const std::vector<float>& skin = unexplained(f, f.t < support_quiet_until_);
+    const std::vector<float>& skin = unexplained(f);
     if (fallen_) {
       // Lying on its skin is no touch; once up again, the skin settles afresh.
       abort_episode("the robot fell");
@@ -296,6 +290,11 @@ class Service {
       moving_since_ = f.t;
     } else if (detector_.active() && f.t - moving_since_ > kMovingAbort) {
       abort_episode("the robot moved during the touch");
+    }
+    if (is_moving && detector_.active() && only_soles_pressed()) {
+      // A motion that just began throws the weight about on the soles before joint_states
+      // shows it moving (a 100 Hz topic against 200 Hz tactile frames): not a touch.
+      abort_episode("the robot's own motion moved its weight on the soles");
     }
     // While the robot moves, its new posture loads the soles anew: re-tare, no new episode.
     auto event = is_moving ? detector_.retare(f.t, skin) : detector_.update(f.t, skin);
@@ -373,7 +372,7 @@ class Service {
   // The skin less what the robot's own body presses on it (its weight on the soles, shifted by
   // the touches read elsewhere; a limb lying against another): what is left is contact nobody
   // predicted. Without joint states and IMU yet, the raw skin (the baseline tare still applies).
-  const std::vector<float>& unexplained(const Frame& f, bool soles_quiet) {
+  const std::vector<float>& unexplained(const Frame& f) {
     residual_ = f.pressure;
     Eigen::Vector3d accel;
     {
@@ -410,9 +409,11 @@ class Service {
       if (expected_.self_contact[s]) {
         residual_[s] = 0.0f;
       } else if (expected_.support[s]) {
-        residual_[s] = soles_quiet ? 0.0f
-                                   : std::max(0.0f, f.pressure[s] - expected_.pressure[s] -
-                                                        support_margin_);
+        // A sole on the floor cannot be touched (the floor is under it): what it reads is the
+        // robot's weight. How that weight splits between two feet on the floor is not determined
+        // by statics (it depends on the path taken: friction, the servos' small errors), so
+        // its reading is compared with the prediction on diagnostics, never taken for a touch.
+        residual_[s] = 0.0f;
       }
     }
     if (f.t - last_contact_report_ >= 0.5) report_contact(f);
@@ -461,6 +462,17 @@ class Service {
                    expected_.standing ? "yes" : "no", fallen_ ? "yes" : "no", measured,
                    expected_.load, worst >= 0 ? buf : "-", self.empty() ? "none" : self.c_str());
     }
+  }
+
+  bool only_soles_pressed() const {
+    const auto& in = detector_.intensity();
+    bool any = false;
+    for (std::size_t s = 0; s < in.size(); ++s) {
+      if (in[s] <= 0.0f) continue;
+      if (!is_support_sensor_[s]) return false;
+      any = true;
+    }
+    return any;
   }
 
   // Ends the episode that is on, if any, without a meaning, and says so.
@@ -680,22 +692,21 @@ class Service {
   std::optional<Eigen::Vector3d> imu_up_;  // up in the IMU frame, from its orientation
 
   tbt::robot::ContactModel contact_model_{robot_};
+  std::vector<bool> is_support_sensor_ = [this] {
+    std::vector<bool> v(robot_.sensor_count(), false);
+    for (int s : contact_model_.support()) v[s] = true;
+    return v;
+  }();
   tbt::robot::ExpectedContact expected_;
   std::vector<float> residual_;
   std::vector<double> q_;
-  float support_margin_ = 0.0f;
   bool fallen_ = false;
   double moving_since_ = -1.0;
-  double support_quiet_until_ = -1e9;
   double last_contact_report_ = -1e9;
   double last_contact_print_ = -1e9;
   Eigen::Vector3d up_ = Eigen::Vector3d::Zero();
   std::uint64_t aborted_ = 0;
 
- public:
-  void set_support_margin(float m) { support_margin_ = m; }
-
- private:
 
   std::optional<std::vector<double>> episode_context_;
   std::map<std::uint64_t, EpisodeRecord> episodes_kept_;
@@ -744,7 +755,7 @@ int main(int argc, char** argv) {
       argc, argv,
       {"robot", "domain", "profiles", "user", "data-dir", "kernel", "knn-k", "gamma", "max-change",
        "context-floor",
-       "threshold", "release-threshold", "hold", "support-margin", "max-episode", "settle",
+       "threshold", "release-threshold", "hold", "max-episode", "settle",
        "intensity",
        "live-rate", "export", "import"},
       {"residual", "no-residual", "symmetry", "no-clamp", "balance", "verbose", "help"});
@@ -768,13 +779,12 @@ int main(int argc, char** argv) {
   auto threshold = args->number("threshold", 0.05, 0.001, 1);
   auto release = args->number("release-threshold", 0.03, 0.0, 1);
   auto hold = args->number("hold", 0.25, 0.0, 10);
-  auto support = args->number("support-margin", 0.05, 0.0, 1);
   auto max_episode = args->number("max-episode", 10, 0.5, 3600);
   if (!max_episode) return fail(max_episode.error().message);
   auto settle = args->number("settle", 0.5, 0.0, 60);
   auto live = args->number("live-rate", 20, 0, 1000);
   auto domain = args->number("domain", -1, -1, 232);
-  for (const auto* r : {&knn, &gamma, &max_change, &floor, &threshold, &release, &hold, &support, &settle,
+  for (const auto* r : {&knn, &gamma, &max_change, &floor, &threshold, &release, &hold, &settle,
                         &live, &domain}) {
     if (!*r) return fail(r->error().message);
   }
@@ -844,7 +854,6 @@ int main(int argc, char** argv) {
 
   Service service(*robot, options, eo, *live, user, **db, **participant);
   service.verbose_ = args->flag("verbose");
-  service.set_support_margin(static_cast<float>(*support));
   if (auto s = service.start(); !s) return fail(s.error().message);
   std::fprintf(stderr, "tbt-interpreter: user '%s', %s, database %s, domain %d\n", user.c_str(),
                options.describe().c_str(), (*db)->path().c_str(), (*participant)->domain_id());
