@@ -102,7 +102,7 @@ double run(const tbt::robot::Description& d, const Config& c, int steps, int ite
 int main(int argc, char** argv) {
   const int steps = argc > 1 ? std::atoi(argv[1]) : 5000;
   const int rounds = argc > 2 ? std::atoi(argv[2]) : 5;
-  const int iterations = argc > 3 ? std::atoi(argv[3]) : 10;
+  const int iterations = argc > 3 ? std::atoi(argv[3]) : tbt::sim::WorldOptions{}.solver_iterations;
   auto d = tbt::robot::Description::load(TBT_DEFAULT_ROBOT);
   if (!d) {
     std::fprintf(stderr, "%s\n", d.error().message.c_str());
