@@ -311,7 +311,7 @@ class Service {
                    static_cast<unsigned long long>(detector_.id()),
                    *event == tbt::interp::EpisodeEvent::kStarted ? "started" : "ended", f.t);
     }
-    if (*event == tbt::interp::EpisodeEvent::kStarted && verbose_) {
+    if (*event == tbt::interp::EpisodeEvent::kStarted) {
       std::string why;
       for (std::size_t s = 0; s < skin.size(); ++s) {
         if (skin[s] - detector_.baseline()[s] > 0.03f) {
@@ -322,11 +322,18 @@ class Service {
           why += buf;
         }
       }
-      std::fprintf(stderr,
-                   "tbt-interpreter: episode %llu: unexplained contact:%s (model: standing %s, "
-                   "load %.2f N, up %.3f %.3f %.3f)\n",
-                   static_cast<unsigned long long>(detector_.id()), why.c_str(),
-                   expected_.standing ? "yes" : "no", expected_.load, up_.x(), up_.y(), up_.z());
+      // Why this was a touch, for a user who wonders: on diagnostics always, on stderr verbose.
+      diagnostics_->set_value("episode.started",
+                              "episode " + std::to_string(detector_.id()) +
+                                  ": unexplained contact:" + why);
+      if (verbose_) {
+        std::fprintf(stderr,
+                     "tbt-interpreter: episode %llu: unexplained contact:%s (model: standing %s, "
+                     "load %.2f N, up %.3f %.3f %.3f)\n",
+                     static_cast<unsigned long long>(detector_.id()), why.c_str(),
+                     expected_.standing ? "yes" : "no", expected_.load, up_.x(), up_.y(),
+                     up_.z());
+      }
     }
     if (*event == tbt::interp::EpisodeEvent::kStarted) {
       // The context of a touch is the robot's state when the touch began.
