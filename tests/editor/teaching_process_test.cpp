@@ -160,7 +160,10 @@ TEST_F(TeachingLoop, UntaughtTouchMovesNothingTeachThenTheSameTouchMovesAsTaught
   ASSERT_TRUE(wait_state([](const json& s) { return s["mode"] == "teach"; }));
   auto slide = api_->post("/api/joints", {{"m01.neckP", 0.3}});
   ASSERT_EQ(slide.status, 200) << slide.text;
-  ASSERT_TRUE(client_->step(300));
+  // The robot follows at the soft speed (1 rad/s): step on until it is there, at most 2 s.
+  for (int i = 0; i < 20 && std::abs(joint(neck) - 0.3) > 0.03; ++i) {
+    ASSERT_TRUE(client_->step(100));
+  }
   EXPECT_NEAR(joint(neck), 0.3, 0.03) << "the slider moves the robot";
   ASSERT_TRUE(pedal(false));
   auto ack =
