@@ -1,5 +1,5 @@
 // tbt-interpreter: turns touches into posture changes and learns new meanings from the teacher's
-// corrections (DESIGN.md section 4). Subscribes tactile, joint_states, imu, teach and motion;
+// corrections (README.md, tbt-interpreter). Subscribes tactile, joint_states, imu, teach and motion;
 // publishes live and final interpretations and the examples (late joiners get the whole history);
 // applies the user's example edits (enable, disable, delete: rt/tbt/example_edit);
 // keeps the examples of one user profile in an SQLite database, acknowledging each only once it is
@@ -14,6 +14,7 @@
 #include <map>
 #include <mutex>
 #include <optional>
+#include <span>
 
 #include "tbt/cli/args.hpp"
 #include "tbt/dds/diagnostics.hpp"
@@ -235,19 +236,26 @@ class Service {
   }
 
   // The context now: joint angles in motor order, then the orientation from the accelerometer.
-  std::optional<std::vector<double>> context() {
-    std::lock_guard<std::mutex> l(mutex_);
-    if (!joints_ || !accel_) return std::nullopt;
-    std::vector<double> c(interpreter_->context_size(), 0.0);
+  // The latest joint angles in motor order into q[0, motor_count); false unless every motor is
+  // in joint_states. Call with mutex_ held.
+  bool motor_positions_locked(std::span<double> q) const {
+    if (!joints_) return false;
     const auto& names = joints_->name();
     std::size_t found = 0;
     for (std::size_t i = 0; i < names.size() && i < joints_->position().size(); ++i) {
       if (auto m = robot_.motor_index(names[i])) {
-        c[*m] = joints_->position()[i];
+        q[*m] = joints_->position()[i];
         ++found;
       }
     }
-    if (found < robot_.motor_count()) return std::nullopt;
+    return found >= robot_.motor_count();
+  }
+
+  std::optional<std::vector<double>> context() {
+    std::lock_guard<std::mutex> l(mutex_);
+    if (!accel_) return std::nullopt;
+    std::vector<double> c(interpreter_->context_size(), 0.0);
+    if (!motor_positions_locked(c)) return std::nullopt;
     const Eigen::Vector2d o = tbt::interp::orientation_from_accelerometer(*accel_);
     c[robot_.motor_count()] = o.x();
     c[robot_.motor_count() + 1] = o.y();
@@ -384,16 +392,8 @@ class Service {
     Eigen::Vector3d accel;
     {
       std::lock_guard<std::mutex> l(mutex_);
-      if (!joints_ || !accel_) return residual_;
       q_.assign(robot_.motor_count(), 0.0);
-      std::size_t found = 0;
-      for (std::size_t i = 0; i < joints_->name().size() && i < joints_->position().size(); ++i) {
-        if (auto m = robot_.motor_index(joints_->name()[i])) {
-          q_[*m] = joints_->position()[i];
-          ++found;
-        }
-      }
-      if (found < robot_.motor_count()) return residual_;
+      if (!accel_ || !motor_positions_locked(q_)) return residual_;
       accel = imu_up_ ? Eigen::Vector3d(*imu_up_ * kGravity) : *accel_;
     }
     if (f.pressure.size() != robot_.sensor_count() || accel.norm() < 1.0 || !accel.allFinite()) {

@@ -80,10 +80,6 @@ struct SurfaceForce {
 
 }  // namespace
 
-std::vector<int> find_support_pads(const robot::Description& d) {
-  return robot::support_sensors(d);
-}
-
 struct World::Impl {
   btDefaultCollisionConfiguration config;
   btCollisionDispatcher dispatcher{&config};
@@ -172,7 +168,7 @@ Result<void> World::build() {
   im.world->setGravity(btVector3(0, 0, -kGravity));
   im.world->getSolverInfo().m_numIterations = options_.solver_iterations;
 
-  support_pads_ = find_support_pads(description_);
+  support_pads_ = robot::support_sensors(description_);
 
   // Breadth-first from the root, so every Bullet parent index precedes its children.
   im.bullet_link.assign(links.size(), -2);

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <map>
+#include <span>
 #include <string>
 
 #include "tbt/robot/contact_model.hpp"
@@ -16,6 +17,11 @@ namespace {
 
 using tbt::robot::Description;
 using tbt::sim::World;
+
+struct Posture {
+  const char* name;
+  std::map<std::string, double> joints;
+};
 
 class WorldPhysics : public ::testing::Test {
  protected:
@@ -58,6 +64,25 @@ class WorldPhysics : public ::testing::Test {
       for (auto [k, v] : targets) world_->set_target(k, from[k] + a * (v - from[k]));
       run(0.02);
     }
+  }
+
+  // From a fresh reset, settled 0.5 s, to `posture` as the editor plays it (ramped over 0.5 s).
+  void go_to(const Posture& posture) {
+    world_->reset();
+    run(0.5);
+    std::map<std::size_t, double> targets;
+    for (const auto& [j, v] : posture.joints) targets[motor(j)] = v;
+    ramp_to(targets, 0.5);
+  }
+
+  // The contact model's prediction from what the robot's own sensors give: joint angles and up
+  // in the root frame (as a resting accelerometer on the root gives it), with `skin` as read.
+  void predict(const tbt::robot::ContactModel& model, std::span<const float> skin,
+               tbt::robot::ExpectedContact& out) const {
+    std::vector<double> q(robot_->motor_count());
+    for (std::size_t k = 0; k < q.size(); ++k) q[k] = world_->joint_position(k);
+    const Eigen::Vector3d up = world_->link_pose(0).linear().transpose() * Eigen::Vector3d::UnitZ();
+    model.predict(q, up, skin, out);
   }
 
   double base_tilt_deg() const {
@@ -115,11 +140,6 @@ class WorldPhysics : public ::testing::Test {
   std::unique_ptr<World> world_;
 };
 
-struct Posture {
-  const char* name;
-  std::map<std::string, double> joints;
-};
-
 const std::vector<Posture>& balanced_postures() {
   static const std::vector<Posture> p = {
       {"standing", {}},
@@ -137,11 +157,7 @@ TEST_F(WorldPhysics, StandingTheSolesCarryTheWeightUnderTheCentreOfMass) {
   const double weight = robot_->total_mass() * 9.81;
   ASSERT_EQ(world_->support_pads().size(), 16u);  // eight sole sensors per foot
   for (const auto& posture : balanced_postures()) {
-    world_->reset();
-    run(0.5);
-    std::map<std::size_t, double> targets;
-    for (const auto& [j, v] : posture.joints) targets[motor(j)] = v;
-    ramp_to(targets, 0.5);
+    go_to(posture);
     run(1.0);
     const Eigen::Vector3d com = model_com();
     const Soles s = soles(0.5);
@@ -180,11 +196,7 @@ TEST_F(WorldPhysics, AStillRobotReadsTheSameOnItsSolesWhicheverWayItGotThere) {
 TEST_F(WorldPhysics, AfterABalancedPostureChangeItSettlesWithinAFractionOfASecond) {
   for (const auto& posture : balanced_postures()) {
     if (posture.joints.empty()) continue;
-    world_->reset();
-    run(0.5);
-    std::map<std::size_t, double> targets;
-    for (const auto& [j, v] : posture.joints) targets[motor(j)] = v;
-    ramp_to(targets, 0.5);
+    go_to(posture);
     // From the end of the move: the last moment the tilt was off its final value by > 0.5 deg or
     // the centre of pressure off the centre of mass by > 5 mm (10 ms windows).
     std::vector<double> tilt, cop;
@@ -302,31 +314,20 @@ TEST_F(WorldPhysics, SelfContactReadsOnBothSkinsAndNothingElseTouches) {
 TEST_F(WorldPhysics, TheContactModelPredictsWhatTheSolesReadAndWhereTheBodyTouchesItself) {
   tbt::robot::ContactModel model(*robot_);
   tbt::robot::ExpectedContact expected;
-  auto predict = [&](std::span<const float> skin) {
-    std::vector<double> q(robot_->motor_count());
-    for (std::size_t k = 0; k < q.size(); ++k) q[k] = world_->joint_position(k);
-    // Up in the root frame, as a resting accelerometer on the root would give it.
-    const Eigen::Vector3d up = world_->link_pose(0).linear().transpose() * Eigen::Vector3d::UnitZ();
-    model.predict(q, up, skin, expected);
-  };
-  auto worst_pad_error = [&](const Soles& s) {
+  auto worst_pad_error = [&](const Soles& s, const tbt::robot::ExpectedContact& e) {
     double worst = 0.0;
     for (std::size_t p = 0; p < s.reading.size(); ++p) {
-      worst = std::max(worst, std::abs(s.reading[p] - expected.pressure[world_->support_pads()[p]]));
+      worst = std::max(worst, std::abs(s.reading[p] - e.pressure[world_->support_pads()[p]]));
     }
     return worst;
   };
   EXPECT_EQ(model.support(), world_->support_pads());
   for (const auto& posture : balanced_postures()) {
-    world_->reset();
-    run(0.5);
-    std::map<std::size_t, double> targets;
-    for (const auto& [j, v] : posture.joints) targets[motor(j)] = v;
-    ramp_to(targets, 0.5);
+    go_to(posture);
     run(1.0);
     const Soles s = soles(0.5);
-    predict(world_->skin());
-    const double worst = worst_pad_error(s);
+    predict(model, world_->skin(), expected);
+    const double worst = worst_pad_error(s, expected);
     std::printf("[physics] %-18s model vs soles: largest difference %.4f of full scale\n",
                 posture.name, worst);
     EXPECT_TRUE(expected.standing) << posture.name;
@@ -344,22 +345,13 @@ TEST_F(WorldPhysics, TheContactModelPredictsWhatTheSolesReadAndWhereTheBodyTouch
   ASSERT_TRUE(world_->touch_sensor(forehead, 1.0, 2.0));
   run(1.0);
   const Soles pushed = soles(0.3);
-  predict(world_->skin());
-  const double worst_pushed = worst_pad_error(pushed);
+  predict(model, world_->skin(), expected);
+  const double worst_pushed = worst_pad_error(pushed, expected);
   std::vector<float> untouched(world_->skin().begin(), world_->skin().end());
   untouched[forehead] = 0.0f;
   tbt::robot::ExpectedContact ignorant;
-  {
-    std::vector<double> q(robot_->motor_count());
-    for (std::size_t k = 0; k < q.size(); ++k) q[k] = world_->joint_position(k);
-    model.predict(q, world_->link_pose(0).linear().transpose() * Eigen::Vector3d::UnitZ(),
-                  untouched, ignorant);
-  }
-  double worst_ignorant = 0.0;
-  for (std::size_t p = 0; p < pushed.reading.size(); ++p) {
-    worst_ignorant = std::max(
-        worst_ignorant, std::abs(pushed.reading[p] - ignorant.pressure[world_->support_pads()[p]]));
-  }
+  predict(model, untouched, ignorant);
+  const double worst_ignorant = worst_pad_error(pushed, ignorant);
   std::printf("[physics] 1 N on the forehead (reads %.3f, CoP %.1f mm, model %.1f mm): model vs "
               "soles %.4f (without the push: %.4f)\n",
               world_->skin()[forehead], 1000 * pushed.cop.x(), 1000 * expected.centre_of_pressure.x(),
@@ -372,7 +364,7 @@ TEST_F(WorldPhysics, TheContactModelPredictsWhatTheSolesReadAndWhereTheBodyTouch
   ramp_to({{motor("lShR"), robot_->motor_joint(motor("lShR")).lower}}, 0.3);
   run(0.5);
   soles(0.1);
-  predict(world_->skin());
+  predict(model, world_->skin(), expected);
   EXPECT_TRUE(expected.self_contact[sensor("s68.lPalm")]);
   EXPECT_TRUE(expected.self_contact[sensor("s04.lThighOut")]);
   EXPECT_FALSE(expected.self_contact[sensor("s82.forehead")]);

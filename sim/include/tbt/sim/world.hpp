@@ -25,7 +25,7 @@ struct WorldOptions {
   bool skin = true;  // compute the tactile skin (off: the bare-physics baseline)
   bool imu = true;
   std::uint64_t seed = 1;          // sensor noise; same seed, same run
-  double servo_gain = 0.3;         // position gain of the servo's velocity loop (Bullet ERP-like)
+  double servo_gain = 0.3;         // position error closed per step by the servo's velocity loop
   double compliant_torque = 0.02;  // N m of resistance left in a compliant joint (back-drivable)
   double floor_friction = 0.9;
   // The sole pads' contact: N/m per pad and N s/m (critically damped for a sixteenth of the
@@ -40,9 +40,6 @@ struct WorldOptions {
 inline constexpr double kPadRadius = 0.006;
 inline constexpr double kPadProtrusion = 0.0005;
 
-// The sensors the robot stands on in its zero posture (facing down at the lowest level): the
-// simulator puts a pad under each.
-std::vector<int> find_support_pads(const robot::Description& description);
 
 struct ImuReading {
   Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();  // sensor frame -> world
@@ -96,6 +93,7 @@ class World {
   const std::vector<float>& skin() const { return skin_; }
   void update_skin();
   const ImuReading& imu() const { return imu_; }
+  // The sole sensors it stands on (robot::support_sensors), each with a pad under it.
   const std::vector<int>& support_pads() const { return support_pads_; }
   // Pairs of description links that may touch each other (self-contact).
   const std::vector<std::pair<int, int>>& self_contact_pairs() const { return self_pairs_; }
