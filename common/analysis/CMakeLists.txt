@@ -1,4 +1,4 @@
-# tbt::analysis — the papers' studies on taught examples (DESIGN.md section 6): binarisation and
+# tbt::analysis — the papers' studies on taught examples (common/analysis/README.md): binarisation and
 # mutual information, PCA reconstruction error (Table I), Gini index (Table 1), elastic-net
 # predictors over alpha, keyframe-subspace projection over gamma, the taught/touch curve; tables
 # as CSV/Markdown and figures as hand-written SVG. No DDS, no disk except write_text_file().

@@ -1,7 +1,7 @@
 #pragma once
 // tbt-editor's core: owns the motion being developed, plays it on rt/tbt/joint_command, applies
-// final interpretations at the paused instant and runs the pedal's teaching loop (DESIGN.md
-// section 5). Thread-safe: DDS callbacks, HTTP handlers and the playback loop share one mutex.
+// final interpretations at the paused instant and runs the pedal's teaching loop (README.md,
+// tbt-editor). Thread-safe: DDS callbacks, HTTP handlers and the playback loop share one mutex.
 #include <chrono>
 #include <condition_variable>
 #include <expected>

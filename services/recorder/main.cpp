@@ -1,5 +1,5 @@
 // tbt-recorder: keeps every stream of the bus in an MCAP file, describes a file, plays one back
-// (DESIGN.md section 6). See recording.hpp; the file format is common/mcap.
+// (common/analysis/README.md). See recording.hpp; the file format is common/mcap.
 #include <atomic>
 #include <cstdio>
 #include <cstring>

@@ -1,6 +1,6 @@
 // tbt_cyclone_tactile_probe: a third-party subscriber (Cyclone DDS, C API, types from Cyclone's
 // idlc) that reads rt/tbt/tactile as published by TbT's Fast DDS processes. It proves the
-// design's promise that any DDS vendor reads TbT topics with no bridge (DESIGN.md §2).
+// design's promise that any DDS vendor reads TbT topics with no bridge (README.md, Topics).
 //
 //   tbt_cyclone_tactile_probe --domain N [--expect-values 90] [--samples 5] [--timeout 20]
 //

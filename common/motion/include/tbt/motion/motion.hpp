@@ -1,6 +1,6 @@
 #pragma once
 // tbt::motion — a keyframed motion, its edits with undo/redo, interpolation, and its file format
-// (DESIGN.md section 5). No DDS and nothing robot-specific: joints are just named columns.
+// (README.md, tbt-editor). No DDS and nothing robot-specific: joints are just named columns.
 #include <cstddef>
 #include <deque>
 #include <filesystem>
