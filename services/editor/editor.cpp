@@ -130,9 +130,10 @@ Result<void> Editor::start() {
       [this](const sensor_msgs::msg::dds_::JointState_& s, const auto&) { on_joint_states(s); });
   auto tr = participant_.make_reader(
       topics::kTactile, [this](const tmsg::TactileFrame_& t, const auto&) { on_tactile(t); });
-  auto dr = participant_.make_reader(
-      topics::kDiagnostics,
-      [this](const tmsg::Diagnostics_& x, const auto&) { on_diagnostics(x); });
+  auto dr = participant_.make_reader(topics::kDiagnostics,
+                                     [this](const tmsg::Diagnostics_& x, const auto& info) {
+                                       on_diagnostics(x, dds::participant_of(info));
+                                     });
   auto mr = participant_.make_reader(
       topics::kImu, [this](const sensor_msgs::msg::dds_::Imu_& m, const auto&) { on_imu(m); });
   if (!ir || !pr || !er || !jr || !tr || !dr || !mr)
@@ -205,9 +206,8 @@ json Editor::state_locked() {
           {"interpreter_config", interpreter_config_},
           {"health", health_locked(Clock::now())},
           {"teach_episode", teach_episode_json},
-          {"latest_episode", latest_episode_ ? json{{"episode", latest_episode_},
-                                                    {"final", latest_final_}}
-                                             : json()},
+          {"latest_episode",
+           latest_episode_ ? json{{"episode", latest_episode_}, {"final", latest_final_}} : json()},
           {"last_error", last_error_},
           {"posture", vector_json(posture_locked())}};
 }
@@ -617,8 +617,10 @@ std::string Editor::pedal_refusal_locked(std::uint64_t episode) const {
     return shown + " ended without a meaning to teach; the pedal would teach " + would;
   }
   if (!seen->second) {
-    return shown + " is still live (the touch has not ended): it can be taught once it ends; "
-                   "the pedal would now teach " + would;
+    return shown +
+           " is still live (the touch has not ended): it can be taught once it ends; "
+           "the pedal would now teach " +
+           would;
   }
   return {};
 }
@@ -673,7 +675,16 @@ ApiResult<void> Editor::touch(int sensor, double force, double duration) {
   t.duration(duration);
   // Just after a start, discovery may still be matching us with the simulator: a touch written
   // before that would be lost, so wait (bounded) for it; a real board has no virtual finger.
-  if (!touch_writer_->wait_for_matched(1, std::chrono::seconds(3))) {
+  // Once the simulator has spoken, wait for *its* reader: a killed one's still counts as matched
+  // until its lease ends, and its restarted successor may not have matched us yet.
+  std::optional<dds::ParticipantKey> simulator;
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    simulator = simulator_key_;
+  }
+  const auto wait = std::chrono::seconds(3);
+  if (simulator ? !touch_writer_->wait_for_matched_in(*simulator, wait)
+                : !touch_writer_->wait_for_matched(1, wait)) {
     return api_error(
         409, "no simulator subscribes to rt/tbt/sim/touch: the virtual finger needs tbt-sim");
   }
@@ -715,16 +726,14 @@ void Editor::on_interpretation_event(const tmsg::Interpretation_& i) {
     latest_episode_ = i.episode_id();
     latest_final_ = i.is_final();
     seen_episodes_[i.episode_id()] = i.is_final() && i.end_reason().empty();
-    while (seen_episodes_.size() > kEpisodesRemembered) seen_episodes_.erase(seen_episodes_.begin());
+    while (seen_episodes_.size() > kEpisodesRemembered)
+      seen_episodes_.erase(seen_episodes_.begin());
     if (i.is_final()) last_touch_ = touch;
   }
   if (!events_.has_subscribers()) return;
-  json j{{"episode", i.episode_id()},
-         {"final", i.is_final()},
-         {"touch", std::move(touch)},
-         {"change", vector_json(i.change())},
-         {"example_ids", i.example_ids()},
-         {"weights", vector_json(i.weights())},
+  json j{{"episode", i.episode_id()},      {"final", i.is_final()},
+         {"touch", std::move(touch)},      {"change", vector_json(i.change())},
+         {"example_ids", i.example_ids()}, {"weights", vector_json(i.weights())},
          {"end_reason", i.end_reason()}};
   // Text from the bus may hold any bytes: invalid UTF-8 is replaced, never thrown.
   events_.publish("interpretation", j.dump(-1, ' ', false, json::error_handler_t::replace));
@@ -812,7 +821,7 @@ void Editor::on_pedal_locked(bool pressed, const std::string& source) {
   r.keyframe(k ? static_cast<int32_t>(*k) : -1);
   teach_writer_->write(r);
   pending_.push_back({teach_episode_, Clock::now()});
-  send_once_ = true;  // stiff again, at the shown posture
+  send_once_ = true;                     // stiff again, at the shown posture
   send_velocity_ = options_.soft_speed;  // never a jump: the robot would fall
   publish_state_locked();
 }
@@ -865,8 +874,8 @@ json Editor::example_json(const tmsg::TeachingExample_& e) const {
     json out = json::array();
     for (std::size_t i = 0; i < by_size.size() && i < kLargest; ++i) {
       const std::size_t k = by_size[i].second;
-      out.push_back({{"joint", robot_.motor_joint(k).name},
-                     {"deg", std::round(v[k] * kDeg * 10.0) / 10.0}});
+      out.push_back(
+          {{"joint", robot_.motor_joint(k).name}, {"deg", std::round(v[k] * kDeg * 10.0) / 10.0}});
     }
     return out;
   };
@@ -905,7 +914,8 @@ json Editor::examples() {
   }
   // Newest first: by the time it was taught, then by id (ids increase).
   std::ranges::sort(list, [](const auto* a, const auto* b) {
-    const double ta = dds::to_seconds(a->header().stamp()), tb = dds::to_seconds(b->header().stamp());
+    const double ta = dds::to_seconds(a->header().stamp()),
+                 tb = dds::to_seconds(b->header().stamp());
     return ta != tb ? ta > tb : a->id() > b->id();
   });
   json out = json::array();
@@ -1040,7 +1050,8 @@ json Editor::base_pose_locked(Clock::time_point now) const {
 ApiResult<void> Editor::stand_up() {
   {
     std::lock_guard<std::mutex> l(mutex_);
-    if (mode_ == Mode::kTeach) return api_error(409, "release the pedal before standing the robot up");
+    if (mode_ == Mode::kTeach)
+      return api_error(409, "release the pedal before standing the robot up");
     if (mode_ == Mode::kPlay || mode_ == Mode::kSoftStart) mode_ = Mode::kPause;
   }
   // Only the simulator can be reset; a real robot is stood up by hand.
@@ -1066,7 +1077,7 @@ ApiResult<void> Editor::stand_up() {
   return {};
 }
 
-void Editor::on_diagnostics(const tmsg::Diagnostics_& d) {
+void Editor::on_diagnostics(const tmsg::Diagnostics_& d, const dds::ParticipantKey& from) {
   std::lock_guard<std::mutex> l(mutex_);
   const auto now = Clock::now();
   if (d.process() == "tbt-interpreter") {
@@ -1084,6 +1095,7 @@ void Editor::on_diagnostics(const tmsg::Diagnostics_& d) {
     }
   } else if (d.process() == "tbt-sim" || d.process() == "tbt-bridge") {
     simulator_seen_ = now;
+    if (d.process() == "tbt-sim") simulator_key_ = from;
     robot_source_ = d.process();
     for (const auto& kv : d.values()) {
       if (kv.key() == "fallen") robot_fallen_ = kv.value() == "yes";

@@ -147,7 +147,7 @@ class Editor {
   // lowest collision-box corner (forward kinematics of the measured joints) is on the floor, x
   // and y at 0. Null while the IMU or the joints are not known.
   json base_pose_locked(Clock::time_point now) const;
-  void on_diagnostics(const tbt_msgs::msg::dds_::Diagnostics_& d);
+  void on_diagnostics(const tbt_msgs::msg::dds_::Diagnostics_& d, const dds::ParticipantKey& from);
   void tick_locked(Clock::time_point now);
   void send_posture_locked(double max_velocity);
   std::vector<double> posture_locked() const;  // at the playhead; zeros for an empty motion
@@ -221,6 +221,7 @@ class Editor {
   Clock::time_point last_joint_states_{};
   std::vector<float> tactile_peak_;  // per sensor, the maximum since the last event
   std::optional<Clock::time_point> interpreter_seen_, simulator_seen_;
+  std::optional<dds::ParticipantKey> simulator_key_;  // the tbt-sim that last spoke
   bool robot_fallen_ = false;  // tbt-sim's diagnostics say fallen (trunk tilted past 45 deg)
   std::optional<Eigen::Quaterniond> imu_orientation_;  // world <- IMU frame
   Clock::time_point last_imu_{};

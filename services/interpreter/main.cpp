@@ -1,8 +1,8 @@
 // tbt-interpreter: turns touches into posture changes and learns new meanings from the teacher's
-// corrections (README.md, tbt-interpreter). Subscribes tactile, joint_states, imu, teach and motion;
-// publishes live and final interpretations and the examples (late joiners get the whole history);
-// applies the user's example edits (enable, disable, delete: rt/tbt/example_edit);
-// keeps the examples of one user profile in an SQLite database, acknowledging each only once it is
+// corrections (README.md, tbt-interpreter). Subscribes tactile, joint_states, imu, teach and
+// motion; publishes live and final interpretations and the examples (late joiners get the whole
+// history); applies the user's example edits (enable, disable, delete: rt/tbt/example_edit); keeps
+// the examples of one user profile in an SQLite database, acknowledging each only once it is
 // durable.
 #include <Eigen/Geometry>
 #include <cmath>
@@ -62,6 +62,9 @@ constexpr double kMovingAbort = 0.3;  // s of the robot moving that end a touch 
 constexpr double kFallenTilt = 45.0 * 3.14159265358979 / 180.0;  // rad from upright: fallen
 constexpr double kMovingSpeed =
     0.5;  // rad/s: a joint this fast is being moved (a push only jiggles)
+// Wall-clock silence after which the skin is reported "no frames": a stopped or killed source
+// must not leave "ready" standing, or a touch on its successor could come before we see it.
+constexpr auto kSkinSilence = std::chrono::seconds(1);
 
 struct Frame {
   double t;
@@ -149,8 +152,8 @@ class Service {
           // Up in the IMU's frame from its orientation estimate when it gives one (a moving body
           // accelerates, and the accelerometer alone then tilts by a lot: 22 deg seen at the end
           // of a soft move); else from the accelerometer.
-          const Eigen::Quaterniond q(m.orientation().w(), m.orientation().x(),
-                                     m.orientation().y(), m.orientation().z());
+          const Eigen::Quaterniond q(m.orientation().w(), m.orientation().x(), m.orientation().y(),
+                                     m.orientation().z());
           const double n = q.norm();
           if (std::isfinite(n) && std::abs(n - 1.0) < 0.01) {
             imu_up_ = q.normalized().conjugate() * Eigen::Vector3d::UnitZ();
@@ -272,6 +275,7 @@ class Service {
   }
 
   void on_frame(const Frame& f) {
+    last_frame_at_ = std::chrono::steady_clock::now();
     // A frame counter that goes back means a restarted source (its robot settling anew would
     // otherwise look like a touch that never ends).
     if (frames_seen_ > 0 && f.seq < last_seq_) {
@@ -331,16 +335,14 @@ class Service {
         }
       }
       // Why this was a touch, for a user who wonders: on diagnostics always, on stderr verbose.
-      diagnostics_->set_value("episode.started",
-                              "episode " + std::to_string(detector_.id()) +
-                                  ": unexplained contact:" + why);
+      diagnostics_->set_value("episode.started", "episode " + std::to_string(detector_.id()) +
+                                                     ": unexplained contact:" + why);
       if (verbose_) {
         std::fprintf(stderr,
                      "tbt-interpreter: episode %llu: unexplained contact:%s (model: standing %s, "
                      "load %.2f N, up %.3f %.3f %.3f)\n",
                      static_cast<unsigned long long>(detector_.id()), why.c_str(),
-                     expected_.standing ? "yes" : "no", expected_.load, up_.x(), up_.y(),
-                     up_.z());
+                     expected_.standing ? "yes" : "no", expected_.load, up_.x(), up_.y(), up_.z());
       }
     }
     if (*event == tbt::interp::EpisodeEvent::kStarted) {
@@ -489,8 +491,10 @@ class Service {
 
   void publish_aborted() {
     ++aborted_;
-    const std::string what = "episode " + std::to_string(detector_.id()) + " ended without a "
-                             "meaning: " + detector_.end_reason();
+    const std::string what = "episode " + std::to_string(detector_.id()) +
+                             " ended without a "
+                             "meaning: " +
+                             detector_.end_reason();
     std::fprintf(stderr, "tbt-interpreter: %s\n", what.c_str());
     diagnostics_->set_value("episode.last", what);
     diagnostics_->publish();
@@ -572,7 +576,8 @@ class Service {
       reload();
       return publish_tombstone(**gone);
     }
-    if (e.action() != tbt_msgs::msg::EXAMPLE_ENABLE && e.action() != tbt_msgs::msg::EXAMPLE_DISABLE) {
+    if (e.action() != tbt_msgs::msg::EXAMPLE_ENABLE &&
+        e.action() != tbt_msgs::msg::EXAMPLE_DISABLE) {
       return reject(what + ": unknown action " + std::to_string(e.action()));
     }
     const auto state = e.action() == tbt_msgs::msg::EXAMPLE_ENABLE
@@ -643,7 +648,7 @@ class Service {
     msg.motion(r.motion);
     msg.keyframe(r.keyframe);
     msg.state(r.state == tbt::examples::ExampleState::kDisabled ? tbt_msgs::msg::EXAMPLE_DISABLED
-                                                                 : tbt_msgs::msg::EXAMPLE_ACTIVE);
+                                                                : tbt_msgs::msg::EXAMPLE_ACTIVE);
     examples_writer_->write(msg);
   }
 
@@ -666,7 +671,9 @@ class Service {
     diagnostics_->set_value("interpretations", std::to_string(interpretations_));
     diagnostics_->set_value("rejected", std::to_string(rejected_));
     diagnostics_->set_value("episodes_aborted", std::to_string(aborted_));
-    const char* skin = detector_.settled() ? "ready" : "settling";
+    const bool silent =
+        std::chrono::steady_clock::now() - last_frame_at_ > kSkinSilence;  // none yet: epoch
+    const char* skin = silent ? "no frames" : detector_.settled() ? "ready" : "settling";
     if (skin != last_skin_state_) {
       last_skin_state_ = skin;
       diagnostics_->set_value("skin", skin);
@@ -714,13 +721,13 @@ class Service {
   Eigen::Vector3d up_ = Eigen::Vector3d::Zero();
   std::uint64_t aborted_ = 0;
 
-
   std::optional<std::vector<double>> episode_context_;
   std::map<std::uint64_t, EpisodeRecord> episodes_kept_;
   tbt::interp::Prediction prediction_;
   double last_live_ = -1e9;
   double last_debug_ = -1e9;
   const char* last_skin_state_ = "";
+  std::chrono::steady_clock::time_point last_frame_at_{};
   std::uint64_t last_seq_ = 0;
   std::uint64_t frames_seen_ = 0;
   std::uint64_t last_id_ = 0, last_episode_ = 0;
@@ -761,10 +768,8 @@ int main(int argc, char** argv) {
   auto args = tbt::cli::Args::parse(
       argc, argv,
       {"robot", "domain", "profiles", "user", "data-dir", "kernel", "knn-k", "gamma", "max-change",
-       "context-floor",
-       "threshold", "release-threshold", "hold", "max-episode", "settle",
-       "intensity",
-       "live-rate", "export", "import"},
+       "context-floor", "threshold", "release-threshold", "hold", "max-episode", "settle",
+       "intensity", "live-rate", "export", "import"},
       {"residual", "no-residual", "symmetry", "no-clamp", "balance", "verbose", "help"});
   if (!args) {
     std::fprintf(stderr, "tbt-interpreter: %s\n%s", args.error().message.c_str(), kUsage);
@@ -791,8 +796,8 @@ int main(int argc, char** argv) {
   auto settle = args->number("settle", 0.5, 0.0, 60);
   auto live = args->number("live-rate", 20, 0, 1000);
   auto domain = args->number("domain", -1, -1, 232);
-  for (const auto* r : {&knn, &gamma, &max_change, &floor, &threshold, &release, &hold, &settle,
-                        &live, &domain}) {
+  for (const auto* r :
+       {&knn, &gamma, &max_change, &floor, &threshold, &release, &hold, &settle, &live, &domain}) {
     if (!*r) return fail(r->error().message);
   }
   if (*release > *threshold) return fail("--release-threshold must not exceed --threshold");

@@ -257,6 +257,36 @@ TEST_F(FakeBoard, GarbledFramesAreCountedPerReasonAndTheNextGoodStateIsPublished
   EXPECT_TRUE(bridge_->running());
 }
 
+// A stalled host misses its heartbeats: the board holds on its own and drops the motion. When the
+// heartbeats come back the bridge agrees with it: disarmed, holding what the board measures, and
+// it says so with a command (the board then runs the host's hold, not the old motion).
+TEST_F(FakeBoard, AfterLateHeartbeatsTheBridgeHoldsWhatTheBoardMeasures) {
+  FullState s;
+  s.board_time_us = 2'000'000;
+  ASSERT_TRUE(connect(s));
+  tbt_msgs::msg::dds_::JointCommand_ c;
+  c.name({"m00.neckY"});
+  c.position({0.8});
+  ASSERT_TRUE(commands_->write(c));
+  ASSERT_TRUE(pump([this](const Frame&, const Event& e) {
+    return e.ready == Message::kJointCommand && decoder_.joint_command().targets[0].position > 0.7;
+  }));
+  ASSERT_TRUE(diag([](const Diagnostics& d) { return value(d, "safety") == "following"; }));
+  // Halfway there, the board reports the host's heartbeats lost, then back.
+  current_.servos[0].position = 0.3f;
+  Frame f;
+  ASSERT_EQ(make_fault(layout_, {FaultCode::kHeartbeatLost, kNoServo, true, 0, 1}, f), Status::kOk);
+  send(f);
+  ASSERT_EQ(make_fault(layout_, {FaultCode::kHeartbeatLost, kNoServo, false, 0, 1}, f),
+            Status::kOk);
+  send(f);
+  ASSERT_TRUE(pump([this](const Frame&, const Event& e) {
+    return e.ready == Message::kJointCommand && decoder_.joint_command().targets[0].position < 0.5;
+  })) << "the bridge did not say it holds where the board stopped";
+  EXPECT_NEAR(decoder_.joint_command().targets[0].position, 0.3, 1e-3);
+  EXPECT_TRUE(diag([](const Diagnostics& d) { return value(d, "safety") == "disarmed"; }));
+}
+
 TEST_F(FakeBoard, PedalFaultsAndStatusReachTheBus) {
   auto pedal = std::make_unique<
       tbt::testing::TopicProbe<std::remove_cvref_t<decltype(tbt::topics::kPedal)>>>(

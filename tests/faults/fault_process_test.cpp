@@ -59,8 +59,7 @@ class Faults : public ::testing::Test {
     } else if (name == "interpreter") {
       processes_[name] = std::make_unique<Process>(
           TBT_INTERPRETER_EXE,
-          std::vector<std::string>{"--data-dir", data_.string(), "--user", "teacher",
-                                   "--verbose"},
+          std::vector<std::string>{"--data-dir", data_.string(), "--user", "teacher", "--verbose"},
           log);
     } else if (name == "editor") {
       processes_[name] =
@@ -196,9 +195,14 @@ TEST_F(Faults, KillEachProcessInTurnDuringATeachingSession) {
                            std::chrono::seconds(15)));
       seen = "editor reported the interpreter lost";
     } else if (victim == "sim") {
-      EXPECT_TRUE(api_->wait_state([](const json& s) { return s["health"]["robot"] == false; },
-                                   std::chrono::seconds(15)));
-      seen = "editor reported the robot lost";
+      // And the interpreter says its skin has no frames: its "ready" must come from the new
+      // simulator's frames, or the next touch could come before it sees them.
+      EXPECT_TRUE(api_->wait_state(
+          [](const json& s) {
+            return s["health"]["robot"] == false && s["health"]["interpreter_ready"] == false;
+          },
+          std::chrono::seconds(15)));
+      seen = "editor reported the robot lost, the interpreter its skin silent";
     } else {
       seen = "nothing else noticed";
     }

@@ -5,6 +5,7 @@
 #include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <mutex>
@@ -26,7 +27,42 @@ bool wait_until(const std::function<bool()>& done, std::chrono::milliseconds tim
   }
   return true;
 }
+
+void MatchedReaders::on_publication_matched(
+    eprosima::fastdds::dds::DataWriter*,
+    const eprosima::fastdds::dds::PublicationMatchedStatus& s) {
+  const ParticipantKey p = participant_of(s.last_subscription_handle);
+  std::lock_guard<std::mutex> l(mutex_);
+  if (s.current_count_change > 0) {
+    readers_.insert(p);
+  } else if (s.current_count_change < 0) {
+    if (auto it = readers_.find(p); it != readers_.end()) readers_.erase(it);
+  }
+}
+
+bool MatchedReaders::any_of(const ParticipantKey& participant) const {
+  std::lock_guard<std::mutex> l(mutex_);
+  return readers_.contains(participant);
+}
 }  // namespace detail
+
+ParticipantKey participant_of(const eprosima::fastdds::dds::InstanceHandle_t& endpoint) {
+  // An endpoint's handle is its GUID: the participant's 12-byte prefix, then the entity id.
+  const auto guid = eprosima::fastrtps::rtps::iHandle2GUID(endpoint);
+  ParticipantKey k{};
+  std::copy_n(guid.guidPrefix.value, k.size(), k.begin());
+  return k;
+}
+
+ParticipantKey Participant::key() const {
+  ParticipantKey k{};
+  std::copy_n(participant_->guid().guidPrefix.value, k.size(), k.begin());
+  return k;
+}
+
+ParticipantKey participant_of(const eprosima::fastdds::dds::SampleInfo& info) {
+  return participant_of(info.publication_handle);
+}
 
 Result<int> default_domain_id() {
   const char* env = std::getenv("TBT_DOMAIN_ID");

@@ -2,6 +2,8 @@
 
 #include <condition_variable>
 #include <mutex>
+#include <optional>
+#include <thread>
 
 #include "tbt/dds/participant.hpp"
 #include "tbt/dds/time.hpp"
@@ -50,6 +52,47 @@ TEST(PubSub, TactileFrameArrivesWhole) {
   ASSERT_EQ(got.size(), 90u);
   EXPECT_EQ(seq, 42u);
   EXPECT_FLOAT_EQ(got[89], 0.89f);
+}
+
+// A writer tells which processes read it, by participant: a restarted peer is a new participant,
+// and a reader gone is gone from the list; a sample names the participant that wrote it.
+TEST(PubSub, AWriterKnowsWhichParticipantsReadIt) {
+  tbt::dds::ParticipantOptions o;
+  o.name = "pub";
+  auto pub = tbt::dds::Participant::create(o).value();
+  o.name = "a";
+  auto a = tbt::dds::Participant::create(o).value();
+  o.name = "b";
+  auto b = tbt::dds::Participant::create(o).value();
+  ASSERT_NE(a->key(), b->key());
+  std::mutex m;
+  std::condition_variable cv;
+  std::optional<tbt::dds::ParticipantKey> from;
+  auto reader = a->make_reader(tbt::topics::kPedal,
+                               [&](const tbt_msgs::msg::dds_::Pedal_&, const auto& info) {
+                                 std::lock_guard<std::mutex> l(m);
+                                 from = tbt::dds::participant_of(info);
+                                 cv.notify_all();
+                               });
+  ASSERT_TRUE(reader) << reader.error().message;
+  auto writer = pub->make_writer(tbt::topics::kPedal).value();
+  ASSERT_TRUE(writer->wait_for_matched_in(a->key(), std::chrono::seconds(10)));
+  EXPECT_FALSE(writer->matched_in(b->key())) << "b has no reader";
+  EXPECT_FALSE(writer->matched_in(pub->key()));
+
+  tbt_msgs::msg::dds_::Pedal_ p;
+  p.pressed(true);
+  ASSERT_TRUE(writer->write(p));
+  {
+    std::unique_lock<std::mutex> l(m);
+    ASSERT_TRUE(cv.wait_for(l, std::chrono::seconds(10), [&] { return from.has_value(); }));
+    EXPECT_EQ(*from, pub->key());
+  }
+  reader->reset();
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (writer->matched_in(a->key()) && std::chrono::steady_clock::now() < end)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  EXPECT_FALSE(writer->matched_in(a->key())) << "a's reader was deleted";
 }
 
 }  // namespace

@@ -417,6 +417,12 @@ void Bridge::handle(const can::Frame& frame, Clock::time_point now) {
       last_fault_ = f;
       const std::uint32_t bit = 1u << static_cast<unsigned>(f.code);
       active_faults_ = f.active ? (active_faults_ | bit) : (active_faults_ & ~bit);
+      if (f.code == can::FaultCode::kHeartbeatLost && !f.active) {
+        // Our heartbeats were late (a stalled host): the board dropped what we commanded and
+        // holds on its own until a new command. Agree with it: hold what it measures, disarmed,
+        // and say so with a command, so the board runs our hold rather than its own.
+        need_start_ = true;
+      }
       diagnostics_dirty_ = true;
       break;
     }

@@ -3,6 +3,7 @@
 // readers, QoS by profile name from the one Fast DDS XML file (deploy/dds/profiles.xml).
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/DataWriterListener.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/subscriber/DataReader.hpp>
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
@@ -11,12 +12,15 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
+#include <array>
 #include <chrono>
+#include <cstdint>
 #include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <string>
 
 #include "tbt/core/error.hpp"
@@ -56,6 +60,27 @@ Result<std::vector<std::string>> load_profiles(const std::string& path);
 
 class Participant;
 
+// Which participant (process) an endpoint belongs to: the 12-byte prefix of its GUID.
+using ParticipantKey = std::array<std::uint8_t, 12>;
+// The participant of the writer that sent a sample.
+ParticipantKey participant_of(const eprosima::fastdds::dds::SampleInfo& info);
+ParticipantKey participant_of(const eprosima::fastdds::dds::InstanceHandle_t& endpoint);
+
+namespace detail {
+// The readers a writer is matched with, by GUID, kept from the matched events. (Fast DDS 2.9
+// answers DataWriter::get_matched_subscriptions with "unsupported".)
+class MatchedReaders : public eprosima::fastdds::dds::DataWriterListener {
+ public:
+  void on_publication_matched(eprosima::fastdds::dds::DataWriter*,
+                              const eprosima::fastdds::dds::PublicationMatchedStatus& s) override;
+  bool any_of(const ParticipantKey& participant) const;
+
+ private:
+  mutable std::mutex mutex_;
+  std::multiset<ParticipantKey> readers_;  // the participant of each matched reader
+};
+}  // namespace detail
+
 template <class Spec>
 class Writer {
  public:
@@ -69,13 +94,21 @@ class Writer {
   std::size_t matched() const;
   // Waits until at least `count` readers match; false on timeout.
   bool wait_for_matched(std::size_t count, std::chrono::milliseconds timeout) const;
+  // Whether a reader of `participant` is matched. A reader of a process that died unseen still
+  // counts in matched() until its lease ends; this asks about one particular process.
+  bool matched_in(const ParticipantKey& participant) const {
+    return matched_readers_.any_of(participant);
+  }
+  bool wait_for_matched_in(const ParticipantKey& participant,
+                           std::chrono::milliseconds timeout) const;
   eprosima::fastdds::dds::DataWriter* raw() const { return writer_; }
 
  private:
   friend class Participant;
-  Writer(Participant& p, eprosima::fastdds::dds::DataWriter* w) : participant_(p), writer_(w) {}
+  explicit Writer(Participant& p) : participant_(p) {}
   Participant& participant_;
-  eprosima::fastdds::dds::DataWriter* writer_;
+  detail::MatchedReaders matched_readers_;  // outlives writer_: deleted in ~Writer
+  eprosima::fastdds::dds::DataWriter* writer_ = nullptr;
 };
 
 // A reader that hands every sample to a callback, on the middleware's thread. The callback must
@@ -127,6 +160,8 @@ class Participant {
   // The enclave whose identity and permissions this participant uses; empty when unsecured.
   const std::string& enclave() const { return enclave_; }
   bool secure() const { return !enclave_.empty(); }
+  // This participant's key, as participant_of() names it in other processes.
+  ParticipantKey key() const;
 
   // Writers and readers with the QoS profile of the topic's spec (or `profile` when given).
   template <class Spec>
@@ -191,6 +226,12 @@ Reader<Spec>::~Reader() {
 }
 
 template <class Spec>
+bool Writer<Spec>::wait_for_matched_in(const ParticipantKey& participant,
+                                       std::chrono::milliseconds timeout) const {
+  return detail::wait_until([&] { return matched_in(participant); }, timeout);
+}
+
+template <class Spec>
 std::size_t Reader<Spec>::matched() const {
   eprosima::fastdds::dds::SubscriptionMatchedStatus status;
   reader_->get_subscription_matched_status(status);
@@ -210,11 +251,14 @@ Result<std::unique_ptr<Writer<Spec>>> Participant::make_writer(const Spec& spec,
                  [] { return eprosima::fastdds::dds::TypeSupport(new PubSub()); });
   if (!t) return std::unexpected(t.error());
   if (profile.empty()) profile = spec.profile;
-  auto* w = publisher_->create_datawriter_with_profile(*t, profile);
-  if (w == nullptr) {
+  auto writer = std::unique_ptr<Writer<Spec>>(new Writer<Spec>(*this));
+  writer->writer_ = publisher_->create_datawriter_with_profile(
+      *t, profile, &writer->matched_readers_,
+      eprosima::fastdds::dds::StatusMask::publication_matched());
+  if (writer->writer_ == nullptr) {
     return make_error(refusal_hint(spec.name, profile, true));
   }
-  return std::unique_ptr<Writer<Spec>>(new Writer<Spec>(*this, w));
+  return writer;
 }
 
 template <class Spec>
