@@ -18,3 +18,7 @@ if(BUILD_TESTING)
   target_link_libraries(tbt_robot_test PRIVATE tbt::robot GTest::gtest_main tbt::warnings)
   gtest_discover_tests(tbt_robot_test)
 endif()
+
+# The contact model's cost per tactile frame (common/robot/README.md, "Benchmark").
+add_executable(tbt_contact_bench bench/contact_bench.cpp)
+target_link_libraries(tbt_contact_bench PRIVATE tbt::robot tbt::warnings)

@@ -37,7 +37,9 @@ class WorldPhysics : public ::testing::Test {
   std::size_t motor(const std::string& suffix) const {
     for (std::size_t k = 0; k < robot_->motor_count(); ++k) {
       const auto& n = robot_->motor_joint(k).name;
-      if (n.size() >= suffix.size() && n.compare(n.size() - suffix.size(), suffix.size(), suffix) == 0) return k;
+      if (n.size() >= suffix.size() &&
+          n.compare(n.size() - suffix.size(), suffix.size(), suffix) == 0)
+        return k;
     }
     ADD_FAILURE() << "no motor " << suffix;
     return 0;
@@ -146,8 +148,13 @@ const std::vector<Posture>& balanced_postures() {
       {"neck pitched", {{"neckP", 0.3}}},
       {"arms forward", {{"lShP", -1.5}, {"rShP", -1.5}}},
       {"leaning", {{"waistP", 0.4}}},
-      {"squatting", {{"lHipP", -0.6}, {"rHipP", -0.6}, {"lKnee", 1.2}, {"rKnee", 1.2},
-                     {"lAnkP", -0.6}, {"rAnkP", -0.6}}},
+      {"squatting",
+       {{"lHipP", -0.6},
+        {"rHipP", -0.6},
+        {"lKnee", 1.2},
+        {"rKnee", 1.2},
+        {"lAnkP", -0.6},
+        {"rAnkP", -0.6}}},
       {"twisted, arm out", {{"lShR", 1.5}, {"waistY", 0.5}}},
   };
   return p;
@@ -213,7 +220,8 @@ TEST_F(WorldPhysics, AfterABalancedPostureChangeItSettlesWithinAFractionOfASecon
     std::printf("[physics] %-18s tilt settled %.2f s, CoP within 5 mm %.2f s after the move\n",
                 posture.name, tilt_settled, cop_settled);
     if (std::getenv("TBT_PHYSICS_TRACE") != nullptr) {
-      for (std::size_t i = 0; i < tilt.size(); i += 5) std::printf("  %.2f tilt %.3f cop %.2f\n", 0.01 * i, tilt[i], cop[i]);
+      for (std::size_t i = 0; i < tilt.size(); i += 5)
+        std::printf("  %.2f tilt %.3f cop %.2f\n", 0.01 * i, tilt[i], cop[i]);
     }
     EXPECT_LT(tilt_settled, 0.3) << posture.name;
     // The trunk and arms ring for a while after a fast move (a few millimetres of CoP).
@@ -309,6 +317,65 @@ TEST_F(WorldPhysics, SelfContactReadsOnBothSkinsAndNothingElseTouches) {
   EXPECT_NEAR(f_thigh, f_palm, 0.2 * f_palm);  // action and reaction
 }
 
+// A deep squat: the knees fold until the thigh pads meet the calves (at 2.2 rad, short of the 2.4
+// limit) and not before; both skins read it, the knees stop there, the robot stays on its feet,
+// and the contact model knows it is the robot touching itself.
+TEST_F(WorldPhysics, InADeepSquatTheThighsMeetTheCalvesAndBothSkinsReadIt) {
+  std::map<std::string, int> pads;
+  for (const auto& s : robot_->sensors()) {
+    for (const char* n : {"lThighB", "lCalf", "rThighB", "rCalf"}) {
+      if (s.name.ends_with(std::string(".") + n)) pads[n] = s.id;
+    }
+  }
+  ASSERT_EQ(pads.size(), 4u);
+  // Feet kept flat under an upright pelvis: hip + knee + ankle = 0.
+  auto squat = [&](double hip, double knee, double ankle) {
+    ramp_to({{motor("lHipP"), hip},
+             {motor("rHipP"), hip},
+             {motor("lKnee"), knee},
+             {motor("rKnee"), knee},
+             {motor("lAnkP"), ankle},
+             {motor("rAnkP"), ankle}},
+            1.5);
+    run(1.0);
+    soles(0.2);
+  };
+  world_->reset();
+  run(0.5);
+  squat(-1.15, 2.1, -0.95);  // 0.1 rad short of the pads
+  for (const auto& [name, id] : pads) EXPECT_LT(world_->skin()[id], 0.025) << name << " at 2.1 rad";
+  // Commanded past them: a stalled position servo presses with its whole torque (2.5 N m at the
+  // pads' 64 mm), beyond the 10 N full scale of either skin.
+  squat(-1.2, 2.3, -1.0);
+  EXPECT_LT(base_tilt_deg(), 10.0) << "it squats; it does not fall";
+  tbt::robot::ContactModel model(*robot_);
+  tbt::robot::ExpectedContact expected;
+  predict(model, world_->skin(), expected);
+  for (const char* side : {"l", "r"}) {
+    const double knee = world_->joint_position(motor(std::string(side) + "Knee"));
+    const int thigh = pads[std::string(side) + "ThighB"], calf = pads[std::string(side) + "Calf"];
+    std::printf(
+        "[physics] deep squat, %s leg: knee %.3f rad, thigh pad %.2f, calf %.2f of full "
+        "scale\n",
+        side, knee, world_->skin()[thigh], world_->skin()[calf]);
+    EXPECT_NEAR(knee, 2.2, 0.03) << side << ": the pads stop the knee short of its 2.3 target";
+    EXPECT_GT(world_->skin()[thigh], 0.9) << side;
+    EXPECT_GT(world_->skin()[calf], 0.9) << side;
+    EXPECT_TRUE(expected.self_contact[thigh]) << side;
+    EXPECT_TRUE(expected.self_contact[calf]) << side;
+  }
+  // Whatever else reads off the soles (the shins' fronts on the feet at the ankle limit) is the
+  // robot touching itself too, and the model says so: the interpreter takes none of it for a touch.
+  std::vector<bool> sole(robot_->sensor_count(), false);
+  for (int p : world_->support_pads()) sole[p] = true;
+  for (std::size_t id = 0; id < robot_->sensor_count(); ++id) {
+    if (sole[id] || world_->skin()[id] < 0.05) continue;
+    std::printf("[physics] deep squat: %s reads %.2f\n", robot_->sensors()[id].name.c_str(),
+                world_->skin()[id]);
+    EXPECT_TRUE(expected.self_contact[id]) << robot_->sensors()[id].name << " is not explained";
+  }
+}
+
 // The interpreter's contact model, from the robot's own sensors only (joint angles, the IMU's
 // gravity direction), against what the simulated skin reads.
 TEST_F(WorldPhysics, TheContactModelPredictsWhatTheSolesReadAndWhereTheBodyTouchesItself) {
@@ -352,10 +419,11 @@ TEST_F(WorldPhysics, TheContactModelPredictsWhatTheSolesReadAndWhereTheBodyTouch
   tbt::robot::ExpectedContact ignorant;
   predict(model, untouched, ignorant);
   const double worst_ignorant = worst_pad_error(pushed, ignorant);
-  std::printf("[physics] 1 N on the forehead (reads %.3f, CoP %.1f mm, model %.1f mm): model vs "
-              "soles %.4f (without the push: %.4f)\n",
-              world_->skin()[forehead], 1000 * pushed.cop.x(), 1000 * expected.centre_of_pressure.x(),
-              worst_pushed, worst_ignorant);
+  std::printf(
+      "[physics] 1 N on the forehead (reads %.3f, CoP %.1f mm, model %.1f mm): model vs "
+      "soles %.4f (without the push: %.4f)\n",
+      world_->skin()[forehead], 1000 * pushed.cop.x(), 1000 * expected.centre_of_pressure.x(),
+      worst_pushed, worst_ignorant);
   EXPECT_LT(worst_pushed, 0.03);
   EXPECT_GT(worst_ignorant, 2.0 * worst_pushed);
   // Self-contact: the arm rolled in against the thigh.

@@ -74,9 +74,16 @@ touch_sensor() {  # touch_sensor <id> <force N> <duration s>
 }
 neck_now() { state ".posture[$neck]"; }
 
-# 1. Slider edits at three instants: the arms forward, a lean, a squat. The weight moves on the
-#    soles each time; none of it is a touch.
-for t in 0 2 4; do
+# One sample of what the page's event stream says: `event` is tactile or joints, `field` a jq path.
+event_now() {  # event_now <event> <jq path>
+  curl -sN -m 5 "http://127.0.0.1:$port/api/events" 2>/dev/null |
+    awk -v e="event: $1" '$0 == e { getline; sub(/^data: /, ""); print; exit }' | jq -r "$2"
+}
+
+# 1. Slider edits at four instants: the arms forward, a lean, a squat, a deep squat. The weight
+#    moves on the soles each time, and in the deep squat the thighs rest on the calves; none of it
+#    is a touch.
+for t in 0 2 4 6; do
   api POST /api/keyframes "{\"time\": $t}" >/dev/null
   [[ $(status) == 200 ]] || fail "keyframe at t=$t refused: $(cat "$out/body")"
 done
@@ -87,12 +94,22 @@ api POST /api/seek '{"time": 4}' >/dev/null
 api POST /api/joints '{"m06.lHipP": -0.5, "m07.lKnee": 1.0, "m08.lAnkP": -0.5, "m12.rHipP": -0.5, "m13.rKnee": 1.0, "m14.rAnkP": -0.5}' >/dev/null
 [[ $(status) == 200 ]] || fail "squat edit refused: $(cat "$out/body")"
 quiet_for 3 "after slider edits (squatting)"
+api POST /api/seek '{"time": 6}' >/dev/null
+api POST /api/joints '{"m06.lHipP": -1.2, "m07.lKnee": 2.2, "m08.lAnkP": -1.0, "m12.rHipP": -1.2, "m13.rKnee": 2.2, "m14.rAnkP": -1.0}' >/dev/null
+[[ $(status) == 200 ]] || fail "deep squat edit refused: $(cat "$out/body")"
+lknee=$(motor m07.lKnee) lcalf=$(sensor s07.lCalf)
+wait_for ".posture[$lknee] == 2.2" "the deep squat was not taken" 5
+quiet_for 4 "in a deep squat (thighs resting on the calves)"
+knee=$(event_now joints ".position[$lknee]") calf=$(event_now tactile ".pressure[$lcalf]")
+awk -v k="$knee" -v c="$calf" 'BEGIN { exit !(k > 2.15 && k < 2.25 && c > 0.5) }' ||
+  fail "in the deep squat the thigh should rest on the calf (knee $knee rad, calf reads $calf)"
+echo "newcomer: a deep squat, the thigh on the calf (knee $knee rad, calf $calf), no phantom touch"
 api POST /api/seek '{"time": 2}' >/dev/null
 quiet_for 3 "after a seek to the lean with the arms forward"
 api POST /api/seek '{"time": 0}' >/dev/null
 quiet_for 3 "after a seek back to standing"
 [[ $(state .touches) == 0 ]] || fail "touches counted before any touch"
-echo "newcomer: 9 s of slider edits and seeks, no phantom touch"
+echo "newcomer: 13 s of slider edits and seeks, no phantom touch"
 
 # 2. A touch on the head top, taught through the pedal as the page does it: the episode shown.
 touch_sensor "$head" 4 0.3
@@ -132,10 +149,10 @@ api POST /api/seek '{"time": 0}' >/dev/null
 api POST /api/play '{"speed": 1}' >/dev/null
 [[ $(status) == 200 ]] || fail "play refused: $(cat "$out/body")"
 wait_for '.mode == "play"' "no playback"
-sleep 5  # the motion plays for its duration (4 s); what matters is the count below
+wait_for '.playhead >= 6' "the playback did not reach the end of the motion (6 s)" 20
 api POST /api/pause "{}" >/dev/null
 quiet_for 2 "after playback"
-[[ $(state .touches) == "$touches" ]] || fail "playback was counted as touches"
+[[ $(state .touches) == "$touches" ]] || fail "playback was counted as touches ($(state .teach_episode))"
 echo "newcomer: a playback, no phantom touch"
 
 # 5. A push that topples the robot: the touch is aborted (not a touch), Stand up brings it back.

@@ -10,8 +10,12 @@ namespace tbt::robot {
 namespace {
 
 constexpr double kGravity = 9.81;
-constexpr double kFloorBand = 0.003;    // m: support sensors this close to the lowest one touch
-constexpr double kSelfReach = 0.004;    // m: a patch this close to another link's box touches it
+constexpr double kFloorBand = 0.003;  // m: support sensors this close to the lowest one touch
+constexpr double kSelfReach = 0.004;  // m: a surface this close to another link's box touches it
+// A reading on a patch may come from contact this far past its edge: a box touching another at
+// its edge presses there, and a skin (the simulator's included) feels it on the nearest patch.
+constexpr double kPatchReach = 0.015;
+constexpr int kReachGrid = 5;  // sample points per side of the patch grown by kPatchReach
 constexpr double kZeroPostureGap = 0.002;
 
 // Distance from a point to a box (its frame and full edge lengths), 0 inside.
@@ -33,7 +37,8 @@ double boxes_distance(const Eigen::Isometry3d& fa, const Eigen::Vector3d& sa,
     for (int x = -1; x <= 1; ++x) {
       for (int y = -1; y <= 1; ++y) {
         for (int z = -1; z <= 1; ++z) {
-          const Eigen::Vector3d p = f * Eigen::Vector3d(x * s.x() / 2, y * s.y() / 2, z * s.z() / 2);
+          const Eigen::Vector3d p =
+              f * Eigen::Vector3d(x * s.x() / 2, y * s.y() / 2, z * s.z() / 2);
           best = std::min(best, box_distance(other, os, p));
         }
       }
@@ -72,8 +77,8 @@ std::vector<std::pair<int, int>> self_contact_pairs(const Description& d) {
       double gap = 1e9;
       for (const auto& ba : links[a].collision) {
         for (const auto& bb : links[b].collision) {
-          gap = std::min(gap, boxes_distance(poses[a] * ba.origin, ba.size, poses[b] * bb.origin,
-                                             bb.size));
+          gap = std::min(
+              gap, boxes_distance(poses[a] * ba.origin, ba.size, poses[b] * bb.origin, bb.size));
         }
       }
       if (gap >= kZeroPostureGap) pairs.emplace_back(a, b);
@@ -93,6 +98,52 @@ ContactModel::ContactModel(const Description& description)
     partners_[a].push_back(b);
     partners_[b].push_back(a);
   }
+  // Bounding spheres of the links' boxes (about the boxes' mean centre).
+  link_sphere_centre_.assign(description.links().size(), Eigen::Vector3d::Zero());
+  link_sphere_radius_.assign(description.links().size(), 0.0);
+  for (std::size_t l = 0; l < description.links().size(); ++l) {
+    const auto& boxes = description.links()[l].collision;
+    if (boxes.empty()) continue;
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (const auto& box : boxes) c += box.origin.translation();
+    c /= static_cast<double>(boxes.size());
+    double r = 0.0;
+    for (const auto& box : boxes) {
+      r = std::max(r, (box.origin.translation() - c).norm() + box.size.norm() / 2.0);
+    }
+    link_sphere_centre_[l] = c;
+    link_sphere_radius_[l] = r;
+  }
+  // The patch grown by kPatchReach, each point pulled onto the link's nearest box: the surface
+  // around the patch, wrapping over the face's edges.
+  reach_points_.resize(description.sensor_count());
+  reach_radius_.assign(description.sensor_count(), 0.0);
+  for (const auto& s : description.sensors()) {
+    const auto& boxes = description.links()[s.link].collision;
+    if (partners_[s.link].empty() || boxes.empty()) continue;
+    const Eigen::Vector3d v_axis = s.normal.cross(s.u_axis);
+    const double hu = s.size.x() / 2 + kPatchReach, hv = s.size.y() / 2 + kPatchReach;
+    for (int i = 0; i < kReachGrid; ++i) {
+      for (int j = 0; j < kReachGrid; ++j) {
+        const double a = -1.0 + 2.0 * i / (kReachGrid - 1), b = -1.0 + 2.0 * j / (kReachGrid - 1);
+        const Eigen::Vector3d p = s.centre + s.u_axis * (a * hu) + v_axis * (b * hv);
+        Eigen::Vector3d best = p;
+        double best_d = 1e9;
+        for (const auto& box : boxes) {
+          const Eigen::Vector3d local = box.origin.inverse() * p;
+          const Eigen::Vector3d half = box.size / 2.0;
+          const Eigen::Vector3d clamped = local.cwiseMax(-half).cwiseMin(half);
+          const double d = (local - clamped).norm();
+          if (d < best_d) {
+            best_d = d;
+            best = box.origin * clamped;
+          }
+        }
+        reach_points_[s.id].push_back(best);
+        reach_radius_[s.id] = std::max(reach_radius_[s.id], (best - s.centre).norm());
+      }
+    }
+  }
 }
 
 void ContactModel::predict(std::span<const double> motors, const Eigen::Vector3d& up,
@@ -111,30 +162,49 @@ void ContactModel::predict(std::span<const double> motors, const Eigen::Vector3d
   if (up.norm() < 1e-6 || !up.allFinite()) return;
 
   // A gravity-aligned frame at the root: z along up (yaw does not matter for statics).
-  const Eigen::Quaterniond level = Eigen::Quaterniond::FromTwoVectors(up.normalized(),
-                                                                      Eigen::Vector3d::UnitZ());
+  const Eigen::Quaterniond level =
+      Eigen::Quaterniond::FromTwoVectors(up.normalized(), Eigen::Vector3d::UnitZ());
   Eigen::Isometry3d root = Eigen::Isometry3d::Identity();
   root.linear() = level.toRotationMatrix();
   const auto poses = description_.forward_kinematics(motors, root);
   const auto& sensors = description_.sensors();
 
-  // Self-contact: a patch (its centre or a corner) within reach of a partner link's box.
+  // Self-contact: the surface a patch reads from (the patch and kPatchReach around it) within
+  // kSelfReach of a partner link's box. Bounding spheres first: most pairs are far apart.
+  const auto& links = description_.links();
+  std::vector<Eigen::Vector3d> sphere(links.size());
+  std::vector<std::vector<Eigen::Isometry3d>> to_box(links.size());  // world -> box frame
+  for (std::size_t l = 0; l < links.size(); ++l) {
+    if (partners_[l].empty()) continue;
+    sphere[l] = poses[l] * link_sphere_centre_[l];
+    for (const auto& box : links[l].collision)
+      to_box[l].push_back((poses[l] * box.origin).inverse());
+  }
+  auto distance = [](const Eigen::Isometry3d& to_box, const Eigen::Vector3d& size,
+                     const Eigen::Vector3d& point) {
+    return ((to_box * point).cwiseAbs() - size / 2.0).cwiseMax(0.0).norm();
+  };
   for (const auto& s : sensors) {
-    if (partners_[s.link].empty()) continue;
-    const Eigen::Vector3d v_axis = s.normal.cross(s.u_axis);
-    const Eigen::Vector3d u = s.u_axis * (s.size.x() / 2), v = v_axis * (s.size.y() / 2);
-    const Eigen::Vector3d points[5] = {s.centre, s.centre + u + v, s.centre + u - v,
-                                       s.centre - u + v, s.centre - u - v};
+    const auto& points = reach_points_[s.id];
+    if (points.empty()) continue;
+    const Eigen::Vector3d centre = poses[s.link] * s.centre;
+    const double reach = reach_radius_[s.id] + kSelfReach;
+    bool touching = false;
     for (int other : partners_[s.link]) {
-      for (const auto& box : description_.links()[other].collision) {
-        const Eigen::Isometry3d frame = poses[other] * box.origin;
+      if ((sphere[other] - centre).norm() > reach + link_sphere_radius_[other]) continue;
+      const auto& boxes = links[other].collision;
+      for (std::size_t b = 0; b < boxes.size() && !touching; ++b) {
+        if (distance(to_box[other][b], boxes[b].size, centre) > reach) continue;
         for (const auto& p : points) {
-          if (box_distance(frame, box.size, poses[s.link] * p) < kSelfReach) {
-            out.self_contact[s.id] = true;
+          if (distance(to_box[other][b], boxes[b].size, poses[s.link] * p) < kSelfReach) {
+            touching = true;
+            break;
           }
         }
       }
+      if (touching) break;
     }
+    out.self_contact[s.id] = touching;
   }
 
   // The wrench the soles must carry: gravity at the centre of mass, plus every reading off the
@@ -178,7 +248,8 @@ void ContactModel::predict(std::span<const double> motors, const Eigen::Vector3d
   // Moment balance about the centre of pressure c on the floor (height h), the floor's friction
   // cancelling the horizontal forces: c_x = (M_y - h F_x) / N, c_y = (-M_x - h F_y) / N.
   const double h = lowest;
-  const Eigen::Vector2d cop((moment.y() - h * force.x()) / load, (-moment.x() - h * force.y()) / load);
+  const Eigen::Vector2d cop((moment.y() - h * force.x()) / load,
+                            (-moment.x() - h * force.y()) / load);
   out.load = load;
   out.centre_of_pressure = cop;
 

@@ -520,9 +520,10 @@ TEST_F(BrokenModel, NonPositiveMass) {
   const std::string thigh = "<link name=\"l_thigh\">";
   const auto at = urdf_.find(thigh);
   ASSERT_NE(at, std::string::npos);
-  const auto mass = urdf_.find("<mass value=\"", at);
+  const std::string key = "<mass value=\"";
+  const auto mass = urdf_.find(key, at) + key.size();
   std::string urdf = urdf_;
-  urdf.replace(mass, std::string("<mass value=\"0.17\"").size(), "<mass value=\"0\"");
+  urdf.replace(mass, urdf_.find('"', mass) - mass, "0");
   ASSERT_NE(urdf, urdf_);
   const std::string m = refusal(urdf, skin_);
   EXPECT_MENTIONS(m, urdf_path() + ":" + std::to_string(line_of(urdf_, thigh)));

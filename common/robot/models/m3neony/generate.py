@@ -26,6 +26,18 @@ FRICTION = 0.01  # N m
 # The box is the <collision> and the <visual>; the centre of mass is the box centre.
 LINKS = {}
 
+# Thigh against calf. The leg boxes meet at the knee housing (their corners cross from ~80 deg of
+# knee bend), so thigh and shin do not collide with each other; what touches in a deep squat is a
+# pad on each: its face lies on a plane through the knee axis, PAD_TILT off the leg's back, so the
+# two faces close like a book and meet flat at a knee angle of 180 deg - 2 PAD_TILT (126 deg, 2.2
+# rad; the limit is 2.4). They start PAD_FROM along the face from the axis: nearer, the other
+# leg box's back edge would reach the pad before the other pad does.
+PAD_TILT = math.radians(27.0)
+PAD_FROM, PAD_TO = 0.056, 0.072   # m along the face, from the knee axis
+PAD_MID = (PAD_FROM + PAD_TO) / 2
+PAD_SIZE = (0.014, 0.04, PAD_TO - PAD_FROM)  # thickness (into the leg), width, length
+PAD_MASS = 0.001  # kg; heavier pads: see the model README
+
 
 def link(name, mass, size, centre, colour="grey"):
     LINKS[name] = (mass, size, centre, colour)
@@ -45,8 +57,11 @@ for side, s in (("l", 1.0), ("r", -1.0)):
     # Legs: the yaw housing sits high enough that a pitching thigh cannot reach it.
     link(f"{side}_hip_yaw_link", 0.04, (0.04, 0.04, 0.015), (0.0, 0.0, -0.0075))
     link(f"{side}_hip_roll_link", 0.06, (0.035, 0.04, 0.03), (0.0, 0.0, 0.0))
-    link(f"{side}_thigh", 0.17, (0.045, 0.05, 0.085), (0.0, 0.0, -0.0475), "white")
-    link(f"{side}_shin", 0.14, (0.045, 0.05, 0.078), (0.0, 0.0, -0.044), "white")
+    link(f"{side}_thigh", 0.17 - PAD_MASS, (0.045, 0.05, 0.085), (0.0, 0.0, -0.0475), "white")
+    link(f"{side}_shin", 0.14 - PAD_MASS, (0.045, 0.05, 0.078), (0.0, 0.0, -0.044), "white")
+    # Hamstring and calf: the pads that meet behind the knee in a deep squat (PAD_* below).
+    link(f"{side}_thigh_pad", PAD_MASS, PAD_SIZE, (PAD_SIZE[0] / 2, 0.0, PAD_MID), "white")
+    link(f"{side}_calf_pad", PAD_MASS, PAD_SIZE, (PAD_SIZE[0] / 2, 0.0, -PAD_MID), "white")
     link(f"{side}_ankle_link", 0.05, (0.03, 0.035, 0.02), (0.0, 0.0, 0.0))
     link(f"{side}_foot", 0.11, (0.10, 0.06, 0.02), (0.01, 0.0, -0.02), "dark")
 
@@ -58,9 +73,10 @@ for side, s in (("l", 1.0), ("r", -1.0)):
 JOINTS = []
 
 
-def joint(name, parent, child, xyz, axis=None, lower=0.0, upper=0.0, part=None, sign=""):
+def joint(name, parent, child, xyz, axis=None, lower=0.0, upper=0.0, part=None, sign="",
+          rpy=(0.0, 0.0, 0.0)):
     kind = "fixed" if axis is None else "revolute"
-    JOINTS.append((name, kind, parent, child, xyz, axis, lower, upper, part, sign))
+    JOINTS.append((name, kind, parent, child, xyz, axis, lower, upper, part, sign, rpy))
 
 
 Y, X, Z, NEG_Y = (0, 1, 0), (1, 0, 0), (0, 0, 1), (0, -1, 0)
@@ -97,6 +113,12 @@ for side, s in (("l", 1.0), ("r", -1.0)):
 joint("l_hand_joint", "l_forearm", "l_hand", (0, 0, -0.08))
 joint("r_hand_joint", "r_forearm", "r_hand", (0, 0, -0.08))
 joint("imu_joint", "torso", "imu_link", (0, 0, 0.05))
+for side in ("l", "r"):
+    # Pad frames: origin on the knee axis, -x the pad's outward face normal, +-z along the face.
+    joint(f"{side}_thigh_pad_joint", f"{side}_thigh", f"{side}_thigh_pad", (0, 0, -0.095),
+          rpy=(0.0, -PAD_TILT, 0.0))
+    joint(f"{side}_calf_pad_joint", f"{side}_shin", f"{side}_calf_pad", (0, 0, 0),
+          rpy=(0.0, PAD_TILT, 0.0))
 
 MOTOR_ORDER = ["m00.neckY", "m01.neckP", "m02.waistY", "m03.waistP", "m04.lHipY", "m05.lHipR",
                "m06.lHipP", "m07.lKnee", "m08.lAnkP", "m09.lAnkR", "m10.rHipY", "m11.rHipR",
@@ -130,11 +152,11 @@ for side, s in (("l", 1.0), ("r", -1.0)):
     sensor(f"{side}HipB", thigh, "-x", {"z": -0.025}, (0.04, 0.035))
     sensor(f"{side}HipF", thigh, "+x", {"z": -0.025}, (0.04, 0.035))
     sensor(f"{side}ThighF", thigh, "+x", {"z": -0.068}, (0.04, 0.035))
-    sensor(f"{side}ThighB", thigh, "-x", {"z": -0.068}, (0.04, 0.035))
+    sensor(f"{side}ThighB", f"{side}_thigh_pad", "-x", {}, (0.035, 0.014))
     sensor(f"{side}ThighOut", thigh, out, {}, (0.035, 0.07))
     sensor(f"{side}ThighIn", thigh, inn, {}, (0.035, 0.07))
     sensor(f"{side}ShinF", shin, "+x", {}, (0.04, 0.065))
-    sensor(f"{side}Calf", shin, "-x", {}, (0.04, 0.065))
+    sensor(f"{side}Calf", f"{side}_calf_pad", "-x", {}, (0.035, 0.014))
     sensor(f"{side}ShinOut", shin, out, {}, (0.035, 0.065))
     sensor(f"{side}ShinIn", shin, inn, {}, (0.035, 0.065))
     # The sole is tiled edge to edge, 4 along x by 2 across, so that every point of it (the box
@@ -234,7 +256,8 @@ def box_inertia(mass, size):
 
 
 def world_frames():
-    """Link origins in the world with every joint at 0 and the pelvis at the origin."""
+    """Link origins in the world with every joint at 0 and the pelvis at the origin (only pads
+    are rotated, and they are far from the floor: rotations are left out)."""
     frames = {"pelvis": (0.0, 0.0, 0.0)}
     pending = list(JOINTS)
     while pending:
@@ -248,7 +271,9 @@ def world_frames():
 
 def standing_height():
     frames = world_frames()
-    lowest = min(frames[n][2] + c[2] - b[2] / 2 for n, (_, b, c, _) in LINKS.items())
+    unrotated = {j[3] for j in JOINTS if j[10] == (0.0, 0.0, 0.0)} | {"pelvis"}
+    lowest = min(frames[n][2] + c[2] - b[2] / 2 for n, (_, b, c, _) in LINKS.items()
+                 if n in unrotated)
     return -lowest
 
 
@@ -263,7 +288,8 @@ def write_urdf(path):
     w('<?xml version="1.0"?>')
     w("<!-- GENERATED by generate.py: edit that script and re-run it, not this file. -->")
     w("<!--")
-    w("  VStone M3-Neony (the robot of the Teaching-by-Touching papers), one box per link.")
+    w("  VStone M3-Neony (the robot of the Teaching-by-Touching papers), one box per link;")
+    w("  the thigh and calf pads meet behind the knee in a deep squat (generate.py, PAD_*).")
     w(f"  {len(MOTOR_ORDER)} servos (joints m00..m21 below, in motor order), "
       f"{len(SENSORS)} skin patches (skin.csv), an IMU (imu_link).")
     w(f"  Total mass {total:.3f} kg. Frames: x forward, y left, z up (REP 103).")
@@ -296,13 +322,13 @@ def write_urdf(path):
         w("  </link>")
     w("  <!-- The IMU frame: massless, no geometry, fixed to the chest. -->")
     w('  <link name="imu_link"/>')
-    for name, kind, parent, child, xyz, axis, lower, upper, part, sign in JOINTS:
+    for name, kind, parent, child, xyz, axis, lower, upper, part, sign, rpy in JOINTS:
         if sign:
             w(f"  <!-- {name}: {sign} -->")
         w(f'  <joint name="{name}" type="{kind}">')
         w(f'    <parent link="{parent}"/>')
         w(f'    <child link="{child}"/>')
-        w(f'    <origin xyz="{vec(xyz)}" rpy="0 0 0"/>')
+        w(f'    <origin xyz="{vec(xyz)}" rpy="{vec(rpy)}"/>')
         if kind != "fixed":
             w(f'    <axis xyz="{vec(axis)}"/>')
             w(f'    <limit lower="{fmt(lower)}" upper="{fmt(upper)}" effort="{fmt(part[0])}" '

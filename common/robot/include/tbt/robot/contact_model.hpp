@@ -22,12 +22,12 @@ std::vector<int> support_sensors(const Description& description);
 std::vector<std::pair<int, int>> self_contact_pairs(const Description& description);
 
 struct ExpectedContact {
-  std::vector<float> pressure;      // per sensor: the predicted reading, fraction of full scale
-  std::vector<bool> support;        // per sensor: a support sensor on the floor now
-  std::vector<bool> self_contact;   // per sensor: its patch lies against another of the links
-  double load = 0.0;                // N the soles carry
+  std::vector<float> pressure;     // per sensor: the predicted reading, fraction of full scale
+  std::vector<bool> support;       // per sensor: a support sensor on the floor now
+  std::vector<bool> self_contact;  // per sensor: its patch lies against another of the links
+  double load = 0.0;               // N the soles carry
   Eigen::Vector2d centre_of_pressure = Eigen::Vector2d::Zero();  // gravity-aligned root frame, m
-  bool standing = false;            // some support sensor is on the floor and carries the load
+  bool standing = false;  // some support sensor is on the floor and carries the load
 };
 
 class ContactModel {
@@ -50,6 +50,13 @@ class ContactModel {
   std::vector<bool> is_support_;
   std::vector<std::pair<int, int>> pairs_;
   std::vector<std::vector<int>> partners_;  // per link: the links it can touch
+  // Per sensor, in its link's frame: points of the link's surface a skin reading there may come
+  // from (the patch and its surroundings, as far as a simulated skin attributes contacts), and
+  // their largest distance from the patch centre.
+  std::vector<std::vector<Eigen::Vector3d>> reach_points_;
+  std::vector<double> reach_radius_;
+  std::vector<Eigen::Vector3d> link_sphere_centre_;  // per link, in its frame: bounds its boxes
+  std::vector<double> link_sphere_radius_;
 };
 
 }  // namespace tbt::robot
