@@ -1,4 +1,4 @@
-# tbt::interp — the touch interpreter's kernel, refinements and episode logic (README.md, tbt-interpreter).
+# tbt::interp — the touch interpreter's kernel, refinements and episode logic (README.md here).
 add_library(tbt_interp STATIC src/example_set.cpp src/refine.cpp src/episode.cpp
                               src/interpreter.cpp)
 add_library(tbt::interp ALIAS tbt_interp)

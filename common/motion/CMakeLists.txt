@@ -1,4 +1,4 @@
-# tbt::motion — keyframed motions, edits with undo/redo, interpolation, file format (README.md, tbt-editor).
+# tbt::motion — keyframed motions, edits with undo/redo, interpolation, file format (services/editor/README.md).
 # The top level may not look for nlohmann_json (only this library uses it); find it here if so.
 if(NOT TARGET nlohmann_json::nlohmann_json)
   find_package(nlohmann_json REQUIRED)

@@ -5,7 +5,7 @@
 
   Participant: shared memory plus UDP restricted to loopback, so by default nothing leaves this
   machine. For several machines deploy/dds/make_profiles.sh writes a variant of this file for one
-  network interface, with unicast peers, multicast, or a discovery server (see README).
+  network interface, with unicast peers, multicast, or a discovery server (see deploy/README.md).
 
   QoS profiles by name, one data_writer and one data_reader each (the design's table):
     sensor   best effort, volatile, keep last 1      joint_states, imu, tactile

@@ -19,7 +19,7 @@
 # its XML changed or it no longer verifies against the CA. Run it again on the same DIR after
 # adding a process, and it adds that enclave only. A keystore for "another organisation" (tests:
 # a participant whose certificate comes from a foreign CA) is simply a second DIR.
-# A process runs secure with TBT_SECURITY_KEYSTORE=DIR (see README, "DDS security").
+# A process runs secure with TBT_SECURITY_KEYSTORE=DIR (see deploy/README.md, "DDS security").
 set -euo pipefail
 
 prog=make_keystore

@@ -80,7 +80,7 @@ MotionSnapshot to_snapshot(const msg::Motion_& motion, double time,
 Result<Dataset> load_database(const std::filesystem::path& file, const robot::Description& robot) {
   if (auto r = check_regular_file(file); !r) return std::unexpected(r.error());
   // The context is the joint angles then 2 orientation values, or 5 with the CoG velocity
-  // (README.md, tbt-interpreter): try both before reporting the first refusal.
+  // (common/interp/README.md, "Context"): try both before reporting the first refusal.
   Result<std::unique_ptr<examples::Database>> db = make_error(file.string() + ": not opened");
   for (std::size_t extra : {std::size_t{2}, std::size_t{5}}) {
     examples::RobotInfo info{robot.name(), robot.fingerprint(), robot.motor_count(),

@@ -10,6 +10,7 @@
 #include "analyze.hpp"
 #include "inputs.hpp"
 #include "tbt/cli/args.hpp"
+#include "tbt/core/exit.hpp"
 #include "tbt/robot/description.hpp"
 
 namespace {
@@ -31,12 +32,11 @@ constexpr const char* kUsage =
 
 int usage_error(const std::string& message) {
   std::fprintf(stderr, "tbt-analyze: %s\n%s", message.c_str(), kUsage);
-  return 2;
+  return tbt::kExitUsage;
 }
 
-int fail(const std::string& message) {
-  std::fprintf(stderr, "tbt-analyze: %s\n", message.c_str());
-  return 1;
+int fail(const tbt::Error& e) {
+  return tbt::report_failure("tbt-analyze", e);
 }
 
 // "a,b,c" as finite numbers in [lo, hi]; the error names the option and the bad item.
@@ -86,36 +86,36 @@ int run_main(int argc, char** argv) {
   tbt::analyze::Options options;
   options.out = args->get("out");
   options.user = args->get("user");
-  if (args->has("user") && options.user.empty()) return fail("option --user: empty name");
+  if (args->has("user") && options.user.empty()) return usage_error("option --user: empty name");
   auto window = args->number("window", 300.0, 1e-9, 1e12);
-  if (!window) return fail(window.error().message);
+  if (!window) return usage_error(window.error().message);
   options.window = *window;
   auto lambda = args->number("lambda", 0.01, 0.0, 1e6);
-  if (!lambda) return fail(lambda.error().message);
+  if (!lambda) return usage_error(lambda.error().message);
   options.lambda = *lambda;
   options.alphas = tbt::analyze::default_alphas();
   if (args->has("alphas")) {
     auto a = number_list("alphas", args->get("alphas"), 0.0, 1.0);
-    if (!a) return fail(a.error().message);
+    if (!a) return usage_error(a.error().message);
     options.alphas = *a;
   }
   options.gammas = tbt::analyze::default_gammas();
   if (args->has("gammas")) {
     auto g = number_list("gammas", args->get("gammas"), 0.0, 1e12);
-    if (!g) return fail(g.error().message);
+    if (!g) return usage_error(g.error().message);
     options.gammas = *g;
   }
 
   auto robot = tbt::robot::Description::load(args->get("robot", TBT_DEFAULT_ROBOT));
-  if (!robot) return fail(robot.error().message);
+  if (!robot) return fail(robot.error());
   auto data = args->has("db") ? tbt::analyze::load_database(args->get("db"), *robot)
                               : tbt::analyze::load_recording(args->get("recording"), *robot);
-  if (!data) return fail(data.error().message);
+  if (!data) return fail(data.error());
   for (const std::string& w : data->warnings)
     std::fprintf(stderr, "tbt-analyze: warning: %s\n", w.c_str());
 
   auto summary = tbt::analyze::run(*data, *robot, options);
-  if (!summary) return fail(summary.error().message);
+  if (!summary) return fail(summary.error());
   for (const std::string& s : summary->skipped) {
     std::fprintf(stderr, "tbt-analyze: not computed: %s\n", s.c_str());
   }
@@ -129,6 +129,6 @@ int main(int argc, char** argv) {
   try {
     return run_main(argc, argv);
   } catch (const std::exception& e) {
-    return fail(std::string("internal error: ") + e.what());
+    return fail({tbt::ErrorCode::kInternal, std::string("internal error: ") + e.what()});
   }
 }

@@ -15,10 +15,38 @@ namespace {
 using Req = httplib::Request;
 using Res = httplib::Response;
 
-// Every API error is a 4xx (5xx only for the disk) with a JSON reason.
+// Every API error is a status with a JSON reason.
 void reply_error(Res& res, int status, const std::string& why) {
   res.status = status;
   res.set_content(json{{"error", why}}.dump(), "application/json");
+}
+// The editor's errors by code: 400 a malformed value, 422 one past what the robot or motion has,
+// 404 a missing motion or example, 409 the wrong moment, 503/504 a peer not there or not answering,
+// 500 the disk or a bug.
+int http_status(ErrorCode code) {
+  switch (code) {
+    case ErrorCode::kInvalidArgument:
+      return 400;
+    case ErrorCode::kOutOfRange:
+      return 422;
+    case ErrorCode::kNotFound:
+      return 404;
+    case ErrorCode::kFailedPrecondition:
+      return 409;
+    case ErrorCode::kUnavailable:
+      return 503;
+    case ErrorCode::kUnsupported:
+      return 501;
+    case ErrorCode::kDeadlineExceeded:
+      return 504;
+    case ErrorCode::kDataLoss:
+    case ErrorCode::kInternal:
+      return 500;
+  }
+  return 500;
+}
+void reply_error(Res& res, const Error& e) {
+  reply_error(res, http_status(e.code), e.message);
 }
 void reply(Res& res, const json& j) {
   // Strings that came from the bus (users, motions) may hold bytes that are not UTF-8: replaced.
@@ -76,7 +104,7 @@ std::optional<std::string> string(const json& b, const char* key, Res& res) {
 // Runs an editor call and answers with the state, or the error's status and reason.
 template <class R>
 void answer(Res& res, Editor& editor, const R& r) {
-  if (!r) return reply_error(res, r.error().status, r.error().message);
+  if (!r) return reply_error(res, r.error());
   reply(res, editor.state());
 }
 
@@ -119,7 +147,7 @@ void install_api(httplib::Server& server, Editor& editor, const std::filesystem:
     auto name = string(*b, "name", res);
     if (!name) return;
     auto r = e->save(*name);
-    if (!r) return reply_error(res, r.error().status, r.error().message);
+    if (!r) return reply_error(res, r.error());
     reply(res, {{"path", *r}});
   });
   server.Post("/api/load", [e](const Req& req, Res& res) {
@@ -145,7 +173,7 @@ void install_api(httplib::Server& server, Editor& editor, const std::filesystem:
       interpolation = *i;
     }
     auto r = e->export_csv(*name, rate.value_or(100.0), interpolation);
-    if (!r) return reply_error(res, r.error().status, r.error().message);
+    if (!r) return reply_error(res, r.error());
     reply(res, {{"path", *r}});
   });
 
@@ -190,7 +218,7 @@ void install_api(httplib::Server& server, Editor& editor, const std::filesystem:
       }
     }
     auto r = e->insert_keyframe(t, std::move(position));
-    if (!r) return reply_error(res, r.error().status, r.error().message);
+    if (!r) return reply_error(res, r.error());
     reply(res, {{"index", *r}});
   });
   server.Post("/api/keyframes/move", [e](const Req& req, Res& res) {
@@ -201,7 +229,7 @@ void install_api(httplib::Server& server, Editor& editor, const std::filesystem:
     auto t = number(*b, "time", res);
     if (!t) return;
     auto r = e->move_keyframe(*i, *t);
-    if (!r) return reply_error(res, r.error().status, r.error().message);
+    if (!r) return reply_error(res, r.error());
     reply(res, {{"index", *r}});
   });
   server.Post("/api/keyframes/delete", [e](const Req& req, Res& res) {
@@ -298,12 +326,13 @@ void install_api(httplib::Server& server, Editor& editor, const std::filesystem:
                                     : a == "disable" ? Editor::ExampleAction::kDisable
                                                      : Editor::ExampleAction::kDelete;
                 auto r = e->edit_example(id, action);
-                if (!r) return reply_error(res, r.error().status, r.error().message);
+                if (!r) return reply_error(res, r.error());
                 reply(res, *r);
               });
 
   // The live event stream (Server-Sent Events): state, joints, tactile (~20 Hz), interpretation,
-  // motion, taught, teach_failed, counters, health, example. A comment line every second keeps it alive.
+  // motion, taught, teach_failed, counters, health, example. A comment line every second keeps it
+  // alive.
   server.Get("/api/events", [e](const Req&, Res& res) {
     auto sub = e->events().subscribe();
     res.set_header("Cache-Control", "no-cache");

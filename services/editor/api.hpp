@@ -1,6 +1,6 @@
 #pragma once
 // The editor's one control API (HTTP + JSON, and a Server-Sent-Events stream): everything the page
-// does, scripts and tests do the same way. Documented in README.md ("The editor's control API").
+// does, scripts and tests do the same way. Documented in services/editor/README.md ("The editor's control API").
 #include <filesystem>
 
 namespace httplib {

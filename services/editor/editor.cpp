@@ -277,16 +277,19 @@ std::optional<std::vector<double>> Editor::measured_locked() const {
 // ---- motion and files
 // ----------------------------------------------------------------------------
 
-ApiResult<void> Editor::set_motion(motion::Motion m) {
+Result<void> Editor::set_motion(motion::Motion m) {
   // A motion may drive a subset of the robot's joints (in any order); all must be the robot's.
   for (const auto& name : m.joint_names()) {
     if (!robot_.motor_index(name)) {
-      return api_error(422, "joint '" + name + "' of the motion is not a joint of robot '" +
-                                robot_.name() + "'");
+      return make_error(
+          ErrorCode::kOutOfRange,
+          "joint '" + name + "' of the motion is not a joint of robot '" + robot_.name() + "'");
     }
   }
   std::lock_guard<std::mutex> l(mutex_);
-  if (mode_ == Mode::kTeach) return api_error(409, "release the pedal before replacing the motion");
+  if (mode_ == Mode::kTeach)
+    return make_error(ErrorCode::kFailedPrecondition,
+                      "release the pedal before replacing the motion");
   motion_ = std::move(m);
   columns_changed_locked();
   playhead_ = 0.0;
@@ -296,56 +299,59 @@ ApiResult<void> Editor::set_motion(motion::Motion m) {
   return {};
 }
 
-ApiResult<std::filesystem::path> Editor::motion_path(const std::string& name,
-                                                     const char* extension) const {
+Result<std::filesystem::path> Editor::motion_path(const std::string& name,
+                                                  const char* extension) const {
   // Names only, never paths: the API may not read or write outside the motions directory.
   static const std::regex ok("[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}");
   if (!std::regex_match(name, ok) || name.find("..") != std::string::npos) {
-    return api_error(400, "name '" + name + "': use 1-64 letters, digits, '_', '-', '.' (no path)");
+    return make_error(ErrorCode::kInvalidArgument,
+                      "name '" + name + "': use 1-64 letters, digits, '_', '-', '.' (no path)");
   }
   return options_.motions_dir / (name + extension);
 }
 
-ApiResult<std::string> Editor::save(const std::string& name) {
+Result<std::string> Editor::save(const std::string& name) {
   auto path = motion_path(name, ".motion.json");
   if (!path) return std::unexpected(path.error());
   std::lock_guard<std::mutex> l(mutex_);
   if (motion_.name() != name) {
-    if (auto r = motion_.set_name(name); !r) return api_error(422, r.error().message);
+    if (auto r = motion_.set_name(name); !r)
+      return make_error(ErrorCode::kOutOfRange, r.error().message);
     ++revision_;
     publish_motion_locked();
   }
   std::error_code ec;
   std::filesystem::create_directories(options_.motions_dir, ec);
-  if (auto r = motion_.save(*path); !r) return api_error(500, r.error().message);
+  if (auto r = motion_.save(*path); !r) return make_error(ErrorCode::kDataLoss, r.error().message);
   saved_revision_ = revision_;
   return path->string();
 }
 
-ApiResult<void> Editor::load(const std::string& name) {
+Result<void> Editor::load(const std::string& name) {
   auto path = motion_path(name, ".motion.json");
   if (!path) return std::unexpected(path.error());
   if (!std::filesystem::exists(*path))
-    return api_error(404, "no motion '" + name + "' in " + options_.motions_dir.string());
+    return make_error(ErrorCode::kNotFound,
+                      "no motion '" + name + "' in " + options_.motions_dir.string());
   auto m = motion::Motion::load(*path);
-  if (!m) return api_error(422, m.error().message);
+  if (!m) return make_error(ErrorCode::kOutOfRange, m.error().message);
   if (auto r = set_motion(std::move(*m)); !r) return r;
   std::lock_guard<std::mutex> l(mutex_);
   saved_revision_ = revision_;
   return {};
 }
 
-ApiResult<std::string> Editor::export_csv(const std::string& name, double rate_hz,
-                                          motion::Interpolation interpolation) {
+Result<std::string> Editor::export_csv(const std::string& name, double rate_hz,
+                                       motion::Interpolation interpolation) {
   auto path = motion_path(name, ".csv");
   if (!path) return std::unexpected(path.error());
   if (!(rate_hz > 0.0 && rate_hz <= 10000.0))
-    return api_error(400, "'rate' must be in (0, 10000] Hz");
+    return make_error(ErrorCode::kInvalidArgument, "'rate' must be in (0, 10000] Hz");
   std::lock_guard<std::mutex> l(mutex_);
   std::error_code ec;
   std::filesystem::create_directories(options_.motions_dir, ec);
   if (auto r = motion_.export_csv(*path, rate_hz, interpolation); !r)
-    return api_error(422, r.error().message);
+    return make_error(ErrorCode::kOutOfRange, r.error().message);
   return path->string();
 }
 
@@ -397,12 +403,15 @@ void Editor::autosave_if_due() {
 // ---- playback
 // ------------------------------------------------------------------------------------
 
-ApiResult<void> Editor::play(std::optional<double> speed, std::optional<bool> loop) {
+Result<void> Editor::play(std::optional<double> speed, std::optional<bool> loop) {
   std::lock_guard<std::mutex> l(mutex_);
-  if (motion_.keyframes().empty()) return api_error(409, "the motion has no keyframes to play");
-  if (mode_ == Mode::kTeach) return api_error(409, "release the pedal before playing");
+  if (motion_.keyframes().empty())
+    return make_error(ErrorCode::kFailedPrecondition, "the motion has no keyframes to play");
+  if (mode_ == Mode::kTeach)
+    return make_error(ErrorCode::kFailedPrecondition, "release the pedal before playing");
   if (speed) {
-    if (!(*speed > 0.0 && *speed <= 10.0)) return api_error(400, "speed must be in (0, 10]");
+    if (!(*speed > 0.0 && *speed <= 10.0))
+      return make_error(ErrorCode::kInvalidArgument, "speed must be in (0, 10]");
     speed_ = *speed;
   }
   if (loop) loop_ = *loop;
@@ -449,10 +458,12 @@ void Editor::pause() {
   }
 }
 
-ApiResult<void> Editor::seek(double t) {
+Result<void> Editor::seek(double t) {
   std::lock_guard<std::mutex> l(mutex_);
-  if (!std::isfinite(t) || t < 0.0) return api_error(400, "time must be a finite number >= 0");
-  if (mode_ == Mode::kTeach) return api_error(409, "release the pedal before seeking");
+  if (!std::isfinite(t) || t < 0.0)
+    return make_error(ErrorCode::kInvalidArgument, "time must be a finite number >= 0");
+  if (mode_ == Mode::kTeach)
+    return make_error(ErrorCode::kFailedPrecondition, "release the pedal before seeking");
   playhead_ = std::min(t, motion_.duration());
   applied_ = false;
   if (mode_ != Mode::kPlay) {
@@ -462,10 +473,10 @@ ApiResult<void> Editor::seek(double t) {
   return {};
 }
 
-ApiResult<void> Editor::send_once() {
+Result<void> Editor::send_once() {
   std::lock_guard<std::mutex> l(mutex_);
   if (mode_ == Mode::kPlay || mode_ == Mode::kSoftStart)
-    return api_error(409, "pause before sending one posture");
+    return make_error(ErrorCode::kFailedPrecondition, "pause before sending one posture");
   send_once_ = true;
   send_velocity_ = options_.soft_speed;
   return {};
@@ -482,33 +493,36 @@ void Editor::edited_locked() {
                   json{{"revision", revision_}, {"keyframes", motion_.keyframes().size()}}.dump());
 }
 
-ApiResult<std::size_t> Editor::insert_keyframe(std::optional<double> t,
-                                               std::optional<std::vector<double>> position) {
+Result<std::size_t> Editor::insert_keyframe(std::optional<double> t,
+                                            std::optional<std::vector<double>> position) {
   std::lock_guard<std::mutex> l(mutex_);
   if (mode_ == Mode::kPlay || mode_ == Mode::kSoftStart)
-    return api_error(409, "pause before editing keyframes");
+    return make_error(ErrorCode::kFailedPrecondition, "pause before editing keyframes");
   const double time = t.value_or(playhead_);
   auto r = motion_.insert_keyframe({time, position ? std::move(*position) : posture_locked(), {}});
-  if (!r) return api_error(422, r.error().message);
+  if (!r) return make_error(ErrorCode::kOutOfRange, r.error().message);
   edited_locked();
   return *r;
 }
 
-ApiResult<std::size_t> Editor::move_keyframe(std::size_t index, double t) {
+Result<std::size_t> Editor::move_keyframe(std::size_t index, double t) {
   std::lock_guard<std::mutex> l(mutex_);
   if (mode_ != Mode::kPause)
-    return api_error(409, "pause (and release the pedal) before moving keyframes");
+    return make_error(ErrorCode::kFailedPrecondition,
+                      "pause (and release the pedal) before moving keyframes");
   auto r = motion_.move_keyframe(index, t);
-  if (!r) return api_error(422, r.error().message);
+  if (!r) return make_error(ErrorCode::kOutOfRange, r.error().message);
   edited_locked();
   return *r;
 }
 
-ApiResult<void> Editor::delete_keyframe(std::size_t index) {
+Result<void> Editor::delete_keyframe(std::size_t index) {
   std::lock_guard<std::mutex> l(mutex_);
   if (mode_ != Mode::kPause)
-    return api_error(409, "pause (and release the pedal) before deleting keyframes");
-  if (auto r = motion_.delete_keyframe(index); !r) return api_error(422, r.error().message);
+    return make_error(ErrorCode::kFailedPrecondition,
+                      "pause (and release the pedal) before deleting keyframes");
+  if (auto r = motion_.delete_keyframe(index); !r)
+    return make_error(ErrorCode::kOutOfRange, r.error().message);
   applied_ = false;
   edited_locked();
   send_once_ = true;
@@ -516,19 +530,20 @@ ApiResult<void> Editor::delete_keyframe(std::size_t index) {
   return {};
 }
 
-ApiResult<void> Editor::mirror_keyframe(std::size_t index) {
+Result<void> Editor::mirror_keyframe(std::size_t index) {
   std::lock_guard<std::mutex> l(mutex_);
   if (mode_ != Mode::kPause)
-    return api_error(409, "pause (and release the pedal) before mirroring");
+    return make_error(ErrorCode::kFailedPrecondition,
+                      "pause (and release the pedal) before mirroring");
   if (auto r = motion_.mirror_keyframe(index, mirror_); !r)
-    return api_error(422, r.error().message);
+    return make_error(ErrorCode::kOutOfRange, r.error().message);
   edited_locked();
   send_once_ = true;
   send_velocity_ = options_.soft_speed;
   return {};
 }
 
-ApiResult<void> Editor::set_interpolation(motion::Interpolation interpolation) {
+Result<void> Editor::set_interpolation(motion::Interpolation interpolation) {
   std::lock_guard<std::mutex> l(mutex_);
   if (motion_.interpolation() == interpolation) return {};
   motion_.set_interpolation(interpolation);
@@ -538,14 +553,15 @@ ApiResult<void> Editor::set_interpolation(motion::Interpolation interpolation) {
 
 // Writes `values` into the keyframe at the playhead, inserting one (at the interpolated posture)
 // when there is none: one undoable edit either way.
-ApiResult<void> Editor::edit_at_playhead_locked(const std::vector<motion::JointValue>& values) {
+Result<void> Editor::edit_at_playhead_locked(const std::vector<motion::JointValue>& values) {
   if (auto k = motion_.find_keyframe(playhead_)) {
-    if (auto r = motion_.set_joints(*k, values); !r) return api_error(422, r.error().message);
+    if (auto r = motion_.set_joints(*k, values); !r)
+      return make_error(ErrorCode::kOutOfRange, r.error().message);
   } else {
     std::vector<double> p = posture_locked();
     for (const auto& v : values) p[v.joint] = v.value;
     if (auto r = motion_.insert_keyframe({playhead_, p, {}}); !r)
-      return api_error(422, r.error().message);
+      return make_error(ErrorCode::kOutOfRange, r.error().message);
   }
   edited_locked();
   return {};
@@ -553,21 +569,24 @@ ApiResult<void> Editor::edit_at_playhead_locked(const std::vector<motion::JointV
 
 // Sliders: sets joints of the posture at the playhead (in a keyframe there, created if none).
 // While teaching (pedal held) this is how the teacher shows the intended posture.
-ApiResult<void> Editor::set_joints(const std::vector<std::pair<std::string, double>>& values) {
+Result<void> Editor::set_joints(const std::vector<std::pair<std::string, double>>& values) {
   std::lock_guard<std::mutex> l(mutex_);
   if (mode_ == Mode::kPlay || mode_ == Mode::kSoftStart)
-    return api_error(409, "pause before editing the posture");
+    return make_error(ErrorCode::kFailedPrecondition, "pause before editing the posture");
   std::vector<motion::JointValue> jv;
   for (const auto& [name, v] : values) {
     auto it = std::find(motion_.joint_names().begin(), motion_.joint_names().end(), name);
     if (it == motion_.joint_names().end())
-      return api_error(422, "joint '" + name + "' is not in the motion");
-    if (!std::isfinite(v)) return api_error(400, "joint '" + name + "': the value must be finite");
+      return make_error(ErrorCode::kOutOfRange, "joint '" + name + "' is not in the motion");
+    if (!std::isfinite(v))
+      return make_error(ErrorCode::kInvalidArgument,
+                        "joint '" + name + "': the value must be finite");
     const auto& joint = robot_.motor_joint(static_cast<std::size_t>(*robot_.motor_index(name)));
     if (v < joint.lower || v > joint.upper) {
-      return api_error(422, "joint '" + name + "': " + std::to_string(v) +
-                                " rad is outside its limits [" + std::to_string(joint.lower) +
-                                ", " + std::to_string(joint.upper) + "]");
+      return make_error(ErrorCode::kOutOfRange, "joint '" + name + "': " + std::to_string(v) +
+                                                    " rad is outside its limits [" +
+                                                    std::to_string(joint.lower) + ", " +
+                                                    std::to_string(joint.upper) + "]");
     }
     jv.push_back({static_cast<std::size_t>(it - motion_.joint_names().begin()), v});
   }
@@ -579,11 +598,13 @@ ApiResult<void> Editor::set_joints(const std::vector<std::pair<std::string, doub
 }
 
 // Undo/redo of the motion's edits (the keyframe the interpretation created included).
-ApiResult<void> Editor::undo(bool redo) {
+Result<void> Editor::undo(bool redo) {
   std::lock_guard<std::mutex> l(mutex_);
-  if (mode_ != Mode::kPause) return api_error(409, "pause (and release the pedal) before undoing");
+  if (mode_ != Mode::kPause)
+    return make_error(ErrorCode::kFailedPrecondition,
+                      "pause (and release the pedal) before undoing");
   if (!(redo ? motion_.redo() : motion_.undo()))
-    return api_error(409, redo ? "nothing to redo" : "nothing to undo");
+    return make_error(ErrorCode::kFailedPrecondition, redo ? "nothing to redo" : "nothing to undo");
   applied_ = false;
   edited_locked();
   send_once_ = true;
@@ -625,13 +646,14 @@ std::string Editor::pedal_refusal_locked(std::uint64_t episode) const {
   return {};
 }
 
-ApiResult<void> Editor::pedal(bool pressed, std::optional<std::uint64_t> episode) {
+Result<void> Editor::pedal(bool pressed, std::optional<std::uint64_t> episode) {
   {
     std::lock_guard<std::mutex> l(mutex_);
     if (pressed && episode) {
       // Refused before anything is published: our own pedal coming back through the bus would
       // otherwise start teaching the episode the page did not show.
-      if (auto why = pedal_refusal_locked(*episode); !why.empty()) return api_error(409, why);
+      if (auto why = pedal_refusal_locked(*episode); !why.empty())
+        return make_error(ErrorCode::kFailedPrecondition, why);
     }
     on_pedal_locked(pressed, "tbt-editor");
   }
@@ -643,30 +665,32 @@ ApiResult<void> Editor::pedal(bool pressed, std::optional<std::uint64_t> episode
   return {};
 }
 
-ApiResult<void> Editor::set_compliant(const std::vector<std::string>& joints) {
+Result<void> Editor::set_compliant(const std::vector<std::string>& joints) {
   std::lock_guard<std::mutex> l(mutex_);
   if (mode_ == Mode::kTeach)
-    return api_error(409, "choose the compliant joints before pressing the pedal");
+    return make_error(ErrorCode::kFailedPrecondition,
+                      "choose the compliant joints before pressing the pedal");
   std::vector<bool> c(motion_.joint_count(), false);
   for (const auto& name : joints) {
     auto it = std::find(motion_.joint_names().begin(), motion_.joint_names().end(), name);
     if (it == motion_.joint_names().end())
-      return api_error(422, "joint '" + name + "' is not in the motion");
+      return make_error(ErrorCode::kOutOfRange, "joint '" + name + "' is not in the motion");
     c[static_cast<std::size_t>(it - motion_.joint_names().begin())] = true;
   }
   compliant_ = std::move(c);
   return {};
 }
 
-ApiResult<void> Editor::touch(int sensor, double force, double duration) {
+Result<void> Editor::touch(int sensor, double force, double duration) {
   if (sensor < 0 || static_cast<std::size_t>(sensor) >= robot_.sensor_count()) {
-    return api_error(422, "sensor " + std::to_string(sensor) + " does not exist (0.." +
-                              std::to_string(robot_.sensor_count() - 1) + ")");
+    return make_error(ErrorCode::kOutOfRange, "sensor " + std::to_string(sensor) +
+                                                  " does not exist (0.." +
+                                                  std::to_string(robot_.sensor_count() - 1) + ")");
   }
   if (!(std::isfinite(force) && force > 0.0 && force <= 50.0))
-    return api_error(400, "'force' must be in (0, 50] N");
+    return make_error(ErrorCode::kInvalidArgument, "'force' must be in (0, 50] N");
   if (!(std::isfinite(duration) && duration > 0.0 && duration <= 10.0)) {
-    return api_error(400, "'duration' must be in (0, 10] s");
+    return make_error(ErrorCode::kInvalidArgument, "'duration' must be in (0, 10] s");
   }
   tmsg::TouchStimulus_ t;
   t.header().stamp(dds::stamp_now());
@@ -685,10 +709,12 @@ ApiResult<void> Editor::touch(int sensor, double force, double duration) {
   const auto wait = std::chrono::seconds(3);
   if (simulator ? !touch_writer_->wait_for_matched_in(*simulator, wait)
                 : !touch_writer_->wait_for_matched(1, wait)) {
-    return api_error(
-        409, "no simulator subscribes to rt/tbt/sim/touch: the virtual finger needs tbt-sim");
+    return make_error(
+        ErrorCode::kFailedPrecondition,
+        "no simulator subscribes to rt/tbt/sim/touch: the virtual finger needs tbt-sim");
   }
-  if (!touch_writer_->write(t)) return api_error(409, "the touch could not be sent");
+  if (!touch_writer_->write(t))
+    return make_error(ErrorCode::kFailedPrecondition, "the touch could not be sent");
   return {};
 }
 
@@ -923,7 +949,7 @@ json Editor::examples() {
   return {{"user", user}, {"examples", out}, {"deleted", deleted}};
 }
 
-ApiResult<json> Editor::edit_example(std::uint64_t id, ExampleAction action) {
+Result<json> Editor::edit_example(std::uint64_t id, ExampleAction action) {
   const std::uint8_t want = action == ExampleAction::kDelete    ? tbt_msgs::msg::EXAMPLE_DELETED
                             : action == ExampleAction::kDisable ? tbt_msgs::msg::EXAMPLE_DISABLED
                                                                 : tbt_msgs::msg::EXAMPLE_ACTIVE;
@@ -935,11 +961,12 @@ ApiResult<json> Editor::edit_example(std::uint64_t id, ExampleAction action) {
     auto it = examples_.find(id);
     const std::string user = user_locked();
     if (it == examples_.end() || (!user.empty() && it->second.user() != user)) {
-      return api_error(404, "no " + what + (user.empty() ? "" : " of user '" + user + "'"));
+      return make_error(ErrorCode::kNotFound,
+                        "no " + what + (user.empty() ? "" : " of user '" + user + "'"));
     }
     if (it->second.state() == tbt_msgs::msg::EXAMPLE_DELETED) {
       if (action == ExampleAction::kDelete) return example_json(it->second);  // done already
-      return api_error(404, what + " was deleted");
+      return make_error(ErrorCode::kNotFound, what + " was deleted");
     }
     edit.header().stamp(dds::stamp_now());
     edit.user(options_.user);
@@ -961,13 +988,14 @@ ApiResult<json> Editor::edit_example(std::uint64_t id, ExampleAction action) {
   if (!edit_writer_->wait_for_matched(
           1, std::chrono::duration_cast<std::chrono::milliseconds>(match_wait))) {
     forget();
-    return api_error(504, what + ": no acknowledgement: no interpreter subscribes to " +
-                              std::string(topics::kExampleEdit.name) +
-                              " (is tbt-interpreter running?)");
+    return make_error(ErrorCode::kDeadlineExceeded,
+                      what + ": no acknowledgement: no interpreter subscribes to " +
+                          std::string(topics::kExampleEdit.name) +
+                          " (is tbt-interpreter running?)");
   }
   if (!edit_writer_->write(edit)) {
     forget();
-    return api_error(504, what + ": the edit could not be sent");
+    return make_error(ErrorCode::kDeadlineExceeded, what + ": the edit could not be sent");
   }
   std::unique_lock<std::mutex> l(mutex_);
   const bool acked = edit_acked_.wait_until(l, deadline, [&] { return pending->acked; });
@@ -975,11 +1003,12 @@ ApiResult<json> Editor::edit_example(std::uint64_t id, ExampleAction action) {
   if (!acked) {
     char seconds[32];
     std::snprintf(seconds, sizeof seconds, "%.1f", options_.teach_ack_timeout);
-    return api_error(504, what + ": the interpreter did not acknowledge the edit within " +
-                              seconds + " s (it is down, or refused it: see its log)");
+    return make_error(ErrorCode::kDeadlineExceeded,
+                      what + ": the interpreter did not acknowledge the edit within " + seconds +
+                          " s (it is down, or refused it: see its log)");
   }
   auto it = examples_.find(id);
-  if (it == examples_.end()) return api_error(404, "no " + what + " any more");
+  if (it == examples_.end()) return make_error(ErrorCode::kNotFound, "no " + what + " any more");
   return example_json(it->second);
 }
 
@@ -1047,17 +1076,18 @@ json Editor::base_pose_locked(Clock::time_point now) const {
   return {{"position", {0.0, 0.0, -lowest}}, {"orientation", {q.x(), q.y(), q.z(), q.w()}}};
 }
 
-ApiResult<void> Editor::stand_up() {
+Result<void> Editor::stand_up() {
   {
     std::lock_guard<std::mutex> l(mutex_);
     if (mode_ == Mode::kTeach)
-      return api_error(409, "release the pedal before standing the robot up");
+      return make_error(ErrorCode::kFailedPrecondition,
+                        "release the pedal before standing the robot up");
     if (mode_ == Mode::kPlay || mode_ == Mode::kSoftStart) mode_ = Mode::kPause;
   }
   // Only the simulator can be reset; a real robot is stood up by hand.
   if (!control_writer_->wait_for_matched(1, std::chrono::seconds(2))) {
-    return api_error(409,
-                     "no simulator subscribes to rt/tbt/sim/control: stand the robot up by hand");
+    return make_error(ErrorCode::kFailedPrecondition,
+                      "no simulator subscribes to rt/tbt/sim/control: stand the robot up by hand");
   }
   tmsg::SimControl_ c;  // base pose all zero: tbt-sim's upright standing pose
   c.header().stamp(dds::stamp_now());
@@ -1067,7 +1097,7 @@ ApiResult<void> Editor::stand_up() {
   if (!control_writer_->write(c) ||
       control_writer_->raw()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(2, 0)) !=
           eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
-    return api_error(504, "the simulator did not acknowledge the reset");
+    return make_error(ErrorCode::kDeadlineExceeded, "the simulator did not acknowledge the reset");
   }
   std::lock_guard<std::mutex> l(mutex_);
   // Back at the posture at the playhead, at the soft speed (as after a seek).

@@ -1,7 +1,7 @@
 #pragma once
 // tbt-editor's core: owns the motion being developed, plays it on rt/tbt/joint_command, applies
-// final interpretations at the paused instant and runs the pedal's teaching loop (README.md,
-// tbt-editor). Thread-safe: DDS callbacks, HTTP handlers and the playback loop share one mutex.
+// final interpretations at the paused instant and runs the pedal's teaching loop (README.md
+// here). Thread-safe: DDS callbacks, HTTP handlers and the playback loop share one mutex.
 #include <chrono>
 #include <condition_variable>
 #include <expected>
@@ -37,18 +37,6 @@ struct EditorOptions {
   double teach_ack_timeout = 5.0;  // s before an unacknowledged teach is reported failed
 };
 
-// An error the API maps to a status code: 400 malformed, 404 missing, 409 wrong moment, 422
-// invalid.
-struct ApiError {
-  int status;
-  std::string message;
-};
-template <class T>
-using ApiResult = std::expected<T, ApiError>;
-inline std::unexpected<ApiError> api_error(int status, std::string message) {
-  return std::unexpected<ApiError>(ApiError{status, std::move(message)});
-}
-
 class Editor {
  public:
   Editor(const robot::Description& robot, dds::Participant& participant, EditorOptions options);
@@ -69,11 +57,11 @@ class Editor {
   std::string motion_json();
 
   // Motion and files.
-  ApiResult<void> set_motion(motion::Motion motion);
-  ApiResult<std::string> save(const std::string& name);
-  ApiResult<void> load(const std::string& name);
-  ApiResult<std::string> export_csv(const std::string& name, double rate_hz,
-                                    motion::Interpolation interpolation);
+  Result<void> set_motion(motion::Motion motion);
+  Result<std::string> save(const std::string& name);
+  Result<void> load(const std::string& name);
+  Result<std::string> export_csv(const std::string& name, double rate_hz,
+                                 motion::Interpolation interpolation);
   json list_motions();
   // The autosave file, if one was left by an earlier run: loaded at start-up when no --motion.
   std::filesystem::path autosave_path() const {
@@ -85,33 +73,33 @@ class Editor {
   void autosave_if_due();
 
   // Playback.
-  ApiResult<void> play(std::optional<double> speed, std::optional<bool> loop);
+  Result<void> play(std::optional<double> speed, std::optional<bool> loop);
   void pause();
-  ApiResult<void> seek(double t);
-  ApiResult<void> send_once();
+  Result<void> seek(double t);
+  Result<void> send_once();
 
   // Edits (each one undoable).
-  ApiResult<std::size_t> insert_keyframe(std::optional<double> t,
-                                         std::optional<std::vector<double>> position);
-  ApiResult<std::size_t> move_keyframe(std::size_t index, double t);
-  ApiResult<void> delete_keyframe(std::size_t index);
-  ApiResult<void> mirror_keyframe(std::size_t index);
-  ApiResult<void> set_interpolation(motion::Interpolation interpolation);
-  ApiResult<void> set_joints(const std::vector<std::pair<std::string, double>>& values);
-  ApiResult<void> undo(bool redo);
+  Result<std::size_t> insert_keyframe(std::optional<double> t,
+                                      std::optional<std::vector<double>> position);
+  Result<std::size_t> move_keyframe(std::size_t index, double t);
+  Result<void> delete_keyframe(std::size_t index);
+  Result<void> mirror_keyframe(std::size_t index);
+  Result<void> set_interpolation(motion::Interpolation interpolation);
+  Result<void> set_joints(const std::vector<std::pair<std::string, double>>& values);
+  Result<void> undo(bool redo);
 
   // Teaching.
   // The editor's own pedal: published on rt/tbt/pedal too. `episode` is the episode the page
   // shows: pressed with one, the pedal teaches exactly that episode or is refused (409) when it
   // is not the one it would teach (unknown, stale, or still live). Without one, as the bus pedal.
-  ApiResult<void> pedal(bool pressed, std::optional<std::uint64_t> episode = std::nullopt);
-  ApiResult<void> set_compliant(const std::vector<std::string>& joints);
-  ApiResult<void> touch(int sensor, double force, double duration);  // the simulator's finger
+  Result<void> pedal(bool pressed, std::optional<std::uint64_t> episode = std::nullopt);
+  Result<void> set_compliant(const std::vector<std::string>& joints);
+  Result<void> touch(int sensor, double force, double duration);  // the simulator's finger
 
   // The simulated robot back on its feet: pauses, resets the simulator (tbt-sim's reset: upright
   // at its standing height, every joint at 0) and then moves it at the soft speed to the posture
   // at the playhead. 409 while teaching or without a simulator, 504 when it does not acknowledge.
-  ApiResult<void> stand_up();
+  Result<void> stand_up();
 
   // The user's taught examples (from rt/tbt/examples), newest first, deleted ones left out.
   json examples();
@@ -119,7 +107,7 @@ class Editor {
   // Sends the edit to the interpreter and waits (bounded) for its acknowledgement: the example
   // republished with its new state. 404 no such example (or deleted), 504 no acknowledgement.
   // Returns the example as GET /api/examples lists it.
-  ApiResult<json> edit_example(std::uint64_t id, ExampleAction action);
+  Result<json> edit_example(std::uint64_t id, ExampleAction action);
 
  private:
   using Clock = std::chrono::steady_clock;
@@ -127,7 +115,7 @@ class Editor {
   static const char* mode_name(Mode m);
 
   void columns_changed_locked();
-  ApiResult<void> edit_at_playhead_locked(const std::vector<motion::JointValue>& values);
+  Result<void> edit_at_playhead_locked(const std::vector<motion::JointValue>& values);
   void edited_locked();  // after every successful edit of the motion
   void on_final_interpretation(const tbt_msgs::msg::dds_::Interpretation_& i);
   void on_interpretation_event(const tbt_msgs::msg::dds_::Interpretation_& i);
@@ -157,8 +145,7 @@ class Editor {
   void count_locked();
   void publish_state_locked();
   void publish_motion_locked();
-  ApiResult<std::filesystem::path> motion_path(const std::string& name,
-                                               const char* extension) const;
+  Result<std::filesystem::path> motion_path(const std::string& name, const char* extension) const;
 
   const robot::Description& robot_;
   dds::Participant& participant_;

@@ -1,6 +1,6 @@
 // tbt-editor: owns the motion being developed, plays it on rt/tbt/joint_command, runs the pedal's
 // teaching loop with tbt-interpreter, and serves its control API and page (HTTP + JSON + SSE,
-// loopback by default). See editor.hpp and README.md ("The editor's control API").
+// loopback by default). See editor.hpp and README.md here ("The editor's control API").
 
 #include <cstdio>
 #include <cstdlib>
@@ -9,6 +9,7 @@
 #include "api.hpp"
 #include "editor.hpp"
 #include "tbt/cli/args.hpp"
+#include "tbt/core/exit.hpp"
 #include "tbt/dds/shutdown.hpp"
 
 // Last: it pulls in <resolv.h>, whose `_res` macro breaks Eigen headers included after it.
@@ -31,9 +32,12 @@ constexpr const char* kUsage =
     "  --user NAME        user profile sent with teach requests (default: the interpreter's)\n"
     "  --web DIR          the page served at / (default: the built page, if any)\n";
 
-int fail(const std::string& message) {
-  std::fprintf(stderr, "tbt-editor: %s\n", message.c_str());
-  return 2;
+int fail(const tbt::Error& e) {
+  return tbt::report_failure("tbt-editor", e);
+}
+int usage_error(const std::string& message) {
+  std::fprintf(stderr, "%s: %s\n%s", "tbt-editor", message.c_str(), kUsage);
+  return tbt::kExitUsage;
 }
 
 std::filesystem::path default_data_dir() {
@@ -51,10 +55,7 @@ int main(int argc, char** argv) {
                                     {"robot", "domain", "profiles", "motion", "http-host",
                                      "http-port", "rate", "soft-speed", "data-dir", "user", "web"},
                                     {"help", "no-autosave"});
-  if (!args) {
-    std::fprintf(stderr, "tbt-editor: %s\n%s", args.error().message.c_str(), kUsage);
-    return 2;
-  }
+  if (!args) return usage_error(args.error().message);
   if (args->flag("help")) {
     std::fputs(kUsage, stdout);
     return 0;
@@ -64,10 +65,10 @@ int main(int argc, char** argv) {
   auto domain = args->number("domain", -1, -1, 232);
   auto soft = args->number("soft-speed", 1.0, 0.01, 10.0);
   for (const auto* r : {&port, &rate, &domain, &soft}) {
-    if (!*r) return fail(r->error().message);
+    if (!*r) return usage_error(r->error().message);
   }
   auto robot = tbt::robot::Description::load(args->get("robot", TBT_DEFAULT_ROBOT));
-  if (!robot) return fail(robot.error().message);
+  if (!robot) return fail(robot.error());
 
   tbt::editor::EditorOptions options;
   options.rate_hz = *rate;
@@ -83,15 +84,15 @@ int main(int argc, char** argv) {
   po.profiles_file = args->get("profiles");
   po.name = "tbt-editor";
   auto participant = tbt::dds::Participant::create(po);
-  if (!participant) return fail(participant.error().message);
+  if (!participant) return fail(participant.error());
 
   tbt::editor::Editor editor(*robot, **participant, options);
-  if (auto s = editor.start(); !s) return fail(s.error().message);
+  if (auto s = editor.start(); !s) return fail(s.error());
   if (args->has("motion")) {
     auto m = tbt::motion::Motion::load(args->get("motion"));
-    if (!m) return fail(m.error().message);
+    if (!m) return fail(m.error());
     if (auto r = editor.set_motion(std::move(*m)); !r)
-      return fail(args->get("motion") + ": " + r.error().message);
+      return fail({r.error().code, args->get("motion") + ": " + r.error().message});
   } else if (options.autosave && std::filesystem::exists(editor.autosave_path())) {
     // Recovery: the last edited motion comes back after a crash or a restart.
     auto m = tbt::motion::Motion::load(editor.autosave_path());
@@ -118,7 +119,8 @@ int main(int argc, char** argv) {
     bound = -1;
   }
   if (bound < 0)
-    return fail("cannot listen on " + host + ":" + std::to_string(static_cast<int>(*port)));
+    return fail({tbt::ErrorCode::kUnavailable,
+                 "cannot listen on " + host + ":" + std::to_string(static_cast<int>(*port))});
   std::thread http([&server] { server.listen_after_bind(); });
   std::fprintf(stderr,
                "tbt-editor: control API on http://%s:%d/api/state, domain %d, motions in %s\n",

@@ -1,5 +1,5 @@
 // tbt-interpreter: turns touches into posture changes and learns new meanings from the teacher's
-// corrections (README.md, tbt-interpreter). Subscribes tactile, joint_states, imu, teach and
+// corrections (services/interpreter/README.md). Subscribes tactile, joint_states, imu, teach and
 // motion; publishes live and final interpretations and the examples (late joiners get the whole
 // history); applies the user's example edits (enable, disable, delete: rt/tbt/example_edit); keeps
 // the examples of one user profile in an SQLite database, acknowledging each only once it is
@@ -17,6 +17,7 @@
 #include <span>
 
 #include "tbt/cli/args.hpp"
+#include "tbt/core/exit.hpp"
 #include "tbt/dds/diagnostics.hpp"
 #include "tbt/dds/participant.hpp"
 #include "tbt/dds/shutdown.hpp"
@@ -43,7 +44,7 @@ constexpr const char* kUsage =
     "  --data-dir DIR   default $TBT_DATA_DIR, else $HOME/.local/share/tbt\n"
     "  --kernel         tbt-avg (default: the papers' kernel, averaging the examples of a touch\n"
     "                   pattern by context), tbt-norm, tbt (the papers' kernel as written), naive\n"
-    "                   or knn (README.md, tbt-interpreter)\n"
+    "                   or knn (common/interp/README.md, Kernel)\n"
     "  --residual       store shown minus prediction, so a taught example reproduces exactly\n"
     "                   (default: the shown change as such; --no-residual is accepted)\n"
     "  --gamma G        project predictions onto the motion's keyframes with L1 penalty G\n"
@@ -751,9 +752,12 @@ class Service {
       edit_reader_;
 };
 
-int fail(const std::string& message) {
-  std::fprintf(stderr, "tbt-interpreter: %s\n", message.c_str());
-  return 2;
+int fail(const tbt::Error& e) {
+  return tbt::report_failure("tbt-interpreter", e);
+}
+int usage_error(const std::string& message) {
+  std::fprintf(stderr, "%s: %s\n%s", "tbt-interpreter", message.c_str(), kUsage);
+  return tbt::kExitUsage;
 }
 
 std::filesystem::path default_data_dir() {
@@ -772,8 +776,7 @@ int main(int argc, char** argv) {
        "intensity", "live-rate", "export", "import"},
       {"residual", "no-residual", "symmetry", "no-clamp", "balance", "verbose", "help"});
   if (!args) {
-    std::fprintf(stderr, "tbt-interpreter: %s\n%s", args.error().message.c_str(), kUsage);
-    return 2;
+    return usage_error(args.error().message);
   }
   if (args->flag("help")) {
     std::fputs(kUsage, stdout);
@@ -782,7 +785,7 @@ int main(int argc, char** argv) {
   tbt::interp::Options options;
   // The defaults are the configuration the simulated teachers' sweep recommends (teach/README.md).
   auto kernel = tbt::interp::parse_kernel(args->get("kernel", "tbt-avg"));
-  if (!kernel) return fail(kernel.error().message);
+  if (!kernel) return usage_error(kernel.error().message);
   options.kernel = *kernel;
   auto knn = args->number("knn-k", 3, 1, 1000);
   auto gamma = args->number("gamma", -1, -1, 1e6);
@@ -792,21 +795,21 @@ int main(int argc, char** argv) {
   auto release = args->number("release-threshold", 0.03, 0.0, 1);
   auto hold = args->number("hold", 0.25, 0.0, 10);
   auto max_episode = args->number("max-episode", 10, 0.5, 3600);
-  if (!max_episode) return fail(max_episode.error().message);
+  if (!max_episode) return usage_error(max_episode.error().message);
   auto settle = args->number("settle", 0.5, 0.0, 60);
   auto live = args->number("live-rate", 20, 0, 1000);
   auto domain = args->number("domain", -1, -1, 232);
   for (const auto* r :
        {&knn, &gamma, &max_change, &floor, &threshold, &release, &hold, &settle, &live, &domain}) {
-    if (!*r) return fail(r->error().message);
+    if (!*r) return usage_error(r->error().message);
   }
-  if (*release > *threshold) return fail("--release-threshold must not exceed --threshold");
+  if (*release > *threshold) return usage_error("--release-threshold must not exceed --threshold");
   options.knn_k = static_cast<int>(*knn);
   options.projection_gamma = *gamma;
   options.max_change = *max_change;
   options.context_floor = *floor;
   if (args->flag("residual") && args->flag("no-residual")) {
-    return fail("--residual and --no-residual together");
+    return usage_error("--residual and --no-residual together");
   }
   options.residual = args->flag("residual");
   options.symmetry = args->flag("symmetry");
@@ -823,26 +826,29 @@ int main(int argc, char** argv) {
   eo.settle = *settle;
   const std::string intensity = args->get("intensity", "peak");
   if (intensity != "peak" && intensity != "integral") {
-    return fail("--intensity must be peak or integral, not '" + intensity + "'");
+    return usage_error("--intensity must be peak or integral, not '" + intensity + "'");
   }
   eo.integral = intensity == "integral";
 
   auto robot = tbt::robot::Description::load(args->get("robot", TBT_DEFAULT_ROBOT));
-  if (!robot) return fail(robot.error().message);
+  if (!robot) return fail(robot.error());
   const std::string user = args->get("user", "default");
   if (user.empty() || user.find_first_of("/\\") != std::string::npos || user[0] == '.') {
-    return fail("--user '" + user + "' is not a valid profile name");
+    return usage_error("--user '" + user + "' is not a valid profile name");
   }
   const std::filesystem::path dir = args->get("data-dir", default_data_dir().string());
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
-  if (ec) return fail("cannot create data directory " + dir.string() + ": " + ec.message());
+  if (ec) {
+    return fail({tbt::ErrorCode::kUnavailable,
+                 "cannot create data directory " + dir.string() + ": " + ec.message()});
+  }
   tbt::examples::RobotInfo info{robot->name(), robot->fingerprint(), robot->motor_count(),
                                 robot->sensor_count(), robot->motor_count() + 2};
   auto db = tbt::examples::Database::open(dir / (user + ".sqlite"), info);
-  if (!db) return fail(db.error().message);
+  if (!db) return fail(db.error());
   if (args->has("export")) {
-    if (auto r = (*db)->export_file(args->get("export")); !r) return fail(r.error().message);
+    if (auto r = (*db)->export_file(args->get("export")); !r) return fail(r.error());
     auto n = (*db)->count();
     std::fprintf(stderr, "tbt-interpreter: exported %zu examples of user '%s' to %s\n", n ? *n : 0,
                  user.c_str(), args->get("export").c_str());
@@ -850,7 +856,7 @@ int main(int argc, char** argv) {
   }
   if (args->has("import")) {
     auto n = (*db)->import_file(args->get("import"));
-    if (!n) return fail(n.error().message);
+    if (!n) return fail(n.error());
     std::fprintf(stderr, "tbt-interpreter: imported %zu examples into user '%s' (%s)\n", *n,
                  user.c_str(), (*db)->path().c_str());
     return 0;
@@ -862,11 +868,11 @@ int main(int argc, char** argv) {
   po.profiles_file = args->get("profiles");
   po.name = "tbt-interpreter";
   auto participant = tbt::dds::Participant::create(po);
-  if (!participant) return fail(participant.error().message);
+  if (!participant) return fail(participant.error());
 
   Service service(*robot, options, eo, *live, user, **db, **participant);
   service.verbose_ = args->flag("verbose");
-  if (auto s = service.start(); !s) return fail(s.error().message);
+  if (auto s = service.start(); !s) return fail(s.error());
   std::fprintf(stderr, "tbt-interpreter: user '%s', %s, database %s, domain %d\n", user.c_str(),
                options.describe().c_str(), (*db)->path().c_str(), (*participant)->domain_id());
   service.run();

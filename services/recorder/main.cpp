@@ -7,6 +7,7 @@
 
 #include "recording.hpp"
 #include "tbt/cli/args.hpp"
+#include "tbt/core/exit.hpp"
 #include "tbt/dds/diagnostics.hpp"
 #include "tbt/dds/shutdown.hpp"
 
@@ -26,11 +27,10 @@ constexpr const char* kUsage =
 
 int usage_error(const std::string& m) {
   std::fprintf(stderr, "tbt-recorder: %s\n%s", m.c_str(), kUsage);
-  return 2;
+  return tbt::kExitUsage;
 }
-int fail(const std::string& m) {
-  std::fprintf(stderr, "tbt-recorder: %s\n", m.c_str());
-  return 1;
+int fail(const tbt::Error& e) {
+  return tbt::report_failure("tbt-recorder", e);
 }
 
 std::vector<std::string> split(const std::string& s) {
@@ -62,16 +62,16 @@ int record(const tbt::cli::Args& args) {
   if (!duration) return usage_error(duration.error().message);
   tbt::dds::ShutdownSignal::install();
   auto p = participant(args);
-  if (!p) return fail(p.error().message);
+  if (!p) return fail(p.error());
   tbt::recorder::RecordOptions o;
   o.out = args.get("out");
   o.topics = split(args.get("topics"));
   o.compression = *compression;
   o.chunk_size = static_cast<std::size_t>(*chunk);
   auto rec = tbt::recorder::Recorder::start(**p, o);
-  if (!rec) return fail(rec.error().message);
+  if (!rec) return fail(rec.error());
   auto diag = tbt::dds::DiagnosticsPublisher::create(**p, "tbt-recorder");
-  if (!diag) return fail(diag.error().message);
+  if (!diag) return fail(diag.error());
   (*diag)->set_value("file", o.out.string());
   std::fprintf(stderr, "tbt-recorder: recording %s topics into %s, domain %d\n",
                o.topics.empty() ? "all" : args.get("topics").c_str(), o.out.c_str(),
@@ -103,7 +103,7 @@ int record(const tbt::cli::Args& args) {
       break;
   }
   auto stats = (*rec)->stats();
-  if (auto r = (*rec)->stop(); !r) return fail(r.error().message);
+  if (auto r = (*rec)->stop(); !r) return fail(r.error());
   std::uint64_t received = 0, lost = 0;
   for (const auto& [t, s] : stats) received += s.received, lost += s.lost;
   std::fprintf(stderr, "tbt-recorder: wrote %s: %llu messages, %llu lost\n", o.out.c_str(),
@@ -116,7 +116,7 @@ int play(const std::string& file, const tbt::cli::Args& args) {
   if (!rate) return usage_error(rate.error().message);
   tbt::dds::ShutdownSignal::install();
   auto p = participant(args);
-  if (!p) return fail(p.error().message);
+  if (!p) return fail(p.error());
   tbt::recorder::PlayOptions o;
   o.rate = *rate;
   o.loop = args.flag("loop");
@@ -130,7 +130,7 @@ int play(const std::string& file, const tbt::cli::Args& args) {
   auto n = tbt::recorder::play(**p, file, o, stop);
   stop = true;
   watch.join();
-  if (!n) return fail(n.error().message);
+  if (!n) return fail(n.error());
   std::fprintf(stderr, "tbt-recorder: played %llu messages from %s\n",
                static_cast<unsigned long long>(*n), file.c_str());
   return 0;
@@ -168,7 +168,7 @@ int main(int argc, char** argv) {
     if (file.empty()) return usage_error(command + " needs a FILE");
     if (command == "play") return play(file, *args);
     auto d = tbt::recorder::describe(file);
-    if (!d) return fail(d.error().message);
+    if (!d) return fail(d.error());
     std::fputs(d->c_str(), stdout);
     return 0;
   }

@@ -22,6 +22,7 @@
 
 #include "board_link.hpp"
 #include "tbt/cli/args.hpp"
+#include "tbt/core/exit.hpp"
 #include "tbt/dds/diagnostics.hpp"
 #include "tbt/dds/participant.hpp"
 #include "tbt/dds/shutdown.hpp"
@@ -490,7 +491,7 @@ class Sim {
   tbt::sim::BoardLink* board_ = nullptr;  // board mode when set
   static constexpr double kFallenTiltDeg = 45.0;
   bool fallen_ = false;
-  int board_every_ = 0;                   // physics steps per state cycle
+  int board_every_ = 0;  // physics steps per state cycle
   Inbox inbox_;
   bool paused_ = false;
   std::uint64_t pending_steps_ = 0;
@@ -514,9 +515,12 @@ class Sim {
   tmsg::TactileFrame_ tactile_msg_;
 };
 
-int fail(const std::string& message) {
-  std::fprintf(stderr, "tbt-sim: %s\n", message.c_str());
-  return 2;
+int fail(const tbt::Error& e) {
+  return tbt::report_failure("tbt-sim", e);
+}
+int usage_error(const std::string& message) {
+  std::fprintf(stderr, "%s: %s\n%s", "tbt-sim", message.c_str(), kUsage);
+  return tbt::kExitUsage;
 }
 
 }  // namespace
@@ -528,8 +532,7 @@ int main(int argc, char** argv) {
        "imu-rate", "seed", "board", "board-rate", "host-timeout"},
       {"lockstep", "quiet", "help"});
   if (!args) {
-    std::fprintf(stderr, "tbt-sim: %s\n%s", args.error().message.c_str(), kUsage);
-    return 2;
+    return usage_error(args.error().message);
   }
   if (args->flag("help")) {
     std::fputs(kUsage, stdout);
@@ -546,18 +549,18 @@ int main(int argc, char** argv) {
   auto host_timeout = args->number("host-timeout", 0.3, 0.05, 60);
   for (const auto* r : {&physics, &iterations, &tactile, &joint, &imu, &seed, &domain, &board_rate,
                         &host_timeout}) {
-    if (!*r) return fail(r->error().message);
+    if (!*r) return usage_error(r->error().message);
   }
 
   auto description = tbt::robot::Description::load(args->get("robot", TBT_DEFAULT_ROBOT));
-  if (!description) return fail(description.error().message);
+  if (!description) return fail(description.error());
 
   tbt::sim::WorldOptions wo;
   wo.step = 1.0 / *physics;
   wo.solver_iterations = static_cast<int>(*iterations);
   wo.seed = static_cast<std::uint64_t>(*seed);
   auto world = tbt::sim::World::create(*description, wo);
-  if (!world) return fail(world.error().message);
+  if (!world) return fail(world.error());
 
   ShutdownSignal::install();
   tbt::dds::ParticipantOptions po;
@@ -565,13 +568,13 @@ int main(int argc, char** argv) {
   po.profiles_file = args->get("profiles");
   po.name = "tbt-sim";
   auto participant = tbt::dds::Participant::create(po);
-  if (!participant) return fail(participant.error().message);
+  if (!participant) return fail(participant.error());
 
   std::unique_ptr<tbt::sim::BoardLink> board;
   if (args->has("board")) {
     auto b = tbt::sim::BoardLink::open(args->get("board"), **world,
                                        tbt::sim::BoardOptions{*board_rate, *host_timeout});
-    if (!b) return fail(b.error().message);
+    if (!b) return fail(b.error());
     board = std::move(*b);
     std::fprintf(stderr, "tbt-sim: acting as the board on %s, %.0f state cycles/s\n",
                  board->transport_text().c_str(), board->state_rate());
@@ -579,7 +582,7 @@ int main(int argc, char** argv) {
 
   Rates rates{every(*physics, *tactile), every(*physics, *joint), every(*physics, *imu)};
   Sim sim(**world, **participant, rates, args->flag("quiet"), board.get(), *physics);
-  if (auto started = sim.start(); !started) return fail(started.error().message);
+  if (auto started = sim.start(); !started) return fail(started.error());
   std::fprintf(stderr, "tbt-sim: robot '%s' (%zu motors, %zu sensors) on domain %d, %s\n",
                description->name().c_str(), description->motor_count(), description->sensor_count(),
                (*participant)->domain_id(),

@@ -65,8 +65,9 @@ class Reader {
       it = lines_.find(at);
     }
     const int line = it == lines_.end() ? 1 : it->second;
-    return {source_ + ":" + std::to_string(line) + ": " + (path.empty() ? "top level" : path) +
-            ": " + message};
+    return {tbt::ErrorCode::kInvalidArgument, source_ + ":" + std::to_string(line) + ": " +
+                                                  (path.empty() ? "top level" : path) + ": " +
+                                                  message};
   }
   std::unexpected<tbt::Error> fail(const std::string& path, const std::string& message) const {
     return std::unexpected(error(path, message));

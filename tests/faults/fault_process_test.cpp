@@ -2,7 +2,7 @@
 // tbt-editor, tbt-recorder), and each process in turn killed with SIGKILL and restarted. The
 // others keep running and re-discover it, the simulator holds the robot while the editor is
 // gone, no acknowledged example and no saved motion is lost, and every recording still opens.
-// The README's fault table comes from this test (its log prints one line per fault).
+// The fault table in tests/README.md comes from this test (its log prints one line per fault).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -187,7 +187,7 @@ TEST_F(Faults, KillEachProcessInTurnDuringATeachingSession) {
         std::this_thread::sleep_for(std::chrono::milliseconds(10));
       }
       EXPECT_LT(drift, 0.05)
-          << "the robot held its posture (it sways a little: README, known limits)";
+          << "the robot held its posture";
       seen = "robot held (neck drift " + std::to_string(drift) + " rad over ~1 s)";
     } else if (victim == "interpreter") {
       EXPECT_TRUE(

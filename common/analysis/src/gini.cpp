@@ -58,11 +58,9 @@ Result<GiniSummary> mean_gini(const Eigen::MatrixXd& rows) {
 
 Result<ExampleGini> example_gini(std::span<const Example> examples) {
   if (auto ok = validate(examples); !ok) return std::unexpected(ok.error());
-  auto touch = mean_gini(touch_matrix(examples));
-  if (!touch) return std::unexpected(touch.error());
-  auto change = mean_gini(change_matrix(examples));
-  if (!change) return std::unexpected(change.error());
-  return ExampleGini{*touch, *change};
+  TBT_TRY(touch, mean_gini(touch_matrix(examples)));
+  TBT_TRY(change, mean_gini(change_matrix(examples)));
+  return ExampleGini{touch, change};
 }
 
 Table gini_table(const std::vector<std::pair<std::string, ExampleGini>>& per_user, int precision) {

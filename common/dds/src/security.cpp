@@ -67,7 +67,7 @@ std::string with_openssl(std::string message) {
 }
 
 Error file_error(const fs::path& file, const std::string& problem) {
-  return Error{file.string() + ": " + problem};
+  return Error{ErrorCode::kInvalidArgument, file.string() + ": " + problem};
 }
 
 Result<std::string> read_file(const fs::path& file) {

@@ -1,4 +1,4 @@
-// The interpreter's kernel (README.md, tbt-interpreter): the three properties the papers require, the
+// The interpreter's kernel (common/interp/README.md, "Kernel"): the three properties the papers require, the
 // superposition of taught instructions, context dependence, the baselines and the edge cases.
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-// Refinements of a predicted change (README.md, tbt-interpreter) on the shipped M3-Neony model.
+// Refinements of a predicted change (common/interp/README.md, "Refinements") on the shipped M3-Neony model.
 #include <gtest/gtest.h>
 
 #include <algorithm>

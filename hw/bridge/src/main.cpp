@@ -4,6 +4,7 @@
 
 #include "bridge.hpp"
 #include "tbt/cli/args.hpp"
+#include "tbt/core/exit.hpp"
 #include "tbt/dds/shutdown.hpp"
 #include "tbt/dds/time.hpp"
 
@@ -32,9 +33,12 @@ constexpr const char* kUsage =
     "                      (rt/tbt/bridge/estop); exit 0 once every bridge found acknowledged\n"
     "                      it, 1 when none answers within --wait S (5)\n";
 
-int fail(const std::string& message) {
-  std::fprintf(stderr, "tbt-bridge: %s\n", message.c_str());
-  return 2;
+int fail(const tbt::Error& e) {
+  return tbt::report_failure("tbt-bridge", e);
+}
+int usage_error(const std::string& message) {
+  std::fprintf(stderr, "%s: %s\n%s", "tbt-bridge", message.c_str(), kUsage);
+  return tbt::kExitUsage;
 }
 
 // --estop / --reenable: one sample on rt/tbt/bridge/estop, acknowledged by every bridge that
@@ -42,9 +46,9 @@ int fail(const std::string& message) {
 int send_estop(bool stop, const std::string& source, double wait,
                const tbt::dds::ParticipantOptions& po) {
   auto participant = tbt::dds::Participant::create(po);
-  if (!participant) return fail(participant.error().message);
+  if (!participant) return fail(participant.error());
   auto writer = (*participant)->make_writer(tbt::bridge::kEstopTopic);
-  if (!writer) return fail(writer.error().message);
+  if (!writer) return fail(writer.error());
   const auto bound = std::chrono::milliseconds(static_cast<long>(wait * 1000));
   if (!(*writer)->wait_for_matched(1, bound)) {
     std::fprintf(stderr, "tbt-bridge: no tbt-bridge found on domain %d\n",
@@ -77,15 +81,14 @@ int main(int argc, char** argv) {
        "max-speed", "board-timeout", "command-rate", "state-rate", "source", "wait"},
       {"estop", "reenable", "quiet", "help"});
   if (!args) {
-    std::fprintf(stderr, "tbt-bridge: %s\n%s", args.error().message.c_str(), kUsage);
-    return 2;
+    return usage_error(args.error().message);
   }
   if (args->flag("help")) {
     std::fputs(kUsage, stdout);
     return 0;
   }
   auto domain = args->number("domain", -1, -1, 232);
-  if (!domain) return fail(domain.error().message);
+  if (!domain) return usage_error(domain.error().message);
   tbt::dds::ParticipantOptions po;
   po.domain_id = static_cast<int>(*domain);
   po.profiles_file = args->get("profiles");
@@ -93,13 +96,13 @@ int main(int argc, char** argv) {
 
   if (args->flag("estop") || args->flag("reenable")) {
     if (args->flag("estop") && args->flag("reenable"))
-      return fail("--estop or --reenable, not both");
+      return usage_error("--estop or --reenable, not both");
     auto wait = args->number("wait", 5, 0.1, 600);
-    if (!wait) return fail(wait.error().message);
+    if (!wait) return usage_error(wait.error().message);
     return send_estop(args->flag("estop"), args->get("source", "operator"), *wait, po);
   }
 
-  if (!args->has("can")) return fail(std::string("--can URI is required\n") + kUsage);
+  if (!args->has("can")) return usage_error("--can URI is required");
   tbt::bridge::BridgeOptions o;
   auto hold = args->number("hold-timeout", 0.5, 0.01, 3600);
   auto release = args->number("release-timeout", 0.0, 0.0, 86400);
@@ -108,7 +111,7 @@ int main(int argc, char** argv) {
   auto rate = args->number("command-rate", -1, -1, 10000);
   auto state_rate = args->number("state-rate", 0, 0, 2550);
   for (const auto* r : {&hold, &release, &max_speed, &board_timeout, &rate, &state_rate}) {
-    if (!*r) return fail(r->error().message);
+    if (!*r) return usage_error(r->error().message);
   }
   const std::string on_timeout = args->get("on-timeout", "compliant");
   if (on_timeout == "compliant") {
@@ -116,10 +119,11 @@ int main(int argc, char** argv) {
   } else if (on_timeout == "torque-off") {
     o.on_timeout = tbt::can::JointMode::kTorqueOff;
   } else {
-    return fail("option --on-timeout: '" + on_timeout + "' is not compliant or torque-off");
+    return usage_error("option --on-timeout: '" + on_timeout + "' is not compliant or torque-off");
   }
   if (*release > 0.0 && *release <= *hold) {
-    return fail("option --release-timeout: must be longer than --hold-timeout (or 0 = never)");
+    return usage_error(
+        "option --release-timeout: must be longer than --hold-timeout (or 0 = never)");
   }
   o.hold_timeout = *hold;
   o.release_timeout = *release;
@@ -130,16 +134,16 @@ int main(int argc, char** argv) {
   o.quiet = args->flag("quiet");
 
   auto robot = tbt::robot::Description::load(args->get("robot", TBT_DEFAULT_ROBOT));
-  if (!robot) return fail(robot.error().message);
+  if (!robot) return fail(robot.error());
   auto transport = tbt::can::open_transport(args->get("can"));
-  if (!transport) return fail(transport.error().message);
+  if (!transport) return fail(transport.error());
   const std::string where = (*transport)->describe();
 
   tbt::dds::ShutdownSignal::install();
   auto participant = tbt::dds::Participant::create(po);
-  if (!participant) return fail(participant.error().message);
+  if (!participant) return fail(participant.error());
   auto bridge = tbt::bridge::Bridge::create(o, *robot, std::move(*transport), **participant);
-  if (!bridge) return fail(bridge.error().message);
+  if (!bridge) return fail(bridge.error());
   std::fprintf(stderr, "tbt-bridge: robot '%s' (%zu motors, %zu sensors) on %s, domain %d\n",
                robot->name().c_str(), robot->motor_count(), robot->sensor_count(), where.c_str(),
                (*participant)->domain_id());

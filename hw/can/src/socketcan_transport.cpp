@@ -111,15 +111,16 @@ Result<std::unique_ptr<Transport>> open_socketcan(const TransportUri& uri,
   if (sock < 0) {
     const int err = errno;
     if (err == EAFNOSUPPORT || err == EPROTONOSUPPORT || err == ESOCKTNOSUPPORT) {
-      return make_error(text + ": this kernel has no AF_CAN (" +
-                        errno_message("socket(PF_CAN, SOCK_RAW, CAN_RAW)", err) +
-                        "); use udp://... instead");
+      return make_error(ErrorCode::kUnsupported,
+                        text + ": this kernel has no AF_CAN (" +
+                            errno_message("socket(PF_CAN, SOCK_RAW, CAN_RAW)", err) +
+                            "); use udp://... instead");
     }
-    return make_error(text + ": " + errno_message("socket(PF_CAN)", err));
+    return make_error(ErrorCode::kUnavailable, text + ": " + errno_message("socket(PF_CAN)", err));
   }
   auto fail = [&](const std::string& what, int err) -> Result<std::unique_ptr<Transport>> {
     ::close(sock);
-    return make_error(text + ": " + errno_message(what.c_str(), err));
+    return make_error(ErrorCode::kUnavailable, text + ": " + errno_message(what.c_str(), err));
   };
   const unsigned index = ::if_nametoindex(uri.interface.c_str());
   if (index == 0) return fail("no CAN interface '" + uri.interface + "'", errno);

@@ -13,7 +13,6 @@ namespace {
 
 constexpr std::string_view kSocketCanScheme = "socketcan://";
 constexpr std::string_view kUdpScheme = "udp://";
-constexpr std::string_view kNoCan = "this kernel has no AF_CAN";
 
 bool is_ipv4(const std::string& host) {
   in_addr a{};
@@ -151,10 +150,6 @@ Result<std::unique_ptr<Transport>> open_transport(std::string_view uri) {
   const std::string text(uri);
   if (parsed->kind == TransportUri::Kind::kSocketCan) return detail::open_socketcan(*parsed, text);
   return detail::open_udp(*parsed, text);
-}
-
-bool is_no_can_support(const Error& error) {
-  return error.message.find(kNoCan) != std::string::npos;
 }
 
 namespace detail {

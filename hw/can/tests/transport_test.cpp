@@ -359,22 +359,24 @@ TEST(UdpTransport, ABusyPortIsAnErrorNamingIt) {
 // ---- SocketCAN -------------------------------------------------------------------------------
 
 // Opens vcan0 or says why the test cannot run here.
-std::unique_ptr<Transport> open_vcan(bool fd, std::string& why) {
+std::unique_ptr<Transport> open_vcan(bool fd, std::string& why, bool& unsupported) {
   auto t = open_transport(std::string("socketcan://vcan0") + (fd ? "?fd=1" : ""));
   if (t) return std::move(*t);
   why = t.error().message;
+  unsupported = t.error().code == tbt::ErrorCode::kUnsupported;
   return nullptr;
 }
 
 TEST(SocketCan, RoundTripOnVcan0) {
   std::string why;
-  auto a = open_vcan(false, why);
+  bool unsupported = false;
+  auto a = open_vcan(false, why, unsupported);
   if (!a) {
-    if (is_no_can_support(tbt::Error{why})) GTEST_SKIP() << "SKIPPED: " << why;
+    if (unsupported) GTEST_SKIP() << "SKIPPED: " << why;
     GTEST_SKIP() << "SKIPPED: no usable vcan0 (" << why
                  << "); create one with: ip link add dev vcan0 type vcan && ip link set up vcan0";
   }
-  auto b = open_vcan(false, why);
+  auto b = open_vcan(false, why, unsupported);
   ASSERT_TRUE(b) << why;
   EXPECT_TRUE(a->is_bus());
   const Frame f = frame(0x011, {1, 2, 3, 4, 5, 6, 7, 8});
@@ -388,9 +390,10 @@ TEST(SocketCan, RoundTripOnVcan0) {
 
 TEST(SocketCan, FdRoundTripOnVcan0) {
   std::string why;
-  auto a = open_vcan(true, why);
+  bool unsupported = false;
+  auto a = open_vcan(true, why, unsupported);
   if (!a) GTEST_SKIP() << "SKIPPED: " << why;
-  auto b = open_vcan(true, why);
+  auto b = open_vcan(true, why, unsupported);
   ASSERT_TRUE(b) << why;
   FrameBatch batch;
   ASSERT_EQ(encode_state(m3neony_layout(BusMode::kFd), FullState{}, 3, batch), Status::kOk);
@@ -406,8 +409,9 @@ TEST(SocketCan, AKernelWithoutCanIsNamedAsSuch) {
   auto t = open_transport("socketcan://vcan0");
   if (t) GTEST_SKIP() << "this kernel has AF_CAN and vcan0";
   // Either the kernel has no CAN, or it has but no vcan0; the message says which.
-  EXPECT_TRUE(is_no_can_support(t.error()) ||
-              t.error().message.find("no CAN interface 'vcan0'") != std::string::npos)
+  EXPECT_TRUE(t.error().code == tbt::ErrorCode::kUnsupported ||
+              (t.error().code == tbt::ErrorCode::kUnavailable &&
+               t.error().message.find("no CAN interface 'vcan0'") != std::string::npos))
       << t.error().message;
 }
 

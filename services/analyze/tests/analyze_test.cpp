@@ -239,6 +239,8 @@ TEST_F(AnalyzeTest, BadInputsAreMessagesNotCrashes) {
     int code;
     std::string message;
   };
+  // Exit 1: a run-time failure (a file missing or not what it should be); 2: a bad command line,
+  // option values included (the same in every TbT program).
   const std::vector<Case> cases = {
       {{"--db", (dir_ / "missing.db").string(), "--out", out}, 1, "no such file"},
       {{"--recording", (dir_ / "missing.mcap").string(), "--out", out}, 1, "no such file"},
@@ -246,9 +248,9 @@ TEST_F(AnalyzeTest, BadInputsAreMessagesNotCrashes) {
       {{"--db", empty.string(), "--out", out}, 1, "empty"},
       {{"--recording", text.string(), "--out", out}, 1, "not an MCAP file"},
       {{"--recording", db.string(), "--out", out}, 1, "not an MCAP file"},
-      {{"--db", db.string(), "--out", out, "--alphas", "0,2"}, 1, "--alphas"},
-      {{"--db", db.string(), "--out", out, "--gammas", "x"}, 1, "--gammas"},
-      {{"--db", db.string(), "--out", out, "--window", "0"}, 1, "--window"},
+      {{"--db", db.string(), "--out", out, "--alphas", "0,2"}, 2, "--alphas"},
+      {{"--db", db.string(), "--out", out, "--gammas", "x"}, 2, "--gammas"},
+      {{"--db", db.string(), "--out", out, "--window", "0"}, 2, "--window"},
       {{"--db", db.string(), "--out", out, "--robot", (dir_ / "nowhere").string()}, 1, "nowhere"},
       {{}, 2, "usage"},
       {{"--db", db.string()}, 2, "--out"},

@@ -1,4 +1,4 @@
-// The editor's control API (README "The editor's control API"): JSON over HTTP plus one
+// The editor's control API (services/editor/README.md, "The editor's control API"): JSON over HTTP plus one
 // Server-Sent-Events stream. The page talks to the editor through this module only.
 
 export class ApiError extends Error {

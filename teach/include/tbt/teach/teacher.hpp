@@ -25,7 +25,7 @@ struct Press {
   double duration = 0.0;
 };
 
-// The editor's teaching loop as the teacher sees it (README.md, tbt-editor).
+// The editor's teaching loop as the teacher sees it (services/editor/README.md).
 class Studio {
  public:
   virtual ~Studio() = default;

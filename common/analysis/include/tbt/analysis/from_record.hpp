@@ -11,7 +11,7 @@ namespace tbt::analysis {
 
 // The change is what the teacher showed (`shown`: the meaning of the touch), not what the kernel
 // stored (a residual, under that configuration). The posture is the context's first m values
-// (the context is joint angles then orientation, README.md, tbt-interpreter).
+// (the context is joint angles then orientation, common/interp/README.md, "Context").
 inline Example to_example(const examples::Record& record) {
   Example e;
   e.touch.assign(record.touch.begin(), record.touch.end());

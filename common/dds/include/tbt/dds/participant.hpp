@@ -36,7 +36,7 @@ struct ParticipantOptions {
   std::string profiles_file;
   // Participant name shown by discovery tools, e.g. "tbt-sim".
   std::string name = "tbt";
-  // DDS Security (README, "DDS security"). Empty: from $TBT_SECURITY_KEYSTORE when
+  // DDS Security (deploy/README.md, "DDS security"). Empty: from $TBT_SECURITY_KEYSTORE when
   // `security_from_environment`; still empty: an unsecured participant. A secure participant
   // that cannot use its enclave is refused, naming the file.
   std::string security_keystore;

@@ -1,5 +1,5 @@
 #pragma once
-// Touch episodes from the tactile stream (README.md, tbt-interpreter): an episode begins when any sensor
+// Touch episodes from the tactile stream (common/interp/README.md, "Touch episodes"): an episode begins when any sensor
 // rises above its noise threshold over the baseline present before the touch (feet on the floor
 // press the soles all the time), and ends when every sensor has been released for a hold time.
 // Its intensity per sensor is the peak pressure over the baseline, or the integral over the press.

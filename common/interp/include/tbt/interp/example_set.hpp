@@ -1,5 +1,5 @@
 #pragma once
-// The interpreter's kernel over its database of examples (README.md, tbt-interpreter), usable
+// The interpreter's kernel over its database of examples (common/interp/README.md, "Kernel"), usable
 // without DDS. Examples are stored column-wise with a bit mask of pressed sensors each, so the
 // subset rule is checked on masks before any arithmetic, and a query allocates nothing once the
 // caller's Prediction buffers have grown to size.

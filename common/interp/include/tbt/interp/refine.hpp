@@ -1,5 +1,5 @@
 #pragma once
-// Refinements applied to a predicted posture change, each optional (README.md, tbt-interpreter):
+// Refinements applied to a predicted posture change, each optional (common/interp/README.md, "Refinements"):
 // keyframe-subspace projection with an L1 penalty, left/right mirror symmetry, joint limits and a
 // maximum change per instruction, and keeping the centre of mass over the support polygon.
 #include <Eigen/Core>

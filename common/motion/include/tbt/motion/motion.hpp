@@ -1,6 +1,6 @@
 #pragma once
 // tbt::motion — a keyframed motion, its edits with undo/redo, interpolation, and its file format
-// (README.md, tbt-editor). No DDS and nothing robot-specific: joints are just named columns.
+// (services/editor/README.md). No DDS and nothing robot-specific: joints are just named columns.
 #include <cstddef>
 #include <deque>
 #include <filesystem>

@@ -97,9 +97,8 @@ class Transport {
 // Opens the transport a URI names. Errors name the URI part that is wrong, or the system call
 // that failed and why (e.g. "socketcan://vcan0: this kernel has no AF_CAN (socket: Address family
 // not supported by protocol)").
+// A kernel without SocketCAN gives ErrorCode::kUnsupported (tests skip on it); an interface that
+// is missing or cannot be bound, kUnavailable; a malformed URI, kInvalidArgument.
 Result<std::unique_ptr<Transport>> open_transport(std::string_view uri);
-
-// True when `error` came from a kernel without SocketCAN support (tests skip on it).
-bool is_no_can_support(const Error& error);
 
 }  // namespace tbt::can
