@@ -1,4 +1,4 @@
-# tbt::teach — simulated teachers (issue 9): teacher profiles, the teacher algorithm, the fast
+# tbt::teach — simulated teachers: teacher profiles, the teacher algorithm, the fast
 # in-process mode against tbt::interp, the evaluation sweep; tbt-teach runs them.
 if(NOT TARGET nlohmann_json::nlohmann_json)
   find_package(nlohmann_json 3 REQUIRED)

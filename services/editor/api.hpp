@@ -11,7 +11,7 @@ namespace tbt::editor {
 
 class Editor;
 
-// `static_dir`, when it exists, is served at / (the page of issue 5).
+// `static_dir`, when it exists, is served at / (the page).
 void install_api(httplib::Server& server, Editor& editor, const std::filesystem::path& static_dir);
 
 }  // namespace tbt::editor

@@ -246,7 +246,7 @@ TEST(Profile, ShippedTeachersLoadAndAreExpressible) {
     EXPECT_TRUE(coverage_gaps(*p, robot()).empty()) << entry.path();
     ++count;
   }
-  EXPECT_GE(count, 4) << "issue 9 asks for at least four teachers";
+  EXPECT_GE(count, 4) << "at least four teachers ship (teach/README.md)";
 }
 
 TEST(JsonLines, PathsAndLines) {

@@ -1,5 +1,5 @@
 #pragma once
-// The evaluation matrix of issue 9: interpreter configurations (kernel x refinements) x teachers
+// The evaluation matrix (teach/README.md): interpreter configurations (kernel x refinements) x teachers
 // x seeds in fast mode, and its outputs — one CSV row per run, a Markdown table of mean ± sd per
 // (configuration, teacher), and the learning curves (taught/touch ratio over the session).
 #include <cstdint>
@@ -55,7 +55,7 @@ Result<std::vector<RunRow>> run_sweep(const std::vector<Profile>& profiles,
                                       const std::vector<Config>& configs, int seeds, int jobs,
                                       Measurement measurement = {});
 
-// The goals of issue 9 for one run: the last quarter's ratio below half of the first quarter's,
+// The goals (teach/README.md) for one run: the last quarter's ratio below half of the first quarter's,
 // the whole session below 11 % (the papers: 96 instructions for 868 touches), the final error
 // within the tolerance.
 struct Goals {

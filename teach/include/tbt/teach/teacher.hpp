@@ -1,5 +1,5 @@
 #pragma once
-// The simulated teacher (issue 9): develops a profile's target motion the way the papers' users
+// The simulated teacher: develops a profile's target motion the way the papers' users
 // did. For each keyframe instant, while the posture differs from the target by more than the
 // tolerance: take the joint with the largest error, choose the touch the protocol uses to express
 // that change (the rule that moves that joint the right way and removes the most error), press,
