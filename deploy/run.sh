@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The main job: the whole stack on the simulator, on this machine. Installs and builds first.
-# Today the stack is tbt-sim in real time plus tbt-monitor's live console summary of the bus;
-# later services join here. Ctrl-C stops everything cleanly.
+# The stack (deploy/launch.sh all): tbt-sim in real time, tbt-interpreter, tbt-editor with its
+# page, tbt-recorder and tbt-monitor's live console summary of the bus. Ctrl-C stops everything.
 #   TBT_DOMAIN_ID   DDS domain (default 0)     TBT_ROBOT  robot description dir
 #   TBT_DDS_PROFILES  Fast DDS profiles file (default deploy/dds/profiles.xml: loopback only)
 set -euo pipefail
