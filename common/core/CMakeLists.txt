@@ -1,3 +1,11 @@
-add_library(tbt_core INTERFACE)
+# tbt::core — errors as values, exit statuses, and the files every process writes the same way.
+add_library(tbt_core src/files.cpp)
 add_library(tbt::core ALIAS tbt_core)
-target_include_directories(tbt_core INTERFACE "${CMAKE_CURRENT_SOURCE_DIR}/include")
+target_include_directories(tbt_core PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
+target_link_libraries(tbt_core PRIVATE tbt::warnings)
+
+if(BUILD_TESTING)
+  add_executable(tbt_core_test tests/files_test.cpp)
+  target_link_libraries(tbt_core_test PRIVATE tbt::core GTest::gtest_main tbt::warnings)
+  gtest_discover_tests(tbt_core_test)
+endif()

@@ -1,5 +1,7 @@
 #include "editor.hpp"
 
+#include "tbt/core/files.hpp"
+
 #include <unistd.h>
 #include <algorithm>
 #include <cmath>
@@ -380,22 +382,17 @@ void Editor::autosave_if_due() {
     text = motion_.to_json_text();
     revision = revision_;
   }
-  // Outside the lock: a slow disk never stalls playback. Written like Motion::save: temporary
-  // file, fsync, rename, so a crash leaves the previous autosave or the new one, whole.
+  // Outside the lock: a slow disk never stalls playback. Written like Motion::save, so a crash
+  // leaves the previous autosave or the new one, whole.
   std::error_code ec;
   std::filesystem::create_directories(options_.motions_dir, ec);
   const auto path = autosave_path();
-  const auto tmp = path.string() + ".tmp";
-  FILE* f = std::fopen(tmp.c_str(), "wb");
-  bool ok = f && std::fwrite(text.data(), 1, text.size(), f) == text.size() &&
-            std::fflush(f) == 0 && ::fsync(fileno(f)) == 0;
-  if (f) ok = (std::fclose(f) == 0) && ok;
-  if (ok) ok = std::rename(tmp.c_str(), path.c_str()) == 0;
+  const auto written = write_file_atomically(path, text);
   std::lock_guard<std::mutex> l(mutex_);
-  if (ok) {
+  if (written) {
     autosaved_revision_ = revision;
   } else {
-    last_error_ = "autosave to " + path.string() + " failed";
+    last_error_ = "autosave failed: " + written.error().message;
     autosaved_revision_ = revision;  // do not retry at the loop's rate; the next edit retries
   }
 }

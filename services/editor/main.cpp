@@ -10,6 +10,7 @@
 #include "editor.hpp"
 #include "tbt/cli/args.hpp"
 #include "tbt/core/exit.hpp"
+#include "tbt/core/files.hpp"
 #include "tbt/dds/shutdown.hpp"
 
 // Last: it pulls in <resolv.h>, whose `_res` macro breaks Eigen headers included after it.
@@ -40,13 +41,6 @@ int usage_error(const std::string& message) {
   return tbt::kExitUsage;
 }
 
-std::filesystem::path default_data_dir() {
-  if (const char* d = std::getenv("TBT_DATA_DIR"); d && *d) return d;
-  if (const char* h = std::getenv("HOME"); h && *h)
-    return std::filesystem::path(h) / ".local/share/tbt";
-  return ".tbt";
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -74,7 +68,7 @@ int main(int argc, char** argv) {
   options.rate_hz = *rate;
   options.soft_speed = *soft;
   options.motions_dir =
-      std::filesystem::path(args->get("data-dir", default_data_dir().string())) / "motions";
+      std::filesystem::path(args->get("data-dir", tbt::default_data_dir().string())) / "motions";
   options.autosave = !args->flag("no-autosave");
   options.user = args->get("user", "");
 

@@ -18,6 +18,7 @@
 
 #include "tbt/cli/args.hpp"
 #include "tbt/core/exit.hpp"
+#include "tbt/core/files.hpp"
 #include "tbt/dds/diagnostics.hpp"
 #include "tbt/dds/participant.hpp"
 #include "tbt/dds/shutdown.hpp"
@@ -760,12 +761,6 @@ int usage_error(const std::string& message) {
   return tbt::kExitUsage;
 }
 
-std::filesystem::path default_data_dir() {
-  if (const char* d = std::getenv("TBT_DATA_DIR"); d != nullptr && *d != '\0') return d;
-  const char* home = std::getenv("HOME");
-  return std::filesystem::path(home != nullptr ? home : "/tmp") / ".local/share/tbt";
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -836,7 +831,7 @@ int main(int argc, char** argv) {
   if (user.empty() || user.find_first_of("/\\") != std::string::npos || user[0] == '.') {
     return usage_error("--user '" + user + "' is not a valid profile name");
   }
-  const std::filesystem::path dir = args->get("data-dir", default_data_dir().string());
+  const std::filesystem::path dir = args->get("data-dir", tbt::default_data_dir().string());
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) {

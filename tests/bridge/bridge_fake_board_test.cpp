@@ -29,10 +29,10 @@ class FakeBoard : public ::testing::Test {
     auto t = open_transport(udp(board_port_, bridge_port_));
     ASSERT_TRUE(t) << t.error().message;
     board_ = std::move(*t);
-    bridge_ = std::make_unique<Process>(
-        TBT_BRIDGE_EXE,
-        std::vector<std::string>{"--can", udp(bridge_port_, board_port_), "--board-timeout", "5"},
-        tbt::testing::log_path("bridge_fake_" + name_));
+    std::vector<std::string> args{"--can", udp(bridge_port_, board_port_), "--board-timeout", "5"};
+    args.insert(args.end(), extra_args_.begin(), extra_args_.end());
+    bridge_ = std::make_unique<Process>(TBT_BRIDGE_EXE, args,
+                                        tbt::testing::log_path("bridge_fake_" + name_));
     participant_ = tbt::dds::Participant::create({}).value();
     joints_ = std::make_unique<JointProbe>(*participant_, tbt::topics::kJointStates);
     tactile_ = std::make_unique<TactileProbe>(*participant_, tbt::topics::kTactile);
@@ -155,6 +155,7 @@ class FakeBoard : public ::testing::Test {
   std::unique_ptr<DiagnosticsProbe> diagnostics_;
   std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kJointCommand)>>>
       commands_;
+  std::vector<std::string> extra_args_;  // more tbt-bridge options, set before SetUp
   bool connected_ = false;
   bool streaming_ = false;
   FullState current_{};
@@ -257,10 +258,19 @@ TEST_F(FakeBoard, GarbledFramesAreCountedPerReasonAndTheNextGoodStateIsPublished
   EXPECT_TRUE(bridge_->running());
 }
 
+// Commands never time out into a hold here (the bridge's own hold would look like the answer).
+class FakeBoardNoHoldTimeout : public FakeBoard {
+ protected:
+  void SetUp() override {
+    extra_args_ = {"--hold-timeout", "3600"};
+    FakeBoard::SetUp();
+  }
+};
+
 // A stalled host misses its heartbeats: the board holds on its own and drops the motion. When the
 // heartbeats come back the bridge agrees with it: disarmed, holding what the board measures, and
 // it says so with a command (the board then runs the host's hold, not the old motion).
-TEST_F(FakeBoard, AfterLateHeartbeatsTheBridgeHoldsWhatTheBoardMeasures) {
+TEST_F(FakeBoardNoHoldTimeout, AfterLateHeartbeatsTheBridgeHoldsWhatTheBoardMeasures) {
   FullState s;
   s.board_time_us = 2'000'000;
   ASSERT_TRUE(connect(s));

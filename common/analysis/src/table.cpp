@@ -1,4 +1,5 @@
 #include "tbt/analysis/table.hpp"
+#include "tbt/core/files.hpp"
 
 #include <unistd.h>
 #include <cmath>
@@ -180,28 +181,7 @@ Result<Table> matrix_table(const Eigen::MatrixXd& values,
 }
 
 Result<void> write_text_file(const std::filesystem::path& file, std::string_view text) {
-  std::filesystem::path temporary = file;
-  temporary += ".tmp" + std::to_string(::getpid());
-  {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    if (!out) return make_error("cannot write " + temporary.string());
-    out.write(text.data(), static_cast<std::streamsize>(text.size()));
-    out.flush();
-    if (!out) {
-      std::error_code ignored;
-      std::filesystem::remove(temporary, ignored);
-      return make_error("cannot write " + temporary.string());
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(temporary, file, ec);
-  if (ec) {
-    std::error_code ignored;
-    std::filesystem::remove(temporary, ignored);
-    return make_error("cannot rename " + temporary.string() + " to " + file.string() + ": " +
-                      ec.message());
-  }
-  return {};
+  return write_file_atomically(file, text);
 }
 
 }  // namespace tbt::analysis

@@ -1,4 +1,5 @@
 #include "tbt/examples/database.hpp"
+#include "tbt/core/files.hpp"
 
 #include <fcntl.h>
 #include <sqlite3.h>
@@ -213,40 +214,7 @@ std::filesystem::path dir_of(const std::filesystem::path& file) {
 // Temp file in the same directory, fsync, rename over the target, fsync the directory: a crash
 // leaves the old file or the whole new one, never a part.
 Result<void> write_atomically(const std::filesystem::path& file, std::string_view content) {
-  static std::atomic<unsigned> counter{0};
-  const auto dir = dir_of(file);
-  const auto tmp = dir / cat(".", file.filename().string(), ".tmp-", ::getpid(), "-", counter++);
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
-  if (fd < 0) {
-    return make_error(
-        cat(file.string(), ": cannot create ", tmp.string(), ": ", std::strerror(errno)));
-  }
-  auto fail = [&](const char* what, int err) {
-    ::close(fd);
-    ::unlink(tmp.c_str());
-    return make_error(cat(file.string(), ": ", what, ": ", std::strerror(err)));
-  };
-  std::size_t done = 0;
-  while (done < content.size()) {
-    const ssize_t n = ::write(fd, content.data() + done, content.size() - done);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      return fail("write", errno);
-    }
-    done += static_cast<std::size_t>(n);
-  }
-  if (::fsync(fd) != 0) return fail("fsync", errno);
-  if (::close(fd) != 0) {
-    const int err = errno;
-    ::unlink(tmp.c_str());
-    return make_error(cat(file.string(), ": close: ", std::strerror(err)));
-  }
-  if (::rename(tmp.c_str(), file.c_str()) != 0) {
-    const int err = errno;
-    ::unlink(tmp.c_str());
-    return make_error(cat(file.string(), ": rename: ", std::strerror(err)));
-  }
-  return fsync_dir(dir);
+  return write_file_atomically(file, content);
 }
 
 struct DbClose {
@@ -325,7 +293,7 @@ UPDATE meta SET schema_version = 2 WHERE singleton = 1;
 PRAGMA user_version = 2;
 )sql";
 
-#define TBT_EXAMPLE_COLUMNS                                                                   \
+#define TBT_EXAMPLE_COLUMNS                                                                    \
   "SELECT id, episode, user, time, touch, context, shown, stored, prediction_before, motion, " \
   "keyframe, config, original_id, state FROM examples "
 constexpr const char* kSelectAll = TBT_EXAMPLE_COLUMNS "ORDER BY id";
@@ -1085,9 +1053,9 @@ Result<Header> read_header(const LineReader& in, const std::string& text) {
   TBT_TRY_ASSIGN(version, in.unsigned_int(j, "version"));
   if (version < static_cast<std::uint64_t>(kOldestFileVersion) ||
       version > static_cast<std::uint64_t>(kFileVersion)) {
-    return in.error("version", cat(version, " is not a version this build reads (",
-                                   kOldestFileVersion, " to ", kFileVersion,
-                                   version > kFileVersion ? "; use a newer TbT)" : ")"));
+    return in.error("version",
+                    cat(version, " is not a version this build reads (", kOldestFileVersion, " to ",
+                        kFileVersion, version > kFileVersion ? "; use a newer TbT)" : ")"));
   }
   const json* robot = nullptr;
   TBT_TRY_ASSIGN(robot, in.field(j, "robot", "robot"));

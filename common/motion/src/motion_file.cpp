@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "tbt/core/files.hpp"
 #include "tbt/motion/motion.hpp"
 
 namespace tbt::motion {
@@ -23,28 +24,7 @@ using nlohmann::json;
 // Writes to a sibling temporary file then renames it over `path`: a crash or a full disk
 // leaves either the old file or the new one, never half of one.
 Result<void> write_atomically(const std::filesystem::path& path, const std::string& text) {
-  std::filesystem::path temp = path;
-  temp += ".tmp";
-  {
-    std::ofstream out(temp, std::ios::binary | std::ios::trunc);
-    if (!out) return make_error(temp.string() + ": cannot open for writing");
-    out.write(text.data(), static_cast<std::streamsize>(text.size()));
-    out.flush();
-    if (!out) {
-      out.close();
-      std::error_code ignored;
-      std::filesystem::remove(temp, ignored);
-      return make_error(temp.string() + ": write failed");
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(temp, path, ec);
-  if (ec) {
-    std::error_code ignored;
-    std::filesystem::remove(temp, ignored);
-    return make_error(path.string() + ": cannot rename temporary file: " + ec.message());
-  }
-  return {};
+  return write_file_atomically(path, text);
 }
 
 // Shortest text that reads back to the same double.
