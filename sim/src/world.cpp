@@ -458,11 +458,15 @@ void World::apply_servos() {
         const double step = std::clamp(im.target[k] - im.setpoint[k], -im.max_velocity[k] * dt,
                                        im.max_velocity[k] * dt);
         im.setpoint[k] += step;
-        // A velocity loop closed on the position error, its output clamped to the speed limit: a
-        // joint lagging its setpoint (held back, or just released) catches up no faster than the
-        // servo can turn. (Bullet's position term is not clamped and overshot by 70 %.)
+        // A velocity loop closed on the position error, its output clamped to the servo's own
+        // speed limit (the URDF's): a joint lagging its setpoint (held back, or just released)
+        // catches up no faster than the servo can turn. The command's speed paces the setpoint
+        // only: clamping the correction to it too left a joint commanded to stay put at 5 % of
+        // the soft speed (0.05 rad/s) unable to hold against a slow drift, and a squatting
+        // robot's waist crept to its limit. (Bullet's position term is not clamped and overshot.)
+        const double limit = joint.max_velocity > 0.0 ? joint.max_velocity : im.max_velocity[k];
         const double v = std::clamp(step / dt + options_.servo_gain * (im.setpoint[k] - q) / dt,
-                                    -im.max_velocity[k], im.max_velocity[k]);
+                                    -limit, limit);
         motor->setPositionTarget(im.setpoint[k], 0.0);
         motor->setVelocityTarget(v, 1.0);
         motor->setMaxAppliedImpulse(joint.max_effort * dt);

@@ -99,17 +99,23 @@ api POST /api/joints '{"m06.lHipP": -1.2, "m07.lKnee": 2.2, "m08.lAnkP": -1.0, "
 [[ $(status) == 200 ]] || fail "deep squat edit refused: $(cat "$out/body")"
 lknee=$(motor m07.lKnee) lcalf=$(sensor s07.lCalf)
 wait_for ".posture[$lknee] == 2.2" "the deep squat was not taken" 5
-quiet_for 4 "in a deep squat (thighs resting on the calves)"
+# Held a while: a servo told to stay put must hold against a slow drift (the waist once crept to
+# its limit here, and the weight on the heels then made phantom touches on the soles).
+quiet_for 12 "in a deep squat (thighs resting on the calves)"
+waist=$(motor m03.waistP)
 knee=$(event_now joints ".position[$lknee]") calf=$(event_now tactile ".pressure[$lcalf]")
+waist_now=$(event_now joints ".position[$waist]")
 awk -v k="$knee" -v c="$calf" 'BEGIN { exit !(k > 2.15 && k < 2.25 && c > 0.5) }' ||
   fail "in the deep squat the thigh should rest on the calf (knee $knee rad, calf reads $calf)"
+awk -v w="$waist_now" 'BEGIN { exit !(w > -0.05 && w < 0.05) }' ||
+  fail "in the deep squat the waist drifted to $waist_now rad (commanded 0)"
 echo "newcomer: a deep squat, the thigh on the calf (knee $knee rad, calf $calf), no phantom touch"
 api POST /api/seek '{"time": 2}' >/dev/null
 quiet_for 3 "after a seek to the lean with the arms forward"
 api POST /api/seek '{"time": 0}' >/dev/null
 quiet_for 3 "after a seek back to standing"
 [[ $(state .touches) == 0 ]] || fail "touches counted before any touch"
-echo "newcomer: 13 s of slider edits and seeks, no phantom touch"
+echo "newcomer: 21 s of slider edits and seeks, no phantom touch"
 
 # 2. A touch on the head top, taught through the pedal as the page does it: the episode shown.
 touch_sensor "$head" 4 0.3
