@@ -37,7 +37,8 @@ int fail(const tbt::Error& e) {
   return tbt::report_failure("tbt-editor", e);
 }
 int usage_error(const std::string& message) {
-  std::fprintf(stderr, "%s: %s\n%s", "tbt-editor", message.c_str(), kUsage);
+  tbt::report_usage("tbt-editor", message);
+  std::fputs(kUsage, stderr);
   return tbt::kExitUsage;
 }
 

@@ -757,7 +757,8 @@ int fail(const tbt::Error& e) {
   return tbt::report_failure("tbt-interpreter", e);
 }
 int usage_error(const std::string& message) {
-  std::fprintf(stderr, "%s: %s\n%s", "tbt-interpreter", message.c_str(), kUsage);
+  tbt::report_usage("tbt-interpreter", message);
+  std::fputs(kUsage, stderr);
   return tbt::kExitUsage;
 }
 

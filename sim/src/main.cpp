@@ -519,7 +519,8 @@ int fail(const tbt::Error& e) {
   return tbt::report_failure("tbt-sim", e);
 }
 int usage_error(const std::string& message) {
-  std::fprintf(stderr, "%s: %s\n%s", "tbt-sim", message.c_str(), kUsage);
+  tbt::report_usage("tbt-sim", message);
+  std::fputs(kUsage, stderr);
   return tbt::kExitUsage;
 }
 

@@ -211,12 +211,6 @@ std::filesystem::path dir_of(const std::filesystem::path& file) {
   return dir.empty() ? std::filesystem::path(".") : dir;
 }
 
-// Temp file in the same directory, fsync, rename over the target, fsync the directory: a crash
-// leaves the old file or the whole new one, never a part.
-Result<void> write_atomically(const std::filesystem::path& file, std::string_view content) {
-  return write_file_atomically(file, content);
-}
-
 struct DbClose {
   void operator()(sqlite3* db) const { sqlite3_close_v2(db); }
 };
@@ -930,7 +924,7 @@ Result<void> Database::export_file(const std::filesystem::path& file) const {
   } catch (const std::exception& ex) {
     return make_error(cat(file.string(), ": cannot export: ", ex.what()));
   }
-  return write_atomically(file, out);
+  return write_file_atomically(file, out);
 }
 
 namespace {

@@ -21,12 +21,6 @@ constexpr int kVersion = 1;
 
 using nlohmann::json;
 
-// Writes to a sibling temporary file then renames it over `path`: a crash or a full disk
-// leaves either the old file or the new one, never half of one.
-Result<void> write_atomically(const std::filesystem::path& path, const std::string& text) {
-  return write_file_atomically(path, text);
-}
-
 // Shortest text that reads back to the same double.
 std::string format_double(double value) {
   char buffer[64];
@@ -179,7 +173,7 @@ Result<Motion> Motion::from_json_text(std::string_view text, std::string_view so
 }
 
 Result<void> Motion::save(const std::filesystem::path& path) const {
-  return write_atomically(path, to_json_text());
+  return write_file_atomically(path, to_json_text());
 }
 
 Result<Motion> Motion::load(const std::filesystem::path& path) {
@@ -218,7 +212,7 @@ Result<void> Motion::export_csv(const std::filesystem::path& path, double rate_h
     }
     text += "\n";
   }
-  return write_atomically(path, text);
+  return write_file_atomically(path, text);
 }
 
 }  // namespace tbt::motion

@@ -37,7 +37,8 @@ int fail(const tbt::Error& e) {
   return tbt::report_failure("tbt-bridge", e);
 }
 int usage_error(const std::string& message) {
-  std::fprintf(stderr, "%s: %s\n%s", "tbt-bridge", message.c_str(), kUsage);
+  tbt::report_usage("tbt-bridge", message);
+  std::fputs(kUsage, stderr);
   return tbt::kExitUsage;
 }
 
