@@ -1,0 +1,553 @@
+#include "tbt/session/session.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "tbt/interp/refine.hpp"
+
+namespace tbt::session {
+namespace {
+// Episode ids remembered to tell a stale episode (one seen) from an unknown one.
+constexpr std::size_t kEpisodesRemembered = 256;
+
+std::vector<std::string> motor_names(const robot::Description& robot) {
+  std::vector<std::string> names;
+  for (std::size_t k = 0; k < robot.motor_count(); ++k) names.push_back(robot.motor_joint(k).name);
+  return names;
+}
+
+Result<void> out_of_range(const Result<void>& r) {
+  if (r) return {};
+  return make_error(ErrorCode::kOutOfRange, r.error().message);
+}
+}  // namespace
+
+const char* to_string(Mode mode) {
+  switch (mode) {
+    case Mode::kPause:
+      return "pause";
+    case Mode::kSoftStart:
+      return "soft_start";
+    case Mode::kPlay:
+      return "play";
+    case Mode::kTeach:
+      return "teach";
+  }
+  return "?";
+}
+
+Session::Session(const robot::Description& robot, Options options)
+    : robot_(robot), options_(options), motion_("untitled", motor_names(robot)) {
+  measured_.assign(robot_.motor_count(), 0.0);
+  measured_known_.assign(robot_.motor_count(), false);
+  columns_changed();
+}
+
+// The motion's columns changed: mirror pairs (from the robot's geometry) mapped to the motion's
+// joints, and the per-joint teaching state start afresh.
+void Session::columns_changed() {
+  const auto& names = motion_.joint_names();
+  auto column = [&](int motor) -> std::optional<std::size_t> {
+    auto it = std::ranges::find(names, robot_.motor_joint(static_cast<std::size_t>(motor)).name);
+    if (it == names.end()) return std::nullopt;
+    return static_cast<std::size_t>(it - names.begin());
+  };
+  mirror_.clear();
+  for (const auto& p : interp::mirror_pairs(robot_)) {
+    auto a = column(p.a), b = column(p.b);
+    if (a && b) mirror_.push_back({*a, *b, p.sign});
+  }
+  compliant_.assign(motion_.joint_count(), false);
+  motor_of_column_.clear();
+  for (const auto& name : names)
+    motor_of_column_.push_back(static_cast<std::size_t>(*robot_.motor_index(name)));
+}
+
+void Session::edited() {
+  ++revision_;
+  outbox_.motion_changed = true;
+}
+
+void Session::count(double now) {
+  series_.push_back({now, counters_.touches, counters_.taught});
+  outbox_.counters_changed = true;
+}
+
+// The next tick sends the posture at the playhead once. Edits and jumps in time pass the soft
+// speed: never a jump of the robot, which would fall.
+void Session::send_soon(double velocity) {
+  send_once_ = true;
+  send_velocity_ = velocity;
+}
+
+Outbox Session::take_outbox() { return std::exchange(outbox_, Outbox{}); }
+
+std::vector<double> Session::posture() const {
+  auto p = motion_.posture_at(playhead_, motion_.interpolation());
+  return p ? *p : std::vector<double>(motion_.joint_count(), 0.0);
+}
+
+bool Session::all_measured() const {
+  return std::ranges::all_of(measured_known_, [](bool k) { return k; });
+}
+
+void Session::measure(std::size_t motor, double position) {
+  if (motor >= measured_.size() || !std::isfinite(position)) return;
+  measured_[motor] = position;
+  measured_known_[motor] = true;
+}
+
+std::optional<std::vector<double>> Session::measured_columns() const {
+  std::vector<double> m;
+  for (std::size_t motor : motor_of_column_) {
+    if (!measured_known_[motor]) return std::nullopt;
+    m.push_back(measured_[motor]);
+  }
+  return m;
+}
+
+std::optional<EpisodeView> Session::teach_episode() const {
+  if (mode_ == Mode::kTeach) return EpisodeView{teach_episode_, teach_touch_};
+  if (last_episode_ != 0) return EpisodeView{last_episode_, last_touch_};
+  return std::nullopt;
+}
+
+std::optional<LatestEpisode> Session::latest_episode() const {
+  if (latest_episode_ == 0) return std::nullopt;
+  return LatestEpisode{latest_episode_, latest_final_};
+}
+
+// ---- the motion --------------------------------------------------------------------------------
+
+Result<void> Session::set_motion(motion::Motion m) {
+  for (const auto& name : m.joint_names()) {
+    if (!robot_.motor_index(name)) {
+      return make_error(
+          ErrorCode::kOutOfRange,
+          "joint '" + name + "' of the motion is not a joint of robot '" + robot_.name() + "'");
+    }
+  }
+  if (mode_ == Mode::kTeach)
+    return make_error(ErrorCode::kFailedPrecondition,
+                      "release the pedal before replacing the motion");
+  motion_ = std::move(m);
+  columns_changed();
+  playhead_ = 0.0;
+  mode_ = Mode::kPause;
+  applied_ = false;
+  edited();
+  return {};
+}
+
+Result<void> Session::rename(std::string name) {
+  if (motion_.name() == name) return {};
+  if (auto r = motion_.set_name(std::move(name)); !r) return out_of_range(r);
+  edited();
+  return {};
+}
+
+// ---- playback ----------------------------------------------------------------------------------
+
+Result<void> Session::play(double now, std::optional<double> speed, std::optional<bool> loop) {
+  if (motion_.keyframes().empty())
+    return make_error(ErrorCode::kFailedPrecondition, "the motion has no keyframes to play");
+  if (mode_ == Mode::kTeach)
+    return make_error(ErrorCode::kFailedPrecondition, "release the pedal before playing");
+  if (speed) {
+    if (!(*speed > 0.0 && *speed <= 10.0))
+      return make_error(ErrorCode::kInvalidArgument, "speed must be in (0, 10]");
+    speed_ = *speed;
+  }
+  if (loop) loop_ = *loop;
+  if (playhead_ >= motion_.duration() && !loop_) playhead_ = 0.0;
+  // Soft start: where the robot is far from the posture at the playhead, it first goes there at
+  // the soft speed; playback begins once it has arrived (or after the time that should take).
+  // Where the robot's posture is not known (yet), assume the worst: the widest joint range.
+  double distance = 0.0;
+  if (auto m = measured_columns()) {
+    const auto target = posture();
+    for (std::size_t j = 0; j < target.size(); ++j)
+      distance = std::max(distance, std::abs(target[j] - (*m)[j]));
+  } else {
+    for (std::size_t motor : motor_of_column_) {
+      const auto& joint = robot_.motor_joint(motor);
+      const double range = joint.upper - joint.lower;
+      distance = std::max(distance, std::isfinite(range) ? range : 2 * std::numbers::pi);
+    }
+  }
+  if (distance > options_.soft_tolerance) {
+    // The servos' setpoints reach the target after distance / speed; the robot is there once it
+    // also measures within the tolerance (or a second later, whatever it measures: a loaded
+    // joint may sag by more than the tolerance).
+    mode_ = Mode::kSoftStart;
+    soft_arrival_ = now + distance / options_.soft_speed;
+    soft_deadline_ = soft_arrival_ + 1.0;
+    send_soon(options_.soft_speed);
+  } else {
+    mode_ = Mode::kPlay;
+  }
+  return {};
+}
+
+void Session::pause() {
+  if (mode_ == Mode::kPlay || mode_ == Mode::kSoftStart) {
+    mode_ = Mode::kPause;
+    send_soon(0.0);  // hold the paused posture
+  }
+}
+
+Result<void> Session::seek(double time) {
+  if (!std::isfinite(time) || time < 0.0)
+    return make_error(ErrorCode::kInvalidArgument, "time must be a finite number >= 0");
+  if (mode_ == Mode::kTeach)
+    return make_error(ErrorCode::kFailedPrecondition, "release the pedal before seeking");
+  playhead_ = std::min(time, motion_.duration());
+  applied_ = false;
+  if (mode_ != Mode::kPlay) send_soon(options_.soft_speed);
+  return {};
+}
+
+Result<void> Session::send_once() {
+  if (mode_ == Mode::kPlay || mode_ == Mode::kSoftStart)
+    return make_error(ErrorCode::kFailedPrecondition, "pause before sending one posture");
+  send_soon(options_.soft_speed);
+  return {};
+}
+
+// ---- edits -------------------------------------------------------------------------------------
+
+Result<std::size_t> Session::insert_keyframe(std::optional<double> time,
+                                             std::optional<std::vector<double>> position) {
+  if (mode_ == Mode::kPlay || mode_ == Mode::kSoftStart)
+    return make_error(ErrorCode::kFailedPrecondition, "pause before editing keyframes");
+  auto r = motion_.insert_keyframe(
+      {time.value_or(playhead_), position ? std::move(*position) : posture(), {}});
+  if (!r) return make_error(ErrorCode::kOutOfRange, r.error().message);
+  edited();
+  return *r;
+}
+
+Result<std::size_t> Session::move_keyframe(std::size_t index, double time) {
+  if (mode_ != Mode::kPause)
+    return make_error(ErrorCode::kFailedPrecondition,
+                      "pause (and release the pedal) before moving keyframes");
+  auto r = motion_.move_keyframe(index, time);
+  if (!r) return make_error(ErrorCode::kOutOfRange, r.error().message);
+  edited();
+  return *r;
+}
+
+Result<void> Session::delete_keyframe(std::size_t index) {
+  if (mode_ != Mode::kPause)
+    return make_error(ErrorCode::kFailedPrecondition,
+                      "pause (and release the pedal) before deleting keyframes");
+  if (auto r = motion_.delete_keyframe(index); !r) return out_of_range(r);
+  applied_ = false;
+  edited();
+  send_soon(options_.soft_speed);
+  return {};
+}
+
+Result<void> Session::mirror_keyframe(std::size_t index) {
+  if (mode_ != Mode::kPause)
+    return make_error(ErrorCode::kFailedPrecondition,
+                      "pause (and release the pedal) before mirroring");
+  if (auto r = motion_.mirror_keyframe(index, mirror_); !r) return out_of_range(r);
+  edited();
+  send_soon(options_.soft_speed);
+  return {};
+}
+
+Result<void> Session::set_interpolation(motion::Interpolation interpolation) {
+  if (motion_.interpolation() == interpolation) return {};
+  motion_.set_interpolation(interpolation);
+  edited();
+  return {};
+}
+
+// Writes `values` into the keyframe at the playhead, inserting one (at the interpolated posture)
+// when there is none: one undoable edit either way.
+Result<void> Session::edit_at_playhead(const std::vector<motion::JointValue>& values) {
+  if (auto k = motion_.find_keyframe(playhead_)) {
+    if (auto r = motion_.set_joints(*k, values); !r) return out_of_range(r);
+  } else {
+    std::vector<double> p = posture();
+    for (const auto& v : values) p[v.joint] = v.value;
+    if (auto r = motion_.insert_keyframe({playhead_, p, {}}); !r)
+      return make_error(ErrorCode::kOutOfRange, r.error().message);
+  }
+  edited();
+  return {};
+}
+
+Result<void> Session::set_joints(const std::vector<std::pair<std::string, double>>& values) {
+  if (mode_ == Mode::kPlay || mode_ == Mode::kSoftStart)
+    return make_error(ErrorCode::kFailedPrecondition, "pause before editing the posture");
+  const auto& names = motion_.joint_names();
+  std::vector<motion::JointValue> jv;
+  for (const auto& [name, v] : values) {
+    auto it = std::ranges::find(names, name);
+    if (it == names.end())
+      return make_error(ErrorCode::kOutOfRange, "joint '" + name + "' is not in the motion");
+    if (!std::isfinite(v))
+      return make_error(ErrorCode::kInvalidArgument,
+                        "joint '" + name + "': the value must be finite");
+    const auto column = static_cast<std::size_t>(it - names.begin());
+    const auto& joint = robot_.motor_joint(motor_of_column_[column]);
+    if (v < joint.lower || v > joint.upper) {
+      return make_error(ErrorCode::kOutOfRange, "joint '" + name + "': " + std::to_string(v) +
+                                                    " rad is outside its limits [" +
+                                                    std::to_string(joint.lower) + ", " +
+                                                    std::to_string(joint.upper) + "]");
+    }
+    jv.push_back({column, v});
+  }
+  if (auto r = edit_at_playhead(jv); !r) return r;
+  if (mode_ != Mode::kTeach) applied_ = false;  // a manual edit is not the interpretation's
+  send_soon(options_.soft_speed);
+  return {};
+}
+
+// Undo/redo of the motion's edits (the keyframe an interpretation created included).
+Result<void> Session::undo(bool redo) {
+  if (mode_ != Mode::kPause)
+    return make_error(ErrorCode::kFailedPrecondition,
+                      "pause (and release the pedal) before undoing");
+  if (!(redo ? motion_.redo() : motion_.undo()))
+    return make_error(ErrorCode::kFailedPrecondition, redo ? "nothing to redo" : "nothing to undo");
+  applied_ = false;
+  edited();
+  send_soon(options_.soft_speed);
+  return {};
+}
+
+// ---- teaching ----------------------------------------------------------------------------------
+
+void Session::on_interpretation(const Interpretation& i, double now) {
+  latest_episode_ = i.episode;
+  latest_final_ = i.final;
+  const bool meaningful = i.final && !i.aborted;
+  seen_episodes_[i.episode] = meaningful;
+  while (seen_episodes_.size() > kEpisodesRemembered) seen_episodes_.erase(seen_episodes_.begin());
+  if (i.final) last_touch_ = i.touch;
+  if (meaningful) apply(i, now);
+}
+
+// At the paused instant, a final interpretation is applied to the posture there.
+void Session::apply(const Interpretation& i, double now) {
+  ++counters_.touches;
+  count(now);
+  last_episode_ = i.episode;
+  if (mode_ != Mode::kPause) return;
+  base_ = posture();
+  applied_ = false;
+  std::vector<motion::JointValue> values;
+  for (std::size_t j = 0; j < motion_.joint_count(); ++j) {
+    const std::size_t motor = motor_of_column_[j];
+    if (motor >= i.change.size()) continue;
+    const double c = i.change[motor];
+    if (std::abs(c) > 1e-9) values.push_back({j, base_[j] + c});
+  }
+  if (values.empty()) return;  // nothing to apply: nothing moves
+  if (edit_at_playhead(values)) {
+    applied_ = true;
+    send_soon(options_.soft_speed);
+  }
+}
+
+std::string Session::pedal_refusal(std::uint64_t episode) const {
+  const std::string shown = "episode " + std::to_string(episode);
+  const std::string would = last_episode_ ? "episode " + std::to_string(last_episode_)
+                                          : "no episode (nothing touched yet)";
+  if (mode_ == Mode::kTeach) {
+    if (episode == teach_episode_) return {};
+    return "the pedal is already teaching episode " + std::to_string(teach_episode_) +
+           ", not the shown " + shown;
+  }
+  if (mode_ != Mode::kPause) return "pause before teaching (the page shows " + shown + ")";
+  auto seen = seen_episodes_.find(episode);
+  if (seen == seen_episodes_.end()) {
+    return shown + " is not a touch this editor has seen; the pedal would teach " + would;
+  }
+  if (episode != latest_episode_) {
+    return "the page shows " + shown + ", but a newer touch, episode " +
+           std::to_string(latest_episode_) + (latest_final_ ? ", ended" : ", started") +
+           " since; the pedal would teach " + would;
+  }
+  if (!seen->second && latest_final_) {  // ended, but not as a touch to apply (aborted)
+    return shown + " ended without a meaning to teach; the pedal would teach " + would;
+  }
+  if (!seen->second) {
+    return shown +
+           " is still live (the touch has not ended): it can be taught once it ends; "
+           "the pedal would now teach " +
+           would;
+  }
+  return {};
+}
+
+void Session::pedal(bool pressed, std::string_view source, double now) {
+  const bool teaching = mode_ == Mode::kTeach;
+  if (pressed == teaching) return;  // a repeat (the editor's own pedal comes back on the bus)
+  const std::string who(source);
+  if (pressed) {
+    if (mode_ != Mode::kPause) {
+      last_error_ = "pedal (" + who + ") ignored: pause first";
+      return;
+    }
+    if (last_episode_ == 0) {
+      last_error_ = "pedal (" + who + ") ignored: touch the robot first (no episode to teach)";
+      return;
+    }
+    if (applied_) {
+      motion_.undo();
+      edited();
+    }
+    applied_ = false;
+    base_ = posture();
+    teach_episode_ = last_episode_;
+    teach_touch_ = last_touch_;
+    mode_ = Mode::kTeach;
+    last_error_.clear();
+    send_soon(options_.soft_speed);
+    outbox_.mode_changed = true;
+    return;
+  }
+  mode_ = Mode::kPause;
+  // Compliant joints were shown by hand: what the robot measures is the intended posture.
+  std::vector<motion::JointValue> shown_by_hand;
+  for (std::size_t j = 0; j < compliant_.size(); ++j) {
+    if (compliant_[j] && measured_known_[motor_of_column_[j]])
+      shown_by_hand.push_back({j, measured_[motor_of_column_[j]]});
+  }
+  if (!shown_by_hand.empty()) (void)edit_at_playhead(shown_by_hand);
+  const auto after = posture();
+  TeachRequest r;
+  r.episode = teach_episode_;
+  r.shown_change.assign(robot_.motor_count(), 0.0);
+  for (std::size_t j = 0; j < motion_.joint_count(); ++j)
+    r.shown_change[motor_of_column_[j]] = after[j] - base_[j];
+  r.motion = motion_.name();
+  auto k = motion_.find_keyframe(playhead_);
+  r.keyframe = k ? static_cast<std::int32_t>(*k) : -1;
+  outbox_.teach.push_back(std::move(r));
+  pending_.push_back({teach_episode_, now});
+  send_soon(options_.soft_speed);  // stiff again, at the shown posture
+  outbox_.mode_changed = true;
+}
+
+Result<void> Session::set_compliant(const std::vector<std::string>& joints) {
+  if (mode_ == Mode::kTeach)
+    return make_error(ErrorCode::kFailedPrecondition,
+                      "choose the compliant joints before pressing the pedal");
+  const auto& names = motion_.joint_names();
+  std::vector<bool> c(motion_.joint_count(), false);
+  for (const auto& name : joints) {
+    auto it = std::ranges::find(names, name);
+    if (it == names.end())
+      return make_error(ErrorCode::kOutOfRange, "joint '" + name + "' is not in the motion");
+    c[static_cast<std::size_t>(it - names.begin())] = true;
+  }
+  compliant_ = std::move(c);
+  return {};
+}
+
+bool Session::on_example(std::uint64_t episode, std::uint64_t example, double now) {
+  auto it = std::ranges::find_if(pending_, [&](const Pending& p) { return p.episode == episode; });
+  if (it == pending_.end()) return false;
+  pending_.erase(it);
+  ++counters_.taught;
+  count(now);
+  outbox_.taught.push_back({episode, example});
+  return true;
+}
+
+// ---- the robot ---------------------------------------------------------------------------------
+
+Result<void> Session::begin_stand_up() {
+  if (mode_ == Mode::kTeach)
+    return make_error(ErrorCode::kFailedPrecondition,
+                      "release the pedal before standing the robot up");
+  if (mode_ == Mode::kPlay || mode_ == Mode::kSoftStart) mode_ = Mode::kPause;
+  return {};
+}
+
+void Session::robot_was_reset() {
+  applied_ = false;
+  send_soon(options_.soft_speed);  // back at the posture at the playhead, as after a seek
+}
+
+// ---- the loop ----------------------------------------------------------------------------------
+
+Command Session::make_command(double max_velocity) const {
+  Command c;
+  c.position = posture();
+  if (max_velocity > 0.0) {
+    // A straight line in joint space: every joint arrives together, the one with the farthest
+    // to go at the soft speed. Joints each at the full soft speed arrive one after another, and
+    // the postures on the way are not the motion's: from a squat the hips and ankles
+    // straightened before the knees and the robot fell backwards.
+    c.max_velocity.assign(motion_.joint_count(), max_velocity);
+    if (auto measured = measured_columns()) {
+      double farthest = 0.0;
+      for (std::size_t j = 0; j < c.position.size(); ++j)
+        farthest = std::max(farthest, std::abs(c.position[j] - (*measured)[j]));
+      if (farthest > 0.02) {
+        for (std::size_t j = 0; j < c.position.size(); ++j) {
+          const double share = std::abs(c.position[j] - (*measured)[j]) / farthest;
+          // Never 0: a small residual still closes.
+          c.max_velocity[j] = max_velocity * std::max(share, 0.05);
+        }
+      }
+    }
+  }
+  if (mode_ == Mode::kTeach && std::ranges::find(compliant_, true) != compliant_.end())
+    c.compliant = compliant_;
+  return c;
+}
+
+std::optional<Command> Session::tick(double now) {
+  if (mode_ == Mode::kSoftStart) {
+    bool arrived = false;
+    if (auto m = measured_columns(); m && now >= soft_arrival_) {
+      const auto target = posture();
+      arrived = true;
+      for (std::size_t j = 0; j < target.size(); ++j)
+        arrived = arrived && std::abs(target[j] - (*m)[j]) <= options_.soft_tolerance;
+    }
+    if (arrived || now >= soft_deadline_) mode_ = Mode::kPlay;
+  }
+  std::optional<Command> command;
+  if (mode_ == Mode::kPlay) {
+    playhead_ += (1.0 / options_.rate_hz) * speed_;
+    if (playhead_ >= motion_.duration()) {
+      if (loop_ && motion_.duration() > 0.0) {
+        playhead_ = std::fmod(playhead_, motion_.duration());
+      } else {
+        playhead_ = motion_.duration();
+        mode_ = Mode::kPause;
+      }
+    }
+    command = make_command(0.0);
+  } else if (send_once_) {
+    command = make_command(send_velocity_);
+  }
+  send_once_ = false;
+  // Teach requests the interpreter never acknowledged (it is down, or refused the request).
+  for (auto it = pending_.begin(); it != pending_.end();) {
+    if (now - it->sent > options_.teach_ack_timeout) {
+      ++counters_.failed;
+      last_error_ =
+          "episode " + std::to_string(it->episode) + " was not acknowledged by the interpreter";
+      outbox_.failed.push_back({it->episode, last_error_});
+      it = pending_.erase(it);
+      count(now);
+    } else {
+      ++it;
+    }
+  }
+  return command;
+}
+
+}  // namespace tbt::session

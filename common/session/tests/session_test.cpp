@@ -1,0 +1,336 @@
+#include "tbt/session/session.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace tbt::session {
+namespace {
+
+const robot::Description& robot() {
+  static const auto d = robot::Description::load(TBT_DEFAULT_ROBOT);
+  return *d;
+}
+
+std::size_t motor(const char* name) { return static_cast<std::size_t>(*robot().motor_index(name)); }
+
+// A session whose motion has one keyframe at 0 (all zeros) and one at 2 s (left knee at 1 rad),
+// paused at 0, with the robot measured at the zero posture.
+struct Fixture {
+  Session s{robot(), Options{}};
+  Fixture() {
+    EXPECT_TRUE(s.insert_keyframe(0.0, std::nullopt));
+    std::vector<double> bent(robot().motor_count(), 0.0);
+    bent[motor("m07.lKnee")] = 1.0;
+    EXPECT_TRUE(s.insert_keyframe(2.0, bent));
+    for (std::size_t k = 0; k < robot().motor_count(); ++k) s.measure(k, 0.0);
+    (void)s.take_outbox();
+  }
+};
+
+Interpretation final_touch(std::uint64_t episode, const char* joint, double change) {
+  Interpretation i;
+  i.episode = episode;
+  i.final = true;
+  i.change.assign(robot().motor_count(), 0.0);
+  i.change[motor(joint)] = change;
+  i.touch.assign(robot().sensor_count(), 0.0f);
+  i.touch[3] = 0.4f;
+  return i;
+}
+
+TEST(Session, StartsPausedWithEveryMotorAndRefusesToPlayNothing) {
+  Session s(robot(), Options{});
+  EXPECT_EQ(s.mode(), Mode::kPause);
+  EXPECT_EQ(s.motion().joint_count(), robot().motor_count());
+  auto r = s.play(0.0, std::nullopt, std::nullopt);
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, ErrorCode::kFailedPrecondition);
+  EXPECT_FALSE(s.tick(0.02));  // nothing to send
+}
+
+TEST(Session, AFinalInterpretationWhilePausedSetsTheChangedJointsAtThePlayhead) {
+  Fixture f;
+  ASSERT_TRUE(f.s.seek(1.0));  // between the keyframes: the knee at 0.5
+  (void)f.s.tick(0.0);
+  const auto before = f.s.posture();
+  f.s.on_interpretation(final_touch(7, "m16.lShP", 0.3), 1.0);
+  EXPECT_EQ(f.s.counters().touches, 1u);
+  ASSERT_EQ(f.s.motion().keyframes().size(), 3u);  // a keyframe made at the playhead
+  const auto after = f.s.posture();
+  for (std::size_t j = 0; j < after.size(); ++j) {
+    const double expected = before[j] + (j == motor("m16.lShP") ? 0.3 : 0.0);
+    EXPECT_NEAR(after[j], expected, 1e-12) << robot().motor_joint(j).name;
+  }
+  const auto out = f.s.take_outbox();
+  EXPECT_TRUE(out.motion_changed);
+  EXPECT_TRUE(out.counters_changed);
+  // The robot goes there at the soft speed (never a jump), the farthest joint at full soft speed.
+  auto c = f.s.tick(1.02);
+  ASSERT_TRUE(c);
+  ASSERT_EQ(c->max_velocity.size(), after.size());
+  EXPECT_DOUBLE_EQ(c->max_velocity[motor("m07.lKnee")], 1.0);  // 0.5 rad away: the farthest
+  EXPECT_DOUBLE_EQ(c->max_velocity[motor("m16.lShP")], 1.0 * 0.3 / 0.5);
+  EXPECT_DOUBLE_EQ(c->max_velocity[motor("m00.neckY")], 0.05);  // at the floor, not 0
+  EXPECT_FALSE(f.s.tick(1.04));  // once
+}
+
+TEST(Session, NothingMovesForAZeroChangeAnAbortedEpisodeOrWhilePlaying) {
+  Fixture f;
+  Interpretation zero = final_touch(1, "m16.lShP", 0.0);
+  f.s.on_interpretation(zero, 0.0);
+  EXPECT_EQ(f.s.counters().touches, 1u);  // a touch, with nothing to apply
+  Interpretation aborted = final_touch(2, "m16.lShP", 0.3);
+  aborted.aborted = true;
+  f.s.on_interpretation(aborted, 0.0);
+  EXPECT_EQ(f.s.counters().touches, 1u);  // not a touch at all
+  EXPECT_EQ(f.s.motion().keyframes().size(), 2u);
+  EXPECT_FALSE(f.s.take_outbox().motion_changed);
+  ASSERT_TRUE(f.s.play(0.0, std::nullopt, std::nullopt));
+  f.s.on_interpretation(final_touch(3, "m16.lShP", 0.3), 0.0);
+  EXPECT_EQ(f.s.counters().touches, 2u);
+  EXPECT_EQ(f.s.motion().keyframes().size(), 2u);  // counted, not applied
+}
+
+TEST(Session, ThePedalUndoesTheInterpretationAndTeachesWhatIsShown) {
+  Fixture f;
+  const std::uint32_t revision = f.s.revision();
+  f.s.on_interpretation(final_touch(5, "m16.lShP", 0.3), 1.0);
+  EXPECT_EQ(f.s.revision(), revision + 1);
+  f.s.pedal(true, "test", 1.5);
+  EXPECT_EQ(f.s.mode(), Mode::kTeach);
+  EXPECT_NEAR(f.s.posture()[motor("m16.lShP")], 0.0, 1e-12);  // undone
+  ASSERT_TRUE(f.s.teach_episode());
+  EXPECT_EQ(f.s.teach_episode()->episode, 5u);
+  EXPECT_FLOAT_EQ(f.s.teach_episode()->touch[3], 0.4f);
+  // Editing the keyframes is refused while teaching; the sliders show the meaning.
+  EXPECT_FALSE(f.s.delete_keyframe(0));
+  EXPECT_FALSE(f.s.seek(1.0));
+  ASSERT_TRUE(f.s.set_joints({{"m17.lShR", 0.2}}));
+  auto out = f.s.take_outbox();
+  EXPECT_TRUE(out.mode_changed);
+  EXPECT_TRUE(out.teach.empty());
+  f.s.pedal(true, "test", 1.6);  // a repeat: nothing
+  f.s.pedal(false, "test", 2.0);
+  EXPECT_EQ(f.s.mode(), Mode::kPause);
+  out = f.s.take_outbox();
+  ASSERT_EQ(out.teach.size(), 1u);
+  const TeachRequest& r = out.teach[0];
+  EXPECT_EQ(r.episode, 5u);
+  EXPECT_EQ(r.keyframe, 0);
+  EXPECT_EQ(r.motion, "untitled");
+  for (std::size_t k = 0; k < r.shown_change.size(); ++k)
+    EXPECT_NEAR(r.shown_change[k], k == motor("m17.lShR") ? 0.2 : 0.0, 1e-12);
+  EXPECT_EQ(f.s.pending_teach(), 1u);
+  EXPECT_FALSE(f.s.on_example(99, 1, 2.1));  // another episode's example
+  EXPECT_TRUE(f.s.on_example(5, 42, 2.1));
+  EXPECT_EQ(f.s.counters().taught, 1u);
+  EXPECT_EQ(f.s.pending_teach(), 0u);
+  out = f.s.take_outbox();
+  ASSERT_EQ(out.taught.size(), 1u);
+  EXPECT_EQ(out.taught[0].example, 42u);
+  ASSERT_EQ(f.s.series().size(), 2u);  // the touch, then the teaching
+  EXPECT_DOUBLE_EQ(f.s.series()[1].t, 2.1);
+  EXPECT_DOUBLE_EQ(f.s.counters().ratio(), 1.0);
+}
+
+TEST(Session, ATeachRequestNeverAcknowledgedFailsAfterTheTimeout) {
+  Fixture f;
+  f.s.on_interpretation(final_touch(5, "m16.lShP", 0.3), 0.0);
+  f.s.pedal(true, "test", 0.0);
+  f.s.pedal(false, "test", 1.0);
+  (void)f.s.tick(5.9);
+  EXPECT_EQ(f.s.counters().failed, 0u);
+  (void)f.s.take_outbox();
+  (void)f.s.tick(6.1);
+  EXPECT_EQ(f.s.counters().failed, 1u);
+  const auto out = f.s.take_outbox();
+  ASSERT_EQ(out.failed.size(), 1u);
+  EXPECT_EQ(out.failed[0].episode, 5u);
+  EXPECT_NE(f.s.last_error().find("not acknowledged"), std::string::npos);
+  EXPECT_FALSE(f.s.on_example(5, 1, 7.0));  // too late to count
+}
+
+TEST(Session, ThePedalIgnoresPressesThatCannotTeach) {
+  Fixture f;
+  f.s.pedal(true, "foot", 0.0);
+  EXPECT_EQ(f.s.mode(), Mode::kPause);
+  EXPECT_NE(f.s.last_error().find("touch the robot first"), std::string::npos);
+  f.s.on_interpretation(final_touch(5, "m16.lShP", 0.3), 0.0);
+  ASSERT_TRUE(f.s.play(0.0, std::nullopt, std::nullopt));
+  f.s.pedal(true, "foot", 0.0);
+  EXPECT_NE(f.s.mode(), Mode::kTeach);
+  EXPECT_NE(f.s.last_error().find("pause first"), std::string::npos);
+  f.s.pedal(false, "foot", 0.0);  // a release without a press: nothing
+  EXPECT_TRUE(f.s.take_outbox().teach.empty());
+}
+
+TEST(Session, ThePedalRefusesAnEpisodeOtherThanTheOneItWouldTeach) {
+  Fixture f;
+  EXPECT_NE(f.s.pedal_refusal(1).find("not a touch this editor has seen"), std::string::npos);
+  f.s.on_interpretation(final_touch(1, "m16.lShP", 0.3), 0.0);
+  EXPECT_EQ(f.s.pedal_refusal(1), "");
+  Interpretation live = final_touch(2, "m16.lShP", 0.1);
+  live.final = false;
+  f.s.on_interpretation(live, 0.1);
+  EXPECT_NE(f.s.pedal_refusal(1).find("a newer touch, episode 2, started"), std::string::npos);
+  EXPECT_NE(f.s.pedal_refusal(2).find("still live"), std::string::npos);
+  Interpretation aborted = live;
+  aborted.final = true;
+  aborted.aborted = true;
+  f.s.on_interpretation(aborted, 0.2);
+  EXPECT_NE(f.s.pedal_refusal(2).find("ended without a meaning"), std::string::npos);
+  f.s.pedal(true, "page", 0.3);
+  EXPECT_EQ(f.s.teach_episode()->episode, 1u);  // the last one with a meaning
+  EXPECT_EQ(f.s.pedal_refusal(1), "");
+  EXPECT_NE(f.s.pedal_refusal(2).find("already teaching episode 1"), std::string::npos);
+  // Remembered ids are bounded: an old one is unknown again.
+  for (std::uint64_t e = 10; e < 10 + 300; ++e) {
+    live.episode = e;
+    f.s.on_interpretation(live, 1.0);
+  }
+  f.s.pedal(false, "page", 1.0);
+  EXPECT_NE(f.s.pedal_refusal(1).find("not a touch this editor has seen"), std::string::npos);
+}
+
+TEST(Session, SlidersAreWholeOrNothingAndStayWithinTheLimits) {
+  Fixture f;
+  const std::uint32_t revision = f.s.revision();
+  const auto before = f.s.motion().keyframes();
+  auto r = f.s.set_joints({{"m16.lShP", 0.1}, {"m07.lKnee", 2.5}});  // the knee stops at 2.4
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, ErrorCode::kOutOfRange);
+  EXPECT_NE(r.error().message.find("m07.lKnee"), std::string::npos);
+  r = f.s.set_joints({{"m16.lShP", std::nan("")}});
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, ErrorCode::kInvalidArgument);
+  r = f.s.set_joints({{"nope", 0.0}});
+  ASSERT_FALSE(r);
+  EXPECT_EQ(f.s.revision(), revision);
+  EXPECT_EQ(f.s.motion().keyframes(), before);
+  ASSERT_TRUE(f.s.set_joints({{"m16.lShP", 0.1}, {"m07.lKnee", 2.4}}));
+  EXPECT_EQ(f.s.revision(), revision + 1);
+  EXPECT_DOUBLE_EQ(f.s.posture()[motor("m07.lKnee")], 2.4);
+  ASSERT_TRUE(f.s.undo(false));
+  EXPECT_DOUBLE_EQ(f.s.posture()[motor("m07.lKnee")], 0.0);
+  ASSERT_TRUE(f.s.undo(true));
+  EXPECT_DOUBLE_EQ(f.s.posture()[motor("m07.lKnee")], 2.4);
+}
+
+TEST(Session, PlaybackSoftStartsFarFromThePostureThenFollowsTheClock) {
+  Fixture f;
+  for (std::size_t k = 0; k < robot().motor_count(); ++k) f.s.measure(k, 0.0);
+  f.s.measure(motor("m16.lShP"), 0.5);  // 0.5 rad from the posture at 0
+  ASSERT_TRUE(f.s.play(10.0, 2.0, false));
+  EXPECT_EQ(f.s.mode(), Mode::kSoftStart);
+  auto c = f.s.tick(10.02);
+  ASSERT_TRUE(c);  // going there at the soft speed
+  EXPECT_DOUBLE_EQ(c->max_velocity[motor("m16.lShP")], 1.0);
+  EXPECT_FALSE(f.s.tick(10.3));
+  EXPECT_EQ(f.s.mode(), Mode::kSoftStart);
+  EXPECT_DOUBLE_EQ(f.s.playhead(), 0.0);
+  f.s.measure(motor("m16.lShP"), 0.005);  // arrived, within the tolerance
+  c = f.s.tick(10.52);
+  EXPECT_EQ(f.s.mode(), Mode::kPlay);
+  ASSERT_TRUE(c);
+  EXPECT_TRUE(c->max_velocity.empty());  // on the clock: the servos' own speed
+  EXPECT_NEAR(f.s.playhead(), 2.0 / 50.0, 1e-12);
+  for (int i = 0; i < 100; ++i) (void)f.s.tick(11.0);
+  EXPECT_EQ(f.s.mode(), Mode::kPause);  // stopped at the end
+  EXPECT_DOUBLE_EQ(f.s.playhead(), 2.0);
+  // Looping wraps, and never stops by itself.
+  ASSERT_TRUE(f.s.seek(1.9));
+  f.s.measure(motor("m07.lKnee"), f.s.posture()[motor("m07.lKnee")]);
+  f.s.measure(motor("m16.lShP"), 0.0);
+  ASSERT_TRUE(f.s.play(20.0, 1.0, true));
+  EXPECT_EQ(f.s.mode(), Mode::kPlay);  // already there: no soft start
+  for (int i = 0; i < 10; ++i) (void)f.s.tick(20.0 + i * 0.02);
+  EXPECT_EQ(f.s.mode(), Mode::kPlay);
+  EXPECT_NEAR(f.s.playhead(), 0.1, 1e-9);
+}
+
+TEST(Session, WithoutMeasurementsTheSoftStartWaitsForItsDeadline) {
+  Session s(robot(), Options{});
+  ASSERT_TRUE(s.insert_keyframe(0.0, std::nullopt));
+  ASSERT_TRUE(s.insert_keyframe(1.0, std::nullopt));
+  ASSERT_TRUE(s.play(0.0, std::nullopt, std::nullopt));
+  ASSERT_EQ(s.mode(), Mode::kSoftStart);  // the widest joint range assumed
+  (void)s.tick(1.0);
+  EXPECT_EQ(s.mode(), Mode::kSoftStart);
+  (void)s.tick(30.0);  // far past any range / soft speed + 1 s
+  EXPECT_EQ(s.mode(), Mode::kPlay);
+}
+
+TEST(Session, CompliantJointsAreShownByHand) {
+  Fixture f;
+  ASSERT_TRUE(f.s.set_compliant({"m16.lShP"}));
+  EXPECT_FALSE(f.s.set_compliant({"nope"}));
+  f.s.on_interpretation(final_touch(3, "m07.lKnee", 0.2), 0.0);
+  (void)f.s.tick(0.0);
+  f.s.pedal(true, "foot", 0.1);
+  EXPECT_FALSE(f.s.set_compliant({}));  // not while held
+  auto c = f.s.tick(0.12);
+  ASSERT_TRUE(c);
+  ASSERT_EQ(c->compliant.size(), f.s.motion().joint_count());
+  EXPECT_TRUE(c->compliant[motor("m16.lShP")]);
+  EXPECT_FALSE(c->compliant[motor("m07.lKnee")]);
+  f.s.measure(motor("m16.lShP"), -0.4);  // the teacher moved the arm
+  f.s.pedal(false, "foot", 1.0);
+  const auto out = f.s.take_outbox();
+  ASSERT_EQ(out.teach.size(), 1u);
+  EXPECT_NEAR(out.teach[0].shown_change[motor("m16.lShP")], -0.4, 1e-12);
+  EXPECT_NEAR(out.teach[0].shown_change[motor("m07.lKnee")], 0.0, 1e-12);  // the change undone
+  c = f.s.tick(1.02);
+  ASSERT_TRUE(c);
+  EXPECT_TRUE(c->compliant.empty());  // stiff again
+  EXPECT_NEAR(c->position[motor("m16.lShP")], -0.4, 1e-12);
+}
+
+TEST(Session, AMotionOfSomeJointsMapsChangesByName) {
+  Session s(robot(), Options{});
+  auto foreign = motion::Motion("m", {"m07.lKnee", "wing"});
+  auto r = s.set_motion(foreign);
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, ErrorCode::kOutOfRange);
+  motion::Motion m("m", {"m16.lShP", "m07.lKnee"});  // not the robot's order
+  ASSERT_TRUE(m.insert_keyframe({0.0, {0.0, 0.0}, {}}));
+  ASSERT_TRUE(s.set_motion(m));
+  s.on_interpretation(final_touch(1, "m07.lKnee", 0.25), 0.0);
+  EXPECT_DOUBLE_EQ(s.posture()[1], 0.25);
+  EXPECT_DOUBLE_EQ(s.posture()[0], 0.0);
+  s.pedal(true, "foot", 0.0);
+  ASSERT_TRUE(s.set_joints({{"m16.lShP", 0.1}}));
+  s.pedal(false, "foot", 0.0);
+  const auto out = s.take_outbox();
+  ASSERT_EQ(out.teach.size(), 1u);
+  ASSERT_EQ(out.teach[0].shown_change.size(), robot().motor_count());
+  EXPECT_NEAR(out.teach[0].shown_change[motor("m16.lShP")], 0.1, 1e-12);
+  EXPECT_NEAR(out.teach[0].shown_change[motor("m07.lKnee")], 0.0, 1e-12);
+  EXPECT_FALSE(s.set_joints({{"m00.neckY", 0.0}}));  // not in this motion
+}
+
+TEST(Session, MirroringSwapsTheRobotsLeftAndRight) {
+  Fixture f;
+  ASSERT_TRUE(f.s.seek(2.0));
+  ASSERT_TRUE(f.s.mirror_keyframe(1));
+  EXPECT_DOUBLE_EQ(f.s.posture()[motor("m07.lKnee")], 0.0);
+  EXPECT_DOUBLE_EQ(f.s.posture()[motor("m13.rKnee")], 1.0);
+}
+
+TEST(Session, StandingUpPausesAndGoesBackToThePostureAtThePlayhead) {
+  Fixture f;
+  ASSERT_TRUE(f.s.play(0.0, std::nullopt, std::nullopt));
+  ASSERT_TRUE(f.s.begin_stand_up());
+  EXPECT_EQ(f.s.mode(), Mode::kPause);
+  (void)f.s.tick(0.0);
+  f.s.robot_was_reset();
+  auto c = f.s.tick(0.02);
+  ASSERT_TRUE(c);
+  EXPECT_FALSE(c->max_velocity.empty());
+  f.s.on_interpretation(final_touch(1, "m16.lShP", 0.1), 0.0);
+  f.s.pedal(true, "foot", 0.0);
+  EXPECT_FALSE(f.s.begin_stand_up());
+}
+
+}  // namespace
+}  // namespace tbt::session
