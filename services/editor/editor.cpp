@@ -1,16 +1,15 @@
 #include "editor.hpp"
 
-#include "tbt/core/files.hpp"
-
 #include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <limits>
 #include <regex>
 #include <thread>
 
+#include "tbt/core/files.hpp"
 #include "tbt/dds/shutdown.hpp"
 #include "tbt/dds/time.hpp"
 #include "tbt/interp/refine.hpp"
@@ -24,11 +23,6 @@ namespace {
 // is lost when joint_states stop for this long.
 constexpr auto kProcessTimeout = std::chrono::milliseconds(3000);
 constexpr auto kRobotTimeout = std::chrono::milliseconds(1000);
-// Autosave: every edit is on disk before the API answers it (see api.cpp); edits that come from
-// the bus (an applied interpretation, the pedal) are written by the loop's next tick.
-constexpr auto kAutosaveDelay = std::chrono::milliseconds(0);
-// Episode ids remembered to tell a stale episode (one seen) from an unknown one.
-constexpr std::size_t kEpisodesRemembered = 256;
 // Examples kept for the list (the oldest ids go first beyond it: memory stays bounded whatever
 // is published on rt/tbt/examples).
 constexpr std::size_t kExamplesKept = 100000;
@@ -38,6 +32,15 @@ json vector_json(const std::vector<double>& v) {
   for (double x : v) a.push_back(x);
   return a;
 }
+
+session::Options session_options(const EditorOptions& o) {
+  session::Options s;
+  s.rate_hz = o.rate_hz;
+  s.soft_speed = o.soft_speed;
+  s.soft_tolerance = o.soft_tolerance;
+  s.teach_ack_timeout = o.teach_ack_timeout;
+  return s;
+}
 }  // namespace
 
 Editor::Editor(const robot::Description& robot, dds::Participant& participant,
@@ -45,50 +48,43 @@ Editor::Editor(const robot::Description& robot, dds::Participant& participant,
     : robot_(robot),
       participant_(participant),
       options_(std::move(options)),
-      motion_("untitled", {"_"}) {
-  std::vector<std::string> names;
-  for (std::size_t k = 0; k < robot_.motor_count(); ++k)
-    names.push_back(robot_.motor_joint(k).name);
-  motion_ = motion::Motion("untitled", names);
-  measured_.assign(robot_.motor_count(), 0.0);
-  measured_known_.assign(robot_.motor_count(), false);
-  columns_changed_locked();
+      session_(robot, session_options(options_)) {
   tactile_peak_.assign(robot_.sensor_count(), 0.0F);
 }
 
-// The motion's columns changed: mirror pairs (from the robot's geometry, motor indices) mapped to
-// the motion's joints, per-joint teaching state and the joint_states mapping start afresh.
-void Editor::columns_changed_locked() {
-  auto column = [this](int motor) -> std::optional<std::size_t> {
-    const auto& names = motion_.joint_names();
-    auto it = std::find(names.begin(), names.end(),
-                        robot_.motor_joint(static_cast<std::size_t>(motor)).name);
-    if (it == names.end()) return std::nullopt;
-    return static_cast<std::size_t>(it - names.begin());
-  };
-  mirror_.clear();
-  for (const auto& p : interp::mirror_pairs(robot_)) {
-    auto a = column(p.a), b = column(p.b);
-    if (a && b) mirror_.push_back({*a, *b, p.sign});
-  }
-  compliant_.assign(motion_.joint_count(), false);
-  motor_of_column_.clear();
-  for (const auto& name : motion_.joint_names())
-    motor_of_column_.push_back(*robot_.motor_index(name));
+double Editor::now_locked() const {
+  return std::chrono::duration<double>(Clock::now() - started_).count();
 }
 
-const char* Editor::mode_name(Mode m) {
-  switch (m) {
-    case Mode::kPause:
-      return "pause";
-    case Mode::kSoftStart:
-      return "soft_start";
-    case Mode::kPlay:
-      return "play";
-    case Mode::kTeach:
-      return "teach";
+void Editor::flush_locked() {
+  session::Outbox out = session_.take_outbox();
+  if (out.motion_changed) {
+    publish_motion_locked();
+    events_.publish("motion", json{{"revision", session_.revision()},
+                                   {"keyframes", session_.motion().keyframes().size()}}
+                                  .dump());
   }
-  return "?";
+  for (const session::TeachRequest& t : out.teach) {
+    tmsg::TeachRequest_ r;
+    r.header().stamp(dds::stamp_now());
+    r.episode_id(t.episode);
+    r.shown_change(t.shown_change);
+    r.user(options_.user);
+    r.motion(t.motion);
+    r.keyframe(t.keyframe);
+    teach_writer_->write(r);
+  }
+  if (out.mode_changed) publish_state_locked();
+  for (const session::TeachFailure& f : out.failed)
+    events_.publish("teach_failed", json{{"episode", f.episode}, {"reason", f.reason}}.dump());
+  if (out.counters_changed) {
+    const session::Counters c = session_.counters();
+    events_.publish(
+        "counters",
+        json{{"touches", c.touches}, {"taught", c.taught}, {"teach_failed", c.failed}}.dump());
+  }
+  for (const session::Taught& t : out.taught)
+    events_.publish("taught", json{{"episode", t.episode}, {"example", t.example}}.dump());
 }
 
 Result<void> Editor::start() {
@@ -113,15 +109,9 @@ Result<void> Editor::start() {
   touch_writer_ = std::move(*fw);
   diagnostics_ = std::move(*d);
 
-  auto ir = participant_.make_reader(topics::kInterpretation,
-                                     [this](const tmsg::Interpretation_& i, const auto&) {
-                                       on_interpretation_event(i);
-                                       // An aborted episode (too long, the robot fell
-                                       // or moved) has no meaning to apply or teach.
-                                       if (i.is_final() && i.end_reason().empty()) {
-                                         on_final_interpretation(i);
-                                       }
-                                     });
+  auto ir = participant_.make_reader(
+      topics::kInterpretation,
+      [this](const tmsg::Interpretation_& i, const auto&) { on_interpretation(i); });
   auto pr = participant_.make_reader(topics::kPedal, [this](const tmsg::Pedal_& p, const auto&) {
     on_pedal(p.pressed(), p.source());
   });
@@ -148,8 +138,8 @@ Result<void> Editor::start() {
   tactile_reader_ = std::move(*tr);
   diagnostics_reader_ = std::move(*dr);
   std::lock_guard<std::mutex> l(mutex_);
-  saved_revision_ = revision_;
-  autosaved_revision_ = revision_;
+  saved_revision_ = session_.revision();
+  autosaved_revision_ = session_.revision();
   publish_motion_locked();
   return {};
 }
@@ -171,47 +161,45 @@ json Editor::health_locked(Clock::time_point now) const {
 }
 
 json Editor::state_locked() {
+  const motion::Motion& motion = session_.motion();
   json compliant = json::array();
-  for (std::size_t j = 0; j < compliant_.size(); ++j) {
-    if (compliant_[j]) compliant.push_back(motion_.joint_names()[j]);
+  for (std::size_t j = 0; j < session_.compliant().size(); ++j) {
+    if (session_.compliant()[j]) compliant.push_back(motion.joint_names()[j]);
   }
-  const double ratio =
-      touches_ ? static_cast<double>(taught_) / static_cast<double>(touches_) : 0.0;
+  const session::Counters counters = session_.counters();
   // The episode the pedal teaches (held: is teaching), with the touch as the skin read it.
-  json teach_episode_json;
-  if (mode_ == Mode::kTeach) {
-    teach_episode_json = {{"episode", teach_episode_}, {"touch", teach_touch_}};
-  } else if (last_episode_ != 0) {
-    teach_episode_json = {{"episode", last_episode_}, {"touch", last_touch_}};
-  }
-  return {{"playhead", playhead_},
-          {"mode", mode_name(mode_)},
-          {"touches", touches_},
-          {"taught", taught_},
-          {"teach_failed", failed_},
-          {"ratio", ratio},
-          {"pending_teach", pending_.size()},
-          {"loop", loop_},
-          {"speed", speed_},
-          {"motion", motion_.name()},
-          {"interpolation", std::string(motion::to_string(motion_.interpolation()))},
-          {"duration", motion_.duration()},
-          {"keyframes", motion_.keyframes().size()},
-          {"keyframe_here",
-           motion_.find_keyframe(playhead_) ? json(*motion_.find_keyframe(playhead_)) : json()},
-          {"can_undo", motion_.can_undo()},
-          {"can_redo", motion_.can_redo()},
-          {"revision", revision_},
-          {"saved", revision_ == saved_revision_},
+  json teach_episode;
+  if (auto e = session_.teach_episode())
+    teach_episode = {{"episode", e->episode}, {"touch", touch_json(e->touch)}};
+  json latest;
+  if (auto e = session_.latest_episode()) latest = {{"episode", e->episode}, {"final", e->final}};
+  const auto keyframe_here = motion.find_keyframe(session_.playhead());
+  return {{"playhead", session_.playhead()},
+          {"mode", session::to_string(session_.mode())},
+          {"touches", counters.touches},
+          {"taught", counters.taught},
+          {"teach_failed", counters.failed},
+          {"ratio", counters.ratio()},
+          {"pending_teach", session_.pending_teach()},
+          {"loop", session_.loop()},
+          {"speed", session_.speed()},
+          {"motion", motion.name()},
+          {"interpolation", std::string(motion::to_string(motion.interpolation()))},
+          {"duration", motion.duration()},
+          {"keyframes", motion.keyframes().size()},
+          {"keyframe_here", keyframe_here ? json(*keyframe_here) : json()},
+          {"can_undo", motion.can_undo()},
+          {"can_redo", motion.can_redo()},
+          {"revision", session_.revision()},
+          {"saved", session_.revision() == saved_revision_},
           {"compliant", compliant},
-          {"user", options_.user.empty() ? interpreter_user_ : options_.user},
+          {"user", user_locked()},
           {"interpreter_config", interpreter_config_},
           {"health", health_locked(Clock::now())},
-          {"teach_episode", teach_episode_json},
-          {"latest_episode",
-           latest_episode_ ? json{{"episode", latest_episode_}, {"final", latest_final_}} : json()},
-          {"last_error", last_error_},
-          {"posture", vector_json(posture_locked())}};
+          {"teach_episode", teach_episode},
+          {"latest_episode", latest},
+          {"last_error", session_.last_error()},
+          {"posture", vector_json(session_.posture())}};
 }
 
 json Editor::state() {
@@ -247,58 +235,28 @@ json Editor::robot_json() const {
 json Editor::counters() {
   std::lock_guard<std::mutex> l(mutex_);
   json series = json::array();
-  for (const auto& s : series_)
+  for (const auto& s : session_.series())
     series.push_back({{"t", s.t}, {"touches", s.touches}, {"taught", s.taught}});
-  return {{"touches", touches_},
-          {"taught", taught_},
-          {"teach_failed", failed_},
-          {"ratio", touches_ ? static_cast<double>(taught_) / static_cast<double>(touches_) : 0.0},
+  const session::Counters c = session_.counters();
+  return {{"touches", c.touches},
+          {"taught", c.taught},
+          {"teach_failed", c.failed},
+          {"ratio", c.ratio()},
           {"series", series}};
 }
 
 std::string Editor::motion_json() {
   std::lock_guard<std::mutex> l(mutex_);
-  return motion_.to_json_text();
+  return session_.motion().to_json_text();
 }
 
-std::vector<double> Editor::posture_locked() const {
-  auto p = motion_.posture_at(playhead_, motion_.interpolation());
-  return p ? *p : std::vector<double>(motion_.joint_count(), 0.0);
-}
-
-std::optional<std::vector<double>> Editor::measured_locked() const {
-  if (last_joint_states_ == Clock::time_point{}) return std::nullopt;
-  std::vector<double> m;
-  for (int motor : motor_of_column_) {
-    if (!measured_known_[motor]) return std::nullopt;
-    m.push_back(measured_[motor]);
-  }
-  return m;
-}
-
-// ---- motion and files
-// ----------------------------------------------------------------------------
+// ---- motion and files --------------------------------------------------------------------------
 
 Result<void> Editor::set_motion(motion::Motion m) {
-  // A motion may drive a subset of the robot's joints (in any order); all must be the robot's.
-  for (const auto& name : m.joint_names()) {
-    if (!robot_.motor_index(name)) {
-      return make_error(
-          ErrorCode::kOutOfRange,
-          "joint '" + name + "' of the motion is not a joint of robot '" + robot_.name() + "'");
-    }
-  }
   std::lock_guard<std::mutex> l(mutex_);
-  if (mode_ == Mode::kTeach)
-    return make_error(ErrorCode::kFailedPrecondition,
-                      "release the pedal before replacing the motion");
-  motion_ = std::move(m);
-  columns_changed_locked();
-  playhead_ = 0.0;
-  mode_ = Mode::kPause;
-  applied_ = false;
-  edited_locked();
-  return {};
+  auto r = session_.set_motion(std::move(m));
+  flush_locked();
+  return r;
 }
 
 Result<std::filesystem::path> Editor::motion_path(const std::string& name,
@@ -316,16 +274,14 @@ Result<std::string> Editor::save(const std::string& name) {
   auto path = motion_path(name, ".motion.json");
   if (!path) return std::unexpected(path.error());
   std::lock_guard<std::mutex> l(mutex_);
-  if (motion_.name() != name) {
-    if (auto r = motion_.set_name(name); !r)
-      return make_error(ErrorCode::kOutOfRange, r.error().message);
-    ++revision_;
-    publish_motion_locked();
-  }
+  auto renamed = session_.rename(name);
+  flush_locked();
+  if (!renamed) return std::unexpected(renamed.error());
   std::error_code ec;
   std::filesystem::create_directories(options_.motions_dir, ec);
-  if (auto r = motion_.save(*path); !r) return make_error(ErrorCode::kDataLoss, r.error().message);
-  saved_revision_ = revision_;
+  if (auto r = session_.motion().save(*path); !r)
+    return make_error(ErrorCode::kDataLoss, r.error().message);
+  saved_revision_ = session_.revision();
   return path->string();
 }
 
@@ -337,10 +293,11 @@ Result<void> Editor::load(const std::string& name) {
                       "no motion '" + name + "' in " + options_.motions_dir.string());
   auto m = motion::Motion::load(*path);
   if (!m) return make_error(ErrorCode::kOutOfRange, m.error().message);
-  if (auto r = set_motion(std::move(*m)); !r) return r;
   std::lock_guard<std::mutex> l(mutex_);
-  saved_revision_ = revision_;
-  return {};
+  auto r = session_.set_motion(std::move(*m));
+  flush_locked();
+  if (r) saved_revision_ = session_.revision();
+  return r;
 }
 
 Result<std::string> Editor::export_csv(const std::string& name, double rate_hz,
@@ -352,7 +309,7 @@ Result<std::string> Editor::export_csv(const std::string& name, double rate_hz,
   std::lock_guard<std::mutex> l(mutex_);
   std::error_code ec;
   std::filesystem::create_directories(options_.motions_dir, ec);
-  if (auto r = motion_.export_csv(*path, rate_hz, interpolation); !r)
+  if (auto r = session_.motion().export_csv(*path, rate_hz, interpolation); !r)
     return make_error(ErrorCode::kOutOfRange, r.error().message);
   return path->string();
 }
@@ -376,272 +333,93 @@ void Editor::autosave_if_due() {
   std::uint32_t revision = 0;
   {
     std::lock_guard<std::mutex> l(mutex_);
-    if (!options_.autosave || revision_ == autosaved_revision_ ||
-        Clock::now() - last_edit_ < kAutosaveDelay)
-      return;
-    text = motion_.to_json_text();
-    revision = revision_;
+    if (!options_.autosave || session_.revision() == autosaved_revision_) return;
+    text = session_.motion().to_json_text();
+    revision = session_.revision();
   }
-  // Outside the lock: a slow disk never stalls playback. Written like Motion::save, so a crash
-  // leaves the previous autosave or the new one, whole.
+  // Outside the lock: a slow disk never stalls playback. A crash leaves the previous autosave or
+  // the new one, whole.
   std::error_code ec;
   std::filesystem::create_directories(options_.motions_dir, ec);
-  const auto path = autosave_path();
-  const auto written = write_file_atomically(path, text);
+  const auto written = write_file_atomically(autosave_path(), text);
   std::lock_guard<std::mutex> l(mutex_);
-  if (written) {
-    autosaved_revision_ = revision;
-  } else {
-    last_error_ = "autosave failed: " + written.error().message;
-    autosaved_revision_ = revision;  // do not retry at the loop's rate; the next edit retries
-  }
+  if (!written) session_.report_error("autosave failed: " + written.error().message);
+  autosaved_revision_ = revision;  // a failure is not retried at the loop's rate: the next edit is
 }
 
-// ---- playback
-// ------------------------------------------------------------------------------------
+// ---- playback and edits: the session's, under the lock -----------------------------------------
 
 Result<void> Editor::play(std::optional<double> speed, std::optional<bool> loop) {
   std::lock_guard<std::mutex> l(mutex_);
-  if (motion_.keyframes().empty())
-    return make_error(ErrorCode::kFailedPrecondition, "the motion has no keyframes to play");
-  if (mode_ == Mode::kTeach)
-    return make_error(ErrorCode::kFailedPrecondition, "release the pedal before playing");
-  if (speed) {
-    if (!(*speed > 0.0 && *speed <= 10.0))
-      return make_error(ErrorCode::kInvalidArgument, "speed must be in (0, 10]");
-    speed_ = *speed;
-  }
-  if (loop) loop_ = *loop;
-  if (playhead_ >= motion_.duration() && !loop_) playhead_ = 0.0;
-  // Soft start: where the robot is far from the posture at the playhead, it first goes there at
-  // the soft speed; playback begins once it has arrived (or after the time that should take).
-  // Where the robot's posture is not known (yet), assume the worst: the widest joint range.
-  double distance = 0.0;
-  if (auto m = measured_locked()) {
-    const auto target = posture_locked();
-    for (std::size_t j = 0; j < target.size(); ++j)
-      distance = std::max(distance, std::abs(target[j] - (*m)[j]));
-  } else {
-    for (int motor : motor_of_column_) {
-      const auto& joint = robot_.motor_joint(static_cast<std::size_t>(motor));
-      distance =
-          std::max(distance,
-                   std::isfinite(joint.upper - joint.lower) ? joint.upper - joint.lower : 2 * M_PI);
-    }
-  }
-  if (distance > options_.soft_tolerance) {
-    // The servos' setpoints reach the target after distance / speed; the robot is there once it
-    // also measures within the tolerance (or a second later, whatever it measures: a loaded joint
-    // may sag by more than the tolerance).
-    mode_ = Mode::kSoftStart;
-    soft_arrival_ =
-        Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                           std::chrono::duration<double>(distance / options_.soft_speed));
-    soft_deadline_ = soft_arrival_ + std::chrono::seconds(1);
-    send_once_ = true;
-    send_velocity_ = options_.soft_speed;
-  } else {
-    mode_ = Mode::kPlay;
-  }
-  return {};
+  return session_.play(now_locked(), speed, loop);
 }
 
 void Editor::pause() {
   std::lock_guard<std::mutex> l(mutex_);
-  if (mode_ == Mode::kPlay || mode_ == Mode::kSoftStart) {
-    mode_ = Mode::kPause;
-    send_once_ = true;  // hold the paused posture
-    send_velocity_ = 0.0;
-  }
+  session_.pause();
 }
 
 Result<void> Editor::seek(double t) {
   std::lock_guard<std::mutex> l(mutex_);
-  if (!std::isfinite(t) || t < 0.0)
-    return make_error(ErrorCode::kInvalidArgument, "time must be a finite number >= 0");
-  if (mode_ == Mode::kTeach)
-    return make_error(ErrorCode::kFailedPrecondition, "release the pedal before seeking");
-  playhead_ = std::min(t, motion_.duration());
-  applied_ = false;
-  if (mode_ != Mode::kPlay) {
-    send_once_ = true;
-    send_velocity_ = options_.soft_speed;  // a jump in time must not be a jump of the robot
-  }
-  return {};
+  return session_.seek(t);
 }
 
 Result<void> Editor::send_once() {
   std::lock_guard<std::mutex> l(mutex_);
-  if (mode_ == Mode::kPlay || mode_ == Mode::kSoftStart)
-    return make_error(ErrorCode::kFailedPrecondition, "pause before sending one posture");
-  send_once_ = true;
-  send_velocity_ = options_.soft_speed;
-  return {};
-}
-
-// ---- edits
-// ---------------------------------------------------------------------------------------
-
-void Editor::edited_locked() {
-  ++revision_;
-  last_edit_ = Clock::now();
-  publish_motion_locked();
-  events_.publish("motion",
-                  json{{"revision", revision_}, {"keyframes", motion_.keyframes().size()}}.dump());
+  return session_.send_once();
 }
 
 Result<std::size_t> Editor::insert_keyframe(std::optional<double> t,
                                             std::optional<std::vector<double>> position) {
   std::lock_guard<std::mutex> l(mutex_);
-  if (mode_ == Mode::kPlay || mode_ == Mode::kSoftStart)
-    return make_error(ErrorCode::kFailedPrecondition, "pause before editing keyframes");
-  const double time = t.value_or(playhead_);
-  auto r = motion_.insert_keyframe({time, position ? std::move(*position) : posture_locked(), {}});
-  if (!r) return make_error(ErrorCode::kOutOfRange, r.error().message);
-  edited_locked();
-  return *r;
+  auto r = session_.insert_keyframe(t, std::move(position));
+  flush_locked();
+  return r;
 }
 
 Result<std::size_t> Editor::move_keyframe(std::size_t index, double t) {
   std::lock_guard<std::mutex> l(mutex_);
-  if (mode_ != Mode::kPause)
-    return make_error(ErrorCode::kFailedPrecondition,
-                      "pause (and release the pedal) before moving keyframes");
-  auto r = motion_.move_keyframe(index, t);
-  if (!r) return make_error(ErrorCode::kOutOfRange, r.error().message);
-  edited_locked();
-  return *r;
+  auto r = session_.move_keyframe(index, t);
+  flush_locked();
+  return r;
 }
 
 Result<void> Editor::delete_keyframe(std::size_t index) {
   std::lock_guard<std::mutex> l(mutex_);
-  if (mode_ != Mode::kPause)
-    return make_error(ErrorCode::kFailedPrecondition,
-                      "pause (and release the pedal) before deleting keyframes");
-  if (auto r = motion_.delete_keyframe(index); !r)
-    return make_error(ErrorCode::kOutOfRange, r.error().message);
-  applied_ = false;
-  edited_locked();
-  send_once_ = true;
-  send_velocity_ = options_.soft_speed;
-  return {};
+  auto r = session_.delete_keyframe(index);
+  flush_locked();
+  return r;
 }
 
 Result<void> Editor::mirror_keyframe(std::size_t index) {
   std::lock_guard<std::mutex> l(mutex_);
-  if (mode_ != Mode::kPause)
-    return make_error(ErrorCode::kFailedPrecondition,
-                      "pause (and release the pedal) before mirroring");
-  if (auto r = motion_.mirror_keyframe(index, mirror_); !r)
-    return make_error(ErrorCode::kOutOfRange, r.error().message);
-  edited_locked();
-  send_once_ = true;
-  send_velocity_ = options_.soft_speed;
-  return {};
+  auto r = session_.mirror_keyframe(index);
+  flush_locked();
+  return r;
 }
 
 Result<void> Editor::set_interpolation(motion::Interpolation interpolation) {
   std::lock_guard<std::mutex> l(mutex_);
-  if (motion_.interpolation() == interpolation) return {};
-  motion_.set_interpolation(interpolation);
-  edited_locked();
-  return {};
+  auto r = session_.set_interpolation(interpolation);
+  flush_locked();
+  return r;
 }
 
-// Writes `values` into the keyframe at the playhead, inserting one (at the interpolated posture)
-// when there is none: one undoable edit either way.
-Result<void> Editor::edit_at_playhead_locked(const std::vector<motion::JointValue>& values) {
-  if (auto k = motion_.find_keyframe(playhead_)) {
-    if (auto r = motion_.set_joints(*k, values); !r)
-      return make_error(ErrorCode::kOutOfRange, r.error().message);
-  } else {
-    std::vector<double> p = posture_locked();
-    for (const auto& v : values) p[v.joint] = v.value;
-    if (auto r = motion_.insert_keyframe({playhead_, p, {}}); !r)
-      return make_error(ErrorCode::kOutOfRange, r.error().message);
-  }
-  edited_locked();
-  return {};
-}
-
-// Sliders: sets joints of the posture at the playhead (in a keyframe there, created if none).
-// While teaching (pedal held) this is how the teacher shows the intended posture.
 Result<void> Editor::set_joints(const std::vector<std::pair<std::string, double>>& values) {
   std::lock_guard<std::mutex> l(mutex_);
-  if (mode_ == Mode::kPlay || mode_ == Mode::kSoftStart)
-    return make_error(ErrorCode::kFailedPrecondition, "pause before editing the posture");
-  std::vector<motion::JointValue> jv;
-  for (const auto& [name, v] : values) {
-    auto it = std::find(motion_.joint_names().begin(), motion_.joint_names().end(), name);
-    if (it == motion_.joint_names().end())
-      return make_error(ErrorCode::kOutOfRange, "joint '" + name + "' is not in the motion");
-    if (!std::isfinite(v))
-      return make_error(ErrorCode::kInvalidArgument,
-                        "joint '" + name + "': the value must be finite");
-    const auto& joint = robot_.motor_joint(static_cast<std::size_t>(*robot_.motor_index(name)));
-    if (v < joint.lower || v > joint.upper) {
-      return make_error(ErrorCode::kOutOfRange, "joint '" + name + "': " + std::to_string(v) +
-                                                    " rad is outside its limits [" +
-                                                    std::to_string(joint.lower) + ", " +
-                                                    std::to_string(joint.upper) + "]");
-    }
-    jv.push_back({static_cast<std::size_t>(it - motion_.joint_names().begin()), v});
-  }
-  if (auto r = edit_at_playhead_locked(jv); !r) return r;
-  if (mode_ != Mode::kTeach) applied_ = false;  // a manual edit is not the interpretation's
-  send_once_ = true;
-  send_velocity_ = options_.soft_speed;  // never a jump: the robot would fall
-  return {};
+  auto r = session_.set_joints(values);
+  flush_locked();
+  return r;
 }
 
-// Undo/redo of the motion's edits (the keyframe the interpretation created included).
 Result<void> Editor::undo(bool redo) {
   std::lock_guard<std::mutex> l(mutex_);
-  if (mode_ != Mode::kPause)
-    return make_error(ErrorCode::kFailedPrecondition,
-                      "pause (and release the pedal) before undoing");
-  if (!(redo ? motion_.redo() : motion_.undo()))
-    return make_error(ErrorCode::kFailedPrecondition, redo ? "nothing to redo" : "nothing to undo");
-  applied_ = false;
-  edited_locked();
-  send_once_ = true;
-  send_velocity_ = options_.soft_speed;
-  return {};
+  auto r = session_.undo(redo);
+  flush_locked();
+  return r;
 }
 
-// ---- teaching
-// ------------------------------------------------------------------------------------
-
-std::string Editor::pedal_refusal_locked(std::uint64_t episode) const {
-  const std::string shown = "episode " + std::to_string(episode);
-  const std::string would = last_episode_ ? "episode " + std::to_string(last_episode_)
-                                          : "no episode (nothing touched yet)";
-  if (mode_ == Mode::kTeach) {
-    if (episode == teach_episode_) return {};
-    return "the pedal is already teaching episode " + std::to_string(teach_episode_) +
-           ", not the shown " + shown;
-  }
-  if (mode_ != Mode::kPause) return "pause before teaching (the page shows " + shown + ")";
-  auto seen = seen_episodes_.find(episode);
-  if (seen == seen_episodes_.end()) {
-    return shown + " is not a touch this editor has seen; the pedal would teach " + would;
-  }
-  if (episode != latest_episode_) {
-    return "the page shows " + shown + ", but a newer touch, episode " +
-           std::to_string(latest_episode_) + (latest_final_ ? ", ended" : ", started") +
-           " since; the pedal would teach " + would;
-  }
-  if (!seen->second && latest_final_) {  // ended, but not as a touch to apply (aborted)
-    return shown + " ended without a meaning to teach; the pedal would teach " + would;
-  }
-  if (!seen->second) {
-    return shown +
-           " is still live (the touch has not ended): it can be taught once it ends; "
-           "the pedal would now teach " +
-           would;
-  }
-  return {};
-}
+// ---- teaching ----------------------------------------------------------------------------------
 
 Result<void> Editor::pedal(bool pressed, std::optional<std::uint64_t> episode) {
   {
@@ -649,10 +427,11 @@ Result<void> Editor::pedal(bool pressed, std::optional<std::uint64_t> episode) {
     if (pressed && episode) {
       // Refused before anything is published: our own pedal coming back through the bus would
       // otherwise start teaching the episode the page did not show.
-      if (auto why = pedal_refusal_locked(*episode); !why.empty())
+      if (auto why = session_.pedal_refusal(*episode); !why.empty())
         return make_error(ErrorCode::kFailedPrecondition, why);
     }
-    on_pedal_locked(pressed, "tbt-editor");
+    session_.pedal(pressed, "tbt-editor", now_locked());
+    flush_locked();
   }
   tmsg::Pedal_ p;
   p.header().stamp(dds::stamp_now());
@@ -664,18 +443,7 @@ Result<void> Editor::pedal(bool pressed, std::optional<std::uint64_t> episode) {
 
 Result<void> Editor::set_compliant(const std::vector<std::string>& joints) {
   std::lock_guard<std::mutex> l(mutex_);
-  if (mode_ == Mode::kTeach)
-    return make_error(ErrorCode::kFailedPrecondition,
-                      "choose the compliant joints before pressing the pedal");
-  std::vector<bool> c(motion_.joint_count(), false);
-  for (const auto& name : joints) {
-    auto it = std::find(motion_.joint_names().begin(), motion_.joint_names().end(), name);
-    if (it == motion_.joint_names().end())
-      return make_error(ErrorCode::kOutOfRange, "joint '" + name + "' is not in the motion");
-    c[static_cast<std::size_t>(it - motion_.joint_names().begin())] = true;
-  }
-  compliant_ = std::move(c);
-  return {};
+  return session_.set_compliant(joints);
 }
 
 Result<void> Editor::touch(int sensor, double force, double duration) {
@@ -715,21 +483,9 @@ Result<void> Editor::touch(int sensor, double force, double duration) {
   return {};
 }
 
-void Editor::count_locked() {
-  series_.push_back(
-      {std::chrono::duration<double>(Clock::now() - started_).count(), touches_, taught_});
-  events_.publish(
-      "counters",
-      json{{"touches", touches_}, {"taught", taught_}, {"teach_failed", failed_}}.dump());
-}
-
 // The touch as the interpreter read it (pressed sensors, strongest first), so the page can show
 // where the finger actually landed: a press on a neighbouring patch means that patch's.
-json Editor::touch_json(const tmsg::Interpretation_& i) const {
-  return touch_json(i.touch());
-}
-
-json Editor::touch_json(const std::vector<float>& t) const {
+json Editor::touch_json(std::span<const float> t) const {
   json touch = json::array();
   std::vector<std::pair<float, std::size_t>> pressed;
   for (std::size_t s = 0; s < t.size() && s < robot_.sensor_count(); ++s) {
@@ -742,111 +498,33 @@ json Editor::touch_json(const std::vector<float>& t) const {
   return touch;
 }
 
-void Editor::on_interpretation_event(const tmsg::Interpretation_& i) {
-  json touch = touch_json(i);
+// Every interpretation goes to the session (a final one with a meaning is applied at the paused
+// instant) and to the page.
+void Editor::on_interpretation(const tmsg::Interpretation_& i) {
+  session::Interpretation x;
+  x.episode = i.episode_id();
+  x.final = i.is_final();
+  x.aborted = !i.end_reason().empty();  // too long, the robot fell or moved: no meaning
+  x.change.assign(i.change().begin(), i.change().end());
+  x.touch = i.touch();
   {
     std::lock_guard<std::mutex> l(mutex_);
-    latest_episode_ = i.episode_id();
-    latest_final_ = i.is_final();
-    seen_episodes_[i.episode_id()] = i.is_final() && i.end_reason().empty();
-    while (seen_episodes_.size() > kEpisodesRemembered)
-      seen_episodes_.erase(seen_episodes_.begin());
-    if (i.is_final()) last_touch_ = touch;
+    session_.on_interpretation(x, now_locked());
+    flush_locked();
   }
   if (!events_.has_subscribers()) return;
   json j{{"episode", i.episode_id()},      {"final", i.is_final()},
-         {"touch", std::move(touch)},      {"change", vector_json(i.change())},
+         {"touch", touch_json(x.touch)},   {"change", vector_json(x.change)},
          {"example_ids", i.example_ids()}, {"weights", vector_json(i.weights())},
          {"end_reason", i.end_reason()}};
   // Text from the bus may hold any bytes: invalid UTF-8 is replaced, never thrown.
   events_.publish("interpretation", j.dump(-1, ' ', false, json::error_handler_t::replace));
 }
 
-// At the paused instant, the interpreter's final interpretation is applied to the posture there.
-void Editor::on_final_interpretation(const tmsg::Interpretation_& i) {
-  std::lock_guard<std::mutex> l(mutex_);
-  ++touches_;
-  count_locked();
-  last_episode_ = i.episode_id();
-  if (mode_ != Mode::kPause) return;
-  base_ = posture_locked();
-  applied_ = false;
-  std::vector<motion::JointValue> values;
-  for (std::size_t j = 0; j < motion_.joint_count(); ++j) {
-    auto m = robot_.motor_index(motion_.joint_names()[j]);
-    if (!m || static_cast<std::size_t>(*m) >= i.change().size()) continue;
-    const double c = i.change()[*m];
-    if (std::abs(c) > 1e-9) values.push_back({j, base_[j] + c});
-  }
-  if (values.empty()) return;  // nothing to apply: nothing moves
-  if (edit_at_playhead_locked(values)) {
-    applied_ = true;
-    send_once_ = true;
-    send_velocity_ = options_.soft_speed;  // never a jump: the robot would fall
-  }
-}
-
-// Pedal pressed: the change just applied is undone and the chosen joints go compliant (or the
-// sliders take over). Released: the shown change (posture now minus the one before the
-// interpretation) is sent with the episode's touch as a TeachRequest.
 void Editor::on_pedal(bool pressed, const std::string& source) {
   std::lock_guard<std::mutex> l(mutex_);
-  on_pedal_locked(pressed, source);
-}
-
-void Editor::on_pedal_locked(bool pressed, const std::string& source) {
-  const bool teaching = mode_ == Mode::kTeach;
-  if (pressed == teaching) return;  // a repeat (our own pedal comes back through the bus)
-  if (pressed) {
-    if (mode_ != Mode::kPause) {
-      last_error_ = "pedal (" + source + ") ignored: pause first";
-      return;
-    }
-    if (last_episode_ == 0) {
-      last_error_ = "pedal (" + source + ") ignored: touch the robot first (no episode to teach)";
-      return;
-    }
-    if (applied_) {
-      motion_.undo();
-      edited_locked();
-    }
-    applied_ = false;
-    base_ = posture_locked();
-    teach_episode_ = last_episode_;
-    teach_touch_ = last_touch_;
-    mode_ = Mode::kTeach;
-    last_error_.clear();
-    send_once_ = true;
-    send_velocity_ = options_.soft_speed;  // never a jump: the robot would fall
-    publish_state_locked();
-    return;
-  }
-  mode_ = Mode::kPause;
-  // Compliant joints were shown by hand: what the robot measures is the intended posture.
-  std::vector<motion::JointValue> shown_by_hand;
-  for (std::size_t j = 0; j < compliant_.size(); ++j) {
-    if (compliant_[j] && measured_known_[motor_of_column_[j]])
-      shown_by_hand.push_back({j, measured_[motor_of_column_[j]]});
-  }
-  if (!shown_by_hand.empty()) (void)edit_at_playhead_locked(shown_by_hand);
-  const auto now = posture_locked();
-  tmsg::TeachRequest_ r;
-  r.header().stamp(dds::stamp_now());
-  r.episode_id(teach_episode_);
-  std::vector<double> shown(robot_.motor_count(), 0.0);
-  for (std::size_t j = 0; j < motion_.joint_count(); ++j) {
-    if (auto m = robot_.motor_index(motion_.joint_names()[j])) shown[*m] = now[j] - base_[j];
-  }
-  r.shown_change(shown);
-  r.user(options_.user);
-  r.motion(motion_.name());
-  auto k = motion_.find_keyframe(playhead_);
-  r.keyframe(k ? static_cast<int32_t>(*k) : -1);
-  teach_writer_->write(r);
-  pending_.push_back({teach_episode_, Clock::now()});
-  send_once_ = true;                     // stiff again, at the shown posture
-  send_velocity_ = options_.soft_speed;  // never a jump: the robot would fall
-  publish_state_locked();
+  session_.pedal(pressed, source, now_locked());
+  flush_locked();
 }
 
 void Editor::on_example(const tmsg::TeachingExample_& e) {
@@ -862,16 +540,10 @@ void Editor::on_example(const tmsg::TeachingExample_& e) {
     if (p->id == e.id() && p->state == e.state()) p->acked = true;
   }
   edit_acked_.notify_all();
-  // Examples are history (transient local): only ours, new, still pending, count as taught (an
-  // example republished after an edit or an interpreter restart is not taught again).
+  // Examples are history (transient local): only new ones, for a pending teach request, count as
+  // taught (an example republished after an edit or an interpreter restart is not taught again).
   if (!fresh || e.state() != tbt_msgs::msg::EXAMPLE_ACTIVE) return;
-  auto it = std::find_if(pending_.begin(), pending_.end(),
-                         [&](const PendingTeach& p) { return p.episode == e.episode_id(); });
-  if (it == pending_.end()) return;
-  pending_.erase(it);
-  ++taught_;
-  count_locked();
-  events_.publish("taught", json{{"episode", e.episode_id()}, {"example", e.id()}}.dump());
+  if (session_.on_example(e.episode_id(), e.id(), now_locked())) flush_locked();
 }
 
 std::string Editor::user_locked() const {
@@ -1019,9 +691,8 @@ void Editor::on_joint_states(const sensor_msgs::msg::dds_::JointState_& s) {
   }
   const std::size_t n = std::min(s.position().size(), state_to_motor_.size());
   for (std::size_t i = 0; i < n; ++i) {
-    if (state_to_motor_[i] < 0 || !std::isfinite(s.position()[i])) continue;
-    measured_[state_to_motor_[i]] = s.position()[i];
-    measured_known_[state_to_motor_[i]] = true;
+    if (state_to_motor_[i] >= 0)
+      session_.measure(static_cast<std::size_t>(state_to_motor_[i]), s.position()[i]);
   }
   last_joint_states_ = Clock::now();
 }
@@ -1048,10 +719,8 @@ void Editor::on_imu(const sensor_msgs::msg::dds_::Imu_& m) {
 
 json Editor::base_pose_locked(Clock::time_point now) const {
   if (!imu_orientation_ || now - last_imu_ > kRobotTimeout) return json();
-  for (bool k : measured_known_) {
-    if (!k) return json();
-  }
-  const auto poses = robot_.forward_kinematics(measured_);  // root frame
+  if (!session_.all_measured()) return json();
+  const auto poses = robot_.forward_kinematics(session_.measured());  // root frame
   const auto& imu = robot_.imu();
   if (imu.link < 0 || static_cast<std::size_t>(imu.link) >= poses.size()) return json();
   const Eigen::Matrix3d root_imu = (poses[imu.link] * imu.origin).rotation();
@@ -1076,10 +745,7 @@ json Editor::base_pose_locked(Clock::time_point now) const {
 Result<void> Editor::stand_up() {
   {
     std::lock_guard<std::mutex> l(mutex_);
-    if (mode_ == Mode::kTeach)
-      return make_error(ErrorCode::kFailedPrecondition,
-                        "release the pedal before standing the robot up");
-    if (mode_ == Mode::kPlay || mode_ == Mode::kSoftStart) mode_ = Mode::kPause;
+    if (auto r = session_.begin_stand_up(); !r) return r;
   }
   // Only the simulator can be reset; a real robot is stood up by hand.
   if (!control_writer_->wait_for_matched(1, std::chrono::seconds(2))) {
@@ -1097,10 +763,7 @@ Result<void> Editor::stand_up() {
     return make_error(ErrorCode::kDeadlineExceeded, "the simulator did not acknowledge the reset");
   }
   std::lock_guard<std::mutex> l(mutex_);
-  // Back at the posture at the playhead, at the soft speed (as after a seek).
-  applied_ = false;
-  send_once_ = true;
-  send_velocity_ = options_.soft_speed;
+  session_.robot_was_reset();
   return {};
 }
 
@@ -1133,83 +796,20 @@ void Editor::on_diagnostics(const tmsg::Diagnostics_& d, const dds::ParticipantK
 // ---- the loop
 // ------------------------------------------------------------------------------------
 
-void Editor::send_posture_locked(double max_velocity) {
+void Editor::send_command_locked(const session::Command& command) {
   tmsg::JointCommand_ c;
   c.header().stamp(dds::stamp_now());
-  c.name(motion_.joint_names());
-  c.position(posture_locked());
-  if (max_velocity > 0.0) {
-    // A straight line in joint space: every joint arrives together, the one with the farthest to
-    // go at the soft speed. Joints each at the full soft speed arrive one after another, and the
-    // postures on the way are not the motion's: from a squat the hips and ankles straightened
-    // before the knees and the robot fell backwards.
-    std::vector<double> v(motion_.joint_count(), max_velocity);
-    if (auto measured = measured_locked()) {
-      double farthest = 0.0;
-      for (std::size_t j = 0; j < v.size(); ++j) {
-        farthest = std::max(farthest, std::abs(c.position()[j] - (*measured)[j]));
-      }
-      if (farthest > 0.02) {
-        for (std::size_t j = 0; j < v.size(); ++j) {
-          const double share = std::abs(c.position()[j] - (*measured)[j]) / farthest;
-          v[j] = max_velocity * std::max(share, 0.05);  // never 0: a small residual still closes
-        }
-      }
-    }
-    c.max_velocity(std::move(v));
-  }
-  if (mode_ == Mode::kTeach &&
-      std::find(compliant_.begin(), compliant_.end(), true) != compliant_.end()) {
-    std::vector<uint8_t> modes(motion_.joint_count(), tbt_msgs::msg::JOINT_MODE_POSITION);
+  c.name(session_.motion().joint_names());
+  c.position(command.position);
+  if (!command.max_velocity.empty()) c.max_velocity(command.max_velocity);
+  if (!command.compliant.empty()) {
+    std::vector<uint8_t> modes(command.compliant.size(), tbt_msgs::msg::JOINT_MODE_POSITION);
     for (std::size_t j = 0; j < modes.size(); ++j) {
-      if (compliant_[j]) modes[j] = tbt_msgs::msg::JOINT_MODE_COMPLIANT;
+      if (command.compliant[j]) modes[j] = tbt_msgs::msg::JOINT_MODE_COMPLIANT;
     }
     c.mode(modes);
   }
   command_writer_->write(c);
-}
-
-void Editor::tick_locked(Clock::time_point now) {
-  const double period = 1.0 / options_.rate_hz;
-  if (mode_ == Mode::kSoftStart) {
-    bool arrived = false;
-    if (auto m = measured_locked(); m && now >= soft_arrival_) {
-      const auto target = posture_locked();
-      arrived = true;
-      for (std::size_t j = 0; j < target.size(); ++j)
-        arrived = arrived && std::abs(target[j] - (*m)[j]) <= options_.soft_tolerance;
-    }
-    if (arrived || now >= soft_deadline_) mode_ = Mode::kPlay;
-  }
-  if (mode_ == Mode::kPlay) {
-    playhead_ += period * speed_;
-    if (playhead_ >= motion_.duration()) {
-      if (loop_ && motion_.duration() > 0.0) {
-        playhead_ = std::fmod(playhead_, motion_.duration());
-      } else {
-        playhead_ = motion_.duration();
-        mode_ = Mode::kPause;
-      }
-    }
-    send_posture_locked(0.0);
-  } else if (send_once_) {
-    send_posture_locked(send_velocity_);
-  }
-  send_once_ = false;
-  // Teach requests the interpreter never acknowledged (it is down, or refused the request).
-  for (auto it = pending_.begin(); it != pending_.end();) {
-    if (now - it->sent > std::chrono::duration<double>(options_.teach_ack_timeout)) {
-      ++failed_;
-      last_error_ =
-          "episode " + std::to_string(it->episode) + " was not acknowledged by the interpreter";
-      events_.publish("teach_failed",
-                      json{{"episode", it->episode}, {"reason", last_error_}}.dump());
-      it = pending_.erase(it);
-      count_locked();
-    } else {
-      ++it;
-    }
-  }
 }
 
 void Editor::run() {
@@ -1225,7 +825,8 @@ void Editor::run() {
     {
       std::lock_guard<std::mutex> l(mutex_);
       const auto now = Clock::now();
-      tick_locked(now);
+      if (auto command = session_.tick(now_locked())) send_command_locked(*command);
+      flush_locked();
       ++ticks;
       if (ticks % 5 == 0) publish_state_locked();
       json health = health_locked(now);
@@ -1256,7 +857,7 @@ void Editor::run() {
       if (ticks % events_every == 0 && events_.has_subscribers()) {
         events_.publish("state", state_locked().dump());
         if (last_joint_states_ != Clock::time_point{}) {
-          json joints{{"position", vector_json(measured_)}};  // robot motor order
+          json joints{{"position", vector_json(session_.measured())}};  // robot motor order
           if (json base = base_pose_locked(now); !base.is_null()) joints["base"] = std::move(base);
           events_.publish("joints", joints.dump());
         }
@@ -1277,24 +878,27 @@ void Editor::run() {
 void Editor::publish_state_locked() {
   tmsg::EditorState_ s;
   s.header().stamp(dds::stamp_now());
-  s.playhead(playhead_);
-  s.mode(mode_ == Mode::kTeach                                 ? tbt_msgs::msg::EDITOR_TEACH
-         : (mode_ == Mode::kPlay || mode_ == Mode::kSoftStart) ? tbt_msgs::msg::EDITOR_PLAY
-                                                               : tbt_msgs::msg::EDITOR_PAUSE);
-  auto k = motion_.find_keyframe(playhead_);
+  const session::Mode mode = session_.mode();
+  s.playhead(session_.playhead());
+  s.mode(mode == session::Mode::kTeach ? tbt_msgs::msg::EDITOR_TEACH
+         : (mode == session::Mode::kPlay || mode == session::Mode::kSoftStart)
+             ? tbt_msgs::msg::EDITOR_PLAY
+             : tbt_msgs::msg::EDITOR_PAUSE);
+  auto k = session_.motion().find_keyframe(session_.playhead());
   s.selected_keyframe(k ? static_cast<int32_t>(*k) : -1);
-  s.motion(motion_.name());
-  s.user(options_.user.empty() ? interpreter_user_ : options_.user);
+  s.motion(session_.motion().name());
+  s.user(user_locked());
   state_writer_->write(s);
 }
 
 void Editor::publish_motion_locked() {
   tmsg::Motion_ m;
   m.header().stamp(dds::stamp_now());
-  m.name(motion_.name());
-  m.revision(revision_);
-  m.joint_names(motion_.joint_names());
-  for (const auto& k : motion_.keyframes()) {
+  const motion::Motion& motion = session_.motion();
+  m.name(motion.name());
+  m.revision(session_.revision());
+  m.joint_names(motion.joint_names());
+  for (const auto& k : motion.keyframes()) {
     tmsg::Keyframe_ kf;
     kf.time(k.time);
     kf.position(k.position);

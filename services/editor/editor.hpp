@@ -1,7 +1,9 @@
 #pragma once
-// tbt-editor's core: owns the motion being developed, plays it on rt/tbt/joint_command, applies
-// final interpretations at the paused instant and runs the pedal's teaching loop (README.md
-// here). Thread-safe: DDS callbacks, HTTP handlers and the playback loop share one mutex.
+// tbt-editor's core: the adapter between a tbt::session::Session (the motion, the playhead, the
+// mode, the teaching loop) and the bus, the files and the HTTP API (README.md here): it feeds the
+// session what DDS brings, sends what the session asks for, tracks the other processes' health
+// and keeps the examples list. Thread-safe: DDS callbacks, HTTP handlers and the playback loop
+// share one mutex.
 #include <chrono>
 #include <condition_variable>
 #include <expected>
@@ -11,6 +13,7 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -21,6 +24,7 @@
 #include "tbt/dds/topics.hpp"
 #include "tbt/motion/motion.hpp"
 #include "tbt/robot/description.hpp"
+#include "tbt/session/session.hpp"
 
 namespace tbt::editor {
 
@@ -111,20 +115,14 @@ class Editor {
 
  private:
   using Clock = std::chrono::steady_clock;
-  enum class Mode { kPause, kSoftStart, kPlay, kTeach };
-  static const char* mode_name(Mode m);
 
-  void columns_changed_locked();
-  Result<void> edit_at_playhead_locked(const std::vector<motion::JointValue>& values);
-  void edited_locked();  // after every successful edit of the motion
-  void on_final_interpretation(const tbt_msgs::msg::dds_::Interpretation_& i);
-  void on_interpretation_event(const tbt_msgs::msg::dds_::Interpretation_& i);
+  double now_locked() const;  // the session's clock: seconds since the editor started
+  // Publishes what the session has to say: the motion, teach requests, the state, counters.
+  void flush_locked();
+  void send_command_locked(const session::Command& command);
+  void on_interpretation(const tbt_msgs::msg::dds_::Interpretation_& i);
   void on_pedal(bool pressed, const std::string& source);
-  void on_pedal_locked(bool pressed, const std::string& source);
-  // Why the pedal may not teach `episode` now (empty: it may).
-  std::string pedal_refusal_locked(std::uint64_t episode) const;
-  json touch_json(const tbt_msgs::msg::dds_::Interpretation_& i) const;
-  json touch_json(const std::vector<float>& touch) const;
+  json touch_json(std::span<const float> touch) const;
   json example_json(const tbt_msgs::msg::dds_::TeachingExample_& e) const;
   std::string user_locked() const;  // the user profile in use ("" when not known yet)
   void on_example(const tbt_msgs::msg::dds_::TeachingExample_& e);
@@ -136,13 +134,8 @@ class Editor {
   // and y at 0. Null while the IMU or the joints are not known.
   json base_pose_locked(Clock::time_point now) const;
   void on_diagnostics(const tbt_msgs::msg::dds_::Diagnostics_& d, const dds::ParticipantKey& from);
-  void tick_locked(Clock::time_point now);
-  void send_posture_locked(double max_velocity);
-  std::vector<double> posture_locked() const;  // at the playhead; zeros for an empty motion
-  std::optional<std::vector<double>> measured_locked() const;  // motion order, when all known
   json state_locked();
   json health_locked(Clock::time_point now) const;
-  void count_locked();
   void publish_state_locked();
   void publish_motion_locked();
   Result<std::filesystem::path> motion_path(const std::string& name, const char* extension) const;
@@ -151,37 +144,13 @@ class Editor {
   dds::Participant& participant_;
   EditorOptions options_;
   EventHub events_;
-  std::vector<motion::MirrorPair> mirror_;
 
   std::mutex mutex_;
-  motion::Motion motion_;
-  double playhead_ = 0.0;
-  double speed_ = 1.0;
-  bool loop_ = false;
-  Mode mode_ = Mode::kPause;
-  bool send_once_ = false;
-  double send_velocity_ = 0.0;  // for the next one-off command: 0 = the servos' own speed
-  Clock::time_point soft_arrival_{}, soft_deadline_{};
-  std::uint32_t revision_ = 0;
+  session::Session session_;  // the motion, the playhead, the mode, the teaching loop
   std::uint32_t saved_revision_ = 0;
   std::uint32_t autosaved_revision_ = 0;
-  Clock::time_point last_edit_{};
-  std::string last_error_;
+  Clock::time_point started_ = Clock::now();
 
-  // Teaching loop. last_episode_: the last final interpretation (what the pedal teaches);
-  // latest_episode_: the last interpretation received at all (live or final).
-  std::uint64_t last_episode_ = 0, teach_episode_ = 0, latest_episode_ = 0;
-  bool latest_final_ = false;
-  json last_touch_ = json::array(), teach_touch_ = json::array();  // the touch as read
-  std::map<std::uint64_t, bool> seen_episodes_;  // recent episode ids -> final (bounded)
-  std::vector<double> base_;  // posture at the playhead before the last interpretation was applied
-  bool applied_ = false;
-  std::vector<bool> compliant_;  // per motion joint: goes compliant while the pedal is held
-  struct PendingTeach {
-    std::uint64_t episode;
-    Clock::time_point sent;
-  };
-  std::vector<PendingTeach> pending_;
   // The examples as last published (latest sample per id; tombstones are EXAMPLE_DELETED).
   std::map<std::uint64_t, tbt_msgs::msg::dds_::TeachingExample_> examples_;
   struct PendingEdit {
@@ -191,19 +160,9 @@ class Editor {
   };
   std::vector<std::shared_ptr<PendingEdit>> edits_;
   std::condition_variable edit_acked_;
-  std::uint64_t touches_ = 0, taught_ = 0, failed_ = 0;
-  struct CounterSample {
-    double t;
-    std::uint64_t touches, taught;
-  };
-  std::vector<CounterSample> series_;
-  Clock::time_point started_ = Clock::now();
 
-  // What the robot reports.
-  std::vector<double> measured_;  // robot motor order
-  std::vector<bool> measured_known_;
-  std::vector<int> state_to_motor_;   // joint_states index -> robot motor (-1: not the robot's)
-  std::vector<int> motor_of_column_;  // motion joint -> robot motor
+  // What the robot reports (its joint positions are the session's).
+  std::vector<int> state_to_motor_;  // joint_states index -> robot motor (-1: not the robot's)
   std::vector<std::string> state_names_;
   Clock::time_point last_joint_states_{};
   std::vector<float> tactile_peak_;  // per sensor, the maximum since the last event

@@ -81,7 +81,9 @@ void Session::send_soon(double velocity) {
   send_velocity_ = velocity;
 }
 
-Outbox Session::take_outbox() { return std::exchange(outbox_, Outbox{}); }
+Outbox Session::take_outbox() {
+  return std::exchange(outbox_, Outbox{});
+}
 
 std::vector<double> Session::posture() const {
   auto p = motion_.posture_at(playhead_, motion_.interpolation());

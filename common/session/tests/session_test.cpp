@@ -12,7 +12,9 @@ const robot::Description& robot() {
   return *d;
 }
 
-std::size_t motor(const char* name) { return static_cast<std::size_t>(*robot().motor_index(name)); }
+std::size_t motor(const char* name) {
+  return static_cast<std::size_t>(*robot().motor_index(name));
+}
 
 // A session whose motion has one keyframe at 0 (all zeros) and one at 2 s (left knee at 1 rad),
 // paused at 0, with the robot measured at the zero posture.
@@ -72,7 +74,7 @@ TEST(Session, AFinalInterpretationWhilePausedSetsTheChangedJointsAtThePlayhead) 
   EXPECT_DOUBLE_EQ(c->max_velocity[motor("m07.lKnee")], 1.0);  // 0.5 rad away: the farthest
   EXPECT_DOUBLE_EQ(c->max_velocity[motor("m16.lShP")], 1.0 * 0.3 / 0.5);
   EXPECT_DOUBLE_EQ(c->max_velocity[motor("m00.neckY")], 0.05);  // at the floor, not 0
-  EXPECT_FALSE(f.s.tick(1.04));  // once
+  EXPECT_FALSE(f.s.tick(1.04));                                 // once
 }
 
 TEST(Session, NothingMovesForAZeroChangeAnAbortedEpisodeOrWhilePlaying) {

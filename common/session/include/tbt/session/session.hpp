@@ -45,9 +45,9 @@ struct Options {
 struct Interpretation {
   std::uint64_t episode = 0;
   bool final = false;
-  bool aborted = false;         // final without a meaning (too long, the robot fell or moved)
-  std::vector<double> change;   // robot motor order
-  std::vector<float> touch;     // per sensor, the touch as the skin read it
+  bool aborted = false;        // final without a meaning (too long, the robot fell or moved)
+  std::vector<double> change;  // robot motor order
+  std::vector<float> touch;    // per sensor, the touch as the skin read it
 };
 
 // A posture to command: the one at the playhead.
@@ -133,7 +133,7 @@ class Session {
   // kFailedPrecondition without keyframes or while teaching; kInvalidArgument for a speed
   // outside (0, 10]. Far from the posture at the playhead, a soft start goes there first.
   Result<void> play(double now, std::optional<double> speed, std::optional<bool> loop);
-  void pause();  // holds the posture at the playhead
+  void pause();                    // holds the posture at the playhead
   Result<void> seek(double time);  // clamped to the duration; goes there at the soft speed
   Result<void> send_once();        // the posture at the playhead, at the soft speed, when paused
 
