@@ -9,7 +9,7 @@ add_library(tbt_teach STATIC src/json_lines.cpp src/profile.cpp src/teacher.cpp 
 add_library(tbt::teach ALIAS tbt_teach)
 target_include_directories(tbt_teach PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
 target_link_libraries(tbt_teach
-  PUBLIC tbt::core tbt::robot tbt::interp tbt::motion
+  PUBLIC tbt::core tbt::robot tbt::interp tbt::motion tbt::session
   PRIVATE tbt::analysis nlohmann_json::nlohmann_json tbt::warnings)
 
 # DDS mode (the editor's HTTP API) lives in the executable only: the library stays free of HTTP.

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
+#include <string_view>
 
 namespace tbt::teach {
 namespace {
@@ -10,12 +12,7 @@ constexpr double kFrameRate = 200.0;  // Hz, tbt-sim's tactile rate
 constexpr double kRamp = 0.01;        // s, the virtual finger's force ramps
 constexpr double kIdleBefore = 0.05;  // s of untouched skin before each press
 constexpr double kMaxWait = 2.0;      // s after the release for the episode to end
-
-std::vector<std::string> motor_names(const robot::Description& robot) {
-  std::vector<std::string> names;
-  for (std::size_t i = 0; i < robot.motor_count(); ++i) names.push_back(robot.motor_joint(i).name);
-  return names;
-}
+constexpr std::string_view kPedal = "tbt-teach";
 
 std::vector<int> sensor_links(const robot::Description& robot) {
   std::vector<int> links;
@@ -31,14 +28,17 @@ FastStudio::FastStudio(const robot::Description& robot, interp::Options options,
     : robot_(robot),
       interpreter_(robot, options),
       detector_(robot.sensor_count(), episode, sensor_links(robot)),
-      motion_("teach", motor_names(robot)),
+      session_(robot, session::Options{}),
       skin_noise_(seed, 10),
       context_noise_(seed, 11),
       measurement_(measurement),
       baseline_(robot.sensor_count(), 0.0f),
       scratch_(robot.sensor_count(), 0.0f) {
   start.resize(robot.motor_count(), 0.0);
-  (void)motion_.insert_keyframe({0.0, start, {}});
+  if (auto ok = session_.rename("teach"); !ok) throw std::invalid_argument(ok.error().message);
+  if (auto ok = session_.insert_keyframe(0.0, start); !ok)
+    throw std::invalid_argument("start posture: " + ok.error().message);
+  (void)session_.take_outbox();
   interpreter_.set_keyframes({start});
   // Standing: the sensors facing the floor at the lowest level share the robot's weight.
   const auto poses = robot.forward_kinematics(start);
@@ -78,16 +78,25 @@ Result<interp::EpisodeEvent> FastStudio::frame(const std::vector<float>& press) 
 }
 
 Result<std::vector<double>> FastStudio::seek(double time) {
-  playhead_ = time;
-  return motion_.posture_at(time, motion::Interpolation::kLinear);
+  last_seen_ = false;
+  // As on the page: the editor clamps a seek to the motion's duration, so a time beyond it gets
+  // its keyframe first, holding the posture at the end.
+  const double end = session_.motion().duration();
+  if (time > end + 1e-9) {
+    if (auto ok = session_.seek(end); !ok) return std::unexpected(ok.error());
+    if (auto ok = session_.insert_keyframe(time, session_.posture()); !ok)
+      return std::unexpected(ok.error());
+    keyframes_changed();
+  }
+  if (auto ok = session_.seek(time); !ok) return std::unexpected(ok.error());
+  return session_.posture();
 }
 
 Result<Studio::Response> FastStudio::touch(std::span<const Press> presses) {
-  auto before = motion_.posture_at(playhead_, motion::Interpolation::kLinear);
-  if (!before) return std::unexpected(before.error());
+  const std::vector<double> before = session_.posture();
   last_seen_ = false;
   Response response;
-  response.posture = *before;
+  response.posture = before;
   response.change.assign(robot_.motor_count(), 0.0);
 
   std::vector<float> press(robot_.sensor_count(), 0.0f);
@@ -126,76 +135,88 @@ Result<Studio::Response> FastStudio::touch(std::span<const Press> presses) {
   if (!ended) return response;  // too light: the interpreter saw nothing
 
   last_touch_ = detector_.intensity();
-  last_context_ = *before;
+  last_context_ = before;
   last_context_.push_back(0.0);  // upright: no inclination
   last_context_.push_back(0.0);
   if (measurement_.joint_sd > 0.0 || measurement_.tilt_sd > 0.0) {
     const std::size_t m = robot_.motor_count();
-    for (std::size_t j = 0; j < m; ++j) last_context_[j] += context_noise_.normal(0.0, measurement_.joint_sd);
+    for (std::size_t j = 0; j < m; ++j)
+      last_context_[j] += context_noise_.normal(0.0, measurement_.joint_sd);
     last_context_[m] += context_noise_.normal(0.0, measurement_.tilt_sd);
     last_context_[m + 1] += context_noise_.normal(0.0, measurement_.tilt_sd);
   }
   if (interpreter_.options().cog_velocity) last_context_.resize(interpreter_.context_size(), 0.0);
   interp::Prediction prediction;
   if (protocol_ != nullptr) {
-    prediction.change = read_protocol(*protocol_, robot_, presses, *before);
+    prediction.change = read_protocol(*protocol_, robot_, presses, before);
   } else if (auto ok = interpreter_.interpret(last_touch_, last_context_, prediction); !ok) {
     return std::unexpected(ok.error());
   }
-  std::vector<double> after = *before;
-  for (std::size_t j = 0; j < after.size(); ++j) after[j] += prediction.change[j];
-  // Like the editor: an all-zero change moves nothing and creates no keyframe.
-  if (std::ranges::any_of(prediction.change, [](double c) { return c != 0.0; })) {
-    if (auto ok = commit(after); !ok) return std::unexpected(ok.error());
-  }
+  // The final interpretation, applied at the playhead by the session as the editor applies it.
+  session::Interpretation interpretation;
+  interpretation.episode = next_episode_++;
+  interpretation.final = true;
+  interpretation.change = prediction.change;
+  interpretation.touch = last_touch_;
+  session_.on_interpretation(interpretation, clock_);
+  keyframes_changed();
   last_seen_ = true;
-  last_before_ = *before;
   response.seen = true;
   response.change = prediction.change;
-  response.posture = std::move(after);
+  response.posture = session_.posture();
   return response;
 }
 
 Result<std::vector<double>> FastStudio::teach(std::span<const double> shown) {
   if (!last_seen_) return make_error("teach: no touch to teach");
   if (shown.size() != robot_.motor_count()) return make_error("teach: wrong length");
-  // The sliders stop at the limits: what is taught is what the robot was brought to.
-  std::vector<double> after = last_before_;
-  std::vector<double> change(shown.size());
-  for (std::size_t j = 0; j < after.size(); ++j) {
+  session_.pedal(true, kPedal, clock_);  // the applied change is undone
+  if (session_.mode() != session::Mode::kTeach)
+    return make_error("teach: " + session_.last_error());
+  // The sliders of the joints shown stop at the limits: what is taught is what the robot was
+  // brought to.
+  const std::vector<double> before = session_.posture();
+  std::vector<std::pair<std::string, double>> sliders;
+  for (std::size_t j = 0; j < shown.size(); ++j) {
     const robot::Joint& joint = robot_.motor_joint(j);
-    after[j] = std::clamp(last_before_[j] + shown[j], joint.lower, joint.upper);
-    change[j] = after[j] - last_before_[j];
+    if (shown[j] != 0.0)
+      sliders.emplace_back(joint.name, std::clamp(before[j] + shown[j], joint.lower, joint.upper));
   }
-  if (auto ok = commit(after); !ok) return std::unexpected(ok.error());
+  if (!sliders.empty()) {
+    if (auto ok = session_.set_joints(sliders); !ok) return std::unexpected(ok.error());
+  }
+  session_.pedal(false, kPedal, clock_);
+  session::Outbox out = session_.take_outbox();
+  keyframes_changed();
+  if (out.teach.size() != 1) return make_error(ErrorCode::kInternal, "teach: no teach request");
+  const session::TeachRequest& request = out.teach.front();
+  const std::uint64_t id = next_id_++;
   if (protocol_ == nullptr) {
-    auto taught = interpreter_.teach(next_id_++, last_touch_, last_context_, change);
+    auto taught = interpreter_.teach(id, last_touch_, last_context_, request.shown_change);
     if (!taught) return std::unexpected(taught.error());
   }
+  (void)session_.on_example(request.episode, id, clock_);
+  (void)session_.take_outbox();
   last_seen_ = false;
-  return after;
+  return session_.posture();
 }
 
 Result<void> FastStudio::set_posture(std::span<const double> posture) {
   last_seen_ = false;
-  return commit(std::vector<double>(posture.begin(), posture.end()));
+  std::vector<std::pair<std::string, double>> sliders;
+  for (std::size_t j = 0; j < posture.size() && j < robot_.motor_count(); ++j)
+    sliders.emplace_back(robot_.motor_joint(j).name, posture[j]);
+  if (auto ok = session_.set_joints(sliders); !ok) return ok;
+  keyframes_changed();
+  return {};
 }
 
-Result<void> FastStudio::commit(const std::vector<double>& posture) {
-  if (auto index = motion_.find_keyframe(playhead_)) {
-    std::vector<motion::JointValue> values;
-    for (std::size_t j = 0; j < posture.size(); ++j) values.push_back({j, posture[j]});
-    if (auto ok = motion_.set_joints(*index, values); !ok) return ok;
-  } else {
-    auto ok = motion_.insert_keyframe({playhead_, posture, {}});
-    if (!ok) return std::unexpected(ok.error());
-  }
-  if (interpreter_.options().projection_gamma >= 0.0) {
-    std::vector<std::vector<double>> frames;
-    for (const motion::Keyframe& k : motion_.keyframes()) frames.push_back(k.position);
-    interpreter_.set_keyframes(std::move(frames));
-  }
-  return {};
+void FastStudio::keyframes_changed() {
+  (void)session_.take_outbox();  // nothing here publishes: no bus
+  if (interpreter_.options().projection_gamma < 0.0) return;
+  std::vector<std::vector<double>> frames;
+  for (const motion::Keyframe& k : session_.motion().keyframes()) frames.push_back(k.position);
+  interpreter_.set_keyframes(std::move(frames));
 }
 
 Result<RunMetrics> run_fast(const Profile& profile, const robot::Description& robot,

@@ -349,7 +349,12 @@ void Session::apply(const Interpretation& i, double now) {
     const std::size_t motor = motor_of_column_[j];
     if (motor >= i.change.size()) continue;
     const double c = i.change[motor];
-    if (std::abs(c) > 1e-9) values.push_back({j, base_[j] + c});
+    if (!(std::abs(c) > 1e-9)) continue;
+    // Within the joint's limits, as a slider is: the interpreter keeps the *measured* posture
+    // plus its change within them, and the measured posture is off the keyframe by the servo's
+    // error, so the sum here can pass a limit by that much.
+    const robot::Joint& joint = robot_.motor_joint(motor);
+    values.push_back({j, std::clamp(base_[j] + c, joint.lower, joint.upper)});
   }
   if (values.empty()) return;  // nothing to apply: nothing moves
   if (edit_at_playhead(values)) {

@@ -77,6 +77,17 @@ TEST(Session, AFinalInterpretationWhilePausedSetsTheChangedJointsAtThePlayhead) 
   EXPECT_FALSE(f.s.tick(1.04));                                 // once
 }
 
+TEST(Session, AnAppliedChangeStopsAtTheJointLimitsAndANonFiniteOneIsIgnored) {
+  Fixture f;
+  f.s.on_interpretation(final_touch(1, "m07.lKnee", -0.01), 0.0);  // the knee stops at 0
+  EXPECT_DOUBLE_EQ(f.s.posture()[motor("m07.lKnee")], 0.0);
+  Interpretation bad = final_touch(2, "m16.lShP", std::nan(""));
+  bad.change[motor("m17.lShR")] = 0.1;
+  f.s.on_interpretation(bad, 0.0);
+  EXPECT_DOUBLE_EQ(f.s.posture()[motor("m16.lShP")], 0.0);
+  EXPECT_DOUBLE_EQ(f.s.posture()[motor("m17.lShR")], 0.1);
+}
+
 TEST(Session, NothingMovesForAZeroChangeAnAbortedEpisodeOrWhilePlaying) {
   Fixture f;
   Interpretation zero = final_touch(1, "m16.lShP", 0.0);

@@ -4,15 +4,18 @@
 // the robot's weight, each sensor's noise, a 10 ms ramp, the hold, the release), fed through the
 // interpreter's own EpisodeDetector, so the touch vector is what tbt-interpreter would see. The
 // context is the posture at the playhead plus an upright orientation, as a robot measures them:
-// with noise (Measurement). The motion is a
-// tbt::motion::Motion edited like the editor edits it: a change at the playhead sets the
-// keyframe there (created if none), and its keyframes go to the interpreter for the projection.
+// with noise (Measurement). The motion, the playhead and the pedal are a tbt::session::Session,
+// the one tbt-editor runs: the interpretation sets the changed joints at the playhead, the pedal
+// undoes it, the teacher's sliders (stopping at the joint limits, as the page's do) show the
+// meaning and the release makes the teach request; its keyframes go to the interpreter for the
+// projection.
 #include <cstdint>
 #include <vector>
 
 #include "tbt/interp/episode.hpp"
 #include "tbt/interp/interpreter.hpp"
 #include "tbt/motion/motion.hpp"
+#include "tbt/session/session.hpp"
 #include "tbt/teach/rng.hpp"
 #include "tbt/teach/teacher.hpp"
 
@@ -31,8 +34,7 @@ class FastStudio : public Studio {
  public:
   // `start`: the motion's posture before teaching (one keyframe at time 0).
   FastStudio(const robot::Description& robot, interp::Options options, std::vector<double> start,
-             std::uint64_t seed, interp::EpisodeOptions episode = {},
-             Measurement measurement = {});
+             std::uint64_t seed, interp::EpisodeOptions episode = {}, Measurement measurement = {});
 
   Result<std::vector<double>> seek(double time) override;
   Result<Response> touch(std::span<const Press> presses) override;
@@ -45,17 +47,19 @@ class FastStudio : public Studio {
   void read_protocol_instead(const Profile* profile) { protocol_ = profile; }
 
   const interp::Interpreter& interpreter() const { return interpreter_; }
-  const motion::Motion& motion() const { return motion_; }
+  const motion::Motion& motion() const { return session_.motion(); }
+  const session::Session& session() const { return session_; }
 
  private:
   // Feeds one frame: every sensor at its baseline plus `press` (per sensor) plus noise.
   Result<interp::EpisodeEvent> frame(const std::vector<float>& press);
-  Result<void> commit(const std::vector<double>& posture);
+  // The session's keyframes to the interpreter (for the projection) after an edit.
+  void keyframes_changed();
 
   const robot::Description& robot_;
   interp::Interpreter interpreter_;
   interp::EpisodeDetector detector_;
-  motion::Motion motion_;
+  session::Session session_;
   Rng skin_noise_;
   Rng context_noise_;
   Measurement measurement_;
@@ -63,13 +67,12 @@ class FastStudio : public Studio {
   std::vector<float> baseline_;  // the soles carry the robot's weight
   std::vector<float> scratch_;
   double clock_ = 0.0;
-  double playhead_ = 0.0;
-  std::uint64_t next_id_ = 1;
+  std::uint64_t next_id_ = 1;       // of the examples taught
+  std::uint64_t next_episode_ = 1;  // of the touches
   // The last touch, for the pedal.
   bool last_seen_ = false;
   std::vector<float> last_touch_;
   std::vector<double> last_context_;
-  std::vector<double> last_before_;
 };
 
 // Convenience: one run of the profile's teacher in fast mode (`protocol`: against the protocol
