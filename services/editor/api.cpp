@@ -18,7 +18,7 @@ using Res = httplib::Response;
 // Every API error is a status with a JSON reason.
 void reply_error(Res& res, int status, const std::string& why) {
   res.status = status;
-  res.set_content(json{{"error", why}}.dump(), "application/json");
+  res.set_content(to_text({{"error", why}}), "application/json");
 }
 // The editor's errors by code: 400 a malformed value, 422 one past what the robot or motion has,
 // 404 a missing motion or example, 409 the wrong moment, 503/504 a peer not there or not answering,
@@ -49,8 +49,7 @@ void reply_error(Res& res, const Error& e) {
   reply_error(res, http_status(e.code), e.message);
 }
 void reply(Res& res, const json& j) {
-  // Strings that came from the bus (users, motions) may hold bytes that are not UTF-8: replaced.
-  res.set_content(j.dump(-1, ' ', false, json::error_handler_t::replace), "application/json");
+  res.set_content(to_text(j), "application/json");
 }
 
 // The body as a JSON object; an empty body is {} when `required` is false.
@@ -354,13 +353,32 @@ void install_api(httplib::Server& server, Editor& editor, const std::filesystem:
   });
   server.set_error_handler([](const Req& req, Res& res) {
     if (res.status == 404 && req.path.rfind("/api/", 0) == 0 && res.body.empty()) {
-      reply_error(res, 404, "no such API endpoint: " + req.method + " " + req.path);
+      reply_error(res, 404, "no such API endpoint: " + to_valid_utf8(req.method + " " + req.path));
     }
   });
+  // No request ends the editor: what a handler throws is a 500 with the reason.
+  server.set_exception_handler([](const Req& req, Res& res, std::exception_ptr ep) {
+    std::string why = "unknown exception";
+    try {
+      std::rethrow_exception(ep);
+    } catch (const std::exception& x) {
+      why = x.what();
+    } catch (...) {
+    }
+    reply_error(res, 500,
+                to_valid_utf8("internal error in " + req.method + " " + req.path + ": " + why));
+  });
 
-  // An edit the API has answered is durable: the autosave is written before the reply goes out.
-  server.set_post_routing_handler([e](const Req& req, Res&) {
-    if (req.method != "GET") e->autosave_if_due();
+  // An edit the API has answered is durable: the autosave is written before the reply goes out,
+  // and an edit that could not be is answered with the error (the edit itself stays made).
+  server.set_post_routing_handler([e](const Req& req, Res& res) {
+    if (req.method == "GET") return;
+    if (auto r = e->autosave_if_due(); !r && res.status < 300) {
+      reply_error(res, r.error());
+      // httplib has already set the length of the body this replaces.
+      res.headers.erase("Content-Length");
+      res.set_header("Content-Length", std::to_string(res.body.size()));
+    }
   });
 
   if (!static_dir.empty() && std::filesystem::is_directory(static_dir))

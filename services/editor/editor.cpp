@@ -60,9 +60,8 @@ void Editor::flush_locked() {
   session::Outbox out = session_.take_outbox();
   if (out.motion_changed) {
     publish_motion_locked();
-    events_.publish("motion", json{{"revision", session_.revision()},
-                                   {"keyframes", session_.motion().keyframes().size()}}
-                                  .dump());
+    events_.publish("motion", to_text({{"revision", session_.revision()},
+                                       {"keyframes", session_.motion().keyframes().size()}}));
   }
   for (const session::TeachRequest& t : out.teach) {
     tmsg::TeachRequest_ r;
@@ -76,15 +75,15 @@ void Editor::flush_locked() {
   }
   if (out.mode_changed) publish_state_locked();
   for (const session::TeachFailure& f : out.failed)
-    events_.publish("teach_failed", json{{"episode", f.episode}, {"reason", f.reason}}.dump());
+    events_.publish("teach_failed", to_text({{"episode", f.episode}, {"reason", f.reason}}));
   if (out.counters_changed) {
     const session::Counters c = session_.counters();
     events_.publish(
         "counters",
-        json{{"touches", c.touches}, {"taught", c.taught}, {"teach_failed", c.failed}}.dump());
+        to_text({{"touches", c.touches}, {"taught", c.taught}, {"teach_failed", c.failed}}));
   }
   for (const session::Taught& t : out.taught)
-    events_.publish("taught", json{{"episode", t.episode}, {"example", t.example}}.dump());
+    events_.publish("taught", to_text({{"episode", t.episode}, {"example", t.example}}));
 }
 
 Result<void> Editor::start() {
@@ -328,23 +327,43 @@ json Editor::list_motions() {
   return {{"directory", options_.motions_dir.string()}, {"motions", names}};
 }
 
-void Editor::autosave_if_due() {
+Result<void> Editor::autosave_if_due(bool wait) {
+  std::unique_lock<std::mutex> writer(autosave_mutex_, std::defer_lock);
+  if (wait) {
+    writer.lock();
+  } else if (!writer.try_lock()) {
+    return {};  // a request is writing it: the loop does not wait for the disk
+  }
   std::string text;
   std::uint32_t revision = 0;
   {
     std::lock_guard<std::mutex> l(mutex_);
-    if (!options_.autosave || session_.revision() == autosaved_revision_) return;
+    if (!options_.autosave || session_.revision() == autosaved_revision_) return {};
+    // While the disk fails, the loop retries once a second; a request always tries.
+    if (!wait && autosave_failed_ && Clock::now() - *autosave_failed_ < std::chrono::seconds(1))
+      return {};
     text = session_.motion().to_json_text();
     revision = session_.revision();
   }
-  // Outside the lock: a slow disk never stalls playback. A crash leaves the previous autosave or
-  // the new one, whole.
+  // Outside the main lock: a slow disk never stalls playback. A crash leaves the previous
+  // autosave or the new one, whole.
   std::error_code ec;
   std::filesystem::create_directories(options_.motions_dir, ec);
   const auto written = write_file_atomically(autosave_path(), text);
   std::lock_guard<std::mutex> l(mutex_);
-  if (!written) session_.report_error("autosave failed: " + written.error().message);
-  autosaved_revision_ = revision;  // a failure is not retried at the loop's rate: the next edit is
+  if (!written) {
+    autosave_failed_ = Clock::now();
+    const std::string why = "autosave failed: " + written.error().message;
+    session_.report_error(why);
+    return make_error(ErrorCode::kDataLoss, "the edit is made but not on disk: " + why);
+  }
+  autosaved_revision_ = revision;
+  if (autosave_failed_) {
+    autosave_failed_.reset();
+    // The disk is back: the failure no longer holds.
+    if (session_.last_error().rfind("autosave failed", 0) == 0) session_.report_error("");
+  }
+  return {};
 }
 
 // ---- playback and edits: the session's, under the lock -----------------------------------------
@@ -518,12 +537,12 @@ void Editor::on_interpretation(const tmsg::Interpretation_& i) {
          {"example_ids", i.example_ids()}, {"weights", vector_json(i.weights())},
          {"end_reason", i.end_reason()}};
   // Text from the bus may hold any bytes: invalid UTF-8 is replaced, never thrown.
-  events_.publish("interpretation", j.dump(-1, ' ', false, json::error_handler_t::replace));
+  events_.publish("interpretation", to_text(j));
 }
 
 void Editor::on_pedal(bool pressed, const std::string& source) {
   std::lock_guard<std::mutex> l(mutex_);
-  session_.pedal(pressed, source, now_locked());
+  session_.pedal(pressed, to_valid_utf8(source), now_locked());
   flush_locked();
 }
 
@@ -534,7 +553,7 @@ void Editor::on_example(const tmsg::TeachingExample_& e) {
   examples_[e.id()] = e;
   while (examples_.size() > kExamplesKept) examples_.erase(examples_.begin());
   // Text from the bus (user, motion) may hold any bytes: invalid UTF-8 is replaced, never thrown.
-  events_.publish("example", example_json(e).dump(-1, ' ', false, json::error_handler_t::replace));
+  events_.publish("example", to_text(example_json(e)));
   // An edit acknowledged: the example republished with the state asked for.
   for (auto& p : edits_) {
     if (p->id == e.id() && p->state == e.state()) p->acked = true;
@@ -778,15 +797,16 @@ void Editor::on_diagnostics(const tmsg::Diagnostics_& d, const dds::ParticipantK
       interpreter_host_ = d.host();
       interpreter_skin_.clear();
     }
+    // Text from the bus may hold any bytes: made valid UTF-8 here, before it reaches the page.
     for (const auto& kv : d.values()) {
-      if (kv.key() == "user") interpreter_user_ = kv.value();
-      if (kv.key() == "config") interpreter_config_ = kv.value();
-      if (kv.key() == "skin") interpreter_skin_ = kv.value();
+      if (kv.key() == "user") interpreter_user_ = to_valid_utf8(kv.value());
+      if (kv.key() == "config") interpreter_config_ = to_valid_utf8(kv.value());
+      if (kv.key() == "skin") interpreter_skin_ = to_valid_utf8(kv.value());
     }
   } else if (d.process() == "tbt-sim" || d.process() == "tbt-bridge") {
     simulator_seen_ = now;
     if (d.process() == "tbt-sim") simulator_key_ = from;
-    robot_source_ = d.process();
+    robot_source_ = to_valid_utf8(d.process());
     for (const auto& kv : d.values()) {
       if (kv.key() == "fallen") robot_fallen_ = kv.value() == "yes";
     }
@@ -849,25 +869,25 @@ void Editor::run() {
                           std::string("robot ") + (health["robot"].get<bool>() ? "up" : "lost") +
                               ", interpreter " +
                               (health["interpreter"].get<bool>() ? "up" : "lost"));
-        events_.publish("health", health.dump());
+        events_.publish("health", to_text(health));
         last_health = health;
       }
       // Live streams for the page at ~20 Hz: the robot's joints and the skin (peak since the
       // last event, so a short touch is not missed between two events).
       if (ticks % events_every == 0 && events_.has_subscribers()) {
-        events_.publish("state", state_locked().dump());
+        events_.publish("state", to_text(state_locked()));
         if (last_joint_states_ != Clock::time_point{}) {
           json joints{{"position", vector_json(session_.measured())}};  // robot motor order
           if (json base = base_pose_locked(now); !base.is_null()) joints["base"] = std::move(base);
-          events_.publish("joints", joints.dump());
+          events_.publish("joints", to_text(joints));
         }
         json p = json::array();
         for (float x : tactile_peak_) p.push_back(std::round(x * 1000.0F) / 1000.0F);
-        events_.publish("tactile", json{{"pressure", p}}.dump());
+        events_.publish("tactile", to_text({{"pressure", p}}));
         std::fill(tactile_peak_.begin(), tactile_peak_.end(), 0.0F);
       }
     }
-    autosave_if_due();
+    (void)autosave_if_due(false);  // a failure is in last_error; requests answer it
     diagnostics_->publish_if_due();
     std::this_thread::sleep_until(next);
     if (Clock::now() - next > std::chrono::milliseconds(200)) next = Clock::now();

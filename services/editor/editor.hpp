@@ -19,6 +19,7 @@
 
 #include "event_hub.hpp"
 #include "tbt/core/error.hpp"
+#include "tbt/core/text.hpp"
 #include "tbt/dds/diagnostics.hpp"
 #include "tbt/dds/participant.hpp"
 #include "tbt/dds/topics.hpp"
@@ -29,6 +30,12 @@
 namespace tbt::editor {
 
 using json = nlohmann::json;
+
+// JSON as text for the page and the API. Strings from the bus and from requests are made valid
+// UTF-8 where they come in; the replacement here is the last line of defence (a dump never throws).
+inline std::string to_text(const json& j) {
+  return j.dump(-1, ' ', false, json::error_handler_t::replace);
+}
 
 struct EditorOptions {
   double rate_hz = 50.0;    // joint_command rate while playing
@@ -73,8 +80,10 @@ class Editor {
   }
 
   // Writes the autosave file if the motion changed since the last one (temporary file, fsync,
-  // rename). The API calls it after every request, so an edit it answered is on disk.
-  void autosave_if_due();
+  // rename, directory fsync), one writer at a time. The API calls it after every request and
+  // answers an error when it fails, so an edit answered 200 is on disk. `wait` false (the control
+  // loop): skipped while another thread writes, and a failure is retried at most once a second.
+  Result<void> autosave_if_due(bool wait = true);
 
   // Playback.
   Result<void> play(std::optional<double> speed, std::optional<bool> loop);
@@ -149,6 +158,8 @@ class Editor {
   session::Session session_;  // the motion, the playhead, the mode, the teaching loop
   std::uint32_t saved_revision_ = 0;
   std::uint32_t autosaved_revision_ = 0;
+  std::mutex autosave_mutex_;  // one writer of the autosave file; taken before mutex_, never after
+  std::optional<Clock::time_point> autosave_failed_;  // the last failure, while failing
   Clock::time_point started_ = Clock::now();
 
   // The examples as last published (latest sample per id; tombstones are EXAMPLE_DELETED).

@@ -40,6 +40,10 @@ ApiReply EditorClient::post(const std::string& path, const json& body) {
 ApiReply EditorClient::put(const std::string& path, const std::string& body) {
   return to_reply(http_->Put(path, body, "application/json"));
 }
+ApiReply EditorClient::post_text(const std::string& path, const std::string& body,
+                                 const std::string& content_type) {
+  return to_reply(http_->Post(path, body, content_type));
+}
 
 json EditorClient::state() {
   auto r = get("/api/state");

@@ -39,6 +39,9 @@ class EditorClient {
   ApiReply get(const std::string& path);
   ApiReply post(const std::string& path, const nlohmann::json& body = nlohmann::json::object());
   ApiReply put(const std::string& path, const std::string& body);
+  // A body sent as given (bytes a JSON encoder would refuse to write, another content type).
+  ApiReply post_text(const std::string& path, const std::string& body,
+                     const std::string& content_type = "application/json");
   nlohmann::json state();
   // Polls the state until `pred` holds; false after `timeout`.
   bool wait_state(const std::function<bool(const nlohmann::json&)>& pred,
