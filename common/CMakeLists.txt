@@ -3,6 +3,7 @@ add_subdirectory(core)
 add_subdirectory(cli)
 add_subdirectory(dds)
 add_subdirectory(robot)
+add_subdirectory(robot_io)  # after robot and dds: the robot side's contract on the bus
 add_subdirectory(interp)
 add_subdirectory(examples_db)
 add_subdirectory(motion)

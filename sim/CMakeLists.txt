@@ -3,7 +3,7 @@ add_library(tbt_sim_world STATIC src/world.cpp)
 add_library(tbt::sim_world ALIAS tbt_sim_world)
 target_include_directories(tbt_sim_world PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
 target_include_directories(tbt_sim_world SYSTEM PRIVATE ${BULLET_INCLUDE_DIRS})
-target_link_libraries(tbt_sim_world PUBLIC tbt::robot Eigen3::Eigen
+target_link_libraries(tbt_sim_world PUBLIC tbt::robot tbt::robot_io_modes Eigen3::Eigen
                       PRIVATE BulletDynamics BulletCollision LinearMath tbt::warnings)
 
 # tbt-sim --board: the simulator as the robot's board, behind tbt-bridge (needs hw/'s transports).
@@ -11,8 +11,8 @@ if(NOT TARGET tbt::can_transport)
   message(FATAL_ERROR "tbt-sim needs hw/ (tbt::can_transport, for --board); do not skip hw")
 endif()
 add_executable(tbt-sim src/main.cpp src/board_link.cpp)
-target_link_libraries(tbt-sim PRIVATE tbt::sim_world tbt::dds tbt::cli tbt::can_transport
-                      tbt::warnings)
+target_link_libraries(tbt-sim PRIVATE tbt::sim_world tbt::robot_io tbt::dds tbt::cli
+                      tbt::can_transport tbt::bridge_joint_mode tbt::warnings)
 
 # A plain harness printing a Markdown table.
 add_executable(tbt_sim_bench bench/sim_bench.cpp)

@@ -14,7 +14,8 @@ set(TBT_TEST_KEYSTORES "${CMAKE_BINARY_DIR}/security" CACHE INTERNAL "")
 set(TBT_MAKE_KEYSTORE "${TBT_SOURCE_ROOT}/deploy/security/make_keystore.sh" CACHE INTERNAL "")
 
 if(BUILD_TESTING)
-  add_executable(tbt_dds_test tests/profiles_test.cpp tests/pubsub_test.cpp tests/security_test.cpp)
+  add_executable(tbt_dds_test tests/profiles_test.cpp tests/pubsub_test.cpp tests/security_test.cpp
+                              tests/diagnostics_test.cpp)
   target_link_libraries(tbt_dds_test PRIVATE tbt::dds GTest::gtest_main tbt::warnings)
   target_compile_definitions(tbt_dds_test PRIVATE TBT_DEFAULT_DDS_PROFILES="${TBT_DEFAULT_DDS_PROFILES}"
                              TBT_MAKE_KEYSTORE="${TBT_MAKE_KEYSTORE}" TBT_TEST_KEYSTORES="${TBT_TEST_KEYSTORES}")

@@ -5,14 +5,20 @@ add_library(tbt::bridge_topics ALIAS tbt_bridge_topics)
 target_include_directories(tbt_bridge_topics INTERFACE "${CMAKE_CURRENT_SOURCE_DIR}/include")
 target_link_libraries(tbt_bridge_topics INTERFACE tbt::dds)
 
+# Where the board protocol's joint modes meet the bus's (tbt-bridge and tbt-sim --board).
+add_library(tbt_bridge_joint_mode INTERFACE)
+add_library(tbt::bridge_joint_mode ALIAS tbt_bridge_joint_mode)
+target_include_directories(tbt_bridge_joint_mode INTERFACE "${CMAKE_CURRENT_SOURCE_DIR}/include")
+target_link_libraries(tbt_bridge_joint_mode INTERFACE tbt::can_codec tbt::robot_io_modes)
+
 # The pure safety rules (unit-tested on their own).
 add_library(tbt_bridge_safety STATIC src/safety.cpp)
 target_include_directories(tbt_bridge_safety PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/src")
 target_link_libraries(tbt_bridge_safety PUBLIC tbt::can_codec PRIVATE tbt::warnings)
 
 add_executable(tbt-bridge src/main.cpp src/bridge.cpp)
-target_link_libraries(tbt-bridge PRIVATE tbt_bridge_safety tbt::bridge_topics tbt::can_transport
-                      tbt::robot tbt::cli tbt::warnings)
+target_link_libraries(tbt-bridge PRIVATE tbt_bridge_safety tbt::bridge_topics tbt::bridge_joint_mode
+                      tbt::robot_io tbt::can_transport tbt::robot tbt::cli tbt::warnings)
 
 if(BUILD_TESTING)
   add_executable(tbt_bridge_safety_test tests/safety_test.cpp)

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "tbt/bridge/joint_mode.hpp"
 #include "tbt/can/codec.hpp"
 
 namespace tbt::sim {
@@ -49,8 +50,7 @@ const char* BoardLink::mode_name() const {
 std::string BoardLink::joint_modes() const {
   std::string s;
   for (std::size_t m = 0; m < layout_.servo_count; ++m) {
-    const auto jm = world_.mode(m);
-    s += jm == JointMode::kPosition ? 'P' : (jm == JointMode::kCompliant ? 'C' : 'T');
+    s += robot_io::to_letter(world_.mode(m));
   }
   return s;
 }
@@ -98,7 +98,7 @@ void BoardLink::hold_all() {
 
 void BoardLink::apply_modes() {
   for (std::size_t m = 0; m < layout_.servo_count; ++m) {
-    const auto want = static_cast<JointMode>(modes_[m]);
+    const auto want = bridge::from_can(modes_[m]);
     if (world_.mode(m) != want) world_.set_mode(m, want);
   }
   changed_ = true;

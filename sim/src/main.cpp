@@ -28,12 +28,13 @@
 #include "tbt/dds/shutdown.hpp"
 #include "tbt/dds/time.hpp"
 #include "tbt/robot/description.hpp"
+#include "tbt/robot_io/joint_command.hpp"
+#include "tbt/robot_io/sensors.hpp"
 #include "tbt/sim/world.hpp"
 
 namespace {
 
 namespace tmsg = tbt_msgs::msg::dds_;
-namespace smsg = sensor_msgs::msg::dds_;
 using tbt::dds::ShutdownSignal;
 using Clock = std::chrono::steady_clock;
 
@@ -101,7 +102,11 @@ class Sim {
   }
 
   tbt::Result<void> start() {
-    auto diag = tbt::dds::DiagnosticsPublisher::create(participant_, "tbt-sim");
+    // The source of the sensor topics only on the bus; as the board, tbt-bridge is.
+    std::vector<std::string> roles;
+    if (board_ == nullptr) roles.push_back(tbt::dds::role::kRobot);
+    roles.push_back(tbt::dds::role::kSimulator);
+    auto diag = tbt::dds::DiagnosticsPublisher::create(participant_, "tbt-sim", std::move(roles));
     if (!diag) return std::unexpected(diag.error());
     diagnostics_ = std::move(*diag);
     if (board_ == nullptr) {
@@ -137,15 +142,12 @@ class Sim {
 
   // The sim on the bus: sensor topics out, joint_command in.
   tbt::Result<void> start_topics() {
-    auto js = participant_.make_writer(tbt::topics::kJointStates);
-    auto imu = participant_.make_writer(tbt::topics::kImu);
-    auto tac = participant_.make_writer(tbt::topics::kTactile);
-    if (!js) return std::unexpected(js.error());
-    if (!imu) return std::unexpected(imu.error());
-    if (!tac) return std::unexpected(tac.error());
-    joint_writer_ = std::move(*js);
-    imu_writer_ = std::move(*imu);
-    tactile_writer_ = std::move(*tac);
+    const auto& d = world_.description();
+    auto sensors = tbt::robot_io::SensorWriters::create(participant_, d);
+    if (!sensors) return std::unexpected(sensors.error());
+    sensors_ = std::move(*sensors);
+    joints_ = tbt::robot_io::joint_table(d);
+    joint_samples_.resize(d.motor_count());
 
     auto cmd = participant_.make_reader(tbt::topics::kJointCommand,
                                         [this](const tmsg::JointCommand_& c, const auto&) {
@@ -155,17 +157,6 @@ class Sim {
                                         });
     if (!cmd) return std::unexpected(cmd.error());
     command_reader_ = std::move(*cmd);
-
-    const auto& d = world_.description();
-    joint_msg_.header().frame_id(d.name());
-    for (std::size_t k = 0; k < d.motor_count(); ++k)
-      joint_msg_.name().push_back(d.motor_joint(k).name);
-    joint_msg_.position().resize(d.motor_count());
-    joint_msg_.velocity().resize(d.motor_count());
-    joint_msg_.effort().resize(d.motor_count());
-    imu_msg_.header().frame_id("imu_link");
-    tactile_msg_.header().frame_id(d.name());
-    tactile_msg_.pressure().resize(d.sensor_count());
     return {};
   }
 
@@ -266,37 +257,16 @@ class Sim {
     diagnostics_->set_value("last_rejected", what);
   }
 
+  // Checked whole by the robot side's one set of rules (robot_io), then applied; the limits are
+  // the world's (set_target clamps).
   void apply_command(const tmsg::JointCommand_& c) {
-    const auto& d = world_.description();
-    const std::size_t n = c.name().size();
-    if (c.position().size() != n || (!c.max_velocity().empty() && c.max_velocity().size() != n) ||
-        (!c.mode().empty() && c.mode().size() != n)) {
-      return reject("joint_command: " + std::to_string(n) + " names but " +
-                    std::to_string(c.position().size()) + " positions, " +
-                    std::to_string(c.max_velocity().size()) + " max_velocity, " +
-                    std::to_string(c.mode().size()) + " modes");
+    if (auto ok = tbt::robot_io::parse_command_into(c, joints_, parsed_); !ok) {
+      return reject(ok.error().message);
     }
-    // Validate everything first: a command is applied whole or not at all.
-    std::vector<std::size_t> motors(n);
-    for (std::size_t i = 0; i < n; ++i) {
-      auto m = d.motor_index(c.name()[i]);
-      if (!m) return reject("joint_command: unknown joint '" + c.name()[i] + "'");
-      if (!std::isfinite(c.position()[i])) {
-        return reject("joint_command: joint '" + c.name()[i] + "' position is not finite");
-      }
-      if (!c.mode().empty() && c.mode()[i] > tbt_msgs::msg::JOINT_MODE_TORQUE_OFF) {
-        return reject("joint_command: joint '" + c.name()[i] + "' has unknown mode " +
-                      std::to_string(c.mode()[i]));
-      }
-      motors[i] = static_cast<std::size_t>(*m);
-    }
-    for (std::size_t i = 0; i < n; ++i) {
-      const auto mode = c.mode().empty() ? tbt::sim::JointMode::kPosition
-                                         : static_cast<tbt::sim::JointMode>(c.mode()[i]);
-      world_.set_mode(motors[i], mode);
-      if (mode == tbt::sim::JointMode::kPosition) {
-        world_.set_target(motors[i], c.position()[i],
-                          c.max_velocity().empty() ? 0.0 : c.max_velocity()[i]);
+    for (const auto& j : parsed_.joints) {
+      world_.set_mode(j.motor, j.mode);
+      if (j.mode == tbt::sim::JointMode::kPosition) {
+        world_.set_target(j.motor, j.position, j.max_velocity);
       }
     }
     ++commands_;
@@ -396,43 +366,29 @@ class Sim {
     publish_tactile();
   }
 
-  builtin_interfaces::msg::dds_::Time_ stamp() const {
-    return tbt::dds::to_stamp(epoch_ + world_.time());
-  }
+  double stamp() const { return epoch_ + world_.time(); }
 
   void publish_joints() {
-    joint_msg_.header().stamp(stamp());
-    for (std::size_t k = 0; k < joint_msg_.position().size(); ++k) {
-      joint_msg_.position()[k] = world_.joint_position(k);
-      joint_msg_.velocity()[k] = world_.joint_velocity(k);
-      joint_msg_.effort()[k] = world_.joint_effort(k);
+    for (std::size_t k = 0; k < joint_samples_.size(); ++k) {
+      joint_samples_[k] = {world_.joint_position(k), world_.joint_velocity(k),
+                           world_.joint_effort(k)};
     }
-    joint_writer_->write(joint_msg_);
+    sensors_->write_joints(stamp(), joint_samples_);
   }
 
   void publish_imu() {
     const auto& r = world_.imu();
-    imu_msg_.header().stamp(stamp());
-    imu_msg_.orientation().x(r.orientation.x());
-    imu_msg_.orientation().y(r.orientation.y());
-    imu_msg_.orientation().z(r.orientation.z());
-    imu_msg_.orientation().w(r.orientation.w());
-    imu_msg_.angular_velocity().x(r.angular_velocity.x());
-    imu_msg_.angular_velocity().y(r.angular_velocity.y());
-    imu_msg_.angular_velocity().z(r.angular_velocity.z());
-    imu_msg_.linear_acceleration().x(r.linear_acceleration.x());
-    imu_msg_.linear_acceleration().y(r.linear_acceleration.y());
-    imu_msg_.linear_acceleration().z(r.linear_acceleration.z());
-    imu_writer_->write(imu_msg_);
+    tbt::robot_io::ImuSample s;
+    s.orientation = {r.orientation.x(), r.orientation.y(), r.orientation.z(), r.orientation.w()};
+    s.angular_velocity = {r.angular_velocity.x(), r.angular_velocity.y(), r.angular_velocity.z()};
+    s.linear_acceleration = {r.linear_acceleration.x(), r.linear_acceleration.y(),
+                             r.linear_acceleration.z()};
+    sensors_->write_imu(stamp(), s);
   }
 
   void publish_tactile() {
     world_.update_skin();
-    const auto& skin = world_.skin();
-    tactile_msg_.header().stamp(stamp());
-    tactile_msg_.seq(++tactile_seq_);
-    std::copy(skin.begin(), skin.end(), tactile_msg_.pressure().begin());
-    tactile_writer_->write(tactile_msg_);
+    sensors_->write_tactile(stamp(), ++tactile_seq_, world_.skin());
   }
 
   void report(bool now = false) {
@@ -498,11 +454,10 @@ class Sim {
   double epoch_ = 0.0;
   double rtf_ = 0.0;
   std::uint64_t overruns_ = 0, rejected_ = 0, commands_ = 0, touches_ = 0, tactile_seq_ = 0;
-  std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kJointStates)>>>
-      joint_writer_;
-  std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kImu)>>> imu_writer_;
-  std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kTactile)>>>
-      tactile_writer_;
+  std::unique_ptr<tbt::robot_io::SensorWriters> sensors_;
+  tbt::robot_io::JointTable joints_;
+  tbt::robot_io::ParsedCommand parsed_;  // reused: no allocation per command once grown
+  std::vector<tbt::robot_io::JointSample> joint_samples_;
   std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<decltype(tbt::topics::kJointCommand)>>>
       command_reader_;
   std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<decltype(tbt::topics::kSimTouch)>>>
@@ -510,9 +465,6 @@ class Sim {
   std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<decltype(tbt::topics::kSimControl)>>>
       control_reader_;
   std::unique_ptr<tbt::dds::DiagnosticsPublisher> diagnostics_;
-  smsg::JointState_ joint_msg_;
-  smsg::Imu_ imu_msg_;
-  tmsg::TactileFrame_ tactile_msg_;
 };
 
 int fail(const tbt::Error& e) {

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "bridge_fixture.hpp"
+#include "tbt/dds/diagnostics.hpp"
 
 namespace {
 
@@ -65,6 +66,14 @@ TEST_F(BridgeProcess, PublishesTheSimulatorsTopicsWithTheDescriptionsNames) {
     EXPECT_TRUE(value(*d, key)) << key;
   }
   EXPECT_TRUE(sim_says("role", "board"));
+  // By role: the bridge is the robot; the simulator behind it is only a simulator (the bridge,
+  // not it, publishes joint_states and tactile).
+  EXPECT_TRUE(tbt::dds::has_role(*d, tbt::dds::role::kRobot));
+  auto sim = wait_diag(
+      "tbt-sim", [](const Diagnostics&) { return true; }, sim_->pid());
+  ASSERT_TRUE(sim);
+  EXPECT_TRUE(tbt::dds::has_role(*sim, tbt::dds::role::kSimulator));
+  EXPECT_FALSE(tbt::dds::has_role(*sim, tbt::dds::role::kRobot));
 }
 
 TEST_F(BridgeProcess, AJointCommandMovesTheSimulatedJoint) {
@@ -105,11 +114,17 @@ TEST_F(BridgeProcess, MalformedCommandsAreRefusedWholeAndChangeNothing) {
   ASSERT_TRUE(client_->command({"m00.neckY", "m99.noSuchJoint"}, {0.8, 0.0}));
   ASSERT_TRUE(client_->command({"m00.neckY"}, {std::nan("")}));
   ASSERT_TRUE(client_->command({"m00.neckY"}, {0.8}, {7}));
+  ASSERT_TRUE(client_->command({"m00.neckY", "m00.neckY"}, {0.8, 0.8}));
+  ASSERT_TRUE(client_->command({"m00.neckY"}, {0.8}, {}, {-1.0}));
   ASSERT_TRUE(client_->step(500));
   EXPECT_NEAR(position("m00.neckY"), neck, 0.01) << "a malformed command was partly applied";
-  auto d = bridge_counter_at_least("commands_rejected", 3);
+  auto d = bridge_counter_at_least("commands_rejected", 5);
   ASSERT_TRUE(d);
   EXPECT_EQ(number(*d, "commands_accepted"), 0);
+  // The last one, in the words tbt-sim uses too (robot_io's rules).
+  EXPECT_EQ(value(*d, "last_rejected").value_or(""),
+            "joint_command: joint 'm00.neckY' (entry 1 of 1): max_velocity -1 is negative (0 means "
+            "the servo's own speed)");
 }
 
 // Joint limits and a speed cap, both enforced in the bridge: the target is beyond what the wire

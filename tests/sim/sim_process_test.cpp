@@ -4,9 +4,10 @@
 #include <cmath>
 #include <memory>
 
+#include "tbt/dds/diagnostics.hpp"
 #include "tbt/robot/description.hpp"
-#include "tbt/testing/process.hpp"
 #include "tbt/testing/interpreter_helpers.hpp"
+#include "tbt/testing/process.hpp"
 #include "tbt/testing/sim_client.hpp"
 
 namespace {
@@ -23,7 +24,8 @@ class SimProcess : public ::testing::Test {
     ASSERT_TRUE(d) << d.error().message;
     robot_ = std::make_unique<tbt::robot::Description>(std::move(*d));
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    sim_ = std::make_unique<Process>(TBT_SIM_EXE, std::vector<std::string>{"--lockstep", "--robot", robot_dir()},
+    sim_ = std::make_unique<Process>(TBT_SIM_EXE,
+                                     std::vector<std::string>{"--lockstep", "--robot", robot_dir()},
                                      tbt::testing::log_path(std::string("sim_") + info->name()));
     client_ = std::make_unique<SimClient>();
     ASSERT_TRUE(client_->wait_ready()) << "tbt-sim was not discovered";
@@ -103,6 +105,62 @@ TEST_F(SimProcess, CommandNamingAnUnknownJointIsRefusedWhole) {
   ASSERT_TRUE(client_->command({robot_->motor_joint(neck).name, "m99.noSuchJoint"}, {0.5, 0.0}));
   ASSERT_TRUE(client_->step(500));
   EXPECT_NEAR(position(neck), before, 0.01) << "a malformed command was partly applied";
+}
+
+// The robot side's rules (robot_io, the same in tbt-bridge): each malformed command is refused
+// whole, counted on diagnostics with what and where, and moves nothing.
+TEST_F(SimProcess, MalformedCommandsAreRefusedWholeCountedAndSaidWhy) {
+  tbt::testing::DiagnosticsProbe diagnostics(client_->participant(), tbt::topics::kDiagnostics);
+  ASSERT_TRUE(diagnostics.reader().wait_for_matched(1, std::chrono::seconds(10)));
+  ASSERT_TRUE(client_->step(100));
+  const int neck = motor("m00.neckY");
+  const int shoulder = motor("m16.lShP");
+  const std::string n = robot_->motor_joint(neck).name, s = robot_->motor_joint(shoulder).name;
+  const double neck0 = position(neck), shoulder0 = position(shoulder);
+  // One step after each: the simulator applies the latest command at a step boundary, so a
+  // command sent before the previous one was taken would replace it uncounted.
+  auto send = [&](const std::vector<std::string>& names, const std::vector<double>& q,
+                  const std::vector<std::uint8_t>& modes = {},
+                  const std::vector<double>& speeds = {}) {
+    return client_->command(names, q, modes, speeds) && client_->step(1);
+  };
+  ASSERT_TRUE(send({s, n, n}, {0.5, 0.5, -0.5}));          // named twice
+  ASSERT_TRUE(send({s, n}, {0.5, std::nan("")}));          // not finite
+  ASSERT_TRUE(send({s, n}, {0.5, 0.5}, {0, 9}));           // unknown mode
+  ASSERT_TRUE(send({s, n}, {0.5, 0.5}, {}, {1.0}));        // lengths
+  ASSERT_TRUE(send({s, n}, {0.5, 0.5}, {}, {1.0, -1.0}));  // negative speed
+  ASSERT_TRUE(client_->step(500));
+  EXPECT_NEAR(position(neck), neck0, 0.01) << "a malformed command was partly applied";
+  EXPECT_NEAR(position(shoulder), shoulder0, 0.01) << "a malformed command was partly applied";
+  auto value = [](const tbt_msgs::msg::dds_::Diagnostics_& d, const std::string& key) {
+    for (const auto& kv : d.values()) {
+      if (kv.key() == key) return kv.value();
+    }
+    return std::string();
+  };
+  auto d = diagnostics.wait(
+      [&](const tbt_msgs::msg::dds_::Diagnostics_& d) {
+        return d.process() == "tbt-sim" && value(d, "rejected") == "5";
+      },
+      std::chrono::seconds(5));
+  ASSERT_TRUE(d) << "tbt-sim did not count 5 rejected commands";
+  EXPECT_EQ(value(*d, "commands"), "0");
+  EXPECT_EQ(value(*d, "last_rejected"),
+            "joint_command: joint 'm00.neckY' (entry 2 of 2): max_velocity -1 is negative (0 means "
+            "the servo's own speed)");
+}
+
+// By role, tbt-sim on the bus is both the robot (the source of joint_states and tactile) and the
+// simulator (it takes sim/touch and sim/control).
+TEST_F(SimProcess, DiagnosticsSayItIsTheRobotAndTheSimulator) {
+  tbt::testing::DiagnosticsProbe diagnostics(client_->participant(), tbt::topics::kDiagnostics);
+  auto d = diagnostics.wait(
+      [](const tbt_msgs::msg::dds_::Diagnostics_& d) { return d.process() == "tbt-sim"; },
+      std::chrono::seconds(5));
+  ASSERT_TRUE(d) << "no diagnostics from tbt-sim";
+  EXPECT_TRUE(tbt::dds::has_role(*d, tbt::dds::role::kRobot));
+  EXPECT_TRUE(tbt::dds::has_role(*d, tbt::dds::role::kSimulator));
+  EXPECT_EQ(d->idl_version(), tbt_msgs::msg::IDL_VERSION);
 }
 
 TEST_F(SimProcess, FingerPressReadsOnThatSensorAndNotOnDistantOnes) {
@@ -249,7 +307,9 @@ TEST_F(SimProcess, SameSeedSameRun) {
 // A second description, nothing like the humanoid: the same simulator runs it unchanged.
 class TurntableSim : public SimProcess {
  protected:
-  std::string robot_dir() const override { return std::string(TBT_DEFAULT_ROBOT) + "/../turntable"; }
+  std::string robot_dir() const override {
+    return std::string(TBT_DEFAULT_ROBOT) + "/../turntable";
+  }
 };
 
 TEST_F(TurntableSim, RunsASecondRobotWithItsOwnCounts) {

@@ -6,8 +6,28 @@
 
 namespace tbt::dds {
 
+bool has_role(const tbt_msgs::msg::dds_::Diagnostics_& sample, std::string_view role) {
+  for (const auto& r : sample.roles()) {
+    if (r == role) return true;
+  }
+  return false;
+}
+
+std::vector<std::string> default_roles(std::string_view process) {
+  constexpr std::string_view kPrefix = "tbt-";
+  if (process.starts_with(kPrefix)) process.remove_prefix(kPrefix.size());
+  if (process.empty()) return {};
+  return {std::string(process)};
+}
+
 Result<std::unique_ptr<DiagnosticsPublisher>> DiagnosticsPublisher::create(Participant& participant,
                                                                            std::string process) {
+  auto roles = default_roles(process);
+  return create(participant, std::move(process), std::move(roles));
+}
+
+Result<std::unique_ptr<DiagnosticsPublisher>> DiagnosticsPublisher::create(
+    Participant& participant, std::string process, std::vector<std::string> roles) {
   std::unique_ptr<DiagnosticsPublisher> d(new DiagnosticsPublisher());
   auto w = participant.make_writer(topics::kDiagnostics);
   if (!w) return std::unexpected(w.error());
@@ -19,6 +39,7 @@ Result<std::unique_ptr<DiagnosticsPublisher>> DiagnosticsPublisher::create(Parti
   d->msg_.pid(static_cast<uint32_t>(::getpid()));
   d->msg_.idl_version(tbt_msgs::msg::IDL_VERSION);
   d->msg_.level(tbt_msgs::msg::DIAG_OK);
+  d->msg_.roles(std::move(roles));
   return d;
 }
 

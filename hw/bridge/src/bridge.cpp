@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstring>
 
+#include "tbt/bridge/joint_mode.hpp"
 #include "tbt/can/codec.hpp"
 #include "tbt/dds/shutdown.hpp"
 #include "tbt/dds/time.hpp"
@@ -110,30 +111,16 @@ Bridge::~Bridge() {
 }
 
 Result<void> Bridge::start() {
-  auto js = participant_.make_writer(topics::kJointStates);
-  auto imu = participant_.make_writer(topics::kImu);
-  auto tac = participant_.make_writer(topics::kTactile);
+  auto sensors = robot_io::SensorWriters::create(participant_, robot_);
+  if (!sensors) return std::unexpected(sensors.error());
+  sensor_writers_ = std::move(*sensors);
   auto pedal = participant_.make_writer(topics::kPedal);
-  if (!js) return std::unexpected(js.error());
-  if (!imu) return std::unexpected(imu.error());
-  if (!tac) return std::unexpected(tac.error());
   if (!pedal) return std::unexpected(pedal.error());
-  joint_writer_ = std::move(*js);
-  imu_writer_ = std::move(*imu);
-  tactile_writer_ = std::move(*tac);
   pedal_writer_ = std::move(*pedal);
-  auto diag = dds::DiagnosticsPublisher::create(participant_, "tbt-bridge");
+  auto diag = dds::DiagnosticsPublisher::create(participant_, "tbt-bridge", {dds::role::kRobot});
   if (!diag) return std::unexpected(diag.error());
   diagnostics_ = std::move(*diag);
-
-  joint_msg_.header().frame_id(robot_.name());
-  for (std::size_t m = 0; m < servos_; ++m) joint_msg_.name().push_back(robot_.motor_joint(m).name);
-  joint_msg_.position().resize(servos_);
-  joint_msg_.velocity().resize(servos_);
-  joint_msg_.effort().resize(servos_);
-  imu_msg_.header().frame_id("imu_link");
-  tactile_msg_.header().frame_id(robot_.name());
-  tactile_msg_.pressure().resize(sensors_);
+  joints_ = robot_io::joint_table(robot_);
   started_at_ = Clock::now();
 
   auto cmd = participant_.make_reader(
@@ -150,44 +137,23 @@ Result<void> Bridge::start() {
 // ---- the middleware's threads ------------------------------------------------------------------
 
 void Bridge::on_command(const tmsg::JointCommand_& c) {
-  // Checked whole before anything is applied (as tbt-sim does): names, lengths, finite values.
-  CommandRequest request;
-  std::string error;
-  const std::size_t n = c.name().size();
-  if (c.position().size() != n || (!c.max_velocity().empty() && c.max_velocity().size() != n) ||
-      (!c.mode().empty() && c.mode().size() != n)) {
-    error = std::to_string(n) + " names but " + std::to_string(c.position().size()) +
-            " positions, " + std::to_string(c.max_velocity().size()) + " max_velocity, " +
-            std::to_string(c.mode().size()) + " modes";
-  }
-  for (std::size_t i = 0; error.empty() && i < n; ++i) {
-    const auto m = robot_.motor_index(c.name()[i]);
-    const double speed = c.max_velocity().empty() ? 0.0 : c.max_velocity()[i];
-    const std::uint8_t mode = c.mode().empty() ? tbt_msgs::msg::JOINT_MODE_POSITION : c.mode()[i];
-    if (!m) {
-      error = "unknown joint '" + c.name()[i] + "'";
-    } else if (request.named[*m]) {
-      error = "joint '" + c.name()[i] + "' named twice";
-    } else if (!std::isfinite(c.position()[i]) || std::isnan(speed)) {
-      error = "joint '" + c.name()[i] + "' position or speed is not a number";
-    } else if (mode > tbt_msgs::msg::JOINT_MODE_TORQUE_OFF) {
-      error = "joint '" + c.name()[i] + "' has unknown mode " + std::to_string(mode);
-    } else {
-      request.named[*m] = true;
-      request.position[*m] = c.position()[i];
-      request.max_speed[*m] = speed;
-      request.mode[*m] = static_cast<can::JointMode>(mode);
-    }
-  }
   std::lock_guard<std::mutex> lock(mutex_);
   ++commands_in_;
-  if (!error.empty()) {
+  // Checked whole before anything is applied, by the robot side's one set of rules (robot_io,
+  // as tbt-sim does); the limits are Safety's.
+  if (auto ok = robot_io::parse_command_into(c, joints_, parsed_); !ok) {
     ++commands_rejected_;
-    last_rejected_ = error;
+    last_rejected_ = ok.error().message;
     diagnostics_dirty_ = true;
-    if (!options_.quiet)
-      std::fprintf(stderr, "tbt-bridge: rejected joint_command: %s\n", error.c_str());
+    if (!options_.quiet) std::fprintf(stderr, "tbt-bridge: rejected %s\n", last_rejected_.c_str());
     return;
+  }
+  CommandRequest request;
+  for (const auto& j : parsed_.joints) {
+    request.named[j.motor] = true;
+    request.position[j.motor] = j.position;
+    request.max_speed[j.motor] = j.max_velocity;
+    request.mode[j.motor] = to_can(j.mode);
   }
   if (!link_up_locked()) {
     ++commands_refused_link_;  // nothing to command; and nothing stale is kept for later
@@ -488,37 +454,25 @@ void Bridge::on_state(Clock::time_point now) {
 
 void Bridge::publish_state() {
   const can::FullState& s = decoder_.state();
-  const auto stamp = dds::to_stamp(stamp_offset_ + static_cast<double>(board_us_) * 1e-6);
-  joint_msg_.header().stamp(stamp);
+  const double t = stamp_offset_ + static_cast<double>(board_us_) * 1e-6;
   for (std::size_t i = 0; i < servos_; ++i) {
-    joint_msg_.position()[i] = s.servos[i].position;
-    joint_msg_.velocity()[i] = s.servos[i].velocity;
-    joint_msg_.effort()[i] = s.servos[i].load;
+    joint_samples_[i] = {s.servos[i].position, s.servos[i].velocity, s.servos[i].load};
   }
-  joint_writer_->write(joint_msg_);
+  sensor_writers_->write_joints(t, std::span(joint_samples_.data(), servos_));
 
-  imu_msg_.header().stamp(stamp);
-  imu_msg_.orientation().x(s.imu.orientation[0]);
-  imu_msg_.orientation().y(s.imu.orientation[1]);
-  imu_msg_.orientation().z(s.imu.orientation[2]);
-  imu_msg_.orientation().w(s.imu.orientation[3]);
-  imu_msg_.angular_velocity().x(s.imu.angular_velocity[0]);
-  imu_msg_.angular_velocity().y(s.imu.angular_velocity[1]);
-  imu_msg_.angular_velocity().z(s.imu.angular_velocity[2]);
-  imu_msg_.linear_acceleration().x(s.imu.linear_acceleration[0]);
-  imu_msg_.linear_acceleration().y(s.imu.linear_acceleration[1]);
-  imu_msg_.linear_acceleration().z(s.imu.linear_acceleration[2]);
-  imu_writer_->write(imu_msg_);
+  robot_io::ImuSample imu;
+  std::copy(std::begin(s.imu.orientation), std::end(s.imu.orientation), imu.orientation.begin());
+  std::copy(std::begin(s.imu.angular_velocity), std::end(s.imu.angular_velocity),
+            imu.angular_velocity.begin());
+  std::copy(std::begin(s.imu.linear_acceleration), std::end(s.imu.linear_acceleration),
+            imu.linear_acceleration.begin());
+  sensor_writers_->write_imu(t, imu);
 
   // seq skips the cycles the decoder saw missing, so a subscriber sees the loss as a gap.
   const std::uint64_t missed = decoder_.counters().missed_cycles;
   tactile_seq_ += 1 + (missed - missed_cycles_seen_);
   missed_cycles_seen_ = missed;
-  tactile_msg_.header().stamp(stamp);
-  tactile_msg_.seq(tactile_seq_);
-  std::copy(s.tactile.pressure.begin(), s.tactile.pressure.begin() + sensors_,
-            tactile_msg_.pressure().begin());
-  tactile_writer_->write(tactile_msg_);
+  sensor_writers_->write_tactile(t, tactile_seq_, std::span(s.tactile.pressure.data(), sensors_));
   ++states_published_;
 
   // The pedal is an event source shared with the editor's page: published when it changes (and
@@ -526,7 +480,7 @@ void Bridge::publish_state() {
   const int pressed = s.pedal.pressed ? 1 : 0;
   if (pressed != pedal_known_ && (pedal_known_ >= 0 || pressed == 1)) {
     tmsg::Pedal_ p;
-    p.header().stamp(stamp);
+    p.header().stamp(dds::to_stamp(t));
     p.pressed(s.pedal.pressed);
     p.source("board");
     pedal_writer_->write(p);

@@ -20,6 +20,8 @@
 #include "tbt/dds/diagnostics.hpp"
 #include "tbt/dds/participant.hpp"
 #include "tbt/robot/description.hpp"
+#include "tbt/robot_io/joint_command.hpp"
+#include "tbt/robot_io/sensors.hpp"
 
 namespace tbt::bridge {
 
@@ -89,6 +91,8 @@ class Bridge {
 
   std::mutex mutex_;
   Safety safety_;
+  robot_io::JointTable joints_;
+  robot_io::ParsedCommand parsed_;  // the latest command, parsed under mutex_ (reused)
   // Link state.
   bool confirmed_ = false;  // the board streams to us (a heartbeat or state since our HELLO)
   bool ever_confirmed_ = false;
@@ -136,17 +140,13 @@ class Bridge {
   bool diagnostics_dirty_ = true;
 
   // run()'s thread: DDS.
-  std::unique_ptr<dds::Writer<std::remove_cvref_t<decltype(topics::kJointStates)>>> joint_writer_;
-  std::unique_ptr<dds::Writer<std::remove_cvref_t<decltype(topics::kImu)>>> imu_writer_;
-  std::unique_ptr<dds::Writer<std::remove_cvref_t<decltype(topics::kTactile)>>> tactile_writer_;
+  std::unique_ptr<robot_io::SensorWriters> sensor_writers_;
+  std::array<robot_io::JointSample, can::kMaxServos> joint_samples_{};
   std::unique_ptr<dds::Writer<std::remove_cvref_t<decltype(topics::kPedal)>>> pedal_writer_;
   std::unique_ptr<dds::Reader<std::remove_cvref_t<decltype(topics::kJointCommand)>>>
       command_reader_;
   std::unique_ptr<dds::Reader<std::remove_cvref_t<decltype(kEstopTopic)>>> estop_reader_;
   std::unique_ptr<dds::DiagnosticsPublisher> diagnostics_;
-  sensor_msgs::msg::dds_::JointState_ joint_msg_;
-  sensor_msgs::msg::dds_::Imu_ imu_msg_;
-  tbt_msgs::msg::dds_::TactileFrame_ tactile_msg_;
   std::uint64_t tactile_seq_ = 0;
   std::uint64_t missed_cycles_seen_ = 0;
   int pedal_known_ = -1;  // -1 unknown, else the last published value

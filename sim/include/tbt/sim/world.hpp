@@ -14,10 +14,12 @@
 #include <vector>
 
 #include "tbt/robot/description.hpp"
+#include "tbt/robot_io/joint_mode.hpp"
 
 namespace tbt::sim {
 
-enum class JointMode : std::uint8_t { kPosition = 0, kCompliant = 1, kTorqueOff = 2 };
+// The robot side's one mode enum (its wire codes are JointCommand_'s JOINT_MODE_*).
+using JointMode = robot_io::JointMode;
 
 struct WorldOptions {
   double step = 0.001;  // physics step, s
