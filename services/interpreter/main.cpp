@@ -778,21 +778,24 @@ int main(int argc, char** argv) {
     std::fputs(kUsage, stdout);
     return 0;
   }
-  tbt::interp::Options options;
   // The defaults are the configuration the simulated teachers' sweep recommends (teach/README.md).
-  auto kernel = tbt::interp::parse_kernel(args->get("kernel", "tbt-avg"));
+  tbt::interp::Options options = tbt::interp::recommended_options();
+  // The detector's defaults, its support margin off (see below).
+  const tbt::interp::EpisodeOptions episode_defaults;
+  auto kernel =
+      tbt::interp::parse_kernel(args->get("kernel", tbt::interp::kernel_name(options.kernel)));
   if (!kernel) return usage_error(kernel.error().message);
   options.kernel = *kernel;
-  auto knn = args->number("knn-k", 3, 1, 1000);
-  auto gamma = args->number("gamma", -1, -1, 1e6);
-  auto max_change = args->number("max-change", 0, 0, 10);
-  auto floor = args->number("context-floor", tbt::interp::kDefaultContextFloor, 0, 10);
-  auto threshold = args->number("threshold", 0.05, 0.001, 1);
-  auto release = args->number("release-threshold", 0.03, 0.0, 1);
-  auto hold = args->number("hold", 0.25, 0.0, 10);
-  auto max_episode = args->number("max-episode", 10, 0.5, 3600);
+  auto knn = args->number("knn-k", options.knn_k, 1, 1000);
+  auto gamma = args->number("gamma", options.projection_gamma, -1, 1e6);
+  auto max_change = args->number("max-change", options.max_change, 0, 10);
+  auto floor = args->number("context-floor", options.context_floor, 0, 10);
+  auto threshold = args->number("threshold", episode_defaults.on_threshold, 0.001, 1);
+  auto release = args->number("release-threshold", episode_defaults.off_threshold, 0.0, 1);
+  auto hold = args->number("hold", episode_defaults.hold, 0.0, 10);
+  auto max_episode = args->number("max-episode", episode_defaults.max_duration, 0.5, 3600);
   if (!max_episode) return usage_error(max_episode.error().message);
-  auto settle = args->number("settle", 0.5, 0.0, 60);
+  auto settle = args->number("settle", episode_defaults.settle, 0.0, 60);
   auto live = args->number("live-rate", 20, 0, 1000);
   auto domain = args->number("domain", -1, -1, 232);
   for (const auto* r :
@@ -807,11 +810,12 @@ int main(int argc, char** argv) {
   if (args->flag("residual") && args->flag("no-residual")) {
     return usage_error("--residual and --no-residual together");
   }
-  options.residual = args->flag("residual");
-  options.symmetry = args->flag("symmetry");
-  options.clamp_limits = !args->flag("no-clamp");
-  options.balance = args->flag("balance");
-  tbt::interp::EpisodeOptions eo;
+  if (args->flag("residual")) options.residual = true;
+  if (args->flag("no-residual")) options.residual = false;
+  if (args->flag("symmetry")) options.symmetry = true;
+  if (args->flag("no-clamp")) options.clamp_limits = false;
+  if (args->flag("balance")) options.balance = true;
+  tbt::interp::EpisodeOptions eo = episode_defaults;
   eo.on_threshold = static_cast<float>(*threshold);
   eo.off_threshold = static_cast<float>(*release);
   eo.hold = *hold;

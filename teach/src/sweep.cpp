@@ -81,7 +81,11 @@ Result<Config> make_config(const std::string& kernel, bool residual, double gamm
 }
 
 Config recommended_config() {
-  return *make_config("tbt-avg", false, -1.0, false, false);
+  const interp::Options o = interp::recommended_options();
+  Config c = *make_config(interp::kernel_name(o.kernel), o.residual, o.projection_gamma, o.symmetry,
+                          o.balance, o.context_floor);
+  c.options = o;  // every field, not only those the name spells
+  return c;
 }
 
 std::vector<Config> standard_configs(double gamma, double context_floor) {

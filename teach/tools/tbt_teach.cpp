@@ -160,7 +160,7 @@ int sweep(const cli::Args& args, const robot::Description& robot) {
     if (!p) return failure(p.error().message);
     profiles.push_back(std::move(*p));
   }
-  auto floor = args.number("context-floor", interp::kDefaultContextFloor, 0.0, 10.0);
+  auto floor = args.number("context-floor", interp::recommended_options().context_floor, 0.0, 10.0);
   if (!floor) return usage_error(floor.error().message);
   std::vector<teach::Config> configs = teach::standard_configs(*gamma, *floor);
   if (args.has("configs")) {
@@ -268,10 +268,12 @@ int main(int argc, char** argv) {
   if (!profile) return failure(profile.error().message);
   if (args.flag("check")) return check(*profile, *robot);
 
-  auto gamma = args.number("gamma", -1.0, 0.0, 1e6);
-  auto knn_k = args.number("knn-k", 3, 1, 1000);
-  auto max_change = args.number("max-change", 0.0, 0.0, 10.0);
-  auto floor = args.number("context-floor", interp::kDefaultContextFloor, 0.0, 10.0);
+  // The defaults are interp::recommended_options(), as tbt-interpreter's.
+  const interp::Options recommended = interp::recommended_options();
+  auto gamma = args.number("gamma", recommended.projection_gamma, 0.0, 1e6);
+  auto knn_k = args.number("knn-k", recommended.knn_k, 1, 1000);
+  auto max_change = args.number("max-change", recommended.max_change, 0.0, 10.0);
+  auto floor = args.number("context-floor", recommended.context_floor, 0.0, 10.0);
   auto seed = args.number("seed", static_cast<double>(profile->seed), 0, 9.007199254740992e15);
   for (const auto* r : {&gamma, &knn_k, &max_change, &floor, &seed}) {
     if (!*r) return usage_error(r->error().message);
@@ -279,10 +281,12 @@ int main(int argc, char** argv) {
   if (args.flag("residual") && args.flag("no-residual")) {
     return usage_error("--residual and --no-residual together");
   }
-  // The defaults are tbt-interpreter's: tbt-avg, no residual storage, the context floor.
-  auto config = teach::make_config(args.get("kernel", "tbt-avg"), args.flag("residual"),
-                                   args.has("gamma") ? *gamma : -1.0, args.flag("symmetry"),
-                                   args.flag("balance"), *floor);
+  auto config = teach::make_config(
+      args.get("kernel", interp::kernel_name(recommended.kernel)),
+      (recommended.residual || args.flag("residual")) && !args.flag("no-residual"),
+      args.has("gamma") ? *gamma : recommended.projection_gamma,
+      recommended.symmetry || args.flag("symmetry"), recommended.balance || args.flag("balance"),
+      *floor);
   if (!config) return usage_error(config.error().message);
   config->options.knn_k = static_cast<int>(*knn_k);
   config->options.max_change = *max_change;

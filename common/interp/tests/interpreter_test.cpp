@@ -40,6 +40,8 @@ TEST(Interpreter, ResidualOptionReproducesATaughtChangeExactly) {
   const auto shown2 = change({{"m06.lHipP", -0.1}, {"m07.lKnee", 0.4}});
   for (bool residual : {false, true}) {
     Options o;
+    o.kernel = Kernel::kTbt;  // the papers' kernel: the first example pulls at the second's input
+    o.context_floor = 0.0;
     o.residual = residual;
     o.clamp_limits = false;  // compare the kernel's output itself
     Interpreter in(robot(), o);
@@ -67,6 +69,7 @@ TEST(Interpreter, ResidualOptionReproducesATaughtChangeExactly) {
 TEST(Interpreter, ResidualOptionReproducesExactlyWithTheNormalisedKernel) {
   Options o;
   o.kernel = Kernel::kTbtNormalised;
+  o.context_floor = 0.0;
   o.residual = true;
   o.clamp_limits = false;
   Interpreter in(robot(), o);
@@ -81,6 +84,22 @@ TEST(Interpreter, ResidualOptionReproducesExactlyWithTheNormalisedKernel) {
     ASSERT_TRUE(in.interpret(t, c, p));
     for (std::size_t j = 0; j < p.change.size(); ++j) EXPECT_NEAR(p.change[j], s[j], 1e-9) << id;
   }
+}
+
+// The defaults are the sweep's recommendation, and the line stored with every example says so.
+TEST(Interpreter, DefaultOptionsAreTheRecommendedConfiguration) {
+  const Options o = recommended_options();
+  EXPECT_EQ(o.kernel, Kernel::kTbtAverage);
+  EXPECT_FALSE(o.residual);
+  EXPECT_EQ(o.context_floor, kDefaultContextFloor);
+  EXPECT_LT(o.projection_gamma, 0.0);
+  EXPECT_FALSE(o.symmetry);
+  EXPECT_FALSE(o.balance);
+  EXPECT_TRUE(o.clamp_limits);
+  EXPECT_EQ(o.describe(), Options{}.describe());
+  EXPECT_EQ(o.describe(),
+            "kernel=tbt-avg residual=0 gamma=-1 symmetry=0 max_change=0 clamp=1 balance=0 "
+            "context_floor=0.1 cog_velocity=0");
 }
 
 TEST(Interpreter, ClampingNeverInventsAMoveFromANoisyPosture) {

@@ -28,9 +28,8 @@ struct Config {
 Result<Config> make_config(const std::string& kernel, bool residual, double gamma, bool symmetry,
                            bool balance, double context_floor = interp::kDefaultContextFloor);
 
-// The configuration the sweep recommends as the interpreter's default (teach/README.md): the
-// TbT kernel averaging within a touch pattern (tbt-avg), the shown changes stored as such, the
-// context floor (tbt-interpreter's defaults). Symmetry is for symmetric motions, on request.
+// interp::recommended_options() as a configuration of the matrix ("tbt-avg"): the one this
+// sweep chose (teach/README.md, Results). Symmetry is for symmetric motions, on request.
 Config recommended_config();
 
 // The matrix: each kernel with no refinement, each refinement alone, residual with each other

@@ -21,8 +21,9 @@ namespace tbt::interp {
 // posture-dependent meanings (standing and squatting differ by 0.35 rad and more) apart.
 inline constexpr double kDefaultContextFloor = 0.1;
 
+// Default-constructed, the options are the recommended configuration (recommended_options()).
 struct Options {
-  Kernel kernel = Kernel::kTbt;
+  Kernel kernel = Kernel::kTbtAverage;
   int knn_k = 3;
   bool residual = false;          // store shown - prediction, so a taught example reproduces exactly
   double projection_gamma = -1.0; // >= 0: project onto the motion's keyframes with this L1 penalty
@@ -30,13 +31,34 @@ struct Options {
   double max_change = 0.0;        // rad per joint per instruction; <= 0: none
   bool clamp_limits = true;       // resulting posture within the joint limits
   bool balance = false;           // keep the centre of mass over the support polygon
-  double context_floor = 0.0;     // rad: no context scale below this (ExampleSet::set_context_floor)
+  double context_floor = kDefaultContextFloor;  // rad: no context scale below this
+                                                // (ExampleSet::set_context_floor)
   bool cog_velocity = false;      // context carries the CoG velocity (3 more values), as in the
                                   // papers' touch-duration variant
 
   // One line naming every option, stored with each example taught under it.
   std::string describe() const;
 };
+
+// The configuration the simulated teachers' sweep recommends (teach/README.md, Results), which
+// tbt-interpreter and tbt-teach default to; it is Options{}. Over the four shipped teachers, 5
+// seeds each, it needed 310 teachings against 953 for the papers' kernel (tbt with the floor; 773
+// without), 446 for the previous default (tbt-norm storing residuals), 819 for k-NN and 2971 for
+// the naive kernel:
+// - kernel tbt-avg: the examples of one touch pattern averaged by context, so a taught touch keeps
+//   its whole size in any posture and the nearest taught posture's meaning wins; instructions
+//   pressed together superpose whole; a pattern scales with the geometric mean of its pressure
+//   ratios (common/interp/README.md, Kernel);
+// - the shown changes stored as such (no residual): with averaging, residual storage no longer
+//   pays (313 against 310) and the database then holds what the users showed;
+// - the context floor kDefaultContextFloor (389 teachings without it);
+// - no projection, symmetry, balance or cap on the change: projection saved 5 %, within a seed's
+//   spread and mixed per teacher, and needs keyframes spanning what a touch could mean; symmetry
+//   helps only symmetric motions; balance costs teachings wherever nothing falls;
+// - the joint limits clamped.
+inline Options recommended_options() {
+  return Options{};
+}
 
 // Parses a kernel name: "tbt", "tbt-norm", "tbt-avg", "naive", "knn" (kernel_name's inverse).
 Result<Kernel> parse_kernel(const std::string& name);
