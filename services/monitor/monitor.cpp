@@ -8,11 +8,13 @@
 #include <mutex>
 #include <string>
 
-#include "tbt/cli/args.hpp"
-#include "tbt/dds/participant.hpp"
-#include "tbt/dds/shutdown.hpp"
+#include "tbt/cli/program.hpp"
 
 namespace {
+
+constexpr const char* kUsage =
+    "usage: tbt-monitor [--domain N] [--profiles FILE] [--count N]\n"
+    "  prints a summary of the bus every second (N times; default: until Ctrl-C)\n";
 
 namespace tmsg = tbt_msgs::msg::dds_;
 namespace smsg = sensor_msgs::msg::dds_;
@@ -34,30 +36,16 @@ struct State {
 }  // namespace
 
 int main(int argc, char** argv) {
-  auto args = tbt::cli::Args::parse(argc, argv, {"domain", "profiles", "count"}, {"help", "once"});
-  if (!args || args->flag("help")) {
-    if (!args) std::fprintf(stderr, "tbt-monitor: %s\n", args.error().message.c_str());
-    std::fprintf(stderr,
-                 "usage: tbt-monitor [--domain N] [--profiles FILE] [--count N]\n"
-                 "  prints a summary of the bus every second (N times; default: until Ctrl-C)\n");
-    return args ? 0 : 2;
-  }
-  auto domain = args->number("domain", -1, -1, 232);
+  const tbt::cli::Program program("tbt-monitor", kUsage);
+  auto args = program.parse(argc, argv, {"count"}, {"once"});
+  if (!args) return program.usage_error(args.error().message);
+  if (args->flag("help")) return program.help();
   auto count = args->number("count", 0, 0, 1e9);
-  if (!domain || !count) {
-    std::fprintf(stderr, "tbt-monitor: %s\n", (!domain ? domain : count).error().message.c_str());
-    return 2;
-  }
-  tbt::dds::ShutdownSignal::install();
-  tbt::dds::ParticipantOptions po;
-  po.domain_id = static_cast<int>(*domain);
-  po.profiles_file = args->get("profiles");
-  po.name = "tbt-monitor";
-  auto participant = tbt::dds::Participant::create(po);
-  if (!participant) {
-    std::fprintf(stderr, "tbt-monitor: %s\n", participant.error().message.c_str());
-    return 2;
-  }
+  if (!count) return program.usage_error(count.error().message);
+  auto bus = program.bus_options(*args);
+  if (!bus) return program.usage_error(bus.error().message);
+  auto participant = program.join_bus(*bus);
+  if (!participant) return program.fail(participant.error());
   State st;
   auto& p = **participant;
   auto tactile =

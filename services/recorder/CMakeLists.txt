@@ -19,7 +19,7 @@ target_include_directories(tbt_recorder_lib PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}"
 target_link_libraries(tbt_recorder_lib PUBLIC tbt::dds tbt::mcap PRIVATE tbt::warnings)
 
 add_executable(tbt-recorder main.cpp)
-target_link_libraries(tbt-recorder PRIVATE tbt_recorder_lib tbt::cli tbt::warnings)
+target_link_libraries(tbt-recorder PRIVATE tbt_recorder_lib tbt::cli_program tbt::warnings)
 
 if(benchmark_FOUND)
   add_executable(tbt_recorder_bench bench/recorder_bench.cpp)

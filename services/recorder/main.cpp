@@ -6,10 +6,8 @@
 #include <sstream>
 
 #include "recording.hpp"
-#include "tbt/cli/args.hpp"
-#include "tbt/core/exit.hpp"
+#include "tbt/cli/program.hpp"
 #include "tbt/dds/diagnostics.hpp"
-#include "tbt/dds/shutdown.hpp"
 
 namespace {
 
@@ -25,13 +23,7 @@ constexpr const char* kUsage =
     "  play     back onto the bus at the recorded pace times --rate (default 1), --loop to repeat\n"
     "  info     topics, counts, rates, duration, losses; says if the file was cut short\n";
 
-int usage_error(const std::string& m) {
-  std::fprintf(stderr, "tbt-recorder: %s\n%s", m.c_str(), kUsage);
-  return tbt::kExitUsage;
-}
-int fail(const tbt::Error& e) {
-  return tbt::report_failure("tbt-recorder", e);
-}
+const tbt::cli::Program program("tbt-recorder", kUsage);
 
 std::vector<std::string> split(const std::string& s) {
   std::vector<std::string> out;
@@ -42,36 +34,27 @@ std::vector<std::string> split(const std::string& s) {
   return out;
 }
 
-tbt::Result<std::unique_ptr<tbt::dds::Participant>> participant(const tbt::cli::Args& args) {
-  auto domain = args.number("domain", -1, -1, 232);
-  if (!domain) return std::unexpected(domain.error());
-  tbt::dds::ParticipantOptions po;
-  po.domain_id = static_cast<int>(*domain);
-  po.profiles_file = args.get("profiles");
-  po.name = "tbt-recorder";
-  return tbt::dds::Participant::create(po);
-}
-
 int record(const tbt::cli::Args& args) {
-  if (!args.has("out")) return usage_error("record needs --out FILE");
+  if (!args.has("out")) return program.usage_error("record needs --out FILE");
   auto compression = tbt::mcap::compression_from_string(args.get("compression", "zstd"));
-  if (!compression) return usage_error(compression.error().message);
+  if (!compression) return program.usage_error(compression.error().message);
   auto chunk = args.number("chunk-size", 1 << 20, 1024, 1 << 30);
   auto duration = args.number("duration", 0, 0, 1e9);
-  if (!chunk) return usage_error(chunk.error().message);
-  if (!duration) return usage_error(duration.error().message);
-  tbt::dds::ShutdownSignal::install();
-  auto p = participant(args);
-  if (!p) return fail(p.error());
+  if (!chunk) return program.usage_error(chunk.error().message);
+  if (!duration) return program.usage_error(duration.error().message);
+  auto bus = program.bus_options(args);
+  if (!bus) return program.usage_error(bus.error().message);
+  auto p = program.join_bus(*bus);
+  if (!p) return program.fail(p.error());
   tbt::recorder::RecordOptions o;
   o.out = args.get("out");
   o.topics = split(args.get("topics"));
   o.compression = *compression;
   o.chunk_size = static_cast<std::size_t>(*chunk);
   auto rec = tbt::recorder::Recorder::start(**p, o);
-  if (!rec) return fail(rec.error());
+  if (!rec) return program.fail(rec.error());
   auto diag = tbt::dds::DiagnosticsPublisher::create(**p, "tbt-recorder");
-  if (!diag) return fail(diag.error());
+  if (!diag) return program.fail(diag.error());
   (*diag)->set_value("file", o.out.string());
   std::fprintf(stderr, "tbt-recorder: recording %s topics into %s, domain %d\n",
                o.topics.empty() ? "all" : args.get("topics").c_str(), o.out.c_str(),
@@ -103,7 +86,7 @@ int record(const tbt::cli::Args& args) {
       break;
   }
   auto stats = (*rec)->stats();
-  if (auto r = (*rec)->stop(); !r) return fail(r.error());
+  if (auto r = (*rec)->stop(); !r) return program.fail(r.error());
   std::uint64_t received = 0, lost = 0;
   for (const auto& [t, s] : stats) received += s.received, lost += s.lost;
   std::fprintf(stderr, "tbt-recorder: wrote %s: %llu messages, %llu lost\n", o.out.c_str(),
@@ -113,10 +96,11 @@ int record(const tbt::cli::Args& args) {
 
 int play(const std::string& file, const tbt::cli::Args& args) {
   auto rate = args.number("rate", 1.0, 1e-3, 1e3);
-  if (!rate) return usage_error(rate.error().message);
-  tbt::dds::ShutdownSignal::install();
-  auto p = participant(args);
-  if (!p) return fail(p.error());
+  if (!rate) return program.usage_error(rate.error().message);
+  auto bus = program.bus_options(args);
+  if (!bus) return program.usage_error(bus.error().message);
+  auto p = program.join_bus(*bus);
+  if (!p) return program.fail(p.error());
   tbt::recorder::PlayOptions o;
   o.rate = *rate;
   o.loop = args.flag("loop");
@@ -130,7 +114,7 @@ int play(const std::string& file, const tbt::cli::Args& args) {
   auto n = tbt::recorder::play(**p, file, o, stop);
   stop = true;
   watch.join();
-  if (!n) return fail(n.error());
+  if (!n) return program.fail(n.error());
   std::fprintf(stderr, "tbt-recorder: played %llu messages from %s\n",
                static_cast<unsigned long long>(*n), file.c_str());
   return 0;
@@ -150,13 +134,13 @@ int main(int argc, char** argv) {
   if (argc > 2 && std::strncmp(argv[2], "--", 2) != 0) file = argv[2], first_option = 3;
   std::vector<char*> rest = {argv[0]};
   for (int i = first_option; i < argc; ++i) rest.push_back(argv[i]);
-  auto args = tbt::cli::Args::parse(
-      static_cast<int>(rest.size()), rest.data(),
-      {"out", "topics", "compression", "chunk-size", "duration", "domain", "profiles", "rate"},
-      {"loop"});
-  if (!args) return usage_error(args.error().message);
+  auto args =
+      program.parse(static_cast<int>(rest.size()), rest.data(),
+                    {"out", "topics", "compression", "chunk-size", "duration", "rate"}, {"loop"});
+  if (!args) return program.usage_error(args.error().message);
+  if (args->flag("help")) return program.help();
   if (command == "record") {
-    if (!file.empty()) return usage_error("record takes --out FILE, not '" + file + "'");
+    if (!file.empty()) return program.usage_error("record takes --out FILE, not '" + file + "'");
     return record(*args);
   }
   if (command == "topics") {
@@ -165,12 +149,12 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (command == "play" || command == "info") {
-    if (file.empty()) return usage_error(command + " needs a FILE");
+    if (file.empty()) return program.usage_error(command + " needs a FILE");
     if (command == "play") return play(file, *args);
     auto d = tbt::recorder::describe(file);
-    if (!d) return fail(d.error());
+    if (!d) return program.fail(d.error());
     std::fputs(d->c_str(), stdout);
     return 0;
   }
-  return usage_error("unknown command '" + command + "'");
+  return program.usage_error("unknown command '" + command + "'");
 }

@@ -1,61 +1,30 @@
-// tbt-interpreter: turns touches into posture changes and learns new meanings from the teacher's
-// corrections (services/interpreter/README.md). Subscribes tactile, joint_states, imu, teach and
-// motion; publishes live and final interpretations and the examples (late joiners get the whole
-// history); applies the user's example edits (enable, disable, delete: rt/tbt/example_edit); keeps
-// the examples of one user profile in an SQLite database, acknowledging each only once it is
-// durable.
+// tbt-interpreter's service (service.hpp): the interpreter, the contact model and the episode
+// detector between the bus and the user's examples database.
+#include "service.hpp"
+
 #include <Eigen/Geometry>
+#include <atomic>
 #include <cmath>
 #include <condition_variable>
 #include <cstdio>
-#include <cstdlib>
 #include <deque>
-#include <filesystem>
 #include <map>
 #include <mutex>
 #include <optional>
 #include <span>
 
-#include "tbt/cli/args.hpp"
-#include "tbt/core/exit.hpp"
-#include "tbt/core/files.hpp"
 #include "tbt/dds/diagnostics.hpp"
-#include "tbt/dds/participant.hpp"
 #include "tbt/dds/shutdown.hpp"
 #include "tbt/dds/time.hpp"
-#include "tbt/examples/database.hpp"
-#include "tbt/interp/episode.hpp"
-#include "tbt/interp/interpreter.hpp"
 #include "tbt/robot/contact_model.hpp"
-#include "tbt/robot/description.hpp"
+
+namespace tbt::interpreter {
 
 namespace {
 
 namespace tmsg = tbt_msgs::msg::dds_;
 namespace smsg = sensor_msgs::msg::dds_;
 using tbt::dds::ShutdownSignal;
-
-constexpr const char* kUsage =
-    "usage: tbt-interpreter [--robot DIR] [--domain N] [--profiles FILE] [--user NAME]\n"
-    "         [--data-dir DIR] [--kernel tbt-avg|tbt-norm|tbt|naive|knn] [--knn-k K] [--residual]\n"
-    "         [--gamma G] [--symmetry] [--max-change RAD] [--no-clamp] [--balance]\n"
-    "         [--context-floor RAD] [--threshold X]\n"
-    "         [--release-threshold X] [--hold S] [--intensity peak|integral] [--live-rate HZ]\n"
-    "  --user NAME      user profile: examples live in DATA_DIR/NAME.sqlite (default: default)\n"
-    "  --data-dir DIR   default $TBT_DATA_DIR, else $HOME/.local/share/tbt\n"
-    "  --kernel         tbt-avg (default: the papers' kernel, averaging the examples of a touch\n"
-    "                   pattern by context), tbt-norm, tbt (the papers' kernel as written), naive\n"
-    "                   or knn (common/interp/README.md, Kernel)\n"
-    "  --residual       store shown minus prediction, so a taught example reproduces exactly\n"
-    "                   (default: the shown change as such; --no-residual is accepted)\n"
-    "  --gamma G        project predictions onto the motion's keyframes with L1 penalty G\n"
-    "  --context-floor RAD  no context component's scale below RAD (0.1; 0: the design's rule,\n"
-    "                   which measured joints that never repeat exactly defeat)\n"
-    "  --threshold X    fraction of full scale over the baseline that starts a touch (0.05)\n"
-    "  --max-episode S  a touch still on after S seconds ends without a meaning (10)\n"
-    "  --export FILE    write the user's examples to FILE (JSON lines, see common/examples_db) and "
-    "exit\n"
-    "  --import FILE    add FILE's examples to the user's database (all or none) and exit\n";
 
 constexpr std::size_t kMaxContributions = 64;
 constexpr std::size_t kEpisodesKept = 256;
@@ -84,17 +53,18 @@ struct EpisodeRecord {
   std::vector<float> touch;
   std::vector<double> context;
 };
+}  // namespace
 
-class Service {
+class Service::Impl {
  public:
-  Service(const tbt::robot::Description& robot, tbt::interp::Options options,
-          tbt::interp::EpisodeOptions episode_options, double live_rate, std::string user,
-          tbt::examples::Database& db, tbt::dds::Participant& participant)
+  Impl(const tbt::robot::Description& robot, ServiceOptions options, tbt::examples::Database& db,
+       tbt::dds::Participant& participant)
       : robot_(robot),
-        interpreter_(std::make_unique<tbt::interp::Interpreter>(robot, options)),
-        detector_(robot.sensor_count(), episode_options, sensor_links(robot)),
-        live_period_(live_rate > 0 ? 1.0 / live_rate : 0.0),
-        user_(std::move(user)),
+        interpreter_(std::make_unique<tbt::interp::Interpreter>(robot, options.interpreter)),
+        detector_(robot.sensor_count(), options.episode, sensor_links(robot)),
+        live_period_(options.live_rate > 0 ? 1.0 / options.live_rate : 0.0),
+        user_(std::move(options.user)),
+        verbose_(options.verbose),
         db_(db),
         participant_(participant) {}
 
@@ -207,8 +177,15 @@ class Service {
     }
   }
 
+  // Makes run() return within a wake-up (any thread).
+  void stop() {
+    stop_requested_ = true;
+    std::lock_guard<std::mutex> l(mutex_);
+    wake_.notify_one();
+  }
+
   void run_loop() {
-    while (!ShutdownSignal::requested()) {
+    while (!ShutdownSignal::requested() && !stop_requested_) {
       std::deque<Frame> frames;
       std::deque<tmsg::TeachRequest_> teaches;
       std::deque<tmsg::ExampleEdit_> edits;
@@ -689,16 +666,13 @@ class Service {
   tbt::interp::EpisodeDetector detector_;
   double live_period_;
   std::string user_;
-
- public:
-  bool verbose_ = false;
-
- private:
+  bool verbose_;
   tbt::examples::Database& db_;
   tbt::dds::Participant& participant_;
 
   std::mutex mutex_;
   std::condition_variable wake_;
+  std::atomic<bool> stop_requested_{false};
   std::deque<Frame> frames_;
   std::deque<tmsg::TeachRequest_> teaches_;
   std::deque<tmsg::ExampleEdit_> edits_;
@@ -753,129 +727,24 @@ class Service {
       edit_reader_;
 };
 
-int fail(const tbt::Error& e) {
-  return tbt::report_failure("tbt-interpreter", e);
+Service::Service(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+
+Service::~Service() = default;
+
+Result<std::unique_ptr<Service>> Service::create(const robot::Description& robot,
+                                                 ServiceOptions options, examples::Database& db,
+                                                 dds::Participant& participant) {
+  auto impl = std::make_unique<Impl>(robot, std::move(options), db, participant);
+  if (auto started = impl->start(); !started) return std::unexpected(started.error());
+  return std::unique_ptr<Service>(new Service(std::move(impl)));
 }
-int usage_error(const std::string& message) {
-  tbt::report_usage("tbt-interpreter", message);
-  std::fputs(kUsage, stderr);
-  return tbt::kExitUsage;
+
+void Service::run() {
+  impl_->run();
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  auto args = tbt::cli::Args::parse(
-      argc, argv,
-      {"robot", "domain", "profiles", "user", "data-dir", "kernel", "knn-k", "gamma", "max-change",
-       "context-floor", "threshold", "release-threshold", "hold", "max-episode", "settle",
-       "intensity", "live-rate", "export", "import"},
-      {"residual", "no-residual", "symmetry", "no-clamp", "balance", "verbose", "help"});
-  if (!args) {
-    return usage_error(args.error().message);
-  }
-  if (args->flag("help")) {
-    std::fputs(kUsage, stdout);
-    return 0;
-  }
-  // The defaults are the configuration the simulated teachers' sweep recommends (teach/README.md).
-  tbt::interp::Options options = tbt::interp::recommended_options();
-  // The detector's defaults, its support margin off (see below).
-  const tbt::interp::EpisodeOptions episode_defaults;
-  auto kernel =
-      tbt::interp::parse_kernel(args->get("kernel", tbt::interp::kernel_name(options.kernel)));
-  if (!kernel) return usage_error(kernel.error().message);
-  options.kernel = *kernel;
-  auto knn = args->number("knn-k", options.knn_k, 1, 1000);
-  auto gamma = args->number("gamma", options.projection_gamma, -1, 1e6);
-  auto max_change = args->number("max-change", options.max_change, 0, 10);
-  auto floor = args->number("context-floor", options.context_floor, 0, 10);
-  auto threshold = args->number("threshold", episode_defaults.on_threshold, 0.001, 1);
-  auto release = args->number("release-threshold", episode_defaults.off_threshold, 0.0, 1);
-  auto hold = args->number("hold", episode_defaults.hold, 0.0, 10);
-  auto max_episode = args->number("max-episode", episode_defaults.max_duration, 0.5, 3600);
-  if (!max_episode) return usage_error(max_episode.error().message);
-  auto settle = args->number("settle", episode_defaults.settle, 0.0, 60);
-  auto live = args->number("live-rate", 20, 0, 1000);
-  auto domain = args->number("domain", -1, -1, 232);
-  for (const auto* r :
-       {&knn, &gamma, &max_change, &floor, &threshold, &release, &hold, &settle, &live, &domain}) {
-    if (!*r) return usage_error(r->error().message);
-  }
-  if (*release > *threshold) return usage_error("--release-threshold must not exceed --threshold");
-  options.knn_k = static_cast<int>(*knn);
-  options.projection_gamma = *gamma;
-  options.max_change = *max_change;
-  options.context_floor = *floor;
-  if (args->flag("residual") && args->flag("no-residual")) {
-    return usage_error("--residual and --no-residual together");
-  }
-  if (args->flag("residual")) options.residual = true;
-  if (args->flag("no-residual")) options.residual = false;
-  if (args->flag("symmetry")) options.symmetry = true;
-  if (args->flag("no-clamp")) options.clamp_limits = false;
-  if (args->flag("balance")) options.balance = true;
-  tbt::interp::EpisodeOptions eo = episode_defaults;
-  eo.on_threshold = static_cast<float>(*threshold);
-  eo.off_threshold = static_cast<float>(*release);
-  eo.hold = *hold;
-  // The soles are predicted by the contact model (their residual is what the detector sees), so
-  // the detector's own "loaded before the touch" margin is off.
-  eo.support_margin = 0.0f;
-  eo.max_duration = *max_episode;
-  eo.settle = *settle;
-  const std::string intensity = args->get("intensity", "peak");
-  if (intensity != "peak" && intensity != "integral") {
-    return usage_error("--intensity must be peak or integral, not '" + intensity + "'");
-  }
-  eo.integral = intensity == "integral";
-
-  auto robot = tbt::robot::Description::load(args->get("robot", TBT_DEFAULT_ROBOT));
-  if (!robot) return fail(robot.error());
-  const std::string user = args->get("user", "default");
-  if (user.empty() || user.find_first_of("/\\") != std::string::npos || user[0] == '.') {
-    return usage_error("--user '" + user + "' is not a valid profile name");
-  }
-  const std::filesystem::path dir = args->get("data-dir", tbt::default_data_dir().string());
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) {
-    return fail({tbt::ErrorCode::kUnavailable,
-                 "cannot create data directory " + dir.string() + ": " + ec.message()});
-  }
-  tbt::examples::RobotInfo info{robot->name(), robot->fingerprint(), robot->motor_count(),
-                                robot->sensor_count(), robot->motor_count() + 2};
-  auto db = tbt::examples::Database::open(dir / (user + ".sqlite"), info);
-  if (!db) return fail(db.error());
-  if (args->has("export")) {
-    if (auto r = (*db)->export_file(args->get("export")); !r) return fail(r.error());
-    auto n = (*db)->count();
-    std::fprintf(stderr, "tbt-interpreter: exported %zu examples of user '%s' to %s\n", n ? *n : 0,
-                 user.c_str(), args->get("export").c_str());
-    return 0;
-  }
-  if (args->has("import")) {
-    auto n = (*db)->import_file(args->get("import"));
-    if (!n) return fail(n.error());
-    std::fprintf(stderr, "tbt-interpreter: imported %zu examples into user '%s' (%s)\n", *n,
-                 user.c_str(), (*db)->path().c_str());
-    return 0;
-  }
-
-  ShutdownSignal::install();
-  tbt::dds::ParticipantOptions po;
-  po.domain_id = static_cast<int>(*domain);
-  po.profiles_file = args->get("profiles");
-  po.name = "tbt-interpreter";
-  auto participant = tbt::dds::Participant::create(po);
-  if (!participant) return fail(participant.error());
-
-  Service service(*robot, options, eo, *live, user, **db, **participant);
-  service.verbose_ = args->flag("verbose");
-  if (auto s = service.start(); !s) return fail(s.error());
-  std::fprintf(stderr, "tbt-interpreter: user '%s', %s, database %s, domain %d\n", user.c_str(),
-               options.describe().c_str(), (*db)->path().c_str(), (*participant)->domain_id());
-  service.run();
-  std::fprintf(stderr, "tbt-interpreter: stopped\n");
-  return 0;
+void Service::stop() {
+  impl_->stop();
 }
+
+}  // namespace tbt::interpreter
