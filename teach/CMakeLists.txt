@@ -4,13 +4,12 @@ if(NOT TARGET nlohmann_json::nlohmann_json)
   find_package(nlohmann_json 3 REQUIRED)
 endif()
 
-add_library(tbt_teach STATIC src/json_lines.cpp src/profile.cpp src/teacher.cpp src/fast.cpp
-                             src/sweep.cpp)
+add_library(tbt_teach STATIC src/profile.cpp src/teacher.cpp src/fast.cpp src/sweep.cpp)
 add_library(tbt::teach ALIAS tbt_teach)
 target_include_directories(tbt_teach PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
 target_link_libraries(tbt_teach
   PUBLIC tbt::core tbt::robot tbt::interp tbt::motion tbt::session
-  PRIVATE tbt::analysis nlohmann_json::nlohmann_json tbt::warnings)
+  PRIVATE tbt::analysis tbt::json tbt::warnings)
 
 # DDS mode (the editor's HTTP API) lives in the executable only: the library stays free of HTTP.
 add_executable(tbt-teach tools/tbt_teach.cpp src/http_studio.cpp)

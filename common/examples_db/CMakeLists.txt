@@ -7,7 +7,7 @@ add_library(tbt::examples_db ALIAS tbt_examples_db)
 target_include_directories(tbt_examples_db PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
 target_link_libraries(tbt_examples_db
   PUBLIC tbt::core
-  PRIVATE SQLite::SQLite3 nlohmann_json::nlohmann_json tbt::warnings)
+  PRIVATE SQLite::SQLite3 tbt::json nlohmann_json::nlohmann_json tbt::warnings)
 
 if(BUILD_TESTING)
   add_executable(tbt_examples_db_test tests/database_test.cpp tests/crash_test.cpp)

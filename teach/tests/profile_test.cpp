@@ -4,7 +4,6 @@
 #include <fstream>
 #include <string>
 
-#include "json_lines.hpp"
 #include "tbt/teach/profile.hpp"
 
 namespace tbt::teach {
@@ -138,9 +137,10 @@ TEST(Profile, UnknownJointInAChange) {
 
 TEST(Profile, TargetOutsideTheJointLimits) {
   const std::string e = error_of(replaced(kGood, "\"m16.lShP\": -1.0", "\"m16.lShP\": -4.0"));
-  EXPECT_NE(e.find("t.json:10: target.keyframes[0].posture[\"m16.lShP\"]: -4 is outside"),
+  EXPECT_NE(e.find("t.json:10: target.keyframes[0].posture[\"m16.lShP\"]: must be a number in ["),
             std::string::npos)
       << e;
+  EXPECT_NE(e.find("], not -4"), std::string::npos) << e;
 }
 
 TEST(Profile, KeyframesMustBeInTimeOrder) {
@@ -167,7 +167,7 @@ TEST(Profile, MisspeltFieldIsRefused) {
 
 TEST(Profile, RangesAndEnumsAreChecked) {
   EXPECT_NE(error_of(replaced(kGood, "\"pressure\": 0.7", "\"pressure\": 1.7"))
-                .find("protocol.rules[1].pressure: 1.7 is outside [0.01, 1]"),
+                .find("protocol.rules[1].pressure: must be a number in [0.01, 1], not 1.7"),
             std::string::npos);
   EXPECT_NE(error_of(replaced(kGood, "\"min\": 0.2, \"max\": 0.9", "\"min\": 0.6, \"max\": 0.9"))
                 .find("protocol.defaults.pressure: needs min <= nominal <= max"),
@@ -187,7 +187,7 @@ TEST(Profile, RangesAndEnumsAreChecked) {
                 .find("when.joints[\"m07.lKnee\"]: needs min < max"),
             std::string::npos);
   EXPECT_NE(error_of(replaced(kGood, "\"placement\": 0.1", "\"placement\": 1.5"))
-                .find("noise.placement: 1.5 is outside [0, 1]"),
+                .find("noise.placement: must be a number in [0, 1], not 1.5"),
             std::string::npos);
   EXPECT_NE(error_of(replaced(kGood, "{\"m16.lShP\": -0.3}", "{\"m16.lShP\": 0}"))
                 .find("a zero change says nothing"),
@@ -247,16 +247,6 @@ TEST(Profile, ShippedTeachersLoadAndAreExpressible) {
     ++count;
   }
   EXPECT_GE(count, 4) << "at least four teachers ship (teach/README.md)";
-}
-
-TEST(JsonLines, PathsAndLines) {
-  const auto lines = json_value_lines("{\n \"a\": [1,\n  {\"b.c\": 2}],\n \"d\": \"x\"\n}");
-  EXPECT_EQ(lines.at(""), 1);
-  EXPECT_EQ(lines.at("a"), 2);
-  EXPECT_EQ(lines.at("a[0]"), 2);
-  EXPECT_EQ(lines.at("a[1]"), 3);
-  EXPECT_EQ(lines.at("a[1][\"b.c\"]"), 3);
-  EXPECT_EQ(lines.at("d"), 4);
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 #include "tbt/examples/database.hpp"
 #include "tbt/core/files.hpp"
+#include "tbt/json/fields.hpp"
 
 #include <fcntl.h>
 #include <sqlite3.h>
@@ -929,91 +930,6 @@ Result<void> Database::export_file(const std::filesystem::path& file) const {
 
 namespace {
 
-using nlohmann::json;
-
-// Reads fields of one line, with messages "file:line: field 'x': what".
-class LineReader {
- public:
-  LineReader(const std::string& file, std::size_t line) : file_(file), line_(line) {}
-
-  std::unexpected<Error> error(std::string_view field, const std::string& what) const {
-    if (field.empty()) return make_error(cat(file_, ":", line_, ": ", what));
-    return make_error(cat(file_, ":", line_, ": field '", field, "': ", what));
-  }
-
-  Result<const json*> field(const json& obj, const char* key, std::string_view path) const {
-    auto it = obj.find(key);
-    if (it == obj.end()) return error(path, "missing");
-    return &*it;
-  }
-
-  Result<std::string> string(const json& obj, const char* key, std::string_view path = {}) const {
-    const std::string_view p = path.empty() ? key : path;
-    auto f = field(obj, key, p);
-    if (!f) return std::unexpected(f.error());
-    if (!(*f)->is_string()) return error(p, cat("not a string (", (*f)->type_name(), ")"));
-    return (*f)->get<std::string>();
-  }
-
-  Result<std::uint64_t> unsigned_int(const json& obj, const char* key,
-                                     std::string_view path = {}) const {
-    const std::string_view p = path.empty() ? key : path;
-    auto f = field(obj, key, p);
-    if (!f) return std::unexpected(f.error());
-    if (!(*f)->is_number_unsigned()) return error(p, "not a non-negative integer");
-    return (*f)->get<std::uint64_t>();
-  }
-
-  Result<int> signed_int(const json& obj, const char* key) const {
-    auto f = field(obj, key, key);
-    if (!f) return std::unexpected(f.error());
-    const json& v = **f;
-    if (!v.is_number_integer()) return error(key, "not an integer");
-    if (v.is_number_unsigned()
-            ? v.get<std::uint64_t>() > INT_MAX
-            : (v.get<std::int64_t>() < INT_MIN || v.get<std::int64_t>() > INT_MAX)) {
-      return error(key, "out of range");
-    }
-    return static_cast<int>(v.get<std::int64_t>());
-  }
-
-  Result<double> number(const json& obj, const char* key) const {
-    auto f = field(obj, key, key);
-    if (!f) return std::unexpected(f.error());
-    if (!(*f)->is_number()) return error(key, cat("not a number (", (*f)->type_name(), ")"));
-    const double v = (*f)->get<double>();
-    if (!std::isfinite(v)) return error(key, "not finite");
-    return v;
-  }
-
-  template <class T>
-  Result<std::vector<T>> array(const json& obj, const char* key, std::size_t want,
-                               const char* per) const {
-    auto f = field(obj, key, key);
-    if (!f) return std::unexpected(f.error());
-    const json& a = **f;
-    if (!a.is_array()) return error(key, cat("not an array (", a.type_name(), ")"));
-    if (a.size() != want) {
-      return error(key, cat(a.size(), " values, expected ", want, " (one per ", per, ")"));
-    }
-    std::vector<T> out;
-    out.reserve(want);
-    for (std::size_t i = 0; i < a.size(); ++i) {
-      if (!a[i].is_number()) {
-        return error(key, cat("value ", i, " is not a number (", a[i].type_name(), ")"));
-      }
-      const T v = static_cast<T>(a[i].get<double>());
-      if (!std::isfinite(v)) return error(key, cat("value ", i, " is not finite"));
-      out.push_back(v);
-    }
-    return out;
-  }
-
- private:
-  const std::string& file_;
-  std::size_t line_;
-};
-
 #define TBT_TRY_ASSIGN(lhs, expr)                            \
   do {                                                       \
     auto tbt_tmp_ = (expr);                                  \
@@ -1021,14 +937,13 @@ class LineReader {
     lhs = std::move(*tbt_tmp_);                              \
   } while (false)
 
-Result<json> parse_line(const LineReader& in, const std::string& text) {
-  try {
-    json j = json::parse(text);
-    if (!j.is_object()) return in.error({}, cat("not a JSON object (", j.type_name(), ")"));
-    return j;
-  } catch (const json::parse_error& e) {
-    return in.error({}, cat("malformed JSON: ", e.what()));
+// One line of the file, parsed; its errors read "file:line: field 'name': what" (tbt::json).
+Result<json::Json> parse_line(const json::Document& line, const std::string& text) {
+  TBT_TRY(value, line.parse(text));
+  if (auto object = json::Node(line, value).object(); !object) {
+    return std::unexpected(object.error());
   }
+  return value;
 }
 
 struct Header {
@@ -1037,71 +952,58 @@ struct Header {
   std::uint64_t version = 0;
 };
 
-Result<Header> read_header(const LineReader& in, const std::string& text) {
-  json j;
-  TBT_TRY_ASSIGN(j, parse_line(in, text));
-  std::string format;
-  TBT_TRY_ASSIGN(format, in.string(j, "format"));
-  if (format != kFormat) return in.error("format", cat("'", format, "' is not '", kFormat, "'"));
-  std::uint64_t version = 0;
-  TBT_TRY_ASSIGN(version, in.unsigned_int(j, "version"));
+Result<Header> read_header(const json::Document& line, const std::string& text) {
+  TBT_TRY(value, parse_line(line, text));
+  const json::Node j(line, value);
+  TBT_TRY(format, j.string("format"));
+  if (format != kFormat) return j.fail_at("format", cat("'", format, "' is not '", kFormat, "'"));
+  TBT_TRY(version, j.integer<std::uint64_t>("version"));
   if (version < static_cast<std::uint64_t>(kOldestFileVersion) ||
       version > static_cast<std::uint64_t>(kFileVersion)) {
-    return in.error("version",
-                    cat(version, " is not a version this build reads (", kOldestFileVersion, " to ",
-                        kFileVersion, version > kFileVersion ? "; use a newer TbT)" : ")"));
+    return j.fail_at(
+        "version", cat(version, " is not a version this build reads (", kOldestFileVersion, " to ",
+                       kFileVersion, version > kFileVersion ? "; use a newer TbT)" : ")"));
   }
-  const json* robot = nullptr;
-  TBT_TRY_ASSIGN(robot, in.field(j, "robot", "robot"));
-  if (!robot->is_object()) return in.error("robot", "not an object");
+  TBT_TRY(robot, j.object("robot"));
   Header h;
   h.version = version;
-  TBT_TRY_ASSIGN(h.robot.name, in.string(*robot, "name", "robot.name"));
-  std::string fp;
-  TBT_TRY_ASSIGN(fp, in.string(*robot, "fingerprint", "robot.fingerprint"));
+  TBT_TRY_ASSIGN(h.robot.name, robot.string("name"));
+  TBT_TRY(fp, robot.string("fingerprint"));
   auto parsed = parse_hex16(fp);
-  if (!parsed) return in.error("robot.fingerprint", cat("'", fp, "' is not 16 hex digits"));
+  if (!parsed) return robot.fail_at("fingerprint", cat("'", fp, "' is not 16 hex digits"));
   h.robot.fingerprint = *parsed;
-  TBT_TRY_ASSIGN(h.robot.motors, in.unsigned_int(*robot, "motors", "robot.motors"));
-  TBT_TRY_ASSIGN(h.robot.sensors, in.unsigned_int(*robot, "sensors", "robot.sensors"));
-  TBT_TRY_ASSIGN(h.robot.context, in.unsigned_int(*robot, "context", "robot.context"));
-  if (j.contains("count")) {
-    std::uint64_t n = 0;
-    TBT_TRY_ASSIGN(n, in.unsigned_int(j, "count"));
-    h.count = n;
-  }
+  TBT_TRY_ASSIGN(h.robot.motors, robot.integer<std::size_t>("motors"));
+  TBT_TRY_ASSIGN(h.robot.sensors, robot.integer<std::size_t>("sensors"));
+  TBT_TRY_ASSIGN(h.robot.context, robot.integer<std::size_t>("context"));
+  if (auto count = j.optional("count")) TBT_TRY_ASSIGN(h.count, count->integer<std::uint64_t>());
   return h;
 }
 
-Result<Record> read_example(const LineReader& in, const std::string& text, const RobotInfo& robot,
-                            std::uint64_t version) {
-  json j;
-  TBT_TRY_ASSIGN(j, parse_line(in, text));
+Result<Record> read_example(const json::Document& line, const std::string& text,
+                            const RobotInfo& robot, std::uint64_t version) {
+  TBT_TRY(value, parse_line(line, text));
+  const json::Node j(line, value);
   Record r;
-  std::uint64_t id = 0;
-  TBT_TRY_ASSIGN(id, in.unsigned_int(j, "id"));
-  if (id == 0) return in.error("id", "0 (ids start at 1)");
-  r.original_id = id;
-  TBT_TRY_ASSIGN(r.episode, in.unsigned_int(j, "episode"));
-  TBT_TRY_ASSIGN(r.user, in.string(j, "user"));
-  TBT_TRY_ASSIGN(r.time, in.number(j, "time"));
-  TBT_TRY_ASSIGN(r.touch, in.array<float>(j, "touch", robot.sensors, "sensor"));
-  TBT_TRY_ASSIGN(r.context, in.array<double>(j, "context", robot.context, "context component"));
-  TBT_TRY_ASSIGN(r.shown, in.array<double>(j, "shown", robot.motors, "motor"));
-  TBT_TRY_ASSIGN(r.stored, in.array<double>(j, "stored", robot.motors, "motor"));
+  TBT_TRY_ASSIGN(r.original_id, j.integer<std::uint64_t>("id", 1));
+  TBT_TRY_ASSIGN(r.episode, j.integer<std::uint64_t>("episode"));
+  TBT_TRY_ASSIGN(r.user, j.string("user"));
+  TBT_TRY_ASSIGN(r.time, j.number("time"));
+  TBT_TRY_ASSIGN(r.touch, j.numbers<float>("touch", robot.sensors, "sensor"));
+  TBT_TRY_ASSIGN(r.context, j.numbers<double>("context", robot.context, "context component"));
+  TBT_TRY_ASSIGN(r.shown, j.numbers<double>("shown", robot.motors, "motor"));
+  TBT_TRY_ASSIGN(r.stored, j.numbers<double>("stored", robot.motors, "motor"));
   TBT_TRY_ASSIGN(r.prediction_before,
-                 in.array<double>(j, "prediction_before", robot.motors, "motor"));
-  TBT_TRY_ASSIGN(r.motion, in.string(j, "motion"));
-  TBT_TRY_ASSIGN(r.keyframe, in.signed_int(j, "keyframe"));
-  TBT_TRY_ASSIGN(r.config, in.string(j, "config"));
+                 j.numbers<double>("prediction_before", robot.motors, "motor"));
+  TBT_TRY_ASSIGN(r.motion, j.string("motion"));
+  TBT_TRY_ASSIGN(r.keyframe, j.integer<int>("keyframe", -1));
+  TBT_TRY_ASSIGN(r.config, j.string("config"));
   if (version >= 2) {  // version 1 had no state: every example active
-    std::string state;
-    TBT_TRY_ASSIGN(state, in.string(j, "state"));
+    TBT_TRY(state, j.string("state"));
     auto parsed = state_from_string(state);
-    if (!parsed) return in.error("state", cat("'", state, "' is not 'active' or 'disabled'"));
+    if (!parsed) return j.fail_at("state", cat("'", state, "' is not 'active' or 'disabled'"));
     r.state = *parsed;
   }
-  if (auto problem = check_record(r, robot)) return in.error({}, *problem);
+  if (auto problem = check_record(r, robot)) return line.fail({}, *problem);
   return r;
 }
 
@@ -1136,11 +1038,11 @@ Result<std::size_t> Database::import_file(const std::filesystem::path& file) {
     pos = end + 1;
     ++line_no;
     if (!text.empty() && text.back() == '\r') text.pop_back();
-    const LineReader reader(name, line_no);
+    const json::Document line(cat(name, ":", line_no), json::Style::kField);
     if (!have_header) {
       Header h;
-      TBT_TRY_ASSIGN(h, read_header(reader, text));
-      if (auto m = robot_mismatch(h.robot, im.robot)) return reader.error("robot", *m);
+      TBT_TRY_ASSIGN(h, read_header(line, text));
+      if (auto m = robot_mismatch(h.robot, im.robot)) return line.fail("robot", *m);
       announced = h.count;
       version = h.version;
       have_header = true;
@@ -1148,9 +1050,9 @@ Result<std::size_t> Database::import_file(const std::filesystem::path& file) {
     }
     if (blank(text)) continue;
     Record r;
-    TBT_TRY_ASSIGN(r, read_example(reader, text, im.robot, version));
+    TBT_TRY_ASSIGN(r, read_example(line, text, im.robot, version));
     auto [it, fresh] = line_of_id.emplace(r.original_id, line_no);
-    if (!fresh) return reader.error("id", cat(r.original_id, " repeats line ", it->second));
+    if (!fresh) return line.fail("id", cat(r.original_id, " repeats line ", it->second));
     records.push_back(std::move(r));
   }
   if (!have_header) return make_error(cat(name, ":1: empty file, no header line"));

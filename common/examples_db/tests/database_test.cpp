@@ -362,20 +362,23 @@ TEST_F(DatabaseTest, ImportWithOneBadLineAtLineSevenImportsNothing) {
   };
   const Case cases[] = {
       {spoil([](auto& j) { j["touch"].erase(j["touch"].size() - 1); }),
-       ":7: field 'touch': 89 values, expected 90"},
+       ":7: field 'touch': has 89 values, expected 90 (one per sensor)"},
       {spoil([](auto& j) { j.erase("stored"); }), ":7: field 'stored': missing"},
       {spoil([](auto& j) { j["shown"][4] = nullptr; }),
-       ":7: field 'shown': value 4 is not a number (null)"},
+       ":7: field 'shown[4]': must be a number, not null"},
       {spoil([](auto& j) { j["context"][0] = 1e300 * 1e300; }),
-       ":7: field 'context': value 0 is not a number (null)"},  // what a JSON writer makes of inf
+       ":7: field 'context[0]': must be a number, not null"},  // what a JSON writer makes of inf
       {spoil([](auto& j) { j["touch"][0] = 1e300; }),
-       ":7: field 'touch': value 0 is not finite"},  // no float holds it
-      {spoil([](auto& j) { j["user"] = 5; }), ":7: field 'user': not a string"},
-      {spoil([](auto& j) { j["keyframe"] = 1.5; }), ":7: field 'keyframe': not an integer"},
+       ":7: field 'touch[0]': must be a number a float can hold, not 1e+300"},  // no float holds it
+      {spoil([](auto& j) { j["user"] = 5; }), ":7: field 'user': must be a string, not 5"},
+      {spoil([](auto& j) { j["keyframe"] = 1.5; }),
+       ":7: field 'keyframe': must be an integer >= -1, not 1.5"},
+      {spoil([](auto& j) { j["id"] = 0; }), ":7: field 'id': must be an integer >= 1, not 0"},
       {spoil([](auto& j) { j["id"] = 3; }), ":7: field 'id': 3 repeats line 4"},
       {lines[6].substr(0, lines[6].size() / 2), ":7: malformed JSON"},
       {"{\"id\": NaN}", ":7: malformed JSON"},
-      {"[1, 2]", ":7: not a JSON object"},
+      {"{\"id\": 1e999}", ":7: malformed JSON"},  // no double holds it: an error, no exception
+      {"[1, 2]", ":7: must be an object, not an array"},
   };
   for (const auto& c : cases) {
     auto bad = lines;
@@ -650,7 +653,7 @@ TEST_F(DatabaseTest, ExportWritesStatesLeavesDeletedOutAndImportKeepsThem) {
        ":4: field 'state': 'deleted' is not 'active' or 'disabled'"},
       {with_line3([](auto& j) { j["state"] = "zombie"; }),
        ":4: field 'state': 'zombie' is not 'active' or 'disabled'"},
-      {with_line3([](auto& j) { j["state"] = 1; }), ":4: field 'state': not a string"},
+      {with_line3([](auto& j) { j["state"] = 1; }), ":4: field 'state': must be a string, not 1"},
       {with_line3([](auto& j) { j.erase("state"); }), ":4: field 'state': missing"},
   };
   auto target = open_ok(dir_ / "target.sqlite");

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "tbt/core/files.hpp"
+#include "tbt/json/fields.hpp"
 #include "tbt/motion/motion.hpp"
 
 namespace tbt::motion {
@@ -19,7 +20,7 @@ namespace {
 constexpr std::string_view kFormat = "tbt-motion";
 constexpr int kVersion = 1;
 
-using nlohmann::json;
+using Json = nlohmann::json;
 
 // Shortest text that reads back to the same double.
 std::string format_double(double value) {
@@ -28,23 +29,16 @@ std::string format_double(double value) {
   return std::string(buffer, end);
 }
 
-Result<double> read_number(const json& value, const std::string& where) {
-  if (!value.is_number()) return make_error(where + ": expected a number");
-  const double number = value.get<double>();
-  if (!std::isfinite(number)) return make_error(where + ": not a finite number");
-  return number;
-}
-
 }  // namespace
 
 std::string Motion::to_json_text() const {
-  json keyframes = json::array();
+  Json keyframes = Json::array();
   for (const auto& keyframe : state_.keyframes) {
-    json k = {{"time", keyframe.time}, {"position", keyframe.position}};
+    Json k = {{"time", keyframe.time}, {"position", keyframe.position}};
     if (!keyframe.mask.empty()) k["mask"] = keyframe.mask;
     keyframes.push_back(std::move(k));
   }
-  json doc = {{"format", kFormat},
+  Json doc = {{"format", kFormat},
               {"version", kVersion},
               {"name", state_.name},
               {"joints", joint_names_},
@@ -53,120 +47,68 @@ std::string Motion::to_json_text() const {
   return doc.dump(2) + "\n";
 }
 
-Result<Motion> Motion::from_json_text(std::string_view text, std::string_view source_view) {
-  const std::string source(source_view);
-  json doc;
-  try {
-    doc = json::parse(text);
-  } catch (const json::exception& e) {
-    // A parse_error's message carries "at line L, column C"; out_of_range is a number overflow.
-    return make_error(source + ": malformed JSON: " + e.what());
-  }
-  if (!doc.is_object()) return make_error(source + ": top level: expected a JSON object");
-  auto field = [&](const char* key) -> const json* {
-    auto it = doc.find(key);
-    return it == doc.end() ? nullptr : &*it;
-  };
+Result<Motion> Motion::from_json_text(std::string_view text, std::string_view source) {
+  const json::Document doc{std::string(source), text};
+  TBT_TRY(parsed, doc.parse(text));
+  TBT_TRY(root, json::Node(doc, parsed).object());
 
-  const json* format = field("format");
-  if (!format || !format->is_string()) {
-    return make_error(source + ": format: missing or not a string");
+  TBT_TRY(format, root.string("format"));
+  if (format != kFormat) {
+    return root.fail_at(
+        "format", "unknown format \"" + format + "\" (expected \"" + std::string(kFormat) + "\")");
   }
-  if (format->get<std::string>() != kFormat) {
-    return make_error(source + ": format: unknown format \"" + format->get<std::string>() +
-                      "\" (expected \"" + std::string(kFormat) + "\")");
+  TBT_TRY(version, root.integer<std::int64_t>("version", 1));
+  if (version > kVersion) {
+    return root.fail_at("version", "file is version " + std::to_string(version) +
+                                       ", this build reads up to version " +
+                                       std::to_string(kVersion));
   }
-  const json* version = field("version");
-  if (!version || !version->is_number_integer()) {
-    return make_error(source + ": version: missing or not an integer");
-  }
-  const auto version_number = version->get<long long>();
-  if (version_number > kVersion) {
-    return make_error(source + ": version: file is version " + std::to_string(version_number) +
-                      ", this build reads up to version " + std::to_string(kVersion));
-  }
-  if (version_number < 1) {
-    return make_error(source + ": version: invalid version " + std::to_string(version_number));
-  }
-  const json* name = field("name");
-  if (!name || !name->is_string()) return make_error(source + ": name: missing or not a string");
+  TBT_TRY(name, root.string("name"));
 
-  const json* joints = field("joints");
-  if (!joints || !joints->is_array()) {
-    return make_error(source + ": joints: missing or not an array");
-  }
+  TBT_TRY(joints, root.array("joints"));
   std::vector<std::string> joint_names;
   std::unordered_set<std::string> seen;
-  for (std::size_t j = 0; j < joints->size(); ++j) {
-    const std::string where = source + ": joints[" + std::to_string(j) + "]";
-    const json& joint = (*joints)[j];
-    if (!joint.is_string() || joint.get<std::string>().empty()) {
-      return make_error(where + ": expected a non-empty string");
+  for (std::size_t j = 0; j < joints.size(); ++j) {
+    const json::Node joint = joints.element(j);
+    TBT_TRY(joint_name, joint.string());
+    if (joint_name.empty()) return joint.fail("must be a non-empty string");
+    if (!seen.insert(joint_name).second) {
+      return joint.fail("duplicate joint name \"" + joint_name + "\"");
     }
-    if (!seen.insert(joint.get<std::string>()).second) {
-      return make_error(where + ": duplicate joint name \"" + joint.get<std::string>() + "\"");
-    }
-    joint_names.push_back(joint.get<std::string>());
+    joint_names.push_back(std::move(joint_name));
   }
   const std::size_t n = joint_names.size();
 
-  Interpolation interpolation = Interpolation::kLinear;
-  if (const json* interp = field("interpolation")) {
-    if (!interp->is_string()) return make_error(source + ": interpolation: not a string");
-    auto parsed = interpolation_from_string(interp->get<std::string>());
-    if (!parsed) return make_error(source + ": interpolation: " + parsed.error().message);
-    interpolation = *parsed;
-  }
+  TBT_TRY(interpolation_name,
+          root.string_or("interpolation", std::string(to_string(Interpolation::kLinear))));
+  auto interpolation = interpolation_from_string(interpolation_name);
+  if (!interpolation) return root.fail_at("interpolation", interpolation.error().message);
 
-  const json* keyframes = field("keyframes");
-  if (!keyframes || !keyframes->is_array()) {
-    return make_error(source + ": keyframes: missing or not an array");
-  }
-  Motion motion(name->get<std::string>(), std::move(joint_names));
-  motion.state_.interpolation = interpolation;
-  for (std::size_t i = 0; i < keyframes->size(); ++i) {
-    const std::string where = source + ": keyframes[" + std::to_string(i) + "]";
-    const json& k = (*keyframes)[i];
-    if (!k.is_object()) return make_error(where + ": expected an object");
+  TBT_TRY(keyframes, root.array("keyframes"));
+  Motion motion(std::move(name), std::move(joint_names));
+  motion.state_.interpolation = *interpolation;
+  for (std::size_t i = 0; i < keyframes.size(); ++i) {
+    TBT_TRY(k, keyframes.element(i).object());
     Keyframe keyframe;
-    if (!k.contains("time")) return make_error(where + ".time: missing");
-    auto time = read_number(k["time"], where + ".time");
-    if (!time) return std::unexpected(time.error());
-    if (*time < 0.0) return make_error(where + ".time: negative time");
+    TBT_TRY(time, k.number("time", json::Bounds::at_least(0.0)));
     if (!motion.state_.keyframes.empty() &&
-        *time < motion.state_.keyframes.back().time + kMinKeyframeSpacing) {
-      return make_error(where + ".time: not after the previous keyframe's time " +
-                        "(keyframes must be sorted, with unique times)");
+        time < motion.state_.keyframes.back().time + kMinKeyframeSpacing) {
+      return k.fail_at("time",
+                       "not after the previous keyframe's time (keyframes must be sorted, with "
+                       "unique times)");
     }
-    keyframe.time = *time;
-    if (!k.contains("position") || !k["position"].is_array()) {
-      return make_error(where + ".position: missing or not an array");
-    }
-    const json& position = k["position"];
-    if (position.size() != n) {
-      return make_error(where + ".position: has " + std::to_string(position.size()) +
-                        " values, expected " + std::to_string(n));
-    }
-    for (std::size_t j = 0; j < n; ++j) {
-      auto value = read_number(position[j], where + ".position[" + std::to_string(j) + "]");
-      if (!value) return std::unexpected(value.error());
-      keyframe.position.push_back(*value);
-    }
-    if (k.contains("mask")) {
-      const json& mask = k["mask"];
-      if (!mask.is_array() || mask.size() != n) {
-        return make_error(where + ".mask: expected an array of " + std::to_string(n) + " booleans");
-      }
+    keyframe.time = time;
+    TBT_TRY(position, k.required("position"));
+    TBT_TRY(values, position.numbers<double>(n, "joint"));
+    keyframe.position = std::move(values);
+    if (auto mask = k.optional("mask")) {
+      TBT_TRY(flags, mask->array(n, "joint"));
       for (std::size_t j = 0; j < n; ++j) {
-        if (!mask[j].is_boolean()) {
-          return make_error(where + ".mask[" + std::to_string(j) + "]: expected a boolean");
-        }
-        keyframe.mask.push_back(mask[j].get<bool>());
+        TBT_TRY(flag, flags.element(j).boolean());
+        keyframe.mask.push_back(flag);
       }
     }
-    if (auto ok = motion.validate(keyframe); !ok) {
-      return make_error(where + ": " + ok.error().message);
-    }
+    if (auto ok = motion.validate(keyframe); !ok) return k.fail(ok.error().message);
     motion.state_.keyframes.push_back(std::move(keyframe));
   }
   return motion;  // fresh history: loading is not an edit

@@ -123,7 +123,8 @@ TEST_F(MotionFile, MalformedFilesAreRefusedNamingTheField) {
       {"empty_mask", valid_text("[true, false]", "[false, false]"), "keyframes[1]: "},
       {"unsorted", valid_text("\"time\": 1.0", "\"time\": -0.0"), "keyframes[1].time: not after"},
       {"duplicate", valid_text("\"time\": 1.0", "\"time\": 0.0"), "keyframes[1].time: not after"},
-      {"negative", valid_text("\"time\": 0.0", "\"time\": -1.0"), "keyframes[0].time: negative"},
+      {"negative", valid_text("\"time\": 0.0", "\"time\": -1.0"),
+       ":8: keyframes[0].time: must be a number >= 0, not -1.0"},
       {"no_time", valid_text("\"time\": 1.0,", ""), "keyframes[1].time: missing"},
   };
   Motion editing = sample();

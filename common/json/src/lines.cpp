@@ -1,21 +1,8 @@
-#include "json_lines.hpp"
+#include "tbt/json/lines.hpp"
 
-#include <cctype>
+#include "tbt/json/fields.hpp"
 
-namespace tbt::teach {
-
-std::string json_member_path(const std::string& parent, std::string_view name) {
-  bool plain = !name.empty() && !std::isdigit(static_cast<unsigned char>(name.front()));
-  for (char c : name) {
-    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_') plain = false;
-  }
-  if (plain) return parent.empty() ? std::string(name) : parent + "." + std::string(name);
-  return parent + "[\"" + std::string(name) + "\"]";
-}
-
-std::string json_element_path(const std::string& parent, std::size_t index) {
-  return parent + "[" + std::to_string(index) + "]";
-}
+namespace tbt::json {
 
 namespace {
 
@@ -67,7 +54,7 @@ class Scanner {
         skip_space();
         if (pos_ < text_.size() && text_[pos_] == ':') ++pos_;
         skip_space();
-        value(json_member_path(path, name));
+        value(member_path(path, name));
         skip_space();
         if (pos_ < text_.size() && text_[pos_] == ',') ++pos_;
         skip_space();
@@ -77,7 +64,7 @@ class Scanner {
       ++pos_;
       skip_space();
       for (std::size_t i = 0; pos_ < text_.size() && text_[pos_] != ']'; ++i) {
-        value(json_element_path(path, i));
+        value(element_path(path, i));
         skip_space();
         if (pos_ < text_.size() && text_[pos_] == ',') ++pos_;
         skip_space();
@@ -105,8 +92,17 @@ class Scanner {
 
 }  // namespace
 
-std::map<std::string, int> json_value_lines(std::string_view text) {
+std::map<std::string, int> value_lines(std::string_view text) {
   return Scanner(text).run();
 }
 
-}  // namespace tbt::teach
+int line_of(const std::map<std::string, int>& lines, std::string_view path) {
+  std::string at(path);
+  for (;;) {
+    if (auto it = lines.find(at); it != lines.end()) return it->second;
+    if (at.empty()) return 1;
+    at = parent_path(at);
+  }
+}
+
+}  // namespace tbt::json
