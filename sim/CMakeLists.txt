@@ -1,4 +1,5 @@
-# tbt-sim: Bullet articulated humanoid, servo, skin and IMU models (library), and the process.
+# tbt-sim: Bullet articulated humanoid, servo, skin and IMU models (tbt::sim_world, no DDS), its
+# topics (tbt::sim), and the process.
 add_library(tbt_sim_world STATIC src/world.cpp)
 add_library(tbt::sim_world ALIAS tbt_sim_world)
 target_include_directories(tbt_sim_world PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
@@ -10,9 +11,16 @@ target_link_libraries(tbt_sim_world PUBLIC tbt::robot tbt::robot_io_modes Eigen3
 if(NOT TARGET tbt::can_transport)
   message(FATAL_ERROR "tbt-sim needs hw/ (tbt::can_transport, for --board); do not skip hw")
 endif()
-add_executable(tbt-sim src/main.cpp src/board_link.cpp)
-target_link_libraries(tbt-sim PRIVATE tbt::sim_world tbt::robot_io tbt::dds tbt::cli
-                      tbt::can_transport tbt::bridge_joint_mode tbt::warnings)
+# tbt::sim: the topics around a World (Simulator; as the board, BoardLink); tbt-sim its main.
+add_library(tbt_sim STATIC src/simulator.cpp src/board_link.cpp)
+add_library(tbt::sim ALIAS tbt_sim)
+target_include_directories(tbt_sim PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include"
+                           PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/src")
+target_link_libraries(tbt_sim PUBLIC tbt::sim_world tbt::robot_io tbt::dds tbt::can_transport
+                      PRIVATE tbt::bridge_joint_mode tbt::warnings)
+
+add_executable(tbt-sim src/main.cpp)
+target_link_libraries(tbt-sim PRIVATE tbt::sim tbt::cli tbt::warnings)
 
 # A plain harness printing a Markdown table.
 add_executable(tbt_sim_bench bench/sim_bench.cpp)

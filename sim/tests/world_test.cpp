@@ -1,5 +1,7 @@
 // The simulated robot's physics against the model it is built from: statics, settling, servo
-// limits, compliance, falls and self-contact (the table in sim/README.md). Lock-step, no DDS.
+// limits, compliance, falls and self-contact (the table in sim/README.md); and at the world what
+// tbt-sim's topics carry (commands, the finger, the IMU, determinism, a second robot), so the
+// process test checks only the topics and the refusals. Lock-step, no DDS.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -436,6 +438,150 @@ TEST_F(WorldPhysics, TheContactModelPredictsWhatTheSolesReadAndWhereTheBodyTouch
   EXPECT_TRUE(expected.self_contact[sensor("s68.lPalm")]);
   EXPECT_TRUE(expected.self_contact[sensor("s04.lThighOut")]);
   EXPECT_FALSE(expected.self_contact[sensor("s82.forehead")]);
+}
+
+// What tbt-sim's process test used to check through the topics, at the world: a commanded
+// posture, the finger on one sensor, the IMU standing and lying, determinism, a second robot.
+
+TEST_F(WorldPhysics, ACommandedPostureIsReachedAtTheServosSpeedAndStopsAtTheLimits) {
+  world_->reset();
+  run(0.3);
+  const std::size_t neck = motor("neckY"), shoulder = motor("lShP"), elbow = motor("rElbow");
+  const auto& jn = robot_->motor_joint(neck);
+  const auto& js = robot_->motor_joint(shoulder);
+  const auto& je = robot_->motor_joint(elbow);
+  const double shoulder_goal = std::clamp(0.9, js.lower, js.upper);
+  const double elbow_goal = 0.5 * (je.lower + je.upper);
+  const double q0 = world_->joint_position(shoulder);
+  world_->set_target(neck, jn.upper + 0.5);  // past its limit: it stops at the limit
+  world_->set_target(shoulder, shoulder_goal);
+  world_->set_target(elbow, elbow_goal);
+  run(0.1);
+  EXPECT_LE(std::abs(world_->joint_position(shoulder) - q0), js.max_velocity * 0.1 + 0.02);
+  EXPECT_GT(std::abs(world_->joint_position(shoulder) - q0), 0.05) << "the shoulder did not move";
+  run(1.9);
+  EXPECT_NEAR(world_->joint_position(neck), jn.upper, 0.03);
+  EXPECT_LE(world_->joint_position(neck), jn.upper + 0.01);
+  EXPECT_NEAR(world_->joint_position(shoulder), shoulder_goal, 0.03);
+  EXPECT_NEAR(world_->joint_position(elbow), elbow_goal, 0.03);
+  for (std::size_t m = 0; m < robot_->motor_count(); ++m) {
+    EXPECT_LE(std::abs(world_->joint_effort(m)), robot_->motor_joint(m).max_effort * 1.001)
+        << robot_->motor_joint(m).name;
+  }
+}
+
+TEST_F(WorldPhysics, ACommandsSpeedPacesTheJointBelowItsServosOwn) {
+  world_->reset();
+  run(0.3);
+  const std::size_t shoulder = motor("lShP");
+  const double q0 = world_->joint_position(shoulder);
+  world_->set_target(shoulder, q0 + 1.0, 0.5);
+  run(0.4);
+  const double moved = std::abs(world_->joint_position(shoulder) - q0);
+  EXPECT_NEAR(moved, 0.2, 0.03) << "0.4 s at 0.5 rad/s";
+}
+
+TEST_F(WorldPhysics, AFingerPressReadsOnItsSensorAndNotOnDistantOnes) {
+  world_->reset();
+  run(0.3);
+  // The top of the head, pressed downward: a press that does not tip the robot over.
+  int target = -1;
+  for (const auto& s : robot_->sensors()) {
+    if (robot_->links()[s.link].name.find("head") != std::string::npos && s.normal.z() > 0.9)
+      target = s.id;
+  }
+  ASSERT_GE(target, 0) << "no sensor on the top of the head";
+  const auto& s = robot_->sensors()[target];
+  ASSERT_TRUE(world_->touch_sensor(target, 0.4 * s.full_scale, 1.0));
+  run(0.195);
+  world_->update_skin();
+  run(0.005);  // one 200 Hz frame, as a tactile subscriber reads it
+  world_->update_skin();
+  EXPECT_NEAR(world_->skin()[target], 0.4, 0.06) << s.name;
+  for (const auto& other : robot_->sensors()) {
+    if (other.id == target) continue;
+    if (robot_->links()[other.link].name.find("foot") != std::string::npos) continue;  // weight
+    EXPECT_LT(world_->skin()[other.id], 0.05) << other.name << " read a press on " << s.name;
+  }
+  // Released: the reading goes back to noise.
+  run(0.895);
+  world_->update_skin();
+  run(0.005);
+  world_->update_skin();
+  EXPECT_LT(world_->skin()[target], 0.05);
+}
+
+TEST_F(WorldPhysics, TheImuReadsGravityStandingAndLyingDown) {
+  auto tilt_deg = [](const Eigen::Quaterniond& q) {
+    return std::acos(std::clamp((q * Eigen::Vector3d::UnitZ()).z(), -1.0, 1.0)) * 180.0 / M_PI;
+  };
+  constexpr double kG = 9.81;
+  world_->reset();
+  run(0.5);
+  EXPECT_LT(tilt_deg(world_->imu().orientation), 10.0);
+  EXPECT_NEAR(world_->imu().linear_acceleration.z(), kG, 1.0);  // along the trunk's up axis
+
+  Eigen::Isometry3d lying = Eigen::Isometry3d::Identity();
+  lying.linear() = Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  lying.translation() = Eigen::Vector3d(0, 0, 0.12);
+  world_->reset({}, lying);
+  run(1.5);
+  EXPECT_GT(tilt_deg(world_->imu().orientation), 60.0);
+  const Eigen::Vector3d a = world_->imu().linear_acceleration;
+  EXPECT_NEAR(a.norm(), kG, 1.5) << "at rest the accelerometer reads gravity";
+  EXPECT_LT(std::abs(a.z()), 0.5 * kG) << "lying, gravity is no longer along the trunk's up axis";
+}
+
+TEST_F(WorldPhysics, TheSameSeedGivesTheSameRunAndAnotherSeedOtherNoise) {
+  auto run_once = [&](World& w) {
+    w.reset();
+    w.set_target(motor("lShP"), 0.7);
+    for (int i = 0; i < 400; ++i) w.step();
+    w.update_skin();
+    std::vector<double> q;
+    for (std::size_t m = 0; m < robot_->motor_count(); ++m) q.push_back(w.joint_position(m));
+    return std::pair{q, w.skin()};
+  };
+  auto fresh = [&](std::uint64_t seed) {
+    tbt::sim::WorldOptions o;
+    o.seed = seed;
+    auto w = World::create(*robot_, o);
+    EXPECT_TRUE(w) << w.error().message;
+    return std::move(*w);
+  };
+  const auto a = run_once(*world_);
+  const auto again = run_once(*world_);  // reset: the same motion (the noise runs on)
+  const auto b = run_once(*fresh(1));
+  const auto c = run_once(*fresh(2));
+  for (std::size_t m = 0; m < a.first.size(); ++m) {
+    EXPECT_NEAR(a.first[m], again.first[m], 1e-9) << m;
+    EXPECT_NEAR(a.first[m], b.first[m], 1e-9) << m;
+  }
+  EXPECT_EQ(a.second, b.second) << "the same seed, the same skin noise";
+  EXPECT_NE(a.second, c.second) << "another seed, other skin noise";
+}
+
+// A second description, nothing like the humanoid: the same world runs it unchanged.
+TEST(WorldTurntable, ItsContinuousJointTurnsPastAHalfTurnAndItsSliderStopsAtItsLimit) {
+  auto d = Description::load(std::string(TBT_DEFAULT_ROBOT) + "/../turntable");
+  ASSERT_TRUE(d) << d.error().message;
+  auto w = World::create(*d);
+  ASSERT_TRUE(w) << w.error().message;
+  World& world = **w;
+  ASSERT_EQ(d->motor_count(), 2u);
+  ASSERT_EQ(d->sensor_count(), 3u);
+  for (int i = 0; i < 100; ++i) world.step();
+  world.set_target(0, 3.5);  // spin: continuous
+  world.set_target(1, 0.2);  // slide: beyond its limit
+  for (int i = 0; i < 3000; ++i) world.step();
+  EXPECT_NEAR(world.joint_position(0), 3.5, 0.05);
+  EXPECT_NEAR(world.joint_position(1), 0.05, 0.005);
+  ASSERT_TRUE(world.touch_sensor(0, 2.5, 1.0));
+  for (int i = 0; i < 195; ++i) world.step();
+  world.update_skin();
+  for (int i = 0; i < 5; ++i) world.step();
+  world.update_skin();
+  EXPECT_NEAR(world.skin()[0], 0.5, 0.08);
 }
 
 }  // namespace

@@ -1,4 +1,6 @@
-// tbt-sim as its own process, driven over DDS in lock-step, exactly as any test or tool drives it.
+// tbt-sim as its own process, driven over DDS in lock-step, exactly as any test or tool drives it:
+// what goes in and out on the topics, and what is refused. The physics behind the topics is
+// sim/tests/world_test.cpp's, at the world.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -14,7 +16,6 @@ namespace {
 
 using tbt::testing::Process;
 using tbt::testing::SimClient;
-constexpr double kG = 9.81;
 
 class SimProcess : public ::testing::Test {
  protected:
@@ -64,10 +65,23 @@ TEST_F(SimProcess, PublishesEveryJointAndSensorOfTheDescription) {
   for (std::size_t m = 0; m < robot_->motor_count(); ++m)
     EXPECT_EQ(j.name()[m], robot_->motor_joint(m).name);
   EXPECT_EQ(j.position().size(), robot_->motor_count());
-  EXPECT_EQ(client_->tactile().pressure().size(), robot_->sensor_count());
+  EXPECT_EQ(j.velocity().size(), robot_->motor_count());
+  EXPECT_EQ(j.effort().size(), robot_->motor_count());
+  EXPECT_EQ(j.header().frame_id(), robot_->name());
+  const auto t0 = client_->tactile();
+  EXPECT_EQ(t0.pressure().size(), robot_->sensor_count());
+  EXPECT_EQ(t0.header().frame_id(), robot_->name());
+  EXPECT_EQ(client_->imu().header().frame_id(), "imu_link");
+  // Stamped with simulated time, the tactile frames numbered on.
+  const double s0 = client_->state_time();
+  ASSERT_TRUE(client_->step(100));
+  EXPECT_NEAR(client_->state_time() - s0, 0.1, 1e-6);
+  EXPECT_GT(client_->tactile().seq(), t0.seq());
 }
 
-TEST_F(SimProcess, CommandedPostureIsReachedWithinServoLimits) {
+// Each named joint goes where the command says, at the command's speed where it gives one; a
+// target past a limit is accepted (not refused) and the joint stops at the limit.
+TEST_F(SimProcess, ACommandMovesEachNamedJointAtItsSpeedAndAPastLimitTargetStopsAtTheLimit) {
   ASSERT_TRUE(client_->step(300));
   const int neck = motor("m00.neckY");
   const int shoulder = motor("m16.lShP");
@@ -75,27 +89,20 @@ TEST_F(SimProcess, CommandedPostureIsReachedWithinServoLimits) {
   const auto& jn = robot_->motor_joint(neck);
   const auto& js = robot_->motor_joint(shoulder);
   const auto& je = robot_->motor_joint(elbow);
-  // The neck is asked past its limit: it must stop at the limit.
-  const double neck_goal = jn.upper + 0.5;
   const double shoulder_goal = std::clamp(0.9, js.lower, js.upper);
   const double elbow_goal = 0.5 * (je.lower + je.upper);
   const double q0 = position(shoulder);
-  ASSERT_TRUE(
-      client_->command({jn.name, js.name, je.name}, {neck_goal, shoulder_goal, elbow_goal}));
+  // The shoulder at 1 rad/s (its servo does 6), the others at their servo's own speed.
+  ASSERT_TRUE(client_->command({jn.name, js.name, je.name},
+                               {jn.upper + 0.5, shoulder_goal, elbow_goal}, {}, {0.0, 1.0, 0.0}));
   ASSERT_TRUE(client_->step(100));
-  // After 0.1 s no joint has moved faster than its servo's speed limit.
-  EXPECT_LE(std::abs(position(shoulder) - q0), js.max_velocity * 0.1 + 0.02);
+  EXPECT_LE(std::abs(position(shoulder) - q0), 1.0 * 0.1 + 0.02) << "faster than commanded";
   EXPECT_GT(std::abs(position(shoulder) - q0), 0.05) << "the shoulder did not start moving";
   ASSERT_TRUE(client_->step(1900));
   EXPECT_NEAR(position(neck), jn.upper, 0.03);
+  EXPECT_LE(position(neck), jn.upper + 0.01);
   EXPECT_NEAR(position(shoulder), shoulder_goal, 0.03);
   EXPECT_NEAR(position(elbow), elbow_goal, 0.03);
-  EXPECT_LE(position(neck), jn.upper + 0.01);
-  auto j = client_->joints();
-  for (std::size_t m = 0; m < robot_->motor_count(); ++m) {
-    EXPECT_LE(std::abs(j.effort()[m]), robot_->motor_joint(m).max_effort * 1.001)
-        << robot_->motor_joint(m).name;
-  }
 }
 
 TEST_F(SimProcess, CommandNamingAnUnknownJointIsRefusedWhole) {
@@ -163,29 +170,81 @@ TEST_F(SimProcess, DiagnosticsSayItIsTheRobotAndTheSimulator) {
   EXPECT_EQ(d->idl_version(), tbt_msgs::msg::IDL_VERSION);
 }
 
-TEST_F(SimProcess, FingerPressReadsOnThatSensorAndNotOnDistantOnes) {
-  ASSERT_TRUE(client_->step(300));
-  // The top of the head, pressed downward: a press that does not tip the robot over.
+// sim/touch by sensor id, and by link and point (the nearest patch's normal), reads on that
+// sensor's index of the tactile frame; released, it goes back to noise.
+TEST_F(SimProcess, AFingerPressBySensorOrByLinkAndPointReadsOnThatSensor) {
   int target = -1;
   for (int id : sensors_on("head")) {
-    if (robot_->sensors()[id].normal.z() > 0.9) target = id;
+    if (robot_->sensors()[id].normal.z() > 0.9) target = id;  // the top: it does not tip over
   }
   ASSERT_GE(target, 0) << "no sensor on the top of the head";
   const auto& s = robot_->sensors()[target];
-  const double force = 0.4 * s.full_scale;
-  ASSERT_TRUE(client_->touch_sensor(target, force, 1.0));
-  ASSERT_TRUE(client_->step(200));
-  auto f = client_->tactile().pressure();
-  EXPECT_NEAR(f[target], 0.4, 0.06) << s.name;
-  for (const auto& other : robot_->sensors()) {
-    if (other.id == target) continue;
-    const std::string& link = robot_->links()[other.link].name;
-    if (link.find("foot") != std::string::npos) continue;  // the soles carry the extra weight
-    EXPECT_LT(f[other.id], 0.05) << other.name << " read a press on " << s.name;
+  auto writer = client_->participant().make_writer(tbt::topics::kSimTouch);
+  ASSERT_TRUE(writer) << writer.error().message;
+  for (bool by_point : {false, true}) {
+    ASSERT_TRUE(client_->reset());
+    ASSERT_TRUE(client_->step(300));
+    if (by_point) {
+      tbt_msgs::msg::dds_::TouchStimulus_ t;
+      t.sensor_id(-1);
+      t.link(robot_->links()[s.link].name);
+      t.point().x(s.centre.x());
+      t.point().y(s.centre.y());
+      t.point().z(s.centre.z());
+      t.force(0.4 * s.full_scale);
+      t.duration(1.0);
+      ASSERT_TRUE((*writer)->wait_for_matched(1, std::chrono::seconds(10)));
+      ASSERT_TRUE((*writer)->write(t));
+      ASSERT_EQ((*writer)->raw()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0)),
+                eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK);
+    } else {
+      ASSERT_TRUE(client_->touch_sensor(target, 0.4 * s.full_scale, 1.0));
+    }
+    ASSERT_TRUE(client_->step(200));
+    EXPECT_NEAR(client_->tactile().pressure()[target], 0.4, 0.06)
+        << s.name << (by_point ? " by link and point" : " by id");
+    ASSERT_TRUE(client_->step(900));
+    EXPECT_LT(client_->tactile().pressure()[target], 0.05);
   }
-  // Released: the reading goes back to noise.
-  ASSERT_TRUE(client_->step(900));
-  EXPECT_LT(client_->tactile().pressure()[target], 0.05);
+}
+
+// A touch the simulator cannot do is refused and counted, and presses nothing.
+TEST_F(SimProcess, ImpossibleTouchesAreRefusedAndCounted) {
+  tbt::testing::DiagnosticsProbe diagnostics(client_->participant(), tbt::topics::kDiagnostics);
+  ASSERT_TRUE(diagnostics.reader().wait_for_matched(1, std::chrono::seconds(10)));
+  auto writer = client_->participant().make_writer(tbt::topics::kSimTouch);
+  ASSERT_TRUE(writer) << writer.error().message;
+  ASSERT_TRUE((*writer)->wait_for_matched(1, std::chrono::seconds(10)));
+  ASSERT_TRUE(client_->step(100));
+  auto send = [&](int sensor, const std::string& link, double force, double duration) {
+    tbt_msgs::msg::dds_::TouchStimulus_ t;
+    t.sensor_id(sensor);
+    t.link(link);
+    t.force(force);
+    t.duration(duration);
+    return (*writer)->write(t) &&
+           (*writer)->raw()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0)) ==
+               eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK;
+  };
+  ASSERT_TRUE(send(0, "", -1.0, 0.5));                                        // force
+  ASSERT_TRUE(send(0, "", 1.0, std::nan("")));                                // duration
+  ASSERT_TRUE(send(static_cast<int>(robot_->sensor_count()), "", 1.0, 0.5));  // no such sensor
+  ASSERT_TRUE(send(-1, "no_such_link", 1.0, 0.5));                            // no such link
+  ASSERT_TRUE(client_->step(100));
+  auto value = [](const tbt_msgs::msg::dds_::Diagnostics_& d, const std::string& key) {
+    for (const auto& kv : d.values()) {
+      if (kv.key() == key) return kv.value();
+    }
+    return std::string();
+  };
+  auto d = diagnostics.wait(
+      [&](const tbt_msgs::msg::dds_::Diagnostics_& d) {
+        return d.process() == "tbt-sim" && value(d, "rejected") == "4";
+      },
+      std::chrono::seconds(5));
+  ASSERT_TRUE(d) << "tbt-sim did not count 4 refused touches";
+  EXPECT_EQ(value(*d, "touches"), "0");
+  EXPECT_EQ(value(*d, "last_rejected"), "sim/touch: unknown link 'no_such_link'");
 }
 
 TEST_F(SimProcess, PressOnACompliantArmMovesItAndOnAStiffArmDoesNot) {
@@ -243,8 +302,6 @@ TEST_F(SimProcess, LyingDownChangesTheImuOrientation) {
       },
       std::chrono::seconds(5));
   EXPECT_TRUE(standing) << "no diagnostics with fallen=no while standing";
-  // Standing still, the accelerometer reads gravity along the trunk's up axis.
-  EXPECT_NEAR(up.linear_acceleration().z(), kG, 1.0);
 
   Eigen::Isometry3d lying = Eigen::Isometry3d::Identity();
   lying.linear() = Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitY()).toRotationMatrix();
@@ -252,12 +309,7 @@ TEST_F(SimProcess, LyingDownChangesTheImuOrientation) {
   ASSERT_TRUE(client_->reset(&lying));
   ASSERT_TRUE(client_->step(1500));
   auto down = client_->imu();
-  EXPECT_GT(tilt_deg(down), 60.0);
-  const Eigen::Vector3d a(down.linear_acceleration().x(), down.linear_acceleration().y(),
-                          down.linear_acceleration().z());
-  EXPECT_NEAR(a.norm(), kG, 1.5) << "at rest the accelerometer reads gravity";
-  EXPECT_LT(std::abs(a.z()), 0.5 * kG)
-      << "lying down, gravity is no longer along the trunk's up axis";
+  EXPECT_GT(tilt_deg(down), 60.0) << "sim/control RESET's base orientation was not applied";
   // And tbt-sim says so on its diagnostics (a session where touches stop working is explained).
   ASSERT_TRUE(client_->step(100));
   auto fallen = diagnostics.wait(
@@ -274,19 +326,17 @@ TEST_F(SimProcess, LyingDownChangesTheImuOrientation) {
   EXPECT_NE(fallen->message().find("fallen"), std::string::npos) << fallen->message();
 }
 
-TEST_F(SimProcess, StandingStillTheSolesReadItsWeightAndTheHeadDoesNot) {
+// The tactile frame is indexed by sensor id: standing, both soles read and the head does not.
+TEST_F(SimProcess, StandingTheSolesReadOnTheirSensorIdsAndTheHeadDoesNot) {
   ASSERT_TRUE(client_->step(1000));
   auto f = client_->tactile().pressure();
-  double sole_force = 0.0;
   bool left = false, right = false;
   for (int id : sensors_on("foot")) {
     const auto& s = robot_->sensors()[id];
     if (s.normal.z() > -0.9) continue;  // only the undersides
-    sole_force += f[id] * s.full_scale;
     if (f[id] > 0.05) (robot_->links()[s.link].name.find("l_") == 0 ? left : right) = true;
   }
   EXPECT_TRUE(left && right) << "both feet must read";
-  EXPECT_NEAR(sole_force, robot_->total_mass() * kG, 0.25 * robot_->total_mass() * kG);
   for (int id : sensors_on("head")) EXPECT_LT(f[id], 0.05) << robot_->sensors()[id].name;
 }
 
@@ -317,15 +367,13 @@ TEST_F(TurntableSim, RunsASecondRobotWithItsOwnCounts) {
   auto j = client_->joints();
   ASSERT_EQ(j.name().size(), 2u);
   EXPECT_EQ(j.name()[0], "spin");
+  EXPECT_EQ(j.name()[1], "slide");
   ASSERT_EQ(client_->tactile().pressure().size(), 3u);
-  // Its continuous joint turns past a half turn (no limit), its slider stops at its limit.
-  ASSERT_TRUE(client_->command({"spin", "slide"}, {3.5, 0.2}));
-  ASSERT_TRUE(client_->step(3000));
-  EXPECT_NEAR(position(0), 3.5, 0.05);
-  EXPECT_NEAR(position(1), 0.05, 0.005);
-  ASSERT_TRUE(client_->touch_sensor(0, 2.5, 1.0));
-  ASSERT_TRUE(client_->step(200));
-  EXPECT_NEAR(client_->tactile().pressure()[0], 0.5, 0.08);
+  // Commanded by its own names (how far each goes is the world test's).
+  ASSERT_TRUE(client_->command({"slide", "spin"}, {0.2, 3.5}));
+  ASSERT_TRUE(client_->step(1000));
+  EXPECT_GT(position(0), 1.0);
+  EXPECT_GT(position(1), 0.01);
 }
 
 }  // namespace

@@ -1,0 +1,111 @@
+#pragma once
+// tbt-sim around a World: the robot side of the bus (joint_states, imu, tactile out; joint_command
+// in, through robot_io, the same code as tbt-bridge) plus the simulator's own topics (sim/touch:
+// a virtual finger; sim/control: pause, resume, step, reset), paced to the wall clock or
+// lock-stepped, with its health on diagnostics.
+//
+// As the board (a BoardLink), the sensors and commands go over the board protocol to tbt-bridge
+// instead; sim/touch, sim/control and diagnostics stay on DDS.
+//
+// Threads: run()'s thread owns the World; the middleware's threads only fill an inbox it drains
+// between steps, so commands, touches and controls are applied at step boundaries, in order.
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "tbt/core/error.hpp"
+#include "tbt/dds/diagnostics.hpp"
+#include "tbt/dds/participant.hpp"
+#include "tbt/robot_io/joint_command.hpp"
+#include "tbt/robot_io/sensors.hpp"
+#include "tbt/sim/world.hpp"
+
+namespace tbt::sim {
+
+class BoardLink;
+
+struct SimulatorOptions {
+  // Publishing rates, per simulated second; 0 = off. Rounded to a whole number of physics steps.
+  double tactile_rate = 200.0;
+  double joint_rate = 100.0;
+  double imu_rate = 100.0;
+  bool quiet = false;  // no line on stderr per refused command or touch
+};
+
+class Simulator {
+ public:
+  // `board`: act as the board behind tbt-bridge (it outlives the Simulator); nullptr: on the bus.
+  static Result<std::unique_ptr<Simulator>> create(World& world, dds::Participant& participant,
+                                                   const SimulatorOptions& options,
+                                                   BoardLink* board = nullptr);
+  ~Simulator();
+  Simulator(const Simulator&) = delete;
+  Simulator& operator=(const Simulator&) = delete;
+
+  // Until dds::ShutdownSignal. `lockstep`: start paused, advance only on sim/control STEP.
+  void run(bool lockstep);
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  // What the middleware's threads hand to run()'s thread.
+  struct Inbox {
+    std::mutex mutex;
+    std::condition_variable wake;
+    std::optional<tbt_msgs::msg::dds_::JointCommand_> command;  // the latest only
+    std::vector<tbt_msgs::msg::dds_::TouchStimulus_> touches;
+    std::deque<tbt_msgs::msg::dds_::SimControl_> controls;
+    int wake_fd = -1;  // board mode: an eventfd, so a paused loop can poll it with the transport
+    void notify();
+  };
+
+  Simulator(World& world, dds::Participant& participant, const SimulatorOptions& options,
+            BoardLink* board);
+  Result<void> start();
+  Result<void> start_topics();
+  void wait_board(std::chrono::milliseconds timeout);
+  void drain_inbox();
+  void reject(const std::string& what);
+  void apply_command(const tbt_msgs::msg::dds_::JointCommand_& command);
+  void apply_touch(const tbt_msgs::msg::dds_::TouchStimulus_& touch);
+  void apply_control(const tbt_msgs::msg::dds_::SimControl_& control);
+  void publish_due();
+  void publish_all();
+  double stamp() const { return epoch_ + world_.time(); }
+  void publish_joints();
+  void publish_imu();
+  void publish_tactile();
+  void report(bool now = false);
+
+  static constexpr double kFallenTiltDeg = 45.0;
+
+  World& world_;
+  dds::Participant& participant_;
+  SimulatorOptions options_;
+  BoardLink* board_ = nullptr;  // board mode when set
+  // Physics steps per sample; 0 = off.
+  int tactile_every_ = 0, joint_every_ = 0, imu_every_ = 0, board_every_ = 0;
+  Inbox inbox_;
+  bool paused_ = false;
+  bool fallen_ = false;
+  std::uint64_t pending_steps_ = 0;
+  double epoch_ = 0.0;
+  double rtf_ = 0.0;
+  std::uint64_t overruns_ = 0, rejected_ = 0, commands_ = 0, touches_ = 0, tactile_seq_ = 0;
+  std::unique_ptr<robot_io::SensorWriters> sensors_;
+  robot_io::JointTable joints_;
+  robot_io::ParsedCommand parsed_;  // reused: no allocation per command once grown
+  std::vector<robot_io::JointSample> joint_samples_;
+  std::unique_ptr<dds::Reader<std::remove_cvref_t<decltype(topics::kJointCommand)>>>
+      command_reader_;
+  std::unique_ptr<dds::Reader<std::remove_cvref_t<decltype(topics::kSimTouch)>>> touch_reader_;
+  std::unique_ptr<dds::Reader<std::remove_cvref_t<decltype(topics::kSimControl)>>> control_reader_;
+  std::unique_ptr<dds::DiagnosticsPublisher> diagnostics_;
+};
+
+}  // namespace tbt::sim
