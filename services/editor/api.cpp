@@ -1,9 +1,13 @@
 #include "api.hpp"
 
+#include <algorithm>
+#include <atomic>
 #include <fstream>
+#include <memory>
 #include <sstream>
 
 #include "editor.hpp"
+#include "tbt/json/fields.hpp"
 
 // Last: it pulls in <resolv.h>, whose `_res` macro breaks Eigen headers included after it.
 #include <httplib.h>
@@ -52,52 +56,57 @@ void reply(Res& res, const json& j) {
   res.set_content(to_text(j), "application/json");
 }
 
-// The body as a JSON object; an empty body is {} when `required` is false.
-std::optional<json> body(const Req& req, Res& res, bool required,
+// A request's body: a JSON object, its fields read by tbt::json (errors name the field).
+struct Body {
+  tbt::json::Document document{"", tbt::json::Style::kField};
+  json value;
+  tbt::json::Node node() const { return {document, value}; }
+};
+
+// The body; an empty body is {} when `required` is false. nullopt: refused (answered 400).
+std::optional<Body> body(const Req& req, Res& res, bool required,
                          const char* what = "a JSON object") {
+  Body b;
   if (req.body.empty()) {
-    if (!required) return json::object();
-    reply_error(res, 400, std::string("a body is required: ") + what);
-    return std::nullopt;
-  }
-  try {
-    json j = json::parse(req.body);
-    if (!j.is_object()) {
-      reply_error(res, 400, "the body must be a JSON object");
+    if (required) {
+      reply_error(res, 400, std::string("a body is required: ") + what);
       return std::nullopt;
     }
-    return j;
-  } catch (const json::exception& e) {
-    reply_error(res, 400, std::string("malformed JSON: ") + e.what());
+    b.value = json::object();
+    return b;
+  }
+  auto parsed = b.document.parse(req.body);
+  if (!parsed) {
+    reply_error(res, 400, parsed.error().message);
     return std::nullopt;
   }
+  b.value = std::move(*parsed);
+  if (auto o = b.node().object(); !o) {
+    reply_error(res, 400, o.error().message);
+    return std::nullopt;
+  }
+  return b;
 }
 
-// Typed fields, with the reason when missing or mistyped.
-std::optional<double> number(const json& b, const char* key, Res& res, bool required = true) {
-  if (!b.contains(key)) {
-    if (required) reply_error(res, 400, std::string("'") + key + "' is required");
+// A field read from the body: its value, or nullopt after answering 400 with the reason.
+template <class T>
+std::optional<T> field(Res& res, Result<T> r) {
+  if (!r) {
+    reply_error(res, 400, r.error().message);
     return std::nullopt;
   }
-  if (!b[key].is_number()) {
-    reply_error(res, 400, std::string("'") + key + "' must be a number");
-    return std::nullopt;
-  }
-  return b[key].get<double>();
+  return std::move(*r);
 }
-std::optional<std::size_t> index(const json& b, Res& res) {
-  if (!b.contains("index") || !b["index"].is_number_unsigned()) {
-    reply_error(res, 400, "'index' (keyframe index, an integer >= 0) is required");
-    return std::nullopt;
-  }
-  return b["index"].get<std::size_t>();
-}
-std::optional<std::string> string(const json& b, const char* key, Res& res) {
-  if (!b.contains(key) || !b[key].is_string()) {
-    reply_error(res, 400, std::string("'") + key + "' (a string) is required");
-    return std::nullopt;
-  }
-  return b[key].get<std::string>();
+// An optional field: absent is an empty value (`ok` true); present, it must pass `read`.
+template <class F>
+auto optional_field(Res& res, const Body& b, std::string_view key, bool& ok, F read)
+    -> std::optional<typename decltype(read(std::declval<tbt::json::Node>()))::value_type> {
+  ok = true;
+  auto n = b.node().optional(key);
+  if (!n) return std::nullopt;
+  auto v = field(res, read(*n));
+  ok = v.has_value();
+  return v;
 }
 
 // Runs an editor call and answers with the state, or the error's status and reason.
@@ -105,6 +114,36 @@ template <class R>
 void answer(Res& res, Editor& editor, const R& r) {
   if (!r) return reply_error(res, r.error());
   reply(res, editor.state());
+}
+
+// The host part of a Host header ("localhost:8080" -> "localhost", "[::1]:8080" -> "::1").
+std::string host_of(const std::string& header) {
+  if (!header.empty() && header[0] == '[') {
+    const auto end = header.find(']');
+    return end == std::string::npos ? header : header.substr(1, end - 1);
+  }
+  return header.substr(0, header.find(':'));
+}
+
+// Why a request may not pass (empty: it may).
+std::string gate(const Req& req, const std::vector<std::string>& hosts) {
+  const std::string host_header = req.get_header_value("Host");
+  const std::string host = host_of(host_header);
+  if (std::find(hosts.begin(), hosts.end(), host) == hosts.end()) {
+    return "the request is addressed to host '" + host_header +
+           "', not to this editor (start it with --allow-host NAME to open the page under NAME)";
+  }
+  if (req.method == "GET" || req.method == "HEAD") return {};
+  const std::string type = req.get_header_value("Content-Type");
+  if (type.rfind("application/json", 0) != 0) {
+    return "a request that changes anything must be JSON (Content-Type: application/json), not '" +
+           type + "'";
+  }
+  const std::string origin = req.get_header_value("Origin");
+  if (!origin.empty() && origin != "http://" + host_header) {
+    return "a request from the page at '" + origin + "' may not change this editor";
+  }
+  return {};
 }
 
 std::optional<std::string> read_file(const std::filesystem::path& p) {
@@ -117,8 +156,16 @@ std::optional<std::string> read_file(const std::filesystem::path& p) {
 
 }  // namespace
 
-void install_api(httplib::Server& server, Editor& editor, const std::filesystem::path& static_dir) {
+void install_api(httplib::Server& server, Editor& editor, const ApiOptions& options) {
   Editor* e = &editor;
+  std::vector<std::string> hosts = {"127.0.0.1", "localhost", "::1"};
+  hosts.insert(hosts.end(), options.allowed_hosts.begin(), options.allowed_hosts.end());
+  server.set_pre_routing_handler([hosts](const Req& req, Res& res) {
+    const std::string why = gate(req, hosts);
+    if (why.empty()) return httplib::Server::HandlerResponse::Unhandled;
+    reply_error(res, 403, to_valid_utf8(why));
+    return httplib::Server::HandlerResponse::Handled;
+  });
   server.Get("/api/state", [e](const Req&, Res& res) { reply(res, e->state()); });
   server.Get("/api/robot", [e](const Req&, Res& res) { reply(res, e->robot_json()); });
   server.Get("/api/robot/urdf", [e](const Req&, Res& res) {
@@ -143,7 +190,7 @@ void install_api(httplib::Server& server, Editor& editor, const std::filesystem:
   server.Post("/api/save", [e](const Req& req, Res& res) {
     auto b = body(req, res, true, "{\"name\": motion name}");
     if (!b) return;
-    auto name = string(*b, "name", res);
+    auto name = field(res, b->node().string("name"));
     if (!name) return;
     auto r = e->save(*name);
     if (!r) return reply_error(res, r.error());
@@ -152,22 +199,24 @@ void install_api(httplib::Server& server, Editor& editor, const std::filesystem:
   server.Post("/api/load", [e](const Req& req, Res& res) {
     auto b = body(req, res, true, "{\"name\": motion name}");
     if (!b) return;
-    auto name = string(*b, "name", res);
+    auto name = field(res, b->node().string("name"));
     if (!name) return;
     answer(res, *e, e->load(*name));
   });
   server.Post("/api/export", [e](const Req& req, Res& res) {
     auto b = body(req, res, true, "{\"name\", \"rate\"}");
     if (!b) return;
-    auto name = string(*b, "name", res);
+    auto name = field(res, b->node().string("name"));
     if (!name) return;
-    auto rate = number(*b, "rate", res, false);
-    if (!rate && b->contains("rate")) return;
+    bool ok = true;
+    auto rate = optional_field(res, *b, "rate", ok, [](const auto& n) { return n.number(); });
+    if (!ok) return;
     auto interpolation = motion::Interpolation::kLinear;
-    if (b->contains("interpolation")) {
-      if (!(*b)["interpolation"].is_string())
-        return reply_error(res, 400, "'interpolation' must be a string");
-      auto i = motion::interpolation_from_string((*b)["interpolation"].get<std::string>());
+    auto text =
+        optional_field(res, *b, "interpolation", ok, [](const auto& n) { return n.string(); });
+    if (!ok) return;
+    if (text) {
+      auto i = motion::interpolation_from_string(*text);
       if (!i) return reply_error(res, 400, i.error().message);
       interpolation = *i;
     }
@@ -179,13 +228,11 @@ void install_api(httplib::Server& server, Editor& editor, const std::filesystem:
   server.Post("/api/play", [e](const Req& req, Res& res) {
     auto b = body(req, res, false);
     if (!b) return;
-    auto speed = number(*b, "speed", res, false);
-    if (!speed && b->contains("speed")) return;
-    std::optional<bool> loop;
-    if (b->contains("loop")) {
-      if (!(*b)["loop"].is_boolean()) return reply_error(res, 400, "'loop' must be true or false");
-      loop = (*b)["loop"].get<bool>();
-    }
+    bool ok = true;
+    auto speed = optional_field(res, *b, "speed", ok, [](const auto& n) { return n.number(); });
+    if (!ok) return;
+    auto loop = optional_field(res, *b, "loop", ok, [](const auto& n) { return n.boolean(); });
+    if (!ok) return;
     answer(res, *e, e->play(speed, loop));
   });
   server.Post("/api/pause", [e](const Req&, Res& res) {
@@ -195,7 +242,7 @@ void install_api(httplib::Server& server, Editor& editor, const std::filesystem:
   server.Post("/api/seek", [e](const Req& req, Res& res) {
     auto b = body(req, res, true, "{\"time\": seconds}");
     if (!b) return;
-    auto t = number(*b, "time", res);
+    auto t = field(res, b->node().number("time"));
     if (!t) return;
     answer(res, *e, e->seek(*t));
   });
@@ -204,18 +251,12 @@ void install_api(httplib::Server& server, Editor& editor, const std::filesystem:
   server.Post("/api/keyframes", [e](const Req& req, Res& res) {
     auto b = body(req, res, false);
     if (!b) return;
-    auto t = number(*b, "time", res, false);
-    if (!t && b->contains("time")) return;
-    std::optional<std::vector<double>> position;
-    if (b->contains("position")) {
-      if (!(*b)["position"].is_array())
-        return reply_error(res, 400, "'position' must be an array (rad per joint)");
-      position.emplace();
-      for (const auto& v : (*b)["position"]) {
-        if (!v.is_number()) return reply_error(res, 400, "'position' must hold numbers only");
-        position->push_back(v.get<double>());
-      }
-    }
+    bool ok = true;
+    auto t = optional_field(res, *b, "time", ok, [](const auto& n) { return n.number(); });
+    if (!ok) return;
+    auto position = optional_field(res, *b, "position", ok,
+                                   [](const auto& n) { return n.template numbers<double>(); });
+    if (!ok) return;
     auto r = e->insert_keyframe(t, std::move(position));
     if (!r) return reply_error(res, r.error());
     reply(res, {{"index", *r}});
@@ -223,9 +264,9 @@ void install_api(httplib::Server& server, Editor& editor, const std::filesystem:
   server.Post("/api/keyframes/move", [e](const Req& req, Res& res) {
     auto b = body(req, res, true, "{\"index\", \"time\"}");
     if (!b) return;
-    auto i = index(*b, res);
+    auto i = field(res, b->node().integer<std::size_t>("index"));
     if (!i) return;
-    auto t = number(*b, "time", res);
+    auto t = field(res, b->node().number("time"));
     if (!t) return;
     auto r = e->move_keyframe(*i, *t);
     if (!r) return reply_error(res, r.error());
@@ -234,21 +275,21 @@ void install_api(httplib::Server& server, Editor& editor, const std::filesystem:
   server.Post("/api/keyframes/delete", [e](const Req& req, Res& res) {
     auto b = body(req, res, true, "{\"index\"}");
     if (!b) return;
-    auto i = index(*b, res);
+    auto i = field(res, b->node().integer<std::size_t>("index"));
     if (!i) return;
     answer(res, *e, e->delete_keyframe(*i));
   });
   server.Post("/api/keyframes/mirror", [e](const Req& req, Res& res) {
     auto b = body(req, res, true, "{\"index\"}");
     if (!b) return;
-    auto i = index(*b, res);
+    auto i = field(res, b->node().integer<std::size_t>("index"));
     if (!i) return;
     answer(res, *e, e->mirror_keyframe(*i));
   });
   server.Post("/api/interpolation", [e](const Req& req, Res& res) {
     auto b = body(req, res, true, "{\"interpolation\": \"linear\" | \"smooth\"}");
     if (!b) return;
-    auto s = string(*b, "interpolation", res);
+    auto s = field(res, b->node().string("interpolation"));
     if (!s) return;
     auto i = motion::interpolation_from_string(*s);
     if (!i) return reply_error(res, 400, i.error().message);
@@ -258,10 +299,10 @@ void install_api(httplib::Server& server, Editor& editor, const std::filesystem:
     auto b = body(req, res, true, "{\"joint name\": rad, ...}");
     if (!b) return;
     std::vector<std::pair<std::string, double>> values;
-    for (const auto& [name, v] : b->items()) {
-      if (!v.is_number())
-        return reply_error(res, 400, "joint '" + name + "': the value must be a number (rad)");
-      values.emplace_back(name, v.get<double>());
+    for (const auto& [name, node] : b->node().members()) {
+      auto v = field(res, node.number());  // rad
+      if (!v) return;
+      values.emplace_back(name, *v);
     }
     if (values.empty()) return reply_error(res, 400, "no joints given");
     answer(res, *e, e->set_joints(values));
@@ -274,43 +315,42 @@ void install_api(httplib::Server& server, Editor& editor, const std::filesystem:
   server.Post("/api/pedal", [e](const Req& req, Res& res) {
     auto b = body(req, res, true, "{\"pressed\": true | false, \"episode\"?: shown episode id}");
     if (!b) return;
-    if (!b->contains("pressed") || !(*b)["pressed"].is_boolean()) {
-      return reply_error(res, 400, "'pressed' (true or false) is required");
-    }
+    auto pressed = field(res, b->node().boolean("pressed"));
+    if (!pressed) return;
     std::optional<std::uint64_t> episode;
-    if (b->contains("episode") && !(*b)["episode"].is_null()) {
-      const json& v = (*b)["episode"];
-      if (!v.is_number_unsigned() || v.get<std::uint64_t>() == 0) {
-        return reply_error(res, 400, "'episode' must be the shown episode's id (an integer >= 1)");
-      }
-      episode = v.get<std::uint64_t>();
+    if (auto n = b->node().optional("episode"); n && !n->value().is_null()) {
+      episode = field(res, n->integer<std::uint64_t>(1));  // the shown episode's id
+      if (!episode) return;
     }
-    answer(res, *e, e->pedal((*b)["pressed"].get<bool>(), episode));
+    answer(res, *e, e->pedal(*pressed, episode));
   });
   server.Post("/api/stand_up", [e](const Req&, Res& res) { answer(res, *e, e->stand_up()); });
   server.Post("/api/compliant", [e](const Req& req, Res& res) {
     auto b = body(req, res, true, "{\"joints\": [names]}");
     if (!b) return;
-    if (!b->contains("joints") || !(*b)["joints"].is_array())
-      return reply_error(res, 400, "'joints' (an array of names) is required");
+    auto list = field(res, b->node().array("joints"));
+    if (!list) return;
     std::vector<std::string> joints;
-    for (const auto& j : (*b)["joints"]) {
-      if (!j.is_string()) return reply_error(res, 400, "'joints' must hold joint names");
-      joints.push_back(j.get<std::string>());
+    for (std::size_t k = 0; k < list->size(); ++k) {
+      auto name = field(res, list->element(k).string());
+      if (!name) return;
+      joints.push_back(std::move(*name));
     }
     answer(res, *e, e->set_compliant(joints));
   });
   server.Post("/api/touch", [e](const Req& req, Res& res) {
     auto b = body(req, res, true, "{\"sensor\", \"force\", \"duration\"}");
     if (!b) return;
-    if (!b->contains("sensor") || !(*b)["sensor"].is_number_integer()) {
-      return reply_error(res, 400, "'sensor' (sensor id, an integer) is required");
-    }
-    auto force = number(*b, "force", res);
+    // The sensor's id as given: never truncated to an int (4294967376 is not sensor 80).
+    auto sensor = field(res, b->node().integer<int>("sensor", 0));
+    if (!sensor) return;
+    auto force = field(res, b->node().number("force"));
     if (!force) return;
-    auto duration = number(*b, "duration", res, false);
-    if (!duration && b->contains("duration")) return;
-    answer(res, *e, e->touch((*b)["sensor"].get<int>(), *force, duration.value_or(0.3)));
+    bool ok = true;
+    auto duration =
+        optional_field(res, *b, "duration", ok, [](const auto& n) { return n.number(); });
+    if (!ok) return;
+    answer(res, *e, e->touch(*sensor, *force, duration.value_or(0.3)));
   });
 
   server.Get("/api/examples", [e](const Req&, Res& res) { reply(res, e->examples()); });
@@ -332,11 +372,21 @@ void install_api(httplib::Server& server, Editor& editor, const std::filesystem:
   // The live event stream (Server-Sent Events): state, joints, tactile (~20 Hz), interpretation,
   // motion, taught, teach_failed, counters, health, example. A comment line every second keeps it
   // alive.
-  server.Get("/api/events", [e](const Req&, Res& res) {
+  // Each stream holds a worker for as long as it is open: bounded, so streams cannot starve the
+  // requests.
+  auto streams = std::make_shared<std::atomic<std::size_t>>(0);
+  server.Get("/api/events", [e, streams, max = options.max_event_streams](const Req&, Res& res) {
+    if (streams->fetch_add(1) >= max) {
+      streams->fetch_sub(1);
+      return reply_error(
+          res, 503,
+          "too many event streams open (" + std::to_string(max) + "): close a page first");
+    }
     auto sub = e->events().subscribe();
     res.set_header("Cache-Control", "no-cache");
     res.set_chunked_content_provider(
-        "text/event-stream", [sub, e](std::size_t, httplib::DataSink& sink) {
+        "text/event-stream",
+        [sub, e](std::size_t, httplib::DataSink& sink) {
           if (sub->closed()) {
             sink.done();
             return false;
@@ -349,7 +399,8 @@ void install_api(httplib::Server& server, Editor& editor, const std::filesystem:
             return false;
           }
           return sink.write(out.data(), out.size());
-        });
+        },
+        [streams](bool) { streams->fetch_sub(1); });
   });
   server.set_error_handler([](const Req& req, Res& res) {
     if (res.status == 404 && req.path.rfind("/api/", 0) == 0 && res.body.empty()) {
@@ -381,8 +432,8 @@ void install_api(httplib::Server& server, Editor& editor, const std::filesystem:
     }
   });
 
-  if (!static_dir.empty() && std::filesystem::is_directory(static_dir))
-    server.set_mount_point("/", static_dir.string());
+  if (!options.static_dir.empty() && std::filesystem::is_directory(options.static_dir))
+    server.set_mount_point("/", options.static_dir.string());
 }
 
 }  // namespace tbt::editor

@@ -789,7 +789,8 @@ Result<void> Editor::stand_up() {
 void Editor::on_diagnostics(const tmsg::Diagnostics_& d, const dds::ParticipantKey& from) {
   std::lock_guard<std::mutex> l(mutex_);
   const auto now = Clock::now();
-  if (d.process() == "tbt-interpreter") {
+  // Peers are known by the roles they announce, not by process names.
+  if (dds::has_role(d, dds::role::kInterpreter)) {
     interpreter_seen_ = now;
     if (d.pid() != interpreter_pid_ || d.host() != interpreter_host_) {
       // Another process (a restart): what the last one said about its skin no longer holds.
@@ -803,9 +804,9 @@ void Editor::on_diagnostics(const tmsg::Diagnostics_& d, const dds::ParticipantK
       if (kv.key() == "config") interpreter_config_ = to_valid_utf8(kv.value());
       if (kv.key() == "skin") interpreter_skin_ = to_valid_utf8(kv.value());
     }
-  } else if (d.process() == "tbt-sim" || d.process() == "tbt-bridge") {
+  } else if (dds::has_role(d, dds::role::kRobot)) {
     simulator_seen_ = now;
-    if (d.process() == "tbt-sim") simulator_key_ = from;
+    if (dds::has_role(d, dds::role::kSimulator)) simulator_key_ = from;
     robot_source_ = to_valid_utf8(d.process());
     for (const auto& kv : d.values()) {
       if (kv.key() == "fallen") robot_fallen_ = kv.value() == "yes";

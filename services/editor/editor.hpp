@@ -178,13 +178,13 @@ class Editor {
   Clock::time_point last_joint_states_{};
   std::vector<float> tactile_peak_;  // per sensor, the maximum since the last event
   std::optional<Clock::time_point> interpreter_seen_, simulator_seen_;
-  std::optional<dds::ParticipantKey> simulator_key_;  // the tbt-sim that last spoke
+  std::optional<dds::ParticipantKey> simulator_key_;  // the simulator that last spoke
   bool robot_fallen_ = false;  // tbt-sim's diagnostics say fallen (trunk tilted past 45 deg)
   std::optional<Eigen::Quaterniond> imu_orientation_;  // world <- IMU frame
   Clock::time_point last_imu_{};
   std::string interpreter_user_, interpreter_config_, interpreter_skin_, interpreter_host_;
   std::uint32_t interpreter_pid_ = 0;
-  std::string robot_source_;  // "tbt-sim" or "tbt-bridge"
+  std::string robot_source_;  // the process of the role "robot" (tbt-sim, tbt-bridge)
 
   template <class Spec>
   using WriterOf = std::unique_ptr<dds::Writer<std::remove_cvref_t<Spec>>>;

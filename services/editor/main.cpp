@@ -8,10 +8,8 @@
 
 #include "api.hpp"
 #include "editor.hpp"
-#include "tbt/cli/args.hpp"
-#include "tbt/core/exit.hpp"
+#include "tbt/cli/program.hpp"
 #include "tbt/core/files.hpp"
-#include "tbt/dds/shutdown.hpp"
 
 // Last: it pulls in <resolv.h>, whose `_res` macro breaks Eigen headers included after it.
 #include <httplib.h>
@@ -22,7 +20,11 @@ constexpr const char* kUsage =
     "usage: tbt-editor [--robot DIR] [--domain N] [--profiles FILE] [--motion FILE]\n"
     "                  [--http-host ADDR] [--http-port PORT] [--rate HZ] [--soft-speed RAD_S]\n"
     "                  [--data-dir DIR] [--no-autosave] [--user NAME] [--web DIR]\n"
+    "                  [--allow-host NAMES]\n"
     "  --http-host ADDR   where the control API listens (default 127.0.0.1: this machine only)\n"
+    "  --allow-host NAMES host names (comma-separated) the page may be opened under besides\n"
+    "                     127.0.0.1 and localhost, e.g. this machine's name with --http-host\n"
+    "                     0.0.0.0; a request addressed to any other host is refused\n"
     "  --http-port PORT   default 8080; 0 picks a free port (printed on start)\n"
     "  --rate HZ          joint_command rate while playing (default 50)\n"
     "  --soft-speed RAD_S joint speed of the soft start, seek and send-once (default 1.0)\n"
@@ -33,37 +35,27 @@ constexpr const char* kUsage =
     "  --user NAME        user profile sent with teach requests (default: the interpreter's)\n"
     "  --web DIR          the page served at / (default: the built page, if any)\n";
 
-int fail(const tbt::Error& e) {
-  return tbt::report_failure("tbt-editor", e);
-}
-int usage_error(const std::string& message) {
-  tbt::report_usage("tbt-editor", message);
-  std::fputs(kUsage, stderr);
-  return tbt::kExitUsage;
-}
+const tbt::cli::Program program("tbt-editor", kUsage);
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  using tbt::dds::ShutdownSignal;
-  auto args = tbt::cli::Args::parse(argc, argv,
-                                    {"robot", "domain", "profiles", "motion", "http-host",
-                                     "http-port", "rate", "soft-speed", "data-dir", "user", "web"},
-                                    {"help", "no-autosave"});
-  if (!args) return usage_error(args.error().message);
-  if (args->flag("help")) {
-    std::fputs(kUsage, stdout);
-    return 0;
-  }
+  auto args = program.parse(argc, argv,
+                            {"robot", "motion", "http-host", "http-port", "rate", "soft-speed",
+                             "data-dir", "user", "web", "allow-host"},
+                            {"no-autosave"});
+  if (!args) return program.usage_error(args.error().message);
+  if (args->flag("help")) return program.help();
+  auto bus = program.bus_options(*args);
+  if (!bus) return program.usage_error(bus.error().message);
   auto port = args->number("http-port", 8080, 0, 65535);
   auto rate = args->number("rate", 50, 1, 1000);
-  auto domain = args->number("domain", -1, -1, 232);
   auto soft = args->number("soft-speed", 1.0, 0.01, 10.0);
-  for (const auto* r : {&port, &rate, &domain, &soft}) {
-    if (!*r) return usage_error(r->error().message);
+  for (const auto* r : {&port, &rate, &soft}) {
+    if (!*r) return program.usage_error(r->error().message);
   }
   auto robot = tbt::robot::Description::load(args->get("robot", TBT_DEFAULT_ROBOT));
-  if (!robot) return fail(robot.error());
+  if (!robot) return program.fail(robot.error());
 
   tbt::editor::EditorOptions options;
   options.rate_hz = *rate;
@@ -73,21 +65,16 @@ int main(int argc, char** argv) {
   options.autosave = !args->flag("no-autosave");
   options.user = args->get("user", "");
 
-  ShutdownSignal::install();
-  tbt::dds::ParticipantOptions po;
-  po.domain_id = static_cast<int>(*domain);
-  po.profiles_file = args->get("profiles");
-  po.name = "tbt-editor";
-  auto participant = tbt::dds::Participant::create(po);
-  if (!participant) return fail(participant.error());
+  auto participant = program.join_bus(*bus);
+  if (!participant) return program.fail(participant.error());
 
   tbt::editor::Editor editor(*robot, **participant, options);
-  if (auto s = editor.start(); !s) return fail(s.error());
+  if (auto s = editor.start(); !s) return program.fail(s.error());
   if (args->has("motion")) {
     auto m = tbt::motion::Motion::load(args->get("motion"));
-    if (!m) return fail(m.error());
+    if (!m) return program.fail(m.error());
     if (auto r = editor.set_motion(std::move(*m)); !r)
-      return fail({r.error().code, args->get("motion") + ": " + r.error().message});
+      return program.fail({r.error().code, args->get("motion") + ": " + r.error().message});
   } else if (options.autosave && std::filesystem::exists(editor.autosave_path())) {
     // Recovery: the last edited motion comes back after a crash or a restart.
     auto m = tbt::motion::Motion::load(editor.autosave_path());
@@ -105,8 +92,19 @@ int main(int argc, char** argv) {
   httplib::Server server;
   // SSE streams hold a worker each: room for several pages and scripts at once.
   server.new_task_queue = [] { return new httplib::ThreadPool(16); };
-  tbt::editor::install_api(server, editor, args->get("web", TBT_DEFAULT_WEB_DIR));
   const std::string host = args->get("http-host", "127.0.0.1");
+  tbt::editor::ApiOptions api;
+  api.static_dir = args->get("web", TBT_DEFAULT_WEB_DIR);
+  if (host != "0.0.0.0" && host != "::") api.allowed_hosts.push_back(host);
+  for (std::string names = args->get("allow-host", ""); !names.empty();) {
+    const auto comma = names.find(',');
+    if (std::string name = names.substr(0, comma); !name.empty()) api.allowed_hosts.push_back(name);
+    names = comma == std::string::npos ? "" : names.substr(comma + 1);
+  }
+  // Slow or silent sockets give their worker back; bodies are bounded.
+  server.set_read_timeout(3, 0);
+  server.set_payload_max_length(16u << 20);
+  tbt::editor::install_api(server, editor, api);
   int bound = static_cast<int>(*port);
   if (bound == 0) {
     bound = server.bind_to_any_port(host);
@@ -114,8 +112,9 @@ int main(int argc, char** argv) {
     bound = -1;
   }
   if (bound < 0)
-    return fail({tbt::ErrorCode::kUnavailable,
-                 "cannot listen on " + host + ":" + std::to_string(static_cast<int>(*port))});
+    return program.fail(
+        {tbt::ErrorCode::kUnavailable,
+         "cannot listen on " + host + ":" + std::to_string(static_cast<int>(*port))});
   std::thread http([&server] { server.listen_after_bind(); });
   std::fprintf(stderr,
                "tbt-editor: control API on http://%s:%d/api/state, domain %d, motions in %s\n",

@@ -7,8 +7,10 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "tbt/dds/time.hpp"
+#include "tbt/dds/topics.hpp"
 #include "tbt/motion/motion.hpp"
 #include "tbt/robot/description.hpp"
 #include "tbt/testing/editor_client.hpp"
@@ -289,9 +291,9 @@ TEST_F(EditorProcess, StandUpPutsAFallenRobotBackAtThePostureAtThePlayhead) {
   ASSERT_TRUE(api_->wait_state([](const json& s) { return s["health"]["simulator"] == true; }));
   ASSERT_EQ(api_->post("/api/keyframes", {{"time", 0.0}}).status, 200);
   ASSERT_EQ(api_->post("/api/joints", {{"m01.neckP", 0.3}}).status, 200);
-  ASSERT_TRUE(client_->joint_probe().wait(
-      [&](const auto& j) { return std::abs(j.position()[neck] - 0.3) < 0.03; }))
-      << "the posture at the playhead";
+  ASSERT_TRUE(client_->joint_probe().wait([&](const auto& j) {
+    return std::abs(j.position()[neck] - 0.3) < 0.03;
+  })) << "the posture at the playhead";
   // The trunk's tilt from the vertical (degrees) and the root's height of an event's base pose.
   auto tilt = [](const json& base) {
     const double x = base["orientation"][0], y = base["orientation"][1];
@@ -372,6 +374,184 @@ TEST_F(EditorProcess, EventStreamCarriesStateJointsSkinAndEdits) {
       EXPECT_EQ(e.data["health"]["robot"], true);
     }
   }
+}
+
+// Hostile input on the HTTP side: invalid UTF-8 in the path or the body is refused with a JSON
+// reason, and the editor goes on answering.
+TEST_F(EditorProcess, NoRequestEndsTheEditorAndTextThatIsNotUtf8IsRefused) {
+  auto path = api_->get("/api/%FF");
+  EXPECT_EQ(path.status, 404);
+  EXPECT_TRUE(path.body.contains("error")) << path.text;
+  auto body = api_->post_text("/api/joints", "{\"m00.neckY\": 0.1, \"\xFF\": 1}");
+  EXPECT_EQ(body.status, 400) << body.text;
+  EXPECT_TRUE(body.body.contains("error")) << body.text;
+  auto motion = api_->put("/api/motion", "{\"format\": \"tbt-motion\", \"name\": \"\xFF\"}");
+  EXPECT_EQ(motion.status, 400) << motion.text;
+  EXPECT_TRUE(editor_->running());
+  auto s = api_->get("/api/state");
+  EXPECT_EQ(s.status, 200);
+  EXPECT_EQ(s.body["keyframes"], 0) << "nothing refused was applied";
+}
+
+// Hostile input on the bus: text that is not UTF-8 (a pedal's source, a process's diagnostics)
+// reaches the state and the page's event stream replaced, and never ends the editor.
+TEST_F(EditorProcess, BusTextThatIsNotUtf8ReachesThePageReplaced) {
+  auto pw = client_->participant().make_writer(tbt::topics::kPedal);
+  auto dw = client_->participant().make_writer(tbt::topics::kDiagnostics);
+  ASSERT_TRUE(pw && dw);
+  ASSERT_TRUE((*pw)->wait_for_matched(1, std::chrono::seconds(10)));
+  ASSERT_TRUE((*dw)->wait_for_matched(1, std::chrono::seconds(10)));
+  tbt_msgs::msg::dds_::Pedal_ pedal;
+  pedal.header().stamp(tbt::dds::stamp_now());
+  pedal.pressed(true);  // nothing touched yet: ignored, and last_error names the source
+  pedal.source("foot\xFF");
+  ASSERT_TRUE((*pw)->write(pedal));
+  tbt_msgs::msg::dds_::Diagnostics_ d;
+  d.header().stamp(tbt::dds::stamp_now());
+  d.process("tbt-interpreter");
+  d.roles({"interpreter"});
+  d.idl_version(tbt_msgs::msg::IDL_VERSION);
+  tbt_msgs::msg::dds_::KeyValue_ kv;
+  kv.key("user");
+  kv.value(
+      "us\xFF"
+      "er");
+  d.values().push_back(kv);
+  ASSERT_TRUE((*dw)->write(d));
+  const std::string replaced = "\xEF\xBF\xBD";
+  ASSERT_TRUE(api_->wait_state([&](const json& st) {
+    return st["user"] == "us" + replaced + "er" &&
+           st["last_error"].get<std::string>().find("foot" + replaced) != std::string::npos;
+  })) << state().dump(-1, ' ', false, json::error_handler_t::replace);
+  auto events = api_->read_events([](const auto& ev) {
+    return std::any_of(ev.begin(), ev.end(), [](const auto& e) { return e.type == "state"; });
+  });
+  auto st =
+      std::find_if(events.begin(), events.end(), [](const auto& e) { return e.type == "state"; });
+  ASSERT_NE(st, events.end()) << "the event stream carries the state";
+  EXPECT_EQ(st->data["user"], "us" + replaced + "er");
+  EXPECT_TRUE(editor_->running());
+}
+
+// An edit the editor could not make durable is not acknowledged as saved: the API answers an
+// error (the edit stays made, and is written once the disk is back).
+TEST_F(EditorProcess, AnEditThatCannotBeMadeDurableIsAnsweredWithAnError) {
+  const auto motions = data_ / "motions";
+  std::filesystem::remove_all(motions);
+  std::filesystem::create_directories(data_);
+  { std::ofstream block(motions); }  // a file where the directory should be: nothing can be written
+  ASSERT_TRUE(std::filesystem::is_regular_file(motions));
+  auto r = api_->post("/api/keyframes", {{"time", 0.0}});
+  EXPECT_EQ(r.status, 500) << r.text;
+  EXPECT_NE(r.text.find("not on disk"), std::string::npos) << r.text;
+  EXPECT_NE(state()["last_error"].get<std::string>().find("autosave failed"), std::string::npos);
+  std::filesystem::remove(motions);
+  r = api_->post("/api/keyframes", {{"time", 1.0}});
+  EXPECT_EQ(r.status, 200) << r.text;
+  EXPECT_EQ(state()["last_error"], "") << "the disk is back: the failure no longer holds";
+  auto m = tbt::motion::Motion::load(motions / "autosave.motion.json");
+  ASSERT_TRUE(m) << m.error().message;
+  EXPECT_EQ(m->keyframes().size(), 2U) << "both edits are on disk";
+}
+
+// Many clients editing at once: the autosave has one writer, so every read of it is a whole
+// motion and the last one is the motion as edited.
+TEST_F(EditorProcess, ConcurrentEditsLeaveTheAutosaveWholeAtEveryRead) {
+  ASSERT_EQ(api_->post("/api/keyframes", {{"time", 0.0}}).status, 200);
+  const auto autosave = data_ / "motions" / "autosave.motion.json";
+  std::atomic<bool> done{false};
+  std::atomic<int> reads{0}, unparsable{0}, refused{0};
+  std::thread reader([&] {
+    while (!done) {
+      std::ifstream in(autosave, std::ios::binary);
+      std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+      if (!in && text.empty()) continue;
+      ++reads;
+      if (!tbt::motion::Motion::from_json_text(text, "autosave")) ++unparsable;
+    }
+  });
+  std::vector<std::thread> clients;
+  for (int c = 0; c < 6; ++c) {
+    clients.emplace_back([&, c] {
+      tbt::testing::EditorClient client(port_);
+      for (int i = 0; i < 20; ++i) {
+        const double v = 0.01 * (c * 20 + i) - 0.5;
+        if (client.post("/api/joints", {{"m00.neckY", v}}).status != 200) ++refused;
+      }
+    });
+  }
+  for (auto& t : clients) t.join();
+  done = true;
+  reader.join();
+  EXPECT_EQ(refused, 0);
+  EXPECT_GT(reads, 0);
+  EXPECT_EQ(unparsable, 0) << "of " << reads << " reads";
+  auto m = tbt::motion::Motion::load(autosave);
+  ASSERT_TRUE(m) << m.error().message;
+  EXPECT_EQ(json::parse(m->to_json_text())["keyframes"], json(keyframes()))
+      << "the autosave is the motion as last edited";
+}
+
+// Another site's page in the user's browser may send simple requests to the editor: none may
+// change anything. A form or text/plain POST is not JSON, a request from another origin is
+// refused, and a page rebound to this address by DNS names another host.
+TEST_F(EditorProcess, AnotherSitesPageCannotMoveTheRobot) {
+  const std::string neck = R"({"m00.neckY": 0.9})";
+  auto plain = api_->post_text("/api/joints", neck, "text/plain");
+  EXPECT_EQ(plain.status, 403) << plain.text;
+  EXPECT_NE(plain.text.find("JSON"), std::string::npos) << plain.text;
+  auto form = api_->post_text("/api/joints", "m00.neckY=0.9", "application/x-www-form-urlencoded");
+  EXPECT_EQ(form.status, 403);
+  auto cross = api_->send("POST", "/api/joints", neck, "application/json",
+                          {{"Origin", "http://evil.example"}});
+  EXPECT_EQ(cross.status, 403) << cross.text;
+  auto rebound =
+      api_->send("GET", "/api/state", "", "", {{"Host", "evil.example:" + std::to_string(port_)}});
+  EXPECT_EQ(rebound.status, 403) << rebound.text;
+  auto s = state();
+  EXPECT_EQ(s["keyframes"], 0) << "nothing refused was applied";
+  // The page itself, from its own origin, may.
+  auto own = api_->send("POST", "/api/joints", neck, "application/json",
+                        {{"Origin", "http://127.0.0.1:" + std::to_string(port_)}});
+  EXPECT_EQ(own.status, 200) << own.text;
+}
+
+// Event streams hold a worker each: beyond the bound they are refused, and requests still pass.
+TEST_F(EditorProcess, EventStreamsCannotStarveTheApi) {
+  constexpr int kBound = 8;  // the editor's default
+  std::atomic<int> streaming{0};
+  std::atomic<bool> release{false};
+  std::vector<std::thread> pages;
+  for (int i = 0; i < kBound; ++i) {
+    pages.emplace_back([&] {
+      tbt::testing::EditorClient page(port_);
+      bool counted = false;
+      (void)page.read_events(
+          [&](const auto& ev) {
+            if (!ev.empty() && !counted) {
+              counted = true;
+              ++streaming;
+            }
+            return release.load();
+          },
+          std::chrono::seconds(30));
+    });
+  }
+  tbt::testing::EditorClient other(port_);
+  ASSERT_TRUE(other.wait_state([&](const json&) { return streaming == kBound; }))
+      << streaming << " of " << kBound << " streams open";
+  auto refused = other.get("/api/events");
+  EXPECT_EQ(refused.status, 503) << refused.text;
+  EXPECT_EQ(other.get("/api/state").status, 200) << "requests still pass";
+  EXPECT_EQ(other.post("/api/keyframes", {{"time", 0.0}}).status, 200);
+  release = true;
+  for (auto& t : pages) t.join();
+  // Closed streams give their places back (the editor notices a closed one at its next write).
+  std::vector<tbt::testing::SseEvent> events;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (events.empty() && std::chrono::steady_clock::now() < deadline)
+    events = other.read_events([](const auto& ev) { return !ev.empty(); });
+  EXPECT_FALSE(events.empty()) << "a stream opens again once the others are closed";
 }
 
 }  // namespace

@@ -537,6 +537,18 @@ std::optional<Command> Session::tick(double now) {
       }
     }
     command = make_command(0.0);
+    // The command carries its own bound: a joint moves at most twice as fast as the motion moves
+    // it (never slower than the soft speed). Where the robot is not where the motion is (a soft
+    // start that ended on its deadline while a loaded simulator lagged, a loop's wrap from the
+    // end to the start), it goes there at that speed, not at the servo's.
+    const double period = 1.0 / options_.rate_hz;
+    auto before = motion_.posture_at(std::max(0.0, playhead_ - period * speed_),
+                                     motion_.interpolation());
+    command->max_velocity.assign(command->position.size(), options_.soft_speed);
+    for (std::size_t j = 0; before && j < command->position.size(); ++j) {
+      const double motion_speed = std::abs(command->position[j] - (*before)[j]) / period;
+      command->max_velocity[j] = std::max(options_.soft_speed, 2.0 * motion_speed);
+    }
   } else if (send_once_) {
     command = make_command(send_velocity_);
   }

@@ -246,8 +246,12 @@ TEST(Session, PlaybackSoftStartsFarFromThePostureThenFollowsTheClock) {
   c = f.s.tick(10.52);
   EXPECT_EQ(f.s.mode(), Mode::kPlay);
   ASSERT_TRUE(c);
-  EXPECT_TRUE(c->max_velocity.empty());  // on the clock: the servos' own speed
   EXPECT_NEAR(f.s.playhead(), 2.0 / 50.0, 1e-12);
+  // On the clock, each joint bounded by twice the motion's own speed, at least the soft speed:
+  // the knee moves 1 rad in 2 s of motion, played at 2x: 1 rad/s.
+  ASSERT_EQ(c->max_velocity.size(), robot().motor_count());
+  EXPECT_NEAR(c->max_velocity[motor("m07.lKnee")], 2.0, 1e-9);
+  EXPECT_DOUBLE_EQ(c->max_velocity[motor("m16.lShP")], 1.0);
   for (int i = 0; i < 100; ++i) (void)f.s.tick(11.0);
   EXPECT_EQ(f.s.mode(), Mode::kPause);  // stopped at the end
   EXPECT_DOUBLE_EQ(f.s.playhead(), 2.0);

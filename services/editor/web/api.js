@@ -11,9 +11,10 @@ export class ApiError extends Error {
 
 async function request(method, path, body) {
   const init = { method, headers: {} };
-  if (body !== undefined) {
+  // The editor takes changes as JSON only (a cross-site form cannot send it): always a JSON body.
+  if (method !== 'GET') {
     init.headers['Content-Type'] = 'application/json';
-    init.body = JSON.stringify(body);
+    init.body = JSON.stringify(body === undefined ? {} : body);
   }
   const res = await fetch(path, init);
   const text = await res.text();
