@@ -44,6 +44,14 @@ ApiReply EditorClient::post_text(const std::string& path, const std::string& bod
                                  const std::string& content_type) {
   return to_reply(http_->Post(path, body, content_type));
 }
+ApiReply EditorClient::send(const std::string& method, const std::string& path,
+                            const std::string& body, const std::string& content_type,
+                            const std::vector<std::pair<std::string, std::string>>& headers) {
+  httplib::Headers h;
+  for (const auto& [k, v] : headers) h.emplace(k, v);
+  if (method == "GET") return to_reply(http_->Get(path, h));
+  return to_reply(http_->Post(path, h, body, content_type));
+}
 
 json EditorClient::state() {
   auto r = get("/api/state");

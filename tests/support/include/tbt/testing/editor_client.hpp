@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace httplib {
@@ -42,6 +43,10 @@ class EditorClient {
   // A body sent as given (bytes a JSON encoder would refuse to write, another content type).
   ApiReply post_text(const std::string& path, const std::string& body,
                      const std::string& content_type = "application/json");
+  // A request with headers of the caller's (Host, Origin: as another site's page would send).
+  ApiReply send(const std::string& method, const std::string& path, const std::string& body,
+                const std::string& content_type,
+                const std::vector<std::pair<std::string, std::string>>& headers);
   nlohmann::json state();
   // Polls the state until `pred` holds; false after `timeout`.
   bool wait_state(const std::function<bool(const nlohmann::json&)>& pred,
