@@ -20,7 +20,7 @@ target_link_libraries(tbt_sim PUBLIC tbt::sim_world tbt::robot_io tbt::dds tbt::
                       PRIVATE tbt::bridge_joint_mode tbt::warnings)
 
 add_executable(tbt-sim src/main.cpp)
-target_link_libraries(tbt-sim PRIVATE tbt::sim tbt::cli tbt::warnings)
+target_link_libraries(tbt-sim PRIVATE tbt::sim tbt::cli_program tbt::warnings)
 
 # A plain harness printing a Markdown table.
 add_executable(tbt_sim_bench bench/sim_bench.cpp)

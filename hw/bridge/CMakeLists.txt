@@ -18,7 +18,7 @@ target_link_libraries(tbt_bridge_safety PUBLIC tbt::can_codec PRIVATE tbt::warni
 
 add_executable(tbt-bridge src/main.cpp src/bridge.cpp)
 target_link_libraries(tbt-bridge PRIVATE tbt_bridge_safety tbt::bridge_topics tbt::bridge_joint_mode
-                      tbt::robot_io tbt::can_transport tbt::robot tbt::cli tbt::warnings)
+                      tbt::robot_io tbt::can_transport tbt::robot tbt::cli_program tbt::warnings)
 
 if(BUILD_TESTING)
   add_executable(tbt_bridge_safety_test tests/safety_test.cpp)

@@ -5,17 +5,14 @@
 #include <string>
 
 #include "board_link.hpp"
-#include "tbt/cli/args.hpp"
-#include "tbt/core/exit.hpp"
+#include "tbt/cli/program.hpp"
 #include "tbt/dds/participant.hpp"
-#include "tbt/dds/shutdown.hpp"
 #include "tbt/robot/description.hpp"
 #include "tbt/sim/simulator.hpp"
 #include "tbt/sim/world.hpp"
 
 namespace {
 
-using tbt::dds::ShutdownSignal;
 
 constexpr const char* kUsage =
     "usage: tbt-sim [--robot DIR] [--domain N] [--profiles FILE] [--lockstep]\n"
@@ -34,67 +31,50 @@ constexpr const char* kUsage =
     "  --board-rate HZ    state cycles per simulated second (default 200 classic, 1000 FD)\n"
     "  --host-timeout S   no host heartbeat for S (wall clock): hold (default 0.3)\n";
 
-int fail(const tbt::Error& e) {
-  return tbt::report_failure("tbt-sim", e);
-}
-int usage_error(const std::string& message) {
-  tbt::report_usage("tbt-sim", message);
-  std::fputs(kUsage, stderr);
-  return tbt::kExitUsage;
-}
+const tbt::cli::Program program("tbt-sim", kUsage);
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  auto args = tbt::cli::Args::parse(
-      argc, argv,
-      {"robot", "domain", "profiles", "physics-rate", "iterations", "tactile-rate", "joint-rate",
-       "imu-rate", "seed", "board", "board-rate", "host-timeout"},
-      {"lockstep", "quiet", "help"});
-  if (!args) {
-    return usage_error(args.error().message);
-  }
-  if (args->flag("help")) {
-    std::fputs(kUsage, stdout);
-    return 0;
-  }
+  auto args = program.parse(argc, argv,
+                            {"robot", "physics-rate", "iterations", "tactile-rate", "joint-rate",
+                             "imu-rate", "seed", "board", "board-rate", "host-timeout"},
+                            {"lockstep", "quiet"});
+  if (!args) return program.usage_error(args.error().message);
+  if (args->flag("help")) return program.help();
+  auto bus = program.bus_options(*args);
+  if (!bus) return program.usage_error(bus.error().message);
   auto physics = args->number("physics-rate", 1000, 100, 10000);
   auto iterations = args->number("iterations", tbt::sim::WorldOptions{}.solver_iterations, 1, 1000);
   auto tactile = args->number("tactile-rate", 200, 0, 10000);
   auto joint = args->number("joint-rate", 100, 0, 10000);
   auto imu = args->number("imu-rate", 100, 0, 10000);
   auto seed = args->number("seed", 1, 0, 1e15);
-  auto domain = args->number("domain", -1, -1, 232);
   auto board_rate = args->number("board-rate", 0, 0, 10000);
   auto host_timeout = args->number("host-timeout", 0.3, 0.05, 60);
-  for (const auto* r : {&physics, &iterations, &tactile, &joint, &imu, &seed, &domain, &board_rate,
-                        &host_timeout}) {
-    if (!*r) return usage_error(r->error().message);
+  for (const auto* r :
+       {&physics, &iterations, &tactile, &joint, &imu, &seed, &board_rate, &host_timeout}) {
+    if (!*r) return program.usage_error(r->error().message);
   }
 
   auto description = tbt::robot::Description::load(args->get("robot", TBT_DEFAULT_ROBOT));
-  if (!description) return fail(description.error());
+  if (!description) return program.fail(description.error());
 
   tbt::sim::WorldOptions wo;
   wo.step = 1.0 / *physics;
   wo.solver_iterations = static_cast<int>(*iterations);
   wo.seed = static_cast<std::uint64_t>(*seed);
   auto world = tbt::sim::World::create(*description, wo);
-  if (!world) return fail(world.error());
+  if (!world) return program.fail(world.error());
 
-  ShutdownSignal::install();
-  tbt::dds::ParticipantOptions po;
-  po.domain_id = static_cast<int>(*domain);
-  po.profiles_file = args->get("profiles");
-  po.name = "tbt-sim";
-  auto participant = tbt::dds::Participant::create(po);
-  if (!participant) return fail(participant.error());
+  auto participant = program.join_bus(*bus);
+  if (!participant) return program.fail(participant.error());
 
   std::unique_ptr<tbt::sim::BoardLink> board;
   if (args->has("board")) {
     auto b = tbt::sim::BoardLink::open(args->get("board"), **world,
                                        tbt::sim::BoardOptions{*board_rate, *host_timeout});
-    if (!b) return fail(b.error());
+    if (!b) return program.fail(b.error());
     board = std::move(*b);
     std::fprintf(stderr, "tbt-sim: acting as the board on %s, %.0f state cycles/s\n",
                  board->transport_text().c_str(), board->state_rate());
@@ -106,7 +86,7 @@ int main(int argc, char** argv) {
   so.imu_rate = *imu;
   so.quiet = args->flag("quiet");
   auto sim = tbt::sim::Simulator::create(**world, **participant, so, board.get());
-  if (!sim) return fail(sim.error());
+  if (!sim) return program.fail(sim.error());
   std::fprintf(stderr, "tbt-sim: robot '%s' (%zu motors, %zu sensors) on domain %d, %s\n",
                description->name().c_str(), description->motor_count(), description->sensor_count(),
                (*participant)->domain_id(),

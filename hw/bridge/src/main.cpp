@@ -3,9 +3,7 @@
 #include <string>
 
 #include "bridge.hpp"
-#include "tbt/cli/args.hpp"
-#include "tbt/core/exit.hpp"
-#include "tbt/dds/shutdown.hpp"
+#include "tbt/cli/program.hpp"
 #include "tbt/dds/time.hpp"
 
 namespace {
@@ -33,23 +31,16 @@ constexpr const char* kUsage =
     "                      (rt/tbt/bridge/estop); exit 0 once every bridge found acknowledged\n"
     "                      it, 1 when none answers within --wait S (5)\n";
 
-int fail(const tbt::Error& e) {
-  return tbt::report_failure("tbt-bridge", e);
-}
-int usage_error(const std::string& message) {
-  tbt::report_usage("tbt-bridge", message);
-  std::fputs(kUsage, stderr);
-  return tbt::kExitUsage;
-}
+const tbt::cli::Program program("tbt-bridge", kUsage);
 
 // --estop / --reenable: one sample on rt/tbt/bridge/estop, acknowledged by every bridge that
 // matched. The bridge acts on it in its listener, before it acknowledges.
 int send_estop(bool stop, const std::string& source, double wait,
                const tbt::dds::ParticipantOptions& po) {
   auto participant = tbt::dds::Participant::create(po);
-  if (!participant) return fail(participant.error());
+  if (!participant) return program.fail(participant.error());
   auto writer = (*participant)->make_writer(tbt::bridge::kEstopTopic);
-  if (!writer) return fail(writer.error());
+  if (!writer) return program.fail(writer.error());
   const auto bound = std::chrono::milliseconds(static_cast<long>(wait * 1000));
   if (!(*writer)->wait_for_matched(1, bound)) {
     std::fprintf(stderr, "tbt-bridge: no tbt-bridge found on domain %d\n",
@@ -76,34 +67,26 @@ int send_estop(bool stop, const std::string& source, double wait,
 }  // namespace
 
 int main(int argc, char** argv) {
-  auto args = tbt::cli::Args::parse(
-      argc, argv,
-      {"can", "robot", "domain", "profiles", "hold-timeout", "release-timeout", "on-timeout",
-       "max-speed", "board-timeout", "command-rate", "state-rate", "source", "wait"},
-      {"estop", "reenable", "quiet", "help"});
-  if (!args) {
-    return usage_error(args.error().message);
-  }
-  if (args->flag("help")) {
-    std::fputs(kUsage, stdout);
-    return 0;
-  }
-  auto domain = args->number("domain", -1, -1, 232);
-  if (!domain) return usage_error(domain.error().message);
-  tbt::dds::ParticipantOptions po;
-  po.domain_id = static_cast<int>(*domain);
-  po.profiles_file = args->get("profiles");
-  po.name = "tbt-bridge";
+  auto args =
+      program.parse(argc, argv,
+                    {"can", "robot", "hold-timeout", "release-timeout", "on-timeout", "max-speed",
+                     "board-timeout", "command-rate", "state-rate", "source", "wait"},
+                    {"estop", "reenable", "quiet"});
+  if (!args) return program.usage_error(args.error().message);
+  if (args->flag("help")) return program.help();
+  auto bus = program.bus_options(*args);
+  if (!bus) return program.usage_error(bus.error().message);
+  const tbt::dds::ParticipantOptions& po = *bus;
 
   if (args->flag("estop") || args->flag("reenable")) {
     if (args->flag("estop") && args->flag("reenable"))
-      return usage_error("--estop or --reenable, not both");
+      return program.usage_error("--estop or --reenable, not both");
     auto wait = args->number("wait", 5, 0.1, 600);
-    if (!wait) return usage_error(wait.error().message);
+    if (!wait) return program.usage_error(wait.error().message);
     return send_estop(args->flag("estop"), args->get("source", "operator"), *wait, po);
   }
 
-  if (!args->has("can")) return usage_error("--can URI is required");
+  if (!args->has("can")) return program.usage_error("--can URI is required");
   tbt::bridge::BridgeOptions o;
   auto hold = args->number("hold-timeout", 0.5, 0.01, 3600);
   auto release = args->number("release-timeout", 0.0, 0.0, 86400);
@@ -112,7 +95,7 @@ int main(int argc, char** argv) {
   auto rate = args->number("command-rate", -1, -1, 10000);
   auto state_rate = args->number("state-rate", 0, 0, 2550);
   for (const auto* r : {&hold, &release, &max_speed, &board_timeout, &rate, &state_rate}) {
-    if (!*r) return usage_error(r->error().message);
+    if (!*r) return program.usage_error(r->error().message);
   }
   const std::string on_timeout = args->get("on-timeout", "compliant");
   if (on_timeout == "compliant") {
@@ -120,10 +103,11 @@ int main(int argc, char** argv) {
   } else if (on_timeout == "torque-off") {
     o.on_timeout = tbt::can::JointMode::kTorqueOff;
   } else {
-    return usage_error("option --on-timeout: '" + on_timeout + "' is not compliant or torque-off");
+    return program.usage_error("option --on-timeout: '" + on_timeout +
+                               "' is not compliant or torque-off");
   }
   if (*release > 0.0 && *release <= *hold) {
-    return usage_error(
+    return program.usage_error(
         "option --release-timeout: must be longer than --hold-timeout (or 0 = never)");
   }
   o.hold_timeout = *hold;
@@ -135,16 +119,15 @@ int main(int argc, char** argv) {
   o.quiet = args->flag("quiet");
 
   auto robot = tbt::robot::Description::load(args->get("robot", TBT_DEFAULT_ROBOT));
-  if (!robot) return fail(robot.error());
+  if (!robot) return program.fail(robot.error());
   auto transport = tbt::can::open_transport(args->get("can"));
-  if (!transport) return fail(transport.error());
+  if (!transport) return program.fail(transport.error());
   const std::string where = (*transport)->describe();
 
-  tbt::dds::ShutdownSignal::install();
-  auto participant = tbt::dds::Participant::create(po);
-  if (!participant) return fail(participant.error());
+  auto participant = program.join_bus(po);
+  if (!participant) return program.fail(participant.error());
   auto bridge = tbt::bridge::Bridge::create(o, *robot, std::move(*transport), **participant);
-  if (!bridge) return fail(bridge.error());
+  if (!bridge) return program.fail(bridge.error());
   std::fprintf(stderr, "tbt-bridge: robot '%s' (%zu motors, %zu sensors) on %s, domain %d\n",
                robot->name().c_str(), robot->motor_count(), robot->sensor_count(), where.c_str(),
                (*participant)->domain_id());
