@@ -50,6 +50,8 @@ function(tbt_next_domain_id out_var)
   set(${out_var} ${id} PARENT_SCOPE)
 endfunction()
 
+include(cmake/tbt_fuzz.cmake)
+
 add_subdirectory(idl)
 add_subdirectory(common)
 # TBT_SKIP_DIRS (e.g. "hw;analysis"): leave folders out of a developer's build while they are rebuilt.

@@ -18,53 +18,11 @@ if(BUILD_TESTING)
   target_compile_definitions(tbt_robot_io_test PRIVATE TBT_DEFAULT_ROBOT="${TBT_DEFAULT_ROBOT}")
   gtest_discover_tests(tbt_robot_io_test TEST_PREFIX "robot_io/")
 
-  # libFuzzer target for check_command, built by clang++ as hw/can's decoder fuzzer is (g++ has no
-  # libFuzzer; command.cpp avoids <expected>, which clang++ 14 cannot compile).
-  find_program(TBT_CLANGXX NAMES clang++-14 clang++)
-  set(fuzz_flags -std=c++2b -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all)
-  set(fuzz_ok FALSE)
-  if(TBT_CLANGXX)
-    set(probe_dir "${CMAKE_CURRENT_BINARY_DIR}/fuzz-probe")
-    file(MAKE_DIRECTORY "${probe_dir}")
-    file(WRITE "${probe_dir}/probe.cpp"
-         "#include <cstddef>\n#include <cstdint>\n#include <span>\n#include <optional>\n"
-         "extern \"C\" int LLVMFuzzerTestOneInput(const uint8_t*, size_t) { return 0; }\n")
-    execute_process(COMMAND ${TBT_CLANGXX} ${fuzz_flags} probe.cpp -o probe
-                    WORKING_DIRECTORY "${probe_dir}" RESULT_VARIABLE probe_rc
-                    OUTPUT_VARIABLE probe_out ERROR_VARIABLE probe_out)
-    if(probe_rc EQUAL 0)
-      set(fuzz_ok TRUE)
-    else()
-      set(fuzz_why "${TBT_CLANGXX} cannot build a libFuzzer target (${probe_rc}): ${probe_out}")
-    endif()
-  else()
-    set(fuzz_why "no clang++ found (install clang and libclang-rt-14-dev)")
-  endif()
-
-  if(fuzz_ok)
-    set(fuzz_dir "${CMAKE_CURRENT_BINARY_DIR}/fuzz")
-    set(fuzz_bin "${fuzz_dir}/tbt_robot_io_command_fuzz")
-    file(MAKE_DIRECTORY "${fuzz_dir}/corpus" "${fuzz_dir}/artifacts")
-    set(fuzz_sources "${CMAKE_CURRENT_SOURCE_DIR}/src/command.cpp"
-                     "${CMAKE_CURRENT_SOURCE_DIR}/fuzz/command_fuzz.cpp")
-    add_custom_command(
-      OUTPUT "${fuzz_bin}"
-      COMMAND ${TBT_CLANGXX} ${fuzz_flags} -Wall -Wextra -I "${CMAKE_CURRENT_SOURCE_DIR}/include"
-              ${fuzz_sources} -o "${fuzz_bin}"
-      DEPENDS ${fuzz_sources} "${CMAKE_CURRENT_SOURCE_DIR}/include/tbt/robot_io/command.hpp"
-              "${CMAKE_CURRENT_SOURCE_DIR}/include/tbt/robot_io/joint_mode.hpp"
-      COMMENT "clang++ libFuzzer target tbt_robot_io_command_fuzz"
-      VERBATIM)
-    add_custom_target(tbt_robot_io_command_fuzz ALL DEPENDS "${fuzz_bin}")
-    # Bounded run; libFuzzer exits non-zero on a crash, a sanitizer report or a failed check.
-    add_test(NAME robot_io_command_fuzz
-             COMMAND "${fuzz_bin}" -max_total_time=15 -rss_limit_mb=2048 -timeout=10
-                     -print_final_stats=1 "-artifact_prefix=${fuzz_dir}/artifacts/"
-                     "${fuzz_dir}/corpus")
-    set_tests_properties(robot_io_command_fuzz PROPERTIES TIMEOUT 300)
-  else()
-    message(STATUS "tbt robot_io: the command fuzz test is SKIPPED: ${fuzz_why}")
-    add_test(NAME robot_io_command_fuzz COMMAND sh -c "echo 'SKIPPED: ${fuzz_why}'; exit 77")
-    set_tests_properties(robot_io_command_fuzz PROPERTIES SKIP_RETURN_CODE 77)
-  endif()
+  # check_command under libFuzzer (cmake/tbt_fuzz.cmake), against a plain reference of the rules.
+  tbt_add_fuzzer(NAME tbt_robot_io_command_fuzz TEST robot_io_command_fuzz SECONDS 15
+                 SOURCES "${CMAKE_CURRENT_SOURCE_DIR}/src/command.cpp"
+                         "${CMAKE_CURRENT_SOURCE_DIR}/fuzz/command_fuzz.cpp"
+                 INCLUDES "${CMAKE_CURRENT_SOURCE_DIR}/include"
+                 DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/include/tbt/robot_io/command.hpp"
+                         "${CMAKE_CURRENT_SOURCE_DIR}/include/tbt/robot_io/joint_mode.hpp")
 endif()
