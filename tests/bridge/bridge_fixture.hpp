@@ -18,6 +18,7 @@
 #include "tbt/bridge/topics.hpp"
 #include "tbt/dds/time.hpp"
 #include "tbt/robot/description.hpp"
+#include "tbt/testing/diagnostics.hpp"
 #include "tbt/testing/interpreter_helpers.hpp"
 #include "tbt/testing/process.hpp"
 #include "tbt/testing/sim_client.hpp"
@@ -29,10 +30,7 @@ namespace tmsg = tbt_msgs::msg::dds_;
 using Diagnostics = tmsg::Diagnostics_;
 
 inline std::optional<std::string> value(const Diagnostics& d, const std::string& key) {
-  for (const auto& kv : d.values()) {
-    if (kv.key() == key) return kv.value();
-  }
-  return std::nullopt;
+  return tbt::testing::diagnostics_value(d, key);
 }
 inline double number(const Diagnostics& d, const std::string& key) {
   auto v = value(d, key);

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "tbt/mcap/mcap.hpp"
+#include "tbt/testing/diagnostics.hpp"
 #include "tbt/testing/interpreter_helpers.hpp"
 #include "tbt/testing/process.hpp"
 #include "tbt/testing/sim_client.hpp"
@@ -57,10 +58,8 @@ class RecorderProcess : public ::testing::Test {
         tbt::testing::log_path("recorder_" + name_));
     auto enough = [written](const tmsg::Diagnostics_& d) {
       if (d.process() != "tbt-recorder") return false;
-      for (const auto& kv : d.values()) {
-        if (kv.key() == "written") return std::stoull(kv.value()) >= written;
-      }
-      return false;
+      auto v = tbt::testing::diagnostics_value(d, "written");
+      return v && std::stoull(*v) >= written;
     };
     return diagnostics_->wait(enough, std::chrono::seconds(30)).has_value();
   }

@@ -8,6 +8,7 @@
 
 #include "tbt/dds/diagnostics.hpp"
 #include "tbt/robot/description.hpp"
+#include "tbt/testing/diagnostics.hpp"
 #include "tbt/testing/interpreter_helpers.hpp"
 #include "tbt/testing/process.hpp"
 #include "tbt/testing/sim_client.hpp"
@@ -140,10 +141,7 @@ TEST_F(SimProcess, MalformedCommandsAreRefusedWholeCountedAndSaidWhy) {
   EXPECT_NEAR(position(neck), neck0, 0.01) << "a malformed command was partly applied";
   EXPECT_NEAR(position(shoulder), shoulder0, 0.01) << "a malformed command was partly applied";
   auto value = [](const tbt_msgs::msg::dds_::Diagnostics_& d, const std::string& key) {
-    for (const auto& kv : d.values()) {
-      if (kv.key() == key) return kv.value();
-    }
-    return std::string();
+    return tbt::testing::diagnostics_value(d, key).value_or("");
   };
   auto d = diagnostics.wait(
       [&](const tbt_msgs::msg::dds_::Diagnostics_& d) {
@@ -232,10 +230,7 @@ TEST_F(SimProcess, ImpossibleTouchesAreRefusedAndCounted) {
   ASSERT_TRUE(send(-1, "no_such_link", 1.0, 0.5));                            // no such link
   ASSERT_TRUE(client_->step(100));
   auto value = [](const tbt_msgs::msg::dds_::Diagnostics_& d, const std::string& key) {
-    for (const auto& kv : d.values()) {
-      if (kv.key() == key) return kv.value();
-    }
-    return std::string();
+    return tbt::testing::diagnostics_value(d, key).value_or("");
   };
   auto d = diagnostics.wait(
       [&](const tbt_msgs::msg::dds_::Diagnostics_& d) {
@@ -295,10 +290,7 @@ TEST_F(SimProcess, LyingDownChangesTheImuOrientation) {
   // Standing, tbt-sim reports the robot up.
   auto standing = diagnostics.wait(
       [](const tbt_msgs::msg::dds_::Diagnostics_& d) {
-        for (const auto& kv : d.values()) {
-          if (kv.key() == "fallen") return d.process() == "tbt-sim" && kv.value() == "no";
-        }
-        return false;
+        return d.process() == "tbt-sim" && tbt::testing::diagnostics_value(d, "fallen") == "no";
       },
       std::chrono::seconds(5));
   EXPECT_TRUE(standing) << "no diagnostics with fallen=no while standing";
@@ -314,11 +306,7 @@ TEST_F(SimProcess, LyingDownChangesTheImuOrientation) {
   ASSERT_TRUE(client_->step(100));
   auto fallen = diagnostics.wait(
       [](const tbt_msgs::msg::dds_::Diagnostics_& d) {
-        if (d.process() != "tbt-sim") return false;
-        for (const auto& kv : d.values()) {
-          if (kv.key() == "fallen" && kv.value() == "yes") return true;
-        }
-        return false;
+        return d.process() == "tbt-sim" && tbt::testing::diagnostics_value(d, "fallen") == "yes";
       },
       std::chrono::seconds(5));
   ASSERT_TRUE(fallen) << "no diagnostics with fallen=yes from tbt-sim";

@@ -1,4 +1,5 @@
 #include "tbt/testing/interpreter_helpers.hpp"
+#include "tbt/testing/diagnostics.hpp"
 
 namespace tbt::testing {
 
@@ -13,10 +14,7 @@ bool step_until_interpreter_ready(SimClient& sim, DiagnosticsProbe& diagnostics,
   auto ready = [pid](const tbt_msgs::msg::dds_::Diagnostics_& d) {
     if (d.process() != "tbt-interpreter") return false;
     if (pid > 0 && d.pid() != static_cast<std::uint32_t>(pid)) return false;
-    for (const auto& kv : d.values()) {
-      if (kv.key() == "skin" && kv.value() == "ready") return true;
-    }
-    return false;
+    return diagnostics_value(d, "skin") == "ready";
   };
   for (int i = 0; i < 20; ++i) {
     if (!sim.step(250)) return false;
