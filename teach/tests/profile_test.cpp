@@ -9,10 +9,7 @@
 namespace tbt::teach {
 namespace {
 
-const robot::Description& robot() {
-  static const auto d = robot::Description::load(TBT_DEFAULT_ROBOT);
-  return *d;
-}
+const robot::Description& robot() { return robot::Description::shipped(); }
 
 int motor(const char* name) {
   return *robot().motor_index(name);

@@ -7,10 +7,7 @@
 namespace tbt::interp {
 namespace {
 
-const robot::Description& robot() {
-  static const auto d = robot::Description::load(TBT_DEFAULT_ROBOT);
-  return *d;
-}
+const robot::Description& robot() { return robot::Description::shipped(); }
 
 std::vector<float> touch(std::initializer_list<std::pair<int, float>> pressed) {
   std::vector<float> t(robot().sensor_count(), 0.0f);

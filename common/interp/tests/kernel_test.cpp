@@ -1,5 +1,6 @@
-// The interpreter's kernel (common/interp/README.md, "Kernel"): the three properties the papers require, the
-// superposition of taught instructions, context dependence, the baselines and the edge cases.
+// The interpreter's kernel (common/interp/README.md, "Kernel"): the three properties the papers
+// require, the superposition of taught instructions, context dependence, the baselines and the edge
+// cases.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -16,26 +17,17 @@ namespace {
 // The shipped robot's sizes and names, so the scenarios read like the papers'.
 class KernelTest : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() {
-    auto loaded = robot::Description::load(TBT_DEFAULT_ROBOT);
-    ASSERT_TRUE(loaded.has_value()) << loaded.error().message;
-    robot_ = new robot::Description(std::move(*loaded));
-  }
-  static void TearDownTestSuite() {
-    delete robot_;
-    robot_ = nullptr;
-  }
-
-  static std::size_t n() { return robot_->sensor_count(); }
-  static std::size_t m() { return robot_->motor_count(); }
-  static std::size_t c() { return robot_->motor_count() + 2; }  // joints + orientation
+  static const robot::Description& robot() { return robot::Description::shipped(); }
+  static std::size_t n() { return robot().sensor_count(); }
+  static std::size_t m() { return robot().motor_count(); }
+  static std::size_t c() { return robot().motor_count() + 2; }  // joints + orientation
   static std::size_t sensor(const std::string& name) {
-    auto s = robot_->sensor_index(name);
+    auto s = robot().sensor_index(name);
     EXPECT_TRUE(s.has_value()) << name;
     return static_cast<std::size_t>(s.value_or(0));
   }
   static std::size_t motor(const std::string& name) {
-    auto i = robot_->motor_index(name);
+    auto i = robot().motor_index(name);
     EXPECT_TRUE(i.has_value()) << name;
     return static_cast<std::size_t>(i.value_or(0));
   }
@@ -64,7 +56,8 @@ class KernelTest : public ::testing::Test {
   // [-0.5, 0.5], from a fixed generator for `seed`.
   static void add_random_examples(ExampleSet& set,
                                   const std::vector<std::vector<std::string>>& patterns,
-                                  std::uint64_t count, std::uint64_t seed, std::vector<Example>& all) {
+                                  std::uint64_t count, std::uint64_t seed,
+                                  std::vector<Example>& all) {
     std::uint64_t state = seed;
     const auto uniform = [&] {
       state = state * 6364136223846793005ULL + 1442695040888963407ULL;
@@ -82,10 +75,7 @@ class KernelTest : public ::testing::Test {
       all.push_back(e);
     }
   }
-
-  static robot::Description* robot_;
 };
-robot::Description* KernelTest::robot_ = nullptr;
 
 Prediction predict(const ExampleSet& set, Kernel kernel, const std::vector<float>& t,
                    const std::vector<double>& ctx, int k = 3) {
@@ -578,8 +568,8 @@ TEST_F(KernelTest, AQueryAllocatesNothingOnceGrown) {
   ASSERT_TRUE(set.predict(Kernel::kNaive, touch({{"s83.chin", 0.5f}}), context(), p));
   const double* change = p.change.data();
   const Contribution* contributions = p.contributions.data();
-  for (Kernel k : {Kernel::kTbt, Kernel::kTbtNormalised, Kernel::kTbtAverage, Kernel::kNaive,
-                   Kernel::kKnn}) {
+  for (Kernel k :
+       {Kernel::kTbt, Kernel::kTbtNormalised, Kernel::kTbtAverage, Kernel::kNaive, Kernel::kKnn}) {
     ASSERT_TRUE(set.predict(k, touch({{"s83.chin", 0.4f}}), context(), p, 2));
     EXPECT_EQ(p.change.data(), change);
     EXPECT_EQ(p.contributions.data(), contributions);
@@ -605,7 +595,8 @@ TEST_F(KernelTest, NormalisedKernelKeepsMoreOfATouchsSizeFarFromItsContext) {
   const Prediction nearer = predict(set, Kernel::kTbtNormalised, t, context({{"m07.lKnee", 0.5}}));
   EXPECT_NEAR(nearer.change[motor("m01.neckP")], 0.3, 1e-12);
   // Pressing harder still moves further, linearly, and the subset rule still holds.
-  const Prediction harder = predict(set, Kernel::kTbtNormalised, touch({{"s83.chin", 1.0f}}), squatting);
+  const Prediction harder =
+      predict(set, Kernel::kTbtNormalised, touch({{"s83.chin", 1.0f}}), squatting);
   EXPECT_NEAR(harder.change[motor("m01.neckP")], 2.0 * norm.change[motor("m01.neckP")], 1e-12);
   EXPECT_EQ(norm.change[motor("m07.lKnee")], 0.0);
 
@@ -618,10 +609,10 @@ TEST_F(KernelTest, NormalisedKernelKeepsMoreOfATouchsSizeFarFromItsContext) {
   ASSERT_EQ(near1.contributions.size(), 2u);
   EXPECT_EQ(near1.contributions[0].id, 1u);
   EXPECT_EQ(near3.contributions[0].id, 3u);
-  const Prediction far = predict(set, Kernel::kTbtNormalised, t,
-                                 context({{"m07.lKnee", 0.5}, {"m16.lShP", -2.0}}));
-  const Prediction far_plain = predict(set, Kernel::kTbt, t,
-                                       context({{"m07.lKnee", 0.5}, {"m16.lShP", -2.0}}));
+  const Prediction far =
+      predict(set, Kernel::kTbtNormalised, t, context({{"m07.lKnee", 0.5}, {"m16.lShP", -2.0}}));
+  const Prediction far_plain =
+      predict(set, Kernel::kTbt, t, context({{"m07.lKnee", 0.5}, {"m16.lShP", -2.0}}));
   const double pitch = far.change[motor("m01.neckP")];
   EXPECT_GT(pitch, far_plain.change[motor("m01.neckP")] * 1.5);
   EXPECT_LT(pitch, 0.3 + 1e-12);
@@ -727,8 +718,9 @@ TEST_F(KernelTest, AContextFloorKeepsABarelyMovedJointFromDominatingTheDistance)
 // design's unmatched term: at the taught context the normalised kernel then equals kTbt.
 TEST_F(KernelTest, NormalisedKernelKeepsTheDesignsTermForATouchOfVeryManyPatterns) {
   ExampleSet set = make_set();
-  const std::vector<std::string> seven = {"s80.headTopF", "s81.headTopB", "s82.forehead", "s83.chin",
-                                          "s84.lCheek",   "s85.rCheek",   "s88.backHead"};
+  const std::vector<std::string> seven = {"s80.headTopF", "s81.headTopB", "s82.forehead",
+                                          "s83.chin",     "s84.lCheek",   "s85.rCheek",
+                                          "s88.backHead"};
   std::uint64_t id = 1;
   for (unsigned bits = 1; bits < 128 && id <= 70; ++bits) {
     std::vector<float> t(n(), 0.0f);
@@ -750,7 +742,8 @@ TEST_F(KernelTest, NormalisedKernelKeepsTheDesignsTermForATouchOfVeryManyPattern
   const Prediction plain2 = predict(set, Kernel::kTbt, two, context());
   const Prediction norm2 = predict(set, Kernel::kTbtNormalised, two, context());
   bool differs = false;
-  for (std::size_t j = 0; j < m(); ++j) differs = differs || std::abs(norm2.change[j] - plain2.change[j]) > 1e-9;
+  for (std::size_t j = 0; j < m(); ++j)
+    differs = differs || std::abs(norm2.change[j] - plain2.change[j]) > 1e-9;
   EXPECT_TRUE(differs);
 }
 
@@ -834,12 +827,13 @@ TEST_F(KernelTest, AveragingKernelReadsATaughtCombinationAsItselfAndScalesItLine
   const auto harder = touch({{"s83.chin", 1.0f}, {"s85.rCheek", 1.0f}});
   EXPECT_NEAR(predict(set, Kernel::kTbtAverage, harder, context()).change[motor("m02.waistY")], 0.4,
               1e-12);
-  EXPECT_NEAR(predict(set, Kernel::kTbt, harder, context()).change[motor("m02.waistY")], 0.8, 1e-12);
+  EXPECT_NEAR(predict(set, Kernel::kTbt, harder, context()).change[motor("m02.waistY")], 0.8,
+              1e-12);
   // Absurd intensities whose product overflows a double still average to the right size.
   ExampleSet wide = make_set();
   std::vector<float> tiny(n(), 0.0f), huge(n(), 0.0f);
-  for (const char* name : {"s80.headTopF", "s81.headTopB", "s82.forehead", "s83.chin",
-                           "s84.lCheek", "s85.rCheek", "s88.backHead"}) {
+  for (const char* name : {"s80.headTopF", "s81.headTopB", "s82.forehead", "s83.chin", "s84.lCheek",
+                           "s85.rCheek", "s88.backHead"}) {
     tiny[sensor(name)] = 1e-30f;
     huge[sensor(name)] = 2e30f;
   }
@@ -885,9 +879,11 @@ TEST_F(KernelTest, AveragingKernelMatchesABruteForceEvaluation) {
   for (std::size_t i = 0; i < all.size(); ++i) {
     if (!(falloff[i] > 0.0)) continue;
     const Example& e = all[i];
-    const double ratio = std::sqrt(static_cast<double>(q[sensor("s83.chin")]) / e.touch[sensor("s83.chin")] *
-                                   static_cast<double>(q[sensor("s85.rCheek")]) / e.touch[sensor("s85.rCheek")]);
-    const double w = ratio / (1.0 + std::sqrt(unexplained)) * std::pow(nearest / falloff[i], 8.0) / sum;
+    const double ratio =
+        std::sqrt(static_cast<double>(q[sensor("s83.chin")]) / e.touch[sensor("s83.chin")] *
+                  static_cast<double>(q[sensor("s85.rCheek")]) / e.touch[sensor("s85.rCheek")]);
+    const double w =
+        ratio / (1.0 + std::sqrt(unexplained)) * std::pow(nearest / falloff[i], 8.0) / sum;
     for (std::size_t j = 0; j < m(); ++j) expected[j] += w * e.change[j];
   }
   const Prediction p = predict(set, Kernel::kTbtAverage, q, ctx);

@@ -1,4 +1,5 @@
-// Refinements of a predicted change (common/interp/README.md, "Refinements") on the shipped M3-Neony model.
+// Refinements of a predicted change (common/interp/README.md, "Refinements") on the shipped
+// M3-Neony model.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -14,31 +15,19 @@ namespace {
 
 class RefineTest : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() {
-    auto loaded = robot::Description::load(TBT_DEFAULT_ROBOT);
-    ASSERT_TRUE(loaded.has_value()) << loaded.error().message;
-    robot_ = new robot::Description(std::move(*loaded));
-  }
-  static void TearDownTestSuite() {
-    delete robot_;
-    robot_ = nullptr;
-  }
-  static const robot::Description& robot() { return *robot_; }
+  static const robot::Description& robot() { return robot::Description::shipped(); }
   static std::size_t motor(const std::string& name) {
-    auto i = robot_->motor_index(name);
+    auto i = robot().motor_index(name);
     EXPECT_TRUE(i.has_value()) << name;
     return static_cast<std::size_t>(i.value_or(0));
   }
   static std::vector<double> posture(
       std::initializer_list<std::pair<std::string, double>> joints = {}) {
-    std::vector<double> p(robot_->motor_count(), 0.0);
+    std::vector<double> p(robot().motor_count(), 0.0);
     for (const auto& [name, value] : joints) p[motor(name)] = value;
     return p;
   }
-
-  static robot::Description* robot_;
 };
-robot::Description* RefineTest::robot_ = nullptr;
 
 std::vector<double> pseudo_random(std::size_t n, std::uint64_t seed) {
   std::vector<double> v(n);
@@ -135,7 +124,8 @@ TEST_F(RefineTest, LassoOverManyDependentKeyframesIsOptimal) {
       for (std::size_t j = 0; j < 22; ++j) g += 2.0 * frames[k][j] * (y[j] - change[j]);
       const auto r = rho(static_cast<Eigen::Index>(k));
       if (r != 0.0) {
-        EXPECT_NEAR(g, gamma * (r > 0.0 ? 1.0 : -1.0), 1e-9) << "gamma " << gamma << " keyframe " << k;
+        EXPECT_NEAR(g, gamma * (r > 0.0 ? 1.0 : -1.0), 1e-9)
+            << "gamma " << gamma << " keyframe " << k;
         ++nonzero;
       } else {
         EXPECT_LE(std::abs(g), gamma + 1e-9) << "gamma " << gamma << " keyframe " << k;

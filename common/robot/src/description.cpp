@@ -392,4 +392,13 @@ std::uint64_t Description::fingerprint() const {
   return hash;
 }
 
+const Description& Description::shipped() {
+  static const Description robot = [] {
+    auto d = load(TBT_DEFAULT_ROBOT);
+    if (!d) throw std::runtime_error("the shipped robot: " + d.error().message);
+    return std::move(*d);
+  }();
+  return robot;
+}
+
 }  // namespace tbt::robot

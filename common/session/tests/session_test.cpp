@@ -7,10 +7,7 @@
 namespace tbt::session {
 namespace {
 
-const robot::Description& robot() {
-  static const auto d = robot::Description::load(TBT_DEFAULT_ROBOT);
-  return *d;
-}
+const robot::Description& robot() { return robot::Description::shipped(); }
 
 std::size_t motor(const char* name) {
   return static_cast<std::size_t>(*robot().motor_index(name));

@@ -23,10 +23,7 @@ namespace fs = std::filesystem;
 namespace tmsg = tbt_msgs::msg::dds_;
 using namespace std::chrono_literals;
 
-const robot::Description& robot() {
-  static const auto d = robot::Description::load(TBT_DEFAULT_ROBOT);
-  return *d;
-}
+const robot::Description& robot() { return robot::Description::shipped(); }
 
 // Samples of one topic as they arrive, and a bounded wait for one that matches.
 template <class T>

@@ -85,6 +85,9 @@ class Description {
   // line and field) and what is wrong, e.g.
   //   "skin.csv:14: field 'link': link 'lHandX' is not in robot.urdf".
   static Result<Description> load(const std::filesystem::path& dir_or_urdf);
+  // The robot shipped with this build (TBT_DEFAULT_ROBOT), loaded once: for tests and benchmarks.
+  // A broken installation is a contract violation (std::runtime_error with the load's message).
+  static const Description& shipped();
 
   const std::string& name() const { return name_; }  // URDF <robot name>
   const std::filesystem::path& directory() const { return directory_; }
