@@ -164,19 +164,22 @@ echo "newcomer: a playback, no phantom touch"
 # 5. A push that topples the robot: the touch is aborted (not a touch), Stand up brings it back.
 api POST /api/seek '{"time": 0}' >/dev/null
 quiet_for 2 "before the push"
-touches=$(state .touches)
+before_push=$(state .touches)
 touch_sensor "$back" 15 0.5
 wait_for '.health.fallen' "a 15 N push on the upper back did not topple the robot" 10
 # The push may have ended as a touch before the fall showed (it is one: the user pushed); lying
 # on the floor, the skin that touches it is none.
 pushed=$(state .touches)
-(( pushed <= touches + 1 )) || fail "the push counted as $((pushed - touches)) touches"
+(( pushed <= before_push + 1 )) || fail "the push counted as $((pushed - before_push)) touches"
 quiet_for 3 "while the robot lies on the floor"
 api POST /api/stand_up "{}" >/dev/null
 [[ $(status) == 200 ]] || fail "Stand up refused ($(status)): $(cat "$out/body")"
 wait_for '(.health.fallen | not) and .mode == "pause"' "Stand up did not bring the robot back" 20
 quiet_for 3 "after Stand up"
 before=$(neck_now) touches=$(state .touches)
+# Counted once the robot is up again: the push's episode may end after the fall was seen.
+push_count=$((touches - before_push))
+(( push_count <= 1 )) || fail "the push and the fall counted as $push_count touches"
 touch_sensor "$head" 4 0.3
 wait_for ".touches == $((touches + 1))" "after Stand up the head touch was not interpreted"
 after=$(neck_now)
@@ -186,7 +189,7 @@ echo "newcomer: fell, stood up, the taught touch works again"
 
 # 6. The counters match the script: 4 head touches (one taught) and perhaps the push.
 counters=$(api GET /api/counters)
-expected=$((pushed - touches + 4))
+expected=$((4 + push_count))
 echo "$counters" | jq -e --argjson n "$expected" '.touches == $n and .taught == 1 and .teach_failed == 0' >/dev/null ||
   fail "counters $(echo "$counters" | jq -c '{touches, taught, teach_failed}'), expected $expected touches, 1 taught"
 echo "newcomer: PASS (counters $(echo "$counters" | jq -c '{touches, taught, ratio}'))"
