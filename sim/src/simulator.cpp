@@ -235,14 +235,14 @@ void Simulator::apply_command(const tmsg::JointCommand_& c) {
 
 void Simulator::apply_touch(const tmsg::TouchStimulus_& t) {
   const auto& d = world_.description();
-  if (!(t.force() > 0.0) || !(t.duration() > 0.0) || !std::isfinite(t.force()) ||
-      !std::isfinite(t.duration())) {
-    return reject("sim/touch: force and duration must be positive");
-  }
   if (t.sensor_id() >= 0) {
-    if (!world_.touch_sensor(t.sensor_id(), t.force(), t.duration())) {
+    if (t.sensor_id() >= static_cast<int>(d.sensor_count()))
       return reject("sim/touch: no sensor " + std::to_string(t.sensor_id()));
-    }
+    const auto& s = d.sensors()[static_cast<std::size_t>(t.sensor_id())];
+    const Touch touch{s.link, s.centre, s.normal, t.force(), t.duration()};
+    if (auto why = world_.check_touch(touch); !why.empty())
+      return reject("sim/touch: sensor " + std::to_string(t.sensor_id()) + ": " + why);
+    (void)world_.add_touch(touch);
     ++touches_;
     return;
   }
@@ -261,9 +261,10 @@ void Simulator::apply_touch(const tmsg::TouchStimulus_& t) {
     }
   }
   if (normal.norm() < 1e-9) normal = Eigen::Vector3d::UnitZ();
-  if (!world_.add_touch({*link, p, normal.normalized(), t.force(), t.duration()})) {
-    return reject("sim/touch: invalid touch on link '" + t.link() + "'");
-  }
+  const Touch touch{*link, p, normal, t.force(), t.duration()};
+  if (auto why = world_.check_touch(touch); !why.empty())
+    return reject("sim/touch: link '" + t.link() + "': " + why);
+  (void)world_.add_touch(touch);
   ++touches_;
 }
 

@@ -15,6 +15,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <deque>
 #include <limits>
 
@@ -266,9 +267,9 @@ Result<void> World::build() {
       const double r = std::min({kPadRadius, 0.5 * s.size.x(), 0.5 * s.size.y()});
       auto sphere = std::make_unique<btSphereShape>(r);
       const Eigen::Vector3d centre = s.centre + s.normal * (kPadProtrusion - r);
-      compound->addChildShape(
-          btTransform(btQuaternion::getIdentity(), to_bt(Eigen::Vector3d(centre - link.inertial.com))),
-          sphere.get());
+      compound->addChildShape(btTransform(btQuaternion::getIdentity(),
+                                          to_bt(Eigen::Vector3d(centre - link.inertial.com))),
+                              sphere.get());
       im.shapes.push_back(std::move(sphere));
       has_pads = true;
     }
@@ -323,8 +324,8 @@ Result<void> World::build() {
     im.world->addMultiBodyConstraint(motor.get());
     im.constraints.push_back(std::move(motor));
     if (joint.type != robot::JointType::kContinuous) {
-      auto limit = std::make_unique<btMultiBodyJointLimitConstraint>(im.body.get(), bl,
-                                                                     joint.lower, joint.upper);
+      auto limit = std::make_unique<btMultiBodyJointLimitConstraint>(im.body.get(), bl, joint.lower,
+                                                                     joint.upper);
       // Added to the world only while the joint is near a limit (see update_limits()).
       im.limits[k] = limit.get();
       im.constraints.push_back(std::move(limit));
@@ -425,11 +426,33 @@ void World::set_mode(std::size_t motor, JointMode mode) {
   modes_[motor] = mode;
 }
 
+std::string World::check_touch(const Touch& touch) const {
+  if (touch.link < 0 || touch.link >= static_cast<int>(description_.links().size()))
+    return "no link " + std::to_string(touch.link);
+  char range[96];
+  if (!(touch.force > 0.0 && touch.force <= kMaxTouchForce)) {
+    std::snprintf(range, sizeof range, "force %g N is outside (0, %g]", touch.force,
+                  kMaxTouchForce);
+    return range;
+  }
+  if (!(touch.duration > 0.0 && touch.duration <= kMaxTouchDuration)) {
+    std::snprintf(range, sizeof range, "duration %g s is outside (0, %g]", touch.duration,
+                  kMaxTouchDuration);
+    return range;
+  }
+  if (!touch.point.allFinite() || touch.point.norm() > kMaxTouchReach) {
+    std::snprintf(range, sizeof range, "point (%g, %g, %g) is not within %g m of the link",
+                  touch.point.x(), touch.point.y(), touch.point.z(), kMaxTouchReach);
+    return range;
+  }
+  if (!touch.normal.allFinite() || touch.normal.norm() < 1e-9)
+    return "the normal is not a direction";
+  return {};
+}
+
 bool World::add_touch(const Touch& touch) {
-  if (touch.link < 0 || touch.link >= static_cast<int>(description_.links().size())) return false;
-  if (!(touch.force > 0.0) || !(touch.duration > 0.0) || !std::isfinite(touch.force)) return false;
+  if (!check_touch(touch).empty()) return false;
   Touch t = touch;
-  if (t.normal.norm() < 1e-9) return false;
   t.normal.normalize();
   impl_->touches.push_back({t, 0.0});
   return true;
@@ -465,8 +488,8 @@ void World::apply_servos() {
         // the soft speed (0.05 rad/s) unable to hold against a slow drift, and a squatting
         // robot's waist crept to its limit. (Bullet's position term is not clamped and overshot.)
         const double limit = joint.max_velocity > 0.0 ? joint.max_velocity : im.max_velocity[k];
-        const double v = std::clamp(step / dt + options_.servo_gain * (im.setpoint[k] - q) / dt,
-                                    -limit, limit);
+        const double v =
+            std::clamp(step / dt + options_.servo_gain * (im.setpoint[k] - q) / dt, -limit, limit);
         motor->setPositionTarget(im.setpoint[k], 0.0);
         motor->setVelocityTarget(v, 1.0);
         motor->setMaxAppliedImpulse(joint.max_effort * dt);
@@ -562,7 +585,8 @@ void World::accumulate_contacts() {
         const btManifoldPoint& pt = mf->getContactPoint(p);
         const double force = pt.getAppliedImpulse() / dt;
         if (force <= 0.0) continue;
-        const Eigen::Vector3d pw = to_eigen(on_a ? pt.getPositionWorldOnA() : pt.getPositionWorldOnB());
+        const Eigen::Vector3d pw =
+            to_eigen(on_a ? pt.getPositionWorldOnA() : pt.getPositionWorldOnB());
         // m_normalWorldOnB points from B toward A: out of B's surface.
         const Eigen::Vector3d nw = to_eigen(pt.m_normalWorldOnB) * (on_a ? -1.0 : 1.0);
         im.forces.push_back({link, inv * pw, inv.linear() * nw, force});

@@ -584,4 +584,35 @@ TEST(WorldTurntable, ItsContinuousJointTurnsPastAHalfTurnAndItsSliderStopsAtItsL
   EXPECT_NEAR(world.skin()[0], 0.5, 0.08);
 }
 
+// The virtual finger is a hand, not a wrecking ball: a stimulus that would break the simulation
+// is refused with its reason, and what is refused changes nothing.
+TEST(WorldTouch, AbsurdStimuliAreRefusedWithTheirReason) {
+  auto d = Description::load(TBT_DEFAULT_ROBOT);
+  ASSERT_TRUE(d) << d.error().message;
+  auto w = World::create(*d);
+  ASSERT_TRUE(w) << w.error().message;
+  World& world = **w;
+  const tbt::sim::Touch ok{0, Eigen::Vector3d(0.0, 0.0, 0.05), Eigen::Vector3d::UnitX(), 5.0, 0.5};
+  EXPECT_EQ(world.check_touch(ok), "");
+  auto with = [&](auto change) {
+    tbt::sim::Touch t = ok;
+    change(t);
+    return world.check_touch(t);
+  };
+  EXPECT_NE(with([](tbt::sim::Touch& t) { t.point.x() = std::nan(""); }).find("point"), std::string::npos);
+  EXPECT_NE(with([](tbt::sim::Touch& t) { t.point.z() = 3.0; }).find("within"), std::string::npos);
+  EXPECT_NE(with([](tbt::sim::Touch& t) { t.force = 1e30; }).find("force"), std::string::npos);
+  EXPECT_NE(with([](tbt::sim::Touch& t) { t.force = std::nan(""); }).find("force"), std::string::npos);
+  EXPECT_NE(with([](tbt::sim::Touch& t) { t.duration = 1e9; }).find("duration"), std::string::npos);
+  EXPECT_NE(with([](tbt::sim::Touch& t) { t.normal = Eigen::Vector3d::Zero(); }).find("normal"),
+            std::string::npos);
+  EXPECT_NE(with([](tbt::sim::Touch& t) { t.link = 999; }).find("link"), std::string::npos);
+  tbt::sim::Touch nan_point = ok;
+  nan_point.point.y() = std::nan("");
+  EXPECT_FALSE(world.add_touch(nan_point));
+  for (int i = 0; i < 200; ++i) world.step();
+  for (std::size_t m = 0; m < d->motor_count(); ++m)
+    EXPECT_TRUE(std::isfinite(world.joint_position(m))) << d->motor_joint(m).name;
+}
+
 }  // namespace

@@ -207,6 +207,13 @@ TEST_F(SimProcess, AFingerPressBySensorOrByLinkAndPointReadsOnThatSensor) {
 }
 
 // A touch the simulator cannot do is refused and counted, and presses nothing.
+// The trunk's tilt from vertical, degrees, from the IMU's orientation.
+double tilt_deg(const sensor_msgs::msg::dds_::Imu_& m) {
+  Eigen::Quaterniond q(m.orientation().w(), m.orientation().x(), m.orientation().y(),
+                       m.orientation().z());
+  return std::acos(std::clamp((q * Eigen::Vector3d::UnitZ()).z(), -1.0, 1.0)) * 180.0 / M_PI;
+}
+
 TEST_F(SimProcess, ImpossibleTouchesAreRefusedAndCounted) {
   tbt::testing::DiagnosticsProbe diagnostics(client_->participant(), tbt::topics::kDiagnostics);
   ASSERT_TRUE(diagnostics.reader().wait_for_matched(1, std::chrono::seconds(10)));
@@ -214,12 +221,14 @@ TEST_F(SimProcess, ImpossibleTouchesAreRefusedAndCounted) {
   ASSERT_TRUE(writer) << writer.error().message;
   ASSERT_TRUE((*writer)->wait_for_matched(1, std::chrono::seconds(10)));
   ASSERT_TRUE(client_->step(100));
-  auto send = [&](int sensor, const std::string& link, double force, double duration) {
+  auto send = [&](int sensor, const std::string& link, double force, double duration,
+                  double x = 0.0) {
     tbt_msgs::msg::dds_::TouchStimulus_ t;
     t.sensor_id(sensor);
     t.link(link);
     t.force(force);
     t.duration(duration);
+    t.point().x(x);
     return (*writer)->write(t) &&
            (*writer)->raw()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0)) ==
                eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK;
@@ -228,18 +237,26 @@ TEST_F(SimProcess, ImpossibleTouchesAreRefusedAndCounted) {
   ASSERT_TRUE(send(0, "", 1.0, std::nan("")));                                // duration
   ASSERT_TRUE(send(static_cast<int>(robot_->sensor_count()), "", 1.0, 0.5));  // no such sensor
   ASSERT_TRUE(send(-1, "no_such_link", 1.0, 0.5));                            // no such link
+  // Absurd stimuli that once wrecked the simulation: a NaN point, 1e30 N.
+  const std::string trunk = robot_->links()[0].name;
+  ASSERT_TRUE(send(-1, trunk, 1.0, 0.5, std::nan("")));
+  ASSERT_TRUE(send(0, "", 1e30, 0.5));
   ASSERT_TRUE(client_->step(100));
   auto value = [](const tbt_msgs::msg::dds_::Diagnostics_& d, const std::string& key) {
     return tbt::testing::diagnostics_value(d, key).value_or("");
   };
   auto d = diagnostics.wait(
       [&](const tbt_msgs::msg::dds_::Diagnostics_& d) {
-        return d.process() == "tbt-sim" && value(d, "rejected") == "4";
+        return d.process() == "tbt-sim" && value(d, "rejected") == "6";
       },
       std::chrono::seconds(5));
-  ASSERT_TRUE(d) << "tbt-sim did not count 4 refused touches";
+  ASSERT_TRUE(d) << "tbt-sim did not count 6 refused touches";
   EXPECT_EQ(value(*d, "touches"), "0");
-  EXPECT_EQ(value(*d, "last_rejected"), "sim/touch: unknown link 'no_such_link'");
+  EXPECT_EQ(value(*d, "last_rejected"), "sim/touch: sensor 0: force 1e+30 N is outside (0, 100]");
+  // Nothing of it reached the physics: every joint state is finite and the robot stands.
+  ASSERT_TRUE(client_->step(200));
+  for (double q : client_->joints().position()) EXPECT_TRUE(std::isfinite(q));
+  EXPECT_LT(tilt_deg(client_->imu()), 10.0) << "the robot was thrown over";
 }
 
 TEST_F(SimProcess, PressOnACompliantArmMovesItAndOnAStiffArmDoesNot) {
@@ -277,11 +294,6 @@ TEST_F(SimProcess, PressOnACompliantArmMovesItAndOnAStiffArmDoesNot) {
 }
 
 TEST_F(SimProcess, LyingDownChangesTheImuOrientation) {
-  auto tilt_deg = [](const sensor_msgs::msg::dds_::Imu_& m) {
-    Eigen::Quaterniond q(m.orientation().w(), m.orientation().x(), m.orientation().y(),
-                         m.orientation().z());
-    return std::acos(std::clamp((q * Eigen::Vector3d::UnitZ()).z(), -1.0, 1.0)) * 180.0 / M_PI;
-  };
   tbt::testing::DiagnosticsProbe diagnostics(client_->participant(), tbt::topics::kDiagnostics);
   ASSERT_TRUE(diagnostics.reader().wait_for_matched(1, std::chrono::seconds(10)));
   ASSERT_TRUE(client_->step(500));

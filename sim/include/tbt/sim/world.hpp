@@ -10,6 +10,7 @@
 #include <memory>
 #include <optional>
 #include <random>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -42,7 +43,6 @@ struct WorldOptions {
 inline constexpr double kPadRadius = 0.006;
 inline constexpr double kPadProtrusion = 0.0005;
 
-
 struct ImuReading {
   Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();  // sensor frame -> world
   Eigen::Vector3d angular_velocity = Eigen::Vector3d::Zero();       // rad/s, sensor frame
@@ -50,6 +50,12 @@ struct ImuReading {
 };
 
 // A virtual finger: presses `force` N along the inward normal at a point of a link for `duration`.
+// What a virtual finger may do: a hand's push, not a stimulus that would wreck the simulation
+// (1e30 N throws the robot over; a NaN point turns every joint state into NaN).
+inline constexpr double kMaxTouchForce = 100.0;    // N: several times the robot's weight
+inline constexpr double kMaxTouchDuration = 60.0;  // s
+inline constexpr double kMaxTouchReach = 0.5;      // m: from the link's origin
+
 struct Touch {
   int link = -1;
   Eigen::Vector3d point = Eigen::Vector3d::Zero();    // link frame
@@ -79,7 +85,11 @@ class World {
   void set_target(std::size_t motor, double position, double max_velocity = 0.0);
   void set_mode(std::size_t motor, JointMode mode);
   JointMode mode(std::size_t motor) const { return modes_[motor]; }
-  // Returns false when the touch names no link of this robot or has a non-positive force.
+  // Why `touch` cannot be applied (empty: it can): no link of this robot, a force outside
+  // (0, kMaxTouchForce], a duration outside (0, kMaxTouchDuration], a point that is not finite or
+  // farther than kMaxTouchReach from the link's origin, a zero or non-finite normal.
+  std::string check_touch(const Touch& touch) const;
+  // Applies it; false (and nothing applied) when check_touch refuses it.
   bool add_touch(const Touch& touch);
   // The touch at the centre of sensor `id`'s patch.
   bool touch_sensor(int id, double force, double duration);
