@@ -263,9 +263,14 @@ Result<std::filesystem::path> Editor::motion_path(const std::string& name,
   // Names only, never paths: the API may not read or write outside the motions directory.
   static const std::regex ok("[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}");
   if (!std::regex_match(name, ok) || name.find("..") != std::string::npos) {
-    return make_error(ErrorCode::kInvalidArgument,
-                      "name '" + name + "': use 1-64 letters, digits, '_', '-', '.' (no path)");
+    return make_error(
+        ErrorCode::kInvalidArgument,
+        "name '" + to_valid_utf8(name) + "': use 1-64 letters, digits, '_', '-', '.' (no path)");
   }
+  // The autosave's own file: a motion saved under it would be overwritten by the next edit.
+  if (name == "autosave")
+    return make_error(ErrorCode::kInvalidArgument,
+                      "'autosave' is the autosave's name: choose another");
   return options_.motions_dir / (name + extension);
 }
 
@@ -305,10 +310,21 @@ Result<std::string> Editor::export_csv(const std::string& name, double rate_hz,
   if (!path) return std::unexpected(path.error());
   if (!(rate_hz > 0.0 && rate_hz <= 10000.0))
     return make_error(ErrorCode::kInvalidArgument, "'rate' must be in (0, 10000] Hz");
-  std::lock_guard<std::mutex> l(mutex_);
+  // A copy, written outside the lock: a long export never stalls playback.
+  std::optional<motion::Motion> copy;
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    copy.emplace(session_.motion());
+  }
+  constexpr double kMaxRows = 1e6;  // ~200 MB of CSV for the whole robot
+  if (copy->duration() * rate_hz > kMaxRows) {
+    return make_error(ErrorCode::kOutOfRange, "export of " + std::to_string(copy->duration()) +
+                                                  " s at " + std::to_string(rate_hz) +
+                                                  " Hz would be more than 1000000 rows");
+  }
   std::error_code ec;
   std::filesystem::create_directories(options_.motions_dir, ec);
-  if (auto r = session_.motion().export_csv(*path, rate_hz, interpolation); !r)
+  if (auto r = copy->export_csv(*path, rate_hz, interpolation); !r)
     return make_error(ErrorCode::kOutOfRange, r.error().message);
   return path->string();
 }

@@ -238,6 +238,14 @@ TEST_F(EditorProcess, SaveLoadExportAndAutosaveRecovery) {
   EXPECT_EQ(rows, 11);
   // Names are names, not paths; missing and malformed files are refused, the motion untouched.
   EXPECT_EQ(api_->post("/api/save", {{"name", "../escape"}}).status, 400);
+  EXPECT_EQ(api_->post("/api/save", {{"name", "autosave"}}).status, 400)
+      << "the autosave's name would be overwritten by the next edit";
+  EXPECT_EQ(api_->post("/api/export", {{"name", "huge"}, {"rate", 10000}}).status, 200)
+      << "1 s at 10 kHz is within the bound";
+  EXPECT_EQ(api_->post("/api/keyframes", {{"time", 1e12}}).status, 422) << "past a day";
+  EXPECT_EQ(
+      api_->post("/api/keyframes", {{"time", 0.5}, {"position", json::array({1e300})}}).status, 422)
+      << "a posture the robot cannot take";
   EXPECT_EQ(api_->post("/api/load", {{"name", "missing"}}).status, 404);
   {
     std::ofstream bad(data_ / "motions" / "broken.motion.json");
@@ -262,6 +270,11 @@ TEST_F(EditorProcess, SaveLoadExportAndAutosaveRecovery) {
   start_editor();
   ASSERT_TRUE(api_->wait_up());
   EXPECT_EQ(keyframes(), edited) << "recovered after kill -9";
+  // An export is bounded (it runs beside playback): 200 s at 10 kHz is 2 million rows.
+  ASSERT_EQ(api_->post("/api/keyframes", {{"time", 200.0}}).status, 200);
+  auto huge = api_->post("/api/export", {{"name", "huge"}, {"rate", 10000}});
+  EXPECT_EQ(huge.status, 422) << huge.text;
+  EXPECT_NE(huge.text.find("rows"), std::string::npos) << huge.text;
 }
 
 // A fallen simulated robot is in the editor's health (the page shows a banner, tbt-teach stops).

@@ -55,6 +55,11 @@ bool Motion::time_taken(double time, std::optional<std::size_t> except) const {
 static Result<void> check_time(double time) {
   if (!std::isfinite(time)) return make_error("keyframe time is not a finite number");
   if (time < 0.0) return make_error("keyframe time " + std::to_string(time) + " is negative");
+  if (time > kMaxKeyframeTime) {
+    return make_error(ErrorCode::kOutOfRange, "keyframe time " + std::to_string(time) +
+                                                  " s is past the latest allowed, " +
+                                                  std::to_string(kMaxKeyframeTime) + " s");
+  }
   return {};
 }
 
@@ -81,9 +86,21 @@ Result<void> Motion::validate(const Keyframe& keyframe) const {
   return {};
 }
 
+// What a snapshot holds, roughly: its values and flags.
+static std::size_t snapshot_bytes(const std::vector<Keyframe>& keyframes) {
+  std::size_t bytes = 64;
+  for (const Keyframe& k : keyframes)
+    bytes += sizeof(Keyframe) + k.position.size() * sizeof(double) + k.mask.size() / 8;
+  return bytes;
+}
+
 void Motion::commit(State next) {
+  undo_bytes_ += snapshot_bytes(state_.keyframes);
   undo_.push_back(std::move(state_));
-  if (undo_.size() > kMaxHistory) undo_.pop_front();
+  while (undo_.size() > kMaxHistory || (undo_.size() > 1 && undo_bytes_ > kMaxHistoryBytes)) {
+    undo_bytes_ -= snapshot_bytes(undo_.front().keyframes);
+    undo_.pop_front();
+  }
   redo_.clear();
   state_ = std::move(next);
 }
@@ -207,12 +224,14 @@ bool Motion::undo() {
   if (undo_.empty()) return false;
   redo_.push_back(std::move(state_));
   state_ = std::move(undo_.back());
+  undo_bytes_ -= snapshot_bytes(state_.keyframes);
   undo_.pop_back();
   return true;
 }
 
 bool Motion::redo() {
   if (redo_.empty()) return false;
+  undo_bytes_ += snapshot_bytes(state_.keyframes);
   undo_.push_back(std::move(state_));
   state_ = std::move(redo_.back());
   redo_.pop_back();

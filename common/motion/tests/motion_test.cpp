@@ -14,7 +14,9 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr Interpolation kLin = Interpolation::kLinear;
 constexpr Interpolation kSmooth = Interpolation::kSmooth;
 
-Motion three_joints() { return Motion("wave", {"l_arm", "head", "r_arm"}); }
+Motion three_joints() {
+  return Motion("wave", {"l_arm", "head", "r_arm"});
+}
 
 std::vector<double> at(const Motion& m, double t, Interpolation i) {
   auto p = m.posture_at(t, i);
@@ -49,18 +51,18 @@ TEST(Motion, BadEditsChangeNothing) {
   ASSERT_TRUE(m.insert_keyframe({1.0, {1, 2, 3}, {}}));
   ASSERT_TRUE(m.insert_keyframe({2.0, {1, 2, 3}, {true, false, true}}));
   const auto before = m.keyframes();
-  EXPECT_FALSE(m.insert_keyframe({3.0, {1, 2}, {}}));                     // short position
-  EXPECT_FALSE(m.insert_keyframe({3.0, {1, 2, 3}, {true}}));              // short mask
-  EXPECT_FALSE(m.insert_keyframe({3.0, {1, kNaN, 3}, {}}));               // NaN value
-  EXPECT_FALSE(m.insert_keyframe({kNaN, {1, 2, 3}, {}}));                 // NaN time
-  EXPECT_FALSE(m.insert_keyframe({-0.1, {1, 2, 3}, {}}));                 // negative time
-  EXPECT_FALSE(m.insert_keyframe({1.0, {1, 2, 3}, {}}));                  // duplicate time
-  EXPECT_FALSE(m.insert_keyframe({1.0 + 1e-9, {1, 2, 3}, {}}));           // too close
+  EXPECT_FALSE(m.insert_keyframe({3.0, {1, 2}, {}}));                        // short position
+  EXPECT_FALSE(m.insert_keyframe({3.0, {1, 2, 3}, {true}}));                 // short mask
+  EXPECT_FALSE(m.insert_keyframe({3.0, {1, kNaN, 3}, {}}));                  // NaN value
+  EXPECT_FALSE(m.insert_keyframe({kNaN, {1, 2, 3}, {}}));                    // NaN time
+  EXPECT_FALSE(m.insert_keyframe({-0.1, {1, 2, 3}, {}}));                    // negative time
+  EXPECT_FALSE(m.insert_keyframe({1.0, {1, 2, 3}, {}}));                     // duplicate time
+  EXPECT_FALSE(m.insert_keyframe({1.0 + 1e-9, {1, 2, 3}, {}}));              // too close
   EXPECT_FALSE(m.insert_keyframe({3.0, {1, 2, 3}, {false, false, false}}));  // sets nothing
-  EXPECT_FALSE(m.move_keyframe(0, 2.0));    // onto another keyframe
+  EXPECT_FALSE(m.move_keyframe(0, 2.0));  // onto another keyframe
   EXPECT_FALSE(m.move_keyframe(0, -1.0));
   EXPECT_FALSE(m.move_keyframe(0, kNaN));
-  EXPECT_FALSE(m.move_keyframe(5, 3.0));    // no such keyframe
+  EXPECT_FALSE(m.move_keyframe(5, 3.0));  // no such keyframe
   EXPECT_FALSE(m.delete_keyframe(2));
   const JointValue bad_joint[] = {{0, 1.0}, {3, 1.0}};
   const JointValue bad_value[] = {{0, 1.0}, {1, kNaN}};
@@ -254,7 +256,7 @@ TEST(Interpolation, SmoothPassesThroughKeyframesAndIsContinuous) {
     }
     prev = p;
   }
-  EXPECT_LT(max_step, 2e-3);       // slopes here stay below ~15 units/s
+  EXPECT_LT(max_step, 2e-3);        // slopes here stay below ~15 units/s
   EXPECT_LT(max_slope_jump, 0.05);  // a C0-only curve would jump by O(1) at a keyframe
   // Linear, by contrast, has slope jumps at keyframes (checks the test can see a kink).
   const double slope_before = (at(m, 2.5, kLin)[0] - at(m, 2.5 - dt, kLin)[0]) / dt;  // -8/3
@@ -279,6 +281,40 @@ TEST(Interpolation, SmoothDoesNotOvershoot) {
   ASSERT_TRUE(two.insert_keyframe({2.0, {4.0}, {}}));
   EXPECT_DOUBLE_EQ(at(two, 1.0, kSmooth)[0], 2.0);
   EXPECT_DOUBLE_EQ(at(two, 0.5, kSmooth)[0], 4.0 * (3 * 0.0625 - 2 * 0.015625));
+}
+
+TEST(Motion, AKeyframePastADayIsRefused) {
+  Motion m("m", {"a"});
+  auto r = m.insert_keyframe({1e12, {0.0}, {}});
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, ErrorCode::kOutOfRange);
+  EXPECT_TRUE(m.insert_keyframe({kMaxKeyframeTime, {0.0}, {}}));
+  EXPECT_FALSE(m.move_keyframe(0, kMaxKeyframeTime + 1.0));
+}
+
+// Undo keeps whole snapshots: for a large motion their bytes, not their count, bound the history.
+TEST(Motion, UndoHistoryIsBoundedInBytes) {
+  std::string text = R"({"format": "tbt-motion", "version": 1, "name": "big", "joints": [)";
+  for (int j = 0; j < 22; ++j) text += (j ? ",\"j" : "\"j") + std::to_string(j) + "\"";
+  text += R"(], "keyframes": [)";
+  for (int k = 0; k < 20000; ++k) {
+    text += (k ? ",{\"time\":" : "{\"time\":") + std::to_string(k * 0.01) + ",\"position\":[";
+    for (int j = 0; j < 22; ++j) text += j ? ",0.1" : "0.1";
+    text += "]}";
+  }
+  text += "]}";
+  auto big = Motion::from_json_text(text, "big");
+  ASSERT_TRUE(big) << big.error().message;
+  for (int e = 0; e < 40; ++e) {
+    const JointValue v{0, 0.001 * e};
+    ASSERT_TRUE(big->set_joints(0, std::span<const JointValue>(&v, 1)));
+  }
+  int undone = 0;
+  while (big->undo()) ++undone;
+  // About 4.6 MB a snapshot: 64 MiB hold a dozen or so of the 40 edits, and at least one.
+  EXPECT_GE(undone, 1);
+  EXPECT_LT(undone, 40);
+  EXPECT_LE(static_cast<std::size_t>(undone) * 20000 * 22 * sizeof(double), kMaxHistoryBytes);
 }
 
 }  // namespace

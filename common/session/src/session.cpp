@@ -17,6 +17,23 @@ std::vector<std::string> motor_names(const robot::Description& robot) {
   return names;
 }
 
+// Every value of `position` (the motion's joint order, `motors` its robot motors) within its
+// joint's limits: a keyframe is a posture the robot can take.
+Result<void> within_limits(const robot::Description& robot, const std::vector<std::string>& names,
+                           const std::vector<std::size_t>& motors,
+                           const std::vector<double>& position, double time) {
+  for (std::size_t j = 0; j < position.size() && j < motors.size(); ++j) {
+    const robot::Joint& joint = robot.motor_joint(motors[j]);
+    if (!(position[j] >= joint.lower && position[j] <= joint.upper)) {
+      return make_error(ErrorCode::kOutOfRange,
+                        "keyframe at " + std::to_string(time) + " s: joint '" + names[j] +
+                            "': " + std::to_string(position[j]) + " rad is outside its limits [" +
+                            std::to_string(joint.lower) + ", " + std::to_string(joint.upper) + "]");
+    }
+  }
+  return {};
+}
+
 Result<void> out_of_range(const Result<void>& r) {
   if (r) return {};
   return make_error(ErrorCode::kOutOfRange, r.error().message);
@@ -133,6 +150,21 @@ Result<void> Session::set_motion(motion::Motion m) {
   if (mode_ == Mode::kTeach)
     return make_error(ErrorCode::kFailedPrecondition,
                       "release the pedal before replacing the motion");
+  std::vector<std::size_t> motors;
+  for (const auto& name : m.joint_names())
+    motors.push_back(static_cast<std::size_t>(*robot_.motor_index(name)));
+  for (const motion::Keyframe& k : m.keyframes()) {
+    std::vector<double> set;  // the values the keyframe sets (the others are ignored)
+    std::vector<std::size_t> set_motors;
+    std::vector<std::string> set_names;
+    for (std::size_t j = 0; j < k.position.size(); ++j) {
+      if (!k.sets(j)) continue;
+      set.push_back(k.position[j]);
+      set_motors.push_back(motors[j]);
+      set_names.push_back(m.joint_names()[j]);
+    }
+    if (auto ok = within_limits(robot_, set_names, set_motors, set, k.time); !ok) return ok;
+  }
   motion_ = std::move(m);
   columns_changed();
   playhead_ = 0.0;
@@ -223,8 +255,13 @@ Result<std::size_t> Session::insert_keyframe(std::optional<double> time,
                                              std::optional<std::vector<double>> position) {
   if (mode_ == Mode::kPlay || mode_ == Mode::kSoftStart)
     return make_error(ErrorCode::kFailedPrecondition, "pause before editing keyframes");
-  auto r = motion_.insert_keyframe(
-      {time.value_or(playhead_), position ? std::move(*position) : posture(), {}});
+  const double at = time.value_or(playhead_);
+  if (position) {
+    if (auto ok = within_limits(robot_, motion_.joint_names(), motor_of_column_, *position, at);
+        !ok)
+      return std::unexpected(ok.error());
+  }
+  auto r = motion_.insert_keyframe({at, position ? std::move(*position) : posture(), {}});
   if (!r) return make_error(ErrorCode::kOutOfRange, r.error().message);
   edited();
   return *r;
@@ -542,8 +579,8 @@ std::optional<Command> Session::tick(double now) {
     // start that ended on its deadline while a loaded simulator lagged, a loop's wrap from the
     // end to the start), it goes there at that speed, not at the servo's.
     const double period = 1.0 / options_.rate_hz;
-    auto before = motion_.posture_at(std::max(0.0, playhead_ - period * speed_),
-                                     motion_.interpolation());
+    auto before =
+        motion_.posture_at(std::max(0.0, playhead_ - period * speed_), motion_.interpolation());
     command->max_velocity.assign(command->position.size(), options_.soft_speed);
     for (std::size_t j = 0; before && j < command->position.size(); ++j) {
       const double motion_speed = std::abs(command->position[j] - (*before)[j]) / period;

@@ -7,7 +7,9 @@
 namespace tbt::session {
 namespace {
 
-const robot::Description& robot() { return robot::Description::shipped(); }
+const robot::Description& robot() {
+  return robot::Description::shipped();
+}
 
 std::size_t motor(const char* name) {
   return static_cast<std::size_t>(*robot().motor_index(name));
@@ -344,6 +346,22 @@ TEST(Session, StandingUpPausesAndGoesBackToThePostureAtThePlayhead) {
   f.s.on_interpretation(final_touch(1, "m16.lShP", 0.1), 0.0);
   f.s.pedal(true, "foot", 0.0);
   EXPECT_FALSE(f.s.begin_stand_up());
+}
+
+TEST(Session, AKeyframeIsAPostureTheRobotCanTake) {
+  Session s(robot(), Options{});
+  std::vector<double> wild(robot().motor_count(), 0.0);
+  wild[motor("m07.lKnee")] = 1e300;
+  auto r = s.insert_keyframe(0.0, wild);
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().code, ErrorCode::kOutOfRange);
+  EXPECT_NE(r.error().message.find("m07.lKnee"), std::string::npos) << r.error().message;
+  motion::Motion m("m", {"m07.lKnee"});
+  ASSERT_TRUE(m.insert_keyframe({0.0, {-0.5}, {}}));  // the knee does not bend backwards
+  auto replaced = s.set_motion(m);
+  ASSERT_FALSE(replaced);
+  EXPECT_EQ(replaced.error().code, ErrorCode::kOutOfRange);
+  EXPECT_EQ(s.motion().keyframes().size(), 0u) << "nothing refused was applied";
 }
 
 }  // namespace

@@ -27,8 +27,13 @@ Result<Interpolation> interpolation_from_string(std::string_view text);
 
 // Times closer than this count as the same instant: keeps Hermite segments well conditioned.
 inline constexpr double kMinKeyframeSpacing = 1e-6;
-// Undo depth: the oldest edit is forgotten beyond this.
+// Undo depth: the oldest edit is forgotten beyond this many edits, or beyond this many bytes of
+// snapshots (a 7 MB motion times 1000 steps was 1.6 GB of editor).
 inline constexpr std::size_t kMaxHistory = 1000;
+inline constexpr std::size_t kMaxHistoryBytes = 64u << 20;
+// The latest a keyframe may be (a day): a motion is edited and played by people, and a keyframe
+// at 1e12 s once froze the editor for 42 s.
+inline constexpr double kMaxKeyframeTime = 86400.0;
 
 struct Keyframe {
   double time = 0.0;
@@ -70,7 +75,7 @@ class Motion {
 
   // Edits. Each validates first and, on error, changes nothing (history included); on success
   // it is recorded for undo and clears the redo stack.
-  Result<std::size_t> insert_keyframe(Keyframe keyframe);  // returns its index
+  Result<std::size_t> insert_keyframe(Keyframe keyframe);                 // returns its index
   Result<std::size_t> move_keyframe(std::size_t index, double new_time);  // returns new index
   Result<void> delete_keyframe(std::size_t index);
   // Sets the given joints (which become set in a partial keyframe); other joints untouched.
@@ -116,6 +121,7 @@ class Motion {
   std::vector<std::string> joint_names_;
   State state_;
   std::deque<State> undo_;
+  std::size_t undo_bytes_ = 0;  // the snapshots' approximate size
   std::vector<State> redo_;
 };
 
