@@ -10,6 +10,7 @@
 
 #include "tbt/dds/time.hpp"
 #include "tbt/robot/description.hpp"
+#include "tbt/testing/diagnostics.hpp"
 #include "tbt/testing/interpreter_helpers.hpp"
 #include "tbt/testing/process.hpp"
 #include "tbt/testing/sim_client.hpp"
@@ -32,23 +33,27 @@ class InterpreterProcess : public ::testing::Test {
     ASSERT_TRUE(d) << d.error().message;
     robot_ = std::make_unique<tbt::robot::Description>(std::move(*d));
     name_ = ::testing::UnitTest::GetInstance()->current_test_info()->name();
-    data_dir_ = std::filesystem::path(tbt::testing::log_path("interp_" + name_ + "_data")).replace_extension();
+    data_dir_ = std::filesystem::path(tbt::testing::log_path("interp_" + name_ + "_data"))
+                    .replace_extension();
     std::filesystem::remove_all(data_dir_);
     std::filesystem::create_directories(data_dir_);
     sim_ = std::make_unique<Process>(TBT_SIM_EXE, std::vector<std::string>{"--lockstep"},
                                      tbt::testing::log_path("interp_sim_" + name_));
     start_interpreter();
     client_ = std::make_unique<SimClient>();
-    interpretations_ = std::make_unique<InterpretationProbe>(client_->participant(), tbt::topics::kInterpretation);
+    interpretations_ =
+        std::make_unique<InterpretationProbe>(client_->participant(), tbt::topics::kInterpretation);
     interpretations_->keep_all(true);
-    diagnostics_ = std::make_unique<DiagnosticsProbe>(client_->participant(), tbt::topics::kDiagnostics);
+    diagnostics_ =
+        std::make_unique<DiagnosticsProbe>(client_->participant(), tbt::topics::kDiagnostics);
     examples_ = std::make_unique<ExamplesProbe>(client_->participant(), tbt::topics::kExamples);
     examples_->keep_all(true);
     auto w = client_->participant().make_writer(tbt::topics::kTeach);
     ASSERT_TRUE(w) << w.error().message;
     teach_ = std::move(*w);
     ASSERT_TRUE(client_->wait_ready()) << "tbt-sim was not discovered";
-    ASSERT_TRUE(teach_->wait_for_matched(1, std::chrono::seconds(20))) << "tbt-interpreter was not discovered";
+    ASSERT_TRUE(teach_->wait_for_matched(1, std::chrono::seconds(20)))
+        << "tbt-interpreter was not discovered";
     ASSERT_TRUE(interpretations_->reader().wait_for_matched(1, std::chrono::seconds(20)));
     // Standing, and the interpreter's skin baseline settled (it counts in sim time from the first
     // frame it saw, which depends on when it discovered the sim).
@@ -71,7 +76,8 @@ class InterpreterProcess : public ::testing::Test {
 
   void start_interpreter() {
     interpreter_ = std::make_unique<Process>(
-        TBT_INTERPRETER_EXE, std::vector<std::string>{"--data-dir", data_dir_.string(), "--user", "tester", "--verbose"},
+        TBT_INTERPRETER_EXE,
+        std::vector<std::string>{"--data-dir", data_dir_.string(), "--user", "tester", "--verbose"},
         tbt::testing::log_path("interp_interpreter_" + name_));
   }
 
@@ -80,7 +86,8 @@ class InterpreterProcess : public ::testing::Test {
   // Presses `sensor` and steps until the interpreter's final interpretation of that episode.
   std::optional<tmsg::Interpretation_> press(int sensor, double fraction) {
     const std::uint64_t last = last_episode_;
-    if (!client_->touch_sensor(sensor, fraction * robot_->sensors()[sensor].full_scale, 0.3)) return std::nullopt;
+    if (!client_->touch_sensor(sensor, fraction * robot_->sensors()[sensor].full_scale, 0.3))
+      return std::nullopt;
     // 0.3 s press + 0.25 s hold + margin, in lock-step.
     if (!client_->step(800)) return std::nullopt;
     auto final = interpretations_->wait(
@@ -132,14 +139,16 @@ TEST_F(InterpreterProcess, PressTeachPressAgainGivesWhatWasTaught) {
   std::vector<double> shown(robot_->motor_count(), 0.0);
   shown[neck_pitch] = 0.3;
   ASSERT_TRUE(teach(first->episode_id(), shown));
-  auto ack = examples_->wait([&](const tmsg::TeachingExample_& e) { return e.episode_id() == first->episode_id(); });
+  auto ack = examples_->wait(
+      [&](const tmsg::TeachingExample_& e) { return e.episode_id() == first->episode_id(); });
   ASSERT_TRUE(ack) << "the example was not acknowledged";
   EXPECT_EQ(ack->shown_change(), shown);
 
   auto second = press(sensor, 0.5);
   ASSERT_TRUE(second);
   EXPECT_NE(second->episode_id(), first->episode_id());
-  EXPECT_NEAR(second->change()[neck_pitch], 0.3, 0.06) << "the same press should now mean the taught change";
+  EXPECT_NEAR(second->change()[neck_pitch], 0.3, 0.06)
+      << "the same press should now mean the taught change";
   ASSERT_EQ(second->example_ids().size(), 1u);
   EXPECT_EQ(second->example_ids()[0], ack->id());
 
@@ -160,7 +169,8 @@ TEST_F(InterpreterProcess, PressTeachPressAgainGivesWhatWasTaught) {
     EXPECT_TRUE(p.wait_exit(std::chrono::seconds(20), &status));
     return status;
   };
-  ASSERT_EQ(run({"--data-dir", data_dir_.string(), "--user", "tester", "--export", file.string()}), 0);
+  ASSERT_EQ(run({"--data-dir", data_dir_.string(), "--user", "tester", "--export", file.string()}),
+            0);
   std::ifstream in(file);
   std::string header, line;
   std::getline(in, header);
@@ -168,7 +178,8 @@ TEST_F(InterpreterProcess, PressTeachPressAgainGivesWhatWasTaught) {
   int lines = 0;
   while (std::getline(in, line)) lines += line.empty() ? 0 : 1;
   EXPECT_EQ(lines, 1) << "one taught example";
-  EXPECT_EQ(run({"--data-dir", data_dir_.string(), "--user", "copy", "--import", file.string()}), 0);
+  EXPECT_EQ(run({"--data-dir", data_dir_.string(), "--user", "copy", "--import", file.string()}),
+            0);
   EXPECT_NE(run({"--data-dir", data_dir_.string(), "--user", "copy", "--import",
                  (data_dir_ / "missing.jsonl").string()}),
             0);
@@ -198,15 +209,48 @@ TEST_F(InterpreterProcess, KillDuringABurstOfTeachingLosesNoAcknowledgedExample)
   auto history = std::make_unique<ExamplesProbe>(client_->participant(), tbt::topics::kExamples);
   history->keep_all(true);
   ASSERT_TRUE(history->wait_count(before.size(), std::chrono::seconds(20)))
-      << "after the restart only " << history->count() << " of " << before.size() << " acknowledged examples";
+      << "after the restart only " << history->count() << " of " << before.size()
+      << " acknowledged examples";
   std::map<std::uint64_t, std::vector<double>> after;
   for (const auto& e : history->all()) after[e.id()] = e.shown_change();
   for (const auto& [id, shown] : before) {
     ASSERT_TRUE(after.count(id)) << "acknowledged example " << id << " was lost";
     EXPECT_EQ(after[id], shown) << "example " << id << " changed";
   }
-  std::printf("acknowledged before the kill: %zu, in the database after: %zu (of %d sent)\n", before.size(),
-              after.size(), burst);
+  std::printf("acknowledged before the kill: %zu, in the database after: %zu (of %d sent)\n",
+              before.size(), after.size(), burst);
+}
+
+// A flood of requests it must refuse is counted in full but said at most ten times a second:
+// each refusal once made a diagnostics sample of its own (22 000 in 9 s).
+TEST_F(InterpreterProcess, AFloodOfRefusalsIsCountedNotEchoedOneByOne) {
+  DiagnosticsProbe echoes(client_->participant(), tbt::topics::kDiagnostics);
+  echoes.keep_all(true);
+  ASSERT_TRUE(echoes.reader().wait_for_matched(1, std::chrono::seconds(10)));
+  constexpr int kFlood = 300;
+  for (int i = 0; i < kFlood; ++i)
+    ASSERT_TRUE(teach(900000 + i, std::vector<double>(robot_->motor_count(), 0.0)));
+  ASSERT_EQ(teach_->raw()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0)),
+            eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK);
+  // The count, from the interpreter's next periodic sample (at least once a second).
+  std::uint64_t rejected = 0;
+  auto counted = echoes.wait(
+      [&](const tmsg::Diagnostics_& d) {
+        if (d.process() != "tbt-interpreter") return false;
+        rejected = std::stoull(tbt::testing::diagnostics_value(d, "rejected").value_or("0"));
+        return rejected >= 100 && d.message().find("unknown episode") != std::string::npos;
+      },
+      std::chrono::seconds(10));
+  ASSERT_TRUE(counted) << "the refusals were not counted (rejected " << rejected << ")";
+  std::size_t samples = 0;
+  for (const auto& d : echoes.all()) {
+    if (d.process() == "tbt-interpreter" &&
+        d.message().find("unknown episode") != std::string::npos)
+      ++samples;
+  }
+  EXPECT_LT(2 * samples, rejected)
+      << samples << " diagnostics samples for " << rejected << " refusals";
+  EXPECT_TRUE(interpreter_->running());
 }
 
 }  // namespace

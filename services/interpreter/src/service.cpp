@@ -212,8 +212,16 @@ class Service::Impl {
  private:
   void reject(const std::string& what) {
     ++rejected_;
-    std::fprintf(stderr, "tbt-interpreter: rejected %s\n", what.c_str());
+    // Every refusal is counted; it is said at most ten times a second (a flood of bad frames
+    // once made one diagnostics sample and one log line each: 22 000 samples in 9 s). The latest
+    // reason goes out with the next sample.
+    const auto now = std::chrono::steady_clock::now();
     diagnostics_->set(tbt_msgs::msg::DIAG_WARN, "rejected " + what);
+    diagnostics_->set_value("rejected", std::to_string(rejected_));
+    if (now - last_rejection_said_ < kRejectionInterval) return;
+    last_rejection_said_ = now;
+    std::fprintf(stderr, "tbt-interpreter: rejected %s (%llu so far)\n", what.c_str(),
+                 static_cast<unsigned long long>(rejected_));
     diagnostics_->publish();
   }
 
@@ -708,6 +716,8 @@ class Service::Impl {
   std::uint64_t frames_seen_ = 0;
   std::uint64_t last_id_ = 0, last_episode_ = 0;
   std::uint64_t episodes_ = 0, taught_ = 0, interpretations_ = 0, rejected_ = 0;
+  static constexpr std::chrono::milliseconds kRejectionInterval{100};
+  std::chrono::steady_clock::time_point last_rejection_said_{};
 
   std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kInterpretation)>>>
       interpretation_writer_;
