@@ -111,9 +111,16 @@ Result<void> Editor::start() {
   auto ir = participant_.make_reader(
       topics::kInterpretation,
       [this](const tmsg::Interpretation_& i, const auto&) { on_interpretation(i); });
-  auto pr = participant_.make_reader(topics::kPedal, [this](const tmsg::Pedal_& p, const auto&) {
-    on_pedal(p.pressed(), p.source());
-  });
+  // The editor's own pedal is applied when it is pressed and published for the others; its echo
+  // on the bus is not a second press. Told apart by the writer's participant, not by timing: on
+  // a loaded machine the echo of a press once arrived after the release and started a second,
+  // empty teaching of the same episode.
+  const dds::ParticipantKey self = participant_.key();
+  auto pr = participant_.make_reader(topics::kPedal,
+                                     [this, self](const tmsg::Pedal_& p, const auto& info) {
+                                       if (dds::participant_of(info) == self) return;
+                                       on_pedal(p.pressed(), p.source());
+                                     });
   auto er = participant_.make_reader(
       topics::kExamples, [this](const tmsg::TeachingExample_& e, const auto&) { on_example(e); });
   auto jr = participant_.make_reader(
