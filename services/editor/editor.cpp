@@ -317,11 +317,12 @@ Result<std::string> Editor::export_csv(const std::string& name, double rate_hz,
   if (!path) return std::unexpected(path.error());
   if (!(rate_hz > 0.0 && rate_hz <= 10000.0))
     return make_error(ErrorCode::kInvalidArgument, "'rate' must be in (0, 10000] Hz");
-  // A copy, written outside the lock: a long export never stalls playback.
+  // A copy without the undo history, written outside the lock: a long export never stalls
+  // playback.
   std::optional<motion::Motion> copy;
   {
     std::lock_guard<std::mutex> l(mutex_);
-    copy.emplace(session_.motion());
+    copy.emplace(session_.motion().snapshot());
   }
   constexpr double kMaxRows = 1e6;  // ~200 MB of CSV for the whole robot
   if (copy->duration() * rate_hz > kMaxRows) {

@@ -94,6 +94,12 @@ static std::size_t snapshot_bytes(const std::vector<Keyframe>& keyframes) {
   return bytes;
 }
 
+Motion Motion::snapshot() const {
+  Motion m(state_.name, joint_names_);
+  m.state_ = state_;
+  return m;
+}
+
 void Motion::commit(State next) {
   undo_bytes_ += snapshot_bytes(state_.keyframes);
   undo_.push_back(std::move(state_));

@@ -84,6 +84,9 @@ class Motion {
   Result<void> set_name(std::string name);
   void set_interpolation(Interpolation interpolation);  // the default saved with the file
 
+  // The motion as it is, without its undo history: cheap to copy out from under a lock.
+  Motion snapshot() const;
+
   bool can_undo() const { return !undo_.empty(); }
   bool can_redo() const { return !redo_.empty(); }
   bool undo();  // false when there is nothing to undo
