@@ -1,32 +1,44 @@
-# libFuzzer targets, built by clang++ (the project compiler is g++, which has no libFuzzer), under
-# ASan + UBSan, and run bounded as tests. Fuzzed sources must avoid <expected>: clang++ 14 cannot
-# compile libstdc++ 12's. Without a working clang++ each fuzz test is skipped with the reason.
+# libFuzzer targets, built by clang++ 16 (the project compiler is g++, which has no libFuzzer), under
+# ASan + UBSan, and run bounded as tests. They build against LLVM's libc++: libstdc++ 12's
+# <expected> needs a newer clang, and libc++ 16 has it, so fuzzed sources are the project's own
+# (tbt::Result and all). Debian's libFuzzer runtime is itself built on libstdc++; it is linked
+# beside it (the two libraries' names do not collide). Without a working clang++ each fuzz test is
+# skipped with the reason.
 #
 #   tbt_add_fuzzer(NAME tbt_x_fuzz TEST x_fuzz SECONDS 15 SOURCES a.cpp fuzz/x_fuzz.cpp
 #                  INCLUDES include DEPENDS include/x.hpp [SEEDS dir] [FIXTURE name])
-find_program(TBT_CLANGXX NAMES clang++-14 clang++)
-set(TBT_FUZZ_FLAGS -std=c++2b -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all)
+find_program(TBT_FUZZ_CXX NAMES clang++-16)
+set(TBT_FUZZ_FLAGS -std=c++2b -stdlib=libc++ -O1 -g -fsanitize=fuzzer-no-link,address,undefined
+    -fno-sanitize-recover=all)
+set(TBT_FUZZ_LINK "")
+if(TBT_FUZZ_CXX)
+  execute_process(COMMAND ${TBT_FUZZ_CXX} --print-runtime-dir OUTPUT_VARIABLE rt_dir
+                  OUTPUT_STRIP_TRAILING_WHITESPACE)
+  execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libstdc++.so.6
+                  OUTPUT_VARIABLE libstdcxx OUTPUT_STRIP_TRAILING_WHITESPACE)
+  set(TBT_FUZZ_LINK "${rt_dir}/libclang_rt.fuzzer-x86_64.a" "${libstdcxx}")
+endif()
 
 # Whether clang++ can link a libFuzzer target here (checked once per build tree).
 function(tbt_fuzz_probe out_ok out_why)
   get_property(done GLOBAL PROPERTY TBT_FUZZ_PROBED)
   if(NOT done)
     set(ok FALSE)
-    set(why "no clang++ found (install clang and libclang-rt-14-dev)")
-    if(TBT_CLANGXX)
+    set(why "no clang++-16 found (deploy/bootstrap.sh installs clang-16, libc++-16-dev, libclang-rt-16-dev)")
+    if(TBT_FUZZ_CXX)
       set(probe_dir "${CMAKE_BINARY_DIR}/fuzz-probe")
       file(MAKE_DIRECTORY "${probe_dir}")
       file(WRITE "${probe_dir}/probe.cpp"
-           "#include <cstddef>\n#include <cstdint>\n#include <optional>\n#include <span>\n"
+           "#include <cstddef>\n#include <cstdint>\n#include <expected>\n#include <span>\n"
            "extern \"C\" int LLVMFuzzerTestOneInput(const uint8_t*, size_t) { return 0; }\n")
-      execute_process(COMMAND ${TBT_CLANGXX} ${TBT_FUZZ_FLAGS} probe.cpp -o probe
+      execute_process(COMMAND ${TBT_FUZZ_CXX} ${TBT_FUZZ_FLAGS} probe.cpp -o probe ${TBT_FUZZ_LINK}
                       WORKING_DIRECTORY "${probe_dir}" RESULT_VARIABLE rc
                       OUTPUT_VARIABLE out ERROR_VARIABLE out)
       if(rc EQUAL 0)
         set(ok TRUE)
         set(why "")
       else()
-        set(why "${TBT_CLANGXX} cannot build a libFuzzer target (${rc}): ${out}")
+        set(why "${TBT_FUZZ_CXX} cannot build a libFuzzer target (${rc}): ${out}")
       endif()
     endif()
     set_property(GLOBAL PROPERTY TBT_FUZZ_PROBED TRUE)
@@ -57,7 +69,8 @@ function(tbt_add_fuzzer)
   endforeach()
   add_custom_command(
     OUTPUT "${bin}"
-    COMMAND ${TBT_CLANGXX} ${TBT_FUZZ_FLAGS} -Wall -Wextra ${includes} ${F_SOURCES} -o "${bin}"
+    COMMAND ${TBT_FUZZ_CXX} ${TBT_FUZZ_FLAGS} -Wall -Wextra ${includes} ${F_SOURCES} -o "${bin}"
+            ${TBT_FUZZ_LINK}
     DEPENDS ${F_SOURCES} ${F_DEPENDS}
     COMMENT "clang++ libFuzzer target ${F_NAME}"
     VERBATIM)

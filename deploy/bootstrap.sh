@@ -13,7 +13,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   cyclonedds-dev cyclonedds-tools
   libtinyxml2-dev nlohmann-json3-dev libcpp-httplib-dev
-  clang libclang-rt-14-dev
+  clang-16 libc++-16-dev libc++abi-16-dev libclang-rt-16-dev
   iproute2 procps curl
   chromium
   libzstd-dev liblz4-dev
