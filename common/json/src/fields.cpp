@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cctype>
+#include <optional>
 #include <sstream>
+
+#include "tbt/core/text.hpp"
 
 #include "tbt/json/lines.hpp"
 
@@ -17,27 +20,90 @@ std::string format_bound(double v) {
   return s.str();
 }
 
+// The parser's message quotes what it last read, which may be megabytes of one string token.
+constexpr std::size_t kMaxParserMessage = 300;
+
+// `text` cut to at most `max` bytes, at a character boundary, with "..." when cut.
+std::string cut(std::string_view text, std::size_t max) {
+  if (text.size() <= max) return std::string(text);
+  std::size_t end = max;
+  while (end > 0 && (static_cast<unsigned char>(text[end]) & 0xC0) == 0x80) --end;
+  return std::string(text.substr(0, end)) + "...";
+}
+
+struct Place {
+  int line = 1;
+  int column = 1;
+};
+
+// Where the text first opens more than kMaxDepth arrays and objects, if it does: a scan of the
+// brackets outside strings, before nlohmann builds anything. Malformed text is left to the parser.
+std::optional<Place> too_deep(std::string_view text) {
+  std::size_t depth = 0;
+  bool in_string = false;
+  Place at;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (c == '\n') {
+      ++at.line;
+      at.column = 1;
+      continue;
+    }
+    ++at.column;
+    if (in_string) {
+      if (c == '\\') {
+        ++i;  // an escaped character (a quote, a backslash) does not end the string
+        ++at.column;
+      } else if (c == '"') {
+        in_string = false;
+      }
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > kMaxDepth) {
+        --at.column;
+        return at;
+      }
+    } else if ((c == ']' || c == '}') && depth > 0) {
+      --depth;
+    }
+  }
+  return std::nullopt;
+}
+
 }  // namespace
 
-std::string member_path(std::string_view parent, std::string_view name) {
+void append_member_path(std::string& path, std::string_view name) {
   bool plain = !name.empty() && !std::isdigit(static_cast<unsigned char>(name.front()));
   for (char c : name) {
     if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_') plain = false;
   }
-  std::string out(parent);
   if (plain) {
-    if (!out.empty()) out += '.';
-    out += name;
+    if (!path.empty()) path += '.';
+    path += name;
   } else {
-    out += "[\"";
-    out += name;
-    out += "\"]";
+    path += "[\"";
+    path += name;
+    path += "\"]";
   }
+}
+
+void append_element_path(std::string& path, std::size_t index) {
+  path += '[';
+  path += std::to_string(index);
+  path += ']';
+}
+
+std::string member_path(std::string_view parent, std::string_view name) {
+  std::string out(parent);
+  append_member_path(out, name);
   return out;
 }
 
 std::string element_path(std::string_view parent, std::size_t index) {
-  return std::string(parent) + "[" + std::to_string(index) + "]";
+  std::string out(parent);
+  append_element_path(out, index);
+  return out;
 }
 
 std::string parent_path(std::string_view path) {
@@ -78,11 +144,19 @@ Document::Document(std::string source, std::string_view text, Style style)
     : source_(std::move(source)), text_(text), with_lines_(true), style_(style) {}
 
 Result<Json> Document::parse(std::string_view text) const {
+  const std::string prefix = source_.empty() ? std::string() : source_ + ": ";
+  if (auto deep = too_deep(text)) {
+    return std::unexpected(Error{
+        ErrorCode::kInvalidArgument,
+        to_valid_utf8(source_ + (source_.empty() ? "line " : ":") + std::to_string(deep->line) +
+                      ": nested deeper than " + std::to_string(kMaxDepth) +
+                      " arrays and objects (column " + std::to_string(deep->column) + ")")});
+  }
   try {
     return Json::parse(text);
   } catch (const Json::exception& e) {
     // A parse_error's message carries "at line L, column C"; out_of_range is a number overflow.
-    return make_error((source_.empty() ? "" : source_ + ": ") + "malformed JSON: " + e.what());
+    return make_error(to_valid_utf8(prefix + "malformed JSON: " + cut(e.what(), kMaxParserMessage)));
   }
 }
 
@@ -91,7 +165,7 @@ Error Document::error(std::string_view path, std::string_view what) const {
   if (with_lines_) {
     // Appended piecewise: `":" + string` trips GCC 12's false -Wrestrict (PR 105329) at -O3.
     out += ':';
-    out += std::to_string(line_of(value_lines(text_), path));
+    out += std::to_string(find_line(text_, path));
   }
   if (!out.empty()) out += ": ";
   if (style_ == Style::kPath) {
@@ -103,7 +177,7 @@ Error Document::error(std::string_view path, std::string_view what) const {
     out += "': ";
   }
   out += what;
-  return {ErrorCode::kInvalidArgument, std::move(out)};
+  return {ErrorCode::kInvalidArgument, to_valid_utf8(out)};
 }
 
 std::string describe_value(const Json& value) {

@@ -4,6 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
+#include <string>
+
+#include "tbt/core/text.hpp"
 
 namespace tbt::json {
 namespace {
@@ -74,6 +77,33 @@ TEST(Document, ParseNamesMalformedJsonWithTheParsersLine) {
   EXPECT_NE(bad.error().message.find("line 2"), std::string::npos) << bad.error().message;
   // A number no double holds is no exception escaping the reader.
   EXPECT_NE(message(doc.parse("[1e999]")).find("t.json: malformed JSON"), std::string::npos);
+}
+
+TEST(Document, ADocumentNestedTooDeepIsRefusedBeforeItIsBuilt) {
+  const std::size_t n = 100000;
+  const std::string deep = std::string(n, '[') + std::string(n, ']');
+  const Document doc("deep.json", deep);
+  const auto r = doc.parse(deep);
+  ASSERT_FALSE(r);
+  EXPECT_EQ(message(r), "deep.json:1: nested deeper than 64 arrays and objects (column 65)");
+  // Brackets inside strings are text, and kMaxDepth levels are fine.
+  const std::string ok = std::string(kMaxDepth, '[') + "\"[[[[\\\"{{{{\"" +
+                         std::string(kMaxDepth, ']');
+  EXPECT_TRUE(doc.parse(ok)) << message(doc.parse(ok));
+  EXPECT_FALSE(doc.parse("{\"a\":" + std::string(kMaxDepth, '[') + std::string(kMaxDepth, ']') +
+                         "}"));
+}
+
+TEST(Document, ParseMessagesAreValidUtf8AndShortWhateverTheText) {
+  const Document doc("\xff.json");
+  // The parser quotes what it last read: a byte that is no UTF-8, a megabyte-long string.
+  const std::string bad = message(doc.parse("[\"\xfe\xff\"]"));
+  EXPECT_TRUE(is_valid_utf8(bad)) << bad;
+  EXPECT_EQ(bad.rfind("\xEF\xBF\xBD.json: malformed JSON: ", 0), 0u) << bad;
+  const std::string long_token = message(doc.parse("[\"" + std::string(1 << 20, 'x') + "\\q\"]"));
+  EXPECT_LT(long_token.size(), 400u);
+  EXPECT_TRUE(is_valid_utf8(long_token));
+  EXPECT_TRUE(is_valid_utf8(doc.error("a", "b").message));
 }
 
 class Fields : public ::testing::Test {

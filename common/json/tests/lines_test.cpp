@@ -3,6 +3,10 @@
 
 #include <gtest/gtest.h>
 
+#include <string>
+
+#include "tbt/json/fields.hpp"
+
 namespace tbt::json {
 namespace {
 
@@ -23,6 +27,26 @@ TEST(Lines, AMissingValueTakesItsEnclosingValuesLine) {
   EXPECT_EQ(line_of(lines, "a[7]"), 2);
   EXPECT_EQ(line_of(lines, "nowhere"), 1);
   EXPECT_EQ(line_of({}, "x"), 1);
+}
+
+TEST(Lines, FindLineFromTheTextAgreesWithTheMap) {
+  const std::string text = "{\n \"a\": [1,\n  {\"b.c\": 2}],\n \"d\": \"x\"\n}";
+  const auto lines = value_lines(text);
+  for (const char* path : {"", "a", "a[0]", "a[1]", "a[1][\"b.c\"]", "a[1].missing", "a[7]", "d",
+                           "d.x", "nowhere"}) {
+    EXPECT_EQ(find_line(text, path), line_of(lines, path)) << path;
+  }
+  EXPECT_EQ(find_line("", "x"), 1);
+}
+
+// 100 000 levels once overflowed the stack (a recursive scanner) and would have built a path per
+// level: now the walk is iterative and lists nothing below kMaxDepth.
+TEST(Lines, ADeeplyNestedTextIsWalkedWithoutRecursion) {
+  const std::size_t n = 100000;
+  const std::string deep = std::string(n, '[') + "\n" + std::string(n, ']');
+  EXPECT_EQ(value_lines(deep).size(), kMaxDepth + 1);
+  EXPECT_EQ(find_line(deep, "[0][0]"), 1);
+  EXPECT_EQ(find_line(deep, "[0][0][1]"), 1);
 }
 
 }  // namespace

@@ -24,11 +24,19 @@ namespace tbt::json {
 
 using Json = nlohmann::json;
 
+// The deepest nesting of arrays and objects a document may have. TbT's formats need a handful of
+// levels; the limit keeps a hostile document (100 000 `[`) from exhausting the stack or memory of
+// whatever walks it (the line scanner, a dump, a copy).
+inline constexpr std::size_t kMaxDepth = 64;
+
 // Paths name a value from the document's root: members as `.name` (the first without the dot),
 // or `["name"]` when the name is not a plain identifier (joint names have dots:
 // `change["m16.lShP"]`); elements as `[i]`. The root is "".
 std::string member_path(std::string_view parent, std::string_view name);
 std::string element_path(std::string_view parent, std::size_t index);
+// The same, appended in place to the parent's path.
+void append_member_path(std::string& path, std::string_view name);
+void append_element_path(std::string& path, std::size_t index);
 // The enclosing value's path: "a.b[2]" -> "a.b" -> "a" -> "".
 std::string parent_path(std::string_view path);
 
@@ -70,9 +78,13 @@ class Document {
   Document(std::string source, std::string_view text, Style style = Style::kPath);
 
   // Parses `text`; malformed JSON (or a number no double holds) is
-  // "<source>: malformed JSON: <the parser's message, with its line and column>".
+  // "<source>: malformed JSON: <the parser's message, with its line and column>", and arrays and
+  // objects nested deeper than kMaxDepth are "<source>:<line>: nested deeper than 64 arrays and
+  // objects (column <c>)", refused before anything is built. Every message is valid UTF-8 and
+  // at most a few hundred bytes besides the source (the parser's echo of the text is cut).
   Result<Json> parse(std::string_view text) const;
 
+  // An error at the value `path` (valid UTF-8: the source, a file name, may not be).
   Error error(std::string_view path, std::string_view what) const;
   std::unexpected<Error> fail(std::string_view path, std::string_view what) const {
     return std::unexpected(error(path, what));
