@@ -1,5 +1,5 @@
 # tbt::mcap: MCAP writer and scanning reader (zstd, lz4). Pure: no DDS.
-add_library(tbt_mcap STATIC src/writer.cpp src/reader.cpp)
+add_library(tbt_mcap STATIC src/writer.cpp src/reader.cpp src/codec.cpp)
 add_library(tbt::mcap ALIAS tbt_mcap)
 target_include_directories(tbt_mcap PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
 find_package(PkgConfig REQUIRED)

@@ -7,6 +7,7 @@
 
 #include "recording.hpp"
 #include "tbt/cli/program.hpp"
+#include "tbt/core/text.hpp"
 #include "tbt/dds/diagnostics.hpp"
 
 namespace {
@@ -21,7 +22,10 @@ constexpr const char* kUsage =
     "       tbt-recorder topics\n"
     "  record   every topic (or the chosen ones) until Ctrl-C / SIGTERM or --duration seconds\n"
     "  play     back onto the bus at the recorded pace times --rate (default 1), --loop to repeat\n"
-    "  info     topics, counts, rates, duration, losses; says if the file was cut short\n";
+    "  info     topics, counts, rates, duration, losses; says if the file was cut short\n"
+    "exit status: 0 done, 1 a failure (not MCAP, corrupt, ...), 2 a bad command line,\n"
+    "  3 (play, info) the file holds messages that do not decode or hold implausible values:\n"
+    "    play skipped them (never published) and played the rest; both say where they are\n";
 
 const tbt::cli::Program program("tbt-recorder", kUsage);
 
@@ -115,8 +119,20 @@ int play(const std::string& file, const tbt::cli::Args& args) {
   stop = true;
   watch.join();
   if (!n) return program.fail(n.error());
+  const std::string name = tbt::to_valid_utf8(file);
   std::fprintf(stderr, "tbt-recorder: played %llu messages from %s\n",
-               static_cast<unsigned long long>(*n), file.c_str());
+               static_cast<unsigned long long>(n->published), name.c_str());
+  if (n->refused > 0)
+    std::fprintf(stderr, "tbt-recorder: %llu valid messages were refused by the middleware\n",
+                 static_cast<unsigned long long>(n->refused));
+  if (const auto bad = tbt::recorder::total(n->invalid); bad > 0) {
+    std::fprintf(stderr,
+                 "tbt-recorder: %s holds %llu invalid messages (they do not decode as their "
+                 "topic's type or hold implausible values); skipped, none was published:\n%s",
+                 name.c_str(), static_cast<unsigned long long>(bad),
+                 tbt::recorder::summarize(n->invalid).c_str());
+    return tbt::recorder::kExitInvalidMessages;
+  }
   return 0;
 }
 
@@ -153,8 +169,8 @@ int main(int argc, char** argv) {
     if (command == "play") return play(file, *args);
     auto d = tbt::recorder::describe(file);
     if (!d) return program.fail(d.error());
-    std::fputs(d->c_str(), stdout);
-    return 0;
+    std::fputs(d->text.c_str(), stdout);
+    return d->invalid.empty() ? 0 : tbt::recorder::kExitInvalidMessages;
   }
   return program.usage_error("unknown command '" + command + "'");
 }

@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <sstream>
 
+#include "tbt/core/text.hpp"
+
 namespace tbt::recorder {
 
 namespace {
@@ -159,12 +161,40 @@ std::string Recorder::error() {
   return error_;
 }
 
-Result<std::string> describe(const std::filesystem::path& path) {
-  auto r = mcap::scan(path);
+std::uint64_t total(const InvalidByTopic& invalid) {
+  std::uint64_t n = 0;
+  for (const auto& [topic, i] : invalid) n += i.count;
+  return n;
+}
+
+std::string summarize(const InvalidByTopic& invalid) {
+  std::string out;
+  for (const auto& [topic, i] : invalid) {
+    out += "  " + topic + ": " + std::to_string(i.count) + " (the first " + i.first + ")\n";
+  }
+  return out;
+}
+
+namespace {
+void count_invalid(InvalidByTopic& invalid, const mcap::MessageView& m, const Error& e) {
+  auto& i = invalid[m.channel->topic];
+  if (i.count++ == 0) i.first = mcap::where(m).substr(1) + ": " + to_valid_utf8(e.message);
+}
+}  // namespace
+
+Result<Description> describe(const std::filesystem::path& path) {
+  // Every message is checked as play would check it, on the topics TbT knows.
+  InvalidByTopic invalid;
+  auto r = mcap::scan(path, [&](const mcap::MessageView& m) {
+    if (m.channel->message_encoding != "cdr") return;
+    const auto* t = find_topic(m.channel->topic);
+    if (t == nullptr) return;
+    if (auto ok = t->check(m.data); !ok) count_invalid(invalid, m, ok.error());
+  });
   if (!r) return std::unexpected(r.error());
   std::ostringstream o;
   char buf[256];
-  o << "file:      " << path.string() << " (" << r->file_size << " bytes)\n";
+  o << "file:      " << to_valid_utf8(path.string()) << " (" << r->file_size << " bytes)\n";
   if (r->complete) {
     o << "status:    complete\n";
   } else {
@@ -172,6 +202,8 @@ Result<std::string> describe(const std::filesystem::path& path) {
       << r->file_size << " bytes readable, " << r->chunks << " complete chunks, " << r->messages
       << " messages recovered\n";
   }
+  if (const auto n = total(invalid); n > 0)
+    o << "invalid:   " << n << " messages do not decode or hold implausible values; play skips them\n";
   o << "library:   " << r->library << (r->profile.empty() ? "" : ", profile " + r->profile) << "\n";
   const double duration = r->messages ? (r->end_time - r->start_time) * 1e-9 : 0.0;
   std::snprintf(buf, sizeof buf, "duration:  %.3f s\n", duration);
@@ -180,8 +212,8 @@ Result<std::string> describe(const std::filesystem::path& path) {
   for (const auto& [c, n] : r->compressions) o << " (" << c << ": " << n << ")";
   o << "\nmessages:  " << r->messages << "\n";
   const auto meta = r->metadata.find("tbt.recorder");
-  std::snprintf(buf, sizeof buf, "%-24s %-40s %10s %10s %8s\n", "topic", "type", "messages",
-                "rate Hz", "lost");
+  std::snprintf(buf, sizeof buf, "%-24s %-40s %10s %10s %8s %8s\n", "topic", "type", "messages",
+                "rate Hz", "lost", "invalid");
   o << buf;
   for (const auto& [id, ch] : r->channels) {
     const auto count = r->channel_counts.count(id) ? r->channel_counts.at(id) : 0;
@@ -190,33 +222,41 @@ Result<std::string> describe(const std::filesystem::path& path) {
       auto it = meta->second.find("lost." + ch.topic);
       if (it != meta->second.end()) lost = it->second;
     }
+    std::string bad = "?";  // a topic TbT does not know cannot be checked
+    if (find_topic(ch.topic) != nullptr && ch.message_encoding == "cdr") {
+      auto it = invalid.find(ch.topic);
+      bad = std::to_string(it == invalid.end() ? 0 : it->second.count);
+    }
     const std::string type = r->schemas.count(ch.schema_id) ? r->schemas.at(ch.schema_id).name : "";
-    std::snprintf(buf, sizeof buf, "%-24s %-40s %10llu %10.1f %8s\n", ch.topic.c_str(),
+    std::snprintf(buf, sizeof buf, "%-24s %-40s %10llu %10.1f %8s %8s\n", ch.topic.c_str(),
                   type.c_str(), static_cast<unsigned long long>(count),
-                  duration > 0 ? count / duration : 0.0, lost.c_str());
+                  duration > 0 ? count / duration : 0.0, lost.c_str(), bad.c_str());
     o << buf;
   }
   if (meta == r->metadata.end())
     o << "(no loss statistics: the recording was not closed by the recorder)\n";
-  return o.str();
+  if (!invalid.empty()) o << "invalid messages, by topic:\n" << summarize(invalid);
+  return Description{o.str(), std::move(invalid)};
 }
 
-Result<std::uint64_t> play(dds::Participant& participant, const std::filesystem::path& path,
-                           const PlayOptions& options, const std::atomic<bool>& stop) {
+Result<PlayReport> play(dds::Participant& participant, const std::filesystem::path& path,
+                        const PlayOptions& options, const std::atomic<bool>& stop) {
   if (!(options.rate > 0.0 && std::isfinite(options.rate)))
     return make_error("the rate must be a positive number");
   // First pass: what the file holds (and whether it is readable at all) before anything is
   // published.
   auto report = mcap::scan(path);
   if (!report) return std::unexpected(report.error());
+  const std::string name = to_valid_utf8(path.string());
   if (!report->complete)
     std::fprintf(stderr, "tbt-recorder: %s is cut short (%s); playing what survived\n",
-                 path.c_str(), report->cut_short.c_str());
+                 name.c_str(), report->cut_short.c_str());
   std::map<std::string, std::unique_ptr<RawPublisher>> publishers;
   for (const auto& [id, ch] : report->channels) {
     if (!options.topics.empty() &&
         std::find(options.topics.begin(), options.topics.end(), ch.topic) == options.topics.end())
       continue;
+    if (publishers.contains(ch.topic)) continue;
     const auto* t = find_topic(ch.topic);
     if (t == nullptr) {
       std::fprintf(stderr, "tbt-recorder: skipping topic %s: not a TbT topic\n", ch.topic.c_str());
@@ -231,7 +271,7 @@ Result<std::uint64_t> play(dds::Participant& participant, const std::filesystem:
     if (!p) return std::unexpected(p.error());
     publishers[ch.topic] = std::move(*p);
   }
-  if (publishers.empty()) return make_error("nothing to play: no TbT topic in " + path.string());
+  if (publishers.empty()) return make_error("nothing to play: no TbT topic in " + name);
   // Discovery takes a moment: give subscribers the chance to match before the first message.
   const auto wait_until = std::chrono::steady_clock::now() +
                           std::chrono::duration<double>(options.wait_for_subscribers);
@@ -241,7 +281,8 @@ Result<std::uint64_t> play(dds::Participant& participant, const std::filesystem:
     if (any) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
-  std::uint64_t published = 0, undecodable = 0;
+  PlayReport out;
+  bool first_round = true;
   do {
     const auto t0 = std::chrono::steady_clock::now();
     std::uint64_t first = 0;
@@ -255,18 +296,26 @@ Result<std::uint64_t> play(dds::Participant& participant, const std::filesystem:
       std::this_thread::sleep_until(t0 +
                                     std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                                         std::chrono::duration<double>(at)));
-      if (it->second->publish(m.data)) {
-        ++published;
-      } else {
-        ++undecodable;
+      // publish checks the message whole before anything of it reaches the bus.
+      if (auto p = it->second->publish(m.data); p) {
+        ++out.published;
+      } else if (p.error().code == ErrorCode::kUnavailable) {
+        ++out.refused;
+      } else if (first_round) {
+        count_invalid(out.invalid, m, p.error());
       }
     });
     if (!r) return std::unexpected(r.error());
+    first_round = false;
   } while (options.loop && !stop);
-  if (undecodable)
-    std::fprintf(stderr, "tbt-recorder: %llu messages did not decode as their topic's type\n",
-                 static_cast<unsigned long long>(undecodable));
-  return published;
+  // Reliable readers get the last messages before the process leaves the bus.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+  for (auto& [topic, p] : publishers) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+        deadline - std::chrono::steady_clock::now());
+    p->wait_for_acknowledgments(std::max(left, std::chrono::milliseconds(0)));
+  }
+  return out;
 }
 
 }  // namespace tbt::recorder

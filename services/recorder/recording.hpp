@@ -73,9 +73,29 @@ class Recorder {
   std::mutex write_mutex_;
 };
 
-// `tbt-recorder info`: a human-readable description; an error for a file that is not MCAP or is
-// corrupt (a cut-short file is described, with how much survived).
-Result<std::string> describe(const std::filesystem::path& path);
+// Messages of a file that do not pass check_message (message_check.hpp), per topic: how many,
+// and where the first is and what is wrong with it.
+struct InvalidMessages {
+  std::uint64_t count = 0;
+  std::string first;  // e.g. "in the chunk at offset 95, record at 120 of it: it does not decode: ..."
+};
+using InvalidByTopic = std::map<std::string, InvalidMessages>;
+std::uint64_t total(const InvalidByTopic& invalid);
+// One line per topic, for stderr: "  rt/tbt/pedal: 2 (the first in ...: ...)".
+std::string summarize(const InvalidByTopic& invalid);
+
+// The exit status of `play` and `info` for a file holding invalid messages: play has played every
+// valid one and skipped the rest, info has described the file; both say how many and where.
+// Distinct from 1 (nothing done) so that a script can tell a partial replay from a full one.
+inline constexpr int kExitInvalidMessages = 3;
+
+struct Description {
+  std::string text;
+  InvalidByTopic invalid;  // of the topics TbT knows (the others cannot be checked)
+};
+// `tbt-recorder info`: a human-readable description, every message checked; an error for a file
+// that is not MCAP or is corrupt (a cut-short file is described, with how much survived).
+Result<Description> describe(const std::filesystem::path& path);
 
 struct PlayOptions {
   double rate = 1.0;  // 2 = twice as fast
@@ -83,9 +103,15 @@ struct PlayOptions {
   std::vector<std::string> topics;    // empty: every recorded topic TbT knows
   double wait_for_subscribers = 2.0;  // s to wait for a first subscriber before playing
 };
+struct PlayReport {
+  std::uint64_t published = 0;
+  std::uint64_t refused = 0;  // valid, but the middleware did not take them
+  InvalidByTopic invalid;     // skipped, never published (counted over the first round only)
+};
 // Publishes the file's messages at their recorded pace (scaled by rate) until the end (or, with
-// loop, until `stop` is set). Returns the number of messages published.
-Result<std::uint64_t> play(dds::Participant& participant, const std::filesystem::path& path,
-                           const PlayOptions& options, const std::atomic<bool>& stop);
+// loop, until `stop` is set). Each message is checked (check_message) just before it would be
+// published: one that fails is skipped and counted, never published.
+Result<PlayReport> play(dds::Participant& participant, const std::filesystem::path& path,
+                        const PlayOptions& options, const std::atomic<bool>& stop);
 
 }  // namespace tbt::recorder

@@ -2,6 +2,7 @@
 // Every topic of the table (common/dds topics.hpp) as raw CDR bytes: the recorder subscribes to
 // each and stores the serialized sample exactly as Fast DDS encodes it (encapsulation header
 // included), and replays bytes back as typed samples. One template instead of a copy per type.
+#include <chrono>
 #include <cstring>
 #include <functional>
 #include <memory>
@@ -9,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "message_check.hpp"
 #include "tbt/dds/participant.hpp"
 #include "tbt/dds/topics.hpp"
 
@@ -28,9 +30,13 @@ struct Subscription {
 };
 struct RawPublisher {
   virtual ~RawPublisher() = default;
-  // false when the bytes do not decode as this topic's type, or the middleware refused them.
-  virtual bool publish(std::span<const std::uint8_t> cdr) = 0;
+  // Publishes `cdr` as a typed sample once it has passed check_message (message_check.hpp):
+  // kInvalidArgument (nothing published) when it does not decode as this topic's type or holds
+  // implausible values, kUnavailable when the middleware refused it.
+  virtual Result<void> publish(std::span<const std::uint8_t> cdr) = 0;
   virtual std::size_t matched() const = 0;
+  // Waits, up to `timeout`, until every reliable reader has acknowledged what was published.
+  virtual void wait_for_acknowledgments(std::chrono::milliseconds timeout) = 0;
 };
 
 struct TopicInfo {
@@ -39,6 +45,8 @@ struct TopicInfo {
   std::string profile;
   std::function<Result<std::unique_ptr<Subscription>>(dds::Participant&, RawCallback)> subscribe;
   std::function<Result<std::unique_ptr<RawPublisher>>(dds::Participant&)> publisher;
+  // check_message on this topic's type: what play asks of a message, without publishing it.
+  std::function<Result<void>(std::span<const std::uint8_t>)> check;
 };
 
 const std::vector<TopicInfo>& all_topics();
@@ -59,15 +67,18 @@ template <class Spec>
 struct TypedPublisher : RawPublisher {
   std::unique_ptr<dds::Writer<Spec>> writer;
   typename Spec::Type sample;
-  bool publish(std::span<const std::uint8_t> cdr) override {
-    typename Spec::PubSubType ps;
-    eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<std::uint32_t>(cdr.size()));
-    std::memcpy(payload.data, cdr.data(), cdr.size());
-    payload.length = static_cast<std::uint32_t>(cdr.size());
-    if (!ps.deserialize(&payload, &sample)) return false;
-    return writer->write(sample);
+  Result<void> publish(std::span<const std::uint8_t> cdr) override {
+    if (auto r = check_message<typename Spec::PubSubType>(cdr, sample); !r) return r;
+    if (!writer->write(sample))
+      return make_error(ErrorCode::kUnavailable, "the middleware refused the sample");
+    return {};
   }
   std::size_t matched() const override { return writer->matched(); }
+  void wait_for_acknowledgments(std::chrono::milliseconds timeout) override {
+    const auto ms = timeout.count();
+    (void)writer->raw()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(
+        static_cast<std::int32_t>(ms / 1000), static_cast<std::uint32_t>(ms % 1000) * 1000000U));
+  }
 };
 
 template <class Spec>
@@ -111,6 +122,10 @@ TopicInfo make_info(const Spec& spec) {
     auto pub = std::make_unique<TypedPublisher<Spec>>();
     pub->writer = std::move(*w);
     return std::unique_ptr<RawPublisher>(std::move(pub));
+  };
+  t.check = [](std::span<const std::uint8_t> cdr) -> Result<void> {
+    typename Spec::Type sample;
+    return check_message<typename Spec::PubSubType>(cdr, sample);
   };
   return t;
 }

@@ -1,9 +1,9 @@
-#include <lz4frame.h>
-#include <zstd.h>
-
+#include <cerrno>
 #include <cstring>
 
 #include "bytes.hpp"
+#include "codec.hpp"
+#include "tbt/core/text.hpp"
 #include "tbt/mcap/mcap.hpp"
 
 namespace tbt::mcap {
@@ -12,47 +12,27 @@ using namespace detail;
 
 namespace {
 
+// The largest record taken: a chunk of the largest uncompressed size, with room for a codec that
+// inflated it. A longer one is corrupt, and reading it would allocate as much.
+constexpr std::uint64_t kMaxRecordBytes = 2 * kMaxChunkBytes;
+
 std::string at(std::uint64_t offset) {
   return " at offset " + std::to_string(offset);
 }
 
-Result<Bytes> decompress(const std::string& compression, std::span<const std::uint8_t> in,
-                         std::uint64_t size, std::uint64_t offset) {
-  // Bound what a corrupt header can make us allocate: no chunk inflates beyond 1 GiB here.
-  if (size > (1ULL << 30))
-    return make_error("chunk" + at(offset) + " claims " + std::to_string(size) +
-                      " bytes uncompressed");
-  Bytes out(size);
-  if (compression.empty()) {
-    if (in.size() != size)
-      return make_error("uncompressed chunk" + at(offset) + " has the wrong size");
-    std::memcpy(out.data(), in.data(), size);
-  } else if (compression == "zstd") {
-    const std::size_t n = ZSTD_decompress(out.data(), out.size(), in.data(), in.size());
-    if (ZSTD_isError(n) || n != size)
-      return make_error("zstd chunk" + at(offset) + " does not decompress");
-  } else if (compression == "lz4") {
-    LZ4F_dctx* ctx = nullptr;
-    if (LZ4F_isError(LZ4F_createDecompressionContext(&ctx, LZ4F_VERSION)))
-      return make_error("lz4: no context");
-    std::size_t out_pos = 0, in_pos = 0;
-    std::size_t ret = 1;
-    while (ret != 0 && in_pos < in.size() && out_pos <= out.size()) {
-      std::size_t out_n = out.size() - out_pos, in_n = in.size() - in_pos;
-      ret = LZ4F_decompress(ctx, out.data() + out_pos, &out_n, in.data() + in_pos, &in_n, nullptr);
-      if (LZ4F_isError(ret)) break;
-      out_pos += out_n;
-      in_pos += in_n;
-      if (out_n == 0 && in_n == 0) break;
-    }
-    LZ4F_freeDecompressionContext(ctx);
-    if (LZ4F_isError(ret) || ret != 0 || out_pos != size)
-      return make_error("lz4 chunk" + at(offset) + " does not decompress");
-  } else {
-    return make_error("chunk" + at(offset) + " uses compression '" + compression +
-                      "', which this reader lacks");
+// MCAP's strings are UTF-8; they become text here (info, messages, topic names), so they are
+// checked once, at the boundary.
+bool all_text(std::initializer_list<const std::string*> strings) {
+  for (const auto* s : strings) {
+    if (!is_valid_utf8(*s)) return false;
   }
-  return out;
+  return true;
+}
+bool all_text(const std::map<std::string, std::string>& m) {
+  for (const auto& [k, v] : m) {
+    if (!is_valid_utf8(k) || !is_valid_utf8(v)) return false;
+  }
+  return true;
 }
 
 class Scanner {
@@ -60,15 +40,31 @@ class Scanner {
   Scanner(ScanReport& report, const std::function<void(const MessageView&)>& on_message)
       : report_(report), on_message_(on_message) {}
 
-  // One record of the data section, or of a chunk (`in_chunk`).
+  // One record of the data section (`chunk` = nullopt), or of the chunk at `offset` (`chunk` =
+  // the record's offset among the chunk's records).
   Result<void> handle(std::uint8_t opcode, std::span<const std::uint8_t> content,
-                      std::uint64_t offset, bool in_chunk) {
+                      std::uint64_t offset, std::optional<std::uint64_t> chunk) {
+    const bool in_chunk = chunk.has_value();
+    const std::string loc =
+        in_chunk ? " in the chunk" + at(offset) + " (record at " + std::to_string(*chunk) + ")"
+                 : at(offset);
     Cursor c(content);
+    if (!seen_header_ && opcode != kHeader)
+      return make_error("the first record" + at(offset) + " is not a header (opcode " +
+                        std::to_string(opcode) + ")");
     switch (opcode) {
       case kHeader: {
-        if (in_chunk) return make_error("a header record inside a chunk" + at(offset));
+        if (in_chunk) return make_error("a header record inside a chunk" + loc);
+        if (seen_header_) return make_error("a second header record" + loc);
+        seen_header_ = true;
         report_.profile = c.str();
         report_.library = c.str();
+        if (!c.ok()) return make_error("malformed header record" + loc);
+        if (!all_text({&report_.profile, &report_.library})) {
+          report_.profile.clear();
+          report_.library.clear();
+          return make_error("header record" + loc + ": its profile or library is not UTF-8");
+        }
         break;
       }
       case kSchema: {
@@ -77,8 +73,10 @@ class Scanner {
         s.name = c.str();
         s.encoding = c.str();
         s.data = c.str();
-        if (!c.ok()) return make_error("malformed schema record" + at(offset));
-        if (s.id == 0) return make_error("schema record with id 0" + at(offset));
+        if (!c.ok()) return make_error("malformed schema record" + loc);
+        if (s.id == 0) return make_error("schema record with id 0" + loc);
+        if (!all_text({&s.name, &s.encoding}))
+          return make_error("schema record" + loc + ": its name or encoding is not UTF-8");
         report_.schemas[s.id] = std::move(s);
         break;
       }
@@ -89,9 +87,12 @@ class Scanner {
         ch.topic = c.str();
         ch.message_encoding = c.str();
         ch.metadata = c.string_map();
-        if (!c.ok()) return make_error("malformed channel record" + at(offset));
+        if (!c.ok()) return make_error("malformed channel record" + loc);
+        if (!all_text({&ch.topic, &ch.message_encoding}) || !all_text(ch.metadata))
+          return make_error("channel record" + loc +
+                            ": its topic, encoding or metadata is not UTF-8");
         if (ch.schema_id != 0 && !report_.schemas.contains(ch.schema_id)) {
-          return make_error("channel '" + ch.topic + "'" + at(offset) + " names unknown schema " +
+          return make_error("channel '" + ch.topic + "'" + loc + " names unknown schema " +
                             std::to_string(ch.schema_id));
         }
         report_.channels[ch.id] = std::move(ch);
@@ -103,11 +104,10 @@ class Scanner {
         const auto log_time = c.le<std::uint64_t>();
         const auto publish_time = c.le<std::uint64_t>();
         auto data = c.rest();
-        if (!c.ok()) return make_error("malformed message record" + at(offset));
+        if (!c.ok()) return make_error("malformed message record" + loc);
         auto it = report_.channels.find(channel);
         if (it == report_.channels.end()) {
-          return make_error("message" + at(offset) + " on unknown channel " +
-                            std::to_string(channel));
+          return make_error("message" + loc + " on unknown channel " + std::to_string(channel));
         }
         report_.start_time =
             report_.messages == 0 ? log_time : std::min(report_.start_time, log_time);
@@ -115,11 +115,12 @@ class Scanner {
         ++report_.messages;
         ++report_.channel_counts[channel];
         if (on_message_)
-          on_message_(MessageView{&it->second, sequence, log_time, publish_time, data});
+          on_message_(
+              MessageView{&it->second, sequence, log_time, publish_time, data, offset, chunk});
         break;
       }
       case kChunk: {
-        if (in_chunk) return make_error("a chunk inside a chunk" + at(offset));
+        if (in_chunk) return make_error("a chunk inside a chunk" + loc);
         c.le<std::uint64_t>();  // start time
         c.le<std::uint64_t>();  // end time
         const auto size = c.le<std::uint64_t>();
@@ -127,24 +128,24 @@ class Scanner {
         const auto compression = c.str();
         const auto n = c.le<std::uint64_t>();
         auto records = c.bytes(n);
-        if (!c.ok()) return make_error("malformed chunk record" + at(offset));
+        if (!c.ok()) return make_error("malformed chunk record" + loc);
         auto plain = decompress(compression, records, size, offset);
         if (!plain) return std::unexpected(plain.error());
         if (crc != 0 && crc32(*plain) != crc)
-          return make_error("chunk" + at(offset) + " fails its CRC: corrupt");
+          return make_error("chunk" + loc + " fails its CRC: corrupt");
         ++report_.chunks;
         ++report_.compressions[compression.empty() ? "none" : compression];
         // Inner records: every one must fit (a chunk is written whole; a short one is corrupt).
         std::span<const std::uint8_t> rest(*plain);
         std::uint64_t inner = 0;
         while (!rest.empty()) {
-          if (rest.size() < 9) return make_error("chunk" + at(offset) + " ends inside a record");
+          if (rest.size() < 9) return make_error("chunk" + loc + " ends inside a record");
           Cursor h(rest);
           const auto op = h.le<std::uint8_t>();
           const auto len = h.le<std::uint64_t>();
           if (len > rest.size() - 9)
-            return make_error("chunk" + at(offset) + ": record" + at(inner) + " overruns it");
-          if (auto r = handle(op, rest.subspan(9, len), offset, true); !r) return r;
+            return make_error("chunk" + loc + ": record" + at(inner) + " overruns it");
+          if (auto r = handle(op, rest.subspan(9, len), offset, inner); !r) return r;
           rest = rest.subspan(9 + len);
           inner += 9 + len;
         }
@@ -153,7 +154,9 @@ class Scanner {
       case kMetadata: {
         auto name = c.str();
         auto values = c.string_map();
-        if (!c.ok()) return make_error("malformed metadata record" + at(offset));
+        if (!c.ok()) return make_error("malformed metadata record" + loc);
+        if (!is_valid_utf8(name) || !all_text(values))
+          return make_error("metadata record" + loc + ": its name or values are not UTF-8");
         report_.metadata[name] = std::move(values);
         break;
       }
@@ -166,21 +169,34 @@ class Scanner {
  private:
   ScanReport& report_;
   const std::function<void(const MessageView&)>& on_message_;
+  bool seen_header_ = false;
 };
 
-}  // namespace
+// Where the bytes come from: a file read record by record (a recording is not loaded whole), or
+// a buffer. `read` copies up to `n` bytes and says how many there were.
+struct FileSource {
+  std::FILE* file;
+  std::size_t read(void* out, std::size_t n) { return std::fread(out, 1, n, file); }
+};
+struct SpanSource {
+  std::span<const std::uint8_t> data;
+  std::size_t pos = 0;
+  std::size_t read(void* out, std::size_t n) {
+    n = std::min(n, data.size() - pos);
+    if (n > 0) std::memcpy(out, data.data() + pos, n);
+    pos += n;
+    return n;
+  }
+};
 
-Result<ScanReport> scan(const std::filesystem::path& path,
-                        const std::function<void(const MessageView&)>& on_message) {
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (f == nullptr) return make_error("cannot open " + path.string() + ": " + std::strerror(errno));
-  std::unique_ptr<std::FILE, int (*)(std::FILE*)> guard(f, std::fclose);
+template <class Source>
+Result<ScanReport> scan_source(Source& source, std::uint64_t size, const std::string& file_name,
+                               const std::function<void(const MessageView&)>& on_message) {
   ScanReport report;
-  std::error_code ec;
-  report.file_size = std::filesystem::file_size(path, ec);
-  const std::string name = path.string() + ": ";
+  report.file_size = size;
+  const std::string name = to_valid_utf8(file_name) + ": ";
   unsigned char magic[8];
-  if (std::fread(magic, 1, 8, f) != 8 || std::memcmp(magic, kMagic, 8) != 0) {
+  if (source.read(magic, 8) != 8 || std::memcmp(magic, kMagic, 8) != 0) {
     return make_error(name + "not an MCAP file (no MCAP magic at the start)");
   }
   Scanner scanner(report, on_message);
@@ -191,7 +207,7 @@ Result<ScanReport> scan(const std::filesystem::path& path,
   bool in_summary = false;
   while (true) {
     std::uint8_t head[9];
-    const std::size_t got = std::fread(head, 1, 9, f);
+    const std::size_t got = source.read(head, 9);
     if (got == 0) {
       report.cut_short = "the file ends" + at(offset) + " without a footer";
       break;
@@ -203,15 +219,19 @@ Result<ScanReport> scan(const std::filesystem::path& path,
     Cursor h({head, 9});
     const auto opcode = h.le<std::uint8_t>();
     const auto len = h.le<std::uint64_t>();
-    if (len > report.file_size - std::min(report.file_size, offset + 9)) {
+    const std::uint64_t left = report.file_size - std::min(report.file_size, offset + 9);
+    if (len > left) {
       report.cut_short = "record" + at(offset) + " (opcode " + std::to_string(opcode) + ") needs " +
-                         std::to_string(len) + " bytes; the file ends " +
-                         std::to_string(report.file_size - std::min(report.file_size, offset + 9)) +
+                         std::to_string(len) + " bytes; the file ends " + std::to_string(left) +
                          " bytes later";
       break;
     }
+    if (len > kMaxRecordBytes) {
+      return make_error(name + "record" + at(offset) + " claims " + std::to_string(len) +
+                        " bytes, more than any record this reader takes: corrupt");
+    }
     content.resize(len);
-    if (std::fread(content.data(), 1, len, f) != len) {
+    if (source.read(content.data(), len) != len) {
       report.cut_short = "read error in the record" + at(offset);
       break;
     }
@@ -224,7 +244,7 @@ Result<ScanReport> scan(const std::filesystem::path& path,
     } else if (opcode == kFooter) {
       report.readable_bytes = offset + 9 + len;
       unsigned char end[8];
-      report.complete = std::fread(end, 1, 8, f) == 8 && std::memcmp(end, kMagic, 8) == 0;
+      report.complete = source.read(end, 8) == 8 && std::memcmp(end, kMagic, 8) == 0;
       if (report.complete) {
         report.readable_bytes += 8;
       } else {
@@ -234,8 +254,8 @@ Result<ScanReport> scan(const std::filesystem::path& path,
     } else if (!in_summary) {
       // The summary repeats schemas and channels; the data section alone is what a cut-short
       // file still has, so only it is read.
-      if (auto r = scanner.handle(opcode, content, offset, false); !r)
-        return make_error(name + r.error().message);
+      if (auto r = scanner.handle(opcode, content, offset, std::nullopt); !r)
+        return make_error(r.error().code, name + r.error().message);
     }
     data_crc = crc32({head, 9}, data_crc);
     data_crc = crc32(content, data_crc);
@@ -243,6 +263,34 @@ Result<ScanReport> scan(const std::filesystem::path& path,
     report.readable_bytes = offset;
   }
   return report;
+}
+
+}  // namespace
+
+std::string where(const MessageView& message) {
+  if (!message.offset_in_chunk) return at(message.offset);
+  return "in the chunk" + at(message.offset) + ", record at " +
+         std::to_string(*message.offset_in_chunk) + " of it";
+}
+
+Result<ScanReport> scan(const std::filesystem::path& path,
+                        const std::function<void(const MessageView&)>& on_message) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (f == nullptr)
+    return make_error(ErrorCode::kUnavailable,
+                      "cannot open " + to_valid_utf8(path.string()) + ": " + std::strerror(errno));
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> guard(f, std::fclose);
+  std::error_code ec;
+  const auto size = std::filesystem::file_size(path, ec);
+  FileSource source{f};
+  return scan_source(source, ec ? 0 : size, path.string(), on_message);
+}
+
+Result<ScanReport> scan_bytes(std::span<const std::uint8_t> file,
+                              const std::function<void(const MessageView&)>& on_message,
+                              const std::string& name) {
+  SpanSource source{file};
+  return scan_source(source, file.size(), name, on_message);
 }
 
 }  // namespace tbt::mcap

@@ -1,10 +1,10 @@
-#include <lz4frame.h>
 #include <unistd.h>
-#include <zstd.h>
 
 #include <cstring>
 
 #include "bytes.hpp"
+#include "codec.hpp"
+#include "tbt/core/text.hpp"
 #include "tbt/mcap/mcap.hpp"
 
 namespace tbt::mcap {
@@ -15,7 +15,7 @@ Result<Compression> compression_from_string(const std::string& s) {
   if (s.empty() || s == "none") return Compression::kNone;
   if (s == "zstd") return Compression::kZstd;
   if (s == "lz4") return Compression::kLz4;
-  return make_error("unknown compression '" + s + "' (zstd, lz4 or none)");
+  return make_error("unknown compression '" + to_valid_utf8(s) + "' (zstd, lz4 or none)");
 }
 
 const char* to_string(Compression c) {
@@ -167,28 +167,9 @@ Result<void> Writer::write(std::uint16_t channel, std::uint32_t sequence, std::u
 Result<void> Writer::flush_chunk() {
   if (closed_) return {};
   if (chunk_index_.empty()) return {};  // no message in it: nothing worth a chunk
-  Bytes compressed;
-  switch (options_.compression) {
-    case Compression::kZstd: {
-      compressed.resize(ZSTD_compressBound(chunk_.size()));
-      const std::size_t n =
-          ZSTD_compress(compressed.data(), compressed.size(), chunk_.data(), chunk_.size(), 3);
-      if (ZSTD_isError(n)) return make_error(std::string("zstd: ") + ZSTD_getErrorName(n));
-      compressed.resize(n);
-      break;
-    }
-    case Compression::kLz4: {
-      compressed.resize(LZ4F_compressFrameBound(chunk_.size(), nullptr));
-      const std::size_t n = LZ4F_compressFrame(compressed.data(), compressed.size(), chunk_.data(),
-                                               chunk_.size(), nullptr);
-      if (LZ4F_isError(n)) return make_error(std::string("lz4: ") + LZ4F_getErrorName(n));
-      compressed.resize(n);
-      break;
-    }
-    case Compression::kNone:
-      compressed = chunk_;
-      break;
-  }
+  auto packed = compress(options_.compression, chunk_);
+  if (!packed) return std::unexpected(packed.error());
+  const Bytes& compressed = *packed;
   Bytes content;
   put_le(content, chunk_start_);
   put_le(content, chunk_end_);

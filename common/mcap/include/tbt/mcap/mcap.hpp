@@ -13,6 +13,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -60,6 +61,8 @@ class Writer {
   Writer(const Writer&) = delete;
   Writer& operator=(const Writer&) = delete;
 
+  // Names, encodings, topics and metadata are text: valid UTF-8 (as MCAP requires and the reader
+  // checks).
   std::uint16_t add_schema(const std::string& name, const std::string& encoding,
                            const std::string& data);
   std::uint16_t add_channel(std::uint16_t schema_id, const std::string& topic,
@@ -111,7 +114,14 @@ struct MessageView {
   std::uint32_t sequence;
   std::uint64_t log_time, publish_time;
   std::span<const std::uint8_t> data;
+  // Where the message record is: its offset in the file, or, for one inside a chunk (as the
+  // writer puts every message), the chunk's offset in the file and the record's offset among the
+  // chunk's uncompressed records.
+  std::uint64_t offset = 0;
+  std::optional<std::uint64_t> offset_in_chunk;
 };
+// "at offset 123" or "in the chunk at offset 123, record at 45 of it": where to look.
+std::string where(const MessageView& message);
 
 // What a scan found.
 struct ScanReport {
@@ -130,10 +140,17 @@ struct ScanReport {
 };
 
 // Reads `path` from its start and calls `on_message` (if given) for every message, in file order.
-// Errors: not an MCAP file, a corrupt record or chunk (CRC, lengths, compression), a message on an
-// unknown channel — each naming the offset. A file cut short (no footer) is not an error: the
-// report says where and why the scan stopped, and everything before it was delivered.
+// Errors: not an MCAP file, a corrupt record or chunk (CRC, lengths, compression), a record that
+// does not parse (a string past its record, text that is not UTF-8), a message on an unknown
+// channel, a record larger than any this reader takes (2 GiB) — each naming the offset, in a
+// valid UTF-8 message. A file cut short (no footer) is not an error: the report says where and
+// why the scan stopped, and everything before it was delivered. What is delivered is always a
+// subsequence of the messages of the records before the scan stopped: nothing is made up.
 Result<ScanReport> scan(const std::filesystem::path& path,
                         const std::function<void(const MessageView&)>& on_message = {});
+// The same on a file held in memory; `name` begins its error messages ("name: ...").
+Result<ScanReport> scan_bytes(std::span<const std::uint8_t> file,
+                              const std::function<void(const MessageView&)>& on_message = {},
+                              const std::string& name = "<memory>");
 
 }  // namespace tbt::mcap
