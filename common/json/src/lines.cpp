@@ -106,8 +106,10 @@ class Scanner {
     return text_.substr(begin, end - begin);
   }
 
-  // A number or a literal: runs to the next delimiter.
+  // A number or a literal: runs to the next delimiter. At least one character, so that text
+  // that is no JSON (a `}` closing an array) cannot hold the walk in place.
   void literal() {
+    if (pos_ < text_.size() && text_[pos_] != '\n') ++pos_;
     while (pos_ < text_.size()) {
       const char d = text_[pos_];
       if (d == ',' || d == '}' || d == ']' || d == ' ' || d == '\n' || d == '\t' || d == '\r') {

@@ -49,5 +49,13 @@ TEST(Lines, ADeeplyNestedTextIsWalkedWithoutRecursion) {
   EXPECT_EQ(find_line(deep, "[0][0][1]"), 1);
 }
 
+// The scanner follows the grammar without checking it; on text that is no JSON (a `}` closing an
+// array) it once stood still forever (found by json_fuzz).
+TEST(Lines, TextThatIsNoJsonIsWalkedToItsEnd) {
+  EXPECT_EQ(find_line("[}", "[1]"), 1);
+  EXPECT_EQ(find_line("{\"a\": [1, :, }, \n\"b\": 2}", "b"), 1);
+  EXPECT_EQ(value_lines("[1 2 } ]").size(), 4u);  // the root, 1, 2 and the stray }
+}
+
 }  // namespace
 }  // namespace tbt::json
