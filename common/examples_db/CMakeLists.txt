@@ -2,18 +2,20 @@
 find_package(SQLite3 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 
-add_library(tbt_examples_db STATIC src/database.cpp)
+add_library(tbt_examples_db STATIC src/database.cpp src/interchange.cpp src/record.cpp
+                                   src/robot_info.cpp)
 add_library(tbt::examples_db ALIAS tbt_examples_db)
 target_include_directories(tbt_examples_db PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
 target_link_libraries(tbt_examples_db
   PUBLIC tbt::core
-  PRIVATE SQLite::SQLite3 tbt::json nlohmann_json::nlohmann_json tbt::warnings)
+  PRIVATE SQLite::SQLite3 tbt::json tbt::robot nlohmann_json::nlohmann_json tbt::warnings)
 
 if(BUILD_TESTING)
-  add_executable(tbt_examples_db_test tests/database_test.cpp tests/crash_test.cpp)
+  add_executable(tbt_examples_db_test tests/database_test.cpp tests/crash_test.cpp
+                                      tests/plausibility_test.cpp)
   # SQLite directly too: the tests damage files on purpose (newer schema, dropped tables).
   target_link_libraries(tbt_examples_db_test
-    PRIVATE tbt::examples_db SQLite::SQLite3 nlohmann_json::nlohmann_json GTest::gtest_main
+    PRIVATE tbt::examples_db tbt::robot SQLite::SQLite3 nlohmann_json::nlohmann_json GTest::gtest_main
             tbt::warnings)
   gtest_discover_tests(tbt_examples_db_test)
 endif()

@@ -1,6 +1,7 @@
 #include "tbt/examples/database.hpp"
 #include "tbt/core/files.hpp"
-#include "tbt/json/fields.hpp"
+#include "tbt/core/text.hpp"
+#include "interchange.hpp"
 
 #include <fcntl.h>
 #include <sqlite3.h>
@@ -20,7 +21,6 @@
 #include <fstream>
 #include <map>
 #include <mutex>
-#include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
 #include <string_view>
@@ -33,63 +33,12 @@ namespace {
 constexpr std::int32_t kApplicationId = 0x54625445;
 // Long enough that a second process (editor + interpreter on one profile) waits instead of failing.
 constexpr int kBusyTimeoutMs = 10000;
-constexpr std::string_view kFormat = "tbt-examples";
-// 2 adds each example's "state"; version-1 files (every example active) are still read.
-constexpr int kFileVersion = 2;
-constexpr int kOldestFileVersion = 1;
 
 template <class... A>
 std::string cat(const A&... parts) {
   std::ostringstream out;
   (out << ... << parts);
   return out.str();
-}
-
-std::string hex16(std::uint64_t v) {
-  char buf[17];
-  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(v));
-  return buf;
-}
-
-std::optional<std::uint64_t> parse_hex16(std::string_view s) {
-  if (s.size() != 16) return std::nullopt;
-  std::uint64_t v = 0;
-  auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v, 16);
-  if (ec != std::errc{} || end != s.data() + s.size()) return std::nullopt;
-  return v;
-}
-
-// SQLite TEXT and JSON strings are UTF-8: a string that isn't could be stored but never exported.
-bool valid_utf8(std::string_view s) {
-  std::size_t i = 0;
-  while (i < s.size()) {
-    const auto c = static_cast<unsigned char>(s[i]);
-    std::size_t n = 0;
-    std::uint32_t cp = 0;
-    if (c < 0x80) {
-      ++i;
-      continue;
-    } else if ((c & 0xE0) == 0xC0) {
-      n = 1, cp = c & 0x1F;
-    } else if ((c & 0xF0) == 0xE0) {
-      n = 2, cp = c & 0x0F;
-    } else if ((c & 0xF8) == 0xF0) {
-      n = 3, cp = c & 0x07;
-    } else {
-      return false;
-    }
-    if (i + n >= s.size()) return false;  // truncated sequence
-    for (std::size_t k = 1; k <= n; ++k) {
-      const auto d = static_cast<unsigned char>(s[i + k]);
-      if ((d & 0xC0) != 0x80) return false;
-      cp = (cp << 6) | (d & 0x3F);
-    }
-    // Overlong forms, surrogates and values past U+10FFFF are not UTF-8.
-    if ((n == 1 && cp < 0x80) || (n == 2 && cp < 0x800) || (n == 3 && cp < 0x10000)) return false;
-    if (cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return false;
-    i += n + 1;
-  }
-  return true;
 }
 
 // ---- vectors as little-endian BLOBs (explicit byte order: the file is portable) ----
@@ -122,78 +71,10 @@ std::vector<T> decode(const unsigned char* p, std::size_t count) {
   return out;
 }
 
-template <class T>
-bool all_finite(const std::vector<T>& v) {
-  for (T x : v) {
-    if (!std::isfinite(x)) return false;
-  }
-  return true;
-}
-
 std::optional<ExampleState> state_from_int(std::int64_t v) {
   if (v == static_cast<int>(ExampleState::kActive)) return ExampleState::kActive;
   if (v == static_cast<int>(ExampleState::kDisabled)) return ExampleState::kDisabled;
   return std::nullopt;
-}
-
-std::optional<ExampleState> state_from_string(std::string_view s) {
-  if (s == "active") return ExampleState::kActive;
-  if (s == "disabled") return ExampleState::kDisabled;
-  return std::nullopt;
-}
-
-// The one set of rules for an example, shared by insert(), import and the reading of rows.
-// Returns what is wrong, or nothing.
-std::optional<std::string> check_record(const Record& r, const RobotInfo& robot) {
-  auto length = [](const char* field, std::size_t got, std::size_t want, const char* per) {
-    return cat("field '", field, "': ", got, " values, expected ", want, " (one per ", per, ")");
-  };
-  if (r.touch.size() != robot.sensors)
-    return length("touch", r.touch.size(), robot.sensors, "sensor");
-  if (r.context.size() != robot.context) {
-    return length("context", r.context.size(), robot.context, "context component");
-  }
-  const std::pair<const char*, const std::vector<double>*> motor_fields[] = {
-      {"shown", &r.shown}, {"stored", &r.stored}, {"prediction_before", &r.prediction_before}};
-  for (auto [name, v] : motor_fields) {
-    if (v->size() != robot.motors) return length(name, v->size(), robot.motors, "motor");
-  }
-  if (!all_finite(r.touch)) return std::string("field 'touch': not finite (NaN or infinity)");
-  if (!all_finite(r.context)) return std::string("field 'context': not finite (NaN or infinity)");
-  for (auto [name, v] : motor_fields) {
-    if (!all_finite(*v)) return cat("field '", name, "': not finite (NaN or infinity)");
-  }
-  if (!std::isfinite(r.time)) return std::string("field 'time': not finite (NaN or infinity)");
-  if (r.keyframe < -1) return cat("field 'keyframe': ", r.keyframe, " (an index, or -1 for none)");
-  const std::pair<const char*, const std::string*> text_fields[] = {
-      {"user", &r.user}, {"motion", &r.motion}, {"config", &r.config}};
-  for (auto [name, s] : text_fields) {
-    if (!valid_utf8(*s)) return cat("field '", name, "': not valid UTF-8");
-  }
-  if (!state_from_int(static_cast<int>(r.state))) {
-    return cat("field 'state': ", static_cast<int>(r.state), " (0 active or 1 disabled)");
-  }
-  return std::nullopt;
-}
-
-std::string describe(const RobotInfo& r, const char* verb) {
-  return cat("'", r.name, "' ", verb, " ", r.motors, " motors, ", r.sensors,
-             " sensors and context ", r.context, " (fingerprint ", hex16(r.fingerprint), ")");
-}
-
-// Compatibility is the fingerprint and the lengths; the name is informative only.
-std::optional<std::string> robot_mismatch(const RobotInfo& theirs, const RobotInfo& ours) {
-  std::string differs;
-  auto add = [&](bool d, const char* what) {
-    if (d) differs += differs.empty() ? what : cat(", ", what);
-  };
-  add(theirs.fingerprint != ours.fingerprint, "fingerprint");
-  add(theirs.motors != ours.motors, "motors");
-  add(theirs.sensors != ours.sensors, "sensors");
-  add(theirs.context != ours.context, "context");
-  if (differs.empty()) return std::nullopt;
-  return cat("made for robot ", describe(theirs, "with"), ", this robot ", describe(ours, "has"),
-             " (differs in ", differs, ")");
 }
 
 Result<void> fsync_dir(const std::filesystem::path& dir) {
@@ -300,6 +181,14 @@ double unix_now() {
   return duration<double>(system_clock::now().time_since_epoch()).count();
 }
 
+// An SQLite file without tables where a database is expected: not ours (we link ours into place
+// whole), so not taken over.
+Error not_ours_empty(const std::string& name) {
+  return Error{ErrorCode::kInvalidArgument,
+               cat(name, ": not a TbT examples database (an SQLite file with no tables, not made "
+                         "by TbT); remove it to start this profile anew")};
+}
+
 }  // namespace
 
 struct Database::Impl {
@@ -368,7 +257,7 @@ struct Database::Impl {
     const auto* text = sqlite3_column_text(q, 1);
     r.name = text ? reinterpret_cast<const char*>(text) : "";
     const auto* fp = sqlite3_column_text(q, 2);
-    auto fingerprint = parse_hex16(fp ? reinterpret_cast<const char*>(fp) : "");
+    auto fingerprint = interchange::parse_hex16(fp ? reinterpret_cast<const char*>(fp) : "");
     if (!fingerprint)
       return make_error(cat(name, ": damaged: the meta fingerprint is not 16 hex digits"));
     r.fingerprint = *fingerprint;
@@ -421,7 +310,7 @@ struct Database::Impl {
     }
     auto theirs = read_meta(*version);
     if (!theirs) return std::unexpected(theirs.error());
-    if (auto m = robot_mismatch(*theirs, robot)) return make_error(cat(name, ": ", *m));
+    if (auto m = interchange::robot_mismatch(*theirs, robot)) return make_error(cat(name, ": ", *m));
     return *version < kSchemaVersion ? State::kOlder : State::kOurs;
   }
 
@@ -443,7 +332,7 @@ struct Database::Impl {
         false);
     if (!s) return std::unexpected(s.error());
     sqlite3_stmt* q = s->get();
-    const auto fp = hex16(robot.fingerprint);
+    const auto fp = interchange::hex16(robot.fingerprint);
     sqlite3_bind_int(q, 1, kSchemaVersion);
     sqlite3_bind_text(q, 2, robot.name.data(), static_cast<int>(robot.name.size()),
                       SQLITE_TRANSIENT);
@@ -624,18 +513,66 @@ Database::~Database() = default;
 
 Result<std::unique_ptr<Database>> Database::open(const std::filesystem::path& file,
                                                  const RobotInfo& robot) {
+  const std::string name = file.string();
+  if (!is_valid_utf8(robot.name)) return make_error(cat(name, ": the robot name is not valid UTF-8"));
+  std::error_code ec;
+  const auto st = std::filesystem::status(file, ec);
+  if (ec && ec != std::errc::no_such_file_or_directory) {
+    return make_error(cat(name, ": cannot open: ", ec.message()));
+  }
+  if (!std::filesystem::exists(st)) {
+    // A new database is made whole beside the target and linked into place: a file at `file`
+    // is then always a complete one (a crash while creating leaves no file, at worst a stray
+    // temporary), and two processes creating it at once both end up with the one that won.
+    static std::atomic<unsigned> counter{0};
+    const auto temp = dir_of(file) / cat(".", file.filename().string(), ".new-", ::getpid(), "-",
+                                         counter++);
+    {
+      auto made = open_as(temp, robot, true);
+      if (!made) {
+        std::filesystem::remove(temp, ec);
+        return make_error(cat(name, ": cannot create: ", made.error().message));
+      }
+    }  // closed: SQLite checkpoints and removes its WAL; the file alone is the database
+    const int fd = ::open(temp.c_str(), O_RDONLY | O_CLOEXEC);
+    const bool synced = fd >= 0 && ::fsync(fd) == 0;
+    if (fd >= 0) ::close(fd);
+    const int linked = synced ? ::link(temp.c_str(), file.c_str()) : -1;
+    const int err = errno;
+    std::filesystem::remove(temp, ec);
+    if (!synced) return make_error(cat(name, ": cannot create: fsync: ", std::strerror(err)));
+    if (linked != 0 && err != EEXIST) {
+      return make_error(cat(name, ": cannot create: ", std::strerror(err)));
+    }
+    // EEXIST: another process created it first; theirs is opened below like any other.
+  } else if (std::filesystem::is_regular_file(st) && std::filesystem::file_size(file, ec) == 0 &&
+             !ec) {
+    // This build never leaves an empty file there (see above): a 0-byte file is a database that
+    // lost its content (a failed copy, a full disk, a truncation). Starting a new, empty one in
+    // its place would hide that the examples are gone.
+    return make_error(cat(name,
+                          ": the examples database is empty (0 bytes): its examples are not in "
+                          "it (a failed copy or a full disk?). Restore it from a backup or an "
+                          "export (--import), or remove the file to start this profile anew"));
+  }
+  return open_as(file, robot, false);
+}
+
+Result<std::unique_ptr<Database>> Database::open_as(const std::filesystem::path& file,
+                                                    const RobotInfo& robot, bool create) {
   std::unique_ptr<Database> self(new Database());
   self->impl_ = std::make_unique<Impl>();
   Impl& im = *self->impl_;
   im.path = file;
   im.name = file.string();
   im.robot = robot;
-  if (!valid_utf8(robot.name))
+  if (!is_valid_utf8(robot.name))
     return make_error(cat(im.name, ": the robot name is not valid UTF-8"));
 
   sqlite3* raw = nullptr;
   const int rc =
-      sqlite3_open_v2(file.c_str(), &raw, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr);
+      sqlite3_open_v2(file.c_str(), &raw,
+                      SQLITE_OPEN_READWRITE | (create ? SQLITE_OPEN_CREATE : 0), nullptr);
   im.db.reset(raw);
   if (rc != SQLITE_OK) {
     return make_error(
@@ -649,6 +586,7 @@ Result<std::unique_ptr<Database>> Database::open(const std::filesystem::path& fi
   auto looked = im.inspect();
   (void)im.exec("ROLLBACK", "rollback");
   if (!looked) return std::unexpected(looked.error());
+  if (*looked == State::kFresh && !create) return std::unexpected(not_ours_empty(im.name));
 
   // Switching a new file to WAL needs an exclusive lock, and SQLite does not call the busy
   // handler for it: wait here, so a second process creating the same file at once doesn't fail.
@@ -683,7 +621,9 @@ Result<std::unique_ptr<Database>> Database::open(const std::filesystem::path& fi
   // Creation under a write lock, re-inspected inside it: two processes creating at once is fine.
   if (auto r = im.exec("BEGIN IMMEDIATE", "cannot lock"); !r) return std::unexpected(r.error());
   auto state = im.inspect();
-  if (state && *state == State::kFresh) {
+  if (state && *state == State::kFresh && !create) {
+    state = std::unexpected(not_ours_empty(im.name));
+  } else if (state && *state == State::kFresh) {
     if (auto r = im.create_schema(); !r) state = std::unexpected(r.error());
   } else if (state && *state == State::kOlder) {
     if (auto r = im.migrate(); !r) state = std::unexpected(r.error());
@@ -760,10 +700,6 @@ Result<std::uint64_t> Database::insert(Record& record) {
 Result<std::vector<Record>> Database::all() const {
   std::lock_guard lock(impl_->mutex);
   return impl_->all_locked();
-}
-
-const char* to_string(ExampleState state) {
-  return state == ExampleState::kDisabled ? "disabled" : "active";
 }
 
 Result<std::optional<Record>> Database::set_state(std::uint64_t id, ExampleState state) {
@@ -885,133 +821,10 @@ Result<void> Database::integrity_check() const {
 Result<void> Database::export_file(const std::filesystem::path& file) const {
   auto records = all();
   if (!records) return std::unexpected(records.error());
-  const RobotInfo& r = impl_->robot;
-  using nlohmann::ordered_json;
-  std::string out;
-  try {
-    const ordered_json header = {
-        {"format", std::string(kFormat)},
-        {"version", kFileVersion},
-        {"robot",
-         {{"name", r.name},
-          {"fingerprint", hex16(r.fingerprint)},
-          {"motors", r.motors},
-          {"sensors", r.sensors},
-          {"context", r.context}}},
-        {"exported", static_cast<std::int64_t>(std::time(nullptr))},
-        {"count", records->size()},
-    };
-    out += header.dump();
-    out += '\n';
-    for (const Record& e : *records) {
-      const ordered_json line = {
-          {"id", e.id},
-          {"episode", e.episode},
-          {"user", e.user},
-          {"time", e.time},
-          {"touch", e.touch},
-          {"context", e.context},
-          {"shown", e.shown},
-          {"stored", e.stored},
-          {"prediction_before", e.prediction_before},
-          {"motion", e.motion},
-          {"keyframe", e.keyframe},
-          {"config", e.config},
-          {"state", to_string(e.state)},
-      };
-      out += line.dump();
-      out += '\n';
-    }
-  } catch (const std::exception& ex) {
-    return make_error(cat(file.string(), ": cannot export: ", ex.what()));
-  }
-  return write_file_atomically(file, out);
+  auto text = interchange::write(impl_->robot, *records, static_cast<std::int64_t>(std::time(nullptr)));
+  if (!text) return make_error(cat(file.string(), ": ", text.error().message));
+  return write_file_atomically(file, *text);
 }
-
-namespace {
-
-#define TBT_TRY_ASSIGN(lhs, expr)                            \
-  do {                                                       \
-    auto tbt_tmp_ = (expr);                                  \
-    if (!tbt_tmp_) return std::unexpected(tbt_tmp_.error()); \
-    lhs = std::move(*tbt_tmp_);                              \
-  } while (false)
-
-// One line of the file, parsed; its errors read "file:line: field 'name': what" (tbt::json).
-Result<json::Json> parse_line(const json::Document& line, const std::string& text) {
-  TBT_TRY(value, line.parse(text));
-  if (auto object = json::Node(line, value).object(); !object) {
-    return std::unexpected(object.error());
-  }
-  return value;
-}
-
-struct Header {
-  RobotInfo robot;
-  std::optional<std::uint64_t> count;
-  std::uint64_t version = 0;
-};
-
-Result<Header> read_header(const json::Document& line, const std::string& text) {
-  TBT_TRY(value, parse_line(line, text));
-  const json::Node j(line, value);
-  TBT_TRY(format, j.string("format"));
-  if (format != kFormat) return j.fail_at("format", cat("'", format, "' is not '", kFormat, "'"));
-  TBT_TRY(version, j.integer<std::uint64_t>("version"));
-  if (version < static_cast<std::uint64_t>(kOldestFileVersion) ||
-      version > static_cast<std::uint64_t>(kFileVersion)) {
-    return j.fail_at(
-        "version", cat(version, " is not a version this build reads (", kOldestFileVersion, " to ",
-                       kFileVersion, version > kFileVersion ? "; use a newer TbT)" : ")"));
-  }
-  TBT_TRY(robot, j.object("robot"));
-  Header h;
-  h.version = version;
-  TBT_TRY_ASSIGN(h.robot.name, robot.string("name"));
-  TBT_TRY(fp, robot.string("fingerprint"));
-  auto parsed = parse_hex16(fp);
-  if (!parsed) return robot.fail_at("fingerprint", cat("'", fp, "' is not 16 hex digits"));
-  h.robot.fingerprint = *parsed;
-  TBT_TRY_ASSIGN(h.robot.motors, robot.integer<std::size_t>("motors"));
-  TBT_TRY_ASSIGN(h.robot.sensors, robot.integer<std::size_t>("sensors"));
-  TBT_TRY_ASSIGN(h.robot.context, robot.integer<std::size_t>("context"));
-  if (auto count = j.optional("count")) TBT_TRY_ASSIGN(h.count, count->integer<std::uint64_t>());
-  return h;
-}
-
-Result<Record> read_example(const json::Document& line, const std::string& text,
-                            const RobotInfo& robot, std::uint64_t version) {
-  TBT_TRY(value, parse_line(line, text));
-  const json::Node j(line, value);
-  Record r;
-  TBT_TRY_ASSIGN(r.original_id, j.integer<std::uint64_t>("id", 1));
-  TBT_TRY_ASSIGN(r.episode, j.integer<std::uint64_t>("episode"));
-  TBT_TRY_ASSIGN(r.user, j.string("user"));
-  TBT_TRY_ASSIGN(r.time, j.number("time"));
-  TBT_TRY_ASSIGN(r.touch, j.numbers<float>("touch", robot.sensors, "sensor"));
-  TBT_TRY_ASSIGN(r.context, j.numbers<double>("context", robot.context, "context component"));
-  TBT_TRY_ASSIGN(r.shown, j.numbers<double>("shown", robot.motors, "motor"));
-  TBT_TRY_ASSIGN(r.stored, j.numbers<double>("stored", robot.motors, "motor"));
-  TBT_TRY_ASSIGN(r.prediction_before,
-                 j.numbers<double>("prediction_before", robot.motors, "motor"));
-  TBT_TRY_ASSIGN(r.motion, j.string("motion"));
-  TBT_TRY_ASSIGN(r.keyframe, j.integer<int>("keyframe", -1));
-  TBT_TRY_ASSIGN(r.config, j.string("config"));
-  if (version >= 2) {  // version 1 had no state: every example active
-    TBT_TRY(state, j.string("state"));
-    auto parsed = state_from_string(state);
-    if (!parsed) return j.fail_at("state", cat("'", state, "' is not 'active' or 'disabled'"));
-    r.state = *parsed;
-  }
-  if (auto problem = check_record(r, robot)) return line.fail({}, *problem);
-  return r;
-}
-
-bool blank(std::string_view s) {
-  return s.find_first_not_of(" \t\r") == std::string_view::npos;
-}
-
-}  // namespace
 
 Result<std::size_t> Database::import_file(const std::filesystem::path& file) {
   Impl& im = *impl_;
@@ -1024,62 +837,27 @@ Result<std::size_t> Database::import_file(const std::filesystem::path& file) {
   const std::string content = buffer.str();
 
   // Validate every line before touching the database.
-  std::vector<Record> records;
-  std::map<std::uint64_t, std::size_t> line_of_id;
-  bool have_header = false;
-  std::optional<std::uint64_t> announced;
-  std::uint64_t version = 0;
-  std::size_t line_no = 0;
-  std::size_t pos = 0;
-  while (pos < content.size()) {
-    std::size_t end = content.find('\n', pos);
-    if (end == std::string::npos) end = content.size();
-    std::string text = content.substr(pos, end - pos);
-    pos = end + 1;
-    ++line_no;
-    if (!text.empty() && text.back() == '\r') text.pop_back();
-    const json::Document line(cat(name, ":", line_no), json::Style::kField);
-    if (!have_header) {
-      Header h;
-      TBT_TRY_ASSIGN(h, read_header(line, text));
-      if (auto m = robot_mismatch(h.robot, im.robot)) return line.fail("robot", *m);
-      announced = h.count;
-      version = h.version;
-      have_header = true;
-      continue;
-    }
-    if (blank(text)) continue;
-    Record r;
-    TBT_TRY_ASSIGN(r, read_example(line, text, im.robot, version));
-    auto [it, fresh] = line_of_id.emplace(r.original_id, line_no);
-    if (!fresh) return line.fail("id", cat(r.original_id, " repeats line ", it->second));
-    records.push_back(std::move(r));
-  }
-  if (!have_header) return make_error(cat(name, ":1: empty file, no header line"));
-  if (announced && *announced != records.size()) {
-    return make_error(cat(name, ":", line_no, ": the header announces ", *announced,
-                          " examples, the file holds ", records.size(), " (truncated?)"));
-  }
+  auto parsed = interchange::parse(name, content, im.robot);
+  if (!parsed) return std::unexpected(parsed.error());
 
   // All or nothing: one transaction.
   std::lock_guard lock(im.mutex);
   if (auto r = im.step_done(im.begin.get(), "cannot begin a transaction"); !r) {
     return std::unexpected(r.error());
   }
-  for (const Record& r : records) {
-    if (auto id = im.insert_row(r); !id) {
+  for (std::size_t i = 0; i < parsed->records.size(); ++i) {
+    if (auto id = im.insert_row(parsed->records[i]); !id) {
       im.rollback_if_open();
-      return make_error(cat(id.error().message, " (importing ", name, " line ",
-                            line_of_id[r.original_id], "; nothing imported)"));
+      return make_error(cat(id.error().message, " (importing ", name, " line ", parsed->lines[i],
+                            "; nothing imported)"));
     }
   }
   if (auto r = im.step_done(im.commit.get(), "cannot commit the import"); !r) {
     im.rollback_if_open();
     return make_error(cat(r.error().message, " (importing ", name, "; nothing imported)"));
   }
-  return records.size();
+  return parsed->records.size();
 }
 
-#undef TBT_TRY_ASSIGN
 
 }  // namespace tbt::examples

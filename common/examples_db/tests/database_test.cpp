@@ -218,10 +218,10 @@ TEST_F(DatabaseTest, RefusesBadRecordsAndWritesNothing) {
       {"long stored", [](Record& r) { r.stored.push_back(1); }, "field 'stored': 23 values"},
       {"short prediction", [](Record& r) { r.prediction_before.pop_back(); },
        "field 'prediction_before': 21 values"},
-      {"NaN touch", [](Record& r) { r.touch[3] = std::nanf(""); }, "field 'touch': not finite"},
-      {"inf shown", [](Record& r) { r.shown[0] = HUGE_VAL; }, "field 'shown': not finite"},
+      {"NaN touch", [](Record& r) { r.touch[3] = std::nanf(""); }, "field 'touch[3]': NaN, not finite"},
+      {"inf shown", [](Record& r) { r.shown[0] = HUGE_VAL; }, "field 'shown[0]': inf, not finite"},
       {"NaN context", [](Record& r) { r.context[1] = std::nan(""); },
-       "field 'context': not finite"},
+       "field 'context[1]': NaN, not finite"},
       {"NaN time", [](Record& r) { r.time = std::nan(""); }, "field 'time': not finite"},
       {"keyframe", [](Record& r) { r.keyframe = -2; }, "field 'keyframe'"},
       {"bad UTF-8", [](Record& r) { r.user = "\xff\xfe"; }, "field 'user': not valid UTF-8"},
@@ -271,7 +271,7 @@ TEST_F(DatabaseTest, DamagedRowIsAnErrorNamingItsId) {
   auto db = open_ok(db_file());
   auto all = db->all();
   ASSERT_FALSE(all.has_value());
-  EXPECT_NE(all.error().message.find("example 3 is damaged: field 'shown': not finite"),
+  EXPECT_NE(all.error().message.find("example 3 is damaged: field 'shown[0]': NaN, not finite"),
             std::string::npos)
       << all.error().message;
   test::raw_sql(db_file(), "UPDATE examples SET user = x'00' WHERE id = 1");

@@ -11,41 +11,9 @@
 #include <vector>
 
 #include "tbt/core/error.hpp"
+#include "tbt/examples/record.hpp"  // Record, RobotInfo, ExampleState, check_record
 
 namespace tbt::examples {
-
-// What makes a database belong to one robot. A database of another robot is refused, not misread.
-struct RobotInfo {
-  std::string name;              // the description's robot name (informative)
-  std::uint64_t fingerprint = 0; // robot::Description::fingerprint()
-  std::size_t motors = 0;
-  std::size_t sensors = 0;
-  std::size_t context = 0;       // context vector length (motors + 2 [+ 3 with CoG velocity])
-};
-
-// Whether the kernel uses an example. A deleted example is no Record at all: it leaves a
-// Tombstone (see Database::remove).
-enum class ExampleState { kActive = 0, kDisabled = 1 };
-const char* to_string(ExampleState state);  // "active", "disabled"
-
-struct Record {
-  std::uint64_t id = 0;           // assigned by insert(): 1, 2, 3 ... never reused
-  std::uint64_t episode = 0;      // the touch episode the example was taught from
-  std::string user;
-  double time = 0.0;              // UNIX time, s
-  std::vector<float> touch;       // sensors
-  std::vector<double> context;    // context
-  std::vector<double> shown;      // motors: the change the teacher showed
-  std::vector<double> stored;     // motors: what the kernel stores (shown, or its residual)
-  std::vector<double> prediction_before;  // motors: the interpretation before teaching
-  std::string motion;             // motion name, may be empty
-  int keyframe = -1;              // keyframe index, -1 when none
-  std::string config;             // interpreter configuration it was taught under (free text)
-  // Provenance of an imported example: its id in the database it was exported from. 0 when it was
-  // taught here. insert() stores it as given; import_file() sets it from the file's `id`.
-  std::uint64_t original_id = 0;
-  ExampleState state = ExampleState::kActive;  // insert() stores it as given
-};
 
 // What is left of a deleted example: its id (never handed out again, never exported, never
 // loaded), the episode it was taught from (so episode ids keep increasing across restarts) and
@@ -65,15 +33,17 @@ class Database {
   // Opens or creates `file` for `robot`. Refuses, with a message naming the file and what differs:
   // a database of another robot (fingerprint, motor/sensor/context counts), a schema version newer
   // than this build's, a file that is not a TbT examples database. A file of an older schema (of
-  // this robot) is migrated in one transaction: all or nothing.
+  // this robot) is migrated in one transaction: all or nothing. A 0-byte file is refused (its
+  // examples are gone: it is not replaced by an empty database); a new file is made whole
+  // beside `file` and linked into place, so there never is a partly created one.
   static Result<std::unique_ptr<Database>> open(const std::filesystem::path& file,
                                                 const RobotInfo& robot);
   ~Database();
   Database(const Database&) = delete;
   Database& operator=(const Database&) = delete;
 
-  // Validates lengths against the robot (and finiteness), assigns the id, commits. Durable on return.
-  // Also refused: keyframe < -1, strings that are not valid UTF-8 (they could not be exported).
+  // Checks the record (check_record: lengths, finiteness, and with the robot's limits its
+  // plausibility), assigns the id, commits. Durable on return.
   // On success record.id is the new id; on failure nothing is written and record is unchanged.
   Result<std::uint64_t> insert(Record& record);
   // Every example that is not deleted (active and disabled), by id.
@@ -106,6 +76,9 @@ class Database {
 
  private:
   Database() = default;
+  // open() once `file` exists (or, with `create`, a file of our own making to be created).
+  static Result<std::unique_ptr<Database>> open_as(const std::filesystem::path& file,
+                                                   const RobotInfo& robot, bool create);
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
