@@ -163,6 +163,7 @@ json Editor::health_locked(Clock::time_point now) const {
           {"interpreter_ready", interpreter && interpreter_skin_ == "ready"},
           {"simulator", simulator},
           {"fallen", simulator && robot_fallen_},
+          {"robot_error", robot_error_},
           {"robot_source", robot_source_}};
 }
 
@@ -186,6 +187,7 @@ json Editor::state_locked() {
           {"taught", counters.taught},
           {"teach_failed", counters.failed},
           {"ratio", counters.ratio()},
+          {"refused_interpretations", session_.refused_interpretations()},
           {"pending_teach", session_.pending_teach()},
           {"loop", session_.loop()},
           {"speed", session_.speed()},
@@ -832,6 +834,9 @@ void Editor::on_diagnostics(const tmsg::Diagnostics_& d, const dds::ParticipantK
     simulator_seen_ = now;
     if (dds::has_role(d, dds::role::kSimulator)) simulator_key_ = from;
     robot_source_ = to_valid_utf8(d.process());
+    // An error the robot reports (the simulator's physics diverged, a board fault) is shown as
+    // the robot's, so the page does not call a robot healthy that publishes nothing sound.
+    robot_error_ = d.level() == tbt_msgs::msg::DIAG_ERROR ? to_valid_utf8(d.message()) : "";
     for (const auto& kv : d.values()) {
       if (kv.key() == "fallen") robot_fallen_ = kv.value() == "yes";
     }

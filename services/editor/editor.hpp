@@ -180,6 +180,7 @@ class Editor {
   std::optional<Clock::time_point> interpreter_seen_, simulator_seen_;
   std::optional<dds::ParticipantKey> simulator_key_;  // the simulator that last spoke
   bool robot_fallen_ = false;  // tbt-sim's diagnostics say fallen (trunk tilted past 45 deg)
+  std::string robot_error_;    // the robot's diagnostics at the error level (its message)
   std::optional<Eigen::Quaterniond> imu_orientation_;  // world <- IMU frame
   Clock::time_point last_imu_{};
   std::string interpreter_user_, interpreter_config_, interpreter_skin_, interpreter_host_;

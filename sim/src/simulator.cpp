@@ -133,6 +133,17 @@ void Simulator::run(bool lockstep) {
   publish_all();
   while (!dds::ShutdownSignal::requested()) {
     drain_inbox();
+    if (!world_.diverged().empty()) {
+      // The physics diverged: nothing more is stepped or published (it would be NaN) until a
+      // reset; diagnostics say so at the error level.
+      pending_steps_ = 0;
+      report();
+      std::unique_lock<std::mutex> l(inbox_.mutex);
+      inbox_.wake.wait_for(l, std::chrono::milliseconds(20),
+                           [this] { return !inbox_.controls.empty(); });
+      next = Clock::now();
+      continue;
+    }
     if (paused_ && pending_steps_ == 0) {
       // Paused: keep reporting the (unchanging) state so late or lossy readers still see it.
       if (Clock::now() - last_idle_publish >= std::chrono::milliseconds(100)) {
@@ -193,9 +204,19 @@ void Simulator::drain_inbox() {
   std::deque<tmsg::SimControl_> controls;
   {
     std::lock_guard<std::mutex> l(inbox_.mutex);
+    controls.swap(inbox_.controls);
+  }
+  if (!controls.empty()) {
+    // A client's "command (acknowledged), then STEP" must be applied in that order, but the
+    // acknowledgement can precede the command reader's listener: take what the readers hold
+    // before the controls are applied (each reader's callback fills the inbox).
+    if (command_reader_) command_reader_->take_pending();
+    if (touch_reader_) touch_reader_->take_pending();
+  }
+  {
+    std::lock_guard<std::mutex> l(inbox_.mutex);
     command.swap(inbox_.command);
     touches.swap(inbox_.touches);
-    controls.swap(inbox_.controls);
   }
   if (board_ != nullptr) {
     // After taking the controls: frames sent before a STEP was written are in the socket by
@@ -279,6 +300,15 @@ void Simulator::apply_control(const tmsg::SimControl_& c) {
       pending_steps_ = 0;
       break;
     case tbt_msgs::msg::SIM_STEP:
+      // One request is at most kMaxStepsPerRequest; a peer asking for 4e9 would keep the
+      // simulator busy for days with nothing published in between.
+      if (c.steps() > kMaxStepsPerRequest ||
+          pending_steps_ + c.steps() > 10 * kMaxStepsPerRequest) {
+        reject("sim/control: step refused: " + std::to_string(c.steps()) +
+               " steps (at most " + std::to_string(kMaxStepsPerRequest) + " a request, " +
+               std::to_string(10 * kMaxStepsPerRequest) + " pending)");
+        break;
+      }
       paused_ = true;
       pending_steps_ += c.steps();
       if (c.steps() == 0) publish_all();
@@ -291,12 +321,21 @@ void Simulator::apply_control(const tmsg::SimControl_& c) {
       if (any_orientation || p.x() != 0 || p.y() != 0 || p.z() != 0) {
         Eigen::Isometry3d b = world_.standing_base();
         if (any_orientation) {
-          b.linear() =
-              Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z()).normalized().toRotationMatrix();
+          // A quaternion far from unit length is a wrong value, not one to normalise.
+          const Eigen::Quaterniond r(q.w(), q.x(), q.y(), q.z());
+          if (!(std::abs(r.norm() - 1.0) < 0.01)) {
+            reject("sim/control: reset refused: the base orientation is not a unit quaternion");
+            break;
+          }
+          b.linear() = r.normalized().toRotationMatrix();
         }
         if (p.x() != 0 || p.y() != 0 || p.z() != 0)
           b.translation() = Eigen::Vector3d(p.x(), p.y(), p.z());
         base = b;
+      }
+      if (auto why = world_.check_reset({}, base); !why.empty()) {
+        reject("sim/control: reset refused: " + why);
+        break;
       }
       world_.reset({}, base);
       publish_all();
@@ -369,6 +408,29 @@ void Simulator::report(bool now) {
   }
   // A fallen robot explains a session where touches stop working (a press at shoulder height
   // can topple it); the trunk's tilt from the IMU, fallen beyond 45 degrees.
+  if (world_.diverged() != diverged_) {
+    diverged_ = world_.diverged();
+    if (!diverged_.empty()) {
+      std::fprintf(stderr, "tbt-sim: the physics diverged (%s); a reset brings it back\n",
+                   diverged_.c_str());
+    }
+    fallen_ = false;  // said again from the state after the reset
+    diagnostics_->set(diverged_.empty() ? tbt_msgs::msg::DIAG_OK : tbt_msgs::msg::DIAG_ERROR,
+                      diverged_.empty() ? std::string()
+                                        : "the physics diverged (" + diverged_ +
+                                              "): nothing is published until a reset");
+    now = true;
+  }
+  diagnostics_->set_value("physics", diverged_.empty() ? "ok" : "diverged");
+  if (!diverged_.empty()) {
+    diagnostics_->set_value("mode", "diverged");
+    if (now) {
+      diagnostics_->publish();
+    } else {
+      diagnostics_->publish_if_due();
+    }
+    return;
+  }
   const Eigen::Vector3d up = world_.imu().orientation * Eigen::Vector3d::UnitZ();
   const double tilt = std::acos(std::clamp(up.z(), -1.0, 1.0)) * 180.0 / M_PI;
   const bool fallen = tilt > kFallenTiltDeg;

@@ -363,9 +363,37 @@ Eigen::Isometry3d World::standing_base() const {
   return base;
 }
 
+std::string World::check_reset(const std::vector<double>& posture,
+                               const std::optional<Eigen::Isometry3d>& base) const {
+  if (posture.size() > description_.motor_count()) {
+    return "a posture of " + std::to_string(posture.size()) + " angles for " +
+           std::to_string(description_.motor_count()) + " motors";
+  }
+  for (std::size_t k = 0; k < posture.size(); ++k) {
+    if (!std::isfinite(posture[k]))
+      return "posture angle of " + description_.motor_joint(k).name + " is not finite";
+  }
+  if (base) {
+    const Eigen::Matrix3d r = base->linear();
+    if (!r.allFinite() || !(std::abs(r.determinant() - 1.0) < 1e-6) ||
+        !(r * r.transpose()).isApprox(Eigen::Matrix3d::Identity(), 1e-6)) {
+      return "the base orientation is not a finite rotation";
+    }
+    const Eigen::Vector3d p = base->translation();
+    if (!p.allFinite() || p.norm() > kMaxBaseReach) {
+      char what[96];
+      std::snprintf(what, sizeof what, "the base position is not finite or farther than %g m",
+                    kMaxBaseReach);
+      return what;
+    }
+  }
+  return {};
+}
+
 void World::reset(const std::vector<double>& posture,
                   const std::optional<Eigen::Isometry3d>& base) {
   auto& im = *impl_;
+  diverged_.clear();
   const Eigen::Isometry3d root_pose = base.value_or(standing_base());
   const Eigen::Isometry3d com_pose =
       root_pose * Eigen::Translation3d(description_.links()[0].inertial.com);
@@ -690,6 +718,7 @@ void World::update_limits() {
 
 void World::step() {
   auto& im = *impl_;
+  if (!diverged_.empty()) return;
   update_limits();
   apply_servos();
   apply_touches();
@@ -705,6 +734,35 @@ void World::step() {
     im.forces.clear();
   }
   if (options_.imu) update_imu();
+  check_finite();
+}
+
+// Bullet carries a NaN or an infinity forward for good; caught at the step that made it.
+void World::check_finite() {
+  auto& im = *impl_;
+  char what[160];
+  const btTransform base = im.body->getBaseWorldTransform();
+  const btVector3& o = base.getOrigin();
+  const btQuaternion r = base.getRotation();
+  const btVector3 v = im.body->getBaseVel();
+  bool ok = std::isfinite(o.x()) && std::isfinite(o.y()) && std::isfinite(o.z()) &&
+            std::isfinite(r.x()) && std::isfinite(r.y()) && std::isfinite(r.z()) &&
+            std::isfinite(r.w()) && std::isfinite(v.x()) && std::isfinite(v.y()) &&
+            std::isfinite(v.z());
+  if (!ok) {
+    std::snprintf(what, sizeof what, "the base pose or velocity is not finite at t=%.3f s", time_);
+    diverged_ = what;
+    return;
+  }
+  for (std::size_t k = 0; k < im.motors.size(); ++k) {
+    const int link = im.motor_bullet_link[k];
+    if (!std::isfinite(im.body->getJointPos(link)) || !std::isfinite(im.body->getJointVel(link))) {
+      std::snprintf(what, sizeof what, "joint %s is not finite at t=%.3f s",
+                    description_.motor_joint(k).name.c_str(), time_);
+      diverged_ = what;
+      return;
+    }
+  }
 }
 
 double World::joint_position(std::size_t motor) const {

@@ -615,4 +615,59 @@ TEST(WorldTouch, AbsurdStimuliAreRefusedWithTheirReason) {
     EXPECT_TRUE(std::isfinite(world.joint_position(m))) << d->motor_joint(m).name;
 }
 
+// A reset is refused with its reason when it would put NaN or an absurd pose into the physics.
+TEST(WorldReset, AnImpossiblePoseIsRefusedWithItsReason) {
+  auto d = Description::load(TBT_DEFAULT_ROBOT);
+  ASSERT_TRUE(d) << d.error().message;
+  auto w = World::create(*d);
+  ASSERT_TRUE(w) << w.error().message;
+  const World& world = **w;
+  EXPECT_EQ(world.check_reset({}, std::nullopt), "");
+  EXPECT_EQ(world.check_reset({}, world.standing_base()), "");
+  std::vector<double> posture(d->motor_count(), 0.1);
+  EXPECT_EQ(world.check_reset(posture, std::nullopt), "");
+  posture[3] = std::nan("");
+  EXPECT_NE(world.check_reset(posture, std::nullopt).find(d->motor_joint(3).name),
+            std::string::npos);
+  EXPECT_NE(world.check_reset(std::vector<double>(d->motor_count() + 1, 0.0), std::nullopt),
+            "");
+  Eigen::Isometry3d base = world.standing_base();
+  base.translation().x() = std::nan("");
+  EXPECT_NE(world.check_reset({}, base).find("position"), std::string::npos);
+  base = world.standing_base();
+  base.translation().z() = 1e30;
+  EXPECT_NE(world.check_reset({}, base).find("position"), std::string::npos);
+  base = world.standing_base();
+  base.linear() *= 2.0;  // not a rotation
+  EXPECT_NE(world.check_reset({}, base).find("orientation"), std::string::npos);
+}
+
+// If the physics ever produces a non-finite state, the world stops there and says where, and a
+// reset brings it back; nothing steps on NaN.
+TEST(WorldStep, ADivergedStateStopsTheWorldUntilAReset) {
+  auto d = Description::load(TBT_DEFAULT_ROBOT);
+  ASSERT_TRUE(d) << d.error().message;
+  auto w = World::create(*d);
+  ASSERT_TRUE(w) << w.error().message;
+  World& world = **w;
+  world.step();
+  EXPECT_EQ(world.diverged(), "");
+  // What check_reset refuses, forced past it: the one way to make Bullet's state NaN here.
+  Eigen::Isometry3d base = world.standing_base();
+  base.translation().x() = std::nan("");
+  world.reset({}, base);
+  world.step();
+  ASSERT_NE(world.diverged(), "");
+  EXPECT_NE(world.diverged().find("not finite"), std::string::npos) << world.diverged();
+  const auto steps = world.steps();
+  world.step();
+  EXPECT_EQ(world.steps(), steps) << "a diverged world stepped on";
+  world.reset();
+  EXPECT_EQ(world.diverged(), "");
+  for (int i = 0; i < 100; ++i) world.step();
+  EXPECT_EQ(world.diverged(), "");
+  for (std::size_t m = 0; m < d->motor_count(); ++m)
+    EXPECT_TRUE(std::isfinite(world.joint_position(m))) << d->motor_joint(m).name;
+}
+
 }  // namespace

@@ -259,6 +259,42 @@ TEST_F(SimProcess, ImpossibleTouchesAreRefusedAndCounted) {
   EXPECT_LT(tilt_deg(client_->imu()), 10.0) << "the robot was thrown over";
 }
 
+// A reset to a NaN or far-away pose, or a step of 4e9 steps (sim/control is open to any peer),
+// is refused and counted; the simulation stays sound and responsive.
+TEST_F(SimProcess, AnImpossibleResetOrStepIsRefusedAndCounted) {
+  tbt::testing::DiagnosticsProbe diagnostics(client_->participant(), tbt::topics::kDiagnostics);
+  ASSERT_TRUE(diagnostics.reader().wait_for_matched(1, std::chrono::seconds(10)));
+  ASSERT_TRUE(client_->step(100));
+  Eigen::Isometry3d nan_base = Eigen::Isometry3d::Identity();
+  nan_base.translation() = Eigen::Vector3d(std::nan(""), 0.0, 0.5);
+  ASSERT_TRUE(client_->reset(&nan_base));
+  Eigen::Isometry3d far_base = Eigen::Isometry3d::Identity();
+  far_base.translation() = Eigen::Vector3d(0.0, 0.0, 1e30);
+  ASSERT_TRUE(client_->reset(&far_base));
+  tbt_msgs::msg::dds_::SimControl_ forever;
+  forever.command(tbt_msgs::msg::SIM_STEP);
+  forever.steps(4000000000u);
+  ASSERT_TRUE(client_->send_control(forever));
+  ASSERT_TRUE(client_->step(100));
+  auto value = [](const tbt_msgs::msg::dds_::Diagnostics_& d, const std::string& key) {
+    return tbt::testing::diagnostics_value(d, key).value_or("");
+  };
+  auto d = diagnostics.wait(
+      [&](const tbt_msgs::msg::dds_::Diagnostics_& d) {
+        return d.process() == "tbt-sim" && value(d, "rejected") == "3";
+      },
+      std::chrono::seconds(5));
+  ASSERT_TRUE(d) << "tbt-sim did not count 2 refused resets and a refused step";
+  EXPECT_EQ(value(*d, "last_rejected"),
+            "sim/control: step refused: 4000000000 steps (at most 100000 a request, 1000000 "
+            "pending)");
+  EXPECT_EQ(value(*d, "physics"), "ok");
+  EXPECT_NE(d->level(), tbt_msgs::msg::DIAG_ERROR);
+  ASSERT_TRUE(client_->step(100));
+  for (double q : client_->joints().position()) EXPECT_TRUE(std::isfinite(q));
+  EXPECT_LT(tilt_deg(client_->imu()), 10.0);
+}
+
 TEST_F(SimProcess, PressOnACompliantArmMovesItAndOnAStiffArmDoesNot) {
   // The front of the left forearm, pushed backward.
   int target = -1;

@@ -272,7 +272,7 @@ async function run() {
   const lit = await onPage(`the head-top patch (sensor ${head}) drawn red`, ([id, t]) => {
     const i = window.tbt.sceneInfo();
     return i.lastRed[id] > t && i.red.includes(id) ? i : false;
-  }, [head, released], 5);
+  }, [head, released], 15);  // a bound for a loaded machine (software WebGL), like the others
   await screenshot('touch_head_red');
   const c = lit.colors[head];
   check(c[0] > 0.8 && c[1] < 0.35 && c[2] < 0.35, `the pressed patch is red (rgb ${c.map((x) => x.toFixed(2)).join(' ')})`);

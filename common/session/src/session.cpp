@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 
 #include "tbt/interp/refine.hpp"
@@ -363,7 +364,39 @@ Result<void> Session::undo(bool redo) {
 
 // ---- teaching ----------------------------------------------------------------------------------
 
+std::string Session::check_interpretation(const Interpretation& i) const {
+  const std::string what = "interpretation of episode " + std::to_string(i.episode) + ": ";
+  if (!i.change.empty() && i.change.size() != robot_.motor_count()) {
+    return what + std::to_string(i.change.size()) + " changes for " +
+           std::to_string(robot_.motor_count()) + " motors";
+  }
+  if (!i.touch.empty() && i.touch.size() != robot_.sensor_count()) {
+    return what + std::to_string(i.touch.size()) + " touch values for " +
+           std::to_string(robot_.sensor_count()) + " sensors";
+  }
+  for (std::size_t m = 0; m < i.change.size(); ++m) {
+    const robot::Joint& joint = robot_.motor_joint(m);
+    const double c = i.change[m];
+    if (!std::isfinite(c) || std::abs(c) > joint.upper - joint.lower) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "the change of %s (%g rad) is not within its range (%g rad)",
+                    joint.name.c_str(), c, joint.upper - joint.lower);
+      return what + buf;
+    }
+  }
+  for (std::size_t s = 0; s < i.touch.size(); ++s) {
+    if (!std::isfinite(i.touch[s]) || i.touch[s] < 0.0f)
+      return what + "the touch of " + robot_.sensors()[s].name + " is not finite or negative";
+  }
+  return {};
+}
+
 void Session::on_interpretation(const Interpretation& i, double now) {
+  if (auto why = check_interpretation(i); !why.empty()) {
+    ++refused_interpretations_;
+    last_error_ = "refused " + why;
+    return;
+  }
   latest_episode_ = i.episode;
   latest_final_ = i.final;
   const bool meaningful = i.final && !i.aborted;
@@ -386,7 +419,7 @@ void Session::apply(const Interpretation& i, double now) {
     const std::size_t motor = motor_of_column_[j];
     if (motor >= i.change.size()) continue;
     const double c = i.change[motor];
-    if (!(std::abs(c) > 1e-9)) continue;
+    if (!(std::abs(c) > 1e-9)) continue;  // finite: checked on arrival
     // Within the joint's limits, as a slider is: the interpreter keeps the *measured* posture
     // plus its change within them, and the measured posture is off the keyframe by the servo's
     // error, so the sum here can pass a limit by that much.

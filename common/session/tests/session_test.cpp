@@ -76,15 +76,37 @@ TEST(Session, AFinalInterpretationWhilePausedSetsTheChangedJointsAtThePlayhead) 
   EXPECT_FALSE(f.s.tick(1.04));                                 // once
 }
 
-TEST(Session, AnAppliedChangeStopsAtTheJointLimitsAndANonFiniteOneIsIgnored) {
+TEST(Session, AnAppliedChangeStopsAtTheJointLimits) {
   Fixture f;
   f.s.on_interpretation(final_touch(1, "m07.lKnee", -0.01), 0.0);  // the knee stops at 0
   EXPECT_DOUBLE_EQ(f.s.posture()[motor("m07.lKnee")], 0.0);
-  Interpretation bad = final_touch(2, "m16.lShP", std::nan(""));
-  bad.change[motor("m17.lShR")] = 0.1;
-  f.s.on_interpretation(bad, 0.0);
-  EXPECT_DOUBLE_EQ(f.s.posture()[motor("m16.lShP")], 0.0);
-  EXPECT_DOUBLE_EQ(f.s.posture()[motor("m17.lShR")], 0.1);
+  EXPECT_EQ(f.s.counters().touches, 1u);
+}
+
+// A forged or broken interpretation on the bus (a change of 1e30 or NaN, wrong sizes, a NaN
+// touch) is refused whole: nothing moves, nothing is counted as a touch, and it says why.
+TEST(Session, AnImplausibleInterpretationIsRefusedWhole) {
+  Fixture f;
+  const std::uint32_t revision = f.s.revision();
+  Interpretation huge = final_touch(1, "m16.lShP", 1e30);
+  huge.change[motor("m17.lShR")] = 0.1;
+  Interpretation nan = final_touch(2, "m16.lShP", std::nan(""));
+  Interpretation short_change = final_touch(3, "m16.lShP", 0.1);
+  short_change.change.pop_back();
+  Interpretation bad_touch = final_touch(4, "m16.lShP", 0.1);
+  bad_touch.touch[0] = -1.0f;
+  for (const Interpretation& i : {huge, nan, short_change, bad_touch}) {
+    EXPECT_NE(f.s.check_interpretation(i), "") << i.episode;
+    f.s.on_interpretation(i, 0.0);
+    EXPECT_NE(f.s.last_error().find("episode " + std::to_string(i.episode)), std::string::npos)
+        << f.s.last_error();
+  }
+  EXPECT_NE(f.s.check_interpretation(huge).find("m16.lShP"), std::string::npos);
+  EXPECT_EQ(f.s.refused_interpretations(), 4u);
+  EXPECT_EQ(f.s.counters().touches, 0u);
+  EXPECT_EQ(f.s.revision(), revision);
+  EXPECT_DOUBLE_EQ(f.s.posture()[motor("m17.lShR")], 0.0);
+  EXPECT_FALSE(f.s.latest_episode()) << "a refused interpretation is no episode for the pedal";
 }
 
 TEST(Session, NothingMovesForAZeroChangeAnAbortedEpisodeOrWhilePlaying) {

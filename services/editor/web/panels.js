@@ -177,8 +177,10 @@ export class HealthBanner {
       if (!h.simulator && (this.simSeen || h.robot_source === 'tbt-sim')) lost.push('the simulator (tbt-sim silent for 3 s)');
     }
     const fallen = h && this.connected && h.fallen;
-    this.banner.hidden = lost.length === 0 && !fallen;
+    const error = h && this.connected && h.robot_error;
+    this.banner.hidden = lost.length === 0 && !fallen && !error;
     this.banner.textContent = [lost.length ? 'LOST: ' + lost.join(' · ') : '',
+      error ? `The robot reports an error: ${h.robot_error}` : '',
       fallen ? 'The robot has fallen (the simulator reports its trunk tilted past 45°): Stand up puts it back' : '']
       .filter(Boolean).join(' · ');
     this.banner.dataset.lost = lost.map((s) => s.split(' ')[1]).join(',');

@@ -83,6 +83,7 @@ class Simulator {
   void report(bool now = false);
 
   static constexpr double kFallenTiltDeg = 45.0;
+  static constexpr std::uint64_t kMaxStepsPerRequest = 100000;  // 100 s at the 1 ms step
 
   World& world_;
   dds::Participant& participant_;
@@ -93,6 +94,7 @@ class Simulator {
   Inbox inbox_;
   bool paused_ = false;
   bool fallen_ = false;
+  std::string diverged_;  // what the world said when it diverged; empty: its physics is sound
   std::uint64_t pending_steps_ = 0;
   double epoch_ = 0.0;
   double rtf_ = 0.0;

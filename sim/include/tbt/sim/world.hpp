@@ -55,6 +55,7 @@ struct ImuReading {
 inline constexpr double kMaxTouchForce = 100.0;    // N: several times the robot's weight
 inline constexpr double kMaxTouchDuration = 60.0;  // s
 inline constexpr double kMaxTouchReach = 0.5;      // m: from the link's origin
+inline constexpr double kMaxBaseReach = 100.0;     // m: a reset's base from the world's origin
 
 struct Touch {
   int link = -1;
@@ -77,8 +78,14 @@ class World {
 
   // Robot back to `posture` (one angle per motor; empty = all zero) with its base at `base` (the
   // default: upright, feet on the floor), at rest, servos holding that posture, touches cleared.
+  // The caller checks its arguments with check_reset() (a contract, like set_target's motor).
   void reset(const std::vector<double>& posture = {},
              const std::optional<Eigen::Isometry3d>& base = std::nullopt);
+  // Why reset() cannot take these (empty: it can): a posture angle that is not finite or a
+  // posture longer than the motors; a base whose rotation is not finite and orthonormal or whose
+  // origin is not finite or farther than kMaxBaseReach from the world's origin.
+  std::string check_reset(const std::vector<double>& posture,
+                          const std::optional<Eigen::Isometry3d>& base) const;
   Eigen::Isometry3d standing_base() const;
 
   // Servo targets, clamped here to the joint limits (the one place the simulator enforces them).
@@ -94,7 +101,11 @@ class World {
   // The touch at the centre of sensor `id`'s patch.
   bool touch_sensor(int id, double force, double duration);
 
+  // One physics step. If the state comes out of it not finite (the physics diverged), the world
+  // stops there: diverged() says where and step() does nothing until a reset (what the world
+  // reports meanwhile may be NaN: it must not be published).
   void step();
+  const std::string& diverged() const { return diverged_; }
   double time() const { return time_; }
   std::uint64_t steps() const { return steps_; }
 
@@ -121,6 +132,7 @@ class World {
   void update_limits();
   void apply_touches();
   void update_imu();
+  void check_finite();
   void accumulate_contacts();
   void find_self_collision_pairs();
 
@@ -137,6 +149,7 @@ class World {
   ImuReading imu_;
   double time_ = 0.0;
   std::uint64_t steps_ = 0;
+  std::string diverged_;
   std::mt19937_64 rng_;
 };
 

@@ -125,20 +125,37 @@ class Reader {
   std::size_t matched() const;
   bool wait_for_matched(std::size_t count, std::chrono::milliseconds timeout) const;
 
+  // Hands what the reader holds now to the callback, on the caller's thread, and returns how many
+  // samples that was. A reliable sample is acknowledged to its writer once it is in the reader's
+  // history, which can be before the listener runs; a process that must act on everything
+  // acknowledged so far (tbt-sim before a lock-step STEP) takes it first.
+  std::size_t take_pending() { return listener_->take_all(reader_); }
+
  private:
   friend class Participant;
   class Listener : public eprosima::fastdds::dds::DataReaderListener {
    public:
     explicit Listener(Callback cb) : callback_(std::move(cb)) {}
     void on_data_available(eprosima::fastdds::dds::DataReader* reader) override {
+      take_all(reader);
+    }
+    std::size_t take_all(eprosima::fastdds::dds::DataReader* reader) {
+      // One taker at a time: the listener's thread and take_pending() share sample_.
+      std::lock_guard<std::mutex> lock(mutex_);
+      std::size_t n = 0;
       eprosima::fastdds::dds::SampleInfo info;
       while (reader->take_next_sample(&sample_, &info) ==
              eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
-        if (info.valid_data) callback_(sample_, info);
+        if (info.valid_data) {
+          callback_(sample_, info);
+          ++n;
+        }
       }
+      return n;
     }
 
    private:
+    std::mutex mutex_;
     Callback callback_;
     Type sample_;  // reused: no allocation per sample once sequences reached their size
   };

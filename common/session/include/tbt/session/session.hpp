@@ -153,7 +153,13 @@ class Session {
   // ---- teaching
   // Every interpretation; a final one with a meaning counts as a touch and, when paused, is
   // applied at the playhead (the changed joints only; an all-zero change moves nothing).
+  // An implausible one (sizes other than the robot's motors and sensors, a change that is not
+  // finite or larger than its joint's range, a touch that is not finite or negative) is refused
+  // whole: not a touch, nothing applied, counted, last_error() says why.
   void on_interpretation(const Interpretation& interpretation, double now);
+  // Why `interpretation` is implausible; empty: it is not.
+  std::string check_interpretation(const Interpretation& interpretation) const;
+  std::uint64_t refused_interpretations() const { return refused_interpretations_; }
   // Why the pedal may not teach `episode` now (the episode a page shows); empty: it may.
   std::string pedal_refusal(std::uint64_t episode) const;
   // Pressed: the applied change is undone, the chosen joints go compliant; released: the shown
@@ -237,6 +243,7 @@ class Session {
   };
   std::vector<Pending> pending_;
   Counters counters_;
+  std::uint64_t refused_interpretations_ = 0;
   std::vector<CounterSample> series_;
   std::string last_error_;
 

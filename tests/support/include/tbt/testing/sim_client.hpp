@@ -33,6 +33,8 @@ class SimClient {
                const std::vector<std::uint8_t>& modes = {},
                const std::vector<double>& max_velocity = {});
   bool touch_sensor(int sensor_id, double force, double duration);
+  // Any control as given (a test of what the simulator refuses), acknowledged.
+  bool send_control(const tbt_msgs::msg::dds_::SimControl_& c);
 
   double state_time();  // stamp of the latest joint_states, s
   sensor_msgs::msg::dds_::JointState_ joints();
@@ -57,7 +59,6 @@ class SimClient {
   TopicProbe<std::remove_cvref_t<decltype(topics::kTactile)>>& tactile_probe() { return *tactile_; }
 
  private:
-  bool send_control(const tbt_msgs::msg::dds_::SimControl_& c);
   double physics_step_;
   std::unique_ptr<dds::Participant> participant_;
   WriterPtr<decltype(topics::kSimControl)> control_;
