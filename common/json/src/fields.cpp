@@ -212,6 +212,10 @@ std::string describe_value(const Json& value) {
   return "nothing";
 }
 
+std::string quoted(std::string_view text, std::size_t max) {
+  return Json(cut(text, max)).dump(-1, ' ', false, Json::error_handler_t::replace);
+}
+
 Result<Node> Node::object() const {
   if (!value_->is_object()) return mismatch("an object");
   return *this;

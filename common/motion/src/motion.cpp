@@ -6,6 +6,7 @@
 #include <unordered_set>
 #include <utility>
 
+#include "tbt/json/fields.hpp"
 #include "tbt/motion/motion.hpp"
 
 namespace tbt::motion {
@@ -17,8 +18,9 @@ std::string_view to_string(Interpolation interpolation) {
 Result<Interpolation> interpolation_from_string(std::string_view text) {
   if (text == "linear") return Interpolation::kLinear;
   if (text == "smooth") return Interpolation::kSmooth;
-  return make_error("unknown interpolation \"" + std::string(text) +
-                    "\" (expected \"linear\" or \"smooth\")");
+  // Quoted and cut: the text comes from a request or a file.
+  return make_error("unknown interpolation " + json::quoted(text) +
+                    " (expected \"linear\" or \"smooth\")");
 }
 
 Motion::Motion(std::string name, std::vector<std::string> joint_names)

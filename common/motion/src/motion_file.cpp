@@ -2,7 +2,6 @@
 #include <charconv>
 #include <cmath>
 #include <fstream>
-#include <sstream>
 #include <string>
 #include <system_error>
 #include <unordered_set>
@@ -54,8 +53,8 @@ Result<Motion> Motion::from_json_text(std::string_view text, std::string_view so
 
   TBT_TRY(format, root.string("format"));
   if (format != kFormat) {
-    return root.fail_at(
-        "format", "unknown format \"" + format + "\" (expected \"" + std::string(kFormat) + "\")");
+    return root.fail_at("format", "unknown format " + json::quoted(format) + " (expected \"" +
+                                      std::string(kFormat) + "\")");
   }
   TBT_TRY(version, root.integer<std::int64_t>("version", 1));
   if (version > kVersion) {
@@ -73,7 +72,7 @@ Result<Motion> Motion::from_json_text(std::string_view text, std::string_view so
     TBT_TRY(joint_name, joint.string());
     if (joint_name.empty()) return joint.fail("must be a non-empty string");
     if (!seen.insert(joint_name).second) {
-      return joint.fail("duplicate joint name \"" + joint_name + "\"");
+      return joint.fail("duplicate joint name " + json::quoted(joint_name));
     }
     joint_names.push_back(std::move(joint_name));
   }
@@ -91,8 +90,10 @@ Result<Motion> Motion::from_json_text(std::string_view text, std::string_view so
     TBT_TRY(k, keyframes.element(i).object());
     Keyframe keyframe;
     TBT_TRY(time, k.number("time", json::Bounds::at_least(0.0)));
+    // The same test as the edits' (time_taken): 1 and 1.000001 are one instant to the editor,
+    // though 1.000001 >= 1 + 1e-6 in doubles.
     if (!motion.state_.keyframes.empty() &&
-        time < motion.state_.keyframes.back().time + kMinKeyframeSpacing) {
+        time - motion.state_.keyframes.back().time < kMinKeyframeSpacing) {
       return k.fail_at("time",
                        "not after the previous keyframe's time (keyframes must be sorted, with "
                        "unique times)");
@@ -119,12 +120,27 @@ Result<void> Motion::save(const std::filesystem::path& path) const {
 }
 
 Result<Motion> Motion::load(const std::filesystem::path& path) {
+  // A path from a profile or a command line may name a device or a FIFO (/dev/zero would be read
+  // until memory ran out, a FIFO would block): only a regular file, and at most kMaxFileBytes of it
+  // (a /proc file says it is empty whatever it holds, so the read itself is bounded).
+  std::error_code ec;
+  if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec)) {
+    return make_error(path.string() + ": not a regular file");
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) return make_error(path.string() + ": cannot open for reading");
-  std::ostringstream text;
-  text << in.rdbuf();
+  std::string text;
+  char chunk[1 << 16];
+  while (text.size() <= kMaxFileBytes && in.read(chunk, sizeof chunk).gcount() > 0) {
+    text.append(chunk, static_cast<std::size_t>(in.gcount()));
+  }
   if (in.bad()) return make_error(path.string() + ": read failed");
-  return from_json_text(text.str(), path.string());
+  if (text.size() > kMaxFileBytes) {
+    return make_error(ErrorCode::kOutOfRange, path.string() + ": larger than " +
+                                                  std::to_string(kMaxFileBytes >> 20) +
+                                                  " MiB, the most a motion file may be");
+  }
+  return from_json_text(text, path.string());
 }
 
 Result<void> Motion::export_csv(const std::filesystem::path& path, double rate_hz,

@@ -144,6 +144,54 @@ TEST_F(MotionFile, MalformedFilesAreRefusedNamingTheField) {
   EXPECT_NE(missing.error().message.find("absent.json"), std::string::npos);
 }
 
+// 1.000001 >= 1 + 1e-6 in doubles, yet the editor's edits take the two for one instant (their
+// difference is below 1 µs): the reader once accepted such a file (found by motion_file_fuzz).
+TEST_F(MotionFile, KeyframesTheEditorTakesForOneInstantAreRefused) {
+  std::string text = valid_text("\"time\": 0.0", "\"time\": 1");
+  const std::string second = "\"time\": 1.0";
+  text.replace(text.find(second), second.size(), "\"time\": 1.000001");
+  auto m = Motion::from_json_text(text, "m.json");
+  ASSERT_FALSE(m);
+  EXPECT_NE(m.error().message.find("keyframes[1].time: not after"), std::string::npos)
+      << m.error().message;
+  EXPECT_TRUE(Motion::from_json_text(valid_text("\"time\": 1.0", "\"time\": 0.000002"), "m"));
+}
+
+// A profile or a command line may name any path: a device is not read until memory runs out,
+// nor a file larger than the editor would accept in a request.
+TEST_F(MotionFile, LoadReadsOnlyARegularFileOfBoundedSize) {
+  auto device = Motion::load("/dev/zero");
+  ASSERT_FALSE(device);
+  EXPECT_EQ(device.error().message, "/dev/zero: not a regular file");
+  const fs::path big = dir_ / "big.json";
+  {
+    std::ofstream out(big, std::ios::binary);
+    const std::string text = valid_text();
+    out << text << std::string(kMaxFileBytes + 1 - text.size(), ' ');
+  }
+  auto large = Motion::load(big);
+  ASSERT_FALSE(large);
+  EXPECT_EQ(large.error().code, ErrorCode::kOutOfRange);
+  EXPECT_NE(large.error().message.find("larger than 16 MiB"), std::string::npos)
+      << large.error().message;
+  fs::resize_file(big, kMaxFileBytes);
+  EXPECT_TRUE(Motion::load(big));
+}
+
+// A refusal quotes what it names, escaped and cut: not a megabyte, not a terminal's escape codes.
+TEST_F(MotionFile, ARefusalQuotesNamesEscapedAndCut) {
+  auto m = Motion::from_json_text(valid_text("tbt-motion", std::string(1 << 20, 'x')), "m.json");
+  ASSERT_FALSE(m);
+  EXPECT_LT(m.error().message.size(), 200u) << m.error().message;
+  auto e = Motion::from_json_text(valid_text("[\"a\", \"b\"]", "[\"\\u001b[2J\", \"\\u001b[2J\"]"),
+                                  "m.json");
+  ASSERT_FALSE(e);
+  EXPECT_NE(e.error().message.find("duplicate joint name \"\\u001b[2J\""), std::string::npos)
+      << e.error().message;
+  EXPECT_NE(interpolation_from_string(std::string(1000, 'q')).error().message.size(), 0u);
+  EXPECT_LT(interpolation_from_string(std::string(1000, 'q')).error().message.size(), 150u);
+}
+
 TEST_F(MotionFile, NewerFormatFieldsAreIgnoredWithinAVersion) {
   const std::string text = valid_text("\"name\": \"m\"", "\"name\": \"m\", \"x\": 1");
   auto m = Motion::load(write("extra.json", text));

@@ -101,6 +101,11 @@ class Document {
 // its kind ("an object", "null").
 std::string describe_value(const Json& value);
 
+// `text` as a JSON string literal for a message: quoted and escaped (no control character reaches
+// a log or a terminal), valid UTF-8, at most `max` bytes of it ("..." when cut): a name from a
+// hostile document is echoed, not a megabyte of it.
+std::string quoted(std::string_view text, std::size_t max = 64);
+
 template <class T>
 concept Real = std::same_as<T, float> || std::same_as<T, double>;
 

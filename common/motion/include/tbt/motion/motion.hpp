@@ -34,6 +34,8 @@ inline constexpr std::size_t kMaxHistoryBytes = 64u << 20;
 // The latest a keyframe may be (a day): a motion is edited and played by people, and a keyframe
 // at 1e12 s once froze the editor for 42 s.
 inline constexpr double kMaxKeyframeTime = 86400.0;
+// The largest motion file load() reads: what the editor's API accepts in one request.
+inline constexpr std::size_t kMaxFileBytes = 16u << 20;
 
 struct Keyframe {
   double time = 0.0;
