@@ -53,17 +53,27 @@ if(BUILD_TESTING)
   set_tests_properties(can_codec_test_asan PROPERTIES
     ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1:strict_string_checks=1;UBSAN_OPTIONS=print_stacktrace=1")
 
-  # The decoder under libFuzzer (cmake/tbt_fuzz.cmake), seeded with valid sessions the codec
-  # itself writes (g++ build), in the build tree.
+  # The decoder and the datagram parser under libFuzzer (cmake/tbt_fuzz.cmake), seeded with valid
+  # sessions and datagrams the codec itself writes (g++ build), in the build tree.
   add_executable(tbt_can_fuzz_seeds fuzz/seed_corpus.cpp)
-  target_link_libraries(tbt_can_fuzz_seeds PRIVATE tbt::can_codec tbt::warnings)
-  add_test(NAME can_decoder_fuzz_seeds COMMAND tbt_can_fuzz_seeds "${CMAKE_CURRENT_BINARY_DIR}/fuzz/seeds")
+  target_link_libraries(tbt_can_fuzz_seeds PRIVATE tbt::can_transport tbt::warnings)
+  add_test(NAME can_decoder_fuzz_seeds
+           COMMAND tbt_can_fuzz_seeds "${CMAKE_CURRENT_BINARY_DIR}/fuzz/seeds"
+                   "${CMAKE_CURRENT_BINARY_DIR}/fuzz/datagram-seeds")
   set_tests_properties(can_decoder_fuzz_seeds PROPERTIES FIXTURES_SETUP can_fuzz_seeds)
   tbt_add_fuzzer(NAME tbt_can_decoder_fuzz TEST can_decoder_fuzz SECONDS 20
                  SOURCES ${TBT_CAN_CODEC_SOURCES} "${CMAKE_CURRENT_SOURCE_DIR}/fuzz/decoder_fuzz.cpp"
                  INCLUDES "${CMAKE_CURRENT_SOURCE_DIR}/include"
                  DEPENDS ${TBT_CAN_CODEC_HEADERS} "${CMAKE_CURRENT_SOURCE_DIR}/fuzz/fuzz_input.hpp"
                  SEEDS "${CMAKE_CURRENT_BINARY_DIR}/fuzz/seeds" FIXTURE can_fuzz_seeds)
+  tbt_add_fuzzer(NAME tbt_can_datagram_fuzz TEST can_datagram_fuzz SECONDS 15
+                 SOURCES "${CMAKE_CURRENT_SOURCE_DIR}/src/udp_datagram.cpp"
+                         "${CMAKE_CURRENT_SOURCE_DIR}/fuzz/datagram_fuzz.cpp"
+                 INCLUDES "${CMAKE_CURRENT_SOURCE_DIR}/include"
+                 DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/include/tbt/can/udp_datagram.hpp"
+                         "${CMAKE_CURRENT_SOURCE_DIR}/include/tbt/can/frame.hpp"
+                         "${CMAKE_CURRENT_SOURCE_DIR}/fuzz/datagram_fuzz_input.hpp"
+                 SEEDS "${CMAKE_CURRENT_BINARY_DIR}/fuzz/datagram-seeds" FIXTURE can_fuzz_seeds)
 endif()
 
 if(benchmark_FOUND)

@@ -49,13 +49,14 @@ inline bool port_free(std::uint16_t port) {
   return ok;
 }
 
-// Two UDP ports of this test's own: inside the port block of its DDS domain (7400 + 250 * domain),
+// UDP ports of this test's own: inside the port block of its DDS domain (7400 + 250 * domain),
 // above the ports Fast DDS gives its first ~95 participants, so parallel tests (each on a domain
-// of its own) never collide. Skips a pair someone else holds.
-inline std::pair<std::uint16_t, std::uint16_t> test_ports() {
+// of its own) never collide. Skips ports someone else holds. `first` picks a later group, for a
+// test that needs more than two.
+inline std::pair<std::uint16_t, std::uint16_t> test_ports(int first = 0) {
   const char* env = std::getenv("TBT_DOMAIN_ID");
   const int domain = env ? std::atoi(env) : 0;
-  for (int k = 0; k < 20; ++k) {
+  for (int k = first; k < 20; ++k) {
     const auto base = static_cast<std::uint16_t>(7400 + 250 * domain + 200 + 2 * k);
     if (port_free(base) && port_free(base + 1)) return {base, static_cast<std::uint16_t>(base + 1)};
   }
@@ -87,6 +88,8 @@ class SimBoardBridge : public ::testing::Test {
     name_ = ::testing::UnitTest::GetInstance()->current_test_info()->name();
     std::tie(bridge_port_, board_port_) = test_ports();
     ASSERT_NE(bridge_port_, 0);
+    before_processes();
+    if (::testing::Test::HasFatalFailure()) return;
     start_sim();
     start_bridge();
     client_ = std::make_unique<SimClient>();
@@ -123,16 +126,20 @@ class SimBoardBridge : public ::testing::Test {
     }
   }
 
+  // A test that sits between the two (on the path) sets the peers here.
+  virtual void before_processes() {}
+
   void start_sim() {
-    std::vector<std::string> args{"--board",        udp(board_port_, bridge_port_, fd_),
+    const std::uint16_t peer = board_peer_port_ != 0 ? board_peer_port_ : bridge_port_;
+    std::vector<std::string> args{"--board",        udp(board_port_, peer, fd_),
                                   "--robot",        robot_dir_,
                                   "--host-timeout", std::to_string(host_timeout_)};
     if (lockstep_) args.push_back("--lockstep");
     sim_ = std::make_unique<Process>(TBT_SIM_EXE, args, log_path("bridge_sim_" + name_));
   }
   void start_bridge() {
-    std::vector<std::string> args{"--can", udp(bridge_port_, board_port_, fd_), "--robot",
-                                  robot_dir_};
+    const std::uint16_t peer = bridge_peer_port_ != 0 ? bridge_peer_port_ : board_port_;
+    std::vector<std::string> args{"--can", udp(bridge_port_, peer, fd_), "--robot", robot_dir_};
     bool has_board_timeout = false;
     for (const auto& a : bridge_args_) has_board_timeout |= a == "--board-timeout";
     if (!has_board_timeout) {
@@ -195,6 +202,8 @@ class SimBoardBridge : public ::testing::Test {
   std::unique_ptr<robot::Description> robot_;
   std::string name_;
   std::uint16_t bridge_port_ = 0, board_port_ = 0;
+  // Where the board (the simulator) and the bridge send; 0: to each other.
+  std::uint16_t board_peer_port_ = 0, bridge_peer_port_ = 0;
   std::unique_ptr<Process> sim_, bridge_;
   std::unique_ptr<SimClient> client_;
   std::unique_ptr<DiagnosticsProbe> diagnostics_;

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "bridge_fixture.hpp"
+#include "tbt/can/udp_datagram.hpp"
 #include "tbt/dds/diagnostics.hpp"
 
 namespace {
@@ -362,27 +363,48 @@ TEST_F(BridgeProcess, MalformedDatagramsAreCountedAndDoNotCrash) {
   to.sin_family = AF_INET;
   to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
   to.sin_port = htons(bridge_port_);
+  auto send = [&](const std::vector<std::uint8_t>& g) {
+    ASSERT_EQ(::sendto(s, g.data(), g.size(), 0, reinterpret_cast<sockaddr*>(&to), sizeof(to)),
+              static_cast<ssize_t>(g.size()));
+  };
   const std::vector<std::vector<std::uint8_t>> garbage{
       {},
       {0x54, 0x43},
-      {'X', 'C', 1, 1, 0, 0, 0, 0, 0x10, 0, 0, 0, 0, 0},
-      {'T', 'C', 2, 1, 0, 0, 0, 0, 0x10, 0, 0, 0, 0, 0},
-      {'T', 'C', 1, 0, 0, 0, 0, 0},
-      {'T', 'C', 1, 3, 0, 0, 0, 0, 0x11, 0, 0, 0, 0, 8, 1},
+      {'X', 'C', 2, 1, 0, 0, 0, 0, 0x10, 0, 0, 0, 0, 0},
+      {'T', 'C', 2, 1, 0, 0, 0, 0, 0x10, 0, 0, 0, 0, 0},  // a header cut short
+      {'T', 'C', 2, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0},
+      {'T', 'C', 2, 3, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0x11, 0, 0, 0, 0, 8, 1},
       std::vector<std::uint8_t>(3000, 0xFF),
   };
-  for (const auto& g : garbage) {
-    ASSERT_EQ(::sendto(s, g.data(), g.size(), 0, reinterpret_cast<sockaddr*>(&to), sizeof(to)),
-              static_cast<ssize_t>(g.size()));
-  }
+  for (const auto& g : garbage) send(g);
+  // Well-formed in the format's version 1: an old peer, named as such.
+  const std::vector<std::vector<std::uint8_t>> old_version{
+      {'T', 'C', 1, 1, 0, 0, 0, 0, 0x10, 0, 0, 0, 0, 0},
+      {'T', 'C', 1, 1, 1, 0, 0, 0, 0x00, 0, 0, 0, 0, 4, 1, 0, 0, 0},
+  };
+  for (const auto& g : old_version) send(g);
   // Well-formed, but from a stranger: an emergency stop nobody may send this way.
-  const std::vector<std::uint8_t> foreign{'T', 'C', 1, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 4, 1, 0, 0, 0};
-  ::sendto(s, foreign.data(), foreign.size(), 0, reinterpret_cast<sockaddr*>(&to), sizeof(to));
+  tbt::can::Frame stop;
+  stop.id = 0x000;
+  stop.len = 4;
+  stop.data[0] = 1;
+  std::vector<std::uint8_t> foreign(tbt::can::udp::kMaxDatagramLen);
+  foreign.resize(tbt::can::udp::encode_datagram(42, 0, std::span(&stop, 1), foreign));
+  send(foreign);
   ::close(s);
-  auto d = bridge_counter_at_least("datagrams_malformed", static_cast<double>(garbage.size()));
+  auto d = wait_diag(
+      "tbt-bridge",
+      [&](const Diagnostics& d) {
+        return number(d, "datagrams_malformed") >= static_cast<double>(garbage.size()) &&
+               number(d, "datagrams_wrong_version") >= static_cast<double>(old_version.size()) &&
+               number(d, "datagrams_foreign") >= 1;
+      },
+      bridge_->pid());
   ASSERT_TRUE(d) << "malformed datagrams were not counted";
   EXPECT_EQ(number(*d, "datagrams_malformed"), static_cast<double>(garbage.size()));
+  EXPECT_EQ(number(*d, "datagrams_wrong_version"), static_cast<double>(old_version.size()));
   EXPECT_EQ(number(*d, "datagrams_foreign"), 1);
+  EXPECT_EQ(number(*d, "datagrams_replayed"), 0);
   EXPECT_EQ(number(*d, "decoder.rejected"), 0) << "no malformed byte reached the decoder";
   // Still working.
   ASSERT_TRUE(client_->command({"m00.neckY"}, {0.3}));

@@ -256,7 +256,7 @@ int main(int argc, char** argv) {
   FrameBatch same;
   encode_state(layout, FullState{}, 0, same);
   const std::size_t echo_len =
-      udp::encode_datagram(0, std::span<const Frame>(same.frames.data(), same.size), datagram);
+      udp::encode_datagram(0, 0, std::span<const Frame>(same.frames.data(), same.size), datagram);
   const int per_round = samples / rounds;
   std::uint32_t id = 0;
   for (int r = 0; r < rounds; ++r) {

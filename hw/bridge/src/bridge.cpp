@@ -8,6 +8,7 @@
 
 #include "tbt/bridge/joint_mode.hpp"
 #include "tbt/can/codec.hpp"
+#include "tbt/can/udp_datagram.hpp"
 #include "tbt/dds/shutdown.hpp"
 #include "tbt/dds/time.hpp"
 
@@ -573,6 +574,12 @@ void Bridge::update_diagnostics(Clock::time_point now) {
       board = "waiting";
       level = tbt_msgs::msg::DIAG_WARN;
       message = "waiting for the board on " + transport_->describe();
+      if (ts.datagrams_wrong_version > 0) {
+        // An old (or newer) build on the other end: nothing of it gets through, say why.
+        message += ": it sends CAN-over-UDP datagrams of format v" +
+                   std::to_string(ts.last_wrong_version) + ", this bridge speaks v" +
+                   std::to_string(can::udp::kVersion) + " (refused, datagrams_wrong_version)";
+      }
     }
     if (level == tbt_msgs::msg::DIAG_OK && (estop_latched_ || board_estop_)) {
       level = tbt_msgs::msg::DIAG_WARN;
@@ -636,8 +643,14 @@ void Bridge::update_diagnostics(Clock::time_point now) {
     d.set_value("datagrams_in", num(ts.datagrams_received));
     d.set_value("datagrams_out", num(ts.datagrams_sent));
     d.set_value("datagrams_malformed", num(ts.datagrams_malformed));
+    d.set_value("datagrams_wrong_version", num(ts.datagrams_wrong_version));
     d.set_value("datagrams_foreign", num(ts.datagrams_foreign));
+    d.set_value("datagrams_replayed", num(ts.datagrams_replayed));
+    d.set_value("datagrams_duplicate", num(ts.datagrams_duplicate));
+    d.set_value("datagrams_too_old", num(ts.datagrams_too_old));
+    d.set_value("datagrams_stale_session", num(ts.datagrams_stale_session));
     d.set_value("datagrams_lost", num(ts.datagrams_lost));
+    d.set_value("peer_sessions", num(ts.peer_sessions));
     // Every decoder counter.
     d.set_value("decoder.frames", num(dc.frames));
     d.set_value("decoder.accepted", num(dc.accepted));

@@ -69,8 +69,15 @@ TransportStats Transport::stats() const {
   s.datagrams_sent = get(datagrams_sent_);
   s.datagrams_received = get(datagrams_received_);
   s.datagrams_malformed = get(datagrams_malformed_);
+  s.datagrams_wrong_version = get(datagrams_wrong_version_);
   s.datagrams_foreign = get(datagrams_foreign_);
+  s.datagrams_duplicate = get(datagrams_duplicate_);
+  s.datagrams_too_old = get(datagrams_too_old_);
+  s.datagrams_stale_session = get(datagrams_stale_session_);
+  s.datagrams_replayed = s.datagrams_duplicate + s.datagrams_too_old + s.datagrams_stale_session;
   s.datagrams_lost = get(datagrams_lost_);
+  s.peer_sessions = get(peer_sessions_);
+  s.last_wrong_version = last_wrong_version_.load(std::memory_order_relaxed);
   return s;
 }
 

@@ -1,13 +1,17 @@
 // CAN frames over UDP (tbt/can/udp_datagram.hpp), for machines whose kernel has no CAN. The
 // socket is not connect()ed, so datagrams from anyone reach us and are counted (malformed ones
-// and foreign ones separately) instead of silently vanishing in the kernel.
+// and foreign ones separately) instead of silently vanishing in the kernel. Every datagram of
+// ours carries this transport's session nonce and the next sequence number; every datagram from
+// the peer passes its anti-replay window before a frame of it is delivered.
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <poll.h>
+#include <sys/random.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <random>
 
 #include "tbt/can/udp_datagram.hpp"
 #include "transports.hpp"
@@ -18,10 +22,22 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// A session nonce: from the kernel's random source; should that fail (it does not block once the
+// pool is initialised), from std::random_device mixed with the clock and the process id, which
+// still differs between two runs.
+std::uint64_t draw_nonce() {
+  std::uint64_t n = 0;
+  if (::getrandom(&n, sizeof(n), GRND_NONBLOCK) == static_cast<ssize_t>(sizeof(n))) return n;
+  std::random_device rd;
+  n = (std::uint64_t{rd()} << 32) ^ rd();
+  n ^= static_cast<std::uint64_t>(Clock::now().time_since_epoch().count()) * 0x9E3779B97F4A7C15ull;
+  return n ^ static_cast<std::uint64_t>(::getpid());
+}
+
 class UdpTransport final : public Transport {
  public:
   UdpTransport(bool fd, int sock, sockaddr_in local, sockaddr_in peer)
-      : Transport(fd), sock_(sock), local_(local), peer_(peer) {}
+      : Transport(fd), sock_(sock), local_(local), peer_(peer), nonce_(draw_nonce()) {}
   ~UdpTransport() override { ::close(sock_); }
 
   IoStatus send(std::span<const Frame> frames) override {
@@ -32,8 +48,16 @@ class UdpTransport final : public Transport {
       }
     }
     std::array<std::uint8_t, udp::kMaxDatagramLen> buffer;
-    const std::uint32_t seq = seq_.fetch_add(1, std::memory_order_relaxed);
-    const std::size_t n = udp::encode_datagram(seq, frames, buffer);
+    // The next sequence number, never wrapping: a session that used them all (584 000 years at
+    // a million datagrams a second) sends nothing more rather than repeat one.
+    std::uint64_t seq = seq_.load(std::memory_order_relaxed);
+    do {
+      if (seq == udp::kLastSeq) {
+        add(send_errors_, frames.size());
+        return IoStatus::kError;
+      }
+    } while (!seq_.compare_exchange_weak(seq, seq + 1, std::memory_order_relaxed));
+    const std::size_t n = udp::encode_datagram(nonce_, seq, frames, buffer);
     if (n == 0) {
       add(send_errors_, frames.size());
       return IoStatus::kInvalidFrame;
@@ -123,6 +147,12 @@ class UdpTransport final : public Transport {
                        : udp::parse_datagram(std::span<const std::uint8_t>(
                                                  buffer_.data(), static_cast<std::size_t>(n)),
                                              pending_);
+    if (e == udp::DatagramError::kBadVersion) {
+      // Most likely a peer built before (or after) this format: say so apart from garbage.
+      last_wrong_version_.store(pending_.version, std::memory_order_relaxed);
+      add(datagrams_wrong_version_);
+      return IoStatus::kWouldBlock;
+    }
     if (e != udp::DatagramError::kNone) {
       add(datagrams_malformed_);
       return IoStatus::kWouldBlock;
@@ -142,13 +172,28 @@ class UdpTransport final : public Transport {
         }
       }
     }
-    if (have_seq_) {
-      const std::uint32_t gap = pending_.seq - expected_seq_;
-      // A step back (the peer restarted and counts from 0 again) is not a loss.
-      if (gap != 0 && gap < 0x80000000u) add(datagrams_lost_, gap);
+    // Last, so that only a datagram that would otherwise be delivered enters the window.
+    const udp::ReplayWindow::Outcome o = window_.accept(pending_.nonce, pending_.seq);
+    add(datagrams_lost_, o.lost);
+    switch (o.verdict) {
+      case udp::ReplayVerdict::kAccepted:
+        break;
+      case udp::ReplayVerdict::kNewSession:
+        add(peer_sessions_);
+        break;
+      case udp::ReplayVerdict::kDuplicate:
+        pending_.count = 0;
+        add(datagrams_duplicate_);
+        return IoStatus::kWouldBlock;
+      case udp::ReplayVerdict::kTooOld:
+        pending_.count = 0;
+        add(datagrams_too_old_);
+        return IoStatus::kWouldBlock;
+      case udp::ReplayVerdict::kStaleSession:
+        pending_.count = 0;
+        add(datagrams_stale_session_);
+        return IoStatus::kWouldBlock;
     }
-    have_seq_ = true;
-    expected_seq_ = pending_.seq + 1;
     add(datagrams_received_);
     return IoStatus::kOk;
   }
@@ -156,13 +201,13 @@ class UdpTransport final : public Transport {
   int sock_;
   sockaddr_in local_;
   sockaddr_in peer_;
-  std::atomic<std::uint32_t> seq_{0};
+  const std::uint64_t nonce_;
+  std::atomic<std::uint64_t> seq_{0};
   // Receive side (one thread).
   std::array<std::uint8_t, udp::kMaxDatagramLen + 1> buffer_{};
   udp::Datagram pending_{};
   std::size_t next_ = 0;
-  bool have_seq_ = false;
-  std::uint32_t expected_seq_ = 0;
+  udp::ReplayWindow window_;
 };
 
 sockaddr_in make_address(const std::string& host, std::uint16_t port) {

@@ -1,5 +1,6 @@
-// The transports: URIs, the UDP datagram format, UDP round trips, malformed and foreign datagrams,
-// loss counting, timeouts; SocketCAN where the kernel has it (skipped, saying why, where not).
+// The transports: URIs, the UDP datagram format and its anti-replay window, UDP round trips,
+// malformed, foreign and replayed datagrams, loss counting, timeouts; SocketCAN where the kernel
+// has it (skipped, saying why, where not).
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
@@ -7,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstring>
 #include <vector>
@@ -87,9 +89,12 @@ void expect_same(const Frame& a, const Frame& b) {
   EXPECT_EQ(0, std::memcmp(a.data.data(), b.data.data(), a.len));
 }
 
-std::vector<std::uint8_t> datagram(std::uint32_t seq, const std::vector<Frame>& frames) {
+constexpr std::uint64_t kNonce = 0x1122334455667788ull;
+
+std::vector<std::uint8_t> datagram(std::uint64_t seq, const std::vector<Frame>& frames,
+                                   std::uint64_t nonce = kNonce) {
   std::vector<std::uint8_t> b(udp::kMaxDatagramLen);
-  b.resize(udp::encode_datagram(seq, frames, b));
+  b.resize(udp::encode_datagram(nonce, seq, frames, b));
   return b;
 }
 
@@ -150,11 +155,13 @@ TEST(UdpDatagram, RoundTripsClassicFdAndExtendedFrames) {
   for (int i = 0; i < 64; ++i) fd.data[i] = static_cast<std::uint8_t>(i * 7);
   const std::vector<Frame> frames{frame(0x008, {0x54, 0x62, 1, 0, 0, 22, 90, 20}), ext, fd,
                                   frame(0x010, {})};
-  auto bytes = datagram(0xFFFFFFFE, frames);
+  auto bytes = datagram(0xFFFFFFFFFFFFFFFEull, frames, 0xF00DFACECAFEBEEFull);
   ASSERT_EQ(bytes.size(), udp::kHeaderLen + 4 * udp::kFrameHeaderLen + 8 + 3 + 64 + 0);
   udp::Datagram d;
   ASSERT_EQ(udp::parse_datagram(bytes, d), udp::DatagramError::kNone);
-  EXPECT_EQ(d.seq, 0xFFFFFFFEu);
+  EXPECT_EQ(d.version, udp::kVersion);
+  EXPECT_EQ(d.nonce, 0xF00DFACECAFEBEEFull);
+  EXPECT_EQ(d.seq, 0xFFFFFFFFFFFFFFFEull);
   ASSERT_EQ(d.count, frames.size());
   for (std::size_t i = 0; i < frames.size(); ++i) expect_same(d.frames[i], frames[i]);
 }
@@ -177,9 +184,13 @@ TEST(UdpDatagram, EveryMalformedDatagramIsRejectedWithItsReason) {
     E error;
   } cases[] = {
       {{}, E::kTooShort},
-      {cut(7), E::kTooShort},
+      {{'T', 'C'}, E::kTooShort},
+      {cut(udp::kHeaderLen - 1), E::kTooShort},
       {with(0, 'X'), E::kBadMagic},
-      {with(2, 2), E::kBadVersion},
+      {with(2, 1), E::kBadVersion},
+      {with(2, 3), E::kBadVersion},
+      // A version 1 datagram (8-byte header, 32-bit sequence) is named as such, not "too short".
+      {{'T', 'C', 1, 1, 7, 0, 0, 0, 0x11, 0, 0, 0, 0, 0}, E::kBadVersion},
       {with(3, 0), E::kBadCount},
       {with(3, 33), E::kBadCount},
       {with(3, 2), E::kTruncated},  // says two frames, holds one
@@ -188,6 +199,9 @@ TEST(UdpDatagram, EveryMalformedDatagramIsRejectedWithItsReason) {
       {with(udp::kHeaderLen + 1, 0x08), E::kBadId},  // id 0x811 > 11 bits
       {with(udp::kHeaderLen + 4, 0x08), E::kBadFlags},
       {with(udp::kHeaderLen + 4, udp::kFlagBrs), E::kBadFlags},  // BRS without FD
+      // FD without BRS (found by the datagram fuzzer): accepted, it could not be re-encoded as
+      // it came (a Frame has no BRS bit), so one frame had two encodings.
+      {with(udp::kHeaderLen + 4, udp::kFlagFd), E::kBadFlags},
       {with(udp::kHeaderLen + 5, 9), E::kBadLength},
       {longer, E::kTrailing},
   };
@@ -200,8 +214,144 @@ TEST(UdpDatagram, EveryMalformedDatagramIsRejectedWithItsReason) {
   Frame fd = frame(0x200, {}, true);
   fd.len = 13;
   std::vector<std::uint8_t> b(udp::kMaxDatagramLen);
-  EXPECT_EQ(udp::encode_datagram(0, std::vector<Frame>{fd}, b), 0u);
-  EXPECT_EQ(udp::encode_datagram(0, std::vector<Frame>{}, b), 0u);
+  EXPECT_EQ(udp::encode_datagram(1, 0, std::vector<Frame>{fd}, b), 0u);
+  EXPECT_EQ(udp::encode_datagram(1, 0, std::vector<Frame>{}, b), 0u);
+  // The wrong version is reported with what it was, for the message that names it.
+  udp::Datagram d;
+  EXPECT_EQ(udp::parse_datagram(std::vector<std::uint8_t>{'T', 'C', 1}, d), E::kBadVersion);
+  EXPECT_EQ(d.version, 1);
+}
+
+// ---- the anti-replay window ------------------------------------------------------------------
+
+using udp::ReplayVerdict;
+using udp::ReplayWindow;
+
+ReplayVerdict offer(ReplayWindow& w, std::uint64_t seq, std::uint64_t nonce = kNonce) {
+  return w.accept(nonce, seq).verdict;
+}
+
+TEST(ReplayWindow, AcceptsInOrderAndCountsNothingLost) {
+  ReplayWindow w;
+  EXPECT_FALSE(w.has_session());
+  EXPECT_EQ(offer(w, 0), ReplayVerdict::kNewSession);
+  for (std::uint64_t s = 1; s < 1000; ++s) {
+    const auto o = w.accept(kNonce, s);
+    ASSERT_EQ(o.verdict, ReplayVerdict::kAccepted) << s;
+    ASSERT_EQ(o.lost, 0u) << s;
+  }
+  EXPECT_EQ(w.highest(), 999u);
+  EXPECT_EQ(w.sessions(), 1u);
+}
+
+TEST(ReplayWindow, AcceptsReorderedWithinTheWindowOnceAndCountsOnlyWhatNeverCame) {
+  ReplayWindow w;
+  ASSERT_EQ(offer(w, 100), ReplayVerdict::kNewSession);
+  // 101..110 arrive as 110, 105, 101 .. : gaps are not losses while they are in the window.
+  EXPECT_EQ(w.accept(kNonce, 110).lost, 0u);
+  EXPECT_EQ(offer(w, 105), ReplayVerdict::kAccepted);
+  EXPECT_EQ(offer(w, 101), ReplayVerdict::kAccepted);
+  EXPECT_EQ(offer(w, 110 - 63), ReplayVerdict::kTooOld);  // before the session's first datagram
+  // The window moves on by 64 + 10: 102..104 and 106..109 left it unseen, 7 lost; the 63 numbers
+  // in the new window below 174 may still come.
+  const auto o = w.accept(kNonce, 174);
+  EXPECT_EQ(o.verdict, ReplayVerdict::kAccepted);
+  EXPECT_EQ(o.lost, 7u);
+  EXPECT_EQ(offer(w, 174 - 63), ReplayVerdict::kAccepted);  // the oldest the window holds
+  EXPECT_EQ(offer(w, 174 - 64), ReplayVerdict::kTooOld);    // the first one past it
+  EXPECT_EQ(offer(w, 105), ReplayVerdict::kTooOld);         // seen, and out of the window now
+}
+
+TEST(ReplayWindow, RefusesADuplicateAndTheRefusalChangesNothing) {
+  ReplayWindow w;
+  ASSERT_EQ(offer(w, 0), ReplayVerdict::kNewSession);
+  ASSERT_EQ(offer(w, 1), ReplayVerdict::kAccepted);
+  ASSERT_EQ(offer(w, 3), ReplayVerdict::kAccepted);
+  EXPECT_EQ(offer(w, 3), ReplayVerdict::kDuplicate);  // the newest, again
+  EXPECT_EQ(offer(w, 1), ReplayVerdict::kDuplicate);  // an older one, again
+  EXPECT_EQ(offer(w, 0), ReplayVerdict::kDuplicate);  // the first, again
+  EXPECT_EQ(w.highest(), 3u);
+  EXPECT_EQ(offer(w, 2), ReplayVerdict::kAccepted);  // the gap is still open
+  EXPECT_EQ(offer(w, 2), ReplayVerdict::kDuplicate);
+}
+
+TEST(ReplayWindow, RefusesWhatIsOlderThanTheWindow) {
+  ReplayWindow w;
+  ASSERT_EQ(offer(w, 0), ReplayVerdict::kNewSession);
+  for (std::uint64_t s = 1; s <= 200; ++s) ASSERT_EQ(offer(w, s), ReplayVerdict::kAccepted);
+  EXPECT_EQ(offer(w, 200 - ReplayWindow::kSize), ReplayVerdict::kTooOld);
+  EXPECT_EQ(offer(w, 5), ReplayVerdict::kTooOld);
+  EXPECT_EQ(offer(w, 200 - ReplayWindow::kSize + 1), ReplayVerdict::kDuplicate);  // still held
+}
+
+TEST(ReplayWindow, ANewNonceIsANewSessionAndTheOldOneCannotComeBack) {
+  ReplayWindow w;
+  constexpr std::uint64_t kOld = 1, kNew = 2, kThird = 3;
+  ASSERT_EQ(offer(w, 0, kOld), ReplayVerdict::kNewSession);
+  ASSERT_EQ(offer(w, 1, kOld), ReplayVerdict::kAccepted);
+  ASSERT_EQ(offer(w, 3, kOld), ReplayVerdict::kAccepted);  // 2 still open in the window
+  // The peer restarted: its sequence starts again at 0, which is no replay in the new session.
+  const auto o = w.accept(kNew, 0);
+  EXPECT_EQ(o.verdict, ReplayVerdict::kNewSession);
+  EXPECT_EQ(o.lost, 1u) << "the old session's 2 never came and never will";
+  EXPECT_EQ(offer(w, 1, kNew), ReplayVerdict::kAccepted);
+  EXPECT_EQ(offer(w, 0, kNew), ReplayVerdict::kDuplicate);
+  // Anything of the session the peer left, even numbers it never used, is refused.
+  EXPECT_EQ(offer(w, 2, kOld), ReplayVerdict::kStaleSession);
+  EXPECT_EQ(offer(w, 4, kOld), ReplayVerdict::kStaleSession);
+  EXPECT_EQ(w.nonce(), kNew);
+  EXPECT_EQ(offer(w, 0, kThird), ReplayVerdict::kNewSession);
+  EXPECT_EQ(offer(w, 2, kNew), ReplayVerdict::kStaleSession);
+  EXPECT_EQ(offer(w, 2, kOld), ReplayVerdict::kStaleSession);
+  EXPECT_EQ(w.sessions(), 3u);
+  // The first session seen may start anywhere (a receiver that starts after its peer).
+  ReplayWindow late;
+  EXPECT_EQ(offer(late, 123456, kOld), ReplayVerdict::kNewSession);
+  EXPECT_EQ(offer(late, 123457, kOld), ReplayVerdict::kAccepted);
+}
+
+TEST(ReplayWindow, RemembersOnlyTheLastSessionsItLeft) {
+  ReplayWindow w;
+  for (std::uint64_t n = 1; n <= ReplayWindow::kRetiredSessions + 2; ++n)
+    ASSERT_EQ(offer(w, 0, n), ReplayVerdict::kNewSession);
+  // Sessions 2 .. 17 are remembered; session 1 was forgotten (documented in PROTOCOL.md §9).
+  for (std::uint64_t n = 2; n <= ReplayWindow::kRetiredSessions + 1; ++n)
+    EXPECT_EQ(offer(w, 1, n), ReplayVerdict::kStaleSession) << n;
+  EXPECT_EQ(offer(w, 1, 1), ReplayVerdict::kNewSession);
+}
+
+TEST(ReplayWindow, SequenceNumbersNearTheTopNeitherOverflowNorWrap) {
+  ReplayWindow w;
+  const std::uint64_t top = udp::kLastSeq;
+  ASSERT_EQ(offer(w, top - 100), ReplayVerdict::kNewSession);
+  EXPECT_EQ(offer(w, top - 1), ReplayVerdict::kAccepted);
+  EXPECT_EQ(offer(w, top - 50), ReplayVerdict::kAccepted);
+  EXPECT_EQ(offer(w, top), ReplayVerdict::kAccepted);
+  EXPECT_EQ(offer(w, top), ReplayVerdict::kDuplicate);
+  // Past the last number comes no "next" one: 0 and 1 of the same session are ancient, not new.
+  EXPECT_EQ(offer(w, 0), ReplayVerdict::kTooOld);
+  EXPECT_EQ(offer(w, 1), ReplayVerdict::kTooOld);
+  EXPECT_EQ(offer(w, top - 63), ReplayVerdict::kAccepted);
+  EXPECT_EQ(offer(w, top - 64), ReplayVerdict::kTooOld);
+  // Only a new session starts again from 0.
+  EXPECT_EQ(offer(w, 0, kNonce + 1), ReplayVerdict::kNewSession);
+}
+
+TEST(ReplayWindow, AHugeJumpCountsABoundedLossAndMovesTheWindow) {
+  ReplayWindow w;
+  ASSERT_EQ(offer(w, 0), ReplayVerdict::kNewSession);
+  ASSERT_EQ(offer(w, 1), ReplayVerdict::kAccepted);
+  // 1 -> 2^63: one jump, of which at most kMaxCountedGap (+ the window) count as lost.
+  const auto o = w.accept(kNonce, std::uint64_t{1} << 63);
+  EXPECT_EQ(o.verdict, ReplayVerdict::kAccepted);
+  EXPECT_LE(o.lost, ReplayWindow::kMaxCountedGap + ReplayWindow::kSize);
+  EXPECT_GE(o.lost, ReplayWindow::kMaxCountedGap);
+  EXPECT_EQ(offer(w, 2), ReplayVerdict::kTooOld);
+  // A jump of exactly the window: the one number between leaves unseen, nothing is skipped.
+  ReplayWindow v;
+  ASSERT_EQ(offer(v, 10), ReplayVerdict::kNewSession);
+  EXPECT_EQ(v.accept(kNonce, 10 + ReplayWindow::kSize).lost, 0u);  // 11..73 still in the window
+  EXPECT_EQ(v.accept(kNonce, 11 + 2 * ReplayWindow::kSize).lost, 63u + 1u);
 }
 
 // ---- the UDP transport ---------------------------------------------------------------------
@@ -280,20 +430,27 @@ TEST(UdpTransport, MalformedDatagramsAreCountedAndNeverDelivered) {
       {},
       {0x54},
       {'X', 'C', 1, 1, 0, 0, 0, 0, 0x10, 0, 0, 0, 0, 0},
-      {'T', 'C', 9, 1, 0, 0, 0, 0, 0x10, 0, 0, 0, 0, 0},
-      {'T', 'C', 1, 0, 0, 0, 0, 0},
-      {'T', 'C', 1, 1, 0, 0, 0, 0, 0x10, 0, 0, 0, 0, 8, 1, 2},  // payload cut short
-      std::vector<std::uint8_t>(5000, 0x54),                    // oversized
+      {'T', 'C', 2, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0},
+      {'T', 'C', 2, 1, 1, 0, 0,    0, 0, 0, 0, 0, 0, 0,
+       0,   0,   0, 0, 0, 0, 0x10, 0, 0, 0, 0, 8, 1, 2},  // payload cut short
+      std::vector<std::uint8_t>(5000, 0x54),              // oversized
   };
   for (const auto& g : garbage) peer.send_to(local, g);
+  // Well-formed in other versions of the format: counted apart, with the version seen.
+  peer.send_to(local, {'T', 'C', 1, 1, 0, 0, 0, 0, 0x10, 0, 0, 0, 0, 0});
+  peer.send_to(local, {'T', 'C', 9, 1, 0, 0, 0, 0, 0x10, 0, 0, 0, 0, 0});
   const Frame good = frame(0x011, {9, 8, 7, 6, 5, 4, 3, 2});
   peer.send_to(local, datagram(0, {good}));
   Frame got;
   ASSERT_EQ((*t)->receive(got, milliseconds(2000)), IoStatus::kOk);
   expect_same(got, good);
-  EXPECT_EQ((*t)->stats().datagrams_malformed, garbage.size());
-  EXPECT_EQ((*t)->stats().datagrams_received, 1u);
-  EXPECT_EQ((*t)->stats().frames_received, 1u);
+  const TransportStats s = (*t)->stats();
+  EXPECT_EQ(s.datagrams_malformed, garbage.size());
+  EXPECT_EQ(s.datagrams_wrong_version, 2u);
+  EXPECT_EQ(s.last_wrong_version, 9);
+  EXPECT_EQ(s.datagrams_received, 1u);
+  EXPECT_EQ(s.frames_received, 1u);
+  EXPECT_EQ(s.peer_sessions, 1u) << "no refused datagram opened a session";
 }
 
 TEST(UdpTransport, DatagramsFromAnyoneButThePeerAreCountedAsForeign) {
@@ -314,12 +471,84 @@ TEST(UdpTransport, CountsGapsInThePeersSequenceButNotARestart) {
   const std::uint16_t local = free_port();
   auto t = open_transport(udp_uri(local, peer.port()));
   ASSERT_TRUE(t);
-  for (std::uint32_t seq : {10u, 11u, 15u, 16u, 0u, 1u}) {
-    peer.send_to(local, datagram(seq, {frame(0x011, {static_cast<std::uint8_t>(seq)})}));
+  // 12..14 never come; then the peer restarts (a new nonce) and counts from 0 again.
+  const std::pair<std::uint64_t, std::uint64_t> sent[] = {{kNonce, 10}, {kNonce, 11}, {kNonce, 15},
+                                                          {kNonce, 16}, {7, 0},       {7, 1}};
+  for (const auto& [nonce, seq] : sent) {
+    peer.send_to(local, datagram(seq, {frame(0x011, {static_cast<std::uint8_t>(seq)})}, nonce));
   }
   Frame got;
   for (int i = 0; i < 6; ++i) ASSERT_EQ((*t)->receive(got, milliseconds(2000)), IoStatus::kOk);
-  EXPECT_EQ((*t)->stats().datagrams_lost, 3u);  // 12, 13, 14; 16 -> 0 is the peer restarting
+  EXPECT_EQ((*t)->stats().datagrams_lost, 3u);  // 12, 13, 14 (when the old session ended)
+  EXPECT_EQ((*t)->stats().peer_sessions, 2u);
+  EXPECT_EQ((*t)->stats().datagrams_replayed, 0u);
+}
+
+TEST(UdpTransport, AOneSequenceJumpDoesNotAddBillionsToTheLossCounter) {
+  RawSocket peer;
+  const std::uint16_t local = free_port();
+  auto t = open_transport(udp_uri(local, peer.port()));
+  ASSERT_TRUE(t);
+  peer.send_to(local, datagram(1, {frame(0x011, {1})}));
+  peer.send_to(local, datagram(std::uint64_t{1} << 40, {frame(0x011, {2})}));
+  Frame got;
+  for (int i = 0; i < 2; ++i) ASSERT_EQ((*t)->receive(got, milliseconds(2000)), IoStatus::kOk);
+  EXPECT_LE((*t)->stats().datagrams_lost, ReplayWindow::kMaxCountedGap + ReplayWindow::kSize);
+}
+
+// The case replay protection exists for: the peer's own datagram, sent again from the peer's
+// address (someone on the path), is refused and counted, and nothing of it is delivered; the
+// same datagram from anyone else is foreign, as before.
+TEST(UdpTransport, AReplayedDatagramIsCountedAndNeverDeliveredTwice) {
+  RawSocket peer, stranger;
+  const std::uint16_t local = free_port();
+  auto t = open_transport(udp_uri(local, peer.port()));
+  ASSERT_TRUE(t);
+  const auto first = datagram(0, {frame(0x100, {1, 2, 3})});
+  peer.send_to(local, first);
+  for (std::uint64_t s = 1; s <= 100; ++s) peer.send_to(local, datagram(s, {frame(0x011, {})}));
+  peer.send_to(local, datagram(100, {frame(0x011, {})}));           // the newest, again
+  peer.send_to(local, datagram(80, {frame(0x011, {})}));            // within the window, again
+  peer.send_to(local, first);                                       // older than the window
+  peer.send_to(local, datagram(0, {frame(0x100, {1, 2, 3})}, 99));  // the peer "restarted"
+  peer.send_to(local, datagram(50, {frame(0x011, {})}));            // the session it left
+  stranger.send_to(local, first);
+  const Frame last = frame(0x012, {0xEE});
+  peer.send_to(local, datagram(1, {last}, 99));
+  Frame got;
+  std::vector<Frame> delivered;
+  while (delivered.empty() || delivered.back().id != last.id) {
+    ASSERT_EQ((*t)->receive(got, milliseconds(2000)), IoStatus::kOk);
+    delivered.push_back(got);
+  }
+  ASSERT_EQ(delivered.size(), 1u + 100u + 1u + 1u);
+  EXPECT_EQ(std::count_if(delivered.begin(), delivered.end(),
+                          [](const Frame& f) { return f.id == 0x100; }),
+            2)
+      << "once in each session";
+  const TransportStats s = (*t)->stats();
+  EXPECT_EQ(s.datagrams_duplicate, 2u);
+  EXPECT_EQ(s.datagrams_too_old, 1u);
+  EXPECT_EQ(s.datagrams_stale_session, 1u);
+  EXPECT_EQ(s.datagrams_replayed, 4u);
+  EXPECT_EQ(s.datagrams_foreign, 1u);
+  EXPECT_EQ(s.peer_sessions, 2u);
+  EXPECT_EQ(s.datagrams_lost, 0u);
+}
+
+TEST(UdpTransport, TwoTransportsAreTwoSessionsAndEachCountsFromZero) {
+  RawSocket peer;
+  auto a = open_transport(udp_uri(free_port(), peer.port()));
+  auto b = open_transport(udp_uri(free_port(), peer.port()));
+  ASSERT_TRUE(a && b);
+  ASSERT_EQ((*a)->send(frame(0x011, {})), IoStatus::kOk);
+  ASSERT_EQ((*b)->send(frame(0x011, {})), IoStatus::kOk);
+  udp::Datagram da, db;
+  ASSERT_EQ(udp::parse_datagram(peer.receive(), da), udp::DatagramError::kNone);
+  ASSERT_EQ(udp::parse_datagram(peer.receive(), db), udp::DatagramError::kNone);
+  EXPECT_EQ(da.seq, 0u);
+  EXPECT_EQ(db.seq, 0u);
+  EXPECT_NE(da.nonce, db.nonce) << "a restarted sender must be told apart from a replay";
 }
 
 TEST(UdpTransport, SendsToThePeerInTheDocumentedFormat) {
@@ -329,12 +558,19 @@ TEST(UdpTransport, SendsToThePeerInTheDocumentedFormat) {
   ASSERT_EQ((*t)->send(frame(0x123, {0xAA, 0xBB})), IoStatus::kOk);
   ASSERT_EQ((*t)->send(frame(0x124, {})), IoStatus::kOk);
   const auto first = peer.receive();
-  const std::vector<std::uint8_t> expected{'T',  'C',  1, 1, 0, 0, 0,    0,
-                                           0x23, 0x01, 0, 0, 0, 2, 0xAA, 0xBB};
-  EXPECT_EQ(first, expected);
+  ASSERT_EQ(first.size(), udp::kHeaderLen + udp::kFrameHeaderLen + 2);
+  const std::vector<std::uint8_t> head{'T', 'C', 2, 1};
+  EXPECT_EQ(std::vector<std::uint8_t>(first.begin(), first.begin() + 4), head);
+  const std::vector<std::uint8_t> seq0{0, 0, 0, 0, 0, 0, 0, 0};
+  EXPECT_EQ(std::vector<std::uint8_t>(first.begin() + 12, first.begin() + 20), seq0);
+  const std::vector<std::uint8_t> body{0x23, 0x01, 0, 0, 0, 2, 0xAA, 0xBB};
+  EXPECT_EQ(std::vector<std::uint8_t>(first.begin() + 20, first.end()), body);
   const auto second = peer.receive();
-  ASSERT_GE(second.size(), 8u);
-  EXPECT_EQ(second[4], 1);  // the sequence number counts datagrams
+  ASSERT_GE(second.size(), udp::kHeaderLen);
+  // The same session (nonce, bytes 4-11) and the next sequence number (bytes 12-19).
+  EXPECT_TRUE(std::equal(first.begin() + 4, first.begin() + 12, second.begin() + 4));
+  EXPECT_EQ(second[12], 1);
+  EXPECT_TRUE(std::all_of(second.begin() + 13, second.begin() + 20, [](auto b) { return b == 0; }));
 }
 
 TEST(UdpTransport, ReceiveTimesOutWhenNothingComes) {

@@ -4,7 +4,8 @@
 //   socketcan://vcan0?fd=1    the same with CAN FD frames enabled
 //   udp://127.0.0.1:47001?peer=127.0.0.1:47002[&fd=1]
 //                             the same frames in datagrams (tbt/can/udp_datagram.hpp), for
-//                             machines whose kernel has no CAN
+//                             machines whose kernel has no CAN; a datagram received twice is
+//                             delivered once (the anti-replay window)
 // Errors are values: opening returns tbt::Result, send/receive an IoStatus (no allocation, no
 // exceptions on the frame path). Receive runs on one thread; send may be called from any thread
 // (each send is one system call per datagram or frame).
@@ -38,10 +39,21 @@ struct TransportStats {
   std::uint64_t send_errors = 0;     // frames not sent (buffer full, invalid, system error)
   std::uint64_t receive_errors = 0;  // failed reads, short or oversized SocketCAN frames
   std::uint64_t datagrams_sent = 0;
-  std::uint64_t datagrams_received = 0;   // well-formed datagrams from the peer
-  std::uint64_t datagrams_malformed = 0;  // rejected by the datagram parser (never delivered)
-  std::uint64_t datagrams_foreign = 0;    // well-formed, but not from the configured peer
-  std::uint64_t datagrams_lost = 0;       // gaps in the peer's datagram sequence numbers
+  std::uint64_t datagrams_received = 0;       // delivered: well-formed, from the peer, fresh
+  std::uint64_t datagrams_malformed = 0;      // rejected by the datagram parser (never delivered)
+  std::uint64_t datagrams_wrong_version = 0;  // another version of the datagram format
+  std::uint64_t datagrams_foreign = 0;        // well-formed, but not from the configured peer
+  // Refused by the anti-replay window (udp::ReplayWindow): accepted once already; older than the
+  // window (or than the session's first datagram seen); from a session the peer has left.
+  std::uint64_t datagrams_duplicate = 0;
+  std::uint64_t datagrams_too_old = 0;
+  std::uint64_t datagrams_stale_session = 0;
+  std::uint64_t datagrams_replayed = 0;  // the sum of those three
+  // The peer's sequence numbers that left the window unseen: lost (or later than the window).
+  // At most udp::ReplayWindow::kMaxCountedGap + 64 per datagram, however far a sequence jumps.
+  std::uint64_t datagrams_lost = 0;
+  std::uint64_t peer_sessions = 0;      // sessions of the peer seen: 1, then +1 per restart
+  std::uint8_t last_wrong_version = 0;  // the version byte of the last wrong-version datagram
 };
 
 // What a URI says, parsed (exposed for tests and error messages).
@@ -91,7 +103,9 @@ class Transport {
   std::atomic<int> last_errno_{0};
   std::atomic<std::uint64_t> frames_sent_{0}, frames_received_{0}, send_errors_{0},
       receive_errors_{0}, datagrams_sent_{0}, datagrams_received_{0}, datagrams_malformed_{0},
-      datagrams_foreign_{0}, datagrams_lost_{0};
+      datagrams_wrong_version_{0}, datagrams_foreign_{0}, datagrams_duplicate_{0},
+      datagrams_too_old_{0}, datagrams_stale_session_{0}, datagrams_lost_{0}, peer_sessions_{0};
+  std::atomic<std::uint8_t> last_wrong_version_{0};
 };
 
 // Opens the transport a URI names. Errors name the URI part that is wrong, or the system call
