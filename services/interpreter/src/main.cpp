@@ -7,6 +7,7 @@
 #include "service.hpp"
 #include "tbt/cli/program.hpp"
 #include "tbt/core/files.hpp"
+#include "tbt/examples/robot_info.hpp"
 
 namespace {
 
@@ -112,8 +113,9 @@ int main(int argc, char** argv) {
     return program.fail({tbt::ErrorCode::kUnavailable,
                          "cannot create data directory " + dir.string() + ": " + ec.message()});
   }
-  tbt::examples::RobotInfo info{robot->name(), robot->fingerprint(), robot->motor_count(),
-                                robot->sensor_count(), robot->motor_count() + 2};
+  // The robot's limits bound what may be taught or imported (record.hpp, check_record).
+  const auto info = tbt::examples::robot_info(
+      *robot, {.integral = options->episode.integral, .max_episode = options->episode.max_duration});
   auto db = tbt::examples::Database::open(dir / (user + ".sqlite"), info);
   if (!db) return program.fail(db.error());
   if (args->has("export")) {

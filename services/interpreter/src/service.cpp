@@ -9,8 +9,11 @@
 #include <cstdio>
 #include <deque>
 #include <map>
+#include <array>
+#include <cstring>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <span>
 
 #include "tbt/dds/diagnostics.hpp"
@@ -37,11 +40,38 @@ constexpr double kMovingSpeed =
 // must not leave "ready" standing, or a touch on its successor could come before we see it.
 constexpr auto kSkinSilence = std::chrono::seconds(1);
 
+// A tactile source: the DDS writer (its GUID, as the sample's publication handle) of a frame.
+using SourceKey = std::array<std::uint8_t, 16>;
+
+SourceKey source_of(const eprosima::fastdds::dds::SampleInfo& info) {
+  SourceKey k{};
+  const eprosima::fastrtps::rtps::octet* v = info.publication_handle.value;
+  std::memcpy(k.data(), v, k.size());
+  return k;
+}
+
+// "writer 010f3a4b5c6d7e8f90a1b2c3.00000103": the GUID's participant prefix, then its entity.
+std::string describe_source(const SourceKey& k) {
+  static const char* const kHex = "0123456789abcdef";
+  std::string s = "writer ";
+  for (std::size_t i = 0; i < k.size(); ++i) {
+    if (i == 12) s += '.';
+    s += kHex[k[i] >> 4];
+    s += kHex[k[i] & 15];
+  }
+  return s;
+}
+
 struct Frame {
   double t;
   std::uint64_t seq;
   std::vector<float> pressure;
+  SourceKey source;
 };
+
+// The sources heard recently. The one interpreted is the earliest heard that still speaks; no
+// more than this many are remembered (the silent longest are forgotten first).
+constexpr std::size_t kSourcesKept = 16;
 
 std::vector<int> sensor_links(const tbt::robot::Description& robot) {
   std::vector<int> links;
@@ -52,6 +82,13 @@ std::vector<int> sensor_links(const tbt::robot::Description& robot) {
 struct EpisodeRecord {
   std::vector<float> touch;
   std::vector<double> context;
+  std::uint64_t taught_as = 0;  // the example taught from it; 0: none yet (one teach per episode)
+};
+
+struct Source {
+  std::uint64_t order = 0;  // first heard: 1, 2, 3 ...
+  std::chrono::steady_clock::time_point last_at{};
+  std::uint64_t frames = 0;
 };
 }  // namespace
 
@@ -106,9 +143,10 @@ class Service::Impl {
     for (const auto& t : *deleted) publish_tombstone(t);
 
     auto tactile = participant_.make_reader(
-        tbt::topics::kTactile, [this](const tmsg::TactileFrame_& f, const auto&) {
+        tbt::topics::kTactile, [this](const tmsg::TactileFrame_& f, const auto& info) {
           std::lock_guard<std::mutex> l(mutex_);
-          frames_.push_back({tbt::dds::to_seconds(f.header().stamp()), f.seq(), f.pressure()});
+          frames_.push_back(
+              {tbt::dds::to_seconds(f.header().stamp()), f.seq(), f.pressure(), source_of(info)});
           wake_.notify_one();
         });
     auto joints = participant_.make_reader(tbt::topics::kJointStates,
@@ -210,8 +248,13 @@ class Service::Impl {
   }
 
  private:
-  void reject(const std::string& what) {
+  // `reason`: the counter this refusal adds to besides `rejected` (diagnostics `rejected.REASON`).
+  void reject(const std::string& what, const char* reason = nullptr) {
     ++rejected_;
+    if (reason) {
+      const auto n = ++rejected_by_[reason];
+      diagnostics_->set_value(std::string("rejected.") + reason, std::to_string(n));
+    }
     // Every refusal is counted; it is said at most ten times a second (a flood of bad frames
     // once made one diagnostics sample and one log line each: 22 000 samples in 9 s). The latest
     // reason goes out with the next sample.
@@ -261,8 +304,76 @@ class Service::Impl {
     return false;
   }
 
+  // Whether `f` comes from the source interpreted. Every writer heard is remembered in the order
+  // first heard; the source interpreted is the earliest one still speaking (a frame within the
+  // skin's silence, 1 s). A second writer is counted and named on diagnostics, never blended in:
+  // its frames (each a valid frame, of another robot or a replay) would restart the baseline
+  // or fake a touch. A source silent that long is gone (a killed simulator: its successor is a
+  // new writer) and the next one heard takes over; the earlier one, heard again, takes back.
+  bool from_interpreted_source(const Frame& f) {
+    const auto now = std::chrono::steady_clock::now();
+    auto it = sources_.find(f.source);
+    if (it == sources_.end()) {
+      while (sources_.size() >= kSourcesKept) forget_quietest_source();
+      it = sources_.emplace(f.source, Source{++sources_heard_, now, 0}).first;
+    }
+    it->second.last_at = now;
+    ++it->second.frames;
+    if (source_ && *source_ == f.source) return true;
+    auto current = source_ ? sources_.find(*source_) : sources_.end();
+    if (current != sources_.end() && now - current->second.last_at <= kSkinSilence &&
+        current->second.order < it->second.order) {
+      ++foreign_frames_;
+      diagnostics_->set_value("tactile.second_source",
+                              describe_source(f.source) + ": " + std::to_string(it->second.frames) +
+                                  " frames ignored");
+      reject("tactile frame " + std::to_string(f.seq) + " from a second source, " +
+                 describe_source(f.source) + ": ignored, interpreting " +
+                 describe_source(*source_),
+             "tactile_second_source");
+      return false;
+    }
+    const std::string was = source_ ? describe_source(*source_) : std::string();
+    source_ = f.source;
+    diagnostics_->set_value("tactile.source", describe_source(f.source));
+    if (!was.empty()) {
+      // Another source: its robot, its clock and its baseline are new; settle afresh.
+      abort_episode("the tactile source changed");
+      detector_.restart();
+      last_seq_ = f.seq;
+      std::fprintf(stderr, "tbt-interpreter: tactile source is now %s (%s fell silent)\n",
+                   describe_source(f.source).c_str(), was.c_str());
+      diagnostics_->publish();
+    }
+    return true;
+  }
+
+  void forget_quietest_source() {
+    auto quietest = sources_.end();
+    for (auto it = sources_.begin(); it != sources_.end(); ++it) {
+      if (source_ && it->first == *source_) continue;
+      if (quietest == sources_.end() || it->second.last_at < quietest->second.last_at)
+        quietest = it;
+    }
+    if (quietest == sources_.end()) quietest = sources_.begin();
+    sources_.erase(quietest);
+  }
+
   void on_frame(const Frame& f) {
+    if (!from_interpreted_source(f)) return;
     last_frame_at_ = std::chrono::steady_clock::now();
+    // A reading is a fraction of the sensor's full scale: [0, 1]. Anything else is not a
+    // reading (NaN, negative, 1e30) and must not reach the baseline or a touch.
+    if (f.pressure.size() == robot_.sensor_count()) {
+      for (std::size_t s = 0; s < f.pressure.size(); ++s) {
+        if (!(f.pressure[s] >= 0.0f && f.pressure[s] <= 1.0f)) {
+          return reject("tactile frame " + std::to_string(f.seq) + ": sensor " +
+                            robot_.sensors()[s].name + " reads " + std::to_string(f.pressure[s]) +
+                            ", outside the sensor's range [0, 1]",
+                        "tactile_out_of_range");
+        }
+      }
+    }
     // A frame counter that goes back means a restarted source (its robot settling anew would
     // otherwise look like a touch that never ends).
     if (frames_seen_ > 0 && f.seq < last_seq_) {
@@ -498,7 +609,13 @@ class Service::Impl {
                     user_ + "'");
     }
     auto ep = episodes_kept_.find(r.episode_id());
-    if (ep == episodes_kept_.end()) return reject(what + ": unknown episode");
+    if (ep == episodes_kept_.end()) return reject(what + ": unknown episode", "teach_unknown");
+    if (ep->second.taught_as != 0) {
+      // One example per episode: a replayed or repeated request must not stack examples.
+      return reject(what + ": already taught (example " + std::to_string(ep->second.taught_as) +
+                        "); touch again to teach it anew",
+                    "teach_repeated");
+    }
     // The request may carry the touch and context the editor captured; else the episode's own.
     std::vector<float> touch = r.touch().empty() ? ep->second.touch : r.touch();
     std::vector<double> context =
@@ -511,6 +628,12 @@ class Service::Impl {
                     std::to_string(robot_.sensor_count()) + ", " +
                     std::to_string(interpreter_->context_size()) + ", " +
                     std::to_string(robot_.motor_count()) + ")");
+    }
+    // Plausible for this robot (record.hpp: the same check the database makes on insert and
+    // import): a shown change of 1e30 or past a joint's range would drive the joints to their
+    // limits on the next ordinary touch.
+    if (auto why = tbt::examples::check_teaching(touch, context, r.shown_change(), db_.robot())) {
+      return reject(what + ": implausible: " + *why, "teach_implausible");
     }
     const std::uint64_t provisional = last_id_ + 1;
     auto taught = interpreter_->teach(provisional, touch, context, r.shown_change());
@@ -532,8 +655,9 @@ class Service::Impl {
     if (!id || *id != provisional) {
       // Rare (disk full, another writer): the kernel's copy must match the disk again.
       reload();
-      if (!id) return reject(what + ": not stored: " + id.error().message);
+      if (!id) return reject(what + ": not stored: " + id.error().message, "teach_not_stored");
     }
+    ep->second.taught_as = *id;
     last_id_ = std::max(last_id_, *id);
     ++taught_;
     publish_example(rec);  // acknowledged only now that it is durable
@@ -714,6 +838,10 @@ class Service::Impl {
   std::chrono::steady_clock::time_point last_frame_at_{};
   std::uint64_t last_seq_ = 0;
   std::uint64_t frames_seen_ = 0;
+  std::map<SourceKey, Source> sources_;
+  std::optional<SourceKey> source_;  // the tactile source interpreted
+  std::uint64_t sources_heard_ = 0, foreign_frames_ = 0;
+  std::map<std::string, std::uint64_t> rejected_by_;
   std::uint64_t last_id_ = 0, last_episode_ = 0;
   std::uint64_t episodes_ = 0, taught_ = 0, interpretations_ = 0, rejected_ = 0;
   static constexpr std::chrono::milliseconds kRejectionInterval{100};

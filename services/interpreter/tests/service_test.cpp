@@ -7,6 +7,10 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
+#include <optional>
+#include <string_view>
+#include <atomic>
 #include <condition_variable>
 #include <filesystem>
 #include <functional>
@@ -15,6 +19,7 @@
 #include <vector>
 
 #include "tbt/dds/time.hpp"
+#include "tbt/examples/robot_info.hpp"
 
 namespace tbt::interpreter {
 namespace {
@@ -55,6 +60,82 @@ class Inbox {
   std::vector<T> samples_;
 };
 
+// Stands in for the robot (joint_states, imu and tactile frames, each from one writer of
+// `participant`), on its own clock: frames 10 ms apart, written about a millisecond apart.
+class FakeRobot {
+ public:
+  explicit FakeRobot(dds::Participant& participant) {
+    tactile_ = participant.make_writer(topics::kTactile).value();
+    joints_ = participant.make_writer(topics::kJointStates).value();
+    imu_ = participant.make_writer(topics::kImu).value();
+    for (std::size_t m = 0; m < robot().motor_count(); ++m) {
+      joint_state_.name().push_back(robot().motor_joint(m).name);
+      joint_state_.position().push_back(0.0);
+    }
+    imu_sample_.linear_acceleration().z(9.81);
+    imu_sample_.orientation().w(1.0);
+    frame_.pressure().assign(robot().sensor_count(), 0.0f);
+  }
+  bool wait_matched() const {
+    return tactile_->wait_for_matched(1, 10s) && joints_->wait_for_matched(1, 10s) &&
+           imu_->wait_for_matched(1, 10s);
+  }
+  // `n` frames with `sensor` (-1: none) pressed at `pressure`.
+  void frames(int n, int sensor = -1, float pressure = 0.5f) {
+    for (int i = 0; i < n; ++i, ms_ += 10) {
+      // Whole milliseconds: dds::to_stamp(1000.99999...) gives 1000.0, a clock that goes back.
+      builtin_interfaces::msg::dds_::Time_ stamp;
+      stamp.sec(static_cast<std::int32_t>(ms_ / 1000));
+      stamp.nanosec(static_cast<std::uint32_t>(ms_ % 1000) * 1000000u);
+      joint_state_.header().stamp(stamp);
+      joints_->write(joint_state_);
+      imu_->write(imu_sample_);
+      std::fill(frame_.pressure().begin(), frame_.pressure().end(), 0.0f);
+      if (sensor >= 0) frame_.pressure()[sensor] = pressure;
+      frame_.header().stamp(stamp);
+      frame_.seq(frame_.seq() + 1);
+      tactile_->write(frame_);
+      std::this_thread::sleep_for(1ms);
+    }
+  }
+  // A press of 0.3 s on `sensor` and its release (longer than the 0.25 s hold).
+  void press(int sensor) {
+    frames(30, sensor);
+    frames(40);
+  }
+  tmsg::TactileFrame_& frame() { return frame_; }
+
+ private:
+  std::unique_ptr<dds::Writer<std::remove_cvref_t<decltype(topics::kTactile)>>> tactile_;
+  std::unique_ptr<dds::Writer<std::remove_cvref_t<decltype(topics::kJointStates)>>> joints_;
+  std::unique_ptr<dds::Writer<std::remove_cvref_t<decltype(topics::kImu)>>> imu_;
+  sensor_msgs::msg::dds_::JointState_ joint_state_;
+  sensor_msgs::msg::dds_::Imu_ imu_sample_;
+  tmsg::TactileFrame_ frame_;
+  std::int64_t ms_ = 1000000;
+};
+
+std::optional<std::string> value_of(const tmsg::Diagnostics_& d, std::string_view key) {
+  for (const auto& kv : d.values()) {
+    if (kv.key() == key) return kv.value();
+  }
+  return std::nullopt;
+}
+
+std::uint64_t count_of(const tmsg::Diagnostics_& d, std::string_view key) {
+  auto v = value_of(d, key);
+  return v ? std::stoull(*v) : 0;
+}
+
+// A sensor that is not on a sole (a press there is a touch whatever the robot stands on).
+int touchable_sensor() {
+  for (const auto& s : robot().sensors()) {
+    if (s.name.find("Head") != std::string::npos || s.name.find("head") != std::string::npos)
+      return s.id;
+  }
+  return 0;
+}
+
 class ServiceTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -63,8 +144,7 @@ class ServiceTest : public ::testing::Test {
             ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(dir_);
     fs::create_directories(dir_);
-    const examples::RobotInfo info{robot().name(), robot().fingerprint(), robot().motor_count(),
-                                   robot().sensor_count(), robot().motor_count() + 2};
+    const examples::RobotInfo info = examples::robot_info(robot());
     auto db = examples::Database::open(dir_ / "anna.sqlite", info);
     ASSERT_TRUE(db) << db.error().message;
     db_ = std::move(*db);
@@ -121,6 +201,75 @@ class ServiceTest : public ::testing::Test {
     return std::move(r).value();  // throws, failing the test, if there is no reader
   }
 
+  // Readers of the service's outputs and a teach writer, on the editor's side; a robot stand-in.
+  struct Bus {
+    Inbox<tmsg::Diagnostics_> diagnostics;
+    Inbox<tmsg::Interpretation_> interpretations;
+    Inbox<tmsg::TeachingExample_> examples;
+    std::unique_ptr<dds::Reader<std::remove_cvref_t<decltype(topics::kDiagnostics)>>> d;
+    std::unique_ptr<dds::Reader<std::remove_cvref_t<decltype(topics::kInterpretation)>>> i;
+    std::unique_ptr<dds::Reader<std::remove_cvref_t<decltype(topics::kExamples)>>> e;
+    std::unique_ptr<dds::Writer<std::remove_cvref_t<decltype(topics::kTeach)>>> teach;
+    std::unique_ptr<FakeRobot> robot;
+  };
+  std::unique_ptr<Bus> connect() {
+    auto b = std::make_unique<Bus>();
+    b->d = editor_->make_reader(topics::kDiagnostics, [p = b.get()](const auto& d, const auto&) {
+                      p->diagnostics.add(d);
+                    }).value();
+    b->i = editor_->make_reader(topics::kInterpretation, [p = b.get()](const auto& i, const auto&) {
+                      p->interpretations.add(i);
+                    }).value();
+    b->e = examples_reader(b->examples);
+    b->teach = editor_->make_writer(topics::kTeach).value();
+    b->robot = std::make_unique<FakeRobot>(*editor_);
+    EXPECT_TRUE(b->teach->wait_for_matched(1, 10s));
+    EXPECT_TRUE(b->robot->wait_matched());
+    EXPECT_TRUE(b->i->wait_for_matched(1, 10s));
+    b->robot->frames(60);  // past the settling time (0.5 s of the robot's clock)
+    return b;
+  }
+  // Presses and waits for the final interpretation of a new episode.
+  std::optional<tmsg::Interpretation_> press(Bus& b, int sensor) {
+    const std::uint64_t last = last_episode_;
+    b.robot->press(sensor);
+    std::optional<tmsg::Interpretation_> found;
+    b.interpretations.wait_for([&](const tmsg::Interpretation_& i) {
+      if (!i.is_final() || i.episode_id() <= last) return false;
+      found = i;
+      return true;
+    });
+    if (found) last_episode_ = found->episode_id();
+    return found;
+  }
+  tmsg::TeachRequest_ request(std::uint64_t episode, const std::vector<double>& shown) const {
+    tmsg::TeachRequest_ r;
+    r.header().stamp(dds::stamp_now());
+    r.episode_id(episode);
+    r.shown_change(shown);
+    r.user("anna");
+    r.keyframe(-1);
+    return r;
+  }
+  // Waits until the service's diagnostics count `n` of `key`.
+  bool counted(Bus& b, std::string_view key, std::uint64_t n) {
+    return b.diagnostics.wait_for([&](const tmsg::Diagnostics_& d) {
+      return d.process() == "tbt-interpreter" && count_of(d, key) >= n;
+    });
+  }
+  // A motor whose joint has finite limits, and their span.
+  static std::size_t limited_motor() {
+    for (std::size_t m = 0; m < robot().motor_count(); ++m) {
+      const auto& j = robot().motor_joint(m);
+      if (std::isfinite(j.upper - j.lower) && j.upper > j.lower) return m;
+    }
+    return 0;
+  }
+  static double span(std::size_t m) {
+    return robot().motor_joint(m).upper - robot().motor_joint(m).lower;
+  }
+
+  std::uint64_t last_episode_ = 0;
   fs::path dir_;
   std::unique_ptr<examples::Database> db_;
   std::unique_ptr<dds::Participant> service_participant_;
@@ -200,6 +349,141 @@ TEST_F(ServiceTest, ATeachRequestItCannotHonourIsRejectedAndStopEndsRun) {
   // stop() from another thread: run() returns (TearDown would hang otherwise).
   service_->stop();
   runner_.join();
+}
+
+// A taught change of 1e30, NaN or past the joint's range, or a touch out of the sensor's range,
+// replayed: each refused with its reason and counted, none stored, and the next ordinary touch
+// means only what was plausibly taught (it once drove every joint to its limit).
+TEST_F(ServiceTest, AnImplausibleTaughtChangeIsRefusedCountedAndNeverStored) {
+  start(true);
+  auto bus = connect();
+  const int sensor = touchable_sensor();
+  auto episode = press(*bus, sensor);
+  ASSERT_TRUE(episode) << "no final interpretation of the press";
+  const std::size_t m = limited_motor();
+  std::vector<double> shown(robot().motor_count(), 0.0);
+  std::uint64_t sent = 0;
+  auto send = [&](const tmsg::TeachRequest_& r) {
+    ASSERT_TRUE(bus->teach->write(r));
+    // Keep-last 64 on the writer: let each batch be delivered before the next.
+    if (++sent % 16 == 0) {
+      ASSERT_EQ(bus->teach->raw()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0)),
+                eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK);
+    }
+  };
+  shown[m] = 1e30;
+  for (int i = 0; i < 100; ++i) send(request(episode->episode_id(), shown));
+  shown[m] = std::nan("");
+  send(request(episode->episode_id(), shown));
+  shown[m] = span(m) + 0.01;
+  send(request(episode->episode_id(), shown));
+  shown[m] = 0.2;
+  auto touch = request(episode->episode_id(), shown);
+  touch.touch(std::vector<float>(robot().sensor_count(), 0.0f));
+  touch.touch()[sensor] = 1.5f;
+  send(touch);
+  ASSERT_TRUE(counted(*bus, "rejected.teach_implausible", 103))
+      << "103 implausible requests were not all counted";
+  EXPECT_TRUE(bus->diagnostics.wait_for([&](const tmsg::Diagnostics_& d) {
+    return d.message().find("implausible: field 'touch[" + std::to_string(sensor) + "]'") !=
+           std::string::npos;
+  })) << "the reason is not on diagnostics";
+  EXPECT_EQ(db_->count().value(), 0u) << "an implausible example was stored";
+  EXPECT_TRUE(bus->examples.samples().empty());
+
+  // A plausible change of the same episode is taught, and the next touch means just that.
+  send(request(episode->episode_id(), shown));
+  ASSERT_TRUE(bus->examples.wait_for([&](const auto& e) { return e.episode_id() == episode->episode_id(); }));
+  auto again = press(*bus, sensor);
+  ASSERT_TRUE(again);
+  ASSERT_EQ(again->change().size(), robot().motor_count());
+  for (std::size_t j = 0; j < robot().motor_count(); ++j) {
+    EXPECT_NEAR(again->change()[j], j == m ? 0.2 : 0.0, 0.05) << robot().motor_joint(j).name;
+  }
+}
+
+// A second TeachRequest for an episode already taught (a replay, or the pedal again) is refused
+// and counted: replays cannot stack examples.
+TEST_F(ServiceTest, AnEpisodeIsTaughtOnceAReplayIsRefused) {
+  start(true);
+  auto bus = connect();
+  const int sensor = touchable_sensor();
+  auto episode = press(*bus, sensor);
+  ASSERT_TRUE(episode);
+  std::vector<double> shown(robot().motor_count(), 0.0);
+  shown[limited_motor()] = 0.1;
+  const auto r = request(episode->episode_id(), shown);
+  ASSERT_TRUE(bus->teach->write(r));
+  ASSERT_TRUE(bus->examples.wait_for([&](const auto& e) { return e.episode_id() == episode->episode_id(); }));
+  for (int i = 0; i < 10; ++i) ASSERT_TRUE(bus->teach->write(r));
+  ASSERT_TRUE(counted(*bus, "rejected.teach_repeated", 10));
+  EXPECT_TRUE(bus->diagnostics.wait_for([&](const tmsg::Diagnostics_& d) {
+    return d.message().find("teach request for episode " + std::to_string(episode->episode_id()) +
+                            ": already taught (example 1)") != std::string::npos;
+  }));
+  EXPECT_EQ(db_->count().value(), 1u);
+  // A new touch is a new episode, taught in its turn.
+  auto next = press(*bus, sensor);
+  ASSERT_TRUE(next);
+  ASSERT_TRUE(bus->teach->write(request(next->episode_id(), shown)));
+  ASSERT_TRUE(bus->examples.wait_for([&](const auto& e) { return e.episode_id() == next->episode_id(); }));
+  EXPECT_EQ(db_->count().value(), 2u);
+}
+
+// A reading outside the sensor's range [0, 1] is refused and counted; it starts no touch.
+TEST_F(ServiceTest, ATactileReadingOutsideTheSensorsRangeIsRefused) {
+  start(true);
+  auto bus = connect();
+  bus->robot->frames(5, touchable_sensor(), 1e30f);
+  ASSERT_TRUE(counted(*bus, "rejected.tactile_out_of_range", 5));
+  bus->robot->frames(40);
+  EXPECT_TRUE(bus->interpretations.samples().empty()) << "an out-of-range reading made a touch";
+}
+
+// "writer <prefix>.<entity>", as the service names a tactile source.
+std::string describe_writer(const eprosima::fastrtps::rtps::GUID_t& g) {
+  static const char* const kHex = "0123456789abcdef";
+  std::string s = "writer ";
+  for (auto b : g.guidPrefix.value) (s += kHex[b >> 4]) += kHex[b & 15];
+  s += '.';
+  for (auto b : g.entityId.value) (s += kHex[b >> 4]) += kHex[b & 15];
+  return s;
+}
+
+// Valid frames from a second writer, 1000 a second, while the robot is touched: they are named on
+// diagnostics and ignored, and the touch is interpreted (they once kept the skin "settling").
+TEST_F(ServiceTest, ASecondTactileSourceIsNamedAndIgnored) {
+  start(true);
+  auto bus = connect();
+  dds::ParticipantOptions po;
+  po.name = "intruder";
+  auto intruder_side = dds::Participant::create(po);
+  ASSERT_TRUE(intruder_side) << intruder_side.error().message;
+  auto writer = (*intruder_side)->make_writer(topics::kTactile).value();
+  ASSERT_TRUE(writer->wait_for_matched(1, 10s));
+  std::atomic<bool> done{false};
+  std::thread flood([&] {
+    tmsg::TactileFrame_ f;
+    f.pressure().assign(robot().sensor_count(), 0.0f);
+    for (std::uint64_t k = 1; !done; ++k) {
+      f.seq(k);  // its own counter, far behind the robot's: a "restart" every frame
+      f.header().stamp(dds::stamp_now());
+      writer->write(f);
+      std::this_thread::sleep_for(1ms);
+    }
+  });
+  const int sensor = touchable_sensor();
+  auto episode = press(*bus, sensor);
+  done = true;
+  flood.join();
+  ASSERT_TRUE(episode) << "the touch was not interpreted beside a second tactile source";
+  EXPECT_GT(episode->touch()[sensor], 0.3f);
+  const std::string name = describe_writer(writer->raw()->guid());
+  EXPECT_TRUE(bus->diagnostics.wait_for([&](const tmsg::Diagnostics_& d) {
+    auto v = value_of(d, "tactile.second_source");
+    return d.process() == "tbt-interpreter" && v && v->find(name) != std::string::npos &&
+           count_of(d, "rejected.tactile_second_source") > 0;
+  })) << "the second source (" << name << ") is not named on diagnostics";
 }
 
 }  // namespace
