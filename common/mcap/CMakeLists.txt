@@ -12,3 +12,26 @@ if(BUILD_TESTING)
   target_link_libraries(tbt_mcap_test PRIVATE tbt::mcap GTest::gtest_main tbt::warnings)
   gtest_discover_tests(tbt_mcap_test)
 endif()
+
+if(BUILD_TESTING)
+  # The scanner and the writer under libFuzzer (cmake/tbt_fuzz.cmake), built from source by clang++
+  # without zstd and lz4 (fuzz/codec_none.cpp: uncompressed chunks), seeded with recordings the
+  # writer itself makes (g++ build), in the build tree.
+  add_executable(tbt_mcap_fuzz_seeds fuzz/seed_corpus.cpp)
+  target_link_libraries(tbt_mcap_fuzz_seeds PRIVATE tbt::mcap tbt::warnings)
+  add_test(NAME mcap_scan_fuzz_seeds
+           COMMAND tbt_mcap_fuzz_seeds "${CMAKE_CURRENT_BINARY_DIR}/fuzz/seeds")
+  set_tests_properties(mcap_scan_fuzz_seeds PROPERTIES FIXTURES_SETUP mcap_fuzz_seeds)
+  set(core_dir "${CMAKE_CURRENT_SOURCE_DIR}/../core")
+  tbt_add_fuzzer(NAME tbt_mcap_scan_fuzz TEST mcap_scan_fuzz SECONDS 15
+                 SOURCES "${CMAKE_CURRENT_SOURCE_DIR}/src/reader.cpp"
+                         "${CMAKE_CURRENT_SOURCE_DIR}/src/writer.cpp"
+                         "${CMAKE_CURRENT_SOURCE_DIR}/fuzz/codec_none.cpp"
+                         "${core_dir}/src/text.cpp"
+                         "${CMAKE_CURRENT_SOURCE_DIR}/fuzz/scan_fuzz.cpp"
+                 INCLUDES "${CMAKE_CURRENT_SOURCE_DIR}/include" "${core_dir}/include"
+                 DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/include/tbt/mcap/mcap.hpp"
+                         "${CMAKE_CURRENT_SOURCE_DIR}/src/bytes.hpp"
+                         "${CMAKE_CURRENT_SOURCE_DIR}/src/codec.hpp"
+                 SEEDS "${CMAKE_CURRENT_BINARY_DIR}/fuzz/seeds" FIXTURE mcap_fuzz_seeds)
+endif()

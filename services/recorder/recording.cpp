@@ -178,7 +178,7 @@ std::string summarize(const InvalidByTopic& invalid) {
 namespace {
 void count_invalid(InvalidByTopic& invalid, const mcap::MessageView& m, const Error& e) {
   auto& i = invalid[m.channel->topic];
-  if (i.count++ == 0) i.first = mcap::where(m).substr(1) + ": " + to_valid_utf8(e.message);
+  if (i.count++ == 0) i.first = mcap::where(m) + ": " + to_valid_utf8(e.message);
 }
 }  // namespace
 
@@ -273,12 +273,14 @@ Result<PlayReport> play(dds::Participant& participant, const std::filesystem::pa
   }
   if (publishers.empty()) return make_error("nothing to play: no TbT topic in " + name);
   // Discovery takes a moment: give subscribers the chance to match before the first message.
+  // Every played topic is waited for (within the bound): a volatile topic whose reader matched
+  // later than another topic's would lose its first messages.
   const auto wait_until = std::chrono::steady_clock::now() +
                           std::chrono::duration<double>(options.wait_for_subscribers);
   while (std::chrono::steady_clock::now() < wait_until && !stop) {
-    bool any = std::any_of(publishers.begin(), publishers.end(),
+    bool all = std::all_of(publishers.begin(), publishers.end(),
                            [](const auto& p) { return p.second->matched() > 0; });
-    if (any) break;
+    if (all) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   PlayReport out;

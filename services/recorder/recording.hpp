@@ -101,7 +101,7 @@ struct PlayOptions {
   double rate = 1.0;  // 2 = twice as fast
   bool loop = false;
   std::vector<std::string> topics;    // empty: every recorded topic TbT knows
-  double wait_for_subscribers = 2.0;  // s to wait for a first subscriber before playing
+  double wait_for_subscribers = 2.0;  // s to wait for every played topic to have a subscriber
 };
 struct PlayReport {
   std::uint64_t published = 0;

@@ -2,8 +2,11 @@
 // and an independent reader (@mcap/core + @foxglove/omgidl-serialization) of what it wrote.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <condition_variable>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -228,6 +231,184 @@ TEST_F(RecorderProcess, BadFilesGetAClearErrorNeverACrash) {
   EXPECT_EQ(missing_status, 1) << missing_out;
   auto [usage_status, usage_out] = run({"play"}, "usage");
   EXPECT_EQ(usage_status, 2) << usage_out;
+}
+
+// ---- Playing a file that holds bad messages (no simulator: only the test reads the bus) -----
+
+// The bytes Fast DDS would record for `sample` (encapsulation header first).
+template <class PubSub, class T>
+std::vector<std::uint8_t> cdr(const T& sample) {
+  PubSub ps;
+  auto* data = const_cast<T*>(&sample);
+  eprosima::fastrtps::rtps::SerializedPayload_t payload(ps.getSerializedSizeProvider(data)());
+  EXPECT_TRUE(ps.serialize(data, &payload));
+  return {payload.data, payload.data + payload.length};
+}
+
+tmsg::Interpretation_ interpretation(std::uint64_t episode, bool is_final) {
+  tmsg::Interpretation_ s;
+  s.episode_id(episode);
+  s.is_final(is_final);
+  s.touch({0.5f, 0.25f, 0.0f});
+  s.change({0.01, -0.02});
+  return s;
+}
+
+tmsg::JointCommand_ command(const std::vector<std::string>& names, std::vector<double> positions) {
+  tmsg::JointCommand_ c;
+  c.name(names);
+  c.position(std::move(positions));
+  return c;
+}
+
+// Collects every sample a reader gets; waits, with a bound, for one that satisfies a condition.
+template <class Spec>
+class Collector {
+ public:
+  using Type = typename Spec::Type;
+  Collector(tbt::dds::Participant& p, const Spec& spec) {
+    auto r = p.make_reader(spec, [this](const Type& s, const auto&) {
+      std::lock_guard<std::mutex> l(mutex_);
+      all_.push_back(s);
+      cv_.notify_all();
+    });
+    if (!r) throw std::runtime_error(r.error().message);
+    reader_ = std::move(*r);
+  }
+  bool wait_for(const std::function<bool(const Type&)>& pred, std::chrono::milliseconds timeout) {
+    std::unique_lock<std::mutex> l(mutex_);
+    return cv_.wait_for(l, timeout,
+                        [&] { return std::any_of(all_.begin(), all_.end(), pred); });
+  }
+  std::vector<Type> all() {
+    std::lock_guard<std::mutex> l(mutex_);
+    return all_;
+  }
+
+ private:
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::vector<Type> all_;
+  std::unique_ptr<tbt::dds::Reader<std::remove_cvref_t<Spec>>> reader_;
+};
+
+class RecorderPlayback : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    name_ = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    dir_ = fs::path(tbt::testing::log_path("recorder_" + name_ + "_files")).replace_extension();
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    tbt::dds::ParticipantOptions o;
+    o.name = "tbt-test";
+    auto p = tbt::dds::Participant::create(o);
+    ASSERT_TRUE(p) << p.error().message;
+    participant_ = std::move(*p);
+  }
+  std::pair<int, std::string> run(const std::vector<std::string>& args, const std::string& tag) {
+    const auto log = dir_ / (tag + ".out");
+    Process p(TBT_RECORDER_EXE, args, log.string());
+    int status = -999;
+    EXPECT_TRUE(p.wait_exit(std::chrono::seconds(60), &status))
+        << "tbt-recorder " << args[0] << " did not end";
+    return {status, slurp(log)};
+  }
+  std::string name_;
+  fs::path dir_;
+  std::unique_ptr<tbt::dds::Participant> participant_;
+};
+
+TEST_F(RecorderPlayback, PlayingAFileWithBadCdrPublishesNothingInvalid) {
+  // A valid MCAP file, written by the project's own writer, whose messages include CDR that Fast
+  // CDR refuses (some by throwing) and values no robot should get.
+  const std::vector<std::string> joints = {"m0.joint", "m1.joint"};
+  std::vector<std::uint8_t> bool_two = cdr<tmsg::Interpretation_PubSubType>(interpretation(2, true));
+  {
+    // The is_final byte is where the serialization of `false` differs from that of `true`.
+    const auto as_false = cdr<tmsg::Interpretation_PubSubType>(interpretation(2, false));
+    ASSERT_EQ(as_false.size(), bool_two.size());
+    std::size_t at = 0;
+    while (at < bool_two.size() && bool_two[at] == as_false[at]) ++at;
+    ASSERT_LT(at, bool_two.size());
+    bool_two[at] = 2;
+  }
+  auto xcdr2 = cdr<tmsg::Interpretation_PubSubType>(interpretation(3, true));
+  xcdr2[1] = 0x07;  // encapsulation 00 07: XCDR2 little endian
+  auto too_long = cdr<tmsg::Interpretation_PubSubType>(interpretation(4, true));
+  {
+    // The touch sequence's length (3), right after is_final: now longer than the message.
+    const std::uint8_t three[4] = {3, 0, 0, 0};
+    auto it = std::search(too_long.begin() + 4, too_long.end(), three, three + 4);
+    ASSERT_NE(it, too_long.end());
+    it[2] = 0xFF;
+  }
+  auto nan_change = interpretation(5, true);
+  nan_change.change({0.01, std::numeric_limits<double>::quiet_NaN()});
+
+  const auto file = dir_ / "bad_cdr.mcap";
+  {
+    auto w = tbt::mcap::Writer::open(file, {tbt::mcap::Compression::kZstd, 1 << 20, "", "test"});
+    ASSERT_TRUE(w) << w.error().message;
+    const auto si = (*w)->add_schema("tbt_msgs::msg::dds_::Interpretation_", "omgidl", "");
+    const auto sc = (*w)->add_schema("tbt_msgs::msg::dds_::JointCommand_", "omgidl", "");
+    const auto interp = (*w)->add_channel(si, "rt/tbt/interpretation", "cdr");
+    const auto cmd = (*w)->add_channel(sc, "rt/tbt/joint_command", "cdr");
+    std::uint64_t t = 1'000'000'000;
+    std::uint32_t seq = 0;
+    auto put = [&](std::uint16_t channel, const std::vector<std::uint8_t>& bytes) {
+      t += 20'000'000;  // 20 ms apart: each command is taken before the next replaces it
+      ASSERT_TRUE((*w)->write(channel, ++seq, t, t, bytes));
+    };
+    put(interp, cdr<tmsg::Interpretation_PubSubType>(interpretation(1, true)));
+    put(interp, bool_two);
+    put(interp, xcdr2);
+    put(interp, too_long);
+    put(interp, cdr<tmsg::Interpretation_PubSubType>(nan_change));
+    put(cmd, cdr<tmsg::JointCommand_PubSubType>(command(joints, {0.1, 0.2})));
+    put(cmd, cdr<tmsg::JointCommand_PubSubType>(
+                 command(joints, {0.1, std::numeric_limits<double>::infinity()})));
+    put(cmd, cdr<tmsg::JointCommand_PubSubType>(command({"m0.joint", "m0.joint"}, {0.1, 0.3})));
+    put(interp, cdr<tmsg::Interpretation_PubSubType>(interpretation(6, true)));
+    put(cmd, cdr<tmsg::JointCommand_PubSubType>(command(joints, {0.3, 0.4})));
+    ASSERT_TRUE((*w)->close());
+  }
+
+  // info describes the file (it used to abort on such messages only when playing) and counts them.
+  auto [info_status, info] = run({"info", file.string()}, "info");
+  EXPECT_EQ(info_status, 3) << info;
+  EXPECT_NE(info.find("invalid:   6 messages"), std::string::npos) << info;
+  EXPECT_NE(info.find("rt/tbt/interpretation: 4 (the first in the chunk at offset"),
+            std::string::npos)
+      << info;
+  EXPECT_NE(info.find("rt/tbt/joint_command: 2"), std::string::npos) << info;
+
+  Collector interpretations(*participant_, tbt::topics::kInterpretation);
+  Collector commands(*participant_, tbt::topics::kJointCommand);
+  auto [status, out] = run({"play", file.string()}, "play");
+  EXPECT_EQ(status, 3) << "a file with bad messages says so: " << out;
+  EXPECT_NE(out.find("played 4 messages"), std::string::npos) << out;
+  EXPECT_NE(out.find("holds 6 invalid messages"), std::string::npos) << out;
+  EXPECT_NE(out.find("rt/tbt/interpretation: 4"), std::string::npos) << out;
+  EXPECT_NE(out.find("does not decode"), std::string::npos) << "names Fast CDR's refusal: " << out;
+  EXPECT_NE(out.find("rt/tbt/joint_command: 2"), std::string::npos) << out;
+  EXPECT_NE(out.find("not finite"), std::string::npos) << "names the robot side's rule: " << out;
+
+  // The valid messages after the bad ones arrive; nothing else ever does.
+  ASSERT_TRUE(interpretations.wait_for([](const auto& s) { return s.episode_id() == 6; },
+                                       std::chrono::seconds(10)));
+  ASSERT_TRUE(commands.wait_for(
+      [](const auto& c) { return c.position().size() == 2 && c.position()[0] == 0.3; },
+      std::chrono::seconds(10)));
+  std::vector<std::uint64_t> episodes;
+  for (const auto& s : interpretations.all()) {
+    episodes.push_back(s.episode_id());
+    for (double c : s.change()) EXPECT_TRUE(std::isfinite(c));
+  }
+  EXPECT_EQ(episodes, (std::vector<std::uint64_t>{1, 6})) << "reliable: both valid ones, in order";
+  for (const auto& c : commands.all()) {
+    EXPECT_EQ(c.name(), joints);
+    for (double p : c.position()) EXPECT_TRUE(std::isfinite(p));
+  }
 }
 
 }  // namespace

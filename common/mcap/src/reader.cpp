@@ -240,6 +240,7 @@ Result<ScanReport> scan_source(Source& source, std::uint64_t size, const std::st
       const auto crc = c.le<std::uint32_t>();
       if (c.ok() && crc != 0 && crc != data_crc)
         return make_error(name + "the data section fails its CRC: corrupt");
+      report.data_verified = c.ok() && crc != 0;
       in_summary = true;
     } else if (opcode == kFooter) {
       report.readable_bytes = offset + 9 + len;
@@ -268,7 +269,7 @@ Result<ScanReport> scan_source(Source& source, std::uint64_t size, const std::st
 }  // namespace
 
 std::string where(const MessageView& message) {
-  if (!message.offset_in_chunk) return at(message.offset);
+  if (!message.offset_in_chunk) return at(message.offset).substr(1);
   return "in the chunk" + at(message.offset) + ", record at " +
          std::to_string(*message.offset_in_chunk) + " of it";
 }

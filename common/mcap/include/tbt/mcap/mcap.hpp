@@ -127,6 +127,9 @@ std::string where(const MessageView& message);
 struct ScanReport {
   std::string profile, library;
   bool complete = false;  // footer found: the file was closed properly
+  // The data section's CRC was there and matched: every record before the summary is as written.
+  // Without it (a cut-short file) only chunks are checked, by their own CRCs.
+  bool data_verified = false;
   std::string cut_short;  // why the scan stopped early ("" when it did not)
   std::uint64_t file_size = 0;
   std::uint64_t readable_bytes = 0;  // up to the end of the last complete record
