@@ -1,7 +1,7 @@
 // tbt-bridge against a board played by the test itself (the codec on a UDP transport): the exact
-// frames the bridge sends (HELLO, the initial hold, clamped commands, heartbeats) and what it does
+// frames the bridge sends (HELLO, the initial hold, clamped commands, heartbeats), what it does
 // with frames a real board might garble (each rejection counted per reason, nothing published from
-// them, the next good state published).
+// them, the next good state published), and a board speaking the old datagram format.
 #include <cmath>
 
 #include "bridge_fixture.hpp"
@@ -213,6 +213,56 @@ TEST_F(FakeBoard, AnotherProtocolVersionIsAnErrorNamingIt) {
   EXPECT_NE(d->message().find("protocol v2"), std::string::npos) << d->message();
   EXPECT_GE(number(*d, "decoder.rejected.version_mismatch"), 1);
   EXPECT_EQ(joints_->count(), 0u);
+}
+
+// A board (or simulator) built before the datagram format's version 2: its HELLO, in the version 1
+// format, from the board's own address. Refused before any frame of it reaches the decoder,
+// counted, and the reason is in the bridge's message rather than a silent "waiting".
+TEST_F(FakeBoard, AnOldDatagramFormatIsRefusedAndNamed) {
+  board_.reset();  // frees the board's port for a socket that can send anything
+  const int sock = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = htons(board_port_);
+  ASSERT_EQ(::bind(sock, reinterpret_cast<sockaddr*>(&a), sizeof(a)), 0);
+  Frame f;
+  ASSERT_EQ(make_hello({Role::kBoard, kProtocolVersion, layout_, 200}, f), Status::kOk);
+  // Version 1: magic, version, count, a 32-bit sequence number, then the frame.
+  std::vector<std::uint8_t> v1{'T',
+                               'C',
+                               1,
+                               1,
+                               0,
+                               0,
+                               0,
+                               0,
+                               static_cast<std::uint8_t>(f.id),
+                               static_cast<std::uint8_t>(f.id >> 8),
+                               0,
+                               0,
+                               0,
+                               f.len};
+  v1.insert(v1.end(), f.data.begin(), f.data.begin() + f.len);
+  a.sin_port = htons(bridge_port_);
+  ASSERT_EQ(::sendto(sock, v1.data(), v1.size(), 0, reinterpret_cast<sockaddr*>(&a), sizeof(a)),
+            static_cast<ssize_t>(v1.size()));
+  // No board to pump: wait on the diagnostics alone.
+  auto d = diagnostics_->wait(
+      [](const Diagnostics& d) {
+        return d.process() == "tbt-bridge" && number(d, "datagrams_wrong_version") >= 1;
+      },
+      seconds(15));
+  ::close(sock);
+  ASSERT_TRUE(d) << "the old datagram was not counted";
+  EXPECT_EQ(value(*d, "board"), "waiting");
+  EXPECT_EQ(d->level(), tbt_msgs::msg::DIAG_WARN);
+  EXPECT_NE(d->message().find("CAN-over-UDP datagrams of format v1, this bridge speaks v2"),
+            std::string::npos)
+      << d->message();
+  EXPECT_EQ(number(*d, "decoder.hellos"), 0) << "a frame of a refused datagram was decoded";
+  EXPECT_EQ(number(*d, "datagrams_in"), 0);
+  EXPECT_EQ(number(*d, "datagrams_malformed"), 0);
 }
 
 TEST_F(FakeBoard, GarbledFramesAreCountedPerReasonAndTheNextGoodStateIsPublished) {
