@@ -4,7 +4,7 @@ add_library(tbt_analyze_lib STATIC analyze.cpp inputs.cpp)
 target_include_directories(tbt_analyze_lib PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(tbt_analyze_lib
   PUBLIC tbt::analysis tbt::robot
-  PRIVATE tbt::examples_db tbt::mcap tbt::idl tbt::warnings)
+  PRIVATE tbt::examples_db tbt::mcap tbt::idl tbt_recorded_message tbt::warnings)
 
 add_executable(tbt-analyze main.cpp)
 target_link_libraries(tbt-analyze PRIVATE tbt_analyze_lib tbt::cli tbt::warnings)

@@ -6,7 +6,9 @@
 #include <map>
 #include <set>
 
+#include "message_check.hpp"
 #include "tbt/analysis/from_record.hpp"
+#include "tbt/core/text.hpp"
 #include "tbt/examples/database.hpp"
 #include "tbt/mcap/mcap.hpp"
 #include "tbt_msgs.h"
@@ -30,18 +32,17 @@ Result<void> check_regular_file(const std::filesystem::path& file) {
   return {};
 }
 
+// The sample of a recorded message, checked as tbt-recorder play checks it (message_check.hpp:
+// it decodes, Fast CDR's exceptions caught, and its values are finite, its text UTF-8); the
+// error says where in the file the message is and what is wrong.
 template <class PubSub, class Sample>
-bool decode(std::span<const std::uint8_t> cdr, Sample& sample) {
-  PubSub ps;
-  eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<std::uint32_t>(cdr.size()));
-  std::memcpy(payload.data, cdr.data(), cdr.size());
-  payload.length = static_cast<std::uint32_t>(cdr.size());
-  // Fast CDR throws on a truncated buffer in some versions, returns false in others.
-  try {
-    return ps.deserialize(&payload, &sample);
-  } catch (...) {
-    return false;
+Result<void> decode(const mcap::MessageView& m, Sample& sample) {
+  auto r = recorder::check_message<PubSub>(m.data, sample);
+  if (!r) {
+    return make_error("the message on " + m.channel->topic + " " + mcap::where(m) + ": " +
+                      to_valid_utf8(r.error().message));
   }
+  return {};
 }
 
 // The header stamp, or the log time when the publisher left it zero.
@@ -131,8 +132,8 @@ Result<Dataset> load_recording(const std::filesystem::path& file, const robot::D
     const std::string& topic = m.channel->topic;
     if (topic == "rt/tbt/examples") {
       msg::TeachingExample_ s;
-      if (!decode<msg::TeachingExample_PubSubType>(m.data, s)) {
-        decode_error = "a message on rt/tbt/examples is not a TeachingExample_";
+      if (auto r = decode<msg::TeachingExample_PubSubType>(m, s); !r) {
+        decode_error = r.error().message;
         return;
       }
       // An example is republished after an edit with its new state (a deleted one as a tombstone,
@@ -156,15 +157,15 @@ Result<Dataset> load_recording(const std::filesystem::path& file, const robot::D
       out.examples.push_back(std::move(e));
     } else if (topic == "rt/tbt/interpretation") {
       msg::Interpretation_ s;
-      if (!decode<msg::Interpretation_PubSubType>(m.data, s)) {
-        decode_error = "a message on rt/tbt/interpretation is not an Interpretation_";
+      if (auto r = decode<msg::Interpretation_PubSubType>(m, s); !r) {
+        decode_error = r.error().message;
         return;
       }
       if (s.is_final()) touches.push_back(stamp_seconds(s.header(), m.log_time));
     } else if (topic == "rt/tbt/motion") {
       msg::Motion_ s;
-      if (!decode<msg::Motion_PubSubType>(m.data, s)) {
-        decode_error = "a message on rt/tbt/motion is not a Motion_";
+      if (auto r = decode<msg::Motion_PubSubType>(m, s); !r) {
+        decode_error = r.error().message;
         return;
       }
       out.motions.push_back(to_snapshot(s, stamp_seconds(s.header(), m.log_time), robot));

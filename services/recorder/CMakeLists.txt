@@ -14,9 +14,15 @@ file(WRITE "${CMAKE_CURRENT_BINARY_DIR}/idl_text.cpp.tmp"
      "// Generated from idl/*.idl by services/recorder/CMakeLists.txt.\nnamespace tbt::recorder {\nextern const char* const kIdlText;\nconst char* const kIdlText = R\"tbtidl(${idl_text})tbtidl\";\n}\n")
 configure_file("${CMAKE_CURRENT_BINARY_DIR}/idl_text.cpp.tmp" "${CMAKE_CURRENT_BINARY_DIR}/idl_text.cpp" COPYONLY)
 
-add_library(tbt_recorder_lib STATIC topic_registry.cpp recording.cpp message_check.cpp "${CMAKE_CURRENT_BINARY_DIR}/idl_text.cpp")
+# What a recorded message must be to be played or analysed (message_check.hpp): shared with
+# tbt-analyze.
+add_library(tbt_recorded_message STATIC message_check.cpp)
+target_include_directories(tbt_recorded_message PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
+target_link_libraries(tbt_recorded_message PUBLIC tbt::core tbt::idl PRIVATE tbt::robot_io tbt::warnings)
+
+add_library(tbt_recorder_lib STATIC topic_registry.cpp recording.cpp "${CMAKE_CURRENT_BINARY_DIR}/idl_text.cpp")
 target_include_directories(tbt_recorder_lib PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
-target_link_libraries(tbt_recorder_lib PUBLIC tbt::dds tbt::mcap PRIVATE tbt::robot_io tbt::warnings)
+target_link_libraries(tbt_recorder_lib PUBLIC tbt::dds tbt::mcap tbt_recorded_message PRIVATE tbt::warnings)
 
 add_executable(tbt-recorder main.cpp)
 target_link_libraries(tbt-recorder PRIVATE tbt_recorder_lib tbt::cli_program tbt::warnings)

@@ -18,7 +18,6 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 
 #include "tbt/mcap/mcap.hpp"
 
@@ -217,10 +216,11 @@ void fuzz_recording(const std::uint8_t* data, std::size_t size) {
     }
     check((*w)->close().has_value(), "the writer closes its file");
   }
-  Bytes file;
+  Bytes file(std::filesystem::file_size(path));
   {
     std::ifstream f(path, std::ios::binary);
-    file.assign(std::istreambuf_iterator<char>(f), {});
+    f.read(reinterpret_cast<char*>(file.data()), static_cast<std::streamsize>(file.size()));
+    check(f.good(), "the writer's file is read back");
   }
   // From the file, then from memory: the same, and every message as written.
   std::vector<Message> from_file;

@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "tbt/core/text.hpp"
 #include "tbt/mcap/mcap.hpp"
 
 namespace {
@@ -141,6 +142,96 @@ TEST(Mcap, RandomGarbageNeverCrashesTheScanner) {
     (void)tbt::mcap::scan(p);  // an error or a cut-short report; nothing else
     fs::remove(p);
   }
+}
+
+std::vector<std::uint8_t> bytes_of(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::vector<std::uint8_t>((std::istreambuf_iterator<char>(in)), {});
+}
+
+// play and info name the place of a bad message: the offsets must lead to it.
+TEST(Mcap, EveryMessageSaysWhereItIsAndMemoryAndFileAgree) {
+  const auto p = write_file("where", Compression::kNone, 200, 1024);
+  const auto bytes = bytes_of(p);
+  std::vector<std::string> from_file, from_memory;
+  auto r = tbt::mcap::scan(p, [&](const tbt::mcap::MessageView& m) {
+    from_file.push_back(tbt::mcap::where(m));
+    ASSERT_TRUE(m.offset_in_chunk.has_value()) << "the writer puts every message in a chunk";
+    ASSERT_LT(m.offset, bytes.size());
+    EXPECT_EQ(bytes[m.offset], 0x06) << "a chunk record";
+    // An uncompressed chunk's records follow its 49 bytes of record header and fields.
+    const std::size_t at = m.offset + 49 + *m.offset_in_chunk;
+    ASSERT_LT(at + 31 + m.data.size(), bytes.size() + 1);
+    EXPECT_EQ(bytes[at], 0x05) << "a message record";
+    EXPECT_TRUE(std::equal(m.data.begin(), m.data.end(), bytes.begin() + static_cast<long>(at + 31)));
+  });
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_TRUE(r->data_verified);
+  auto q = tbt::mcap::scan_bytes(bytes, [&](const tbt::mcap::MessageView& m) {
+    from_memory.push_back(tbt::mcap::where(m));
+  });
+  ASSERT_TRUE(q) << q.error().message;
+  EXPECT_EQ(from_file, from_memory);
+  EXPECT_EQ(from_file.size(), 200U);
+  EXPECT_EQ(from_file.front().rfind("in the chunk at offset ", 0), 0U) << from_file.front();
+}
+
+// A topic that is not UTF-8 used to be taken and printed as it was (info wrote the bytes out).
+TEST(Mcap, TextThatIsNotUtf8IsRefusedNamingTheRecord) {
+  const auto p = temp("not_utf8");
+  {
+    auto w = tbt::mcap::Writer::open(p, {Compression::kNone, 4096, "", "test"});
+    ASSERT_TRUE(w);
+    const auto c = (*w)->add_channel(0, "rt/\xff\xfe", "cdr");
+    ASSERT_TRUE((*w)->write(c, 0, 1, 1, payload(0)));
+    ASSERT_TRUE((*w)->close());
+  }
+  auto r = tbt::mcap::scan(p);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("channel record in the chunk at offset"), std::string::npos)
+      << r.error().message;
+  EXPECT_NE(r.error().message.find("not UTF-8"), std::string::npos) << r.error().message;
+  EXPECT_TRUE(tbt::is_valid_utf8(r.error().message));
+}
+
+// A header whose strings overrun it, or a file whose first record is something else, used to be
+// read as if there were no header.
+TEST(Mcap, AFileMustBeginWithAWellFormedHeader) {
+  std::vector<std::uint8_t> file(tbt::mcap::kMagic, tbt::mcap::kMagic + 8);
+  auto put_record = [&](std::uint8_t op, const std::vector<std::uint8_t>& content) {
+    file.push_back(op);
+    for (int i = 0; i < 8; ++i) file.push_back(static_cast<std::uint8_t>(content.size() >> (8 * i)));
+    file.insert(file.end(), content.begin(), content.end());
+  };
+  put_record(0x01, {200, 0, 0, 0, 'x'});  // a profile of 200 bytes in a record of 5
+  auto r = tbt::mcap::scan_bytes(file);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("malformed header record at offset 8"), std::string::npos)
+      << r.error().message;
+  file.resize(8);
+  put_record(0x0C, {0, 0, 0, 0, 0, 0, 0, 0});  // metadata first
+  r = tbt::mcap::scan_bytes(file);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("is not a header"), std::string::npos) << r.error().message;
+}
+
+// An uncompressed chunk claiming a gigabyte that it does not hold is refused (before the
+// gigabyte is allocated: the sizes are compared first).
+TEST(Mcap, AChunkClaimingMoreThanItHoldsIsRefused) {
+  const auto p = write_file("claims", Compression::kNone, 4, 1 << 20);
+  auto bytes = bytes_of(p);
+  std::uint64_t chunk = 0;
+  ASSERT_TRUE(tbt::mcap::scan(p, [&](const tbt::mcap::MessageView& m) { chunk = m.offset; }));
+  ASSERT_EQ(bytes[chunk], 0x06);
+  const std::size_t size_field = chunk + 9 + 16;  // after the opcode, length, start and end times
+  const std::uint64_t claim = 1ULL << 30;
+  for (int i = 0; i < 8; ++i) bytes[size_field + i] = static_cast<std::uint8_t>(claim >> (8 * i));
+  auto r = tbt::mcap::scan_bytes(bytes);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("uncompressed chunk at offset " + std::to_string(chunk) +
+                                   " has the wrong size"),
+            std::string::npos)
+      << r.error().message;
 }
 
 }  // namespace

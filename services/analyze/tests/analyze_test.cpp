@@ -371,4 +371,56 @@ TEST_F(AnalyzeTest, RecordingGivesTheLearningCurve) {
   EXPECT_NE(read(out / "index.md").find("rt/tbt/motion"), std::string::npos);
 }
 
+// A recording whose example holds a NaN, or whose interpretation does not decode (a bool byte of
+// 2, which Fast CDR refuses by throwing), is refused with where the message is and what is wrong:
+// no analysis is made of values the interpreter would never have stored.
+TEST_F(AnalyzeTest, ARecordedMessageThatDoesNotDecodeOrHoldsNaNIsRefusedSayingWhere) {
+  msg::TeachingExample_ ex;
+  ex.id(1);
+  ex.user("alice");
+  ex.touch(std::vector<float>(n_, 0.0f));
+  ex.context_values(std::vector<double>(m_ + 2, 0.0));
+  std::vector<double> shown(m_, 0.0);
+  shown[1] = std::numeric_limits<double>::quiet_NaN();
+  ex.shown_change(shown);
+  ex.stored_change(std::vector<double>(m_, 0.0));
+  msg::Interpretation_ in;
+  in.is_final(true);
+  auto bool_true = serialize<msg::Interpretation_PubSubType>(in);
+  in.is_final(false);
+  const auto bool_false = serialize<msg::Interpretation_PubSubType>(in);
+  ASSERT_EQ(bool_true.size(), bool_false.size());
+  std::size_t at = 0;
+  while (at < bool_true.size() && bool_true[at] == bool_false[at]) ++at;
+  ASSERT_LT(at, bool_true.size());
+  bool_true[at] = 2;
+  struct Case {
+    std::string topic, type;
+    std::vector<std::uint8_t> bytes;
+    std::string why;
+  };
+  const std::vector<Case> cases = {
+      {"rt/tbt/examples", "TeachingExample_", serialize<msg::TeachingExample_PubSubType>(ex),
+       "shown_change[1] is not finite"},
+      {"rt/tbt/interpretation", "Interpretation_", bool_true, "does not decode"},
+  };
+  for (const Case& c : cases) {
+    const fs::path file = dir_ / "bad.mcap";
+    {
+      auto w = tbt::mcap::Writer::open(file);
+      ASSERT_TRUE(w.has_value()) << w.error().message;
+      const auto schema = (*w)->add_schema("tbt_msgs::msg::dds_::" + c.type, "omgidl", "");
+      const auto channel = (*w)->add_channel(schema, c.topic, "cdr");
+      ASSERT_TRUE((*w)->write(channel, 0, 1'000'000'000, 1'000'000'000, c.bytes).has_value());
+      ASSERT_TRUE((*w)->close().has_value());
+    }
+    const Outcome o = run_tool({"--recording", file.string(), "--out", (dir_ / "out").string()}, dir_);
+    EXPECT_EQ(o.code, 1) << o.output;
+    EXPECT_NE(o.output.find("the message on " + c.topic + " in the chunk at offset"),
+              std::string::npos)
+        << o.output;
+    EXPECT_NE(o.output.find(c.why), std::string::npos) << o.output;
+  }
+}
+
 }  // namespace
