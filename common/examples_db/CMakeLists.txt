@@ -19,3 +19,21 @@ if(BUILD_TESTING)
             tbt::warnings)
   gtest_discover_tests(tbt_examples_db_test)
 endif()
+
+if(BUILD_TESTING)
+  # The interchange file's parser under libFuzzer (cmake/tbt_fuzz.cmake): every accepted record
+  # plausible, export -> import the same bit for bit, refusals valid UTF-8 naming file and line.
+  set(tbt_exdb_fuzz_root "${PROJECT_SOURCE_DIR}/common")
+  tbt_add_fuzzer(NAME tbt_examples_import_fuzz TEST examples_import_fuzz SECONDS 15
+                 SOURCES "${CMAKE_CURRENT_SOURCE_DIR}/src/interchange.cpp"
+                         "${CMAKE_CURRENT_SOURCE_DIR}/src/record.cpp"
+                         "${tbt_exdb_fuzz_root}/json/src/fields.cpp"
+                         "${tbt_exdb_fuzz_root}/json/src/lines.cpp"
+                         "${tbt_exdb_fuzz_root}/core/src/text.cpp"
+                         "${CMAKE_CURRENT_SOURCE_DIR}/fuzz/import_fuzz.cpp"
+                 INCLUDES "${CMAKE_CURRENT_SOURCE_DIR}/include" "${tbt_exdb_fuzz_root}/json/include"
+                          "${tbt_exdb_fuzz_root}/core/include"
+                 DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/src/interchange.hpp"
+                         "${CMAKE_CURRENT_SOURCE_DIR}/include/tbt/examples/record.hpp"
+                 SEEDS "${CMAKE_CURRENT_SOURCE_DIR}/fuzz/seeds")
+endif()
