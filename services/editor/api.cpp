@@ -6,8 +6,8 @@
 #include <memory>
 #include <sstream>
 
+#include "api_parse.hpp"
 #include "editor.hpp"
-#include "tbt/json/fields.hpp"
 
 // Last: it pulls in <resolv.h>, whose `_res` macro breaks Eigen headers included after it.
 #include <httplib.h>
@@ -56,57 +56,9 @@ void reply(Res& res, const json& j) {
   res.set_content(to_text(j), "application/json");
 }
 
-// A request's body: a JSON object, its fields read by tbt::json (errors name the field).
-struct Body {
-  tbt::json::Document document{"", tbt::json::Style::kField};
-  json value;
-  tbt::json::Node node() const { return {document, value}; }
-};
-
-// The body; an empty body is {} when `required` is false. nullopt: refused (answered 400).
-std::optional<Body> body(const Req& req, Res& res, bool required,
-                         const char* what = "a JSON object") {
-  Body b;
-  if (req.body.empty()) {
-    if (required) {
-      reply_error(res, 400, std::string("a body is required: ") + what);
-      return std::nullopt;
-    }
-    b.value = json::object();
-    return b;
-  }
-  auto parsed = b.document.parse(req.body);
-  if (!parsed) {
-    reply_error(res, 400, parsed.error().message);
-    return std::nullopt;
-  }
-  b.value = std::move(*parsed);
-  if (auto o = b.node().object(); !o) {
-    reply_error(res, 400, o.error().message);
-    return std::nullopt;
-  }
-  return b;
-}
-
-// A field read from the body: its value, or nullopt after answering 400 with the reason.
-template <class T>
-std::optional<T> field(Res& res, Result<T> r) {
-  if (!r) {
-    reply_error(res, 400, r.error().message);
-    return std::nullopt;
-  }
-  return std::move(*r);
-}
-// An optional field: absent is an empty value (`ok` true); present, it must pass `read`.
-template <class F>
-auto optional_field(Res& res, const Body& b, std::string_view key, bool& ok, F read)
-    -> std::optional<typename decltype(read(std::declval<tbt::json::Node>()))::value_type> {
-  ok = true;
-  auto n = b.node().optional(key);
-  if (!n) return std::nullopt;
-  auto v = field(res, read(*n));
-  ok = v.has_value();
-  return v;
+// A request whose body was refused (api_parse.hpp): 400 with the reason.
+void refuse(Res& res, const Error& e) {
+  reply_error(res, 400, e.message);
 }
 
 // Runs an editor call and answers with the state, or the error's status and reason.
@@ -182,130 +134,80 @@ void install_api(httplib::Server& server, Editor& editor, const ApiOptions& opti
   server.Get("/api/motion",
              [e](const Req&, Res& res) { res.set_content(e->motion_json(), "application/json"); });
   server.Put("/api/motion", [e](const Req& req, Res& res) {
-    auto m = motion::Motion::from_json_text(req.body, "request body");
-    if (!m) return reply_error(res, 400, m.error().message);
+    auto m = parse_motion_request(req.body);
+    if (!m) return refuse(res, m.error());
     answer(res, *e, e->set_motion(std::move(*m)));
   });
   server.Get("/api/motions", [e](const Req&, Res& res) { reply(res, e->list_motions()); });
   server.Post("/api/save", [e](const Req& req, Res& res) {
-    auto b = body(req, res, true, "{\"name\": motion name}");
-    if (!b) return;
-    auto name = field(res, b->node().string("name"));
-    if (!name) return;
-    auto r = e->save(*name);
+    auto b = parse_name_request(req.body);
+    if (!b) return refuse(res, b.error());
+    auto r = e->save(b->name);
     if (!r) return reply_error(res, r.error());
     reply(res, {{"path", *r}});
   });
   server.Post("/api/load", [e](const Req& req, Res& res) {
-    auto b = body(req, res, true, "{\"name\": motion name}");
-    if (!b) return;
-    auto name = field(res, b->node().string("name"));
-    if (!name) return;
-    answer(res, *e, e->load(*name));
+    auto b = parse_name_request(req.body);
+    if (!b) return refuse(res, b.error());
+    answer(res, *e, e->load(b->name));
   });
   server.Post("/api/export", [e](const Req& req, Res& res) {
-    auto b = body(req, res, true, "{\"name\", \"rate\"}");
-    if (!b) return;
-    auto name = field(res, b->node().string("name"));
-    if (!name) return;
-    bool ok = true;
-    auto rate = optional_field(res, *b, "rate", ok, [](const auto& n) { return n.number(); });
-    if (!ok) return;
-    auto interpolation = motion::Interpolation::kLinear;
-    auto text =
-        optional_field(res, *b, "interpolation", ok, [](const auto& n) { return n.string(); });
-    if (!ok) return;
-    if (text) {
-      auto i = motion::interpolation_from_string(*text);
-      if (!i) return reply_error(res, 400, i.error().message);
-      interpolation = *i;
-    }
-    auto r = e->export_csv(*name, rate.value_or(100.0), interpolation);
+    auto b = parse_export_request(req.body);
+    if (!b) return refuse(res, b.error());
+    auto r = e->export_csv(b->name, b->rate, b->interpolation);
     if (!r) return reply_error(res, r.error());
     reply(res, {{"path", *r}});
   });
 
   server.Post("/api/play", [e](const Req& req, Res& res) {
-    auto b = body(req, res, false);
-    if (!b) return;
-    bool ok = true;
-    auto speed = optional_field(res, *b, "speed", ok, [](const auto& n) { return n.number(); });
-    if (!ok) return;
-    auto loop = optional_field(res, *b, "loop", ok, [](const auto& n) { return n.boolean(); });
-    if (!ok) return;
-    answer(res, *e, e->play(speed, loop));
+    auto b = parse_play_request(req.body);
+    if (!b) return refuse(res, b.error());
+    answer(res, *e, e->play(b->speed, b->loop));
   });
   server.Post("/api/pause", [e](const Req&, Res& res) {
     e->pause();
     reply(res, e->state());
   });
   server.Post("/api/seek", [e](const Req& req, Res& res) {
-    auto b = body(req, res, true, "{\"time\": seconds}");
-    if (!b) return;
-    auto t = field(res, b->node().number("time"));
-    if (!t) return;
-    answer(res, *e, e->seek(*t));
+    auto b = parse_seek_request(req.body);
+    if (!b) return refuse(res, b.error());
+    answer(res, *e, e->seek(b->time));
   });
   server.Post("/api/send_once", [e](const Req&, Res& res) { answer(res, *e, e->send_once()); });
 
   server.Post("/api/keyframes", [e](const Req& req, Res& res) {
-    auto b = body(req, res, false);
-    if (!b) return;
-    bool ok = true;
-    auto t = optional_field(res, *b, "time", ok, [](const auto& n) { return n.number(); });
-    if (!ok) return;
-    auto position = optional_field(res, *b, "position", ok,
-                                   [](const auto& n) { return n.template numbers<double>(); });
-    if (!ok) return;
-    auto r = e->insert_keyframe(t, std::move(position));
+    auto b = parse_insert_keyframe_request(req.body);
+    if (!b) return refuse(res, b.error());
+    auto r = e->insert_keyframe(b->time, std::move(b->position));
     if (!r) return reply_error(res, r.error());
     reply(res, {{"index", *r}});
   });
   server.Post("/api/keyframes/move", [e](const Req& req, Res& res) {
-    auto b = body(req, res, true, "{\"index\", \"time\"}");
-    if (!b) return;
-    auto i = field(res, b->node().integer<std::size_t>("index"));
-    if (!i) return;
-    auto t = field(res, b->node().number("time"));
-    if (!t) return;
-    auto r = e->move_keyframe(*i, *t);
+    auto b = parse_move_keyframe_request(req.body);
+    if (!b) return refuse(res, b.error());
+    auto r = e->move_keyframe(b->index, b->time);
     if (!r) return reply_error(res, r.error());
     reply(res, {{"index", *r}});
   });
   server.Post("/api/keyframes/delete", [e](const Req& req, Res& res) {
-    auto b = body(req, res, true, "{\"index\"}");
-    if (!b) return;
-    auto i = field(res, b->node().integer<std::size_t>("index"));
-    if (!i) return;
-    answer(res, *e, e->delete_keyframe(*i));
+    auto b = parse_keyframe_index_request(req.body);
+    if (!b) return refuse(res, b.error());
+    answer(res, *e, e->delete_keyframe(b->index));
   });
   server.Post("/api/keyframes/mirror", [e](const Req& req, Res& res) {
-    auto b = body(req, res, true, "{\"index\"}");
-    if (!b) return;
-    auto i = field(res, b->node().integer<std::size_t>("index"));
-    if (!i) return;
-    answer(res, *e, e->mirror_keyframe(*i));
+    auto b = parse_keyframe_index_request(req.body);
+    if (!b) return refuse(res, b.error());
+    answer(res, *e, e->mirror_keyframe(b->index));
   });
   server.Post("/api/interpolation", [e](const Req& req, Res& res) {
-    auto b = body(req, res, true, "{\"interpolation\": \"linear\" | \"smooth\"}");
-    if (!b) return;
-    auto s = field(res, b->node().string("interpolation"));
-    if (!s) return;
-    auto i = motion::interpolation_from_string(*s);
-    if (!i) return reply_error(res, 400, i.error().message);
-    answer(res, *e, e->set_interpolation(*i));
+    auto b = parse_interpolation_request(req.body);
+    if (!b) return refuse(res, b.error());
+    answer(res, *e, e->set_interpolation(b->interpolation));
   });
   server.Post("/api/joints", [e](const Req& req, Res& res) {
-    auto b = body(req, res, true, "{\"joint name\": rad, ...}");
-    if (!b) return;
-    std::vector<std::pair<std::string, double>> values;
-    for (const auto& [name, node] : b->node().members()) {
-      auto v = field(res, node.number());  // rad
-      if (!v) return;
-      values.emplace_back(name, *v);
-    }
-    if (values.empty()) return reply_error(res, 400, "no joints given");
-    answer(res, *e, e->set_joints(values));
+    auto b = parse_joints_request(req.body);
+    if (!b) return refuse(res, b.error());
+    answer(res, *e, e->set_joints(b->values));
   });
   for (const bool redo : {false, true}) {
     server.Post(redo ? "/api/redo" : "/api/undo",
@@ -313,44 +215,20 @@ void install_api(httplib::Server& server, Editor& editor, const ApiOptions& opti
   }
 
   server.Post("/api/pedal", [e](const Req& req, Res& res) {
-    auto b = body(req, res, true, "{\"pressed\": true | false, \"episode\"?: shown episode id}");
-    if (!b) return;
-    auto pressed = field(res, b->node().boolean("pressed"));
-    if (!pressed) return;
-    std::optional<std::uint64_t> episode;
-    if (auto n = b->node().optional("episode"); n && !n->value().is_null()) {
-      episode = field(res, n->integer<std::uint64_t>(1));  // the shown episode's id
-      if (!episode) return;
-    }
-    answer(res, *e, e->pedal(*pressed, episode));
+    auto b = parse_pedal_request(req.body);
+    if (!b) return refuse(res, b.error());
+    answer(res, *e, e->pedal(b->pressed, b->episode));
   });
   server.Post("/api/stand_up", [e](const Req&, Res& res) { answer(res, *e, e->stand_up()); });
   server.Post("/api/compliant", [e](const Req& req, Res& res) {
-    auto b = body(req, res, true, "{\"joints\": [names]}");
-    if (!b) return;
-    auto list = field(res, b->node().array("joints"));
-    if (!list) return;
-    std::vector<std::string> joints;
-    for (std::size_t k = 0; k < list->size(); ++k) {
-      auto name = field(res, list->element(k).string());
-      if (!name) return;
-      joints.push_back(std::move(*name));
-    }
-    answer(res, *e, e->set_compliant(joints));
+    auto b = parse_compliant_request(req.body);
+    if (!b) return refuse(res, b.error());
+    answer(res, *e, e->set_compliant(b->joints));
   });
   server.Post("/api/touch", [e](const Req& req, Res& res) {
-    auto b = body(req, res, true, "{\"sensor\", \"force\", \"duration\"}");
-    if (!b) return;
-    // The sensor's id as given: never truncated to an int (4294967376 is not sensor 80).
-    auto sensor = field(res, b->node().integer<int>("sensor", 0));
-    if (!sensor) return;
-    auto force = field(res, b->node().number("force"));
-    if (!force) return;
-    bool ok = true;
-    auto duration =
-        optional_field(res, *b, "duration", ok, [](const auto& n) { return n.number(); });
-    if (!ok) return;
-    answer(res, *e, e->touch(*sensor, *force, duration.value_or(0.3)));
+    auto b = parse_touch_request(req.body);
+    if (!b) return refuse(res, b.error());
+    answer(res, *e, e->touch(b->sensor, b->force, b->duration));
   });
 
   server.Get("/api/examples", [e](const Req&, Res& res) { reply(res, e->examples()); });
