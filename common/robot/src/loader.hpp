@@ -4,6 +4,7 @@
 // tinyxml2 never meet in one translation unit.
 #include <filesystem>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "tbt/core/error.hpp"
@@ -49,5 +50,10 @@ Result<XmlIndex> scan_urdf(const std::filesystem::path& file, const std::string&
 // `urdf_name` is only for messages ("link 'x' is not in robot.urdf").
 Result<std::vector<Sensor>> read_skin(const std::filesystem::path& file,
                                       const std::vector<Link>& links, const std::string& urdf_name);
+// The same from the file's text (`file` only names it in messages): pure, for the fuzzer
+// (fuzz/skin_fuzz.cpp). Every message is valid UTF-8 and quotes at most 64 bytes of a field.
+Result<std::vector<Sensor>> parse_skin(std::string_view text, const std::filesystem::path& file,
+                                       const std::vector<Link>& links,
+                                       const std::string& urdf_name);
 
 }  // namespace tbt::robot::detail

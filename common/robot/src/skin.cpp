@@ -1,11 +1,15 @@
 // skin.csv: the tactile patches of a robot (format: common/robot/README.md).
+#include <cctype>
+#include <cerrno>
 #include <charconv>
+#include <cstdlib>
 #include <cmath>
 #include <map>
 #include <optional>
 #include <sstream>
 
 #include "loader.hpp"
+#include "tbt/core/text.hpp"
 
 namespace tbt::robot::detail {
 namespace {
@@ -18,6 +22,26 @@ constexpr std::size_t kColumnCount = std::size(kColumns);
 constexpr double kSurfaceTolerance = 0.002;  // m: how far a patch centre may sit off its face
 constexpr double kUnitTolerance = 1e-3;      // |n|, |u| may differ from 1 by this (rounding)
 constexpr double kSizeTolerance = 1e-6;      // m: a patch exactly as large as its face fits
+
+constexpr double kMaxFullScale = 1e4;  // N: a skin patch, not a load cell under a car
+constexpr std::size_t kMaxQuoted = 64;  // bytes of a field quoted in a message
+
+// A field as a message quotes it: at most kMaxQuoted bytes ("..." when cut).
+std::string cut(std::string_view text) {
+  if (text.size() <= kMaxQuoted) return std::string(text);
+  std::size_t end = kMaxQuoted;
+  while (end > 0 && (static_cast<unsigned char>(text[end]) & 0xC0) == 0x80) --end;
+  return std::string(text.substr(0, end)) + "...";
+}
+
+// A sensor name goes on the bus and the page: non-empty UTF-8, no blanks, no control characters.
+bool plain_name(std::string_view name) {
+  if (name.empty() || !is_valid_utf8(name)) return false;
+  for (char c : name) {
+    if (c == ' ' || c == '\t' || static_cast<unsigned char>(c) < 0x20 || c == 0x7f) return false;
+  }
+  return true;
+}
 
 std::string trim(std::string_view text) {
   const auto first = text.find_first_not_of(" \t\r");
@@ -55,11 +79,36 @@ std::string vec(const Eigen::Vector3d& v) {
   return "(" + num(v.x()) + ", " + num(v.y()) + ", " + num(v.z()) + ")";
 }
 
+// A decimal number as written in the file: -?(d+(.d*)?|.d+)([eE][+-]?d+)?, nothing else (no
+// '+', no hex, no inf or nan, no blanks), finite. Checked by hand, then read by strtod (the "C"
+// locale: no process sets another): one parser under libstdc++ and under libc++ (the fuzzer's),
+// whose std::from_chars has no floating point.
 std::optional<double> parse_double(const std::string& text) {
-  double value = 0.0;
-  const char* end = text.data() + text.size();
-  const auto [ptr, ec] = std::from_chars(text.data(), end, value);
-  if (text.empty() || ec != std::errc() || ptr != end || !std::isfinite(value)) return std::nullopt;
+  std::size_t i = 0;
+  const auto digits = [&] {
+    const std::size_t from = i;
+    while (i < text.size() && std::isdigit(static_cast<unsigned char>(text[i]))) ++i;
+    return i - from;
+  };
+  if (i < text.size() && text[i] == '-') ++i;
+  std::size_t mantissa = digits();
+  if (i < text.size() && text[i] == '.') {
+    ++i;
+    mantissa += digits();
+  }
+  if (mantissa == 0) return std::nullopt;
+  if (i < text.size() && (text[i] == 'e' || text[i] == 'E')) {
+    ++i;
+    if (i < text.size() && (text[i] == '+' || text[i] == '-')) ++i;
+    if (digits() == 0) return std::nullopt;
+  }
+  if (i != text.size()) return std::nullopt;
+  errno = 0;
+  char* end = nullptr;
+  const double value = std::strtod(text.c_str(), &end);
+  if (errno == ERANGE || end != text.c_str() + text.size() || !std::isfinite(value)) {
+    return std::nullopt;
+  }
   return value;
 }
 
@@ -142,10 +191,21 @@ Result<std::vector<Sensor>> read_skin(const std::filesystem::path& file,
                                       const std::string& urdf_name) {
   auto text = read_text(file);
   if (!text) return std::unexpected(text.error());
+  return parse_skin(*text, file, links, urdf_name);
+}
+
+Result<std::vector<Sensor>> parse_skin(std::string_view text, const std::filesystem::path& file,
+                                       const std::vector<Link>& links,
+                                       const std::string& urdf_name) {
+  // Every message is valid UTF-8 (the file may hold any bytes; the message reaches logs, the
+  // diagnostics topic and the page), and what it quotes of the file is cut to kMaxQuoted bytes.
+  const auto make_error = [](const std::string& message) {
+    return tbt::make_error(to_valid_utf8(message));
+  };
   std::map<std::string, int> link_index;
   for (std::size_t i = 0; i < links.size(); ++i) link_index.emplace(links[i].name, int(i));
 
-  std::istringstream in(*text);
+  std::istringstream in{std::string(text)};
   std::string raw;
   int line_no = 0;
   bool have_format = false;
@@ -163,14 +223,14 @@ Result<std::vector<Sensor>> read_skin(const std::filesystem::path& file,
       if (fields.size() != 3 || fields[0] != "format" || fields[1] != "tbt-skin") {
         return make_error(at + "expected the format line 'format,tbt-skin," +
                           std::to_string(Description::kSkinFormatVersion) + "' first, got '" +
-                          line + "'");
+                          cut(line) + "'");
       }
       const auto version = parse_int(fields[2]);
       if (!version) {
-        return make_error(at + "field 'version': '" + fields[2] + "' is not a whole number");
+        return make_error(at + "field 'version': '" + cut(fields[2]) + "' is not a whole number");
       }
       if (*version != Description::kSkinFormatVersion) {
-        return make_error(at + "field 'version': skin format version " + fields[2] +
+        return make_error(at + "field 'version': skin format version " + cut(fields[2]) +
                           " is not supported (this build reads version " +
                           std::to_string(Description::kSkinFormatVersion) + ")");
       }
@@ -182,7 +242,7 @@ Result<std::vector<Sensor>> read_skin(const std::filesystem::path& file,
         const std::string got = i < fields.size() ? fields[i] : "(nothing)";
         const std::string want = i < kColumnCount ? kColumns[i] : "(nothing)";
         if (got != want) {
-          return make_error(at + "header column " + std::to_string(i + 1) + " is '" + got +
+          return make_error(at + "header column " + std::to_string(i + 1) + " is '" + cut(got) +
                             "', expected '" + want + "'");
         }
       }
@@ -197,38 +257,39 @@ Result<std::vector<Sensor>> read_skin(const std::filesystem::path& file,
     for (std::size_t i = 3; i < kColumnCount; ++i) {
       const auto value = parse_double(fields[i]);
       if (!value) {
-        return make_error(at + "field '" + kColumns[i] + "': '" + fields[i] + "' is not a number");
+        return make_error(at + "field '" + kColumns[i] + "': '" + cut(fields[i]) + "' is not a number");
       }
       number[i] = *value;
     }
     const auto id = parse_int(fields[0]);
     if (!id) {
-      return make_error(at + "field 'id': '" + fields[0] + "' is not a whole number");
+      return make_error(at + "field 'id': '" + cut(fields[0]) + "' is not a whole number");
     }
     Sensor s;
     s.id = *id;
     s.name = fields[1];
     if (auto [it, added] = id_line.emplace(s.id, line_no); !added) {
-      return make_error(at + "field 'id': duplicate sensor id " + fields[0] + " (also on line " +
+      return make_error(at + "field 'id': duplicate sensor id " + cut(fields[0]) + " (also on line " +
                         std::to_string(it->second) + ")");
     }
     if (s.id != int(sensors.size())) {
-      return make_error(at + "field 'id': id " + fields[0] + " is not its row's index " +
+      return make_error(at + "field 'id': id " + cut(fields[0]) + " is not its row's index " +
                         std::to_string(sensors.size()) + " (ids run 0, 1, 2, ... in file order)");
     }
-    if (s.name.empty() || s.name.find_first_of(" \t") != std::string::npos) {
-      return make_error(at + "field 'name': '" + s.name + "' is empty or has blanks");
+    if (!plain_name(s.name)) {
+      return make_error(at + "field 'name': '" + cut(s.name) +
+                        "' is empty, has blanks or control characters, or is not UTF-8");
     }
     if (auto [it, added] = name_line.emplace(s.name, line_no); !added) {
-      return make_error(at + "field 'name': duplicate sensor name '" + s.name + "' (also on line " +
+      return make_error(at + "field 'name': duplicate sensor name '" + cut(s.name) + "' (also on line " +
                         std::to_string(it->second) + ")");
     }
     const auto link = link_index.find(fields[2]);
     if (link == link_index.end()) {
-      return make_error(at + "field 'link': link '" + fields[2] + "' is not in " + urdf_name);
+      return make_error(at + "field 'link': link '" + cut(fields[2]) + "' is not in " + urdf_name);
     }
     s.link = link->second;
-    const std::string what = at + "sensor '" + s.name + "': ";
+    const std::string what = at + "sensor '" + cut(s.name) + "': ";
     s.centre = {number[3], number[4], number[5]};
     const Eigen::Vector3d normal(number[6], number[7], number[8]);
     const Eigen::Vector3d u(number[9], number[10], number[11]);
@@ -251,11 +312,15 @@ Result<std::vector<Sensor>> read_skin(const std::filesystem::path& file,
                         " x " + num(s.size.y()));
     }
     s.full_scale = number[14];
-    if (!(s.full_scale > 0.0)) {
-      return make_error(what + "field 'full_scale': must be > 0 N, got " + fields[14]);
+    if (!(s.full_scale > 0.0 && s.full_scale <= kMaxFullScale)) {
+      return make_error(what + "field 'full_scale': must be in (0, " + num(kMaxFullScale) +
+                        "] N, got " + cut(fields[14]));
     }
     s.noise = number[15];
-    if (s.noise < 0.0) return make_error(what + "field 'noise': must be >= 0, got " + fields[15]);
+    if (!(s.noise >= 0.0 && s.noise <= 1.0)) {
+      return make_error(what + "field 'noise': must be in [0, 1] (of full scale), got " +
+                        cut(fields[15]));
+    }
     if (const std::string problem = patch_problem(s, links[s.link]); !problem.empty()) {
       return make_error(what + "patch off its link: " + problem);
     }
