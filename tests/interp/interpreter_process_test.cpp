@@ -7,6 +7,8 @@
 #include <fstream>
 #include <map>
 #include <memory>
+#include <thread>
+#include <atomic>
 
 #include "tbt/dds/time.hpp"
 #include "tbt/robot/description.hpp"
@@ -187,19 +189,24 @@ TEST_F(InterpreterProcess, PressTeachPressAgainGivesWhatWasTaught) {
 
 TEST_F(InterpreterProcess, KillDuringABurstOfTeachingLosesNoAcknowledgedExample) {
   const int sensor = head_top();
-  auto episode = press(sensor, 0.5);
-  ASSERT_TRUE(episode);
-  const int burst = 40;
-  for (int i = 0; i < burst; ++i) {
+  // An episode is taught once: one touch per example of the burst.
+  constexpr int kBurst = 8;
+  std::vector<std::uint64_t> episodes;
+  for (int i = 0; i < kBurst; ++i) {
+    auto episode = press(sensor, 0.5);
+    ASSERT_TRUE(episode) << "press " << i;
+    episodes.push_back(episode->episode_id());
+  }
+  for (int i = 0; i < kBurst; ++i) {
     std::vector<double> shown(robot_->motor_count(), 0.0);
     shown[i % shown.size()] = 0.01 * (i + 1);
-    ASSERT_TRUE(teach(episode->episode_id(), shown));
+    ASSERT_TRUE(teach(episodes[i], shown));
   }
   // Kill it mid-burst: as soon as a few acknowledgements are in.
-  ASSERT_TRUE(examples_->wait_count(5, std::chrono::seconds(20)));
+  ASSERT_TRUE(examples_->wait_count(3, std::chrono::seconds(20)));
   interpreter_->kill_hard();
   const auto acked = examples_->all();
-  ASSERT_GE(acked.size(), 5u);
+  ASSERT_GE(acked.size(), 3u);
   std::map<std::uint64_t, std::vector<double>> before;
   for (const auto& e : acked) before[e.id()] = e.shown_change();
 
@@ -218,7 +225,7 @@ TEST_F(InterpreterProcess, KillDuringABurstOfTeachingLosesNoAcknowledgedExample)
     EXPECT_EQ(after[id], shown) << "example " << id << " changed";
   }
   std::printf("acknowledged before the kill: %zu, in the database after: %zu (of %d sent)\n",
-              before.size(), after.size(), burst);
+              before.size(), after.size(), kBurst);
 }
 
 // A flood of requests it must refuse is counted in full but said at most ten times a second:
@@ -251,6 +258,122 @@ TEST_F(InterpreterProcess, AFloodOfRefusalsIsCountedNotEchoedOneByOne) {
   EXPECT_LT(2 * samples, rejected)
       << samples << " diagnostics samples for " << rejected << " refusals";
   EXPECT_TRUE(interpreter_->running());
+}
+
+// A TeachRequest for a real episode with a shown change of 1e30, replayed 100 times, is refused
+// and counted, never stored, and the next ordinary touch means only what was plausibly taught
+// (it was stored 100 times, and that touch drove every joint to its limit).
+TEST_F(InterpreterProcess, AReplayedImplausibleTeachIsNeverStored) {
+  const int sensor = head_top();
+  const int neck_pitch = *robot_->motor_index("m01.neckP");
+  auto episode = press(sensor, 0.5);
+  ASSERT_TRUE(episode);
+  std::vector<double> shown(robot_->motor_count(), 0.0);
+  shown[neck_pitch] = 1e30;
+  for (int i = 0; i < 100; ++i) {
+    ASSERT_TRUE(teach(episode->episode_id(), shown));
+    if (i % 16 == 15) {  // keep-last 64 on the writer: each batch delivered before the next
+      ASSERT_EQ(teach_->raw()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0)),
+                eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK);
+    }
+  }
+  auto counted = diagnostics_->wait(
+      [&](const tmsg::Diagnostics_& d) {
+        return d.process() == "tbt-interpreter" &&
+               std::stoull(tbt::testing::diagnostics_value(d, "rejected.teach_implausible")
+                               .value_or("0")) >= 100;
+      },
+      std::chrono::seconds(10));
+  ASSERT_TRUE(counted) << "100 implausible requests were not all counted";
+  EXPECT_NE(counted->message().find("implausible: field 'shown[" + std::to_string(neck_pitch) +
+                                    "]' (joint m01.neckP): 1e+30"),
+            std::string::npos)
+      << counted->message();
+  EXPECT_EQ(examples_->count(), 0u);
+
+  shown[neck_pitch] = 0.3;
+  ASSERT_TRUE(teach(episode->episode_id(), shown));
+  ASSERT_TRUE(examples_->wait(
+      [&](const tmsg::TeachingExample_& e) { return e.episode_id() == episode->episode_id(); }));
+  auto again = press(sensor, 0.5);
+  ASSERT_TRUE(again);
+  for (std::size_t j = 0; j < again->change().size(); ++j) {
+    EXPECT_NEAR(again->change()[j], static_cast<int>(j) == neck_pitch ? 0.3 : 0.0, 0.06)
+        << robot_->motor_joint(j).name;
+  }
+  EXPECT_EQ(examples_->count(), 1u);
+}
+
+// "writer <participant prefix>.<entity>", as tbt-interpreter names a tactile source.
+std::string describe_writer(const eprosima::fastrtps::rtps::GUID_t& g) {
+  static const char* const kHex = "0123456789abcdef";
+  std::string s = "writer ";
+  for (auto b : g.guidPrefix.value) (s += kHex[b >> 4]) += kHex[b & 15];
+  s += '.';
+  for (auto b : g.entityId.value) (s += kHex[b >> 4]) += kHex[b & 15];
+  return s;
+}
+
+// Another participant publishes valid tactile frames, 100 a second, while the robot is touched:
+// the touch is interpreted from the robot's own frames, and diagnostics name the second source
+// (its frames once kept the interpreter "settling", and no real touch was ever interpreted).
+TEST_F(InterpreterProcess, ASecondTactileWriterCannotHideARealTouch) {
+  tbt::dds::ParticipantOptions po;
+  po.name = "second-skin";
+  auto other = tbt::dds::Participant::create(po);
+  ASSERT_TRUE(other) << other.error().message;
+  auto writer = (*other)->make_writer(tbt::topics::kTactile);
+  ASSERT_TRUE(writer) << writer.error().message;
+  std::atomic<bool> done{false};
+  std::thread flood([&] {
+    tmsg::TactileFrame_ f;
+    f.pressure().assign(robot_->sensor_count(), 0.0f);
+    for (std::uint64_t k = 1; !done; ++k) {
+      f.seq(k);
+      f.header().stamp(tbt::dds::stamp_now());
+      (*writer)->write(f);
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));  // the pace of the flood
+    }
+  });
+  struct StopFlood {
+    std::atomic<bool>& done;
+    std::thread& flood;
+    ~StopFlood() {
+      done = true;
+      flood.join();
+    }
+  } stop{done, flood};
+  const std::string name = describe_writer((*writer)->raw()->guid());
+  std::uint64_t ignored_before = 0;
+  auto named = [&](const tmsg::Diagnostics_& d) {
+    auto v = tbt::testing::diagnostics_value(d, "tactile.second_source");
+    if (d.process() != "tbt-interpreter" || !v || v->find(name) == std::string::npos) return false;
+    ignored_before = std::stoull(
+        tbt::testing::diagnostics_value(d, "rejected.tactile_second_source").value_or("0"));
+    return true;
+  };
+  // The robot keeps speaking (lock-step: it publishes only when stepped) until the interpreter
+  // hears the second source.
+  bool heard = false;
+  for (int i = 0; i < 200 && !heard; ++i) {
+    ASSERT_TRUE(client_->step(20));
+    heard = diagnostics_->wait(named, std::chrono::milliseconds(20)).has_value();
+  }
+  ASSERT_TRUE(heard) << "diagnostics never named the second tactile source " << name;
+
+  const int sensor = head_top();
+  auto touch = press(sensor, 0.5);
+  ASSERT_TRUE(touch) << "the touch was not interpreted beside a second tactile source";
+  EXPECT_GT(touch->touch()[sensor], 0.3f);
+  // Its frames went on arriving, ignored, while the touch was made.
+  auto later = diagnostics_->wait(
+      [&](const tmsg::Diagnostics_& d) {
+        return d.process() == "tbt-interpreter" &&
+               std::stoull(tbt::testing::diagnostics_value(d, "rejected.tactile_second_source")
+                               .value_or("0")) > ignored_before + 20;
+      },
+      std::chrono::seconds(10));
+  EXPECT_TRUE(later) << "the second source's frames were not counted during the touch";
 }
 
 }  // namespace

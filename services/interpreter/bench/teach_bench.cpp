@@ -3,8 +3,9 @@
 // sees it. Baseline in the same run: a plain reliable DDS round trip through the same kind of
 // participants (this harness echoing to itself), so the table separates DDS from the service.
 //
-// The harness stands in for the robot: it publishes joint_states, imu and a tactile stream with
-// one press, so the interpreter knows an episode to teach.
+// The harness stands in for the robot: it publishes joint_states, imu and a tactile stream with a
+// press before each request, so the interpreter knows a new episode to teach (one teach per
+// episode).
 #include <algorithm>
 #include <chrono>
 #include <condition_variable>
@@ -34,7 +35,8 @@ double percentile(std::vector<double> v, double p) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const int n = argc > 1 ? std::atoi(argv[1]) : 200;
+  // At most the episodes the interpreter keeps for teaching (256).
+  const int n = std::clamp(argc > 1 ? std::atoi(argv[1]) : 200, 1, 256);
   auto robot = tbt::robot::Description::load(TBT_DEFAULT_ROBOT);
   if (!robot) return 1;
   const auto dir = std::filesystem::temp_directory_path() / ("tbt_teach_bench_" + std::to_string(::getpid()));
@@ -74,32 +76,49 @@ int main(int argc, char** argv) {
   im.linear_acceleration().z(9.81);
   tmsg::TactileFrame_ f;
   f.pressure().assign(robot->sensor_count(), 0.0f);
-  double t = 1000.0;
-  std::optional<tmsg::Interpretation_> final;
-  // Best effort: frames right after discovery may be lost, so press again if need be.
-  for (int attempt = 0; attempt < 3 && !final; ++attempt) {
-    for (int i = 0; i < 250; ++i, t += 0.01) {
-      js.header().stamp(tbt::dds::to_stamp(t));
+  std::int64_t ms = 1000000;  // the stand-in robot's clock, whole milliseconds
+  // `frames` frames 10 ms apart (of its clock), sensor 0 pressed in [from, to).
+  auto stream = [&](int frames, int from, int to) {
+    for (int i = 0; i < frames; ++i, ms += 10) {
+      builtin_interfaces::msg::dds_::Time_ stamp;
+      stamp.sec(static_cast<std::int32_t>(ms / 1000));
+      stamp.nanosec(static_cast<std::uint32_t>(ms % 1000) * 1000000u);
+      js.header().stamp(stamp);
       joints->write(js);
       imu->write(im);
-      f.header().stamp(tbt::dds::to_stamp(t));
+      f.header().stamp(stamp);
       f.seq(f.seq() + 1);
-      f.pressure()[0] = (i >= 100 && i < 130) ? 0.5f : 0.0f;
+      f.pressure()[0] = (i >= from && i < to) ? 0.5f : 0.0f;
       tactile->write(f);
-      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
     }
-    final = interp.wait([](const tmsg::Interpretation_& i) { return i.is_final(); }, std::chrono::seconds(2));
-  }
-  if (!final) {
-    std::fprintf(stderr, "no episode was interpreted\n");
-    return 1;
-  }
+  };
+  // One press, and the final interpretation of a new episode (best effort: frames right after
+  // discovery may be lost, so press again if need be).
+  std::uint64_t last_episode = 0;
+  auto touch = [&]() -> std::optional<std::uint64_t> {
+    for (int attempt = 0; attempt < 3; ++attempt) {
+      stream(70, 0, 30);
+      auto final = interp.wait(
+          [&](const tmsg::Interpretation_& i) { return i.is_final() && i.episode_id() > last_episode; },
+          std::chrono::seconds(2));
+      if (final) return last_episode = final->episode_id();
+    }
+    return std::nullopt;
+  };
+  stream(20, -1, -1);
   std::vector<double> teach_ms, echo_ms;
   tmsg::TeachRequest_ r;
-  r.episode_id(final->episode_id());
   r.shown_change(std::vector<double>(robot->motor_count(), 0.0));
   r.keyframe(-1);
+  // An episode is taught once: a touch before each request (not timed).
   for (int i = 0; i < n; ++i) {
+    auto episode = touch();
+    if (!episode) {
+      std::fprintf(stderr, "no episode was interpreted\n");
+      return 1;
+    }
+    r.episode_id(*episode);
     r.shown_change()[i % robot->motor_count()] = 0.001 * i;
     const auto t0 = Clock::now();
     teach->write(r);
