@@ -124,7 +124,7 @@ Result<Dataset> load_recording(const std::filesystem::path& file, const robot::D
   out.source = file.string();
   std::vector<double> touches;
   std::set<std::uint64_t> seen_ids;
-  std::vector<std::uint64_t> example_ids;           // parallel to out.examples
+  std::vector<std::uint64_t> example_ids;          // parallel to out.examples
   std::map<std::uint64_t, std::uint8_t> state_of;  // the latest state published per id
   std::string decode_error;
   auto report = mcap::scan(file, [&](const mcap::MessageView& m) {

@@ -54,7 +54,9 @@ class Checker {
     }
     return *this;
   }
-  Checker& header(const std_msgs::msg::dds_::Header_& h) { return text("header.frame_id", h.frame_id()); }
+  Checker& header(const std_msgs::msg::dds_::Header_& h) {
+    return text("header.frame_id", h.frame_id());
+  }
   Checker& vector3(const char* field, const geometry_msgs::msg::dds_::Vector3_& v) {
     return finite(field, v.x()).finite(field, v.y()).finite(field, v.z());
   }
@@ -198,7 +200,8 @@ Result<void> check_values(const msg::Diagnostics_& m) {
       .text("host", m.host())
       .text("message", m.message())
       .all_text("roles", m.roles());
-  for (const auto& kv : m.values()) c.text("values[].key", kv.key()).text("values[].value", kv.value());
+  for (const auto& kv : m.values())
+    c.text("values[].key", kv.key()).text("values[].value", kv.value());
   return c.result();
 }
 

@@ -203,7 +203,8 @@ Result<Description> describe(const std::filesystem::path& path) {
       << " messages recovered\n";
   }
   if (const auto n = total(invalid); n > 0)
-    o << "invalid:   " << n << " messages do not decode or hold implausible values; play skips them\n";
+    o << "invalid:   " << n
+      << " messages do not decode or hold implausible values; play skips them\n";
   o << "library:   " << r->library << (r->profile.empty() ? "" : ", profile " + r->profile) << "\n";
   const double duration = r->messages ? (r->end_time - r->start_time) * 1e-9 : 0.0;
   std::snprintf(buf, sizeof buf, "duration:  %.3f s\n", duration);

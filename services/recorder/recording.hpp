@@ -77,7 +77,8 @@ class Recorder {
 // and where the first is and what is wrong with it.
 struct InvalidMessages {
   std::uint64_t count = 0;
-  std::string first;  // e.g. "in the chunk at offset 95, record at 120 of it: it does not decode: ..."
+  std::string
+      first;  // e.g. "in the chunk at offset 95, record at 120 of it: it does not decode: ..."
 };
 using InvalidByTopic = std::map<std::string, InvalidMessages>;
 std::uint64_t total(const InvalidByTopic& invalid);

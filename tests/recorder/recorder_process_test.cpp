@@ -277,8 +277,7 @@ class Collector {
   }
   bool wait_for(const std::function<bool(const Type&)>& pred, std::chrono::milliseconds timeout) {
     std::unique_lock<std::mutex> l(mutex_);
-    return cv_.wait_for(l, timeout,
-                        [&] { return std::any_of(all_.begin(), all_.end(), pred); });
+    return cv_.wait_for(l, timeout, [&] { return std::any_of(all_.begin(), all_.end(), pred); });
   }
   std::vector<Type> all() {
     std::lock_guard<std::mutex> l(mutex_);
@@ -322,7 +321,8 @@ TEST_F(RecorderPlayback, PlayingAFileWithBadCdrPublishesNothingInvalid) {
   // A valid MCAP file, written by the project's own writer, whose messages include CDR that Fast
   // CDR refuses (some by throwing) and values no robot should get.
   const std::vector<std::string> joints = {"m0.joint", "m1.joint"};
-  std::vector<std::uint8_t> bool_two = cdr<tmsg::Interpretation_PubSubType>(interpretation(2, true));
+  std::vector<std::uint8_t> bool_two =
+      cdr<tmsg::Interpretation_PubSubType>(interpretation(2, true));
   {
     // The is_final byte is where the serialization of `false` differs from that of `true`.
     const auto as_false = cdr<tmsg::Interpretation_PubSubType>(interpretation(2, false));

@@ -188,7 +188,8 @@ void fuzz_recording(const std::uint8_t* data, std::size_t size) {
   {
     auto w = mcap::Writer::open(path, options);
     check(w.has_value(), "the writer opens its file");
-    const auto schema = (*w)->add_schema("pkg::msg::dds_::" + ascii(in, 12), "omgidl", ascii(in, 64));
+    const auto schema =
+        (*w)->add_schema("pkg::msg::dds_::" + ascii(in, 12), "omgidl", ascii(in, 64));
     std::vector<std::uint16_t> channels;
     std::vector<std::string> topics;
     const int n_channels = in.ConsumeIntegralInRange(1, 4);
@@ -196,7 +197,8 @@ void fuzz_recording(const std::uint8_t* data, std::size_t size) {
       topics.push_back("rt/" + std::to_string(i) + ascii(in, 12));
       std::map<std::string, std::string> meta;
       if (in.ConsumeBool()) meta[ascii(in, 8)] = ascii(in, 8);
-      channels.push_back((*w)->add_channel(in.ConsumeBool() ? schema : 0, topics.back(), "cdr", meta));
+      channels.push_back(
+          (*w)->add_channel(in.ConsumeBool() ? schema : 0, topics.back(), "cdr", meta));
     }
     const int n_messages = in.ConsumeIntegralInRange(0, 48);
     for (int i = 0; i < n_messages; ++i) {

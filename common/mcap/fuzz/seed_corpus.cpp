@@ -35,7 +35,8 @@ bool write_recording(const fs::path& path, tbt::mcap::Compression c, std::size_t
     const std::uint64_t t = 1'000'000'000ULL + i * 10'000'000ULL;
     if (!(*w)->write(i % 3 ? a : b, i, t, t, payload(i))) return false;
   }
-  if (!(*w)->add_metadata("tbt.recorder", {{"lost.rt/tbt/pedal", "0"}, {"received.rt/tbt/pedal", "9"}}))
+  if (!(*w)->add_metadata("tbt.recorder",
+                          {{"lost.rt/tbt/pedal", "0"}, {"received.rt/tbt/pedal", "9"}}))
     return false;
   return (*w)->close().has_value();
 }
@@ -80,13 +81,15 @@ int main(int argc, char** argv) {
   // Cut short, as kill -9 leaves a recording: inside the second chunk, and before the footer.
   const Bytes many = read(dir / "recording-many-chunks.mcap");
   for (std::size_t cut : {many.size() / 3, many.size() - 30}) {
-    write(dir / ("cut-" + std::to_string(cut) + ".mcap"), Bytes(many.begin(), many.begin() + static_cast<std::ptrdiff_t>(cut)));
+    write(dir / ("cut-" + std::to_string(cut) + ".mcap"),
+          Bytes(many.begin(), many.begin() + static_cast<std::ptrdiff_t>(cut)));
     ++n;
   }
   // The other mode: any input that does not start with the magic describes a recording to write.
   for (int k = 0; k < 3; ++k) {
     Bytes d;
-    for (int i = 0; i < 64 + 96 * k; ++i) d.push_back(static_cast<std::uint8_t>((i * 37 + k * 11) & 0x7F));
+    for (int i = 0; i < 64 + 96 * k; ++i)
+      d.push_back(static_cast<std::uint8_t>((i * 37 + k * 11) & 0x7F));
     write(dir / ("describe-" + std::to_string(k)), d);
     ++n;
   }

@@ -163,13 +163,13 @@ TEST(Mcap, EveryMessageSaysWhereItIsAndMemoryAndFileAgree) {
     const std::size_t at = m.offset + 49 + *m.offset_in_chunk;
     ASSERT_LT(at + 31 + m.data.size(), bytes.size() + 1);
     EXPECT_EQ(bytes[at], 0x05) << "a message record";
-    EXPECT_TRUE(std::equal(m.data.begin(), m.data.end(), bytes.begin() + static_cast<long>(at + 31)));
+    EXPECT_TRUE(
+        std::equal(m.data.begin(), m.data.end(), bytes.begin() + static_cast<long>(at + 31)));
   });
   ASSERT_TRUE(r) << r.error().message;
   EXPECT_TRUE(r->data_verified);
-  auto q = tbt::mcap::scan_bytes(bytes, [&](const tbt::mcap::MessageView& m) {
-    from_memory.push_back(tbt::mcap::where(m));
-  });
+  auto q = tbt::mcap::scan_bytes(
+      bytes, [&](const tbt::mcap::MessageView& m) { from_memory.push_back(tbt::mcap::where(m)); });
   ASSERT_TRUE(q) << q.error().message;
   EXPECT_EQ(from_file, from_memory);
   EXPECT_EQ(from_file.size(), 200U);
@@ -200,7 +200,8 @@ TEST(Mcap, AFileMustBeginWithAWellFormedHeader) {
   std::vector<std::uint8_t> file(tbt::mcap::kMagic, tbt::mcap::kMagic + 8);
   auto put_record = [&](std::uint8_t op, const std::vector<std::uint8_t>& content) {
     file.push_back(op);
-    for (int i = 0; i < 8; ++i) file.push_back(static_cast<std::uint8_t>(content.size() >> (8 * i)));
+    for (int i = 0; i < 8; ++i)
+      file.push_back(static_cast<std::uint8_t>(content.size() >> (8 * i)));
     file.insert(file.end(), content.begin(), content.end());
   };
   put_record(0x01, {200, 0, 0, 0, 'x'});  // a profile of 200 bytes in a record of 5

@@ -414,7 +414,8 @@ TEST_F(AnalyzeTest, ARecordedMessageThatDoesNotDecodeOrHoldsNaNIsRefusedSayingWh
       ASSERT_TRUE((*w)->write(channel, 0, 1'000'000'000, 1'000'000'000, c.bytes).has_value());
       ASSERT_TRUE((*w)->close().has_value());
     }
-    const Outcome o = run_tool({"--recording", file.string(), "--out", (dir_ / "out").string()}, dir_);
+    const Outcome o =
+        run_tool({"--recording", file.string(), "--out", (dir_ / "out").string()}, dir_);
     EXPECT_EQ(o.code, 1) << o.output;
     EXPECT_NE(o.output.find("the message on " + c.topic + " in the chunk at offset"),
               std::string::npos)
