@@ -4,6 +4,7 @@
 #include "interchange.hpp"
 
 #include <fcntl.h>
+#include <stdio.h>  // renameat2
 #include <sqlite3.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -537,7 +538,11 @@ Result<std::unique_ptr<Database>> Database::open(const std::filesystem::path& fi
     const int fd = ::open(temp.c_str(), O_RDONLY | O_CLOEXEC);
     const bool synced = fd >= 0 && ::fsync(fd) == 0;
     if (fd >= 0) ::close(fd);
-    const int linked = synced ? ::link(temp.c_str(), file.c_str()) : -1;
+    int linked = synced ? ::link(temp.c_str(), file.c_str()) : -1;
+    if (synced && linked != 0 && (errno == EPERM || errno == EOPNOTSUPP || errno == ENOSYS)) {
+      // A file system without hard links (vfat): a rename that refuses to replace does the same.
+      linked = ::renameat2(AT_FDCWD, temp.c_str(), AT_FDCWD, file.c_str(), RENAME_NOREPLACE);
+    }
     const int err = errno;
     std::filesystem::remove(temp, ec);
     if (!synced) return make_error(cat(name, ": cannot create: fsync: ", std::strerror(err)));
