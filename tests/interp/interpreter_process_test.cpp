@@ -3,12 +3,12 @@
 // of teaching loses no acknowledged example.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <memory>
 #include <thread>
-#include <atomic>
 
 #include "tbt/dds/time.hpp"
 #include "tbt/robot/description.hpp"

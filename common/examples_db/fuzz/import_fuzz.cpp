@@ -36,8 +36,8 @@ const RobotInfo& robot() {
   static const RobotInfo r = [] {
     RobotInfo info{"fuzzbot", 0x0123456789abcdefULL, 3, 4, 5, std::nullopt};
     const double inf = std::numeric_limits<double>::infinity();
-    info.limits = Limits{{"j0", "j1", "j2"}, {-1.0, -0.5, -inf}, {1.0, 2.0, inf},
-                         {"s0", "s1", "s2", "s3"}, 1.0};
+    info.limits = Limits{
+        {"j0", "j1", "j2"}, {-1.0, -0.5, -inf}, {1.0, 2.0, inf}, {"s0", "s1", "s2", "s3"}, 1.0};
     return info;
   }();
   return r;

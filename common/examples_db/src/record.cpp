@@ -64,8 +64,8 @@ std::optional<std::string> within_spans(const char* field, std::span<const doubl
   for (std::size_t m = 0; m < v.size() && m < l.lower.size(); ++m) {
     const double bound = spans * span_of(l, m);
     if (std::abs(v[m]) > bound) {
-      return cat("field '", field, "[", m, "]'", name_of(l.motors, m, "joint"), ": ",
-                 number(v[m]), ", more than ", spans == 1.0 ? "" : cat(number(spans), " times "),
+      return cat("field '", field, "[", m, "]'", name_of(l.motors, m, "joint"), ": ", number(v[m]),
+                 ", more than ", spans == 1.0 ? "" : cat(number(spans), " times "),
                  "the joint's range (", number(span_of(l, m)), " between its limits)");
     }
   }
@@ -96,13 +96,12 @@ std::optional<std::string> check_teaching(std::span<const float> touch,
   if (!robot.limits) return std::nullopt;
   const Limits& l = *robot.limits;
   if (!limits_fit(l, robot)) {
-    return cat("the robot's limits name ", l.lower.size(), " motors, the robot has ",
-               robot.motors);
+    return cat("the robot's limits name ", l.lower.size(), " motors, the robot has ", robot.motors);
   }
   for (std::size_t s = 0; s < touch.size(); ++s) {
     if (!(touch[s] >= 0.0f) || touch[s] > l.touch_max) {
-      return cat("field 'touch[", s, "]'", name_of(l.sensors, s, "sensor"), ": ",
-                 number(touch[s]), ", outside the sensor's range [0, ", number(l.touch_max), "]");
+      return cat("field 'touch[", s, "]'", name_of(l.sensors, s, "sensor"), ": ", number(touch[s]),
+                 ", outside the sensor's range [0, ", number(l.touch_max), "]");
     }
   }
   // The context: the measured joints, then the tilt vector, then (optionally) CoG velocity.

@@ -6,14 +6,16 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 
-#include "test_support.hpp"
 #include "tbt/examples/robot_info.hpp"
 #include "tbt/robot/description.hpp"
+#include "test_support.hpp"
 
 namespace tbt::examples {
 namespace {
 
-const robot::Description& shipped() { return robot::Description::shipped(); }
+const robot::Description& shipped() {
+  return robot::Description::shipped();
+}
 
 class PlausibilityTest : public test::ScratchDir {
  protected:
@@ -65,8 +67,9 @@ TEST_F(PlausibilityTest, ImpossibleTaughtChangesAreRefusedWithWhatAndWhere) {
   };
   const Case cases[] = {
       {"shown 1e30", [&](Record& r) { r.shown[m] = 1e30; },
-       "field 'shown[" + std::to_string(m) + "]' (joint " + joint + "): 1e+30, more than the "
-       "joint's range"},
+       "field 'shown[" + std::to_string(m) + "]' (joint " + joint +
+           "): 1e+30, more than the "
+           "joint's range"},
       {"shown NaN", [&](Record& r) { r.shown[m] = std::nan(""); },
        "field 'shown[" + std::to_string(m) + "]': NaN, not finite"},
       {"shown just past the span", [&](Record& r) { r.shown[m] = -(span(m) + 1e-6); },

@@ -39,12 +39,14 @@ int main(int argc, char** argv) {
   const int n = std::clamp(argc > 1 ? std::atoi(argv[1]) : 200, 1, 256);
   auto robot = tbt::robot::Description::load(TBT_DEFAULT_ROBOT);
   if (!robot) return 1;
-  const auto dir = std::filesystem::temp_directory_path() / ("tbt_teach_bench_" + std::to_string(::getpid()));
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("tbt_teach_bench_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   if (!std::getenv("TBT_DOMAIN_ID")) ::setenv("TBT_DOMAIN_ID", "201", 1);
-  tbt::testing::Process interpreter(TBT_INTERPRETER_EXE,
-                                    {"--data-dir", dir.string(), "--user", "bench", "--settle", "0", "--verbose"},
-                                    (dir / "interpreter.log").string());
+  tbt::testing::Process interpreter(
+      TBT_INTERPRETER_EXE,
+      {"--data-dir", dir.string(), "--user", "bench", "--settle", "0", "--verbose"},
+      (dir / "interpreter.log").string());
   tbt::dds::ParticipantOptions po;
   po.name = "teach-bench";
   auto p = tbt::dds::Participant::create(po);
@@ -100,7 +102,9 @@ int main(int argc, char** argv) {
     for (int attempt = 0; attempt < 3; ++attempt) {
       stream(70, 0, 30);
       auto final = interp.wait(
-          [&](const tmsg::Interpretation_& i) { return i.is_final() && i.episode_id() > last_episode; },
+          [&](const tmsg::Interpretation_& i) {
+            return i.is_final() && i.episode_id() > last_episode;
+          },
           std::chrono::seconds(2));
       if (final) return last_episode = final->episode_id();
     }
@@ -129,7 +133,8 @@ int main(int argc, char** argv) {
     teach_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
   }
   // Baseline: a reliable sample to a reader in this process, same profiles.
-  tbt::testing::TopicProbe<std::remove_cvref_t<decltype(tbt::topics::kTeach)>> echo(part, tbt::topics::kTeach);
+  tbt::testing::TopicProbe<std::remove_cvref_t<decltype(tbt::topics::kTeach)>> echo(
+      part, tbt::topics::kTeach);
   teach->wait_for_matched(2, std::chrono::seconds(10));
   for (int i = 0; i < n; ++i) {
     const auto t0 = Clock::now();
@@ -138,10 +143,11 @@ int main(int argc, char** argv) {
     echo_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
   }
   interpreter.stop();
-  std::printf("teach latency, %d requests (request written -> durable in SQLite -> acknowledged)\n\n", n);
+  std::printf(
+      "teach latency, %d requests (request written -> durable in SQLite -> acknowledged)\n\n", n);
   std::printf("| path | p50 ms | p99 ms | max ms |\n|---|---:|---:|---:|\n");
-  std::printf("| teach: request -> durable -> acknowledged | %.2f | %.2f | %.2f |\n", percentile(teach_ms, 0.5),
-              percentile(teach_ms, 0.99), percentile(teach_ms, 1.0));
+  std::printf("| teach: request -> durable -> acknowledged | %.2f | %.2f | %.2f |\n",
+              percentile(teach_ms, 0.5), percentile(teach_ms, 0.99), percentile(teach_ms, 1.0));
   std::printf("| baseline: reliable DDS sample to a local reader | %.3f | %.3f | %.3f |\n",
               percentile(echo_ms, 0.5), percentile(echo_ms, 0.99), percentile(echo_ms, 1.0));
   std::filesystem::remove_all(dir);

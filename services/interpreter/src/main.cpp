@@ -115,7 +115,8 @@ int main(int argc, char** argv) {
   }
   // The robot's limits bound what may be taught or imported (record.hpp, check_record).
   const auto info = tbt::examples::robot_info(
-      *robot, {.integral = options->episode.integral, .max_episode = options->episode.max_duration});
+      *robot,
+      {.integral = options->episode.integral, .max_episode = options->episode.max_duration});
   auto db = tbt::examples::Database::open(dir / (user + ".sqlite"), info);
   if (!db) return program.fail(db.error());
   if (args->has("export")) {

@@ -3,14 +3,14 @@
 #include "service.hpp"
 
 #include <Eigen/Geometry>
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <condition_variable>
 #include <cstdio>
+#include <cstring>
 #include <deque>
 #include <map>
-#include <array>
-#include <cstring>
 #include <mutex>
 #include <optional>
 #include <set>
@@ -324,12 +324,11 @@ class Service::Impl {
     if (current != sources_.end() && now - current->second.last_at <= kSkinSilence &&
         current->second.order < it->second.order) {
       ++foreign_frames_;
-      diagnostics_->set_value("tactile.second_source",
-                              describe_source(f.source) + ": " + std::to_string(it->second.frames) +
-                                  " frames ignored");
+      diagnostics_->set_value(
+          "tactile.second_source",
+          describe_source(f.source) + ": " + std::to_string(it->second.frames) + " frames ignored");
       reject("tactile frame " + std::to_string(f.seq) + " from a second source, " +
-                 describe_source(f.source) + ": ignored, interpreting " +
-                 describe_source(*source_),
+                 describe_source(f.source) + ": ignored, interpreting " + describe_source(*source_),
              "tactile_second_source");
       return false;
     }

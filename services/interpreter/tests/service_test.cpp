@@ -6,15 +6,15 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
-#include <optional>
-#include <string_view>
-#include <atomic>
 #include <condition_variable>
 #include <filesystem>
 #include <functional>
 #include <mutex>
+#include <optional>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -28,7 +28,9 @@ namespace fs = std::filesystem;
 namespace tmsg = tbt_msgs::msg::dds_;
 using namespace std::chrono_literals;
 
-const robot::Description& robot() { return robot::Description::shipped(); }
+const robot::Description& robot() {
+  return robot::Description::shipped();
+}
 
 // Samples of one topic as they arrive, and a bounded wait for one that matches.
 template <class T>
@@ -214,12 +216,15 @@ class ServiceTest : public ::testing::Test {
   };
   std::unique_ptr<Bus> connect() {
     auto b = std::make_unique<Bus>();
-    b->d = editor_->make_reader(topics::kDiagnostics, [p = b.get()](const auto& d, const auto&) {
-                      p->diagnostics.add(d);
-                    }).value();
-    b->i = editor_->make_reader(topics::kInterpretation, [p = b.get()](const auto& i, const auto&) {
-                      p->interpretations.add(i);
-                    }).value();
+    b->d = editor_
+               ->make_reader(topics::kDiagnostics,
+                             [p = b.get()](const auto& d, const auto&) { p->diagnostics.add(d); })
+               .value();
+    b->i =
+        editor_
+            ->make_reader(topics::kInterpretation,
+                          [p = b.get()](const auto& i, const auto&) { p->interpretations.add(i); })
+            .value();
     b->e = examples_reader(b->examples);
     b->teach = editor_->make_writer(topics::kTeach).value();
     b->robot = std::make_unique<FakeRobot>(*editor_);
@@ -393,7 +398,8 @@ TEST_F(ServiceTest, AnImplausibleTaughtChangeIsRefusedCountedAndNeverStored) {
 
   // A plausible change of the same episode is taught, and the next touch means just that.
   send(request(episode->episode_id(), shown));
-  ASSERT_TRUE(bus->examples.wait_for([&](const auto& e) { return e.episode_id() == episode->episode_id(); }));
+  ASSERT_TRUE(bus->examples.wait_for(
+      [&](const auto& e) { return e.episode_id() == episode->episode_id(); }));
   auto again = press(*bus, sensor);
   ASSERT_TRUE(again);
   ASSERT_EQ(again->change().size(), robot().motor_count());
@@ -414,7 +420,8 @@ TEST_F(ServiceTest, AnEpisodeIsTaughtOnceAReplayIsRefused) {
   shown[limited_motor()] = 0.1;
   const auto r = request(episode->episode_id(), shown);
   ASSERT_TRUE(bus->teach->write(r));
-  ASSERT_TRUE(bus->examples.wait_for([&](const auto& e) { return e.episode_id() == episode->episode_id(); }));
+  ASSERT_TRUE(bus->examples.wait_for(
+      [&](const auto& e) { return e.episode_id() == episode->episode_id(); }));
   for (int i = 0; i < 10; ++i) ASSERT_TRUE(bus->teach->write(r));
   ASSERT_TRUE(counted(*bus, "rejected.teach_repeated", 10));
   EXPECT_TRUE(bus->diagnostics.wait_for([&](const tmsg::Diagnostics_& d) {
@@ -426,7 +433,8 @@ TEST_F(ServiceTest, AnEpisodeIsTaughtOnceAReplayIsRefused) {
   auto next = press(*bus, sensor);
   ASSERT_TRUE(next);
   ASSERT_TRUE(bus->teach->write(request(next->episode_id(), shown)));
-  ASSERT_TRUE(bus->examples.wait_for([&](const auto& e) { return e.episode_id() == next->episode_id(); }));
+  ASSERT_TRUE(
+      bus->examples.wait_for([&](const auto& e) { return e.episode_id() == next->episode_id(); }));
   EXPECT_EQ(db_->count().value(), 2u);
 }
 
@@ -483,7 +491,8 @@ TEST_F(ServiceTest, ASecondTactileSourceIsNamedAndIgnored) {
     auto v = value_of(d, "tactile.second_source");
     return d.process() == "tbt-interpreter" && v && v->find(name) != std::string::npos &&
            count_of(d, "rejected.tactile_second_source") > 0;
-  })) << "the second source (" << name << ") is not named on diagnostics";
+  })) << "the second source ("
+      << name << ") is not named on diagnostics";
 }
 
 }  // namespace

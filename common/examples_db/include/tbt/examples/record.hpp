@@ -54,14 +54,14 @@ enum class ExampleState { kActive = 0, kDisabled = 1 };
 const char* to_string(ExampleState state);  // "active", "disabled"
 
 struct Record {
-  std::uint64_t id = 0;         // assigned by insert(): 1, 2, 3 ... never reused
-  std::uint64_t episode = 0;    // the touch episode the example was taught from
+  std::uint64_t id = 0;       // assigned by insert(): 1, 2, 3 ... never reused
+  std::uint64_t episode = 0;  // the touch episode the example was taught from
   std::string user;
-  double time = 0.0;            // UNIX time, s
-  std::vector<float> touch;     // sensors
-  std::vector<double> context;  // context
-  std::vector<double> shown;    // motors: the change the teacher showed
-  std::vector<double> stored;   // motors: what the kernel stores (shown, or its residual)
+  double time = 0.0;                      // UNIX time, s
+  std::vector<float> touch;               // sensors
+  std::vector<double> context;            // context
+  std::vector<double> shown;              // motors: the change the teacher showed
+  std::vector<double> stored;             // motors: what the kernel stores (shown, or its residual)
   std::vector<double> prediction_before;  // motors: the interpretation before teaching
   std::string motion;                     // motion name, may be empty
   int keyframe = -1;                      // keyframe index, -1 when none
