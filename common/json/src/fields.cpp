@@ -82,9 +82,11 @@ void append_member_path(std::string& path, std::string_view name) {
     if (!path.empty()) path += '.';
     path += name;
   } else {
-    path += "[\"";
-    path += name;
-    path += "\"]";
+    // Quoted as JSON and cut: a name from a hostile document (a megabyte, a terminal's escape
+    // codes) reaches messages and logs through the path.
+    path += '[';
+    path += quoted(name);
+    path += ']';
   }
 }
 

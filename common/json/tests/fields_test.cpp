@@ -30,6 +30,15 @@ TEST(Paths, MembersElementsAndParents) {
   EXPECT_EQ(parent_path(""), "");
 }
 
+// A member name reaches messages through its path: escaped and cut, not a megabyte of raw bytes.
+TEST(Paths, NamesAreQuotedAndCutInPaths) {
+  EXPECT_EQ(member_path("a", "x\"y\n"), "a[\"x\\\"y\\n\"]");
+  const std::string path = member_path("a", std::string(1 << 20, '-'));
+  EXPECT_EQ(path, "a[\"" + std::string(64, '-') + "...\"]");
+  EXPECT_EQ(parent_path(path), "a");
+  EXPECT_EQ(quoted("\x1b[2J\xff"), "\"\\u001b[2J\xEF\xBF\xBD\"");
+}
+
 TEST(Bounds, ContainsAndDescribe) {
   EXPECT_EQ(Bounds{}.describe(), "");
   EXPECT_TRUE(Bounds{}.contains(-1e300));

@@ -31,7 +31,8 @@ inline constexpr std::size_t kMaxDepth = 64;
 
 // Paths name a value from the document's root: members as `.name` (the first without the dot),
 // or `["name"]` when the name is not a plain identifier (joint names have dots:
-// `change["m16.lShP"]`); elements as `[i]`. The root is "".
+// `change["m16.lShP"]`; the name escaped as in JSON and cut to 64 bytes, as quoted() does);
+// elements as `[i]`. The root is "".
 std::string member_path(std::string_view parent, std::string_view name);
 std::string element_path(std::string_view parent, std::size_t index);
 // The same, appended in place to the parent's path.
