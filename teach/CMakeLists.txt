@@ -18,10 +18,50 @@ target_link_libraries(tbt-teach
 
 if(BUILD_TESTING)
   file(GLOB tbt_teach_test_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/tests/*_test.cpp")
-  add_executable(tbt_teach_test ${tbt_teach_test_sources})
+  add_executable(tbt_teach_test ${tbt_teach_test_sources} fuzz/profile_bounds_test.cpp)
   target_link_libraries(tbt_teach_test PRIVATE tbt::teach GTest::gtest_main tbt::warnings)
   target_include_directories(tbt_teach_test PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/src")
   target_compile_definitions(tbt_teach_test
     PRIVATE TBT_TEACHERS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/teachers")
   gtest_discover_tests(tbt_teach_test TEST_PREFIX "teach.")
+
+  # The teacher profile reader under libFuzzer (cmake/tbt_fuzz.cmake), against the shipped robot:
+  # the fuzzer cannot link urdfdom, so a g++ tool writes the robot's names, limits and mirror
+  # pairs into a header here; seeded with the shipped teachers and fuzz/seeds. Its unit tests
+  # (fuzz/profile_bounds_test.cpp) run with the others.
+  add_executable(tbt_profile_fuzz_robot EXCLUDE_FROM_ALL fuzz/robot_header.cpp)
+  target_link_libraries(tbt_profile_fuzz_robot PRIVATE tbt::teach tbt::warnings)
+  set(robot_dir "${CMAKE_CURRENT_BINARY_DIR}/fuzz/include")
+  add_custom_command(
+    OUTPUT "${robot_dir}/profile_fuzz_robot.hpp"
+    COMMAND ${CMAKE_COMMAND} -E make_directory "${robot_dir}"
+    COMMAND tbt_profile_fuzz_robot "${robot_dir}/profile_fuzz_robot.hpp" "${TBT_DEFAULT_ROBOT}"
+    DEPENDS tbt_profile_fuzz_robot "${TBT_DEFAULT_ROBOT}/robot.urdf" "${TBT_DEFAULT_ROBOT}/skin.csv"
+    COMMENT "the shipped robot for profile_fuzz")
+  set(seeds "${CMAKE_CURRENT_BINARY_DIR}/fuzz/seeds")
+  foreach(f IN ITEMS "${CMAKE_CURRENT_SOURCE_DIR}/teachers/steady.json"
+                     "${CMAKE_CURRENT_SOURCE_DIR}/teachers/limb_local.json"
+                     "${PROJECT_SOURCE_DIR}/tests/teach/neck.json"
+                     "${CMAKE_CURRENT_SOURCE_DIR}/fuzz/seeds/motion_target.json"
+                     "${CMAKE_CURRENT_SOURCE_DIR}/fuzz/seeds/readme_example.json")
+    get_filename_component(n "${f}" NAME)
+    configure_file("${f}" "${seeds}/${n}" COPYONLY)
+  endforeach()
+  get_target_property(eigen_include Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
+  set(common "${PROJECT_SOURCE_DIR}/common")
+  tbt_add_fuzzer(NAME tbt_profile_fuzz TEST teach_profile_fuzz SECONDS 15
+                 SOURCES "${CMAKE_CURRENT_SOURCE_DIR}/src/profile.cpp"
+                         "${common}/motion/src/motion.cpp" "${common}/motion/src/motion_file.cpp"
+                         "${common}/json/src/fields.cpp" "${common}/json/src/lines.cpp"
+                         "${common}/core/src/text.cpp" "${common}/core/src/files.cpp"
+                         "${CMAKE_CURRENT_SOURCE_DIR}/fuzz/profile_fuzz.cpp"
+                 INCLUDES "${CMAKE_CURRENT_SOURCE_DIR}/include" "${robot_dir}"
+                          "${common}/interp/include" "${common}/robot/include"
+                          "${common}/motion/include" "${common}/json/include"
+                          "${common}/core/include" ${eigen_include}
+                 DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/include/tbt/teach/profile.hpp"
+                         "${robot_dir}/profile_fuzz_robot.hpp"
+                         "${common}/motion/include/tbt/motion/motion.hpp"
+                         "${common}/json/include/tbt/json/fields.hpp"
+                 SEEDS "${seeds}")
 endif()

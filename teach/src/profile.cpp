@@ -43,11 +43,21 @@ namespace {
 using json::Bounds;
 using json::Node;
 
+// A name from the document as a message quotes it: escaped and cut (json::quoted), in the
+// profile's single quotes.
+std::string named(std::string_view name) {
+  const std::string q = json::quoted(name);
+  return "'" + q.substr(1, q.size() - 2) + "'";
+}
+
 // The robot's names and limits, on top of the document's fields (tbt::json: every error carries
 // "source:line: path: ", the line of the value at fault).
 class Reader {
  public:
-  explicit Reader(const robot::Description& robot) : robot_(robot) {}
+  explicit Reader(const ProfileRobot& robot) : robot_(robot) {
+    for (std::size_t m = 0; m < robot.motors.size(); ++m) motors_.emplace(robot.motors[m].name, m);
+    for (std::size_t s = 0; s < robot.sensors.size(); ++s) sensors_.emplace(robot.sensors[s], s);
+  }
 
   Result<int> motor(const Node& name_value) const {
     TBT_TRY(name, name_value.string());
@@ -55,26 +65,33 @@ class Reader {
   }
   // `name` (a member's name) names a joint; the error is at `at`.
   Result<int> motor(const std::string& name, const Node& at) const {
-    if (auto m = robot_.motor_index(name)) return *m;
-    return at.fail("no joint '" + name + "' among the motors of robot '" + robot_.name() + "'");
+    if (auto it = motors_.find(name); it != motors_.end()) return static_cast<int>(it->second);
+    return at.fail("no joint " + named(name) + " among the motors of robot " +
+                   named(robot_.name));
   }
 
   Result<int> sensor(const Node& name_value) const {
     TBT_TRY(name, name_value.string());
-    if (auto s = robot_.sensor_index(name)) return *s;
-    return name_value.fail("no sensor '" + name + "' on robot '" + robot_.name() + "'");
+    if (auto it = sensors_.find(name); it != sensors_.end()) return static_cast<int>(it->second);
+    return name_value.fail("no sensor " + named(name) + " on robot " + named(robot_.name));
   }
 
   // A joint value inside the joint's limits.
   Result<double> angle(const Node& v, int motor) const {
-    const robot::Joint& j = robot_.motor_joint(static_cast<std::size_t>(motor));
+    const ProfileRobot::Motor& j = joint(motor);
     return v.number(Bounds::within(j.lower, j.upper));
   }
 
-  const robot::Description& robot() const { return robot_; }
+  const ProfileRobot::Motor& joint(int motor) const {
+    return robot_.motors[static_cast<std::size_t>(motor)];
+  }
+  std::size_t motor_count() const { return robot_.motors.size(); }
+  const std::vector<interp::MirrorPair>& mirror_pairs() const { return robot_.mirror_pairs; }
 
  private:
-  const robot::Description& robot_;
+  const ProfileRobot& robot_;
+  std::map<std::string, std::size_t, std::less<>> motors_;
+  std::map<std::string, std::size_t, std::less<>> sensors_;
 };
 
 // A posture map {"joint": rad, ...} applied over `posture`; with `mirror`, each given joint's
@@ -98,12 +115,12 @@ Result<void> read_posture_map(const Reader& r, const Node& value, bool mirror,
       const int other = p.a == m ? p.b : (p.b == m ? p.a : -1);
       if (other < 0 || other == m || given.contains(other)) continue;
       const double v = p.sign * a;
-      const robot::Joint& j = r.robot().motor_joint(static_cast<std::size_t>(other));
+      const ProfileRobot::Motor& j = r.joint(other);
       if (v < j.lower || v > j.upper) {
         std::ostringstream s;
         s << "mirrored onto " << j.name << " gives " << v << ", outside [" << j.lower << ", "
           << j.upper << "]";
-        return map.fail_at(r.robot().motor_joint(m).name, s.str());
+        return map.fail_at(r.joint(m).name, s.str());
       }
       posture[static_cast<std::size_t>(other)] = v;
     }
@@ -115,8 +132,8 @@ Result<void> read_target(const Reader& r, const Node& value, const std::filesyst
                          Profile& p) {
   TBT_TRY(target, value.object());
   if (auto ok = target.only({"start", "keyframes", "motion"}); !ok) return ok;
-  const auto pairs = interp::mirror_pairs(r.robot());
-  p.start.assign(r.robot().motor_count(), 0.0);
+  const auto& pairs = r.mirror_pairs();
+  p.start.assign(r.motor_count(), 0.0);
   if (auto start = target.optional("start")) {
     if (auto ok = read_posture_map(r, *start, false, pairs, p.start); !ok) return ok;
   }
@@ -132,8 +149,9 @@ Result<void> read_target(const Reader& r, const Node& value, const std::filesyst
     for (std::size_t i = 0; i < list.size(); ++i) {
       TBT_TRY(k, list.element(i).object());
       if (auto ok = k.only({"time", "posture", "mirror"}); !ok) return ok;
-      TBT_TRY(t, k.number("time", Bounds::within(0.0, 1e6)));
-      if (!p.keyframes.empty() && t < p.keyframes.back().time + motion::kMinKeyframeSpacing) {
+      // The target becomes a motion: a motion's bounds, and its test of one instant.
+      TBT_TRY(t, k.number("time", Bounds::within(0.0, motion::kMaxKeyframeTime)));
+      if (!p.keyframes.empty() && t - p.keyframes.back().time < motion::kMinKeyframeSpacing) {
         return k.fail_at("time", "not after the previous keyframe's time");
       }
       TBT_TRY(mirror, k.boolean_or("mirror", false));
@@ -161,7 +179,7 @@ Result<void> read_target(const Reader& r, const Node& value, const std::filesyst
     std::vector<double> q = previous;
     for (std::size_t c = 0; c < column.size(); ++c) {
       if (!k.sets(c)) continue;
-      const robot::Joint& j = r.robot().motor_joint(static_cast<std::size_t>(column[c]));
+      const ProfileRobot::Motor& j = r.joint(column[c]);
       if (k.position[c] < j.lower || k.position[c] > j.upper) {
         std::ostringstream s;
         s << file.string() << ": keyframe " << i << ": " << j.name << " = " << k.position[c]
@@ -189,7 +207,7 @@ Result<Magnitude> read_magnitude(const Node& v) {
   if (s == "proportional") return Magnitude::kProportional;
   if (s == "fixed") return Magnitude::kFixed;
   if (s == "to_target") return Magnitude::kToTarget;
-  return v.fail("unknown magnitude '" + s + "' (proportional, fixed, to_target)");
+  return v.fail("unknown magnitude " + named(s) + " (proportional, fixed, to_target)");
 }
 
 // "pressure": a number (the nominal) or {"nominal", "min", "max"}, fractions of full scale.
@@ -216,9 +234,12 @@ Result<void> read_pressure(const Node& v, RuleDefaults& d) {
   return {};
 }
 
-Result<RuleDefaults> read_defaults(const Node& v, RuleDefaults d) {
+// Into `d` (given the defaults), not as a Result<RuleDefaults>: libc++ 16's std::expected keeps
+// its flag in the tail padding of a trivially copyable value and loses it when the value is
+// copied in (the fuzzer's build saw every rule refused with garbage); libstdc++ is not affected.
+Result<void> read_defaults(const Node& v, RuleDefaults& d) {
   if (auto x = v.optional("pressure")) {
-    if (auto ok = read_pressure(*x, d); !ok) return std::unexpected(ok.error());
+    if (auto ok = read_pressure(*x, d); !ok) return ok;
   }
   TBT_TRY(duration, v.number_or("duration", d.duration, Bounds::within(0.02, 10.0)));
   d.duration = duration;
@@ -226,7 +247,7 @@ Result<RuleDefaults> read_defaults(const Node& v, RuleDefaults d) {
     TBT_TRY(m, read_magnitude(*x));
     d.magnitude = m;
   }
-  return d;
+  return {};
 }
 
 Result<Condition> read_condition(const Reader& r, const Node& value, std::size_t keyframe_count) {
@@ -277,8 +298,7 @@ Result<void> read_protocol(const Reader& r, const Node& value, Profile& p) {
   if (auto d = protocol.optional("defaults")) {
     TBT_TRY(given, d->object());
     if (auto ok = given.only({"pressure", "duration", "magnitude"}); !ok) return ok;
-    TBT_TRY(read, read_defaults(given, defaults));
-    defaults = read;
+    if (auto ok = read_defaults(given, defaults); !ok) return ok;
   }
   TBT_TRY(rules, protocol.array("rules"));
   if (rules.empty()) return rules.fail("must be a non-empty array");
@@ -294,7 +314,7 @@ Result<void> read_protocol(const Reader& r, const Node& value, Profile& p) {
     TBT_TRY(name, v.string_or("name", "rule " + std::to_string(i)));
     rule.name = name;
     if (!names.insert(rule.name).second) {
-      return v.fail_at("name", "duplicate rule name '" + rule.name + "'");
+      return v.fail_at("name", "duplicate rule name " + named(rule.name));
     }
     TBT_TRY(sensors, v.array("sensors"));
     if (sensors.empty()) return sensors.fail("must be a non-empty array of sensor names");
@@ -309,14 +329,15 @@ Result<void> read_protocol(const Reader& r, const Node& value, Profile& p) {
     std::ranges::sort(rule.sensors);
     TBT_TRY(change, v.object("change"));
     if (change.empty()) return change.fail("must be a non-empty object {\"joint\": rad, ...}");
-    rule.change.assign(r.robot().motor_count(), 0.0);
+    rule.change.assign(r.motor_count(), 0.0);
     for (const auto& [joint, amount] : change.members()) {
       TBT_TRY(m, r.motor(joint, amount));
       TBT_TRY(x, amount.number(Bounds::within(-3.0, 3.0)));
       if (x == 0.0) return amount.fail("a zero change says nothing (leave the joint out)");
       rule.change[static_cast<std::size_t>(m)] = x;
     }
-    TBT_TRY(own, read_defaults(v, defaults));
+    RuleDefaults own = defaults;
+    if (auto ok = read_defaults(v, own); !ok) return ok;
     rule.nominal = own.nominal;
     rule.min = own.min;
     rule.max = own.max;
@@ -361,7 +382,7 @@ Result<void> read_judge(const Node& value, Profile& p) {
     } else if (s == "outcome") {
       p.judge = Judge::kOutcome;
     } else {
-      return k->fail("unknown judge '" + s + "' (intent, outcome)");
+      return k->fail("unknown judge " + named(s) + " (intent, outcome)");
     }
   }
   const Bounds share = Bounds::within(0.0, 1.0);
@@ -393,7 +414,7 @@ Result<void> read_time(const Node& value, Profile& p) {
 }  // namespace
 
 Result<Profile> parse_profile(std::string_view text, std::string_view source,
-                              const robot::Description& robot, const std::filesystem::path& base) {
+                              const ProfileRobot& robot, const std::filesystem::path& base) {
   const json::Document doc(std::string(source), text);
   TBT_TRY(parsed, doc.parse(text));
   const Reader r(robot);
@@ -405,7 +426,7 @@ Result<Profile> parse_profile(std::string_view text, std::string_view source,
   }
   TBT_TRY(format, root.string("format"));
   if (format != kProfileFormat) {
-    return root.fail_at("format", "unknown format \"" + format + "\" (expected \"" +
+    return root.fail_at("format", "unknown format " + json::quoted(format) + " (expected \"" +
                                       std::string(kProfileFormat) + "\")");
   }
   TBT_TRY(version, root.integer<std::int64_t>("version", 1));
@@ -449,12 +470,24 @@ Result<Profile> parse_profile(std::string_view text, std::string_view source,
   return p;
 }
 
-Result<Profile> load_profile(const std::filesystem::path& path, const robot::Description& robot) {
+Result<Profile> load_profile(const std::filesystem::path& path, const ProfileRobot& robot) {
+  // As a motion file: only a regular file (not /dev/zero, not a FIFO), of bounded size.
+  std::error_code ec;
+  if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec)) {
+    return make_error(path.string() + ": not a regular file");
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) return make_error(path.string() + ": cannot open");
-  std::ostringstream text;
-  text << in.rdbuf();
-  auto p = parse_profile(text.str(), path.string(), robot, path.parent_path());
+  std::string text;
+  char chunk[1 << 16];
+  while (text.size() <= motion::kMaxFileBytes && in.read(chunk, sizeof chunk).gcount() > 0) {
+    text.append(chunk, static_cast<std::size_t>(in.gcount()));
+  }
+  if (text.size() > motion::kMaxFileBytes) {
+    return make_error(path.string() + ": larger than " +
+                      std::to_string(motion::kMaxFileBytes >> 20) + " MiB");
+  }
+  auto p = parse_profile(text, path.string(), robot, path.parent_path());
   if (p) p->source = path;
   return p;
 }

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "tbt/core/error.hpp"
+#include "tbt/interp/refine.hpp"
 #include "tbt/robot/description.hpp"
 
 namespace tbt::teach {
@@ -118,11 +119,46 @@ struct Profile {
   TimeModel time;
 };
 
+// What a profile is read against: the robot's names and limits. From a description
+// (profile_robot), or built by hand: the profile fuzzer (fuzz/profile_fuzz.cpp) has no urdfdom.
+struct ProfileRobot {
+  struct Motor {
+    std::string name;
+    double lower = 0.0;  // rad
+    double upper = 0.0;
+  };
+  std::string name;
+  std::vector<Motor> motors;         // in motor order
+  std::vector<std::string> sensors;  // in id order
+  std::vector<interp::MirrorPair> mirror_pairs;
+};
+
+// Inline, like the overloads below that take a description: profile.cpp itself needs nothing of
+// the robot library, so the fuzzer compiles it alone.
+inline ProfileRobot profile_robot(const robot::Description& robot) {
+  ProfileRobot r{robot.name(), {}, {}, interp::mirror_pairs(robot)};
+  for (std::size_t m = 0; m < robot.motor_count(); ++m) {
+    const robot::Joint& j = robot.motor_joint(m);
+    r.motors.push_back({j.name, j.lower, j.upper});
+  }
+  for (const robot::Sensor& s : robot.sensors()) r.sensors.push_back(s.name);
+  return r;
+}
+
 // `source` names the text in errors; `base` resolves a relative motion file reference.
 Result<Profile> parse_profile(std::string_view text, std::string_view source,
-                              const robot::Description& robot,
-                              const std::filesystem::path& base = {});
-Result<Profile> load_profile(const std::filesystem::path& path, const robot::Description& robot);
+                              const ProfileRobot& robot, const std::filesystem::path& base = {});
+Result<Profile> load_profile(const std::filesystem::path& path, const ProfileRobot& robot);
+
+inline Result<Profile> parse_profile(std::string_view text, std::string_view source,
+                                     const robot::Description& robot,
+                                     const std::filesystem::path& base = {}) {
+  return parse_profile(text, source, profile_robot(robot), base);
+}
+inline Result<Profile> load_profile(const std::filesystem::path& path,
+                                    const robot::Description& robot) {
+  return load_profile(path, profile_robot(robot));
+}
 
 std::string_view to_string(Magnitude magnitude);
 std::string_view to_string(Judge judge);
