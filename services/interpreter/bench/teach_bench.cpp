@@ -76,6 +76,7 @@ int main(int argc, char** argv) {
   }
   sensor_msgs::msg::dds_::Imu_ im;
   im.linear_acceleration().z(9.81);
+  im.orientation().w(1.0);  // upright (an IMU sample must hold a unit quaternion)
   tmsg::TactileFrame_ f;
   f.pressure().assign(robot->sensor_count(), 0.0f);
   std::int64_t ms = 1000000;  // the stand-in robot's clock, whole milliseconds
@@ -86,6 +87,7 @@ int main(int argc, char** argv) {
       stamp.sec(static_cast<std::int32_t>(ms / 1000));
       stamp.nanosec(static_cast<std::uint32_t>(ms % 1000) * 1000000u);
       js.header().stamp(stamp);
+      im.header().stamp(stamp);
       joints->write(js);
       imu->write(im);
       f.header().stamp(stamp);

@@ -16,8 +16,10 @@
 #include <set>
 #include <span>
 
+#include "tbt/core/text.hpp"
 #include "tbt/dds/diagnostics.hpp"
 #include "tbt/dds/shutdown.hpp"
+#include "tbt/dds/source_selector.hpp"
 #include "tbt/dds/time.hpp"
 #include "tbt/robot/contact_model.hpp"
 
@@ -39,39 +41,110 @@ constexpr double kMovingSpeed =
 // Wall-clock silence after which the skin is reported "no frames": a stopped or killed source
 // must not leave "ready" standing, or a touch on its successor could come before we see it.
 constexpr auto kSkinSilence = std::chrono::seconds(1);
+// A robot topic's writer silent this long is gone; the next one heard is listened to. No more
+// than kSourcesKept writers are remembered (the silent longest are forgotten first).
+constexpr auto kSourceSilence = std::chrono::seconds(1);
+constexpr std::size_t kSourcesKept = 16;
+// rad past a joint's limits that a measured position may be (examples::check_teaching's slack).
+constexpr double kJointSlack = 0.2;
 
-// A tactile source: the DDS writer (its GUID, as the sample's publication handle) of a frame.
-using SourceKey = std::array<std::uint8_t, 16>;
-
-SourceKey source_of(const eprosima::fastdds::dds::SampleInfo& info) {
-  SourceKey k{};
-  const eprosima::fastrtps::rtps::octet* v = info.publication_handle.value;
-  std::memcpy(k.data(), v, k.size());
-  return k;
-}
-
-// "writer 010f3a4b5c6d7e8f90a1b2c3.00000103": the GUID's participant prefix, then its entity.
-std::string describe_source(const SourceKey& k) {
-  static const char* const kHex = "0123456789abcdef";
-  std::string s = "writer ";
-  for (std::size_t i = 0; i < k.size(); ++i) {
-    if (i == 12) s += '.';
-    s += kHex[k[i] >> 4];
-    s += kHex[k[i] & 15];
-  }
-  return s;
-}
+using tbt::dds::WriterKey;
 
 struct Frame {
   double t;
   std::uint64_t seq;
   std::vector<float> pressure;
-  SourceKey source;
+  WriterKey source;
 };
 
-// The sources heard recently. The one interpreted is the earliest heard that still speaks; no
-// more than this many are remembered (the silent longest are forgotten first).
-constexpr std::size_t kSourcesKept = 16;
+// A joint_states sample of the writer listened to, checked (check_joint_state): positions in
+// motor order.
+struct Posture {
+  double t = 0.0;
+  std::vector<double> q;  // motor order; 0 for a motor the sample did not give
+  bool complete = false;  // every motor given (else the contact model and the context wait)
+  double fastest = 0.0;   // rad/s: the largest joint speed
+};
+
+// An IMU sample of the writer listened to, checked (check_imu).
+struct Tilt {
+  double t = 0.0;
+  Eigen::Vector3d accel = Eigen::Vector3d::Zero();  // m/s², the IMU's frame
+  Eigen::Vector3d up = Eigen::Vector3d::UnitZ();    // up in the IMU's frame, from its orientation
+};
+
+// A name from the bus in a message: valid UTF-8, at most 64 bytes of it.
+std::string quoted(const std::string& name) {
+  return "'" + tbt::to_valid_utf8(std::string_view(name).substr(0, 64)) +
+         (name.size() > 64 ? "...'" : "'");
+}
+
+// Why `j` is not a posture of `robot` (names it does not have or gives twice, lengths that
+// differ, values that are not finite or far outside a joint's range), else nothing, and `out`.
+std::optional<std::string> check_joint_state(const tbt::robot::Description& robot,
+                                             const smsg::JointState_& j, Posture& out) {
+  const auto& names = j.name();
+  const std::size_t n = names.size();
+  if (n == 0 || n > robot.motor_count()) {
+    return std::to_string(n) + " joints (the robot has " + std::to_string(robot.motor_count()) +
+           ")";
+  }
+  if (j.position().size() != n || (!j.velocity().empty() && j.velocity().size() != n) ||
+      (!j.effort().empty() && j.effort().size() != n)) {
+    return std::to_string(n) + " names, " + std::to_string(j.position().size()) + " positions, " +
+           std::to_string(j.velocity().size()) + " velocities, " +
+           std::to_string(j.effort().size()) + " efforts (the lengths differ)";
+  }
+  out.q.assign(robot.motor_count(), 0.0);
+  out.fastest = 0.0;
+  std::vector<bool> given(robot.motor_count(), false);
+  for (std::size_t i = 0; i < n; ++i) {
+    auto m = robot.motor_index(names[i]);
+    if (!m) return "joint " + quoted(names[i]) + " is not one of the robot's";
+    if (given[*m]) return "joint " + names[i] + " given twice";
+    given[*m] = true;
+    const double q = j.position()[i];
+    const double v = j.velocity().empty() ? 0.0 : j.velocity()[i];
+    const double e = j.effort().empty() ? 0.0 : j.effort()[i];
+    if (!std::isfinite(q) || !std::isfinite(v) || !std::isfinite(e)) {
+      return "joint " + names[i] + ": a value that is not a number (position " + std::to_string(q) +
+             ", velocity " + std::to_string(v) + ", effort " + std::to_string(e) + ")";
+    }
+    // The joint's range with the slack the teaching check allows (a servo overshoots a little).
+    const auto& joint = robot.motor_joint(*m);
+    if (std::isfinite(joint.lower) && std::isfinite(joint.upper) &&
+        (q < joint.lower - kJointSlack || q > joint.upper + kJointSlack)) {
+      return "joint " + names[i] + ": position " + std::to_string(q) + " outside its range [" +
+             std::to_string(joint.lower) + ", " + std::to_string(joint.upper) + "]";
+    }
+    out.q[*m] = q;
+    out.fastest = std::max(out.fastest, std::abs(v));
+  }
+  out.complete = n == robot.motor_count();
+  out.t = tbt::dds::to_seconds(j.header().stamp());
+  return std::nullopt;
+}
+
+// Why `m` is not an IMU reading (values not finite, an orientation that is not a unit
+// quaternion), else nothing, and `out`.
+std::optional<std::string> check_imu(const smsg::Imu_& m, Tilt& out) {
+  const auto& a = m.linear_acceleration();
+  const auto& w = m.angular_velocity();
+  const auto& o = m.orientation();
+  for (double v : {a.x(), a.y(), a.z(), w.x(), w.y(), w.z(), o.x(), o.y(), o.z(), o.w()}) {
+    if (!std::isfinite(v)) return std::string("a value that is not a number");
+  }
+  const Eigen::Quaterniond q(o.w(), o.x(), o.y(), o.z());
+  if (!(std::abs(q.norm() - 1.0) < 0.01)) {
+    return "an orientation of norm " + std::to_string(q.norm()) + ", not a unit quaternion";
+  }
+  out.accel = Eigen::Vector3d(a.x(), a.y(), a.z());
+  // Up in the IMU's frame from its orientation estimate (a moving body accelerates, and the
+  // accelerometer alone then tilts by a lot: 22 deg seen at the end of a soft move).
+  out.up = q.normalized().conjugate() * Eigen::Vector3d::UnitZ();
+  out.t = tbt::dds::to_seconds(m.header().stamp());
+  return std::nullopt;
+}
 
 std::vector<int> sensor_links(const tbt::robot::Description& robot) {
   std::vector<int> links;
@@ -85,10 +158,14 @@ struct EpisodeRecord {
   std::uint64_t taught_as = 0;  // the example taught from it; 0: none yet (one teach per episode)
 };
 
-struct Source {
-  std::uint64_t order = 0;  // first heard: 1, 2, 3 ...
-  std::chrono::steady_clock::time_point last_at{};
-  std::uint64_t frames = 0;
+// A robot topic listened to from one writer, the first still speaking (dds::SourceSelector):
+// the others' samples are counted per writer for diagnostics (`TOPIC.second_source`).
+struct Listened {
+  Listened(const char* t, const char* u) : topic(t), unit(u) {}
+  const char* topic;  // diagnostics keys TOPIC.source, TOPIC.second_source
+  const char* unit;   // "frames", "samples"
+  tbt::dds::SourceSelector selector{kSourceSilence, kSourcesKept};
+  std::map<WriterKey, std::uint64_t> ignored;  // at most kSourcesKept writers
 };
 }  // namespace
 
@@ -142,34 +219,23 @@ class Service::Impl {
     for (const auto& r : *records) publish_example(r);
     for (const auto& t : *deleted) publish_tombstone(t);
 
+    // The middleware's threads only queue; run() selects the source and checks each sample.
     auto tactile = participant_.make_reader(
         tbt::topics::kTactile, [this](const tmsg::TactileFrame_& f, const auto& info) {
           std::lock_guard<std::mutex> l(mutex_);
-          frames_.push_back(
-              {tbt::dds::to_seconds(f.header().stamp()), f.seq(), f.pressure(), source_of(info)});
+          frames_.push_back({tbt::dds::to_seconds(f.header().stamp()), f.seq(), f.pressure(),
+                             tbt::dds::writer_of(info)});
           wake_.notify_one();
         });
-    auto joints = participant_.make_reader(tbt::topics::kJointStates,
-                                           [this](const smsg::JointState_& j, const auto&) {
-                                             std::lock_guard<std::mutex> l(mutex_);
-                                             joints_ = j;
-                                           });
-    auto imu =
-        participant_.make_reader(tbt::topics::kImu, [this](const smsg::Imu_& m, const auto&) {
+    auto joints = participant_.make_reader(
+        tbt::topics::kJointStates, [this](const smsg::JointState_& j, const auto& info) {
           std::lock_guard<std::mutex> l(mutex_);
-          accel_ = Eigen::Vector3d(m.linear_acceleration().x(), m.linear_acceleration().y(),
-                                   m.linear_acceleration().z());
-          // Up in the IMU's frame from its orientation estimate when it gives one (a moving body
-          // accelerates, and the accelerometer alone then tilts by a lot: 22 deg seen at the end
-          // of a soft move); else from the accelerometer.
-          const Eigen::Quaterniond q(m.orientation().w(), m.orientation().x(), m.orientation().y(),
-                                     m.orientation().z());
-          const double n = q.norm();
-          if (std::isfinite(n) && std::abs(n - 1.0) < 0.01) {
-            imu_up_ = q.normalized().conjugate() * Eigen::Vector3d::UnitZ();
-          } else {
-            imu_up_.reset();
-          }
+          joint_samples_.emplace_back(j, tbt::dds::writer_of(info));
+        });
+    auto imu =
+        participant_.make_reader(tbt::topics::kImu, [this](const smsg::Imu_& m, const auto& info) {
+          std::lock_guard<std::mutex> l(mutex_);
+          imu_samples_.emplace_back(m, tbt::dds::writer_of(info));
         });
     auto teach = participant_.make_reader(tbt::topics::kTeach,
                                           [this](const tmsg::TeachRequest_& r, const auto&) {
@@ -225,6 +291,8 @@ class Service::Impl {
   void run_loop() {
     while (!ShutdownSignal::requested() && !stop_requested_) {
       std::deque<Frame> frames;
+      std::deque<std::pair<smsg::JointState_, WriterKey>> joints;
+      std::deque<std::pair<smsg::Imu_, WriterKey>> imus;
       std::deque<tmsg::TeachRequest_> teaches;
       std::deque<tmsg::ExampleEdit_> edits;
       std::optional<tmsg::Motion_> motion;
@@ -234,11 +302,15 @@ class Service::Impl {
           return !frames_.empty() || !teaches_.empty() || !edits_.empty() || motion_;
         });
         frames.swap(frames_);
+        joints.swap(joint_samples_);
+        imus.swap(imu_samples_);
         teaches.swap(teaches_);
         edits.swap(edits_);
         motion.swap(motion_);
       }
       if (motion) apply_motion(*motion);
+      for (const auto& [j, writer] : joints) on_joint_state(j, writer);
+      for (const auto& [m, writer] : imus) on_imu(m, writer);
       for (const auto& f : frames) on_frame(f);
       for (const auto& t : teaches) on_teach(t);
       for (const auto& e : edits) on_edit(e);
@@ -268,94 +340,97 @@ class Service::Impl {
     diagnostics_->publish();
   }
 
-  // The context now: joint angles in motor order, then the orientation from the accelerometer.
-  // The latest joint angles in motor order into q[0, motor_count); false unless every motor is
-  // in joint_states. Call with mutex_ held.
-  bool motor_positions_locked(std::span<double> q) const {
-    if (!joints_) return false;
-    const auto& names = joints_->name();
-    std::size_t found = 0;
-    for (std::size_t i = 0; i < names.size() && i < joints_->position().size(); ++i) {
-      if (auto m = robot_.motor_index(names[i])) {
-        q[*m] = joints_->position()[i];
-        ++found;
-      }
-    }
-    return found >= robot_.motor_count();
-  }
-
-  std::optional<std::vector<double>> context() {
-    std::lock_guard<std::mutex> l(mutex_);
-    if (!accel_) return std::nullopt;
+  // The context now: joint angles in motor order, then the orientation from the accelerometer;
+  // nothing until every motor and the IMU were heard.
+  std::optional<std::vector<double>> context() const {
+    if (!tilt_ || !posture_ || !posture_->complete) return std::nullopt;
     std::vector<double> c(interpreter_->context_size(), 0.0);
-    if (!motor_positions_locked(c)) return std::nullopt;
-    const Eigen::Vector2d o = tbt::interp::orientation_from_accelerometer(*accel_);
+    std::copy(posture_->q.begin(), posture_->q.end(), c.begin());
+    const Eigen::Vector2d o = tbt::interp::orientation_from_accelerometer(tilt_->accel);
     c[robot_.motor_count()] = o.x();
     c[robot_.motor_count() + 1] = o.y();
     return c;
   }
 
-  bool moving() {
-    std::lock_guard<std::mutex> l(mutex_);
-    if (!joints_) return false;
-    for (double v : joints_->velocity()) {
-      if (std::abs(v) > kMovingSpeed) return true;
-    }
-    return false;
-  }
+  bool moving() const { return posture_ && posture_->fastest > kMovingSpeed; }
 
-  // Whether `f` comes from the source interpreted. Every writer heard is remembered in the order
-  // first heard; the source interpreted is the earliest one still speaking (a frame within the
-  // skin's silence, 1 s). A second writer is counted and named on diagnostics, never blended in:
-  // its frames (each a valid frame, of another robot or a replay) would restart the baseline
-  // or fake a touch. A source silent that long is gone (a killed simulator: its successor is a
-  // new writer) and the next one heard takes over; the earlier one, heard again, takes back.
-  bool from_interpreted_source(const Frame& f) {
-    const auto now = std::chrono::steady_clock::now();
-    auto it = sources_.find(f.source);
-    if (it == sources_.end()) {
-      while (sources_.size() >= kSourcesKept) forget_quietest_source();
-      it = sources_.emplace(f.source, Source{++sources_heard_, now, 0}).first;
-    }
-    it->second.last_at = now;
-    ++it->second.frames;
-    if (source_ && *source_ == f.source) return true;
-    auto current = source_ ? sources_.find(*source_) : sources_.end();
-    if (current != sources_.end() && now - current->second.last_at <= kSkinSilence &&
-        current->second.order < it->second.order) {
-      ++foreign_frames_;
-      diagnostics_->set_value(
-          "tactile.second_source",
-          describe_source(f.source) + ": " + std::to_string(it->second.frames) + " frames ignored");
-      reject("tactile frame " + std::to_string(f.seq) + " from a second source, " +
-                 describe_source(f.source) + ": ignored, interpreting " + describe_source(*source_),
-             "tactile_second_source");
+  // Whether a sample of `l`'s topic from `writer` comes from the writer listened to (the
+  // earliest heard that still speaks, dds::SourceSelector); `what` names the sample. Another
+  // writer's samples (each valid, of another robot or a replay or a hostile peer) are counted
+  // and named on diagnostics, never blended in: tactile frames would restart the baseline or fake
+  // a touch, joint states would make the robot seem to move or stand in another posture. A
+  // writer silent for a second is gone (a killed simulator: its successor is a new writer) and
+  // the next one heard takes over; the earlier one, heard again, takes back. `switched`: set
+  // when it did (not for the first writer heard).
+  bool listened(Listened& l, const WriterKey& writer, const std::string& what, const char* reason,
+                bool& switched) {
+    switched = false;
+    const std::optional<WriterKey> was = l.selector.current();
+    const auto verdict = l.selector.offer(writer, std::chrono::steady_clock::now());
+    if (verdict == tbt::dds::SourceSelector::Verdict::kIgnored) {
+      auto it = l.ignored.find(writer);
+      if (it == l.ignored.end()) {
+        if (l.ignored.size() >= kSourcesKept) l.ignored.erase(l.ignored.begin());
+        it = l.ignored.emplace(writer, 0).first;
+      }
+      ++it->second;
+      diagnostics_->set_value(std::string(l.topic) + ".second_source",
+                              tbt::dds::describe(writer) + ": " + std::to_string(it->second) + " " +
+                                  l.unit + " ignored");
+      reject(what + " from a second source, " + tbt::dds::describe(writer) +
+                 ": ignored, interpreting " + tbt::dds::describe(*l.selector.current()),
+             reason);
       return false;
     }
-    const std::string was = source_ ? describe_source(*source_) : std::string();
-    source_ = f.source;
-    diagnostics_->set_value("tactile.source", describe_source(f.source));
-    if (!was.empty()) {
-      // Another source: its robot, its clock and its baseline are new; settle afresh.
-      abort_episode("the tactile source changed");
-      detector_.restart();
-      last_seq_ = f.seq;
-      std::fprintf(stderr, "tbt-interpreter: tactile source is now %s (%s fell silent)\n",
-                   describe_source(f.source).c_str(), was.c_str());
+    if (was && *was == writer) return true;
+    diagnostics_->set_value(std::string(l.topic) + ".source", tbt::dds::describe(writer));
+    if (was) {
+      switched = true;
+      std::fprintf(stderr, "tbt-interpreter: %s source is now %s (%s fell silent)\n", l.topic,
+                   tbt::dds::describe(writer).c_str(), tbt::dds::describe(*was).c_str());
       diagnostics_->publish();
     }
     return true;
   }
 
-  void forget_quietest_source() {
-    auto quietest = sources_.end();
-    for (auto it = sources_.begin(); it != sources_.end(); ++it) {
-      if (source_ && it->first == *source_) continue;
-      if (quietest == sources_.end() || it->second.last_at < quietest->second.last_at)
-        quietest = it;
+  void on_joint_state(const smsg::JointState_& j, const WriterKey& writer) {
+    bool switched = false;
+    if (!listened(joint_source_, writer, "joint_states", "joint_states_second_source", switched))
+      return;
+    Posture p;
+    if (auto why = check_joint_state(robot_, j, p)) {
+      // The robot's posture and speed come from here: a forged or broken sample would make it
+      // seem to move (no touch while it "moves") or stand in a posture it is not in.
+      return reject("joint_states from " + tbt::dds::describe(writer) + ": " + *why,
+                    "joint_states_invalid");
     }
-    if (quietest == sources_.end()) quietest = sources_.begin();
-    sources_.erase(quietest);
+    posture_ = std::move(p);
+  }
+
+  void on_imu(const smsg::Imu_& m, const WriterKey& writer) {
+    bool switched = false;
+    if (!listened(imu_source_, writer, "imu", "imu_second_source", switched)) return;
+    Tilt t;
+    if (auto why = check_imu(m, t)) {
+      return reject("imu from " + tbt::dds::describe(writer) + ": " + *why, "imu_invalid");
+    }
+    tilt_ = t;
+  }
+
+  // Whether `f` comes from the tactile source interpreted (listened()); a new source after
+  // another: its robot, its clock and its baseline are new, the skin settles afresh.
+  bool from_interpreted_source(const Frame& f) {
+    bool switched = false;
+    if (!listened(tactile_source_, f.source, "tactile frame " + std::to_string(f.seq),
+                  "tactile_second_source", switched)) {
+      return false;
+    }
+    if (switched) {
+      abort_episode("the tactile source changed");
+      detector_.restart();
+      last_seq_ = f.seq;
+    }
+    return true;
   }
 
   void on_frame(const Frame& f) {
@@ -488,21 +563,11 @@ class Service::Impl {
   // predicted. Without joint states and IMU yet, the raw skin (the baseline tare still applies).
   const std::vector<float>& unexplained(const Frame& f) {
     residual_ = f.pressure;
-    Eigen::Vector3d accel;
-    {
-      std::lock_guard<std::mutex> l(mutex_);
-      q_.assign(robot_.motor_count(), 0.0);
-      if (!accel_ || !motor_positions_locked(q_)) return residual_;
-      accel = imu_up_ ? Eigen::Vector3d(*imu_up_ * kGravity) : *accel_;
-    }
-    if (f.pressure.size() != robot_.sensor_count() || accel.norm() < 1.0 || !accel.allFinite()) {
+    if (!tilt_ || !posture_ || !posture_->complete) return residual_;
+    const Eigen::Vector3d accel = tilt_->up * kGravity;
+    q_ = posture_->q;
+    if (f.pressure.size() != robot_.sensor_count()) {
       return residual_;  // the detector says what is wrong with the frame
-    }
-    for (float p : f.pressure) {
-      if (!std::isfinite(p) || p < 0.0f) return residual_;
-    }
-    for (double q : q_) {
-      if (!std::isfinite(q)) return residual_;
     }
     // Up in the root frame: the accelerometer at rest reads +g along up, in the IMU's frame.
     const auto& imu = robot_.imu();
@@ -808,9 +873,14 @@ class Service::Impl {
   std::deque<tmsg::TeachRequest_> teaches_;
   std::deque<tmsg::ExampleEdit_> edits_;
   std::optional<tmsg::Motion_> motion_;
-  std::optional<smsg::JointState_> joints_;
-  std::optional<Eigen::Vector3d> accel_;
-  std::optional<Eigen::Vector3d> imu_up_;  // up in the IMU frame, from its orientation
+  std::deque<std::pair<smsg::JointState_, WriterKey>> joint_samples_;
+  std::deque<std::pair<smsg::Imu_, WriterKey>> imu_samples_;
+  // run()'s own from here on.
+  std::optional<Posture> posture_;  // the latest joint state of the writer listened to
+  std::optional<Tilt> tilt_;        // the latest IMU sample of the writer listened to
+  Listened tactile_source_{"tactile", "frames"};
+  Listened joint_source_{"joint_states", "samples"};
+  Listened imu_source_{"imu", "samples"};
 
   tbt::robot::ContactModel contact_model_{robot_};
   std::vector<bool> is_support_sensor_ = [this] {
@@ -837,9 +907,6 @@ class Service::Impl {
   std::chrono::steady_clock::time_point last_frame_at_{};
   std::uint64_t last_seq_ = 0;
   std::uint64_t frames_seen_ = 0;
-  std::map<SourceKey, Source> sources_;
-  std::optional<SourceKey> source_;  // the tactile source interpreted
-  std::uint64_t sources_heard_ = 0, foreign_frames_ = 0;
   std::map<std::string, std::uint64_t> rejected_by_;
   std::uint64_t last_id_ = 0, last_episode_ = 0;
   std::uint64_t episodes_ = 0, taught_ = 0, interpretations_ = 0, rejected_ = 0;

@@ -89,9 +89,13 @@ class FakeRobot {
       builtin_interfaces::msg::dds_::Time_ stamp;
       stamp.sec(static_cast<std::int32_t>(ms_ / 1000));
       stamp.nanosec(static_cast<std::uint32_t>(ms_ % 1000) * 1000000u);
-      joint_state_.header().stamp(stamp);
-      joints_->write(joint_state_);
-      imu_->write(imu_sample_);
+      auto joints = joint_state_;
+      auto imu = imu_sample_;
+      joints.header().stamp(stamp);
+      imu.header().stamp(stamp);
+      if (forge) forge(joints, imu);
+      joints_->write(joints);
+      imu_->write(imu);
       std::fill(frame_.pressure().begin(), frame_.pressure().end(), 0.0f);
       if (sensor >= 0) frame_.pressure()[sensor] = pressure;
       frame_.header().stamp(stamp);
@@ -106,6 +110,9 @@ class FakeRobot {
     frames(40);
   }
   tmsg::TactileFrame_& frame() { return frame_; }
+  // What the robot says of itself in each frame from now on, changed (a broken or forged
+  // driver); empty: the truth.
+  std::function<void(sensor_msgs::msg::dds_::JointState_&, sensor_msgs::msg::dds_::Imu_&)> forge;
 
  private:
   std::unique_ptr<dds::Writer<std::remove_cvref_t<decltype(topics::kTactile)>>> tactile_;
@@ -493,6 +500,116 @@ TEST_F(ServiceTest, ASecondTactileSourceIsNamedAndIgnored) {
            count_of(d, "rejected.tactile_second_source") > 0;
   })) << "the second source ("
       << name << ") is not named on diagnostics";
+}
+
+// Another participant says the robot moves fast (plausible joint states: every joint, 2 rad/s)
+// and lies on its side (a unit quaternion 90 degrees from upright), 1000 times a second, while
+// the robot stands still and is touched: both are named on diagnostics and ignored, and the touch
+// is interpreted (taken as the robot's own, they made every touch "the robot moving").
+TEST_F(ServiceTest, AForgedJointStateCannotMakeTheRobotSeemToMove) {
+  start(true);
+  auto bus = connect();
+  dds::ParticipantOptions po;
+  po.name = "intruder";
+  auto intruder_side = dds::Participant::create(po);
+  ASSERT_TRUE(intruder_side) << intruder_side.error().message;
+  auto joints = (*intruder_side)->make_writer(topics::kJointStates).value();
+  auto imu = (*intruder_side)->make_writer(topics::kImu).value();
+  ASSERT_TRUE(joints->wait_for_matched(1, 10s));
+  ASSERT_TRUE(imu->wait_for_matched(1, 10s));
+  std::atomic<bool> done{false};
+  std::thread flood([&] {
+    sensor_msgs::msg::dds_::JointState_ j;
+    for (std::size_t m = 0; m < robot().motor_count(); ++m) {
+      j.name().push_back(robot().motor_joint(m).name);
+      j.position().push_back(0.0);
+      j.velocity().push_back(2.0);
+    }
+    sensor_msgs::msg::dds_::Imu_ lying;
+    lying.orientation().x(std::sqrt(0.5));
+    lying.orientation().w(std::sqrt(0.5));
+    lying.linear_acceleration().y(9.81);
+    while (!done) {
+      j.header().stamp(dds::stamp_now());
+      lying.header().stamp(j.header().stamp());
+      joints->write(j);
+      imu->write(lying);
+      std::this_thread::sleep_for(1ms);
+    }
+  });
+  const int sensor = touchable_sensor();
+  auto episode = press(*bus, sensor);
+  done = true;
+  flood.join();
+  ASSERT_TRUE(episode) << "the touch was not interpreted beside forged joint states and IMU";
+  EXPECT_GT(episode->touch()[sensor], 0.3f);
+  EXPECT_TRUE(episode->end_reason().empty()) << episode->end_reason();
+  for (const auto& [key, writer] :
+       {std::pair{"joint_states", joints->raw()->guid()}, std::pair{"imu", imu->raw()->guid()}}) {
+    const std::string name = describe_writer(writer);
+    EXPECT_TRUE(bus->diagnostics.wait_for([&](const tmsg::Diagnostics_& d) {
+      auto v = value_of(d, std::string(key) + ".second_source");
+      return d.process() == "tbt-interpreter" && v && v->find(name) != std::string::npos &&
+             count_of(d, std::string("rejected.") + key + "_second_source") > 0;
+    })) << "the second "
+        << key << " source (" << name << ") is not named on diagnostics";
+  }
+}
+
+// The robot's own writer says what is not the robot's posture (a NaN position, a joint it does
+// not have, a joint twice, lengths that differ, each with joints at 5 rad/s) or IMU readings that
+// are not (NaN, an orientation that is not a unit quaternion) while it is touched: each refused
+// and counted, the robot is not taken to move, and the touch is interpreted.
+TEST_F(ServiceTest, AJointStateThatIsNotTheRobotsIsRefusedAndCounted) {
+  using JointState = sensor_msgs::msg::dds_::JointState_;
+  using Imu = sensor_msgs::msg::dds_::Imu_;
+  struct Bad {
+    std::function<void(JointState&, Imu&)> forge;
+    const char* said;  // in the refusal
+  };
+  const std::vector<Bad> bad = {
+      {[](JointState& j, Imu&) { j.position()[0] = std::nan(""); }, "not a number"},
+      {[](JointState& j, Imu&) { j.name()[0] = "no.such.joint\xff"; }, "is not one of the robot's"},
+      {[](JointState& j, Imu&) { j.name()[1] = j.name()[0]; }, "given twice"},
+      {[](JointState& j, Imu&) { j.position().pop_back(); }, "lengths differ"},
+      {[](JointState& j, Imu&) { j.position()[0] = 1e30; }, "outside its range"},
+      {[](JointState&, Imu& m) { m.linear_acceleration().z(std::nan("")); }, "imu from"},
+      {[](JointState&, Imu& m) { m.orientation().w(0.5); }, "not a unit quaternion"},
+  };
+  start(true);
+  auto bus = connect();
+  std::size_t k = 0;
+  bus->robot->forge = [&](JointState& j, Imu& m) {
+    j.velocity().assign(j.name().size(), 5.0);  // if it were taken: the robot moves
+    bad[k % 5].forge(j, m);
+    bad[5 + k % 2].forge(j, m);
+    ++k;
+  };
+  const int sensor = touchable_sensor();
+  const std::uint64_t last = last_episode_;
+  bus->robot->frames(30, sensor);
+  bus->robot->forge = nullptr;
+  bus->robot->frames(40);
+  std::optional<tmsg::Interpretation_> found;
+  bus->interpretations.wait_for([&](const tmsg::Interpretation_& i) {
+    if (!i.is_final() || i.episode_id() <= last) return false;
+    found = i;
+    return true;
+  });
+  ASSERT_TRUE(found) << "the touch was not interpreted while the joint states were broken";
+  EXPECT_GT(found->touch()[sensor], 0.3f);
+  EXPECT_TRUE(found->end_reason().empty()) << found->end_reason();
+  EXPECT_TRUE(counted(*bus, "rejected.joint_states_invalid", 30));
+  EXPECT_TRUE(counted(*bus, "rejected.imu_invalid", 30));
+  // Each refusal says what is wrong (one kind at a time: diagnostics carry the latest).
+  for (const auto& b : bad) {
+    bus->robot->forge = b.forge;
+    bus->robot->frames(3);
+    EXPECT_TRUE(bus->diagnostics.wait_for([&](const tmsg::Diagnostics_& d) {
+      return d.process() == "tbt-interpreter" && d.message().find(b.said) != std::string::npos;
+    })) << "no refusal saying '"
+        << b.said << "' on diagnostics";
+  }
 }
 
 }  // namespace
