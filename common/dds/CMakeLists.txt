@@ -1,7 +1,8 @@
 # OpenSSL (libssl-dev, which libfastrtps-dev depends on): the keystore checks of src/security.cpp.
 find_package(OpenSSL REQUIRED)
 
-add_library(tbt_dds STATIC src/participant.cpp src/shutdown.cpp src/diagnostics.cpp src/security.cpp)
+add_library(tbt_dds STATIC src/participant.cpp src/shutdown.cpp src/diagnostics.cpp src/security.cpp
+                    src/source_selector.cpp)
 add_library(tbt::dds ALIAS tbt_dds)
 target_include_directories(tbt_dds PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
 target_link_libraries(tbt_dds PUBLIC tbt::idl tbt::core fastrtps Threads::Threads
@@ -15,7 +16,8 @@ set(TBT_MAKE_KEYSTORE "${TBT_SOURCE_ROOT}/deploy/security/make_keystore.sh" CACH
 
 if(BUILD_TESTING)
   add_executable(tbt_dds_test tests/profiles_test.cpp tests/pubsub_test.cpp tests/security_test.cpp
-                              tests/diagnostics_test.cpp)
+                              tests/diagnostics_test.cpp tests/source_selector_test.cpp
+                              tests/time_test.cpp)
   target_link_libraries(tbt_dds_test PRIVATE tbt::dds GTest::gtest_main tbt::warnings)
   target_compile_definitions(tbt_dds_test PRIVATE TBT_DEFAULT_DDS_PROFILES="${TBT_DEFAULT_DDS_PROFILES}"
                              TBT_MAKE_KEYSTORE="${TBT_MAKE_KEYSTORE}" TBT_TEST_KEYSTORES="${TBT_TEST_KEYSTORES}")

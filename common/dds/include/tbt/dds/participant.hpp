@@ -128,8 +128,13 @@ class Reader {
   // Hands what the reader holds now to the callback, on the caller's thread, and returns how many
   // samples that was. A reliable sample is acknowledged to its writer once it is in the reader's
   // history, which can be before the listener runs; a process that must act on everything
-  // acknowledged so far (tbt-sim before a lock-step STEP) takes it first.
-  std::size_t take_pending() { return listener_->take_all(reader_); }
+  // acknowledged so far (tbt-sim before a lock-step STEP) takes it first. The listener may be
+  // delivering at the same moment (no lock is shared with it: DDS holds its reader's lock while
+  // the listener runs, so one would deadlock), so the callback must be thread-safe and must not
+  // rely on the order between the two threads (SampleInfo's source_timestamp gives it).
+  std::size_t take_pending() {
+    return Listener::take_all(reader_, pending_sample_, listener_->callback());
+  }
 
  private:
   friend class Participant;
@@ -137,17 +142,17 @@ class Reader {
    public:
     explicit Listener(Callback cb) : callback_(std::move(cb)) {}
     void on_data_available(eprosima::fastdds::dds::DataReader* reader) override {
-      take_all(reader);
+      take_all(reader, sample_, callback_);
     }
-    std::size_t take_all(eprosima::fastdds::dds::DataReader* reader) {
-      // One taker at a time: the listener's thread and take_pending() share sample_.
-      std::lock_guard<std::mutex> lock(mutex_);
+    const Callback& callback() const { return callback_; }
+    static std::size_t take_all(eprosima::fastdds::dds::DataReader* reader, Type& sample,
+                                const Callback& callback) {
       std::size_t n = 0;
       eprosima::fastdds::dds::SampleInfo info;
-      while (reader->take_next_sample(&sample_, &info) ==
+      while (reader->take_next_sample(&sample, &info) ==
              eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
         if (info.valid_data) {
-          callback_(sample_, info);
+          callback(sample, info);
           ++n;
         }
       }
@@ -155,13 +160,13 @@ class Reader {
     }
 
    private:
-    std::mutex mutex_;
     Callback callback_;
     Type sample_;  // reused: no allocation per sample once sequences reached their size
   };
   Reader(Participant& p, std::unique_ptr<Listener> l) : participant_(p), listener_(std::move(l)) {}
   Participant& participant_;
   std::unique_ptr<Listener> listener_;
+  Type pending_sample_;  // take_pending()'s own: the listener's may be in use at the same time
   eprosima::fastdds::dds::DataReader* reader_ = nullptr;
 };
 
