@@ -112,8 +112,11 @@ Result<void> Simulator::start_topics() {
   joint_samples_.resize(d.motor_count());
 
   auto cmd = participant_.make_reader(topics::kJointCommand,
-                                      [this](const tmsg::JointCommand_& c, const auto&) {
+                                      [this](const tmsg::JointCommand_& c, const auto& info) {
+                                        const std::int64_t at = info.source_timestamp.to_ns();
                                         std::lock_guard<std::mutex> l(inbox_.mutex);
+                                        if (at < inbox_.command_stamp_ns) return;  // superseded
+                                        inbox_.command_stamp_ns = at;
                                         inbox_.command = c;
                                         inbox_.notify();
                                       });
@@ -304,8 +307,8 @@ void Simulator::apply_control(const tmsg::SimControl_& c) {
       // simulator busy for days with nothing published in between.
       if (c.steps() > kMaxStepsPerRequest ||
           pending_steps_ + c.steps() > 10 * kMaxStepsPerRequest) {
-        reject("sim/control: step refused: " + std::to_string(c.steps()) +
-               " steps (at most " + std::to_string(kMaxStepsPerRequest) + " a request, " +
+        reject("sim/control: step refused: " + std::to_string(c.steps()) + " steps (at most " +
+               std::to_string(kMaxStepsPerRequest) + " a request, " +
                std::to_string(10 * kMaxStepsPerRequest) + " pending)");
         break;
       }
@@ -405,6 +408,10 @@ void Simulator::report(bool now) {
     diagnostics_->set_value("board_frames_in", std::to_string(t.frames_received));
     diagnostics_->set_value("board_frames_out", std::to_string(t.frames_sent));
     diagnostics_->set_value("board_datagrams_malformed", std::to_string(t.datagrams_malformed));
+    diagnostics_->set_value("board_datagrams_replayed", std::to_string(t.datagrams_replayed));
+    diagnostics_->set_value("board_datagrams_wrong_version",
+                            std::to_string(t.datagrams_wrong_version));
+    diagnostics_->set_value("board_peer_sessions", std::to_string(t.peer_sessions));
   }
   // A fallen robot explains a session where touches stop working (a press at shoulder height
   // can topple it); the trunk's tilt from the IMU, fallen beyond 45 degrees.

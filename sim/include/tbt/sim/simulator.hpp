@@ -13,6 +13,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -58,6 +59,9 @@ class Simulator {
     std::mutex mutex;
     std::condition_variable wake;
     std::optional<tbt_msgs::msg::dds_::JointCommand_> command;  // the latest only
+    // The source time of the newest command handed over: the listener and take_pending() can
+    // deliver at once, and an older command must not replace a newer one.
+    std::int64_t command_stamp_ns = std::numeric_limits<std::int64_t>::min();
     std::vector<tbt_msgs::msg::dds_::TouchStimulus_> touches;
     std::deque<tbt_msgs::msg::dds_::SimControl_> controls;
     int wake_fd = -1;  // board mode: an eventfd, so a paused loop can poll it with the transport
