@@ -3,7 +3,7 @@
 add_library(tbt_session STATIC src/session.cpp)
 add_library(tbt::session ALIAS tbt_session)
 target_include_directories(tbt_session PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
-target_link_libraries(tbt_session PUBLIC tbt::core tbt::robot tbt::motion PRIVATE tbt::interp
+target_link_libraries(tbt_session PUBLIC tbt::core tbt::robot tbt::motion PRIVATE tbt::interp tbt::examples_db
                                                                                   tbt::warnings)
 
 if(BUILD_TESTING)

@@ -1,5 +1,7 @@
 #include "tbt/session/session.hpp"
 
+#include "tbt/examples/record.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -366,27 +368,39 @@ Result<void> Session::undo(bool redo) {
 
 std::string Session::check_interpretation(const Interpretation& i) const {
   const std::string what = "interpretation of episode " + std::to_string(i.episode) + ": ";
-  if (!i.change.empty() && i.change.size() != robot_.motor_count()) {
+  // A final interpretation with a meaning carries one change per motor and the touch per
+  // sensor; an aborted or live one may carry none.
+  const bool applied = i.final && !i.aborted;
+  if ((applied || !i.change.empty()) && i.change.size() != robot_.motor_count()) {
     return what + std::to_string(i.change.size()) + " changes for " +
            std::to_string(robot_.motor_count()) + " motors";
   }
-  if (!i.touch.empty() && i.touch.size() != robot_.sensor_count()) {
+  if ((applied || !i.touch.empty()) && i.touch.size() != robot_.sensor_count()) {
     return what + std::to_string(i.touch.size()) + " touch values for " +
            std::to_string(robot_.sensor_count()) + " sensors";
   }
   for (std::size_t m = 0; m < i.change.size(); ++m) {
     const robot::Joint& joint = robot_.motor_joint(m);
     const double c = i.change[m];
-    if (!std::isfinite(c) || std::abs(c) > joint.upper - joint.lower) {
-      char buf[160];
-      std::snprintf(buf, sizeof buf, "the change of %s (%g rad) is not within its range (%g rad)",
-                    joint.name.c_str(), c, joint.upper - joint.lower);
+    // The examples database's bound on a prediction (a residual kernel may predict past one
+    // span; what is applied stops at the limits): beyond it a value is broken or forged.
+    const double span = joint.upper - joint.lower;  // +inf for a continuous joint
+    const double bound =
+        examples::kDerivedSpans * (std::isfinite(span) ? span : examples::kContinuousSpan);
+    if (!(std::abs(c) <= bound)) {
+      char buf[192];
+      std::snprintf(buf, sizeof buf,
+                    "the change of %s (%g rad) is not within %g times its range (%g rad)",
+                    joint.name.c_str(), c, examples::kDerivedSpans, bound);
       return what + buf;
     }
   }
+  // A touch is an intensity in [0, 1] (up to the episode's seconds + 1 when integrated): 1000
+  // is far past any, and no value a broken or forged sample should bring in.
+  constexpr float kMaxTouch = 1000.0f;
   for (std::size_t s = 0; s < i.touch.size(); ++s) {
-    if (!std::isfinite(i.touch[s]) || i.touch[s] < 0.0f)
-      return what + "the touch of " + robot_.sensors()[s].name + " is not finite or negative";
+    if (!(i.touch[s] >= 0.0f && i.touch[s] <= kMaxTouch))
+      return what + "the touch of " + robot_.sensors()[s].name + " is not within [0, 1000]";
   }
   return {};
 }

@@ -95,14 +95,18 @@ TEST(Session, AnImplausibleInterpretationIsRefusedWhole) {
   short_change.change.pop_back();
   Interpretation bad_touch = final_touch(4, "m16.lShP", 0.1);
   bad_touch.touch[0] = -1.0f;
-  for (const Interpretation& i : {huge, nan, short_change, bad_touch}) {
+  Interpretation huge_touch = final_touch(5, "m16.lShP", 0.1);
+  huge_touch.touch[2] = 1e30f;
+  Interpretation no_touch = final_touch(6, "m16.lShP", 0.1);
+  no_touch.touch.clear();
+  for (const Interpretation& i : {huge, nan, short_change, bad_touch, huge_touch, no_touch}) {
     EXPECT_NE(f.s.check_interpretation(i), "") << i.episode;
     f.s.on_interpretation(i, 0.0);
     EXPECT_NE(f.s.last_error().find("episode " + std::to_string(i.episode)), std::string::npos)
         << f.s.last_error();
   }
   EXPECT_NE(f.s.check_interpretation(huge).find("m16.lShP"), std::string::npos);
-  EXPECT_EQ(f.s.refused_interpretations(), 4u);
+  EXPECT_EQ(f.s.refused_interpretations(), 6u);
   EXPECT_EQ(f.s.counters().touches, 0u);
   EXPECT_EQ(f.s.revision(), revision);
   EXPECT_DOUBLE_EQ(f.s.posture()[motor("m17.lShR")], 0.0);

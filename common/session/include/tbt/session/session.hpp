@@ -154,8 +154,8 @@ class Session {
   // Every interpretation; a final one with a meaning counts as a touch and, when paused, is
   // applied at the playhead (the changed joints only; an all-zero change moves nothing).
   // An implausible one (sizes other than the robot's motors and sensors, a change that is not
-  // finite or larger than its joint's range, a touch that is not finite or negative) is refused
-  // whole: not a touch, nothing applied, counted, last_error() says why.
+  // finite or larger than the examples database allows (8 spans of its joint), a touch outside [0,
+  // 1000]) is refused whole: not a touch, nothing applied, counted, last_error() says why.
   void on_interpretation(const Interpretation& interpretation, double now);
   // Why `interpretation` is implausible; empty: it is not.
   std::string check_interpretation(const Interpretation& interpretation) const;
