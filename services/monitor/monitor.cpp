@@ -2,6 +2,7 @@
 // the joints, the IMU and each process's diagnostics. Works the same against tbt-sim or a board.
 #include <Eigen/Geometry>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -9,6 +10,7 @@
 #include <string>
 
 #include "tbt/cli/program.hpp"
+#include "tbt/core/text.hpp"
 
 namespace {
 
@@ -19,6 +21,30 @@ constexpr const char* kUsage =
 namespace tmsg = tbt_msgs::msg::dds_;
 namespace smsg = sensor_msgs::msg::dds_;
 
+// Text from the bus may hold any bytes and any length: what reaches the console is valid UTF-8,
+// without control characters, at most `max` bytes.
+std::string printable(const std::string& text, std::size_t max = 80) {
+  std::string out = tbt::to_valid_utf8(text);
+  for (auto& c : out) {
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = '?';
+  }
+  if (out.size() > max) {
+    std::size_t cut = max;
+    while (cut > 0 && (static_cast<unsigned char>(out[cut]) & 0xC0) == 0x80) --cut;
+    out = out.substr(0, cut) + "...";
+  }
+  return out;
+}
+
+// Diagnostics sources listed at once, and how long a silent one stays listed.
+constexpr std::size_t kMaxSources = 32;
+constexpr auto kSourceTimeout = std::chrono::seconds(5);
+
+struct Source {
+  std::string line;
+  std::chrono::steady_clock::time_point seen;
+};
+
 struct State {
   std::mutex mutex;
   std::map<std::string, std::uint64_t> counts;
@@ -28,7 +54,8 @@ struct State {
   std::vector<double> joint_pos;
   Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();
   Eigen::Vector3d accel = Eigen::Vector3d::Zero();
-  std::map<std::string, std::string> diagnostics;  // process -> one-line summary
+  std::map<std::string, Source> diagnostics;  // process@host:pid -> one-line summary
+  std::uint64_t sources_ignored = 0;          // samples from sources beyond kMaxSources
   std::string last_interpretation;
   std::uint64_t examples = 0;
 };
@@ -75,39 +102,49 @@ int main(int argc, char** argv) {
   auto diag =
       p.make_reader(tbt::topics::kDiagnostics, [&](const tmsg::Diagnostics_& d, const auto&) {
         std::string line = "level " + std::to_string(d.level());
-        if (!d.message().empty()) line += " \"" + d.message() + "\"";
-    if (d.idl_version() != tbt_msgs::msg::IDL_VERSION) {
-      line += " IDL VERSION MISMATCH: it speaks " + std::to_string(d.idl_version()) + ", this monitor " +
-              std::to_string(tbt_msgs::msg::IDL_VERSION);
-    }
+        if (!d.message().empty()) line += " \"" + printable(d.message()) + "\"";
+        if (d.idl_version() != tbt_msgs::msg::IDL_VERSION) {
+          line += " IDL VERSION MISMATCH: it speaks " + std::to_string(d.idl_version()) +
+                  ", this monitor " + std::to_string(tbt_msgs::msg::IDL_VERSION);
+        }
         for (const auto& kv : d.values()) {
           if (kv.key() == "mode" || kv.key() == "sim_time" || kv.key() == "real_time_factor" ||
               kv.key() == "rejected" || kv.key() == "fallen") {
-            line += " " + kv.key() + "=" + kv.value();
+            line += " " + kv.key() + "=" + printable(kv.value(), 24);
           }
         }
         std::lock_guard<std::mutex> l(st.mutex);
         ++st.counts["diagnostics"];
-        st.diagnostics[d.process() + "@" + d.host() + ":" + std::to_string(d.pid())] = line;
+        const std::string who = printable(d.process(), 32) + "@" + printable(d.host(), 32) + ":" +
+                                std::to_string(d.pid());
+        auto at = st.diagnostics.find(who);
+        if (at == st.diagnostics.end() && st.diagnostics.size() >= kMaxSources) {
+          ++st.sources_ignored;
+          return;
+        }
+        st.diagnostics[who] = {line, std::chrono::steady_clock::now()};
       });
-  auto interp = p.make_reader(tbt::topics::kInterpretation, [&](const tmsg::Interpretation_& m, const auto&) {
+  auto interp = p.make_reader(tbt::topics::kInterpretation, [&](const tmsg::Interpretation_& m,
+                                                                const auto&) {
     // The joint that moves most, in degrees, and how many examples produced it.
     int top = -1;
     for (std::size_t i = 0; i < m.change().size(); ++i) {
       if (top < 0 || std::abs(m.change()[i]) > std::abs(m.change()[top])) top = static_cast<int>(i);
     }
     char line[160];
-    std::snprintf(line, sizeof(line), "episode %llu %s: largest change %+.1f° on motor %d from %zu examples",
+    std::snprintf(line, sizeof(line),
+                  "episode %llu %s: largest change %+.1f° on motor %d from %zu examples",
                   static_cast<unsigned long long>(m.episode_id()), m.is_final() ? "final" : "live",
                   top >= 0 ? m.change()[top] * 180.0 / M_PI : 0.0, top, m.example_ids().size());
     std::lock_guard<std::mutex> l(st.mutex);
     ++st.counts["interpretation"];
     st.last_interpretation = line;
   });
-  auto examples = p.make_reader(tbt::topics::kExamples, [&](const tmsg::TeachingExample_&, const auto&) {
-    std::lock_guard<std::mutex> l(st.mutex);
-    ++st.examples;
-  });
+  auto examples =
+      p.make_reader(tbt::topics::kExamples, [&](const tmsg::TeachingExample_&, const auto&) {
+        std::lock_guard<std::mutex> l(st.mutex);
+        ++st.examples;
+      });
   if (!tactile || !joints || !imu || !diag || !interp || !examples) {
     std::fprintf(stderr, "tbt-monitor: cannot subscribe\n");
     return 2;
@@ -136,8 +173,15 @@ int main(int argc, char** argv) {
         n, rates.c_str(), st.pressure.size(), pressed, top >= 0 ? st.pressure[top] : 0.0f, top,
         static_cast<unsigned long long>(st.tactile_lost), st.joint_pos.size(), incl,
         st.accel.norm());
-    for (const auto& [who, line] : st.diagnostics)
-      std::printf("        %s %s\n", who.c_str(), line.c_str());
+    const auto now = std::chrono::steady_clock::now();
+    std::erase_if(st.diagnostics,
+                  [&](const auto& e) { return now - e.second.seen > kSourceTimeout; });
+    for (const auto& [who, source] : st.diagnostics)
+      std::printf("        %s %s\n", who.c_str(), source.line.c_str());
+    if (st.sources_ignored > 0) {
+      std::printf("        (%llu diagnostics from more than %zu sources not listed)\n",
+                  static_cast<unsigned long long>(st.sources_ignored), kMaxSources);
+    }
     if (!st.last_interpretation.empty() || st.examples > 0) {
       std::printf("        interpretations %llu, examples %llu; last: %s\n",
                   static_cast<unsigned long long>(st.counts["interpretation"]),
