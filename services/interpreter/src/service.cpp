@@ -3,6 +3,7 @@
 #include "service.hpp"
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <cmath>
@@ -45,6 +46,18 @@ constexpr auto kSkinSilence = std::chrono::seconds(1);
 // than kSourcesKept writers are remembered (the silent longest are forgotten first).
 constexpr auto kSourceSilence = std::chrono::seconds(1);
 constexpr std::size_t kSourcesKept = 16;
+// Each tactile frame is read with the joint state and IMU sample of its own instant (the latest
+// stamped at or before it), not with the latest received: the three topics arrive on their own
+// threads, and under load a frame can come tens of milliseconds before the joint state of its
+// instant, when the robot was still in its previous posture. A frame whose instant the joints or
+// IMU have not reached yet waits for them, at most kHoldAtMost (or kHeldAtMost frames), then
+// goes with what there is. Samples of the last kStampsKept are kept (1.3 s at 100 Hz); stamps
+// further apart than kUnrelatedClocks are of clocks that do not match (a robot whose skin and
+// joints are timed apart): then the latest received is used, as before.
+constexpr auto kHoldAtMost = std::chrono::milliseconds(100);
+constexpr std::size_t kHeldAtMost = 64;
+constexpr std::size_t kStampsKept = 128;
+constexpr double kUnrelatedClocks = 1.0;  // s
 // rad past a joint's limits that a measured position may be (examples::check_teaching's slack).
 constexpr double kJointSlack = 0.2;
 
@@ -231,11 +244,13 @@ class Service::Impl {
         tbt::topics::kJointStates, [this](const smsg::JointState_& j, const auto& info) {
           std::lock_guard<std::mutex> l(mutex_);
           joint_samples_.emplace_back(j, tbt::dds::writer_of(info));
+          wake_.notify_one();  // a frame may be waiting for it
         });
     auto imu =
         participant_.make_reader(tbt::topics::kImu, [this](const smsg::Imu_& m, const auto& info) {
           std::lock_guard<std::mutex> l(mutex_);
           imu_samples_.emplace_back(m, tbt::dds::writer_of(info));
+          wake_.notify_one();
         });
     auto teach = participant_.make_reader(tbt::topics::kTeach,
                                           [this](const tmsg::TeachRequest_& r, const auto&) {
@@ -298,8 +313,13 @@ class Service::Impl {
       std::optional<tmsg::Motion_> motion;
       {
         std::unique_lock<std::mutex> l(mutex_);
-        wake_.wait_for(l, std::chrono::milliseconds(100), [this] {
-          return !frames_.empty() || !teaches_.empty() || !edits_.empty() || motion_;
+        // Held frames: woken by the next joint state or IMU sample, or when the first must go.
+        const auto wait = held_.empty()
+                              ? std::chrono::steady_clock::duration(std::chrono::milliseconds(100))
+                              : held_.front().until - std::chrono::steady_clock::now();
+        wake_.wait_for(l, std::max(wait, std::chrono::steady_clock::duration::zero()), [this] {
+          return !frames_.empty() || !teaches_.empty() || !edits_.empty() || motion_ ||
+                 (!held_.empty() && (!joint_samples_.empty() || !imu_samples_.empty()));
         });
         frames.swap(frames_);
         joints.swap(joint_samples_);
@@ -312,6 +332,7 @@ class Service::Impl {
       for (const auto& [j, writer] : joints) on_joint_state(j, writer);
       for (const auto& [m, writer] : imus) on_imu(m, writer);
       for (const auto& f : frames) on_frame(f);
+      release_frames();
       for (const auto& t : teaches) on_teach(t);
       for (const auto& e : edits) on_edit(e);
       report();
@@ -404,7 +425,11 @@ class Service::Impl {
       return reject("joint_states from " + tbt::dds::describe(writer) + ": " + *why,
                     "joint_states_invalid");
     }
-    posture_ = std::move(p);
+    // A clock that goes back (a restarted robot) or another source: the samples kept are of
+    // another time.
+    if (switched || (!postures_.empty() && p.t < postures_.back().t)) postures_.clear();
+    postures_.push_back(std::move(p));
+    while (postures_.size() > kStampsKept) postures_.pop_front();
   }
 
   void on_imu(const smsg::Imu_& m, const WriterKey& writer) {
@@ -414,7 +439,9 @@ class Service::Impl {
     if (auto why = check_imu(m, t)) {
       return reject("imu from " + tbt::dds::describe(writer) + ": " + *why, "imu_invalid");
     }
-    tilt_ = t;
+    if (switched || (!tilts_.empty() && t.t < tilts_.back().t)) tilts_.clear();
+    tilts_.push_back(t);
+    while (tilts_.size() > kStampsKept) tilts_.pop_front();
   }
 
   // Whether `f` comes from the tactile source interpreted (listened()); a new source after
@@ -433,9 +460,68 @@ class Service::Impl {
     return true;
   }
 
+  // A frame of the source interpreted waits (held_) until the joint states and IMU samples of
+  // its instant are in (kHoldAtMost), in the order it came.
   void on_frame(const Frame& f) {
     if (!from_interpreted_source(f)) return;
     last_frame_at_ = std::chrono::steady_clock::now();
+    held_.push_back({f, last_frame_at_ + kHoldAtMost});
+    // How far the joints lag the skin as they come (what reading the latest would cost).
+    if (!postures_.empty() && std::abs(f.t - postures_.back().t) < kUnrelatedClocks) {
+      const double lag = f.t - postures_.back().t;
+      joint_lag_max_ = std::max(joint_lag_max_, lag);
+      if (lag > 0.010) ++frames_joints_late_;  // later than one period of 100 Hz joints
+    }
+  }
+
+  // Whether `kept` (in stamp order) will get no sample stamped at or before `t` any more: one
+  // stamped at `t` or after is in, or the next one, a period after the last, will be after `t`.
+  // Nothing kept, or clocks that do not match: nothing to wait for.
+  template <class Kept>
+  static bool reached(const Kept& kept, double t) {
+    if (kept.empty()) return true;
+    const double last = kept.back().t;
+    if (last >= t || std::abs(last - t) > kUnrelatedClocks) return true;
+    if (kept.size() < 2) return false;
+    // The period: the smallest step of the last few (a lost sample makes a longer one).
+    double period = kUnrelatedClocks;
+    for (std::size_t i = kept.size() - 1, n = 0; i > 0 && n < 8; --i, ++n) {
+      const double step = kept[i].t - kept[i - 1].t;
+      if (step > 0.0) period = std::min(period, step);
+    }
+    return last + period > t + 1e-6;
+  }
+
+  // The sample of `kept` for instant `t`: the latest stamped at or before it; if all are later,
+  // the earliest; with clocks that do not match, the latest.
+  template <class Kept>
+  static const typename Kept::value_type* at(const Kept& kept, double t) {
+    if (kept.empty()) return nullptr;
+    if (std::abs(kept.back().t - t) > kUnrelatedClocks) return &kept.back();
+    auto after = std::upper_bound(kept.begin(), kept.end(), t,
+                                  [](double x, const auto& k) { return x < k.t; });
+    return after == kept.begin() ? &kept.front() : &*std::prev(after);
+  }
+
+  // The frames held whose instant the joints and IMU reached, or that waited long enough, in
+  // order, each with the joint state and IMU sample of its instant.
+  void release_frames() {
+    const auto now = std::chrono::steady_clock::now();
+    while (!held_.empty()) {
+      const Held& h = held_.front();
+      const bool ready = reached(postures_, h.frame.t) && reached(tilts_, h.frame.t);
+      if (!ready && now < h.until && held_.size() <= kHeldAtMost) break;
+      if (!ready) ++frames_not_aligned_;
+      const Posture* p = at(postures_, h.frame.t);
+      const Tilt* t = at(tilts_, h.frame.t);
+      posture_ = p ? std::optional<Posture>(*p) : std::nullopt;
+      tilt_ = t ? std::optional<Tilt>(*t) : std::nullopt;
+      interpret_frame(h.frame);
+      held_.pop_front();
+    }
+  }
+
+  void interpret_frame(const Frame& f) {
     // A reading is a fraction of the sensor's full scale: [0, 1]. Anything else is not a
     // reading (NaN, negative, 1e30) and must not reach the baseline or a touch.
     if (f.pressure.size() == robot_.sensor_count()) {
@@ -512,9 +598,12 @@ class Service::Impl {
       if (verbose_) {
         std::fprintf(stderr,
                      "tbt-interpreter: episode %llu: unexplained contact:%s (model: standing %s, "
-                     "load %.2f N, up %.3f %.3f %.3f)\n",
+                     "load %.2f N, up %.3f %.3f %.3f; frame t=%.3f, joints t=%.3f, imu t=%.3f, "
+                     "fastest joint %.2f rad/s)\n",
                      static_cast<unsigned long long>(detector_.id()), why.c_str(),
-                     expected_.standing ? "yes" : "no", expected_.load, up_.x(), up_.y(), up_.z());
+                     expected_.standing ? "yes" : "no", expected_.load, up_.x(), up_.y(), up_.z(),
+                     f.t, posture_ ? posture_->t : -1.0, tilt_ ? tilt_->t : -1.0,
+                     posture_ ? posture_->fastest : 0.0);
       }
     }
     if (*event == tbt::interp::EpisodeEvent::kStarted) {
@@ -629,9 +718,13 @@ class Service::Impl {
       last_contact_print_ = f.t;
       std::fprintf(stderr,
                    "tbt-interpreter: contact model: standing %s, fallen %s, soles carry %.2f N "
-                   "(predicted %.2f), worst %s, self-contact: %s\n",
+                   "(predicted %.2f), worst %s, self-contact: %s; joints came up to %.0f ms after "
+                   "the skin, %llu frames before their joints, %llu went unaligned\n",
                    expected_.standing ? "yes" : "no", fallen_ ? "yes" : "no", measured,
-                   expected_.load, worst >= 0 ? buf : "-", self.empty() ? "none" : self.c_str());
+                   expected_.load, worst >= 0 ? buf : "-", self.empty() ? "none" : self.c_str(),
+                   joint_lag_max_ * 1e3, static_cast<unsigned long long>(frames_joints_late_),
+                   static_cast<unsigned long long>(frames_not_aligned_));
+      joint_lag_max_ = 0.0;
     }
   }
 
@@ -846,6 +939,10 @@ class Service::Impl {
     diagnostics_->set_value("interpretations", std::to_string(interpretations_));
     diagnostics_->set_value("rejected", std::to_string(rejected_));
     diagnostics_->set_value("episodes_aborted", std::to_string(aborted_));
+    // Frames that waited for their instant's joint state or IMU sample in vain (kHoldAtMost).
+    diagnostics_->set_value("tactile.frames_unaligned", std::to_string(frames_not_aligned_));
+    // Frames that came more than 10 ms (of the robot's clock) before their joint state.
+    diagnostics_->set_value("tactile.frames_before_joints", std::to_string(frames_joints_late_));
     const bool silent =
         std::chrono::steady_clock::now() - last_frame_at_ > kSkinSilence;  // none yet: epoch
     const char* skin = silent ? "no frames" : detector_.settled() ? "ready" : "settling";
@@ -876,8 +973,18 @@ class Service::Impl {
   std::deque<std::pair<smsg::JointState_, WriterKey>> joint_samples_;
   std::deque<std::pair<smsg::Imu_, WriterKey>> imu_samples_;
   // run()'s own from here on.
-  std::optional<Posture> posture_;  // the latest joint state of the writer listened to
-  std::optional<Tilt> tilt_;        // the latest IMU sample of the writer listened to
+  std::deque<Posture> postures_;  // of the writer listened to, the last kStampsKept
+  std::deque<Tilt> tilts_;        // likewise
+  // The joint state and IMU sample of the instant of the frame being interpreted.
+  std::optional<Posture> posture_;
+  std::optional<Tilt> tilt_;
+  struct Held {
+    Frame frame;
+    std::chrono::steady_clock::time_point until;  // then it goes with what there is
+  };
+  std::deque<Held> held_;
+  std::uint64_t frames_joints_late_ = 0, frames_not_aligned_ = 0;
+  double joint_lag_max_ = 0.0;  // s, since the last verbose report
   Listened tactile_source_{"tactile", "frames"};
   Listened joint_source_{"joint_states", "samples"};
   Listened imu_source_{"imu", "samples"};

@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <deque>
 #include <filesystem>
 #include <functional>
 #include <mutex>
@@ -77,6 +78,7 @@ class FakeRobot {
     imu_sample_.linear_acceleration().z(9.81);
     imu_sample_.orientation().w(1.0);
     frame_.pressure().assign(robot().sensor_count(), 0.0f);
+    resting_ = frame_.pressure();
   }
   bool wait_matched() const {
     return tactile_->wait_for_matched(1, 10s) && joints_->wait_for_matched(1, 10s) &&
@@ -94,9 +96,13 @@ class FakeRobot {
       joints.header().stamp(stamp);
       imu.header().stamp(stamp);
       if (forge) forge(joints, imu);
-      joints_->write(joints);
-      imu_->write(imu);
-      std::fill(frame_.pressure().begin(), frame_.pressure().end(), 0.0f);
+      late_.emplace_back(std::move(joints), std::move(imu));
+      while (late_.size() > joint_lag) {
+        joints_->write(late_.front().first);
+        imu_->write(late_.front().second);
+        late_.pop_front();
+      }
+      frame_.pressure() = resting_;
       if (sensor >= 0) frame_.pressure()[sensor] = pressure;
       frame_.header().stamp(stamp);
       frame_.seq(frame_.seq() + 1);
@@ -110,6 +116,12 @@ class FakeRobot {
     frames(40);
   }
   tmsg::TactileFrame_& frame() { return frame_; }
+  // The posture it says it is in, and what its skin reads untouched.
+  sensor_msgs::msg::dds_::JointState_& joint_state() { return joint_state_; }
+  std::vector<float>& resting() { return resting_; }
+  // Frames by which the joint states and IMU samples of an instant come after its tactile frame
+  // (three topics delivered on their own threads, under load).
+  std::size_t joint_lag = 0;
   // What the robot says of itself in each frame from now on, changed (a broken or forged
   // driver); empty: the truth.
   std::function<void(sensor_msgs::msg::dds_::JointState_&, sensor_msgs::msg::dds_::Imu_&)> forge;
@@ -121,6 +133,8 @@ class FakeRobot {
   sensor_msgs::msg::dds_::JointState_ joint_state_;
   sensor_msgs::msg::dds_::Imu_ imu_sample_;
   tmsg::TactileFrame_ frame_;
+  std::vector<float> resting_;
+  std::deque<std::pair<sensor_msgs::msg::dds_::JointState_, sensor_msgs::msg::dds_::Imu_>> late_;
   std::int64_t ms_ = 1000000;
 };
 
@@ -610,6 +624,60 @@ TEST_F(ServiceTest, AJointStateThatIsNotTheRobotsIsRefusedAndCounted) {
     })) << "no refusal saying '"
         << b.said << "' on diagnostics";
   }
+}
+
+int sensor_named(std::string_view name) {
+  for (const auto& s : robot().sensors()) {
+    if (s.name == name) return s.id;
+  }
+  return -1;
+}
+
+// The robot sits down into a deep squat and its thighs come to rest on its calves, while the
+// joint states and IMU samples of each instant arrive 5 frames (50 ms of its clock) after the
+// tactile frame of the same instant, as under load. Each frame is read with the posture of its
+// own instant: the calves' reading is the robot's own contact, not a touch. Read with the latest
+// posture received (standing still), it was one. A real touch after it is interpreted.
+TEST_F(ServiceTest, AFrameIsReadWithThePostureOfItsOwnInstant) {
+  start(true);
+  auto bus = connect();
+  const int lcalf = sensor_named("s07.lCalf"), rcalf = sensor_named("s25.rCalf");
+  ASSERT_GE(lcalf, 0);
+  ASSERT_GE(rcalf, 0);
+  bus->robot->joint_lag = 5;
+  bus->robot->frames(20);  // standing, the joints late
+  auto& joints = bus->robot->joint_state();
+  for (const auto& [name, q] : {std::pair{"m06.lHipP", -1.2},
+                                {"m07.lKnee", 2.2},
+                                {"m08.lAnkP", -1.0},
+                                {"m12.rHipP", -1.2},
+                                {"m13.rKnee", 2.2},
+                                {"m14.rAnkP", -1.0}}) {
+    auto m = robot().motor_index(name);
+    ASSERT_TRUE(m) << name;
+    joints.position()[*m] = q;
+  }
+  bus->robot->resting()[lcalf] = 1.0f;
+  bus->robot->resting()[rcalf] = 1.0f;
+  bus->robot->frames(60);
+  bus->robot->joint_lag = 0;
+  bus->robot->frames(40);
+  const int sensor = touchable_sensor();
+  bus->robot->press(sensor);
+  std::optional<tmsg::Interpretation_> episode;
+  bus->interpretations.wait_for([&](const tmsg::Interpretation_& i) {
+    if (!i.is_final() || i.touch().size() != robot().sensor_count() || i.touch()[sensor] < 0.3f)
+      return false;
+    episode = i;
+    return true;
+  });
+  ASSERT_TRUE(episode) << "the touch after the squat was not interpreted";
+  for (const auto& i : bus->interpretations.samples()) {
+    EXPECT_EQ(i.episode_id(), episode->episode_id())
+        << "episode " << i.episode_id()
+        << " before the touch (the squat taken for a touch: " << i.end_reason() << ")";
+  }
+  EXPECT_EQ(episode->touch()[lcalf], 0.0f);
 }
 
 }  // namespace
