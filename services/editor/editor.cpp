@@ -124,16 +124,22 @@ Result<void> Editor::start() {
   auto er = participant_.make_reader(
       topics::kExamples, [this](const tmsg::TeachingExample_& e, const auto&) { on_example(e); });
   auto jr = participant_.make_reader(
-      topics::kJointStates,
-      [this](const sensor_msgs::msg::dds_::JointState_& s, const auto&) { on_joint_states(s); });
-  auto tr = participant_.make_reader(
-      topics::kTactile, [this](const tmsg::TactileFrame_& t, const auto&) { on_tactile(t); });
+      topics::kJointStates, [this](const sensor_msgs::msg::dds_::JointState_& s, const auto& info) {
+        if (from_robot(joint_source_, info, "joint_states")) on_joint_states(s);
+      });
+  auto tr = participant_.make_reader(topics::kTactile,
+                                     [this](const tmsg::TactileFrame_& t, const auto& info) {
+                                       if (from_robot(tactile_source_, info, "tactile"))
+                                         on_tactile(t);
+                                     });
   auto dr = participant_.make_reader(topics::kDiagnostics,
                                      [this](const tmsg::Diagnostics_& x, const auto& info) {
                                        on_diagnostics(x, dds::participant_of(info));
                                      });
   auto mr = participant_.make_reader(
-      topics::kImu, [this](const sensor_msgs::msg::dds_::Imu_& m, const auto&) { on_imu(m); });
+      topics::kImu, [this](const sensor_msgs::msg::dds_::Imu_& m, const auto& info) {
+        if (from_robot(imu_source_, info, "imu")) on_imu(m);
+      });
   if (!ir || !pr || !er || !jr || !tr || !dr || !mr)
     return make_error("cannot create the editor's readers");
   imu_reader_ = std::move(*mr);
@@ -188,6 +194,8 @@ json Editor::state_locked() {
           {"teach_failed", counters.failed},
           {"ratio", counters.ratio()},
           {"refused_interpretations", session_.refused_interpretations()},
+          {"ignored_robot_samples", ignored_robot_samples_},
+          {"refused_pedals", refused_pedals_},
           {"pending_teach", session_.pending_teach()},
           {"loop", session_.loop()},
           {"speed", session_.speed()},
@@ -566,9 +574,26 @@ void Editor::on_interpretation(const tmsg::Interpretation_& i) {
   events_.publish("interpretation", to_text(j));
 }
 
+// A pedal from the bus makes joints compliant and teaches: a sample whose source is not a short
+// printable name (UTF-8, no control characters, at most 64 bytes) is broken or forged and is
+// refused whole, counted, never half-applied with its name replaced.
 void Editor::on_pedal(bool pressed, const std::string& source) {
   std::lock_guard<std::mutex> l(mutex_);
-  session_.pedal(pressed, to_valid_utf8(source), now_locked());
+  constexpr std::size_t kMaxSource = 64;
+  const bool printable = source.size() <= kMaxSource && is_valid_utf8(source) &&
+                         std::none_of(source.begin(), source.end(), [](char c) {
+                           return static_cast<unsigned char>(c) < 0x20 || c == 0x7f;
+                         });
+  if (!printable) {
+    ++refused_pedals_;
+    const std::string shown = to_valid_utf8(source.substr(0, kMaxSource));
+    session_.report_error("refused a pedal sample from '" + shown +
+                          (source.size() > kMaxSource ? "…" : "") +
+                          "': its source is not a printable name of at most 64 bytes of UTF-8");
+    flush_locked();
+    return;
+  }
+  session_.pedal(pressed, source, now_locked());
   flush_locked();
 }
 
@@ -724,6 +749,27 @@ Result<json> Editor::edit_example(std::uint64_t id, ExampleAction action) {
   auto it = examples_.find(id);
   if (it == examples_.end()) return make_error(ErrorCode::kNotFound, "no " + what + " any more");
   return example_json(it->second);
+}
+
+// The robot's topics are listened to from one writer each, the first still speaking: a second
+// robot, a replay or a hostile peer on the bus is counted and named, never blended in (its
+// joint_states would keep a lost robot "up" and feed the posture the page shows and teaches).
+bool Editor::from_robot(dds::SourceSelector& selector,
+                        const eprosima::fastdds::dds::SampleInfo& info, const char* topic) {
+  std::lock_guard<std::mutex> l(mutex_);
+  const auto verdict = selector.offer(dds::writer_of(info), Clock::now());
+  if (verdict != dds::SourceSelector::Verdict::kIgnored) return true;
+  ++ignored_robot_samples_;
+  if (Clock::now() - last_ignored_report_ >= std::chrono::seconds(1)) {
+    last_ignored_report_ = Clock::now();
+    const std::string what = std::string(topic) + " from a second source, " +
+                             dds::describe(*selector.last_ignored()) + ", ignored (listening to " +
+                             dds::describe(*selector.current()) + ")";
+    diagnostics_->set_value("second_robot_source", what);
+    std::fprintf(stderr, "tbt-editor: %s; %llu samples so far\n", what.c_str(),
+                 static_cast<unsigned long long>(ignored_robot_samples_));
+  }
+  return false;
 }
 
 void Editor::on_joint_states(const sensor_msgs::msg::dds_::JointState_& s) {

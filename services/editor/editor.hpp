@@ -22,6 +22,7 @@
 #include "tbt/core/text.hpp"
 #include "tbt/dds/diagnostics.hpp"
 #include "tbt/dds/participant.hpp"
+#include "tbt/dds/source_selector.hpp"
 #include "tbt/dds/topics.hpp"
 #include "tbt/motion/motion.hpp"
 #include "tbt/robot/description.hpp"
@@ -135,6 +136,8 @@ class Editor {
   json example_json(const tbt_msgs::msg::dds_::TeachingExample_& e) const;
   std::string user_locked() const;  // the user profile in use ("" when not known yet)
   void on_example(const tbt_msgs::msg::dds_::TeachingExample_& e);
+  bool from_robot(dds::SourceSelector& selector, const eprosima::fastdds::dds::SampleInfo& info,
+                  const char* topic);
   void on_joint_states(const sensor_msgs::msg::dds_::JointState_& s);
   void on_tactile(const tbt_msgs::msg::dds_::TactileFrame_& t);
   void on_imu(const sensor_msgs::msg::dds_::Imu_& m);
@@ -181,6 +184,13 @@ class Editor {
   std::optional<dds::ParticipantKey> simulator_key_;  // the simulator that last spoke
   bool robot_fallen_ = false;  // tbt-sim's diagnostics say fallen (trunk tilted past 45 deg)
   std::string robot_error_;    // the robot's diagnostics at the error level (its message)
+  // One writer per robot topic (dds/source_selector.hpp); the others' samples counted.
+  dds::SourceSelector joint_source_{std::chrono::seconds(1)};
+  dds::SourceSelector imu_source_{std::chrono::seconds(1)};
+  dds::SourceSelector tactile_source_{std::chrono::seconds(1)};
+  std::uint64_t ignored_robot_samples_ = 0;
+  std::uint64_t refused_pedals_ = 0;  // pedal samples from the bus whose source is not a name
+  Clock::time_point last_ignored_report_{};
   std::optional<Eigen::Quaterniond> imu_orientation_;  // world <- IMU frame
   Clock::time_point last_imu_{};
   std::string interpreter_user_, interpreter_config_, interpreter_skin_, interpreter_host_;

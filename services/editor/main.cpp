@@ -14,6 +14,8 @@
 // Last: it pulls in <resolv.h>, whose `_res` macro breaks Eigen headers included after it.
 #include <httplib.h>
 
+#include "task_pool.hpp"  // after Eigen: httplib.h brings <resolv.h>, whose _res macro breaks Eigen
+
 namespace {
 
 constexpr const char* kUsage =
@@ -90,8 +92,9 @@ int main(int argc, char** argv) {
   }
 
   httplib::Server server;
-  // SSE streams hold a worker each: room for several pages and scripts at once.
-  server.new_task_queue = [] { return new httplib::ThreadPool(16); };
+  // A connection holds a worker until answered (an SSE stream for good, a slow client for as
+  // long as it trickles): workers grow with the connections, up to 128 (task_pool.hpp).
+  server.new_task_queue = [] { return new tbt::editor::GrowingPool(128); };
   const std::string host = args->get("http-host", "127.0.0.1");
   tbt::editor::ApiOptions api;
   api.static_dir = args->get("web", TBT_DEFAULT_WEB_DIR);

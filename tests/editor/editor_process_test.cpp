@@ -1,8 +1,14 @@
 // tbt-editor with tbt-sim, as processes, driven through the editor's control API exactly as the
 // page or a script drives it.
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -416,7 +422,7 @@ TEST_F(EditorProcess, BusTextThatIsNotUtf8ReachesThePageReplaced) {
   ASSERT_TRUE((*dw)->wait_for_matched(1, std::chrono::seconds(10)));
   tbt_msgs::msg::dds_::Pedal_ pedal;
   pedal.header().stamp(tbt::dds::stamp_now());
-  pedal.pressed(true);  // nothing touched yet: ignored, and last_error names the source
+  pedal.pressed(true);  // refused, and last_error names the source
   pedal.source("foot\xFF");
   ASSERT_TRUE((*pw)->write(pedal));
   tbt_msgs::msg::dds_::Diagnostics_ d;
@@ -443,6 +449,7 @@ TEST_F(EditorProcess, BusTextThatIsNotUtf8ReachesThePageReplaced) {
       std::find_if(events.begin(), events.end(), [](const auto& e) { return e.type == "state"; });
   ASSERT_NE(st, events.end()) << "the event stream carries the state";
   EXPECT_EQ(st->data["user"], "us" + replaced + "er");
+  EXPECT_EQ(state()["refused_pedals"], 1) << "a pedal whose source is not UTF-8 is refused whole";
   EXPECT_TRUE(editor_->running());
 }
 
@@ -567,4 +574,87 @@ TEST_F(EditorProcess, EventStreamsCannotStarveTheApi) {
   EXPECT_FALSE(events.empty()) << "a stream opens again once the others are closed";
 }
 
+// Slow clients (a header a byte at a time, as a slowloris attack sends it) hold a worker each for
+// as long as they trickle: forty of them, more than the old fixed pool of 16, and the API still
+// answers.
+TEST_F(EditorProcess, SlowClientsCannotStarveTheApi) {
+  constexpr int kSlow = 40;
+  std::vector<int> sockets;
+  for (int i = 0; i < kSlow; ++i) {
+    const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    ASSERT_GE(fd, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<std::uint16_t>(port_));
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ASSERT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+    const std::string start = "GET /api/state HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: ";
+    ASSERT_EQ(::send(fd, start.data(), start.size(), MSG_NOSIGNAL),
+              static_cast<ssize_t>(start.size()));
+    sockets.push_back(fd);
+  }
+  std::atomic<bool> stop{false};
+  std::thread trickle([&] {
+    while (!stop) {
+      for (int fd : sockets) (void)::send(fd, "x", 1, MSG_NOSIGNAL);  // within the read timeout
+      std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    }
+  });
+  for (int i = 0; i < 5; ++i) {
+    EXPECT_EQ(api_->get("/api/state").status, 200) << "request " << i << " was not answered";
+    EXPECT_EQ(api_->post("/api/keyframes", {{"time", 0.5 * i}}).status, 200);
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  }
+  stop = true;
+  trickle.join();
+  for (int fd : sockets) ::close(fd);
+}
+
 }  // namespace
+
+// A second writer on the robot's topics (another robot, a replay, a hostile peer) is counted and
+// named, never blended in: the posture the page shows, teaches and soft-starts from stays the
+// simulator's while another participant says the neck is turned.
+TEST_F(EditorProcess, ASecondRobotSourceIsIgnoredAndCounted) {
+  auto real = client_->joint_probe().wait_any(std::chrono::seconds(5));
+  ASSERT_TRUE(real);
+  ASSERT_FALSE(real->name().empty());
+  ASSERT_EQ(real->name()[0], "m00.neckY");
+  const double forged_neck = real->position()[0] + 0.8;
+  auto jw = client_->participant().make_writer(tbt::topics::kJointStates);
+  ASSERT_TRUE(jw);
+  ASSERT_TRUE((*jw)->wait_for_matched(1, std::chrono::seconds(10)));
+  std::atomic<bool> stop{false};
+  std::thread forger([&] {
+    auto forged = *real;
+    forged.position()[0] = forged_neck;
+    while (!stop) {
+      forged.header().stamp(tbt::dds::stamp_now());
+      (void)(*jw)->write(forged);
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  });
+  int joints_seen = 0, forged_seen = 0;
+  auto events = api_->read_events(
+      [&](const auto& ev) {
+        joints_seen = forged_seen = 0;
+        for (const auto& e : ev) {
+          if (e.type != "joints") continue;
+          ++joints_seen;
+          if (std::abs(e.data["position"][0].template get<double>() - forged_neck) < 0.2) {
+            ++forged_seen;
+          }
+        }
+        return joints_seen >= 40;
+      },
+      std::chrono::seconds(20));
+  const bool counted = api_->wait_state(
+      [](const json& s) { return s["ignored_robot_samples"].get<std::uint64_t>() >= 20; });
+  stop = true;
+  forger.join();
+  EXPECT_GE(joints_seen, 40) << "the page's event stream carries the joints";
+  EXPECT_EQ(forged_seen, 0) << "the second writer's neck reached the page";
+  EXPECT_TRUE(counted) << state().dump();
+  auto st = state();
+  EXPECT_TRUE(st["health"]["robot"].get<bool>());
+}
