@@ -31,6 +31,11 @@ tbt_add_process_test(tbt_editor_process_test SOURCES editor/editor_process_test.
 tbt_add_process_test(tbt_recorder_process_test SOURCES recorder/recorder_process_test.cpp LIBS tbt::mcap)
 tbt_add_process_test(tbt_fault_process_test SOURCES faults/fault_process_test.cpp LIBS tbt::mcap)
 tbt_add_process_test(tbt_teaching_process_test SOURCES editor/teaching_process_test.cpp LIBS tbt::robot)
+# A hostile HTTP client: random requests from several threads against the running editor.
+tbt_add_process_test(tbt_http_fuzz_process_test SOURCES editor/http_fuzz_process_test.cpp)
+# The soft speed bound with every core busy (stress-ng): the command carries it, not the timing.
+tbt_add_process_test(tbt_under_load_process_test SOURCES editor/under_load_process_test.cpp
+                     LIBS tbt::robot)
 add_subdirectory(bridge)  # tbt-sim as the board behind tbt-bridge (hw/)
 
 add_subdirectory(interop)

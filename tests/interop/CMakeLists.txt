@@ -38,3 +38,18 @@ if(TARGET tbt-sim)
   set_tests_properties(interop.cyclone_receives_tactile PROPERTIES
                        TIMEOUT 60 SKIP_RETURN_CODE 77 LABELS "interop;process")
 endif()
+
+# A hostile peer on the bus: Cyclone DDS publishes malformed samples on every topic the whole
+# stack (deploy/launch.sh all) reads; every process lives, the robot stays put, nothing is stored.
+add_executable(tbt_cyclone_bus_fuzzer cyclone_bus_fuzzer.cpp)
+target_link_libraries(tbt_cyclone_bus_fuzzer PRIVATE tbt_cyclone_idl tbt::warnings)
+if(TARGET tbt-sim AND TARGET tbt-editor)
+  tbt_next_domain_id(bus_fuzz_domain)
+  math(EXPR bus_fuzz_port "19000 + ${bus_fuzz_domain}")
+  add_test(NAME interop.malformed_samples_on_every_topic
+           COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/run_bus_fuzz.sh" "${TBT_SOURCE_ROOT}"
+                   "${CMAKE_BINARY_DIR}" $<TARGET_FILE:tbt_cyclone_bus_fuzzer> ${bus_fuzz_domain}
+                   ${bus_fuzz_port} "${CMAKE_BINARY_DIR}/test-output/bus_fuzz" 15)
+  set_tests_properties(interop.malformed_samples_on_every_topic PROPERTIES
+                       TIMEOUT 240 SKIP_RETURN_CODE 77 LABELS "interop;process")
+endif()
