@@ -211,6 +211,14 @@ Result<void> FastStudio::set_posture(std::span<const double> posture) {
   return {};
 }
 
+Result<void> FastStudio::keep_keyframe() {
+  if (session_.motion().find_keyframe(session_.playhead())) return {};
+  if (auto ok = session_.insert_keyframe(session_.playhead(), session_.posture()); !ok)
+    return std::unexpected(ok.error());
+  keyframes_changed();
+  return {};
+}
+
 void FastStudio::keyframes_changed() {
   (void)session_.take_outbox();  // nothing here publishes: no bus
   if (interpreter_.options().projection_gamma < 0.0) return;

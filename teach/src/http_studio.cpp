@@ -271,4 +271,18 @@ Result<void> HttpStudio::set_posture(std::span<const double> posture) {
   return {};
 }
 
+Result<void> HttpStudio::keep_keyframe() {
+  auto st = state();
+  if (!st) return std::unexpected(st.error());
+  if (st->body.contains("keyframe_here") && !st->body["keyframe_here"].is_null())
+    return {};  // its index
+  // Without a position the editor takes the posture at the playhead.
+  if (auto ok =
+          call("POST", "/api/keyframes", json{{"time", st->body.value("playhead", 0.0)}}.dump());
+      !ok) {
+    return std::unexpected(ok.error());
+  }
+  return {};
+}
+
 }  // namespace tbt::teach

@@ -66,8 +66,7 @@ class Reader {
   // `name` (a member's name) names a joint; the error is at `at`.
   Result<int> motor(const std::string& name, const Node& at) const {
     if (auto it = motors_.find(name); it != motors_.end()) return static_cast<int>(it->second);
-    return at.fail("no joint " + named(name) + " among the motors of robot " +
-                   named(robot_.name));
+    return at.fail("no joint " + named(name) + " among the motors of robot " + named(robot_.name));
   }
 
   Result<int> sensor(const Node& name_value) const {

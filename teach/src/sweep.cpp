@@ -99,9 +99,8 @@ std::vector<Config> standard_configs(double gamma, double context_floor) {
   std::vector<Config> out;
   for (const char* kernel : {"tbt", "tbt-norm", "tbt-avg", "naive", "knn"}) {
     for (const Set& s : sets) {
-      out.push_back(
-          *make_config(kernel, s.residual, s.gamma ? gamma : -1.0, s.symmetry, s.balance,
-                       context_floor));
+      out.push_back(*make_config(kernel, s.residual, s.gamma ? gamma : -1.0, s.symmetry, s.balance,
+                                 context_floor));
     }
   }
   if (context_floor > 0.0) {
@@ -169,7 +168,8 @@ std::string runs_csv(const std::vector<RunRow>& rows) {
   std::ostringstream s;
   s << "config,teacher,seed,touches,taught,accepted,missed,misplaced,slider_joints,edits,ratio,"
        "ratio_q1,ratio_q4,final_error,final_rms,keyframes,keyframes_within,modelled_min,"
-       "editor_min,wall_s,taught_new,taught_misplaced,taught_wrong,taught_small,taught_large\n";
+       "editor_min,wall_s,taught_new,taught_misplaced,taught_wrong,taught_small,taught_large,"
+       "noticed,corrections_per_touch\n";
   for (const RunRow& r : rows) {
     const RunMetrics& m = r.metrics;
     s << r.config << ',' << r.teacher << ',' << r.seed << ',' << m.touches << ',' << m.taught << ','
@@ -179,15 +179,15 @@ std::string runs_csv(const std::vector<RunRow>& rows) {
       << fixed(m.final_rms, 4) << ',' << m.keyframes << ',' << m.keyframes_within << ','
       << fixed(m.modelled_minutes, 2) << ',' << fixed(m.editor_minutes, 2) << ','
       << fixed(m.wall_s, 4) << ',' << m.taught_new << ',' << m.taught_misplaced << ','
-      << m.taught_wrong << ',' << m.taught_small << ',' << m.taught_large << '\n';
+      << m.taught_wrong << ',' << m.taught_small << ',' << m.taught_large << ',' << m.noticed << ','
+      << fixed(m.corrections_per_touch, 4) << '\n';
   }
   return s.str();
 }
 
-std::string best_config(const std::vector<RunRow>& rows, const std::vector<Config>& configs) {
-  std::string best;
+BestConfig best_config(const std::vector<RunRow>& rows, const std::vector<Config>& configs) {
+  BestConfig best;
   double best_taught = 1e300;
-  bool best_ok = false;
   for (const Config& c : configs) {
     if (c.protocol) continue;
     // Sum over teachers of the mean over seeds.
@@ -205,13 +205,35 @@ std::string best_config(const std::vector<RunRow>& rows, const std::vector<Confi
     double taught = 0.0;
     for (const auto& [teacher, sn] : per_teacher) taught += sn.first / sn.second;
     const bool ok = within >= 0.9 * runs;
-    if (best.empty() || (ok && !best_ok) || (ok == best_ok && taught < best_taught)) {
-      best = c.name;
+    const double share = static_cast<double>(within) / runs;
+    const double best_share = best.runs ? static_cast<double>(best.within) / best.runs : -1.0;
+    bool better = best.name.empty() || (ok && !best.qualified);
+    if (!better && ok == best.qualified) {
+      // Among the qualified the fewest teachings; among the rest the most runs within first.
+      better = ok ? taught < best_taught
+                  : share > best_share || (share == best_share && taught < best_taught);
+    }
+    if (better) {
+      best = {c.name, ok, runs, within};
       best_taught = taught;
-      best_ok = ok;
     }
   }
   return best;
+}
+
+std::string best_config_sentence(const BestConfig& best) {
+  std::ostringstream s;
+  if (best.name.empty()) return "No configuration ran.";
+  if (best.qualified) {
+    s << "Fewest teachings among the configurations with at least 90 % of the runs within 1.5 x "
+         "tolerance: **"
+      << best.name << "**.";
+  } else {
+    s << "**No configuration had at least 90 % of its runs within 1.5 x tolerance.** The one "
+         "with the most runs within (then the fewest teachings), marked below, is **"
+      << best.name << "** (" << best.within << " of " << best.runs << " runs).";
+  }
+  return s.str();
 }
 
 Result<std::vector<RunRow>> parse_runs_csv(std::string_view text,
@@ -261,6 +283,13 @@ Result<std::vector<RunRow>> parse_runs_csv(std::string_view text,
       std::size_t* why[] = {&m.taught_new, &m.taught_misplaced, &m.taught_wrong, &m.taught_small,
                             &m.taught_large};
       for (std::size_t i = 0; i < 5; ++i) *why[i] = std::stoull(f[20 + i]);
+      // Written since the corrections were counted (earlier files: taught only).
+      if (f.size() >= 27) {
+        m.noticed = std::stoull(f[25]);
+        m.corrections_per_touch = std::stod(f[26]);
+      } else {
+        m.corrections_per_touch = m.ratio;
+      }
     } catch (const std::exception&) {
       return make_error("runs.csv:" + std::to_string(line_no) + ": a field is not a number");
     }
@@ -289,7 +318,9 @@ std::string summary_markdown(const std::vector<RunRow>& rows, const std::vector<
     for (const Config& c : configs) seeds = std::max(seeds, cell_rows(c.name, p.name).size());
   }
   s << "Mean ± sd over " << seeds << " seeds per cell. *taught* = instructions taught (pedal), "
-    << "*ratio* = taught / touches over the session, *Q1*/*Q4* = the ratio over the first/last "
+    << "*ratio* = taught / touches over the session, *corr* = every correction (teachings, "
+    << "joints set by sliders, touches undone and redone) / touches, *Q1*/*Q4* = the ratio over "
+       "the first/last "
     << "quarter of the touches, *err* = largest final |target − posture| over all keyframes and "
     << "joints (mrad), *kf ok* = keyframes within tolerance, *min* = modelled teacher minutes. "
     << "Goals per run: **F** Q4 < Q1/2, **P** ratio < 11 %, **T** err ≤ tolerance "
@@ -297,8 +328,9 @@ std::string summary_markdown(const std::vector<RunRow>& rows, const std::vector<
   for (const Profile& p : profiles) {
     s << "### Teacher `" << p.name << "` (tolerance " << fixed(p.tolerance * 1000.0, 0) << " mrad, "
       << p.keyframes.size() << " keyframes)\n\n";
-    s << "| config | touches | taught | ratio % | Q1 % | Q4 % | err mrad | kf ok | min | F | P | T "
-         "|\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    s << "| config | touches | taught | ratio % | corr % | Q1 % | Q4 % | err mrad | kf ok | min | "
+         "F "
+         "| P | T |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (const Config& c : configs) {
       const auto cell = cell_rows(c.name, p.name);
       if (cell.empty()) continue;
@@ -314,6 +346,9 @@ std::string summary_markdown(const std::vector<RunRow>& rows, const std::vector<
         << pm(collect(cell, [](const RunRow& r) { return double(r.metrics.touches); }), 1) << " | "
         << pm(collect(cell, [](const RunRow& r) { return double(r.metrics.taught); }), 1) << " | "
         << pm(collect(cell, [](const RunRow& r) { return r.metrics.ratio; }), 1, 100.0) << " | "
+        << pm(collect(cell, [](const RunRow& r) { return r.metrics.corrections_per_touch; }), 1,
+              100.0)
+        << " | "
         << pm(collect(cell, [](const RunRow& r) { return r.metrics.ratio_first_quarter; }), 1,
               100.0)
         << " | "

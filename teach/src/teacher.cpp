@@ -401,6 +401,7 @@ Result<RunMetrics> run_teacher(const Profile& profile, const robot::Description&
       record.error_after = max_abs(difference(target.posture, p));
       out.log.push_back(std::move(record));
     }
+    if (auto ok = studio.keep_keyframe(); !ok) return std::unexpected(ok.error());
   }
 
   // What the motion is now, keyframe by keyframe.
@@ -418,6 +419,10 @@ Result<RunMetrics> run_teacher(const Profile& profile, const robot::Description&
                       : std::sqrt(sum2 / static_cast<double>(profile.keyframes.size() * m));
   out.ratio =
       out.touches ? static_cast<double>(out.taught) / static_cast<double>(out.touches) : 0.0;
+  out.corrections_per_touch =
+      out.touches ? static_cast<double>(out.taught + out.slider_joints + out.noticed) /
+                        static_cast<double>(out.touches)
+                  : 0.0;
   const std::size_t quarter = out.touches / 4;
   if (quarter > 0) {
     out.ratio_first_quarter = taught_ratio(out.log, 0, quarter);

@@ -13,7 +13,9 @@
 namespace tbt::teach {
 namespace {
 
-const robot::Description& robot() { return robot::Description::shipped(); }
+const robot::Description& robot() {
+  return robot::Description::shipped();
+}
 
 int motor(const char* name) {
   return *robot().motor_index(name);
@@ -104,6 +106,38 @@ TEST(Teacher, DeterministicForASeed) {
   EXPECT_FALSE(same);
 }
 
+// A keyframe whose posture is already right when the teacher reaches it (a hold: equal to the
+// interpolation there) is still made, as a user clicks "add keyframe". In a motion that already
+// reaches past it (a motion being revised), a keyframe put between its neighbours later would
+// otherwise move it: the instant stayed interpolated and the final check found it off.
+TEST(Teacher, AHoldKeyframeIsKeptWhenItsNeighboursChangeLater) {
+  const char* const kHold = R"({
+    "format": "tbt-teacher", "version": 1, "name": "hold", "seed": 5, "tolerance": 0.05,
+    "target": {"keyframes": [
+      {"time": 1.0, "posture": {"m16.lShP": -1.2}},
+      {"time": 1.5, "posture": {"m16.lShP": -1.2}},
+      {"time": 2.0, "posture": {"m16.lShP": -2.1}}
+    ]},
+    "protocol": {"rules": [
+      {"name": "l-fwd", "sensors": ["s61.lUpArmB"], "change": {"m16.lShP": -0.3}},
+      {"name": "l-back", "sensors": ["s60.lUpArmF"], "change": {"m16.lShP": 0.3}}
+    ]},
+    "noise": {"pressure": 0.0, "placement": 0.0, "show": 0.0, "show_fraction": [1.0, 1.0]}
+  })";
+  const Profile p = parse(kHold);
+  ASSERT_EQ(p.keyframes.size(), 3u);
+  FastStudio studio(robot(), recommended_config().options, p.start, p.seed);
+  // The motion being revised ends at 10 s with the arm where the hold has it.
+  ASSERT_TRUE(studio.seek(10.0));
+  std::vector<double> end = p.start;
+  end[static_cast<std::size_t>(motor("m16.lShP"))] = -1.2;
+  ASSERT_TRUE(studio.set_posture(end));
+  auto m = run_teacher(p, robot(), studio, p.seed);
+  ASSERT_TRUE(m) << m.error().message;
+  EXPECT_EQ(m->keyframes_within, 3u) << "final error " << m->final_error;
+  EXPECT_LE(m->final_error, p.tolerance);
+}
+
 TEST(Teacher, ConvergesWithinToleranceInFastMode) {
   const Profile p = parse(kArms);
   auto m = run_fast(p, robot(), recommended_config().options, p.seed);
@@ -140,6 +174,7 @@ class DeafStudio : public Studio {
     posture_.assign(posture.begin(), posture.end());
     return {};
   }
+  Result<void> keep_keyframe() override { return {}; }
   std::vector<std::set<int>> pressed_;
 
  private:
@@ -344,7 +379,8 @@ TEST(Protocol, ReadsTheRulesThePressedSensorsMake) {
   got = read({{sensor("s83.chin"), 0.5, 0.3}}, standing);
   EXPECT_TRUE(std::ranges::all_of(got, [](double v) { return v == 0.0; }));
   std::vector<double> at_limit = standing;
-  at_limit[motor("m16.lShP")] = robot().motor_joint(static_cast<std::size_t>(motor("m16.lShP"))).lower + 0.1;
+  at_limit[motor("m16.lShP")] =
+      robot().motor_joint(static_cast<std::size_t>(motor("m16.lShP"))).lower + 0.1;
   got = read({{l, 0.5, 0.3}}, at_limit);
   EXPECT_NEAR(got[motor("m16.lShP")], -0.1, 1e-12);
 }
@@ -391,6 +427,10 @@ TEST(Sweep, MatrixOutputsAndBest) {
     EXPECT_EQ((*back)[i].metrics.taught, (*rows)[i].metrics.taught);
     EXPECT_EQ((*back)[i].metrics.taught_small, (*rows)[i].metrics.taught_small);
     EXPECT_NEAR((*back)[i].metrics.final_error, (*rows)[i].metrics.final_error, 1e-4);
+    EXPECT_EQ((*back)[i].metrics.noticed, (*rows)[i].metrics.noticed);
+    EXPECT_NEAR((*back)[i].metrics.corrections_per_touch, (*rows)[i].metrics.corrections_per_touch,
+                1e-4);
+    EXPECT_GE((*rows)[i].metrics.corrections_per_touch, (*rows)[i].metrics.ratio);
     EXPECT_DOUBLE_EQ((*back)[i].tolerance, p.tolerance);
   }
   EXPECT_FALSE(parse_runs_csv("header\ntbt,arms,1,2\n", {p})) << "too few fields";
@@ -398,7 +438,8 @@ TEST(Sweep, MatrixOutputsAndBest) {
   for (int i = 0; i < 22; ++i) stranger += ",0";
   EXPECT_FALSE(parse_runs_csv(stranger, {p})) << "a teacher not among the profiles";
   // (On a session this short the kernels hardly differ: no claim about which is best here.)
-  const std::string best = best_config(*rows, configs);
+  const BestConfig best_of = best_config(*rows, configs);
+  const std::string& best = best_of.name;
   EXPECT_TRUE(best == "tbt-avg" || best == "naive") << best;
   const std::string md = summary_markdown(*rows, configs, {p}, best);
   EXPECT_NE(md.find("### Teacher `arms`"), std::string::npos);
@@ -420,4 +461,40 @@ TEST(Sweep, MatrixOutputsAndBest) {
 }
 
 }  // namespace
+// The summary says plainly when no configuration qualifies (it once called the fewest teachings
+// "best among those with >= 90 % of runs within 1.5 x tolerance" at 80 %).
+TEST(Sweep, BestConfigSaysWhenNoneQualifies) {
+  auto rows_of = [](const std::string& config, int runs, int within, std::size_t taught) {
+    std::vector<RunRow> rows;
+    for (int i = 0; i < runs; ++i) {
+      RunRow r;
+      r.config = config;
+      r.teacher = "t";
+      r.tolerance = 0.01;
+      r.seed = static_cast<std::uint64_t>(i);
+      r.metrics.taught = taught;
+      r.metrics.final_error = i < within ? 0.01 : 0.1;
+      rows.push_back(r);
+    }
+    return rows;
+  };
+  const std::vector<Config> configs = {{"a", {}, false}, {"b", {}, false}, {"floor", {}, true}};
+  std::vector<RunRow> rows = rows_of("a", 10, 8, 5);
+  for (auto& r : rows_of("b", 10, 6, 1)) rows.push_back(r);
+  for (auto& r : rows_of("floor", 10, 10, 0)) rows.push_back(r);
+  BestConfig none = best_config(rows, configs);
+  EXPECT_FALSE(none.qualified);
+  EXPECT_EQ(none.name, "a") << "the most runs within, not the fewest teachings";
+  EXPECT_EQ(none.within, 8);
+  EXPECT_NE(best_config_sentence(none).find("No configuration had"), std::string::npos);
+  EXPECT_NE(best_config_sentence(none).find("8 of 10"), std::string::npos);
+  for (auto& r : rows_of("c", 10, 9, 9)) rows.push_back(r);
+  std::vector<Config> more = configs;
+  more.push_back({"c", {}, false});
+  BestConfig c = best_config(rows, more);
+  EXPECT_TRUE(c.qualified);
+  EXPECT_EQ(c.name, "c") << "qualified beats fewer teachings";
+  EXPECT_EQ(best_config_sentence(c).find("No configuration"), std::string::npos);
+}
+
 }  // namespace tbt::teach

@@ -200,15 +200,16 @@ int sweep(const cli::Args& args, const robot::Description& robot) {
   const fs::path out = args.get("out");
   fs::create_directories(out, ec);
   if (ec) return failure(out.string() + ": " + ec.message());
-  const std::string best = teach::best_config(*rows, configs);
+  const teach::BestConfig best_of = teach::best_config(*rows, configs);
+  const std::string& best = best_of.name;
   std::ostringstream md;
   md << "# tbt-teach sweep\n\n"
      << configs.size() << " configurations x " << profiles.size() << " teachers, " << rows->size()
      << " runs";
   if (!args.has("from")) md << " in " << fixed(wall, 1) << " s (" << *jobs << " thread(s))";
-  md << "; gamma = " << *gamma << " rad^2; measured context noise: joints "
-     << measurement->joint_sd << " rad, tilt " << measurement->tilt_sd << " rad (sd). Fewest teachings among the configurations with at "
-     << "least 90 % of the runs within 1.5 x tolerance: **" << best << "**.\n\n"
+  md << "; gamma = " << *gamma << " rad^2; measured context noise: joints " << measurement->joint_sd
+     << " rad, tilt " << measurement->tilt_sd << " rad (sd). "
+     << teach::best_config_sentence(best_of) << "\n\n"
      << teach::summary_markdown(*rows, configs, profiles, best);
   // From an earlier sweep's runs: the summary only (runs.csv holds no per-touch log, so no curves).
   if (args.has("from")) {
@@ -324,8 +325,8 @@ int main(int argc, char** argv) {
   }
   auto measurement = measurement_of(args);
   if (!measurement) return usage_error(measurement.error().message);
-  auto metrics =
-      teach::run_fast(*profile, *robot, config->options, s, episode, *measurement, config->protocol);
+  auto metrics = teach::run_fast(*profile, *robot, config->options, s, episode, *measurement,
+                                 config->protocol);
   if (!metrics) return failure(metrics.error().message);
   print_metrics(*profile, config->name, s, *metrics);
   if (args.has("out")) {

@@ -40,6 +40,7 @@ class FastStudio : public Studio {
   Result<Response> touch(std::span<const Press> presses) override;
   Result<std::vector<double>> teach(std::span<const double> shown) override;
   Result<void> set_posture(std::span<const double> posture) override;
+  Result<void> keep_keyframe() override;
 
   // Responds with the protocol read exactly (read_protocol, teacher.hpp) instead of the
   // interpreter's interpretation, and learns nothing: the sweep's `protocol` floor. nullptr: the

@@ -31,6 +31,7 @@ class HttpStudio : public Studio {
   Result<Response> touch(std::span<const Press> presses) override;
   Result<std::vector<double>> teach(std::span<const double> shown) override;
   Result<void> set_posture(std::span<const double> posture) override;
+  Result<void> keep_keyframe() override;
 
   // The interpreter's configuration line, as it reports it on diagnostics.
   const std::string& interpreter_config() const { return interpreter_config_; }

@@ -109,8 +109,8 @@ struct Profile {
   int superpose = 1;  // at most this many rules pressed together in one touch (disjoint sensors)
   Noise noise;
   Judge judge = Judge::kOutcome;
-  double slack = 0.0;             // kIntent
-  double min_progress = 0.5;      // kOutcome
+  double slack = 0.0;         // kIntent
+  double min_progress = 0.5;  // kOutcome
   // Probability that the teacher sees, on the editor's page (the touch as read), that a wrong
   // response came from a finger on a neighbouring patch, and undoes it and presses again
   // instead of teaching the neighbour (0: never looks).

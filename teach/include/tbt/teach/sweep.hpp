@@ -1,7 +1,7 @@
 #pragma once
-// The evaluation matrix (teach/README.md): interpreter configurations (kernel x refinements) x teachers
-// x seeds in fast mode, and its outputs — one CSV row per run, a Markdown table of mean ± sd per
-// (configuration, teacher), and the learning curves (taught/touch ratio over the session).
+// The evaluation matrix (teach/README.md): interpreter configurations (kernel x refinements) x
+// teachers x seeds in fast mode, and its outputs — one CSV row per run, a Markdown table of mean ±
+// sd per (configuration, teacher), and the learning curves (taught/touch ratio over the session).
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -54,9 +54,9 @@ Result<std::vector<RunRow>> run_sweep(const std::vector<Profile>& profiles,
                                       const std::vector<Config>& configs, int seeds, int jobs,
                                       Measurement measurement = {});
 
-// The goals (teach/README.md) for one run: the last quarter's ratio below half of the first quarter's,
-// the whole session below 11 % (the papers: 96 instructions for 868 touches), the final error
-// within the tolerance.
+// The goals (teach/README.md) for one run: the last quarter's ratio below half of the first
+// quarter's, the whole session below 11 % (the papers: 96 instructions for 868 touches), the final
+// error within the tolerance.
 struct Goals {
   bool falling = false;
   bool below_papers = false;
@@ -74,10 +74,18 @@ Result<std::vector<RunRow>> parse_runs_csv(std::string_view text,
 std::string summary_markdown(const std::vector<RunRow>& rows, const std::vector<Config>& configs,
                              const std::vector<Profile>& profiles, const std::string& best);
 // The configuration with the fewest teachings (sum over teachers of the mean over seeds) among
-// those where at least 90 % of the runs end within 1.5 x the tolerance (if none, the fewest
-// teachings): a run that ends a hair outside after the teacher gave up at one keyframe must not
-// disqualify a configuration; one that often fails, or fails far, must.
-std::string best_config(const std::vector<RunRow>& rows, const std::vector<Config>& configs);
+// those where at least 90 % of the runs end within 1.5 x the tolerance: a run that ends a hair
+// outside after the teacher gave up at one keyframe must not disqualify a configuration; one that
+// often fails, or fails far, must. If none qualifies, `qualified` is false and the configuration
+// is the one with the most runs within (then the fewest teachings): the summary says so.
+struct BestConfig {
+  std::string name;
+  bool qualified = false;
+  int runs = 0, within = 0;  // of `name`: its runs, and those within 1.5 x the tolerance
+};
+BestConfig best_config(const std::vector<RunRow>& rows, const std::vector<Config>& configs);
+// The sentence a summary gives for `best`.
+std::string best_config_sentence(const BestConfig& best);
 
 // Learning curves: the session's touches cut into `bins` equal parts by touch index; in each
 // the ratio taught/touches; mean and sd over seeds per (config, teacher).

@@ -43,6 +43,10 @@ class Studio {
   virtual Result<std::vector<double>> teach(std::span<const double> shown) = 0;
   // Sliders: sets the posture at the playhead (no example is taught).
   virtual Result<void> set_posture(std::span<const double> posture) = 0;
+  // The page's "add keyframe": a keyframe at the playhead with the posture shown there, unless
+  // one is there. A teacher whose posture is already right (a hold) still makes its keyframe, or
+  // the instant stays interpolated and moves when its neighbours change.
+  virtual Result<void> keep_keyframe() = 0;
 };
 
 struct TouchRecord {
@@ -68,7 +72,7 @@ struct RunMetrics {
   std::size_t misplaced = 0;      // touches where a neighbouring sensor was pressed
   std::size_t slider_joints = 0;  // joints set by sliders where no rule could help
   std::size_t noticed = 0;  // wrong responses to a misplaced press undone (judge.notice_misplaced)
-  std::size_t edits = 0;  // changes to the motion: kept responses + teachings + slider edits
+  std::size_t edits = 0;    // changes to the motion: kept responses + teachings + slider edits
   // Why each teaching was needed (they sum to `taught`): the sensors pressed had never been
   // taught together before; the finger landed on a neighbour; the response moved other joints
   // (or the wrong way) by more than the tolerance; it was right in direction but too small; too
@@ -78,7 +82,10 @@ struct RunMetrics {
   std::size_t taught_wrong = 0;
   std::size_t taught_small = 0;
   std::size_t taught_large = 0;
-  double ratio = 0.0;                // taught / touches over the session
+  double ratio = 0.0;  // taught / touches over the session
+  // Every correction the teacher made, per touch: teachings + joints set by sliders + touches
+  // undone and redone (noticed): what `ratio` leaves out.
+  double corrections_per_touch = 0.0;
   double ratio_first_quarter = 0.0;  // over the first quarter of the touches
   double ratio_last_quarter = 0.0;
   double final_error = 0.0;  // max over keyframes and joints of |target - developed|, rad
