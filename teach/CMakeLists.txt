@@ -24,6 +24,12 @@ if(BUILD_TESTING)
   target_compile_definitions(tbt_teach_test
     PRIVATE TBT_TEACHERS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/teachers")
   gtest_discover_tests(tbt_teach_test TEST_PREFIX "teach.")
+  # The generated population of teachers (population/population.py) against tbt-teach.
+  add_test(NAME teach.population
+           COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/population/population_test.sh"
+                   "${CMAKE_CURRENT_SOURCE_DIR}/population/population.py" $<TARGET_FILE:tbt-teach>
+                   "${CMAKE_BINARY_DIR}/test-output/teach_population")
+  set_tests_properties(teach.population PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 
   # The teacher profile reader under libFuzzer (cmake/tbt_fuzz.cmake), against the shipped robot:
   # the fuzzer cannot link urdfdom, so a g++ tool writes the robot's names, limits and mirror

@@ -298,6 +298,15 @@ Result<std::vector<RunRow>> parse_runs_csv(std::string_view text,
   return rows;
 }
 
+std::string teacher_kind(std::string_view name) {
+  const std::size_t dash = name.rfind('-');
+  if (dash == std::string_view::npos || dash == 0 || dash + 1 == name.size()) return {};
+  for (std::size_t i = dash + 1; i < name.size(); ++i) {
+    if (name[i] < '0' || name[i] > '9') return {};
+  }
+  return std::string(name.substr(0, dash));
+}
+
 std::string summary_markdown(const std::vector<RunRow>& rows, const std::vector<Config>& configs,
                              const std::vector<Profile>& profiles, const std::string& best) {
   std::ostringstream s;
@@ -396,6 +405,60 @@ std::string summary_markdown(const std::vector<RunRow>& rows, const std::vector<
     s << "| " << name << " | " << fixed(taught, 1) << " | " << fixed(touches, 1) << " | "
       << fixed(touches > 0 ? 100.0 * taught / touches : 0.0, 1) << " | " << f << "/" << n << " | "
       << pr << "/" << n << " | " << t << "/" << n << " |\n";
+  }
+  // A generated population (teach/population): teachers named <kind>-<seed>, summed by kind.
+  std::vector<std::string> kinds;
+  for (const Profile& p : profiles) {
+    const std::string k = teacher_kind(p.name);
+    if (!k.empty() && std::ranges::find(kinds, k) == kinds.end()) kinds.push_back(k);
+  }
+  if (!kinds.empty()) {
+    s << "\n### By kind of teacher\n\nRuns of every teacher of a kind (`<kind>-<seed>`), mean "
+         "over them; *corr < 11 %* and *ratio < 11 %* count runs; *≤ 0.3 naive*: teachers whose "
+         "mean teachings are at most 0.3 × the naive kernel's.\n\n| kind | config | runs | ratio % "
+         "| corr % | ratio < 11 % | corr < 11 % | F | T | ≤ 0.3 naive |\n"
+         "|---|---|---|---|---|---|---|---|---|---|\n";
+    for (const std::string& kind : kinds) {
+      for (const Config& c : configs) {
+        std::vector<const RunRow*> cell;
+        int f = 0, t = 0, ratio_ok = 0, corr_ok = 0, teachers = 0, vs_naive = 0;
+        for (const Profile& p : profiles) {
+          if (teacher_kind(p.name) != kind) continue;
+          const auto mine = cell_rows(c.name, p.name);
+          if (mine.empty()) continue;
+          cell.insert(cell.end(), mine.begin(), mine.end());
+          const auto naive = cell_rows("naive", p.name);
+          if (!naive.empty()) {
+            ++teachers;
+            const double a =
+                collect(mine, [](const RunRow& r) { return double(r.metrics.taught); }).mean;
+            const double b =
+                collect(naive, [](const RunRow& r) { return double(r.metrics.taught); }).mean;
+            vs_naive += a <= 0.3 * b ? 1 : 0;
+          }
+        }
+        if (cell.empty()) continue;
+        for (const RunRow* r : cell) {
+          const Goals g = goals_of(*r);
+          f += g.falling;
+          t += g.within_tolerance;
+          ratio_ok += g.below_papers;
+          corr_ok += r->metrics.corrections_per_touch < kPapersRatio ? 1 : 0;
+        }
+        const std::size_t n = cell.size();
+        const std::string name = c.name == best ? "**" + c.name + "**" : c.name;
+        s << "| " << kind << " | " << name << " | " << n << " | "
+          << fixed(collect(cell, [](const RunRow& r) { return r.metrics.ratio; }).mean * 100.0, 1)
+          << " | "
+          << fixed(collect(cell, [](const RunRow& r) { return r.metrics.corrections_per_touch; })
+                           .mean *
+                       100.0,
+                   1)
+          << " | " << ratio_ok << "/" << n << " | " << corr_ok << "/" << n << " | " << f << "/" << n
+          << " | " << t << "/" << n << " | "
+          << (teachers ? std::to_string(vs_naive) + "/" + std::to_string(teachers) : "-") << " |\n";
+      }
+    }
   }
   // The best configuration against the plain naive kernel, teacher by teacher.
   s << "\n### `" << best << "` against `naive`\n\n| teacher | taught " << best

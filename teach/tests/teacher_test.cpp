@@ -497,4 +497,14 @@ TEST(Sweep, BestConfigSaysWhenNoneQualifies) {
   EXPECT_EQ(best_config_sentence(c).find("No configuration"), std::string::npos);
 }
 
+// Generated teachers (teach/population) are named <kind>-<seed> and summed by kind.
+TEST(Sweep, AGeneratedTeachersKindIsItsNameWithoutTheSeed) {
+  EXPECT_EQ(teacher_kind("crossed-2001"), "crossed");
+  EXPECT_EQ(teacher_kind("limb-local-1000"), "limb-local");
+  EXPECT_EQ(teacher_kind("limb-local"), "") << "a shipped teacher has no kind";
+  EXPECT_EQ(teacher_kind("head-squat"), "");
+  EXPECT_EQ(teacher_kind("-12"), "");
+  EXPECT_EQ(teacher_kind("x-"), "");
+}
+
 }  // namespace tbt::teach

@@ -69,6 +69,9 @@ std::string runs_csv(const std::vector<RunRow>& rows);
 // without running it. `profiles` give each teacher's tolerance. Errors name the line.
 Result<std::vector<RunRow>> parse_runs_csv(std::string_view text,
                                            const std::vector<Profile>& profiles);
+// The kind of a generated teacher, from its name `<kind>-<seed>` (teach/population); "" for
+// another name.
+std::string teacher_kind(std::string_view name);
 // One section per teacher (rows: configurations; columns: means ± sd), then an overview over all
 // teachers (total teachings, goals met) and the default-versus-naive comparison for `best`.
 std::string summary_markdown(const std::vector<RunRow>& rows, const std::vector<Config>& configs,
