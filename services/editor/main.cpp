@@ -106,6 +106,10 @@ int main(int argc, char** argv) {
   }
   // Slow or silent sockets give their worker back; bodies are bounded.
   server.set_read_timeout(3, 0);
+  // An idle kept-alive connection (and one after a request too malformed to parse, which the
+  // server answers 400 but cannot close: it never read "Connection: close") holds a worker until
+  // this passes: 2 s, not httplib's 5, is plenty for a page's next fetch.
+  server.set_keep_alive_timeout(2);
   server.set_payload_max_length(16u << 20);
   tbt::editor::install_api(server, editor, api);
   int bound = static_cast<int>(*port);

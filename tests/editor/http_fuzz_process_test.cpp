@@ -37,7 +37,8 @@ constexpr int kThreads = 6;
 constexpr auto kDuration = std::chrono::seconds(20);
 
 // One exchange on a fresh connection: what came back (maybe nothing), bounded in time and size.
-std::string exchange(int port, const std::string& request, bool read_reply) {
+std::string exchange(int port, const std::string& request, bool read_reply,
+                     std::chrono::milliseconds wait = std::chrono::seconds(5)) {
   const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
   if (fd < 0) return {};
   sockaddr_in a{};
@@ -52,7 +53,7 @@ std::string exchange(int port, const std::string& request, bool read_reply) {
       if (n <= 0) break;  // the editor closed it (too large, a bad header): fine
       sent += static_cast<std::size_t>(n);
     }
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+    const auto deadline = std::chrono::steady_clock::now() + wait;
     char buf[8192];
     while (read_reply && std::chrono::steady_clock::now() < deadline && reply.size() < (1u << 20)) {
       pollfd p{fd, POLLIN, 0};
@@ -105,6 +106,11 @@ class Mutator {
   }
 
   // A request line, headers and body: from a valid call mutated, or from nothing.
+  // Whether the last request cannot be answered at once (cut off, a body shorter than its
+  // Content-Length, an event stream): its reply is waited for 1 s, not 5, so that the clients
+  // spend their time sending, not waiting on the editor's read timeout.
+  bool open_ended() const { return open_ended_; }
+
   std::string request(int port) {
     static const std::vector<std::pair<std::string, std::string>> valid = {
         {"GET /api/state", ""},
@@ -166,15 +172,21 @@ class Mutator {
       for (int i = 0; i < 200; ++i) r << "X-" << i << ": " << i << "\r\n";
     }
     r << "Content-Type: " << (pick(8) == 0 ? "text/plain" : "application/json") << "\r\n";
-    const std::size_t length = pick(6) == 0 ? body.size() + pick(1000) : body.size();  // a lie
+    const bool lie = pick(6) == 0;
+    const std::size_t length = lie ? body.size() + 1 + pick(1000) : body.size();
+    open_ended_ = lie || start.find("/api/events") != std::string::npos;
     r << "Content-Length: " << length << "\r\nConnection: close\r\n\r\n" << body;
     std::string out = r.str();
-    if (pick(10) == 0) out.resize(pick(out.size()));  // cut off half-way
+    if (pick(10) == 0) {
+      out.resize(pick(out.size()));  // cut off half-way
+      open_ended_ = true;
+    }
     return out;
   }
 
  private:
   std::mt19937 rng_;
+  bool open_ended_ = false;
 };
 
 class HttpFuzz : public ::testing::Test {
@@ -232,7 +244,10 @@ TEST_F(HttpFuzz, RandomRequestsFromManyClientsNeverEndTheEditorOrBreakTheAutosav
     clients.emplace_back([&, t] {
       Mutator m(static_cast<unsigned>(1000 + t + port_));
       while (!stop) {
-        const std::string reply = exchange(port_, m.request(port_), true);
+        const std::string request = m.request(port_);
+        const std::string reply = exchange(
+            port_, request, true,
+            m.open_ended() ? std::chrono::milliseconds(1000) : std::chrono::milliseconds(5000));
         ++requests;
         if (reply.empty()) continue;  // closed without an answer (a cut-off request): allowed
         ++answered;
