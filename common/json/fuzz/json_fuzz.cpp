@@ -174,7 +174,7 @@ void check_lines(const Node& n, int line) {
     // A missing member is reported at the line of the object that lacks it.
     const auto missing = n.required("\x01missing");
     check(!missing && missing.error().message.starts_with(std::string(kSource) + ":" +
-                                                           std::to_string(line) + ": "),
+                                                          std::to_string(line) + ": "),
           "a missing member takes its object's line", missing ? "" : missing.error().message);
   }
 }
@@ -206,8 +206,7 @@ void check_node(const Node& n, std::size_t salt) {
       check_integer<std::uint64_t>(n, 1, std::numeric_limits<std::uint64_t>::max());
       break;
     case 2:
-      check_integer<int>(n, std::numeric_limits<int>::lowest(),
-                         std::numeric_limits<int>::max());
+      check_integer<int>(n, std::numeric_limits<int>::lowest(), std::numeric_limits<int>::max());
       break;
     default:
       check_integer<std::size_t>(n, 0, 10);
@@ -262,7 +261,8 @@ void check_node(const Node& n, std::size_t salt) {
     }
     const auto missing = n.required("\x01missing");
     check(!missing.has_value(), "a missing member is refused");
-    check_error_at(missing.error(), Node(n.document(), n.value(), member_path(n.path(), "\x01missing")),
+    check_error_at(missing.error(),
+                   Node(n.document(), n.value(), member_path(n.path(), "\x01missing")),
                    "a missing member is named");
     check(n.members().size() == v.size(), "members() lists every member");
   }
@@ -314,7 +314,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const auto parsed = doc.parse(text);
 
   DepthSax sax;
-  const bool well_formed = Json::sax_parse(text, &sax);
+  // nlohmann's own parser stops at a NUL byte (and accepts what came before): not the reference.
+  const bool well_formed = text.find('\0') == std::string_view::npos && Json::sax_parse(text, &sax);
   if (!parsed) {
     check_refusal(parsed.error());
     const bool deep = parsed.error().message.find("nested deeper than") != std::string::npos;

@@ -71,6 +71,24 @@ std::optional<Place> too_deep(std::string_view text) {
   return std::nullopt;
 }
 
+// Where the first NUL byte is, if there is one. JSON has none (in a string it must be escaped),
+// and nlohmann's parser takes one for the end of the input: "{}\0<anything>" was read as {},
+// the rest silently dropped (a file whose tail a crash filled with zeros, or a forged body).
+std::optional<Place> first_nul(std::string_view text) {
+  const std::size_t nul = text.find('\0');
+  if (nul == std::string_view::npos) return std::nullopt;
+  Place at;
+  for (std::size_t i = 0; i < nul; ++i) {
+    if (text[i] == '\n') {
+      ++at.line;
+      at.column = 1;
+    } else {
+      ++at.column;
+    }
+  }
+  return at;
+}
+
 }  // namespace
 
 void append_member_path(std::string& path, std::string_view name) {
@@ -147,6 +165,12 @@ Document::Document(std::string source, std::string_view text, Style style)
 
 Result<Json> Document::parse(std::string_view text) const {
   const std::string prefix = source_.empty() ? std::string() : source_ + ": ";
+  if (auto nul = first_nul(text)) {
+    return std::unexpected(Error{
+        ErrorCode::kInvalidArgument,
+        to_valid_utf8(source_ + (source_.empty() ? "line " : ":") + std::to_string(nul->line) +
+                      ": a NUL byte (column " + std::to_string(nul->column) + "): not JSON text")});
+  }
   if (auto deep = too_deep(text)) {
     return std::unexpected(Error{
         ErrorCode::kInvalidArgument,
@@ -158,7 +182,8 @@ Result<Json> Document::parse(std::string_view text) const {
     return Json::parse(text);
   } catch (const Json::exception& e) {
     // A parse_error's message carries "at line L, column C"; out_of_range is a number overflow.
-    return make_error(to_valid_utf8(prefix + "malformed JSON: " + cut(e.what(), kMaxParserMessage)));
+    return make_error(
+        to_valid_utf8(prefix + "malformed JSON: " + cut(e.what(), kMaxParserMessage)));
   }
 }
 

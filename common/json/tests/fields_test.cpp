@@ -96,11 +96,23 @@ TEST(Document, ADocumentNestedTooDeepIsRefusedBeforeItIsBuilt) {
   ASSERT_FALSE(r);
   EXPECT_EQ(message(r), "deep.json:1: nested deeper than 64 arrays and objects (column 65)");
   // Brackets inside strings are text, and kMaxDepth levels are fine.
-  const std::string ok = std::string(kMaxDepth, '[') + "\"[[[[\\\"{{{{\"" +
-                         std::string(kMaxDepth, ']');
+  const std::string ok =
+      std::string(kMaxDepth, '[') + "\"[[[[\\\"{{{{\"" + std::string(kMaxDepth, ']');
   EXPECT_TRUE(doc.parse(ok)) << message(doc.parse(ok));
-  EXPECT_FALSE(doc.parse("{\"a\":" + std::string(kMaxDepth, '[') + std::string(kMaxDepth, ']') +
-                         "}"));
+  EXPECT_FALSE(
+      doc.parse("{\"a\":" + std::string(kMaxDepth, '[') + std::string(kMaxDepth, ']') + "}"));
+}
+
+// nlohmann's parser stops at a NUL byte: "{}\0<anything>" was a valid {} (the rest dropped).
+TEST(Document, ANulByteIsRefusedWhereverItIs) {
+  const Document doc("nul.json");
+  const std::string after("{\"a\": 1}\n\0garbage", 17);
+  auto r = doc.parse(after);
+  ASSERT_FALSE(r) << "a document followed by a NUL was accepted";
+  EXPECT_EQ(message(r), "nul.json:2: a NUL byte (column 1): not JSON text");
+  const std::string inside("[\"a\0b\"]", 7);
+  EXPECT_FALSE(doc.parse(inside)) << "a raw NUL in a string";
+  EXPECT_TRUE(doc.parse("[\"a\\u0000b\"]")) << "an escaped one is a character like any other";
 }
 
 TEST(Document, ParseMessagesAreValidUtf8AndShortWhateverTheText) {
