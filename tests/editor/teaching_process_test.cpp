@@ -243,11 +243,22 @@ TEST_F(TeachingLoop, CompliantJointsShowTheChangeByHand) {
   // move it.
   EXPECT_NEAR(keyframes()[0]["position"][*robot_->motor_index(arm[0])].get<double>(), by_hand[0],
               0.03);
-  ASSERT_TRUE(client_->step(200));
-  const double held = joint(*robot_->motor_index(arm[0]));
+  // The editor's stiff command comes over the bus on its own time: step until the arm holds the
+  // keyframe (there and still), at most 5 s of simulated time, then push.
+  const int shoulder = *robot_->motor_index(arm[0]);
+  double held = joint(shoulder);
+  bool holding = false;
+  for (int i = 0; i < 50 && !holding; ++i) {
+    ASSERT_TRUE(client_->step(100));
+    const double now = joint(shoulder);
+    holding = std::abs(now - held) < 0.003 && std::abs(now - by_hand[0]) < 0.03;
+    held = now;
+  }
+  ASSERT_TRUE(holding) << "the arm does not hold the taught keyframe: at " << held << ", keyframe "
+                       << by_hand[0];
   ASSERT_TRUE(client_->touch_sensor(forearm, 2.0, 0.5));
   ASSERT_TRUE(client_->step(700));
-  EXPECT_NEAR(joint(*robot_->motor_index(arm[0])), held, 0.05);
+  EXPECT_NEAR(joint(shoulder), held, 0.05);
 }
 
 TEST_F(TeachingLoop, KilledInterpreterIsReportedTheMotionIsKeptAndTeachingResumes) {
@@ -352,7 +363,8 @@ TEST_F(TeachingLoop, PedalTeachesTheShownEpisodeAndRefusesOthers) {
       std::chrono::seconds(10));
   ASSERT_TRUE(live) << "no live interpretation while the finger presses";
   ASSERT_TRUE(wait_state([&](const json& s) {
-    return s["latest_episode"].is_object() && s["latest_episode"]["episode"] == live->episode_id() &&
+    return s["latest_episode"].is_object() &&
+           s["latest_episode"]["episode"] == live->episode_id() &&
            s["latest_episode"]["final"] == false;
   }));
   auto during = pedal_for(live->episode_id());
@@ -363,7 +375,9 @@ TEST_F(TeachingLoop, PedalTeachesTheShownEpisodeAndRefusesOthers) {
   EXPECT_EQ(stale_during.status, 409) << "a newer touch has started: " << stale_during.text;
   ASSERT_TRUE(client_->step(1800));
   auto third = interpretations_->wait(
-      [&](const tmsg::Interpretation_& i) { return i.is_final() && i.episode_id() == live->episode_id(); },
+      [&](const tmsg::Interpretation_& i) {
+        return i.is_final() && i.episode_id() == live->episode_id();
+      },
       std::chrono::seconds(10));
   ASSERT_TRUE(third) << "the long touch did not end";
   last_episode_ = third->episode_id();
