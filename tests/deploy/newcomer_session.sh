@@ -21,32 +21,10 @@ fail() {
 }
 command -v jq >/dev/null && command -v curl >/dev/null || { echo "newcomer: needs jq and curl"; exit 77; }
 
-# The user's settings, as a user would export them (README), nothing test-only.
-export TBT_DOMAIN_ID=$domain TBT_EDITOR_PORT=$port TBT_DATA_DIR=$out/data TBT_BUILD_DIR=$build
-setsid bash "$root/deploy/launch.sh" all >"$log" 2>&1 &
-stack=$!
-cleanup() {
-  kill -INT -- "-$stack" 2>/dev/null
-  for _ in $(seq 100); do kill -0 "$stack" 2>/dev/null || return 0; sleep 0.1; done
-  kill -KILL -- "-$stack" 2>/dev/null
-}
-trap cleanup EXIT
+# The stack with the user's own settings, and the API helpers (api, status, wait_for).
+source "$root/tests/support/stack.sh"
+stack_start
 
-api() {  # api <method> <path> [json] -> body; the status code is in $out/status
-  curl -s -m 10 -o "$out/body" -w '%{http_code}' -X "$1" -H 'Content-Type: application/json' \
-    ${3:+-d "$3"} "http://127.0.0.1:$port$2" >"$out/status"
-  cat "$out/body"
-}
-status() { cat "$out/status"; }
-wait_for() {  # wait_for <jq condition on /api/state> <what> [seconds]
-  local cond=$1 what=$2 limit=${3:-30} s=""
-  for _ in $(seq $((limit * 10))); do
-    s=$(api GET /api/state)
-    [[ -n $s ]] && echo "$s" | jq -e "$cond" >/dev/null 2>&1 && return 0
-    sleep 0.1
-  done
-  fail "$what (last state: ${s:-none})"
-}
 state() { api GET /api/state | jq -r "$1"; }
 quiet_for() {  # quiet_for <seconds> <why>: no touch is counted meanwhile (the bound is the point)
   local before t0

@@ -282,16 +282,12 @@ void make_pedal(Rng& r, const Bus&, Storage& st, tbt_msgs_msg_dds__Pedal_& p) {
   p.source = st.text(bad_text(r));
 }
 
-void make_interpretation(Rng& r, const Bus& bus, Storage& st,
-                         tbt_msgs_msg_dds__Interpretation_& i) {
-  std::memset(&i, 0, sizeof i);
-  stamp(i.header, st);
-  i.episode_id = r.next();
-  i.is_final = true;
-  auto& change = st.doubles.emplace_back(bus.joints.size(), 0.0);
-  auto& touch = st.floats.emplace_back(bus.sensors, 0.0f);
-  touch[r.pick(touch.size())] = 0.4f;
-  switch (r.pick(3)) {
+// What spoils an interpretation or a teach request, by `which`: a change that is no number, a
+// change of the wrong length, or a plausible change with a touch out of range or of the wrong
+// length.
+void spoil_change_or_touch(Rng& r, const Bus& bus, std::size_t which, std::vector<double>& change,
+                           std::vector<float>& touch) {
+  switch (which) {
     case 0:
       change[r.pick(change.size())] = bad_number(r);
       break;
@@ -302,6 +298,18 @@ void make_interpretation(Rng& r, const Bus& bus, Storage& st,
       change[r.pick(change.size())] = 0.1;
       bad_pressures(r, bus.sensors, touch);
   }
+}
+
+void make_interpretation(Rng& r, const Bus& bus, Storage& st,
+                         tbt_msgs_msg_dds__Interpretation_& i) {
+  std::memset(&i, 0, sizeof i);
+  stamp(i.header, st);
+  i.episode_id = r.next();
+  i.is_final = true;
+  auto& change = st.doubles.emplace_back(bus.joints.size(), 0.0);
+  auto& touch = st.floats.emplace_back(bus.sensors, 0.0f);
+  touch[r.pick(touch.size())] = 0.4f;
+  spoil_change_or_touch(r, bus, r.pick(3), change, touch);
   set_seq(i.change, change);
   set_seq(i.touch, touch);
   i.end_reason = st.text(r.coin() ? std::string() : bad_text(r));
@@ -315,20 +323,11 @@ void make_teach(Rng& r, const Bus& bus, Storage& st, tbt_msgs_msg_dds__TeachRequ
   auto& touch = st.floats.emplace_back(bus.sensors, 0.0f);
   auto& context = st.doubles.emplace_back();
   touch[r.pick(touch.size())] = 0.4f;
-  switch (r.pick(4)) {
-    case 0:
-      change[r.pick(change.size())] = bad_number(r);
-      break;
-    case 1:
-      change.resize(wrong_length(r, bus.joints.size()), 0.1);
-      break;
-    case 2:
-      change[r.pick(change.size())] = 0.1;
-      bad_pressures(r, bus.sensors, touch);
-      break;
-    default:
-      change[r.pick(change.size())] = 0.1;
-      context.assign(1 + r.pick(40), bad_number(r));
+  if (const std::size_t c = r.pick(4); c < 3) {
+    spoil_change_or_touch(r, bus, c, change, touch);
+  } else {
+    change[r.pick(change.size())] = 0.1;
+    context.assign(1 + r.pick(40), bad_number(r));
   }
   set_seq(t.shown_change, change);
   set_seq(t.touch, touch);

@@ -18,30 +18,9 @@ fail() {
 }
 command -v jq >/dev/null && command -v curl >/dev/null || { echo "bus fuzz: SKIPPED: needs jq and curl"; exit 77; }
 
-export TBT_DOMAIN_ID=$domain TBT_EDITOR_PORT=$port TBT_DATA_DIR=$out/data TBT_BUILD_DIR=$build
-setsid bash "$root/deploy/launch.sh" all >"$log" 2>&1 &
-stack=$!
-cleanup() {
-  kill -INT -- "-$stack" 2>/dev/null
-  for _ in $(seq 100); do kill -0 "$stack" 2>/dev/null || return 0; sleep 0.1; done
-  kill -KILL -- "-$stack" 2>/dev/null
-}
-trap cleanup EXIT
+source "$root/tests/support/stack.sh"  # stack_start, api, wait_for
+stack_start
 
-api() {  # api <method> <path> [json] -> body; the status code is in $out/status
-  curl -s -m 10 -o "$out/body" -w '%{http_code}' -X "$1" -H 'Content-Type: application/json' \
-    ${3:+-d "$3"} "http://127.0.0.1:$port$2" >"$out/status"
-  cat "$out/body"
-}
-wait_for() {  # wait_for <jq condition on /api/state> <what> <seconds>
-  local s=""
-  for _ in $(seq $(($3 * 10))); do
-    s=$(api GET /api/state)
-    [[ -n $s ]] && echo "$s" | jq -e "$1" >/dev/null 2>&1 && return 0
-    sleep 0.1
-  done
-  fail "$2 (last state: ${s:-none})"
-}
 processes() { ps -o pid=,comm= -s "$stack" | grep ' tbt-' | sort; }
 # What a hostile sample must not change: the motion, the counters, the mode, the examples.
 snapshot() {
