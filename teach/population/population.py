@@ -23,7 +23,12 @@ Two populations, never mixed: --split train (seeds 1000 + i) is what defaults ar
 i mod 6. A profile's name is <kind>-<seed>; the files are the truth (Python's random module
 is only guaranteed to repeat within a Python version).
 
-usage: population.py --split train|heldout --count N --out DIR [--rounds-scale X]
+--person makes every teacher of the population more like a person, and changes nothing else
+in it (its own random stream): it judges each joint's error by eye (noise.perception, a Weber
+fraction drawn in [0.05, 0.2]) and, seven in ten, changes its protocol when a superposition
+with an instruction the robot did not know fails (judge.adapt).
+
+usage: population.py --split train|heldout --count N --out DIR [--rounds-scale X] [--person]
 """
 import json
 import os
@@ -195,9 +200,21 @@ def teacher(kind, seed, rounds_scale):
     return p
 
 
+def person(p, seed):
+    """The same teacher, judging by eye and adapting (its own stream: nothing else moves)."""
+    rng = random.Random(seed * 7919 + 17)
+    p["noise"]["perception"] = round(rng.uniform(0.05, 0.2), 3)
+    p["judge"]["adapt"] = rng.random() < 0.7
+    p["description"] += " Judges by eye" + (" and adapts its protocol." if p["judge"]["adapt"]
+                                             else ".")
+    return p
+
+
 def main():
-    args = dict(zip(sys.argv[1::2], sys.argv[2::2]))
-    if len(sys.argv) % 2 == 0 or not {"--split", "--count", "--out"} <= args.keys() or \
+    like_person = "--person" in sys.argv[1:]
+    argv = [a for a in sys.argv if a != "--person"]
+    args = dict(zip(argv[1::2], argv[2::2]))
+    if len(argv) % 2 == 0 or not {"--split", "--count", "--out"} <= args.keys() or \
             args["--split"] not in SPLITS or set(args) - {"--split", "--count", "--out",
                                                          "--rounds-scale"}:
         sys.exit(__doc__.strip().splitlines()[-1])
@@ -209,6 +226,8 @@ def main():
         seed = SPLITS[args["--split"]] + i
         kind = KINDS[i % len(KINDS)]
         p = teacher(kind, seed, float(args.get("--rounds-scale", "1")))
+        if like_person:
+            p = person(p, seed)
         with open(os.path.join(out, f"{kind}-{seed}.json"), "w") as f:
             json.dump(p, f, indent=1)
             f.write("\n")

@@ -13,6 +13,7 @@ fail() { echo "population: FAIL: $*" >&2; exit 1; }
 python3 "$script" --split heldout --count 6 --out "$out/a" --rounds-scale 0.1
 python3 "$script" --split heldout --count 6 --out "$out/b" --rounds-scale 0.1
 python3 "$script" --split train --count 6 --out "$out/train" --rounds-scale 0.1
+python3 "$script" --split heldout --count 6 --out "$out/person" --rounds-scale 0.1 --person
 diff -r "$out/a" "$out/b" >/dev/null || fail "the same seed wrote different files"
 [[ $(ls "$out/a" | wc -l) -eq 6 ]] || fail "expected 6 profiles: $(ls "$out/a")"
 for kind in limb-local crossed postural clumsy combinations long; do
@@ -20,7 +21,20 @@ for kind in limb-local crossed postural clumsy combinations long; do
 done
 shared=$(comm -12 <(ls "$out/a") <(ls "$out/train"))
 [[ -z $shared ]] || fail "train and held-out share $shared"
-for f in "$out"/a/*.json "$out"/train/*.json; do
+# The person-like population is the same teachers, judging by eye and (most) adapting.
+python3 - "$out/a" "$out/person" <<'EOF' || fail "--person changed more than perception and adapt"
+import json, os, sys
+a, b = sys.argv[1], sys.argv[2]
+adapting = 0
+for name in sorted(os.listdir(a)):
+    x, y = json.load(open(os.path.join(a, name))), json.load(open(os.path.join(b, name)))
+    assert 0.05 <= y["noise"].pop("perception") <= 0.2, name
+    adapting += y["judge"].pop("adapt")
+    x.pop("description"), y.pop("description")
+    assert x == y, name
+assert adapting > 0, "no adapting teacher among six"
+EOF
+for f in "$out"/a/*.json "$out"/train/*.json "$out"/person/*.json; do
   "$teach" --check --teacher "$f" >"$out/check.txt" 2>&1 || { cat "$out/check.txt"; fail "$f"; }
 done
 python3 "$script" --split heldout --count 0 --out "$out/none" 2>/dev/null && fail "--count 0 accepted"

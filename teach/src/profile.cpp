@@ -46,8 +46,14 @@ using json::Node;
 // A name from the document as a message quotes it: escaped and cut (json::quoted), in the
 // profile's single quotes.
 std::string named(std::string_view name) {
-  const std::string q = json::quoted(name);
-  return "'" + q.substr(1, q.size() - 2) + "'";
+  // json::quoted gives at least the two double quotes; replaced in place (GCC 12 warns of an
+  // impossible overlap in the concatenation "'" + substr).
+  std::string q = json::quoted(name);
+  if (q.size() >= 2) {
+    q.front() = '\'';
+    q.back() = '\'';
+  }
+  return q;
 }
 
 // The robot's names and limits, on top of the document's fields (tbt::json: every error carries
@@ -353,10 +359,13 @@ Result<void> read_protocol(const Reader& r, const Node& value, Profile& p) {
 
 Result<void> read_noise(const Node& value, Profile& p) {
   TBT_TRY(v, value.object());
-  if (auto ok = v.only({"pressure", "placement", "show", "show_fraction"}); !ok) return ok;
+  if (auto ok = v.only({"pressure", "placement", "show", "show_fraction", "perception"}); !ok) {
+    return ok;
+  }
   for (auto [key, field, hi] :
        {std::tuple{"pressure", &p.noise.pressure, 0.5},
-        std::tuple{"placement", &p.noise.placement, 1.0}, std::tuple{"show", &p.noise.show, 0.5}}) {
+        std::tuple{"placement", &p.noise.placement, 1.0}, std::tuple{"show", &p.noise.show, 0.5},
+        std::tuple{"perception", &p.noise.perception, 1.0}}) {
     TBT_TRY(x, v.number_or(key, *field, Bounds::within(0.0, hi)));
     *field = x;
   }
@@ -373,7 +382,13 @@ Result<void> read_noise(const Node& value, Profile& p) {
 
 Result<void> read_judge(const Node& value, Profile& p) {
   TBT_TRY(v, value.object());
-  if (auto ok = v.only({"kind", "slack", "min_progress", "notice_misplaced"}); !ok) return ok;
+  if (auto ok = v.only({"kind", "slack", "min_progress", "notice_misplaced", "adapt"}); !ok) {
+    return ok;
+  }
+  if (auto a = v.optional("adapt")) {
+    TBT_TRY(b, a->boolean());
+    p.adapt = b;
+  }
   if (auto k = v.optional("kind")) {
     TBT_TRY(s, k->string());
     if (s == "intent") {

@@ -48,9 +48,9 @@ std::string pm(const Stat& s, int digits, double scale = 1.0) {
 }  // namespace
 
 Result<Config> make_config(const std::string& kernel, bool residual, double gamma, bool symmetry,
-                           bool balance, double context_floor) {
+                           bool balance, double context_floor, bool decompose) {
   if (kernel == "protocol") {
-    if (residual || gamma >= 0.0 || symmetry || balance) {
+    if (residual || gamma >= 0.0 || symmetry || balance || decompose) {
       return make_error("the protocol reader takes no refinements");
     }
     Config c;
@@ -67,11 +67,16 @@ Result<Config> make_config(const std::string& kernel, bool residual, double gamm
   c.options.symmetry = symmetry;
   c.options.balance = balance;
   c.options.context_floor = context_floor;
+  if (decompose && *k != interp::Kernel::kTbtNormalised && *k != interp::Kernel::kTbtAverage) {
+    return make_error("decompose needs a kernel that superposes whole (tbt-norm, tbt-avg)");
+  }
+  c.options.decompose = decompose;
   c.name = kernel;
   if (residual) c.name += "+residual";
   if (gamma >= 0.0) c.name += "+gamma";
   if (symmetry) c.name += "+symmetry";
   if (balance) c.name += "+balance";
+  if (decompose) c.name += "+decompose";
   if (context_floor <= 0.0) {
     c.name += "+nofloor";
   } else if (context_floor != interp::kDefaultContextFloor) {
@@ -83,7 +88,7 @@ Result<Config> make_config(const std::string& kernel, bool residual, double gamm
 Config recommended_config() {
   const interp::Options o = interp::recommended_options();
   Config c = *make_config(interp::kernel_name(o.kernel), o.residual, o.projection_gamma, o.symmetry,
-                          o.balance, o.context_floor);
+                          o.balance, o.context_floor, o.decompose);
   c.options = o;  // every field, not only those the name spells
   return c;
 }
@@ -108,6 +113,8 @@ std::vector<Config> standard_configs(double gamma, double context_floor) {
     out.push_back(*make_config("tbt-norm", true, -1.0, false, false, 0.0));
     out.push_back(*make_config("tbt-avg", false, -1.0, false, false, 0.0));
   }
+  out.push_back(*make_config("tbt-norm", false, -1.0, false, false, context_floor, true));
+  out.push_back(*make_config("tbt-avg", false, -1.0, false, false, context_floor, true));
   out.push_back(*make_config("protocol", false, -1.0, false, false));
   return out;
 }
@@ -169,7 +176,7 @@ std::string runs_csv(const std::vector<RunRow>& rows) {
   s << "config,teacher,seed,touches,taught,accepted,missed,misplaced,slider_joints,edits,ratio,"
        "ratio_q1,ratio_q4,final_error,final_rms,keyframes,keyframes_within,modelled_min,"
        "editor_min,wall_s,taught_new,taught_misplaced,taught_wrong,taught_small,taught_large,"
-       "noticed,corrections_per_touch\n";
+       "noticed,corrections_per_touch,first_uses\n";
   for (const RunRow& r : rows) {
     const RunMetrics& m = r.metrics;
     s << r.config << ',' << r.teacher << ',' << r.seed << ',' << m.touches << ',' << m.taught << ','
@@ -180,7 +187,7 @@ std::string runs_csv(const std::vector<RunRow>& rows) {
       << fixed(m.modelled_minutes, 2) << ',' << fixed(m.editor_minutes, 2) << ','
       << fixed(m.wall_s, 4) << ',' << m.taught_new << ',' << m.taught_misplaced << ','
       << m.taught_wrong << ',' << m.taught_small << ',' << m.taught_large << ',' << m.noticed << ','
-      << fixed(m.corrections_per_touch, 4) << '\n';
+      << fixed(m.corrections_per_touch, 4) << ',' << m.first_uses << '\n';
   }
   return s.str();
 }
@@ -290,6 +297,7 @@ Result<std::vector<RunRow>> parse_runs_csv(std::string_view text,
       } else {
         m.corrections_per_touch = m.ratio;
       }
+      if (f.size() >= 28) m.first_uses = std::stoull(f[27]);
     } catch (const std::exception&) {
       return make_error("runs.csv:" + std::to_string(line_no) + ": a field is not a number");
     }
@@ -415,9 +423,11 @@ std::string summary_markdown(const std::vector<RunRow>& rows, const std::vector<
   if (!kinds.empty()) {
     s << "\n### By kind of teacher\n\nRuns of every teacher of a kind (`<kind>-<seed>`), mean "
          "over them; *corr < 11 %* and *ratio < 11 %* count runs; *≤ 0.3 naive*: teachers whose "
-         "mean teachings are at most 0.3 × the naive kernel's.\n\n| kind | config | runs | ratio % "
-         "| corr % | ratio < 11 % | corr < 11 % | F | T | ≤ 0.3 naive |\n"
-         "|---|---|---|---|---|---|---|---|---|---|\n";
+         "mean teachings are at most 0.3 × the naive kernel's; *new %*: touches that pressed a "
+         "rule for the first time, which no learner can know yet (the protocol row knows them).\n\n"
+         "| kind | config | runs | ratio % | corr % | new % | ratio < 11 % | corr < 11 % | F | T "
+         "| ≤ 0.3 naive |\n"
+         "|---|---|---|---|---|---|---|---|---|---|---|\n";
     for (const std::string& kind : kinds) {
       for (const Config& c : configs) {
         std::vector<const RunRow*> cell;
@@ -451,6 +461,16 @@ std::string summary_markdown(const std::vector<RunRow>& rows, const std::vector<
           << fixed(collect(cell, [](const RunRow& r) { return r.metrics.ratio; }).mean * 100.0, 1)
           << " | "
           << fixed(collect(cell, [](const RunRow& r) { return r.metrics.corrections_per_touch; })
+                           .mean *
+                       100.0,
+                   1)
+          << " | "
+          << fixed(collect(cell,
+                           [](const RunRow& r) {
+                             return r.metrics.touches ? double(r.metrics.first_uses) /
+                                                            double(r.metrics.touches)
+                                                      : 0.0;
+                           })
                            .mean *
                        100.0,
                    1)

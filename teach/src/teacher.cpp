@@ -134,11 +134,16 @@ struct Plan {
 // The touch for this error: the best rule, plus (superpose > 1) rules pressed with it for the
 // worst joints it leaves, on other sensors, unless their sensors together make a combination
 // the protocol gives a meaning of its own (the teacher knows that would mean something else).
+// `known` (the adapting teacher, once cautious): an instruction the robot does not know yet is
+// pressed alone, and only known ones are pressed together.
 std::optional<Plan> plan_touch(const Profile& profile, const robot::Description& robot,
                                std::span<const double> posture, std::span<const double> error,
-                               int keyframe) {
+                               int keyframe, const std::vector<bool>* known) {
   auto first = best_use(profile, robot, posture, error, keyframe, {});
   if (!first) return std::nullopt;
+  const auto is_known = [&](int rule) {
+    return known == nullptr || (*known)[static_cast<std::size_t>(rule)];
+  };
   Plan plan;
   std::vector<int> sensors;
   const auto add = [&](const Use& u) {
@@ -152,13 +157,13 @@ std::optional<Plan> plan_touch(const Profile& profile, const robot::Description&
     for (std::size_t j = 0; j < u.intended.size(); ++j) plan.intended[j] += u.intended[j];
   };
   add(*first);
-  for (int extra = 1; extra < profile.superpose; ++extra) {
+  for (int extra = 1; extra < profile.superpose && is_known(first->rule); ++extra) {
     const std::vector<double> left = difference(error, plan.intended);
     if (max_abs(left) <= profile.tolerance) break;
     std::vector<double> at(posture.begin(), posture.end());
     for (std::size_t j = 0; j < at.size(); ++j) at[j] += plan.intended[j];
     auto next = best_use(profile, robot, at, left, keyframe, sensors);
-    if (!next) break;
+    if (!next || !is_known(next->rule)) break;
     std::vector<int> together = sensors;
     for (int s : profile.rules[static_cast<std::size_t>(next->rule)].sensors) together.push_back(s);
     const bool makes_combination = std::ranges::any_of(profile.rules, [&](const Rule& r) {
@@ -259,12 +264,18 @@ Result<RunMetrics> run_teacher(const Profile& profile, const robot::Description&
   Rng pressure(seed, 2);
   Rng show(seed, 3);
   Rng notice(seed, 4);
+  Rng perceive(seed, 5);
   const auto neighbours = sensor_neighbours(robot);
   const double tol = profile.tolerance;
 
   RunMetrics out;
   out.keyframes = profile.keyframes.size();
   std::vector<std::vector<int>> patterns_taught;  // sorted sensor sets of the teachings so far
+  std::vector<bool> rules_pressed(profile.rules.size(), false);
+  // adapt: rules the robot has shown it knows on their own (a touch of that rule alone kept or
+  // taught), and whether a superposition with one it did not know has failed yet.
+  std::vector<bool> known_alone(profile.rules.size(), false);
+  bool cautious = false;
   double shown_joints = 0.0;
   for (std::size_t k = 0; k < profile.keyframes.size(); ++k) {
     const TargetKeyframe& target = profile.keyframes[k];
@@ -273,15 +284,25 @@ Result<RunMetrics> run_teacher(const Profile& profile, const robot::Description&
     std::vector<double> p = std::move(*posture);
     int presses_here = 0;
     while (true) {
-      const std::vector<double> e = difference(target.posture, p);
+      const std::vector<double> truth = difference(target.posture, p);
+      // What the teacher sees: every decision below is made on it, never on the truth.
+      std::vector<double> e = truth;
+      if (profile.noise.perception > 0.0) {
+        // Log-normal: never the wrong way, never nothing where there is something.
+        for (double& x : e) x *= std::exp(perceive.normal(0.0, profile.noise.perception));
+      }
       if (max_abs(e) <= tol) break;
       if (presses_here >= profile.touches_per_keyframe) break;  // the teacher moves on
-      auto plan = plan_touch(profile, robot, p, e, static_cast<int>(k));
+      auto plan = plan_touch(profile, robot, p, e, static_cast<int>(k),
+                             profile.adapt && cautious ? &known_alone : nullptr);
       if (!plan) {
-        // No touch of the protocol helps the worst joint: its slider.
+        // No touch of the protocol helps the worst joint: its slider, set by eye.
         std::vector<double> q = p;
         const std::size_t worst = arg_max_abs(e);
-        q[worst] = target.posture[worst];
+        const robot::Joint& joint = robot.motor_joint(worst);
+        q[worst] = profile.noise.perception > 0.0
+                       ? std::clamp(p[worst] + e[worst], joint.lower, joint.upper)
+                       : target.posture[worst];
         ++out.slider_joints;
         if (auto ok = studio.set_posture(q); !ok) return std::unexpected(ok.error());
         p = q;
@@ -316,9 +337,15 @@ Result<RunMetrics> run_teacher(const Profile& profile, const robot::Description&
       record.index = out.touches++;
       record.keyframe = static_cast<int>(k);
       record.rules = join_rules(profile, plan->rules);
+      bool first_use = false;
+      for (int r : plan->rules) {
+        first_use = first_use || !rules_pressed[static_cast<std::size_t>(r)];
+        rules_pressed[static_cast<std::size_t>(r)] = true;
+      }
+      out.first_uses += first_use ? 1 : 0;
       record.sensors = sensors;
       record.misplaced = misplaced;
-      record.error_before = max_abs(e);
+      record.error_before = max_abs(truth);
       out.misplaced += misplaced ? 1 : 0;
 
       const std::vector<double>& got = response->change;
@@ -355,6 +382,10 @@ Result<RunMetrics> run_teacher(const Profile& profile, const robot::Description&
       if (right) {
         p = response->posture;
         ++out.accepted;
+        // It did what was meant: each instruction pressed is one the robot knows.
+        if (!misplaced) {
+          for (int r : plan->rules) known_alone[static_cast<std::size_t>(r)] = true;
+        }
         if (max_abs(got) > 0.0) ++out.edits;
       } else if (misplaced && notice.chance(profile.notice_misplaced)) {
         // The page shows the touch as read: the finger was on the wrong patch. Undo, press again.
@@ -379,6 +410,15 @@ Result<RunMetrics> run_teacher(const Profile& profile, const robot::Description&
         ++out.taught;
         ++out.edits;
         record.taught = true;
+        if (!misplaced) {
+          if (plan->rules.size() == 1) {
+            known_alone[static_cast<std::size_t>(plan->rules.front())] = true;
+          } else if (std::ranges::any_of(plan->rules, [&](int r) {
+                       return !known_alone[static_cast<std::size_t>(r)];
+                     })) {
+            cautious = true;
+          }
+        }
         std::ranges::sort(pattern);
         if (std::ranges::find(patterns_taught, pattern) == patterns_taught.end()) {
           record.why = "new";

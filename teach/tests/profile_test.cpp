@@ -177,6 +177,25 @@ TEST(Profile, RangesAndEnumsAreChecked) {
   EXPECT_NE(error_of(replaced(kGood, "\"notice_misplaced\": 0.7", "\"notice_misplaced\": 1.5"))
                 .find("judge.notice_misplaced"),
             std::string::npos);
+  EXPECT_NE(error_of(replaced(kGood, "\"show\": 0.01,", "\"show\": 0.01, \"perception\": 1.5,"))
+                .find("noise.perception"),
+            std::string::npos);
+  EXPECT_NE(error_of(replaced(kGood, "\"notice_misplaced\": 0.7", "\"adapt\": 1"))
+                .find("judge.adapt"),
+            std::string::npos);
+  {
+    auto p = parse_profile(replaced(replaced(kGood, "\"notice_misplaced\": 0.7",
+                                             "\"notice_misplaced\": 0.7, \"adapt\": true"),
+                                    "\"show\": 0.01,", "\"show\": 0.01, \"perception\": 0.15,"),
+                           "t.json", robot());
+    ASSERT_TRUE(p) << p.error().message;
+    EXPECT_TRUE(p->adapt);
+    EXPECT_DOUBLE_EQ(p->noise.perception, 0.15);
+    auto plain = parse_profile(kGood, "t.json", robot());
+    ASSERT_TRUE(plain);
+    EXPECT_FALSE(plain->adapt) << "a profile without them sees exactly and keeps its protocol";
+    EXPECT_EQ(plain->noise.perception, 0.0);
+  }
   EXPECT_NE(error_of(replaced(kGood, "\"keyframes\": [1]", "\"keyframes\": [5]"))
                 .find("protocol.rules[1].when.keyframes[0]: keyframe 5 does not exist"),
             std::string::npos);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <set>
+#include <sstream>
 
 #include "tbt/teach/fast.hpp"
 #include "tbt/teach/profile.hpp"
@@ -328,6 +329,58 @@ TEST(Teacher, NoticingAMisplacedPressUndoesItInsteadOfTeachingIt) {
   EXPECT_LT(looking->taught, blind->taught);
 }
 
+// The adapting teacher changes its protocol once a superposition with an instruction the robot
+// did not know had to be taught: from then on it presses an unknown instruction alone and
+// superposes only instructions the robot has shown it knows (kept, or taught alone).
+TEST(Teacher, AnAdaptingTeacherPressesNewInstructionsAlone) {
+  Profile p = shipped("combo.json");
+  ASSERT_GE(p.superpose, 2);
+  p.adapt = true;
+  auto m = run_fast(p, robot(), recommended_config().options, p.seed);
+  ASSERT_TRUE(m) << m.error().message;
+  std::set<std::string> known;
+  bool cautious = false;
+  std::size_t superposed_after = 0;
+  for (const TouchRecord& r : m->log) {
+    std::vector<std::string> rules;
+    std::stringstream list(r.rules);
+    for (std::string name; std::getline(list, name, '+');) rules.push_back(name);
+    const bool all_known =
+        std::ranges::all_of(rules, [&](const std::string& n) { return known.contains(n); });
+    if (cautious && rules.size() > 1) {
+      EXPECT_TRUE(all_known) << "touch " << r.index << " superposes an unknown one: " << r.rules;
+      ++superposed_after;
+    }
+    if (r.misplaced) continue;
+    const bool kept = !r.taught && r.why.empty();
+    if (kept || (r.taught && rules.size() == 1)) known.insert(rules.begin(), rules.end());
+    if (r.taught && rules.size() > 1 && !all_known) cautious = true;
+  }
+  EXPECT_TRUE(cautious) << "this session never superposed an unknown instruction";
+  EXPECT_GT(superposed_after, 0u) << "it should still superpose the known ones";
+  EXPECT_LE(m->final_error, p.tolerance);
+}
+
+// A teacher who judges by eye (perception: a Weber fraction of each joint's error) decides on
+// what it sees; the same seed sees the same, and an exact eye is the simulator's truth.
+TEST(Teacher, PerceptionNoiseChangesWhatTheTeacherDecides) {
+  Profile p = shipped("limb_local.json");
+  auto exact = run_fast(p, robot(), recommended_config().options, p.seed);
+  p.noise.perception = 0.2;
+  auto eye = run_fast(p, robot(), recommended_config().options, p.seed);
+  auto again = run_fast(p, robot(), recommended_config().options, p.seed);
+  ASSERT_TRUE(exact && eye && again);
+  EXPECT_EQ(eye->touches, again->touches);
+  EXPECT_EQ(eye->taught, again->taught);
+  EXPECT_EQ(eye->final_error, again->final_error);
+  EXPECT_NE(eye->touches, exact->touches);
+  EXPECT_LE(exact->final_error, p.tolerance);
+  // It stops where the error looks within tolerance: a joint may truly be a little out, never
+  // by more than the eye's error allows at five standard deviations.
+  EXPECT_GT(eye->final_error, 0.0);
+  EXPECT_LE(eye->final_error, p.tolerance * std::exp(5.0 * 0.2));
+}
+
 TEST(Evaluation, DefaultNeedsMarkedlyFewerTeachingsThanTheNaiveKernel) {
   const Profile p = shipped("limb_local.json");
   auto tbt = run_fast(p, robot(), recommended_config().options, p.seed);
@@ -431,6 +484,11 @@ TEST(Sweep, MatrixOutputsAndBest) {
     EXPECT_NEAR((*back)[i].metrics.corrections_per_touch, (*rows)[i].metrics.corrections_per_touch,
                 1e-4);
     EXPECT_GE((*rows)[i].metrics.corrections_per_touch, (*rows)[i].metrics.ratio);
+    EXPECT_EQ((*back)[i].metrics.first_uses, (*rows)[i].metrics.first_uses);
+    // The first touch presses a rule for the first time; no touch can press more new rules than
+    // the protocol has.
+    EXPECT_GE((*rows)[i].metrics.first_uses, 1u);
+    EXPECT_LE((*rows)[i].metrics.first_uses, p.rules.size());
     EXPECT_DOUBLE_EQ((*back)[i].tolerance, p.tolerance);
   }
   EXPECT_FALSE(parse_runs_csv("header\ntbt,arms,1,2\n", {p})) << "too few fields";
@@ -454,7 +512,12 @@ TEST(Sweep, MatrixOutputsAndBest) {
             "tbt+residual+gamma+symmetry+balance");
   EXPECT_FALSE(make_config("fancy", false, -1.0, false, false));
   const std::vector<Config> all = standard_configs(0.001);
-  EXPECT_EQ(all.size(), 5u * 9u + 3u + 1u);
+  EXPECT_EQ(all.size(), 5u * 9u + 3u + 2u + 1u);
+  EXPECT_EQ(make_config("tbt-avg", false, -1.0, false, false, interp::kDefaultContextFloor, true)
+                ->name,
+            "tbt-avg+decompose");
+  EXPECT_FALSE(make_config("tbt", false, -1.0, false, false, interp::kDefaultContextFloor, true))
+      << "decompose needs a kernel that superposes whole";
   EXPECT_EQ(all.back().name, "protocol");
   EXPECT_TRUE(all.back().protocol);
   EXPECT_FALSE(make_config("protocol", true, -1.0, false, false)) << "no refinements";

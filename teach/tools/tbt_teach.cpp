@@ -27,7 +27,8 @@ namespace fs = std::filesystem;
 constexpr const char* kUsage =
     "usage:\n"
     "  tbt-teach --teacher FILE [--robot DIR] [--kernel tbt-avg|tbt-norm|tbt|naive|knn|protocol]\n"
-    "            [--knn-k K] [--residual] [--gamma G] [--symmetry] [--balance] [--max-change RAD]\n"
+    "            [--knn-k K] [--residual] [--decompose] [--gamma G] [--symmetry] [--balance]\n"
+    "            [--max-change RAD]\n"
     "            [--context-floor RAD] [--intensity peak|integral] [--seed N] [--out CSV]\n"
     "            [--joint-noise RAD] [--tilt-noise RAD]\n"
     "  tbt-teach --sweep --teachers DIR --seeds N --out DIR [--robot DIR] [--gamma G]\n"
@@ -74,6 +75,8 @@ void print_metrics(const teach::Profile& p, const std::string& config, std::uint
             << "  taught/touch " << fixed(100.0 * m.ratio, 1) << " %  first quarter "
             << fixed(100.0 * m.ratio_first_quarter, 1) << " %  last quarter "
             << fixed(100.0 * m.ratio_last_quarter, 1) << " %\n"
+            << "  corrections/touch " << fixed(100.0 * m.corrections_per_touch, 1)
+            << " %  touches pressing a rule for the first time " << m.first_uses << "\n"
             << "  final error " << fixed(1000.0 * m.final_error, 1) << " mrad (rms "
             << fixed(1000.0 * m.final_rms, 1) << ", tolerance " << fixed(1000.0 * p.tolerance, 0)
             << ")  keyframes within tolerance " << m.keyframes_within << "/" << m.keyframes << "\n"
@@ -253,7 +256,8 @@ int main(int argc, char** argv) {
       {"teacher", "teachers", "robot", "kernel", "knn-k", "gamma", "max-change", "intensity",
        "seed", "seeds", "out", "jobs", "configs", "bins", "editor", "from", "context-floor",
        "joint-noise", "tilt-noise"},
-      {"residual", "no-residual", "symmetry", "balance", "sweep", "check", "help"});
+      {"residual", "no-residual", "decompose", "no-decompose", "symmetry", "balance", "sweep", "check",
+       "help"});
   if (!parsed) return usage_error(parsed.error().message);
   const cli::Args& args = *parsed;
   if (args.flag("help")) {
@@ -282,12 +286,15 @@ int main(int argc, char** argv) {
   if (args.flag("residual") && args.flag("no-residual")) {
     return usage_error("--residual and --no-residual together");
   }
+  if (args.flag("decompose") && args.flag("no-decompose")) {
+    return usage_error("--decompose and --no-decompose together");
+  }
   auto config = teach::make_config(
       args.get("kernel", interp::kernel_name(recommended.kernel)),
       (recommended.residual || args.flag("residual")) && !args.flag("no-residual"),
       args.has("gamma") ? *gamma : recommended.projection_gamma,
       recommended.symmetry || args.flag("symmetry"), recommended.balance || args.flag("balance"),
-      *floor);
+      *floor, (recommended.decompose || args.flag("decompose")) && !args.flag("no-decompose"));
   if (!config) return usage_error(config.error().message);
   config->options.knn_k = static_cast<int>(*knn_k);
   config->options.max_change = *max_change;

@@ -406,6 +406,33 @@ double ExampleSet::full_distance2(const Bucket& b, std::size_t i, std::span<cons
                           inv_context_scale_.data(), context_size_);
 }
 
+Result<ExampleSet::Cover> ExampleSet::cover(std::span<const float> touch) const {
+  if (touch.size() != sensors_) {
+    return make_error(cat("cover: ", touch.size(), " touch values, expected ", sensors_));
+  }
+  if (!all_finite(touch) || std::ranges::any_of(touch, [](float v) { return v < 0.0f; })) {
+    return make_error("cover: a pressure is negative or not finite");
+  }
+  load_query(touch);
+  Cover out;
+  out.covered.assign(sensors_, 0);
+  std::vector<std::uint64_t> covered(words_, 0);
+  const std::uint64_t* qmask = query_mask_.data();
+  for (const std::uint16_t s : query_pressed_) {
+    const Bucket& b = buckets_[s];
+    for (std::size_t p = 0; p < b.pattern_masks.size() / words_; ++p) {
+      const std::uint64_t* pm = b.pattern_masks.data() + p * words_;
+      bool inside = true;
+      for (std::size_t w = 0; w < words_; ++w) inside = inside && (pm[w] & ~qmask[w]) == 0;
+      if (!inside) continue;
+      out.whole = out.whole || std::equal(pm, pm + words_, qmask);
+      for (std::size_t w = 0; w < words_; ++w) covered[w] |= pm[w];
+    }
+  }
+  for (const std::uint16_t s : query_pressed_) out.covered[s] = (covered[s / 64] >> (s % 64)) & 1U;
+  return out;
+}
+
 bool ExampleSet::has_strict_superset(const std::uint64_t* mask, std::size_t patterns) const {
   for (std::size_t q = 0; q < patterns; ++q) {
     const std::uint64_t* other = passing_patterns_.data() + q * words_;

@@ -12,7 +12,8 @@ std::string Options::describe() const {
   if (kernel == Kernel::kKnn) s << " k=" << knn_k;
   s << " residual=" << residual << " gamma=" << projection_gamma << " symmetry=" << symmetry
     << " max_change=" << max_change << " clamp=" << clamp_limits << " balance=" << balance
-    << " context_floor=" << context_floor << " cog_velocity=" << cog_velocity;
+    << " context_floor=" << context_floor << " cog_velocity=" << cog_velocity
+    << " decompose=" << decompose;
   return s.str();
 }
 
@@ -99,6 +100,33 @@ Result<Interpreter::Taught> Interpreter::teach(std::uint64_t id, std::span<const
   e.touch.assign(touch.begin(), touch.end());
   e.context.assign(context.begin(), context.end());
   e.change.assign(shown.begin(), shown.end());
+  if (options_.decompose &&
+      (options_.kernel == Kernel::kTbtNormalised || options_.kernel == Kernel::kTbtAverage)) {
+    auto cover = examples_.cover(touch);
+    if (!cover) return std::unexpected(cover.error());
+    std::vector<float> known(touch.begin(), touch.end());
+    std::size_t covered = 0, rest = 0;
+    for (std::size_t s = 0; s < touch.size(); ++s) {
+      if (!(touch[s] > 0.0f)) continue;
+      if (cover->covered[s] != 0) {
+        e.touch[s] = 0.0f;
+        ++covered;
+      } else {
+        known[s] = 0.0f;
+        ++rest;
+      }
+    }
+    if (!cover->whole && covered > 0 && rest > 0) {
+      // The covered part superposes whole (tbt-norm, tbt-avg), so the rest means what it adds.
+      Prediction part;
+      if (auto r = examples_.predict(options_.kernel, known, context, part, options_.knn_k); !r) {
+        return std::unexpected(r.error());
+      }
+      for (std::size_t j = 0; j < e.change.size(); ++j) e.change[j] = shown[j] - part.change[j];
+    } else {
+      e.touch.assign(touch.begin(), touch.end());
+    }
+  }
   if (auto r = examples_.add(e); !r) return std::unexpected(r.error());
   if (options_.residual && (options_.kernel == Kernel::kTbtNormalised || options_.kernel == Kernel::kTbtAverage)) {
     // The prediction is linear in the stored changes, but this example's presence changes the
@@ -129,6 +157,7 @@ Result<Interpreter::Taught> Interpreter::teach(std::uint64_t id, std::span<const
     if (auto r = examples_.set_change(id, e.change); !r) return std::unexpected(r.error());
   }
   taught.stored = e.change;
+  taught.touch = e.touch;
   return taught;
 }
 

@@ -96,7 +96,58 @@ TEST(Interpreter, DefaultOptionsAreTheRecommendedConfiguration) {
   EXPECT_EQ(o.describe(), Options{}.describe());
   EXPECT_EQ(o.describe(),
             "kernel=tbt-avg residual=0 gamma=-1 symmetry=0 max_change=0 clamp=1 balance=0 "
-            "context_floor=0.1 cog_velocity=0");
+            "context_floor=0.1 cog_velocity=0 decompose=0");
+  EXPECT_FALSE(o.decompose);
+}
+
+// A touch made of a taught pattern and an untaught sensor teaches the untaught sensor alone: what
+// the shown change adds to the taught part's meaning. The whole touch then reproduces what was
+// shown, and the new sensor pressed alone means its part.
+TEST(Interpreter, DecomposeTeachesOnlyThePartNoTaughtPatternCovers) {
+  const auto a = touch({{3, 0.5f}});
+  const auto ab = touch({{3, 0.5f}, {40, 0.6f}});
+  const auto c = context(0.2);
+  const auto meaning_a = change({{"m06.lHipP", 0.3}});
+  const auto shown = change({{"m06.lHipP", 0.3}, {"m00.neckY", -0.2}});
+  for (bool decompose : {false, true}) {
+    Options o;
+    o.decompose = decompose;
+    o.clamp_limits = false;
+    Interpreter in(robot(), o);
+    ASSERT_TRUE(in.teach(1, a, c, meaning_a));
+    auto taught = in.teach(2, ab, c, shown);
+    ASSERT_TRUE(taught) << taught.error().message;
+    Prediction whole;
+    ASSERT_TRUE(in.interpret(ab, c, whole));
+    Prediction alone;
+    ASSERT_TRUE(in.interpret(touch({{40, 0.6f}}), c, alone));
+    const std::size_t hip = *robot().motor_index("m06.lHipP");
+    const std::size_t neck = *robot().motor_index("m00.neckY");
+    EXPECT_NEAR(whole.change[hip], 0.3, 1e-9);
+    EXPECT_NEAR(whole.change[neck], -0.2, 1e-9);
+    if (decompose) {
+      EXPECT_EQ(taught->touch, touch({{40, 0.6f}})) << "stored under the uncovered sensor only";
+      EXPECT_NEAR(taught->stored[hip], 0.0, 1e-9);
+      EXPECT_NEAR(alone.change[neck], -0.2, 1e-9) << "the part means what it added";
+      EXPECT_NEAR(alone.change[hip], 0.0, 1e-9);
+    } else {
+      EXPECT_EQ(taught->touch, ab);
+      EXPECT_EQ(taught->stored, shown);
+      EXPECT_TRUE(std::ranges::all_of(alone.change, [](double v) { return v == 0.0; }))
+          << "taught whole, the new sensor alone means nothing";
+    }
+  }
+  // Nothing to split: a touch no taught pattern covers, and one taught before as a whole.
+  Options o;
+  o.decompose = true;
+  Interpreter in(robot(), o);
+  ASSERT_TRUE(in.teach(1, ab, c, shown));
+  auto again = in.teach(2, ab, c, shown);
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->touch, ab);
+  auto first = in.examples().get(1);
+  ASSERT_TRUE(first);
+  EXPECT_EQ(first->touch, ab);
 }
 
 TEST(Interpreter, ClampingNeverInventsAMoveFromANoisyPosture) {

@@ -80,6 +80,11 @@ struct Noise {
   double show = 0.0;       // standard deviation per joint of the shown change, rad
   double show_min = 1.0;   // the shown change is the intended one scaled uniformly in [min, max]
   double show_max = 1.0;
+  // Relative spread of each joint's error as the teacher sees it (a Weber fraction: a person
+  // judges a difference by eye in proportion to its size): seen = true x exp(N(0, perception)),
+  // so 0.2 sees an error of 0.1 rad as about 0.1 +- 0.02, never the wrong way, and an exact joint
+  // as exact. Drawn anew at every look; 0: the simulator's truth.
+  double perception = 0.0;
 };
 
 // A crude model of the teacher's time, for comparing with setting every joint by sliders (the
@@ -115,6 +120,11 @@ struct Profile {
   // response came from a finger on a neighbouring patch, and undoes it and presses again
   // instead of teaching the neighbour (0: never looks).
   double notice_misplaced = 0.0;
+  // Changes the protocol when a superposition fails: once a touch of several instructions had to
+  // be taught while one of them had never worked alone, the teacher presses an instruction the
+  // robot has not yet shown it knows on its own, and superposes only known ones (a person seeing
+  // that the robot did not get three new things at once).
+  bool adapt = false;
   int touches_per_keyframe = 40;  // the teacher moves on after this many touches at one instant
   TimeModel time;
 };

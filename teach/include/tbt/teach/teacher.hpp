@@ -86,6 +86,10 @@ struct RunMetrics {
   // Every correction the teacher made, per touch: teachings + joints set by sliders + touches
   // undone and redone (noticed): what `ratio` leaves out.
   double corrections_per_touch = 0.0;
+  // Touches that pressed a rule of the protocol for the first time in the session: no learner can
+  // know what it means yet (the protocol reader knows every rule), so first_uses / touches is
+  // about what any interpreter must add to the protocol floor's corrections.
+  std::size_t first_uses = 0;
   double ratio_first_quarter = 0.0;  // over the first quarter of the touches
   double ratio_last_quarter = 0.0;
   double final_error = 0.0;  // max over keyframes and joints of |target - developed|, rad

@@ -107,6 +107,15 @@ class ExampleSet {
                        Prediction& out, int knn_k = 3,
                        std::optional<std::uint64_t> exclude = std::nullopt) const;
 
+  // Which pressed sensors of `touch` lie in a taught pattern that passes the subset rule (one
+  // per sensor, 1 = covered), and whether the pressed set itself is a taught pattern.
+  // Interpreter::teach's decomposition asks this; it allocates (not a query's path).
+  struct Cover {
+    std::vector<char> covered;
+    bool whole = false;
+  };
+  Result<Cover> cover(std::span<const float> touch) const;
+
   // Bytes held per example (for the memory benchmark), amortised.
   double bytes_per_example() const;
 

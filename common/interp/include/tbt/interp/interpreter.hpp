@@ -35,6 +35,12 @@ struct Options {
                                                 // (ExampleSet::set_context_floor)
   bool cog_velocity = false;      // context carries the CoG velocity (3 more values), as in the
                                   // papers' touch-duration variant
+  // tbt-norm, tbt-avg: a touch made partly of taught patterns and partly of sensors no taught
+  // pattern covers teaches only the rest: the example stored is the uncovered sensors' touch with
+  // the shown change minus what the covered part predicts (Interpreter::teach). Why: taught whole,
+  // "cheek + chin + an untaught forehead" became a pattern of its own that never told what the
+  // forehead means alone, and every later touch with the forehead had to be taught whole again.
+  bool decompose = false;
 
   // One line naming every option, stored with each example taught under it.
   std::string describe() const;
@@ -91,11 +97,14 @@ class Interpreter {
   struct Taught {
     std::vector<double> prediction_before;  // what interpret() gave before this example
     std::vector<double> stored;             // the change stored in the kernel's database
+    std::vector<float> touch;               // the touch it is stored under (decompose: a part)
   };
   // Adds the example `id` for a correction: the teacher showed `shown` for this touch in this
   // context. With the residual option the stored change is shown minus what the other examples
   // predict at this input (normalised with this example included), so that the kernel alone
-  // reproduces `shown` exactly here.
+  // reproduces `shown` exactly here. With the decompose option a touch partly covered by taught
+  // patterns (and not itself one) is stored as its uncovered part, with shown minus the covered
+  // part's kernel prediction, so that the whole touch reproduces `shown` here too.
   Result<Taught> teach(std::uint64_t id, std::span<const float> touch,
                        std::span<const double> context, std::span<const double> shown);
 
