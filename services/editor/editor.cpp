@@ -3,8 +3,10 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <regex>
 #include <thread>
@@ -26,6 +28,22 @@ constexpr auto kRobotTimeout = std::chrono::milliseconds(1000);
 // Examples kept for the list (the oldest ids go first beyond it: memory stays bounded whatever
 // is published on rt/tbt/examples).
 constexpr std::size_t kExamplesKept = 100000;
+// tbt-sim below this real-time factor is "behind" (the page says so).
+constexpr double kSimulatorBehind = 0.9;
+
+// A real-time factor from the bus: a plain finite number in (0, 1e6], else unknown (NaN). Any
+// peer may publish diagnostics; text that is not such a number never reaches the page.
+double parse_real_time_factor(const std::string& text) {
+  if (text.empty() || text.size() > 32) return std::numeric_limits<double>::quiet_NaN();
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(text.c_str(), &end);
+  if (errno != 0 || end != text.c_str() + text.size() || !std::isfinite(v) || !(v > 0.0) ||
+      v > 1e6) {
+    return std::numeric_limits<double>::quiet_NaN();
+  }
+  return v;
+}
 
 json vector_json(const std::vector<double>& v) {
   json a = json::array();
@@ -170,7 +188,13 @@ json Editor::health_locked(Clock::time_point now) const {
           {"simulator", simulator},
           {"fallen", simulator && robot_fallen_},
           {"robot_error", robot_error_},
-          {"robot_source", robot_source_}};
+          {"robot_source", robot_source_},
+          // Below real time, the interpreter's release hold, playback and stamps stretch in wall
+          // time: the page says so (null while paused, stepped or not yet measured).
+          {"simulator_real_time_factor",
+           simulator && std::isfinite(simulator_rtf_) ? json(simulator_rtf_) : json(nullptr)},
+          {"simulator_behind",
+           simulator && std::isfinite(simulator_rtf_) && simulator_rtf_ < kSimulatorBehind}};
 }
 
 json Editor::state_locked() {
@@ -883,8 +907,15 @@ void Editor::on_diagnostics(const tmsg::Diagnostics_& d, const dds::ParticipantK
     // An error the robot reports (the simulator's physics diverged, a board fault) is shown as
     // the robot's, so the page does not call a robot healthy that publishes nothing sound.
     robot_error_ = d.level() == tbt_msgs::msg::DIAG_ERROR ? to_valid_utf8(d.message()) : "";
+    bool running = false;
+    double rtf = std::numeric_limits<double>::quiet_NaN();
     for (const auto& kv : d.values()) {
       if (kv.key() == "fallen") robot_fallen_ = kv.value() == "yes";
+      if (kv.key() == "mode") running = kv.value() == "running";
+      if (kv.key() == "real_time_factor") rtf = parse_real_time_factor(kv.value());
+    }
+    if (dds::has_role(d, dds::role::kSimulator)) {
+      simulator_rtf_ = running ? rtf : std::numeric_limits<double>::quiet_NaN();
     }
   }
 }

@@ -8,6 +8,7 @@
 #include <condition_variable>
 #include <expected>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -184,6 +185,8 @@ class Editor {
   std::optional<dds::ParticipantKey> simulator_key_;  // the simulator that last spoke
   bool robot_fallen_ = false;  // tbt-sim's diagnostics say fallen (trunk tilted past 45 deg)
   std::string robot_error_;    // the robot's diagnostics at the error level (its message)
+  // tbt-sim's real-time factor while it runs free (not paused or stepped); NaN: unknown.
+  double simulator_rtf_ = std::numeric_limits<double>::quiet_NaN();
   // One writer per robot topic (dds/source_selector.hpp); the others' samples counted.
   dds::SourceSelector joint_source_{std::chrono::seconds(1)};
   dds::SourceSelector imu_source_{std::chrono::seconds(1)};

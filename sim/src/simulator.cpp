@@ -188,8 +188,26 @@ void Simulator::run(bool lockstep) {
       if (wall > 0) rtf_ = (world_.time() - rtf_sim0) / wall;
       rtf_t0 = now;
       rtf_sim0 = world_.time();
+      if (!paused_) say_lateness();
       report();
     }
+  }
+}
+
+// Below real time every hold, timeout and motion counted in simulated time stretches in wall
+// time: said once when it falls behind and once when it is back (hysteresis), not every second.
+void Simulator::say_lateness() {
+  constexpr double kBehind = 0.9;
+  constexpr double kCaughtUp = 0.95;
+  if (!behind_ && rtf_ > 0.0 && rtf_ < kBehind) {
+    behind_ = true;
+    std::fprintf(stderr,
+                 "tbt-sim: running at %.2fx real time (the machine is busy): touches' holds, "
+                 "playback and stamps stretch in wall time\n",
+                 rtf_);
+  } else if (behind_ && rtf_ >= kCaughtUp) {
+    behind_ = false;
+    std::fprintf(stderr, "tbt-sim: back at real time (%.2fx)\n", rtf_);
   }
 }
 
@@ -458,7 +476,8 @@ void Simulator::report(bool now) {
   diagnostics_->set_value("mode", paused_ ? "paused" : "running");
   diagnostics_->set_value("sim_time", std::to_string(world_.time()));
   diagnostics_->set_value("steps", std::to_string(world_.steps()));
-  diagnostics_->set_value("real_time_factor", std::to_string(rtf_));
+  // Empty until measured (the first 1000 running steps), so no reader takes 0 for "stalled".
+  diagnostics_->set_value("real_time_factor", rtf_ > 0.0 ? std::to_string(rtf_) : std::string());
   diagnostics_->set_value("overruns", std::to_string(overruns_));
   diagnostics_->set_value("commands", std::to_string(commands_));
   diagnostics_->set_value("touches", std::to_string(touches_));

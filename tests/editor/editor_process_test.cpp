@@ -12,6 +12,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -303,6 +304,36 @@ TEST_F(EditorProcess, AFallenRobotIsInTheHealth) {
 // The base pose on the event stream follows the robot (from its IMU, the lowest collision-box
 // corner on the floor), and POST /api/stand_up puts a fallen simulated robot back on its feet:
 // the simulator's reset (upright, joints at 0), then the posture at the playhead.
+// A simulator below real time stretches every hold and motion in wall time: the health says how
+// far behind it runs, so the page can say so. 100 kHz physics cannot keep up on any machine this
+// runs on (tbt-sim's own benchmark: under 5000 steps per second), so it runs at a few hundredths.
+TEST_F(EditorProcess, ASimulatorBehindRealTimeIsInTheHealth) {
+  ASSERT_EQ(sim_->stop(), 0);
+  ASSERT_TRUE(api_->wait_state([](const json& s) { return s["health"]["simulator"] == false; },
+                               std::chrono::seconds(10)))
+      << "the stopped simulator is still in the health";
+  EXPECT_TRUE(state()["health"]["simulator_real_time_factor"].is_null()) << "no simulator, no factor";
+  sim_ = std::make_unique<Process>(TBT_SIM_EXE, std::vector<std::string>{"--physics-rate", "10000", "--iterations", "1000"},
+                                   tbt::testing::log_path("editor_sim_slow_" + name_));
+  ASSERT_TRUE(api_->wait_state(
+      [](const json& s) {
+        const json& f = s["health"]["simulator_real_time_factor"];
+        return f.is_number() && s["health"]["simulator_behind"] == true;
+      },
+      std::chrono::seconds(30)))
+      << "the editor does not say the simulator is behind: " << state()["health"].dump();
+  const double factor = state()["health"]["simulator_real_time_factor"].get<double>();
+  EXPECT_GT(factor, 0.0);
+  EXPECT_LT(factor, 0.5);
+  std::cout << "tbt-sim at 10 kHz x 1000 iterations: " << factor << "x real time\n";
+  // tbt-sim says it once on its console too.
+  ASSERT_EQ(sim_->stop(), 0);
+  std::ifstream log(tbt::testing::log_path("editor_sim_slow_" + name_));
+  const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("x real time (the machine is busy)"), std::string::npos) << text;
+  sim_.reset();
+}
+
 TEST_F(EditorProcess, StandUpPutsAFallenRobotBackAtThePostureAtThePlayhead) {
   auto robot = tbt::robot::Description::load(TBT_DEFAULT_ROBOT);
   ASSERT_TRUE(robot) << robot.error().message;

@@ -178,9 +178,11 @@ export class HealthBanner {
     }
     const fallen = h && this.connected && h.fallen;
     const error = h && this.connected && h.robot_error;
-    this.banner.hidden = lost.length === 0 && !fallen && !error;
+    const behind = h && this.connected && h.simulator_behind;
+    this.banner.hidden = lost.length === 0 && !fallen && !error && !behind;
     this.banner.textContent = [lost.length ? 'LOST: ' + lost.join(' · ') : '',
       error ? `The robot reports an error: ${h.robot_error}` : '',
+      behind ? `The simulator runs at ${Number(h.simulator_real_time_factor).toFixed(2)}× real time (the machine is busy): touches' holds, playback and stamps stretch` : '',
       fallen ? 'The robot has fallen (the simulator reports its trunk tilted past 45°): Stand up puts it back' : '']
       .filter(Boolean).join(' · ');
     this.banner.dataset.lost = lost.map((s) => s.split(' ')[1]).join(',');

@@ -85,6 +85,7 @@ class Simulator {
   void publish_imu();
   void publish_tactile();
   void report(bool now = false);
+  void say_lateness();
 
   static constexpr double kFallenTiltDeg = 45.0;
   static constexpr std::uint64_t kMaxStepsPerRequest = 100000;  // 100 s at the 1 ms step
@@ -101,7 +102,8 @@ class Simulator {
   std::string diverged_;  // what the world said when it diverged; empty: its physics is sound
   std::uint64_t pending_steps_ = 0;
   double epoch_ = 0.0;
-  double rtf_ = 0.0;
+  double rtf_ = 0.0;      // simulated s per wall s over the last 1000 running steps; 0: unmeasured
+  bool behind_ = false;   // said on stderr: below kBehind, until back above kCaughtUp
   std::uint64_t overruns_ = 0, rejected_ = 0, commands_ = 0, touches_ = 0, tactile_seq_ = 0;
   std::unique_ptr<robot_io::SensorWriters> sensors_;
   robot_io::JointTable joints_;
