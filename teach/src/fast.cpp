@@ -135,6 +135,9 @@ Result<Studio::Response> FastStudio::touch(std::span<const Press> presses) {
   if (!ended) return response;  // too light: the interpreter saw nothing
 
   last_touch_ = detector_.intensity();
+  for (std::size_t s = 0; s < last_touch_.size(); ++s) {
+    if (last_touch_[s] > 0.0f) response.read.push_back(static_cast<int>(s));
+  }
   last_context_ = before;
   last_context_.push_back(0.0);  // upright: no inclination
   last_context_.push_back(0.0);

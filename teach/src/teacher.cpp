@@ -179,6 +179,19 @@ std::optional<Plan> plan_touch(const Profile& profile, const robot::Description&
   return plan;
 }
 
+// What the page shows: the touch as the skin read it. A wrong response whose read-out is not the
+// patches the teacher meant to press (a finger on a neighbour, a press too light to read) looks
+// like the hand's fault, not the robot's. Without a read-out, whether the finger really slipped.
+bool looks_misplaced(const std::vector<int>& read, const std::vector<Press>& meant,
+                     bool slipped) {
+  if (read.empty()) return slipped;
+  std::vector<int> want;
+  for (const Press& p : meant) want.push_back(p.sensor);
+  std::ranges::sort(want);
+  want.erase(std::ranges::unique(want).begin(), want.end());
+  return read != want;
+}
+
 std::string join_rules(const Profile& profile, const std::vector<int>& rules) {
   std::string s;
   for (int r : rules) s += (s.empty() ? "" : "+") + profile.rules[static_cast<std::size_t>(r)].name;
@@ -387,7 +400,8 @@ Result<RunMetrics> run_teacher(const Profile& profile, const robot::Description&
           for (int r : plan->rules) known_alone[static_cast<std::size_t>(r)] = true;
         }
         if (max_abs(got) > 0.0) ++out.edits;
-      } else if (misplaced && notice.chance(profile.notice_misplaced)) {
+      } else if (looks_misplaced(response->read, plan->presses, misplaced) &&
+                 notice.chance(profile.notice_misplaced)) {
         // The page shows the touch as read: the finger was on the wrong patch. Undo, press again.
         if (max_abs(got) > 0.0) {
           if (auto ok = studio.set_posture(p); !ok) return std::unexpected(ok.error());

@@ -192,6 +192,43 @@ TEST(Teacher, AStudioThatNeverLearnsGetsEveryTouchTaught) {
   EXPECT_EQ(m->accepted, 0u);
 }
 
+// The teacher notices from the page's read-out, not from knowing its hand slipped: a studio whose
+// skin reads another patch than the one pressed (and whose robot does nothing) gets every wrong
+// response undone and pressed again by a teacher who always looks, and none taught; read as
+// pressed, the same responses are taught.
+class MisreadingStudio : public DeafStudio {
+ public:
+  MisreadingStudio(std::vector<double> start, bool misread)
+      : DeafStudio(std::move(start)), misread_(misread) {}
+  Result<Response> touch(std::span<const Press> presses) override {
+    auto r = DeafStudio::touch(presses);
+    for (const Press& p : presses) r->read.push_back(misread_ ? p.sensor + 1 : p.sensor);
+    std::ranges::sort(r->read);
+    return r;
+  }
+
+ private:
+  bool misread_;
+};
+
+TEST(Teacher, NoticingIsFromTheTouchAsRead) {
+  Profile p = parse(kArms);
+  p.noise.placement = 0.0;  // the hand never slips: only the read-out can differ
+  p.notice_misplaced = 1.0;
+  p.touches_per_keyframe = 5;
+  MisreadingStudio misread(p.start, true);
+  auto m = run_teacher(p, robot(), misread, 1);
+  ASSERT_TRUE(m) << m.error().message;
+  EXPECT_EQ(m->misplaced, 0u);
+  EXPECT_GT(m->noticed, 0u);
+  EXPECT_EQ(m->taught, 0u) << "a response to a touch read elsewhere is the hand's fault";
+  MisreadingStudio exact(p.start, false);
+  auto n = run_teacher(p, robot(), exact, 1);
+  ASSERT_TRUE(n);
+  EXPECT_EQ(n->noticed, 0u);
+  EXPECT_EQ(n->taught, n->touches);
+}
+
 TEST(Teacher, UsesTheSlidersWhereTheProtocolCannotExpressAChange) {
   // No rule moves the elbows: the teacher sets them by slider, one worst joint at a time.
   const Profile p = parse(R"({

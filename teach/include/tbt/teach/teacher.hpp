@@ -35,6 +35,9 @@ class Studio {
     bool seen = false;            // false: the press made no touch episode (too light)
     std::vector<double> change;   // the interpretation applied at the playhead, per motor
     std::vector<double> posture;  // the posture at the playhead afterwards
+    // The sensors the skin read in the touch (the page's read-out), ascending; empty when the
+    // studio cannot say (then noticing falls back to whether the finger really slipped).
+    std::vector<int> read;
   };
   // Presses the sensors together; the final interpretation is applied at the playhead.
   virtual Result<Response> touch(std::span<const Press> presses) = 0;
