@@ -18,6 +18,9 @@ packages=(
   chromium
   libzstd-dev liblz4-dev
   openssl libssl-dev
+  # SocketCAN on a real kernel, for the tests in tests/vm: Debian's kernel under qemu (no KVM
+  # needed), a static busybox and cpio for its initramfs, can-utils on its virtual buses.
+  qemu-system-x86 linux-image-amd64 busybox-static cpio can-utils
 )
 # Node.js and npm for the page's packages and its browser test: Debian's, unless a newer one is
 # already installed (e.g. from NodeSource), which is kept.

@@ -37,6 +37,7 @@ tbt_add_process_test(tbt_http_fuzz_process_test SOURCES editor/http_fuzz_process
 tbt_add_process_test(tbt_under_load_process_test SOURCES editor/under_load_process_test.cpp
                      LIBS tbt::robot)
 add_subdirectory(bridge)  # tbt-sim as the board behind tbt-bridge (hw/)
+add_subdirectory(vm)  # SocketCAN on a real kernel, in a VM (label vm)
 
 add_subdirectory(interop)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/web/CMakeLists.txt)

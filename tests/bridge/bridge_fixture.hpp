@@ -1,7 +1,12 @@
 #pragma once
-// tbt-sim as the board behind tbt-bridge over CAN-over-UDP, as processes; the test drives the
-// simulator through its DDS control topics and sees the robot only through what the bridge
-// publishes, exactly as every other process does.
+// tbt-sim as the board behind tbt-bridge, as processes; the test drives the simulator through its
+// DDS control topics and sees the robot only through what the bridge publishes, exactly as every
+// other process does. The link is CAN over UDP on the test's own ports, unless the environment
+// names a SocketCAN bus (then both processes open the same interface, as on a real robot):
+//   TBT_TEST_SOCKETCAN=vcan0     the classic bus
+//   TBT_TEST_SOCKETCAN_FD=vcan1  the CAN FD bus (MTU 72), for the tests in FD mode
+//   TBT_TEST_CAN_MODE=fd         every test in FD mode (1 kHz state), not only the FD ones
+// (tests/vm runs these tests so, inside a VM whose kernel has SocketCAN.)
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
@@ -69,6 +74,17 @@ inline std::string udp(std::uint16_t local, std::uint16_t peer, bool fd = false)
          (fd ? "&fd=1" : "");
 }
 
+// The SocketCAN interface the environment names for this bus mode, or "" for CAN over UDP.
+inline std::string socketcan_interface(bool fd) {
+  const char* v = std::getenv(fd ? "TBT_TEST_SOCKETCAN_FD" : "TBT_TEST_SOCKETCAN");
+  return v != nullptr ? std::string(v) : std::string();
+}
+// True when the environment asks for every test in FD mode.
+inline bool fd_mode_requested() {
+  const char* v = std::getenv("TBT_TEST_CAN_MODE");
+  return v != nullptr && std::string(v) == "fd";
+}
+
 using DiagnosticsProbe = TopicProbe<std::remove_cvref_t<decltype(topics::kDiagnostics)>>;
 
 class SimBoardBridge : public ::testing::Test {
@@ -78,7 +94,7 @@ class SimBoardBridge : public ::testing::Test {
   std::vector<std::string> bridge_args_;
   double host_timeout_ = 1.0;  // the sim-board's; generous on a loaded 2-core machine
   bool lockstep_ = true;
-  bool fd_ = false;  // CAN FD frames (1 kHz state by default) instead of classic
+  bool fd_ = fd_mode_requested();  // CAN FD frames (1 kHz state by default) instead of classic
 
   void SetUp() override { start(); }
   void start() {
@@ -89,7 +105,7 @@ class SimBoardBridge : public ::testing::Test {
     std::tie(bridge_port_, board_port_) = test_ports();
     ASSERT_NE(bridge_port_, 0);
     before_processes();
-    if (::testing::Test::HasFatalFailure()) return;
+    if (::testing::Test::HasFatalFailure() || ::testing::Test::IsSkipped()) return;
     start_sim();
     start_bridge();
     client_ = std::make_unique<SimClient>();
@@ -129,17 +145,31 @@ class SimBoardBridge : public ::testing::Test {
   // A test that sits between the two (on the path) sets the peers here.
   virtual void before_processes() {}
 
+  // True when the simulator and the bridge share a SocketCAN bus instead of UDP.
+  bool on_socketcan() const { return !socketcan_interface(fd_).empty(); }
+  // What the bridge's diagnostics call its transport on a SocketCAN bus.
+  std::string socketcan_description() const {
+    return "socketcan " + socketcan_interface(fd_) + (fd_ ? " (FD)" : " (classic)");
+  }
+  // The board's end of the link, or the bridge's.
+  std::string link_uri(bool board) const {
+    if (on_socketcan()) return "socketcan://" + socketcan_interface(fd_) + (fd_ ? "?fd=1" : "");
+    if (board) {
+      const std::uint16_t peer = board_peer_port_ != 0 ? board_peer_port_ : bridge_port_;
+      return udp(board_port_, peer, fd_);
+    }
+    const std::uint16_t peer = bridge_peer_port_ != 0 ? bridge_peer_port_ : board_port_;
+    return udp(bridge_port_, peer, fd_);
+  }
+
   void start_sim() {
-    const std::uint16_t peer = board_peer_port_ != 0 ? board_peer_port_ : bridge_port_;
-    std::vector<std::string> args{"--board",        udp(board_port_, peer, fd_),
-                                  "--robot",        robot_dir_,
-                                  "--host-timeout", std::to_string(host_timeout_)};
+    std::vector<std::string> args{"--board", link_uri(true), "--robot", robot_dir_};
+    args.insert(args.end(), {"--host-timeout", std::to_string(host_timeout_)});
     if (lockstep_) args.push_back("--lockstep");
     sim_ = std::make_unique<Process>(TBT_SIM_EXE, args, log_path("bridge_sim_" + name_));
   }
   void start_bridge() {
-    const std::uint16_t peer = bridge_peer_port_ != 0 ? bridge_peer_port_ : board_port_;
-    std::vector<std::string> args{"--can", udp(bridge_port_, peer, fd_), "--robot", robot_dir_};
+    std::vector<std::string> args{"--can", link_uri(false), "--robot", robot_dir_};
     bool has_board_timeout = false;
     for (const auto& a : bridge_args_) has_board_timeout |= a == "--board-timeout";
     if (!has_board_timeout) {

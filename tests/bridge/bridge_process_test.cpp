@@ -52,8 +52,12 @@ TEST_F(BridgeProcess, PublishesTheSimulatorsTopicsWithTheDescriptionsNames) {
   EXPECT_EQ(d->level(), tbt_msgs::msg::DIAG_OK) << d->message();
   EXPECT_EQ(value(*d, "protocol_version"), "1");
   EXPECT_EQ(value(*d, "board_protocol_version"), "1");
-  EXPECT_EQ(value(*d, "layout"), "classic, 22 servos, 90 sensors");
-  EXPECT_EQ(value(*d, "board_state_rate_hz"), "200");
+  EXPECT_EQ(value(*d, "layout"),
+            fd_ ? "fd, 22 servos, 90 sensors" : "classic, 22 servos, 90 sensors");
+  EXPECT_EQ(value(*d, "board_state_rate_hz"), fd_ ? "1000" : "200");
+  if (on_socketcan()) {
+    EXPECT_EQ(value(*d, "transport"), socketcan_description());
+  }
   EXPECT_EQ(number(*d, "decoder.rejected"), 0) << "a clean session rejects nothing";
   EXPECT_GT(number(*d, "frames_in"), 0);
   EXPECT_GT(number(*d, "frames_out"), 0);
@@ -357,6 +361,7 @@ TEST_F(BridgeProcess, ARestartedBridgeDoesNotMoveTheRobotUntilAFreshCommand) {
 }
 
 TEST_F(BridgeProcess, MalformedDatagramsAreCountedAndDoNotCrash) {
+  if (on_socketcan()) GTEST_SKIP() << "datagrams are CAN over UDP's; this run is on SocketCAN";
   ASSERT_TRUE(client_->step(50));
   const int s = ::socket(AF_INET, SOCK_DGRAM, 0);
   sockaddr_in to{};

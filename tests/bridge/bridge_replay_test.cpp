@@ -148,6 +148,7 @@ class Relay {
 class BridgeReplay : public SimBoardBridge {
  protected:
   void before_processes() override {
+    if (on_socketcan()) GTEST_SKIP() << "a relay on the UDP path; this run is on SocketCAN";
     const auto [bridge_side, board_side] = test_ports(10);
     ASSERT_NE(bridge_side, 0);
     bridge_peer_port_ = bridge_side;

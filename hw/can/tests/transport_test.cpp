@@ -1,16 +1,24 @@
 // The transports: URIs, the UDP datagram format and its anti-replay window, UDP round trips,
 // malformed, foreign and replayed datagrams, loss counting, timeouts; SocketCAN where the kernel
-// has it (skipped, saying why, where not).
+// has it (skipped, saying why, where not; tests/vm runs them on a real kernel).
 #include <arpa/inet.h>
+#include <linux/can.h>
+#include <linux/can/raw.h>
+#include <net/if.h>
 #include <netinet/in.h>
+#include <poll.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
+#include <thread>
 #include <vector>
 
 #include "tbt/can/codec.hpp"
@@ -593,61 +601,243 @@ TEST(UdpTransport, ABusyPortIsAnErrorNamingIt) {
 }
 
 // ---- SocketCAN -------------------------------------------------------------------------------
+// On a kernel with AF_CAN and two virtual buses (tests/vm brings them up inside a VM):
+//   ip link add dev vcan0 type vcan && ip link set vcan0 mtu 16 up   # classic
+//   ip link add dev vcan1 type vcan && ip link set vcan1 mtu 72 up   # CAN FD
+// TBT_TEST_SOCKETCAN / TBT_TEST_SOCKETCAN_FD name others. Elsewhere these tests skip, saying why.
 
-// Opens vcan0 or says why the test cannot run here.
-std::unique_ptr<Transport> open_vcan(bool fd, std::string& why, bool& unsupported) {
-  auto t = open_transport(std::string("socketcan://vcan0") + (fd ? "?fd=1" : ""));
+std::string classic_bus() {
+  const char* v = std::getenv("TBT_TEST_SOCKETCAN");
+  return v != nullptr ? v : "vcan0";
+}
+std::string fd_bus() {
+  const char* v = std::getenv("TBT_TEST_SOCKETCAN_FD");
+  return v != nullptr ? v : "vcan1";
+}
+
+// Opens `interface` (FD frames enabled or not), or says why the test cannot run here.
+std::unique_ptr<Transport> open_bus(const std::string& interface, bool fd, std::string& why) {
+  auto t = open_transport("socketcan://" + interface + (fd ? "?fd=1" : ""));
   if (t) return std::move(*t);
-  why = t.error().message;
-  unsupported = t.error().code == tbt::ErrorCode::kUnsupported;
+  if (t.error().code == tbt::ErrorCode::kUnsupported) {
+    why = t.error().message;
+  } else {
+    why = "no usable " + interface + " (" + t.error().message +
+          "); create it with: ip link add dev " + interface + " type vcan && ip link set " +
+          interface + " mtu " + (fd ? "72" : "16") + " up";
+  }
   return nullptr;
 }
 
-TEST(SocketCan, RoundTripOnVcan0) {
-  std::string why;
-  bool unsupported = false;
-  auto a = open_vcan(false, why, unsupported);
-  if (!a) {
-    if (unsupported) GTEST_SKIP() << "SKIPPED: " << why;
-    GTEST_SKIP() << "SKIPPED: no usable vcan0 (" << why
-                 << "); create one with: ip link add dev vcan0 type vcan && ip link set up vcan0";
-  }
-  auto b = open_vcan(false, why, unsupported);
-  ASSERT_TRUE(b) << why;
+// The MTU of a network interface (16: classic CAN, 72: CAN FD), 0 if unknown.
+int mtu_of(const std::string& interface) {
+  std::FILE* f = std::fopen(("/sys/class/net/" + interface + "/mtu").c_str(), "r");
+  if (f == nullptr) return 0;
+  int mtu = 0;
+  if (std::fscanf(f, "%d", &mtu) != 1) mtu = 0;
+  std::fclose(f);
+  return mtu;
+}
+
+#define OPEN_BUS_OR_SKIP(var, interface, fd)     \
+  std::string why_##var;                         \
+  auto var = open_bus(interface, fd, why_##var); \
+  if (!var) GTEST_SKIP() << "SKIPPED: " << why_##var;
+
+TEST(SocketCan, RoundTripOnAClassicBus) {
+  OPEN_BUS_OR_SKIP(a, classic_bus(), false);
+  OPEN_BUS_OR_SKIP(b, classic_bus(), false);
   EXPECT_TRUE(a->is_bus());
-  const Frame f = frame(0x011, {1, 2, 3, 4, 5, 6, 7, 8});
+  EXPECT_EQ(a->describe(), "socketcan " + classic_bus() + " (classic)");
+  Frame ext = frame(0x1ABCDEF, {9, 8, 7});
+  ext.extended = true;
+  const std::vector<Frame> frames{frame(0x011, {1, 2, 3, 4, 5, 6, 7, 8}), frame(0x000, {}), ext};
+  ASSERT_EQ(a->send(frames), IoStatus::kOk);
+  Frame got;
+  for (const Frame& f : frames) {
+    ASSERT_EQ(b->receive(got, milliseconds(2000)), IoStatus::kOk);
+    expect_same(got, f);
+  }
+  EXPECT_EQ(a->stats().frames_sent, frames.size());
+  EXPECT_EQ(b->stats().frames_received, frames.size());
+  Frame fd = frame(0x200, {}, true);
+  EXPECT_EQ(a->send(fd), IoStatus::kInvalidFrame);  // FD is not enabled on this socket
+  EXPECT_EQ(a->stats().send_errors, 1u);
+  Frame too_long = frame(0x7FF, {});
+  too_long.id = 0x800;  // not an 11-bit id
+  EXPECT_EQ(a->send(too_long), IoStatus::kInvalidFrame);
+}
+
+// The bridge and the simulator share one bus: neither may read its own frames back (a host
+// reading its own HELLO would count it as a wrong direction).
+TEST(SocketCan, ASocketDoesNotReceiveItsOwnFrames) {
+  OPEN_BUS_OR_SKIP(a, classic_bus(), false);
+  OPEN_BUS_OR_SKIP(b, classic_bus(), false);
+  const Frame f = frame(0x008, {0x54, 0x62, 1, 0, 0, 22, 90, 0});
   ASSERT_EQ(a->send(f), IoStatus::kOk);
   Frame got;
   ASSERT_EQ(b->receive(got, milliseconds(2000)), IoStatus::kOk);
   expect_same(got, f);
-  Frame fd = frame(0x200, {}, true);
-  EXPECT_EQ(a->send(fd), IoStatus::kInvalidFrame);  // FD is not enabled on this socket
+  EXPECT_EQ(a->receive(got, milliseconds(100)), IoStatus::kTimeout);
 }
 
-TEST(SocketCan, FdRoundTripOnVcan0) {
-  std::string why;
-  bool unsupported = false;
-  auto a = open_vcan(true, why, unsupported);
-  if (!a) GTEST_SKIP() << "SKIPPED: " << why;
-  auto b = open_vcan(true, why, unsupported);
-  ASSERT_TRUE(b) << why;
+TEST(SocketCan, FdRoundTripOnAnFdBus) {
+  OPEN_BUS_OR_SKIP(a, fd_bus(), true);
+  OPEN_BUS_OR_SKIP(b, fd_bus(), true);
+  ASSERT_EQ(mtu_of(fd_bus()), 72) << fd_bus() << " is not a CAN FD interface";
+  EXPECT_TRUE(a->fd_enabled());
   FrameBatch batch;
   ASSERT_EQ(encode_state(m3neony_layout(BusMode::kFd), FullState{}, 3, batch), Status::kOk);
+  ASSERT_EQ(batch.size, 4u);
   ASSERT_EQ(a->send(std::span<const Frame>(batch.frames.data(), batch.size)), IoStatus::kOk);
   Frame got;
   for (std::size_t i = 0; i < batch.size; ++i) {
     ASSERT_EQ(b->receive(got, milliseconds(2000)), IoStatus::kOk);
     expect_same(got, batch.frames[i]);
   }
+  // Classic frames travel on an FD bus too (the protocol's single-frame messages are classic).
+  const Frame hb = frame(0x011, {1, 0, 0, 0, 0x10, 0, 0, 0});
+  ASSERT_EQ(a->send(hb), IoStatus::kOk);
+  ASSERT_EQ(b->receive(got, milliseconds(2000)), IoStatus::kOk);
+  expect_same(got, hb);
+  EXPECT_FALSE(got.fd);
+}
+
+// The kernel sends FD frames with the bit-rate switch, as the protocol's FD mode requires: read
+// back with a raw socket of the test's own.
+TEST(SocketCan, FdFramesAreSentWithTheBitRateSwitch) {
+  OPEN_BUS_OR_SKIP(a, fd_bus(), true);
+  const int raw = ::socket(PF_CAN, SOCK_RAW | SOCK_CLOEXEC, CAN_RAW);
+  ASSERT_GE(raw, 0);
+  const int on = 1;
+  ASSERT_EQ(::setsockopt(raw, SOL_CAN_RAW, CAN_RAW_FD_FRAMES, &on, sizeof(on)), 0);
+  sockaddr_can addr{};
+  addr.can_family = AF_CAN;
+  addr.can_ifindex = static_cast<int>(::if_nametoindex(fd_bus().c_str()));
+  ASSERT_EQ(::bind(raw, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)), 0);
+  Frame f = frame(0x203, {}, true);
+  f.len = 12;
+  for (int i = 0; i < 12; ++i) f.data[i] = static_cast<std::uint8_t>(0xA0 + i);
+  ASSERT_EQ(a->send(f), IoStatus::kOk);
+  pollfd p{raw, POLLIN, 0};
+  ASSERT_EQ(::poll(&p, 1, 2000), 1);
+  canfd_frame in{};
+  ASSERT_EQ(::read(raw, &in, sizeof(in)), static_cast<ssize_t>(CANFD_MTU));
+  ::close(raw);
+  EXPECT_EQ(in.can_id, 0x203u);
+  EXPECT_EQ(in.len, 12);
+  EXPECT_NE(in.flags & CANFD_BRS, 0) << "sent without the bit-rate switch";
+  EXPECT_EQ(0, std::memcmp(in.data, f.data.data(), 12));
+}
+
+// A classic socket on an FD bus sees the classic frames and never an FD one (the kernel keeps
+// them from it); an FD socket on a classic bus cannot send FD frames: refused and counted, never
+// reported sent.
+TEST(SocketCan, ClassicAndFdMeetOnlyWhereBothCan) {
+  OPEN_BUS_OR_SKIP(fd_sender, fd_bus(), true);
+  OPEN_BUS_OR_SKIP(classic_reader, fd_bus(), false);
+  Frame big = frame(0x200, {}, true);
+  big.len = 64;
+  const Frame small = frame(0x011, {1, 2, 3, 4, 5, 6, 7, 8});
+  ASSERT_EQ(fd_sender->send(big), IoStatus::kOk);
+  ASSERT_EQ(fd_sender->send(small), IoStatus::kOk);
+  Frame got;
+  ASSERT_EQ(classic_reader->receive(got, milliseconds(2000)), IoStatus::kOk);
+  expect_same(got, small);
+
+  ASSERT_EQ(mtu_of(classic_bus()), 16) << classic_bus() << " is not a classic CAN interface";
+  OPEN_BUS_OR_SKIP(fd_on_classic, classic_bus(), true);
+  EXPECT_NE(fd_on_classic->send(big), IoStatus::kOk);
+  EXPECT_EQ(fd_on_classic->stats().send_errors, 1u);
+  EXPECT_EQ(fd_on_classic->stats().frames_sent, 0u);
+  EXPECT_EQ(fd_on_classic->send(small), IoStatus::kOk) << "classic frames still go";
+}
+
+// Remote and error frames are not part of the protocol: skipped and counted, never delivered.
+TEST(SocketCan, RemoteFramesAreCountedAndSkipped) {
+  OPEN_BUS_OR_SKIP(t, classic_bus(), false);
+  const int raw = ::socket(PF_CAN, SOCK_RAW | SOCK_CLOEXEC, CAN_RAW);
+  ASSERT_GE(raw, 0);
+  sockaddr_can addr{};
+  addr.can_family = AF_CAN;
+  addr.can_ifindex = static_cast<int>(::if_nametoindex(classic_bus().c_str()));
+  ASSERT_EQ(::bind(raw, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)), 0);
+  can_frame rtr{};
+  rtr.can_id = 0x011 | CAN_RTR_FLAG;
+  rtr.len = 8;
+  ASSERT_EQ(::write(raw, &rtr, sizeof(rtr)), static_cast<ssize_t>(sizeof(rtr)));
+  can_frame data{};
+  data.can_id = 0x300;
+  data.len = 8;
+  data.data[0] = 1;
+  ASSERT_EQ(::write(raw, &data, sizeof(data)), static_cast<ssize_t>(sizeof(data)));
+  ::close(raw);
+  Frame got;
+  ASSERT_EQ(t->receive(got, milliseconds(2000)), IoStatus::kOk);
+  EXPECT_EQ(got.id, 0x300u);
+  EXPECT_EQ(got.data[0], 1);
+  EXPECT_EQ(t->stats().receive_errors, 1u);
+  EXPECT_EQ(t->stats().frames_received, 1u);
+}
+
+// Back-to-back ping-pong through the kernel: every frame arrives, whole and in order. The rate is
+// printed (a measurement, not a bound).
+TEST(SocketCan, ManyRoundTripsArriveWholeAndInOrder) {
+  OPEN_BUS_OR_SKIP(a, fd_bus(), true);
+  OPEN_BUS_OR_SKIP(b, fd_bus(), true);
+  constexpr int kRounds = 2000;
+  std::atomic<bool> echo_ok{true};
+  std::thread echo([&] {
+    Frame in;
+    for (int i = 0; i < kRounds; ++i) {
+      if (b->receive(in, milliseconds(5000)) != IoStatus::kOk) {
+        echo_ok = false;
+        return;
+      }
+      in.id = 0x011;
+      if (b->send(in) != IoStatus::kOk) {
+        echo_ok = false;
+        return;
+      }
+    }
+  });
+  Frame ping = frame(0x010, {}, true);
+  ping.len = 64;
+  const auto t0 = std::chrono::steady_clock::now();
+  int good = 0;
+  for (int i = 0; i < kRounds; ++i) {
+    std::memcpy(ping.data.data(), &i, sizeof(i));
+    ping.data[63] = static_cast<std::uint8_t>(i * 7);
+    if (a->send(ping) != IoStatus::kOk) break;
+    Frame pong;
+    if (a->receive(pong, milliseconds(5000)) != IoStatus::kOk) break;
+    int n = -1;
+    std::memcpy(&n, pong.data.data(), sizeof(n));
+    if (pong.id != 0x011 || !pong.fd || pong.len != 64 || n != i ||
+        pong.data[63] != static_cast<std::uint8_t>(i * 7)) {
+      ADD_FAILURE() << "round trip " << i << " came back as number " << n;
+      break;
+    }
+    ++good;
+  }
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  echo.join();
+  EXPECT_TRUE(echo_ok);
+  ASSERT_EQ(good, kRounds);
+  std::printf(
+      "SocketCAN FD round trips (64 B, bit-rate switch, two sockets, two threads): %d in "
+      "%.3f s = %.0f/s\n",
+      kRounds, s, kRounds / s);
 }
 
 TEST(SocketCan, AKernelWithoutCanIsNamedAsSuch) {
-  auto t = open_transport("socketcan://vcan0");
-  if (t) GTEST_SKIP() << "this kernel has AF_CAN and vcan0";
-  // Either the kernel has no CAN, or it has but no vcan0; the message says which.
-  EXPECT_TRUE(t.error().code == tbt::ErrorCode::kUnsupported ||
-              (t.error().code == tbt::ErrorCode::kUnavailable &&
-               t.error().message.find("no CAN interface 'vcan0'") != std::string::npos))
+  auto t = open_transport("socketcan://" + classic_bus());
+  if (t) GTEST_SKIP() << "this kernel has AF_CAN and " << classic_bus();
+  // Either the kernel has no CAN, or it has but no such interface; the message says which.
+  EXPECT_TRUE(
+      t.error().code == tbt::ErrorCode::kUnsupported ||
+      (t.error().code == tbt::ErrorCode::kUnavailable &&
+       t.error().message.find("no CAN interface '" + classic_bus() + "'") != std::string::npos))
       << t.error().message;
 }
 
