@@ -220,6 +220,7 @@ json Editor::state_locked() {
           {"refused_interpretations", session_.refused_interpretations()},
           {"ignored_robot_samples", ignored_robot_samples_},
           {"refused_pedals", refused_pedals_},
+          {"skipped_ticks", skipped_ticks_},
           {"pending_teach", session_.pending_teach()},
           {"loop", session_.loop()},
           {"speed", session_.speed()},
@@ -997,7 +998,15 @@ void Editor::run() {
     (void)autosave_if_due(false);  // a failure is in last_error; requests answer it
     diagnostics_->publish_if_due();
     std::this_thread::sleep_until(next);
-    if (Clock::now() - next > std::chrono::milliseconds(200)) next = Clock::now();
+    // Late by a period or more (a stall, a busy machine): skip the ticks missed rather than
+    // send them in a burst; the playhead is on the clock (Session::tick), so the motion itself
+    // neither slows nor hurries.
+    if (const auto late = Clock::now() - next; late >= period) {
+      const auto missed = late / period;
+      next += missed * period;
+      std::lock_guard<std::mutex> l(mutex_);
+      skipped_ticks_ += static_cast<std::uint64_t>(missed);
+    }
   }
   events_.close();
 }

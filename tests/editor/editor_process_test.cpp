@@ -1,6 +1,7 @@
 // tbt-editor with tbt-sim, as processes, driven through the editor's control API exactly as the
 // page or a script drives it.
 #include <arpa/inet.h>
+#include <signal.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -23,6 +24,7 @@
 #include "tbt/testing/editor_client.hpp"
 #include "tbt/testing/process.hpp"
 #include "tbt/testing/sim_client.hpp"
+#include "tbt/testing/topic_probe.hpp"
 
 namespace {
 
@@ -111,6 +113,57 @@ TEST_F(EditorProcess, PlayedMotionIsFollowedByTheSimulatedJoints) {
   auto s = state();
   EXPECT_EQ(s["mode"], "pause") << "playback stops at the end of a motion that does not loop";
   EXPECT_DOUBLE_EQ(s["playhead"].get<double>(), 2.0);
+}
+
+// Playback is on the clock: each command is the motion at the instant it is sent, even across a
+// stalled editor (stopped with SIGSTOP, as a busy machine or a swap storm would), and a stall is
+// skipped, never caught up in a burst of commands.
+TEST_F(EditorProcess, PlaybackStaysOnTheClockAcrossAStall) {
+  constexpr double kRate = 0.3;  // rad/s: the neck turns 0.6 rad in 2 s
+  auto put = api_->put("/api/motion", one_joint_motion("turn", {{0.0, 0.0}, {2.0, 0.6}}).dump());
+  ASSERT_EQ(put.status, 200) << put.text;
+  ASSERT_EQ(api_->post("/api/seek", {{"time", 0.0}}).status, 200);
+  // At the first posture already (a soft start would begin later than the first command).
+  ASSERT_TRUE(client_->joint_probe().wait([](const auto& j) { return std::abs(j.position()[0]) < 0.01; },
+                                          std::chrono::seconds(10)));
+  tbt::testing::TopicProbe<std::remove_cvref_t<decltype(tbt::topics::kJointCommand)>> commands(
+      client_->participant(), tbt::topics::kJointCommand);
+  commands.keep_all(true);
+  ASSERT_EQ(api_->post("/api/play").status, 200);
+  ASSERT_EQ(state()["mode"], "play");
+  const auto stall = [&](std::chrono::milliseconds how_long) {
+    ASSERT_EQ(::kill(editor_->pid(), SIGSTOP), 0);
+    std::this_thread::sleep_for(how_long);  // the stall itself, not a wait for an event
+    ASSERT_EQ(::kill(editor_->pid(), SIGCONT), 0);
+  };
+  ASSERT_TRUE(commands.wait_count(commands.count() + 15));
+  stall(std::chrono::milliseconds(150));
+  ASSERT_TRUE(commands.wait_count(commands.count() + 20));
+  stall(std::chrono::milliseconds(600));
+  ASSERT_TRUE(api_->wait_state([](const json& st) { return st["mode"] == "pause"; },
+                               std::chrono::seconds(10)));
+  std::vector<std::pair<double, double>> played;  // (stamp, neck position) while moving
+  for (const auto& c : commands.all()) {
+    if (c.name().size() != 1 || c.position().empty()) continue;
+    const double p = c.position()[0];
+    if (p > 0.005 && p < 0.595) played.emplace_back(tbt::dds::to_seconds(c.header().stamp()), p);
+  }
+  ASSERT_GT(played.size(), 40u);
+  // Where each command says the motion began: one instant for all of them (within the tick's
+  // jitter), where a motion slowed by the stalls would begin 0.75 s later after them.
+  double earliest = 1e300, latest = -1e300;
+  for (auto [t, p] : played) {
+    earliest = std::min(earliest, t - p / kRate);
+    latest = std::max(latest, t - p / kRate);
+  }
+  EXPECT_LT(latest - earliest, 0.3) << "the motion slowed down across the stalls";
+  // No burst: however late a tick, consecutive commands are never closer than half a period
+  // (50 Hz: 20 ms) save for the sender's own jitter; a catch-up would send them back to back.
+  std::size_t back_to_back = 0;
+  for (std::size_t i = 1; i < played.size(); ++i)
+    back_to_back += played[i].first - played[i - 1].first < 0.005 ? 1 : 0;
+  EXPECT_LE(back_to_back, 2u) << "the stalled ticks were sent in a burst";
+  EXPECT_GT(state()["skipped_ticks"].get<std::uint64_t>(), 30u) << "the 0.75 s of stalls";
 }
 
 TEST_F(EditorProcess, SoftStartGoesToTheFirstFrameAtTheSoftSpeed) {

@@ -223,6 +223,8 @@ Result<void> Session::play(double now, std::optional<double> speed, std::optiona
     send_soon(options_.soft_speed);
   } else {
     mode_ = Mode::kPlay;
+    play_origin_time_ = now;
+    play_origin_playhead_ = playhead_;
   }
   return {};
 }
@@ -241,6 +243,7 @@ Result<void> Session::seek(double time) {
     return make_error(ErrorCode::kFailedPrecondition, "release the pedal before seeking");
   playhead_ = std::min(time, motion_.duration());
   applied_ = false;
+  play_origin_time_ = std::numeric_limits<double>::quiet_NaN();  // playing: on from here
   if (mode_ != Mode::kPlay) send_soon(options_.soft_speed);
   return {};
 }
@@ -607,14 +610,27 @@ std::optional<Command> Session::tick(double now) {
       for (std::size_t j = 0; j < target.size(); ++j)
         arrived = arrived && std::abs(target[j] - (*m)[j]) <= options_.soft_tolerance;
     }
-    if (arrived || now >= soft_deadline_) mode_ = Mode::kPlay;
+    if (arrived || now >= soft_deadline_) {
+      mode_ = Mode::kPlay;
+      play_origin_time_ = std::numeric_limits<double>::quiet_NaN();
+    }
   }
   std::optional<Command> command;
   if (mode_ == Mode::kPlay) {
-    playhead_ += (1.0 / options_.rate_hz) * speed_;
+    // On the clock: where the motion is at `now`, however late this tick (a stall skips ahead,
+    // it never slows the motion nor makes it burst). Starting mid-way (a soft start's end, a
+    // seek while playing), the first tick moves one period on.
+    if (!std::isfinite(play_origin_time_) || now < play_origin_time_) {
+      play_origin_time_ = now - 1.0 / options_.rate_hz;
+      play_origin_playhead_ = playhead_;
+    }
+    playhead_ = play_origin_playhead_ + (now - play_origin_time_) * speed_;
     if (playhead_ >= motion_.duration()) {
       if (loop_ && motion_.duration() > 0.0) {
         playhead_ = std::fmod(playhead_, motion_.duration());
+        // Re-anchored at the wrap, so the origin's sum never loses precision over hours.
+        play_origin_time_ = now;
+        play_origin_playhead_ = playhead_;
       } else {
         playhead_ = motion_.duration();
         mode_ = Mode::kPause;

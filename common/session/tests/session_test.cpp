@@ -277,7 +277,7 @@ TEST(Session, PlaybackSoftStartsFarFromThePostureThenFollowsTheClock) {
   ASSERT_EQ(c->max_velocity.size(), robot().motor_count());
   EXPECT_NEAR(c->max_velocity[motor("m07.lKnee")], 2.0, 1e-9);
   EXPECT_DOUBLE_EQ(c->max_velocity[motor("m16.lShP")], 1.0);
-  for (int i = 0; i < 100; ++i) (void)f.s.tick(11.0);
+  for (int i = 1; i <= 100; ++i) (void)f.s.tick(10.52 + i * 0.02);
   EXPECT_EQ(f.s.mode(), Mode::kPause);  // stopped at the end
   EXPECT_DOUBLE_EQ(f.s.playhead(), 2.0);
   // Looping wraps, and never stops by itself.
@@ -286,9 +286,34 @@ TEST(Session, PlaybackSoftStartsFarFromThePostureThenFollowsTheClock) {
   f.s.measure(motor("m16.lShP"), 0.0);
   ASSERT_TRUE(f.s.play(20.0, 1.0, true));
   EXPECT_EQ(f.s.mode(), Mode::kPlay);  // already there: no soft start
-  for (int i = 0; i < 10; ++i) (void)f.s.tick(20.0 + i * 0.02);
+  for (int i = 1; i <= 10; ++i) (void)f.s.tick(20.0 + i * 0.02);
   EXPECT_EQ(f.s.mode(), Mode::kPlay);
-  EXPECT_NEAR(f.s.playhead(), 0.1, 1e-9);
+  EXPECT_NEAR(f.s.playhead(), 0.1, 1e-9);  // 1.9 + 0.2 s, wrapped at 2
+}
+
+// Playback follows the clock, not the ticks: a tick that comes late (a stalled editor, a busy
+// machine) finds the playhead where the clock says, so the motion neither slows down nor makes
+// up for it in a burst of commands; a seek while playing goes on from there.
+TEST(Session, PlaybackIsOnTheClockWhateverTheTicks) {
+  Fixture f;
+  for (std::size_t k = 0; k < robot().motor_count(); ++k) f.s.measure(k, 0.0);
+  ASSERT_TRUE(f.s.play(5.0, 0.5, false));
+  ASSERT_EQ(f.s.mode(), Mode::kPlay);
+  (void)f.s.tick(5.02);
+  EXPECT_NEAR(f.s.playhead(), 0.01, 1e-12);
+  auto c = f.s.tick(5.62);  // 600 ms late: 29 ticks missed
+  ASSERT_TRUE(c);
+  EXPECT_NEAR(f.s.playhead(), 0.31, 1e-12);
+  // The command is the motion at that instant (the knee on its way to 1 rad at 2 s).
+  EXPECT_DOUBLE_EQ(c->position[motor("m07.lKnee")], f.s.posture()[motor("m07.lKnee")]);
+  EXPECT_GT(c->position[motor("m07.lKnee")], 0.0);
+  (void)f.s.tick(5.62);  // twice at one instant: no step
+  EXPECT_NEAR(f.s.playhead(), 0.31, 1e-12);
+  ASSERT_TRUE(f.s.seek(1.0));
+  (void)f.s.tick(6.0);
+  EXPECT_NEAR(f.s.playhead(), 1.0 + 0.02 * 0.5, 1e-12) << "on from the seek, one period";
+  (void)f.s.tick(6.4);
+  EXPECT_NEAR(f.s.playhead(), 1.01 + 0.4 * 0.5, 1e-12);
 }
 
 TEST(Session, WithoutMeasurementsTheSoftStartWaitsForItsDeadline) {

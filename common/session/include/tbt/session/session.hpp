@@ -12,6 +12,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <map>
+#include <limits>
 #include <optional>
 #include <span>
 #include <string>
@@ -222,6 +223,11 @@ class Session {
 
   double playhead_ = 0.0;
   double speed_ = 1.0;
+  // Playing, the playhead follows the caller's clock from this origin (time, playhead): a late
+  // tick finds it where the clock says, so a stall never slows the motion. NaN: set at the next
+  // tick (after a seek while playing), one period before it.
+  double play_origin_time_ = std::numeric_limits<double>::quiet_NaN();
+  double play_origin_playhead_ = 0.0;
   bool loop_ = false;
   Mode mode_ = Mode::kPause;
   bool send_once_ = false;
