@@ -582,7 +582,10 @@ void Editor::on_interpretation(const tmsg::Interpretation_& i) {
   session::Interpretation x;
   x.episode = i.episode_id();
   x.final = i.is_final();
-  x.aborted = !i.end_reason().empty();  // too long, the robot fell or moved: no meaning
+  // Final with a reason: too long, the robot fell or moved: no meaning. Live with "released":
+  // every sensor let go, the final unless the touch resumes (applied at once as a preview).
+  x.aborted = i.is_final() && !i.end_reason().empty();
+  x.released = !i.is_final() && i.end_reason() == topics::kReleasedReason;
   x.change.assign(i.change().begin(), i.change().end());
   x.touch = i.touch();
   {

@@ -373,7 +373,7 @@ std::string Session::check_interpretation(const Interpretation& i) const {
   const std::string what = "interpretation of episode " + std::to_string(i.episode) + ": ";
   // A final interpretation with a meaning carries one change per motor and the touch per
   // sensor; an aborted or live one may carry none.
-  const bool applied = i.final && !i.aborted;
+  const bool applied = (i.final && !i.aborted) || i.released;
   if ((applied || !i.change.empty()) && i.change.size() != robot_.motor_count()) {
     return what + std::to_string(i.change.size()) + " changes for " +
            std::to_string(robot_.motor_count()) + " motors";
@@ -419,8 +419,39 @@ void Session::on_interpretation(const Interpretation& i, double now) {
   const bool meaningful = i.final && !i.aborted;
   seen_episodes_[i.episode] = meaningful;
   while (seen_episodes_.size() > kEpisodesRemembered) seen_episodes_.erase(seen_episodes_.begin());
-  if (i.final) last_touch_ = i.touch;
+  if (!i.final) {
+    if (preview_ && preview_->episode != i.episode) withdraw_preview();  // its final never came
+    if (i.released && !preview_ && mode_ == Mode::kPause) {
+      // The finger lifted: move now; the final interpretation a hold later confirms it.
+      preview_ = Preview{i.episode, i.change, apply_change(i), 0};
+      preview_->revision = revision_;
+    } else if (!i.released && preview_ && preview_->episode == i.episode) {
+      withdraw_preview();  // pressed again within the hold: one touch, not over yet
+    }
+    return;
+  }
+  last_touch_ = i.touch;
+  if (preview_ && meaningful && preview_->episode == i.episode && preview_->change == i.change &&
+      preview_->revision == revision_ && mode_ == Mode::kPause) {
+    // Confirmed as previewed: counted now, nothing moves again.
+    preview_.reset();
+    ++counters_.touches;
+    count(now);
+    last_episode_ = i.episode;
+    return;
+  }
+  if (preview_) withdraw_preview();
   if (meaningful) apply(i, now);
+}
+
+void Session::withdraw_preview() {
+  if (preview_ && preview_->edited && preview_->revision == revision_ && mode_ == Mode::kPause &&
+      motion_.undo()) {
+    applied_ = false;
+    edited();
+    send_soon(options_.soft_speed);
+  }
+  preview_.reset();
 }
 
 // At the paused instant, a final interpretation is applied to the posture there.
@@ -428,7 +459,11 @@ void Session::apply(const Interpretation& i, double now) {
   ++counters_.touches;
   count(now);
   last_episode_ = i.episode;
-  if (mode_ != Mode::kPause) return;
+  (void)apply_change(i);
+}
+
+bool Session::apply_change(const Interpretation& i) {
+  if (mode_ != Mode::kPause) return false;
   base_ = posture();
   applied_ = false;
   std::vector<motion::JointValue> values;
@@ -443,11 +478,11 @@ void Session::apply(const Interpretation& i, double now) {
     const robot::Joint& joint = robot_.motor_joint(motor);
     values.push_back({j, std::clamp(base_[j] + c, joint.lower, joint.upper)});
   }
-  if (values.empty()) return;  // nothing to apply: nothing moves
-  if (edit_at_playhead(values)) {
-    applied_ = true;
-    send_soon(options_.soft_speed);
-  }
+  if (values.empty()) return false;  // nothing to apply: nothing moves
+  if (!edit_at_playhead(values)) return false;
+  applied_ = true;
+  send_soon(options_.soft_speed);
+  return true;
 }
 
 std::string Session::pedal_refusal(std::uint64_t episode) const {

@@ -76,6 +76,64 @@ TEST(Session, AFinalInterpretationWhilePausedSetsTheChangedJointsAtThePlayhead) 
   EXPECT_FALSE(f.s.tick(1.04));                                 // once
 }
 
+Interpretation released_touch(std::uint64_t episode, const char* joint, double change) {
+  Interpretation i = final_touch(episode, joint, change);
+  i.final = false;
+  i.released = true;
+  return i;
+}
+
+// The robot answers when the finger lifts: a released touch is applied as a preview at once, and
+// its final interpretation (a hold later) counts it without moving anything again. A touch that
+// resumes within the hold takes the preview back (one touch, not two); a final that differs, or
+// none, replaces it; each touch is one undo step.
+TEST(Session, AReleasedTouchIsPreviewedAndTheFinalConfirmsOrReplacesIt) {
+  Fixture f;
+  const std::size_t sh = motor("m16.lShP");
+  f.s.on_interpretation(released_touch(1, "m16.lShP", 0.3), 1.0);
+  EXPECT_NEAR(f.s.posture()[sh], 0.3, 1e-12) << "applied when the finger lifts";
+  EXPECT_EQ(f.s.counters().touches, 0u) << "counted only once final";
+  ASSERT_TRUE(f.s.tick(1.0)) << "and sent at once";
+  const auto revision = f.s.revision();
+  f.s.on_interpretation(final_touch(1, "m16.lShP", 0.3), 1.25);
+  EXPECT_EQ(f.s.counters().touches, 1u);
+  EXPECT_EQ(f.s.revision(), revision) << "confirmed: nothing edited again";
+  EXPECT_FALSE(f.s.tick(1.26)) << "nothing to send again";
+  EXPECT_TRUE(f.s.pedal_refusal(1).empty()) << "the pedal teaches the confirmed touch";
+  ASSERT_TRUE(f.s.undo(false));
+  EXPECT_NEAR(f.s.posture()[sh], 0.0, 1e-12) << "one undo step for the touch";
+
+  // Pressed again within the hold: the preview goes, the touch goes on.
+  f.s.on_interpretation(released_touch(2, "m16.lShP", 0.2), 2.0);
+  EXPECT_NEAR(f.s.posture()[sh], 0.2, 1e-12);
+  Interpretation resumed = final_touch(2, "m16.lShP", 0.2);
+  resumed.final = false;
+  f.s.on_interpretation(resumed, 2.1);
+  EXPECT_NEAR(f.s.posture()[sh], 0.0, 1e-12) << "taken back while the finger is on again";
+  f.s.on_interpretation(released_touch(2, "m16.lShP", 0.4), 2.2);
+  f.s.on_interpretation(final_touch(2, "m16.lShP", 0.5), 2.45);  // not as previewed
+  EXPECT_NEAR(f.s.posture()[sh], 0.5, 1e-12) << "the final replaces the preview, from the base";
+  EXPECT_EQ(f.s.counters().touches, 2u);
+  ASSERT_TRUE(f.s.undo(false));
+  EXPECT_NEAR(f.s.posture()[sh], 0.0, 1e-12) << "still one undo step";
+
+  // Ended without a meaning (the robot moved): the preview is taken back, nothing counted.
+  f.s.on_interpretation(released_touch(3, "m16.lShP", 0.3), 3.0);
+  Interpretation aborted;
+  aborted.episode = 3;
+  aborted.final = true;
+  aborted.aborted = true;
+  f.s.on_interpretation(aborted, 3.25);
+  EXPECT_NEAR(f.s.posture()[sh], 0.0, 1e-12);
+  EXPECT_EQ(f.s.counters().touches, 2u);
+
+  // Playing, nothing is previewed (nor applied).
+  ASSERT_TRUE(f.s.play(4.0, std::nullopt, std::nullopt));
+  const auto keyframes = f.s.motion().keyframes().size();
+  f.s.on_interpretation(released_touch(4, "m16.lShP", 0.3), 4.1);
+  EXPECT_EQ(f.s.motion().keyframes().size(), keyframes);
+}
+
 TEST(Session, AnAppliedChangeStopsAtTheJointLimits) {
   Fixture f;
   f.s.on_interpretation(final_touch(1, "m07.lKnee", -0.01), 0.0);  // the knee stops at 0

@@ -633,14 +633,22 @@ class Service::Impl {
                    static_cast<unsigned long long>(detector_.id()), f.t - detector_.started_at(),
                    over.c_str());
     }
-    if (!final && f.t - last_live_ < live_period_) return;
+    // The frame where every sensor is let go is published at once, marked released: the editor
+    // applies it as a preview, so the robot answers when the finger lifts, not a hold later
+    // (the final confirms it; a touch that resumes within the hold is still one touch).
+    const bool released = !final && detector_.released();
+    const bool release_now = released && !release_published_;
+    if (!released) release_published_ = false;
+    if (!final && !release_now && f.t - last_live_ < live_period_) return;
+    if (release_now) release_published_ = true;
     last_live_ = f.t;
     if (auto r = interpreter_->interpret(detector_.intensity(), *episode_context_, prediction_);
         !r) {
       return reject("interpretation of episode " + std::to_string(detector_.id()) + ": " +
                     r.error().message);
     }
-    publish_interpretation(detector_.id(), final);
+    publish_interpretation(detector_.id(), final,
+                           release_now ? tbt::topics::kReleasedReason : std::string());
     if (final) {
       episodes_kept_[detector_.id()] = {detector_.intensity(), *episode_context_};
       while (episodes_kept_.size() > kEpisodesKept) episodes_kept_.erase(episodes_kept_.begin());
@@ -1009,6 +1017,7 @@ class Service::Impl {
   std::map<std::uint64_t, EpisodeRecord> episodes_kept_;
   tbt::interp::Prediction prediction_;
   double last_live_ = -1e9;
+  bool release_published_ = false;  // this release of the episode was published
   double last_debug_ = -1e9;
   const char* last_skin_state_ = "";
   std::chrono::steady_clock::time_point last_frame_at_{};

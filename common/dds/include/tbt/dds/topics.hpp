@@ -29,6 +29,9 @@ inline constexpr TopicSpec<tmsg::JointCommand_, tmsg::JointCommand_PubSubType> k
     "rt/tbt/joint_command", "command"};
 inline constexpr TopicSpec<tmsg::Interpretation_, tmsg::Interpretation_PubSubType> kInterpretation{
     "rt/tbt/interpretation", "event"};
+// Interpretation_.end_reason of a live (not final) sample: every sensor of the touch is released;
+// the final interpretation a hold later is this one unless the touch resumes.
+inline constexpr const char* kReleasedReason = "released";
 inline constexpr TopicSpec<tmsg::TeachRequest_, tmsg::TeachRequest_PubSubType> kTeach{
     "rt/tbt/teach", "event"};
 inline constexpr TopicSpec<tmsg::TeachingExample_, tmsg::TeachingExample_PubSubType> kExamples{

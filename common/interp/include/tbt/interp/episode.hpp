@@ -66,6 +66,10 @@ class EpisodeDetector {
   const std::string& end_reason() const { return end_reason_; }
 
   bool active() const { return active_; }
+  // During an episode: every sensor is released, since released_at() (the episode ends after
+  // the hold unless a sensor is pressed again first).
+  bool released() const { return active_ && released_since_ >= 0.0; }
+  double released_at() const { return released_since_; }
   // True once the settling time after the first frame has passed: touches are seen from then on.
   bool settled() const { return primed_ && last_t_ - primed_at_ >= options_.settle; }
   // Id of the current (or last ended) episode; 0 before the first.

@@ -47,6 +47,10 @@ struct Interpretation {
   std::uint64_t episode = 0;
   bool final = false;
   bool aborted = false;        // final without a meaning (too long, the robot fell or moved)
+  // Live, every sensor released: what the final interpretation will be unless the touch resumes
+  // within the interpreter's release hold. Applied at once as a preview (paused), so the robot
+  // starts moving when the finger lifts, not a hold later; the final confirms or replaces it.
+  bool released = false;
   std::vector<double> change;  // robot motor order
   std::vector<float> touch;    // per sensor, the touch as the skin read it
 };
@@ -213,6 +217,11 @@ class Session {
   std::optional<std::vector<double>> measured_columns() const;  // the motion's order, all known
   Command make_command(double max_velocity) const;
   void apply(const Interpretation& interpretation, double now);
+  // The edit an interpretation makes at the paused instant; false when nothing moved.
+  bool apply_change(const Interpretation& interpretation);
+  // Takes back the preview of a touch that resumed or ended otherwise (one undo step, if the
+  // motion was not edited since).
+  void withdraw_preview();
 
   const robot::Description& robot_;
   Options options_;
@@ -228,6 +237,14 @@ class Session {
   // tick (after a seek while playing), one period before it.
   double play_origin_time_ = std::numeric_limits<double>::quiet_NaN();
   double play_origin_playhead_ = 0.0;
+  // The released touch applied as a preview, until its final interpretation.
+  struct Preview {
+    std::uint64_t episode = 0;
+    std::vector<double> change;
+    bool edited = false;          // the preview moved something (one undo step)
+    std::uint64_t revision = 0;   // revision_ right after it
+  };
+  std::optional<Preview> preview_;
   bool loop_ = false;
   Mode mode_ = Mode::kPause;
   bool send_once_ = false;
