@@ -23,3 +23,12 @@ if(BUILD_TESTING)
                          "${json_dir}/include/tbt/json/fields.hpp"
                  SEEDS "${CMAKE_CURRENT_SOURCE_DIR}/fuzz/seeds")
 endif()
+
+if(BUILD_TESTING)
+  # Response to a touch through the real tbt-interpreter and tbt-editor (the tests' helpers).
+  add_executable(tbt_response_bench bench/response_bench.cpp)
+  target_link_libraries(tbt_response_bench PRIVATE tbt::test_support tbt::robot tbt::warnings)
+  target_compile_definitions(tbt_response_bench PRIVATE
+                             TBT_INTERPRETER_EXE="$<TARGET_FILE:tbt-interpreter>"
+                             TBT_EDITOR_EXE="$<TARGET_FILE:tbt-editor>")
+endif()
