@@ -38,9 +38,9 @@ class BridgeChain : public SimBoardBridge {
     auto w = client_->participant().make_writer(tbt::topics::kTeach);
     ASSERT_TRUE(w) << w.error().message;
     teach_ = std::move(*w);
-    ASSERT_TRUE(teach_->wait_for_matched(1, std::chrono::seconds(20)))
+    ASSERT_TRUE(teach_->wait_for_matched(1, scaled(std::chrono::seconds(20))))
         << "tbt-interpreter was not discovered";
-    ASSERT_TRUE(interpretations_->reader().wait_for_matched(1, std::chrono::seconds(20)));
+    ASSERT_TRUE(interpretations_->reader().wait_for_matched(1, scaled(std::chrono::seconds(20))));
     ASSERT_TRUE(tbt::testing::step_until_interpreter_ready(*client_, *diagnostics_))
         << "the interpreter never reported its skin baseline ready (through the bridge)";
   }
@@ -58,10 +58,10 @@ class BridgeChain : public SimBoardBridge {
     const std::uint64_t last = last_episode_;
     if (!client_->touch_sensor(sensor, fraction * robot_->sensors()[sensor].full_scale, 0.3))
       return std::nullopt;
-    if (!client_->step(800)) return std::nullopt;  // 0.3 s press + 0.25 s hold + margin
+    if (!step(800)) return std::nullopt;  // 0.3 s press + 0.25 s hold + margin
     auto final = interpretations_->wait(
         [&](const tmsg::Interpretation_& i) { return i.is_final() && i.episode_id() > last; },
-        std::chrono::seconds(10));
+        scaled(std::chrono::seconds(10)));
     if (final) last_episode_ = final->episode_id();
     return final;
   }
@@ -95,9 +95,10 @@ TEST_F(BridgeChain, AnUntaughtPressMeansNoChangeAndATaughtOneMeansWhatWasTaught)
   r.user("tester");
   r.keyframe(-1);
   ASSERT_TRUE(teach_->write(r));
-  ASSERT_TRUE(examples_->wait([&](const tmsg::TeachingExample_& e) {
-    return e.episode_id() == first->episode_id();
-  })) << "the example was not acknowledged";
+  ASSERT_TRUE(examples_->wait(
+      [&](const tmsg::TeachingExample_& e) { return e.episode_id() == first->episode_id(); },
+      scaled(std::chrono::seconds(10))))
+      << "the example was not acknowledged";
   auto second = press(sensor, 0.5);
   ASSERT_TRUE(second);
   EXPECT_NEAR(second->change()[neck_pitch], 0.3, 0.06)

@@ -74,6 +74,14 @@ inline std::string udp(std::uint16_t local, std::uint16_t peer, bool fd = false)
          (fd ? "&fd=1" : "");
 }
 
+// A bound on a wait, times TBT_TEST_TIME_SCALE (default 1): tests/vm runs these tests on an
+// emulated CPU some 30 times slower than this one, where the margins chosen here are too short.
+inline std::chrono::milliseconds scaled(std::chrono::milliseconds bound) {
+  const char* v = std::getenv("TBT_TEST_TIME_SCALE");
+  const double k = v != nullptr ? std::atof(v) : 1.0;
+  return k > 1.0 ? std::chrono::milliseconds(static_cast<std::int64_t>(bound.count() * k)) : bound;
+}
+
 // The SocketCAN interface the environment names for this bus mode, or "" for CAN over UDP.
 inline std::string socketcan_interface(bool fd) {
   const char* v = std::getenv(fd ? "TBT_TEST_SOCKETCAN_FD" : "TBT_TEST_SOCKETCAN");
@@ -114,7 +122,7 @@ class SimBoardBridge : public ::testing::Test {
     auto w = client_->participant().make_writer(::tbt::bridge::kEstopTopic);
     ASSERT_TRUE(w) << w.error().message;
     estop_ = std::move(*w);
-    ASSERT_TRUE(client_->wait_ready(std::chrono::seconds(30)))
+    ASSERT_TRUE(client_->wait_ready(scaled(std::chrono::seconds(30))))
         << "the simulator behind the bridge was not seen on the bus";
     ASSERT_TRUE(bridge_says("board", "connected")) << "the bridge never connected to the board";
     // Test runs in two build directories give the same tests the same DDS domain: say so plainly
@@ -186,6 +194,7 @@ class SimBoardBridge : public ::testing::Test {
   std::optional<Diagnostics> wait_diag(
       const std::string& process, const std::function<bool(const Diagnostics&)>& pred,
       pid_t pid = 0, std::chrono::milliseconds timeout = std::chrono::seconds(15)) {
+    timeout = scaled(timeout);
     return diagnostics_->wait(
         [&](const Diagnostics& d) {
           return d.process() == process &&
@@ -211,6 +220,9 @@ class SimBoardBridge : public ::testing::Test {
         bridge_ ? bridge_->pid() : 0);
   }
 
+  // `steps` lock-step physics steps, until every sensor topic reports their end.
+  bool step(std::uint32_t steps) { return client_->step(steps, scaled(std::chrono::seconds(30))); }
+
   int motor(const std::string& joint) const {
     auto m = robot_->motor_index(joint);
     EXPECT_TRUE(m) << joint;
@@ -225,7 +237,7 @@ class SimBoardBridge : public ::testing::Test {
     more.insert(more.begin(), flag);
     Process p(TBT_BRIDGE_EXE, more, log_path("bridge_tool_" + name_));
     int status = -1;
-    if (!p.wait_exit(std::chrono::seconds(20), &status)) return -1;
+    if (!p.wait_exit(scaled(std::chrono::seconds(20)), &status)) return -1;
     return status;
   }
 

@@ -26,7 +26,7 @@ double total_motion(const std::vector<double>& a, const std::vector<double>& b) 
 }
 
 TEST_F(BridgeProcess, PublishesTheSimulatorsTopicsWithTheDescriptionsNames) {
-  ASSERT_TRUE(client_->step(20));
+  ASSERT_TRUE(step(20));
   auto j = client_->joints();
   ASSERT_EQ(j.name().size(), robot_->motor_count());
   for (std::size_t m = 0; m < robot_->motor_count(); ++m)
@@ -37,7 +37,7 @@ TEST_F(BridgeProcess, PublishesTheSimulatorsTopicsWithTheDescriptionsNames) {
   auto t = client_->tactile();
   EXPECT_EQ(t.pressure().size(), robot_->sensor_count());
   const auto first_seq = t.seq();
-  ASSERT_TRUE(client_->step(20));
+  ASSERT_TRUE(step(20));
   EXPECT_GT(client_->tactile().seq(), first_seq);
   auto imu = client_->imu();
   const auto& q = imu.orientation();
@@ -82,11 +82,11 @@ TEST_F(BridgeProcess, PublishesTheSimulatorsTopicsWithTheDescriptionsNames) {
 }
 
 TEST_F(BridgeProcess, AJointCommandMovesTheSimulatedJoint) {
-  ASSERT_TRUE(client_->step(300));
+  ASSERT_TRUE(step(300));
   ASSERT_TRUE(bridge_says("safety", "disarmed")) << "a bridge starts holding, disarmed";
   ASSERT_TRUE(client_->command({"m00.neckY", "m21.rElbow"}, {0.5, 0.4}));
   EXPECT_TRUE(bridge_says("safety", "following"));
-  ASSERT_TRUE(client_->step(600));
+  ASSERT_TRUE(step(600));
   EXPECT_NEAR(position("m00.neckY"), 0.5, 0.03);
   EXPECT_NEAR(position("m21.rElbow"), 0.4, 0.03);
   EXPECT_TRUE(bridge_counter_at_least("commands_accepted", 1));
@@ -94,12 +94,12 @@ TEST_F(BridgeProcess, AJointCommandMovesTheSimulatedJoint) {
 }
 
 TEST_F(BridgeProcess, AFingerPressShowsInTheTactileTopic) {
-  ASSERT_TRUE(client_->step(300));
+  ASSERT_TRUE(step(300));
   const int sensor = tbt::testing::head_top_sensor(*robot_);
   ASSERT_GE(sensor, 0);
   const auto& s = robot_->sensors()[sensor];
   ASSERT_TRUE(client_->touch_sensor(sensor, 0.4 * s.full_scale, 1.0));
-  ASSERT_TRUE(client_->step(200));
+  ASSERT_TRUE(step(200));
   auto f = client_->tactile().pressure();
   EXPECT_NEAR(f[sensor], 0.4, 0.06) << s.name;
   // Far away (the feet read the robot's weight; the arms nothing).
@@ -109,19 +109,19 @@ TEST_F(BridgeProcess, AFingerPressShowsInTheTactileTopic) {
       EXPECT_LT(f[j], 0.05) << robot_->sensors()[j].name;
     }
   }
-  ASSERT_TRUE(client_->step(1200));  // released
+  ASSERT_TRUE(step(1200));  // released
   EXPECT_LT(client_->tactile().pressure()[sensor], 0.05);
 }
 
 TEST_F(BridgeProcess, MalformedCommandsAreRefusedWholeAndChangeNothing) {
-  ASSERT_TRUE(client_->step(200));
+  ASSERT_TRUE(step(200));
   const double neck = position("m00.neckY");
   ASSERT_TRUE(client_->command({"m00.neckY", "m99.noSuchJoint"}, {0.8, 0.0}));
   ASSERT_TRUE(client_->command({"m00.neckY"}, {std::nan("")}));
   ASSERT_TRUE(client_->command({"m00.neckY"}, {0.8}, {7}));
   ASSERT_TRUE(client_->command({"m00.neckY", "m00.neckY"}, {0.8, 0.8}));
   ASSERT_TRUE(client_->command({"m00.neckY"}, {0.8}, {}, {-1.0}));
-  ASSERT_TRUE(client_->step(500));
+  ASSERT_TRUE(step(500));
   EXPECT_NEAR(position("m00.neckY"), neck, 0.01) << "a malformed command was partly applied";
   auto d = bridge_counter_at_least("commands_rejected", 5);
   ASSERT_TRUE(d);
@@ -141,22 +141,22 @@ class BridgeLimits : public SimBoardBridge {
 };
 
 TEST_F(BridgeLimits, CommandsOutsideTheLimitsAreClampedAndSpeedIsCapped) {
-  ASSERT_TRUE(client_->step(300));
+  ASSERT_TRUE(step(300));
   const auto& neck = robot_->motor_joint(motor("m00.neckY"));
   const double q0 = position("m00.neckY");
   ASSERT_TRUE(client_->command({"m00.neckY"}, {10.0}, {}, {50.0}));
-  ASSERT_TRUE(client_->step(200));
+  ASSERT_TRUE(step(200));
   const double moved = position("m00.neckY") - q0;
   EXPECT_GT(moved, 0.1) << "it did not move";
   EXPECT_LE(moved, 1.0 * 0.2 + 0.03) << "faster than --max-speed 1.0 rad/s";
-  ASSERT_TRUE(client_->step(2000));
+  ASSERT_TRUE(step(2000));
   EXPECT_NEAR(position("m00.neckY"), neck.upper, 0.03);
   EXPECT_LE(position("m00.neckY"), neck.upper + 0.01);
   auto d = bridge_counter_at_least("clamped_positions", 1);
   ASSERT_TRUE(d);
   EXPECT_GE(number(*d, "clamped_speeds"), 1);
   ASSERT_TRUE(client_->command({"m00.neckY"}, {-10.0}));
-  ASSERT_TRUE(client_->step(3500));
+  ASSERT_TRUE(step(3500));
   EXPECT_NEAR(position("m00.neckY"), neck.lower, 0.03);
 }
 
@@ -171,32 +171,32 @@ class BridgeTimeouts : public SimBoardBridge {
 };
 
 TEST_F(BridgeTimeouts, CommandsThatStopHoldAndLaterTorqueOff) {
-  ASSERT_TRUE(client_->step(200));
+  ASSERT_TRUE(step(200));
   // The left arm raised to the horizontal; 1.5 rad at 6 rad/s is 0.25 s of motion.
   ASSERT_TRUE(client_->command({"m16.lShP"}, {-1.5}));
-  ASSERT_TRUE(client_->step(500));
+  ASSERT_TRUE(step(500));
   EXPECT_NEAR(position("m16.lShP"), -1.5, 0.05);
   ASSERT_TRUE(bridge_says("safety", "following"));
   // 0.25 s + 0.5 s after the command the bridge holds; at 1.0 s it certainly has.
-  ASSERT_TRUE(client_->step(500));
+  ASSERT_TRUE(step(500));
   auto held =
       wait_diag("tbt-bridge", [](const Diagnostics& d) { return value(d, "safety") == "holding"; });
   ASSERT_TRUE(held) << "the bridge did not hold after the commands stopped";
   EXPECT_EQ(number(*held, "holds"), 1);
   EXPECT_TRUE(sim_says("joint_modes", std::string(robot_->motor_count(), 'P')));
   auto before = client_->joints().position();
-  ASSERT_TRUE(client_->step(400));
+  ASSERT_TRUE(step(400));
   EXPECT_NEAR(position("m16.lShP"), -1.5, 0.05) << "holding must keep the arm where it is";
   EXPECT_LT(total_motion(before, client_->joints().position()), 0.1) << "holding, yet moving";
   // 1.5 s of holding: torque off (hold began at most 0.6 s after the command).
-  ASSERT_TRUE(client_->step(1300));
+  ASSERT_TRUE(step(1300));
   auto released = wait_diag("tbt-bridge",
                             [](const Diagnostics& d) { return value(d, "safety") == "released"; });
   ASSERT_TRUE(released) << "the bridge did not release after --release-timeout";
   EXPECT_TRUE(sim_says("joint_modes", std::string(robot_->motor_count(), 'T')))
       << "the board's servos are not torqued off";
   before = client_->joints().position();
-  ASSERT_TRUE(client_->step(1000));
+  ASSERT_TRUE(step(1000));
   // Torque off everywhere: the robot crumples under gravity.
   EXPECT_GT(total_motion(before, client_->joints().position()), 0.5)
       << "with the torque off the joints should give way";
@@ -213,9 +213,9 @@ class BridgeCompliantTimeout : public SimBoardBridge {
 };
 
 TEST_F(BridgeCompliantTimeout, ALongSilenceMakesTheServosCompliant) {
-  ASSERT_TRUE(client_->step(100));
+  ASSERT_TRUE(step(100));
   ASSERT_TRUE(client_->command({"m00.neckY"}, {0.2}));
-  ASSERT_TRUE(client_->step(1200));
+  ASSERT_TRUE(step(1200));
   ASSERT_TRUE(bridge_says("safety", "released"));
   EXPECT_TRUE(sim_says("joint_modes", std::string(robot_->motor_count(), 'C')));
 }
@@ -226,7 +226,7 @@ class BridgeBoardLost : public SimBoardBridge {
 };
 
 TEST_F(BridgeBoardLost, AKilledBoardIsReportedLostAndItsTopicsStop) {
-  ASSERT_TRUE(client_->step(100));
+  ASSERT_TRUE(step(100));
   sim_->kill_hard();
   auto lost =
       wait_diag("tbt-bridge", [](const Diagnostics& d) { return value(d, "board") == "lost"; });
@@ -248,7 +248,7 @@ TEST_F(BridgeBoardLost, AKilledBoardIsReportedLostAndItsTopicsStop) {
   ASSERT_TRUE(wait_diag("tbt-bridge", [](const Diagnostics& d) {
     return value(d, "board") == "connected";
   })) << "the bridge did not reconnect to a restarted board";
-  ASSERT_TRUE(client_->joint_probe().wait_count(count + 1, seconds(15)));
+  ASSERT_TRUE(client_->joint_probe().wait_count(count + 1, scaled(seconds(15))));
   EXPECT_TRUE(bridge_says("safety", "disarmed")) << "a new board session starts disarmed";
 }
 
@@ -260,9 +260,9 @@ class BridgeEstop : public SimBoardBridge {
 };
 
 TEST_F(BridgeEstop, EmergencyStopLatchesUntilReenabled) {
-  ASSERT_TRUE(client_->step(100));
+  ASSERT_TRUE(step(100));
   ASSERT_TRUE(client_->command({"spin"}, {1.0}));
-  ASSERT_TRUE(client_->step(800));
+  ASSERT_TRUE(step(800));
   ASSERT_NEAR(position("spin"), 1.0, 0.03);
 
   ASSERT_EQ(run_bridge_tool("--estop"), 0);
@@ -277,7 +277,7 @@ TEST_F(BridgeEstop, EmergencyStopLatchesUntilReenabled) {
   // Latched: a command does not move it, however long we wait.
   const double stopped = position("spin");
   ASSERT_TRUE(client_->command({"spin"}, {-1.0}));
-  ASSERT_TRUE(client_->step(1500));
+  ASSERT_TRUE(step(1500));
   EXPECT_NEAR(position("spin"), stopped, 0.05) << "a command moved an emergency-stopped robot";
   EXPECT_TRUE(bridge_counter_at_least("commands_refused_estop", 1));
 
@@ -288,16 +288,16 @@ TEST_F(BridgeEstop, EmergencyStopLatchesUntilReenabled) {
   // The board follows the bridge's hold (the measured posture), stiff again.
   ASSERT_TRUE(sim_says("joint_modes", "PP"));
   EXPECT_TRUE(sim_says("board_mode", "running"));
-  ASSERT_TRUE(client_->step(800));
+  ASSERT_TRUE(step(800));
   EXPECT_NEAR(position("spin"), stopped, 0.05) << "the command from during the stop was resumed";
   ASSERT_TRUE(client_->command({"spin"}, {-1.0}));
-  ASSERT_TRUE(client_->step(1200));
+  ASSERT_TRUE(step(1200));
   EXPECT_NEAR(position("spin"), -1.0, 0.03) << "a fresh command after re-enable must move it";
   EXPECT_TRUE(sim_says("board_mode", "running"));
 }
 
 TEST_F(BridgeEstop, TheStopOutlivesARestartedBridge) {
-  ASSERT_TRUE(client_->step(100));
+  ASSERT_TRUE(step(100));
   ASSERT_EQ(run_bridge_tool("--estop"), 0);
   ASSERT_TRUE(sim_says("board_mode", "estop"));
   bridge_->kill_hard();
@@ -307,20 +307,20 @@ TEST_F(BridgeEstop, TheStopOutlivesARestartedBridge) {
   ASSERT_TRUE(bridge_says("board_estop", "active"));
   EXPECT_TRUE(sim_says("board_mode", "estop")) << "a new host must not end an emergency stop";
   const auto seen = client_->joint_probe().count();
-  ASSERT_TRUE(client_->joint_probe().wait_count(seen + 1, seconds(15)));
+  ASSERT_TRUE(client_->joint_probe().wait_count(seen + 1, scaled(seconds(15))));
   const double stopped = position("spin");
   ASSERT_TRUE(client_->command({"spin"}, {stopped + 1.0}));
-  ASSERT_TRUE(client_->step(800));
+  ASSERT_TRUE(step(800));
   EXPECT_NEAR(position("spin"), stopped, 0.05);
   EXPECT_TRUE(bridge_counter_at_least("commands_refused_estop", 1));
   // Re-enabled through the new bridge: stiff, holding, moving only on a fresh command.
   ASSERT_EQ(run_bridge_tool("--reenable"), 0);
   ASSERT_TRUE(bridge_says("board_estop", "off"));
   ASSERT_TRUE(sim_says("joint_modes", "PP"));
-  ASSERT_TRUE(client_->step(500));
+  ASSERT_TRUE(step(500));
   EXPECT_NEAR(position("spin"), stopped, 0.05);
   ASSERT_TRUE(client_->command({"spin"}, {stopped + 1.0}));
-  ASSERT_TRUE(client_->step(1000));
+  ASSERT_TRUE(step(1000));
   EXPECT_NEAR(position("spin"), stopped + 1.0, 0.03);
 }
 
@@ -331,10 +331,10 @@ TEST_F(BridgeEstop, TheEstopToolSaysWhenNoBridgeListens) {
 }
 
 TEST_F(BridgeProcess, ARestartedBridgeDoesNotMoveTheRobotUntilAFreshCommand) {
-  ASSERT_TRUE(client_->step(200));
+  ASSERT_TRUE(step(200));
   // A slow motion under way: 0.8 rad at 0.3 rad/s.
   ASSERT_TRUE(client_->command({"m00.neckY"}, {0.8}, {}, {0.3}));
-  ASSERT_TRUE(client_->step(500));
+  ASSERT_TRUE(step(500));
   const double at_kill = position("m00.neckY");
   ASSERT_GT(at_kill, 0.05);
   ASSERT_LT(at_kill, 0.4);
@@ -349,20 +349,21 @@ TEST_F(BridgeProcess, ARestartedBridgeDoesNotMoveTheRobotUntilAFreshCommand) {
   ASSERT_TRUE(bridge_says("board", "connected"));
   ASSERT_TRUE(bridge_says("safety", "disarmed"));
   const auto seen = client_->joint_probe().count();
-  ASSERT_TRUE(client_->joint_probe().wait_count(seen + 1, seconds(15)));  // from the new bridge
-  ASSERT_TRUE(client_->step(1500));
+  ASSERT_TRUE(
+      client_->joint_probe().wait_count(seen + 1, scaled(seconds(15))));  // from the new bridge
+  ASSERT_TRUE(step(1500));
   EXPECT_NEAR(position("m00.neckY"), at_kill, 0.02)
       << "the robot moved after the bridge restarted, without a fresh command";
   EXPECT_TRUE(sim_says("board_mode", "running"));  // the new bridge's hold is a command
 
   ASSERT_TRUE(client_->command({"m00.neckY"}, {-0.3}));
-  ASSERT_TRUE(client_->step(600));
+  ASSERT_TRUE(step(600));
   EXPECT_NEAR(position("m00.neckY"), -0.3, 0.03) << "a fresh command must move it";
 }
 
 TEST_F(BridgeProcess, MalformedDatagramsAreCountedAndDoNotCrash) {
   if (on_socketcan()) GTEST_SKIP() << "datagrams are CAN over UDP's; this run is on SocketCAN";
-  ASSERT_TRUE(client_->step(50));
+  ASSERT_TRUE(step(50));
   const int s = ::socket(AF_INET, SOCK_DGRAM, 0);
   sockaddr_in to{};
   to.sin_family = AF_INET;
@@ -413,7 +414,7 @@ TEST_F(BridgeProcess, MalformedDatagramsAreCountedAndDoNotCrash) {
   EXPECT_EQ(number(*d, "decoder.rejected"), 0) << "no malformed byte reached the decoder";
   // Still working.
   ASSERT_TRUE(client_->command({"m00.neckY"}, {0.3}));
-  ASSERT_TRUE(client_->step(300));
+  ASSERT_TRUE(step(300));
   EXPECT_NEAR(position("m00.neckY"), 0.3, 0.03);
   EXPECT_TRUE(bridge_->running());
 }
@@ -441,7 +442,7 @@ TEST_F(BridgeFdRealTime, StreamsAt1kHzInFdFramesAndFollowsCommands) {
   // Joint stamps advance by the board's 1 ms cycles.
   auto& joints = client_->joint_probe();
   joints.keep_all(true);
-  ASSERT_TRUE(joints.wait_count(joints.count() + 50, seconds(10)));
+  ASSERT_TRUE(joints.wait_count(joints.count() + 50, scaled(seconds(10))));
   auto all = joints.all();
   ASSERT_GE(all.size(), 2u);
   double step = 1.0;  // the smallest stamp step (best effort: a sample may be dropped)
@@ -455,7 +456,7 @@ TEST_F(BridgeFdRealTime, StreamsAt1kHzInFdFramesAndFollowsCommands) {
   ASSERT_TRUE(client_->command({"m00.neckY"}, {-0.6}));
   const int neck = motor("m00.neckY");
   EXPECT_TRUE(joints.wait([&](const auto& j) { return std::abs(j.position()[neck] + 0.6) < 0.02; },
-                          seconds(15)))
+                          scaled(seconds(15))))
       << "the neck did not follow the command";
   // The skin in 12 bits: the soles read the robot's weight with finer steps than 1/255.
   auto t = client_->tactile_probe().wait_any();
@@ -475,13 +476,13 @@ class BridgeCommandRate : public SimBoardBridge {
 };
 
 TEST_F(BridgeCommandRate, FastCommandsAreCoalescedToTheLatest) {
-  ASSERT_TRUE(client_->step(100));
+  ASSERT_TRUE(step(100));
   for (int i = 1; i <= 10; ++i) ASSERT_TRUE(client_->command({"m00.neckY"}, {0.1 * i}));
   auto d = bridge_counter_at_least("commands_coalesced", 1);
   ASSERT_TRUE(d) << "a burst of 10 commands at once was not coalesced";
   EXPECT_EQ(number(*d, "commands_accepted"), 10);
   EXPECT_LT(number(*d, "commands_sent"), 10 + 1);  // + the initial hold
-  ASSERT_TRUE(client_->step(1500));
+  ASSERT_TRUE(step(1500));
   EXPECT_NEAR(position("m00.neckY"), 1.0, 0.03) << "the latest command must win";
 }
 

@@ -33,8 +33,8 @@ endfunction()
 # One virtual CPU each (the processes share it as on a small board computer), but the bus suite
 # two: one for cangen's flood and the played board, one for the bridge.
 tbt_add_vm_test(socketcan_transport transport 180 1)
-tbt_add_vm_test(socketcan_bridge_classic bridge-classic 600 1)
-tbt_add_vm_test(socketcan_bridge_fd bridge-fd 600 1)
+tbt_add_vm_test(socketcan_bridge_classic bridge-classic 900 1)
+tbt_add_vm_test(socketcan_bridge_fd bridge-fd 900 1)
 tbt_add_vm_test(socketcan_bus bus 420 2)
 
 add_test(NAME vm.harness COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/harness_test.sh" "${TBT_VM_CACHE}"

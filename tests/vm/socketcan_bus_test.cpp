@@ -58,6 +58,7 @@ int run_tool(const std::string& tool, const std::vector<std::string>& args, cons
              std::chrono::milliseconds bound = seconds(60)) {
   Process p(tool, args, log);
   int status = -1;
+  bound = scaled(bound);
   if (!p.wait_exit(bound, &status)) {
     p.kill_hard();
     ADD_FAILURE() << tool << " did not finish within " << bound.count() << " ms";
@@ -94,8 +95,13 @@ constexpr const char* kEndMarker = "7FF#7E5702";
 // candump on `interface`, line-buffered into a file.
 class Candump {
  public:
+  // The log is written to the temporary directory (a tmpfs in the VM: a line a frame into the
+  // shared directory would cost more than the traffic it records) and kept in the test output
+  // when candump stops.
   Candump(const std::string& interface, const std::string& name)
-      : interface_(interface), log_(log_path(name)) {
+      : interface_(interface),
+        log_((std::filesystem::temp_directory_path() / (name + ".candump")).string()),
+        kept_(log_path(name)) {
     std::filesystem::remove(log_);
     // -L: the log format, -d: report frames the socket dropped, -r: a receive buffer of 16 MiB.
     process_ =
@@ -107,7 +113,7 @@ class Candump {
   // Sends the start marker until candump logs it (it may not be listening yet): from then on
   // candump sees every frame. Returns false after 20 s.
   bool start() {
-    const auto deadline = Clock::now() + seconds(20);
+    const auto deadline = Clock::now() + scaled(seconds(20));
     while (Clock::now() < deadline) {
       if (!send(kStartMarker)) return false;
       if (wait_for(kStartMarker, milliseconds(500))) return true;
@@ -116,8 +122,13 @@ class Candump {
   }
   // Sends the end marker and waits until candump logged it: everything the bus carried before it
   // is in the log then (candump logs in the bus's order).
-  bool end() { return send(kEndMarker) && wait_for(kEndMarker, seconds(20)); }
-  void stop() { process_->stop(); }
+  bool end() { return send(kEndMarker) && wait_for(kEndMarker, scaled(seconds(20))); }
+  void stop() {
+    process_->stop();
+    std::error_code ignored;
+    std::filesystem::copy_file(log_, kept_, std::filesystem::copy_options::overwrite_existing,
+                               ignored);
+  }
   // The log between the last start marker and the end marker; returns how many frames.
   std::size_t write_between_markers(const std::string& out) const {
     std::vector<std::string> lines;
@@ -152,7 +163,7 @@ class Candump {
     }
     return false;
   }
-  std::string interface_, log_;
+  std::string interface_, log_, kept_;
   std::unique_ptr<Process> process_;
 };
 
@@ -219,18 +230,18 @@ class SocketCanWire : public SimBoardBridge {
   // The scenario: connect, a command, a press, an emergency stop and its release, a last step.
   // Then both processes stop, and the log is checked and compared with what the bridge published.
   void run() {
-    ASSERT_TRUE(client_->step(300));
+    ASSERT_TRUE(step(300));
     ASSERT_TRUE(client_->command({"m00.neckY", "m21.rElbow"}, {0.5, 0.4}, {}, {1.0, 0.0}));
-    ASSERT_TRUE(client_->step(600));
+    ASSERT_TRUE(step(600));
     const int sensor = tbt::testing::head_top_sensor(*robot_);
     ASSERT_GE(sensor, 0);
     ASSERT_TRUE(client_->touch_sensor(sensor, 0.4 * robot_->sensors()[sensor].full_scale, 1.0));
-    ASSERT_TRUE(client_->step(200));
+    ASSERT_TRUE(step(200));
     ASSERT_EQ(run_bridge_tool("--estop"), 0);
     ASSERT_TRUE(sim_says("board_mode", "estop"));
     ASSERT_EQ(run_bridge_tool("--reenable"), 0);
     ASSERT_TRUE(bridge_says("estop", "off"));
-    ASSERT_TRUE(client_->step(100));
+    ASSERT_TRUE(step(100));
     const auto joints = client_->joints();
     const auto tactile = client_->tactile();
     const auto imu = client_->imu();
@@ -370,7 +381,7 @@ class SocketCanBadTraffic : public SimBoardBridge {
                  number(d, "decoder.rejected.wrong_length") >= wrong_length &&
                  number(d, "decoder.rejected.wrong_format") >= wrong_format;
         },
-        bridge_->pid(), seconds(30));
+        bridge_->pid(), seconds(30));  // (wait_diag scales it)
   }
   double max_motion(const std::vector<double>& a, const std::vector<double>& b) {
     double worst = 0.0;
@@ -381,7 +392,7 @@ class SocketCanBadTraffic : public SimBoardBridge {
 };
 
 TEST_F(SocketCanBadTraffic, UnknownIdsWrongLengthsAndAFloodAreCountedAndMoveNothing) {
-  ASSERT_TRUE(client_->step(200));
+  ASSERT_TRUE(step(200));
   const auto before = client_->joints().position();
   auto d0 = wait_diag("tbt-bridge",
                       [](const Diagnostics& d) { return value(d, "safety") == "disarmed"; });
@@ -435,7 +446,7 @@ TEST_F(SocketCanBadTraffic, UnknownIdsWrongLengthsAndAFloodAreCountedAndMoveNoth
         previous_stamp = stamp;
         return settled && value(d, "board") == "connected";
       },
-      bridge_->pid(), seconds(30));
+      bridge_->pid(), seconds(30));  // (wait_diag scales it)
   ASSERT_TRUE(d2) << "the bridge did not count the flood, or lost the board for good";
   const double read = number(*d2, "decoder.rejected.unknown_id") - n_unknown;
   EXPECT_LE(read, kFlood);
@@ -447,7 +458,7 @@ TEST_F(SocketCanBadTraffic, UnknownIdsWrongLengthsAndAFloodAreCountedAndMoveNoth
       number(*d2, "board_lost_count"));
 
   // Nothing moved, and nothing was commanded: the robot holds its posture.
-  ASSERT_TRUE(client_->step(300));
+  ASSERT_TRUE(step(300));
   EXPECT_LT(max_motion(before, client_->joints().position()), 0.01)
       << "bad traffic on the bus moved the robot";
   auto d3 = wait_diag(
@@ -459,7 +470,7 @@ TEST_F(SocketCanBadTraffic, UnknownIdsWrongLengthsAndAFloodAreCountedAndMoveNoth
   EXPECT_NE(value(*d3, "board_mode"), "estop");
   // And the bus still works: a fresh command moves the neck.
   ASSERT_TRUE(client_->command({"m00.neckY"}, {0.3}));
-  ASSERT_TRUE(client_->step(400));
+  ASSERT_TRUE(step(400));
   EXPECT_NEAR(position("m00.neckY"), 0.3, 0.03);
 }
 
@@ -589,13 +600,14 @@ class SocketCanBusLoad : public ::testing::Test {
     auto w = (*participant)->make_writer(tbt::topics::kJointCommand);
     ASSERT_TRUE(w) << w.error().message;
     auto commands = std::move(*w);
-    ASSERT_TRUE(commands->wait_for_matched(1, seconds(30))) << "tbt-bridge was not discovered";
+    ASSERT_TRUE(commands->wait_for_matched(1, scaled(seconds(30))))
+        << "tbt-bridge was not discovered";
     ASSERT_TRUE(diagnostics.wait(
         [&](const Diagnostics& d) {
           return d.pid() == static_cast<std::uint32_t>(bridge.pid()) &&
                  value(d, "board") == "connected" && value(d, "safety") == "disarmed";
         },
-        seconds(30)))
+        scaled(seconds(30))))
         << "the bridge did not connect to the played board";
 
     // Commands at twice the bridge's rate (it sends the latest at its own): the editor's stream.
@@ -619,7 +631,7 @@ class SocketCanBusLoad : public ::testing::Test {
           return d.pid() == static_cast<std::uint32_t>(bridge.pid()) &&
                  number(d, "commands_sent") > 10;
         },
-        seconds(30)));
+        scaled(seconds(30))));
 
     // The window: the kernel's counters (`ip -s link`) at both ends, 5 s of the wall clock apart.
     auto k0 = link_counters(interface, "load_" + name + "_0");

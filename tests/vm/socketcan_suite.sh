@@ -24,6 +24,8 @@ done
 ip link add dev vcan0 type vcan && ip link set vcan0 mtu 16 up || exit 1
 ip link add dev vcan1 type vcan && ip link set vcan1 mtu 72 up || exit 1
 export TBT_TEST_SOCKETCAN=vcan0 TBT_TEST_SOCKETCAN_FD=vcan1
+# Bounds on waits (not the assertions) four times longer: the CPU is emulated.
+export TBT_TEST_TIME_SCALE=4
 
 failed=0
 # Runs a gtest binary; fails when it fails, runs nothing, or skips anything.
