@@ -208,6 +208,54 @@ TEST_F(TeachingLoop, UntaughtTouchMovesNothingTeachThenTheSameTouchMovesAsTaught
   EXPECT_EQ(counters["series"].size(), 3U) << "one sample per touch and per taught example";
 }
 
+// A taught touch moves the robot when the finger lifts: the interpreter's "released" sample is
+// applied as a preview while the episode's release hold still runs (the lock-step simulator is
+// not stepped, so the hold cannot end meanwhile), and the final interpretation then counts the
+// touch without another edit.
+TEST_F(TeachingLoop, ATaughtTouchIsAppliedWhenTheFingerLifts) {
+  const int sensor = head_top();
+  const int neck = *robot_->motor_index("m01.neckP");
+  ASSERT_EQ(api_->post("/api/keyframes", {{"time", 0.0}}).status, 200);
+  ASSERT_EQ(api_->post("/api/keyframes", {{"time", 2.0}}).status, 200);
+  auto first = press(sensor);
+  ASSERT_TRUE(first);
+  teach_neck(first->episode_id(), 0.3);
+  ASSERT_EQ(api_->post("/api/seek", {{"time", 1.0}}).status, 200);
+  ASSERT_TRUE(client_->step(600));
+  const double neck_at_1 = state()["posture"][neck];
+  const auto touches = state()["touches"].get<int>();
+  const auto edits = state()["revision"].get<int>();
+  ASSERT_TRUE(client_->touch_sensor(sensor, 0.5 * robot_->sensors()[sensor].full_scale, 0.3));
+  std::optional<tmsg::Interpretation_> released;
+  for (int i = 0; i < 100 && !released; ++i) {
+    ASSERT_TRUE(client_->step(10));
+    released = interpretations_->wait(
+        [&](const tmsg::Interpretation_& x) {
+          return !x.is_final() && x.episode_id() > first->episode_id() &&
+                 x.end_reason() == tbt::topics::kReleasedReason;
+        },
+        std::chrono::milliseconds(0));
+  }
+  ASSERT_TRUE(released) << "no released interpretation within 1 s of the press";
+  EXPECT_GT(released->change()[neck], 0.1);
+  ASSERT_TRUE(wait_state([&](const json& s) {
+    return std::abs(s["posture"][neck].get<double>() - (neck_at_1 + released->change()[neck])) <
+           1e-6;
+  })) << "the preview was not applied: " << state()["posture"][neck];
+  EXPECT_EQ(state()["touches"], touches) << "counted only once final";
+  EXPECT_EQ(state()["latest_episode"]["final"], false) << "applied before the final";
+  ASSERT_TRUE(client_->step(400));  // the hold ends
+  auto final = interpretations_->wait(
+      [&](const tmsg::Interpretation_& x) {
+        return x.is_final() && x.episode_id() == released->episode_id();
+      },
+      std::chrono::seconds(10));
+  ASSERT_TRUE(final);
+  ASSERT_TRUE(wait_state([&](const json& s) { return s["touches"] == touches + 1; }));
+  EXPECT_EQ(state()["revision"].get<int>(), edits + 1) << "one edit for the touch, not two";
+  EXPECT_NEAR(state()["posture"][neck].get<double>(), neck_at_1 + final->change()[neck], 1e-6);
+}
+
 TEST_F(TeachingLoop, CompliantJointsShowTheChangeByHand) {
   // The teacher moves the left arm by hand (the virtual finger pushes the front of the forearm)
   // while the pedal holds it compliant; the measured posture is what is taught.

@@ -647,8 +647,10 @@ class Service::Impl {
       return reject("interpretation of episode " + std::to_string(detector_.id()) + ": " +
                     r.error().message);
     }
+    // Every live sample of a released touch says so (a reader that sees one without it takes
+    // the touch for resumed).
     publish_interpretation(detector_.id(), final,
-                           release_now ? tbt::topics::kReleasedReason : std::string());
+                           released ? tbt::topics::kReleasedReason : std::string());
     if (final) {
       episodes_kept_[detector_.id()] = {detector_.intensity(), *episode_context_};
       while (episodes_kept_.size() > kEpisodesKept) episodes_kept_.erase(episodes_kept_.begin());

@@ -47,9 +47,10 @@ struct Interpretation {
   std::uint64_t episode = 0;
   bool final = false;
   bool aborted = false;        // final without a meaning (too long, the robot fell or moved)
-  // Live, every sensor released: what the final interpretation will be unless the touch resumes
-  // within the interpreter's release hold. Applied at once as a preview (paused), so the robot
-  // starts moving when the finger lifts, not a hold later; the final confirms or replaces it.
+  // Live, every sensor released (each live sample while it is so): what the final
+  // interpretation will be unless the touch resumes within the interpreter's release hold.
+  // Applied at once as a preview (paused), so the robot starts moving when the finger lifts, not
+  // a hold later; the final confirms or replaces it.
   bool released = false;
   std::vector<double> change;  // robot motor order
   std::vector<float> touch;    // per sensor, the touch as the skin read it
