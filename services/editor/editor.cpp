@@ -7,9 +7,13 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <limits>
 #include <regex>
 #include <thread>
+
+#include <pthread.h>
+#include <sched.h>
 
 #include "tbt/core/files.hpp"
 #include "tbt/dds/shutdown.hpp"
@@ -28,6 +32,9 @@ constexpr auto kRobotTimeout = std::chrono::milliseconds(1000);
 // Examples kept for the list (the oldest ids go first beyond it: memory stays bounded whatever
 // is published on rt/tbt/examples).
 constexpr std::size_t kExamplesKept = 100000;
+// SCHED_FIFO priority of the control loop where allowed: above ordinary work, below the
+// kernel's own real-time threads (50) and any servo loop a user runs at a higher one.
+constexpr int kControlPriority = 20;
 // tbt-sim below this real-time factor is "behind" (the page says so).
 constexpr double kSimulatorBehind = 0.9;
 
@@ -221,6 +228,7 @@ json Editor::state_locked() {
           {"ignored_robot_samples", ignored_robot_samples_},
           {"refused_pedals", refused_pedals_},
           {"skipped_ticks", skipped_ticks_},
+          {"control_priority", control_priority_},
           {"pending_teach", session_.pending_teach()},
           {"loop", session_.loop()},
           {"speed", session_.speed()},
@@ -944,6 +952,18 @@ void Editor::send_command_locked(const session::Command& command) {
 }
 
 void Editor::run() {
+  // The control loop is the robot's clock: on a busy machine an ordinary thread is woken late by
+  // a scheduler slice (4 ms median under stress-ng, tbt_playback_bench). A real-time priority
+  // where the process may take one (root, CAP_SYS_NICE, an rtprio limit); said either way.
+  {
+    sched_param sp{};
+    sp.sched_priority = kControlPriority;
+    const int r = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+    std::lock_guard<std::mutex> l(mutex_);
+    control_priority_ = r == 0 ? "SCHED_FIFO " + std::to_string(kControlPriority)
+                               : std::string("normal (") + std::strerror(r) + ")";
+    std::fprintf(stderr, "tbt-editor: control loop at %s priority\n", control_priority_.c_str());
+  }
   const auto period = std::chrono::duration_cast<Clock::duration>(
       std::chrono::duration<double>(1.0 / options_.rate_hz));
   auto next = Clock::now();

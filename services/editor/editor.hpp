@@ -187,6 +187,7 @@ class Editor {
   std::string robot_error_;    // the robot's diagnostics at the error level (its message)
   // tbt-sim's real-time factor while it runs free (not paused or stepped); NaN: unknown.
   double simulator_rtf_ = std::numeric_limits<double>::quiet_NaN();
+  std::string control_priority_;     // the control loop's scheduling, as run() could set it
   std::uint64_t skipped_ticks_ = 0;  // control-loop ticks skipped, late by a period or more
   // One writer per robot topic (dds/source_selector.hpp); the others' samples counted.
   dds::SourceSelector joint_source_{std::chrono::seconds(1)};
