@@ -9,8 +9,9 @@ Every frame is checked: an 11-bit id the document lists, the exact length for it
 the frame format (FD with the bit-rate switch for the segments in FD mode, classic otherwise),
 every field in range, no reserved code (a signed field's most negative value), unused bits 0;
 HELLOs against the layout, heartbeat sequences +1 and echoes of what the peer sent, state cycles
-complete, back to back, their counters +1 modulo 16. Exit 0 when the whole log is valid, 1 with
-every violation listed (at most 50) otherwise, 2 on a bad command line.
+complete, back to back, their counters +1 modulo 16 (a log that begins or ends inside a cycle is
+fine; a broken cycle is reported once). Exit 0 when the whole log is valid, 1 with every violation
+listed (at most 50) otherwise, 2 on a bad command line.
 
 --summary writes what was decoded (counts per message, the HELLOs, every distinct command, the
 last state, the emergency-stop frames, faults, board status, frames and payload bytes per stream,
@@ -96,6 +97,7 @@ class Checker:
         self.cycle = {"state": None, "command": None}
         self.partial = {STATE: None, JOINT_COMMAND: None}
         self.last_counter = {STATE: None, JOINT_COMMAND: None}
+        self.broken = {STATE: False, JOINT_COMMAND: False}
         self.estops = []
         self.faults = []
         self.status = []
@@ -267,7 +269,10 @@ class Checker:
             return
         counter = data[0] & 0x0F
         p = self.partial[base]
+        if k != 0 and p is None and (self.last_counter[base] is None or self.broken[base]):
+            return  # the log began in the middle of a cycle, or this cycle is reported already
         if k == 0:
+            self.broken[base] = False
             if p is not None:
                 self.error(where, f"{name} cycle {p['counter']} left with segments "
                                   f"{len(p['segments'])} of {len(lengths)}")
@@ -278,11 +283,11 @@ class Checker:
         elif p is None or len(p["segments"]) != k:
             # Sent back to back by one sender: nothing of another cycle in between.
             self.error(where, f"{name} segment {k} out of order")
-            self.partial[base] = None
+            self.drop(base, counter)
             return
         elif counter != p["counter"]:
             self.error(where, f"{name} segment {k} of cycle {counter} inside cycle {p['counter']}")
-            self.partial[base] = None
+            self.drop(base, p["counter"])
             return
         p["segments"].append(data)
         if len(p["segments"]) < len(lengths):
@@ -294,6 +299,12 @@ class Checker:
             self.state(where, stream)
         else:
             self.command(where, stream)
+
+    def drop(self, base, counter):
+        """A cycle reported broken: the rest of it is not reported again."""
+        self.partial[base] = None
+        self.broken[base] = True
+        self.last_counter[base] = counter
 
     def join(self, segments, bits, where, name):
         """The stream's bits from payload bit 4 on; unused bits after the stream must be 0."""
