@@ -22,7 +22,17 @@ mount -t devtmpfs devtmpfs /dev
 mkdir -p /dev/shm /dev/pts
 mount -t tmpfs -o mode=1777 tmpfs /dev/shm
 mount -t devpts devpts /dev/pts
+# The host's /tmp, before a tmpfs covers it: a build tree or a clone made by `mktemp -d` (as the
+# README's clean-clone test does) lives there, and the command runs from it.
+mkdir -p /dev/.host-tmp && mount --bind /tmp /dev/.host-tmp
 for d in /tmp /run /var/tmp /root; do mount -t tmpfs -o mode=1777 tmpfs "$d"; done
+# Each of the host's directories in /tmp stays visible at its own path (read-only, as the whole
+# host is); /tmp itself is the guest's, writable.
+for d in /dev/.host-tmp/*/ /dev/.host-tmp/.[!.]*/; do
+  [[ -d $d ]] || continue
+  n=$(basename "$d")
+  mkdir -p "/tmp/$n" && mount --bind "$d" "/tmp/$n"
+done
 ip link set lo up
 
 ctl=$(arg ctl)
