@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -188,6 +189,15 @@ int main(int argc, char** argv) {
     const double t = std::chrono::duration<double>(command_at[i] - started).count();
     lag_ms.push_back(1000.0 * (t - v / rate));
   }
+  // The played duration, from the first command to the first at the end, against the motion
+  // time between their values.
+  double played = NAN, covered = NAN;
+  for (std::size_t i = 0; i < command_at.size() && !command_at.empty(); ++i) {
+    if (command_neck[i] < 0.5 - 1e-9) continue;
+    played = std::chrono::duration<double>(command_at[i] - command_at.front()).count();
+    covered = (command_neck[i] - command_neck.front()) / rate;
+    break;
+  }
   const Periods editor_periods = periods(command_at, 20.0);
   const Periods base_periods = periods(baseline_at, 20.0);
   std::printf("playback, %.0f s at 50 Hz; command arrivals at an independent subscriber\n\n",
@@ -203,11 +213,13 @@ int main(int argc, char** argv) {
               baseline_at.size(), percentile(base_periods.deviation_ms, 0.5),
               percentile(base_periods.deviation_ms, 0.99), percentile(base_periods.deviation_ms, 1.0),
               base_periods.bursts);
-  std::printf("\njitter ratio (p50, editor / baseline): %.1fx\n",
+  std::printf("\njitter ratio (p50, editor / baseline): %.2fx\n",
               percentile(editor_periods.deviation_ms, 0.5) /
                   std::max(1e-6, percentile(base_periods.deviation_ms, 0.5)));
   std::printf("played motion vs the clock: arrival - motion time, p50 %.1f ms, spread (p99 - p1) %.1f ms\n",
               percentile(lag_ms, 0.5), percentile(lag_ms, 0.99) - percentile(lag_ms, 0.01));
+  std::printf("played duration %.3f s for %.3f s of motion (%+.2f %%)\n", played, covered,
+              100.0 * (played - covered) / covered);
   std::filesystem::remove_all(dir);
   return 0;
 }
