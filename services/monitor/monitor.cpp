@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <mutex>
 #include <string>
@@ -107,12 +108,22 @@ int main(int argc, char** argv) {
           line += " IDL VERSION MISMATCH: it speaks " + std::to_string(d.idl_version()) +
                   ", this monitor " + std::to_string(tbt_msgs::msg::IDL_VERSION);
         }
+        bool running = false;
+        double factor = 0.0;
         for (const auto& kv : d.values()) {
           if (kv.key() == "mode" || kv.key() == "sim_time" || kv.key() == "real_time_factor" ||
               kv.key() == "rejected" || kv.key() == "fallen") {
             line += " " + kv.key() + "=" + printable(kv.value(), 24);
           }
+          if (kv.key() == "mode") running = kv.value() == "running";
+          if (kv.key() == "real_time_factor" && kv.value().size() < 32) {
+            char* end = nullptr;
+            const double v = std::strtod(kv.value().c_str(), &end);
+            if (end != kv.value().c_str() && *end == '\0' && std::isfinite(v)) factor = v;
+          }
         }
+        // A simulator below real time stretches every hold and motion: said where it is read.
+        if (running && factor > 0.0 && factor < 0.9) line += " BEHIND REAL TIME";
         std::lock_guard<std::mutex> l(st.mutex);
         ++st.counts["diagnostics"];
         const std::string who = printable(d.process(), 32) + "@" + printable(d.host(), 32) + ":" +

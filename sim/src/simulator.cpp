@@ -202,8 +202,8 @@ void Simulator::say_lateness() {
   if (!behind_ && rtf_ > 0.0 && rtf_ < kBehind) {
     behind_ = true;
     std::fprintf(stderr,
-                 "tbt-sim: running at %.2fx real time (the machine is busy): touches' holds, "
-                 "playback and stamps stretch in wall time\n",
+                 "tbt-sim: running at %.2fx real time (a busy machine, or physics too fine for "
+                 "it): touches' holds, playback and stamps stretch in wall time\n",
                  rtf_);
   } else if (behind_ && rtf_ >= kCaughtUp) {
     behind_ = false;

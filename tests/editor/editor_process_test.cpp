@@ -383,7 +383,7 @@ TEST_F(EditorProcess, ASimulatorBehindRealTimeIsInTheHealth) {
   ASSERT_EQ(sim_->stop(), 0);
   std::ifstream log(tbt::testing::log_path("editor_sim_slow_" + name_));
   const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
-  EXPECT_NE(text.find("x real time (the machine is busy)"), std::string::npos) << text;
+  EXPECT_NE(text.find("x real time (a busy machine"), std::string::npos) << text;
   sim_.reset();
 }
 

@@ -182,7 +182,7 @@ export class HealthBanner {
     this.banner.hidden = lost.length === 0 && !fallen && !error && !behind;
     this.banner.textContent = [lost.length ? 'LOST: ' + lost.join(' · ') : '',
       error ? `The robot reports an error: ${h.robot_error}` : '',
-      behind ? `The simulator runs at ${Number(h.simulator_real_time_factor).toFixed(2)}× real time (the machine is busy): touches' holds, playback and stamps stretch` : '',
+      behind ? `The simulator runs at ${Number(h.simulator_real_time_factor).toFixed(2)}× real time (a busy machine, or physics too fine for it): touches' holds, playback and stamps stretch` : '',
       fallen ? 'The robot has fallen (the simulator reports its trunk tilted past 45°): Stand up puts it back' : '']
       .filter(Boolean).join(' · ');
     this.banner.dataset.lost = lost.map((s) => s.split(' ')[1]).join(',');
