@@ -23,6 +23,13 @@ function(tbt_add_process_test name)
 endfunction()
 
 tbt_add_process_test(tbt_sim_process_test SOURCES sim/sim_process_test.cpp LIBS tbt::robot)
+# tbt-monitor marks a simulator below real time.
+tbt_next_domain_id(monitor_behind_domain)
+add_test(NAME tbt_monitor_says_sim_behind
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sim/monitor_behind_test.sh $<TARGET_FILE:tbt-sim>
+                 $<TARGET_FILE:tbt-monitor> ${TBT_TEST_OUTPUT}/monitor_behind)
+set_tests_properties(tbt_monitor_says_sim_behind PROPERTIES TIMEOUT 120
+                     ENVIRONMENT "TBT_DOMAIN_ID=${monitor_behind_domain}")
 tbt_add_process_test(tbt_interpreter_process_test SOURCES interp/interpreter_process_test.cpp
                      LIBS tbt::robot)
 
