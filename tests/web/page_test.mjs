@@ -221,7 +221,10 @@ async function run() {
   const limbs = await page.locator('#sliders details.limb > summary').allTextContents();
   check(['head', 'waist', 'left leg', 'right leg', 'left arm', 'right arm'].every((l) => limbs.includes(l)),
     `sliders grouped by limb: ${limbs.join(', ')}`);
-  check(await page.locator('#banner').isHidden(), 'no lost-process banner while all run');
+  // The banner may say the simulator runs behind real time (a loaded machine): no process lost.
+  check((await page.locator('#banner').getAttribute('data-lost')) === '' &&
+        !(await page.locator('#banner').textContent()).includes('LOST'),
+    'no lost-process banner while all run');
   check((await page.locator('#user').textContent()) === 'teacher', 'the user profile in use is shown');
   await screenshot('loaded');
 
