@@ -23,18 +23,14 @@
 #include "tbt/dds/time.hpp"
 #include "tbt/robot/description.hpp"
 #include "tbt/testing/editor_client.hpp"
+#include "tbt/testing/percentile.hpp"
 #include "tbt/testing/process.hpp"
 
 namespace {
 
 namespace tmsg = tbt_msgs::msg::dds_;
+using tbt::testing::percentile;
 using Clock = std::chrono::steady_clock;
-
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<std::size_t>(p * v.size()))];
-}
 
 struct Periods {
   std::vector<double> deviation_ms;  // |interval - period|

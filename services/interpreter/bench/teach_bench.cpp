@@ -19,18 +19,15 @@
 #include "tbt/dds/participant.hpp"
 #include "tbt/dds/time.hpp"
 #include "tbt/robot/description.hpp"
+#include "tbt/testing/percentile.hpp"
 #include "tbt/testing/process.hpp"
 #include "tbt/testing/topic_probe.hpp"
 
 namespace {
 
 namespace tmsg = tbt_msgs::msg::dds_;
+using tbt::testing::percentile;
 using Clock = std::chrono::steady_clock;
-
-double percentile(std::vector<double> v, double p) {
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<std::size_t>(p * v.size()))];
-}
 
 }  // namespace
 
