@@ -1,5 +1,6 @@
 # Libraries used by several processes.
 add_subdirectory(core)
+add_subdirectory(bench)  # header-only: the benchmarks' machine-load verdict
 add_subdirectory(json)
 add_subdirectory(cli)
 add_subdirectory(dds)

@@ -28,7 +28,7 @@ if(BUILD_TESTING)
 endif()
 # Frame-in to topic-out latency of the real tbt-bridge over UDP, against a plain UDP echo.
 add_executable(tbt_bridge_bench bench/bridge_bench.cpp)
-target_link_libraries(tbt_bridge_bench PRIVATE tbt::can_transport tbt::dds tbt::robot tbt::cli
+target_link_libraries(tbt_bridge_bench PRIVATE tbt::can_transport tbt::dds tbt::robot tbt::cli tbt::bench
                       tbt::warnings)
 target_compile_definitions(tbt_bridge_bench PRIVATE TBT_BRIDGE_EXE="$<TARGET_FILE:tbt-bridge>")
 add_dependencies(tbt_bridge_bench tbt-bridge)

@@ -27,12 +27,12 @@ endif()
 if(BUILD_TESTING)
   # Response to a touch through the real tbt-interpreter and tbt-editor (the tests' helpers).
   add_executable(tbt_response_bench bench/response_bench.cpp)
-  target_link_libraries(tbt_response_bench PRIVATE tbt::test_support tbt::robot tbt::warnings)
+  target_link_libraries(tbt_response_bench PRIVATE tbt::test_support tbt::bench tbt::robot tbt::warnings)
   target_compile_definitions(tbt_response_bench PRIVATE
                              TBT_INTERPRETER_EXE="$<TARGET_FILE:tbt-interpreter>"
                              TBT_EDITOR_EXE="$<TARGET_FILE:tbt-editor>")
   # Playback's period at an independent subscriber against a plain timer loop, same run.
   add_executable(tbt_playback_bench bench/playback_bench.cpp)
-  target_link_libraries(tbt_playback_bench PRIVATE tbt::test_support tbt::robot tbt::warnings)
+  target_link_libraries(tbt_playback_bench PRIVATE tbt::test_support tbt::bench tbt::robot tbt::warnings)
   target_compile_definitions(tbt_playback_bench PRIVATE TBT_EDITOR_EXE="$<TARGET_FILE:tbt-editor>")
 endif()

@@ -940,6 +940,8 @@ void Editor::send_command_locked(const session::Command& command) {
   c.header().stamp(dds::stamp_now());
   c.name(session_.motion().joint_names());
   c.position(command.position);
+  c.motion_time(command.motion_time);
+  c.playback_rate(command.playback_rate);
   if (!command.max_velocity.empty()) c.max_velocity(command.max_velocity);
   if (!command.compliant.empty()) {
     std::vector<uint8_t> modes(command.compliant.size(), tbt_msgs::msg::JOINT_MODE_POSITION);

@@ -19,6 +19,6 @@ if(BUILD_TESTING)
 
   # Teach latency, end to end through the real process (uses the tests' process helpers).
   add_executable(tbt_teach_bench bench/teach_bench.cpp)
-  target_link_libraries(tbt_teach_bench PRIVATE tbt::test_support tbt::robot tbt::warnings)
+  target_link_libraries(tbt_teach_bench PRIVATE tbt::test_support tbt::bench tbt::robot tbt::warnings)
   target_compile_definitions(tbt_teach_bench PRIVATE TBT_INTERPRETER_EXE="$<TARGET_FILE:tbt-interpreter>")
 endif()

@@ -29,6 +29,6 @@ target_link_libraries(tbt-recorder PRIVATE tbt_recorder_lib tbt::cli_program tbt
 
 if(benchmark_FOUND)
   add_executable(tbt_recorder_bench bench/recorder_bench.cpp)
-  target_link_libraries(tbt_recorder_bench PRIVATE tbt_recorder_lib tbt::warnings)
+  target_link_libraries(tbt_recorder_bench PRIVATE tbt_recorder_lib tbt::bench tbt::warnings)
   target_compile_definitions(tbt_recorder_bench PRIVATE TBT_SIM_EXE="$<TARGET_FILE:tbt-sim>")
 endif()

@@ -13,11 +13,10 @@
 
 namespace {
 
-
 constexpr const char* kUsage =
     "usage: tbt-sim [--robot DIR] [--domain N] [--profiles FILE] [--lockstep]\n"
     "               [--physics-rate HZ] [--iterations N] [--tactile-rate HZ] [--joint-rate HZ]\n"
-    "               [--imu-rate HZ] [--seed N] [--quiet]\n"
+    "               [--imu-rate HZ] [--seed N] [--quiet] [--no-interpolation]\n"
     "               [--board URI [--board-rate HZ] [--host-timeout S]]\n"
     "  --robot DIR        robot description (robot.urdf + skin.csv); default: the shipped "
     "M3-Neony\n"
@@ -25,6 +24,8 @@ constexpr const char* kUsage =
     "  --physics-rate HZ  physics steps per simulated second (default 1000)\n"
     "  --tactile-rate, --joint-rate, --imu-rate HZ  publishing rates (default 200, 100, 100; 0 = "
     "off)\n"
+    "  --no-interpolation step to each playback command instead of moving along the line\n"
+    "                     between two (JointCommand_'s motion_time / playback_rate)\n"
     "  --board URI        act as the board behind tbt-bridge: speak the CAN protocol over URI\n"
     "                     (udp://HOST:PORT?peer=HOST:PORT[&fd=1] or socketcan://IFACE[?fd=1])\n"
     "                     instead of publishing sensor topics and reading joint_command\n"
@@ -39,7 +40,7 @@ int main(int argc, char** argv) {
   auto args = program.parse(argc, argv,
                             {"robot", "physics-rate", "iterations", "tactile-rate", "joint-rate",
                              "imu-rate", "seed", "board", "board-rate", "host-timeout"},
-                            {"lockstep", "quiet"});
+                            {"lockstep", "quiet", "no-interpolation"});
   if (!args) return program.usage_error(args.error().message);
   if (args->flag("help")) return program.help();
   auto bus = program.bus_options(*args);
@@ -85,6 +86,7 @@ int main(int argc, char** argv) {
   so.joint_rate = *joint;
   so.imu_rate = *imu;
   so.quiet = args->flag("quiet");
+  so.interpolate = !args->flag("no-interpolation");
   auto sim = tbt::sim::Simulator::create(**world, **participant, so, board.get());
   if (!sim) return program.fail(sim.error());
   std::fprintf(stderr, "tbt-sim: robot '%s' (%zu motors, %zu sensors) on domain %d, %s\n",

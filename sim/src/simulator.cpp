@@ -44,7 +44,12 @@ Result<std::unique_ptr<Simulator>> Simulator::create(World& world, dds::Particip
 
 Simulator::Simulator(World& world, dds::Participant& participant, const SimulatorOptions& options,
                      BoardLink* board)
-    : world_(world), participant_(participant), options_(options), board_(board) {
+    : world_(world),
+      participant_(participant),
+      options_(options),
+      board_(board),
+      interpolator_(world.description().motor_count()),
+      command_speed_(world.description().motor_count(), 0.0) {
   const double physics_rate = 1.0 / world_.options().step;
   tactile_every_ = every(physics_rate, options_.tactile_rate);
   joint_every_ = every(physics_rate, options_.joint_rate);
@@ -165,6 +170,7 @@ void Simulator::run(bool lockstep) {
       next = Clock::now();
       continue;
     }
+    if (interpolator_.moving(world_.time())) follow_interpolation();
     world_.step();
     publish_due();
     if (pending_steps_ > 0 && --pending_steps_ == 0) {
@@ -266,13 +272,25 @@ void Simulator::apply_command(const tmsg::JointCommand_& c) {
   if (auto ok = robot_io::parse_command_into(c, joints_, parsed_); !ok) {
     return reject(ok.error().message);
   }
+  if (options_.interpolate) interpolator_.accept(parsed_, world_.time());
   for (const auto& j : parsed_.joints) {
     world_.set_mode(j.motor, j.mode);
     if (j.mode == JointMode::kPosition) {
-      world_.set_target(j.motor, j.position, j.max_velocity);
+      command_speed_[j.motor] = j.max_velocity;
+      world_.set_target(
+          j.motor, options_.interpolate ? interpolator_.target(j.motor, world_.time()) : j.position,
+          j.max_velocity);
     }
   }
   ++commands_;
+}
+
+void Simulator::follow_interpolation() {
+  const double now = world_.time();
+  for (std::size_t m = 0; m < command_speed_.size(); ++m) {
+    if (interpolator_.commanded(m))
+      world_.set_target(m, interpolator_.target(m, now), command_speed_[m]);
+  }
 }
 
 void Simulator::apply_touch(const tmsg::TouchStimulus_& t) {
@@ -359,6 +377,7 @@ void Simulator::apply_control(const tmsg::SimControl_& c) {
         break;
       }
       world_.reset({}, base);
+      interpolator_.reset();  // the reset posture holds until the next command
       publish_all();
       break;
     }
@@ -480,6 +499,7 @@ void Simulator::report(bool now) {
   diagnostics_->set_value("real_time_factor", rtf_ > 0.0 ? std::to_string(rtf_) : std::string());
   diagnostics_->set_value("overruns", std::to_string(overruns_));
   diagnostics_->set_value("commands", std::to_string(commands_));
+  diagnostics_->set_value("commands_interpolated", std::to_string(interpolator_.segments()));
   diagnostics_->set_value("touches", std::to_string(touches_));
   if (now) {
     diagnostics_->publish();

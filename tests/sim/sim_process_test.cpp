@@ -21,13 +21,15 @@ using tbt::testing::SimClient;
 class SimProcess : public ::testing::Test {
  protected:
   virtual std::string robot_dir() const { return TBT_DEFAULT_ROBOT; }
+  virtual std::vector<std::string> extra_args() const { return {}; }
   void SetUp() override {
     auto d = tbt::robot::Description::load(robot_dir());
     ASSERT_TRUE(d) << d.error().message;
     robot_ = std::make_unique<tbt::robot::Description>(std::move(*d));
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    sim_ = std::make_unique<Process>(TBT_SIM_EXE,
-                                     std::vector<std::string>{"--lockstep", "--robot", robot_dir()},
+    std::vector<std::string> args{"--lockstep", "--robot", robot_dir()};
+    for (const auto& a : extra_args()) args.push_back(a);
+    sim_ = std::make_unique<Process>(TBT_SIM_EXE, args,
                                      tbt::testing::log_path(std::string("sim_") + info->name()));
     client_ = std::make_unique<SimClient>();
     ASSERT_TRUE(client_->wait_ready()) << "tbt-sim was not discovered";
@@ -391,6 +393,60 @@ TEST_F(SimProcess, SameSeedSameRun) {
 }
 
 // A second description, nothing like the humanoid: the same simulator runs it unchanged.
+// Playback's commands, 50 a second, stamped with the motion time: the neck ramps 0 -> 0.4 rad at
+// 1 rad/s. Returns the neck's advance over each 5 ms of the steady part (the ramp's middle).
+std::vector<double> play_ramp(SimClient& client, const std::string& neck, int motor) {
+  std::vector<double> advance;
+  if (!client.step(300) || !client.command_on_timeline({neck}, {0.0}, 0.0) || !client.step(200))
+    return advance;
+  double last = client.joints().position()[motor];
+  for (int k = 1; k <= 20; ++k) {
+    if (!client.command_on_timeline({neck}, {0.02 * k}, 0.02 * k)) return {};
+    for (int q = 0; q < 4; ++q) {
+      if (!client.step(5)) return {};
+      const double now = client.joints().position()[motor];
+      if (k > 4 && k < 18) advance.push_back(now - last);
+      last = now;
+    }
+  }
+  return advance;
+}
+
+double max_over_mean(const std::vector<double>& v) {
+  double sum = 0.0, max = 0.0;
+  for (double x : v) {
+    sum += x;
+    max = std::max(max, x);
+  }
+  return v.empty() ? 0.0 : max / (sum / static_cast<double>(v.size()));
+}
+
+TEST_F(SimProcess, PlaybackCommandsAreFollowedAlongTheMotionNotAsAStaircase) {
+  const auto advance = play_ramp(*client_, "m00.neckY", motor("m00.neckY"));
+  ASSERT_EQ(advance.size(), 13u * 4u);
+  double sum = 0.0;
+  for (double a : advance) sum += a;
+  // The ramp's speed (1 rad/s: 5 mrad per 5 ms), evenly: no 5 ms moves far more than its share.
+  EXPECT_NEAR(sum / static_cast<double>(advance.size()), 0.005, 0.001);
+  EXPECT_LT(max_over_mean(advance), 1.3) << "the joint moves in bursts between commands";
+  EXPECT_GE(*std::min_element(advance.begin(), advance.end()), 0.004)
+      << "it stops between commands";
+}
+
+// The same commands to a simulator told to step to each: the staircase the interpolation removes
+// (and the proof that the test above can see one).
+class SteppingSim : public SimProcess {
+ protected:
+  std::vector<std::string> extra_args() const override { return {"--no-interpolation"}; }
+};
+
+TEST_F(SteppingSim, WithoutInterpolationPlaybackCommandsAreAStaircase) {
+  const auto advance = play_ramp(*client_, "m00.neckY", motor("m00.neckY"));
+  ASSERT_EQ(advance.size(), 13u * 4u);
+  EXPECT_GT(max_over_mean(advance), 2.0);
+  EXPECT_LT(*std::min_element(advance.begin(), advance.end()), 0.001);
+}
+
 class TurntableSim : public SimProcess {
  protected:
   std::string robot_dir() const override {

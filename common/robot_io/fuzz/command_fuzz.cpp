@@ -4,17 +4,20 @@
 //   - the verdict (accepted, or the first refused entry and why) is the reference's;
 //   - an accepted command names each of its joints once, with finite positions, finite speeds
 //     >= 0 and known modes, and `slot` indexes it exactly; a refused one leaves `out` empty;
+//   - motion_time finite; playback_rate 0, or in (0, kMaxPlaybackRate] with a time >= 0;
 //   - describe() names the refusal.
 //
 // Input: byte 0 table size - 1 (mod 8); byte 1 flags (bit 0 max_velocity, bit 1 modes, bits 2-4:
 // position / max_velocity / mode one entry short); then entries of 18 bytes: name selector (< 0xf0:
 // table name selector % size; else an unknown name), position (8 bytes), max_velocity (8), mode.
+// Bit 5 of the flags: the last 16 bytes are also motion_time and playback_rate (else both 0).
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -38,6 +41,13 @@ Verdict reference(const CommandView& c, const std::vector<std::string>& table) {
       (!c.modes.empty() && c.modes.size() != n)) {
     return {Refusal::kLengthMismatch, 0, 0};
   }
+  const double rate = c.playback_rate;
+  const double max = std::numeric_limits<double>::max();  // NaN fails every comparison
+  const bool time_finite = c.motion_time >= -max && c.motion_time <= max;
+  const bool immediate = rate == 0.0 && time_finite;
+  const bool timeline =
+      rate > 0.0 && rate <= kMaxPlaybackRate && c.motion_time >= 0.0 && time_finite;
+  if (!immediate && !timeline) return {Refusal::kTimelineInvalid, n, 0};
   for (std::size_t i = 0; i < n; ++i) {
     bool known = false;
     for (const auto& t : table) known = known || t == c.names[i];
@@ -86,7 +96,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   if ((flags & 8) && !speeds.empty()) speeds.pop_back();
   if ((flags & 16) && !modes.empty()) modes.pop_back();
 
-  const CommandView view{names, positions, speeds, modes};
+  double motion_time = 0.0, rate = 0.0;
+  if ((flags & 32) && size >= 18) {
+    motion_time = take_double(data + size - 16);
+    rate = take_double(data + size - 8);
+  }
+  const CommandView view{names, positions, speeds, modes, motion_time, rate};
   ParsedCommand out;
   out.joints.push_back({});  // stale content must go
   const Verdict got = check_command(view, joints, out);
@@ -116,5 +131,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     check(static_cast<std::uint8_t>(t.mode) <= 2, "known mode");
   }
   check(named == names.size(), "each joint named once");
+  check(out.playback_rate == rate, "the rate is the command's");
+  check(out.on_timeline() ? out.motion_time == motion_time : out.motion_time == 0.0,
+        "the motion time is the command's on a timeline, else 0");
   return 0;
 }

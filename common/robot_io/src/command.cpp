@@ -39,17 +39,26 @@ const char* to_string(Refusal refusal) {
       return "max_velocity invalid";
     case Refusal::kUnknownMode:
       return "unknown mode";
+    case Refusal::kTimelineInvalid:
+      return "timeline invalid";
   }
   return "?";
 }
 
 Verdict check_command(const CommandView& c, const JointTable& joints, ParsedCommand& out) {
   out.joints.clear();
+  out.motion_time = 0.0;
+  out.playback_rate = 0.0;
   out.slot.assign(joints.size(), -1);
   const std::size_t n = c.names.size();
   if (c.positions.size() != n || (!c.max_velocities.empty() && c.max_velocities.size() != n) ||
       (!c.modes.empty() && c.modes.size() != n)) {
     return {Refusal::kLengthMismatch, 0, 0};
+  }
+  const bool rate_ok = std::isfinite(c.playback_rate) && c.playback_rate >= 0.0 &&
+                       c.playback_rate <= kMaxPlaybackRate;
+  if (!rate_ok || !std::isfinite(c.motion_time) || (c.playback_rate > 0.0 && c.motion_time < 0.0)) {
+    return {Refusal::kTimelineInvalid, n, 0};
   }
   auto refuse = [&](Refusal r, std::size_t entry, std::size_t first = 0) {
     out.joints.clear();
@@ -71,6 +80,8 @@ Verdict check_command(const CommandView& c, const JointTable& joints, ParsedComm
     out.slot[*motor] = static_cast<int>(out.joints.size());
     out.joints.push_back({*motor, c.positions[i], speed, *mode});
   }
+  out.motion_time = c.playback_rate > 0.0 ? c.motion_time : 0.0;
+  out.playback_rate = c.playback_rate;
   return {};
 }
 
@@ -85,6 +96,11 @@ std::string number(double v) {
 }  // namespace
 
 std::string describe(const Verdict& v, const CommandView& c) {
+  if (v.refusal == Refusal::kTimelineInvalid) {
+    return "joint_command: playback_rate " + number(c.playback_rate) + " with motion_time " +
+           number(c.motion_time) + " (playback_rate: 0 to apply at once, or in (0, " +
+           number(kMaxPlaybackRate) + "] with a motion_time >= 0; motion_time always finite)";
+  }
   if (v.refusal != Refusal::kNone && v.refusal != Refusal::kLengthMismatch &&
       v.entry >= c.names.size()) {
     return std::string("joint_command: ") + to_string(v.refusal);  // not this command's verdict

@@ -16,7 +16,7 @@ JointTable joint_table(const robot::Description& robot) {
 }
 
 CommandView view(const tbt_msgs::msg::dds_::JointCommand_& c) {
-  return {c.name(), c.position(), c.max_velocity(), c.mode()};
+  return {c.name(), c.position(), c.max_velocity(), c.mode(), c.motion_time(), c.playback_rate()};
 }
 
 Result<void> parse_command_into(const tbt_msgs::msg::dds_::JointCommand_& command,

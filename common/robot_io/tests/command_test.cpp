@@ -127,6 +127,38 @@ TEST_F(JointCommandParse, AnUnknownModeIsRefused) {
             "compliant, 2 torque off)");
 }
 
+TEST_F(JointCommandParse, ATimelineStampIsCheckedAndZeroMeansApplyAtOnce) {
+  auto c = command({"m00.neckY"}, {0.1});
+  auto r = parse_command(c, joints_);
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_FALSE(r->on_timeline());  // the default: no stamp, apply at once
+  c.motion_time(2.5);
+  c.playback_rate(0.5);
+  r = parse_command(c, joints_);
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_TRUE(r->on_timeline());
+  EXPECT_DOUBLE_EQ(r->motion_time, 2.5);
+  EXPECT_DOUBLE_EQ(r->playback_rate, 0.5);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (auto [time, rate] : {std::pair{1.0, -1.0},
+                            {1.0, nan},
+                            {1.0, 101.0},
+                            {-0.1, 1.0},
+                            {nan, 1.0},
+                            {std::numeric_limits<double>::infinity(), 1.0}}) {
+    c.motion_time(time);
+    c.playback_rate(rate);
+    const std::string m = refused(c);
+    EXPECT_NE(m.find("playback_rate"), std::string::npos) << m;
+    EXPECT_NE(m.find("motion_time"), std::string::npos) << m;
+  }
+  c.playback_rate(0.0);  // not on a timeline, and still a time must be a number
+  c.motion_time(nan);
+  refused(c);
+  c.motion_time(-1.0);
+  EXPECT_TRUE(parse_command(c, joints_));
+}
+
 TEST_F(JointCommandParse, ARefusalLeavesNothingInTheCallersBuffer) {
   ParsedCommand out;
   ASSERT_TRUE(parse_command_into(command({"m00.neckY"}, {0.1}), joints_, out));

@@ -672,6 +672,8 @@ std::optional<Command> Session::tick(double now) {
       }
     }
     command = make_command(0.0);
+    command->motion_time = playhead_;
+    command->playback_rate = speed_;
     // The command carries its own bound: a joint moves at most twice as fast as the motion moves
     // it (never slower than the soft speed). Where the robot is not where the motion is (a soft
     // start that ended on its deadline while a loaded simulator lagged, a loop's wrap from the

@@ -365,6 +365,9 @@ TEST(Session, PlaybackIsOnTheClockWhateverTheTicks) {
   // The command is the motion at that instant (the knee on its way to 1 rad at 2 s).
   EXPECT_DOUBLE_EQ(c->position[motor("m07.lKnee")], f.s.posture()[motor("m07.lKnee")]);
   EXPECT_GT(c->position[motor("m07.lKnee")], 0.0);
+  // Stamped with the motion time it is and the speed, so the robot side can move between two.
+  EXPECT_DOUBLE_EQ(c->motion_time, f.s.playhead());
+  EXPECT_DOUBLE_EQ(c->playback_rate, 0.5);
   (void)f.s.tick(5.62);  // twice at one instant: no step
   EXPECT_NEAR(f.s.playhead(), 0.31, 1e-12);
   ASSERT_TRUE(f.s.seek(1.0));
@@ -396,6 +399,7 @@ TEST(Session, CompliantJointsAreShownByHand) {
   EXPECT_FALSE(f.s.set_compliant({}));  // not while held
   auto c = f.s.tick(0.12);
   ASSERT_TRUE(c);
+  EXPECT_EQ(c->playback_rate, 0.0);  // not playback: to apply at once
   ASSERT_EQ(c->compliant.size(), f.s.motion().joint_count());
   EXPECT_TRUE(c->compliant[motor("m16.lShP")]);
   EXPECT_FALSE(c->compliant[motor("m07.lKnee")]);

@@ -26,6 +26,7 @@
 #include <thread>
 #include <vector>
 
+#include "tbt/bench/machine_load.hpp"
 #include "tbt/can/codec.hpp"
 #include "tbt/can/decoder.hpp"
 #include "tbt/can/transport.hpp"
@@ -113,6 +114,7 @@ void put_id(FullState& s, std::uint32_t id) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  const auto load0 = tbt::bench::load_snapshot();
   auto args = tbt::cli::Args::parse(argc, argv, {"samples", "rounds", "rate"}, {"fd", "help"});
   if (!args || args->flag("help")) {
     std::fprintf(stderr, "usage: tbt_bridge_bench [--samples N] [--rounds R] [--rate HZ] [--fd]\n");
@@ -186,11 +188,12 @@ int main(int argc, char** argv) {
       });
   std::mutex diag_mutex;
   tbt_msgs::msg::dds_::Diagnostics_ bridge_diag;
-  auto diag = (*participant)->make_reader(tbt::topics::kDiagnostics, [&](const auto& d, const auto&) {
-    if (d.process() != "tbt-bridge") return;
-    std::lock_guard<std::mutex> l(diag_mutex);
-    bridge_diag = d;
-  });
+  auto diag =
+      (*participant)->make_reader(tbt::topics::kDiagnostics, [&](const auto& d, const auto&) {
+        if (d.process() != "tbt-bridge") return;
+        std::lock_guard<std::mutex> l(diag_mutex);
+        bridge_diag = d;
+      });
   if (!joints || !tactile || !diag) {
     cleanup();
     return 1;
@@ -324,11 +327,14 @@ int main(int argc, char** argv) {
         if (kv.key() == key) return kv.value();
       return std::string("?");
     };
-    std::printf("\nbridge (its last diagnostics): states_published %s, datagrams_lost %s, "
-                "decoder.missed_cycles %s, decoder.rejected %s\n",
-                v("states_published").c_str(), v("datagrams_lost").c_str(),
-                v("decoder.missed_cycles").c_str(), v("decoder.rejected").c_str());
+    std::printf(
+        "\nbridge (its last diagnostics): states_published %s, datagrams_lost %s, "
+        "decoder.missed_cycles %s, decoder.rejected %s\n",
+        v("states_published").c_str(), v("datagrams_lost").c_str(),
+        v("decoder.missed_cycles").c_str(), v("decoder.rejected").c_str());
   }
+  // A loss on a quiet machine is a fault to look into; on a loaded one, the scheduler's.
+  tbt::bench::print_load_verdict(load0);
   joints->reset();
   tactile->reset();
   diag->reset();

@@ -18,6 +18,7 @@
 #include <thread>
 #include <vector>
 
+#include "tbt/bench/machine_load.hpp"
 #include "tbt/dds/participant.hpp"
 #include "tbt/dds/time.hpp"
 #include "tbt/robot/description.hpp"
@@ -39,6 +40,7 @@ double ms_between(Clock::time_point a, Clock::time_point b) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  const auto load0 = tbt::bench::load_snapshot();
   const int n = std::clamp(argc > 1 ? std::atoi(argv[1]) : 40, 1, 200);
   auto robot = tbt::robot::Description::load(TBT_DEFAULT_ROBOT);
   if (!robot) return 1;
@@ -51,7 +53,8 @@ int main(int argc, char** argv) {
   if (!std::getenv("TBT_DOMAIN_ID")) ::setenv("TBT_DOMAIN_ID", "202", 1);
   const int port = 18900 + std::atoi(std::getenv("TBT_DOMAIN_ID"));
   tbt::testing::Process interpreter(
-      TBT_INTERPRETER_EXE, {"--data-dir", (dir / "interp").string(), "--user", "bench", "--settle", "0"},
+      TBT_INTERPRETER_EXE,
+      {"--data-dir", (dir / "interp").string(), "--user", "bench", "--settle", "0"},
       (dir / "interpreter.log").string());
   tbt::testing::Process editor(TBT_EDITOR_EXE,
                                {"--http-port", std::to_string(port), "--data-dir",
@@ -69,26 +72,28 @@ int main(int argc, char** argv) {
 
   // Arrival times, taken in the middleware's thread as each sample comes.
   std::mutex mutex;
-  std::optional<Clock::time_point> change_seen, final_seen;
+  std::optional<Clock::time_point> change_seen, final_seen, released_seen;
   std::uint64_t final_episode = 0;
   double neck_base = 0.0;
-  auto commands = part.make_reader(tbt::topics::kJointCommand,
-                                   [&](const tmsg::JointCommand_& c, const auto&) {
-                                     const auto now = Clock::now();
-                                     for (std::size_t j = 0; j < c.name().size() &&
-                                                             j < c.position().size();
-                                          ++j) {
-                                       if (c.name()[j] != "m00.neckY") continue;
-                                       std::lock_guard<std::mutex> l(mutex);
-                                       if (!change_seen && std::abs(c.position()[j] - neck_base) > 0.1)
-                                         change_seen = now;
-                                     }
-                                   });
+  auto commands =
+      part.make_reader(tbt::topics::kJointCommand, [&](const tmsg::JointCommand_& c, const auto&) {
+        const auto now = Clock::now();
+        for (std::size_t j = 0; j < c.name().size() && j < c.position().size(); ++j) {
+          if (c.name()[j] != "m00.neckY") continue;
+          std::lock_guard<std::mutex> l(mutex);
+          if (!change_seen && std::abs(c.position()[j] - neck_base) > 0.1) change_seen = now;
+        }
+      });
   auto interpretations = part.make_reader(
       tbt::topics::kInterpretation, [&](const tmsg::Interpretation_& i, const auto&) {
-        if (!i.is_final()) return;
+        const auto now = Clock::now();
         std::lock_guard<std::mutex> l(mutex);
-        final_seen = Clock::now();
+        if (!i.is_final()) {
+          // The live interpretation that says every sensor let go: what the preview acts on.
+          if (!released_seen && i.end_reason() == tbt::topics::kReleasedReason) released_seen = now;
+          return;
+        }
+        final_seen = now;
         final_episode = i.episode_id();
       });
   tbt::testing::TopicProbe<std::remove_cvref_t<decltype(tbt::topics::kExamples)>> examples(
@@ -147,6 +152,7 @@ int main(int argc, char** argv) {
     std::lock_guard<std::mutex> l(mutex), r(release_mutex);
     change_seen.reset();
     final_seen.reset();
+    released_seen.reset();
     released_at.reset();
   };
   // A press of 300 ms; true once its final interpretation has come (within 3 s).
@@ -169,17 +175,15 @@ int main(int argc, char** argv) {
 
   tbt::testing::EditorClient api(port);
   if (!api.wait_up() ||
-      !api.wait_state([](const nlohmann::json& s) { return s["health"]["interpreter_ready"] == true; },
-                      std::chrono::seconds(20))) {
+      !api.wait_state(
+          [](const nlohmann::json& s) { return s["health"]["interpreter_ready"] == true; },
+          std::chrono::seconds(20))) {
     std::fprintf(stderr, "the editor does not see a ready interpreter\n");
     return 1;
   }
   // One example: sensor 0 turns the neck by 0.3 rad.
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  if (!press()) {
-    std::fprintf(stderr, "no episode was interpreted\n");
-    return 1;
-  }
+  if (!press()) return tbt::bench::cannot_finish("no episode was interpreted", load0);
   tmsg::TeachRequest_ r;
   r.episode_id(final_episode);
   r.user("bench");
@@ -187,25 +191,26 @@ int main(int argc, char** argv) {
   r.shown_change()[*neck] = 0.3;
   r.keyframe(-1);
   teach->write(r);
-  if (!examples.wait_count(1, std::chrono::seconds(10))) {
-    std::fprintf(stderr, "the example was not acknowledged\n");
-    return 1;
-  }
-  std::vector<double> to_command, to_final;
+  if (!examples.wait_count(1, std::chrono::seconds(10)))
+    return tbt::bench::cannot_finish("the example was not acknowledged", load0);
+  std::vector<double> to_command, to_live, to_final;
   for (int i = 0; i < n; ++i) {
     if (api.post("/api/seek", {{"time", 0.0}}).status != 200) return 1;
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
     if (!press()) {
-      std::fprintf(stderr, "touch %d: no final interpretation\n", i);
-      return 1;
+      const std::string what = "touch " + std::to_string(i) + ": no final interpretation";
+      return tbt::bench::cannot_finish(what.c_str(), load0);
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(100));  // a command after a final
     std::lock_guard<std::mutex> l(mutex), rl(release_mutex);
-    if (!released_at || !change_seen || !final_seen) {
-      std::fprintf(stderr, "touch %d: no command with the change\n", i);
-      return 1;
+    if (!released_at || !change_seen || !final_seen || !released_seen) {
+      const std::string what =
+          "touch " + std::to_string(i) + ": no " +
+          (released_seen ? "command with the change" : "live interpretation saying 'released'");
+      return tbt::bench::cannot_finish(what.c_str(), load0);
     }
     to_command.push_back(ms_between(*released_at, *change_seen));
+    to_live.push_back(ms_between(*released_at, *released_seen));
     to_final.push_back(ms_between(*released_at, *final_seen));
     // Back where it was, for the next touch (one undo step per touch).
     if (api.post("/api/undo").status != 200) return 1;
@@ -228,14 +233,19 @@ int main(int argc, char** argv) {
   interpreter.stop();
   std::printf("response to a touch, %d touches (the frame where the finger lifts -> ...)\n\n", n);
   std::printf("| path | p50 ms | p90 ms | max ms |\n|---|---:|---:|---:|\n");
+  std::printf(
+      "| -> live interpretation saying 'released' (tbt-interpreter) | %.1f | %.1f | %.1f |\n",
+      percentile(to_live, 0.5), percentile(to_live, 0.9), percentile(to_live, 1.0));
   std::printf("| -> first joint_command with the change (the preview) | %.1f | %.1f | %.1f |\n",
-              percentile(to_command, 0.5), percentile(to_command, 0.9), percentile(to_command, 1.0));
+              percentile(to_command, 0.5), percentile(to_command, 0.9),
+              percentile(to_command, 1.0));
   std::printf("| -> final interpretation (applying only finals: the hold) | %.1f | %.1f | %.1f |\n",
               percentile(to_final, 0.5), percentile(to_final, 0.9), percentile(to_final, 1.0));
   std::printf("| baseline: reliable DDS sample to a local reader | %.3f | %.3f | %.3f |\n",
               percentile(echo, 0.5), percentile(echo, 0.9), percentile(echo, 1.0));
   std::printf("\nfinal / preview (p50): %.1fx\n",
               percentile(to_final, 0.5) / percentile(to_command, 0.5));
+  tbt::bench::print_load_verdict(load0);
   std::filesystem::remove_all(dir);
   return 0;
 }

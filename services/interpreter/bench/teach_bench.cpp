@@ -16,6 +16,7 @@
 #include <thread>
 #include <vector>
 
+#include "tbt/bench/machine_load.hpp"
 #include "tbt/dds/participant.hpp"
 #include "tbt/dds/time.hpp"
 #include "tbt/robot/description.hpp"
@@ -32,6 +33,7 @@ using Clock = std::chrono::steady_clock;
 }  // namespace
 
 int main(int argc, char** argv) {
+  const auto load0 = tbt::bench::load_snapshot();
   // At most the episodes the interpreter keeps for teaching (256).
   const int n = std::clamp(argc > 1 ? std::atoi(argv[1]) : 200, 1, 256);
   auto robot = tbt::robot::Description::load(TBT_DEFAULT_ROBOT);
@@ -117,17 +119,14 @@ int main(int argc, char** argv) {
   // An episode is taught once: a touch before each request (not timed).
   for (int i = 0; i < n; ++i) {
     auto episode = touch();
-    if (!episode) {
-      std::fprintf(stderr, "no episode was interpreted\n");
-      return 1;
-    }
+    if (!episode) return tbt::bench::cannot_finish("no episode was interpreted", load0);
     r.episode_id(*episode);
     r.shown_change()[i % robot->motor_count()] = 0.001 * i;
     const auto t0 = Clock::now();
     teach->write(r);
     if (!examples.wait_count(i + 1, std::chrono::seconds(10))) {
-      std::fprintf(stderr, "example %d was not acknowledged\n", i + 1);
-      return 1;
+      const std::string what = "example " + std::to_string(i + 1) + " was not acknowledged";
+      return tbt::bench::cannot_finish(what.c_str(), load0);
     }
     teach_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
   }
@@ -149,6 +148,7 @@ int main(int argc, char** argv) {
               percentile(teach_ms, 0.5), percentile(teach_ms, 0.99), percentile(teach_ms, 1.0));
   std::printf("| baseline: reliable DDS sample to a local reader | %.3f | %.3f | %.3f |\n",
               percentile(echo_ms, 0.5), percentile(echo_ms, 0.99), percentile(echo_ms, 1.0));
+  tbt::bench::print_load_verdict(load0);
   std::filesystem::remove_all(dir);
   return 0;
 }

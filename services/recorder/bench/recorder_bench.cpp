@@ -14,6 +14,7 @@
 #include <random>
 
 #include "recording.hpp"
+#include "tbt/bench/machine_load.hpp"
 
 extern char** environ;
 
@@ -93,7 +94,9 @@ int main(int argc, char** argv) {
                 r, r / base, size / 1e6);
   }
 
-  // Live: the simulator at full rates on a domain of its own.
+  // Live: the simulator at full rates on a domain of its own. The load verdict covers this part
+  // only (the offline writes keep one core busy by design).
+  const auto load0 = tbt::bench::load_snapshot();
   const std::string domain = "231";
   setenv("TBT_DOMAIN_ID", domain.c_str(), 1);
   const char* sim_argv[] = {TBT_SIM_EXE, "--tactile-rate", "1000", "--joint-rate",
@@ -125,6 +128,8 @@ int main(int argc, char** argv) {
                 static_cast<unsigned long long>(s.received), s.received / seconds,
                 static_cast<unsigned long long>(s.lost));
   }
+  // A loss on a quiet machine is a fault to look into; on a loaded one, the scheduler's.
+  tbt::bench::print_load_verdict(load0);
   std::filesystem::remove_all(dir);
   return 0;
 }

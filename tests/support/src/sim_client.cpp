@@ -52,7 +52,8 @@ bool SimClient::step(std::uint32_t steps, std::chrono::milliseconds timeout) {
   auto latest = joints_->latest();
   if (!latest) return false;
   // Stamps are the sim's epoch + sim time; the end of the batch is known from the start.
-  const double target = dds::to_seconds(latest->header().stamp()) + steps * physics_step_ - 0.5 * physics_step_;
+  const double target =
+      dds::to_seconds(latest->header().stamp()) + steps * physics_step_ - 0.5 * physics_step_;
   tbt_msgs::msg::dds_::SimControl_ c;
   c.command(tbt_msgs::msg::SIM_STEP);
   c.steps(steps);
@@ -87,6 +88,22 @@ bool SimClient::command(const std::vector<std::string>& names, const std::vector
   c.position(positions);
   c.mode(modes);
   c.max_velocity(max_velocity);
+  return send_command(c);
+}
+
+bool SimClient::command_on_timeline(const std::vector<std::string>& names,
+                                    const std::vector<double>& positions, double motion_time,
+                                    double playback_rate) {
+  tbt_msgs::msg::dds_::JointCommand_ c;
+  c.header().stamp(dds::stamp_now());
+  c.name(names);
+  c.position(positions);
+  c.motion_time(motion_time);
+  c.playback_rate(playback_rate);
+  return send_command(c);
+}
+
+bool SimClient::send_command(const tbt_msgs::msg::dds_::JointCommand_& c) {
   if (!command_->write(c)) return false;
   return command_->raw()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0)) ==
          eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK;
@@ -119,7 +136,7 @@ tbt_msgs::msg::dds_::TactileFrame_ SimClient::tactile() {
 }
 
 SimClient::JointRun SimClient::follow_joint(int motor, double until,
-                                           std::chrono::milliseconds timeout) {
+                                            std::chrono::milliseconds timeout) {
   JointRun run;
   double t0 = -1.0, p0 = 0.0;
   const auto deadline = std::chrono::steady_clock::now() + timeout;

@@ -23,6 +23,7 @@
 #include "tbt/core/error.hpp"
 #include "tbt/dds/diagnostics.hpp"
 #include "tbt/dds/participant.hpp"
+#include "tbt/robot_io/interpolator.hpp"
 #include "tbt/robot_io/joint_command.hpp"
 #include "tbt/robot_io/sensors.hpp"
 #include "tbt/sim/world.hpp"
@@ -37,6 +38,9 @@ struct SimulatorOptions {
   double joint_rate = 100.0;
   double imu_rate = 100.0;
   bool quiet = false;  // no line on stderr per refused command or touch
+  // Move between playback commands (JointCommand_.playback_rate > 0) along the motion's line
+  // instead of stepping to each (robot_io::CommandInterpolator), on simulated time.
+  bool interpolate = true;
 };
 
 class Simulator {
@@ -76,6 +80,7 @@ class Simulator {
   void drain_inbox();
   void reject(const std::string& what);
   void apply_command(const tbt_msgs::msg::dds_::JointCommand_& command);
+  void follow_interpolation();  // the interpolated targets at this instant
   void apply_touch(const tbt_msgs::msg::dds_::TouchStimulus_& touch);
   void apply_control(const tbt_msgs::msg::dds_::SimControl_& control);
   void publish_due();
@@ -102,12 +107,14 @@ class Simulator {
   std::string diverged_;  // what the world said when it diverged; empty: its physics is sound
   std::uint64_t pending_steps_ = 0;
   double epoch_ = 0.0;
-  double rtf_ = 0.0;      // simulated s per wall s over the last 1000 running steps; 0: unmeasured
-  bool behind_ = false;   // said on stderr: below kBehind, until back above kCaughtUp
+  double rtf_ = 0.0;     // simulated s per wall s over the last 1000 running steps; 0: unmeasured
+  bool behind_ = false;  // said on stderr: below kBehind, until back above kCaughtUp
   std::uint64_t overruns_ = 0, rejected_ = 0, commands_ = 0, touches_ = 0, tactile_seq_ = 0;
   std::unique_ptr<robot_io::SensorWriters> sensors_;
   robot_io::JointTable joints_;
   robot_io::ParsedCommand parsed_;  // reused: no allocation per command once grown
+  robot_io::CommandInterpolator interpolator_;
+  std::vector<double> command_speed_;  // per motor: the last command's max_velocity
   std::vector<robot_io::JointSample> joint_samples_;
   std::unique_ptr<dds::Reader<std::remove_cvref_t<decltype(topics::kJointCommand)>>>
       command_reader_;

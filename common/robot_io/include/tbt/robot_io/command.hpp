@@ -10,7 +10,9 @@
 //     beyond the joint's limits is accepted and clamped by the robot side (World::set_target,
 //     the bridge's Safety, the board again), never refused;
 //   - every max_velocity is finite and >= 0 (0: the servo's own speed; above it: the servo's);
-//   - every mode is a JOINT_MODE_* code.
+//   - every mode is a JOINT_MODE_* code;
+//   - playback_rate is 0 (apply at once) or in (0, kMaxPlaybackRate] (on a timeline); motion_time
+//     is finite, and >= 0 on a timeline.
 // An empty command (no names) is valid and changes nothing.
 //
 // No <expected> here: the fuzzer is built by clang++ 14, which cannot compile GCC 12's.
@@ -32,7 +34,12 @@ struct CommandView {
   std::span<const double> positions;
   std::span<const double> max_velocities;  // empty: every joint at its servo's own speed
   std::span<const std::uint8_t> modes;     // empty: every joint JOINT_MODE_POSITION
+  double motion_time = 0.0;                // s on the motion's timeline (playback_rate > 0 only)
+  double playback_rate = 0.0;  // motion s per wall s; 0: not on a timeline, apply at once
 };
+
+// The fastest playback a command may claim (the editor's speed is bounded far below).
+inline constexpr double kMaxPlaybackRate = 100.0;
 
 // The robot's motor joints by name, in motor order (the order of rt/joint_states).
 class JointTable {
@@ -58,7 +65,10 @@ struct JointTarget {
 
 struct ParsedCommand {
   std::vector<JointTarget> joints;  // in the command's order
-  std::vector<int> slot;            // per motor: its index in `joints`, -1 when not named
+  double motion_time = 0.0;         // as CommandView's, checked
+  double playback_rate = 0.0;
+  bool on_timeline() const { return playback_rate > 0.0; }
+  std::vector<int> slot;  // per motor: its index in `joints`, -1 when not named
   // The target for `motor`, or nullptr when the command does not name it.
   const JointTarget* find(std::size_t motor) const {
     return motor < slot.size() && slot[motor] >= 0 ? &joints[static_cast<std::size_t>(slot[motor])]
@@ -74,6 +84,7 @@ enum class Refusal : std::uint8_t {
   kPositionNotFinite,   // NaN or infinite position
   kMaxVelocityInvalid,  // negative, NaN or infinite max_velocity
   kUnknownMode,         // a mode byte that is no JOINT_MODE_*
+  kTimelineInvalid,     // playback_rate or motion_time out of range or not finite
 };
 const char* to_string(Refusal refusal);
 

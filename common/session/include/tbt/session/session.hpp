@@ -61,6 +61,10 @@ struct Command {
   std::vector<double> position;      // the motion's joint order
   std::vector<double> max_velocity;  // rad/s per joint; empty: the servos' own speed
   std::vector<bool> compliant;       // per joint; empty: every joint holds its position
+  // Playback: the motion time `position` is at and the play speed (JointCommand_'s stamp, so
+  // the robot side can move between commands); playback_rate 0 for anything else.
+  double motion_time = 0.0;
+  double playback_rate = 0.0;
 };
 
 // The pedal was released: teach `episode` that its meaning is `shown_change`.

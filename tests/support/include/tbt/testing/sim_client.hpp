@@ -32,6 +32,11 @@ class SimClient {
   bool command(const std::vector<std::string>& names, const std::vector<double>& positions,
                const std::vector<std::uint8_t>& modes = {},
                const std::vector<double>& max_velocity = {});
+  // The same stamped as playback does: `positions` is the motion at `motion_time`, playing at
+  // `playback_rate` (JointCommand_'s timeline; see robot_io::CommandInterpolator).
+  bool command_on_timeline(const std::vector<std::string>& names,
+                           const std::vector<double>& positions, double motion_time,
+                           double playback_rate = 1.0);
   bool touch_sensor(int sensor_id, double force, double duration);
   // Any control as given (a test of what the simulator refuses), acknowledged.
   bool send_control(const tbt_msgs::msg::dds_::SimControl_& c);
@@ -61,6 +66,7 @@ class SimClient {
  private:
   double physics_step_;
   std::unique_ptr<dds::Participant> participant_;
+  bool send_command(const tbt_msgs::msg::dds_::JointCommand_& c);  // acknowledged
   WriterPtr<decltype(topics::kSimControl)> control_;
   WriterPtr<decltype(topics::kSimTouch)> touch_;
   WriterPtr<decltype(topics::kJointCommand)> command_;
