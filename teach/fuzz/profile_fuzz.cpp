@@ -11,6 +11,7 @@
 //     and keyframes; noise, judge, limits and time model within their ranges;
 //   - the target is a motion the editor accepts, keyframe by keyframe;
 //   - the same document laid out differently (nlohmann's pretty dump) reads as the same profile.
+#include <unistd.h>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -21,7 +22,6 @@
 #include <set>
 #include <string>
 #include <string_view>
-#include <unistd.h>
 
 #include "profile_fuzz_robot.hpp"
 #include "tbt/core/text.hpp"
@@ -142,15 +142,16 @@ void check_profile(const Profile& p, const ProfileRobot& robot) {
         "judge in range");
   check(p.touches_per_keyframe >= 1 && p.touches_per_keyframe <= 100000, "touch limit in range");
   for (double t : {p.time.touch, p.time.teach, p.time.teach_per_joint, p.time.slider_per_joint,
-                   p.time.per_keyframe}) {
+                   p.time.per_keyframe, p.time.undo}) {
     check(within(t, 0.0, 3600.0), "time model in [0, 3600] s");
   }
 }
 
 bool same(const Profile& a, const Profile& b) {
   if (a.name != b.name || a.description != b.description || a.seed != b.seed ||
-      a.tolerance != b.tolerance || a.start != b.start || a.keyframes.size() != b.keyframes.size() ||
-      a.rules.size() != b.rules.size() || a.superpose != b.superpose || a.judge != b.judge) {
+      a.tolerance != b.tolerance || a.start != b.start ||
+      a.keyframes.size() != b.keyframes.size() || a.rules.size() != b.rules.size() ||
+      a.superpose != b.superpose || a.judge != b.judge) {
     return false;
   }
   for (std::size_t k = 0; k < a.keyframes.size(); ++k) {

@@ -411,14 +411,16 @@ Result<void> read_judge(const Node& value, Profile& p) {
 
 Result<void> read_time(const Node& value, Profile& p) {
   TBT_TRY(v, value.object());
-  if (auto ok = v.only({"touch", "teach", "teach_per_joint", "slider_per_joint", "per_keyframe"});
+  if (auto ok =
+          v.only({"touch", "teach", "teach_per_joint", "slider_per_joint", "per_keyframe", "undo"});
       !ok) {
     return ok;
   }
-  for (auto [key, field] : {std::pair{"touch", &p.time.touch}, std::pair{"teach", &p.time.teach},
-                            std::pair{"teach_per_joint", &p.time.teach_per_joint},
-                            std::pair{"slider_per_joint", &p.time.slider_per_joint},
-                            std::pair{"per_keyframe", &p.time.per_keyframe}}) {
+  for (auto [key, field] :
+       {std::pair{"touch", &p.time.touch}, std::pair{"teach", &p.time.teach},
+        std::pair{"teach_per_joint", &p.time.teach_per_joint},
+        std::pair{"slider_per_joint", &p.time.slider_per_joint},
+        std::pair{"per_keyframe", &p.time.per_keyframe}, std::pair{"undo", &p.time.undo}}) {
     TBT_TRY(x, v.number_or(key, *field, Bounds::within(0.0, 3600.0)));
     *field = x;
   }

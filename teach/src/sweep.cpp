@@ -48,9 +48,10 @@ std::string pm(const Stat& s, int digits, double scale = 1.0) {
 }  // namespace
 
 Result<Config> make_config(const std::string& kernel, bool residual, double gamma, bool symmetry,
-                           bool balance, double context_floor, bool decompose) {
+                           bool balance, double context_floor, bool decompose,
+                           bool pattern_scales) {
   if (kernel == "protocol") {
-    if (residual || gamma >= 0.0 || symmetry || balance || decompose) {
+    if (residual || gamma >= 0.0 || symmetry || balance || decompose || pattern_scales) {
       return make_error("the protocol reader takes no refinements");
     }
     Config c;
@@ -71,12 +72,17 @@ Result<Config> make_config(const std::string& kernel, bool residual, double gamm
     return make_error("decompose needs a kernel that superposes whole (tbt-norm, tbt-avg)");
   }
   c.options.decompose = decompose;
+  if (pattern_scales && *k != interp::Kernel::kTbtAverage) {
+    return make_error("pattern scales need the averaging kernel (tbt-avg)");
+  }
+  c.options.pattern_scales = pattern_scales;
   c.name = kernel;
   if (residual) c.name += "+residual";
   if (gamma >= 0.0) c.name += "+gamma";
   if (symmetry) c.name += "+symmetry";
   if (balance) c.name += "+balance";
   if (decompose) c.name += "+decompose";
+  if (pattern_scales) c.name += "+pscale";
   if (context_floor <= 0.0) {
     c.name += "+nofloor";
   } else if (context_floor != interp::kDefaultContextFloor) {
@@ -88,7 +94,7 @@ Result<Config> make_config(const std::string& kernel, bool residual, double gamm
 Config recommended_config() {
   const interp::Options o = interp::recommended_options();
   Config c = *make_config(interp::kernel_name(o.kernel), o.residual, o.projection_gamma, o.symmetry,
-                          o.balance, o.context_floor, o.decompose);
+                          o.balance, o.context_floor, o.decompose, o.pattern_scales);
   c.options = o;  // every field, not only those the name spells
   return c;
 }
@@ -115,6 +121,8 @@ std::vector<Config> standard_configs(double gamma, double context_floor) {
   }
   out.push_back(*make_config("tbt-norm", false, -1.0, false, false, context_floor, true));
   out.push_back(*make_config("tbt-avg", false, -1.0, false, false, context_floor, true));
+  out.push_back(*make_config("tbt-avg", false, -1.0, false, false, context_floor, false, true));
+  out.push_back(*make_config("tbt-avg", false, -1.0, false, false, context_floor, true, true));
   out.push_back(*make_config("protocol", false, -1.0, false, false));
   return out;
 }
@@ -465,13 +473,13 @@ std::string summary_markdown(const std::vector<RunRow>& rows, const std::vector<
                        100.0,
                    1)
           << " | "
-          << fixed(collect(cell,
-                           [](const RunRow& r) {
-                             return r.metrics.touches ? double(r.metrics.first_uses) /
-                                                            double(r.metrics.touches)
-                                                      : 0.0;
-                           })
-                           .mean *
+          << fixed(collect(
+                       cell,
+                       [](const RunRow& r) {
+                         return r.metrics.touches
+                                    ? double(r.metrics.first_uses) / double(r.metrics.touches)
+                                    : 0.0;
+                       }).mean *
                        100.0,
                    1)
           << " | " << ratio_ok << "/" << n << " | " << corr_ok << "/" << n << " | " << f << "/" << n

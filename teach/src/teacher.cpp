@@ -182,8 +182,7 @@ std::optional<Plan> plan_touch(const Profile& profile, const robot::Description&
 // What the page shows: the touch as the skin read it. A wrong response whose read-out is not the
 // patches the teacher meant to press (a finger on a neighbour, a press too light to read) looks
 // like the hand's fault, not the robot's. Without a read-out, whether the finger really slipped.
-bool looks_misplaced(const std::vector<int>& read, const std::vector<Press>& meant,
-                     bool slipped) {
+bool looks_misplaced(const std::vector<int>& read, const std::vector<Press>& meant, bool slipped) {
   if (read.empty()) return slipped;
   std::vector<int> want;
   for (const Press& p : meant) want.push_back(p.sensor);
@@ -488,7 +487,8 @@ Result<RunMetrics> run_teacher(const Profile& profile, const robot::Description&
   out.modelled_minutes =
       (keyframe_time + t.touch * static_cast<double>(out.touches + out.missed) +
        t.teach * static_cast<double>(out.taught) + t.teach_per_joint * shown_joints +
-       t.slider_per_joint * static_cast<double>(out.slider_joints)) /
+       t.slider_per_joint * static_cast<double>(out.slider_joints) +
+       t.undo * static_cast<double>(out.noticed)) /
       60.0;
   std::size_t slider_joints = 0;
   std::vector<double> previous = profile.start;

@@ -9,7 +9,9 @@
 namespace tbt::teach {
 namespace {
 
-const robot::Description& robot() { return robot::Description::shipped(); }
+const robot::Description& robot() {
+  return robot::Description::shipped();
+}
 
 int motor(const char* name) {
   return *robot().motor_index(name);
@@ -44,7 +46,7 @@ const char* const kGood = R"({
   "noise": {"pressure": 0.02, "placement": 0.1, "show": 0.01, "show_fraction": [0.9, 1.0]},
   "judge": {"kind": "intent", "slack": 0.2, "notice_misplaced": 0.7},
   "limits": {"touches_per_keyframe": 12},
-  "time": {"touch": 3}
+  "time": {"touch": 3, "undo": 2}
 })";
 
 std::string replaced(std::string text, const std::string& from, const std::string& to) {
@@ -102,6 +104,8 @@ TEST(Profile, GoodProfileResolvesNamesDefaultsMirrorAndHolds) {
   EXPECT_DOUBLE_EQ(p->noise.show_min, 0.9);
   EXPECT_EQ(p->touches_per_keyframe, 12);
   EXPECT_DOUBLE_EQ(p->time.touch, 3.0);
+  EXPECT_DOUBLE_EQ(p->time.undo, 2.0);
+  EXPECT_DOUBLE_EQ(p->time.teach, 10.0) << "the time model's defaults for fields not given";
 }
 
 TEST(Profile, MalformedJsonSaysWhere) {
@@ -180,9 +184,9 @@ TEST(Profile, RangesAndEnumsAreChecked) {
   EXPECT_NE(error_of(replaced(kGood, "\"show\": 0.01,", "\"show\": 0.01, \"perception\": 1.5,"))
                 .find("noise.perception"),
             std::string::npos);
-  EXPECT_NE(error_of(replaced(kGood, "\"notice_misplaced\": 0.7", "\"adapt\": 1"))
-                .find("judge.adapt"),
-            std::string::npos);
+  EXPECT_NE(
+      error_of(replaced(kGood, "\"notice_misplaced\": 0.7", "\"adapt\": 1")).find("judge.adapt"),
+      std::string::npos);
   {
     auto p = parse_profile(replaced(replaced(kGood, "\"notice_misplaced\": 0.7",
                                              "\"notice_misplaced\": 0.7, \"adapt\": true"),

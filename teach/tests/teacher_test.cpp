@@ -549,10 +549,17 @@ TEST(Sweep, MatrixOutputsAndBest) {
             "tbt+residual+gamma+symmetry+balance");
   EXPECT_FALSE(make_config("fancy", false, -1.0, false, false));
   const std::vector<Config> all = standard_configs(0.001);
-  EXPECT_EQ(all.size(), 5u * 9u + 3u + 2u + 1u);
-  EXPECT_EQ(make_config("tbt-avg", false, -1.0, false, false, interp::kDefaultContextFloor, true)
-                ->name,
-            "tbt-avg+decompose");
+  EXPECT_EQ(all.size(), 5u * 9u + 3u + 2u + 2u + 1u);
+  EXPECT_EQ(
+      make_config("tbt-avg", false, -1.0, false, false, interp::kDefaultContextFloor, true, true)
+          ->name,
+      "tbt-avg+decompose+pscale");
+  EXPECT_FALSE(
+      make_config("tbt-norm", false, -1.0, false, false, interp::kDefaultContextFloor, false, true))
+      << "pattern scales are the averaging kernel's";
+  EXPECT_EQ(
+      make_config("tbt-avg", false, -1.0, false, false, interp::kDefaultContextFloor, true)->name,
+      "tbt-avg+decompose");
   EXPECT_FALSE(make_config("tbt", false, -1.0, false, false, interp::kDefaultContextFloor, true))
       << "decompose needs a kernel that superposes whole";
   EXPECT_EQ(all.back().name, "protocol");

@@ -27,7 +27,9 @@ namespace fs = std::filesystem;
 constexpr const char* kUsage =
     "usage:\n"
     "  tbt-teach --teacher FILE [--robot DIR] [--kernel tbt-avg|tbt-norm|tbt|naive|knn|protocol]\n"
-    "            [--knn-k K] [--residual] [--decompose] [--gamma G] [--symmetry] [--balance]\n"
+    "            [--knn-k K] [--residual] [--decompose] [--pattern-scales] [--gamma G] "
+    "[--symmetry]\n"
+    "            [--balance]\n"
     "            [--max-change RAD]\n"
     "            [--context-floor RAD] [--intensity peak|integral] [--seed N] [--out CSV]\n"
     "            [--joint-noise RAD] [--tilt-noise RAD]\n"
@@ -251,13 +253,13 @@ int sweep(const cli::Args& args, const robot::Description& robot) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  auto parsed = cli::Args::parse(
-      argc, argv,
-      {"teacher", "teachers", "robot", "kernel", "knn-k", "gamma", "max-change", "intensity",
-       "seed", "seeds", "out", "jobs", "configs", "bins", "editor", "from", "context-floor",
-       "joint-noise", "tilt-noise"},
-      {"residual", "no-residual", "decompose", "no-decompose", "symmetry", "balance", "sweep", "check",
-       "help"});
+  auto parsed =
+      cli::Args::parse(argc, argv,
+                       {"teacher", "teachers", "robot", "kernel", "knn-k", "gamma", "max-change",
+                        "intensity", "seed", "seeds", "out", "jobs", "configs", "bins", "editor",
+                        "from", "context-floor", "joint-noise", "tilt-noise"},
+                       {"residual", "no-residual", "decompose", "no-decompose", "pattern-scales",
+                        "no-pattern-scales", "symmetry", "balance", "sweep", "check", "help"});
   if (!parsed) return usage_error(parsed.error().message);
   const cli::Args& args = *parsed;
   if (args.flag("help")) {
@@ -289,12 +291,21 @@ int main(int argc, char** argv) {
   if (args.flag("decompose") && args.flag("no-decompose")) {
     return usage_error("--decompose and --no-decompose together");
   }
+  if (args.flag("pattern-scales") && args.flag("no-pattern-scales")) {
+    return usage_error("--pattern-scales and --no-pattern-scales together");
+  }
+  const std::string kernel = args.get("kernel", interp::kernel_name(recommended.kernel));
+  // The recommended pattern scales go with the kernel they are for; asked for, they must fit it.
+  const bool pattern_scales =
+      ((recommended.pattern_scales && kernel == interp::kernel_name(recommended.kernel)) ||
+       args.flag("pattern-scales")) &&
+      !args.flag("no-pattern-scales");
   auto config = teach::make_config(
-      args.get("kernel", interp::kernel_name(recommended.kernel)),
-      (recommended.residual || args.flag("residual")) && !args.flag("no-residual"),
+      kernel, (recommended.residual || args.flag("residual")) && !args.flag("no-residual"),
       args.has("gamma") ? *gamma : recommended.projection_gamma,
       recommended.symmetry || args.flag("symmetry"), recommended.balance || args.flag("balance"),
-      *floor, (recommended.decompose || args.flag("decompose")) && !args.flag("no-decompose"));
+      *floor, (recommended.decompose || args.flag("decompose")) && !args.flag("no-decompose"),
+      pattern_scales);
   if (!config) return usage_error(config.error().message);
   config->options.knn_k = static_cast<int>(*knn_k);
   config->options.max_change = *max_change;

@@ -33,6 +33,16 @@ constexpr std::size_t kMaxExplainedPatterns = 64;
 // but the nearest example alone).
 constexpr double kAverageSharpness = 8.0;
 
+// set_pattern_scales: two examples of a pattern have the same meaning when their changes are
+// within 60 degrees; the fit reads the latest this many examples of a pattern; the candidate
+// widenings of the same-meaning span and factors on the squared scales, the first (the global
+// scales) kept unless the best of the others predicts the examples left out 10 % better.
+constexpr double kSameMeaningCos = 0.5;
+constexpr std::size_t kMaxFitExamples = 128;
+constexpr std::array<double, 4> kWidenings{0.0, 0.25, 1.0, 4.0};
+constexpr std::array<double, 2> kSharpenings{1.0, 0.25};
+constexpr double kFitMargin = 0.9;
+
 // x^kAverageSharpness by three squarings (std::pow doubled the dense query's cost).
 double sharpened(double x) {
   static_assert(kAverageSharpness == 8.0);
@@ -271,6 +281,12 @@ Result<void> ExampleSet::add(const Example& example) {
   }
   if (pattern == patterns) {
     b.pattern_masks.insert(b.pattern_masks.end(), own_mask, own_mask + words_);
+    b.pattern_span.resize(b.pattern_span.size() + context_size_, 0.0);
+    b.pattern_widen.push_back(0.0);
+    b.pattern_sharpen.push_back(1.0);
+    if (pattern_inv_.size() < (patterns + 1) * context_size_) {
+      pattern_inv_.resize(2 * (patterns + 1) * context_size_);
+    }
     if (pattern_kappa_.size() < patterns + 1) {
       pattern_kappa_.resize(2 * (patterns + 1));
       pattern_maximal_.resize(2 * (patterns + 1));
@@ -302,7 +318,142 @@ Result<void> ExampleSet::add(const Example& example) {
     inv_touch_scale_[s] = 1.0 / scale_from(touch_sum_[s], touch_sum2_[s], n);
   }
   update_context_scales();
+  if (pattern_scales_) fit_pattern(b, pattern);
   return {};
+}
+
+void ExampleSet::set_pattern_scales(bool on) {
+  pattern_scales_ = on;
+  for (Bucket& b : buckets_) {
+    for (std::size_t p = 0; p < b.pattern_widen.size(); ++p) {
+      if (on) {
+        fit_pattern(b, p);
+      } else {
+        std::fill_n(b.pattern_span.begin() + static_cast<std::ptrdiff_t>(p * context_size_),
+                    context_size_, 0.0);
+        b.pattern_widen[p] = 0.0;
+        b.pattern_sharpen[p] = 1.0;
+      }
+    }
+  }
+}
+
+void ExampleSet::pattern_inverse_scales(const Bucket& b, std::size_t p, double* inv) const {
+  const double widen = b.pattern_widen[p];
+  const double sharpen = b.pattern_sharpen[p];
+  const double* span = b.pattern_span.data() + p * context_size_;
+  for (std::size_t j = 0; j < context_size_; ++j) {
+    const double global = 1.0 / inv_context_scale_[j];
+    inv[j] = 1.0 / std::sqrt(sharpen * (global * global + widen * span[j]));
+  }
+}
+
+void ExampleSet::fit_pattern(Bucket& b, std::size_t p) {
+  std::vector<std::size_t> members;
+  for (std::size_t i = 0; i < b.ids.size(); ++i) {
+    if (b.pattern[i] == p) members.push_back(i);
+  }
+  if (members.size() > kMaxFitExamples) {
+    members.erase(members.begin(), members.end() - static_cast<std::ptrdiff_t>(kMaxFitExamples));
+  }
+  const std::size_t n = members.size();
+  const double* change = b.change.data();
+  const double* context = b.context.data();
+  const auto norm = [&](std::size_t i) {
+    double s2 = 0.0;
+    for (std::size_t j = 0; j < motors_; ++j)
+      s2 += change[i * motors_ + j] * change[i * motors_ + j];
+    return std::sqrt(s2);
+  };
+  double* span = b.pattern_span.data() + p * context_size_;
+  std::fill_n(span, context_size_, 0.0);
+  std::vector<double> norms(n);
+  for (std::size_t a = 0; a < n; ++a) norms[a] = norm(members[a]);
+  for (std::size_t a = 0; a < n; ++a) {
+    for (std::size_t c = a + 1; c < n; ++c) {
+      if (!(norms[a] > 0.0) || !(norms[c] > 0.0)) continue;
+      double dot = 0.0;
+      for (std::size_t j = 0; j < motors_; ++j) {
+        dot += change[members[a] * motors_ + j] * change[members[c] * motors_ + j];
+      }
+      if (dot < kSameMeaningCos * norms[a] * norms[c]) continue;
+      for (std::size_t j = 0; j < context_size_; ++j) {
+        const double d =
+            context[members[a] * context_size_ + j] - context[members[c] * context_size_ + j];
+        span[j] = std::max(span[j], d * d);
+      }
+    }
+  }
+  b.pattern_widen[p] = 0.0;
+  b.pattern_sharpen[p] = 1.0;
+  if (n < 3) return;  // one left out, one left: every scale predicts the same
+  // Pressure ratios between two examples of the pattern (the same sensors, in the same order):
+  // the geometric mean, as the kernel scales them.
+  std::vector<double> ratio(n * n, 1.0);
+  const std::uint32_t width = b.pressed_begin[members[0] + 1] - b.pressed_begin[members[0]];
+  for (std::size_t a = 0; a < n; ++a) {
+    for (std::size_t c = 0; c < n; ++c) {
+      double logs = 0.0;
+      for (std::uint32_t k = 0; k < width; ++k) {
+        logs += std::log(static_cast<double>(b.pressed_value[b.pressed_begin[members[a]] + k])) -
+                std::log(static_cast<double>(b.pressed_value[b.pressed_begin[members[c]] + k]));
+      }
+      ratio[a * n + c] = std::exp(logs / width);
+    }
+  }
+  std::vector<double> inv(context_size_);
+  std::vector<double> falloff(n);
+  std::vector<double> predicted(motors_);
+  double global = 0.0;
+  double best = std::numeric_limits<double>::infinity();
+  double chosen_widen = 0.0;
+  double chosen_sharpen = 1.0;
+  for (const double sharpen : kSharpenings) {
+    for (const double widen : kWidenings) {
+      b.pattern_widen[p] = widen;
+      b.pattern_sharpen[p] = sharpen;
+      pattern_inverse_scales(b, p, inv.data());
+      double error = 0.0;
+      for (std::size_t a = 0; a < n; ++a) {
+        double nearest = std::numeric_limits<double>::infinity();
+        for (std::size_t c = 0; c < n; ++c) {
+          if (c == a) continue;
+          falloff[c] = 1.0 + std::sqrt(scaled_distance2(context + members[a] * context_size_,
+                                                        context + members[c] * context_size_,
+                                                        inv.data(), context_size_));
+          nearest = std::min(nearest, falloff[c]);
+        }
+        std::ranges::fill(predicted, 0.0);
+        double sum = 0.0;
+        for (std::size_t c = 0; c < n; ++c) {
+          if (c == a) continue;
+          const double w = sharpened(nearest / falloff[c]);
+          sum += w;
+          for (std::size_t j = 0; j < motors_; ++j) {
+            predicted[j] += w * ratio[a * n + c] * change[members[c] * motors_ + j];
+          }
+        }
+        for (std::size_t j = 0; j < motors_; ++j) {
+          const double e = change[members[a] * motors_ + j] - predicted[j] / sum;
+          error += e * e;
+        }
+      }
+      if (widen == kWidenings[0] && sharpen == kSharpenings[0]) {
+        global = error;
+      } else if (error < best) {
+        best = error;
+        chosen_widen = widen;
+        chosen_sharpen = sharpen;
+      }
+    }
+  }
+  // The global scales unless the best of the others predicts better by the margin.
+  if (!(best < kFitMargin * global)) {
+    chosen_widen = 0.0;
+    chosen_sharpen = 1.0;
+  }
+  b.pattern_widen[p] = chosen_widen;
+  b.pattern_sharpen[p] = chosen_sharpen;
 }
 
 void ExampleSet::update_context_scales() {
@@ -404,6 +555,26 @@ double ExampleSet::full_distance2(const Bucket& b, std::size_t i, std::span<cons
   return own + std::max(0.0, query_sq - covered) +
          scaled_distance2(context.data(), b.context.data() + i * context_size_,
                           inv_context_scale_.data(), context_size_);
+}
+
+Result<double> ExampleSet::pattern_context_scale(std::span<const float> pattern,
+                                                 std::size_t index) const {
+  if (pattern.size() != sensors_ || index >= context_size_) {
+    return make_error(cat("pattern_context_scale: ", pattern.size(), " touch values, index ", index,
+                          "; expected ", sensors_, " and below ", context_size_));
+  }
+  load_query(pattern);
+  if (query_pressed_.empty()) return make_error("pattern_context_scale: no sensor pressed");
+  const Bucket& b = buckets_[query_pressed_.front()];
+  for (std::size_t p = 0; p < b.pattern_widen.size(); ++p) {
+    if (!std::equal(query_mask_.begin(), query_mask_.end(), b.pattern_masks.begin() + p * words_)) {
+      continue;
+    }
+    std::vector<double> inv(context_size_);
+    pattern_inverse_scales(b, p, inv.data());
+    return 1.0 / inv[index];
+  }
+  return make_error("pattern_context_scale: no such taught pattern");
 }
 
 Result<ExampleSet::Cover> ExampleSet::cover(std::span<const float> touch) const {
@@ -517,10 +688,9 @@ Result<void> ExampleSet::predict(Kernel kernel, std::span<const float> touch,
         const bool explain = passing_patterns <= kMaxExplainedPatterns;
         for (std::size_t k = 0; k < passing_patterns; ++k) {
           passing_maximal_[k] =
-              !explain ? 0
-              : has_strict_superset(passing_patterns_.data() + k * words_, passing_patterns)
-                  ? 2
-                  : 1;
+              !explain                                                                       ? 0
+              : has_strict_superset(passing_patterns_.data() + k * words_, passing_patterns) ? 2
+                                                                                             : 1;
         }
         unexplained = 0.0;
         for (const std::uint16_t s : query_pressed_) {
@@ -548,8 +718,13 @@ Result<void> ExampleSet::predict(Kernel kernel, std::span<const float> touch,
             pattern_kappa_[passing_pattern_ref_[k]] = 0.0;
             pattern_nearest_[passing_pattern_ref_[k]] = std::numeric_limits<double>::infinity();
             pattern_maximal_[passing_pattern_ref_[k]] = passing_maximal_[k];
+            if (average && pattern_scales_) {
+              pattern_inverse_scales(b, passing_pattern_ref_[k],
+                                     pattern_inv_.data() + passing_pattern_ref_[k] * context_size_);
+            }
           }
         }
+        const bool own_scales = average && pattern_scales_;
         for (std::size_t c = 0; c < count; ++c) {
           const std::size_t i = passing[c];
           const std::uint64_t id = b.ids[i];
@@ -572,8 +747,11 @@ Result<void> ExampleSet::predict(Kernel kernel, std::span<const float> touch,
           const double unmatched = normalised && pattern_maximal_[b.pattern[i]] == 1
                                        ? unexplained
                                        : std::max(0.0, query_sq - covered);
-          const double d2 = scaled_distance2(context.data(), b.context.data() + i * context_size_,
-                                             inv_context_scale_.data(), context_size_);
+          const double d2 =
+              scaled_distance2(context.data(), b.context.data() + i * context_size_,
+                               own_scales ? pattern_inv_.data() + b.pattern[i] * context_size_
+                                          : inv_context_scale_.data(),
+                               context_size_);
           // kTbtAverage: the context enters the weights relative to the pattern's nearest
           // example (below), the unmatched touch as the design's distance alone.
           const double beta = 1.0 + std::sqrt((average ? 0.0 : d2) + unmatched);
@@ -638,10 +816,9 @@ Result<void> ExampleSet::predict(Kernel kernel, std::span<const float> touch,
           if (!(passing_weight_[c] > 0.0)) continue;
           const std::size_t i = passing[c];
           const double sum = pattern_kappa_[b.pattern[i]];
-          const double weight =
-              average     ? passing_weight_[c] * passing_distance_[c] / sum
-              : sum < 1.0 ? passing_weight_[c] / std::max(sum, 1.0 / kMaxScaleUp)
-                          : passing_weight_[c];
+          const double weight = average     ? passing_weight_[c] * passing_distance_[c] / sum
+                                : sum < 1.0 ? passing_weight_[c] / std::max(sum, 1.0 / kMaxScaleUp)
+                                            : passing_weight_[c];
           accumulate(b, i, weight, out);
           out.contributions.push_back({b.ids[i], weight});
         }

@@ -14,11 +14,14 @@ std::string Options::describe() const {
     << " max_change=" << max_change << " clamp=" << clamp_limits << " balance=" << balance
     << " context_floor=" << context_floor << " cog_velocity=" << cog_velocity
     << " decompose=" << decompose;
+  // Only when on, so that the line stored with earlier examples still reads the same.
+  if (pattern_scales) s << " pattern_scales=1";
   return s.str();
 }
 
 Result<Kernel> parse_kernel(const std::string& name) {
-  for (Kernel k : {Kernel::kTbt, Kernel::kTbtNormalised, Kernel::kTbtAverage, Kernel::kNaive, Kernel::kKnn}) {
+  for (Kernel k :
+       {Kernel::kTbt, Kernel::kTbtNormalised, Kernel::kTbtAverage, Kernel::kNaive, Kernel::kKnn}) {
     if (name == kernel_name(k)) return k;
   }
   return make_error("unknown kernel '" + name + "' (tbt-avg, tbt-norm, tbt, naive, knn)");
@@ -26,11 +29,16 @@ Result<Kernel> parse_kernel(const std::string& name) {
 
 const char* kernel_name(Kernel kernel) {
   switch (kernel) {
-    case Kernel::kTbt: return "tbt";
-    case Kernel::kTbtNormalised: return "tbt-norm";
-    case Kernel::kTbtAverage: return "tbt-avg";
-    case Kernel::kNaive: return "naive";
-    case Kernel::kKnn: return "knn";
+    case Kernel::kTbt:
+      return "tbt";
+    case Kernel::kTbtNormalised:
+      return "tbt-norm";
+    case Kernel::kTbtAverage:
+      return "tbt-avg";
+    case Kernel::kNaive:
+      return "naive";
+    case Kernel::kKnn:
+      return "knn";
   }
   return "?";
 }
@@ -52,6 +60,7 @@ Interpreter::Interpreter(const robot::Description& robot, Options options)
                 robot.motor_count()),
       mirror_(mirror_pairs(robot)) {
   examples_.set_context_floor(options.context_floor);
+  examples_.set_pattern_scales(options.pattern_scales && options.kernel == Kernel::kTbtAverage);
   scratch_.change.reserve(robot.motor_count());
 }
 
@@ -128,7 +137,8 @@ Result<Interpreter::Taught> Interpreter::teach(std::uint64_t id, std::span<const
     }
   }
   if (auto r = examples_.add(e); !r) return std::unexpected(r.error());
-  if (options_.residual && (options_.kernel == Kernel::kTbtNormalised || options_.kernel == Kernel::kTbtAverage)) {
+  if (options_.residual &&
+      (options_.kernel == Kernel::kTbtNormalised || options_.kernel == Kernel::kTbtAverage)) {
     // The prediction is linear in the stored changes, but this example's presence changes the
     // others' weights (its pattern's context weights sum to at least 1 with it), so "shown minus
     // the others without it" would not reproduce. Instead: with a zero change stored, the

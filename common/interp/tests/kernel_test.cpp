@@ -787,6 +787,62 @@ TEST_F(KernelTest, AveragingKernelKeepsATouchWholeAnywhereAndTheNearestMeaningWi
   EXPECT_NEAR(half.change[motor("m07.lKnee")], -0.15, 1e-12);
 }
 
+// The top of the head squats standing and leans forward squatting (the postural teachers). Taught
+// standing twice, once with the arms down and once forward, and squatting once, arms forward:
+// squatting with the arms down, the global scales find the arms' difference as large as the
+// knee's and answer mostly "squat"; the head's own scales, widened along the shoulder where its
+// squat was taught far apart, tell the postures by the knee.
+TEST_F(KernelTest, PatternScalesTellAPostureDependentMeaningByTheJointsItDependsOn) {
+  ExampleSet set = make_set();
+  const auto head = touch({{"s80.headTopF", 0.5f}});
+  const auto squat = change({{"m07.lKnee", 0.3}});
+  const auto lean = change({{"m03.waistP", 0.15}});
+  ASSERT_TRUE(set.add({1, head, context(), squat}));
+  ASSERT_TRUE(set.add({2, head, context({{"m07.lKnee", 0.05}, {"m16.lShP", -1.5}}), squat}));
+  ASSERT_TRUE(set.add({3, head, context({{"m07.lKnee", 0.6}, {"m16.lShP", -1.5}}), lean}));
+  const auto squatting_arms_down = context({{"m07.lKnee", 0.5}});
+  const auto standing_arms_forward = context({{"m07.lKnee", 0.05}, {"m16.lShP", -1.4}});
+  const std::size_t knee = motor("m07.lKnee");
+  const std::size_t waist = motor("m03.waistP");
+
+  const Prediction global = predict(set, Kernel::kTbtAverage, head, squatting_arms_down);
+  EXPECT_GT(global.change[knee], 0.15) << "the global scales: mostly the standing meaning";
+  EXPECT_LT(global.change[waist], 0.075);
+
+  set.set_pattern_scales(true);
+  EXPECT_GT(set.pattern_context_scale(head, motor("m16.lShP")).value(),
+            2.0 * set.context_scale(motor("m16.lShP")))
+      << "one meaning taught 1.5 rad apart along the shoulder: its scale widens";
+  EXPECT_LT(set.pattern_context_scale(head, knee).value(), 1.5 * set.context_scale(knee));
+  const Prediction own = predict(set, Kernel::kTbtAverage, head, squatting_arms_down);
+  EXPECT_GT(own.change[waist], 0.12) << "squatting: the lean, nearly whole";
+  EXPECT_LT(own.change[knee], 0.05);
+  const Prediction standing = predict(set, Kernel::kTbtAverage, head, standing_arms_forward);
+  EXPECT_GT(standing.change[knee], 0.27) << "standing: still the squat";
+  EXPECT_LT(standing.change[waist], 0.02);
+  // Only the averaging kernel reads them; off again, the global scales.
+  EXPECT_EQ(predict(set, Kernel::kTbt, head, squatting_arms_down).change,
+            (set.set_pattern_scales(false),
+             predict(set, Kernel::kTbt, head, squatting_arms_down).change));
+  EXPECT_EQ(predict(set, Kernel::kTbtAverage, head, squatting_arms_down).change, global.change);
+}
+
+// Two examples say nothing about which scale predicts better (one left out, one left): the fit
+// keeps the global scales, and a pattern taught one meaning at one posture is unchanged.
+TEST_F(KernelTest, PatternScalesNeedThreeExamplesToMoveAwayFromTheGlobalOnes) {
+  ExampleSet set = make_set();
+  set.set_pattern_scales(true);
+  const auto chin = touch({{"s83.chin", 0.5f}});
+  ASSERT_TRUE(set.add({1, chin, context(), change({{"m01.neckP", 0.3}})}));
+  ASSERT_TRUE(set.add({2, chin, context({{"m16.lShP", -1.5}}), change({{"m01.neckP", 0.3}})}));
+  ASSERT_TRUE(set.add({3, touch({{"s06.lShinF", 0.3f}}), context({{"m07.lKnee", 1.0}}),
+                       change({{"m07.lKnee", 0.2}})}));
+  for (const std::size_t j : {motor("m16.lShP"), motor("m07.lKnee")}) {
+    EXPECT_DOUBLE_EQ(set.pattern_context_scale(chin, j).value(), set.context_scale(j));
+  }
+  EXPECT_FALSE(set.pattern_context_scale(touch({{"s89.nape", 0.5f}}), 0)) << "never taught";
+}
+
 TEST_F(KernelTest, AveragingKernelAveragesATouchTaughtTwiceInsteadOfAddingItUp) {
   ExampleSet set = make_set();
   const auto t = touch({{"s83.chin", 0.5f}});

@@ -95,6 +95,8 @@ struct TimeModel {
   double teach_per_joint = 3.0;   // s per joint moved while showing
   double slider_per_joint = 6.0;  // s per joint set by a slider in a keyframe editor
   double per_keyframe = 5.0;      // s to go to a keyframe instant (both ways of working)
+  double undo = 3.0;              // s to undo a response seen to come from a misplaced finger
+                                  // (the press again is one more touch)
 };
 
 struct TargetKeyframe {

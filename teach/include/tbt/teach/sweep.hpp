@@ -25,10 +25,11 @@ struct Config {
 // "tbt", "naive" or "knn" plus the refinements asked for; the name lists them in a fixed order.
 // The context floor (interp::Options::context_floor, rad) is tbt-interpreter's default unless
 // given: 0 adds "+nofloor" to the name, another value "+floor=<value>". `decompose` (tbt-norm and
-// tbt-avg only; interp::Options::decompose) adds "+decompose" before the floor.
+// tbt-avg only; interp::Options::decompose) adds "+decompose" before the floor, `pattern_scales`
+// (tbt-avg only; interp::Options::pattern_scales) "+pscale" after it.
 Result<Config> make_config(const std::string& kernel, bool residual, double gamma, bool symmetry,
                            bool balance, double context_floor = interp::kDefaultContextFloor,
-                           bool decompose = false);
+                           bool decompose = false, bool pattern_scales = false);
 
 // interp::recommended_options() as a configuration of the matrix ("tbt-avg"): the one this
 // sweep chose (teach/README.md, Results). Symmetry is for symmetric motions, on request.
@@ -37,7 +38,8 @@ Config recommended_config();
 // The matrix: each kernel with no refinement, each refinement alone, residual with each other
 // one, and all of them (gamma is the projection's penalty, in rad^2), all with the default
 // context floor (or the one given); then the plain kernel, tbt-norm with residual storage and
-// the default without the floor; tbt-norm and tbt-avg decomposing; last the protocol read exactly (a floor, not an interpreter).
+// the default without the floor; tbt-norm and tbt-avg decomposing; tbt-avg with pattern scales,
+// alone and decomposing; last the protocol read exactly (a floor, not an interpreter).
 std::vector<Config> standard_configs(double gamma,
                                      double context_floor = interp::kDefaultContextFloor);
 

@@ -1,7 +1,7 @@
 #pragma once
-// The interpreter's kernel over its database of examples (common/interp/README.md, "Kernel"), usable
-// without DDS. Examples are stored column-wise with a bit mask of pressed sensors each, so the
-// subset rule is checked on masks before any arithmetic, and a query allocates nothing once the
+// The interpreter's kernel over its database of examples (common/interp/README.md, "Kernel"),
+// usable without DDS. Examples are stored column-wise with a bit mask of pressed sensors each, so
+// the subset rule is checked on masks before any arithmetic, and a query allocates nothing once the
 // caller's Prediction buffers have grown to size.
 //
 // Cost of a TbT query: the examples whose lowest pressed sensor is pressed now are scanned (mask
@@ -48,9 +48,10 @@ enum class Kernel {
 
 struct Example {
   std::uint64_t id = 0;
-  std::vector<float> touch;     // one intensity per sensor, >= 0; at least one > 0
-  std::vector<double> context;  // joint angles, then orientation (inclination, azimuth), [+ CoG velocity]
-  std::vector<double> change;   // the stored posture change, one per motor, rad
+  std::vector<float> touch;  // one intensity per sensor, >= 0; at least one > 0
+  std::vector<double>
+      context;  // joint angles, then orientation (inclination, azimuth), [+ CoG velocity]
+  std::vector<double> change;  // the stored posture change, one per motor, rad
 };
 
 struct Contribution {
@@ -99,6 +100,25 @@ class ExampleSet {
   void set_context_floor(double floor);
   double context_floor() const { return context_floor_; }
 
+  // kTbtAverage only (off by default): each touch pattern weighs the context with scales of its
+  // own, fitted to its examples. Along a context component where two of its examples with the
+  // same meaning (changes within 60 degrees of each other) lie far apart, the pattern's scale
+  // widens by that span, so components the meaning does not depend on stop deciding which
+  // example is nearest; a meaning that changes with the posture is then told by the components
+  // where it changes. How far to widen (0, 1/4, 1 or 4 times the span) and whether to sharpen
+  // (all scales halved) is chosen per pattern by leave-one-out over its latest 128 examples: the
+  // choice that predicts each of them best from the others, kept only where it is 10 % better than
+  // the global scales. Why: a touch whose meaning changes at a posture threshold (the top of the
+  // head squats standing, leans squatting) was judged by whole-body distance, where the arms'
+  // and the head's differences between dance figures outweighed the knee. Refitting a pattern
+  // costs O(n^2 dimension) at add for its n examples (at most 128); a query O(dimension) more
+  // per passing pattern. Turning it on fits every pattern.
+  void set_pattern_scales(bool on);
+  bool pattern_scales() const { return pattern_scales_; }
+  // The scale of `pattern`'s context component `index` (the pattern given by a touch that
+  // presses exactly its sensors): the global context_scale() unless fitted otherwise.
+  Result<double> pattern_context_scale(std::span<const float> pattern, std::size_t index) const;
+
   // M* = sum_i w_i M_i for the chosen kernel. `exclude` leaves one example's contribution out
   // (the residual option of kTbt, kNaive, kKnn predicts "without me"); for kTbtNormalised and
   // kTbtAverage its pattern still counts as taught when working out which patterns a touch is
@@ -132,10 +152,16 @@ class ExampleSet {
     std::vector<std::uint32_t> pressed_begin{0};  // size + 1 offsets into pressed_*
     std::vector<std::uint16_t> pressed_sensor;    // ascending per example
     std::vector<float> pressed_value;
-    std::vector<double> context;  // context_size_ per example
-    std::vector<double> change;   // motors_ per example
-    std::vector<std::uint32_t> pattern;       // per example: index of its mask among the distinct
+    std::vector<double> context;               // context_size_ per example
+    std::vector<double> change;                // motors_ per example
+    std::vector<std::uint32_t> pattern;        // per example: index of its mask among the distinct
     std::vector<std::uint64_t> pattern_masks;  // ones of this bucket (words_ each)
+    // set_pattern_scales: per pattern, the largest squared difference along each context
+    // component between two of its examples with the same meaning (context_size_ each), and the
+    // fitted widening of that span and factor on the squared scales (1: none).
+    std::vector<double> pattern_span;
+    std::vector<double> pattern_widen;
+    std::vector<double> pattern_sharpen;
   };
 
   // (bucket + 1) << 32 | index in the bucket; 0 = absent.
@@ -148,6 +174,10 @@ class ExampleSet {
   void accumulate(const Bucket& b, std::size_t i, double weight, Prediction& out) const;
   // The context scales from the running sums, the floor and the count.
   void update_context_scales();
+  // Fits pattern `p` of bucket `b` (set_pattern_scales).
+  void fit_pattern(Bucket& b, std::size_t p);
+  // The inverse context scales of pattern `p` of bucket `b` into `inv` (context_size_ values).
+  void pattern_inverse_scales(const Bucket& b, std::size_t p, double* inv) const;
   // True when one of the first `patterns` masks of passing_patterns_ strictly contains `mask`.
   bool has_strict_superset(const std::uint64_t* mask, std::size_t patterns) const;
 
@@ -171,22 +201,24 @@ class ExampleSet {
   std::vector<double> inv_touch_scale_;    // 1 / touch_scale(s)
   std::vector<double> inv_context_scale_;  // 1 / context_scale(j)
   double context_floor_ = 0.0;
+  bool pattern_scales_ = false;
 
   // Query scratch, sized at construction (predict is const and allocation-free).
   mutable std::vector<double> query_scaled_;  // t*_s / sigma_s, dense
   mutable std::vector<std::uint64_t> query_mask_;
   mutable std::vector<std::uint16_t> query_pressed_;
-  mutable std::vector<std::uint32_t> passing_;  // indices in one bucket, sized by add()
-  mutable std::vector<double> passing_weight_;   // kTbtNormalised: weight of each passing one
+  mutable std::vector<std::uint32_t> passing_;    // indices in one bucket, sized by add()
+  mutable std::vector<double> passing_weight_;    // kTbtNormalised: weight of each passing one
   mutable std::vector<double> passing_distance_;  // kTbtAverage: its 1 + d_c, then its factor
-  mutable std::vector<double> pattern_kappa_;    // sum of 1 / (1 + d_c) per pattern, by add()
-  mutable std::vector<double> pattern_nearest_;  // kTbtAverage: smallest 1 + d_c per pattern
-  mutable std::vector<char> pattern_maximal_;    // per pattern of a bucket: no passing superset
-  mutable std::vector<std::uint64_t> passing_patterns_;  // masks of the passing patterns,
+  mutable std::vector<double> pattern_kappa_;     // sum of 1 / (1 + d_c) per pattern, by add()
+  mutable std::vector<double> pattern_nearest_;   // kTbtAverage: smallest 1 + d_c per pattern
+  mutable std::vector<char> pattern_maximal_;     // per pattern of a bucket: no passing superset
+  mutable std::vector<std::uint64_t> passing_patterns_;     // masks of the passing patterns,
   mutable std::vector<std::uint32_t> passing_pattern_ref_;  // their index in their bucket,
   mutable std::vector<char> passing_maximal_;               // whether no other one contains them,
   mutable std::vector<std::uint32_t> bucket_start_;         // and where each bucket's begin
-  mutable std::vector<std::uint64_t> explained_;          // union of the maximal ones
+  mutable std::vector<std::uint64_t> explained_;            // union of the maximal ones
+  mutable std::vector<double> pattern_inv_;  // set_pattern_scales: inverse scales per pattern
   std::size_t total_patterns_ = 0;
 };
 

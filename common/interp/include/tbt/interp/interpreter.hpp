@@ -25,22 +25,27 @@ inline constexpr double kDefaultContextFloor = 0.1;
 struct Options {
   Kernel kernel = Kernel::kTbtAverage;
   int knn_k = 3;
-  bool residual = false;          // store shown - prediction, so a taught example reproduces exactly
-  double projection_gamma = -1.0; // >= 0: project onto the motion's keyframes with this L1 penalty
-  bool symmetry = false;          // left/right mirror symmetry of the resulting posture
-  double max_change = 0.0;        // rad per joint per instruction; <= 0: none
-  bool clamp_limits = true;       // resulting posture within the joint limits
-  bool balance = false;           // keep the centre of mass over the support polygon
+  bool residual = false;  // store shown - prediction, so a taught example reproduces exactly
+  double projection_gamma = -1.0;  // >= 0: project onto the motion's keyframes with this L1 penalty
+  bool symmetry = false;           // left/right mirror symmetry of the resulting posture
+  double max_change = 0.0;         // rad per joint per instruction; <= 0: none
+  bool clamp_limits = true;        // resulting posture within the joint limits
+  bool balance = false;            // keep the centre of mass over the support polygon
   double context_floor = kDefaultContextFloor;  // rad: no context scale below this
                                                 // (ExampleSet::set_context_floor)
-  bool cog_velocity = false;      // context carries the CoG velocity (3 more values), as in the
-                                  // papers' touch-duration variant
+  bool cog_velocity = false;  // context carries the CoG velocity (3 more values), as in the
+                              // papers' touch-duration variant
   // tbt-norm, tbt-avg: a touch made partly of taught patterns and partly of sensors no taught
   // pattern covers teaches only the rest: the example stored is the uncovered sensors' touch with
   // the shown change minus what the covered part predicts (Interpreter::teach). Why: taught whole,
   // "cheek + chin + an untaught forehead" became a pattern of its own that never told what the
   // forehead means alone, and every later touch with the forehead had to be taught whole again.
   bool decompose = false;
+  // tbt-avg: each touch pattern weighs the posture with context scales fitted to its own examples
+  // (ExampleSet::set_pattern_scales): the components along which one meaning was taught far apart
+  // stop deciding which taught posture is nearest, so a meaning that changes with the posture is
+  // told by the joints where it changes.
+  bool pattern_scales = false;
 
   // One line naming every option, stored with each example taught under it.
   std::string describe() const;
@@ -88,7 +93,9 @@ class Interpreter {
   // Adds a stored example (e.g. loaded from the database). Rejects bad input, changes nothing then.
   Result<void> add(const Example& example);
   // Keyframe postures of the motion being edited (for the projection refinement).
-  void set_keyframes(std::vector<std::vector<double>> keyframes) { keyframes_ = std::move(keyframes); }
+  void set_keyframes(std::vector<std::vector<double>> keyframes) {
+    keyframes_ = std::move(keyframes);
+  }
 
   // Kernel, then the enabled refinements. The posture is the first motors() values of the context.
   Result<void> interpret(std::span<const float> touch, std::span<const double> context,
