@@ -181,9 +181,18 @@ void make_joint_command(Rng& r, const Bus& bus, Storage& st, tbt_msgs_msg_dds__J
   auto& pos = st.doubles.emplace_back(plausible(r, names.size()));
   auto& vel = st.doubles.emplace_back();
   auto& modes = st.bytes.emplace_back();
-  switch (r.pick(7)) {
+  switch (r.pick(8)) {
     case 0:
       pos[r.pick(pos.size())] = non_finite(r);
+      break;
+    case 6:  // a playback stamp out of range: a rate below 0, above 100 or not finite, or a
+             // time not finite, or negative on a timeline
+      if (r.coin()) {
+        c.playback_rate = r.coin() ? -1.0 : r.coin() ? 1e9 : non_finite(r);
+      } else {
+        c.playback_rate = r.coin() ? 1.0 : 0.0;
+        c.motion_time = c.playback_rate > 0.0 && r.coin() ? -0.5 : non_finite(r);
+      }
       break;
     case 1:
       names[1 + r.pick(names.size() - 1)] = names[0];
