@@ -98,6 +98,27 @@ std::string gate(const Req& req, const std::vector<std::string>& hosts) {
   return {};
 }
 
+// httplib compresses every response with brotli at its best quality when the client accepts it
+// (browsers do): 3 s of CPU for the page's 570 kB of three.js on this machine, on every load,
+// against 70 ms for gzip. Dropping "br" from what the request accepts leaves gzip. The request is
+// httplib's own non-const object, handed to the handler as const.
+void prefer_gzip(const Req& req) {
+  auto& headers = const_cast<Req&>(req).headers;
+  for (auto [at, end] = headers.equal_range("Accept-Encoding"); at != end; ++at) {
+    std::string kept;
+    std::size_t start = 0;
+    while (start <= at->second.size()) {
+      std::size_t comma = at->second.find(',', start);
+      if (comma == std::string::npos) comma = at->second.size();
+      std::string token = at->second.substr(start, comma - start);
+      token.erase(0, token.find_first_not_of(' '));
+      if (!token.empty() && token.rfind("br", 0) != 0) kept += (kept.empty() ? "" : ", ") + token;
+      start = comma + 1;
+    }
+    at->second = kept;
+  }
+}
+
 std::optional<std::string> read_file(const std::filesystem::path& p) {
   std::ifstream in(p, std::ios::binary);
   if (!in) return std::nullopt;
@@ -113,6 +134,7 @@ void install_api(httplib::Server& server, Editor& editor, const ApiOptions& opti
   std::vector<std::string> hosts = {"127.0.0.1", "localhost", "::1"};
   hosts.insert(hosts.end(), options.allowed_hosts.begin(), options.allowed_hosts.end());
   server.set_pre_routing_handler([hosts](const Req& req, Res& res) {
+    prefer_gzip(req);
     const std::string why = gate(req, hosts);
     if (why.empty()) return httplib::Server::HandlerResponse::Unhandled;
     reply_error(res, 403, to_valid_utf8(why));

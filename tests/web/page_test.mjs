@@ -208,6 +208,7 @@ async function run() {
     const i = window.tbt.sceneInfo();
     return i.webgl && Object.keys(i.angles).length && window.tbt.stateCount > 0 ? i : false;
   });
+  log('timing', JSON.stringify(await page.evaluate(() => window.tbt.timing)));
   check(scene.webgl, 'WebGL works in headless chromium');
   check(linksWithBoxes.every((l) => scene.links.includes(l)),
     `every URDF link with geometry is drawn (${linksWithBoxes.length}: ${scene.links.length} drawn)`);

@@ -1,38 +1,49 @@
-// The editor's page: wires the robot view, timeline, sliders, pedal and panels to the editor's
-// control API and event stream. The editor owns every piece of state; the page shows what the
-// events say and sends requests, so two pages (or a script) on the same editor stay consistent.
+// The editor's page: wires the robot view, timeline, sliders, skin map, pedal and panels to the
+// editor's control API and event stream. The editor owns every piece of state; the page shows what
+// the events say and sends requests, so two pages (or a script) on the same editor stay consistent.
+// The 3D view (three.js, the largest part to load) is imported after the first state is shown:
+// the timeline, the sliders and the skin map work before it is there.
 import * as api from './api.js';
-import { parseUrdf, parseSkin, limbs } from './urdf.js';
-import { RobotView } from './robot_view.js';
-import { Timeline } from './timeline.js';
+import { parseUrdf, parseSkin, limbs, readableName } from './urdf.js';
+import { Timeline, jointKeys, valueAt } from './timeline.js';
 import { Sliders } from './sliders.js';
-import { showInterpretation, showExamples, plotCounters, HealthBanner } from './panels.js';
+import { SkinMap, sensorText } from './skin_map.js';
+import { showInterpretation, showExamples, plotCounters, HealthBanner, MessageLog } from './panels.js';
 
 const $ = (id) => document.getElementById(id);
 const TOUCH_FORCE = 0.5;            // fraction of the sensor's full scale a click presses with
 const TOUCH_MIN = 0.2, TOUCH_MAX = 2.0;   // press time -> touch duration, s
+const HOLD_MS = 300;                // Space held this long is the pedal; a shorter tap plays/pauses
+const STEP_S = 0.1;                 // the arrow keys' step (Shift: ten of them)
 
 let info = null;        // GET /api/robot
 let robot = null;       // the parsed URDF
-let view = null;        // RobotView (null without WebGL)
-let timeline, sliders, banner;
+let sensors = null;     // the parsed skin map
+let view = null;        // RobotView (null until three.js has loaded, or without WebGL)
+let timeline, sliders, banner, skinMap, log;
 let state = null;
 let motion = null;
 let motionRevision = -1;
 let measured = {};      // joint name -> measured rad
+let lastJoints = null;  // the last joints event (for a view that loads after it)
+let pressure = [];      // the last tactile event's pressure per sensor
 let pedalHeld = false;
 let pedalRefused = '';   // why the editor refused the pedal just pressed ('' when it did not)
 let shownEpisode = null; // the episode the interpretation panel shows: { episode, final }
 let lastError = '';
 let messageTimer = null;
+let clipboard = null;    // copied keyframes: [{ dt, position }] from the first one
 const shown = { loop: null, speed: null };   // the editor's loop and speed last shown
 
+// A message: the line in the transport bar (for a while) and the message log (kept).
 function message(text, error = false) {
   const m = $('message');
   m.textContent = text;
   m.className = error ? 'error' : '';
+  m.title = text;
   clearTimeout(messageTimer);
   messageTimer = setTimeout(() => { m.textContent = ''; }, 8000);
+  if (log) log.add(text, error);
 }
 
 // A request whose failure is shown (the editor's 4xx reason), not thrown.
@@ -53,7 +64,7 @@ async function refreshMotion() {
   if (mine !== motionRequests) return;      // a later request is on its way: it wins
   motion = m;
   sliders.setJoints(motion.joints);
-  timeline.update({ times: motion.keyframes.map((k) => k.time) });
+  timeline.update({ motion, duration: state ? state.duration : undefined });
   if (state) sliders.update(state.posture, measured, editable());
 }
 
@@ -108,6 +119,7 @@ async function refreshMotions(select) {
 const editable = () => state && (state.mode === 'pause' || state.mode === 'teach');
 
 function onState(s) {
+  if (!window.tbt.timing.firstState) window.tbt.timing.firstState = performance.now();
   state = s;
   $('motion-name').textContent = s.motion;
   $('motion-saved').textContent = s.saved ? '' : '(unsaved)';
@@ -157,8 +169,39 @@ function onInterpretation(i) {
 }
 
 function onJoints(j) {
+  lastJoints = j;
   info.motors.forEach((m, k) => { measured[m.name] = j.position[k]; });
   if (view) view.setJoints(j.position, j.base);
+}
+
+// ---- the skin: colours, hover, the touch's live pressure -------------------------------------
+
+let hovered = { map: null, view: null };   // the sensor under the pointer in the map / the 3D view
+let touchLive = null;                      // { sensor, until }: the touch being pressed now
+
+function showHover() {
+  const text = (id) => (id === null ? '' : sensorText(info.sensors[id], pressure[id] || 0));
+  $('skin-hover').textContent = hovered.map !== null ? text(hovered.map) : 'point at a patch for its name and pressure';
+  $('hover-info').textContent = typeof hovered.view === 'number' ? text(hovered.view) : (hovered.view || '');
+}
+
+function onTactile(t) {
+  pressure = t.pressure;
+  if (view) view.setPressure(t.pressure);
+  skinMap.setPressure(t.pressure);
+  if (hovered.map !== null || typeof hovered.view === 'number') showHover();
+  if (touchLive) {
+    const p = pressure[touchLive.sensor] || 0, s = info.sensors[touchLive.sensor];
+    touchLive.peak = Math.max(touchLive.peak, p);
+    $('touch-info').textContent = `touching ${s.name} (${readableName(s.name, 'sensor')}): the skin reads ${p.toFixed(2)} ` +
+      `(${(p * s.full_scale).toFixed(1)} N), peak ${touchLive.peak.toFixed(2)}`;
+    $('touch-info').dataset.live = p.toFixed(3);
+    if (performance.now() > touchLive.until) {
+      touchLive = null;
+      if (view) view.highlight(null);
+      skinMap.highlight(null);
+    }
+  }
 }
 
 // ---- touching the robot on the screen ------------------------------------------------------
@@ -179,13 +222,21 @@ function setupTouch() {
     }
     press = { sensor: hit.sensor, start: performance.now() };
     view.highlight(hit.sensor);
+    skinMap.highlight(hit.sensor);
     const s = info.sensors[hit.sensor];
-    $('touch-info').textContent = `pressing ${s.name} (${s.link})…`;
+    const tick = () => {
+      if (!press || press.sensor !== s.id) return;
+      const held = Math.min(TOUCH_MAX, (performance.now() - press.start) / 1000);
+      $('touch-info').textContent = `pressing ${s.name} (${readableName(s.name, 'sensor')}, ${s.link}): ${held.toFixed(1)} s — release to touch`;
+      press.timer = setTimeout(tick, 100);
+    };
+    tick();
   }, { capture: true });
   const release = async () => {
     if (!press) return;
     const p = press;
     press = null;
+    clearTimeout(p.timer);
     view.controls.enabled = true;
     if (p.sensor === null) return;
     const held = (performance.now() - p.start) / 1000;
@@ -193,13 +244,34 @@ function setupTouch() {
     const s = info.sensors[p.sensor];
     const force = TOUCH_FORCE * s.full_scale;
     const r = await act('/api/touch', { sensor: p.sensor, force, duration });
-    $('touch-info').textContent = r ? `touched ${s.name} (${s.link}): ${force.toFixed(1)} N for ${duration.toFixed(2)} s`
-      : `touch of ${s.name} refused`;
     $('touch-info').dataset.sensor = p.sensor;
-    setTimeout(() => view.highlight(null), duration * 1000);
+    if (!r) {
+      $('touch-info').textContent = `touch of ${s.name} refused`;
+      view.highlight(null);
+      skinMap.highlight(null);
+      return;
+    }
+    $('touch-info').textContent = `touched ${s.name} (${s.link}): ${force.toFixed(1)} N for ${duration.toFixed(2)} s`;
+    // The skin's reading is shown live while the finger presses (and a little after).
+    touchLive = { sensor: p.sensor, until: performance.now() + duration * 1000 + 600, peak: 0 };
   };
   window.addEventListener('pointerup', release, { capture: true });
   window.addEventListener('pointercancel', release, { capture: true });
+  // Hover: the patch under the pointer, named with its pressure (one pick per frame at most).
+  let hoverAt = null;
+  el.addEventListener('pointermove', (e) => {
+    if (!view || press || e.buttons) return;
+    const first = hoverAt === null;
+    hoverAt = [e.clientX, e.clientY];
+    if (!first) return;
+    requestAnimationFrame(() => {
+      const hit = view && hoverAt && view.pick(...hoverAt);
+      hoverAt = null;
+      hovered.view = hit ? (hit.sensor !== null ? hit.sensor : `${hit.link}: no skin here`) : null;
+      showHover();
+    });
+  });
+  el.addEventListener('pointerleave', () => { hovered.view = null; showHover(); });
 }
 
 // ---- the pedal: space key or the on-screen button, press-and-hold --------------------------
@@ -222,29 +294,168 @@ async function setPedal(pressed) {
   }
 }
 
+// ---- keyframe edits: add, delete, move, copy, paste -----------------------------------------
+
+const round2 = (t) => Math.round(t * 100) / 100;
+const playing = () => state && (state.mode === 'play' || state.mode === 'soft_start');
+
+// Selects the keyframes at these times once the motion that has them is shown.
+async function selectTimes(times) {
+  await refreshMotion();
+  if (!motion) return;
+  const idx = times.map((t) => motion.keyframes.findIndex((k) => Math.abs(k.time - t) < 1e-6)).filter((i) => i >= 0);
+  timeline.select(null);
+  idx.forEach((i) => timeline.select(i, true));
+}
+
+async function addKeyframeAt(t) {
+  if (playing()) return message('pause before adding keyframes', true);
+  const time = round2(t);
+  const r = await act('/api/keyframes', { time });
+  if (!r) return;
+  timeline.setInsertAt(null);
+  await act('/api/seek', { time });
+  message(`keyframe added at ${time.toFixed(2)} s (the posture at the playhead)`);
+  await selectTimes([time]);
+}
+
+async function deleteSelected() {
+  const list = timeline.selectedList();
+  if (!list.length) return message('select a keyframe to delete (click its mark)', true);
+  for (const i of list.reverse()) if (!(await act('/api/keyframes/delete', { index: i }))) break;
+  timeline.select(null);
+  message(`deleted ${list.length} keyframe${list.length > 1 ? 's' : ''}`);
+}
+
+// Moves the keyframes by dt, the farthest in the direction of travel first, so that one moved
+// never passes one still to move (their indices stay valid).
+async function moveKeyframes(indices, dt) {
+  if (!motion) return;
+  const order = indices.slice().sort((a, b) => (dt > 0 ? b - a : a - b));
+  const times = [];
+  for (const i of order) {
+    const t = round2(Math.max(0, motion.keyframes[i].time + dt));
+    if (!(await act('/api/keyframes/move', { index: i, time: t }))) break;
+    times.push(t);
+  }
+  await selectTimes(times);
+}
+
+// A keyframe as a whole posture: a joint it does not set takes the motion's value there.
+function wholePosture(k) {
+  return motion.joints.map((j, c) => (!k.mask || !k.mask.length || k.mask[c] ? k.position[c]
+    : valueAt(jointKeys(motion.keyframes, c), k.time, motion.interpolation)));
+}
+
+function copySelected() {
+  const list = timeline.selectedList();
+  if (!list.length || !motion) return message('select keyframes to copy (click a mark; Shift+click for more)', true);
+  const kfs = list.map((i) => motion.keyframes[i]);
+  clipboard = { joints: motion.joints.join(), keys: kfs.map((k) => ({ dt: k.time - kfs[0].time, position: wholePosture(k) })) };
+  $('kf-paste').disabled = false;
+  message(`copied ${kfs.length} keyframe${kfs.length > 1 ? 's' : ''}: Ctrl+V pastes at the playhead`);
+}
+
+async function paste() {
+  if (!clipboard) return message('nothing copied: select keyframes and press Ctrl+C', true);
+  if (!motion || clipboard.joints !== motion.joints.join()) return message('the copied keyframes are of a motion with other joints', true);
+  if (playing()) return message('pause before pasting keyframes', true);
+  const base = timeline.insertAt !== null ? timeline.insertAt : state.playhead;
+  const times = [];
+  for (const c of clipboard.keys) {
+    const time = round2(base + c.dt);
+    if (!(await act('/api/keyframes', { time, position: c.position }))) break;
+    times.push(time);
+  }
+  if (!times.length) return;
+  timeline.setInsertAt(null);
+  message(`pasted ${times.length} keyframe${times.length > 1 ? 's' : ''} at ${times[0].toFixed(2)} s`);
+  await selectTimes(times);
+}
+
+function seekStep(dt) {
+  if (!state) return;
+  const t = Math.min(state.duration, Math.max(0, round2(state.playhead + dt)));
+  timeline.reveal(t);
+  act('/api/seek', { time: t });
+}
+
+// The keyframe before (dir -1) or after (+1) the playhead: selected, and the playhead there.
+function seekKeyframe(dir) {
+  if (!motion || !state || !motion.keyframes.length) return;
+  const ts = motion.keyframes.map((k) => k.time);
+  const i = dir > 0 ? ts.findIndex((t) => t > state.playhead + 1e-6)
+    : ts.map((t, k) => [t, k]).filter(([t]) => t < state.playhead - 1e-6).map(([, k]) => k).pop();
+  if (i === undefined || i < 0) return;
+  timeline.select(i);
+  timeline.reveal(ts[i]);
+  act('/api/seek', { time: ts[i] });
+}
+
+function togglePlay() {
+  if (!state) return;
+  if (playing()) act('/api/pause');
+  else if (state.mode === 'pause') $('play').click();
+}
+
+// Keys go to the page unless a text, number or list control has the focus (a slider's arrows move
+// the slider).
 const typing = (e) => e.target instanceof HTMLElement &&
-  (e.target.tagName === 'TEXTAREA' || (e.target.tagName === 'INPUT' && ['text', 'search', ''].includes(e.target.type)));
+  (e.target.tagName === 'TEXTAREA' || e.target.tagName === 'SELECT' || e.target.isContentEditable ||
+   (e.target.tagName === 'INPUT' && e.target.type !== 'checkbox' && e.target.type !== 'button'));
+const spaceTyping = (e) => e.target instanceof HTMLElement &&
+  (e.target.tagName === 'TEXTAREA' || (e.target.tagName === 'INPUT' && ['text', 'search', 'number', ''].includes(e.target.type)));
 
 function setupKeys() {
+  let spaceTimer = null, spaceHeld = false;
   window.addEventListener('keydown', (e) => {
-    if (typing(e)) return;
     if (e.code === 'Space') {
+      if (spaceTyping(e)) return;
       e.preventDefault();                      // no button "click", no page scroll
       if (document.activeElement instanceof HTMLButtonElement) document.activeElement.blur();
-      if (!e.repeat) setPedal(true);
-    } else if ((e.ctrlKey || e.metaKey) && e.key.toLowerCase() === 'z') {
+      if (e.repeat || spaceTimer || spaceHeld) return;
+      // Held: the pedal; tapped: play / pause.
+      spaceTimer = setTimeout(() => { spaceTimer = null; spaceHeld = true; setPedal(true); }, HOLD_MS);
+      return;
+    }
+    const ctrl = e.ctrlKey || e.metaKey;
+    if (ctrl && e.key.toLowerCase() === 'z') {
       e.preventDefault();
       act(e.shiftKey ? '/api/redo' : '/api/undo');
-    } else if ((e.ctrlKey || e.metaKey) && e.key.toLowerCase() === 'y') {
+    } else if (ctrl && e.key.toLowerCase() === 'y') {
       e.preventDefault();
       act('/api/redo');
     }
+    if (typing(e)) return;
+    const k = e.key;
+    if (ctrl && k.toLowerCase() === 'c') { e.preventDefault(); copySelected(); }
+    else if (ctrl && k.toLowerCase() === 'v') { e.preventDefault(); paste(); }
+    else if (ctrl && k.toLowerCase() === 'a') { e.preventDefault(); timeline.selectAll(); }
+    else if (ctrl) return;
+    else if (k === 'Delete' || k === 'Backspace') { e.preventDefault(); deleteSelected(); }
+    else if (k === 'ArrowLeft' || k === 'ArrowRight') {
+      e.preventDefault();
+      seekStep((k === 'ArrowLeft' ? -1 : 1) * STEP_S * (e.shiftKey ? 10 : 1));
+    } else if (k === 'ArrowUp' || k === 'ArrowDown') { e.preventDefault(); seekKeyframe(k === 'ArrowUp' ? -1 : 1); }
+    else if (k === 'Home') { e.preventDefault(); timeline.reveal(0); act('/api/seek', { time: 0 }); }
+    else if (k === 'End') { e.preventDefault(); if (state) { timeline.reveal(state.duration); act('/api/seek', { time: state.duration }); } }
+    else if (k === 'Escape') { timeline.select(null); timeline.setInsertAt(null); }
+    else if (k === '+' || k === '=') timeline.zoom(0.5);
+    else if (k === '-') timeline.zoom(2);
   });
   window.addEventListener('keyup', (e) => {
-    if (e.code === 'Space' && !typing(e)) { e.preventDefault(); setPedal(false); }
+    if (e.code !== 'Space' || spaceTyping(e)) return;
+    e.preventDefault();
+    if (spaceTimer) { clearTimeout(spaceTimer); spaceTimer = null; togglePlay(); }
+    else if (spaceHeld) { spaceHeld = false; setPedal(false); }
   });
   // A pedal held when the page loses focus would never see its release.
-  window.addEventListener('blur', () => setPedal(false));
+  window.addEventListener('blur', () => {
+    clearTimeout(spaceTimer);
+    spaceTimer = null;
+    spaceHeld = false;
+    setPedal(false);
+  });
   const b = $('pedal');
   b.addEventListener('pointerdown', (e) => { b.setPointerCapture(e.pointerId); setPedal(true); });
   b.addEventListener('pointerup', () => setPedal(false));
@@ -267,14 +478,21 @@ function setupControls() {
   };
   $('redo').onclick = () => act('/api/redo');
   $('kf-add').onclick = async () => {
+    if (timeline.insertAt !== null) return addKeyframeAt(timeline.insertAt);
     const r = await act('/api/keyframes');
-    if (r) timeline.select(r.index);
+    if (r) { await refreshMotion(); timeline.select(r.index); }
   };
-  $('kf-delete').onclick = async () => {
-    if (timeline.selected !== null && await act('/api/keyframes/delete', { index: timeline.selected })) timeline.select(null);
-  };
+  $('kf-delete').onclick = deleteSelected;
+  $('kf-copy').onclick = copySelected;
+  $('kf-paste').onclick = paste;
+  $('kf-paste').disabled = true;
   $('kf-mirror').onclick = () => { if (timeline.selected !== null) act('/api/keyframes/mirror', { index: timeline.selected }); };
   $('interpolation').onchange = () => act('/api/interpolation', { interpolation: $('interpolation').value });
+  $('zoom-in').onclick = () => timeline.zoom(0.5);
+  $('zoom-out').onclick = () => timeline.zoom(2);
+  $('zoom-fit').onclick = () => timeline.fit();
+  $('reset-view').onclick = () => view && view.resetView();
+  $('log-clear').onclick = () => log.clear();
   $('save').onclick = async () => {
     const name = $('save-name').value.trim() || (state && state.motion) || 'untitled';
     const r = await act('/api/save', { name });
@@ -296,6 +514,38 @@ function setupControls() {
   $('save-name').addEventListener('keydown', (e) => { if (e.key === 'Enter') $('save').click(); });
 }
 
+// The side panel's width and the timeline's height follow their drag bars, kept across loads.
+function setupResizers() {
+  const root = document.documentElement.style;
+  const saved = (k) => Number(localStorage.getItem(k)) || 0;
+  const sideW = (w) => Math.round(Math.min(window.innerWidth * 0.75, Math.max(300, w)));
+  const tracksH = (h) => Math.round(Math.min(window.innerHeight * 0.6, Math.max(40, h)));
+  if (saved('tbt.sideWidth')) root.setProperty('--side-w', `${sideW(saved('tbt.sideWidth'))}px`);
+  if (saved('tbt.tracksHeight')) root.setProperty('--tracks-h', `${tracksH(saved('tbt.tracksHeight'))}px`);
+  const drag = (bar, onMove) => {
+    bar.addEventListener('pointerdown', (e) => {
+      e.preventDefault();
+      bar.setPointerCapture(e.pointerId);
+      bar.classList.add('dragging');
+      const start = { x: e.clientX, y: e.clientY, side: $('side').offsetWidth, tracks: $('tl-tracks-box').offsetHeight };
+      const move = (m) => onMove(m, start);
+      const up = () => { bar.classList.remove('dragging'); bar.removeEventListener('pointermove', move); bar.removeEventListener('pointerup', up); };
+      bar.addEventListener('pointermove', move);
+      bar.addEventListener('pointerup', up);
+    });
+  };
+  drag($('side-resizer'), (m, s) => {
+    const w = sideW(s.side - (m.clientX - s.x));
+    root.setProperty('--side-w', `${w}px`);
+    localStorage.setItem('tbt.sideWidth', w);
+  });
+  drag($('tl-resizer'), (m, s) => {
+    const h = tracksH(s.tracks - (m.clientY - s.y));
+    root.setProperty('--tracks-h', `${h}px`);
+    localStorage.setItem('tbt.tracksHeight', h);
+  });
+}
+
 // Seeks while scrubbing: one request in flight, then the latest position.
 function seeker() {
   let busy = false, next = null;
@@ -311,33 +561,55 @@ function seeker() {
 
 // ---- start ------------------------------------------------------------------------------------
 
+async function loadView() {
+  const timing = window.tbt.timing;
+  try {
+    timing.viewImport = performance.now();
+    const { RobotView } = await import('./robot_view.js');
+    timing.viewModule = performance.now();
+    view = new RobotView($('view'), robot, sensors);
+    timing.viewBuilt = performance.now();
+    if (lastJoints) view.setJoints(lastJoints.position, lastJoints.base);
+    if (pressure.length) view.setPressure(pressure);
+  } catch (e) {
+    $('view').textContent = `The 3D view needs WebGL: ${e.message}`;
+  }
+  $('view-loading').hidden = true;
+}
+
 async function main() {
   banner = new HealthBanner($('banner'), $('health'));
+  log = new MessageLog($('log'), $('log-count'));
+  setupResizers();
   info = await api.get('/api/robot');
   const [urdf, skin] = await Promise.all([api.getText(info.urdf || '/api/robot/urdf'),
     api.getText(info.skin || '/api/robot/skin')]);
   robot = parseUrdf(urdf);
-  const sensors = parseSkin(skin);
-  try {
-    view = new RobotView($('view'), robot, sensors);
-  } catch (e) {
-    $('view').textContent = `The 3D view needs WebGL: ${e.message}`;
-  }
-  timeline = new Timeline($('timeline'), {
+  sensors = parseSkin(skin);
+  const groups = limbs(robot);
+  skinMap = new SkinMap($('skin-map'), $('skin-scale'), robot, sensors, {
+    onHover: (id) => { hovered.map = id; showHover(); },
+  });
+  timeline = new Timeline($('timeline'), $('tl-tracks'), {
+    groups, motors: info.motors, nameOf: (n) => readableName(n),
     onSeek: seeker(),
-    onMove: async (index, time) => {
-      const r = await act('/api/keyframes/move', { index, time });
-      if (r) timeline.select(r.index);
+    onMove: moveKeyframes,
+    onAddAt: addKeyframeAt,
+    onInsertPoint: (t) => {
+      $('kf-add').textContent = t === null ? '+ keyframe' : `+ keyframe at ${t.toFixed(2)} s`;
+      if (t !== null) message(`past the end: + keyframe (or double-click) adds one at ${t.toFixed(2)} s`);
     },
-    onSelect: (i) => {
-      $('kf-delete').disabled = i === null;
-      $('kf-mirror').disabled = i === null;
+    onSelect: (list) => {
+      $('kf-delete').disabled = list.length === 0;
+      $('kf-copy').disabled = list.length === 0;
+      $('kf-mirror').disabled = list.length !== 1;
     },
   });
   timeline.select(null);
   sliders = new Sliders($('sliders'), {
-    groups: limbs(robot), motors: info.motors,
+    groups, motors: info.motors,
     onSet: (body) => act('/api/joints', body),
+    onNote: (text) => message(text, true),
   });
   setupTouch();
   setupKeys();
@@ -350,7 +622,7 @@ async function main() {
   api.subscribe({
     state: (s) => { window.tbt.stateCount += 1; onState(s); },
     joints: onJoints,
-    tactile: (t) => view && view.setPressure(t.pressure),
+    tactile: onTactile,
     interpretation: onInterpretation,
     motion: () => refreshMotion(),
     counters: () => refreshCounters(),
@@ -359,6 +631,9 @@ async function main() {
     teach_failed: (t) => message(`not taught (episode ${t.episode}): ${t.reason}`, true),
     health: (h) => banner.setHealth(h),
   }, (ok) => banner.setConnected(ok));
+  // The page is usable from here; three.js loads after this frame is drawn.
+  await new Promise((r) => requestAnimationFrame(() => setTimeout(r, 0)));
+  await loadView();
   window.tbt.ready = true;
 }
 
@@ -370,7 +645,11 @@ window.tbt = {
   pickAt: (x, y) => view.pick(x, y),
   timelineX: (t) => timeline.clientX(t),
   timelineMarkY: () => timeline.markY(),
+  timelineInfo: () => timeline.info(),
+  skinMapInfo: () => skinMap.info(),
+  log: () => log.entries.map((e) => ({ text: e.text, error: e.error })),
   stateCount: 0,
+  timing: { firstState: 0, firstFrame: 0 },
   state: () => state,
   shownEpisode: () => shownEpisode,
   motion: () => motion,

@@ -202,3 +202,44 @@ export class HealthBanner {
     }
   }
 }
+
+// The message log: every message the page showed (the editor's refusals, its last_error, what
+// the page did), newest first, kept for the session (the last 200), with their time; the line
+// in the transport bar shows the latest one only.
+export class MessageLog {
+  constructor(list, count, { limit = 200 } = {}) {
+    this.list = list;
+    this.count = count;
+    this.limit = limit;
+    this.entries = [];
+    this.errors = 0;
+  }
+  add(text, error = false) {
+    const d = new Date();
+    const entry = { time: d, text, error };
+    this.entries.unshift(entry);
+    if (error) this.errors += 1;
+    if (this.entries.length > this.limit) this.entries.pop();
+    const row = document.createElement('div');
+    row.className = 'log-row' + (error ? ' error' : '');
+    row.dataset.testid = 'log-row';
+    const t = document.createElement('time');
+    t.textContent = `${two(d.getHours())}:${two(d.getMinutes())}:${two(d.getSeconds())}`;
+    const s = document.createElement('span');
+    s.textContent = text;
+    row.append(t, s);
+    this.list.prepend(row);
+    while (this.list.children.length > this.limit) this.list.lastChild.remove();
+    this.showCount();
+  }
+  clear() {
+    this.entries = [];
+    this.errors = 0;
+    this.list.replaceChildren();
+    this.showCount();
+  }
+  showCount() {
+    this.count.textContent = this.entries.length ? `(${this.entries.length}, ${this.errors} errors)` : '(none)';
+    this.count.classList.toggle('has-errors', this.errors > 0);
+  }
+}

@@ -1,14 +1,12 @@
 // The robot in 3D: one three.js object per URDF link, posed from the measured joint angles, the
 // skin patches on their links coloured by pressure, and the centre of mass projected on the floor.
 // Frames are the URDF's (z up, metres); the camera's up is z so no axis swapping is needed.
-import * as THREE from 'three';
-import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
+// three.js as bundled by `npm ci` from three_parts.js (only the parts used here).
+import * as THREE from './vendor/three.js';
+import { pressureColor, PRESSED } from './skin_map.js';
 
 const BODY = new THREE.Color(0.8, 0.8, 0.8);
-const SKIN = new THREE.Color(0.35, 0.55, 0.8);
-const RED = new THREE.Color(1, 0.05, 0.05);
-const PRESSED = 0.25;     // drawn (and reported) as red from this fraction of full scale
-const FULL_RED = 0.4;     // fully red from here; below, blended from the skin colour
+const HOME = { position: [0.9, 0.5, 0.7], target: [0, 0, 0.24] };   // above the head: its top is touchable
 
 const v3 = (a) => new THREE.Vector3(a[0], a[1], a[2]);
 const rpyQuat = (rpy) => new THREE.Quaternion().setFromEuler(new THREE.Euler(rpy[0], rpy[1], rpy[2], 'ZYX'));
@@ -36,9 +34,9 @@ export class RobotView {
     this.scene.background = new THREE.Color(0.95, 0.96, 0.98);
     this.camera = new THREE.PerspectiveCamera(35, 1, 0.01, 20);
     this.camera.up.set(0, 0, 1);
-    this.camera.position.set(0.9, 0.5, 0.7);   // above the head: its top is touchable
-    this.controls = new OrbitControls(this.camera, this.renderer.domElement);
-    this.controls.target.set(0, 0, 0.24);
+    this.camera.position.set(...HOME.position);
+    this.controls = new THREE.OrbitControls(this.camera, this.renderer.domElement);
+    this.controls.target.set(...HOME.target);
     this.controls.addEventListener('change', () => { this.dirty = true; });
     this.controls.update();
 
@@ -51,6 +49,10 @@ export class RobotView {
     const grid = new THREE.GridHelper(1.2, 24, 0x8899aa, 0xc8d0d8);
     grid.rotation.x = Math.PI / 2;   // GridHelper lies in XZ; the floor is XY (z = 0)
     this.scene.add(grid);
+    // The world frame at the floor (x red forward, y green left, z blue up).
+    const axes = new THREE.AxesHelper(0.12);
+    axes.position.z = 0.001;
+    this.scene.add(axes);
 
     this.base = new THREE.Object3D();
     this.base.matrixAutoUpdate = false;
@@ -63,7 +65,11 @@ export class RobotView {
     new ResizeObserver(() => this.resize()).observe(container);
     this.resize();
     const loop = () => {
-      if (this.dirty) { this.dirty = false; this.renderer.render(this.scene, this.camera); }
+      if (this.dirty) {
+        this.dirty = false;
+        this.renderer.render(this.scene, this.camera);
+        if (!window.tbt.timing.firstFrame) window.tbt.timing.firstFrame = performance.now();
+      }
       requestAnimationFrame(loop);
     };
     requestAnimationFrame(loop);
@@ -77,7 +83,7 @@ export class RobotView {
       for (const b of shapes) {
         const color = b.color ? new THREE.Color(...b.color) : BODY;
         const mesh = new THREE.Mesh(new THREE.BoxGeometry(...b.size),
-          new THREE.MeshStandardMaterial({ color, roughness: 0.8, transparent: true, opacity: 0.92 }));
+          new THREE.MeshLambertMaterial({ color }));
         mesh.position.copy(v3(b.origin.xyz));
         mesh.quaternion.copy(rpyQuat(b.origin.rpy));
         mesh.userData = { link: l.name };
@@ -105,13 +111,13 @@ export class RobotView {
       const n = v3(s.normal).normalize(), u = v3(s.u).normalize();
       const v = new THREE.Vector3().crossVectors(n, u);
       const mesh = new THREE.Mesh(new THREE.PlaneGeometry(s.size[0], s.size[1]),
-        new THREE.MeshBasicMaterial({ color: SKIN.clone(), side: THREE.DoubleSide }));
+        new THREE.MeshBasicMaterial({ color: new THREE.Color(...pressureColor(0)), side: THREE.DoubleSide }));
       // Patch plane: x along u, y along v = n x u, z along the outward normal, just off the face.
       mesh.quaternion.setFromRotationMatrix(new THREE.Matrix4().makeBasis(u, v, n));
       mesh.position.copy(v3(s.centre)).addScaledVector(n, 0.0012);
       mesh.userData = { link: s.link, sensor: s.id };
       const edges = new THREE.LineSegments(new THREE.EdgesGeometry(mesh.geometry),
-        new THREE.LineBasicMaterial({ color: 0xffaa00 }));
+        new THREE.LineBasicMaterial({ color: 0x111111 }));
       edges.visible = false;
       mesh.add(edges);
       mesh.userData.edges = edges;
@@ -228,9 +234,17 @@ export class RobotView {
       const p = Math.max(0, Math.min(1, pressure[id] || 0));
       this.pressure[id] = p;
       const mat = this.patches[id].material;
-      mat.color.copy(SKIN).lerp(RED, Math.min(1, p / FULL_RED));
+      mat.color.setRGB(...pressureColor(p));
       if (p >= PRESSED) this.lastRed.set(id, now);
     }
+    this.dirty = true;
+  }
+
+  // Back to the first view (the robot from the front-left, above its head).
+  resetView() {
+    this.camera.position.set(...HOME.position);
+    this.controls.target.set(...HOME.target);
+    this.controls.update();
     this.dirty = true;
   }
 

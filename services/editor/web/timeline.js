@@ -1,8 +1,20 @@
-// The timeline: keyframes as marks, the playhead; click (or drag on empty ground) to seek, click a
-// mark to select it, drag a mark to move that keyframe. SVG so that marks are elements the test
-// can find.
+// The timeline: a ruler with time labels, the keyframe marks and the playhead; below it a track
+// per limb (click its name to open a track per joint) with the keyframes that set its joints and
+// the interpolated curves, drawn as the editor interpolates them (common/motion: linear, or
+// monotone cubic with clamped ends, per joint between the keyframes that set it). Zoom with the
+// wheel over the ruler (Ctrl+wheel over the tracks), pan with Shift+wheel; click to seek (drag to
+// scrub), click a mark to select it (Shift/Ctrl-click adds to the selection), drag a mark to move
+// its keyframe; a click past the motion's end places the insertion point there, and a
+// double-click anywhere adds a keyframe at once. SVG, so marks are elements the test can find.
 const NS = 'http://www.w3.org/2000/svg';
+export const LABEL_W = 150;   // the track names' gutter, left of time 0
 const MARGIN = 14;
+const RULER_H = 56;
+const LIMB_H = 26;
+const JOINT_H = 34;
+const COLORS = ['#2f6db5', '#d07a00', '#1f7a3a', '#a23ab5', '#c0161b', '#5a6b7d'];
+const STEPS = [0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1, 2, 5, 10, 20, 30, 60, 120, 300, 600, 1800, 3600, 7200, 21600, 43200];
+const MAX_T = 86400;   // the motion's longest keyframe time (common/motion)
 
 function el(tag, attrs, parent) {
   const e = document.createElementNS(NS, tag);
@@ -11,115 +23,426 @@ function el(tag, attrs, parent) {
   return e;
 }
 
+// The keyframes that set joint j: times and values, in time order.
+export function jointKeys(keyframes, j) {
+  const times = [], values = [];
+  for (const k of keyframes) {
+    if (k.mask && k.mask.length && !k.mask[j]) continue;
+    times.push(k.time);
+    values.push(k.position[j]);
+  }
+  return { times, values };
+}
+
+// Fritsch–Butland tangent at knot k, 0 at the ends and at local extrema (as common/motion).
+function tangent(t, v, k) {
+  if (k === 0 || k + 1 === t.length) return 0;
+  const h0 = t[k] - t[k - 1], h1 = t[k + 1] - t[k];
+  const d0 = (v[k] - v[k - 1]) / h0, d1 = (v[k + 1] - v[k]) / h1;
+  if (d0 * d1 <= 0) return 0;
+  return (3 * (h0 + h1)) / ((2 * h1 + h0) / d0 + (h1 + 2 * h0) / d1);
+}
+
+// The joint's value at t (held before the first and after the last keyframe; 0 when none sets it).
+export function valueAt({ times, values }, t, interpolation) {
+  if (!times.length) return 0;
+  if (t <= times[0]) return values[0];
+  if (t >= times[times.length - 1]) return values[values.length - 1];
+  let k = 0;
+  while (times[k + 1] <= t) ++k;
+  const h = times[k + 1] - times[k], s = (t - times[k]) / h;
+  if (interpolation !== 'smooth') return values[k] + s * (values[k + 1] - values[k]);
+  const m0 = tangent(times, values, k), m1 = tangent(times, values, k + 1);
+  const s2 = s * s, s3 = s2 * s;
+  return (2 * s3 - 3 * s2 + 1) * values[k] + (s3 - 2 * s2 + s) * h * m0 +
+    (-2 * s3 + 3 * s2) * values[k + 1] + (s3 - s2) * h * m1;
+}
+
+// A time label at the tick step: "1.5s", "0.25s", "2m", "1h".
+function label(t, step) {
+  if (step >= 3600) return `${+(t / 3600).toFixed(2)}h`;
+  if (step >= 60) return `${+(t / 60).toFixed(2)}m`;
+  const digits = step >= 1 ? 0 : step >= 0.1 ? 1 : 2;
+  return `${t.toFixed(digits)}s`;
+}
+
 export class Timeline {
-  constructor(svg, { onSeek, onMove, onSelect }) {
-    this.svg = svg;
-    this.onSeek = onSeek;
-    this.onMove = onMove;
-    this.onSelect = onSelect;
+  // ruler, tracks: the two SVGs; groups: [{name, joints}] (limbs); motors: GET /api/robot's
+  // motors; nameOf(joint) the readable name.
+  constructor(ruler, tracks, { groups, motors, nameOf, onSeek, onMove, onSelect, onAddAt, onInsertPoint }) {
+    this.svg = ruler;
+    this.tracks = tracks;
+    this.groups = groups;
+    this.motors = new Map(motors.map((m) => [m.name, m]));
+    this.nameOf = nameOf || ((n) => n);
+    Object.assign(this, { onSeek, onMove, onSelect, onAddAt, onInsertPoint });
     this.duration = 0;
     this.playhead = 0;
-    this.times = [];
-    this.selected = null;
+    this.keyframes = [];
+    this.joints = [];
+    this.interpolation = 'linear';
+    this.sel = new Set();
+    this.primary = null;
+    this.expanded = new Set();
+    this.insertAt = null;        // the insertion point past the end, if one was clicked
+    this.view = { t0: 0, span: 2, user: false };
     this.drag = null;
-    svg.addEventListener('pointerdown', (e) => this.down(e));
-    svg.addEventListener('pointermove', (e) => this.move(e));
-    svg.addEventListener('pointerup', (e) => this.up(e));
-    svg.addEventListener('pointercancel', () => { this.drag = null; this.draw(); });
-    new ResizeObserver(() => this.draw()).observe(svg);
-  }
-
-  // The visible span: the motion plus some room to add or drag keyframes past its end.
-  span() { return Math.max(2, this.duration * 1.15 + 0.5); }
-  width() { return this.svg.clientWidth || 600; }
-  x(t) { return MARGIN + (t / this.span()) * (this.width() - 2 * MARGIN); }
-  t(clientX) {
-    const r = this.svg.getBoundingClientRect();
-    const t = ((clientX - r.left - MARGIN) / (r.width - 2 * MARGIN)) * this.span();
-    return Math.max(0, Math.round(t * 100) / 100);  // 10 ms grid
-  }
-  // Screen position of an instant, and the height of the marks' centres, for the test.
-  clientX(t) { return this.svg.getBoundingClientRect().left + this.x(t); }
-  markY() { return this.svg.getBoundingClientRect().top + 28; }
-
-  update({ duration, playhead, times }) {
-    if (duration !== undefined) this.duration = duration;
-    if (playhead !== undefined) this.playhead = playhead;
-    if (times !== undefined) {
-      this.times = times;
-      if (this.selected !== null && this.selected >= times.length) this.select(null);
+    for (const svg of [ruler, tracks]) {
+      svg.addEventListener('pointerdown', (e) => this.down(e, svg));
+      svg.addEventListener('pointermove', (e) => this.move(e));
+      svg.addEventListener('pointerup', (e) => this.up(e));
+      svg.addEventListener('pointercancel', () => { this.drag = null; this.draw(); });
+      svg.addEventListener('dblclick', (e) => this.dblclick(e));
+      svg.addEventListener('wheel', (e) => this.wheel(e, svg === ruler), { passive: false });
     }
-    if (!this.drag) this.draw();
+    new ResizeObserver(() => this.draw()).observe(ruler);
   }
 
-  select(i) {
-    this.selected = i;
-    this.onSelect && this.onSelect(i);
+  // ---- the view: which span of time is drawn ----
+
+  fitSpan() { return Math.max(2, this.duration * 1.15 + 0.5); }
+  width() { return this.svg.clientWidth || 800; }
+  laneW() { return Math.max(50, this.width() - LABEL_W - MARGIN); }
+  x(t) { return LABEL_W + ((t - this.view.t0) / this.view.span) * this.laneW(); }
+  timeAtX(x) { return this.view.t0 + ((x - LABEL_W) / this.laneW()) * this.view.span; }
+  // The time under a client x, on a grid a tenth of the tick step (10 ms at the finest).
+  t(clientX, snap = true) {
+    const r = this.svg.getBoundingClientRect();
+    const t = Math.min(MAX_T, Math.max(0, this.timeAtX(clientX - r.left)));
+    if (!snap) return t;
+    const g = Math.max(0.01, this.tickStep() / 10);
+    return Math.round(Math.round(t / g) * g * 100) / 100;
+  }
+  tickStep() {
+    const minPx = 64, perS = this.laneW() / this.view.span;
+    return STEPS.find((s) => s * perS >= minPx) || STEPS[STEPS.length - 1];
+  }
+  clampView() {
+    this.view.span = Math.min(MAX_T, Math.max(0.2, this.view.span));
+    this.view.t0 = Math.min(MAX_T - this.view.span, Math.max(0, this.view.t0));
+  }
+  zoom(factor, aroundT) {
+    const at = aroundT === undefined ? this.view.t0 + this.view.span / 2 : aroundT;
+    const frac = (at - this.view.t0) / this.view.span;
+    this.view.span *= factor;
+    this.view.t0 = at - frac * this.view.span;
+    this.view.user = true;
+    this.clampView();
+    this.draw();
+  }
+  pan(dt) {
+    this.view.t0 += dt;
+    this.view.user = true;
+    this.clampView();
+    this.draw();
+  }
+  fit() {
+    this.view = { t0: 0, span: this.fitSpan(), user: false };
+    this.draw();
+  }
+  // Keeps time t in view (stepping the playhead with the keys).
+  reveal(t) {
+    const { t0, span } = this.view;
+    if (t >= t0 && t <= t0 + span) return;
+    this.view.t0 = t - span * (t < t0 ? 0.1 : 0.9);
+    this.view.user = true;
+    this.clampView();
     this.draw();
   }
 
-  down(e) {
+  // Screen position of an instant, and the height of the marks' centres, for the test.
+  clientX(t) { return this.svg.getBoundingClientRect().left + this.x(t); }
+  markY() { return this.svg.getBoundingClientRect().top + 28; }
+  // What is drawn, for the test.
+  info() {
+    const labels = [...this.svg.querySelectorAll('.tl-label')].map((l) => l.textContent).filter(Boolean);
+    const rows = [...this.tracks.querySelectorAll('[data-row]')].map((r) => r.dataset.row);
+    const curves = [...this.tracks.querySelectorAll('path.tl-curve')].map((p) => ({ joint: p.dataset.joint, d: p.getAttribute('d') }));
+    return { t0: this.view.t0, span: this.view.span, labels, rows, curves, selected: this.selectedList(),
+      insertAt: this.insertAt, expanded: [...this.expanded] };
+  }
+
+  // ---- data ----
+
+  update({ duration, playhead, motion }) {
+    let full = false;
+    if (duration !== undefined && duration !== this.duration) { this.duration = duration; full = true; }
+    if (motion) {
+      this.keyframes = motion.keyframes;
+      this.joints = motion.joints;
+      this.interpolation = motion.interpolation || 'linear';
+      for (const i of [...this.sel]) if (i >= this.keyframes.length) this.sel.delete(i);
+      if (this.primary !== null && this.primary >= this.keyframes.length) this.primary = null;
+      if (this.insertAt !== null && this.insertAt <= this.duration + 1e-9) this.setInsertAt(null);
+      this.onSelect && this.onSelect(this.selectedList());
+      full = true;
+    }
+    if (full && !this.view.user) this.view.span = this.fitSpan();
+    if (playhead !== undefined) this.playhead = playhead;
+    if (this.drag && this.drag.kind === 'mark') return;
+    if (full) this.draw(); else this.drawPlayhead();
+  }
+
+  get selected() { return this.primary; }
+  selectedList() { return [...this.sel].sort((a, b) => a - b); }
+  select(i, additive = false) {
+    if (!additive) this.sel.clear();
+    if (i !== null && i !== undefined) {
+      if (additive && this.sel.has(i)) { this.sel.delete(i); if (this.primary === i) this.primary = null; } else { this.sel.add(i); this.primary = i; }
+    } else if (!additive) this.primary = null;
+    this.onSelect && this.onSelect(this.selectedList());
+    this.draw();
+  }
+  selectAll() {
+    this.keyframes.forEach((_, i) => this.sel.add(i));
+    this.primary = this.keyframes.length ? this.keyframes.length - 1 : null;
+    this.onSelect && this.onSelect(this.selectedList());
+    this.draw();
+  }
+  setInsertAt(t) {
+    this.insertAt = t;
+    this.onInsertPoint && this.onInsertPoint(t);
+    this.draw();
+  }
+  toggle(limb) {
+    if (this.expanded.has(limb)) this.expanded.delete(limb); else this.expanded.add(limb);
+    this.draw();
+  }
+
+  // ---- pointer ----
+
+  down(e, svg) {
+    if (e.button !== 0) return;
+    const expand = e.target.closest('[data-expand]');
+    if (expand) { this.toggle(expand.dataset.expand); return; }
+    const add = e.target.closest('[data-action="add"]');
+    if (add) { this.onAddAt(this.insertAt); return; }
+    const r = svg.getBoundingClientRect();
+    if (e.clientX - r.left < LABEL_W) return;   // the gutter of names
     const mark = e.target.closest('[data-index]');
-    this.svg.setPointerCapture(e.pointerId);
+    svg.setPointerCapture(e.pointerId);
     if (mark) {
       const i = Number(mark.dataset.index);
-      this.select(i);
-      this.drag = { kind: 'mark', index: i, x0: e.clientX, t: this.times[i] };
+      const additive = e.shiftKey || e.ctrlKey || e.metaKey;
+      if (additive) this.select(i, true);
+      else if (!this.sel.has(i)) this.select(i);
+      else { this.primary = i; this.draw(); }
+      this.drag = { kind: 'mark', index: i, x0: e.clientX, t: this.keyframes[i].time, svg };
     } else {
-      this.drag = { kind: 'seek' };
-      this.onSeek(this.t(e.clientX));
+      if (!(e.shiftKey || e.ctrlKey || e.metaKey) && this.sel.size) this.select(null);
+      this.drag = { kind: 'seek', svg };
+      this.seekTo(this.t(e.clientX));
     }
   }
 
+  seekTo(t) {
+    // Past the end there is nothing to seek to: the click marks where a keyframe would go.
+    if (t > this.duration + 1e-9) this.setInsertAt(t);
+    else if (this.insertAt !== null) this.setInsertAt(null);
+    this.onSeek(Math.min(t, this.duration));
+  }
+
   move(e) {
-    if (!this.drag) return;
+    if (!this.drag) {
+      const mark = e.target.closest && e.target.closest('[data-index]');
+      const row = e.target.closest && e.target.closest('[data-row]');
+      e.currentTarget.title = mark ? `keyframe ${mark.dataset.index} at ${Number(this.keyframes[mark.dataset.index]?.time).toFixed(2)} s` : '';
+      if (row && !mark) e.currentTarget.title = row.dataset.title || '';
+      return;
+    }
     if (this.drag.kind === 'mark') {
-      if (Math.abs(e.clientX - this.drag.x0) < 4) return;  // a click, not a drag
+      if (!this.drag.moved && Math.abs(e.clientX - this.drag.x0) < 4) return;  // a click, not a drag
       this.drag.moved = true;
       this.drag.t = this.t(e.clientX);
       this.draw();
     } else {
-      this.onSeek(this.t(e.clientX));
+      this.seekTo(this.t(e.clientX));
     }
   }
 
-  up(e) {
+  up() {
     const d = this.drag;
     this.drag = null;
     if (d && d.kind === 'mark') {
-      if (d.moved) this.onMove(d.index, d.t);
-      else this.onSeek(this.times[d.index]);
+      if (d.moved) this.onMove(this.sel.has(d.index) ? this.selectedList() : [d.index], d.t - this.keyframes[d.index].time);
+      else this.onSeek(this.keyframes[d.index].time);
     }
     this.draw();
   }
 
-  draw() {
-    const svg = this.svg, w = this.width(), h = 56;
-    // State events come at 20 Hz: redraw only when what is drawn changed.
-    const key = JSON.stringify([w, this.duration, this.playhead, this.times, this.selected, this.drag && this.drag.t]);
-    if (key === this.drawn) return;
-    this.drawn = key;
-    svg.replaceChildren();
-    el('rect', { x: 0, y: 0, width: w, height: h, class: 'tl-bg' }, svg);
-    el('rect', { x: this.x(0), y: 18, width: Math.max(0, this.x(this.duration) - this.x(0)), height: 20, class: 'tl-motion' }, svg);
-    const span = this.span();
-    const step = span > 20 ? 5 : span > 8 ? 1 : 0.5;
-    for (let t = 0; t <= span + 1e-9; t += step) {
-      el('line', { x1: this.x(t), x2: this.x(t), y1: 38, y2: 44, class: 'tl-tick' }, svg);
-      const label = el('text', { x: this.x(t), y: 54, class: 'tl-label' }, svg);
-      label.textContent = Number.isInteger(t) ? `${t}s` : '';
+  dblclick(e) {
+    if (e.target.closest('[data-index]') || e.target.closest('[data-expand]')) return;
+    const r = e.currentTarget.getBoundingClientRect();
+    if (e.clientX - r.left < LABEL_W) return;
+    this.onAddAt(this.t(e.clientX));
+  }
+
+  wheel(e, onRuler) {
+    const r = this.svg.getBoundingClientRect();
+    if (e.shiftKey || Math.abs(e.deltaX) > Math.abs(e.deltaY)) {
+      e.preventDefault();
+      this.pan(((e.shiftKey ? e.deltaY : 0) + e.deltaX) / this.laneW() * this.view.span);
+    } else if (onRuler || e.ctrlKey) {
+      e.preventDefault();
+      this.zoom(Math.exp(e.deltaY * 0.0015), this.timeAtX(e.clientX - r.left));
     }
-    this.times.forEach((t0, i) => {
-      const t = this.drag && this.drag.kind === 'mark' && this.drag.index === i ? this.drag.t : t0;
-      const x = this.x(t);
+  }
+
+  // ---- drawing ----
+
+  // Where keyframe i is drawn (while dragged: where the pointer has it).
+  drawnTime(i) {
+    const d = this.drag;
+    if (d && d.kind === 'mark' && d.moved && (i === d.index || (this.sel.has(d.index) && this.sel.has(i)))) {
+      return this.keyframes[i].time + (d.t - this.keyframes[d.index].time);
+    }
+    return this.keyframes[i].time;
+  }
+
+  draw() {
+    this.drawRuler();
+    this.drawTracks();
+    this.drawPlayhead();
+  }
+
+  drawRuler() {
+    const svg = this.svg, w = this.width(), h = RULER_H;
+    svg.replaceChildren();
+    svg.setAttribute('height', h);
+    el('rect', { x: 0, y: 0, width: w, height: h, class: 'tl-bg' }, svg);
+    const clip = el('clipPath', { id: 'tl-ruler-clip' }, el('defs', {}, svg));
+    el('rect', { x: LABEL_W - 14, y: 0, width: w - LABEL_W + 14, height: h }, clip);
+    const g = el('g', { 'clip-path': 'url(#tl-ruler-clip)' }, svg);
+    const x0 = this.x(0);
+    el('rect', { x: x0, y: 18, width: Math.max(0, this.x(this.duration) - x0), height: 20, class: 'tl-motion' }, g);
+    el('rect', { x: this.x(this.duration), y: 18, width: Math.max(0, w - this.x(this.duration)), height: 20, class: 'tl-past-end' }, g);
+    const step = this.tickStep();
+    const first = Math.ceil(this.view.t0 / step) * step;
+    for (let t = first; t <= this.view.t0 + this.view.span + 1e-9; t += step) {
+      const tt = Math.round(t / step) * step;
+      el('line', { x1: this.x(tt), x2: this.x(tt), y1: 38, y2: 44, class: 'tl-tick' }, g);
+      const l = el('text', { x: this.x(tt), y: 54, class: 'tl-label' }, g);
+      l.textContent = label(tt, step);
+    }
+    const name = el('text', { x: 8, y: 32, class: 'tl-gutter' }, svg);
+    name.textContent = 'keyframes';
+    const hint = el('text', { x: 8, y: 50, class: 'tl-hint' }, svg);
+    hint.textContent = `${this.keyframes.length} · ${this.interpolation}`;
+    this.keyframes.forEach((k, i) => {
+      const t = this.drawnTime(i), x = this.x(t);
+      if (this.sel.has(i)) el('rect', { x: x - 9, y: 15, width: 18, height: 26, class: 'tl-sel-band' }, g);
       el('polygon', {
         points: `${x},18 ${x + 7},28 ${x},38 ${x - 7},28`,
-        class: 'tl-key' + (i === this.selected ? ' selected' : ''),
-        'data-index': i, 'data-testid': `keyframe-${i}`, 'data-time': t0,
-      }, svg);
+        class: 'tl-key' + (this.sel.has(i) ? ' selected' : ''),
+        'data-index': i, 'data-testid': `keyframe-${i}`, 'data-time': k.time,
+      }, g);
     });
+    if (this.insertAt !== null) {
+      const x = this.x(this.insertAt);
+      el('line', { x1: x, x2: x, y1: 14, y2: 46, class: 'tl-insert' }, g);
+      const b = el('g', { 'data-action': 'add', 'data-testid': 'timeline-add-here', class: 'tl-add' }, g);
+      el('rect', { x: x - 48, y: 1, width: 96, height: 14, rx: 3 }, b);
+      const t = el('text', { x, y: 11 }, b);
+      t.textContent = `+ key at ${this.insertAt.toFixed(2)} s`;
+    }
+    this.playheadEls = [el('line', { y1: 4, y2: 46, class: 'tl-playhead', 'data-testid': 'playhead-mark' }, g),
+      el('polygon', { class: 'tl-playhead-cap' }, g)];
+  }
+
+  // The rows: a track per limb, and per joint for an opened limb.
+  rows() {
+    const inMotion = new Set(this.joints);
+    const rows = [];
+    const grouped = new Set();
+    const groups = this.groups.map((g) => ({ name: g.name, joints: g.joints.filter((j) => inMotion.has(j)) }));
+    groups.push({ name: 'other', joints: this.joints.filter((j) => !this.groups.some((g) => g.joints.includes(j))) });
+    for (const g of groups) {
+      if (!g.joints.length) continue;
+      rows.push({ kind: 'limb', name: g.name, joints: g.joints, h: LIMB_H });
+      g.joints.forEach((j) => grouped.add(j));
+      if (this.expanded.has(g.name)) for (const j of g.joints) rows.push({ kind: 'joint', name: j, joints: [j], h: JOINT_H });
+    }
+    return rows;
+  }
+
+  drawTracks() {
+    const svg = this.tracks, w = this.width();
+    const rows = this.rows();
+    const H = rows.reduce((a, r) => a + r.h, 0);
+    svg.replaceChildren();
+    svg.setAttribute('height', Math.max(H, 1));
+    svg.setAttribute('width', w);
+    const clip = el('clipPath', { id: 'tl-lanes-clip' }, el('defs', {}, svg));
+    el('rect', { x: LABEL_W - 8, y: 0, width: w - LABEL_W + 8, height: H }, clip);
+    const back = el('g', {}, svg);
+    const lanes = el('g', { 'clip-path': 'url(#tl-lanes-clip)' }, svg);
+    const x0 = this.x(0), xEnd = this.x(this.duration);
+    const tMin = this.view.t0, tMax = this.view.t0 + this.view.span;
+    const index = new Map(this.joints.map((j, k) => [j, k]));
+    let y = 0;
+    rows.forEach((row, r) => {
+      const g = el('g', { 'data-row': `${row.kind}:${row.name}`, 'data-testid': `track-${row.kind}-${row.name.replace(/\s+/g, '-')}` }, back);
+      el('rect', { x: 0, y, width: w, height: row.h, class: `tl-row ${row.kind} ${r % 2 ? 'odd' : ''}` }, g);
+      if (row.kind === 'limb') {
+        const t = el('text', { x: 6, y: y + row.h / 2 + 4, class: 'tl-limb', 'data-expand': row.name,
+          'data-testid': `track-toggle-${row.name.replace(/\s+/g, '-')}` }, g);
+        t.textContent = `${this.expanded.has(row.name) ? '▾' : '▸'} ${row.name}`;
+      } else {
+        const t = el('text', { x: 18, y: y + row.h / 2 + 4, class: 'tl-joint' }, g);
+        t.textContent = this.nameOf(row.name);
+        const m = this.motors.get(row.name);
+        g.dataset.title = `${row.name}: ${(m.lower * 180 / Math.PI).toFixed(0)}° … ${(m.upper * 180 / Math.PI).toFixed(0)}°`;
+      }
+      el('rect', { x: x0, y: y + 1, width: Math.max(0, xEnd - x0), height: row.h - 2, class: 'tl-lane' }, lanes);
+      // Each joint's curve, scaled to its limits within the row.
+      row.joints.forEach((j, n) => {
+        const k = index.get(j), m = this.motors.get(j);
+        if (k === undefined || !m) return;
+        const keys = jointKeys(this.keyframes.map((f, i) => ({ ...f, time: this.drawnTime(i) }))
+          .sort((a, b) => a.time - b.time), k);
+        const Y = (v) => y + row.h - 3 - ((v - m.lower) / ((m.upper - m.lower) || 1)) * (row.h - 6);
+        const pts = [];
+        const push = (t) => pts.push(`${this.x(t).toFixed(1)},${Y(valueAt(keys, t, this.interpolation)).toFixed(1)}`);
+        push(tMin);
+        if (this.interpolation === 'smooth') {
+          const dt = this.view.span / (this.laneW() / 3);
+          for (let t = tMin; t <= tMax; t += dt) push(t);
+        }
+        for (const t of keys.times) if (t > tMin && t < tMax) push(t);
+        push(tMax);
+        if (this.interpolation === 'smooth') pts.sort((a, b) => parseFloat(a) - parseFloat(b));
+        const color = COLORS[n % COLORS.length];
+        el('path', { d: `M${pts.join(' L')}`, class: 'tl-curve', stroke: color, 'data-joint': j }, lanes);
+        if (row.kind === 'joint' && m.lower < 0 && m.upper > 0) {
+          el('line', { x1: LABEL_W, x2: w, y1: Y(0), y2: Y(0), class: 'tl-zero' }, lanes);
+        }
+      });
+      // The keyframes that set this row's joints.
+      const cols = row.joints.map((j) => index.get(j)).filter((k) => k !== undefined);
+      this.keyframes.forEach((f, i) => {
+        if (f.mask && f.mask.length && !cols.some((k) => f.mask[k])) return;
+        const x = this.x(this.drawnTime(i));
+        const value = row.kind === 'joint' ? f.position[cols[0]] : null;
+        const m = row.kind === 'joint' ? this.motors.get(row.name) : null;
+        const cy = m ? y + row.h - 3 - ((value - m.lower) / ((m.upper - m.lower) || 1)) * (row.h - 6) : y + row.h / 2;
+        el('circle', { cx: x, cy, r: 4, class: 'tl-dot' + (this.sel.has(i) ? ' selected' : ''), 'data-index': i }, lanes);
+      });
+      y += row.h;
+    });
+    if (this.insertAt !== null) {
+      const x = this.x(this.insertAt);
+      el('line', { x1: x, x2: x, y1: 0, y2: H, class: 'tl-insert' }, lanes);
+    }
+    this.trackPlayhead = el('line', { y1: 0, y2: H, class: 'tl-playhead' }, lanes);
+  }
+
+  drawPlayhead() {
+    if (!this.playheadEls) return;
     const px = this.x(this.playhead);
-    el('line', { x1: px, x2: px, y1: 4, y2: 46, class: 'tl-playhead', 'data-testid': 'playhead-mark' }, svg);
-    el('polygon', { points: `${px - 5},2 ${px + 5},2 ${px},9`, class: 'tl-playhead-cap' }, svg);
+    const [line, cap] = this.playheadEls;
+    line.setAttribute('x1', px);
+    line.setAttribute('x2', px);
+    cap.setAttribute('points', `${px - 5},2 ${px + 5},2 ${px},9`);
+    if (this.trackPlayhead) { this.trackPlayhead.setAttribute('x1', px); this.trackPlayhead.setAttribute('x2', px); }
   }
 }

@@ -127,3 +127,59 @@ export function limbs(robot) {
   return [...groups.entries()].sort((a, b) => rank(a[0]) - rank(b[0]))
     .map(([name, joints]) => ({ name, joints }));
 }
+
+// A readable name from a joint's or sensor's code in the description ("m01.neckP" -> "neck
+// pitch", "s80.headTopF" -> "head top front"): the code's prefix dropped, camel case split, the
+// description's abbreviations spelled out. Unknown words are kept as they are.
+const WORDS = {
+  l: 'left', r: 'right', y: 'yaw', p: 'pitch', f: 'front', b: 'back', sh: 'shoulder',
+  ank: 'ankle', up: 'upper', low: 'lower', in: 'inner', out: 'outer', forearm: 'forearm',
+  butt: 'buttock',
+};
+const JOINT_LAST = { r: 'roll' };   // a trailing R of a joint is its roll axis, not "right"
+export function readableName(code, kind = 'joint') {
+  const body = String(code).replace(/^[a-z]\d+\./, '');
+  const words = body.replace(/([a-z])([A-Z])/g, '$1 $2').replace(/([A-Z])([A-Z][a-z])/g, '$1 $2')
+    .split(/[\s_]+/).filter(Boolean);
+  return words.map((w, i) => {
+    const k = w.toLowerCase();
+    if (kind === 'joint' && i === words.length - 1 && i > 0 && JOINT_LAST[k]) return JOINT_LAST[k];
+    return WORDS[k] || k;
+  }).join(' ');
+}
+
+// 4x4 row-major helpers for the zero pose (no three.js here: the page works before it loads).
+const mul = (a, b) => {
+  const o = new Array(16).fill(0);
+  for (let r = 0; r < 4; ++r) for (let c = 0; c < 4; ++c) for (let k = 0; k < 4; ++k) o[r * 4 + c] += a[r * 4 + k] * b[k * 4 + c];
+  return o;
+};
+function frame({ xyz, rpy }) {
+  // URDF rpy: R = Rz(yaw) Ry(pitch) Rx(roll).
+  const [r, p, y] = rpy, cr = Math.cos(r), sr = Math.sin(r), cp = Math.cos(p), sp = Math.sin(p);
+  const cy = Math.cos(y), sy = Math.sin(y);
+  return [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr, xyz[0],
+    sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr, xyz[1],
+    -sp, cp * sr, cp * cr, xyz[2], 0, 0, 0, 1];
+}
+// Each link's frame in the root's with every joint at 0: link name -> { point(p), dir(d) }.
+export function zeroPose(robot) {
+  const T = new Map([[robot.root, [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]]]);
+  let grew = true;
+  while (grew) {
+    grew = false;
+    for (const j of robot.joints) {
+      if (T.has(j.child) || !T.has(j.parent)) continue;
+      T.set(j.child, mul(T.get(j.parent), frame(j.origin)));
+      grew = true;
+    }
+  }
+  const out = new Map();
+  for (const [name, m] of T) {
+    out.set(name, {
+      point: (v) => [0, 1, 2].map((r) => m[r * 4] * v[0] + m[r * 4 + 1] * v[1] + m[r * 4 + 2] * v[2] + m[r * 4 + 3]),
+      dir: (v) => [0, 1, 2].map((r) => m[r * 4] * v[0] + m[r * 4 + 1] * v[1] + m[r * 4 + 2] * v[2]),
+    });
+  }
+  return out;
+}
