@@ -48,10 +48,11 @@ std::string pm(const Stat& s, int digits, double scale = 1.0) {
 }  // namespace
 
 Result<Config> make_config(const std::string& kernel, bool residual, double gamma, bool symmetry,
-                           bool balance, double context_floor, bool decompose,
-                           bool pattern_scales) {
+                           bool balance, double context_floor, bool decompose, bool pattern_scales,
+                           bool derive_parts) {
   if (kernel == "protocol") {
-    if (residual || gamma >= 0.0 || symmetry || balance || decompose || pattern_scales) {
+    if (residual || gamma >= 0.0 || symmetry || balance || decompose || pattern_scales ||
+        derive_parts) {
       return make_error("the protocol reader takes no refinements");
     }
     Config c;
@@ -76,6 +77,10 @@ Result<Config> make_config(const std::string& kernel, bool residual, double gamm
     return make_error("pattern scales need the averaging kernel (tbt-avg)");
   }
   c.options.pattern_scales = pattern_scales;
+  if (derive_parts && *k != interp::Kernel::kTbtNormalised && *k != interp::Kernel::kTbtAverage) {
+    return make_error("derived parts need a kernel that superposes whole (tbt-norm, tbt-avg)");
+  }
+  c.options.derive_parts = derive_parts;
   c.name = kernel;
   if (residual) c.name += "+residual";
   if (gamma >= 0.0) c.name += "+gamma";
@@ -83,6 +88,7 @@ Result<Config> make_config(const std::string& kernel, bool residual, double gamm
   if (balance) c.name += "+balance";
   if (decompose) c.name += "+decompose";
   if (pattern_scales) c.name += "+pscale";
+  if (derive_parts) c.name += "+derive";
   if (context_floor <= 0.0) {
     c.name += "+nofloor";
   } else if (context_floor != interp::kDefaultContextFloor) {
@@ -93,8 +99,9 @@ Result<Config> make_config(const std::string& kernel, bool residual, double gamm
 
 Config recommended_config() {
   const interp::Options o = interp::recommended_options();
-  Config c = *make_config(interp::kernel_name(o.kernel), o.residual, o.projection_gamma, o.symmetry,
-                          o.balance, o.context_floor, o.decompose, o.pattern_scales);
+  Config c =
+      *make_config(interp::kernel_name(o.kernel), o.residual, o.projection_gamma, o.symmetry,
+                   o.balance, o.context_floor, o.decompose, o.pattern_scales, o.derive_parts);
   c.options = o;  // every field, not only those the name spells
   return c;
 }
@@ -123,6 +130,10 @@ std::vector<Config> standard_configs(double gamma, double context_floor) {
   out.push_back(*make_config("tbt-avg", false, -1.0, false, false, context_floor, true));
   out.push_back(*make_config("tbt-avg", false, -1.0, false, false, context_floor, false, true));
   out.push_back(*make_config("tbt-avg", false, -1.0, false, false, context_floor, true, true));
+  out.push_back(
+      *make_config("tbt-avg", false, -1.0, false, false, context_floor, false, false, true));
+  out.push_back(
+      *make_config("tbt-avg", false, -1.0, false, false, context_floor, true, false, true));
   out.push_back(*make_config("protocol", false, -1.0, false, false));
   return out;
 }

@@ -27,9 +27,8 @@ namespace fs = std::filesystem;
 constexpr const char* kUsage =
     "usage:\n"
     "  tbt-teach --teacher FILE [--robot DIR] [--kernel tbt-avg|tbt-norm|tbt|naive|knn|protocol]\n"
-    "            [--knn-k K] [--residual] [--decompose] [--pattern-scales] [--gamma G] "
-    "[--symmetry]\n"
-    "            [--balance]\n"
+    "            [--knn-k K] [--residual] [--decompose] [--pattern-scales] [--derive-parts]\n"
+    "            [--gamma G] [--symmetry] [--balance]\n"
     "            [--max-change RAD]\n"
     "            [--context-floor RAD] [--intensity peak|integral] [--seed N] [--out CSV]\n"
     "            [--joint-noise RAD] [--tilt-noise RAD]\n"
@@ -259,7 +258,8 @@ int main(int argc, char** argv) {
                         "intensity", "seed", "seeds", "out", "jobs", "configs", "bins", "editor",
                         "from", "context-floor", "joint-noise", "tilt-noise"},
                        {"residual", "no-residual", "decompose", "no-decompose", "pattern-scales",
-                        "no-pattern-scales", "symmetry", "balance", "sweep", "check", "help"});
+                        "no-pattern-scales", "derive-parts", "no-derive-parts", "symmetry",
+                        "balance", "sweep", "check", "help"});
   if (!parsed) return usage_error(parsed.error().message);
   const cli::Args& args = *parsed;
   if (args.flag("help")) {
@@ -294,6 +294,9 @@ int main(int argc, char** argv) {
   if (args.flag("pattern-scales") && args.flag("no-pattern-scales")) {
     return usage_error("--pattern-scales and --no-pattern-scales together");
   }
+  if (args.flag("derive-parts") && args.flag("no-derive-parts")) {
+    return usage_error("--derive-parts and --no-derive-parts together");
+  }
   const std::string kernel = args.get("kernel", interp::kernel_name(recommended.kernel));
   // The recommended pattern scales go with the kernel they are for; asked for, they must fit it.
   const bool pattern_scales =
@@ -305,7 +308,10 @@ int main(int argc, char** argv) {
       args.has("gamma") ? *gamma : recommended.projection_gamma,
       recommended.symmetry || args.flag("symmetry"), recommended.balance || args.flag("balance"),
       *floor, (recommended.decompose || args.flag("decompose")) && !args.flag("no-decompose"),
-      pattern_scales);
+      pattern_scales,
+      ((recommended.derive_parts && kernel == interp::kernel_name(recommended.kernel)) ||
+       args.flag("derive-parts")) &&
+          !args.flag("no-derive-parts"));
   if (!config) return usage_error(config.error().message);
   config->options.knn_k = static_cast<int>(*knn_k);
   config->options.max_change = *max_change;

@@ -577,7 +577,7 @@ Result<double> ExampleSet::pattern_context_scale(std::span<const float> pattern,
   return make_error("pattern_context_scale: no such taught pattern");
 }
 
-Result<ExampleSet::Cover> ExampleSet::cover(std::span<const float> touch) const {
+Result<ExampleSet::Cover> ExampleSet::cover(std::span<const float> touch, bool strict) const {
   if (touch.size() != sensors_) {
     return make_error(cat("cover: ", touch.size(), " touch values, expected ", sensors_));
   }
@@ -596,7 +596,9 @@ Result<ExampleSet::Cover> ExampleSet::cover(std::span<const float> touch) const 
       bool inside = true;
       for (std::size_t w = 0; w < words_; ++w) inside = inside && (pm[w] & ~qmask[w]) == 0;
       if (!inside) continue;
-      out.whole = out.whole || std::equal(pm, pm + words_, qmask);
+      const bool whole = std::equal(pm, pm + words_, qmask);
+      out.whole = out.whole || whole;
+      if (strict && whole) continue;
       for (std::size_t w = 0; w < words_; ++w) covered[w] |= pm[w];
     }
   }

@@ -16,6 +16,7 @@ std::string Options::describe() const {
     << " decompose=" << decompose;
   // Only when on, so that the line stored with earlier examples still reads the same.
   if (pattern_scales) s << " pattern_scales=1";
+  if (derive_parts) s << " derive_parts=1";
   return s.str();
 }
 
@@ -58,7 +59,10 @@ Interpreter::Interpreter(const robot::Description& robot, Options options)
       options_(options),
       examples_(robot.sensor_count(), robot.motor_count() + 2 + (options.cog_velocity ? 3 : 0),
                 robot.motor_count()),
-      mirror_(mirror_pairs(robot)) {
+      mirror_(mirror_pairs(robot)),
+      derived_(robot.sensor_count(), robot.motor_count() + 2 + (options.cog_velocity ? 3 : 0),
+               robot.motor_count()) {
+  derived_.set_context_floor(options.context_floor);
   examples_.set_context_floor(options.context_floor);
   examples_.set_pattern_scales(options.pattern_scales && options.kernel == Kernel::kTbtAverage);
   scratch_.change.reserve(robot.motor_count());
@@ -68,14 +72,82 @@ std::size_t Interpreter::context_size() const {
   return examples_.context_size();
 }
 
+namespace {
+
+bool derives(const Options& o) {
+  return o.derive_parts && (o.kernel == Kernel::kTbtNormalised || o.kernel == Kernel::kTbtAverage);
+}
+
+std::vector<std::uint16_t> pressed_sensors(std::span<const float> touch) {
+  std::vector<std::uint16_t> out;
+  for (std::size_t s = 0; s < touch.size(); ++s) {
+    if (touch[s] > 0.0f) out.push_back(static_cast<std::uint16_t>(s));
+  }
+  return out;
+}
+
+}  // namespace
+
 Result<void> Interpreter::add(const Example& example) {
-  return examples_.add(example);
+  if (auto r = examples_.add(example); !r) return r;
+  if (derives(options_)) pressed_of_.emplace_back(example.id, pressed_sensors(example.touch));
+  return {};
+}
+
+Result<void> Interpreter::derive_from(std::uint64_t id) {
+  const auto x = examples_.get(id);
+  if (!x) return {};
+  auto cover = examples_.cover(x->touch, true);
+  if (!cover) return std::unexpected(cover.error());
+  std::vector<float> known(x->touch.size(), 0.0f);
+  std::vector<float> rest(x->touch.size(), 0.0f);
+  std::vector<std::uint16_t> rest_sensors;
+  for (std::size_t s = 0; s < x->touch.size(); ++s) {
+    if (!(x->touch[s] > 0.0f)) continue;
+    if (cover->covered[s] != 0) {
+      known[s] = x->touch[s];
+    } else {
+      rest[s] = x->touch[s];
+      rest_sensors.push_back(static_cast<std::uint16_t>(s));
+    }
+  }
+  if (rest_sensors.empty() || rest_sensors.size() == pressed_sensors(x->touch).size()) return {};
+  const std::pair<std::uint64_t, std::vector<std::uint16_t>> key{id, rest_sensors};
+  if (std::ranges::find(derived_from_, key) != derived_from_.end()) return {};
+  derived_from_.push_back(key);
+  Prediction part;
+  if (auto r = examples_.predict(options_.kernel, known, x->context, part, options_.knn_k); !r) {
+    return r;
+  }
+  Example d{next_derived_id_++, std::move(rest), x->context, x->change};
+  for (std::size_t j = 0; j < d.change.size(); ++j) d.change[j] -= part.change[j];
+  return derived_.add(d);
 }
 
 Result<void> Interpreter::interpret(std::span<const float> touch, std::span<const double> context,
                                     Prediction& out) const {
   auto r = examples_.predict(options_.kernel, touch, context, out, options_.knn_k);
   if (!r) return r;
+  if (derives(options_) && derived_.size() > 0) {
+    // The derived parts answer for the pressed sensors no taught pattern covers.
+    auto cover = examples_.cover(touch);
+    if (!cover) return std::unexpected(cover.error());
+    std::vector<float> rest(touch.size(), 0.0f);
+    bool any = false;
+    for (std::size_t s = 0; s < touch.size(); ++s) {
+      if (touch[s] > 0.0f && cover->covered[s] == 0) {
+        rest[s] = touch[s];
+        any = true;
+      }
+    }
+    if (any) {
+      Prediction part;
+      if (auto d = derived_.predict(options_.kernel, rest, context, part, options_.knn_k); !d) {
+        return d;
+      }
+      for (std::size_t j = 0; j < out.change.size(); ++j) out.change[j] += part.change[j];
+    }
+  }
   const std::size_t m = robot_.motor_count();
   std::span<const double> posture = context.subspan(0, m);
   std::span<double> change(out.change.data(), m);
@@ -165,6 +237,16 @@ Result<Interpreter::Taught> Interpreter::teach(std::uint64_t id, std::span<const
     }
     for (std::size_t j = 0; j < e.change.size(); ++j) e.change[j] = shown[j] - others.change[j];
     if (auto r = examples_.set_change(id, e.change); !r) return std::unexpected(r.error());
+  }
+  if (derives(options_)) {
+    // This example's own parts, and those of every taught touch its pattern is part of.
+    const std::vector<std::uint16_t> own = pressed_sensors(e.touch);
+    pressed_of_.emplace_back(id, own);
+    for (const auto& [other, sensors] : pressed_of_) {
+      if (sensors.size() <= own.size() && other != id) continue;
+      if (other != id && !std::ranges::includes(sensors, own)) continue;
+      if (auto r = derive_from(other); !r) return std::unexpected(r.error());
+    }
   }
   taught.stored = e.change;
   taught.touch = e.touch;

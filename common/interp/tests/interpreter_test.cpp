@@ -7,7 +7,9 @@
 namespace tbt::interp {
 namespace {
 
-const robot::Description& robot() { return robot::Description::shipped(); }
+const robot::Description& robot() {
+  return robot::Description::shipped();
+}
 
 std::vector<float> touch(std::initializer_list<std::pair<int, float>> pressed) {
   std::vector<float> t(robot().sensor_count(), 0.0f);
@@ -48,7 +50,8 @@ TEST(Interpreter, ResidualOptionReproducesATaughtChangeExactly) {
     Prediction p;
     ASSERT_TRUE(in.interpret(t2, c, p));
     double err = 0.0;
-    for (std::size_t j = 0; j < p.change.size(); ++j) err = std::max(err, std::abs(p.change[j] - shown2[j]));
+    for (std::size_t j = 0; j < p.change.size(); ++j)
+      err = std::max(err, std::abs(p.change[j] - shown2[j]));
     if (residual) {
       EXPECT_LT(err, 1e-9) << "the residual option must reproduce the taught change";
       // What was stored is the shown change minus what the first example predicted there.
@@ -150,11 +153,55 @@ TEST(Interpreter, DecomposeTeachesOnlyThePartNoTaughtPatternCovers) {
   EXPECT_EQ(first->touch, ab);
 }
 
+// Two instructions first pressed together are taught whole; later one of them is taught alone.
+// With derived parts the other alone then means what the whole added to it (the whole minus the
+// part, at the whole's posture), until it is taught itself; without, it means nothing.
+TEST(Interpreter, DerivedPartsTellAnInstructionFirstTaughtTogetherWithAnother) {
+  const auto a = touch({{3, 0.5f}});
+  const auto b = touch({{40, 0.6f}});
+  const auto ab = touch({{3, 0.5f}, {40, 0.6f}});
+  const auto c = context(0.2);
+  const std::size_t hip = *robot().motor_index("m06.lHipP");
+  const std::size_t neck = *robot().motor_index("m00.neckY");
+  const auto both = change({{"m06.lHipP", 0.3}, {"m00.neckY", -0.2}});
+  for (bool derive : {false, true}) {
+    Options o;
+    o.derive_parts = derive;
+    o.clamp_limits = false;
+    Interpreter in(robot(), o);
+    ASSERT_TRUE(in.teach(1, ab, c, both));
+    Prediction alone;
+    ASSERT_TRUE(in.interpret(b, c, alone));
+    EXPECT_TRUE(std::ranges::all_of(alone.change, [](double v) { return v == 0.0; }))
+        << "nothing is known of either part yet";
+    ASSERT_TRUE(in.teach(2, a, context(0.4), change({{"m06.lHipP", 0.3}})));
+    ASSERT_TRUE(in.interpret(b, context(0.4), alone));
+    if (!derive) {
+      EXPECT_TRUE(std::ranges::all_of(alone.change, [](double v) { return v == 0.0; }));
+      EXPECT_EQ(in.derived().size(), 0u);
+      continue;
+    }
+    EXPECT_NEAR(alone.change[neck], -0.2, 1e-9) << "the whole minus the part taught alone";
+    EXPECT_NEAR(alone.change[hip], 0.0, 1e-9);
+    // The whole still means itself, the taught part too (the derived one fills no covered sensor).
+    Prediction whole;
+    ASSERT_TRUE(in.interpret(ab, c, whole));
+    EXPECT_NEAR(whole.change[hip], 0.3, 1e-9);
+    EXPECT_NEAR(whole.change[neck], -0.2, 1e-9);
+    // Taught otherwise, the part's own example shadows the derived one.
+    ASSERT_TRUE(in.teach(3, b, c, change({{"m00.neckY", 0.1}})));
+    ASSERT_TRUE(in.interpret(b, c, alone));
+    EXPECT_NEAR(alone.change[neck], 0.1, 1e-9);
+    EXPECT_EQ(in.derived().size(), 1u) << "derived once";
+  }
+}
+
 TEST(Interpreter, ClampingNeverInventsAMoveFromANoisyPosture) {
   Interpreter in(robot(), Options{});
   auto c = context();
   // The knee a hair past its lower limit, as a servo reads it: nothing taught, nothing moves.
-  c[*robot().motor_index("m07.lKnee")] = robot().motor_joint(*robot().motor_index("m07.lKnee")).lower - 1e-4;
+  c[*robot().motor_index("m07.lKnee")] =
+      robot().motor_joint(*robot().motor_index("m07.lKnee")).lower - 1e-4;
   Prediction p;
   ASSERT_TRUE(in.interpret(touch({{3, 0.5f}}), c, p));
   for (double v : p.change) EXPECT_EQ(v, 0.0);

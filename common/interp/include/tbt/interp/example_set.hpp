@@ -134,7 +134,8 @@ class ExampleSet {
     std::vector<char> covered;
     bool whole = false;
   };
-  Result<Cover> cover(std::span<const float> touch) const;
+  // `strict`: only patterns smaller than the pressed set cover (Interpreter's derived parts).
+  Result<Cover> cover(std::span<const float> touch, bool strict = false) const;
 
   // Bytes held per example (for the memory benchmark), amortised.
   double bytes_per_example() const;

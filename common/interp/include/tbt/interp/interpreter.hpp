@@ -46,6 +46,15 @@ struct Options {
   // stop deciding which taught posture is nearest, so a meaning that changes with the posture is
   // told by the joints where it changes.
   bool pattern_scales = false;
+  // tbt-norm, tbt-avg: what a taught touch says about its parts is kept, apart, for the parts
+  // nothing taught covers. Whenever a touch made of several sensors is taught, or one of its parts
+  // is, the part no smaller taught pattern covers is derived: its sensors' touch with the
+  // touch's change minus what the covered part predicts, at the touch's posture. A derived part
+  // answers only sensors that no taught pattern covers, and a taught example of it shadows it.
+  // Why: two instructions first pressed together and taught whole never became known alone, and
+  // each alone had to be taught again. Derived parts live in memory only (rebuilt by teaching,
+  // not loaded: tbt-interpreter does not offer the option).
+  bool derive_parts = false;
 
   // One line naming every option, stored with each example taught under it.
   std::string describe() const;
@@ -89,6 +98,7 @@ class Interpreter {
   const robot::Description& robot() const { return robot_; }
   std::size_t context_size() const;  // motors + 2 (+ 3 with cog_velocity)
   const ExampleSet& examples() const { return examples_; }
+  const ExampleSet& derived() const { return derived_; }  // derive_parts: the derived parts
 
   // Adds a stored example (e.g. loaded from the database). Rejects bad input, changes nothing then.
   Result<void> add(const Example& example);
@@ -112,10 +122,22 @@ class Interpreter {
   // reproduces `shown` exactly here. With the decompose option a touch partly covered by taught
   // patterns (and not itself one) is stored as its uncovered part, with shown minus the covered
   // part's kernel prediction, so that the whole touch reproduces `shown` here too.
+  // With derive_parts, the parts the example tells (Options::derive_parts) are derived after it
+  // is stored.
   Result<Taught> teach(std::uint64_t id, std::span<const float> touch,
                        std::span<const double> context, std::span<const double> shown);
 
  private:
+  // derive_parts: the parts of example `id` that no smaller taught pattern covers, derived from
+  // it (once per example and part).
+  Result<void> derive_from(std::uint64_t id);
+  // derive_parts: the pressed sensors of every taught example, by id, to find the touches a new
+  // pattern is part of without reading every example.
+  std::vector<std::pair<std::uint64_t, std::vector<std::uint16_t>>> pressed_of_;
+  std::vector<std::pair<std::uint64_t, std::vector<std::uint16_t>>> derived_from_;
+  ExampleSet derived_;
+  std::uint64_t next_derived_id_ = 1;
+
   const robot::Description& robot_;
   Options options_;
   ExampleSet examples_;
