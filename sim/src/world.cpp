@@ -71,6 +71,10 @@ struct SelfCollisionFilter final : btOverlapFilterCallback {
   }
 };
 
+void clear_applied_impulses(btMultiBodyConstraint& c) {
+  for (int row = 0; row < c.getNumRows(); ++row) c.internalSetAppliedImpulse(row, 0.0);
+}
+
 // A contact or finger force on the robot's surface, in a link's URDF frame.
 struct SurfaceForce {
   int link;
@@ -84,7 +88,10 @@ struct SurfaceForce {
 struct World::Impl {
   btDefaultCollisionConfiguration config;
   btCollisionDispatcher dispatcher{&config};
-  btDbvtBroadphase broadphase;
+  // Exact AABBs: btDbvtBroadphase keeps a pair while its proxies' AABBs fattened by 5 cm overlap,
+  // which for a robot half a metre tall is most of them (257 pairs in the narrowphase each step
+  // standing, 67 with this one); thirty proxies make its n^2 sweep cheap.
+  btSimpleBroadphase broadphase;
   btMultiBodyConstraintSolver solver;
   std::unique_ptr<btMultiBodyDynamicsWorld> world;
   std::unique_ptr<btMultiBody> body;
@@ -168,6 +175,10 @@ Result<void> World::build() {
                                                         &im.config);
   im.world->setGravity(btVector3(0, 0, -kGravity));
   im.world->getSolverInfo().m_numIterations = options_.solver_iterations;
+  // Warm-start the servo and joint-limit rows from the last step's impulses, as the contacts
+  // already are: the legs on the floor (a closed chain) then converge in 10 iterations as they
+  // did in 20 without it (WorldPhysics.AStandingRobotIsStill).
+  im.world->getSolverInfo().m_solverMode |= SOLVER_USE_ARTICULATED_WARMSTARTING;
 
   support_pads_ = robot::support_sensors(description_);
 
@@ -320,12 +331,14 @@ Result<void> World::build() {
     im.motor_bullet_link[k] = bl;
     auto motor = std::make_unique<btMultiBodyJointMotor>(im.body.get(), bl, 0.0,
                                                          joint.max_effort * options_.step);
+    motor->finalizeMultiDof();  // its rows' storage, which reset() clears before any step
     im.motors[k] = motor.get();
     im.world->addMultiBodyConstraint(motor.get());
     im.constraints.push_back(std::move(motor));
     if (joint.type != robot::JointType::kContinuous) {
       auto limit = std::make_unique<btMultiBodyJointLimitConstraint>(im.body.get(), bl, joint.lower,
                                                                      joint.upper);
+      limit->finalizeMultiDof();
       // Added to the world only while the joint is near a limit (see update_limits()).
       im.limits[k] = limit.get();
       im.constraints.push_back(std::move(limit));
@@ -416,6 +429,8 @@ void World::reset(const std::vector<double>& posture,
   }
   im.body->clearForcesAndTorques();
   im.body->clearVelocities();
+  // The servo and limit rows warm-start from these: a reset run is the same as a fresh one.
+  for (auto& c : im.constraints) clear_applied_impulses(*c);
   im.body->forwardKinematics(im.scratch_q, im.scratch_m);
   im.body->updateCollisionObjectWorldTransforms(im.scratch_q, im.scratch_m);
   // Forget contacts from before the reset.
@@ -707,6 +722,7 @@ void World::update_limits() {
     const bool near = q < joint.lower + margin || q > joint.upper - margin;
     if (near != im.limit_active[k]) {
       if (near) {
+        clear_applied_impulses(*im.limits[k]);  // not the impulse of its last time at the limit
         im.world->addMultiBodyConstraint(im.limits[k]);
       } else {
         im.world->removeMultiBodyConstraint(im.limits[k]);

@@ -231,6 +231,47 @@ TEST_F(WorldPhysics, AfterABalancedPostureChangeItSettlesWithinAFractionOfASecon
   }
 }
 
+TEST_F(WorldPhysics, AStandingRobotIsStill) {
+  // The two legs on the floor are a closed chain: a solver that does not converge there leaves
+  // the hip rolls pushing against each other and the ankles and hips vibrating (with 10
+  // iterations and no warm start of the servo rows: ±1.8 N m, 0.1 rad/s in a lean).
+  for (const auto& posture : balanced_postures()) {
+    go_to(posture);
+    run(1.0);
+    const std::size_t n = robot_->motor_count();
+    std::vector<double> sum(n, 0.0), sum2(n, 0.0);
+    double fastest = 0.0;
+    std::string fastest_joint;
+    constexpr int kSteps = 500;
+    for (int i = 0; i < kSteps; ++i) {
+      world_->step();
+      for (std::size_t k = 0; k < n; ++k) {
+        const double v = std::abs(world_->joint_velocity(k));
+        if (v > fastest) {
+          fastest = v;
+          fastest_joint = robot_->motor_joint(k).name;
+        }
+        sum[k] += world_->joint_effort(k);
+        sum2[k] += world_->joint_effort(k) * world_->joint_effort(k);
+      }
+    }
+    double ringing = 0.0;  // the largest standard deviation of a servo's torque, N m
+    std::string ringing_joint;
+    for (std::size_t k = 0; k < n; ++k) {
+      const double mean = sum[k] / kSteps;
+      const double sd = std::sqrt(std::max(0.0, sum2[k] / kSteps - mean * mean));
+      if (sd > ringing) {
+        ringing = sd;
+        ringing_joint = robot_->motor_joint(k).name;
+      }
+    }
+    std::printf("[physics] %-18s still: fastest joint %.4f rad/s (%s), torque s.d. %.4f N m (%s)\n",
+                posture.name, fastest, fastest_joint.c_str(), ringing, ringing_joint.c_str());
+    EXPECT_LT(fastest, 0.02) << posture.name << ": " << fastest_joint;
+    EXPECT_LT(ringing, 0.06) << posture.name << ": " << ringing_joint;
+  }
+}
+
 TEST_F(WorldPhysics, ServosKeepTheirSpeedAndTorqueLimits) {
   world_->reset();
   run(0.5);
@@ -599,10 +640,12 @@ TEST(WorldTouch, AbsurdStimuliAreRefusedWithTheirReason) {
     change(t);
     return world.check_touch(t);
   };
-  EXPECT_NE(with([](tbt::sim::Touch& t) { t.point.x() = std::nan(""); }).find("point"), std::string::npos);
+  EXPECT_NE(with([](tbt::sim::Touch& t) { t.point.x() = std::nan(""); }).find("point"),
+            std::string::npos);
   EXPECT_NE(with([](tbt::sim::Touch& t) { t.point.z() = 3.0; }).find("within"), std::string::npos);
   EXPECT_NE(with([](tbt::sim::Touch& t) { t.force = 1e30; }).find("force"), std::string::npos);
-  EXPECT_NE(with([](tbt::sim::Touch& t) { t.force = std::nan(""); }).find("force"), std::string::npos);
+  EXPECT_NE(with([](tbt::sim::Touch& t) { t.force = std::nan(""); }).find("force"),
+            std::string::npos);
   EXPECT_NE(with([](tbt::sim::Touch& t) { t.duration = 1e9; }).find("duration"), std::string::npos);
   EXPECT_NE(with([](tbt::sim::Touch& t) { t.normal = Eigen::Vector3d::Zero(); }).find("normal"),
             std::string::npos);
@@ -629,8 +672,7 @@ TEST(WorldReset, AnImpossiblePoseIsRefusedWithItsReason) {
   posture[3] = std::nan("");
   EXPECT_NE(world.check_reset(posture, std::nullopt).find(d->motor_joint(3).name),
             std::string::npos);
-  EXPECT_NE(world.check_reset(std::vector<double>(d->motor_count() + 1, 0.0), std::nullopt),
-            "");
+  EXPECT_NE(world.check_reset(std::vector<double>(d->motor_count() + 1, 0.0), std::nullopt), "");
   Eigen::Isometry3d base = world.standing_base();
   base.translation().x() = std::nan("");
   EXPECT_NE(world.check_reset({}, base).find("position"), std::string::npos);

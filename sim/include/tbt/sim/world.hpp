@@ -24,7 +24,9 @@ using JointMode = robot_io::JointMode;
 
 struct WorldOptions {
   double step = 0.001;  // physics step, s
-  int solver_iterations = 20;
+  // Enough for the legs on the floor to be still, with the servo rows warm-started (sim/README.md,
+  // Model).
+  int solver_iterations = 10;
   bool skin = true;  // compute the tactile skin (off: the bare-physics baseline)
   bool imu = true;
   std::uint64_t seed = 1;          // sensor noise; same seed, same run
