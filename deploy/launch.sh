@@ -70,10 +70,14 @@ interpreter_args=(--user "${TBT_USER:-default}")
 editor_args=(--http-port "${TBT_EDITOR_PORT:-8080}" --http-host "${TBT_EDITOR_HOST:-127.0.0.1}")
 [[ -n ${TBT_USER:-} ]] && editor_args+=(--user "$TBT_USER")
 data_dir=${TBT_DATA_DIR:-$HOME/.local/share/tbt}
-recording() {  # a new recording file per start, under the data dir
+recording() {  # a new recording per start, under the data dir
   mkdir -p "$data_dir/recordings"
   echo "$data_dir/recordings/$(date -u +%Y%m%dT%H%M%SZ)-$$.mcap"
 }
+# The main job's recording cannot fill the disk: a file per 10 minutes, the oldest of the
+# directory's recordings deleted past TBT_RECORD_KEEP, and none written below TBT_RECORD_MIN_FREE.
+record_args=(--split-duration "${TBT_RECORD_SPLIT_S:-600}" --keep "${TBT_RECORD_KEEP:-4G}"
+             --min-free "${TBT_RECORD_MIN_FREE:-1G}")
 if [[ -n ${TBT_DATA_DIR:-} ]]; then
   interpreter_args+=(--data-dir "$TBT_DATA_DIR")
   editor_args+=(--data-dir "$TBT_DATA_DIR")
@@ -100,7 +104,7 @@ case $role in
     start tbt-sim "$build/sim/tbt-sim" "${robot_args[@]}" "$@"
     start tbt-interpreter "$build/services/interpreter/tbt-interpreter" "${robot_args[@]}" "${interpreter_args[@]}"
     start tbt-editor "$build/services/editor/tbt-editor" "${robot_args[@]}" "${editor_args[@]}"
-    start tbt-recorder "$build/services/recorder/tbt-recorder" record --out "$(recording)"
+    start tbt-recorder "$build/services/recorder/tbt-recorder" record --out "$(recording)" "${record_args[@]}"
     start tbt-monitor "$build/services/monitor/tbt-monitor"
     wait_for_peers
     echo "tbt: the editor: $editor_url/ (page), $editor_url/api/state (API)"
@@ -116,11 +120,11 @@ case $role in
   workstation)
     start tbt-interpreter "$build/services/interpreter/tbt-interpreter" "${robot_args[@]}" "${interpreter_args[@]}"
     start tbt-editor "$build/services/editor/tbt-editor" "${robot_args[@]}" "${editor_args[@]}"
-    start tbt-recorder "$build/services/recorder/tbt-recorder" record --out "$(recording)"
+    start tbt-recorder "$build/services/recorder/tbt-recorder" record --out "$(recording)" "${record_args[@]}"
     wait_for_peers
     echo "tbt: the editor: $editor_url/ (page), $editor_url/api/state (API)"
     ;;
-  recorder) start tbt-recorder "$build/services/recorder/tbt-recorder" record --out "$(recording)" "$@" ;;
+  recorder) start tbt-recorder "$build/services/recorder/tbt-recorder" record --out "$(recording)" "${record_args[@]}" "$@" ;;
   robot)
     [[ -x $build/hw/bridge/tbt-bridge ]] || { echo "launch.sh: $build/hw/bridge/tbt-bridge is not built" >&2; exit 2; }
     start tbt-bridge "$build/hw/bridge/tbt-bridge" "${robot_args[@]}" --can "${TBT_CAN:-socketcan://can0}" "$@"

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <sstream>
 
 #include "tbt/core/text.hpp"
@@ -29,19 +30,10 @@ Result<std::unique_ptr<Recorder>> Recorder::start(dds::Participant& participant,
   if (options.topics.empty()) {
     for (const auto& t : all_topics()) r->topics_.push_back(&t);
   }
-  auto w = mcap::Writer::open(options.out,
-                              {options.compression, options.chunk_size, "", "tbt-recorder"});
-  if (!w) return std::unexpected(w.error());
-  r->writer_ = std::move(*w);
-  std::map<std::string, std::uint16_t> schemas;
-  for (const auto* t : r->topics_) {
-    auto& s = schemas[t->type_name];
-    if (s == 0) s = r->writer_->add_schema(t->type_name, "omgidl", idl_text());
-    r->channels_.push_back(
-        r->writer_->add_channel(s, t->name, "cdr", {{"qos_profile", t->profile}}));
-  }
   r->stats_.assign(r->topics_.size(), {});
   r->options_ = std::move(options);
+  if (auto why = r->check_free_space(); !why.empty()) return make_error(why);
+  if (auto o = r->open_file(); !o) return std::unexpected(o.error());
   r->thread_ = std::thread([p = r.get()] { p->writer_loop(); });
   for (std::size_t i = 0; i < r->topics_.size(); ++i) {
     auto sub = r->topics_[i]->subscribe(
@@ -57,6 +49,154 @@ Result<std::unique_ptr<Recorder>> Recorder::start(dds::Participant& participant,
 
 Recorder::~Recorder() {
   (void)stop();
+}
+
+std::filesystem::path split_path(const std::filesystem::path& out, std::size_t index) {
+  auto p = out;
+  p.replace_filename(out.stem().string() + "_" + std::to_string(index) + out.extension().string());
+  return p;
+}
+
+bool written_by_recorder(const std::filesystem::path& path) {
+  // Magic, then the Header record: opcode 0x01, u64 length, profile (u32 length + bytes),
+  // library (u32 length + bytes).
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (f == nullptr) return false;
+  std::uint8_t head[512];
+  const std::size_t n = std::fread(head, 1, sizeof head, f);
+  std::fclose(f);
+  static const std::uint8_t kMagic[] = {0x89, 'M', 'C', 'A', 'P', '0', '\r', '\n'};
+  if (n < 8 + 9 + 4 || std::memcmp(head, kMagic, 8) != 0 || head[8] != 0x01) return false;
+  auto u32 = [&](std::size_t at) {
+    return static_cast<std::uint32_t>(head[at]) | static_cast<std::uint32_t>(head[at + 1]) << 8 |
+           static_cast<std::uint32_t>(head[at + 2]) << 16 |
+           static_cast<std::uint32_t>(head[at + 3]) << 24;
+  };
+  std::size_t at = 17;
+  const std::uint32_t profile = u32(at);
+  at += 4 + static_cast<std::size_t>(profile);
+  if (profile > 256 || at + 4 > n) return false;
+  const std::uint32_t library = u32(at);
+  at += 4;
+  if (library > 256 || at + library > n) return false;
+  return std::string_view(reinterpret_cast<const char*>(head + at), library) == "tbt-recorder";
+}
+
+std::vector<std::filesystem::path> apply_retention(const std::filesystem::path& dir,
+                                                   std::uint64_t keep_bytes,
+                                                   const std::filesystem::path& current) {
+  namespace fs = std::filesystem;
+  struct File {
+    fs::path path;
+    fs::file_time_type time;
+    std::uint64_t size;
+  };
+  std::vector<File> files;
+  std::uint64_t total = 0;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir.empty() ? fs::path(".") : dir, ec)) {
+    if (!e.is_regular_file(ec) || e.path().extension() != ".mcap") continue;
+    if (!written_by_recorder(e.path())) continue;  // never a file someone else put there
+    const auto size = e.file_size(ec);
+    if (ec) continue;
+    files.push_back({e.path(), e.last_write_time(ec), size});
+    total += size;
+  }
+  std::sort(files.begin(), files.end(),
+            [](const File& a, const File& b) { return a.time < b.time; });
+  std::vector<fs::path> deleted;
+  for (const auto& f : files) {
+    if (total <= keep_bytes) break;
+    if (fs::equivalent(f.path, current, ec)) continue;
+    if (fs::remove(f.path, ec)) {
+      total -= f.size;
+      deleted.push_back(f.path);
+    }
+  }
+  return deleted;
+}
+
+std::string Recorder::check_free_space() const {
+  if (options_.min_free_bytes == 0) return {};
+  std::error_code ec;
+  auto dir = options_.out.parent_path();
+  if (dir.empty()) dir = ".";
+  const auto space = std::filesystem::space(dir, ec);
+  if (ec) return "cannot read the free space of " + dir.string() + ": " + ec.message();
+  if (space.available >= options_.min_free_bytes) return {};
+  char text[200];
+  std::snprintf(text, sizeof text, "%.1f MiB free on %s, below the floor of %.1f MiB (--min-free)",
+                space.available / 1048576.0, dir.c_str(), options_.min_free_bytes / 1048576.0);
+  return text;
+}
+
+Result<void> Recorder::open_file() {
+  const bool splitting = options_.split_bytes > 0 || options_.split_seconds > 0.0;
+  const auto path = splitting ? split_path(options_.out, files_) : options_.out;
+  auto w =
+      mcap::Writer::open(path, {options_.compression, options_.chunk_size, "", "tbt-recorder"});
+  if (!w) return std::unexpected(w.error());
+  writer_ = std::move(*w);
+  channels_.clear();
+  std::map<std::string, std::uint16_t> schemas;
+  for (const auto* t : topics_) {
+    auto& s = schemas[t->type_name];
+    if (s == 0) s = writer_->add_schema(t->type_name, "omgidl", idl_text());
+    channels_.push_back(writer_->add_channel(s, t->name, "cdr", {{"qos_profile", t->profile}}));
+  }
+  file_base_ = stats_;
+  current_ = path;
+  ++files_;
+  file_started_ = std::chrono::steady_clock::now();
+  return {};
+}
+
+Result<void> Recorder::close_file() {
+  std::map<std::string, std::string> meta;
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    for (std::size_t i = 0; i < topics_.size(); ++i) {
+      meta["received." + topics_[i]->name] =
+          std::to_string(stats_[i].received - file_base_[i].received);
+      meta["lost." + topics_[i]->name] = std::to_string(stats_[i].lost - file_base_[i].lost);
+    }
+  }
+  if (files_ > 1 || options_.split_bytes > 0 || options_.split_seconds > 0.0)
+    meta["split.index"] = std::to_string(files_ - 1);
+  auto r = writer_->add_metadata("tbt.recorder", meta);
+  auto c = writer_->close();
+  writer_.reset();
+  if (!r) return r;
+  return c;
+}
+
+Result<void> Recorder::maybe_split(std::chrono::steady_clock::time_point now) {
+  const bool by_size = options_.split_bytes > 0 && writer_->bytes_written() >= options_.split_bytes;
+  const bool by_time = options_.split_seconds > 0.0 &&
+                       now - file_started_ >= std::chrono::duration<double>(options_.split_seconds);
+  if (!by_size && !by_time) return {};
+  // The channels change with the file: no sample may be queued with the old file's ids.
+  if (auto r = drain(); !r) return r;
+  std::lock_guard<std::mutex> w(write_mutex_);
+  if (auto r = close_file(); !r) return r;
+  if (auto why = check_free_space(); !why.empty()) {
+    std::lock_guard<std::mutex> l(mutex_);
+    stopped_ = why;
+    return {};
+  }
+  {
+    // Hold the callbacks while the channel table is rebuilt (they read channels_).
+    std::lock_guard<std::mutex> l(mutex_);
+    if (auto r = open_file(); !r) return r;
+    // What came since drain() was queued with the old ids, which are the new file's too (the
+    // same topics in the same order), so it is kept.
+  }
+  if (options_.keep_bytes > 0) {
+    for (const auto& p : apply_retention(options_.out.parent_path(), options_.keep_bytes, current_))
+      std::fprintf(stderr, "tbt-recorder: deleted %s (keeping at most %.1f MiB of recordings)\n",
+                   p.c_str(), options_.keep_bytes / 1048576.0);
+  }
+  return {};
 }
 
 void Recorder::on_sample(std::size_t topic, const RawSample& s) {
@@ -111,13 +251,26 @@ void Recorder::writer_loop() {
                    [this] { return stopping_ || entries_.size() >= 512; });
       if (stopping_) break;
     }
-    auto r = drain();
-    if (r && std::chrono::steady_clock::now() - last_chunk >
-                 std::chrono::duration<double>(options_.chunk_seconds)) {
-      std::lock_guard<std::mutex> w(write_mutex_);
-      r = writer_->flush_chunk();
-      last_chunk = std::chrono::steady_clock::now();
+    {
+      std::lock_guard<std::mutex> l(mutex_);
+      if (!stopped_.empty()) break;  // the free-space floor: nothing more is written
     }
+    auto r = drain();
+    const auto now = std::chrono::steady_clock::now();
+    if (r && now - last_chunk > std::chrono::duration<double>(options_.chunk_seconds)) {
+      {
+        std::lock_guard<std::mutex> w(write_mutex_);
+        r = writer_->flush_chunk();
+      }
+      last_chunk = now;
+      // Once a chunk (about a second): the disk may be filling with other work's files too.
+      if (auto why = check_free_space(); r && !why.empty()) {
+        std::lock_guard<std::mutex> l(mutex_);
+        stopped_ = why;
+        break;
+      }
+    }
+    if (r) r = maybe_split(now);
     if (!r) {
       std::lock_guard<std::mutex> l(mutex_);
       if (error_.empty()) error_ = r.error().message;
@@ -126,7 +279,8 @@ void Recorder::writer_loop() {
 }
 
 Result<void> Recorder::stop() {
-  if (!writer_) return {};
+  if (stop_called_) return {};
+  stop_called_ = true;
   subscriptions_.clear();  // no more callbacks after this
   {
     std::lock_guard<std::mutex> l(mutex_);
@@ -134,17 +288,25 @@ Result<void> Recorder::stop() {
   }
   cv_.notify_all();
   if (thread_.joinable()) thread_.join();
-  auto r = drain();
-  std::map<std::string, std::string> meta;
-  for (std::size_t i = 0; i < topics_.size(); ++i) {
-    meta["received." + topics_[i]->name] = std::to_string(stats_[i].received);
-    meta["lost." + topics_[i]->name] = std::to_string(stats_[i].lost);
-  }
-  if (r) r = writer_->add_metadata("tbt.recorder", meta);
-  auto c = writer_->close();
-  writer_.reset();
+  if (!writer_) return {};  // stopped at a split by the free-space floor: closed already
+  auto r = stopped().empty() ? drain() : Result<void>{};  // past the floor: not another byte
+  std::lock_guard<std::mutex> w(write_mutex_);
+  auto c = close_file();
   if (!r) return r;
   return c;
+}
+
+std::string Recorder::stopped() {
+  std::lock_guard<std::mutex> l(mutex_);
+  return stopped_;
+}
+std::filesystem::path Recorder::current_file() {
+  std::lock_guard<std::mutex> w(write_mutex_);
+  return current_;
+}
+std::size_t Recorder::files() {
+  std::lock_guard<std::mutex> w(write_mutex_);
+  return files_;
 }
 
 std::map<std::string, TopicStats> Recorder::stats() {

@@ -20,7 +20,28 @@ struct RecordOptions {
   std::size_t chunk_size = 1 << 20;
   // A chunk is also closed after this long, so a crash loses at most this much of a quiet bus.
   double chunk_seconds = 1.0;
+  // Splitting, as rosbag2's --max-bag-size / --max-bag-duration: with either set, the files are
+  // OUT's stem + "_0", "_1", ... + its extension, each a whole MCAP file; 0 = no limit.
+  std::uint64_t split_bytes = 0;
+  double split_seconds = 0.0;
+  // Retention: after each split, the oldest recordings in OUT's directory (only files that
+  // tbt-recorder wrote: their MCAP header says so) are deleted until the directory's recordings
+  // total at most this; never the file being written. 0 = keep everything.
+  std::uint64_t keep_bytes = 0;
+  // Free-space floor of OUT's file system: below it recording does not start, and a recording
+  // in progress stops cleanly (the file closed whole) with a message. 0 = no floor.
+  std::uint64_t min_free_bytes = 0;
 };
+
+// The file of split `index` for `out` ("run.mcap" -> "run_3.mcap").
+std::filesystem::path split_path(const std::filesystem::path& out, std::size_t index);
+// Whether `path` is an MCAP file whose header names tbt-recorder as its writer.
+bool written_by_recorder(const std::filesystem::path& path);
+// Deletes the oldest of tbt-recorder's files in `dir` (by modification time) until they total at
+// most `keep_bytes`, sparing `current`; returns the files deleted.
+std::vector<std::filesystem::path> apply_retention(const std::filesystem::path& dir,
+                                                   std::uint64_t keep_bytes,
+                                                   const std::filesystem::path& current);
 
 struct TopicStats {
   std::uint64_t received = 0;
@@ -40,12 +61,21 @@ class Recorder {
   std::map<std::string, TopicStats> stats();
   std::uint64_t written();
   std::string error();  // the first write error, if any ("" while all is well)
+  // Why recording stopped early though nothing failed (the free-space floor), else "".
+  std::string stopped();
+  // The file being written now (the last split's when splitting), and how many were opened.
+  std::filesystem::path current_file();
+  std::size_t files();
 
  private:
   Recorder() = default;
   void on_sample(std::size_t topic, const RawSample& s);
   void writer_loop();
   Result<void> drain();
+  Result<void> open_file();   // the next file (write_mutex_ held or no writer thread yet)
+  Result<void> close_file();  // the statistics as metadata, the summary (write_mutex_ held)
+  Result<void> maybe_split(std::chrono::steady_clock::time_point now);
+  std::string check_free_space() const;  // "" while above the floor
 
   RecordOptions options_;
   std::unique_ptr<mcap::Writer> writer_;
@@ -65,9 +95,15 @@ class Recorder {
   std::vector<Entry> entries_;
   std::vector<std::uint8_t> arena_;
   std::vector<TopicStats> stats_;
+  std::vector<TopicStats> file_base_;  // stats_ when the current file was opened
   std::map<std::pair<std::size_t, std::array<std::uint8_t, 16>>, std::uint64_t> last_sequence_;
   bool stopping_ = false;
+  bool stop_called_ = false;
   std::string error_;
+  std::string stopped_;
+  std::filesystem::path current_;
+  std::size_t files_ = 0;
+  std::chrono::steady_clock::time_point file_started_;
   std::atomic<std::uint64_t> written_{0};
   std::thread thread_;
   std::mutex write_mutex_;

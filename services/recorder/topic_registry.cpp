@@ -11,10 +11,10 @@ const std::vector<TopicInfo>& all_topics() {
       make_info(topics::kTactile),      make_info(topics::kPedal),
       make_info(topics::kJointCommand), make_info(topics::kInterpretation),
       make_info(topics::kTeach),        make_info(topics::kExamples),
-      make_info(topics::kExampleEdit),
-      make_info(topics::kMotion),       make_info(topics::kEditorState),
-      make_info(topics::kSimTouch),     make_info(topics::kSimControl),
-      make_info(topics::kDiagnostics),      make_info(topics::kBridgeEstop),
+      make_info(topics::kExampleEdit),  make_info(topics::kMotion),
+      make_info(topics::kEditorState),  make_info(topics::kSimTouch),
+      make_info(topics::kSimControl),   make_info(topics::kDiagnostics),
+      make_info(topics::kBridgeEstop),
   };
   return topics;
 }

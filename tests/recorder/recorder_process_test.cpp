@@ -55,10 +55,12 @@ class RecorderProcess : public ::testing::Test {
     }
   }
   // Starts recording into `file` and waits (bounded) until the recorder reports `written` messages.
-  bool record(const fs::path& file, std::uint64_t written) {
-    recorder_ = std::make_unique<Process>(
-        TBT_RECORDER_EXE, std::vector<std::string>{"record", "--out", file.string()},
-        tbt::testing::log_path("recorder_" + name_));
+  bool record(const fs::path& file, std::uint64_t written,
+              const std::vector<std::string>& extra = {}) {
+    std::vector<std::string> args{"record", "--out", file.string()};
+    args.insert(args.end(), extra.begin(), extra.end());
+    recorder_ = std::make_unique<Process>(TBT_RECORDER_EXE, args,
+                                          tbt::testing::log_path("recorder_" + name_));
     auto enough = [written](const tmsg::Diagnostics_& d) {
       if (d.process() != "tbt-recorder") return false;
       auto v = tbt::testing::diagnostics_value(d, "written");
@@ -200,6 +202,115 @@ TEST_F(RecorderProcess, PlayPutsTheRecordingBackOnTheBus) {
       ASSERT_GT(received[i], received[i - 1]) << "in the recorded order";
     }
   }
+}
+
+// The tactile frames' sequence numbers in a file, and its lost.rt/tbt/tactile metadata.
+std::pair<std::vector<std::uint64_t>, std::uint64_t> tactile_seqs(const fs::path& file) {
+  std::vector<std::uint64_t> seqs;
+  auto scan = tbt::mcap::scan(file, [&](const tbt::mcap::MessageView& m) {
+    if (m.channel->topic != "rt/tbt/tactile") return;
+    tmsg::TactileFrame_PubSubType ps;
+    eprosima::fastrtps::rtps::SerializedPayload_t payload(
+        static_cast<std::uint32_t>(m.data.size()));
+    std::memcpy(payload.data, m.data.data(), m.data.size());
+    payload.length = static_cast<std::uint32_t>(m.data.size());
+    tmsg::TactileFrame_ f;
+    if (ps.deserialize(&payload, &f)) seqs.push_back(f.seq());
+  });
+  EXPECT_TRUE(scan) << file << ": " << scan.error().message;
+  if (!scan) return {};
+  EXPECT_TRUE(scan->complete) << file;
+  const auto& meta = scan->metadata["tbt.recorder"];
+  return {seqs, meta.contains("lost.rt/tbt/tactile") ? std::stoull(meta.at("lost.rt/tbt/tactile"))
+                                                     : ~0ull};
+}
+
+TEST_F(RecorderProcess, SplitsByDurationIntoWholeFilesAndDeletesTheOldestPastTheKeepLimit) {
+  // A file someone else wrote in the same directory: retention must never touch it.
+  const auto foreign = dir_ / "someone_elses.mcap";
+  {
+    auto w = tbt::mcap::Writer::open(foreign, {});
+    ASSERT_TRUE(w) << w.error().message;
+    ASSERT_TRUE((*w)->close());
+  }
+  const auto file = dir_ / "run.mcap";
+  // About 250 kB a second uncompressed at tbt-sim's default rates: a split a second, two kept.
+  ASSERT_TRUE(
+      record(file, 0, {"--split-duration", "1", "--compression", "none", "--keep", "600K"}));
+  auto fifth = [&](const tmsg::Diagnostics_& d) {
+    auto v = tbt::testing::diagnostics_value(d, "file");
+    return d.process() == "tbt-recorder" && v && v->ends_with("run_5.mcap");
+  };
+  ASSERT_TRUE(diagnostics_->wait(fifth, std::chrono::seconds(60))) << "no sixth file";
+  ASSERT_EQ(recorder_->stop(), 0);
+  recorder_.reset();
+  EXPECT_TRUE(fs::exists(foreign));
+  EXPECT_FALSE(fs::exists(dir_ / "run_0.mcap")) << "the oldest is past the keep limit";
+  EXPECT_FALSE(fs::exists(file)) << "split files only";
+  // The newest files are whole and continue one another: every tactile frame that is not in one
+  // of them is a loss the recorder counted, none fell between two files.
+  std::vector<fs::path> kept;
+  for (int i = 0; i < 12; ++i) {
+    const auto split = dir_ / ("run_" + std::to_string(i) + ".mcap");
+    if (fs::exists(split)) kept.push_back(split);
+  }
+  ASSERT_GE(kept.size(), 2u);
+  std::uint64_t counted = 0, gaps = 0, last = 0;
+  for (std::size_t k = 0; k < kept.size(); ++k) {
+    auto [seqs, lost] = tactile_seqs(kept[k]);
+    ASSERT_GT(seqs.size(), 20u) << kept[k];
+    ASSERT_NE(lost, ~0ull) << kept[k] << " has no statistics";
+    if (k > 0) counted += lost;  // the first kept file's losses may be before its first frame
+    for (std::size_t i = 0; i < seqs.size(); ++i) {
+      const std::uint64_t prev = i > 0 ? seqs[i - 1] : last;
+      if ((i > 0 || k > 0) && seqs[i] > prev + 1) gaps += seqs[i] - prev - 1;
+    }
+    last = seqs.back();
+  }
+  EXPECT_EQ(gaps, counted) << "frames went missing between files";
+}
+
+TEST_F(RecorderProcess, RefusesToStartBelowTheFreeSpaceFloor) {
+  const auto file = dir_ / "never.mcap";
+  auto [status, out] = run({"record", "--out", file.string(), "--min-free", "4096T"}, "floor");
+  EXPECT_EQ(status, 1) << out;
+  EXPECT_NE(out.find("below the floor of"), std::string::npos) << out;
+  EXPECT_NE(out.find("--min-free"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(file));
+  auto [bad, text] = run({"record", "--out", file.string(), "--min-free", "lots"}, "bad_floor");
+  EXPECT_EQ(bad, 2) << text;
+  EXPECT_NE(text.find("--min-free 'lots'"), std::string::npos) << text;
+}
+
+TEST_F(RecorderProcess, StopsWithTheFileWholeWhenTheDiskFillsPastTheFloor) {
+  // A 16 MiB file system of its own (a tmpfs in a private mount namespace): the recorder starts
+  // above its 8 MiB floor, then another program fills the disk past it.
+  Process probe("/usr/bin/unshare", {"-m", "true"}, (dir_ / "probe.out").string());
+  int can = -1;
+  ASSERT_TRUE(probe.wait_exit(std::chrono::seconds(10), &can));
+  if (can != 0) GTEST_SKIP() << "no private mount namespace here (unshare -m needs root)";
+  const auto mnt = dir_ / "small";
+  fs::create_directories(mnt);
+  const std::string rec = TBT_RECORDER_EXE;
+  const std::string script =
+      "set -u; mount -t tmpfs -o size=16m tmpfs '" + mnt.string() + "' || exit 77; cd '" +
+      mnt.string() + "'; '" + rec +
+      "' record --out x.mcap --min-free 8M --compression none & pid=$!; "
+      "i=0; while [ ! -s x.mcap ] && [ $i -lt 300 ]; do sleep 0.1; i=$((i+1)); done; "
+      "dd if=/dev/zero of=fill bs=1M count=9 2>/dev/null; wait $pid; echo \"rc=$?\"; '" +
+      rec + "' info x.mcap; echo \"info=$?\"";
+  const auto log = dir_ / "small.out";
+  Process sh("/usr/bin/unshare", {"-m", "/bin/sh", "-c", script}, log.string());
+  int status = -1;
+  ASSERT_TRUE(sh.wait_exit(std::chrono::seconds(60), &status));
+  const std::string out = slurp(log);
+  if (status == 77) GTEST_SKIP() << "cannot mount a tmpfs here: " << out;
+  EXPECT_NE(out.find("rc=1"), std::string::npos) << out;
+  EXPECT_NE(out.find("stopped recording:"), std::string::npos) << out;
+  EXPECT_NE(out.find("below the floor of 8.0 MiB"), std::string::npos) << out;
+  EXPECT_NE(out.find("closed whole"), std::string::npos) << out;
+  EXPECT_NE(out.find("status:    complete"), std::string::npos) << out;
+  EXPECT_NE(out.find("info=0"), std::string::npos) << out;
 }
 
 TEST_F(RecorderProcess, BadFilesGetAClearErrorNeverACrash) {
