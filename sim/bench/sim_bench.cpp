@@ -9,13 +9,22 @@
 //   full       skin + IMU + publishing on DDS at full rates (tactile 1 kHz, joints and IMU 500 Hz)
 //              to a subscriber in this process
 // The goal: full >= 10x real time, and full within +15 % of bare.
+//
+// Then several robots (a lab runs more than one): N worlds of skin + IMU stepped in turn on one
+// thread (the cost of N robots on one core), and N threads of one world each (N tbt-sim processes,
+// one per robot on its own domain, less DDS), against one world in the same run.
+//
+// Times are the stepping thread's CPU time (the machine is shared; wall time is also printed for
+// the first table): the real-time factor is what one core gives.
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "tbt/dds/participant.hpp"
@@ -48,7 +57,89 @@ struct Publishers {
   sensor_msgs::msg::dds_::Imu_ imu_msg;
 };
 
-double run(const tbt::robot::Description& d, const Config& c, int steps, int iterations,
+double thread_cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+struct Timing {
+  double cpu = 0.0;   // s per step, this thread's CPU
+  double wall = 0.0;  // s per step
+};
+
+std::unique_ptr<tbt::sim::World> make_world(const tbt::robot::Description& d, bool sensors,
+                                            int iterations) {
+  tbt::sim::WorldOptions o;
+  o.skin = sensors;
+  o.imu = sensors;
+  o.solver_iterations = iterations;
+  auto world = tbt::sim::World::create(d, o);
+  if (!world) {
+    std::fprintf(stderr, "%s\n", world.error().message.c_str());
+    std::exit(1);
+  }
+  return std::move(*world);
+}
+
+// The workload's commands before step i: arms waving, a finger on the chest every half second.
+void drive(const tbt::robot::Description& d, tbt::sim::World& w, int i, int chest) {
+  if (i % 20 == 0) {
+    for (std::size_t m = d.motor_count() - 6; m < d.motor_count(); ++m) {
+      w.set_target(m, 0.4 * std::sin(w.time() * 3.0 + m));
+    }
+  }
+  if (i % 500 == 0) w.touch_sensor(chest, 3.0, 0.2);
+}
+
+int chest_sensor(const tbt::robot::Description& d) {
+  return d.sensor_index(d.sensors()[d.sensor_count() / 3].name).value_or(0);
+}
+
+// N robots with skin and IMU, each its own world, stepped in turn on this thread: CPU s per step
+// of all of them.
+double run_robots(const tbt::robot::Description& d, int robots, int steps, int iterations) {
+  std::vector<std::unique_ptr<tbt::sim::World>> worlds;
+  for (int r = 0; r < robots; ++r) worlds.push_back(make_world(d, true, iterations));
+  const int chest = chest_sensor(d);
+  for (auto& w : worlds) {
+    for (int i = 0; i < 300; ++i) w->step();
+  }
+  const double c0 = thread_cpu_seconds();
+  for (int i = 0; i < steps; ++i) {
+    for (auto& w : worlds) {
+      drive(d, *w, i, chest);
+      w->step();
+      w->update_skin();
+    }
+  }
+  return (thread_cpu_seconds() - c0) / steps;
+}
+
+// N threads, one robot each (as N tbt-sim processes): wall s per step of the slowest, which is
+// what keeps them all in real time on this machine's cores.
+double run_threads(const tbt::robot::Description& d, int robots, int steps, int iterations) {
+  std::vector<double> wall(robots);
+  std::vector<std::thread> threads;
+  for (int r = 0; r < robots; ++r) {
+    threads.emplace_back([&, r] {
+      auto w = make_world(d, true, iterations);
+      const int chest = chest_sensor(d);
+      for (int i = 0; i < 300; ++i) w->step();
+      const auto t0 = std::chrono::steady_clock::now();
+      for (int i = 0; i < steps; ++i) {
+        drive(d, *w, i, chest);
+        w->step();
+        w->update_skin();
+      }
+      wall[r] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    });
+  }
+  for (auto& t : threads) t.join();
+  return *std::max_element(wall.begin(), wall.end()) / steps;
+}
+
+Timing run(const tbt::robot::Description& d, const Config& c, int steps, int iterations,
            Publishers* pubs) {
   tbt::sim::WorldOptions o;
   o.skin = c.skin;
@@ -60,17 +151,13 @@ double run(const tbt::robot::Description& d, const Config& c, int steps, int ite
     std::exit(1);
   }
   auto& w = **world;
-  const int chest = d.sensor_index(d.sensors()[d.sensor_count() / 3].name).value_or(0);
+  const int chest = chest_sensor(d);
   // Settle first: the measured part starts standing.
   for (int i = 0; i < 300; ++i) w.step();
   const auto t0 = std::chrono::steady_clock::now();
+  const double c0 = thread_cpu_seconds();
   for (int i = 0; i < steps; ++i) {
-    if (i % 20 == 0) {
-      for (std::size_t m = d.motor_count() - 6; m < d.motor_count(); ++m) {
-        w.set_target(m, 0.4 * std::sin(w.time() * 3.0 + m));
-      }
-    }
-    if (i % 500 == 0) w.touch_sensor(chest, 3.0, 0.2);
+    drive(d, w, i, chest);
     w.step();
     if (c.skin) w.update_skin();  // 1 kHz readout
     if (c.publish && pubs != nullptr) {
@@ -94,7 +181,7 @@ double run(const tbt::robot::Description& d, const Config& c, int steps, int ite
     }
   }
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return wall / steps;  // s per step
+  return {(thread_cpu_seconds() - c0) / steps, wall / steps};
 }
 
 }  // namespace
@@ -145,29 +232,66 @@ int main(int argc, char** argv) {
                                        {"+ skin", true, false, false},
                                        {"+ skin + IMU", true, true, false},
                                        {"full: skin + IMU + DDS publishing", true, true, true}};
-  std::vector<std::vector<double>> times(configs.size());
-  for (int r = 0; r < rounds; ++r) {
-    for (std::size_t c = 0; c < configs.size(); ++c)
-      times[c].push_back(run(*d, configs[c], steps, iterations, &pubs));
-  }
-  std::vector<double> med;
-  for (auto& t : times) {
+  auto median = [](std::vector<double> t) {
     std::sort(t.begin(), t.end());
-    med.push_back(t[t.size() / 2]);
+    return t[t.size() / 2];
+  };
+  std::vector<std::vector<double>> times(configs.size()), walls(configs.size());
+  for (int r = 0; r < rounds; ++r) {
+    for (std::size_t c = 0; c < configs.size(); ++c) {
+      const Timing t = run(*d, configs[c], steps, iterations, &pubs);
+      times[c].push_back(t.cpu);
+      walls[c].push_back(t.wall);
+    }
+  }
+  std::vector<double> med, med_wall;
+  for (std::size_t c = 0; c < configs.size(); ++c) {
+    med.push_back(median(times[c]));
+    med_wall.push_back(median(walls[c]));
   }
   std::printf(
       "robot: %s, %zu motors, %zu sensors; 1 kHz step, %d solver iterations; %d steps x %d rounds "
       "(median)\n\n",
       d->name().c_str(), d->motor_count(), d->sensor_count(), iterations, steps, rounds);
-  std::printf("| configuration | µs/step | steps/s | real-time factor | vs bare |\n");
-  std::printf("|---|---:|---:|---:|---:|\n");
+  std::printf(
+      "| configuration | µs/step | steps/s | real-time factor | vs bare | wall µs/step |\n");
+  std::printf("|---|---:|---:|---:|---:|---:|\n");
   for (std::size_t c = 0; c < configs.size(); ++c) {
-    std::printf("| %s | %.1f | %.0f | %.1f× | %+.1f %% |\n", configs[c].name, med[c] * 1e6,
-                1.0 / med[c], 0.001 / med[c], (med[c] / med[0] - 1.0) * 100.0);
+    std::printf("| %s | %.1f | %.0f | %.1f× | %+.1f %% | %.1f |\n", configs[c].name, med[c] * 1e6,
+                1.0 / med[c], 0.001 / med[c], (med[c] / med[0] - 1.0) * 100.0, med_wall[c] * 1e6);
   }
   std::printf("\nshare of the full step spent in the skin model: %.1f %%\n",
               (med[1] - med[0]) / med[3] * 100.0);
   std::printf("samples received by the subscriber: %llu\n",
               static_cast<unsigned long long>(pubs.received.load()));
+
+  // Several robots, skin + IMU each (no publishing), interleaved rounds, median.
+  const std::vector<int> counts = {1, 2, 4, 8};
+  std::vector<std::vector<double>> one_core(counts.size()), parallel(counts.size());
+  const int robot_steps = std::max(1, steps / 2);
+  for (int r = 0; r < rounds; ++r) {
+    for (std::size_t n = 0; n < counts.size(); ++n) {
+      one_core[n].push_back(run_robots(*d, counts[n], robot_steps, iterations));
+      parallel[n].push_back(run_threads(*d, counts[n], robot_steps, iterations));
+    }
+  }
+  const unsigned cores = std::thread::hardware_concurrency();
+  std::printf(
+      "\nseveral robots, skin + IMU each; one core: N worlds stepped in turn on one thread "
+      "(CPU time); %u cores: one thread per robot (wall time of the slowest)\n\n",
+      cores);
+  std::printf(
+      "| robots | µs/step total (one core) | per robot | real-time factor (one core) | per robot "
+      "vs one | wall µs/step, a thread each | real-time factor, a thread each |\n");
+  std::printf("|---:|---:|---:|---:|---:|---:|---:|\n");
+  const double single = median(one_core[0]);
+  for (std::size_t n = 0; n < counts.size(); ++n) {
+    const double total = median(one_core[n]);
+    const double per = total / counts[n];
+    const double threads = median(parallel[n]);
+    std::printf("| %d | %.1f | %.1f | %.1f× | %+.1f %% | %.1f | %.1f× |\n", counts[n], total * 1e6,
+                per * 1e6, 0.001 / total, (per / single - 1.0) * 100.0, threads * 1e6,
+                0.001 / threads);
+  }
   return 0;
 }
