@@ -20,7 +20,7 @@ else()
   add_test(NAME tbt_web_page_test
            COMMAND sh -c "echo 'SKIP: node is not installed (deploy/bootstrap.sh installs Node.js)'; exit 77")
 endif()
-# The script stops itself (and its processes) after 200 s; ctest's limit is the backstop.
+# The script stops itself (and its processes) after 420 s; ctest's limit is the backstop.
 set_tests_properties(tbt_web_page_test PROPERTIES
-                     TIMEOUT 240 SKIP_RETURN_CODE 77 LABELS "web;process"
+                     TIMEOUT 480 SKIP_RETURN_CODE 77 LABELS "web;process"
                      ENVIRONMENT "TBT_DOMAIN_ID=${web_domain}")

@@ -20,7 +20,7 @@ import { pathToFileURL } from 'node:url';
 
 const SKIP = 77;
 const CHROMIUM = '/usr/bin/chromium';
-const DEADLINE_S = 200;   // below the ctest TIMEOUT, so the processes are always stopped here
+const DEADLINE_S = 420;   // below the ctest TIMEOUT, so the processes are always stopped here
 const started = Date.now();
 
 const { values: opt } = parseArgs({
@@ -111,11 +111,32 @@ let shot = 0;
 const pageErrors = [];
 const pedalBodies = [];   // what the page sent to POST /api/pedal
 
-async function screenshot(name) {
-  const file = path.join(opt.out, `${String(++shot).padStart(2, '0')}_${name}.png`);
-  await page.screenshot({ path: file });
-  log('screenshot', file);
+// The window sizes every step is looked at: the smallest the layout is made for, and a common
+// large one. The steps run at the first.
+const SIZES = [[1366, 768], [1920, 1080]];
+const settle = () => page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+async function setSize([width, height]) {
+  await page.setViewportSize({ width, height });
+  await settle();
 }
+
+// A screenshot of the step at each window size, then back to the first.
+async function screenshot(name) {
+  ++shot;
+  for (const size of SIZES) {
+    if (SIZES.length > 1) await setSize(size);
+    const file = path.join(opt.out, `${String(shot).padStart(2, '0')}_${name}_${size[0]}x${size[1]}.png`);
+    await page.screenshot({ path: file });
+    log('screenshot', file);
+  }
+  await setSize(SIZES[0]);
+}
+
+// The element's box in the viewport, for the layout checks.
+const boxOf = (sel) => page.evaluate((q) => {
+  const r = document.querySelector(q).getBoundingClientRect();
+  return { x: r.x, y: r.y, w: r.width, h: r.height, right: r.right, bottom: r.bottom };
+}, sel);
 
 // Waits on the page itself (the page's own state from the event stream, its scene, its DOM).
 function onPage(what, fn, arg, timeoutS = 10) {
@@ -190,7 +211,7 @@ async function run() {
   context = await chromium.launchPersistentContext(profile, {
     executablePath: CHROMIUM,
     headless: true,
-    viewport: { width: 1400, height: 900 },
+    viewport: { width: SIZES[0][0], height: SIZES[0][1] },
     args: ['--no-sandbox', '--disable-gpu', '--disable-background-networking',
       '--disable-component-update', '--disable-sync', '--no-first-run'],
   });
@@ -203,12 +224,18 @@ async function run() {
     if (r.method() === 'POST' && new URL(r.url()).pathname === '/api/pedal') pedalBodies.push(JSON.parse(r.postData()));
   });
   await page.goto(base + '/');
+  // Page load: measured and reported (the page's own performance.now() from navigation start),
+  // not asserted: it depends on the machine.
+  const firstState = await onPage('the first state shown', () => window.tbt && window.tbt.timing.firstState, null, 20);
   await onPage('the page to start (window.tbt.ready)', () => window.tbt && window.tbt.ready, null, 20);
+  const timing = await page.evaluate(() => window.tbt.timing);
+  fs.writeFileSync(path.join(opt.out, 'timing.json'), JSON.stringify(timing, null, 1));
+  log(`page load (cold): first state ${(firstState / 1000).toFixed(2)} s, first 3D frame ${(timing.firstFrame / 1000).toFixed(2)} s ` +
+      `(three.js module ${((timing.viewModule - timing.viewImport) / 1000).toFixed(2)} s)`);
   const scene = await onPage('the robot drawn and posed from the joints event', () => {
     const i = window.tbt.sceneInfo();
     return i.webgl && Object.keys(i.angles).length && window.tbt.stateCount > 0 ? i : false;
   });
-  log('timing', JSON.stringify(await page.evaluate(() => window.tbt.timing)));
   check(scene.webgl, 'WebGL works in headless chromium');
   check(linksWithBoxes.every((l) => scene.links.includes(l)),
     `every URDF link with geometry is drawn (${linksWithBoxes.length}: ${scene.links.length} drawn)`);
@@ -227,6 +254,69 @@ async function run() {
         !(await page.locator('#banner').textContent()).includes('LOST'),
     'no lost-process banner while all run');
   check((await page.locator('#user').textContent()) === 'teacher', 'the user profile in use is shown');
+  // Sliders: readable names from the description's codes, the limits at the ends.
+  const neckInfo = robot.motors.find((m) => m.name === 'm01.neckP');
+  const neckName = await page.locator('[data-testid="name-m01.neckP"]').textContent();
+  check(neckName.startsWith('neck pitch') && neckName.includes('m01.neckP'), `the neck pitch slider is named readably: "${neckName}"`);
+  check((await page.locator('[data-testid="name-m00.neckY"]').textContent()).startsWith('neck yaw'), 'm00.neckY reads "neck yaw"');
+  check((await page.locator('[data-testid="name-m16.lShP"]').textContent()).startsWith('left shoulder pitch'), 'm16.lShP reads "left shoulder pitch"');
+  const [lo, hi] = [await page.locator('[data-testid="min-m01.neckP"]').textContent(), await page.locator('[data-testid="max-m01.neckP"]').textContent()];
+  check(lo === `${(neckInfo.lower * 180 / Math.PI).toFixed(0)}°` && hi === `${(neckInfo.upper * 180 / Math.PI).toFixed(0)}°`,
+    `the neck pitch limits are shown at the slider's ends (${lo} … ${hi})`);
+
+  // Layout: the robot, the interpretation and the sliders visible together, at both sizes.
+  for (const size of SIZES) {
+    await setSize(size);
+    const [vw, vh] = size;
+    const boxes = {};
+    for (const [k, q] of Object.entries({ view: '#view-3d', interp: '#interp-box', sliders: '#sliders-box', skin: '#skin-map', timeline: '#timeline', tracks: '#tl-tracks-box', log: '#log-box' })) boxes[k] = await boxOf(q);
+    const inside = (b) => b.x >= 0 && b.y >= 0 && b.right <= vw + 0.5 && b.w > 0 && b.h > 0 && b.y < vh;
+    check(Object.values(boxes).every(inside), `at ${vw}x${vh} every panel is on screen: ${JSON.stringify(Object.fromEntries(Object.entries(boxes).map(([k, b]) => [k, [b.x, b.y, b.w, b.h].map(Math.round)])))}`);
+    check(boxes.view.w >= 360 && boxes.view.h >= 280, `at ${vw}x${vh} the 3D view is ${Math.round(boxes.view.w)}x${Math.round(boxes.view.h)} px`);
+    const column = await boxOf('#side-b');
+    const slidersShown = Math.min(boxes.sliders.bottom, column.bottom) - Math.max(boxes.sliders.y, column.y);
+    check(slidersShown >= 200 && boxes.interp.bottom <= boxes.timeline.y, `at ${vw}x${vh} the sliders show ${Math.round(slidersShown)} px, beside the interpretation`);
+    check(boxes.interp.right <= boxes.sliders.x + 1 || boxes.interp.bottom <= boxes.sliders.y + 1, 'the interpretation and the sliders do not overlap');
+    const slider = await boxOf('[data-testid="slider-m01.neckP"]');
+    check(slider.w >= 150, `at ${vw}x${vh} a slider is ${Math.round(slider.w)} px long (neck pitch: ${(slider.w / ((neckInfo.upper - neckInfo.lower) * 180 / Math.PI)).toFixed(1)} px per degree)`);
+  }
+  await setSize(SIZES[0]);
+  // The side panel's width follows its drag bar.
+  const sideBefore = await boxOf('#side');
+  const bar = await boxOf('#side-resizer');
+  await page.mouse.move(bar.x + bar.w / 2, bar.y + 100);
+  await page.mouse.down();
+  await page.mouse.move(bar.x + bar.w / 2 - 120, bar.y + 100, { steps: 6 });
+  await page.mouse.up();
+  const sideAfter = await boxOf('#side');
+  check(Math.abs(sideAfter.w - sideBefore.w - 120) < 8, `dragging the side panel's bar 120 px widens it from ${Math.round(sideBefore.w)} to ${Math.round(sideAfter.w)} px`);
+  await page.mouse.move(bar.x + bar.w / 2 - 120, bar.y + 100);
+  await page.mouse.down();
+  await page.mouse.move(bar.x + bar.w / 2, bar.y + 100, { steps: 6 });
+  await page.mouse.up();
+
+  // The skin map: every sensor once, in the view its patch faces; a colour scale with values.
+  const cells = await page.evaluate(() => window.tbt.skinMapInfo());
+  check(cells.filter(Boolean).length === robot.sensors.length, `the skin map draws every sensor (${cells.filter(Boolean).length})`);
+  const viewOf = (name) => cells[robot.sensors.find((x) => x.name === name).id].view;
+  check(viewOf('s80.headTopF') === 'top' && viewOf('s43.upBack') === 'back' && viewOf('s16.lHeelIn') === 'underside' &&
+    viewOf('s37.chest') === 'front', 'the head top, the back, the soles and the chest are in their views of the unfolded skin');
+  const scale = await page.locator('#skin-scale .scale-label').allTextContents();
+  check(scale[0] === '0' && scale.at(-1) === '1' && scale.some((t) => t.includes('pressed')), `the colour scale has values: ${scale.join(' · ')}`);
+  await page.hover(`[data-testid="skin-cell-${head}"]`);
+  const hoverText = await onPage('the hovered patch named with its pressure', () => {
+    const t = document.querySelector('#skin-hover').textContent;
+    return t.includes('of full scale') ? t : false;
+  });
+  check(hoverText.startsWith(`${robot.sensors[head].name} (head top front, head): 0.`), `hovering a patch of the map: ${hoverText}`);
+  const pos = await page.evaluate((id) => window.tbt.sensorScreenPos(id), head);
+  await page.mouse.move(pos.x, pos.y);
+  const hover3d = await onPage('the patch under the pointer in the 3D view named', (name) => {
+    const t = document.querySelector('#hover-info').textContent;
+    return t.startsWith(name) ? t : false;
+  }, robot.sensors[head].name);
+  check(/N$/.test(hover3d), `hovering the head top in 3D: ${hover3d}`);
+  await page.mouse.move(5, 5);
   await screenshot('loaded');
 
   // --- 2. save and load through the page, then play moves the robot ---
@@ -274,9 +364,17 @@ async function run() {
   const touchesBefore = (await pageState()).touches;
   const released = await pressSensor(head, 1000);
   const lit = await onPage(`the head-top patch (sensor ${head}) drawn red`, ([id, t]) => {
-    const i = window.tbt.sceneInfo();
-    return i.lastRed[id] > t && i.red.includes(id) ? i : false;
+    const i = window.tbt.sceneInfo(), m = window.tbt.skinMapInfo()[id];
+    return i.lastRed[id] > t && i.red.includes(id) && m.pressure >= 0.25 ? { ...i, mapFill: m.fill } : false;
   }, [head, released], 15);  // a bound for a loaded machine (software WebGL), like the others
+  const live = await onPage('the touch shown live: the skin reading while the finger presses', () => {
+    const i = document.querySelector('#touch-info');
+    return Number(i.dataset.peak) >= 0.25 && /the skin reads/.test(i.textContent) ? i.textContent : false;
+  }, null, 10);
+  check(/touching s80\.headTopF \(head top front\): the skin reads 0\.\d\d \(\d+\.\d N\)/.test(live), `live pressure while pressing: ${live}`);
+  const mapCell = lit.mapFill;
+  const rgb = mapCell.match(/\d+/g).map(Number);
+  check(rgb[0] > 200 && rgb[2] < 90, `the head top is red on the skin map too (${mapCell})`);
   await screenshot('touch_head_red');
   const c = lit.colors[head];
   check(c[0] > 0.8 && c[1] < 0.35 && c[2] < 0.35, `the pressed patch is red (rgb ${c.map((x) => x.toFixed(2)).join(' ')})`);
@@ -407,6 +505,193 @@ async function run() {
   await onPage('the selected keyframe deleted', (k) => window.tbt.motion().keyframes.length === k, n);
   log('ok: + keyframe added one at the playhead, delete removed it');
   await screenshot('keyframes_edited');
+
+  // --- 8c. the timeline: tracks and curves, zoom, select / copy / paste / delete, keys ---
+  const tl = () => page.evaluate(() => window.tbt.timelineInfo());
+  const limbRows = ['head', 'waist', 'left leg', 'right leg', 'left arm', 'right arm'].map((l) => `limb:${l}`);
+  let tli = await tl();
+  check(limbRows.every((r) => tli.rows.includes(r)), `a track per limb: ${tli.rows.join(', ')}`);
+  await page.click('[data-testid="track-toggle-left-arm"]');
+  tli = await onPage('the left arm track opened into a track per joint', () => {
+    const i = window.tbt.timelineInfo();
+    return ['joint:m16.lShP', 'joint:m17.lShR', 'joint:m18.lElbow'].every((r) => i.rows.includes(r)) ? i : false;
+  });
+  const ys = (d) => new Set(d.slice(1).split(' L').map((p) => Math.round(Number(p.split(',')[1]))));
+  const armCurve = tli.curves.filter((c) => c.joint === arm).at(-1);
+  check(ys(armCurve.d).size >= 2, `the ${arm} curve follows its keyframes (y values ${[...ys(armCurve.d)].join(', ')})`);
+  await page.selectOption('#interpolation', 'smooth');
+  const smooth = await onPage('the curves drawn smooth (sampled between keyframes)', (j) => {
+    const c = window.tbt.timelineInfo().curves.filter((x) => x.joint === j).at(-1);
+    return c && c.d.split(' L').length > 40 ? c.d.split(' L').length : false;
+  }, arm);
+  log(`ok: the smooth ${arm} curve has ${smooth} points`);
+  await screenshot('timeline_tracks');
+  await page.selectOption('#interpolation', 'linear');
+  await onPage('linear again', () => window.tbt.state().interpolation === 'linear');
+  const span0 = (await tl()).span;
+  await page.click('#zoom-in');
+  const zin = await tl();
+  check(Math.abs(zin.span - span0 / 2) < 1e-9, `zoom in halves the visible span (${span0.toFixed(2)} → ${zin.span.toFixed(2)} s; labels ${zin.labels.join(' ')})`);
+  const ruler = await boxOf('#timeline');
+  await page.mouse.move(ruler.x + ruler.w * 0.5, ruler.y + 48);
+  await page.mouse.wheel(0, 600);
+  const zout = await onPage('the wheel over the ruler zooms out', (sp) => {
+    const i = window.tbt.timelineInfo();
+    return i.span > sp * 1.5 ? i : false;
+  }, zin.span);
+  await page.click('#zoom-in');
+  const zin2 = await tl();
+  await page.mouse.move(ruler.x + ruler.w * 0.5, ruler.y + 48);
+  await page.keyboard.down('Shift');
+  await page.mouse.wheel(0, 300);
+  await page.keyboard.up('Shift');
+  const panned = await onPage('Shift+wheel pans the time', (t0) => {
+    const i = window.tbt.timelineInfo();
+    return i.t0 > t0 + 0.05 ? i : false;
+  }, zin2.t0);
+  check(panned.labels[0] !== zin2.labels[0], `panned from ${zin2.t0.toFixed(2)} s to ${panned.t0.toFixed(2)} s (first label ${zin2.labels[0]} → ${panned.labels[0]}); zoomed out to ${zout.span.toFixed(2)} s before`);
+  await page.click('#zoom-fit');
+  check((await tl()).t0 === 0, 'fit shows the motion from 0');
+
+  const keyframes = async () => (await api('GET', '/api/motion')).keyframes;
+  const before = await keyframes();
+  const markAt = (t) => page.evaluate((tt) => ({ x: window.tbt.timelineX(tt), y: window.tbt.timelineMarkY() }), t);
+  let mk = await markAt(before[1].time);
+  await page.mouse.click(mk.x, mk.y);
+  await onPage('a click on mark 1 selects it', () => JSON.stringify(window.tbt.timelineInfo().selected) === '[1]');
+  await page.keyboard.press('Control+c');
+  await clickTimeline(2.0);
+  await onPage('the playhead at 2 s', () => Math.abs(window.tbt.state().playhead - 2.0) < 0.015);
+  await page.keyboard.press('Control+v');
+  await onPage('Ctrl+V pastes the copied keyframe at the playhead', (n) => {
+    const k = window.tbt.motion().keyframes;
+    return k.length === n + 1 && k.some((f) => Math.abs(f.time - 2.0) < 1e-6);
+  }, before.length);
+  const pastedKf = (await keyframes()).find((k) => Math.abs(k.time - 2.0) < 1e-6);
+  check(JSON.stringify(pastedKf.position) === JSON.stringify(before[1].position), 'the pasted keyframe holds the copied posture');
+  await onPage('the pasted keyframe selected', () => window.tbt.timelineInfo().selected.length === 1);
+  await page.keyboard.press('Delete');
+  await onPage('Delete removes the selected (pasted) keyframe', (want) => JSON.stringify(window.tbt.motion().keyframes) === want, JSON.stringify(before));
+  mk = await markAt(before[1].time);
+  const mk2 = await markAt(before[2].time);
+  await page.mouse.click(mk.x, mk.y);
+  await page.keyboard.down('Shift');
+  await page.mouse.click(mk2.x, mk2.y);
+  await page.keyboard.up('Shift');
+  await onPage('Shift+click adds mark 2 to the selection', () => JSON.stringify(window.tbt.timelineInfo().selected) === '[1,2]');
+  await page.keyboard.press('Delete');
+  await onPage('Delete removes both selected keyframes', (n) => window.tbt.motion().keyframes.length === n - 2, before.length);
+  await page.keyboard.press('Control+z');
+  await onPage('one undo brings one back', (n) => window.tbt.motion().keyframes.length === n - 1, before.length);
+  await page.keyboard.press('Control+z');
+  await onPage('a second undo restores the keyframes exactly', (want) => JSON.stringify(window.tbt.motion().keyframes) === want, JSON.stringify(before));
+  log('ok: copy / paste / delete / multi-select / undo on the timeline');
+
+  const duration = (await pageState()).duration;
+  const playheadAt = (what, t) => onPage(what, (tt) => Math.abs(window.tbt.state().playhead - tt) < 0.006, t);
+  await page.keyboard.press('Home');
+  await playheadAt('Home: the playhead at 0', 0);
+  await page.keyboard.press('End');
+  await playheadAt(`End: the playhead at the end (${duration} s)`, duration);
+  await page.keyboard.press('ArrowLeft');
+  await playheadAt('←: one step (0.1 s) back', duration - 0.1);
+  await page.keyboard.press('ArrowUp');
+  await playheadAt(`↑: the previous keyframe (${before[2].time} s)`, before[2].time);
+  check(JSON.stringify((await tl()).selected) === '[2]', '↑ selects that keyframe');
+  await page.keyboard.press('ArrowDown');
+  await playheadAt(`↓: the next keyframe (${before[3].time} s)`, before[3].time);
+  await page.keyboard.press('Home');
+  await playheadAt('Home again', 0);
+  await page.check('#loop');
+  await page.keyboard.press('Space');                  // a tap, not a hold: play
+  await onPage('a tap on Space plays', () => ['play', 'soft_start'].includes(window.tbt.state().mode));
+  await page.keyboard.press('Space');
+  await onPage('a second tap pauses', () => window.tbt.state().mode === 'pause');
+  await page.uncheck('#loop');
+  check(pedalBodies.filter((b) => b.pressed).length === 1, 'tapping Space never pressed the pedal');
+  await page.keyboard.press('Home');
+  await playheadAt('Home', 0);
+  await settled();
+
+  // --- 8d. the sliders: a typed value past a limit is clamped and said; Shift drags finely ---
+  const nb = `[data-testid="value-${neck}"]`;
+  await page.fill(nb, '80');
+  await page.press(nb, 'Enter');
+  const note = await onPage('the clamp said under the slider', (j) => {
+    const n = document.querySelector(`[data-testid="note-${j}"]`);
+    return !n.hidden && n.textContent ? n.textContent : false;
+  }, neck);
+  const upperDeg = neckInfo.upper * 180 / Math.PI;
+  check(note.includes('80° is past its limit') && note.includes(`set to ${upperDeg.toFixed(1)}°`), `typing 80 into neck pitch: "${note}"`);
+  check(Number(await page.inputValue(nb)) === Number(upperDeg.toFixed(1)), `the box shows the value set (${await page.inputValue(nb)})`);
+  await onPage('the editor holds neck pitch at its limit', ([j, u]) => {
+    const s = window.tbt.state(), m = window.tbt.motion();
+    return Math.abs(s.posture[m.joints.indexOf(j)] - u) < 1e-6;
+  }, [neck, neckInfo.upper]);
+  await screenshot('slider_clamped');
+  const yaw = 'm00.neckY';
+  const yawBox = `[data-testid="value-${yaw}"]`;
+  const sb = await boxOf(`[data-testid="slider-${yaw}"]`);
+  const yawRange = await page.evaluate((j) => { const r = document.querySelector(`[data-testid="slider-${j}"]`); return [Number(r.min), Number(r.max)]; }, yaw);
+  const thumbX = async () => sb.x + 8 + (Number(await page.inputValue(yawBox)) - yawRange[0]) / (yawRange[1] - yawRange[0]) * (sb.w - 16);
+  const sy = sb.y + sb.h / 2;
+  const v0 = Number(await page.inputValue(yawBox));
+  let x = await thumbX();
+  await page.mouse.move(x, sy);
+  await page.mouse.down();
+  await page.mouse.move(x + 40, sy, { steps: 5 });
+  await page.mouse.up();
+  const v1 = Number(await page.inputValue(yawBox));
+  x = await thumbX();
+  await page.keyboard.down('Shift');
+  await page.mouse.move(x, sy);
+  await page.mouse.down();
+  await page.mouse.move(x + 40, sy, { steps: 5 });
+  await page.mouse.up();
+  await page.keyboard.up('Shift');
+  const v2 = Number(await page.inputValue(yawBox));
+  const coarse = v1 - v0, fine = v2 - v1;
+  check(coarse > 15 && fine > 0 && Math.abs(fine - coarse / 10) < coarse / 20,
+    `40 px of drag move neck yaw ${coarse.toFixed(1)}°, with Shift ${fine.toFixed(1)}° (a tenth)`);
+  await onPage('the editor has the finely dragged value', ([j, v]) => {
+    const s = window.tbt.state(), m = window.tbt.motion();
+    return Math.abs(s.posture[m.joints.indexOf(j)] * 180 / Math.PI - v) < 0.06;
+  }, [yaw, v2]);
+
+  // --- 8e. a new motion with one keyframe is extended by clicking past its end ---
+  await api('PUT', '/api/motion', { format: 'tbt-motion', version: 1, name: 'one_key', joints: names, keyframes: [{ time: 0, position: zero }] });
+  await onPage('the one-keyframe motion shown (duration 0)', () => {
+    const s = window.tbt.state(), m = window.tbt.motion();
+    return s.motion === 'one_key' && s.duration === 0 && m && m.keyframes.length === 1;
+  });
+  await clickTimeline(1.5);
+  await onPage('a click past the end marks where a keyframe would go', () =>
+    window.tbt.timelineInfo().insertAt === 1.5 && document.querySelector('#kf-add').textContent.includes('1.50 s') &&
+    document.querySelector('[data-testid="timeline-add-here"]'));
+  check((await pageState()).playhead === 0, 'the seek itself stays within the motion (0 s), the page shows the insertion point');
+  await screenshot('insertion_point_past_the_end');
+  await page.click('#kf-add');
+  await onPage('+ keyframe adds one at 1.5 s: the motion lasts 1.5 s, the playhead there', () => {
+    const s = window.tbt.state();
+    return s.keyframes === 2 && s.duration === 1.5 && Math.abs(s.playhead - 1.5) < 1e-6;
+  });
+  const dx = await page.evaluate(() => window.tbt.timelineX(2.0));
+  const tb = await boxOf('#timeline');
+  await page.mouse.dblclick(dx, tb.y + tb.h - 14);
+  await onPage('a double-click past the end adds a keyframe there at once', () =>
+    JSON.stringify(window.tbt.motion().keyframes.map((k) => k.time)) === '[0,1.5,2]');
+  await screenshot('extended_past_the_end');
+
+  // --- 8f. the message log keeps the history ---
+  await page.keyboard.press('Escape');
+  await page.keyboard.press('Delete');                // nothing selected: said, and logged
+  await onPage('the refusal in the log', () => window.tbt.log().some((e) => e.error && /select a keyframe to delete/.test(e.text)));
+  const entries = await page.evaluate(() => window.tbt.log());
+  check(entries.some((e) => /^saved .*web_test/.test(e.text)) && entries.some((e) => e.error && /past its limit/.test(e.text)),
+    `the log keeps every message, the first step's too (${entries.length}: ${entries.slice(0, 3).map((e) => e.text).join(' | ')} …)`);
+  check(await page.locator('#log .log-row').count() === entries.length, 'each is listed in the Messages panel');
+  check(/errors\)/.test(await page.locator('#log-count').textContent()), `the panel counts them: ${await page.locator('#log-count').textContent()}`);
+  await screenshot('message_log');
 
   // --- 8b. the robot is drawn where the editor's base pose puts it; Stand up resets it ---
   const drawnBase = await onPage('the root posed from the base pose of the joints event', () => {

@@ -196,6 +196,7 @@ function onTactile(t) {
     $('touch-info').textContent = `touching ${s.name} (${readableName(s.name, 'sensor')}): the skin reads ${p.toFixed(2)} ` +
       `(${(p * s.full_scale).toFixed(1)} N), peak ${touchLive.peak.toFixed(2)}`;
     $('touch-info').dataset.live = p.toFixed(3);
+    $('touch-info').dataset.peak = touchLive.peak.toFixed(3);
     if (performance.now() > touchLive.until) {
       touchLive = null;
       if (view) view.highlight(null);
@@ -597,7 +598,6 @@ async function main() {
     onAddAt: addKeyframeAt,
     onInsertPoint: (t) => {
       $('kf-add').textContent = t === null ? '+ keyframe' : `+ keyframe at ${t.toFixed(2)} s`;
-      if (t !== null) message(`past the end: + keyframe (or double-click) adds one at ${t.toFixed(2)} s`);
     },
     onSelect: (list) => {
       $('kf-delete').disabled = list.length === 0;

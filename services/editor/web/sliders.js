@@ -139,7 +139,14 @@ export class Sliders {
       } else this.note(name, '');
       set(v);
     });
-    row.append(label, min, range, max, number, measured, note);
+    // Two lines: the name and the values, then the slider over the whole width between its limits.
+    const head = document.createElement('div');
+    head.className = 'slider-head';
+    head.append(label, number, measured);
+    const line = document.createElement('div');
+    line.className = 'slider-line';
+    line.append(min, range, max);
+    row.append(head, line, note);
     this.rows.set(name, { range, number, measured, note });
     return row;
   }

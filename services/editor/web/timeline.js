@@ -92,7 +92,6 @@ export class Timeline {
       svg.addEventListener('pointermove', (e) => this.move(e));
       svg.addEventListener('pointerup', (e) => this.up(e));
       svg.addEventListener('pointercancel', () => { this.drag = null; this.draw(); });
-      svg.addEventListener('dblclick', (e) => this.dblclick(e));
       svg.addEventListener('wheel', (e) => this.wheel(e, svg === ruler), { passive: false });
     }
     new ResizeObserver(() => this.draw()).observe(ruler);
@@ -229,6 +228,15 @@ export class Timeline {
       else { this.primary = i; this.draw(); }
       this.drag = { kind: 'mark', index: i, x0: e.clientX, t: this.keyframes[i].time, svg };
     } else {
+      // A second press at the same place soon after: a double-click, which adds a keyframe. Told
+      // here, not by dblclick: each press redraws, and the element under the first is gone.
+      const now = performance.now(), last = this.lastDown;
+      this.lastDown = { at: now, x: e.clientX };
+      if (last && now - last.at < 450 && Math.abs(e.clientX - last.x) < 6) {
+        this.lastDown = null;
+        this.onAddAt(this.t(e.clientX));
+        return;
+      }
       if (!(e.shiftKey || e.ctrlKey || e.metaKey) && this.sel.size) this.select(null);
       this.drag = { kind: 'seek', svg };
       this.seekTo(this.t(e.clientX));
@@ -268,13 +276,6 @@ export class Timeline {
       else this.onSeek(this.keyframes[d.index].time);
     }
     this.draw();
-  }
-
-  dblclick(e) {
-    if (e.target.closest('[data-index]') || e.target.closest('[data-expand]')) return;
-    const r = e.currentTarget.getBoundingClientRect();
-    if (e.clientX - r.left < LABEL_W) return;
-    this.onAddAt(this.t(e.clientX));
   }
 
   wheel(e, onRuler) {
