@@ -194,6 +194,12 @@ async function run() {
   }, 40, 200);
   log('the editor sees the robot, simulator and interpreter');
 
+  // The page's files come gzip-compressed even to a client that also accepts brotli (httplib's
+  // brotli at its best quality took 3 s of CPU for three.js on every load).
+  const served = await fetch(base + '/vendor/three.js', { headers: { 'Accept-Encoding': 'gzip, deflate, br' } });
+  await served.arrayBuffer();
+  check(served.ok && served.headers.get('content-encoding') === 'gzip',
+    `the bundled three.js is served, gzip (${served.status}, ${served.headers.get('content-encoding')})`);
   const robot = await api('GET', '/api/robot');
   const urdf = await api('GET', '/api/robot/urdf');
   const linksWithBoxes = [...urdf.matchAll(/<link name="([^"]+)">/g)].map((m) => m[1]);
