@@ -562,11 +562,18 @@ function seeker() {
 
 // ---- start ------------------------------------------------------------------------------------
 
+// three.js downloads and compiles while the rest starts; the view is built once the state shows.
+let viewModule = null;
+function importView() {
+  window.tbt.timing.viewImport = performance.now();
+  viewModule = import('./robot_view.js');
+  viewModule.catch(() => {});   // reported by loadView
+}
+
 async function loadView() {
   const timing = window.tbt.timing;
   try {
-    timing.viewImport = performance.now();
-    const { RobotView } = await import('./robot_view.js');
+    const { RobotView } = await viewModule;
     timing.viewModule = performance.now();
     view = new RobotView($('view'), robot, sensors);
     timing.viewBuilt = performance.now();
@@ -579,6 +586,7 @@ async function loadView() {
 }
 
 async function main() {
+  importView();
   banner = new HealthBanner($('banner'), $('health'));
   log = new MessageLog($('log'), $('log-count'));
   setupResizers();

@@ -11,6 +11,16 @@ const HOME = { position: [0.9, 0.5, 0.7], target: [0, 0, 0.24] };   // above the
 const v3 = (a) => new THREE.Vector3(a[0], a[1], a[2]);
 const rpyQuat = (rpy) => new THREE.Quaternion().setFromEuler(new THREE.Euler(rpy[0], rpy[1], rpy[2], 'ZYX'));
 
+// Whether WebGL is drawn by the CPU (SwiftShader, llvmpipe: no GPU, or a headless browser):
+// multisampling there costs more than the whole scene, so it is left off.
+function softwareGl() {
+  const gl = document.createElement('canvas').getContext('webgl2');
+  const ext = gl && gl.getExtension('WEBGL_debug_renderer_info');
+  const name = ext ? String(gl.getParameter(ext.UNMASKED_RENDERER_WEBGL)) : '';
+  gl && gl.getExtension('WEBGL_lose_context')?.loseContext();
+  return /swiftshader|llvmpipe|softpipe|software/i.test(name);
+}
+
 export class RobotView {
   constructor(container, robot, sensors) {
     this.container = container;
@@ -27,7 +37,7 @@ export class RobotView {
     this.basePose = null;            // the editor's base pose ({position, orientation}), if any
     this.dirty = true;
 
-    this.renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+    this.renderer = new THREE.WebGLRenderer({ antialias: !softwareGl(), preserveDrawingBuffer: true });
     this.renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
     container.appendChild(this.renderer.domElement);
     this.scene = new THREE.Scene();
@@ -68,7 +78,13 @@ export class RobotView {
       if (this.dirty) {
         this.dirty = false;
         this.renderer.render(this.scene, this.camera);
-        if (!window.tbt.timing.firstFrame) window.tbt.timing.firstFrame = performance.now();
+        if (!window.tbt.timing.firstFrame) {
+          // The first frame counts once its pixels exist (reading one waits for the GPU; render()
+          // returns before software GL has drawn), so the time measured is the time seen.
+          const gl = this.renderer.getContext();
+          gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, new Uint8Array(4));
+          window.tbt.timing.firstFrame = performance.now();
+        }
       }
       requestAnimationFrame(loop);
     };

@@ -137,9 +137,10 @@ export class SkinMap {
   setPressure(pressure) {
     for (let id = 0; id < this.cells.length && id < pressure.length; ++id) {
       const p = Math.max(0, Math.min(1, pressure[id] || 0));
-      if (p === this.pressure[id] && this.cells[id]) continue;
+      const was = this.pressure[id];
       this.pressure[id] = p;
-      if (this.cells[id]) this.cells[id].setAttribute('fill', css(pressureColor(p)));
+      // Redrawn when the colour moves by a step (the skin's noise alone does not repaint it).
+      if (this.cells[id] && Math.round(p * 200) !== Math.round(was * 200)) this.cells[id].setAttribute('fill', css(pressureColor(p)));
     }
   }
 
