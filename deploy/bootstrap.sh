@@ -12,7 +12,7 @@ packages=(
   libsqlite3-dev sqlite3
   libgtest-dev libgmock-dev libbenchmark-dev
   cyclonedds-dev cyclonedds-tools
-  libtinyxml2-dev nlohmann-json3-dev libcpp-httplib-dev
+  libtinyxml2-dev nlohmann-json3-dev libcpp-httplib-dev libwebsocketpp-dev
   clang-16 libc++-16-dev libc++abi-16-dev libclang-rt-16-dev
   iproute2 procps curl stress-ng python3
   chromium

@@ -4,8 +4,9 @@
 # fetched when node_modules already matches the lock file. Called by bootstrap.sh.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-# Each folder with a package-lock.json: the page (and its browser test), the recording checker.
-for dir in "$root/services/editor/web" "$root/tests/recorder/mcap_check"; do
+# Each folder with a package-lock.json: the page (and its browser test), the recording checker,
+# the Foxglove client of tbt-foxglove's test.
+for dir in "$root/services/editor/web" "$root/tests/recorder/mcap_check" "$root/tests/foxglove/client"; do
   [[ -f $dir/package-lock.json ]] || continue
   stamp=$dir/node_modules/.tbt-lock-sha256
   sha=$(sha256sum "$dir/package-lock.json" | cut -d' ' -f1)

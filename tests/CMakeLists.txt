@@ -43,6 +43,15 @@ tbt_add_process_test(tbt_http_fuzz_process_test SOURCES editor/http_fuzz_process
 # The soft speed bound with every core busy (stress-ng): the command carries it, not the timing.
 tbt_add_process_test(tbt_under_load_process_test SOURCES editor/under_load_process_test.cpp
                      LIBS tbt::robot)
+# tbt-foxglove through a real Foxglove client (tests/foxglove/client: @foxglove/ws-protocol on
+# node, its packages installed by deploy/web_setup.sh; skipped without them).
+if(TARGET tbt-foxglove)
+  find_program(TBT_NODE node)
+  tbt_add_process_test(tbt_foxglove_process_test SOURCES foxglove/foxglove_process_test.cpp
+                       LIBS tbt::robot nlohmann_json::nlohmann_json TIMEOUT 300)
+  target_compile_definitions(tbt_foxglove_process_test PRIVATE
+                             TBT_FOXGLOVE_EXE="$<TARGET_FILE:tbt-foxglove>" TBT_NODE="${TBT_NODE}")
+endif()
 add_subdirectory(bridge)  # tbt-sim as the board behind tbt-bridge (hw/)
 add_subdirectory(vm)  # SocketCAN on a real kernel, in a VM (label vm)
 
