@@ -531,9 +531,23 @@ async function run() {
     return c && c.d.split(' L').length > 40 ? c.d.split(' L').length : false;
   }, arm);
   log(`ok: the smooth ${arm} curve has ${smooth} points`);
+  // The curves are the editor's interpolation: the posture it holds at an instant is what the
+  // timeline draws there, smooth and linear.
+  const curveMatches = async (what) => {
+    for (const t of [0.3, 0.9, 1.85]) {
+      await clickTimeline(t);
+      const s = await onPage(`the playhead at ${t} s`, (tt) => (Math.abs(window.tbt.state().playhead - tt) < 0.015 ? window.tbt.state() : false), t);
+      const drawn = await page.evaluate(([j, tt]) => window.tbt.curveAt(j, tt), [arm, s.playhead]);
+      const held = s.posture[names.indexOf(arm)];
+      check(Math.abs(drawn - held) < 1e-6, `${what}: at ${s.playhead.toFixed(2)} s the ${arm} curve (${drawn.toFixed(4)}) is the editor's posture (${held.toFixed(4)})`);
+    }
+  };
+  await curveMatches('smooth');
   await screenshot('timeline_tracks');
   await page.selectOption('#interpolation', 'linear');
   await onPage('linear again', () => window.tbt.state().interpolation === 'linear');
+  await onPage('the linear motion shown', () => window.tbt.motion().interpolation === 'linear');
+  await curveMatches('linear');
   const span0 = (await tl()).span;
   await page.click('#zoom-in');
   const zin = await tl();

@@ -494,6 +494,7 @@ function setupControls() {
   $('zoom-fit').onclick = () => timeline.fit();
   $('reset-view').onclick = () => view && view.resetView();
   $('log-clear').onclick = () => log.clear();
+  $('keys-help').onclick = () => message($('keys-help').title);
   $('save').onclick = async () => {
     const name = $('save-name').value.trim() || (state && state.motion) || 'untitled';
     const r = await act('/api/save', { name });
@@ -654,6 +655,8 @@ window.tbt = {
   timelineX: (t) => timeline.clientX(t),
   timelineMarkY: () => timeline.markY(),
   timelineInfo: () => timeline.info(),
+  // The value the timeline draws for a joint at time t (rad).
+  curveAt: (joint, t) => valueAt(jointKeys(motion.keyframes, motion.joints.indexOf(joint)), t, motion.interpolation),
   skinMapInfo: () => skinMap.info(),
   log: () => log.entries.map((e) => ({ text: e.text, error: e.error })),
   stateCount: 0,

@@ -102,8 +102,7 @@ export class Sliders {
     range.addEventListener('pointerdown', (e) => {
       if (e.button !== 0 || range.disabled) return;
       e.preventDefault();
-      range.setPointerCapture(e.pointerId);
-      range.focus();
+      range.setPointerCapture(e.pointerId);   // not focused: Home/End stay the timeline's keys
       this.held = name;
       const r = range.getBoundingClientRect();
       const perPx = (Number(range.max) - Number(range.min)) / Math.max(1, r.width - 16);

@@ -252,10 +252,11 @@ export class Timeline {
 
   move(e) {
     if (!this.drag) {
+      // What is under the pointer, as the tooltip of the SVG's box (SVG elements have none).
       const mark = e.target.closest && e.target.closest('[data-index]');
       const row = e.target.closest && e.target.closest('[data-row]');
-      e.currentTarget.title = mark ? `keyframe ${mark.dataset.index} at ${Number(this.keyframes[mark.dataset.index]?.time).toFixed(2)} s` : '';
-      if (row && !mark) e.currentTarget.title = row.dataset.title || '';
+      const k = mark && this.keyframes[mark.dataset.index];
+      e.currentTarget.parentElement.title = k ? `keyframe ${mark.dataset.index} at ${k.time.toFixed(2)} s` : (row && row.dataset.title) || '';
       return;
     }
     if (this.drag.kind === 'mark') {
