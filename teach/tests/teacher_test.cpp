@@ -498,7 +498,7 @@ TEST(Sweep, MatrixOutputsAndBest) {
   auto rows = run_sweep({p}, robot(), configs, 2, 2);
   ASSERT_TRUE(rows) << rows.error().message;
   ASSERT_EQ(rows->size(), 4u);
-  EXPECT_EQ((*rows)[0].config, "tbt-avg");
+  EXPECT_EQ((*rows)[0].config, "tbt-avg+derive");
   EXPECT_EQ((*rows)[0].seed, p.seed);
   EXPECT_EQ((*rows)[1].seed, p.seed + 1);
   EXPECT_EQ((*rows)[2].config, "naive");
@@ -535,7 +535,7 @@ TEST(Sweep, MatrixOutputsAndBest) {
   // (On a session this short the kernels hardly differ: no claim about which is best here.)
   const BestConfig best_of = best_config(*rows, configs);
   const std::string& best = best_of.name;
-  EXPECT_TRUE(best == "tbt-avg" || best == "naive") << best;
+  EXPECT_TRUE(best == "tbt-avg+derive" || best == "naive") << best;
   const std::string md = summary_markdown(*rows, configs, {p}, best);
   EXPECT_NE(md.find("### Teacher `arms`"), std::string::npos);
   EXPECT_NE(md.find("| **" + best + "** |"), std::string::npos);

@@ -98,6 +98,35 @@ def kind_table(split, stats, configs):
     return "\n".join(lines)
 
 
+def time_table(split, runs, configs, per_keyframe=5.0, slider=6.0):
+    """Modelled minutes per kind, and what a slider joint would have to cost for touch to break
+    even and for the papers' 17 / 40 ratio (the editor's minutes are keyframes x per_keyframe +
+    changed joints x slider: the joints are recovered from them)."""
+    by = collections.defaultdict(lambda: collections.defaultdict(list))
+    for r in runs:
+        by[kind_of(r["teacher"])][r["config"]].append(r)
+    lines = [f"**{split}**: modelled minutes per session, mean over runs",
+             "",
+             "| kind | " + " | ".join(configs) + " | sliders alone | touch ÷ sliders "
+             f"({configs[0]}) | break-even s per slider joint | s per slider joint for 17/40 |",
+             "|---|" + "---:|" * (len(configs) + 4)]
+    for kind, cells in sorted(by.items()):
+        rows = cells.get(configs[0], [])
+        if not rows:
+            continue
+        editor = mean([float(r["editor_min"]) for r in rows])
+        touch = mean([float(r["modelled_min"]) for r in rows])
+        kf = mean([int(r["keyframes"]) for r in rows])
+        joints = (editor * 60 - kf * per_keyframe) / slider
+        even = (touch * 60 - kf * per_keyframe) / joints
+        papers = (touch / (17 / 40) * 60 - kf * per_keyframe) / joints
+        cols = [f"{mean([float(r['modelled_min']) for r in cells[c]]):.0f}" if cells.get(c) else "—"
+                for c in configs]
+        lines.append(f"| {kind} | " + " | ".join(cols) +
+                     f" | {editor:.0f} | {touch / editor:.2f} | {even:.0f} | {papers:.0f} |")
+    return "\n".join(lines)
+
+
 def goals(split, runs, default):
     rows = [r for r in runs if r["config"] == default]
     floor = {(r["teacher"], r["seed"]): r for r in runs if r["config"] == "protocol"}
@@ -177,7 +206,7 @@ def main():
     ap.add_argument("--configs", help="comma-separated, in table order (default: all in the runs)")
     ap.add_argument("--figures", help="write curves-<label>-<kind>.svg here")
     a = ap.parse_args()
-    goal_rows = []
+    goal_rows, times = [], []
     for item in a.sweep:
         label, _, d = item.partition("=")
         runs = read_runs(os.path.join(d, "runs.csv"))
@@ -185,6 +214,8 @@ def main():
         print(kind_table(label, per_kind(runs, configs, a.default), configs))
         print()
         goal_rows.append(goals(label, runs, a.default))
+        times.append(time_table(label, runs, [a.default] + [c for c in configs
+                                                            if c != a.default]))
         if a.figures:
             os.makedirs(a.figures, exist_ok=True)
             figures(label, os.path.join(d, "curves.csv"), configs, a.figures)
@@ -194,6 +225,8 @@ def main():
           "(goal: all but floor cases) | ≤ 0.3 × naive corrections (goal: all) |")
     print("|---|---|---|---|---|")
     print("\n".join(goal_rows))
+    print()
+    print("\n\n".join(times))
 
 
 if __name__ == "__main__":

@@ -90,7 +90,20 @@ std::vector<std::uint16_t> pressed_sensors(std::span<const float> touch) {
 
 Result<void> Interpreter::add(const Example& example) {
   if (auto r = examples_.add(example); !r) return r;
-  if (derives(options_)) pressed_of_.emplace_back(example.id, pressed_sensors(example.touch));
+  // Loading a database derives what teaching its examples in that order derived.
+  return derives(options_) ? derive_after(example.id, example.touch) : Result<void>{};
+}
+
+Result<void> Interpreter::derive_after(std::uint64_t id, std::span<const float> touch) {
+  // This example's own parts, and those of every taught touch its pattern is part of.
+  const std::vector<std::uint16_t> own = pressed_sensors(touch);
+  pressed_of_.emplace_back(id, own);
+  for (const auto& [other, sensors] : pressed_of_) {
+    if (other != id && (sensors.size() <= own.size() || !std::ranges::includes(sensors, own))) {
+      continue;
+    }
+    if (auto r = derive_from(other); !r) return r;
+  }
   return {};
 }
 
@@ -239,14 +252,7 @@ Result<Interpreter::Taught> Interpreter::teach(std::uint64_t id, std::span<const
     if (auto r = examples_.set_change(id, e.change); !r) return std::unexpected(r.error());
   }
   if (derives(options_)) {
-    // This example's own parts, and those of every taught touch its pattern is part of.
-    const std::vector<std::uint16_t> own = pressed_sensors(e.touch);
-    pressed_of_.emplace_back(id, own);
-    for (const auto& [other, sensors] : pressed_of_) {
-      if (sensors.size() <= own.size() && other != id) continue;
-      if (other != id && !std::ranges::includes(sensors, own)) continue;
-      if (auto r = derive_from(other); !r) return std::unexpected(r.error());
-    }
+    if (auto r = derive_after(id, e.touch); !r) return std::unexpected(r.error());
   }
   taught.stored = e.change;
   taught.touch = e.touch;

@@ -99,8 +99,10 @@ TEST(Interpreter, DefaultOptionsAreTheRecommendedConfiguration) {
   EXPECT_EQ(o.describe(), Options{}.describe());
   EXPECT_EQ(o.describe(),
             "kernel=tbt-avg residual=0 gamma=-1 symmetry=0 max_change=0 clamp=1 balance=0 "
-            "context_floor=0.1 cog_velocity=0 decompose=0");
+            "context_floor=0.1 cog_velocity=0 decompose=0 derive_parts=1");
   EXPECT_FALSE(o.decompose);
+  EXPECT_FALSE(o.pattern_scales);
+  EXPECT_TRUE(o.derive_parts);
 }
 
 // A touch made of a taught pattern and an untaught sensor teaches the untaught sensor alone: what
@@ -115,6 +117,7 @@ TEST(Interpreter, DecomposeTeachesOnlyThePartNoTaughtPatternCovers) {
   for (bool decompose : {false, true}) {
     Options o;
     o.decompose = decompose;
+    o.derive_parts = false;  // (what it would tell of the part alone: the next test)
     o.clamp_limits = false;
     Interpreter in(robot(), o);
     ASSERT_TRUE(in.teach(1, a, c, meaning_a));
@@ -194,6 +197,20 @@ TEST(Interpreter, DerivedPartsTellAnInstructionFirstTaughtTogetherWithAnother) {
     EXPECT_NEAR(alone.change[neck], 0.1, 1e-9);
     EXPECT_EQ(in.derived().size(), 1u) << "derived once";
   }
+  // A database loaded in its order (a restart, a reload after an edit) knows the derived part too.
+  Options o;
+  o.derive_parts = true;
+  o.clamp_limits = false;
+  Interpreter taught(robot(), o);
+  ASSERT_TRUE(taught.teach(1, ab, c, both));
+  ASSERT_TRUE(taught.teach(2, a, context(0.4), change({{"m06.lHipP", 0.3}})));
+  Interpreter loaded(robot(), o);
+  for (std::uint64_t id : {1u, 2u}) ASSERT_TRUE(loaded.add(*taught.examples().get(id)));
+  Prediction from_taught, from_loaded;
+  ASSERT_TRUE(taught.interpret(b, context(0.3), from_taught));
+  ASSERT_TRUE(loaded.interpret(b, context(0.3), from_loaded));
+  EXPECT_EQ(from_loaded.change, from_taught.change);
+  EXPECT_NEAR(from_loaded.change[neck], -0.2, 1e-9);
 }
 
 TEST(Interpreter, ClampingNeverInventsAMoveFromANoisyPosture) {

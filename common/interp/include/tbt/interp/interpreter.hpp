@@ -52,9 +52,12 @@ struct Options {
   // touch's change minus what the covered part predicts, at the touch's posture. A derived part
   // answers only sensors that no taught pattern covers, and a taught example of it shadows it.
   // Why: two instructions first pressed together and taught whole never became known alone, and
-  // each alone had to be taught again. Derived parts live in memory only (rebuilt by teaching,
-  // not loaded: tbt-interpreter does not offer the option).
-  bool derive_parts = false;
+  // each alone had to be taught again. Derived parts are not stored: adding the examples again in
+  // their order (a database loaded, or reloaded after an edit) derives them again.
+  // The default since the teachers' population (teach/README.md): on both train splits no worse
+  // than without for any kind of teacher by more than 0.4 points of corrections per touch, 0.7
+  // points better on the exact teachers' mean.
+  bool derive_parts = true;
 
   // One line naming every option, stored with each example taught under it.
   std::string describe() const;
@@ -75,7 +78,9 @@ struct Options {
 // - no projection, symmetry, balance or cap on the change: projection saved 5 %, within a seed's
 //   spread and mixed per teacher, and needs keyframes spanning what a touch could mean; symmetry
 //   helps only symmetric motions; balance costs teachings wherever nothing falls;
-// - the joint limits clamped.
+// - the joint limits clamped;
+// - derived parts (the population's train split: 18.6 % corrections per touch against 19.3 %,
+//   the person-like one 18.50 against 18.52; decompose and pattern scales were not better).
 inline Options recommended_options() {
   return Options{};
 }
@@ -101,6 +106,8 @@ class Interpreter {
   const ExampleSet& derived() const { return derived_; }  // derive_parts: the derived parts
 
   // Adds a stored example (e.g. loaded from the database). Rejects bad input, changes nothing then.
+  // With derive_parts, derives what teaching it would have (so a database loaded in the order it
+  // was taught gives the derived parts its teaching gave).
   Result<void> add(const Example& example);
   // Keyframe postures of the motion being edited (for the projection refinement).
   void set_keyframes(std::vector<std::vector<double>> keyframes) {
@@ -131,6 +138,9 @@ class Interpreter {
   // derive_parts: the parts of example `id` that no smaller taught pattern covers, derived from
   // it (once per example and part).
   Result<void> derive_from(std::uint64_t id);
+  // derive_parts: after example `id` (pressing `touch`) is stored: its parts and those of every
+  // taught touch it is part of.
+  Result<void> derive_after(std::uint64_t id, std::span<const float> touch);
   // derive_parts: the pressed sensors of every taught example, by id, to find the touches a new
   // pattern is part of without reading every example.
   std::vector<std::pair<std::uint64_t, std::vector<std::uint16_t>>> pressed_of_;
