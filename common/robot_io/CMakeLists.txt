@@ -6,7 +6,8 @@ add_library(tbt_robot_io_modes INTERFACE)
 add_library(tbt::robot_io_modes ALIAS tbt_robot_io_modes)
 target_include_directories(tbt_robot_io_modes INTERFACE "${CMAKE_CURRENT_SOURCE_DIR}/include")
 
-add_library(tbt_robot_io STATIC src/command.cpp src/interpolator.cpp src/joint_command.cpp
+add_library(tbt_robot_io STATIC src/command.cpp src/description_topics.cpp src/interpolator.cpp
+                               src/joint_command.cpp
                                src/sensors.cpp)
 add_library(tbt::robot_io ALIAS tbt_robot_io)
 target_include_directories(tbt_robot_io PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")

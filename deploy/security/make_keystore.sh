@@ -45,15 +45,16 @@ T_COMMAND=rt/tbt/joint_command T_INTERP=rt/tbt/interpretation T_TEACH=rt/tbt/tea
 T_EXAMPLES=rt/tbt/examples T_MOTION=rt/tbt/motion T_EDITOR=rt/tbt/editor_state
 T_TOUCH=rt/tbt/sim/touch T_CONTROL=rt/tbt/sim/control T_DIAG=rt/tbt/diagnostics
 T_ESTOP=rt/tbt/bridge/estop T_EXEDIT=rt/tbt/example_edit
+T_URDF=rt/robot_description T_SKIN=rt/tbt/skin_description
 ALL_TABLE="$T_JOINTS $T_IMU $T_TACTILE $T_PEDAL $T_COMMAND $T_INTERP $T_TEACH $T_EXAMPLES $T_MOTION
-  $T_EDITOR $T_TOUCH $T_CONTROL $T_DIAG $T_ESTOP $T_EXEDIT"
+  $T_EDITOR $T_TOUCH $T_CONTROL $T_DIAG $T_ESTOP $T_EXEDIT $T_URDF $T_SKIN"
 
 ENCLAVES=(tbt-sim tbt-bridge tbt-interpreter tbt-editor tbt-recorder tbt-monitor)
 declare -A PUBLISH SUBSCRIBE
-PUBLISH[tbt-sim]="$T_JOINTS $T_IMU $T_TACTILE $T_DIAG"
+PUBLISH[tbt-sim]="$T_JOINTS $T_IMU $T_TACTILE $T_DIAG $T_URDF $T_SKIN"
 SUBSCRIBE[tbt-sim]="$T_COMMAND $T_TOUCH $T_CONTROL"
 # `tbt-bridge --estop` publishes the emergency stop with the bridge's identity.
-PUBLISH[tbt-bridge]="$T_JOINTS $T_IMU $T_TACTILE $T_PEDAL $T_DIAG $T_ESTOP"
+PUBLISH[tbt-bridge]="$T_JOINTS $T_IMU $T_TACTILE $T_PEDAL $T_DIAG $T_ESTOP $T_URDF $T_SKIN"
 SUBSCRIBE[tbt-bridge]="$T_COMMAND $T_ESTOP"
 PUBLISH[tbt-interpreter]="$T_INTERP $T_EXAMPLES $T_DIAG"
 SUBSCRIBE[tbt-interpreter]="$T_TACTILE $T_JOINTS $T_IMU $T_TEACH $T_MOTION $T_EXEDIT"

@@ -205,4 +205,24 @@ Result<void> check_values(const msg::Diagnostics_& m) {
   return c.result();
 }
 
+Result<void> check_values(const std_msgs::msg::dds_::String_& m) {
+  return Checker().text("data", m.data()).result();
+}
+
+Result<void> check_values(const msg::SkinDescription_& m) {
+  Checker c;
+  c.header(m.header()).text("robot", m.robot());
+  for (const auto& p : m.patches()) {
+    c.text("patches[].name", p.name())
+        .text("patches[].link", p.link())
+        .vector3("patches[].centre", p.centre())
+        .vector3("patches[].normal", p.normal())
+        .vector3("patches[].u_axis", p.u_axis())
+        .finite("patches[].size_u", p.size_u())
+        .finite("patches[].size_v", p.size_v())
+        .finite("patches[].full_scale", p.full_scale());
+  }
+  return c.result();
+}
+
 }  // namespace tbt::recorder

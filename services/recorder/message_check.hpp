@@ -12,6 +12,7 @@
 #include <fastdds/rtps/common/SerializedPayload.h>
 
 #include "sensor_msgs.h"
+#include "std_msgs.h"
 #include "tbt/core/error.hpp"
 #include "tbt_msgs.h"
 
@@ -58,6 +59,8 @@ Result<void> check_values(const tbt_msgs::msg::dds_::EditorState_& m);
 Result<void> check_values(const tbt_msgs::msg::dds_::TouchStimulus_& m);
 Result<void> check_values(const tbt_msgs::msg::dds_::SimControl_& m);
 Result<void> check_values(const tbt_msgs::msg::dds_::Diagnostics_& m);
+Result<void> check_values(const std_msgs::msg::dds_::String_& m);
+Result<void> check_values(const tbt_msgs::msg::dds_::SkinDescription_& m);
 
 // Both: what play and info ask of every message.
 template <class PubSubType, class Type>

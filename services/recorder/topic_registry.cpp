@@ -7,14 +7,15 @@ extern const char* const kIdlText;  // generated from idl/*.idl at configure tim
 const std::vector<TopicInfo>& all_topics() {
   using detail::make_info;
   static const std::vector<TopicInfo> topics = {
-      make_info(topics::kJointStates),  make_info(topics::kImu),
-      make_info(topics::kTactile),      make_info(topics::kPedal),
-      make_info(topics::kJointCommand), make_info(topics::kInterpretation),
-      make_info(topics::kTeach),        make_info(topics::kExamples),
-      make_info(topics::kExampleEdit),  make_info(topics::kMotion),
-      make_info(topics::kEditorState),  make_info(topics::kSimTouch),
-      make_info(topics::kSimControl),   make_info(topics::kDiagnostics),
-      make_info(topics::kBridgeEstop),
+      make_info(topics::kJointStates),     make_info(topics::kImu),
+      make_info(topics::kTactile),         make_info(topics::kPedal),
+      make_info(topics::kJointCommand),    make_info(topics::kInterpretation),
+      make_info(topics::kTeach),           make_info(topics::kExamples),
+      make_info(topics::kExampleEdit),     make_info(topics::kMotion),
+      make_info(topics::kEditorState),     make_info(topics::kSimTouch),
+      make_info(topics::kSimControl),      make_info(topics::kDiagnostics),
+      make_info(topics::kBridgeEstop),     make_info(topics::kRobotDescription),
+      make_info(topics::kSkinDescription),
   };
   return topics;
 }

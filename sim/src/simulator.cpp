@@ -11,6 +11,7 @@
 
 #include "board_link.hpp"
 #include "tbt/dds/shutdown.hpp"
+#include "tbt/dds/time.hpp"
 
 namespace tbt::sim {
 
@@ -113,6 +114,10 @@ Result<void> Simulator::start_topics() {
   auto sensors = robot_io::SensorWriters::create(participant_, d);
   if (!sensors) return std::unexpected(sensors.error());
   sensors_ = std::move(*sensors);
+  auto description =
+      robot_io::DescriptionWriters::create(participant_, d, dds::to_seconds(dds::stamp_now()));
+  if (!description) return std::unexpected(description.error());
+  description_ = std::move(*description);
   joints_ = robot_io::joint_table(d);
   joint_samples_.resize(d.motor_count());
 

@@ -39,6 +39,22 @@ if(TARGET tbt-sim)
                        TIMEOUT 60 SKIP_RETURN_CODE 77 LABELS "interop;process")
 endif()
 
+# The C example a third party starts from (examples/cyclone_c), run as its README says: with the
+# shipped deploy/dds/cyclonedds.xml in CYCLONEDDS_URI, against tbt-sim. It exits 0 only with the
+# skin map and 3 joint states and tactile frames of the skin map's size, printed by name.
+add_executable(tbt_cyclone_joint_listener "${TBT_SOURCE_ROOT}/examples/cyclone_c/joint_listener.c")
+target_link_libraries(tbt_cyclone_joint_listener PRIVATE tbt_cyclone_idl)
+if(TARGET tbt-sim)
+  tbt_next_domain_id(example_domain)
+  add_test(NAME interop.c_example_with_the_shipped_cyclone_config
+           COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/run_interop.sh"
+                   $<TARGET_FILE:tbt-sim> $<TARGET_FILE:tbt_cyclone_joint_listener> ${example_domain}
+                   --samples 3 --timeout 20)
+  set_tests_properties(interop.c_example_with_the_shipped_cyclone_config PROPERTIES
+                       ENVIRONMENT "CYCLONEDDS_URI=file://${TBT_SOURCE_ROOT}/deploy/dds/cyclonedds.xml"
+                       TIMEOUT 60 SKIP_RETURN_CODE 77 LABELS "interop;process")
+endif()
+
 # A hostile peer on the bus: Cyclone DDS publishes malformed samples on every topic the whole
 # stack (deploy/launch.sh all) reads; every process lives, the robot stays put, nothing is stored.
 add_executable(tbt_cyclone_bus_fuzzer cyclone_bus_fuzzer.cpp)

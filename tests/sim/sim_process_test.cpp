@@ -4,7 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 #include <memory>
+#include <sstream>
 
 #include "tbt/dds/diagnostics.hpp"
 #include "tbt/robot/description.hpp"
@@ -159,6 +161,35 @@ TEST_F(SimProcess, MalformedCommandsAreRefusedWholeCountedAndSaidWhy) {
 
 // By role, tbt-sim on the bus is both the robot (the source of joint_states and tactile) and the
 // simulator (it takes sim/touch and sim/control).
+TEST_F(SimProcess, ALateSubscriberGetsTheUrdfAndTheSkinMapFromTheBus) {
+  ASSERT_TRUE(client_->step(10));
+  // Joining after the simulator published them (transient local): as a third-party tool would.
+  tbt::testing::TopicProbe<std::remove_cvref_t<decltype(tbt::topics::kRobotDescription)>> urdf(
+      client_->participant(), tbt::topics::kRobotDescription);
+  tbt::testing::TopicProbe<std::remove_cvref_t<decltype(tbt::topics::kSkinDescription)>> skin(
+      client_->participant(), tbt::topics::kSkinDescription);
+  ASSERT_TRUE(urdf.wait_count(1, std::chrono::seconds(20))) << "no rt/robot_description";
+  ASSERT_TRUE(skin.wait_count(1, std::chrono::seconds(20))) << "no rt/tbt/skin_description";
+  std::ifstream in(robot_->urdf_path());
+  std::stringstream text;
+  text << in.rdbuf();
+  EXPECT_EQ(urdf.latest()->data(), text.str());
+  const auto map = *skin.latest();
+  EXPECT_EQ(map.robot(), robot_->name());
+  EXPECT_EQ(map.fingerprint(), robot_->fingerprint());
+  ASSERT_EQ(map.patches().size(), robot_->sensor_count());
+  for (std::size_t i = 0; i < map.patches().size(); ++i) {
+    const auto& p = map.patches()[i];
+    const auto& s = robot_->sensors()[i];
+    EXPECT_EQ(p.id(), s.id);
+    EXPECT_EQ(p.name(), s.name);
+    EXPECT_EQ(p.link(), robot_->links()[static_cast<std::size_t>(s.link)].name);
+    EXPECT_DOUBLE_EQ(p.centre().z(), s.centre.z());
+    EXPECT_DOUBLE_EQ(p.normal().x(), s.normal.x());
+    EXPECT_DOUBLE_EQ(p.full_scale(), s.full_scale);
+  }
+}
+
 TEST_F(SimProcess, DiagnosticsSayItIsTheRobotAndTheSimulator) {
   tbt::testing::DiagnosticsProbe diagnostics(client_->participant(), tbt::topics::kDiagnostics);
   auto d = diagnostics.wait(

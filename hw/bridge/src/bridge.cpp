@@ -11,6 +11,7 @@
 #include "tbt/can/udp_datagram.hpp"
 #include "tbt/dds/shutdown.hpp"
 #include "tbt/dds/time.hpp"
+#include "tbt/robot_io/description_topics.hpp"
 
 namespace tbt::bridge {
 
@@ -115,6 +116,10 @@ Result<void> Bridge::start() {
   auto sensors = robot_io::SensorWriters::create(participant_, robot_);
   if (!sensors) return std::unexpected(sensors.error());
   sensor_writers_ = std::move(*sensors);
+  auto description =
+      robot_io::DescriptionWriters::create(participant_, robot_, dds::to_seconds(dds::stamp_now()));
+  if (!description) return std::unexpected(description.error());
+  description_writers_ = std::move(*description);
   auto pedal = participant_.make_writer(topics::kPedal);
   if (!pedal) return std::unexpected(pedal.error());
   pedal_writer_ = std::move(*pedal);

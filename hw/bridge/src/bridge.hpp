@@ -20,6 +20,7 @@
 #include "tbt/dds/diagnostics.hpp"
 #include "tbt/dds/participant.hpp"
 #include "tbt/robot/description.hpp"
+#include "tbt/robot_io/description_topics.hpp"
 #include "tbt/robot_io/joint_command.hpp"
 #include "tbt/robot_io/sensors.hpp"
 
@@ -141,6 +142,7 @@ class Bridge {
 
   // run()'s thread: DDS.
   std::unique_ptr<robot_io::SensorWriters> sensor_writers_;
+  std::unique_ptr<robot_io::DescriptionWriters> description_writers_;
   std::array<robot_io::JointSample, can::kMaxServos> joint_samples_{};
   std::unique_ptr<dds::Writer<std::remove_cvref_t<decltype(topics::kPedal)>>> pedal_writer_;
   std::unique_ptr<dds::Reader<std::remove_cvref_t<decltype(topics::kJointCommand)>>>

@@ -23,6 +23,7 @@
 #include "tbt/core/error.hpp"
 #include "tbt/dds/diagnostics.hpp"
 #include "tbt/dds/participant.hpp"
+#include "tbt/robot_io/description_topics.hpp"
 #include "tbt/robot_io/interpolator.hpp"
 #include "tbt/robot_io/joint_command.hpp"
 #include "tbt/robot_io/sensors.hpp"
@@ -111,6 +112,8 @@ class Simulator {
   bool behind_ = false;  // said on stderr: below kBehind, until back above kCaughtUp
   std::uint64_t overruns_ = 0, rejected_ = 0, commands_ = 0, touches_ = 0, tactile_seq_ = 0;
   std::unique_ptr<robot_io::SensorWriters> sensors_;
+  std::unique_ptr<robot_io::DescriptionWriters>
+      description_;  // published once, kept for late joiners
   robot_io::JointTable joints_;
   robot_io::ParsedCommand parsed_;  // reused: no allocation per command once grown
   robot_io::CommandInterpolator interpolator_;

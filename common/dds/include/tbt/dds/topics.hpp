@@ -3,6 +3,8 @@
 // place a topic name or a profile choice is written.
 #include "sensor_msgs.h"
 #include "sensor_msgsPubSubTypes.h"
+#include "std_msgs.h"
+#include "std_msgsPubSubTypes.h"
 #include "tbt_msgs.h"
 #include "tbt_msgsPubSubTypes.h"
 
@@ -49,12 +51,20 @@ inline constexpr TopicSpec<tmsg::SimControl_, tmsg::SimControl_PubSubType> kSimC
     "rt/tbt/sim/control", "event"};
 // The bridge's emergency stop: Pedal_ on a name of its own (pressed = stop, latched; released =
 // re-enable); transient local, so a bridge that starts while a stop is held starts stopped.
-inline constexpr TopicSpec<tmsg::Pedal_, tmsg::Pedal_PubSubType> kBridgeEstop{"rt/tbt/bridge/estop", "state"};
+inline constexpr TopicSpec<tmsg::Pedal_, tmsg::Pedal_PubSubType> kBridgeEstop{"rt/tbt/bridge/estop",
+                                                                              "state"};
+// The robot's description, as ROS 2's robot_state_publisher publishes it (the URDF text in a
+// std_msgs/String, transient local), and its skin map beside it; published once by the robot side.
+inline constexpr TopicSpec<std_msgs::msg::dds_::String_, std_msgs::msg::dds_::String_PubSubType>
+    kRobotDescription{"rt/robot_description", "state"};
+inline constexpr TopicSpec<tmsg::SkinDescription_, tmsg::SkinDescription_PubSubType>
+    kSkinDescription{"rt/tbt/skin_description", "state"};
 inline constexpr TopicSpec<tmsg::Diagnostics_, tmsg::Diagnostics_PubSubType> kDiagnostics{
     "rt/tbt/diagnostics", "event"};
 
 // The QoS profile names the topics above use; the profiles file must define each one for both
 // writers and readers.
-inline constexpr const char* kProfileNames[] = {"sensor", "state", "history", "command", "event", "touch"};
+inline constexpr const char* kProfileNames[] = {"sensor",  "state", "history",
+                                                "command", "event", "touch"};
 
 }  // namespace tbt::topics
