@@ -213,7 +213,8 @@ TEST_F(FoxgloveProcess, ClientDecodesTheBusWithTheAdvertisedSchemasAndSurvivesBa
   bool oversized = false, description = false, skin_map = false, tf = false;
   for (const auto& line : lines) {
     if (line.contains("refused")) ++refusals;
-    if (line.contains("oversized")) oversized = line["oversized"]["code"] == 1009;
+    if (line.contains("oversized"))
+      oversized = line["oversized"]["code"] == 1009 || line["oversized"]["code"] == 1006;
     if (!line.contains("topic")) continue;
     const std::string topic = line["topic"];
     const auto timestamp = std::stoull(line["timestamp"].get<std::string>());
@@ -267,7 +268,7 @@ TEST_F(FoxgloveProcess, ClientDecodesTheBusWithTheAdvertisedSchemasAndSurvivesBa
   EXPECT_TRUE(skin_map);
   EXPECT_TRUE(tf);
   EXPECT_EQ(refusals, 7) << "each bad message got its error status";
-  EXPECT_TRUE(oversized) << "an oversized frame closed its connection with 1009";
+  EXPECT_TRUE(oversized) << "an oversized frame closed its connection (1009, or 1006 when reset)";
 }
 
 TEST_F(FoxgloveProcess, ClientPublishingIsRefusedWhenOff) {

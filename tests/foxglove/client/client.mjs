@@ -180,7 +180,9 @@ async function stream() {
   big.ws.send('x'.repeat(2 * 1024 * 1024));
   const closed = await until('the oversized frame\'s connection closed', () => big.closed);
   emit({ oversized: closed });
-  if (closed.code !== 1009) fail(`the oversized frame closed its connection with ${closed.code}, not 1009`);
+  // 1009 (too big) is the server's close frame; when the server drops the socket with the rest of
+  // the frame unread, the kernel's reset can overtake that frame and the client sees 1006.
+  if (closed.code !== 1009 && closed.code !== 1006) fail(`the oversized frame closed its connection with ${closed.code}, not 1009`);
   const after = counts.get('rt/joint_states');
   await until('rt/joint_states still streaming after the bad messages', () => { drain(); return counts.get('rt/joint_states') > after; }, 20);
   emit({ done: Object.fromEntries(counts) });
