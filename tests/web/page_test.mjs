@@ -534,20 +534,24 @@ async function run() {
   // The curves are the editor's interpolation: the posture it holds at an instant is what the
   // timeline draws there, smooth and linear.
   const curveMatches = async (what) => {
-    for (const t of [0.3, 0.9, 1.85]) {
+    const values = [];
+    for (const t of [0.16, 1.0, 1.86]) {
       await clickTimeline(t);
       const s = await onPage(`the playhead at ${t} s`, (tt) => (Math.abs(window.tbt.state().playhead - tt) < 0.015 ? window.tbt.state() : false), t);
       const drawn = await page.evaluate(([j, tt]) => window.tbt.curveAt(j, tt), [arm, s.playhead]);
       const held = s.posture[names.indexOf(arm)];
       check(Math.abs(drawn - held) < 1e-6, `${what}: at ${s.playhead.toFixed(2)} s the ${arm} curve (${drawn.toFixed(4)}) is the editor's posture (${held.toFixed(4)})`);
+      values.push(drawn);
     }
+    return values;
   };
-  await curveMatches('smooth');
+  const smoothValues = await curveMatches('smooth');
   await screenshot('timeline_tracks');
   await page.selectOption('#interpolation', 'linear');
   await onPage('linear again', () => window.tbt.state().interpolation === 'linear');
   await onPage('the linear motion shown', () => window.tbt.motion().interpolation === 'linear');
-  await curveMatches('linear');
+  const linearValues = await curveMatches('linear');
+  check(Math.abs(smoothValues[0] - linearValues[0]) > 0.05, `smooth and linear differ between keyframes (${smoothValues[0].toFixed(3)} vs ${linearValues[0].toFixed(3)} rad at 0.16 s)`);
   const span0 = (await tl()).span;
   await page.click('#zoom-in');
   const zin = await tl();
@@ -620,6 +624,13 @@ async function run() {
   check(JSON.stringify((await tl()).selected) === '[2]', '↑ selects that keyframe');
   await page.keyboard.press('ArrowDown');
   await playheadAt(`↓: the next keyframe (${before[3].time} s)`, before[3].time);
+  await page.keyboard.press('ArrowUp');                 // keyframe 2 selected again
+  await playheadAt('↑ again', before[2].time);
+  await page.keyboard.press('Alt+ArrowRight');
+  await onPage('Alt+→ moves the selected keyframe 0.1 s later', (t) =>
+    window.tbt.motion().keyframes.some((k) => Math.abs(k.time - t) < 1e-6), Math.round((before[2].time + 0.1) * 100) / 100);
+  await page.keyboard.press('Control+z');
+  await onPage('undone', (want) => JSON.stringify(window.tbt.motion().keyframes) === want, JSON.stringify(before));
   await page.keyboard.press('Home');
   await playheadAt('Home again', 0);
   await page.check('#loop');

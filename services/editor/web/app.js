@@ -57,6 +57,7 @@ async function act(path, body) {
 }
 
 let motionRequests = 0;
+let pendingSelect = null;   // keyframe times to select once the motion shown has them
 async function refreshMotion() {
   const mine = ++motionRequests;
   let m;
@@ -66,6 +67,16 @@ async function refreshMotion() {
   sliders.setJoints(motion.joints);
   timeline.update({ motion, duration: state ? state.duration : undefined });
   if (state) sliders.update(state.posture, measured, editable());
+  // Keyframes just added or moved are selected once a motion that has them is shown (whichever
+  // request brings it: an older one is dropped when a newer one is on its way).
+  if (pendingSelect) {
+    const idx = pendingSelect.map((t) => motion.keyframes.findIndex((k) => Math.abs(k.time - t) < 1e-6));
+    if (idx.every((i) => i >= 0)) {
+      pendingSelect = null;
+      timeline.select(null);
+      idx.forEach((i) => timeline.select(i, true));
+    }
+  }
 }
 
 // The user's taught examples: loaded once, then kept by the `example` events (one per example
@@ -301,12 +312,9 @@ const round2 = (t) => Math.round(t * 100) / 100;
 const playing = () => state && (state.mode === 'play' || state.mode === 'soft_start');
 
 // Selects the keyframes at these times once the motion that has them is shown.
-async function selectTimes(times) {
-  await refreshMotion();
-  if (!motion) return;
-  const idx = times.map((t) => motion.keyframes.findIndex((k) => Math.abs(k.time - t) < 1e-6)).filter((i) => i >= 0);
-  timeline.select(null);
-  idx.forEach((i) => timeline.select(i, true));
+function selectTimes(times) {
+  pendingSelect = times;
+  return refreshMotion();
 }
 
 async function addKeyframeAt(t) {
@@ -434,7 +442,13 @@ function setupKeys() {
     else if (ctrl && k.toLowerCase() === 'a') { e.preventDefault(); timeline.selectAll(); }
     else if (ctrl) return;
     else if (k === 'Delete' || k === 'Backspace') { e.preventDefault(); deleteSelected(); }
-    else if (k === 'ArrowLeft' || k === 'ArrowRight') {
+    else if (e.altKey && (k === 'ArrowLeft' || k === 'ArrowRight')) {
+      // Alt: the selected keyframes move instead of the playhead (Shift: 10 ms).
+      e.preventDefault();
+      const list = timeline.selectedList();
+      if (!list.length) return message('select keyframes to move (click a mark)', true);
+      moveKeyframes(list, (k === 'ArrowLeft' ? -1 : 1) * (e.shiftKey ? 0.01 : STEP_S));
+    } else if (k === 'ArrowLeft' || k === 'ArrowRight') {
       e.preventDefault();
       seekStep((k === 'ArrowLeft' ? -1 : 1) * STEP_S * (e.shiftKey ? 10 : 1));
     } else if (k === 'ArrowUp' || k === 'ArrowDown') { e.preventDefault(); seekKeyframe(k === 'ArrowUp' ? -1 : 1); }
