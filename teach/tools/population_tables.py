@@ -2,7 +2,7 @@
 """The population's tables and figures per kind of teacher, from sweeps' runs.csv and curves.csv.
 
     population_tables.py --sweep train=DIR --sweep heldout=DIR [...] --default CONFIG
-                         [--configs A,B,...] [--figures OUTDIR]
+                         [--configs A,B,...] [--figures OUTDIR] [--figure-configs A,B,...]
 
 Prints Markdown: per kind and split, for each configuration, corrections per touch, the
 taught/touch ratio, runs with corrections below the papers' 11 %, runs whose last quarter is
@@ -205,6 +205,7 @@ def main():
     ap.add_argument("--default", required=True)
     ap.add_argument("--configs", help="comma-separated, in table order (default: all in the runs)")
     ap.add_argument("--figures", help="write curves-<label>-<kind>.svg here")
+    ap.add_argument("--figure-configs", help="the curves drawn (default: the tables' configs)")
     a = ap.parse_args()
     goal_rows, times = [], []
     for item in a.sweep:
@@ -218,7 +219,8 @@ def main():
                                                             if c != a.default]))
         if a.figures:
             os.makedirs(a.figures, exist_ok=True)
-            figures(label, os.path.join(d, "curves.csv"), configs, a.figures)
+            drawn = a.figure_configs.split(",") if a.figure_configs else configs
+            figures(label, os.path.join(d, "curves.csv"), drawn, a.figures)
     print(f"**Goals, default `{a.default}`** (runs; teachers for the naive comparison)")
     print()
     print("| split | corr < 11 % (goal ≥ 90 %) | Q4 < Q1/2 (goal ≥ 90 %) | within tolerance "
