@@ -20,12 +20,18 @@ add_library(tbt_recorded_message STATIC message_check.cpp)
 target_include_directories(tbt_recorded_message PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(tbt_recorded_message PUBLIC tbt::core tbt::idl PRIVATE tbt::robot_io tbt::warnings)
 
-add_library(tbt_recorder_lib STATIC topic_registry.cpp recording.cpp "${CMAKE_CURRENT_BINARY_DIR}/idl_text.cpp")
+add_library(tbt_recorder_lib STATIC topic_registry.cpp recording.cpp ros2msg.cpp "${CMAKE_CURRENT_BINARY_DIR}/idl_text.cpp")
 target_include_directories(tbt_recorder_lib PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(tbt_recorder_lib PUBLIC tbt::dds tbt::mcap tbt_recorded_message PRIVATE tbt::warnings)
 
 add_executable(tbt-recorder main.cpp)
 target_link_libraries(tbt-recorder PRIVATE tbt_recorder_lib tbt::cli_program tbt::warnings)
+
+if(BUILD_TESTING)
+  add_executable(tbt_recorder_unit_test tests/ros2msg_test.cpp)
+  target_link_libraries(tbt_recorder_unit_test PRIVATE tbt_recorder_lib GTest::gtest_main tbt::warnings)
+  gtest_discover_tests(tbt_recorder_unit_test TEST_PREFIX "recorder/")
+endif()
 
 if(benchmark_FOUND)
   add_executable(tbt_recorder_bench bench/recorder_bench.cpp)

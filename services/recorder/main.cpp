@@ -19,7 +19,7 @@ constexpr const char* kUsage =
     "                           [--chunk-size BYTES] [--duration S] [--domain N] [--profiles "
     "FILE]\n"
     "                           [--split-size BYTES] [--split-duration S] [--keep BYTES]\n"
-    "                           [--min-free BYTES]\n"
+    "                           [--min-free BYTES] [--profile tbt|ros2]\n"
     "       tbt-recorder play FILE [--rate X] [--loop] [--topics T1,T2] [--domain N] [--profiles "
     "FILE]\n"
     "       tbt-recorder info FILE\n"
@@ -31,6 +31,7 @@ constexpr const char* kUsage =
     "           --min-free: refuse to start, or stop with the file closed whole, when FILE's\n"
     "             file system has less free (default 256M; 0 = no floor)\n"
     "           BYTES: a number with an optional K, M, G or T (powers of 1024)\n"
+    "           --profile ros2: a ROS 2 bag (ROS topic and type names, ros2msg schemas, QoS)\n"
     "  play     back onto the bus at the recorded pace times --rate (default 1), --loop to repeat\n"
     "  info     topics, counts, rates, duration, losses; says if the file was cut short\n"
     "exit status: 0 done, 1 a failure (not MCAP, corrupt, ...), 2 a bad command line,\n"
@@ -112,6 +113,11 @@ int record(const tbt::cli::Args& args) {
   o.split_seconds = *split_duration;
   o.keep_bytes = *keep;
   o.min_free_bytes = *min_free;
+  const std::string profile = args.get("profile", "tbt");
+  if (profile != "tbt" && profile != "ros2")
+    return program.usage_error("--profile '" + tbt::to_valid_utf8(profile) +
+                               "': tbt (the default) or ros2");
+  o.ros2 = profile == "ros2";
   auto rec = tbt::recorder::Recorder::start(**p, o);
   if (!rec) return program.fail(rec.error());
   auto diag = tbt::dds::DiagnosticsPublisher::create(**p, "tbt-recorder");
@@ -224,7 +230,7 @@ int main(int argc, char** argv) {
   for (int i = first_option; i < argc; ++i) rest.push_back(argv[i]);
   auto args = program.parse(static_cast<int>(rest.size()), rest.data(),
                             {"out", "topics", "compression", "chunk-size", "duration", "rate",
-                             "split-size", "split-duration", "keep", "min-free"},
+                             "split-size", "split-duration", "keep", "min-free", "profile"},
                             {"loop"});
   if (!args) return program.usage_error(args.error().message);
   if (args->flag("help")) return program.help();

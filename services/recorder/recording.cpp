@@ -7,6 +7,7 @@
 #include <cstring>
 #include <sstream>
 
+#include "ros2msg.hpp"
 #include "tbt/core/text.hpp"
 
 namespace tbt::recorder {
@@ -116,6 +117,34 @@ std::vector<std::filesystem::path> apply_retention(const std::filesystem::path& 
   return deleted;
 }
 
+std::string ros2_qos_yaml(const std::string& profile) {
+  // rmw's enums: history 1 keep last, 2 keep all; reliability 1 reliable, 2 best effort;
+  // durability 1 transient local, 2 volatile; liveliness 1 automatic. As deploy/dds/profiles.xml.
+  struct Qos {
+    int history, depth, reliability, durability;
+    double deadline, lifespan;  // s; 0 = infinite
+  };
+  static const std::map<std::string, Qos> table = {
+      {"sensor", {1, 1, 2, 2, 0, 0}},  {"state", {1, 1, 1, 1, 0, 0}},
+      {"history", {2, 0, 1, 1, 0, 0}}, {"command", {1, 1, 1, 2, 1.0, 0}},
+      {"event", {1, 64, 1, 2, 0, 0}},  {"touch", {1, 8, 1, 1, 0, 1.0}},
+  };
+  const auto it = table.find(profile);
+  const Qos q = it != table.end() ? it->second : Qos{1, 1, 1, 2, 0, 0};
+  auto duration = [](double s) {
+    if (s <= 0.0) return std::string("    sec: 2147483647\n    nsec: 4294967295\n");
+    const auto sec = static_cast<long long>(s);
+    const auto nsec = static_cast<long long>((s - static_cast<double>(sec)) * 1e9);
+    return "    sec: " + std::to_string(sec) + "\n    nsec: " + std::to_string(nsec) + "\n";
+  };
+  return "- history: " + std::to_string(q.history) + "\n  depth: " + std::to_string(q.depth) +
+         "\n  reliability: " + std::to_string(q.reliability) +
+         "\n  durability: " + std::to_string(q.durability) + "\n  deadline:\n" +
+         duration(q.deadline) + "  lifespan:\n" + duration(q.lifespan) +
+         "  liveliness: 1\n  liveliness_lease_duration:\n" + duration(0) +
+         "  avoid_ros_namespace_conventions: false\n";
+}
+
 std::string Recorder::check_free_space() const {
   if (options_.min_free_bytes == 0) return {};
   std::error_code ec;
@@ -133,14 +162,25 @@ std::string Recorder::check_free_space() const {
 Result<void> Recorder::open_file() {
   const bool splitting = options_.split_bytes > 0 || options_.split_seconds > 0.0;
   const auto path = splitting ? split_path(options_.out, files_) : options_.out;
-  auto w =
-      mcap::Writer::open(path, {options_.compression, options_.chunk_size, "", "tbt-recorder"});
+  auto w = mcap::Writer::open(path, {options_.compression, options_.chunk_size,
+                                     options_.ros2 ? "ros2" : "", "tbt-recorder"});
   if (!w) return std::unexpected(w.error());
   writer_ = std::move(*w);
   channels_.clear();
   std::map<std::string, std::uint16_t> schemas;
   for (const auto* t : topics_) {
     auto& s = schemas[t->type_name];
+    if (options_.ros2) {
+      if (s == 0) {
+        auto text = ros2msg_schema(idl_text(), t->type_name);
+        if (!text) return std::unexpected(text.error());  // the build's own IDL: a bug
+        s = writer_->add_schema(ros2_type_name(t->type_name), "ros2msg", *text);
+      }
+      channels_.push_back(writer_->add_channel(
+          s, ros2_topic_name(t->name), "cdr",
+          {{"offered_qos_profiles", ros2_qos_yaml(t->profile)}, {"qos_profile", t->profile}}));
+      continue;
+    }
     if (s == 0) s = writer_->add_schema(t->type_name, "omgidl", idl_text());
     channels_.push_back(writer_->add_channel(s, t->name, "cdr", {{"qos_profile", t->profile}}));
   }

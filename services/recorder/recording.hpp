@@ -31,7 +31,15 @@ struct RecordOptions {
   // Free-space floor of OUT's file system: below it recording does not start, and a recording
   // in progress stops cleanly (the file closed whole) with a message. 0 = no floor.
   std::uint64_t min_free_bytes = 0;
+  // A ROS 2 bag (rosbag2's MCAP layout): profile "ros2", topics by their ROS names
+  // ("/joint_states"), `ros2msg` schemas under ROS type names ("sensor_msgs/msg/JointState"), each
+  // channel's `offered_qos_profiles`. The CDR bytes are the same. Else (the default) TbT's own:
+  // DDS names and the IDL as `omgidl`.
+  bool ros2 = false;
 };
+
+// rosbag2's `offered_qos_profiles` channel metadata (YAML) for one of TbT's QoS profile names.
+std::string ros2_qos_yaml(const std::string& profile);
 
 // The file of split `index` for `out` ("run.mcap" -> "run_3.mcap").
 std::filesystem::path split_path(const std::filesystem::path& out, std::size_t index);

@@ -1,5 +1,7 @@
 #include "topic_registry.hpp"
 
+#include "ros2msg.hpp"
+
 namespace tbt::recorder {
 
 extern const char* const kIdlText;  // generated from idl/*.idl at configure time
@@ -21,8 +23,10 @@ const std::vector<TopicInfo>& all_topics() {
 }
 
 const TopicInfo* find_topic(const std::string& name) {
+  // A ROS 2 bag names its topics the ROS way ("/joint_states" for rt/joint_states).
+  const std::string bus = dds_topic_name(name);
   for (const auto& t : all_topics()) {
-    if (t.name == name) return &t;
+    if (t.name == bus) return &t;
   }
   return nullptr;
 }

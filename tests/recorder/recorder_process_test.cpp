@@ -149,6 +149,44 @@ TEST_F(RecorderProcess, RecordsTheBusAndAnIndependentReaderDecodesEveryMessage) 
   EXPECT_EQ(j["topics"]["rt/joint_states"]["first"]["name"].size(), 22U);
 }
 
+TEST_F(RecorderProcess, AsARos2BagFoxglovesRos2DecodersReadEveryMessage) {
+  const auto file = dir_ / "bag.mcap";
+  ASSERT_TRUE(record(file, 1000, {"--profile", "ros2"}));
+  ASSERT_EQ(recorder_->stop(), 0);
+  recorder_.reset();
+  auto scan = tbt::mcap::scan(file);
+  ASSERT_TRUE(scan) << scan.error().message;
+  EXPECT_EQ(scan->profile, "ros2");
+  auto [status, out] = run({"info", file.string()}, "info");
+  EXPECT_EQ(status, 0) << out;  // TbT's own tools read it too, by the ROS names
+  EXPECT_NE(out.find("/tbt/tactile"), std::string::npos) << out;
+  const fs::path checker = fs::path(TBT_SOURCE_ROOT) / "tests/recorder/mcap_check";
+  if (!fs::exists(checker / "node_modules/@foxglove/rosmsg2-serialization")) {
+    GTEST_SKIP() << "the MCAP checker's npm packages are not installed (deploy/web_setup.sh)";
+  }
+  const auto log = dir_ / "check.out";
+  Process node("/usr/bin/env", {"node", (checker / "check.mjs").string(), file.string()},
+               log.string());
+  int node_status = -1;
+  ASSERT_TRUE(node.wait_exit(std::chrono::seconds(60), &node_status));
+  const std::string text = slurp(log);
+  ASSERT_EQ(node_status, 0) << text;
+  const json j = json::parse(text.substr(text.find('{')));
+  EXPECT_EQ(j["profile"], "ros2");
+  EXPECT_EQ(j["total"].get<std::uint64_t>(), scan->messages);
+  const auto& js = j["topics"]["/joint_states"];
+  EXPECT_EQ(js["schema"], "sensor_msgs/msg/JointState");
+  EXPECT_EQ(js["first"]["name"].size(), 22U);
+  EXPECT_EQ(js["first"]["name"][0], "m00.neckY");
+  EXPECT_NE(js["qos"].get<std::string>().find("reliability: 2"), std::string::npos)
+      << "best effort, as rosbag2 records it";
+  const auto& tactile = j["topics"]["/tbt/tactile"];
+  EXPECT_EQ(tactile["schema"], "tbt_msgs/msg/TactileFrame");
+  EXPECT_EQ(tactile["first"]["pressure"].size(), 90U);
+  EXPECT_TRUE(tactile["first"]["header"]["stamp"].contains("nanosec"));
+  EXPECT_EQ(j["topics"]["/tbt/skin_description"]["first"]["patches"].size(), 90U);
+}
+
 TEST_F(RecorderProcess, KillDashNineLeavesAFileThatStillOpens) {
   const auto file = dir_ / "killed.mcap";
   ASSERT_TRUE(record(file, 3000));  // chunks close at least every second
