@@ -971,6 +971,7 @@ void Editor::run() {
   auto next = Clock::now();
   std::uint64_t ticks = 0;
   json last_health;
+  bool simulator_seen = false;  // a real robot runs without one: not "lost" before it was seen
   const auto events_every =
       std::max<std::uint64_t>(1, static_cast<std::uint64_t>(options_.rate_hz / 20.0));
   while (!dds::ShutdownSignal::requested()) {
@@ -990,12 +991,18 @@ void Editor::run() {
         health = health_locked(now);
       }
       if (health != last_health) {
-        if (!last_health.is_null()) {
+        // The console says when a process comes or goes, not every change of the numbers in
+        // the health (the simulator's real-time factor changes each second).
+        const bool sim_up = health["simulator"].get<bool>();
+        if (!last_health.is_null() && (health["robot"] != last_health["robot"] ||
+                                       health["simulator"] != last_health["simulator"] ||
+                                       health["interpreter"] != last_health["interpreter"])) {
           std::fprintf(stderr, "tbt-editor: robot %s, simulator %s, interpreter %s\n",
                        health["robot"].get<bool>() ? "up" : "LOST",
-                       health["simulator"].get<bool>() ? "up" : "lost",
+                       sim_up ? "up" : (simulator_seen ? "lost" : "not seen"),
                        health["interpreter"].get<bool>() ? "up" : "LOST");
         }
+        simulator_seen = simulator_seen || sim_up;
         diagnostics_->set(health["robot"].get<bool>() && health["interpreter"].get<bool>()
                               ? tbt_msgs::msg::DIAG_OK
                               : tbt_msgs::msg::DIAG_WARN,
