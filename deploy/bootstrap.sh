@@ -14,7 +14,7 @@ packages=(
   cyclonedds-dev cyclonedds-tools
   libtinyxml2-dev nlohmann-json3-dev libcpp-httplib-dev libwebsocketpp-dev
   clang-16 libc++-16-dev libc++abi-16-dev libclang-rt-16-dev
-  iproute2 procps curl stress-ng python3
+  iproute2 procps curl stress-ng python3 python3-websockets
   chromium
   libzstd-dev liblz4-dev
   openssl libssl-dev

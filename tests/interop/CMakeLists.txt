@@ -55,6 +55,17 @@ if(TARGET tbt-sim)
                        TIMEOUT 60 SKIP_RETURN_CODE 77 LABELS "interop;process")
 endif()
 
+# The Python example (examples/python), through tbt-foxglove's WebSocket, as its docstring says.
+if(TARGET tbt-sim AND TARGET tbt-foxglove)
+  tbt_next_domain_id(python_example_domain)
+  add_test(NAME interop.python_example_through_tbt_foxglove
+           COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/run_python_example.sh" $<TARGET_FILE:tbt-sim>
+                   $<TARGET_FILE:tbt-foxglove> "${TBT_SOURCE_ROOT}/examples/python/joint_listener.py"
+                   ${python_example_domain})
+  set_tests_properties(interop.python_example_through_tbt_foxglove PROPERTIES
+                       TIMEOUT 90 SKIP_RETURN_CODE 77 LABELS "interop;process")
+endif()
+
 # A hostile peer on the bus: Cyclone DDS publishes malformed samples on every topic the whole
 # stack (deploy/launch.sh all) reads; every process lives, the robot stays put, nothing is stored.
 add_executable(tbt_cyclone_bus_fuzzer cyclone_bus_fuzzer.cpp)
