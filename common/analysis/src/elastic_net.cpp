@@ -53,9 +53,10 @@ class Design {
   // Cyclic coordinate descent; whenever the sign pattern has held for a sweep, the exact solution
   // on that support is tried (one small linear solve) and kept if it satisfies the optimality
   // (KKT) conditions — this ends the slow linear convergence of CD on correlated sensors.
-  void solve(const Eigen::VectorXd& yc, const ElasticNetOptions& o, Eigen::VectorXd& beta) const {
+  // Returns whether the optimum is one of several (see settle()).
+  bool solve(const Eigen::VectorXd& yc, const ElasticNetOptions& o, Eigen::VectorXd& beta) const {
     const Eigen::Index a = active_count();
-    if (a == 0) return;
+    if (a == 0) return false;
     const double count = static_cast<double>(rows_);
     const Eigen::VectorXd c = z_.transpose() * yc / count;
     const double l1 = o.lambda * o.alpha;
@@ -75,17 +76,19 @@ class Design {
           largest = std::max(largest, std::abs(delta) * std::sqrt(gjj));
         }
       }
-      if (largest <= o.tolerance) return;
+      if (largest <= o.tolerance) break;
       const Eigen::VectorXi now = signs(beta);
       if (now != previous_signs) {
         previous_signs = now;
         tried = false;
       } else if (!tried) {
         tried = true;
-        if (exact_on_support(c, now, l1, l2, beta)) return;
+        if (exact_on_support(c, now, l1, l2, beta)) break;
         g = c - gram_ * beta;
       }
     }
+    if (l2 > 0.0) return false;  // strictly convex: one optimum
+    return settle(c, l1, o.optimum == LassoOptimum::kMinimumNorm, beta);
   }
 
   // Back to the original scale: beta_j / scale_j and the intercept that centring removed.
@@ -145,6 +148,93 @@ class Design {
     return true;
   }
 
+  // Without a ridge term every optimum b has the gradient of `beta` (the fit is unique), is zero
+  // off the equicorrelation set E = { j : |g_j| = l1 } and solves G_EE b_E = c_E - l1 s_E with
+  // s = sign(g) and s_j b_j >= 0; the least-norm such b is unique. Found by the pseudo-inverse,
+  // or, when that breaks a sign, by Dykstra's projections of 0 on the two sets; written to beta
+  // when `replace` and it meets the optimality conditions. Returns whether the optimum reached
+  // is one of several: its support's Gram matrix is singular, so weight moves freely within it.
+  bool settle(const Eigen::VectorXd& c, double l1, bool replace, Eigen::VectorXd& beta) const {
+    const Eigen::VectorXd g = c - gram_ * beta;
+    const double scale = 1.0 + c.lpNorm<Eigen::Infinity>();
+    std::vector<Eigen::Index> e;
+    for (Eigen::Index j = 0; j < beta.size(); ++j) {
+      // The band absorbs coordinate descent's tolerance, far below any real gap in correlation.
+      if (beta(j) != 0.0 || std::abs(g(j)) >= l1 - 1e-7 * scale) e.push_back(j);
+    }
+    if (e.empty()) return false;
+    const auto k = static_cast<Eigen::Index>(e.size());
+    Eigen::MatrixXd a(k, k);
+    Eigen::VectorXd s(k), r(k);
+    for (Eigen::Index p = 0; p < k; ++p) {
+      const Eigen::Index jp = e[static_cast<std::size_t>(p)];
+      for (Eigen::Index q = 0; q < k; ++q) a(p, q) = gram_(jp, e[static_cast<std::size_t>(q)]);
+      const double sign = g(jp) != 0.0 ? g(jp) : beta(jp);
+      s(p) = l1 > 0.0 ? (sign > 0.0 ? 1.0 : (sign < 0.0 ? -1.0 : 0.0)) : 0.0;
+      r(p) = c(jp) - l1 * s(p);
+    }
+    const Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> cod(a);
+    const auto sign_ok = [&](const Eigen::VectorXd& b) {
+      for (Eigen::Index p = 0; p < k; ++p) {
+        if (s(p) * b(p) < 0.0) return false;
+      }
+      return true;
+    };
+    Eigen::VectorXd b = cod.solve(r);
+    // A coefficient of rounding size on the wrong side of zero is zero.
+    for (Eigen::Index p = 0; p < k; ++p) {
+      if (s(p) * b(p) < 0.0 && std::abs(b(p)) <= 1e-12 * (1.0 + b.norm())) b(p) = 0.0;
+    }
+    if (!sign_ok(b)) {
+      Eigen::VectorXd x = Eigen::VectorXd::Zero(k), px = x, qx = x;
+      for (int it = 0; it < 10000; ++it) {
+        Eigen::VectorXd y = x + px;
+        y -= cod.solve(a * y - r);
+        px += x - y;
+        Eigen::VectorXd z = y + qx;
+        for (Eigen::Index p = 0; p < k; ++p) {
+          if (s(p) * z(p) < 0.0) z(p) = 0.0;
+        }
+        qx += y - z;
+        const bool still = (z - x).norm() <= 1e-15 * (1.0 + z.norm());
+        x = std::move(z);
+        if (still) break;
+      }
+      b = std::move(x);
+    }
+    Eigen::VectorXd candidate = Eigen::VectorXd::Zero(beta.size());
+    for (Eigen::Index p = 0; p < k; ++p) candidate(e[static_cast<std::size_t>(p)]) = b(p);
+    if (replace && optimal(c, l1, candidate, 1e-8 * scale)) beta = candidate;
+    std::vector<Eigen::Index> support;
+    for (Eigen::Index j = 0; j < beta.size(); ++j) {
+      if (beta(j) != 0.0) support.push_back(j);
+    }
+    if (support.size() < 2) return false;
+    const auto f = static_cast<Eigen::Index>(support.size());
+    Eigen::MatrixXd gf(f, f);
+    for (Eigen::Index p = 0; p < f; ++p) {
+      for (Eigen::Index q = 0; q < f; ++q)
+        gf(p, q) =
+            gram_(support[static_cast<std::size_t>(p)], support[static_cast<std::size_t>(q)]);
+    }
+    Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> support_cod(gf);
+    support_cod.setThreshold(1e-10);
+    return support_cod.rank() < f;
+  }
+
+  // The optimality (KKT) conditions without a ridge term, within `slack`.
+  bool optimal(const Eigen::VectorXd& c, double l1, const Eigen::VectorXd& b, double slack) const {
+    const Eigen::VectorXd g = c - gram_ * b;
+    for (Eigen::Index j = 0; j < b.size(); ++j) {
+      if (b(j) != 0.0) {
+        if (std::abs(g(j) - (b(j) > 0.0 ? l1 : -l1)) > slack) return false;
+      } else if (std::abs(g(j)) > l1 + slack) {
+        return false;
+      }
+    }
+    return true;
+  }
+
   Eigen::Index n_;
   Eigen::Index rows_;
   Eigen::VectorXd mean_;
@@ -171,8 +261,12 @@ double gini_or_nan(const Eigen::VectorXd& v) {
   return g ? *g : std::numeric_limits<double>::quiet_NaN();
 }
 
-// Mean over the rows of B of their Gini index (NaN when every row is all zero).
-double mean_row_gini(const Eigen::MatrixXd& b) {
+bool zero(const Eigen::VectorXd& v) {
+  return is_zero_vector(std::span<const double>(v.data(), static_cast<std::size_t>(v.size())));
+}
+
+// Mean over the rows of B of their Gini index (NaN when every row is zero); counts the zero rows.
+double mean_row_gini(const Eigen::MatrixXd& b, std::size_t& zero_rows) {
   double sum = 0.0;
   int count = 0;
   for (Eigen::Index k = 0; k < b.rows(); ++k) {
@@ -180,6 +274,8 @@ double mean_row_gini(const Eigen::MatrixXd& b) {
     if (std::isfinite(g)) {
       sum += g;
       ++count;
+    } else {
+      ++zero_rows;
     }
   }
   return count > 0 ? sum / count : std::numeric_limits<double>::quiet_NaN();
@@ -222,26 +318,40 @@ Result<LinearModel> fit_elastic_net(const Eigen::MatrixXd& x, const Eigen::Vecto
   const Design design(x, options.standardise);
   Eigen::VectorXd beta = Eigen::VectorXd::Zero(design.active_count());
   const double y_mean = y.mean();
-  design.solve(y.array() - y_mean, options, beta);
-  return design.model(beta, y_mean);
+  const bool non_unique = design.solve(y.array() - y_mean, options, beta);
+  LinearModel out = design.model(beta, y_mean);
+  out.non_unique = non_unique;
+  return out;
 }
 
-Result<Eigen::MatrixXd> fit_linear_predictor(const Eigen::MatrixXd& x, const Eigen::MatrixXd& y,
-                                             const ElasticNetOptions& options) {
+namespace {
+
+// fit_linear_predictor(), also saying how many responses have several optima.
+Result<Eigen::MatrixXd> fit_predictor(const Eigen::MatrixXd& x, const Eigen::MatrixXd& y,
+                                      const ElasticNetOptions& options, std::size_t& non_unique) {
   if (auto ok = validate(options); !ok) return std::unexpected(ok.error());
   if (auto ok = check_data(x, y.rows(), y.allFinite()); !ok) return std::unexpected(ok.error());
   if (y.cols() == 0) return make_error("elastic net: no responses");
   const Design design(x, options.standardise);
   Eigen::MatrixXd b(y.cols(), x.cols() + 1);
+  non_unique = 0;
   for (Eigen::Index k = 0; k < y.cols(); ++k) {
     Eigen::VectorXd beta = Eigen::VectorXd::Zero(design.active_count());
     const double y_mean = y.col(k).mean();
-    design.solve(y.col(k).array() - y_mean, options, beta);
+    if (design.solve(y.col(k).array() - y_mean, options, beta)) ++non_unique;
     const LinearModel model = design.model(beta, y_mean);
     b(k, 0) = model.intercept;
     b.row(k).tail(x.cols()) = model.beta.transpose();
   }
   return b;
+}
+
+}  // namespace
+
+Result<Eigen::MatrixXd> fit_linear_predictor(const Eigen::MatrixXd& x, const Eigen::MatrixXd& y,
+                                             const ElasticNetOptions& options) {
+  std::size_t non_unique = 0;
+  return fit_predictor(x, y, options, non_unique);
 }
 
 Eigen::VectorXd predict(const Eigen::MatrixXd& predictor, const Eigen::VectorXd& x) {
@@ -256,10 +366,11 @@ Result<std::vector<OneStepPrediction>> one_step_predictions(std::span<const Exam
   const Eigen::MatrixXd y = change_matrix(examples);
   std::vector<OneStepPrediction> out;
   for (Eigen::Index e = 1; e < x.rows(); ++e) {
-    auto b = fit_linear_predictor(x.topRows(e), y.topRows(e), options);
+    std::size_t non_unique = 0;
+    auto b = fit_predictor(x.topRows(e), y.topRows(e), options, non_unique);
     if (!b) return std::unexpected(b.error());
     Eigen::VectorXd p = predict(*b, x.row(e).transpose());
-    out.push_back({static_cast<std::size_t>(e), std::move(*b), std::move(p)});
+    out.push_back({static_cast<std::size_t>(e), std::move(*b), std::move(p), non_unique});
   }
   return out;
 }
@@ -280,6 +391,7 @@ Result<std::vector<AlphaPoint>> elastic_net_sweep(std::span<const Example> examp
   const Eigen::Index m = y.cols();
   const std::size_t na = alphas.size();
   std::vector<Mean> coefficient(na), prediction(na), error(na);
+  std::vector<std::size_t> zero_rows(na, 0), zero_predictions(na, 0), non_unique(na, 0);
 
   for (Eigen::Index e = 1; e < x.rows(); ++e) {
     // One design per training set; per motor, warm starts carried along the alpha grid.
@@ -293,7 +405,7 @@ Result<std::vector<AlphaPoint>> elastic_net_sweep(std::span<const Example> examp
       for (std::size_t i = 0; i < na; ++i) {
         ElasticNetOptions o = base;
         o.alpha = alphas[i];
-        design.solve(yc, o, beta);
+        if (design.solve(yc, o, beta)) ++non_unique[i];
         const LinearModel model = design.model(beta, y_mean);
         b[i](k, 0) = model.intercept;
         b[i].row(k).tail(x.cols()) = model.beta.transpose();
@@ -301,15 +413,18 @@ Result<std::vector<AlphaPoint>> elastic_net_sweep(std::span<const Example> examp
     }
     for (std::size_t i = 0; i < na; ++i) {
       const Eigen::VectorXd p = predict(b[i], query);
-      coefficient[i].add(mean_row_gini(b[i]));
+      coefficient[i].add(mean_row_gini(b[i], zero_rows[i]));
       prediction[i].add(gini_or_nan(p));
+      if (zero(p)) ++zero_predictions[i];
       error[i].add((y.row(e).transpose() - p).norm());
     }
   }
   std::vector<AlphaPoint> out;
+  const auto predictions = static_cast<std::size_t>(x.rows() - 1);
   for (std::size_t i = 0; i < na; ++i) {
     out.push_back({alphas[i], coefficient[i].value(), prediction[i].value(), error[i].value(),
-                   static_cast<std::size_t>(x.rows() - 1)});
+                   predictions, zero_rows[i], zero_predictions[i],
+                   predictions * static_cast<std::size_t>(m), non_unique[i]});
   }
   return out;
 }
@@ -328,12 +443,14 @@ std::vector<double> linspace(double first, double last, std::size_t n) {
 }
 
 Table to_table(std::span<const AlphaPoint> points, int precision) {
-  Table out({"alpha", "coefficient_gini", "prediction_gini", "prediction_error"});
+  Table out({"alpha", "coefficient_gini", "prediction_gini", "prediction_error",
+             "zero_coefficient_rows", "zero_predictions", "fits", "non_unique_fits"});
   for (const AlphaPoint& p : points) {
-    (void)out.add_row({format_number(p.alpha, precision),
-                       format_number(p.coefficient_gini, precision),
-                       format_number(p.prediction_gini, precision),
-                       format_number(p.prediction_error, precision)});
+    (void)out.add_row(
+        {format_number(p.alpha, precision), format_number(p.coefficient_gini, precision),
+         format_number(p.prediction_gini, precision), format_number(p.prediction_error, precision),
+         std::to_string(p.zero_coefficient_rows), std::to_string(p.zero_predictions),
+         std::to_string(p.fits), std::to_string(p.non_unique_fits)});
   }
   return out;
 }

@@ -77,18 +77,23 @@ Result<std::vector<GammaPoint>> keyframe_projection_sweep(std::span<const Projec
   std::vector<GammaPoint> out;
   for (double gamma : gammas) {
     Mean rho_gini, q_gini, error, unprojected;
+    std::size_t zero_rho = 0, zero_q = 0;
     for (const ProjectionCase& c : cases) {
       if (c.frames.empty()) continue;
       std::vector<double> q(c.prediction.data(), c.prediction.data() + m);
       const Eigen::VectorXd rho = interp::project_onto_keyframes(q, c.frames, gamma);
       const Eigen::Map<const Eigen::VectorXd> projected(q.data(), m);
-      rho_gini.add(gini_or_nan(rho));
-      q_gini.add(gini_or_nan(projected));
+      const double g_rho = gini_or_nan(rho);
+      const double g_q = gini_or_nan(projected);
+      rho_gini.add(g_rho);
+      q_gini.add(g_q);
+      if (std::isnan(g_rho)) ++zero_rho;
+      if (std::isnan(g_q)) ++zero_q;
       error.add((c.target - projected).norm());
       unprojected.add((c.target - c.prediction).norm());
     }
-    out.push_back(
-        {gamma, rho_gini.value(), q_gini.value(), error.value(), unprojected.value(), error.count});
+    out.push_back({gamma, rho_gini.value(), q_gini.value(), error.value(), unprojected.value(),
+                   error.count, zero_rho, zero_q});
   }
   return out;
 }
@@ -144,12 +149,14 @@ std::vector<std::vector<std::vector<double>>> keyframes_before_examples(
 }
 
 Table to_table(std::span<const GammaPoint> points, int precision) {
-  Table out({"gamma", "coefficient_gini", "projection_gini", "error", "unprojected_error"});
+  Table out({"gamma", "coefficient_gini", "projection_gini", "error", "unprojected_error", "cases",
+             "zero_rho", "zero_projections"});
   for (const GammaPoint& p : points) {
     (void)out.add_row(
         {format_number(p.gamma, precision), format_number(p.coefficient_gini, precision),
          format_number(p.projection_gini, precision), format_number(p.error, precision),
-         format_number(p.unprojected_error, precision)});
+         format_number(p.unprojected_error, precision), std::to_string(p.cases),
+         std::to_string(p.zero_rho), std::to_string(p.zero_projections)});
   }
   return out;
 }

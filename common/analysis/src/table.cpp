@@ -149,8 +149,13 @@ Result<Table> parse_csv(std::string_view text) {
 std::string format_number(double value, int precision) {
   if (std::isnan(value)) return "nan";
   if (std::isinf(value)) return value > 0 ? "inf" : "-inf";
-  char buffer[64];
-  const int p = precision < 0 ? 0 : (precision > 17 ? 17 : precision);
+  char buffer[400];  // %.17f of 1e308 is 309 digits and 17 decimals
+  if (precision < 0) {
+    if (value == 0.0) return "0";
+    std::snprintf(buffer, sizeof buffer, "%.17g", value);
+    return buffer;
+  }
+  const int p = precision > 17 ? 17 : precision;
   std::snprintf(buffer, sizeof buffer, "%.*f", p, value);
   std::string out = buffer;
   if (out.find_first_not_of("-0.") == std::string::npos && out.front() == '-') out.erase(0, 1);

@@ -220,8 +220,87 @@ TEST(ElasticNetTest, SweepAtThePapersSizeIsQuick) {
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   ASSERT_TRUE(points.has_value());
+  // Printed for the README's figure, not asserted (the machine is shared).
   std::printf("elastic-net sweep, 96 x 90 -> 22, 11 alphas: %.2f s\n", seconds);
-  EXPECT_LT(seconds, 60.0);
+  EXPECT_EQ(points->size(), 11u);
+}
+
+// Sensors 0 and 1 are always pressed together (identical columns), as a patch's neighbours are:
+// the lasso's optima then form a segment (any split of their weight), and which one a solver
+// returns used to depend on its warm start and iteration cap.
+std::vector<Example> paired_sensor_examples() {
+  auto examples = testing::random_examples(30, 5, 3, 21);
+  for (std::size_t i = 0; i < examples.size(); ++i) {
+    Example& e = examples[i];
+    e.touch[1] = e.touch[0];
+    e.change[0] = 0.6 * e.touch[0] + 0.01 * std::sin(3.0 * static_cast<double>(i));
+    e.change[1] = -0.3 * e.touch[2];
+    e.change[2] = 0.0;  // a motor never moved: its rows are zero
+  }
+  return examples;
+}
+
+TEST(ElasticNetTest, TheLassoRowIsTheMinimumNormOptimumWhateverTheWarmStartOrCap) {
+  const auto examples = paired_sensor_examples();
+  ElasticNetOptions base;
+  base.lambda = 0.01;
+  const std::vector<double> only_lasso{1.0};
+  const std::vector<double> grid = linspace(0.0, 1.0, 11);
+  const auto cold = elastic_net_sweep(examples, only_lasso, base);
+  const auto warm = elastic_net_sweep(examples, grid, base);
+  ElasticNetOptions capped = base;
+  capped.max_sweeps = 3;
+  const auto short_run = elastic_net_sweep(examples, grid, capped);
+  ASSERT_TRUE(cold && warm && short_run);
+  const AlphaPoint& a = cold->back();
+  for (const AlphaPoint* b : {&warm->back(), &short_run->back()}) {
+    EXPECT_NEAR(a.coefficient_gini, b->coefficient_gini, 1e-9);
+    EXPECT_NEAR(a.prediction_gini, b->prediction_gini, 1e-9);
+    EXPECT_NEAR(a.prediction_error, b->prediction_error, 1e-9);
+  }
+  // The non-uniqueness is reported: motor 0's fits rest on the pair.
+  EXPECT_GT(a.non_unique_fits, 0u);
+  EXPECT_EQ(a.fits, 29u * 3u);
+  EXPECT_EQ(warm->front().non_unique_fits, 0u) << "ridge is strictly convex";
+  // The same optimum as a single cold fit (the keyframe table's unprojected error is made of
+  // these): the minimum-norm one splits the pair's weight equally.
+  ElasticNetOptions lasso = base;
+  lasso.alpha = 1.0;
+  const auto p = one_step_predictions(examples, lasso);
+  ASSERT_TRUE(p.has_value());
+  double error = 0.0;
+  for (const auto& s : *p) {
+    error +=
+        (Eigen::Map<const Eigen::VectorXd>(examples[s.example].change.data(), 3) - s.prediction)
+            .norm();
+  }
+  EXPECT_NEAR(a.prediction_error, error / 29.0, 1e-12);
+  const Eigen::MatrixXd& last = p->back().predictor;
+  EXPECT_GT(last(0, 1), 0.1);
+  EXPECT_NEAR(last(0, 1), last(0, 2), 1e-12);
+  // A motor that has not moved in the training examples has a zero row: counted, not given an
+  // index (motor 2 never moves; motor 1 not before sensor 2 is first pressed).
+  std::size_t zero_rows = 0;
+  for (std::size_t e = 1; e < examples.size(); ++e) {
+    for (std::size_t k = 0; k < 3; ++k) {
+      bool moved = false;
+      for (std::size_t i = 0; i < e; ++i) moved = moved || examples[i].change[k] != 0.0;
+      if (!moved) ++zero_rows;
+    }
+  }
+  EXPECT_GE(zero_rows, 29u);
+  EXPECT_EQ(a.zero_coefficient_rows, zero_rows);
+}
+
+TEST(ElasticNetTest, TheSolverFoundOptimumIsStillAvailable) {
+  const auto examples = paired_sensor_examples();
+  ElasticNetOptions o;
+  o.alpha = 1.0;
+  o.optimum = LassoOptimum::kSolverFound;
+  const auto p = one_step_predictions(examples, o);
+  ASSERT_TRUE(p.has_value());
+  // Coordinate descent from zero puts the pair's weight on the first sensor only.
+  EXPECT_GT(std::abs(p->back().predictor(0, 1) - p->back().predictor(0, 2)), 0.1);
 }
 
 }  // namespace

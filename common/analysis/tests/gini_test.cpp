@@ -77,9 +77,39 @@ TEST(GiniTest, ExamplesTouchAndChange) {
   EXPECT_EQ(g->change.skipped, 1u);
   const Table t = gini_table({{"A", *g}, {"B", *g}});
   EXPECT_EQ(t.header(), (std::vector<std::string>{"quantity", "A", "B"}));
-  EXPECT_EQ(t.rows().size(), 2u);
+  ASSERT_EQ(t.rows().size(), 4u);
   EXPECT_EQ(t.rows()[1][1], "0.50");
+  // How many zero vectors each mean left out.
+  EXPECT_EQ(t.rows()[2], (std::vector<std::string>{"zero touch vectors", "0", "0"}));
+  EXPECT_EQ(t.rows()[3], (std::vector<std::string>{"zero change vectors", "1", "1"}));
+  // Every digit, for a CSV.
+  const Table full = gini_table({{"A", *g}}, kFullPrecision);
+  EXPECT_EQ(std::stod(full.rows()[0][1]), g->touch.mean);
   EXPECT_FALSE(example_gini(std::vector<Example>{}).has_value());
+}
+
+// A coefficient row computed as zero is often zero only up to rounding: an intercept of -3e-21
+// beside exact zeros. Scale invariance would give it 1 - 1/n, the sparsest index there is.
+TEST(GiniTest, AVectorZeroUpToRoundingIsAZeroVector) {
+  std::vector<double> row(23, 0.0);
+  row[0] = -3e-21;
+  EXPECT_TRUE(is_zero_vector(row));
+  EXPECT_FALSE(gini(row).has_value());
+  Eigen::MatrixXd rows = Eigen::MatrixXd::Zero(2, 23);
+  rows(0, 0) = -3e-21;
+  rows(1, 4) = 0.2;
+  const auto s = mean_gini(rows);
+  ASSERT_TRUE(s.has_value());
+  EXPECT_EQ(s->skipped, 1u);
+  EXPECT_EQ(s->count, 1u);
+  // The tolerance is stated and can be changed: 1e-12 in the vector's units by default.
+  EXPECT_EQ(kGiniZeroTolerance, 1e-12);
+  EXPECT_NEAR(*gini(row, 0.0), 1.0 - 1.0 / 23.0, 1e-12);
+  row[0] = 2e-12;  // above the tolerance: a real value
+  EXPECT_FALSE(is_zero_vector(row));
+  EXPECT_TRUE(gini(row).has_value());
+  EXPECT_FALSE(gini(row, -1.0).has_value());
+  EXPECT_FALSE(mean_gini(rows, std::nan("")).has_value());
 }
 
 }  // namespace

@@ -33,19 +33,19 @@ TEST(PcaTest, DirectionsAreOrthonormalAndOrdered) {
       -3, 0, 0,     //
       0, 1, 0,      //
       0, -1, 0;
-  const auto v = principal_directions(rows);
+  PcaOptions span;
+  span.complete_basis = false;
+  const auto v = principal_directions(rows, span);
   ASSERT_TRUE(v.has_value());
   ASSERT_EQ(v->cols(), 2);                        // rank 2
   EXPECT_NEAR(std::abs((*v)(0, 0)), 1.0, 1e-12);  // largest spread first
   EXPECT_NEAR(std::abs((*v)(1, 1)), 1.0, 1e-12);
   EXPECT_TRUE((v->transpose() * *v).isIdentity(1e-12));
-  PcaOptions complete;
-  complete.complete_basis = true;
-  const auto full = principal_directions(rows, complete);
+  const auto full = principal_directions(rows);  // the paper's default: a full basis
   ASSERT_EQ(full->cols(), 3);
   EXPECT_TRUE((full->transpose() * *full).isIdentity(1e-12));
-  EXPECT_EQ(principal_directions(Eigen::MatrixXd(0, 3))->cols(), 0);
-  EXPECT_EQ(principal_directions(Eigen::MatrixXd(0, 3), complete)->cols(), 3);
+  EXPECT_EQ(principal_directions(Eigen::MatrixXd(0, 3), span)->cols(), 0);
+  EXPECT_EQ(principal_directions(Eigen::MatrixXd(0, 3))->cols(), 3);
 }
 
 TEST(PcaTest, CentringChangesTheDirections) {
@@ -59,6 +59,7 @@ TEST(PcaTest, CentringChangesTheDirections) {
   EXPECT_GT(std::abs((*plain)(0, 0)), 0.9);
   PcaOptions centred;
   centred.centre = true;
+  centred.complete_basis = false;
   const auto c = principal_directions(rows, centred);
   ASSERT_EQ(c->cols(), 1);
   EXPECT_NEAR(std::abs((*c)(1, 0)), 1.0, 1e-12);
@@ -81,7 +82,9 @@ TEST(PcaTest, ReconstructionErrorIsTheInfinityNorm) {
 
 TEST(PcaTest, Rank3DataIsReconstructedFromThreeDimensions) {
   const auto examples = rank3_examples(30);
-  const auto t = reconstruction_error_table(examples, postures_before_examples(examples));
+  PcaOptions span;
+  span.complete_basis = false;
+  const auto t = reconstruction_error_table(examples, postures_before_examples(examples), span);
   ASSERT_TRUE(t.has_value());
   ASSERT_EQ(t->all_examples_mean.size(), 8);
   // A.E.: every example in the 3-dimensional span of all of them.
@@ -108,14 +111,14 @@ TEST(PcaTest, Rank3DataIsReconstructedFromThreeDimensions) {
 TEST(PcaTest, CompleteBasisGivesZeroAtFullDimension) {
   // Random full-rank data: without completion the early P.E. rows keep an error at q = m.
   const auto examples = testing::random_examples(12, 3, 6);
-  const auto plain = reconstruction_error_table(examples, postures_before_examples(examples));
+  PcaOptions span;
+  span.complete_basis = false;
+  const auto plain = reconstruction_error_table(examples, postures_before_examples(examples), span);
   ASSERT_TRUE(plain.has_value());
   EXPECT_GT(plain->previous_examples_mean(5), 0.01);
   EXPECT_LT(plain->all_examples_mean(5), 1e-12);
-  PcaOptions complete;
-  complete.complete_basis = true;
-  const auto full =
-      reconstruction_error_table(examples, postures_before_examples(examples), complete);
+  // The default is the paper's: 0.0 at q = m in every column.
+  const auto full = reconstruction_error_table(examples, postures_before_examples(examples));
   EXPECT_LT(full->previous_examples_mean(5), 1e-12);
   EXPECT_LT(full->previous_postures_mean(5), 1e-12);
 }

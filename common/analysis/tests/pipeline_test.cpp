@@ -142,10 +142,11 @@ TEST(PipelineTest, EveryAnalysisOnAPaperSizedUser) {
   std::vector<double> touches, teaches;
   for (int i = 0; i < 900; ++i) touches.push_back(3.0 * i);
   for (const Example& e : examples) teaches.push_back(e.time * e.time / 2700.0 + 1.0);
-  const auto curve = learning_curve(touches, teaches, 300.0);
+  const auto curve = learning_curve(touches, teaches, {300.0});
   ASSERT_TRUE(curve.has_value());
-  EXPECT_GT(curve->at(50).windowed_ratio, curve->back().windowed_ratio);
-  ASSERT_TRUE(write_text_file(dir / "curve.csv", to_table(*curve).to_csv()).has_value());
+  EXPECT_GT(curve->points.at(50).windowed_ratio, curve->points.back().windowed_ratio);
+  ASSERT_TRUE(write_text_file(dir / "curve.csv", to_table(curve->points, kFullPrecision).to_csv())
+                  .has_value());
 
   // Everything written reads back.
   for (const char* csv : {"mi.csv", "alpha.csv", "gamma.csv", "curve.csv"}) {

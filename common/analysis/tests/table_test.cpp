@@ -82,6 +82,14 @@ TEST(TableTest, NumbersAndMatrices) {
   EXPECT_EQ(format_number(-1.5, 1), "-1.5");
   EXPECT_EQ(format_number(std::nan(""), 2), "nan");
   EXPECT_EQ(format_number(-std::numeric_limits<double>::infinity(), 2), "-inf");
+  // Full precision reads back as the same double (a CSV beside the rounded Markdown).
+  for (double v : {0.1, 1.0 / 3.0, -2.5e-300, 123456.789012345678, 1e308, 0.1 + 0.2}) {
+    const std::string text = format_number(v, kFullPrecision);
+    EXPECT_EQ(std::stod(text), v) << text;
+  }
+  EXPECT_EQ(format_number(-0.0, kFullPrecision), "0");
+  EXPECT_EQ(format_number(std::nan(""), kFullPrecision), "nan");
+  EXPECT_EQ(format_number(1e308, 2).size(), 312u);  // 309 digits, the point, 2 decimals
   Eigen::MatrixXd m(2, 3);
   m << 1, 2, 3, 4, 5, 6;
   const auto t = matrix_table(m, {"r0", "r1"}, {"c0", "c1", "c2"}, "motor", 1);

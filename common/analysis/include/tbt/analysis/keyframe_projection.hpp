@@ -33,11 +33,13 @@ struct ProjectionCase {
 
 struct GammaPoint {
   double gamma = 0.0;
-  double coefficient_gini = 0.0;   // mean G(rho)
-  double projection_gini = 0.0;    // mean G(q)
-  double error = 0.0;              // mean delta
-  double unprojected_error = 0.0;  // mean || M - p ||_2 over the same cases
-  std::size_t cases = 0;           // cases with at least one frame
+  double coefficient_gini = 0.0;     // mean G(rho)
+  double projection_gini = 0.0;      // mean G(q)
+  double error = 0.0;                // mean delta
+  double unprojected_error = 0.0;    // mean || M - p ||_2 over the same cases
+  std::size_t cases = 0;             // cases with at least one frame
+  std::size_t zero_rho = 0;          // rho left out of its Gini mean (zero, kGiniZeroTolerance)
+  std::size_t zero_projections = 0;  // q left out of its Gini mean
 };
 
 // Errors: no cases, sizes that disagree, non-finite values, no gammas, a negative or non-finite
@@ -61,7 +63,8 @@ Result<std::vector<ProjectionCase>> projection_cases(
 std::vector<std::vector<std::vector<double>>> keyframes_before_examples(
     std::span<const Example> examples);
 
-// Columns "gamma", "coefficient_gini", "projection_gini", "error", "unprojected_error".
+// Columns "gamma", "coefficient_gini", "projection_gini", "error", "unprojected_error", "cases",
+// "zero_rho", "zero_projections" (the counts as integers).
 Table to_table(std::span<const GammaPoint> points, int precision = 4);
 
 }  // namespace tbt::analysis

@@ -23,9 +23,9 @@
 //     subspace is linear. PcaOptions::centre = true takes the covariance's eigenvectors instead
 //     (the projection stays through the origin, as the formula is written).
 //   - Fewer directions than q (the data have rank r < q, e.g. P.E. for e <= q): the subspace is
-//     the data's whole span (r directions); zero-variance directions carry no information. The
-//     paper's Table I shows 0.0 at q = 22 in every column, which needs a full basis even for the
-//     first examples (what MATLAB's princomp returns); PcaOptions::complete_basis = true completes
+//     the data's whole span (r directions) with PcaOptions::complete_basis = false. The paper's
+//     Table I shows 0.0 at q = 22 in every column, which needs a full basis even for the first
+//     examples (what MATLAB's princomp returns), so the default, complete_basis = true, completes
 //     the directions to an orthonormal basis of R^m (deterministically, but the completing
 //     directions are arbitrary, so errors for r < q < m then depend on that choice).
 // Units: those of the changes (radians from the database; Table I is in degrees: pass a scale of
@@ -44,7 +44,7 @@ namespace tbt::analysis {
 
 struct PcaOptions {
   bool centre = false;
-  bool complete_basis = false;
+  bool complete_basis = true;     // the paper's (0.0 at q = m); false: the data's span only
   double rank_tolerance = 1e-10;  // singular values below this times the largest count as zero
 };
 

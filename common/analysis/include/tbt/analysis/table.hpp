@@ -37,7 +37,12 @@ class Table {
 // text, an unterminated quote or a record of another width is an error naming the line.
 Result<Table> parse_csv(std::string_view text);
 
-// Fixed notation with `precision` decimals; NaN as "nan", infinities as "inf" / "-inf".
+// `precision` for format_number() and every to_table(): 17 significant digits (%.17g), which read
+// back as the same double, for CSVs that keep every digit; the Markdown tables are rounded.
+inline constexpr int kFullPrecision = -1;
+
+// Fixed notation with `precision` decimals (0 to 17), or every digit with kFullPrecision (%.17g;
+// any negative value); NaN as "nan", infinities as "inf" / "-inf", -0 as 0.
 std::string format_number(double value, int precision);
 
 // A matrix as a table: a corner cell, then one column per column label; each row starts with its
