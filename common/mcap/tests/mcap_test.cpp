@@ -235,4 +235,128 @@ TEST(Mcap, AChunkClaimingMoreThanItHoldsIsRefused) {
       << r.error().message;
 }
 
+// Messages as (chunk offset, sequence), from a scan.
+std::vector<std::pair<std::uint64_t, std::uint32_t>> messages_of(
+    std::span<const std::uint8_t> bytes, const tbt::mcap::ScanOptions& options,
+    tbt::Result<tbt::mcap::ScanReport>& report) {
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> out;
+  report = tbt::mcap::scan_bytes(bytes, options, [&](const tbt::mcap::MessageView& m) {
+    out.emplace_back(m.offset, m.sequence);
+  });
+  return out;
+}
+
+void put_u64(std::vector<std::uint8_t>& bytes, std::size_t at, std::uint64_t v) {
+  for (int i = 0; i < 8; ++i) bytes[at + i] = static_cast<std::uint8_t>(v >> (8 * i));
+}
+
+// A length of one chunk damaged (the first of 11): the file still ends with its footer and its
+// chunk index, which says where the other ten are. The scan used to stop there, as if the file
+// were cut short: "0 complete chunks".
+TEST(Mcap, AChunkWithADamagedLengthIsSkippedThroughTheChunkIndex) {
+  const auto p = write_file("damaged_length", Compression::kZstd, 245, 2048);
+  auto bytes = bytes_of(p);
+  tbt::Result<tbt::mcap::ScanReport> clean = tbt::make_error("not scanned");
+  const auto all = messages_of(bytes, {}, clean);
+  ASSERT_TRUE(clean) << clean.error().message;
+  ASSERT_EQ(clean->chunks, 11U);
+  EXPECT_TRUE(clean->summary_verified);
+  std::vector<std::uint64_t> chunks;
+  for (const auto& [chunk, seq] : all) {
+    if (chunks.empty() || chunks.back() != chunk) chunks.push_back(chunk);
+  }
+  ASSERT_EQ(chunks.size(), 11U);
+  for (const std::size_t damaged : {std::size_t{0}, std::size_t{4}}) {
+    SCOPED_TRACE(damaged);
+    auto copy = bytes;
+    for (const std::uint64_t length : {std::uint64_t{1} << 40, std::uint64_t{100}}) {
+      put_u64(copy, chunks[damaged] + 1, length);
+      // Strict: as before, where it stops, but saying the length is damaged, not the file cut.
+      tbt::Result<tbt::mcap::ScanReport> strict = tbt::make_error("not scanned");
+      messages_of(copy, {}, strict);
+      if (length > copy.size()) {
+        ASSERT_TRUE(strict) << strict.error().message;
+        EXPECT_EQ(strict->chunks, damaged);
+        EXPECT_NE(strict->cut_short.find("the length is damaged"), std::string::npos)
+            << strict->cut_short;
+      } else {
+        EXPECT_FALSE(strict) << "a short length breaks the chunk record";
+      }
+      // Recovering: the ten intact chunks, every one of their messages, in file order.
+      tbt::Result<tbt::mcap::ScanReport> r = tbt::make_error("not scanned");
+      const auto got = messages_of(copy, {.recover = true}, r);
+      ASSERT_TRUE(r) << r.error().message;
+      std::vector<std::pair<std::uint64_t, std::uint32_t>> expected;
+      for (const auto& m : all) {
+        if (m.first != chunks[damaged]) expected.push_back(m);
+      }
+      EXPECT_EQ(got, expected);
+      EXPECT_EQ(r->chunks, 10U);
+      EXPECT_EQ(r->indexed_chunks, 11U);
+      ASSERT_EQ(r->damaged.size(), 1U);
+      EXPECT_EQ(r->damaged[0].offset, chunks[damaged]);
+      EXPECT_FALSE(r->complete);
+      EXPECT_FALSE(r->data_verified);
+      EXPECT_TRUE(r->summary_verified);
+      EXPECT_NE(r->cut_short.find("10 of 11 chunks read through the chunk index"),
+                std::string::npos)
+          << r->cut_short;
+      EXPECT_EQ(r->metadata.at("tbt.recorder").at("lost.rt/a"), "0") << "metadata after it";
+      EXPECT_EQ(r->readable_bytes, chunks[damaged]);
+    }
+  }
+  // A chunk that fails its CRC is an error (strict), or skipped the same way.
+  auto flipped = bytes;
+  flipped[chunks[6] + 100] ^= 0x40;
+  tbt::Result<tbt::mcap::ScanReport> strict = tbt::make_error("not scanned");
+  messages_of(flipped, {}, strict);
+  ASSERT_FALSE(strict);
+  tbt::Result<tbt::mcap::ScanReport> r = tbt::make_error("not scanned");
+  messages_of(flipped, {.recover = true}, r);
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_EQ(r->chunks, 10U);
+  ASSERT_EQ(r->damaged.size(), 1U);
+  EXPECT_EQ(r->damaged[0].offset, chunks[6]);
+  // An intact file reads the same either way.
+  tbt::Result<tbt::mcap::ScanReport> intact = tbt::make_error("not scanned");
+  EXPECT_EQ(messages_of(bytes, {.recover = true}, intact), all);
+  ASSERT_TRUE(intact);
+  EXPECT_TRUE(intact->complete && intact->data_verified && intact->damaged.empty());
+}
+
+// The footer's summary CRC covers the summary (schemas, channels, statistics, the chunk and
+// metadata indexes an indexed reader relies on); it used to be ignored.
+TEST(Mcap, ASummaryThatFailsTheFootersCrcIsReported) {
+  const auto p = write_file("summary_crc", Compression::kNone, 50, 1024);
+  const auto bytes = bytes_of(p);
+  const std::size_t footer = bytes.size() - 8 - 29;
+  ASSERT_EQ(bytes[footer], 0x02);
+  std::uint64_t summary_start = 0;
+  for (int i = 0; i < 8; ++i) summary_start |= std::uint64_t{bytes[footer + 9 + i]} << (8 * i);
+  ASSERT_GT(summary_start, 8U);
+  ASSERT_LT(summary_start, footer);
+  for (const std::size_t at : {footer + 9 + 16, static_cast<std::size_t>(summary_start) + 12}) {
+    SCOPED_TRACE(at);
+    auto copy = bytes;
+    copy[at] ^= 0x01;  // the CRC itself, or a byte of the summary's first record
+    auto r = tbt::mcap::scan_bytes(copy);
+    ASSERT_FALSE(r);
+    EXPECT_NE(r.error().message.find("the summary fails the footer's CRC"), std::string::npos)
+        << r.error().message;
+    // Recovering, the data are all there (their own CRC holds); the summary's damage is said.
+    auto recovered = tbt::mcap::scan_bytes(copy, {.recover = true});
+    ASSERT_TRUE(recovered) << recovered.error().message;
+    EXPECT_EQ(recovered->messages, 50U);
+    EXPECT_TRUE(recovered->data_verified);
+    EXPECT_FALSE(recovered->summary_verified);
+    EXPECT_FALSE(recovered->complete);
+    ASSERT_EQ(recovered->damaged.size(), 1U);
+    EXPECT_EQ(recovered->damaged[0].offset, footer);
+  }
+  auto r = tbt::mcap::scan_bytes(bytes);
+  ASSERT_TRUE(r);
+  EXPECT_TRUE(r->summary_verified);
+  EXPECT_TRUE(r->complete);
+}
+
 }  // namespace

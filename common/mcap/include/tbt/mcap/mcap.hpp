@@ -5,7 +5,8 @@
 // offsets and CRCs, so indexed readers (Foxglove, @mcap/core) open them. Each chunk is written
 // whole when it closes, so a process killed mid-recording leaves every closed chunk readable.
 // The reader scans a file from its start, validating as it goes, and recovers what a cut-short
-// file holds; a corrupt file gets an error naming the offset and what is wrong.
+// file holds; a corrupt file gets an error naming the offset and what is wrong, or, when asked
+// (ScanOptions::recover), has its damaged records skipped through the summary's chunk index.
 #include <array>
 #include <cstdint>
 #include <cstdio>
@@ -123,17 +124,41 @@ struct MessageView {
 // "at offset 123" or "in the chunk at offset 123, record at 45 of it": where to look.
 std::string where(const MessageView& message);
 
+struct ScanOptions {
+  // Off (the default): a damaged record is an error, as it always was. On: when the file ends with
+  // a footer whose summary (CRC-checked when it has one) holds a chunk index, a damaged record of
+  // the data section (a length past the end of the file or other than the index's, a chunk that
+  // fails its CRC, does not decompress or whose records overrun it) is skipped: the scan goes on
+  // at the next chunk, metadata or data end record the summary indexes after it, and the report
+  // lists it (`damaged`). Messages keep their file order; those of a damaged chunk are lost, as
+  // are records between it and the next indexed one. Without a usable index nothing changes.
+  bool recover = false;
+};
+
+// A record a recovering scan skipped.
+struct Damage {
+  std::uint64_t offset = 0;
+  std::string what;  // "the chunk at offset 95: its record claims ... bytes, the chunk index ..."
+};
+
 // What a scan found.
 struct ScanReport {
   std::string profile, library;
-  bool complete = false;  // footer found: the file was closed properly
+  bool complete = false;  // footer found, and nothing was skipped: the file was read whole
   // The data section's CRC was there and matched: every record before the summary is as written.
   // Without it (a cut-short file) only chunks are checked, by their own CRCs.
   bool data_verified = false;
-  std::string cut_short;  // why the scan stopped early ("" when it did not)
+  // The footer's summary CRC was there and matched the summary (a mismatch is an error, or, when
+  // recovering, a damage).
+  bool summary_verified = false;
+  // Why the file was not read whole ("" when it was): cut short, or records skipped as damaged.
+  std::string cut_short;
   std::uint64_t file_size = 0;
-  std::uint64_t readable_bytes = 0;  // up to the end of the last complete record
-  std::uint64_t chunks = 0, messages = 0;
+  // Up to the end of the last complete record before the scan stopped or met the first damage.
+  std::uint64_t readable_bytes = 0;
+  std::uint64_t chunks = 0, messages = 0;  // chunks read (and their messages delivered)
+  std::uint64_t indexed_chunks = 0;        // recovering: the chunks the summary's index lists
+  std::vector<Damage> damaged;             // recovering: what was skipped, in file order
   std::uint64_t start_time = 0, end_time = 0;
   std::map<std::uint16_t, Schema> schemas;
   std::map<std::uint16_t, Channel> channels;
@@ -149,10 +174,16 @@ struct ScanReport {
 // valid UTF-8 message. A file cut short (no footer) is not an error: the report says where and
 // why the scan stopped, and everything before it was delivered. What is delivered is always a
 // subsequence of the messages of the records before the scan stopped: nothing is made up.
+// The footer's summary CRC is checked when it is not 0.
 Result<ScanReport> scan(const std::filesystem::path& path,
+                        const std::function<void(const MessageView&)>& on_message = {});
+Result<ScanReport> scan(const std::filesystem::path& path, const ScanOptions& options,
                         const std::function<void(const MessageView&)>& on_message = {});
 // The same on a file held in memory; `name` begins its error messages ("name: ...").
 Result<ScanReport> scan_bytes(std::span<const std::uint8_t> file,
+                              const std::function<void(const MessageView&)>& on_message = {},
+                              const std::string& name = "<memory>");
+Result<ScanReport> scan_bytes(std::span<const std::uint8_t> file, const ScanOptions& options,
                               const std::function<void(const MessageView&)>& on_message = {},
                               const std::string& name = "<memory>");
 
