@@ -52,11 +52,11 @@ class Output {
     files_.emplace_back(relative, what);
     return {};
   }
-  // "<stem>.csv" always, "<stem>.md" too when `markdown`.
-  Result<void> table(const std::string& stem, const Table& t, const std::string& what,
-                     bool markdown) {
-    if (auto r = text(stem + ".csv", t.to_csv(), what + " (CSV)"); !r) return r;
-    if (markdown) return text(stem + ".md", t.to_markdown(), what + " (Markdown)");
+  // "<stem>.csv" with every digit always; "<stem>.md", rounded, too when given.
+  Result<void> table(const std::string& stem, const Table& full, const std::string& what,
+                     const Table* rounded = nullptr) {
+    if (auto r = text(stem + ".csv", full.to_csv(), what + " (CSV, full precision)"); !r) return r;
+    if (rounded) return text(stem + ".md", rounded->to_markdown(), what + " (Markdown, rounded)");
     return {};
   }
   Result<void> svg(const std::string& relative, const Result<std::string>& svg,
@@ -79,33 +79,48 @@ struct Labels {
   std::vector<std::string> sensors, motors;
 };
 
-// Keyframes before each example: from the recording's rt/tbt/motion, the latest motion published
-// at or before the example; when no example has one before it (the motion was published later),
-// the last motion for every example; from the examples alone when there is no motion at all.
-std::vector<std::vector<std::vector<double>>> frames_before(const Dataset& data,
+}  // namespace
+
+std::vector<std::vector<std::vector<double>>> keyframes_for(const Dataset& data,
                                                             std::span<const Example> examples,
                                                             std::string& note) {
-  if (data.motions.empty()) {
-    note = "keyframes from the examples (the posture each taught keyframe reached)";
-    return keyframes_before_examples(examples);
-  }
+  // A motion is this example's user's when the recording says whose it is; otherwise when it
+  // has the example's motion name.
+  const auto belongs = [](const MotionSnapshot& m, const Example& e) {
+    return m.user.empty() ? m.name == e.motion : m.user == e.user;
+  };
   std::vector<std::vector<std::vector<double>>> out;
-  std::size_t with_frames = 0;
+  std::size_t before = 0, later = 0;
   for (const Example& e : examples) {
     const MotionSnapshot* latest = nullptr;
+    const MotionSnapshot* last = nullptr;
     for (const MotionSnapshot& m : data.motions) {
+      if (!belongs(m, e)) continue;
       if (m.time <= e.time) latest = &m;
+      last = &m;
     }
-    out.push_back(latest ? latest->frames : std::vector<std::vector<double>>{});
-    if (!out.back().empty()) ++with_frames;
+    if (latest) {
+      ++before;
+    } else if (last) {
+      ++later;
+    }
+    const MotionSnapshot* use = latest ? latest : last;
+    out.push_back(use ? use->frames : std::vector<std::vector<double>>{});
   }
-  if (with_frames > 0) {
-    note = "keyframes of the latest rt/tbt/motion before each example";
-    return out;
+  if (before + later == 0) {
+    note = data.motions.empty()
+               ? "keyframes from the examples (the posture each taught keyframe reached)"
+               : "keyframes from the examples (no rt/tbt/motion of this user)";
+    return keyframes_before_examples(examples);
   }
-  note = "keyframes of the last rt/tbt/motion (none was published before the examples)";
-  return std::vector<std::vector<std::vector<double>>>(examples.size(), data.motions.back().frames);
+  note = "keyframes of the user's own latest rt/tbt/motion before each example";
+  if (later > 0) {
+    note += " (" + std::to_string(later) + " examples before the user's first motion: its last)";
+  }
+  return out;
 }
+
+namespace {
 
 struct UserResult {
   ReconstructionTable reconstruction;
@@ -116,12 +131,14 @@ struct UserResult {
 // One user's analyses; an analysis that fails on these data is skipped with its reason.
 Result<UserResult> analyse_user(const std::string& user, std::span<const Example> examples,
                                 const Dataset& data, const Labels& labels, const Options& options,
-                                Output& out, std::vector<std::string>& skipped) {
+                                Output& out, std::vector<std::string>& skipped,
+                                std::vector<std::string>& notes) {
   UserResult result;
   const std::string dir = directory_name(user) + "/";
   auto skip = [&](const std::string& what, const std::string& why) {
     skipped.push_back(user + ": " + what + ": " + why);
   };
+  auto note = [&](const std::string& what) { notes.push_back(user + ": " + what); };
   // Writing errors end the run (the output is unusable); analysis errors only skip.
 #define TBT_WRITE(expr)                                            \
   do {                                                             \
@@ -137,18 +154,17 @@ Result<UserResult> analyse_user(const std::string& user, std::span<const Example
     if (!sm || !mm) {
       skip("mutual information", (!sm ? sm.error() : mm.error()).message);
     } else {
-      auto smt = matrix_table(*sm, labels.motors, labels.sensors, "motor", 4);
-      auto mmt = matrix_table(*mm, labels.motors, labels.motors, "motor", 4);
+      auto smt = matrix_table(*sm, labels.motors, labels.sensors, "motor", kFullPrecision);
+      auto mmt = matrix_table(*mm, labels.motors, labels.motors, "motor", kFullPrecision);
       if (!smt || !mmt) return std::unexpected((!smt ? smt.error() : mmt.error()));
       TBT_WRITE(out.table(dir + "mi_sensor_motor", *smt,
-                          "mutual information, motors (rows) x sensors (columns)", false));
+                          "mutual information, motors (rows) x sensors (columns)"));
       TBT_WRITE(
           out.svg(dir + "mi_sensor_motor.svg",
                   heat_map_svg({"Mutual information sensor x motor (" + user + ")", labels.motors,
                                 labels.sensors, *sm, "normalised MI", 0.0, 1.0}),
                   "heat map, sensor x motor mutual information"));
-      TBT_WRITE(
-          out.table(dir + "mi_motor_motor", *mmt, "mutual information, motor x motor", false));
+      TBT_WRITE(out.table(dir + "mi_motor_motor", *mmt, "mutual information, motor x motor"));
       TBT_WRITE(
           out.svg(dir + "mi_motor_motor.svg",
                   heat_map_svg({"Mutual information motor x motor (" + user + ")", labels.motors,
@@ -158,13 +174,16 @@ Result<UserResult> analyse_user(const std::string& user, std::span<const Example
   }
 
   // Table I: PCA reconstruction error, in degrees (paper 000).
-  if (auto t = reconstruction_error_table(examples, postures_before_examples(examples)); !t) {
+  PcaOptions pca;
+  pca.complete_basis = options.complete_basis;
+  if (auto t = reconstruction_error_table(examples, postures_before_examples(examples), pca); !t) {
     skip("Table I (PCA reconstruction error)", t.error().message);
   } else {
     result.reconstruction = *t;
     result.has_reconstruction = true;
-    TBT_WRITE(out.table(dir + "table_I_reconstruction", to_table(*t, kToDegrees, 2),
-                        "Table I, PCA reconstruction error (deg) for q = 1..m", true));
+    const Table rounded = to_table(*t, kToDegrees, 2);
+    TBT_WRITE(out.table(dir + "table_I_reconstruction", to_table(*t, kToDegrees, kFullPrecision),
+                        "Table I, PCA reconstruction error (deg) for q = 1..m", &rounded));
   }
 
   // Table 1: Gini index of touch and motor vectors (paper 002).
@@ -173,27 +192,53 @@ Result<UserResult> analyse_user(const std::string& user, std::span<const Example
   } else {
     result.gini = *g;
     result.has_gini = true;
-    TBT_WRITE(out.table(dir + "table_1_gini", gini_table({{user, *g}}, 3),
-                        "Table 1, mean Gini index of touch and motor vectors", true));
+    const Table rounded = gini_table({{user, *g}}, 3);
+    TBT_WRITE(out.table(dir + "table_1_gini", gini_table({{user, *g}}, kFullPrecision),
+                        "Table 1, mean Gini index of touch and motor vectors", &rounded));
   }
 
   // The taught / touch ratio over time (paper 000, Fig. 5): only a recording knows the touches.
-  if (!data.touch_times) {
+  if (!data.touches) {
     skip("learning curve",
          "needs a recording (--recording): an examples database has no touch "
          "times");
-  } else if (data.touch_times->empty()) {
-    skip("learning curve", "the recording has no final rt/tbt/interpretation (no touch)");
   } else {
-    std::vector<double> teach;
-    for (const Example& e : examples) teach.push_back(e.time);
-    if (auto curve = learning_curve(*data.touch_times, teach, options.window); !curve) {
+    // Only what happened inside the recording: the touches it holds that are this user's (or of
+    // no known user), and the teachings stamped after it started (the interpreter republishes
+    // its history at start); a teaching before the user's first touch there has no touch.
+    std::vector<double> touches, teach;
+    std::size_t unknown = 0, before_recording = 0;
+    for (const Touch& t : *data.touches) {
+      if (t.user.empty()) ++unknown;
+      if (t.user.empty() || t.user == user) touches.push_back(t.time);
+    }
+    for (const Example& e : examples) {
+      if (data.recording_start && e.time < *data.recording_start) {
+        ++before_recording;
+      } else {
+        teach.push_back(e.time);
+      }
+    }
+    LearningCurveOptions curve_options;
+    curve_options.window = options.window;
+    auto curve = touches.empty()
+                     ? Result<LearningCurve>(make_error(
+                           data.touches->empty()
+                               ? "the recording has no final rt/tbt/interpretation (no touch)"
+                               : "no touch of this user in the recording"))
+                     : learning_curve(touches, teach, curve_options);
+    if (!curve) {
       skip("learning curve", curve.error().message);
     } else {
-      TBT_WRITE(out.table(dir + "learning_curve", to_table(*curve, 4),
-                          "learning curve, taught / touch ratio per touch", false));
+      note("learning curve: " + std::to_string(touches.size()) + " touches (" +
+           std::to_string(unknown) + " of no known user, counted for every user), " +
+           std::to_string(curve->teachings) + " teachings; left out: " +
+           std::to_string(before_recording) + " taught before the recording, " +
+           std::to_string(curve->left_out) + " before the user's first touch in it");
+      TBT_WRITE(out.table(dir + "learning_curve", to_table(curve->points, kFullPrecision),
+                          "learning curve, taught / touch ratio per touch"));
       std::vector<double> x, windowed, cumulative, fraction;
-      for (const CurvePoint& p : *curve) {
+      for (const CurvePoint& p : curve->points) {
         x.push_back(p.touch_percent);
         windowed.push_back(p.windowed_ratio);
         cumulative.push_back(p.cumulative_ratio);
@@ -218,9 +263,15 @@ Result<UserResult> analyse_user(const std::string& user, std::span<const Example
   if (auto sweep = elastic_net_sweep(examples, options.alphas, base); !sweep) {
     skip("elastic-net sweep", sweep.error().message);
   } else {
-    TBT_WRITE(out.table(dir + "elastic_net_alpha", to_table(*sweep, 5),
-                        "elastic-net sweep over alpha: Gini of B and p, prediction error (rad)",
-                        false));
+    TBT_WRITE(out.table(dir + "elastic_net_alpha", to_table(*sweep, kFullPrecision),
+                        "elastic-net sweep over alpha: Gini of B and p, prediction error (rad)"));
+    for (const AlphaPoint& p : *sweep) {
+      if (p.non_unique_fits == 0) continue;
+      std::ostringstream n;
+      n << "elastic net: at alpha " << p.alpha << ", " << p.non_unique_fits << " of " << p.fits
+        << " fits have several optima (sensors pressed together); the minimum-norm one is used";
+      note(n.str());
+    }
     std::vector<double> a, cg, pg, err;
     for (const AlphaPoint& p : *sweep) {
       a.push_back(p.alpha);
@@ -246,7 +297,7 @@ Result<UserResult> analyse_user(const std::string& user, std::span<const Example
   // Projection of the lasso predictions on the keyframe subspace over gamma (paper 002, Figs.
   // 8-10).
   std::string frames_note;
-  const auto frames = frames_before(data, examples, frames_note);
+  const auto frames = keyframes_for(data, examples, frames_note);
   base.alpha = 1.0;
   auto cases = projection_cases(examples, frames, base);
   auto projection = cases ? keyframe_projection_sweep(*cases, options.gammas)
@@ -254,8 +305,8 @@ Result<UserResult> analyse_user(const std::string& user, std::span<const Example
   if (!projection) {
     skip("keyframe-projection sweep", projection.error().message);
   } else {
-    TBT_WRITE(out.table(dir + "keyframe_projection_gamma", to_table(*projection, 5),
-                        "keyframe-projection sweep over gamma (" + frames_note + ")", false));
+    TBT_WRITE(out.table(dir + "keyframe_projection_gamma", to_table(*projection, kFullPrecision),
+                        "keyframe-projection sweep over gamma (" + frames_note + ")"));
     std::vector<double> g, cg, qg, err, raw;
     for (const GammaPoint& p : *projection) {
       g.push_back(p.gamma);
@@ -327,7 +378,8 @@ Result<Summary> run(const Dataset& data, const robot::Description& robot, const 
   std::vector<std::pair<std::string, ExampleGini>> ginis;
   std::vector<std::pair<std::string, std::size_t>> counts;
   for (const auto& [user, examples] : split_by_user(selected)) {
-    auto r = analyse_user(user, examples, data, labels, options, out, summary.skipped);
+    auto r =
+        analyse_user(user, examples, data, labels, options, out, summary.skipped, summary.notes);
     if (!r) return std::unexpected(r.error());
     summary.users.push_back(user);
     counts.emplace_back(user, examples.size());
@@ -336,16 +388,18 @@ Result<Summary> run(const Dataset& data, const robot::Description& robot, const 
   }
   // Every user side by side, as the papers lay the tables out.
   if (!reconstructions.empty()) {
+    const Table rounded = reconstruction_table(reconstructions, kToDegrees, 2);
     if (auto w = out.table("table_I_reconstruction",
-                           reconstruction_table(reconstructions, kToDegrees, 2),
-                           "Table I, every user side by side (deg)", true);
+                           reconstruction_table(reconstructions, kToDegrees, kFullPrecision),
+                           "Table I, every user side by side (deg)", &rounded);
         !w) {
       return std::unexpected(w.error());
     }
   }
   if (!ginis.empty()) {
-    if (auto w = out.table("table_1_gini", gini_table(ginis, 3), "Table 1, every user side by side",
-                           true);
+    const Table rounded = gini_table(ginis, 3);
+    if (auto w = out.table("table_1_gini", gini_table(ginis, kFullPrecision),
+                           "Table 1, every user side by side", &rounded);
         !w) {
       return std::unexpected(w.error());
     }
@@ -365,11 +419,23 @@ Result<Summary> run(const Dataset& data, const robot::Description& robot, const 
      << " gammas (rad^2)\n";
   md << "- mutual information: normalised I / sqrt(H(X) H(Y)) on binarised data (sensor on from "
         "20 % of full scale, motor +-1 beyond +-5 deg)\n";
+  md << "- Table I: directions "
+     << (options.complete_basis ? "completed to a basis of R^m (the paper's; 0 at q = m)"
+                                : "spanning the data only (--basis span)")
+     << "\n";
+  md << "- Gini index: a vector whose every |value| is <= " << kGiniZeroTolerance
+     << " is a zero vector: no index, left out and counted\n";
+  md << "- elastic net: where the lasso has several optima, the minimum-norm one\n";
+  md << "- CSV files hold every digit (%.17g); the Markdown tables are rounded\n";
   for (const std::string& w : data.warnings) md << "- warning: " << w << "\n";
   md << "\n## Files\n\n";
   for (const auto& [file, what] : out.files()) {
     md << "- [" << file << "](" << file << "): " << what << "\n";
     summary.files.push_back(file);
+  }
+  if (!summary.notes.empty()) {
+    md << "\n## Notes\n\n";
+    for (const std::string& s : summary.notes) md << "- " << s << "\n";
   }
   if (!summary.skipped.empty()) {
     md << "\n## Not computed\n\n";

@@ -58,6 +58,7 @@ MotionSnapshot to_snapshot(const msg::Motion_& motion, double time,
                            const robot::Description& robot) {
   MotionSnapshot s;
   s.time = time;
+  s.name = motion.name();
   std::vector<int> motor_of;
   for (const std::string& name : motion.joint_names()) {
     const auto k = robot.motor_index(name);
@@ -122,12 +123,21 @@ Result<Dataset> load_recording(const std::filesystem::path& file, const robot::D
   if (auto r = check_regular_file(file); !r) return std::unexpected(r.error());
   Dataset out;
   out.source = file.string();
-  std::vector<double> touches;
+  struct Final {
+    double time;
+    std::uint64_t episode;
+  };
+  std::vector<Final> finals;
+  std::map<std::uint64_t, std::string> episode_user;         // from the examples taught
+  std::vector<std::pair<double, std::string>> editor_users;  // (time, user) of editor states
   std::set<std::uint64_t> seen_ids;
   std::vector<std::uint64_t> example_ids;          // parallel to out.examples
   std::map<std::uint64_t, std::uint8_t> state_of;  // the latest state published per id
   std::string decode_error;
-  auto report = mcap::scan(file, [&](const mcap::MessageView& m) {
+  // A damaged chunk costs its own messages only: the rest is found through the chunk index.
+  mcap::ScanOptions scan_options;
+  scan_options.recover = true;
+  auto report = mcap::scan(file, scan_options, [&](const mcap::MessageView& m) {
     if (!decode_error.empty() || m.channel == nullptr) return;
     const std::string& topic = m.channel->topic;
     if (topic == "rt/tbt/examples") {
@@ -139,6 +149,7 @@ Result<Dataset> load_recording(const std::filesystem::path& file, const robot::D
       // An example is republished after an edit with its new state (a deleted one as a tombstone,
       // without data): the latest state of an id decides, the first sample gives the data.
       state_of[s.id()] = s.state();
+      if (s.episode_id() != 0 && !s.user().empty()) episode_user[s.episode_id()] = s.user();
       if (s.state() == tbt_msgs::msg::EXAMPLE_DELETED) return;
       if (!seen_ids.insert(s.id()).second) return;  // republished: the same example
       example_ids.push_back(s.id());
@@ -161,7 +172,14 @@ Result<Dataset> load_recording(const std::filesystem::path& file, const robot::D
         decode_error = r.error().message;
         return;
       }
-      if (s.is_final()) touches.push_back(stamp_seconds(s.header(), m.log_time));
+      if (s.is_final()) finals.push_back({stamp_seconds(s.header(), m.log_time), s.episode_id()});
+    } else if (topic == "rt/tbt/editor_state") {
+      msg::EditorState_ s;
+      if (auto r = decode<msg::EditorState_PubSubType>(m, s); !r) {
+        decode_error = r.error().message;
+        return;
+      }
+      editor_users.emplace_back(stamp_seconds(s.header(), m.log_time), s.user());
     } else if (topic == "rt/tbt/motion") {
       msg::Motion_ s;
       if (auto r = decode<msg::Motion_PubSubType>(m, s); !r) {
@@ -189,15 +207,39 @@ Result<Dataset> load_recording(const std::filesystem::path& file, const robot::D
                            " disabled or deleted examples left out (the interpreter does not use "
                            "them)");
   }
-  if (!report->cut_short.empty()) {
+  if (!report->damaged.empty()) {
+    out.warnings.push_back("the recording is damaged (" + report->cut_short +
+                           "): the messages of the damaged records are not analysed");
+  } else if (!report->cut_short.empty()) {
     out.warnings.push_back("the recording was cut short (" + report->cut_short +
                            "): only its readable part was analysed");
   }
+  if (report->messages > 0) out.recording_start = static_cast<double>(report->start_time) * 1e-9;
   analysis::sort_by_time(out.examples);
   std::stable_sort(
       out.motions.begin(), out.motions.end(),
       [](const MotionSnapshot& a, const MotionSnapshot& b) { return a.time < b.time; });
-  out.touch_times = std::move(touches);
+  // Who was at the editor at time t: the latest editor state at or before it ("" before any).
+  std::stable_sort(editor_users.begin(), editor_users.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  const auto editor_user = [&](double t) {
+    std::string user;
+    for (const auto& [time, u] : editor_users) {
+      if (time > t) break;
+      user = u;
+    }
+    return user;
+  };
+  for (MotionSnapshot& s : out.motions) s.user = editor_user(s.time);
+  std::vector<Touch> touches;
+  for (const Final& f : finals) {
+    const auto taught = episode_user.find(f.episode);
+    touches.push_back(
+        {f.time, taught != episode_user.end() ? taught->second : editor_user(f.time)});
+  }
+  std::stable_sort(touches.begin(), touches.end(),
+                   [](const Touch& a, const Touch& b) { return a.time < b.time; });
+  out.touches = std::move(touches);
   return out;
 }
 

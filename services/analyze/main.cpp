@@ -18,7 +18,7 @@ namespace {
 constexpr const char* kUsage =
     "usage: tbt-analyze (--db FILE.db | --recording FILE.mcap) --out DIR [--user NAME]\n"
     "                   [--robot DIR] [--window S] [--alphas a,b,...] [--gammas g,...]\n"
-    "                   [--lambda L]\n"
+    "                   [--lambda L] [--basis complete|span]\n"
     "  --db FILE         an examples database (no touch times: no learning curve)\n"
     "  --recording FILE  an MCAP recording (rt/tbt/examples, rt/tbt/interpretation, "
     "rt/tbt/motion)\n"
@@ -28,7 +28,9 @@ constexpr const char* kUsage =
     "  --window S        learning-curve window, s (default 300)\n"
     "  --alphas LIST     elastic-net alphas in [0, 1] (default 0,0.1,...,1)\n"
     "  --gammas LIST     keyframe-projection penalties >= 0, rad^2 (default 0,0.0005,...,0.004)\n"
-    "  --lambda L        elastic-net penalty, rad (default 0.01)\n";
+    "  --lambda L        elastic-net penalty, rad (default 0.01)\n"
+    "  --basis B         Table I's directions: complete (a basis of R^m, the paper's: 0 at q = m;\n"
+    "                    the default) or span (the data's span only)\n";
 
 int usage_error(const std::string& message) {
   std::fprintf(stderr, "tbt-analyze: %s\n%s", message.c_str(), kUsage);
@@ -75,7 +77,8 @@ int run_main(int argc, char** argv) {
   }
   auto args = tbt::cli::Args::parse(
       argc, argv,
-      {"db", "recording", "out", "user", "robot", "window", "alphas", "gammas", "lambda"}, {});
+      {"db", "recording", "out", "user", "robot", "window", "alphas", "gammas", "lambda", "basis"},
+      {});
   if (!args) return usage_error(args.error().message);
   if (args->has("db") == args->has("recording")) {
     return usage_error("give exactly one of --db and --recording");
@@ -93,6 +96,11 @@ int run_main(int argc, char** argv) {
   auto lambda = args->number("lambda", 0.01, 0.0, 1e6);
   if (!lambda) return usage_error(lambda.error().message);
   options.lambda = *lambda;
+  const std::string basis = args->get("basis", "complete");
+  if (basis != "complete" && basis != "span") {
+    return usage_error("option --basis: '" + basis + "' is neither complete nor span");
+  }
+  options.complete_basis = basis == "complete";
   options.alphas = tbt::analyze::default_alphas();
   if (args->has("alphas")) {
     auto a = number_list("alphas", args->get("alphas"), 0.0, 1.0);
