@@ -15,7 +15,8 @@ constexpr const char* kUsage =
     "usage: tbt-interpreter [--robot DIR] [--domain N] [--profiles FILE] [--user NAME]\n"
     "         [--data-dir DIR] [--kernel tbt-avg|tbt-norm|tbt|naive|knn] [--knn-k K] [--residual]\n"
     "         [--gamma G] [--symmetry] [--max-change RAD] [--no-clamp] [--balance]\n"
-    "         [--context-floor RAD] [--threshold X]\n"
+    "         [--context-floor RAD] [--threshold X] [--no-derive-parts] [--pattern-scales]\n"
+    "         [--decompose]\n"
     "         [--release-threshold X] [--hold S] [--intensity peak|integral] [--live-rate HZ]\n"
     "  --user NAME      user profile: examples live in DATA_DIR/NAME.sqlite (default: default)\n"
     "  --data-dir DIR   default $TBT_DATA_DIR, else $HOME/.local/share/tbt\n"
@@ -27,6 +28,10 @@ constexpr const char* kUsage =
     "  --gamma G        project predictions onto the motion's keyframes with L1 penalty G\n"
     "  --context-floor RAD  no context component's scale below RAD (0.1; 0: the design's rule,\n"
     "                   which measured joints that never repeat exactly defeat)\n"
+    "  --no-derive-parts  a touch taught whole teaches only itself (default: the part no smaller\n"
+    "                   taught pattern covers is derived from it; common/interp/README.md)\n"
+    "  --pattern-scales each touch pattern fits its own context scales from its examples\n"
+    "  --decompose      store a touch partly covered by taught patterns as its uncovered part\n"
     "  --threshold X    fraction of full scale over the baseline that starts a touch (0.05)\n"
     "  --max-episode S  a touch still on after S seconds ends without a meaning (10)\n"
     "  --export FILE    write the user's examples to FILE (JSON lines, see common/examples_db) and "
@@ -71,6 +76,9 @@ tbt::Result<tbt::interpreter::ServiceOptions> service_options(const tbt::cli::Ar
   if (args.flag("symmetry")) in.symmetry = true;
   if (args.flag("no-clamp")) in.clamp_limits = false;
   if (args.flag("balance")) in.balance = true;
+  if (args.flag("no-derive-parts")) in.derive_parts = false;
+  if (args.flag("pattern-scales")) in.pattern_scales = true;
+  if (args.flag("decompose")) in.decompose = true;
   eo.on_threshold = static_cast<float>(threshold);
   eo.off_threshold = static_cast<float>(release);
   eo.hold = hold;
@@ -90,12 +98,12 @@ tbt::Result<tbt::interpreter::ServiceOptions> service_options(const tbt::cli::Ar
 
 int main(int argc, char** argv) {
   const tbt::cli::Program program("tbt-interpreter", kUsage);
-  auto args =
-      program.parse(argc, argv,
-                    {"robot", "user", "data-dir", "kernel", "knn-k", "gamma", "max-change",
-                     "context-floor", "threshold", "release-threshold", "hold", "max-episode",
-                     "settle", "intensity", "live-rate", "export", "import"},
-                    {"residual", "no-residual", "symmetry", "no-clamp", "balance", "verbose"});
+  auto args = program.parse(argc, argv,
+                            {"robot", "user", "data-dir", "kernel", "knn-k", "gamma", "max-change",
+                             "context-floor", "threshold", "release-threshold", "hold",
+                             "max-episode", "settle", "intensity", "live-rate", "export", "import"},
+                            {"residual", "no-residual", "symmetry", "no-clamp", "balance",
+                             "verbose", "no-derive-parts", "pattern-scales", "decompose"});
   if (!args) return program.usage_error(args.error().message);
   if (args->flag("help")) return program.help();
   auto options = service_options(*args);
