@@ -13,9 +13,10 @@ if(BUILD_TESTING)
   add_executable(tbt_analyze_test tests/analyze_test.cpp)
   # The test writes its inputs with the same libraries (a database, an MCAP of CDR samples), then
   # runs the tool as a process.
+  # tbt_analyze_lib for the pieces tested directly (keyframes_for, load_database).
   target_link_libraries(tbt_analyze_test
-    PRIVATE tbt::analysis tbt::robot tbt::examples_db tbt::mcap tbt::idl GTest::gtest_main
-            tbt::warnings)
+    PRIVATE tbt_analyze_lib tbt::analysis tbt::robot tbt::examples_db tbt::mcap tbt::idl
+            GTest::gtest_main tbt::warnings)
   target_compile_definitions(tbt_analyze_test PRIVATE TBT_ANALYZE_EXE="$<TARGET_FILE:tbt-analyze>")
   add_dependencies(tbt_analyze_test tbt-analyze)
   gtest_discover_tests(tbt_analyze_test TEST_PREFIX "analyze.")

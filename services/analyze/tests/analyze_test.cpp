@@ -16,6 +16,9 @@
 #include <string>
 #include <vector>
 
+#include "analyze.hpp"
+#include "inputs.hpp"
+#include "tbt/analysis/pca.hpp"
 #include "tbt/analysis/table.hpp"
 #include "tbt/examples/database.hpp"
 #include "tbt/mcap/mcap.hpp"
@@ -422,6 +425,238 @@ TEST_F(AnalyzeTest, ARecordedMessageThatDoesNotDecodeOrHoldsNaNIsRefusedSayingWh
         << o.output;
     EXPECT_NE(o.output.find(c.why), std::string::npos) << o.output;
   }
+}
+
+// A recording made mid-session, with two users: it starts with the interpreter republishing the
+// 61 examples alice taught before it (stamped then, received now); alice then touches six times
+// (the first not taught, two taught), and bob, at the editor from t = 1060, four times (one
+// taught). Each user has a motion of their own. `chunk` is the MCAP chunk size.
+fs::path write_two_user_recording(const fs::path& file, std::size_t n, std::size_t m,
+                                  const tbt::robot::Description& robot, std::size_t chunk) {
+  auto w = tbt::mcap::Writer::open(file, {tbt::mcap::Compression::kZstd, chunk, "", "test"});
+  EXPECT_TRUE(w.has_value());
+  if (!w) return file;
+  auto& writer = **w;
+  const auto channel = [&](const std::string& type, const std::string& topic) {
+    return writer.add_channel(writer.add_schema("tbt_msgs::msg::dds_::" + type, "omgidl", ""),
+                              topic, "cdr");
+  };
+  const auto examples = channel("TeachingExample_", "rt/tbt/examples");
+  const auto interpretations = channel("Interpretation_", "rt/tbt/interpretation");
+  const auto motions = channel("Motion_", "rt/tbt/motion");
+  const auto editor = channel("EditorState_", "rt/tbt/editor_state");
+  std::uint32_t seq = 0;
+  auto put = [&](std::uint16_t c, double log_time, const std::vector<std::uint8_t>& bytes) {
+    const auto ns = static_cast<std::uint64_t>(log_time * 1e9);
+    EXPECT_TRUE(writer.write(c, seq++, ns, ns, bytes).has_value());
+  };
+  auto editor_state = [&](double t, const std::string& user) {
+    msg::EditorState_ s;
+    set_stamp(s.header(), t);
+    s.user(user);
+    put(editor, t, serialize<msg::EditorState_PubSubType>(s));
+  };
+  auto motion = [&](double t, const std::string& name, double value) {
+    msg::Motion_ mo;
+    set_stamp(mo.header(), t);
+    mo.name(name);
+    mo.joint_names({robot.motor_joint(0).name});
+    msg::Keyframe_ k;
+    k.position({value});
+    mo.keyframes({k});
+    put(motions, t, serialize<msg::Motion_PubSubType>(mo));
+  };
+  std::uint64_t id = 0;
+  auto example = [&](double stamp, double log_time, const std::string& user, std::uint64_t episode,
+                     std::size_t sensor) {
+    msg::TeachingExample_ ex;
+    set_stamp(ex.header(), stamp);
+    ex.id(++id);
+    ex.episode_id(episode);
+    ex.user(user);
+    std::vector<float> touch(n, 0.0f);
+    touch[sensor % n] = 0.7f;
+    ex.touch(touch);
+    std::vector<double> shown(m, 0.0);
+    shown[sensor % m] = 8.0 * kDeg;
+    ex.context_values(std::vector<double>(m + 2, 0.0));
+    ex.shown_change(shown);
+    ex.stored_change(shown);
+    ex.prediction_before(std::vector<double>(m, 0.0));
+    ex.motion(user + "_walk");
+    ex.keyframe(0);
+    put(examples, log_time, serialize<msg::TeachingExample_PubSubType>(ex));
+  };
+  auto touch = [&](double t, std::uint64_t episode) {
+    msg::Interpretation_ in;
+    set_stamp(in.header(), t);
+    in.episode_id(episode);
+    in.is_final(true);
+    in.touch(std::vector<float>(n, 0.0f));
+    in.change(std::vector<double>(m, 0.0));
+    put(interpretations, t, serialize<msg::Interpretation_PubSubType>(in));
+  };
+  editor_state(1000.0, "alice");
+  for (int i = 0; i < 61; ++i) example(100.0 + i, 1000.0, "alice", 5000 + i, i);
+  motion(1000.5, "alice_walk", 0.25);
+  for (int j = 0; j < 10; ++j) {
+    const double t = 1001.0 + 10.0 * j;
+    if (j == 6) {
+      editor_state(1060.0, "bob");
+      motion(1060.5, "bob_walk", -0.5);
+    }
+    touch(t, static_cast<std::uint64_t>(j + 1));
+    if (j == 1 || j == 3) example(t + 3.0, t + 3.0, "alice", j + 1, j);
+    if (j == 7) example(t + 3.0, t + 3.0, "bob", j + 1, j);
+  }
+  EXPECT_TRUE(writer.close().has_value());
+  return file;
+}
+
+// Before, alice's curve started at 61 taught (her history, republished when the recording
+// started, went to her first touch) and both curves counted all ten touches.
+TEST_F(AnalyzeTest, TheLearningCurveCountsTheRecordingsTouchesAndTeachingsPerUser) {
+  const fs::path file =
+      write_two_user_recording(dir_ / "session.mcap", n_, m_, *robot_, std::size_t{1} << 20);
+  const fs::path out = dir_ / "out";
+  const Outcome o = run_tool({"--recording", file.string(), "--out", out.string()}, dir_);
+  ASSERT_EQ(o.code, 0) << o.output;
+  auto alice = tbt::analysis::parse_csv(read(out / "alice/learning_curve.csv"));
+  auto bob = tbt::analysis::parse_csv(read(out / "bob/learning_curve.csv"));
+  ASSERT_TRUE(alice && bob);
+  const auto col = [](const tbt::analysis::Table& t, const std::string& name) {
+    const auto& h = t.header();
+    return static_cast<std::size_t>(std::find(h.begin(), h.end(), name) - h.begin());
+  };
+  ASSERT_EQ(alice->rows().size(), 6u) << "alice's six touches";
+  EXPECT_EQ(alice->rows()[0][col(*alice, "taught")], "0");
+  EXPECT_EQ(alice->rows()[1][col(*alice, "taught")], "1");
+  EXPECT_EQ(alice->rows()[5][col(*alice, "taught")], "2");
+  EXPECT_EQ(alice->rows()[5][col(*alice, "taught_fraction")], "1");
+  ASSERT_EQ(bob->rows().size(), 4u) << "bob's four touches";
+  EXPECT_EQ(bob->rows()[0][col(*bob, "taught")], "0");
+  EXPECT_EQ(bob->rows()[3][col(*bob, "taught")], "1");
+  const std::string index = read(out / "index.md");
+  EXPECT_NE(index.find("alice: learning curve: 6 touches (0 of no known user, counted for every "
+                       "user), 2 teachings; left out: 61 taught before the recording, 0 before "
+                       "the user's first touch in it"),
+            std::string::npos)
+      << index;
+}
+
+// One chunk of the recording with its length damaged: the rest is read through the chunk index,
+// and the tool says what was skipped.
+TEST_F(AnalyzeTest, ARecordingWithADamagedChunkIsAnalysedFromTheRestWithAWarning) {
+  const fs::path file = write_two_user_recording(dir_ / "session.mcap", n_, m_, *robot_, 4096);
+  std::vector<std::uint64_t> chunks;
+  ASSERT_TRUE(tbt::mcap::scan(file, [&](const tbt::mcap::MessageView& m) {
+    if (chunks.empty() || chunks.back() != m.offset) chunks.push_back(m.offset);
+  }));
+  ASSERT_GE(chunks.size(), 3u);
+  {
+    std::fstream f(file, std::ios::binary | std::ios::in | std::ios::out);
+    f.seekp(static_cast<std::streamoff>(chunks[1] + 1));
+    const char huge[8] = {0, 0, 0, 0, 0, 1, 0, 0};
+    f.write(huge, 8);
+  }
+  const fs::path out = dir_ / "out";
+  const Outcome o = run_tool({"--recording", file.string(), "--out", out.string()}, dir_);
+  ASSERT_EQ(o.code, 0) << o.output;
+  EXPECT_NE(o.output.find("the recording is damaged (1 damaged record skipped"), std::string::npos)
+      << o.output;
+  EXPECT_NE(o.output.find(std::to_string(chunks.size() - 1) + " of " +
+                          std::to_string(chunks.size()) + " chunks read through the chunk index"),
+            std::string::npos)
+      << o.output;
+  EXPECT_TRUE(fs::exists(out / "alice/learning_curve.csv"));
+  EXPECT_NE(read(out / "index.md").find("warning: the recording is damaged"), std::string::npos);
+}
+
+// Each user's examples are projected on that user's own keyframes, not on the latest motion of
+// whoever was at the editor.
+TEST_F(AnalyzeTest, KeyframesComeFromTheUsersOwnMotions) {
+  tbt::analyze::Dataset data;
+  data.motions = {{10.0, "walk", "alice", {{0.25}}},
+                  {20.0, "wave", "bob", {{-0.5}}},
+                  {25.0, "walk", "", {{0.75}}},  // whose, unknown: by its name
+                  {40.0, "walk", "alice", {{1.0}}}};
+  std::vector<tbt::analysis::Example> alice(3);
+  for (auto& e : alice) {
+    e.user = "alice";
+    e.motion = "walk";
+  }
+  alice[0].time = 5.0;   // before her first motion: its last
+  alice[1].time = 22.0;  // after bob's
+  alice[2].time = 30.0;  // after the unnamed one of her motion's name
+  std::string note;
+  const auto frames = tbt::analyze::keyframes_for(data, alice, note);
+  ASSERT_EQ(frames.size(), 3u);
+  EXPECT_EQ(frames[0], (std::vector<std::vector<double>>{{1.0}}));
+  EXPECT_EQ(frames[1], (std::vector<std::vector<double>>{{0.25}}));
+  EXPECT_EQ(frames[2], (std::vector<std::vector<double>>{{0.75}}));
+  EXPECT_NE(note.find("the user's own"), std::string::npos) << note;
+  std::vector<tbt::analysis::Example> carol(1);
+  carol[0].user = "carol";
+  carol[0].motion = "jump";
+  carol[0].time = 50.0;
+  carol[0].touch = {1.0};
+  carol[0].change = {0.1};
+  carol[0].posture = {0.0};
+  carol[0].keyframe = 0;
+  (void)tbt::analyze::keyframes_for(data, carol, note);
+  EXPECT_NE(note.find("no rt/tbt/motion of this user"), std::string::npos) << note;
+}
+
+// The CSVs hold every digit of what was computed, the Markdown tables are rounded; Table I's
+// directions are completed to a basis by default (the paper's 0 at q = m), or not (--basis span).
+TEST_F(AnalyzeTest, CsvsHoldEveryDigitAndTheBasisCompletionIsAnOption) {
+  const fs::path db = make_database();
+  auto data = tbt::analyze::load_database(db, *robot_);
+  ASSERT_TRUE(data.has_value()) << data.error().message;
+  std::vector<tbt::analysis::Example> alice;
+  for (const auto& e : data->examples) {
+    if (e.user == "alice") alice.push_back(e);
+  }
+  for (const std::string basis : {"complete", "span"}) {
+    SCOPED_TRACE(basis);
+    const fs::path out = dir_ / ("out_" + basis);
+    const Outcome o = run_tool(
+        {"--db", db.string(), "--out", out.string(), "--user", "alice", "--basis", basis}, dir_);
+    ASSERT_EQ(o.code, 0) << o.output;
+    tbt::analysis::PcaOptions pca;
+    pca.complete_basis = basis == "complete";
+    const auto t = tbt::analysis::reconstruction_error_table(
+        alice, tbt::analysis::postures_before_examples(alice), pca);
+    ASSERT_TRUE(t.has_value());
+    auto csv = tbt::analysis::parse_csv(read(out / "alice/table_I_reconstruction.csv"));
+    ASSERT_TRUE(csv.has_value());
+    for (std::size_t q = 0; q < m_; ++q) {
+      EXPECT_EQ(std::stod(csv->rows()[q][1]),
+                t->previous_examples_mean(static_cast<long>(q)) * (180.0 / std::numbers::pi))
+          << q;
+    }
+    const std::string md = read(out / "alice/table_I_reconstruction.md");
+    EXPECT_NE(md.find("| 1 | " +
+                      tbt::analysis::format_number(
+                          t->previous_examples_mean(0) * (180.0 / std::numbers::pi), 2) +
+                      " |"),
+              std::string::npos)
+        << md;
+    const double pe_at_m = std::stod(csv->rows()[m_ - 1][1]);
+    if (basis == "complete") {
+      EXPECT_LT(pe_at_m, 1e-9);
+    } else {
+      EXPECT_GT(pe_at_m, 0.01);
+    }
+    auto gini = tbt::analysis::parse_csv(read(out / "table_1_gini.csv"));
+    ASSERT_TRUE(gini.has_value());
+    ASSERT_EQ(gini->rows().size(), 4u);
+    EXPECT_EQ(gini->rows()[3][0], "zero change vectors");
+  }
+  const Outcome bad =
+      run_tool({"--db", db.string(), "--out", (dir_ / "x").string(), "--basis", "full"}, dir_);
+  EXPECT_EQ(bad.code, 2) << bad.output;
+  EXPECT_NE(bad.output.find("--basis"), std::string::npos) << bad.output;
 }
 
 }  // namespace
