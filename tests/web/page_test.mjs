@@ -286,6 +286,12 @@ async function run() {
     const slider = await boxOf('[data-testid="slider-m01.neckP"]');
     check(slider.w >= 150, `at ${vw}x${vh} a slider is ${Math.round(slider.w)} px long (neck pitch: ${(slider.w / ((neckInfo.upper - neckInfo.lower) * 180 / Math.PI)).toFixed(1)} px per degree)`);
   }
+  // Narrower than the layout is made for (1024x700): one column, the sliders right after the
+  // interpretation, still reachable without scrolling.
+  await setSize([1024, 700]);
+  const narrow = { interp: await boxOf('#interp-box'), sliders: await boxOf('#sliders-box'), side: await boxOf('#side') };
+  check(narrow.sliders.y >= narrow.interp.bottom && narrow.sliders.y < narrow.side.bottom - 80 && narrow.sliders.x < narrow.side.right,
+    `at 1024x700 the sliders follow the interpretation in one column (interpretation ends at ${Math.round(narrow.interp.bottom)}, sliders start at ${Math.round(narrow.sliders.y)} px)`);
   await setSize(SIZES[0]);
   // The side panel's width follows its drag bar.
   const sideBefore = await boxOf('#side');
@@ -609,6 +615,17 @@ async function run() {
   await onPage('one undo brings one back', (n) => window.tbt.motion().keyframes.length === n - 1, before.length);
   await page.keyboard.press('Control+z');
   await onPage('a second undo restores the keyframes exactly', (want) => JSON.stringify(window.tbt.motion().keyframes) === want, JSON.stringify(before));
+  await page.keyboard.press('Escape');
+  const [b0, b1] = [await page.evaluate(() => window.tbt.timelineX(0.3)), await page.evaluate(() => window.tbt.timelineX(1.5))];
+  const rulerBox = await boxOf('#timeline');
+  await page.keyboard.down('Shift');
+  await page.mouse.move(b0, rulerBox.y + 48);
+  await page.mouse.down();
+  await page.mouse.move(b1, rulerBox.y + 48, { steps: 6 });
+  await page.mouse.up();
+  await page.keyboard.up('Shift');
+  await onPage('Shift+drag from 0.3 to 1.5 s selects the keyframes at 0.6 and 1.2 s', () => JSON.stringify(window.tbt.timelineInfo().selected) === '[1,2]');
+  await page.keyboard.press('Escape');
   log('ok: copy / paste / delete / multi-select / undo on the timeline');
 
   const duration = (await pageState()).duration;

@@ -4,7 +4,7 @@
 // monotone cubic with clamped ends, per joint between the keyframes that set it). Zoom with the
 // wheel over the ruler (Ctrl+wheel over the tracks), pan with Shift+wheel; click to seek (drag to
 // scrub), click a mark to select it (Shift/Ctrl-click adds to the selection), drag a mark to move
-// its keyframe; a click past the motion's end places the insertion point there, and a
+// its keyframe, Shift+drag on the ground to select the keyframes in a span; a click past the motion's end places the insertion point there, and a
 // double-click anywhere adds a keyframe at once. SVG, so marks are elements the test can find.
 const NS = 'http://www.w3.org/2000/svg';
 export const LABEL_W = 150;   // the track names' gutter, left of time 0
@@ -237,7 +237,12 @@ export class Timeline {
         this.onAddAt(this.t(e.clientX));
         return;
       }
-      if (!(e.shiftKey || e.ctrlKey || e.metaKey) && this.sel.size) this.select(null);
+      if (e.shiftKey) {   // Shift+drag on the ground: select the keyframes in a span of time
+        const t = this.t(e.clientX, false);
+        this.drag = { kind: 'band', svg, x0: e.clientX, from: t, to: t };
+        return;
+      }
+      if (!(e.ctrlKey || e.metaKey) && this.sel.size) this.select(null);
       this.drag = { kind: 'seek', svg };
       this.seekTo(this.t(e.clientX));
     }
@@ -259,6 +264,12 @@ export class Timeline {
       e.currentTarget.parentElement.title = k ? `keyframe ${mark.dataset.index} at ${k.time.toFixed(2)} s` : (row && row.dataset.title) || '';
       return;
     }
+    if (this.drag.kind === 'band') {
+      this.drag.to = this.t(e.clientX, false);
+      this.drag.moved = this.drag.moved || Math.abs(e.clientX - this.drag.x0) >= 4;
+      this.draw();
+      return;
+    }
     if (this.drag.kind === 'mark') {
       if (!this.drag.moved && Math.abs(e.clientX - this.drag.x0) < 4) return;  // a click, not a drag
       this.drag.moved = true;
@@ -272,6 +283,12 @@ export class Timeline {
   up() {
     const d = this.drag;
     this.drag = null;
+    if (d && d.kind === 'band') {
+      if (!d.moved) { this.seekTo(this.t(d.x0)); return; }   // a Shift+click: a seek
+      const [a, b] = [Math.min(d.from, d.to), Math.max(d.from, d.to)];
+      this.keyframes.forEach((k, i) => { if (k.time >= a && k.time <= b) { this.sel.add(i); this.primary = i; } });
+      this.onSelect && this.onSelect(this.selectedList());
+    }
     if (d && d.kind === 'mark') {
       if (d.moved) this.onMove(this.sel.has(d.index) ? this.selectedList() : [d.index], d.t - this.keyframes[d.index].time);
       else this.onSeek(this.keyframes[d.index].time);
@@ -339,6 +356,7 @@ export class Timeline {
         'data-index': i, 'data-testid': `keyframe-${i}`, 'data-time': k.time,
       }, g);
     });
+    this.drawBand(g, 0, h);
     if (this.insertAt !== null) {
       const x = this.x(this.insertAt);
       el('line', { x1: x, x2: x, y1: 14, y2: 46, class: 'tl-insert' }, g);
@@ -435,7 +453,16 @@ export class Timeline {
       const x = this.x(this.insertAt);
       el('line', { x1: x, x2: x, y1: 0, y2: H, class: 'tl-insert' }, lanes);
     }
+    this.drawBand(lanes, 0, H);
     this.trackPlayhead = el('line', { y1: 0, y2: H, class: 'tl-playhead' }, lanes);
+  }
+
+  // The span being selected with Shift+drag.
+  drawBand(parent, y, h) {
+    const d = this.drag;
+    if (!d || d.kind !== 'band' || !d.moved) return;
+    const x0 = this.x(Math.min(d.from, d.to)), x1 = this.x(Math.max(d.from, d.to));
+    el('rect', { x: x0, y, width: x1 - x0, height: h, class: 'tl-band' }, parent);
   }
 
   drawPlayhead() {
