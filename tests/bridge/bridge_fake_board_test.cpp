@@ -3,6 +3,7 @@
 // with frames a real board might garble (each rejection counted per reason, nothing published from
 // them, the next good state published), and a board speaking the old datagram format.
 #include <cmath>
+#include <cstdio>
 
 #include "bridge_fixture.hpp"
 #include "tbt/can/codec.hpp"
@@ -202,6 +203,88 @@ TEST_F(FakeBoard, HandshakesHoldsWhatItMeasuresAndSendsClampedCommands) {
   ASSERT_TRUE(pump([&](const Frame&, const Event& e) {
     return e.ready == Message::kHeartbeat && decoder_.heartbeat().echo_seq > 0;
   }));
+}
+
+// Playback at 50 commands a second (the neck at 1 rad/s, each command stamped with its motion
+// time) through a bridge whose bus takes 200 commands a second. Returns the neck targets the
+// board received, in order, until the last one reached 0.3 rad.
+std::vector<double> play_through(FakeBoard& f, auto& pump, auto& commands, auto& decoder) {
+  std::vector<double> at_board;
+  int k = 0;
+  auto next = Clock::now();
+  const bool done = pump([&](const Frame&, const Event& e) {
+    if (e.ready == Message::kJointCommand)
+      at_board.push_back(decoder.joint_command().targets[0].position);
+    if (k <= 15 && Clock::now() >= next) {
+      tbt_msgs::msg::dds_::JointCommand_ c;
+      c.name({"m00.neckY"});
+      c.position({0.02 * k});
+      c.motion_time(0.02 * k);
+      c.playback_rate(1.0);
+      commands->write(c);
+      ++k;
+      next += milliseconds(20);
+    }
+    return k > 15 && !at_board.empty() && at_board.back() > 0.3 - 1e-3;
+  });
+  (void)f;
+  return done ? at_board : std::vector<double>{};
+}
+
+// Targets the board got that lie between two the editor sent (not a multiple of 0.02 rad).
+std::size_t between(const std::vector<double>& targets) {
+  std::size_t n = 0;
+  for (double v : targets) {
+    const double r = std::fmod(v + 1e-9, 0.02);
+    if (v > 1e-3 && v < 0.3 - 1e-3 && r > 1e-3 && r < 0.02 - 1e-3) ++n;
+  }
+  return n;
+}
+
+class FakeBoardFastBus : public FakeBoard {
+ protected:
+  void SetUp() override {
+    extra_args_ = {"--command-rate", "200"};
+    FakeBoard::SetUp();
+  }
+};
+
+TEST_F(FakeBoardFastBus, PlaybackCommandsGoOutAlongTheMotionBetweenTwo) {
+  FullState s;
+  s.board_time_us = 1'000'000;
+  ASSERT_TRUE(connect(s));
+  auto pumper = [this](const auto& done) { return pump(done); };
+  const auto at_board = play_through(*this, pumper, commands_, decoder_);
+  ASSERT_FALSE(at_board.empty()) << "the ramp never reached the board's end";
+  std::printf("[bridge] %zu of %zu targets at the board lie between two playback commands\n",
+              between(at_board), at_board.size());
+  // The bus's slots between two playback commands carry the line between them, in order.
+  EXPECT_GE(between(at_board), 8u) << at_board.size() << " targets";
+  for (std::size_t i = 1; i < at_board.size(); ++i)
+    EXPECT_GE(at_board[i], at_board[i - 1] - 1e-3) << "backwards at " << i;
+  auto d = diag([](const Diagnostics& d) {
+    auto v = tbt::testing::diagnostics_value(d, "commands_interpolated");
+    return v && std::stoull(*v) >= 8;
+  });
+  EXPECT_TRUE(d) << "diagnostics count the interpolated commands";
+}
+
+class FakeBoardFastBusStepping : public FakeBoard {
+ protected:
+  void SetUp() override {
+    extra_args_ = {"--command-rate", "200", "--no-interpolation"};
+    FakeBoard::SetUp();
+  }
+};
+
+TEST_F(FakeBoardFastBusStepping, WithoutInterpolationOnlyTheCommandsSentReachTheBoard) {
+  FullState s;
+  s.board_time_us = 1'000'000;
+  ASSERT_TRUE(connect(s));
+  auto pumper = [this](const auto& done) { return pump(done); };
+  const auto at_board = play_through(*this, pumper, commands_, decoder_);
+  ASSERT_FALSE(at_board.empty());
+  EXPECT_EQ(between(at_board), 0u) << "the control: a stepping bridge sends only what it got";
 }
 
 TEST_F(FakeBoard, AnotherProtocolVersionIsAnErrorNamingIt) {

@@ -95,7 +95,8 @@ Bridge::Bridge(const BridgeOptions& options, const robot::Description& robot,
       servos_(robot.motor_count()),
       sensors_(robot.sensor_count()),
       decoder_(can::Role::kHost, layout_),
-      safety_(std::move(safety)) {
+      safety_(std::move(safety)),
+      interpolator_(robot.motor_count()) {
   // The bus has a budget (PROTOCOL.md: <= 50 Hz classic, <= 200 Hz FD); UDP has no bus.
   double rate = options_.command_rate;
   if (rate < 0.0) rate = transport_->is_bus() ? (layout_.mode == can::BusMode::kFd ? 200 : 50) : 0;
@@ -161,6 +162,17 @@ void Bridge::on_command(const tmsg::JointCommand_& c) {
     request.max_speed[j.motor] = j.max_velocity;
     request.mode[j.motor] = to_can(j.mode);
   }
+  if (interpolating()) {
+    // Where the line between the last command and this one starts; periodic() moves along it.
+    const double t = std::chrono::duration<double>(Clock::now() - started_at_).count();
+    interpolator_.accept(parsed_, t);
+    interpolation_open_ = interpolator_.moving(t);
+    for (const auto& j : parsed_.joints) {
+      if (interpolator_.commanded(j.motor))
+        request.position[j.motor] = interpolator_.target(j.motor, t);
+    }
+    interpolated_request_ = request;
+  }
   if (!link_up_locked()) {
     ++commands_refused_link_;  // nothing to command; and nothing stale is kept for later
     return;
@@ -173,9 +185,42 @@ void Bridge::on_command(const tmsg::JointCommand_& c) {
     return;
   }
   const Phase before = safety_.phase();
-  const Output out = safety_.command(request, measured_, robot_time_);
+  Refusal why = Refusal::kNone;
+  const Output out = safety_.command(request, measured_, robot_time_, &why);
+  if (why != Refusal::kNone) {  // nothing to move along after a refusal
+    interpolator_.reset();
+    interpolation_open_ = false;
+  }
   if (safety_.phase() != before) diagnostics_dirty_ = true;
   apply_locked(out, Clock::now());
+}
+
+bool Bridge::interpolating() const {
+  return options_.interpolate && command_period_ <= std::chrono::milliseconds(10);
+}
+
+// A command slot while a playback segment runs: the targets where the line is now, through the
+// same Safety as any command (limits, speeds, the emergency stop).
+void Bridge::interpolate_locked(Clock::time_point now) {
+  const double t = std::chrono::duration<double>(now - started_at_).count();
+  // Until the segment's end has gone out: its last slot may come before the line's end.
+  if (!interpolation_open_ || estop_latched_ || board_estop_ || !link_up_locked()) return;
+  if (command_period_ != Clock::duration::zero() && now - last_command_sent_ < command_period_)
+    return;
+  CommandRequest r = interpolated_request_;
+  for (std::size_t m = 0; m < servos_; ++m) {
+    if (r.named[m] && interpolator_.commanded(m)) r.position[m] = interpolator_.target(m, t);
+  }
+  Refusal why = Refusal::kNone;
+  const Output out = safety_.command(r, measured_, robot_time_, &why);
+  if (why != Refusal::kNone) {
+    interpolator_.reset();
+    interpolation_open_ = false;
+    return;
+  }
+  ++commands_interpolated_;
+  if (!interpolator_.moving(t)) interpolation_open_ = false;  // the end is out
+  apply_locked(out, now);
 }
 
 void Bridge::on_estop(const tmsg::Pedal_& p) {
@@ -186,6 +231,8 @@ void Bridge::on_estop(const tmsg::Pedal_& p) {
     estop_latched_ = true;
     release_repeats_ = 0;
     command_pending_ = false;  // a deferred command must not go out after the stop
+    interpolator_.reset();     // nor a point on the line the stop interrupted
+    interpolation_open_ = false;
     safety_.estop();
     send_estop_locked(can::EstopAction::kStop);
     if (!options_.quiet)
@@ -524,6 +571,7 @@ void Bridge::periodic(Clock::time_point now) {
         release_repeats_ = 0;
       }
     }
+    interpolate_locked(now);
     if (command_pending_ && now - last_command_sent_ >= command_period_) send_command_locked(now);
     if (confirmed_ && !lost_ &&
         now - last_board_alive_ > std::chrono::duration<double>(options_.board_timeout)) {
@@ -630,6 +678,7 @@ void Bridge::update_diagnostics(Clock::time_point now) {
     d.set_value("commands_refused_no_board", num(commands_refused_link_ + sc.refused_waiting));
     d.set_value("commands_sent", num(commands_sent_));
     d.set_value("commands_coalesced", num(commands_coalesced_));
+    d.set_value("commands_interpolated", num(commands_interpolated_));
     d.set_value("compliance_sent", num(compliance_sent_));
     d.set_value("clamped_positions", num(sc.clamped_positions));
     d.set_value("clamped_speeds", num(sc.clamped_speeds));

@@ -21,6 +21,7 @@
 #include "tbt/dds/participant.hpp"
 #include "tbt/robot/description.hpp"
 #include "tbt/robot_io/description_topics.hpp"
+#include "tbt/robot_io/interpolator.hpp"
 #include "tbt/robot_io/joint_command.hpp"
 #include "tbt/robot_io/sensors.hpp"
 
@@ -35,6 +36,10 @@ struct BridgeOptions {
   double command_rate =
       -1.0;  // Hz; 0 = no limit; < 0: 50 classic / 200 FD on a CAN bus, none on UDP
   unsigned state_rate_hz = 0;  // asked for in HELLO; 0 = whatever the board does
+  // Between playback commands (JointCommand_.playback_rate > 0), commands along the motion's
+  // line at the bus's command rate, where it takes commands at least twice as often as playback
+  // sends them (FD: 200 Hz; UDP: every 5 ms); classic CAN's 50 Hz budget is playback's own rate.
+  bool interpolate = true;
   bool quiet = false;
 };
 
@@ -143,6 +148,12 @@ class Bridge {
   // run()'s thread: DDS.
   std::unique_ptr<robot_io::SensorWriters> sensor_writers_;
   std::unique_ptr<robot_io::DescriptionWriters> description_writers_;
+  robot_io::CommandInterpolator interpolator_;
+  CommandRequest interpolated_request_;  // the last playback command, its positions re-read
+  std::uint64_t commands_interpolated_ = 0;
+  bool interpolation_open_ = false;  // a segment whose end has not gone out yet
+  bool interpolating() const;
+  void interpolate_locked(Clock::time_point now);
   std::array<robot_io::JointSample, can::kMaxServos> joint_samples_{};
   std::unique_ptr<dds::Writer<std::remove_cvref_t<decltype(topics::kPedal)>>> pedal_writer_;
   std::unique_ptr<dds::Reader<std::remove_cvref_t<decltype(topics::kJointCommand)>>>

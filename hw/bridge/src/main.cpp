@@ -13,7 +13,7 @@ constexpr const char* kUsage =
     "                  [--hold-timeout S] [--release-timeout S] [--on-timeout "
     "compliant|torque-off]\n"
     "                  [--max-speed RAD_S] [--board-timeout S] [--command-rate HZ]\n"
-    "                  [--state-rate HZ] [--quiet]\n"
+    "                  [--state-rate HZ] [--no-interpolation] [--quiet]\n"
     "       tbt-bridge --estop|--reenable [--source NAME] [--wait S] [--domain N] [--profiles "
     "FILE]\n"
     "  --can URI           socketcan://can0, socketcan://vcan0?fd=1,\n"
@@ -27,6 +27,8 @@ constexpr const char* kUsage =
     "  --command-rate HZ   most command cycles per second, coalescing to the latest\n"
     "                      (default 50 classic / 200 FD on SocketCAN, no limit on UDP)\n"
     "  --state-rate HZ     state rate asked for in HELLO (default 0: the board's own)\n"
+    "  --no-interpolation  send each playback command as it comes (default: between two, the\n"
+    "                      motion's line at the command rate, where it is >= 100 Hz)\n"
     "  --estop, --reenable latch / release the emergency stop of the bridges on the domain\n"
     "                      (rt/tbt/bridge/estop); exit 0 once every bridge found acknowledged\n"
     "                      it, 1 when none answers within --wait S (5)\n";
@@ -71,7 +73,7 @@ int main(int argc, char** argv) {
       program.parse(argc, argv,
                     {"can", "robot", "hold-timeout", "release-timeout", "on-timeout", "max-speed",
                      "board-timeout", "command-rate", "state-rate", "source", "wait"},
-                    {"estop", "reenable", "quiet"});
+                    {"estop", "reenable", "quiet", "no-interpolation"});
   if (!args) return program.usage_error(args.error().message);
   if (args->flag("help")) return program.help();
   auto bus = program.bus_options(*args);
@@ -117,6 +119,7 @@ int main(int argc, char** argv) {
   o.command_rate = *rate;
   o.state_rate_hz = static_cast<unsigned>(*state_rate / 10) * 10;
   o.quiet = args->flag("quiet");
+  o.interpolate = !args->flag("no-interpolation");
 
   auto robot = tbt::robot::Description::load(args->get("robot", TBT_DEFAULT_ROBOT));
   if (!robot) return program.fail(robot.error());
