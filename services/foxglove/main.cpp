@@ -30,15 +30,6 @@ constexpr const char* kUsage =
     "exit status: 0 stopped by Ctrl-C / SIGTERM, 1 a failure (the port, the bus, the robot),\n"
     "  2 a bad command line\n";
 
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream in(s);
-  for (std::string item; std::getline(in, item, ',');) {
-    if (!item.empty()) out.push_back(item);
-  }
-  return out;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -57,8 +48,8 @@ int main(int argc, char** argv) {
   tbt::foxglove::BridgeOptions o;
   o.bind = args->get("bind", "127.0.0.1");
   o.port = static_cast<std::uint16_t>(*port);
-  o.allow_hosts = split(args->get("allow-host"));
-  o.allow_origins = split(args->get("allow-origin"));
+  o.allow_hosts = args->list("allow-host");
+  o.allow_origins = args->list("allow-origin");
   o.allow_publish = args->flag("allow-publish");
   auto robot = tbt::robot::Description::load(args->get("robot", TBT_DEFAULT_ROBOT));
   if (!robot) return program.fail(robot.error());

@@ -40,15 +40,6 @@ constexpr const char* kUsage =
 
 const tbt::cli::Program program("tbt-recorder", kUsage);
 
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream in(s);
-  for (std::string item; std::getline(in, item, ',');) {
-    if (!item.empty()) out.push_back(item);
-  }
-  return out;
-}
-
 // "512M" -> 536870912; refused with what and where.
 tbt::Result<std::uint64_t> bytes(const tbt::cli::Args& args, const std::string& name,
                                  std::uint64_t fallback) {
@@ -106,7 +97,7 @@ int record(const tbt::cli::Args& args) {
   if (!p) return program.fail(p.error());
   tbt::recorder::RecordOptions o;
   o.out = args.get("out");
-  o.topics = split(args.get("topics"));
+  o.topics = args.list("topics");
   o.compression = *compression;
   o.chunk_size = static_cast<std::size_t>(*chunk);
   o.split_bytes = *split_size;
@@ -186,7 +177,7 @@ int play(const std::string& file, const tbt::cli::Args& args) {
   tbt::recorder::PlayOptions o;
   o.rate = *rate;
   o.loop = args.flag("loop");
-  o.topics = split(args.get("topics"));
+  o.topics = args.list("topics");
   std::atomic<bool> stop{false};
   std::thread watch([&] {
     while (!stop) {

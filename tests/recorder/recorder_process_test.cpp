@@ -78,6 +78,27 @@ class RecorderProcess : public ::testing::Test {
     return {status, slurp(log)};
   }
 
+  // The independent reader (tests/recorder/mcap_check): its JSON for `file`, null (and a test
+  // failure) when it failed.
+  static constexpr const char* kNoChecker =
+      "the MCAP checker's npm packages are not installed (deploy/web_setup.sh installs them)";
+  static fs::path checker() { return fs::path(TBT_SOURCE_ROOT) / "tests/recorder/mcap_check"; }
+  static bool checker_installed() {
+    return fs::exists(checker() / "node_modules/@mcap/core") &&
+           fs::exists(checker() / "node_modules/@foxglove/rosmsg2-serialization");
+  }
+  json check_independently(const fs::path& file) {
+    const auto log = dir_ / "check.out";
+    Process node("/usr/bin/env", {"node", (checker() / "check.mjs").string(), file.string()},
+                 log.string());
+    int status = -1;
+    const bool ended = node.wait_exit(std::chrono::seconds(60), &status);
+    const std::string text = slurp(log);
+    EXPECT_TRUE(ended && status == 0) << text;
+    if (!ended || status != 0 || text.find('{') == std::string::npos) return {};
+    return json::parse(text.substr(text.find('{')));
+  }
+
   std::string name_;
   fs::path dir_;
   std::unique_ptr<Process> sim_, recorder_;
@@ -129,19 +150,9 @@ TEST_F(RecorderProcess, RecordsTheBusAndAnIndependentReaderDecodesEveryMessage) 
   EXPECT_NE(out.find("rt/tbt/tactile"), std::string::npos) << out;
 
   // The independent reader: @mcap/core (indexed, CRCs validated) + omgidl decoding from the file.
-  const fs::path checker = fs::path(TBT_SOURCE_ROOT) / "tests/recorder/mcap_check";
-  if (!fs::exists(checker / "node_modules/@mcap/core")) {
-    GTEST_SKIP()
-        << "the MCAP checker's npm packages are not installed (deploy/web_setup.sh installs them)";
-  }
-  const auto log = dir_ / "check.out";
-  Process node("/usr/bin/env", {"node", (checker / "check.mjs").string(), file.string()},
-               log.string());
-  int node_status = -1;
-  ASSERT_TRUE(node.wait_exit(std::chrono::seconds(60), &node_status));
-  const std::string text = slurp(log);
-  ASSERT_EQ(node_status, 0) << text;
-  const json j = json::parse(text.substr(text.find('{')));
+  if (!checker_installed()) GTEST_SKIP() << kNoChecker;
+  const json j = check_independently(file);
+  ASSERT_FALSE(j.is_null());
   EXPECT_EQ(j["total"].get<std::uint64_t>(), scan->messages);
   EXPECT_EQ(j["topics"]["rt/tbt/tactile"]["count"].get<std::size_t>(), seqs.size());
   EXPECT_EQ(j["topics"]["rt/tbt/tactile"]["first"]["pressure"].size(), 90U);
@@ -160,18 +171,9 @@ TEST_F(RecorderProcess, AsARos2BagFoxglovesRos2DecodersReadEveryMessage) {
   auto [status, out] = run({"info", file.string()}, "info");
   EXPECT_EQ(status, 0) << out;  // TbT's own tools read it too, by the ROS names
   EXPECT_NE(out.find("/tbt/tactile"), std::string::npos) << out;
-  const fs::path checker = fs::path(TBT_SOURCE_ROOT) / "tests/recorder/mcap_check";
-  if (!fs::exists(checker / "node_modules/@foxglove/rosmsg2-serialization")) {
-    GTEST_SKIP() << "the MCAP checker's npm packages are not installed (deploy/web_setup.sh)";
-  }
-  const auto log = dir_ / "check.out";
-  Process node("/usr/bin/env", {"node", (checker / "check.mjs").string(), file.string()},
-               log.string());
-  int node_status = -1;
-  ASSERT_TRUE(node.wait_exit(std::chrono::seconds(60), &node_status));
-  const std::string text = slurp(log);
-  ASSERT_EQ(node_status, 0) << text;
-  const json j = json::parse(text.substr(text.find('{')));
+  if (!checker_installed()) GTEST_SKIP() << kNoChecker;
+  const json j = check_independently(file);
+  ASSERT_FALSE(j.is_null());
   EXPECT_EQ(j["profile"], "ros2");
   EXPECT_EQ(j["total"].get<std::uint64_t>(), scan->messages);
   const auto& js = j["topics"]["/joint_states"];

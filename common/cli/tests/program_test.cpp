@@ -39,6 +39,15 @@ TEST(Program, AddsDomainProfilesAndHelpToTheProgramsOwnOptions) {
   EXPECT_EQ(bus->name, "tbt-x");
 }
 
+TEST(Args, AListOptionIsItsCommaSeparatedItemsWithoutEmptyOnes) {
+  Argv a({"--robot", "a,,b,", "--profiles", ","});
+  auto args = program.parse(a.argc(), a.argv(), {"robot"}, {});
+  ASSERT_TRUE(args) << args.error().message;
+  EXPECT_EQ(args->list("robot"), (std::vector<std::string>{"a", "b"}));
+  EXPECT_TRUE(args->list("profiles").empty());
+  EXPECT_TRUE(args->list("absent").empty());
+}
+
 TEST(Program, WithoutDomainTheEnvironmentDecidesLater) {
   Argv a({});
   auto args = program.parse(a.argc(), a.argv(), {}, {});

@@ -1,6 +1,7 @@
 #pragma once
 // A small command-line parser shared by the processes: `--name value` and `--flag`, with a clear
 // message naming the option that is wrong. No dependency beyond the standard library.
+#include <algorithm>
 #include <charconv>
 #include <map>
 #include <set>
@@ -49,6 +50,17 @@ class Args {
   std::string get(const std::string& name, std::string fallback = {}) const {
     auto it = values_.find(name);
     return it == values_.end() ? fallback : it->second;
+  }
+  // A comma-separated option ("--topics a,b"): its items, empty ones skipped; none when absent.
+  std::vector<std::string> list(const std::string& name) const {
+    std::vector<std::string> out;
+    const std::string s = get(name);
+    for (std::size_t at = 0; at <= s.size();) {
+      const std::size_t end = std::min(s.find(',', at), s.size());
+      if (end > at) out.push_back(s.substr(at, end - at));
+      at = end + 1;
+    }
+    return out;
   }
   Result<double> number(const std::string& name, double fallback, double lo, double hi) const {
     auto it = values_.find(name);
