@@ -9,7 +9,10 @@
 //     channels, metadata), it scans back complete and verified with every message, byte for byte
 //     and in order, from the file and from memory; cut anywhere it delivers a prefix of them; cut
 //     and with bytes changed, what a scan accepts is a subsequence of them whenever the data
-//     section's CRC was verified, and a refusal says why in UTF-8.
+//     section's CRC was verified, and a refusal says why in UTF-8;
+//   - recovering (ScanOptions::recover): a file scans as it does strictly whenever nothing was
+//     skipped, and a skip means the file was not read whole; a written recording with one chunk's
+//     length changed delivers every message but that chunk's, in order, with its metadata.
 #include <fuzzer/FuzzedDataProvider.h>
 #include <unistd.h>
 
@@ -79,9 +82,9 @@ struct Scanned {
   std::vector<Message> messages;
 };
 
-Scanned scan_memory(std::span<const std::uint8_t> file) {
+Scanned scan_memory(std::span<const std::uint8_t> file, const mcap::ScanOptions& options = {}) {
   std::vector<Message> got;
-  auto r = mcap::scan_bytes(file, [&](const mcap::MessageView& m) {
+  auto r = mcap::scan_bytes(file, options, [&](const mcap::MessageView& m) {
     check(m.channel != nullptr, "a message has its channel");
     got.push_back({m.channel->topic, m.sequence, m.log_time, m.publish_time,
                    Bytes(m.data.begin(), m.data.end())});
@@ -126,6 +129,8 @@ void check_result(const Scanned& s, std::size_t size) {
   for (const auto& m : s.messages)
     check(m.log_time >= r.start_time && m.log_time <= r.end_time, "times within start..end");
   check(utf8(r.cut_short) && utf8(r.profile) && utf8(r.library), "report text is UTF-8");
+  for (const auto& d : r.damaged) check(utf8(d.what), "a damage is said in UTF-8");
+  check(r.damaged.empty() || !r.complete, "a file with a damaged record is not read whole");
   for (const auto& [id, ch] : r.channels) {
     check(utf8(ch.topic) && utf8(ch.message_encoding), "channel text is UTF-8");
     for (const auto& [k, v] : ch.metadata) check(utf8(k) && utf8(v), "channel metadata UTF-8");
@@ -137,9 +142,22 @@ void check_result(const Scanned& s, std::size_t size) {
   }
 }
 
+// Recovering changes a scan only where it skips a damaged record.
+void check_recovering(std::span<const std::uint8_t> file, const Scanned& strict) {
+  const Scanned recovering = scan_memory(file, {.recover = true});
+  check_result(recovering, file.size());
+  if (!recovering.report || !recovering.report->damaged.empty()) return;
+  check(strict.report.has_value(), "nothing skipped: accepted strictly too");
+  check(recovering.messages == strict.messages, "nothing skipped: the strict scan's messages");
+  check(recovering.report->cut_short == strict.report->cut_short &&
+            recovering.report->complete == strict.report->complete,
+        "nothing skipped: the strict scan's report");
+}
+
 void fuzz_file(std::span<const std::uint8_t> file) {
   const Scanned full = scan_memory(file);
   check_result(full, file.size());
+  check_recovering(file, full);
   if (!full.report) return;
   // A prefix (cut where the input's last bytes say): what a file cut short there would hold.
   std::size_t cut = file.size();
@@ -226,9 +244,11 @@ void fuzz_recording(const std::uint8_t* data, std::size_t size) {
   }
   // From the file, then from memory: the same, and every message as written.
   std::vector<Message> from_file;
+  std::vector<std::uint64_t> chunk_of;  // each message's chunk offset
   auto r = mcap::scan(path, [&](const mcap::MessageView& m) {
     from_file.push_back({m.channel->topic, m.sequence, m.log_time, m.publish_time,
                          Bytes(m.data.begin(), m.data.end())});
+    chunk_of.push_back(m.offset);
   });
   check(r.has_value(), "the writer's file scans");
   check(r->complete && r->cut_short.empty() && r->data_verified, "the writer's file is complete");
@@ -236,9 +256,39 @@ void fuzz_recording(const std::uint8_t* data, std::size_t size) {
   check(from_file == written, "every message comes back, in order, byte for byte");
   check(r->metadata == metadata, "the metadata comes back");
   check(r->profile == options.profile && r->library == options.library, "the header comes back");
+  check(r->summary_verified, "the writer's summary CRC holds");
   const Scanned whole = scan_memory(file);
   check_result(whole, file.size());
   check(whole.report.has_value() && whole.messages == written, "memory and file agree");
+
+  // One chunk's length changed: a recovering scan finds every other chunk through the index.
+  if (!chunk_of.empty()) {
+    std::vector<std::uint64_t> chunks;
+    for (const auto c : chunk_of) {
+      if (chunks.empty() || chunks.back() != c) chunks.push_back(c);
+    }
+    const auto damaged = chunks[in.ConsumeIntegralInRange<std::size_t>(0, chunks.size() - 1)];
+    Bytes copy = file;
+    std::uint64_t length = 0;
+    for (int i = 0; i < 8; ++i) length |= std::uint64_t{copy[damaged + 1 + i]} << (8 * i);
+    const auto changed_to = length ^ in.ConsumeIntegralInRange<std::uint64_t>(1, ~0ULL);
+    for (int i = 0; i < 8; ++i)
+      copy[damaged + 1 + i] = static_cast<std::uint8_t>(changed_to >> (8 * i));
+    const Scanned recovered = scan_memory(copy, {.recover = true});
+    check_result(recovered, copy.size());
+    check(recovered.report.has_value(), "a damaged chunk length is recovered from");
+    std::vector<Message> expected;
+    for (std::size_t i = 0; i < written.size(); ++i) {
+      if (chunk_of[i] != damaged) expected.push_back(written[i]);
+    }
+    check(recovered.messages == expected, "every message but the damaged chunk's, in order");
+    check(recovered.report->damaged.size() == 1 && recovered.report->damaged[0].offset == damaged,
+          "the damaged chunk is the one skipped");
+    check(recovered.report->chunks + 1 == chunks.size() &&
+              recovered.report->indexed_chunks == chunks.size(),
+          "the other chunks are read");
+    check(recovered.report->metadata == metadata, "the metadata is read through its index");
+  }
 
   // Cut, and perhaps changed.
   const auto cut = in.ConsumeIntegralInRange<std::size_t>(0, file.size());
@@ -250,6 +300,7 @@ void fuzz_recording(const std::uint8_t* data, std::size_t size) {
   }
   const Scanned after = scan_memory(changed);
   check_result(after, changed.size());
+  check_recovering(changed, after);
   if (flips == 0 && cut >= 8) {
     check(after.report.has_value(), "a cut-short file is not an error");
     check(is_prefix(after.messages, written), "a cut-short file delivers a prefix of the messages");

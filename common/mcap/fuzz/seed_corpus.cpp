@@ -1,6 +1,7 @@
 // Writes the scanner fuzzer's seed corpus with the project's own writer: small valid recordings
 // (uncompressed chunks, which the fuzzer's build reads; one zstd file for the path it refuses),
-// the same cut short, and a few inputs of the fuzzer's other mode (a recording to write).
+// the same cut short, one with a damaged chunk length, and a few inputs of the fuzzer's other mode
+// (a recording to write).
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -83,6 +84,27 @@ int main(int argc, char** argv) {
   for (std::size_t cut : {many.size() / 3, many.size() - 30}) {
     write(dir / ("cut-" + std::to_string(cut) + ".mcap"),
           Bytes(many.begin(), many.begin() + static_cast<std::ptrdiff_t>(cut)));
+    ++n;
+  }
+  // A chunk's length damaged (the second chunk's, past the end of the file): whole but for it, so
+  // a recovering scan goes on through the chunk index.
+  {
+    Bytes damaged = many;
+    std::size_t second = 0;
+    std::size_t at = 8;
+    int chunks = 0;
+    while (at + 9 <= damaged.size() && second == 0) {
+      std::uint64_t len = 0;
+      for (int i = 0; i < 8; ++i) len |= std::uint64_t{damaged[at + 1 + i]} << (8 * i);
+      if (damaged[at] == 0x06 && ++chunks == 2) second = at;
+      at += 9 + len;
+    }
+    if (second == 0) {
+      std::fprintf(stderr, "no second chunk in recording-many-chunks.mcap\n");
+      return 1;
+    }
+    damaged[second + 6] = 0x7F;  // the length's sixth byte: about 2^47 bytes
+    write(dir / "damaged-chunk-length.mcap", damaged);
     ++n;
   }
   // The other mode: any input that does not start with the magic describes a recording to write.

@@ -441,10 +441,11 @@ Result<ScanReport> scan_source(Source& source, std::uint64_t size, const std::st
                                std::to_string(left) + " bytes later";
       if (skip_damage(what)) continue;
       report.cut_short = what;
-      if (!index && read_footer(source, size)) {
+      // The same words whether recovering or not (nothing was skipped).
+      if (read_footer(source, size)) {
         report.cut_short +=
-            ", but it ends with a footer: the length is damaged, the file not cut "
-            "short (a recovering scan reads the intact chunks through the index)";
+            ", but the file ends with a footer: the record's length is damaged, "
+            "not the file cut short";
       }
       break;
     }

@@ -277,7 +277,7 @@ TEST(Mcap, AChunkWithADamagedLengthIsSkippedThroughTheChunkIndex) {
       if (length > copy.size()) {
         ASSERT_TRUE(strict) << strict.error().message;
         EXPECT_EQ(strict->chunks, damaged);
-        EXPECT_NE(strict->cut_short.find("the length is damaged"), std::string::npos)
+        EXPECT_NE(strict->cut_short.find("the record's length is damaged"), std::string::npos)
             << strict->cut_short;
       } else {
         EXPECT_FALSE(strict) << "a short length breaks the chunk record";
