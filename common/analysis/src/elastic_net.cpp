@@ -204,10 +204,14 @@ class Design {
     }
     Eigen::VectorXd candidate = Eigen::VectorXd::Zero(beta.size());
     for (Eigen::Index p = 0; p < k; ++p) candidate(e[static_cast<std::size_t>(p)]) = b(p);
-    if (replace && optimal(c, l1, candidate, 1e-8 * scale)) beta = candidate;
+    const bool candidate_optimal = optimal(c, l1, candidate, 1e-8 * scale);
+    if (replace && candidate_optimal) beta = candidate;
+    // Judged at the least-norm optimum, whose support holds every sensor that can carry weight
+    // (coordinate descent's may hold one of a pair only).
+    const Eigen::VectorXd& judged = candidate_optimal ? candidate : beta;
     std::vector<Eigen::Index> support;
-    for (Eigen::Index j = 0; j < beta.size(); ++j) {
-      if (beta(j) != 0.0) support.push_back(j);
+    for (Eigen::Index j = 0; j < judged.size(); ++j) {
+      if (judged(j) != 0.0) support.push_back(j);
     }
     if (support.size() < 2) return false;
     const auto f = static_cast<Eigen::Index>(support.size());

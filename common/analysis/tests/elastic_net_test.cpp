@@ -299,8 +299,10 @@ TEST(ElasticNetTest, TheSolverFoundOptimumIsStillAvailable) {
   o.optimum = LassoOptimum::kSolverFound;
   const auto p = one_step_predictions(examples, o);
   ASSERT_TRUE(p.has_value());
-  // Coordinate descent from zero puts the pair's weight on the first sensor only.
+  // Coordinate descent from zero puts the pair's weight on the first sensor only; the fit is
+  // still said to have several optima.
   EXPECT_GT(std::abs(p->back().predictor(0, 1) - p->back().predictor(0, 2)), 0.1);
+  EXPECT_EQ(p->back().non_unique, 1u) << "motor 0 only";
 }
 
 }  // namespace
