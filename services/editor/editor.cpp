@@ -8,8 +8,10 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
 #include <limits>
 #include <regex>
+#include <sstream>
 #include <thread>
 
 #include <pthread.h>
@@ -102,6 +104,7 @@ void Editor::flush_locked() {
   for (const session::TeachFailure& f : out.failed)
     events_.publish("teach_failed", to_text({{"episode", f.episode}, {"reason", f.reason}}));
   if (out.counters_changed) {
+    counters_dirty_ = true;
     const session::Counters c = session_.counters();
     events_.publish(
         "counters",
@@ -178,7 +181,76 @@ Result<void> Editor::start() {
   saved_revision_ = session_.revision();
   autosaved_revision_ = session_.revision();
   publish_motion_locked();
+  load_counters_locked();  // with --user; else once the interpreter says whose examples it keeps
   return {};
+}
+
+// A user name that came from the bus names a file: the interpreter's own rule for --user, and
+// short. Anything else is not a name to write under.
+static bool valid_user_name(const std::string& user) {
+  return !user.empty() && user.size() <= 64 && user[0] != '.' &&
+         user.find_first_of("/\\") == std::string::npos && to_valid_utf8(user) == user;
+}
+
+void Editor::load_counters_locked() {
+  if (!counters_user_.empty()) return;
+  const std::string user = user_locked();
+  if (!valid_user_name(user)) return;
+  counters_user_ = user;
+  const auto path = counters_path(user);
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) return;
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  const json j = json::parse(text.str(), nullptr, false);
+  auto count = [&](const char* key) -> std::optional<std::uint64_t> {
+    if (!j.is_object() || !j.contains(key) || !j[key].is_number_unsigned()) return std::nullopt;
+    const auto v = j[key].get<std::uint64_t>();
+    return v <= (1ull << 40) ? std::optional(v) : std::nullopt;
+  };
+  const auto touches = count("touches"), taught = count("taught"), failed = count("teach_failed");
+  if (j.is_object() && j.value("format", "") == "tbt-counters" && j.value("version", 0) == 1 &&
+      touches && taught && failed) {
+    session_.add_counters({*touches, *taught, *failed});
+    std::fprintf(stderr, "tbt-editor: user %s's counters: %llu touches, %llu taught\n",
+                 user.c_str(), static_cast<unsigned long long>(*touches),
+                 static_cast<unsigned long long>(*taught));
+    return;
+  }
+  // Not ours to overwrite: kept aside, said, and counting starts again.
+  auto aside = path;
+  aside += ".unreadable";
+  std::filesystem::rename(path, aside, ec);
+  const std::string why = "counters file " + path.string() +
+                          " is not a tbt-counters v1 file; kept as " + aside.string() +
+                          ", counting from 0";
+  std::fprintf(stderr, "tbt-editor: %s\n", why.c_str());
+  session_.report_error(why);
+}
+
+void Editor::save_counters_if_due() {
+  std::string text;
+  std::filesystem::path path;
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    if (counters_user_.empty()) load_counters_locked();
+    if (!counters_dirty_ || counters_user_.empty()) return;
+    const session::Counters c = session_.counters();
+    text = json{{"format", "tbt-counters"}, {"version", 1},       {"user", counters_user_},
+                {"touches", c.touches},     {"taught", c.taught}, {"teach_failed", c.failed}}
+               .dump() +
+           "\n";
+    path = counters_path(counters_user_);
+    counters_dirty_ = false;
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(options_.motions_dir, ec);
+  if (auto w = write_file_atomically(path, text); !w) {
+    std::lock_guard<std::mutex> l(mutex_);
+    counters_dirty_ = true;  // again at the next tick
+    session_.report_error("counters not saved: " + w.error().message);
+  }
 }
 
 // ---- state -------------------------------------------------------------------------------------
@@ -1027,7 +1099,8 @@ void Editor::run() {
         std::fill(tactile_peak_.begin(), tactile_peak_.end(), 0.0F);
       }
     }
-    (void)autosave_if_due(false);  // a failure is in last_error; requests answer it
+    (void)autosave_if_due(false);                 // a failure is in last_error; requests answer it
+    if (ticks % 50 == 0) save_counters_if_due();  // once a second at most
     diagnostics_->publish_if_due();
     std::this_thread::sleep_until(next);
     // Late by a period or more (a stall, a busy machine): skip the ticks missed rather than
@@ -1040,6 +1113,7 @@ void Editor::run() {
       skipped_ticks_ += static_cast<std::uint64_t>(missed);
     }
   }
+  save_counters_if_due();  // what changed in the last second
   events_.close();
 }
 

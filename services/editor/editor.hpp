@@ -86,6 +86,11 @@ class Editor {
   // answers an error when it fails, so an edit answered 200 is on disk. `wait` false (the control
   // loop): skipped while another thread writes, and a failure is retried at most once a second.
   Result<void> autosave_if_due(bool wait = true);
+  // The user's counters (touches, taught, failed) persist across restarts in
+  // motions_dir/counters.USER.json; loaded once the user is known, written when they change.
+  std::filesystem::path counters_path(const std::string& user) const {
+    return options_.motions_dir / ("counters." + user + ".json");
+  }
 
   // Playback.
   Result<void> play(std::optional<double> speed, std::optional<bool> loop);
@@ -164,6 +169,10 @@ class Editor {
   std::uint32_t autosaved_revision_ = 0;
   std::mutex autosave_mutex_;  // one writer of the autosave file; taken before mutex_, never after
   std::optional<Clock::time_point> autosave_failed_;  // the last failure, while failing
+  std::string counters_user_;    // whose counters are loaded ("" not yet: the user is not known)
+  bool counters_dirty_ = false;  // changed since written
+  void load_counters_locked();
+  void save_counters_if_due();
   Clock::time_point started_ = Clock::now();
 
   // The examples as last published (latest sample per id; tombstones are EXAMPLE_DELETED).

@@ -206,6 +206,42 @@ TEST_F(TeachingLoop, UntaughtTouchMovesNothingTeachThenTheSameTouchMovesAsTaught
   EXPECT_EQ(counters["taught"], 1);
   EXPECT_DOUBLE_EQ(counters["ratio"].get<double>(), 0.5);
   EXPECT_EQ(counters["series"].size(), 3U) << "one sample per touch and per taught example";
+
+  // The counters are the user's, not the process's: a restarted editor goes on from them.
+  ASSERT_EQ(editor_->stop(), 0);
+  const auto file = data_ / "motions" / "counters.teacher.json";
+  ASSERT_TRUE(std::filesystem::exists(file)) << "the counters are not on disk";
+  editor_ = std::make_unique<Process>(
+      TBT_EDITOR_EXE,
+      std::vector<std::string>{"--http-port", std::to_string(port_), "--data-dir", data_.string()},
+      tbt::testing::log_path("teach_editor_restarted"));
+  ASSERT_TRUE(api_->wait_up());
+  // Loaded once the interpreter (the editor has no --user) says whose examples it keeps.
+  ASSERT_TRUE(api_->wait_state([&](const json&) {
+    const auto c = api_->get("/api/counters").body;
+    return c["touches"] == 2 && c["taught"] == 1;
+  })) << api_->get("/api/counters").text;
+}
+
+TEST_F(TeachingLoop, AnUnreadableCountersFileIsKeptAsideAndSaid) {
+  ASSERT_EQ(editor_->stop(), 0);
+  const auto dir = data_ / "motions";
+  std::filesystem::create_directories(dir);
+  {
+    std::ofstream f(dir / "counters.teacher.json");
+    f << "{\"format\": \"tbt-counters\", \"version\": 1, \"touches\": -3}";
+  }
+  editor_ = std::make_unique<Process>(
+      TBT_EDITOR_EXE,
+      std::vector<std::string>{"--http-port", std::to_string(port_), "--data-dir", data_.string()},
+      tbt::testing::log_path("teach_editor_unreadable"));
+  ASSERT_TRUE(api_->wait_up());
+  ASSERT_TRUE(api_->wait_state([](const json& s) {
+    return s["last_error"].get<std::string>().find("is not a tbt-counters v1 file") !=
+           std::string::npos;
+  })) << state().dump();
+  EXPECT_TRUE(std::filesystem::exists(dir / "counters.teacher.json.unreadable"));
+  EXPECT_EQ(api_->get("/api/counters").body["touches"], 0);
 }
 
 // A taught touch moves the robot when the finger lifts: the interpreter's "released" sample is
@@ -241,7 +277,8 @@ TEST_F(TeachingLoop, ATaughtTouchIsAppliedWhenTheFingerLifts) {
   ASSERT_TRUE(wait_state([&](const json& s) {
     return std::abs(s["posture"][neck].get<double>() - (neck_at_1 + released->change()[neck])) <
            1e-6;
-  })) << "the preview was not applied: " << state()["posture"][neck];
+  })) << "the preview was not applied: "
+      << state()["posture"][neck];
   EXPECT_EQ(state()["touches"], touches) << "counted only once final";
   EXPECT_EQ(state()["latest_episode"]["final"], false) << "applied before the final";
   ASSERT_TRUE(client_->step(400));  // the hold ends

@@ -11,8 +11,8 @@
 // and take_outbox() (teach requests, notices).
 #include <cstddef>
 #include <cstdint>
-#include <map>
 #include <limits>
+#include <map>
 #include <optional>
 #include <span>
 #include <string>
@@ -46,7 +46,7 @@ struct Options {
 struct Interpretation {
   std::uint64_t episode = 0;
   bool final = false;
-  bool aborted = false;        // final without a meaning (too long, the robot fell or moved)
+  bool aborted = false;  // final without a meaning (too long, the robot fell or moved)
   // Live, every sensor released (each live sample while it is so): what the final
   // interpretation will be unless the touch resumes within the interpreter's release hold.
   // Applied at once as a preview (paused), so the robot starts moving when the finger lifts, not
@@ -207,6 +207,13 @@ class Session {
   std::vector<double> posture() const;  // at the playhead; zeros for an empty motion
   const std::vector<bool>& compliant() const { return compliant_; }  // the motion's joints
   Counters counters() const { return counters_; }
+  // Adds a user's counts from before this session (the editor keeps them per user on disk).
+  void add_counters(const Counters& earlier) {
+    counters_.touches += earlier.touches;
+    counters_.taught += earlier.taught;
+    counters_.failed += earlier.failed;
+    outbox_.counters_changed = true;
+  }
   const std::vector<CounterSample>& series() const { return series_; }
   std::size_t pending_teach() const { return pending_.size(); }
   std::optional<EpisodeView> teach_episode() const;
@@ -246,8 +253,8 @@ class Session {
   struct Preview {
     std::uint64_t episode = 0;
     std::vector<double> change;
-    bool edited = false;          // the preview moved something (one undo step)
-    std::uint64_t revision = 0;   // revision_ right after it
+    bool edited = false;         // the preview moved something (one undo step)
+    std::uint64_t revision = 0;  // revision_ right after it
   };
   std::optional<Preview> preview_;
   bool loop_ = false;
