@@ -90,7 +90,14 @@ bash "$script" --enclaves tbt-recorder "$ks" >"$out/third.log"
 grep -Eq "new |wrote |signed " <<<"$(grep -v "tbt-recorder" "$out/third.log")" && fail "adding an enclave changed others: $(cat "$out/third.log")"
 grep -q "<topic>rt/tbt/diagnostics</topic>" <<<"$(publish tbt-recorder)" || fail "the recorder cannot publish diagnostics"
 [[ $(grep -c "<topic>" <<<"$(publish tbt-recorder)") == 1 ]] || fail "the recorder publishes more than diagnostics"
-[[ $(grep -c "<topic>" <<<"$(subscribe tbt-recorder)") == 15 ]] || fail "the recorder does not subscribe to all 15 topics of the table"
+# Every topic of the one table (common/dds topics.hpp, beside the script's deploy/ folder).
+table=$(grep -o '"rt/[^"]*"' "$(dirname "$script")/../../common/dds/include/tbt/dds/topics.hpp" | tr -d '"' | sort -u)
+[[ $(wc -l <<<"$table") -ge 17 ]] || fail "the topic table was not found or lost topics: $table"
+for t in $table; do
+  grep -q "<topic>$t</topic>" <<<"$(subscribe tbt-recorder)" || fail "the recorder does not subscribe to $t"
+done
+[[ $(grep -c "<topic>" <<<"$(subscribe tbt-recorder)") == $(wc -l <<<"$table") ]] ||
+  fail "the recorder subscribes to topics the table does not have"
 pass "enclave added"
 
 # A hand-edited permissions file is put back and re-signed.
