@@ -984,6 +984,9 @@ void Editor::on_diagnostics(const tmsg::Diagnostics_& d, const dds::ParticipantK
       if (kv.key() == "config") interpreter_config_ = to_valid_utf8(kv.value());
       if (kv.key() == "skin") interpreter_skin_ = to_valid_utf8(kv.value());
     }
+    // Whose counters these are is known now: loaded before the health says the interpreter is
+    // up, so a client that waits for it never sees them jump.
+    load_counters_locked();
   } else if (dds::has_role(d, dds::role::kRobot)) {
     simulator_seen_ = now;
     if (dds::has_role(d, dds::role::kSimulator)) simulator_key_ = from;
