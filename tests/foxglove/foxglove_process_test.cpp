@@ -197,12 +197,27 @@ TEST_F(FoxgloveProcess, ClientDecodesTheBusWithTheAdvertisedSchemasAndSurvivesBa
       EXPECT_EQ(c["schemaEncoding"], "omgidl");
     }
   }
-  for (const char* t :
-       {"rt/joint_states", "rt/imu", "rt/tbt/tactile", "rt/tbt/pedal", "rt/tbt/joint_command",
-        "rt/tbt/interpretation", "rt/tbt/teach", "rt/tbt/examples", "rt/tbt/example_edit",
-        "rt/tbt/motion", "rt/tbt/editor_state", "rt/tbt/sim/touch", "rt/tbt/sim/control",
-        "rt/tbt/diagnostics", "rt/tbt/bridge/estop", "/robot_description", "/tbt/skin_map", "/tf",
-        "/tbt/skin"}) {
+  for (const char* t : {"rt/joint_states",
+                        "rt/imu",
+                        "rt/tbt/tactile",
+                        "rt/tbt/pedal",
+                        "rt/tbt/joint_command",
+                        "rt/tbt/interpretation",
+                        "rt/tbt/teach",
+                        "rt/tbt/examples",
+                        "rt/tbt/example_edit",
+                        "rt/tbt/motion",
+                        "rt/tbt/editor_state",
+                        "rt/tbt/sim/touch",
+                        "rt/tbt/sim/control",
+                        "rt/tbt/diagnostics",
+                        "rt/tbt/bridge/estop",
+                        "rt/robot_description",
+                        "rt/tbt/skin_description",
+                        "/robot_description",
+                        "/tbt/skin_map",
+                        "/tf",
+                        "/tbt/skin"}) {
     EXPECT_TRUE(advertised.count(t)) << t << " is not advertised";
   }
   EXPECT_EQ(lines[0]["info"]["metadata"]["robot"], robot_->name());
