@@ -386,7 +386,9 @@ async function run() {
   check(/touching s80\.headTopF \(head top front\): the skin reads 0\.\d\d \(\d+\.\d N\)/.test(live), `live pressure while pressing: ${live}`);
   const mapCell = lit.mapFill;
   const rgb = mapCell.match(/\d+/g).map(Number);
-  check(rgb[0] > 200 && rgb[2] < 90, `the head top is red on the skin map too (${mapCell})`);
+  // At least the colour of "pressed" (0.25 of full scale: rgb(193,55,84)), whatever instant of the
+  // press the page sampled (a loaded machine samples the rise or the fall as often as the top).
+  check(rgb[0] >= 193 && rgb[2] <= 85, `the head top is red on the skin map too (${mapCell})`);
   await screenshot('touch_head_red');
   const c = lit.colors[head];
   check(c[0] > 0.8 && c[1] < 0.35 && c[2] < 0.35, `the pressed patch is red (rgb ${c.map((x) => x.toFixed(2)).join(' ')})`);

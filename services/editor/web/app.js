@@ -66,7 +66,7 @@ async function refreshMotion() {
   motion = m;
   sliders.setJoints(motion.joints);
   timeline.update({ motion, duration: state ? state.duration : undefined });
-  if (state) sliders.update(state.posture, measured, editable());
+  if (state) sliders.update(state.posture, measured, editable(), state.revision);
   // Keyframes just added or moved are selected once a motion that has them is shown (whichever
   // request brings it: an older one is dropped when a newer one is on its way).
   if (pendingSelect) {
@@ -160,7 +160,7 @@ function onState(s) {
   $('interpolation').value = s.interpolation;
   timeline.update({ duration: s.duration, playhead: s.playhead });
   if (s.revision !== motionRevision) { motionRevision = s.revision; refreshMotion(); }
-  sliders.update(s.posture, measured, editable());
+  sliders.update(s.posture, measured, editable(), s.revision);
   banner.setHealth(s.health);
   if (s.last_error && s.last_error !== lastError) message(s.last_error, true);
   lastError = s.last_error;

@@ -174,21 +174,33 @@ export class Sliders {
     const body = Object.fromEntries(this.pending);
     this.pending.clear();
     this.sending = new Set(Object.keys(body));
-    try { await this.onSet(body); } finally {
+    try {
+      // The reply is the state after the edit: a state event older than it (computed before the
+      // edit, delivered after the reply) must not put the old values back in the boxes.
+      const reply = await this.onSet(body);
+      if (reply && Number.isFinite(reply.revision)) {
+        this.appliedRevision = Math.max(this.appliedRevision ?? -1, reply.revision);
+        this.appliedAt = performance.now();
+      }
+    } finally {
       this.sending = new Set();
       this.timer = null;
       if (this.pending.size) this.timer = setTimeout(() => this.flush(), 60);
     }
   }
 
-  // posture: rad per motion joint (state.posture); measured: rad by joint name.
-  update(posture, measured, enabled) {
+  // posture: rad per motion joint (state.posture); measured: rad by joint name; revision: the
+  // state's (an older one than the last edit's reply is stale for the values; after 2 s it is
+  // taken anyway: a restarted editor counts from 0 again).
+  update(posture, measured, enabled, revision) {
+    const stale = Number.isFinite(revision) && revision < (this.appliedRevision ?? -1) &&
+      performance.now() - this.appliedAt < 2000;
     this.joints.forEach((n, k) => {
       const r = this.rows.get(n);
       if (!r) return;
       r.range.disabled = !enabled;
       r.number.disabled = !enabled;
-      if (n !== this.held && !this.pending.has(n) && !this.sending.has(n) && Number.isFinite(posture[k])) {
+      if (!stale && n !== this.held && !this.pending.has(n) && !this.sending.has(n) && Number.isFinite(posture[k])) {
         const d = posture[k] * DEG;
         r.range.value = d;
         r.number.value = d.toFixed(1);
