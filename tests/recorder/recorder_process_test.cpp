@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -28,6 +29,17 @@ std::string slurp(const fs::path& p) {
   std::stringstream s;
   s << in.rdbuf();
   return s.str();
+}
+
+// A recorded tactile frame decoded by Fast DDS's own type support; nullopt when it does not decode.
+std::optional<tmsg::TactileFrame_> tactile_frame(const tbt::mcap::MessageView& m) {
+  tmsg::TactileFrame_PubSubType ps;
+  eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<std::uint32_t>(m.data.size()));
+  std::memcpy(payload.data, m.data.data(), m.data.size());
+  payload.length = static_cast<std::uint32_t>(m.data.size());
+  tmsg::TactileFrame_ f;
+  if (!ps.deserialize(&payload, &f)) return std::nullopt;
+  return f;
 }
 
 class RecorderProcess : public ::testing::Test {
@@ -118,16 +130,11 @@ TEST_F(RecorderProcess, RecordsTheBusAndAnIndependentReaderDecodesEveryMessage) 
   std::size_t pressures = 0;
   auto scan = tbt::mcap::scan(file, [&](const tbt::mcap::MessageView& m) {
     if (m.channel->topic != "rt/tbt/tactile") return;
-    tmsg::TactileFrame_PubSubType ps;
-    eprosima::fastrtps::rtps::SerializedPayload_t payload(
-        static_cast<std::uint32_t>(m.data.size()));
-    std::memcpy(payload.data, m.data.data(), m.data.size());
-    payload.length = static_cast<std::uint32_t>(m.data.size());
-    tmsg::TactileFrame_ f;
-    if (ps.deserialize(&payload, &f)) {
-      seqs.push_back(f.seq());
-      pressures = f.pressure().size();
-    }
+    const auto decoded = tactile_frame(m);
+    if (!decoded) return;
+    const tmsg::TactileFrame_& f = *decoded;
+    seqs.push_back(f.seq());
+    pressures = f.pressure().size();
   });
   ASSERT_TRUE(scan) << scan.error().message;
   EXPECT_TRUE(scan->complete);
@@ -213,13 +220,10 @@ TEST_F(RecorderProcess, PlayPutsTheRecordingBackOnTheBus) {
   std::set<std::uint64_t> recorded;
   ASSERT_TRUE(tbt::mcap::scan(file, [&](const tbt::mcap::MessageView& m) {
     if (m.channel->topic != "rt/tbt/tactile") return;
-    tmsg::TactileFrame_PubSubType ps;
-    eprosima::fastrtps::rtps::SerializedPayload_t payload(
-        static_cast<std::uint32_t>(m.data.size()));
-    std::memcpy(payload.data, m.data.data(), m.data.size());
-    payload.length = static_cast<std::uint32_t>(m.data.size());
-    tmsg::TactileFrame_ f;
-    if (ps.deserialize(&payload, &f)) recorded.insert(f.seq());
+    const auto decoded = tactile_frame(m);
+    if (!decoded) return;
+    const tmsg::TactileFrame_& f = *decoded;
+    recorded.insert(f.seq());
   }));
   ASSERT_EQ(sim_->stop(), 0);  // from now on only the player publishes tactile frames
   sim_.reset();
@@ -249,13 +253,10 @@ std::pair<std::vector<std::uint64_t>, std::uint64_t> tactile_seqs(const fs::path
   std::vector<std::uint64_t> seqs;
   auto scan = tbt::mcap::scan(file, [&](const tbt::mcap::MessageView& m) {
     if (m.channel->topic != "rt/tbt/tactile") return;
-    tmsg::TactileFrame_PubSubType ps;
-    eprosima::fastrtps::rtps::SerializedPayload_t payload(
-        static_cast<std::uint32_t>(m.data.size()));
-    std::memcpy(payload.data, m.data.data(), m.data.size());
-    payload.length = static_cast<std::uint32_t>(m.data.size());
-    tmsg::TactileFrame_ f;
-    if (ps.deserialize(&payload, &f)) seqs.push_back(f.seq());
+    const auto decoded = tactile_frame(m);
+    if (!decoded) return;
+    const tmsg::TactileFrame_& f = *decoded;
+    seqs.push_back(f.seq());
   });
   EXPECT_TRUE(scan) << file << ": " << scan.error().message;
   if (!scan) return {};
