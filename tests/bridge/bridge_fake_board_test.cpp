@@ -205,32 +205,6 @@ TEST_F(FakeBoard, HandshakesHoldsWhatItMeasuresAndSendsClampedCommands) {
   }));
 }
 
-// Playback at 50 commands a second (the neck at 1 rad/s, each command stamped with its motion
-// time) through a bridge whose bus takes 200 commands a second. Returns the neck targets the
-// board received, in order, until the last one reached 0.3 rad.
-std::vector<double> play_through(FakeBoard& f, auto& pump, auto& commands, auto& decoder) {
-  std::vector<double> at_board;
-  int k = 0;
-  auto next = Clock::now();
-  const bool done = pump([&](const Frame&, const Event& e) {
-    if (e.ready == Message::kJointCommand)
-      at_board.push_back(decoder.joint_command().targets[0].position);
-    if (k <= 15 && Clock::now() >= next) {
-      tbt_msgs::msg::dds_::JointCommand_ c;
-      c.name({"m00.neckY"});
-      c.position({0.02 * k});
-      c.motion_time(0.02 * k);
-      c.playback_rate(1.0);
-      commands->write(c);
-      ++k;
-      next += milliseconds(20);
-    }
-    return k > 15 && !at_board.empty() && at_board.back() > 0.3 - 1e-3;
-  });
-  (void)f;
-  return done ? at_board : std::vector<double>{};
-}
-
 // Targets the board got that lie between two the editor sent (not a multiple of 0.02 rad).
 std::size_t between(const std::vector<double>& targets) {
   std::size_t n = 0;
@@ -241,11 +215,38 @@ std::size_t between(const std::vector<double>& targets) {
   return n;
 }
 
+// A bridge whose bus takes 200 commands a second (with `stepping`: --no-interpolation).
 class FakeBoardFastBus : public FakeBoard {
  protected:
+  virtual bool stepping() const { return false; }
   void SetUp() override {
     extra_args_ = {"--command-rate", "200"};
+    if (stepping()) extra_args_.push_back("--no-interpolation");
     FakeBoard::SetUp();
+  }
+  // Playback at 50 commands a second (the neck at 1 rad/s, each command stamped with its motion
+  // time). Returns the neck targets the board received, in order, until the last one reached
+  // 0.3 rad; empty if it never did.
+  std::vector<double> play_through() {
+    std::vector<double> at_board;
+    int k = 0;
+    auto next = Clock::now();
+    const bool done = pump([&](const Frame&, const Event& e) {
+      if (e.ready == Message::kJointCommand)
+        at_board.push_back(decoder_.joint_command().targets[0].position);
+      if (k <= 15 && Clock::now() >= next) {
+        tbt_msgs::msg::dds_::JointCommand_ c;
+        c.name({"m00.neckY"});
+        c.position({0.02 * k});
+        c.motion_time(0.02 * k);
+        c.playback_rate(1.0);
+        commands_->write(c);
+        ++k;
+        next += milliseconds(20);
+      }
+      return k > 15 && !at_board.empty() && at_board.back() > 0.3 - 1e-3;
+    });
+    return done ? at_board : std::vector<double>{};
   }
 };
 
@@ -253,8 +254,7 @@ TEST_F(FakeBoardFastBus, PlaybackCommandsGoOutAlongTheMotionBetweenTwo) {
   FullState s;
   s.board_time_us = 1'000'000;
   ASSERT_TRUE(connect(s));
-  auto pumper = [this](const auto& done) { return pump(done); };
-  const auto at_board = play_through(*this, pumper, commands_, decoder_);
+  const auto at_board = play_through();
   ASSERT_FALSE(at_board.empty()) << "the ramp never reached the board's end";
   std::printf("[bridge] %zu of %zu targets at the board lie between two playback commands\n",
               between(at_board), at_board.size());
@@ -269,20 +269,16 @@ TEST_F(FakeBoardFastBus, PlaybackCommandsGoOutAlongTheMotionBetweenTwo) {
   EXPECT_TRUE(d) << "diagnostics count the interpolated commands";
 }
 
-class FakeBoardFastBusStepping : public FakeBoard {
+class FakeBoardFastBusStepping : public FakeBoardFastBus {
  protected:
-  void SetUp() override {
-    extra_args_ = {"--command-rate", "200", "--no-interpolation"};
-    FakeBoard::SetUp();
-  }
+  bool stepping() const override { return true; }
 };
 
 TEST_F(FakeBoardFastBusStepping, WithoutInterpolationOnlyTheCommandsSentReachTheBoard) {
   FullState s;
   s.board_time_us = 1'000'000;
   ASSERT_TRUE(connect(s));
-  auto pumper = [this](const auto& done) { return pump(done); };
-  const auto at_board = play_through(*this, pumper, commands_, decoder_);
+  const auto at_board = play_through();
   ASSERT_FALSE(at_board.empty());
   EXPECT_EQ(between(at_board), 0u) << "the control: a stepping bridge sends only what it got";
 }
