@@ -12,7 +12,7 @@ target_link_libraries(tbt_examples_db
 
 if(BUILD_TESTING)
   add_executable(tbt_examples_db_test tests/database_test.cpp tests/crash_test.cpp
-                                      tests/plausibility_test.cpp)
+                                      tests/plausibility_test.cpp tests/context_layout_test.cpp)
   # SQLite directly too: the tests damage files on purpose (newer schema, dropped tables).
   target_link_libraries(tbt_examples_db_test
     PRIVATE tbt::examples_db tbt::robot SQLite::SQLite3 nlohmann_json::nlohmann_json GTest::gtest_main

@@ -5,6 +5,9 @@
 //   - an accepted file's every record passes check_record (lengths, finite, plausible for the
 //     robot: touch in the sensor's range, posture within the limits, shown change within the
 //     joint's span), with a line each, strictly increasing, and ids unique;
+//   - its context has one of the two layouts (5 values: 3 joints and the tilt; 8: and the CoG
+//     velocity, each at most kMaxCogSpeed), and fit_context makes it either layout, keeping the
+//     joints and the tilt bit for bit (the CoG velocity too where it is kept, zeros where absent);
 //   - writing the accepted records back (interchange::write) and parsing that gives the same
 //     records, bit for bit.
 #include <bit>
@@ -94,6 +97,22 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
             "posture within the joint's limits");
     }
     check(std::hypot(r.context[3], r.context[4]) <= kMaxTilt + 1e-9, "tilt at most pi");
+    check(r.context.size() == 5 || r.context.size() == 8, "the context has one of the layouts");
+    for (std::size_t c = 5; c < r.context.size(); ++c) {
+      check(std::abs(r.context[c]) <= kMaxCogSpeed, "CoG velocity at most kMaxCogSpeed");
+    }
+    const std::vector<double> base(r.context.begin(), r.context.begin() + 5);
+    const auto to_base = fit_context(r.context, 3, false);
+    const auto to_cog = fit_context(r.context, 3, true);
+    check(same_bits(to_base, base), "fit_context to the base layout keeps joints and tilt");
+    check(to_cog.size() == 8 &&
+              same_bits(std::vector<double>(to_cog.begin(), to_cog.begin() + 5), base),
+          "fit_context to the CoG layout keeps joints and tilt");
+    for (std::size_t c = 5; c < 8; ++c) {
+      check(std::bit_cast<std::uint64_t>(to_cog[c]) ==
+                std::bit_cast<std::uint64_t>(r.context.size() == 8 ? r.context[c] : 0.0),
+            "fit_context keeps the CoG velocity, or puts the CoG at rest");
+    }
   }
   // Export -> import round trip.
   std::vector<Record> out = parsed->records;

@@ -170,6 +170,24 @@ UPDATE meta SET schema_version = 2 WHERE singleton = 1;
 PRAGMA user_version = 2;
 )sql";
 
+// Schema 2 -> 3: meta.context becomes the base length (the joints and the tilt); every example
+// keeps its context as it is, of the layout the file had (a file made with the CoG velocity has
+// meta.context = cog_context: its rows stay of that layout, which schema 3 reads as such). Run
+// after kContextLengthsOfSchema2 found every row of the length schema 2 gave it, in the same
+// write transaction as the steps before it: whole or not at all.
+constexpr const char* kMigrate2To3 = R"sql(
+UPDATE meta SET context = motors + 2, schema_version = 3 WHERE singleton = 1;
+PRAGMA user_version = 3;
+)sql";
+// The first example whose context BLOB is not of the one length schemas 1 and 2 give every
+// example (meta.context): damaged there, and schema 3 could read it as an example of the other
+// layout, so the migration refuses it instead. (A context that is no BLOB is damage that schema 3
+// reports as such on reading.)
+constexpr const char* kContextLengthsOfSchema2 =
+    "SELECT id, length(context), (SELECT context FROM meta WHERE singleton = 1) FROM examples "
+    "WHERE typeof(context) = 'blob' AND "
+    "length(context) != 8 * (SELECT context FROM meta WHERE singleton = 1) ORDER BY id LIMIT 1";
+
 #define TBT_EXAMPLE_COLUMNS                                                                    \
   "SELECT id, episode, user, time, touch, context, shown, stored, prediction_before, motion, " \
   "keyframe, config, original_id, state FROM examples "
@@ -311,6 +329,11 @@ struct Database::Impl {
     }
     auto theirs = read_meta(*version);
     if (!theirs) return std::unexpected(theirs.error());
+    if (*version >= 3 && theirs->context != base_context(theirs->motors)) {
+      return make_error(cat(name, ": damaged: the meta table says context ", theirs->context,
+                            ", schema ", *version, " keeps the base length there (",
+                            base_context(theirs->motors), " for ", theirs->motors, " motors)"));
+    }
     if (auto m = interchange::robot_mismatch(*theirs, robot)) return make_error(cat(name, ": ", *m));
     return *version < kSchemaVersion ? State::kOlder : State::kOurs;
   }
@@ -321,6 +344,22 @@ struct Database::Impl {
     if (!version) return std::unexpected(version.error());
     if (*version == 1) {
       if (auto r = exec(kMigrate1To2, "cannot migrate schema 1 to 2"); !r) return r;
+    }
+    if (*version <= 2) {
+      auto s = prepare(kContextLengthsOfSchema2, false);
+      if (!s) return std::unexpected(s.error());
+      const int rc = sqlite3_step(s->get());
+      if (rc == SQLITE_ROW) {
+        const auto id = sqlite3_column_int64(s->get(), 0);
+        const auto bytes = sqlite3_column_int64(s->get(), 1);
+        const auto count = sqlite3_column_int64(s->get(), 2);
+        return make_error(cat(name, ": example ", id, " is damaged: field 'context' is ", bytes,
+                              " bytes, expected ", 8 * count, " (", count, " float64) in a schema-",
+                              *version, " file; not migrated to schema ", kSchemaVersion,
+                              " (the file is left at schema ", *version, ")"));
+      }
+      if (rc != SQLITE_DONE) return make_error(sql_error("cannot check the examples' contexts"));
+      if (auto r = exec(kMigrate2To3, "cannot migrate schema 2 to 3"); !r) return r;
     }
     return {};
   }
@@ -340,7 +379,7 @@ struct Database::Impl {
     sqlite3_bind_text(q, 3, fp.data(), static_cast<int>(fp.size()), SQLITE_TRANSIENT);
     sqlite3_bind_int64(q, 4, static_cast<std::int64_t>(robot.motors));
     sqlite3_bind_int64(q, 5, static_cast<std::int64_t>(robot.sensors));
-    sqlite3_bind_int64(q, 6, static_cast<std::int64_t>(robot.context));
+    sqlite3_bind_int64(q, 6, static_cast<std::int64_t>(base_context(robot.motors)));
     sqlite3_bind_double(q, 7, unix_now());
     if (sqlite3_step(q) != SQLITE_DONE) return make_error(sql_error("cannot write the meta table"));
     const auto header = cat("PRAGMA application_id = ", kApplicationId,
@@ -408,16 +447,22 @@ struct Database::Impl {
                  static_cast<std::size_t>(sqlite3_column_bytes(q, col)));
       return true;
     };
-    auto blob = [&]<class T>(int col, std::size_t count, std::vector<T>& out) -> Result<void> {
+    // `count` values, or `other` (the context's other layout) where that is not 0.
+    auto blob = [&]<class T>(int col, std::size_t count, std::vector<T>& out,
+                             std::size_t other = 0) -> Result<void> {
       const char* field = sqlite3_column_name(q, col);
       if (sqlite3_column_type(q, col) != SQLITE_BLOB) {
         return damaged(cat("field '", field, "' is not a BLOB"));
       }
       const auto* p = static_cast<const unsigned char*>(sqlite3_column_blob(q, col));
       const auto bytes = static_cast<std::size_t>(sqlite3_column_bytes(q, col));
+      if (other != 0 && bytes == other * sizeof(T)) count = other;
       if (bytes != count * sizeof(T)) {
         return damaged(cat("field '", field, "' is ", bytes, " bytes, expected ", count * sizeof(T),
-                           " (", count, " float", 8 * sizeof(T), ")"));
+                           " (", count, " float", 8 * sizeof(T), ")",
+                           other == 0 ? std::string()
+                                      : cat(" or ", other * sizeof(T), " (", other, " float",
+                                            8 * sizeof(T), ")")));
       }
       out = decode<T>(p, count);
       return {};
@@ -432,7 +477,9 @@ struct Database::Impl {
     }
     r.time = sqlite3_column_double(q, 3);
     if (auto b = blob(4, robot.sensors, r.touch); !b) return std::unexpected(b.error());
-    if (auto b = blob(5, robot.context, r.context); !b) return std::unexpected(b.error());
+    // Either layout, each example its own (schema 3).
+    if (auto b = blob(5, base_context(robot.motors), r.context, cog_context(robot.motors)); !b)
+      return std::unexpected(b.error());
     if (auto b = blob(6, robot.motors, r.shown); !b) return std::unexpected(b.error());
     if (auto b = blob(7, robot.motors, r.stored); !b) return std::unexpected(b.error());
     if (auto b = blob(8, robot.motors, r.prediction_before); !b) return std::unexpected(b.error());
@@ -515,7 +562,14 @@ Database::~Database() = default;
 Result<std::unique_ptr<Database>> Database::open(const std::filesystem::path& file,
                                                  const RobotInfo& robot) {
   const std::string name = file.string();
-  if (!is_valid_utf8(robot.name)) return make_error(cat(name, ": the robot name is not valid UTF-8"));
+  if (!is_valid_utf8(robot.name))
+    return make_error(cat(name, ": the robot name is not valid UTF-8"));
+  if (robot.context != base_context(robot.motors) && robot.context != cog_context(robot.motors)) {
+    return make_error(cat(name, ": the robot's context of ", robot.context, " values is neither ",
+                          base_context(robot.motors), " (the joints and the tilt) nor ",
+                          cog_context(robot.motors), " (with the CoG velocity) for ", robot.motors,
+                          " motors"));
+  }
   std::error_code ec;
   const auto st = std::filesystem::status(file, ec);
   if (ec && ec != std::errc::no_such_file_or_directory) {
@@ -684,6 +738,14 @@ Result<std::uint64_t> Database::insert(Record& record) {
   Impl& im = *impl_;
   if (auto problem = check_record(record, im.robot)) {
     return make_error(cat(im.name, ": example not inserted: ", *problem));
+  }
+  // Either layout is plausible (an import carries both), a new example has this process's.
+  if (record.context.size() != im.robot.context) {
+    return make_error(cat(im.name, ": example not inserted: field 'context': ",
+                          record.context.size(), " values, expected ", im.robot.context,
+                          im.robot.context == cog_context(im.robot.motors)
+                              ? " (the database is open with the CoG velocity)"
+                              : " (the database is open without the CoG velocity)"));
   }
   std::lock_guard lock(im.mutex);
   if (auto r = im.step_done(im.begin.get(), "cannot begin a transaction"); !r) {

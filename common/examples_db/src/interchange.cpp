@@ -79,8 +79,11 @@ Result<Header> read_header(const json::Document& line, std::string_view text) {
   return h;
 }
 
+// `context`: the length every example's context has (versions 1 and 2: the header's), or
+// nothing: either layout, each example its own (version 3; check_record checks which).
 Result<Record> read_example(const json::Document& line, std::string_view text,
-                            const RobotInfo& robot, std::uint64_t version) {
+                            const RobotInfo& robot, std::uint64_t version,
+                            std::optional<std::size_t> context) {
   TBT_TRY(value, parse_line(line, text));
   const json::Node j(line, value);
   Record r;
@@ -89,7 +92,12 @@ Result<Record> read_example(const json::Document& line, std::string_view text,
   TBT_TRY_ASSIGN(r.user, j.string("user"));
   TBT_TRY_ASSIGN(r.time, j.number("time"));
   TBT_TRY_ASSIGN(r.touch, j.numbers<float>("touch", robot.sensors, "sensor"));
-  TBT_TRY_ASSIGN(r.context, j.numbers<double>("context", robot.context, "context component"));
+  if (context) {
+    TBT_TRY_ASSIGN(r.context, j.numbers<double>("context", *context, "context component"));
+  } else {
+    TBT_TRY(values, j.required("context"));
+    TBT_TRY_ASSIGN(r.context, values.numbers<double>());
+  }
   TBT_TRY_ASSIGN(r.shown, j.numbers<double>("shown", robot.motors, "motor"));
   TBT_TRY_ASSIGN(r.stored, j.numbers<double>("stored", robot.motors, "motor"));
   TBT_TRY_ASSIGN(r.prediction_before,
@@ -130,6 +138,10 @@ std::optional<std::uint64_t> parse_hex16(std::string_view s) {
   return v;
 }
 
+std::size_t base_of(std::size_t context, std::size_t motors) {
+  return context == cog_context(motors) ? base_context(motors) : context;
+}
+
 std::optional<std::string> robot_mismatch(const RobotInfo& theirs, const RobotInfo& ours) {
   std::string differs;
   auto add = [&](bool d, const char* what) {
@@ -138,7 +150,7 @@ std::optional<std::string> robot_mismatch(const RobotInfo& theirs, const RobotIn
   add(theirs.fingerprint != ours.fingerprint, "fingerprint");
   add(theirs.motors != ours.motors, "motors");
   add(theirs.sensors != ours.sensors, "sensors");
-  add(theirs.context != ours.context, "context");
+  add(base_of(theirs.context, theirs.motors) != base_of(ours.context, ours.motors), "context");
   if (differs.empty()) return std::nullopt;
   return cat("made for robot ", describe(theirs, "with"), ", this robot ", describe(ours, "has"),
              " (differs in ", differs, ")");
@@ -150,6 +162,7 @@ Result<Parsed> parse(std::string_view name, std::string_view content, const Robo
   bool have_header = false;
   std::optional<std::uint64_t> announced;
   std::uint64_t version = 0;
+  std::optional<std::size_t> context;  // every example's context length, where the file fixes one
   std::size_t line_no = 0;
   std::size_t pos = 0;
   while (pos < content.size()) {
@@ -166,11 +179,18 @@ Result<Parsed> parse(std::string_view name, std::string_view content, const Robo
       if (auto m = robot_mismatch(h->robot, robot)) return line.fail("robot", *m);
       announced = h->count;
       version = h->version;
+      const std::size_t base = base_context(h->robot.motors);
+      if (version >= 3 && h->robot.context != base) {
+        return line.fail("robot.context",
+                         cat(h->robot.context, ", not the base context length ", base,
+                             " (the joints and the tilt) of a version-", version, " file"));
+      }
+      if (version < 3) context = h->robot.context;
       have_header = true;
       continue;
     }
     if (blank(text)) continue;
-    auto r = read_example(line, text, robot, version);
+    auto r = read_example(line, text, robot, version, context);
     if (!r) return std::unexpected(r.error());
     auto [it, fresh] = line_of_id.emplace(r->original_id, line_no);
     if (!fresh) return line.fail("id", cat(r->original_id, " repeats line ", it->second));
@@ -198,7 +218,7 @@ Result<std::string> write(const RobotInfo& r, const std::vector<Record>& records
           {"fingerprint", hex16(r.fingerprint)},
           {"motors", r.motors},
           {"sensors", r.sensors},
-          {"context", r.context}}},
+          {"context", base_context(r.motors)}}},
         {"exported", exported},
         {"count", records.size()},
     };

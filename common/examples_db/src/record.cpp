@@ -5,7 +5,9 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <sstream>
+#include <stdexcept>
 #include <string_view>
 
 #include "tbt/core/text.hpp"
@@ -20,18 +22,19 @@ std::string cat(const A&... parts) {
   return out.str();
 }
 
-// Shortest text that reads back the same (1e+30, 0.1, NaN).
+// Shortest text that reads back the same (1e+30, 0.1, 10 rather than 1e+01, NaN).
 std::string number(double v) {
   if (std::isnan(v)) return "NaN";
   if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
   char buf[40];
   std::snprintf(buf, sizeof buf, "%.17g", v);
+  std::string best = buf;
   for (int precision = 1; precision < 17; ++precision) {
     char shorter[40];
     std::snprintf(shorter, sizeof shorter, "%.*g", precision, v);
-    if (std::strtod(shorter, nullptr) == v) return shorter;
+    if (std::strtod(shorter, nullptr) == v && std::strlen(shorter) < best.size()) best = shorter;
   }
-  return buf;
+  return best;
 }
 
 std::string length(const char* field, std::size_t got, std::size_t want, const char* per) {
@@ -78,6 +81,21 @@ bool limits_fit(const Limits& l, const RobotInfo& robot) {
 
 }  // namespace
 
+std::vector<double> fit_context(std::span<const double> stored, std::size_t motors,
+                                bool cog_velocity) {
+  const std::size_t base = base_context(motors), cog = cog_context(motors);
+  if (stored.size() != base && stored.size() != cog) {
+    throw std::invalid_argument(cat(
+        "fit_context: a context of ", stored.size(), " values for ", motors, " motors is neither ",
+        base, " (the joints and the tilt) nor ", cog, " (with the CoG velocity)"));
+  }
+  std::vector<double> out(
+      stored.begin(),
+      stored.begin() + static_cast<std::ptrdiff_t>(cog_velocity ? stored.size() : base));
+  out.resize(cog_velocity ? cog : base, 0.0);  // the CoG at rest where it was not measured
+  return out;
+}
+
 const char* to_string(ExampleState state) {
   return state == ExampleState::kDisabled ? "disabled" : "active";
 }
@@ -86,8 +104,11 @@ std::optional<std::string> check_teaching(std::span<const float> touch,
                                           std::span<const double> context,
                                           std::span<const double> shown, const RobotInfo& robot) {
   if (touch.size() != robot.sensors) return length("touch", touch.size(), robot.sensors, "sensor");
-  if (context.size() != robot.context) {
-    return length("context", context.size(), robot.context, "context component");
+  const std::size_t base = base_context(robot.motors), cog = cog_context(robot.motors);
+  if (context.size() != base && context.size() != cog) {
+    return cat("field 'context': ", context.size(), " values, expected ", base,
+               " (the joints and the tilt) or ", cog,
+               " (the joints, the tilt and the CoG velocity)");
   }
   if (shown.size() != robot.motors) return length("shown", shown.size(), robot.motors, "motor");
   if (auto bad = finite("touch", touch)) return bad;
@@ -113,14 +134,12 @@ std::optional<std::string> check_teaching(std::span<const float> touch,
                  number(l.upper[m]), "] (", number(kJointSlack), " past them at most)");
     }
   }
-  if (context.size() >= robot.motors + 2) {
-    const double tilt = std::hypot(context[robot.motors], context[robot.motors + 1]);
-    if (tilt > kMaxTilt + 1e-9) {
-      return cat("field 'context[", robot.motors, "..", robot.motors + 1, "]': a tilt of ",
-                 number(tilt), " rad, more than pi");
-    }
+  const double tilt = std::hypot(context[robot.motors], context[robot.motors + 1]);
+  if (tilt > kMaxTilt + 1e-9) {
+    return cat("field 'context[", robot.motors, "..", robot.motors + 1, "]': a tilt of ",
+               number(tilt), " rad, more than pi");
   }
-  for (std::size_t i = robot.motors + 2; i < context.size(); ++i) {
+  for (std::size_t i = base; i < context.size(); ++i) {  // the CoG layout's velocity
     if (std::abs(context[i]) > kMaxCogSpeed) {
       return cat("field 'context[", i, "]' (CoG velocity): ", number(context[i]),
                  " m/s, more than ", number(kMaxCogSpeed));

@@ -8,8 +8,9 @@
 namespace tbt::examples {
 
 RobotInfo robot_info(const robot::Description& robot, const RobotInfoOptions& options) {
-  RobotInfo info{robot.name(), robot.fingerprint(), robot.motor_count(), robot.sensor_count(),
-                 robot.motor_count() + 2 + (options.cog_velocity ? 3 : 0)};
+  RobotInfo info{
+      robot.name(), robot.fingerprint(), robot.motor_count(), robot.sensor_count(),
+      options.cog_velocity ? cog_context(robot.motor_count()) : base_context(robot.motor_count())};
   Limits l;
   for (std::size_t m = 0; m < robot.motor_count(); ++m) {
     const auto& j = robot.motor_joint(m);

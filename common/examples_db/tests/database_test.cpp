@@ -153,13 +153,15 @@ TEST_F(DatabaseTest, RefusesAnotherRobotNamingWhatDiffers) {
 
 TEST_F(DatabaseTest, RefusesNewerSchemaAndLeavesItUnchanged) {
   { auto db = open_ok(db_file()); }
+  test::raw_sql(db_file(), "PRAGMA user_version = 4");
+  for (const RobotInfo& robot : {m3neony(), test::with_cog(m3neony())}) {
+    auto refused = Database::open(db_file(), robot);
+    ASSERT_FALSE(refused.has_value());
+    const std::string& m = refused.error().message;
+    EXPECT_NE(m.find(db_file().string()), std::string::npos) << m;
+    EXPECT_NE(m.find("schema version 4 is newer than this build's (3)"), std::string::npos) << m;
+  }
   test::raw_sql(db_file(), "PRAGMA user_version = 3");
-  auto refused = Database::open(db_file(), m3neony());
-  ASSERT_FALSE(refused.has_value());
-  const std::string& m = refused.error().message;
-  EXPECT_NE(m.find(db_file().string()), std::string::npos) << m;
-  EXPECT_NE(m.find("schema version 3 is newer than this build's (2)"), std::string::npos) << m;
-  test::raw_sql(db_file(), "PRAGMA user_version = 2");
   EXPECT_TRUE(Database::open(db_file(), m3neony()).has_value());
 }
 
@@ -289,7 +291,7 @@ TEST_F(DatabaseTest, ExportThenImportIntoAFreshDatabaseRoundTrips) {
   ASSERT_EQ(lines.size(), 11u);
   const auto header = nlohmann::json::parse(lines[0]);
   EXPECT_EQ(header["format"], "tbt-examples");
-  EXPECT_EQ(header["version"], 2);
+  EXPECT_EQ(header["version"], 3);
   EXPECT_EQ(header["robot"]["name"], "m3neony");
   EXPECT_EQ(header["robot"]["fingerprint"], "0123456789abcdef");
   EXPECT_EQ(header["robot"]["motors"], 22);
@@ -426,10 +428,10 @@ TEST_F(DatabaseTest, ImportRefusesUnknownFormatVersionAndTruncation) {
   const std::pair<std::string, std::string> cases[] = {
       {with_header([](auto& h) { h["format"] = "csv"; }),
        ":1: field 'format': 'csv' is not 'tbt-examples'"},
-      {with_header([](auto& h) { h["version"] = 3; }),
-       ":1: field 'version': 3 is not a version this build reads (1 to 2; use a newer TbT)"},
+      {with_header([](auto& h) { h["version"] = 4; }),
+       ":1: field 'version': 4 is not a version this build reads (1 to 3; use a newer TbT)"},
       {with_header([](auto& h) { h["version"] = 0; }),
-       ":1: field 'version': 0 is not a version this build reads (1 to 2)"},
+       ":1: field 'version': 0 is not a version this build reads (1 to 3)"},
       {with_header([](auto& h) { h["robot"].erase("sensors"); }),
        ":1: field 'robot.sensors': missing"},
       {with_header([](auto& h) { h["robot"]["fingerprint"] = "12"; }),
@@ -518,7 +520,8 @@ TEST_F(DatabaseTest, DisabledAndDeletedExamplesAreDurableAndDeletedIdsStayDelete
 }
 
 // A database written by an older build (schema 1: no state, no tombstones), made here with that
-// schema's own SQL, is migrated by open(): its examples are kept bit for bit and active.
+// schema's own SQL, is migrated by open() to schema 3: its examples are kept bit for bit and
+// active.
 TEST_F(DatabaseTest, MigratesASchemaOneFile) {
   const std::string v1 = R"sql(
     CREATE TABLE meta (
@@ -574,7 +577,7 @@ TEST_F(DatabaseTest, MigratesASchemaOneFile) {
     auto r = make_record(m3neony(), 3);
     EXPECT_EQ(db->insert(r).value(), 3u);
   }
-  EXPECT_EQ(version(), std::make_pair(2, 2));
+  EXPECT_EQ(version(), std::make_pair(3, 3));
   EXPECT_EQ(test::raw_integrity(db_file()), "ok");
   auto db = open_ok(db_file());  // and opens again as a current file
   ASSERT_TRUE(db);
@@ -640,7 +643,8 @@ TEST_F(DatabaseTest, ExportWritesStatesLeavesDeletedOutAndImportKeepsThem) {
   const auto imported_v1 = old_db->all().value();
   for (const auto& r : imported_v1) EXPECT_EQ(r.state, ExampleState::kActive);
 
-  // A version-2 file with an unknown or missing state is refused whole, naming line and field.
+  // A file of version 2 or later with an unknown or missing state is refused whole, naming line
+  // and field.
   auto with_line3 = [&](const std::function<void(nlohmann::json&)>& f) {
     auto copy = lines;
     auto j = nlohmann::json::parse(copy[3]);

@@ -23,6 +23,12 @@ inline RobotInfo small_robot() {
   return RobotInfo{"x", 0xfedcba9876543210ULL, 12, 40, 14};
 }
 
+// The same robot with the CoG velocity in its context (RobotInfoOptions::cog_velocity).
+inline RobotInfo with_cog(RobotInfo robot) {
+  robot.context = cog_context(robot.motors);
+  return robot;
+}
+
 // Every field different per k and full of awkward values (large uint64, UTF-8, quotes, newlines,
 // zeros, negatives, values that are not exact in decimal), so a round trip that loses a bit fails.
 inline Record make_record(const RobotInfo& robot, std::uint64_t k) {

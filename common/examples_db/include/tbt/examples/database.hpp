@@ -27,11 +27,15 @@ struct Tombstone {
 
 class Database {
  public:
-  // 2: examples.state and the deleted table (tombstones). A version-1 file is migrated by open().
-  static constexpr int kSchemaVersion = 2;
+  // 3: meta.context is the base length, each example's context either layout (record.hpp:
+  // base_context, cog_context). 2: examples.state and the deleted table (tombstones). A file of
+  // version 1 or 2 is migrated by open().
+  static constexpr int kSchemaVersion = 3;
 
-  // Opens or creates `file` for `robot`. Refuses, with a message naming the file and what differs:
-  // a database of another robot (fingerprint, motor/sensor/context counts), a schema version newer
+  // Opens or creates `file` for `robot`, whose context may be either layout (base_context or
+  // cog_context of its motors: the same robot, with the CoG velocity or without; any other length
+  // is refused). Refuses, with a message naming the file and what differs: a database of another
+  // robot (fingerprint, motor/sensor counts, the context's base length), a schema version newer
   // than this build's, a file that is not a TbT examples database. A file of an older schema (of
   // this robot) is migrated in one transaction: all or nothing. A 0-byte file is refused (its
   // examples are gone: it is not replaced by an empty database); a new file is made whole
@@ -43,10 +47,12 @@ class Database {
   Database& operator=(const Database&) = delete;
 
   // Checks the record (check_record: lengths, finiteness, and with the robot's limits its
-  // plausibility), assigns the id, commits. Durable on return.
+  // plausibility; its context of robot().context values, the layout this database was opened
+  // with), assigns the id, commits. Durable on return.
   // On success record.id is the new id; on failure nothing is written and record is unchanged.
   Result<std::uint64_t> insert(Record& record);
-  // Every example that is not deleted (active and disabled), by id.
+  // Every example that is not deleted (active and disabled), by id; each context as stored, of
+  // either layout whatever robot().context is (fit_context makes it the interpreter's).
   Result<std::vector<Record>> all() const;
   // Examples that are not deleted (active and disabled).
   Result<std::size_t> count() const;

@@ -2,6 +2,7 @@
 // A taught example, the robot it belongs to, and the one check of what an example may hold: used
 // by tbt-interpreter before it teaches, by Database::insert(), by the import of an examples
 // export and by every row the database reads. Pure (no SQLite, no disk): fuzzed on its own.
+#include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -36,13 +37,41 @@ inline constexpr double kContinuousSpan = 2.0 * kMaxTilt;
 // with tbt-avg at one posture); this many spans leaves room and still refuses absurd values.
 inline constexpr double kDerivedSpans = 8.0;
 
+// The context's two layouts: the measured joint angles (one per motor) then the tilt vector
+// (kTiltValues), the base layout; or that followed by the CoG velocity (kCogVelocityValues, m/s,
+// x y z), the CoG layout (RobotInfoOptions::cog_velocity). A database holds examples of both
+// (README.md, "The context's two layouts"): an example keeps the layout it was taught with.
+inline constexpr std::size_t kTiltValues = 2;
+inline constexpr std::size_t kCogVelocityValues = 3;
+constexpr std::size_t base_context(std::size_t motors) {
+  return motors + kTiltValues;
+}
+constexpr std::size_t cog_context(std::size_t motors) {
+  return base_context(motors) + kCogVelocityValues;
+}
+
+// A stored context in the layout an interpreter uses (`cog_velocity`: the CoG layout, else the
+// base layout), for `motors` motors:
+//   - a base-layout context for a CoG interpreter gets kCogVelocityValues zeros appended. The
+//     assumption: an example taught without the CoG estimate was taught with the CoG at rest
+//     (touches are taught on a paused robot);
+//   - a CoG-layout context for a non-CoG interpreter loses its last kCogVelocityValues values;
+//   - a context already in the wanted layout is returned as it is.
+// Pure. A `stored` of neither layout's length is a programming error (std::invalid_argument):
+// every record the database or an import hands out passes check_record.
+std::vector<double> fit_context(std::span<const double> stored, std::size_t motors,
+                                bool cog_velocity);
+
 // What makes a database belong to one robot. A database of another robot is refused, not misread.
 struct RobotInfo {
   std::string name;               // the description's robot name (informative)
   std::uint64_t fingerprint = 0;  // robot::Description::fingerprint()
   std::size_t motors = 0;
   std::size_t sensors = 0;
-  std::size_t context = 0;  // context vector length (motors + 2 [+ 3 with CoG velocity])
+  // The context length this process uses: base_context(motors), or cog_context(motors) with
+  // the CoG velocity. A database opens with either (the same robot); its examples may hold
+  // either layout, each its own (check_record accepts both).
+  std::size_t context = 0;
   // The plausibility bounds. Absent: lengths and finiteness only (a tool reading a database
   // without the robot's description); tbt-interpreter always has them (robot_info()).
   std::optional<Limits> limits;
@@ -72,13 +101,14 @@ struct Record {
   ExampleState state = ExampleState::kActive;  // insert() stores it as given
 };
 
-// What is wrong with a teaching's input, or nothing: lengths against the robot; every value
-// finite; with limits, each touch value in [0, touch_max], each measured joint within its limits
-// (kJointSlack past them at most), the orientation a tilt of at most pi, the CoG velocity at most
-// kMaxCogSpeed, and each shown change at most its joint's span (upper - lower: a change between
-// two postures the robot can take). The message names the field, the index, the joint or sensor
-// and the bound: "field 'shown[12]' (joint m12.rHipP): 1e+30, more than the joint's range
-// (2.4 between its limits)".
+// What is wrong with a teaching's input, or nothing: lengths against the robot (the context of
+// either layout, base_context or cog_context of its motors, whatever robot.context is); every
+// value finite; with limits, each touch value in [0, touch_max], each measured joint within its
+// limits (kJointSlack past them at most), the orientation a tilt of at most pi, each CoG velocity
+// value (CoG layout) at most kMaxCogSpeed, and each shown change at most its joint's span
+// (upper - lower: a change between two postures the robot can take). The message names the field,
+// the index, the joint or sensor and the bound: "field 'shown[12]' (joint m12.rHipP): 1e+30, more
+// than the joint's range (2.4 between its limits)".
 std::optional<std::string> check_teaching(std::span<const float> touch,
                                           std::span<const double> context,
                                           std::span<const double> shown, const RobotInfo& robot);
