@@ -5,6 +5,7 @@ add_subdirectory(json)
 add_subdirectory(cli)
 add_subdirectory(dds)
 add_subdirectory(robot)
+add_subdirectory(state)  # the support polygon and the CoG estimator (robot_io, interp use it)
 add_subdirectory(robot_io)  # after robot and dds: the robot side's contract on the bus
 add_subdirectory(interp)
 add_subdirectory(examples_db)

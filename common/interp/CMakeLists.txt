@@ -3,7 +3,8 @@ add_library(tbt_interp STATIC src/example_set.cpp src/refine.cpp src/episode.cpp
                               src/interpreter.cpp)
 add_library(tbt::interp ALIAS tbt_interp)
 target_include_directories(tbt_interp PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
-target_link_libraries(tbt_interp PUBLIC tbt::core tbt::robot Eigen3::Eigen PRIVATE tbt::warnings)
+target_link_libraries(tbt_interp PUBLIC tbt::core tbt::robot Eigen3::Eigen PRIVATE tbt::state
+                      tbt::warnings)
 
 if(BUILD_TESTING)
   file(GLOB tbt_interp_test_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/tests/*_test.cpp")

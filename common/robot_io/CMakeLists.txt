@@ -6,16 +6,18 @@ add_library(tbt_robot_io_modes INTERFACE)
 add_library(tbt::robot_io_modes ALIAS tbt_robot_io_modes)
 target_include_directories(tbt_robot_io_modes INTERFACE "${CMAKE_CURRENT_SOURCE_DIR}/include")
 
-add_library(tbt_robot_io STATIC src/command.cpp src/description_topics.cpp src/interpolator.cpp
+add_library(tbt_robot_io STATIC src/cog_state.cpp src/command.cpp src/description_topics.cpp
+                               src/interpolator.cpp
                                src/joint_command.cpp
                                src/sensors.cpp)
 add_library(tbt::robot_io ALIAS tbt_robot_io)
 target_include_directories(tbt_robot_io PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
-target_link_libraries(tbt_robot_io PUBLIC tbt::robot_io_modes tbt::robot tbt::dds tbt::core
+target_link_libraries(tbt_robot_io PUBLIC tbt::robot_io_modes tbt::robot tbt::state tbt::dds tbt::core
                       PRIVATE tbt::warnings)
 
 if(BUILD_TESTING)
-  add_executable(tbt_robot_io_test tests/command_test.cpp tests/interpolator_test.cpp
+  add_executable(tbt_robot_io_test tests/cog_state_test.cpp tests/command_test.cpp
+                                  tests/interpolator_test.cpp
                                   tests/sensors_test.cpp)
   target_link_libraries(tbt_robot_io_test PRIVATE tbt::robot_io GTest::gtest_main tbt::warnings)
   target_compile_definitions(tbt_robot_io_test PRIVATE TBT_DEFAULT_ROBOT="${TBT_DEFAULT_ROBOT}")

@@ -46,23 +46,24 @@ T_EXAMPLES=rt/tbt/examples T_MOTION=rt/tbt/motion T_EDITOR=rt/tbt/editor_state
 T_TOUCH=rt/tbt/sim/touch T_CONTROL=rt/tbt/sim/control T_DIAG=rt/tbt/diagnostics
 T_ESTOP=rt/tbt/bridge/estop T_EXEDIT=rt/tbt/example_edit
 T_URDF=rt/robot_description T_SKIN=rt/tbt/skin_description
+T_COG=rt/tbt/cog_state T_COGTRUTH=rt/tbt/sim/cog_truth
 ALL_TABLE="$T_JOINTS $T_IMU $T_TACTILE $T_PEDAL $T_COMMAND $T_INTERP $T_TEACH $T_EXAMPLES $T_MOTION
-  $T_EDITOR $T_TOUCH $T_CONTROL $T_DIAG $T_ESTOP $T_EXEDIT $T_URDF $T_SKIN"
+  $T_EDITOR $T_TOUCH $T_CONTROL $T_DIAG $T_ESTOP $T_EXEDIT $T_URDF $T_SKIN $T_COG $T_COGTRUTH"
 
 ENCLAVES=(tbt-sim tbt-bridge tbt-interpreter tbt-editor tbt-recorder tbt-monitor)
 declare -A PUBLISH SUBSCRIBE
-PUBLISH[tbt-sim]="$T_JOINTS $T_IMU $T_TACTILE $T_DIAG $T_URDF $T_SKIN"
+PUBLISH[tbt-sim]="$T_JOINTS $T_IMU $T_TACTILE $T_DIAG $T_URDF $T_SKIN $T_COGTRUTH"
 SUBSCRIBE[tbt-sim]="$T_COMMAND $T_TOUCH $T_CONTROL"
 # `tbt-bridge --estop` publishes the emergency stop with the bridge's identity.
 PUBLISH[tbt-bridge]="$T_JOINTS $T_IMU $T_TACTILE $T_PEDAL $T_DIAG $T_ESTOP $T_URDF $T_SKIN"
 SUBSCRIBE[tbt-bridge]="$T_COMMAND $T_ESTOP"
-PUBLISH[tbt-interpreter]="$T_INTERP $T_EXAMPLES $T_DIAG"
+PUBLISH[tbt-interpreter]="$T_INTERP $T_EXAMPLES $T_DIAG $T_COG"
 SUBSCRIBE[tbt-interpreter]="$T_TACTILE $T_JOINTS $T_IMU $T_TEACH $T_MOTION $T_EXEDIT"
 # The editor resets the simulator to stand a fallen robot up (sim/control) and reads the IMU for
 # the robot's base pose on its page.
 PUBLISH[tbt-editor]="$T_COMMAND $T_EDITOR $T_MOTION $T_TEACH $T_PEDAL $T_TOUCH $T_DIAG $T_EXEDIT
   $T_CONTROL"
-SUBSCRIBE[tbt-editor]="$T_INTERP $T_PEDAL $T_EXAMPLES $T_JOINTS $T_TACTILE $T_DIAG $T_IMU"
+SUBSCRIBE[tbt-editor]="$T_INTERP $T_PEDAL $T_EXAMPLES $T_JOINTS $T_TACTILE $T_DIAG $T_IMU $T_COG"
 # `tbt-recorder record` only; `play` would need writers and gets none with this identity.
 PUBLISH[tbt-recorder]="$T_DIAG"
 SUBSCRIBE[tbt-recorder]="$ALL_TABLE"

@@ -2,7 +2,8 @@
 add_library(tbt_interpreter_service STATIC src/service.cpp)
 target_include_directories(tbt_interpreter_service PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/src")
 target_link_libraries(tbt_interpreter_service
-  PUBLIC tbt::interp tbt::examples_db tbt::dds tbt::robot PRIVATE tbt::warnings)
+  PUBLIC tbt::interp tbt::examples_db tbt::dds tbt::robot PRIVATE tbt::robot_io tbt::state
+  tbt::warnings)
 
 add_executable(tbt-interpreter src/main.cpp)
 target_link_libraries(tbt-interpreter PRIVATE tbt_interpreter_service tbt::cli_program tbt::warnings)

@@ -60,6 +60,9 @@ class Checker {
   Checker& vector3(const char* field, const geometry_msgs::msg::dds_::Vector3_& v) {
     return finite(field, v.x()).finite(field, v.y()).finite(field, v.z());
   }
+  Checker& point(const char* field, const geometry_msgs::msg::dds_::Point_& p) {
+    return finite(field, p.x()).finite(field, p.y()).finite(field, p.z());
+  }
   Checker& quaternion(const char* field, const geometry_msgs::msg::dds_::Quaternion_& q) {
     return finite(field, q.x()).finite(field, q.y()).finite(field, q.z()).finite(field, q.w());
   }
@@ -222,6 +225,18 @@ Result<void> check_values(const msg::SkinDescription_& m) {
         .finite("patches[].size_v", p.size_v())
         .finite("patches[].full_scale", p.full_scale());
   }
+  return c.result();
+}
+
+Result<void> check_values(const msg::CogState_& m) {
+  Checker c;
+  c.header(m.header())
+      .point("position", m.position())
+      .vector3("velocity", m.velocity())
+      .point("capture_point", m.capture_point())
+      .finite("support_margin", m.support_margin())
+      .finite("capture_margin", m.capture_margin());
+  for (const auto& p : m.support()) c.point("support[]", p);
   return c.result();
 }
 

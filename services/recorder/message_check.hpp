@@ -61,6 +61,7 @@ Result<void> check_values(const tbt_msgs::msg::dds_::SimControl_& m);
 Result<void> check_values(const tbt_msgs::msg::dds_::Diagnostics_& m);
 Result<void> check_values(const std_msgs::msg::dds_::String_& m);
 Result<void> check_values(const tbt_msgs::msg::dds_::SkinDescription_& m);
+Result<void> check_values(const tbt_msgs::msg::dds_::CogState_& m);
 
 // Both: what play and info ask of every message.
 template <class PubSubType, class Type>

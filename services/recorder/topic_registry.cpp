@@ -17,7 +17,8 @@ const std::vector<TopicInfo>& all_topics() {
       make_info(topics::kEditorState),     make_info(topics::kSimTouch),
       make_info(topics::kSimControl),      make_info(topics::kDiagnostics),
       make_info(topics::kBridgeEstop),     make_info(topics::kRobotDescription),
-      make_info(topics::kSkinDescription),
+      make_info(topics::kSkinDescription), make_info(topics::kCogState),
+      make_info(topics::kSimCogTruth),
   };
   return topics;
 }

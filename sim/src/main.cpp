@@ -65,6 +65,7 @@ int main(int argc, char** argv) {
   wo.step = 1.0 / *physics;
   wo.solver_iterations = static_cast<int>(*iterations);
   wo.seed = static_cast<std::uint64_t>(*seed);
+  if (*imu > 0) wo.imu_window = 1.0 / *imu;  // the IMU's mean over its own sample period
   auto world = tbt::sim::World::create(*description, wo);
   if (!world) return program.fail(world.error());
 

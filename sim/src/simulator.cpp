@@ -1,5 +1,7 @@
 #include "tbt/sim/simulator.hpp"
 
+#include "tbt/robot_io/cog_state.hpp"
+
 #include <poll.h>
 #include <sys/eventfd.h>
 #include <unistd.h>
@@ -120,6 +122,9 @@ Result<void> Simulator::start_topics() {
   description_ = std::move(*description);
   joints_ = robot_io::joint_table(d);
   joint_samples_.resize(d.motor_count());
+  auto truth = participant_.make_writer(topics::kSimCogTruth);
+  if (!truth) return std::unexpected(truth.error());
+  truth_writer_ = std::move(*truth);
 
   auto cmd = participant_.make_reader(topics::kJointCommand,
                                       [this](const tmsg::JointCommand_& c, const auto& info) {
@@ -418,6 +423,27 @@ void Simulator::publish_joints() {
                          world_.joint_effort(k)};
   }
   sensors_->write_joints(stamp(), joint_samples_);
+  publish_truth();
+}
+
+// What the estimators are checked against: Bullet's centre of mass and its velocity, the
+// support from the bodies' corners on the floor (z = 0), judged by the estimator's own rules.
+void Simulator::publish_truth() {
+  const auto& d = world_.description();
+  truth_poses_.resize(d.links().size());
+  for (std::size_t l = 0; l < truth_poses_.size(); ++l) {
+    truth_poses_[l] = world_.link_pose(static_cast<int>(l));
+  }
+  state::box_corners(d, truth_poses_, truth_corners_);
+  const state::CogEstimatorOptions rules;
+  const double lowest = state::support_polygon(truth_corners_, rules.support_band, truth_.support);
+  truth_.contact = lowest <= rules.support_band;  // the floor is at z = 0
+  if (!truth_.contact) truth_.support.clear();
+  truth_.position = world_.centre_of_mass();
+  truth_.velocity = world_.centre_of_mass_velocity();
+  state::assess_support(rules, truth_);
+  robot_io::to_message(truth_, stamp(), robot_io::kWorldFrame, truth_sample_);
+  truth_writer_->write(truth_sample_);
 }
 
 void Simulator::publish_imu() {

@@ -116,6 +116,9 @@ struct World::Impl {
   std::vector<bool> limit_active;
   std::vector<double> setpoint, target, max_velocity;
   std::vector<double> effort;  // N m, from the last step (Bullet has no rows before the first)
+  // Per Bullet link + 1 (0: the base): angular and linear velocity, link frame, for
+  // centre_of_mass_velocity().
+  std::vector<btVector3> link_omega, link_velocity;
 
   // Patches by link, for the skin: sensor ids.
   std::vector<std::vector<int>> patches_by_link;
@@ -131,10 +134,11 @@ struct World::Impl {
   // IMU state for finite differences (filtered).
   bool imu_primed = false;
   Eigen::Vector3d imu_prev_pos = Eigen::Vector3d::Zero();
-  Eigen::Vector3d imu_prev_vel = Eigen::Vector3d::Zero();
-  Eigen::Quaterniond imu_prev_rot = Eigen::Quaterniond::Identity();
-  Eigen::Vector3d imu_acc_world = Eigen::Vector3d::Zero();
-  Eigen::Vector3d imu_gyro = Eigen::Vector3d::Zero();
+  // The last window's velocities and orientations (rings of imu_window steps + 1; `imu_head`
+  // the newest, `imu_filled` how many are in).
+  std::vector<Eigen::Vector3d> imu_vel;
+  std::vector<Eigen::Quaterniond> imu_rot;
+  std::size_t imu_head = 0, imu_filled = 0;
 
   btAlignedObjectArray<btQuaternion> scratch_q;
   btAlignedObjectArray<btVector3> scratch_m;
@@ -684,30 +688,35 @@ void World::update_imu() {
   const Eigen::Vector3d pos = pose.translation();
   const Eigen::Quaterniond rot(pose.linear());
   const double dt = options_.step;
-  if (!im.imu_primed) {
+  const std::size_t ring = static_cast<std::size_t>(
+                               std::max(1L, std::lround(options_.imu_window / dt))) + 1;
+  if (!im.imu_primed || im.imu_vel.size() != ring) {
+    im.imu_vel.assign(ring, Eigen::Vector3d::Zero());
+    im.imu_rot.assign(ring, rot);
+    im.imu_head = 0;
+    im.imu_filled = 1;
     im.imu_prev_pos = pos;
-    im.imu_prev_vel.setZero();
-    im.imu_prev_rot = rot;
-    im.imu_acc_world.setZero();
-    im.imu_gyro.setZero();
     im.imu_primed = true;
   } else {
-    const Eigen::Vector3d vel = (pos - im.imu_prev_pos) / dt;
-    const Eigen::Vector3d acc = (vel - im.imu_prev_vel) / dt;
-    const Eigen::AngleAxisd delta(im.imu_prev_rot.conjugate() * rot);
-    const Eigen::Vector3d omega = delta.axis() * (delta.angle() / dt);
-    // A 5 ms first-order filter: the finite differences of a stiff contact solver are spiky, and a
-    // real MEMS IMU band-limits the same way.
-    const double alpha = dt / (0.005 + dt);
-    im.imu_acc_world += alpha * (acc - im.imu_acc_world);
-    im.imu_gyro += alpha * (omega - im.imu_gyro);
+    im.imu_head = (im.imu_head + 1) % ring;
+    im.imu_vel[im.imu_head] = (pos - im.imu_prev_pos) / dt;
+    im.imu_rot[im.imu_head] = rot;
+    im.imu_filled = std::min(im.imu_filled + 1, ring);
     im.imu_prev_pos = pos;
-    im.imu_prev_vel = vel;
-    im.imu_prev_rot = rot;
+  }
+  // The mean over the window (or what of it there is yet): velocity change and rotation over it.
+  const std::size_t oldest = (im.imu_head + ring - (im.imu_filled - 1)) % ring;
+  const double span = static_cast<double>(im.imu_filled - 1) * dt;
+  Eigen::Vector3d acc = Eigen::Vector3d::Zero();
+  Eigen::Vector3d omega = Eigen::Vector3d::Zero();
+  if (span > 0.0) {
+    acc = (im.imu_vel[im.imu_head] - im.imu_vel[oldest]) / span;
+    const Eigen::AngleAxisd delta(im.imu_rot[oldest].conjugate() * rot);
+    omega = delta.axis() * (delta.angle() / span);
   }
   imu_.orientation = rot;
-  imu_.angular_velocity = im.imu_gyro;
-  imu_.linear_acceleration = rot.conjugate() * (im.imu_acc_world + Eigen::Vector3d(0, 0, kGravity));
+  imu_.angular_velocity = omega;
+  imu_.linear_acceleration = rot.conjugate() * (acc + Eigen::Vector3d(0, 0, kGravity));
 }
 
 void World::update_limits() {
@@ -800,6 +809,27 @@ Eigen::Vector3d World::centre_of_mass() const {
     const auto& in = description_.links()[l].inertial;
     if (in.mass <= 0.0) continue;
     sum += in.mass * (link_pose(static_cast<int>(l)) * in.com);
+    mass += in.mass;
+  }
+  return mass > 0.0 ? Eigen::Vector3d(sum / mass) : Eigen::Vector3d::Zero();
+}
+
+Eigen::Vector3d World::centre_of_mass_velocity() const {
+  auto& im = *impl_;
+  const auto n = static_cast<std::size_t>(im.body->getNumLinks()) + 1;
+  im.link_omega.resize(n);
+  im.link_velocity.resize(n);
+  // Each Bullet link's frame sits at its description link's centre of mass (link_pose), so its
+  // linear velocity is that link's centre of mass velocity.
+  im.body->compTreeLinkVelocities(im.link_omega.data(), im.link_velocity.data());
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  double mass = 0.0;
+  for (std::size_t l = 0; l < description_.links().size(); ++l) {
+    const auto& in = description_.links()[l].inertial;
+    const int bl = im.bullet_link[l];
+    if (in.mass <= 0.0 || bl < -1) continue;
+    const btVector3 v = im.body->localDirToWorld(bl, im.link_velocity[static_cast<std::size_t>(bl + 1)]);
+    sum += in.mass * Eigen::Vector3d(v.x(), v.y(), v.z());
     mass += in.mass;
   }
   return mass > 0.0 ? Eigen::Vector3d(sum / mass) : Eigen::Vector3d::Zero();

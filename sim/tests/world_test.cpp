@@ -336,6 +336,34 @@ TEST_F(WorldPhysics, ItFallsWhenAPushTakesItsCentreOfMassOffItsFeetAndNotBefore)
   }
 }
 
+// The simulator's ground truth of the centre of mass's velocity (published on sim/cog_truth):
+// Bullet's link velocities agree with the centre of mass's own change over a step, standing and
+// falling (but at the impact's steps, where the contact changes the velocity within the step).
+TEST_F(WorldPhysics, TheCentreOfMassVelocityIsTheRateOfChangeOfTheCentreOfMass) {
+  world_->reset();
+  run(0.5);
+  ASSERT_TRUE(world_->touch_sensor(sensor("s43.upBack"), 15.0, 0.4));
+  std::vector<double> off;
+  double fastest = 0.0;
+  for (int i = 0; i < 150; ++i) {
+    run(0.01);
+    const Eigen::Vector3d before = world_->centre_of_mass();
+    world_->step();
+    // Bullet steps the velocities, then moves the bodies at the new ones.
+    const Eigen::Vector3d v = world_->centre_of_mass_velocity();
+    const Eigen::Vector3d rate = (world_->centre_of_mass() - before) / world_->options().step;
+    off.push_back((rate - v).norm());
+    fastest = std::max(fastest, v.norm());
+  }
+  std::ranges::sort(off);
+  const double p95 = off[off.size() * 95 / 100];
+  std::printf("[physics] CoM velocity while falling: up to %.3f m/s, off its rate by %.4f m/s "
+              "(95th percentile), %.3f m/s at worst\n",
+              fastest, p95, off.back());
+  EXPECT_GT(fastest, 0.3);  // it did fall
+  EXPECT_LT(p95, 0.01 * fastest + 1e-3);
+}
+
 TEST_F(WorldPhysics, SelfContactReadsOnBothSkinsAndNothingElseTouches) {
   world_->reset();
   run(1.0);

@@ -275,9 +275,10 @@ TEST_F(RecorderProcess, SplitsByDurationIntoWholeFilesAndDeletesTheOldestPastThe
     ASSERT_TRUE((*w)->close());
   }
   const auto file = dir_ / "run.mcap";
-  // About 250 kB a second uncompressed at tbt-sim's default rates: a split a second, two kept.
+  // About 275 kB a second uncompressed at tbt-sim's default rates (its CoG truth included): a
+  // split a second, two kept.
   ASSERT_TRUE(
-      record(file, 0, {"--split-duration", "1", "--compression", "none", "--keep", "600K"}));
+      record(file, 0, {"--split-duration", "1", "--compression", "none", "--keep", "800K"}));
   auto fifth = [&](const tmsg::Diagnostics_& d) {
     auto v = tbt::testing::diagnostics_value(d, "file");
     return d.process() == "tbt-recorder" && v && v->ends_with("run_5.mcap");

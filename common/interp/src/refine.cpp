@@ -1,5 +1,7 @@
 #include "tbt/interp/refine.hpp"
 
+#include "tbt/state/support.hpp"
+
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
@@ -18,85 +20,16 @@ double soft_threshold(double x, double t) {
   return x > t ? x - t : (x < -t ? x + t : 0.0);
 }
 
-// ---- 2-D convex geometry for the support polygon ------------------------------------------
+// ---- the support polygon (geometry in tbt/state/support.hpp) -----------------------------
 
-using Point = Eigen::Vector2d;
-
-double cross(const Point& o, const Point& a, const Point& b) {
-  return (a.x() - o.x()) * (b.y() - o.y()) - (a.y() - o.y()) * (b.x() - o.x());
-}
-
-// Andrew's monotone chain: counter-clockwise, no repeated or collinear vertices.
-std::vector<Point> convex_hull(std::vector<Point> points) {
-  std::ranges::sort(points, [](const Point& a, const Point& b) {
-    return a.x() != b.x() ? a.x() < b.x() : a.y() < b.y();
-  });
-  const auto same = [](const Point& a, const Point& b) { return (a - b).norm() < 1e-9; };
-  points.erase(std::unique(points.begin(), points.end(), same), points.end());
-  if (points.size() < 3) return points;
-  std::vector<Point> hull(2 * points.size());
-  std::size_t k = 0;
-  for (const Point& p : points) {
-    while (k >= 2 && cross(hull[k - 2], hull[k - 1], p) <= 1e-12) --k;
-    hull[k++] = p;
-  }
-  for (std::size_t i = points.size() - 1, lower = k + 1; i-- > 0;) {
-    while (k >= lower && cross(hull[k - 2], hull[k - 1], points[i]) <= 1e-12) --k;
-    hull[k++] = points[i];
-  }
-  hull.resize(k - 1);
-  return hull;
-}
-
-double distance_to_segment(const Point& p, const Point& a, const Point& b) {
-  const Point ab = b - a;
-  const double len2 = ab.squaredNorm();
-  const double t = len2 > 0.0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
-  return (p - (a + t * ab)).norm();
-}
-
-// How far inside the polygon p lies: the distance to the nearest edge (negative outside; for a
-// polygon with no area, minus the distance to it).
-double depth_in(const std::vector<Point>& hull, const Point& p) {
-  if (hull.empty()) return -std::numeric_limits<double>::infinity();
-  if (hull.size() == 1) return -(p - hull[0]).norm();
-  if (hull.size() == 2) return -distance_to_segment(p, hull[0], hull[1]);
-  double depth = std::numeric_limits<double>::infinity();
-  for (std::size_t i = 0; i < hull.size(); ++i) {
-    const Point& a = hull[i];
-    const Point& b = hull[(i + 1) % hull.size()];
-    depth = std::min(depth, cross(a, b, p) / (b - a).norm());
-  }
-  return depth;
-}
-
-Point area_centroid(const std::vector<Point>& hull) {
-  Point mean = Point::Zero();
-  for (const Point& p : hull) mean += p;
-  mean /= static_cast<double>(std::max<std::size_t>(hull.size(), 1));
-  if (hull.size() < 3) return mean;
-  double area = 0.0;
-  Point c = Point::Zero();
-  for (std::size_t i = 0; i < hull.size(); ++i) {
-    const Point a = hull[i] - mean;
-    const Point b = hull[(i + 1) % hull.size()] - mean;
-    const double w = a.x() * b.y() - b.x() * a.y();
-    area += w;
-    c += w * (a + b);
-  }
-  return area > 0.0 ? Point(mean + c / (3.0 * area)) : mean;
-}
+using Point = state::Point2;
+using state::area_centroid;
+using state::cross;
+using state::depth_in;
 
 Eigen::Vector3d com_of(const robot::Description& robot,
                        const std::vector<Eigen::Isometry3d>& poses) {
-  Eigen::Vector3d weighted = Eigen::Vector3d::Zero();
-  double mass = 0.0;
-  for (std::size_t l = 0; l < poses.size(); ++l) {
-    const robot::Inertial& in = robot.links()[l].inertial;
-    weighted += in.mass * (poses[l] * in.com);
-    mass += in.mass;
-  }
-  return mass > 0.0 ? Eigen::Vector3d(weighted / mass) : poses.front().translation();
+  return state::centre_of_mass(robot, poses);
 }
 
 // The support at a posture with the root upright at the origin: the hull of the box corners
@@ -168,7 +101,8 @@ Support support_at(const robot::Description& robot, std::span<const double> post
       s.soles.push_back({c.link, c.box});
     }
   }
-  s.hull = convex_hull(std::move(points));
+  state::convex_hull(points);
+  s.hull = std::move(points);
   s.com = com_of(robot, s.poses).head<2>();
   return s;
 }

@@ -323,18 +323,25 @@ double Description::total_mass() const {
 
 std::vector<Eigen::Isometry3d> Description::forward_kinematics(
     std::span<const double> motor_positions, const Eigen::Isometry3d& root) const {
+  std::vector<Eigen::Isometry3d> poses;
+  forward_kinematics(motor_positions, root, poses);
+  return poses;
+}
+
+void Description::forward_kinematics(std::span<const double> motor_positions,
+                                     const Eigen::Isometry3d& root,
+                                     std::vector<Eigen::Isometry3d>& poses) const {
   if (!motor_positions.empty() && motor_positions.size() != motors_.size()) {
     throw std::invalid_argument("forward_kinematics: " + std::to_string(motor_positions.size()) +
                                 " positions for " + std::to_string(motors_.size()) + " motors");
   }
-  std::vector<Eigen::Isometry3d> poses(links_.size(), root);
+  poses.assign(links_.size(), root);
   for (std::size_t i = 1; i < links_.size(); ++i) {  // tree order: parents come first
     const Joint& joint = joints_[links_[i].parent_joint];
     const double q =
         joint.motor >= 0 && !motor_positions.empty() ? motor_positions[joint.motor] : 0.0;
     poses[i] = poses[joint.parent_link] * joint_transform(joint, q);
   }
-  return poses;
 }
 
 double Description::standing_height() const {

@@ -16,7 +16,7 @@ constexpr const char* kUsage =
     "         [--data-dir DIR] [--kernel tbt-avg|tbt-norm|tbt|naive|knn] [--knn-k K] [--residual]\n"
     "         [--gamma G] [--symmetry] [--max-change RAD] [--no-clamp] [--balance]\n"
     "         [--context-floor RAD] [--threshold X] [--no-derive-parts] [--pattern-scales]\n"
-    "         [--decompose]\n"
+    "         [--decompose] [--cog-velocity]\n"
     "         [--release-threshold X] [--hold S] [--intensity peak|integral] [--live-rate HZ]\n"
     "  --user NAME      user profile: examples live in DATA_DIR/NAME.sqlite (default: default)\n"
     "  --data-dir DIR   default $TBT_DATA_DIR, else $HOME/.local/share/tbt\n"
@@ -32,6 +32,8 @@ constexpr const char* kUsage =
     "                   taught pattern covers is derived from it; common/interp/README.md)\n"
     "  --pattern-scales each touch pattern fits its own context scales from its examples\n"
     "  --decompose      store a touch partly covered by taught patterns as its uncovered part\n"
+    "  --cog-velocity   the context carries the centre of mass's velocity as estimated from the\n"
+    "                   joints and the IMU (published on rt/tbt/cog_state either way)\n"
     "  --threshold X    fraction of full scale over the baseline that starts a touch (0.05)\n"
     "  --max-episode S  a touch still on after S seconds ends without a meaning (10)\n"
     "  --export FILE    write the user's examples to FILE (JSON lines, see common/examples_db) and "
@@ -79,6 +81,7 @@ tbt::Result<tbt::interpreter::ServiceOptions> service_options(const tbt::cli::Ar
   if (args.flag("no-derive-parts")) in.derive_parts = false;
   if (args.flag("pattern-scales")) in.pattern_scales = true;
   if (args.flag("decompose")) in.decompose = true;
+  if (args.flag("cog-velocity")) in.cog_velocity = true;
   eo.on_threshold = static_cast<float>(threshold);
   eo.off_threshold = static_cast<float>(release);
   eo.hold = hold;
@@ -103,7 +106,8 @@ int main(int argc, char** argv) {
                              "context-floor", "threshold", "release-threshold", "hold",
                              "max-episode", "settle", "intensity", "live-rate", "export", "import"},
                             {"residual", "no-residual", "symmetry", "no-clamp", "balance",
-                             "verbose", "no-derive-parts", "pattern-scales", "decompose"});
+                             "verbose", "no-derive-parts", "pattern-scales", "decompose",
+                             "cog-velocity"});
   if (!args) return program.usage_error(args.error().message);
   if (args->flag("help")) return program.help();
   auto options = service_options(*args);
@@ -124,7 +128,9 @@ int main(int argc, char** argv) {
   // The robot's limits bound what may be taught or imported (record.hpp, check_record).
   const auto info = tbt::examples::robot_info(
       *robot,
-      {.integral = options->episode.integral, .max_episode = options->episode.max_duration});
+      {.integral = options->episode.integral,
+       .max_episode = options->episode.max_duration,
+       .cog_velocity = options->interpreter.cog_velocity});
   auto db = tbt::examples::Database::open(dir / (user + ".sqlite"), info);
   if (!db) return program.fail(db.error());
   if (args->has("export")) {

@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <cstring>
 #include <deque>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <optional>
@@ -23,6 +24,8 @@
 #include "tbt/dds/source_selector.hpp"
 #include "tbt/dds/time.hpp"
 #include "tbt/robot/contact_model.hpp"
+#include "tbt/robot_io/cog_state.hpp"
+#include "tbt/state/cog_estimator.hpp"
 
 namespace tbt::interpreter {
 
@@ -77,6 +80,9 @@ struct Posture {
   std::vector<double> q;  // motor order; 0 for a motor the sample did not give
   bool complete = false;  // every motor given (else the contact model and the context wait)
   double fastest = 0.0;   // rad/s: the largest joint speed
+  // The CoG estimate's velocity at this sample (estimate_cog()), m/s; none until its IMU sample
+  // is in.
+  std::optional<Eigen::Vector3d> cog_velocity;
 };
 
 // An IMU sample of the writer listened to, checked (check_imu).
@@ -84,6 +90,7 @@ struct Tilt {
   double t = 0.0;
   Eigen::Vector3d accel = Eigen::Vector3d::Zero();  // m/s², the IMU's frame
   Eigen::Vector3d up = Eigen::Vector3d::UnitZ();    // up in the IMU's frame, from its orientation
+  Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();  // IMU frame -> world
 };
 
 // A name from the bus in a message: valid UTF-8, at most 64 bytes of it.
@@ -155,6 +162,7 @@ std::optional<std::string> check_imu(const smsg::Imu_& m, Tilt& out) {
   // Up in the IMU's frame from its orientation estimate (a moving body accelerates, and the
   // accelerometer alone then tilts by a lot: 22 deg seen at the end of a soft move).
   out.up = q.normalized().conjugate() * Eigen::Vector3d::UnitZ();
+  out.orientation = q.normalized();
   out.t = tbt::dds::to_seconds(m.header().stamp());
   return std::nullopt;
 }
@@ -200,7 +208,7 @@ class Service::Impl {
     auto records = db_.all();
     if (!records) return std::unexpected(records.error());
     for (const auto& r : *records) {
-      tbt::interp::Example e{r.id, r.touch, r.context, r.stored};
+      tbt::interp::Example e{r.id, r.touch, fitted(r.context), r.stored};
       if (r.state != tbt::examples::ExampleState::kActive) {
         // Disabled: kept and published, not used by the kernel.
       } else if (auto ok = interpreter_->add(e); !ok) {
@@ -222,6 +230,9 @@ class Service::Impl {
 
     auto iw = participant_.make_writer(tbt::topics::kInterpretation);
     auto ew = participant_.make_writer(tbt::topics::kExamples);
+    auto cw = participant_.make_writer(tbt::topics::kCogState);
+    if (!cw) return std::unexpected(cw.error());
+    cog_writer_ = std::move(*cw);
     auto diag = tbt::dds::DiagnosticsPublisher::create(participant_, "tbt-interpreter");
     if (!iw) return std::unexpected(iw.error());
     if (!ew) return std::unexpected(ew.error());
@@ -331,6 +342,7 @@ class Service::Impl {
       if (motion) apply_motion(*motion);
       for (const auto& [j, writer] : joints) on_joint_state(j, writer);
       for (const auto& [m, writer] : imus) on_imu(m, writer);
+      estimate_cog();
       for (const auto& f : frames) on_frame(f);
       release_frames();
       for (const auto& t : teaches) on_teach(t);
@@ -370,6 +382,15 @@ class Service::Impl {
     const Eigen::Vector2d o = tbt::interp::orientation_from_accelerometer(tilt_->accel);
     c[robot_.motor_count()] = o.x();
     c[robot_.motor_count() + 1] = o.y();
+    if (interpreter_->options().cog_velocity) {
+      // The velocity the estimate had at this posture; at rest until one was made (the first
+      // sample after a start, or an IMU that never came).
+      const Eigen::Vector3d v = posture_->cog_velocity.value_or(Eigen::Vector3d::Zero());
+      for (int i = 0; i < 3; ++i) {
+        c[robot_.motor_count() + 2 + static_cast<std::size_t>(i)] =
+            std::clamp(v[i], -tbt::examples::kMaxCogSpeed, tbt::examples::kMaxCogSpeed);
+      }
+    }
     return c;
   }
 
@@ -427,7 +448,11 @@ class Service::Impl {
     }
     // A clock that goes back (a restarted robot) or another source: the samples kept are of
     // another time.
-    if (switched || (!postures_.empty() && p.t < postures_.back().t)) postures_.clear();
+    if (switched || (!postures_.empty() && p.t < postures_.back().t)) {
+      postures_.clear();
+      cog_.reset();
+      cog_t_ = -std::numeric_limits<double>::infinity();
+    }
     postures_.push_back(std::move(p));
     while (postures_.size() > kStampsKept) postures_.pop_front();
   }
@@ -442,6 +467,38 @@ class Service::Impl {
     if (switched || (!tilts_.empty() && t.t < tilts_.back().t)) tilts_.clear();
     tilts_.push_back(t);
     while (tilts_.size() > kStampsKept) tilts_.pop_front();
+  }
+
+  // A stored example's context in this interpreter's layout: one taught without the CoG
+  // velocity counts as taught at rest (examples::fit_context).
+  std::vector<double> fitted(const std::vector<double>& stored) const {
+    return tbt::examples::fit_context(stored, robot_.motor_count(),
+                                      interpreter_->options().cog_velocity);
+  }
+
+  // The CoG estimate at each new complete posture whose IMU sample is in, in stamp order, each
+  // published on rt/tbt/cog_state and kept with its posture for the context.
+  void estimate_cog() {
+    for (Posture& p : postures_) {
+      if (p.t <= cog_t_ || !p.complete) continue;
+      if (tilts_.empty() || !reached(tilts_, p.t)) break;  // its IMU sample is still to come
+      const Tilt* t = at(tilts_, p.t);
+      const tbt::state::ImuSample imu{t->orientation, t->accel};
+      const tbt::state::CogEstimate& e = cog_.update(p.t, p.q, imu);
+      p.cog_velocity = e.velocity;
+      cog_t_ = p.t;
+      ++cog_estimates_;
+      if (e.status != cog_status_) {
+        cog_status_ = e.status;
+        diagnostics_->set_value("cog", tbt::state::to_string(e.status));
+        if (verbose_) {
+          std::fprintf(stderr, "tbt-interpreter: CoG %s (height %.3f m, margin %.3f m)\n",
+                       tbt::state::to_string(e.status), e.position.z(), e.support_margin);
+        }
+      }
+      tbt::robot_io::to_message(e, p.t, tbt::robot_io::kOdomFrame, cog_sample_);
+      cog_writer_->write(cog_sample_);
+    }
   }
 
   // Whether `f` comes from the tactile source interpreted (listened()); a new source after
@@ -874,7 +931,7 @@ class Service::Impl {
     if (records) {
       for (const auto& r : *records) {
         if (r.state == tbt::examples::ExampleState::kActive)
-          (void)fresh->add({r.id, r.touch, r.context, r.stored});
+          (void)fresh->add({r.id, r.touch, fitted(r.context), r.stored});
         last_id_ = std::max(last_id_, r.id);
       }
     }
@@ -984,6 +1041,13 @@ class Service::Impl {
   std::deque<std::pair<smsg::Imu_, WriterKey>> imu_samples_;
   // run()'s own from here on.
   std::deque<Posture> postures_;  // of the writer listened to, the last kStampsKept
+  tbt::state::CogEstimator cog_{robot_};
+  double cog_t_ = -std::numeric_limits<double>::infinity();  // the last posture estimated
+  std::uint64_t cog_estimates_ = 0;
+  tbt::state::CogStatus cog_status_ = tbt::state::CogStatus::kUnknown;
+  tmsg::CogState_ cog_sample_;
+  std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kCogState)>>>
+      cog_writer_;
   std::deque<Tilt> tilts_;        // likewise
   // The joint state and IMU sample of the instant of the frame being interpreted.
   std::optional<Posture> posture_;

@@ -28,6 +28,7 @@
 #include "tbt/robot_io/joint_command.hpp"
 #include "tbt/robot_io/sensors.hpp"
 #include "tbt/sim/world.hpp"
+#include "tbt/state/cog_estimator.hpp"
 
 namespace tbt::sim {
 
@@ -112,6 +113,12 @@ class Simulator {
   bool behind_ = false;  // said on stderr: below kBehind, until back above kCaughtUp
   std::uint64_t overruns_ = 0, rejected_ = 0, commands_ = 0, touches_ = 0, tactile_seq_ = 0;
   std::unique_ptr<robot_io::SensorWriters> sensors_;
+  // The centre of mass's ground truth (rt/tbt/sim/cog_truth) at the joint rate, and its buffers.
+  std::unique_ptr<dds::Writer<std::remove_cvref_t<decltype(topics::kSimCogTruth)>>> truth_writer_;
+  state::CogEstimate truth_;
+  tbt_msgs::msg::dds_::CogState_ truth_sample_;
+  std::vector<Eigen::Isometry3d> truth_poses_;
+  std::vector<Eigen::Vector3d> truth_corners_;
   std::unique_ptr<robot_io::DescriptionWriters>
       description_;  // published once, kept for late joiners
   robot_io::JointTable joints_;
@@ -124,6 +131,7 @@ class Simulator {
   std::unique_ptr<dds::Reader<std::remove_cvref_t<decltype(topics::kSimTouch)>>> touch_reader_;
   std::unique_ptr<dds::Reader<std::remove_cvref_t<decltype(topics::kSimControl)>>> control_reader_;
   std::unique_ptr<dds::DiagnosticsPublisher> diagnostics_;
+  void publish_truth();
 };
 
 }  // namespace tbt::sim

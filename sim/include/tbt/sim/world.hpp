@@ -29,6 +29,11 @@ struct WorldOptions {
   int solver_iterations = 10;
   bool skin = true;  // compute the tactile skin (off: the bare-physics baseline)
   bool imu = true;
+  // The IMU's readings are the mean over this window (its decimation filter, as an IMU sampled at
+  // 1 / imu_window gives them): the acceleration is the velocity change over the window divided
+  // by it, so integrating the samples gives the velocity exactly, impacts included. tbt-sim sets
+  // it to its IMU's publish period.
+  double imu_window = 0.01;  // s
   std::uint64_t seed = 1;          // sensor noise; same seed, same run
   double servo_gain = 0.3;         // position error closed per step by the servo's velocity loop
   double compliant_torque = 0.02;  // N m of resistance left in a compliant joint (back-drivable)
@@ -126,6 +131,8 @@ class World {
   Eigen::Isometry3d link_pose(int link) const;
   // Centre of mass of the whole robot, world frame.
   Eigen::Vector3d centre_of_mass() const;
+  // Its velocity, world frame (m/s): Bullet's link velocities weighted by the links' masses.
+  Eigen::Vector3d centre_of_mass_velocity() const;
 
  private:
   World(const robot::Description& d, WorldOptions o);

@@ -59,6 +59,12 @@ inline constexpr TopicSpec<std_msgs::msg::dds_::String_, std_msgs::msg::dds_::St
     kRobotDescription{"rt/robot_description", "state"};
 inline constexpr TopicSpec<tmsg::SkinDescription_, tmsg::SkinDescription_PubSubType>
     kSkinDescription{"rt/tbt/skin_description", "state"};
+// The centre of mass estimated from the robot's own sensors (tbt-interpreter, at the joint_states
+// rate), and the simulator's ground truth beside it (tbt-sim only: what a test checks it against).
+inline constexpr TopicSpec<tmsg::CogState_, tmsg::CogState_PubSubType> kCogState{"rt/tbt/cog_state",
+                                                                             "sensor"};
+inline constexpr TopicSpec<tmsg::CogState_, tmsg::CogState_PubSubType> kSimCogTruth{
+    "rt/tbt/sim/cog_truth", "sensor"};
 inline constexpr TopicSpec<tmsg::Diagnostics_, tmsg::Diagnostics_PubSubType> kDiagnostics{
     "rt/tbt/diagnostics", "event"};
 

@@ -118,6 +118,10 @@ class Description {
   std::vector<Eigen::Isometry3d> forward_kinematics(
       std::span<const double> motor_positions = {},
       const Eigen::Isometry3d& root = Eigen::Isometry3d::Identity()) const;
+  // The same into `poses` (resized to links().size(); no allocation once it has that capacity):
+  // for a loop at the sensor rate.
+  void forward_kinematics(std::span<const double> motor_positions, const Eigen::Isometry3d& root,
+                          std::vector<Eigen::Isometry3d>& poses) const;
 
   // The height of the root link origin above the floor that puts the lowest point of any
   // collision box at z = 0 with every joint at 0 and the root axes aligned with the world.
