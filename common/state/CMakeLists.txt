@@ -8,6 +8,9 @@ target_link_libraries(tbt_state PUBLIC tbt::robot Eigen3::Eigen PRIVATE tbt::war
 if(BUILD_TESTING)
   add_executable(tbt_state_test tests/support_test.cpp tests/cog_estimator_test.cpp)
   target_link_libraries(tbt_state_test PRIVATE tbt::state GTest::gtest_main tbt::warnings)
-  target_compile_definitions(tbt_state_test PRIVATE TBT_DEFAULT_ROBOT="${TBT_DEFAULT_ROBOT}")
   gtest_discover_tests(tbt_state_test TEST_PREFIX "state/")
 endif()
+
+# The estimator's cost per sample against the forward kinematics alone (a Markdown table).
+add_executable(tbt_cog_bench bench/cog_bench.cpp)
+target_link_libraries(tbt_cog_bench PRIVATE tbt::state tbt::warnings)

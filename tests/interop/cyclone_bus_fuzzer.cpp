@@ -113,6 +113,7 @@ struct Storage {
   std::vector<std::vector<char*>> text_lists;
   std::vector<std::vector<tbt_msgs_msg_dds__KeyValue_>> key_values;
   std::vector<std::vector<tbt_msgs_msg_dds__Keyframe_>> keyframes;
+  std::vector<std::vector<geometry_msgs_msg_dds__Point_>> points;
   void clear() { *this = Storage{}; }
   char* text(std::string s) {
     texts.push_back(std::move(s));
@@ -128,6 +129,7 @@ struct Storage {
     text_lists.reserve(16);
     key_values.reserve(4);
     keyframes.reserve(4);
+    points.reserve(4);
   }
 };
 
@@ -282,6 +284,42 @@ void make_imu(Rng& r, const Bus&, Storage& st, sensor_msgs_msg_dds__Imu_& m) {
     default:
       m.linear_acceleration.x = bad_number(r);
   }
+}
+
+// A CoG estimate the editor would draw: a position, velocity or support point that is no number
+// or absurd, a support of too many points, an unknown state or frame.
+void make_cog_state(Rng& r, const Bus&, Storage& st, tbt_msgs_msg_dds__CogState_& c) {
+  std::memset(&c, 0, sizeof c);
+  stamp(c.header, st);
+  c.header.frame_id = st.text("odom");
+  c.position.z = 0.26;
+  c.state = tbt_msgs_msg_COG_BALANCED;
+  st.points.emplace_back(4);
+  auto& support = st.points.back();
+  for (std::size_t i = 0; i < support.size(); ++i) {
+    support[i].x = i < 2 ? -0.05 : 0.05;
+    support[i].y = (i == 1 || i == 2) ? 0.06 : -0.06;
+  }
+  switch (r.pick(6)) {
+    case 0:
+      c.position.x = bad_number(r);
+      break;
+    case 1:
+      c.velocity.z = bad_number(r);
+      break;
+    case 2:
+      support[r.pick(support.size())].y = bad_number(r);
+      break;
+    case 3:
+      support.resize(r.coin() ? 65 : 100000);
+      break;
+    case 4:
+      c.state = static_cast<std::uint8_t>(4 + r.pick(250));
+      break;
+    default:
+      c.header.frame_id = st.text(r.coin() ? bad_text(r) : std::string("map"));
+  }
+  set_seq(c.support, support);
 }
 
 void make_pedal(Rng& r, const Bus&, Storage& st, tbt_msgs_msg_dds__Pedal_& p) {
@@ -582,6 +620,7 @@ int main(int argc, char** argv) {
       topic("rt/tbt/sim/touch", &tbt_msgs_msg_dds__TouchStimulus__desc, make_touch),
       topic("rt/tbt/sim/control", &tbt_msgs_msg_dds__SimControl__desc, make_control),
       topic("rt/tbt/diagnostics", &tbt_msgs_msg_dds__Diagnostics__desc, make_diagnostics),
+      topic("rt/tbt/cog_state", &tbt_msgs_msg_dds__CogState__desc, make_cog_state),
   };
   dds_entity_t joint_states_writer = 0;
   for (auto& t : topics) {
