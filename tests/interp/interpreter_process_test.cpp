@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -76,11 +77,22 @@ class InterpreterProcess : public ::testing::Test {
     }
   }
 
-  void start_interpreter() {
-    interpreter_ = std::make_unique<Process>(
-        TBT_INTERPRETER_EXE,
-        std::vector<std::string>{"--data-dir", data_dir_.string(), "--user", "tester", "--verbose"},
-        tbt::testing::log_path("interp_interpreter_" + name_));
+  void start_interpreter(const std::vector<std::string>& extra = {}) {
+    std::vector<std::string> args{"--data-dir", data_dir_.string(), "--user", "tester",
+                                  "--verbose"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    interpreter_ = std::make_unique<Process>(TBT_INTERPRETER_EXE, args,
+                                             tbt::testing::log_path("interp_interpreter_" + name_));
+  }
+
+  // Stops the interpreter and starts it again with `extra` options, on the same database; back
+  // when its skin is settled again.
+  void restart_interpreter(const std::vector<std::string>& extra) {
+    ASSERT_EQ(interpreter_->stop(), 0);
+    start_interpreter(extra);
+    ASSERT_TRUE(interpretations_->reader().wait_for_matched(1, std::chrono::seconds(20)));
+    ASSERT_TRUE(tbt::testing::step_until_interpreter_ready(*client_, *diagnostics_))
+        << "the restarted interpreter never reported its skin baseline ready";
   }
 
   int head_top() const { return tbt::testing::head_top_sensor(*robot_); }
@@ -185,6 +197,49 @@ TEST_F(InterpreterProcess, PressTeachPressAgainGivesWhatWasTaught) {
   EXPECT_NE(run({"--data-dir", data_dir_.string(), "--user", "copy", "--import",
                  (data_dir_ / "missing.jsonl").string()}),
             0);
+}
+
+// A database taught without the CoG velocity opens with --cog-velocity: its example counts as
+// taught with the CoG at rest and still means what it was taught; what is taught then carries
+// the longer context, and the database opens without the option again with both.
+TEST_F(InterpreterProcess, ExamplesTaughtWithoutTheCogVelocityStillMeanItWithIt) {
+  const int sensor = head_top();
+  const int neck_pitch = *robot_->motor_index("m01.neckP");
+  const std::size_t base = robot_->motor_count() + 2;
+  auto first = press(sensor, 0.5);
+  ASSERT_TRUE(first);
+  EXPECT_EQ(first->context_values().size(), base);
+  std::vector<double> shown(robot_->motor_count(), 0.0);
+  shown[neck_pitch] = 0.3;
+  ASSERT_TRUE(teach(first->episode_id(), shown));
+  ASSERT_TRUE(examples_->wait(
+      [&](const tmsg::TeachingExample_& e) { return e.episode_id() == first->episode_id(); }));
+
+  restart_interpreter({"--cog-velocity"});
+  auto second = press(sensor, 0.5);
+  ASSERT_TRUE(second) << "no interpretation with --cog-velocity";
+  ASSERT_EQ(second->context_values().size(), base + 3);
+  for (std::size_t i = base; i < base + 3; ++i) {
+    EXPECT_LT(std::abs(second->context_values()[i]), 0.05) << "standing still, the CoG moves";
+  }
+  EXPECT_NEAR(second->change()[neck_pitch], 0.3, 0.06) << "the old example no longer means it";
+  std::vector<double> more(robot_->motor_count(), 0.0);
+  more[neck_pitch] = 0.2;
+  ASSERT_TRUE(teach(second->episode_id(), more));
+  auto ack = examples_->wait(
+      [&](const tmsg::TeachingExample_& e) { return e.episode_id() == second->episode_id(); });
+  ASSERT_TRUE(ack) << "the example with the longer context was not acknowledged";
+  EXPECT_EQ(ack->context_values().size(), base + 3);
+
+  restart_interpreter({});
+  auto history = std::make_unique<ExamplesProbe>(client_->participant(), tbt::topics::kExamples);
+  history->keep_all(true);
+  ASSERT_TRUE(history->wait_count(2, std::chrono::seconds(20)))
+      << "both layouts' examples should load without the option";
+  auto third = press(sensor, 0.5);
+  ASSERT_TRUE(third);
+  EXPECT_EQ(third->context_values().size(), base);
+  EXPECT_EQ(third->example_ids().size(), 2u);
 }
 
 TEST_F(InterpreterProcess, KillDuringABurstOfTeachingLosesNoAcknowledgedExample) {
