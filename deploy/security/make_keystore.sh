@@ -68,7 +68,7 @@ SUBSCRIBE[tbt-editor]="$T_INTERP $T_PEDAL $T_EXAMPLES $T_JOINTS $T_TACTILE $T_DI
 PUBLISH[tbt-recorder]="$T_DIAG"
 SUBSCRIBE[tbt-recorder]="$ALL_TABLE"
 PUBLISH[tbt-monitor]=""
-SUBSCRIBE[tbt-monitor]="$T_TACTILE $T_JOINTS $T_IMU $T_DIAG $T_INTERP $T_EXAMPLES"
+SUBSCRIBE[tbt-monitor]="$T_TACTILE $T_JOINTS $T_IMU $T_DIAG $T_INTERP $T_EXAMPLES $T_COG"
 
 # ---- arguments
 days=3650

@@ -1,5 +1,6 @@
 add_executable(tbt-monitor monitor.cpp)
-target_link_libraries(tbt-monitor PRIVATE tbt::cli_program tbt::robot Eigen3::Eigen tbt::warnings)
+target_link_libraries(tbt-monitor PRIVATE tbt::cli_program tbt::robot tbt::robot_io Eigen3::Eigen
+                      tbt::warnings)
 
 if(BUILD_TESTING)
   add_executable(tbt_monitor_losses_test tests/losses_test.cpp)

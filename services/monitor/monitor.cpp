@@ -25,6 +25,7 @@
 #include "tbt/core/text.hpp"
 #include "tbt/dds/source_selector.hpp"
 #include "tbt/robot/description.hpp"
+#include "tbt/robot_io/cog_state.hpp"
 
 namespace {
 
@@ -96,7 +97,21 @@ struct State {
   std::string last_interpretation;
   std::uint64_t examples = 0;
   std::optional<double> sim_factor;  // tbt-sim's real-time factor, while running
+  // The centre of mass's estimate (rt/tbt/cog_state), checked, and when it came.
+  std::optional<tmsg::CogState_> cog;
+  Clock::time_point cog_seen{};
+  std::uint64_t cog_refused = 0;
+  std::uint8_t cog_announced = tbt_msgs::msg::COG_UNKNOWN;
 };
+
+const char* cog_name(std::uint8_t state) {
+  switch (state) {
+    case tbt_msgs::msg::COG_BALANCED: return "balanced";
+    case tbt_msgs::msg::COG_OFF_BALANCE: return "OFF BALANCE";
+    case tbt_msgs::msg::COG_FALLING: return "FALLING";
+    default: return "unknown";
+  }
+}
 
 std::string clock_now() {
   const std::time_t t = std::time(nullptr);
@@ -235,7 +250,18 @@ int main(int argc, char** argv) {
         std::lock_guard<std::mutex> l(st.mutex);
         ++st.examples;
       });
-  if (!tactile || !joints || !imu || !diag || !interp || !examples) {
+  auto cog = p.make_reader(tbt::topics::kCogState, [&](const tmsg::CogState_& c, const auto&) {
+    const bool ok = !tbt::robot_io::check_cog_state(c);
+    std::lock_guard<std::mutex> l(st.mutex);
+    ++st.counts["cog_state"];
+    if (!ok) {
+      ++st.cog_refused;
+      return;
+    }
+    st.cog = c;
+    st.cog_seen = Clock::now();
+  });
+  if (!tactile || !joints || !imu || !diag || !interp || !examples || !cog) {
     std::fprintf(stderr, "tbt-monitor: cannot subscribe\n");
     return 2;
   }
@@ -319,6 +345,21 @@ int main(int argc, char** argv) {
       }
       if (s.level != 0) health += " " + s.process + " " + level_name(s.level);
     }
+    // The centre of mass: what it says, while its estimate is fresh (a second).
+    const bool cog_fresh = st.cog && now - st.cog_seen < std::chrono::seconds(1);
+    std::string cog_text = "no CoG";
+    if (cog_fresh) {
+      char text[96];
+      std::snprintf(text, sizeof text, "CoG %s %.0f mm", cog_name(st.cog->state()),
+                    1000.0 * st.cog->support_margin());
+      cog_text = text;
+    }
+    const std::uint8_t cog_state = cog_fresh ? st.cog->state() : tbt_msgs::msg::COG_UNKNOWN;
+    if (!verbose && cog_state != st.cog_announced) {
+      if (cog_state != tbt_msgs::msg::COG_UNKNOWN || st.cog_announced != tbt_msgs::msg::COG_UNKNOWN)
+        event("  " + cog_text);
+      st.cog_announced = cog_state;
+    }
     if (verbose) {
       std::string rates;
       for (const char* t : {"tactile", "joint_states", "imu", "diagnostics"})
@@ -331,6 +372,15 @@ int main(int argc, char** argv) {
           where.c_str(), lost.c_str(), st.joint_pos.size(), incl, st.accel.norm());
       for (const auto& [who, source] : st.diagnostics)
         std::printf("        %s %s\n", who.c_str(), source.line.c_str());
+      if (cog_fresh) {
+        const auto& v = st.cog->velocity();
+        std::printf("        %s: height %.3f m, speed %.3f m/s, capture point margin %.0f mm%s\n",
+                    cog_text.c_str(), st.cog->position().z(),
+                    std::sqrt(v.x() * v.x() + v.y() * v.y() + v.z() * v.z()),
+                    1000.0 * st.cog->capture_margin(),
+                    st.cog_refused ? (", " + std::to_string(st.cog_refused) + " refused").c_str()
+                                   : "");
+      }
       if (st.sources_ignored > 0) {
         std::printf("        (%llu diagnostics from more than %zu sources not listed)\n",
                     static_cast<unsigned long long>(st.sources_ignored), kMaxSources);
@@ -351,6 +401,7 @@ int main(int argc, char** argv) {
       char tilt[16];
       std::snprintf(tilt, sizeof tilt, "%.0f°", incl);
       line += tilt;
+      line += " | " + cog_text;
       line += " | " + std::to_string(st.diagnostics.size()) + " processes" +
               (health.empty() ? " ok" : health);
       if (!strongest.empty()) {
