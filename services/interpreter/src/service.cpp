@@ -83,6 +83,7 @@ struct Posture {
   // The CoG estimate's velocity at this sample (estimate_cog()), m/s; none until its IMU sample
   // is in.
   std::optional<Eigen::Vector3d> cog_velocity;
+  std::optional<tbt::state::CogStatus> cog_status;
 };
 
 // An IMU sample of the writer listened to, checked (check_imu).
@@ -486,6 +487,7 @@ class Service::Impl {
       const tbt::state::ImuSample imu{t->orientation, t->accel};
       const tbt::state::CogEstimate& e = cog_.update(p.t, p.q, imu);
       p.cog_velocity = e.velocity;
+      p.cog_status = e.status;
       cog_t_ = p.t;
       ++cog_estimates_;
       if (e.status != cog_status_) {
@@ -609,6 +611,13 @@ class Service::Impl {
       // Lying on its skin is no touch; once up again, the skin settles afresh.
       abort_episode("the robot fell");
       detector_.restart();
+      return;
+    }
+    if (posture_ && posture_->cog_status == tbt::state::CogStatus::kFalling) {
+      // Falling (the CoG estimate says so long before the trunk has tilted over): what the skin
+      // reads now is the fall, not a touch. The baseline stays: a fall caught in time leaves the
+      // skin as it was.
+      abort_episode("the robot is falling");
       return;
     }
     if (!is_moving) {

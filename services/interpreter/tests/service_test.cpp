@@ -638,6 +638,54 @@ int sensor_named(std::string_view name) {
 // tactile frame of the same instant, as under load. Each frame is read with the posture of its
 // own instant: the calves' reading is the robot's own contact, not a touch. Read with the latest
 // posture received (standing still), it was one. A real touch after it is interpreted.
+// The robot starts falling during a touch (the IMU in free fall: its accelerometer reads nothing,
+// so the CoG estimate says "falling" while the trunk is still upright): the touch ends without a
+// meaning; a touch while it falls is none at all; standing again, a touch is interpreted. The
+// estimate says so on rt/tbt/cog_state.
+TEST_F(ServiceTest, ATouchWhileTheEstimateSaysFallingEndsWithoutAMeaning) {
+  start(true);
+  auto bus = connect();
+  Inbox<tmsg::CogState_> cog;
+  auto cog_reader = editor_->make_reader(
+      topics::kCogState, [&](const tmsg::CogState_& c, const auto&) { cog.add(c); });
+  ASSERT_TRUE(cog_reader);
+  const int sensor = touchable_sensor();
+  auto standing = press(*bus, sensor);
+  ASSERT_TRUE(standing);
+  EXPECT_TRUE(standing->end_reason().empty()) << standing->end_reason();
+  EXPECT_TRUE(cog.wait_for(
+      [](const tmsg::CogState_& c) { return c.state() == tbt_msgs::msg::COG_BALANCED; }));
+  const auto free_fall = [](sensor_msgs::msg::dds_::JointState_&,
+                            sensor_msgs::msg::dds_::Imu_& m) { m.linear_acceleration().z(0.0); };
+  // Falling during the touch.
+  bus->robot->frames(15, sensor);
+  bus->robot->forge = free_fall;
+  bus->robot->frames(15, sensor);
+  bus->robot->forge = nullptr;
+  bus->robot->frames(40);
+  ASSERT_TRUE(bus->interpretations.wait_for([&](const tmsg::Interpretation_& i) {
+    return i.is_final() && i.episode_id() == standing->episode_id() + 1;
+  })) << "no final interpretation of the touch the fall interrupted";
+  for (const auto& i : bus->interpretations.samples()) {
+    if (!i.is_final() || i.episode_id() != standing->episode_id() + 1) continue;
+    EXPECT_EQ(i.end_reason(), "the robot is falling");
+    for (double c : i.change()) EXPECT_EQ(c, 0.0);
+  }
+  EXPECT_TRUE(cog.wait_for(
+      [](const tmsg::CogState_& c) { return c.state() == tbt_msgs::msg::COG_FALLING; }));
+  // A whole touch while falling: no episode. Then standing still half a second, a touch.
+  bus->robot->forge = free_fall;
+  bus->robot->press(sensor);
+  bus->robot->forge = nullptr;
+  bus->robot->frames(50);
+  last_episode_ = standing->episode_id() + 1;
+  auto after = press(*bus, sensor);
+  ASSERT_TRUE(after) << "no touch interpreted standing again";
+  EXPECT_EQ(after->episode_id(), standing->episode_id() + 2)
+      << "the touch made while falling became an episode";
+  EXPECT_TRUE(after->end_reason().empty()) << after->end_reason();
+}
+
 TEST_F(ServiceTest, AFrameIsReadWithThePostureOfItsOwnInstant) {
   start(true);
   auto bus = connect();
