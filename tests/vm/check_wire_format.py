@@ -10,7 +10,8 @@ the frame format (FD with the bit-rate switch for the segments in FD mode, class
 every field in range, no reserved code (a signed field's most negative value), unused bits 0;
 HELLOs against the layout, heartbeat sequences +1 and echoes of what the peer sent, state cycles
 complete, back to back, their counters +1 modulo 16 (a log that begins or ends inside a cycle is
-fine; a broken cycle is reported once). Exit 0 when the whole log is valid, 1 with every violation
+fine; a broken cycle is reported once). Frames are read in the order of their timestamps (see
+main()). Exit 0 when the whole log is valid, 1 with every violation
 listed (at most 50) otherwise, 2 on a bad command line.
 
 --summary writes what was decoded (counts per message, the HELLOs, every distinct command, the
@@ -396,6 +397,7 @@ def main():
     a = ap.parse_args()
     window = tuple(float(x) for x in a.window.split(":")) if a.window else None
     c = Checker(Layout(a.servos, a.sensors, a.mode == "fd"))
+    frames = []
     with open(a.log, encoding="ascii", errors="replace") as f:
         for number, line in enumerate(f, 1):
             where = f"{a.log}:{number}"
@@ -429,7 +431,14 @@ def main():
             if (not fd and len(data) > 8) or (fd and len(data) not in FD_LENGTHS):
                 c.error(where, f"a length of {len(data)} bytes the frame format cannot have")
                 continue
-            c.frame(where, float(ts), int(ident, 16), fd, brs, data, window)
+            frames.append((float(ts), where, int(ident, 16), fd, brs, data))
+    # In the order of their timestamps, not of the log's lines: on a machine with several CPUs the
+    # kernel hands two senders' frames to candump out of order (a host heartbeat echoing the
+    # board's seq 299 was logged 4 ms before, and two lines above, the board's heartbeat 299 it
+    # answered). One sender's frames keep their order (a stable sort).
+    frames.sort(key=lambda f: f[0])
+    for ts, where, ident, fd, brs, data in frames:
+        c.frame(where, ts, ident, fd, brs, data, window)
     summary = c.finish()
     if a.summary:
         with open(a.summary, "w") as f:
