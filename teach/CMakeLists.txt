@@ -8,7 +8,7 @@ add_library(tbt_teach STATIC src/profile.cpp src/teacher.cpp src/fast.cpp src/sw
 add_library(tbt::teach ALIAS tbt_teach)
 target_include_directories(tbt_teach PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
 target_link_libraries(tbt_teach
-  PUBLIC tbt::core tbt::robot tbt::interp tbt::motion tbt::session
+  PUBLIC tbt::core tbt::robot tbt::interp tbt::motion tbt::session tbt::state
   PRIVATE tbt::analysis tbt::json tbt::warnings)
 
 # DDS mode (the editor's HTTP API) lives in the executable only: the library stays free of HTTP.
@@ -49,7 +49,8 @@ if(BUILD_TESTING)
                      "${CMAKE_CURRENT_SOURCE_DIR}/teachers/limb_local.json"
                      "${PROJECT_SOURCE_DIR}/tests/teach/neck.json"
                      "${CMAKE_CURRENT_SOURCE_DIR}/fuzz/seeds/motion_target.json"
-                     "${CMAKE_CURRENT_SOURCE_DIR}/fuzz/seeds/readme_example.json")
+                     "${CMAKE_CURRENT_SOURCE_DIR}/fuzz/seeds/readme_example.json"
+                     "${CMAKE_CURRENT_SOURCE_DIR}/fuzz/seeds/playing.json")
     get_filename_component(n "${f}" NAME)
     configure_file("${f}" "${seeds}/${n}" COPYONLY)
   endforeach()

@@ -8,8 +8,10 @@
 //     [0, a day] that the editor's motion takes as distinct instants, rules with known sensors
 //     (sorted, once each), unique names, non-zero changes in [-3, 3] rad, pressures
 //     min <= nominal <= max in [0.01, 1], durations in [0.02, 10] s, conditions on known joints
-//     and keyframes; noise, judge, limits and time model within their ranges;
-//   - the target is a motion the editor accepts, keyframe by keyframe;
+//     (posture and velocity) and keyframes; noise, judge, limits, time model and playback within
+//     their ranges;
+//   - the target is a motion the editor accepts, keyframe by keyframe, and so is the start with
+//     the draft after it;
 //   - the same document laid out differently (nlohmann's pretty dump) reads as the same profile.
 #include <unistd.h>
 #include <cmath>
@@ -126,10 +128,27 @@ void check_profile(const Profile& p, const ProfileRobot& robot) {
       check(jr.motor >= 0 && jr.motor < static_cast<int>(n), "a condition on a known joint");
       check(jr.min < jr.max && !std::isnan(jr.min) && !std::isnan(jr.max), "min < max");
     }
+    for (const auto& jr : rule.when.velocity) {
+      check(jr.motor >= 0 && jr.motor < static_cast<int>(n), "a velocity condition on a joint");
+      check(jr.min < jr.max && !std::isnan(jr.min) && !std::isnan(jr.max), "min < max");
+    }
     for (int k : rule.when.keyframes) {
       check(k >= 0 && k < static_cast<int>(p.keyframes.size()), "a condition on a keyframe");
     }
   }
+  // The motion before teaching: the start at 0, then the draft.
+  tbt::motion::Motion before("before", joints);
+  check(before.insert_keyframe({0.0, p.start, {}}).has_value(), "the start is a keyframe");
+  for (std::size_t k = 0; k < p.draft.size(); ++k) {
+    const TargetKeyframe& kf = p.draft[k];
+    check(within(kf.time, tbt::motion::kMinKeyframeSpacing, tbt::motion::kMaxKeyframeTime),
+          "a draft keyframe after 0, within a day");
+    check(in_limits(kf.posture), "a draft posture is inside the joint limits");
+    auto inserted = before.insert_keyframe({kf.time, kf.posture, {}});
+    check(inserted.has_value(), "the draft is a motion the editor takes",
+          inserted ? "" : inserted.error().message);
+  }
+  check(within(p.playback.lead, 0.0, 10.0), "a playback lead in [0, 10] s");
   check(p.superpose >= 1 && p.superpose <= 4, "superpose in [1, 4]");
   check(within(p.noise.pressure, 0.0, 0.5) && within(p.noise.placement, 0.0, 1.0) &&
             within(p.noise.show, 0.0, 0.5),
@@ -151,8 +170,14 @@ bool same(const Profile& a, const Profile& b) {
   if (a.name != b.name || a.description != b.description || a.seed != b.seed ||
       a.tolerance != b.tolerance || a.start != b.start ||
       a.keyframes.size() != b.keyframes.size() || a.rules.size() != b.rules.size() ||
-      a.superpose != b.superpose || a.judge != b.judge) {
+      a.superpose != b.superpose || a.judge != b.judge || a.draft.size() != b.draft.size() ||
+      a.playback.playing != b.playback.playing || a.playback.lead != b.playback.lead) {
     return false;
+  }
+  for (std::size_t k = 0; k < a.draft.size(); ++k) {
+    if (a.draft[k].time != b.draft[k].time || a.draft[k].posture != b.draft[k].posture) {
+      return false;
+    }
   }
   for (std::size_t k = 0; k < a.keyframes.size(); ++k) {
     if (a.keyframes[k].time != b.keyframes[k].time ||
@@ -166,7 +191,8 @@ bool same(const Profile& a, const Profile& b) {
     if (x.name != y.name || x.sensors != y.sensors || x.change != y.change ||
         x.nominal != y.nominal || x.min != y.min || x.max != y.max || x.duration != y.duration ||
         x.magnitude != y.magnitude || x.when.keyframes != y.when.keyframes ||
-        x.when.joints.size() != y.when.joints.size()) {
+        x.when.joints.size() != y.when.joints.size() ||
+        x.when.velocity.size() != y.when.velocity.size()) {
       return false;
     }
   }

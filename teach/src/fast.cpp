@@ -13,6 +13,7 @@ constexpr double kRamp = 0.01;        // s, the virtual finger's force ramps
 constexpr double kIdleBefore = 0.05;  // s of untouched skin before each press
 constexpr double kMaxWait = 2.0;      // s after the release for the episode to end
 constexpr std::string_view kPedal = "tbt-teach";
+constexpr double kJointRate = 100.0;  // Hz, joint_states and the IMU while the motion plays
 
 std::vector<int> sensor_links(const robot::Description& robot) {
   std::vector<int> links;
@@ -33,7 +34,9 @@ FastStudio::FastStudio(const robot::Description& robot, interp::Options options,
       context_noise_(seed, 11),
       measurement_(measurement),
       baseline_(robot.sensor_count(), 0.0f),
-      scratch_(robot.sensor_count(), 0.0f) {
+      scratch_(robot.sensor_count(), 0.0f),
+      cog_(robot),
+      playback_noise_(seed, 12) {
   start.resize(robot.motor_count(), 0.0);
   if (auto ok = session_.rename("teach"); !ok) throw std::invalid_argument(ok.error().message);
   if (auto ok = session_.insert_keyframe(0.0, start); !ok)
@@ -60,6 +63,10 @@ FastStudio::FastStudio(const robot::Description& robot, interp::Options options,
     const double force = robot.total_mass() * 9.81 / static_cast<double>(soles.size());
     baseline_[s] = static_cast<float>(std::min(1.0, force / robot.sensors()[s].full_scale));
   }
+  // Playing, the first sole's link stays where it is at the zero posture (flat on the floor);
+  // a robot without soles keeps its root still.
+  foot_ = soles.empty() ? 0 : robot.sensors()[soles.front()].link;
+  foot_standing_ = robot.forward_kinematics()[static_cast<std::size_t>(foot_)];
   // Switched on and settled before the first touch.
   const std::vector<float> none(robot.sensor_count(), 0.0f);
   const int settle_frames = static_cast<int>(std::ceil((episode.settle + 0.1) * kFrameRate));
@@ -77,8 +84,150 @@ Result<interp::EpisodeEvent> FastStudio::frame(const std::vector<float>& press) 
   return event;
 }
 
+Result<void> FastStudio::add_draft(std::span<const TargetKeyframe> draft) {
+  for (const TargetKeyframe& k : draft) {
+    if (auto ok = session_.insert_keyframe(k.time, k.posture); !ok) {
+      return make_error(ok.error().code, "draft keyframe at " + std::to_string(k.time) +
+                                             " s: " + ok.error().message);
+    }
+  }
+  (void)session_.seek(0.0);
+  keyframes_changed();
+  return {};
+}
+
+// The motion's postures over [from, to], asked many times: for linear interpolation (the
+// session's) from its postures at the window's ends and at the keyframe instants inside, between
+// which every joint moves linearly — the same values, without walking every keyframe of a long
+// motion per query; any other interpolation asks the motion each time.
+class FastStudio::Window {
+ public:
+  Window(const motion::Motion& motion, double from, double to)
+      : motion_(motion), linear_(motion.interpolation() == motion::Interpolation::kLinear) {
+    if (!linear_) return;
+    times_.push_back(from);
+    for (const motion::Keyframe& k : motion.keyframes()) {
+      if (k.time > from && k.time < to) times_.push_back(k.time);
+    }
+    times_.push_back(to);
+    for (double t : times_) postures_.push_back(ask(t));
+  }
+
+  // t within [from, to].
+  void at(double t, std::vector<double>& q) const {
+    if (!linear_) {
+      q = ask(t);
+      return;
+    }
+    const auto hi = std::ranges::upper_bound(times_, t) - times_.begin();
+    const auto k = static_cast<std::size_t>(
+        std::clamp<std::ptrdiff_t>(hi - 1, 0, static_cast<std::ptrdiff_t>(times_.size()) - 2));
+    const double span = times_[k + 1] - times_[k];
+    const double s = span > 0.0 ? std::clamp((t - times_[k]) / span, 0.0, 1.0) : 0.0;
+    const std::vector<double>& a = postures_[k];
+    const std::vector<double>& b = postures_[k + 1];
+    q.resize(a.size());
+    for (std::size_t j = 0; j < a.size(); ++j) q[j] = a[j] + s * (b[j] - a[j]);
+  }
+
+ private:
+  std::vector<double> ask(double t) const {
+    auto q = motion_.posture_at(t, motion_.interpolation());  // never empty: the start's keyframe
+    return q ? std::move(*q) : std::vector<double>(motion_.joint_count(), 0.0);
+  }
+
+  const motion::Motion& motion_;
+  bool linear_;
+  std::vector<double> times_;
+  std::vector<std::vector<double>> postures_;
+};
+
+Eigen::Isometry3d FastStudio::imu_pose(std::span<const double> q) {
+  robot_.forward_kinematics(q, Eigen::Isometry3d::Identity(), poses_);
+  const Eigen::Isometry3d root = foot_standing_ * poses_[static_cast<std::size_t>(foot_)].inverse();
+  const robot::Imu& imu = robot_.imu();
+  return root * poses_[static_cast<std::size_t>(imu.link)] * imu.origin;
+}
+
+void FastStudio::imu_samples(const Window& w, double last, int count, double period,
+                             std::vector<state::ImuSample>& out) {
+  // At times last - n period, n = count ... 0. Each sample is the mean over the period that ends
+  // at its time (as tbt-sim's IMU gives it): the velocity change over it, the velocities by
+  // backward differences, so that no sample sees past its time (where a linear motion may turn).
+  constexpr double h = 1e-4;
+  std::vector<double> q;
+  const auto velocity_at = [&](double t, Eigen::Isometry3d* pose) -> Eigen::Vector3d {
+    w.at(t, q);
+    const Eigen::Isometry3d now = imu_pose(q);
+    w.at(t - h, q);
+    const Eigen::Vector3d before = imu_pose(q).translation();
+    if (pose) *pose = now;
+    return (now.translation() - before) / h;
+  };
+  out.clear();
+  Eigen::Vector3d previous = velocity_at(last - (count + 1) * period, nullptr);
+  for (int n = count; n >= 0; --n) {
+    Eigen::Isometry3d pose;
+    const Eigen::Vector3d v = velocity_at(last - n * period, &pose);
+    state::ImuSample sample;
+    sample.orientation = Eigen::Quaterniond(pose.linear());
+    sample.specific_force = pose.linear().transpose() *
+                            ((v - previous) / period + Eigen::Vector3d(0.0, 0.0, state::kGravity));
+    out.push_back(sample);
+    previous = v;
+  }
+}
+
+state::ImuSample FastStudio::imu_at(double t, double period) {
+  const Window w(session_.motion(), t - 2.0 * period - 1e-3, t);
+  std::vector<state::ImuSample> one;
+  imu_samples(w, t, 0, period, one);
+  return one.front();
+}
+
+Result<Studio::Passing> FastStudio::play_to(double time, double lead) {
+  auto at = seek(time);  // as a seek: a time past the end gets its keyframe first
+  if (!at) return std::unexpected(at.error());
+  Passing out;
+  out.posture = std::move(*at);
+  const double period = 1.0 / kJointRate;
+  const int samples = static_cast<int>(std::floor(std::min(lead, time) * kJointRate + 1e-9));
+  const Window w(session_.motion(), time - (samples + 2) * period, time);
+  // How each joint arrives: its velocity over the last joint_states period before the instant.
+  out.velocity.assign(robot_.motor_count(), 0.0);
+  if (time > 0.0) {
+    const double h = std::min(period, time);
+    std::vector<double> before;
+    w.at(time - h, before);
+    for (std::size_t j = 0; j < out.velocity.size(); ++j)
+      out.velocity[j] = (out.posture[j] - before[j]) / h;
+  }
+  passing_velocity_ = out.velocity;
+  passing_cog_.setZero();
+  if (interpreter_.options().cog_velocity) {
+    // What the robot would measure on the way: the motion's postures at 100 Hz from `lead` s
+    // before (0 at the earliest) up to the touch instant, each joint off by the measurement's
+    // noise, with the IMU's samples of the same motion.
+    imu_samples(w, time, samples, period, imu_);
+    cog_.reset();
+    std::vector<double> q;
+    for (int n = samples; n >= 0; --n) {
+      const double t = time - n * period;
+      w.at(t, q);
+      if (measurement_.joint_sd > 0.0) {
+        for (double& x : q) x += playback_noise_.normal(0.0, measurement_.joint_sd);
+      }
+      (void)cog_.update(t, q, imu_[static_cast<std::size_t>(samples - n)]);
+    }
+    passing_cog_ = cog_.estimate().velocity;
+  }
+  passing_ = true;
+  return out;
+}
+
 Result<std::vector<double>> FastStudio::seek(double time) {
   last_seen_ = false;
+  passing_ = false;
   // As on the page: the editor clamps a seek to the motion's duration, so a time beyond it gets
   // its keyframe first, holding the posture at the end.
   const double end = session_.motion().duration();
@@ -95,6 +244,9 @@ Result<std::vector<double>> FastStudio::seek(double time) {
 Result<Studio::Response> FastStudio::touch(std::span<const Press> presses) {
   const std::vector<double> before = session_.posture();
   last_seen_ = false;
+  // Made while the motion played past the playhead (play_to just before), or on the paused motion.
+  const bool passing = passing_;
+  passing_ = false;
   Response response;
   response.posture = before;
   response.change.assign(robot_.motor_count(), 0.0);
@@ -148,10 +300,20 @@ Result<Studio::Response> FastStudio::touch(std::span<const Press> presses) {
     last_context_[m] += context_noise_.normal(0.0, measurement_.tilt_sd);
     last_context_[m + 1] += context_noise_.normal(0.0, measurement_.tilt_sd);
   }
-  if (interpreter_.options().cog_velocity) last_context_.resize(interpreter_.context_size(), 0.0);
+  if (interpreter_.options().cog_velocity) {
+    // Paused, the robot is at rest; passing, the estimate at the touch instant.
+    const std::size_t at = last_context_.size();
+    last_context_.resize(interpreter_.context_size(), 0.0);
+    if (passing) {
+      for (std::size_t i = 0; i < 3 && at + i < last_context_.size(); ++i)
+        last_context_[at + i] = passing_cog_[static_cast<Eigen::Index>(i)];
+    }
+  }
   interp::Prediction prediction;
   if (protocol_ != nullptr) {
-    prediction.change = read_protocol(*protocol_, robot_, presses, before);
+    prediction.change = read_protocol(
+        *protocol_, robot_, presses, before,
+        passing ? std::span<const double>(passing_velocity_) : std::span<const double>{});
   } else if (auto ok = interpreter_.interpret(last_touch_, last_context_, prediction); !ok) {
     return std::unexpected(ok.error());
   }
@@ -171,6 +333,7 @@ Result<Studio::Response> FastStudio::touch(std::span<const Press> presses) {
 }
 
 Result<std::vector<double>> FastStudio::teach(std::span<const double> shown) {
+  passing_ = false;
   if (!last_seen_) return make_error("teach: no touch to teach");
   if (shown.size() != robot_.motor_count()) return make_error("teach: wrong length");
   session_.pedal(true, kPedal, clock_);  // the applied change is undone
@@ -206,6 +369,7 @@ Result<std::vector<double>> FastStudio::teach(std::span<const double> shown) {
 
 Result<void> FastStudio::set_posture(std::span<const double> posture) {
   last_seen_ = false;
+  passing_ = false;
   std::vector<std::pair<std::string, double>> sliders;
   for (std::size_t j = 0; j < posture.size() && j < robot_.motor_count(); ++j)
     sliders.emplace_back(robot_.motor_joint(j).name, posture[j]);
@@ -235,6 +399,7 @@ Result<RunMetrics> run_fast(const Profile& profile, const robot::Description& ro
                             interp::EpisodeOptions episode, Measurement measurement,
                             bool protocol) {
   FastStudio studio(robot, options, profile.start, seed, episode, measurement);
+  if (auto ok = studio.add_draft(profile.draft); !ok) return std::unexpected(ok.error());
   if (protocol) studio.read_protocol_instead(&profile);
   return run_teacher(profile, robot, studio, seed);
 }

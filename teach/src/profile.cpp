@@ -5,6 +5,7 @@
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -14,9 +15,15 @@
 
 namespace tbt::teach {
 
-bool Condition::holds(const std::vector<double>& posture, int keyframe) const {
+bool Condition::holds(const std::vector<double>& posture, int keyframe,
+                      std::span<const double> velocity) const {
   for (const JointRange& r : joints) {
     const double v = posture[static_cast<std::size_t>(r.motor)];
+    if (v < r.min || v > r.max) return false;
+  }
+  for (const JointRange& r : this->velocity) {
+    const auto m = static_cast<std::size_t>(r.motor);
+    const double v = m < velocity.size() ? velocity[m] : 0.0;  // none given: at rest
     if (v < r.min || v > r.max) return false;
   }
   return keyframes.empty() || std::ranges::find(keyframes, keyframe) != keyframes.end();
@@ -54,6 +61,13 @@ std::string named(std::string_view name) {
     q.back() = '\'';
   }
   return q;
+}
+
+// A field of version 2 in a file that says version 1: refused, so that a version-1 file means
+// exactly what version 1 meant.
+Result<void> needs_version_2(const Node& at, std::int64_t version) {
+  if (version >= 2) return {};
+  return at.fail("a version-2 field (the file says \"version\": " + std::to_string(version) + ")");
 }
 
 // The robot's names and limits, on top of the document's fields (tbt::json: every error carries
@@ -133,10 +147,37 @@ Result<void> read_posture_map(const Reader& r, const Node& value, bool mirror,
   return {};
 }
 
+// A list of keyframes {time, posture, mirror} into `out`: times from `earliest`, each at least
+// a motion's one instant after the one before; joints not given hold the previous keyframe's
+// value (`start`'s for the first).
+Result<void> read_keyframe_list(const Reader& r, const Node& value, double earliest,
+                                const std::vector<double>& start,
+                                std::vector<TargetKeyframe>& out) {
+  TBT_TRY(list, value.array());
+  if (list.empty()) return list.fail("must be a non-empty array");
+  std::vector<double> previous = start;
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    TBT_TRY(k, list.element(i).object());
+    if (auto ok = k.only({"time", "posture", "mirror"}); !ok) return ok;
+    // The target becomes a motion: a motion's bounds, and its test of one instant.
+    TBT_TRY(t, k.number("time", Bounds::within(earliest, motion::kMaxKeyframeTime)));
+    if (!out.empty() && t - out.back().time < motion::kMinKeyframeSpacing) {
+      return k.fail_at("time", "not after the previous keyframe's time");
+    }
+    TBT_TRY(mirror, k.boolean_or("mirror", false));
+    TBT_TRY(posture, k.required("posture"));
+    std::vector<double> q = previous;
+    if (auto ok = read_posture_map(r, posture, mirror, r.mirror_pairs(), q); !ok) return ok;
+    out.push_back({t, q});
+    previous = q;
+  }
+  return {};
+}
+
 Result<void> read_target(const Reader& r, const Node& value, const std::filesystem::path& base,
-                         Profile& p) {
+                         std::int64_t version, Profile& p) {
   TBT_TRY(target, value.object());
-  if (auto ok = target.only({"start", "keyframes", "motion"}); !ok) return ok;
+  if (auto ok = target.only({"start", "keyframes", "motion", "draft"}); !ok) return ok;
   const auto& pairs = r.mirror_pairs();
   p.start.assign(r.motor_count(), 0.0);
   if (auto start = target.optional("start")) {
@@ -147,28 +188,16 @@ Result<void> read_target(const Reader& r, const Node& value, const std::filesyst
   if (keyframes.has_value() == motion_file.has_value()) {
     return target.fail("give exactly one of \"keyframes\" and \"motion\"");
   }
-  std::vector<double> previous = p.start;
-  if (keyframes) {
-    TBT_TRY(list, keyframes->array());
-    if (list.empty()) return list.fail("must be a non-empty array");
-    for (std::size_t i = 0; i < list.size(); ++i) {
-      TBT_TRY(k, list.element(i).object());
-      if (auto ok = k.only({"time", "posture", "mirror"}); !ok) return ok;
-      // The target becomes a motion: a motion's bounds, and its test of one instant.
-      TBT_TRY(t, k.number("time", Bounds::within(0.0, motion::kMaxKeyframeTime)));
-      if (!p.keyframes.empty() && t - p.keyframes.back().time < motion::kMinKeyframeSpacing) {
-        return k.fail_at("time", "not after the previous keyframe's time");
-      }
-      TBT_TRY(mirror, k.boolean_or("mirror", false));
-      TBT_TRY(posture, k.required("posture"));
-      // Joints not given hold the previous keyframe's value (the start's for the first).
-      std::vector<double> q = previous;
-      if (auto ok = read_posture_map(r, posture, mirror, pairs, q); !ok) return ok;
-      p.keyframes.push_back({t, q});
-      previous = q;
+  if (auto draft = target.optional("draft")) {
+    if (auto ok = needs_version_2(*draft, version); !ok) return ok;
+    // After the start's keyframe at 0: the draft's first instant is later.
+    if (auto ok = read_keyframe_list(r, *draft, motion::kMinKeyframeSpacing, p.start, p.draft);
+        !ok) {
+      return ok;
     }
-    return {};
   }
+  if (keyframes) return read_keyframe_list(r, *keyframes, 0.0, p.start, p.keyframes);
+  std::vector<double> previous = p.start;
   TBT_TRY(name, motion_file->string());
   const std::filesystem::path file = base.empty() ? std::filesystem::path(name) : base / name;
   auto m = motion::Motion::load(file);
@@ -255,28 +284,44 @@ Result<void> read_defaults(const Node& v, RuleDefaults& d) {
   return {};
 }
 
-Result<Condition> read_condition(const Reader& r, const Node& value, std::size_t keyframe_count) {
+// {"joint": {"min", "max"}, ...}: each or both, within [-1000, 1000] (rad, or rad/s).
+Result<void> read_ranges(const Reader& r, const Node& value,
+                         std::vector<Condition::JointRange>& out) {
+  TBT_TRY(ranges, value.object());
+  for (const auto& [name, range_value] : ranges.members()) {
+    TBT_TRY(m, r.motor(name, range_value));
+    TBT_TRY(range, range_value.object());
+    if (auto ok = range.only({"min", "max"}); !ok) return ok;
+    Condition::JointRange jr;
+    jr.motor = m;
+    TBT_TRY(lo, range.number_or("min", jr.min, Bounds::within(-1e3, 1e3)));
+    TBT_TRY(hi, range.number_or("max", jr.max, Bounds::within(-1e3, 1e3)));
+    jr.min = lo;
+    jr.max = hi;
+    if (!range.has("min") && !range.has("max")) {
+      return range.fail("give \"min\", \"max\" or both");
+    }
+    if (!(jr.min < jr.max)) return range.fail("needs min < max");
+    out.push_back(jr);
+  }
+  return {};
+}
+
+Result<Condition> read_condition(const Reader& r, const Node& value, std::size_t keyframe_count,
+                                 std::int64_t version) {
   Condition c;
   TBT_TRY(v, value.object());
-  if (auto ok = v.only({"joints", "keyframes"}); !ok) return std::unexpected(ok.error());
+  if (auto ok = v.only({"joints", "velocity", "keyframes"}); !ok) {
+    return std::unexpected(ok.error());
+  }
   if (auto joints = v.optional("joints")) {
-    TBT_TRY(ranges, joints->object());
-    for (const auto& [name, range_value] : ranges.members()) {
-      TBT_TRY(m, r.motor(name, range_value));
-      TBT_TRY(range, range_value.object());
-      if (auto ok = range.only({"min", "max"}); !ok) return std::unexpected(ok.error());
-      Condition::JointRange jr;
-      jr.motor = m;
-      TBT_TRY(lo, range.number_or("min", jr.min, Bounds::within(-1e3, 1e3)));
-      TBT_TRY(hi, range.number_or("max", jr.max, Bounds::within(-1e3, 1e3)));
-      jr.min = lo;
-      jr.max = hi;
-      if (!range.has("min") && !range.has("max")) {
-        return range.fail("give \"min\", \"max\" or both");
-      }
-      if (!(jr.min < jr.max)) return range.fail("needs min < max");
-      c.joints.push_back(jr);
+    if (auto ok = read_ranges(r, *joints, c.joints); !ok) return std::unexpected(ok.error());
+  }
+  if (auto velocity = v.optional("velocity")) {
+    if (auto ok = needs_version_2(*velocity, version); !ok) {
+      return std::unexpected(ok.error());
     }
+    if (auto ok = read_ranges(r, *velocity, c.velocity); !ok) return std::unexpected(ok.error());
   }
   if (auto keyframes = v.optional("keyframes")) {
     TBT_TRY(list, keyframes->array());
@@ -294,7 +339,7 @@ Result<Condition> read_condition(const Reader& r, const Node& value, std::size_t
   return c;
 }
 
-Result<void> read_protocol(const Reader& r, const Node& value, Profile& p) {
+Result<void> read_protocol(const Reader& r, const Node& value, std::int64_t version, Profile& p) {
   TBT_TRY(protocol, value.object());
   if (auto ok = protocol.only({"superpose", "defaults", "rules"}); !ok) return ok;
   TBT_TRY(superpose, protocol.integer_or<int>("superpose", p.superpose, 1, 4));
@@ -349,7 +394,7 @@ Result<void> read_protocol(const Reader& r, const Node& value, Profile& p) {
     rule.duration = own.duration;
     rule.magnitude = own.magnitude;
     if (auto when = v.optional("when")) {
-      TBT_TRY(c, read_condition(r, *when, p.keyframes.size()));
+      TBT_TRY(c, read_condition(r, *when, p.keyframes.size(), version));
       rule.when = std::move(c);
     }
     p.rules.push_back(std::move(rule));
@@ -427,6 +472,24 @@ Result<void> read_time(const Node& value, Profile& p) {
   return {};
 }
 
+Result<void> read_playback(const Node& value, Profile& p) {
+  TBT_TRY(v, value.object());
+  if (auto ok = v.only({"touch", "lead"}); !ok) return ok;
+  if (auto touch = v.optional("touch")) {
+    TBT_TRY(s, touch->string());
+    if (s == "playing") {
+      p.playback.playing = true;
+    } else if (s == "paused") {
+      p.playback.playing = false;
+    } else {
+      return touch->fail("unknown touch " + named(s) + " (paused, playing)");
+    }
+  }
+  TBT_TRY(lead, v.number_or("lead", p.playback.lead, Bounds::within(0.0, 10.0)));
+  p.playback.lead = lead;
+  return {};
+}
+
 }  // namespace
 
 Result<Profile> parse_profile(std::string_view text, std::string_view source,
@@ -436,7 +499,7 @@ Result<Profile> parse_profile(std::string_view text, std::string_view source,
   const Reader r(robot);
   TBT_TRY(root, Node(doc, parsed).object());
   if (auto ok = root.only({"format", "version", "name", "description", "seed", "tolerance",
-                           "target", "protocol", "noise", "judge", "limits", "time"});
+                           "target", "protocol", "noise", "judge", "limits", "time", "playback"});
       !ok) {
     return std::unexpected(ok.error());
   }
@@ -464,9 +527,9 @@ Result<Profile> parse_profile(std::string_view text, std::string_view source,
   p.tolerance = tolerance;
 
   TBT_TRY(target, root.required("target"));
-  if (auto ok = read_target(r, target, base, p); !ok) return std::unexpected(ok.error());
+  if (auto ok = read_target(r, target, base, version, p); !ok) return std::unexpected(ok.error());
   TBT_TRY(protocol, root.required("protocol"));
-  if (auto ok = read_protocol(r, protocol, p); !ok) return std::unexpected(ok.error());
+  if (auto ok = read_protocol(r, protocol, version, p); !ok) return std::unexpected(ok.error());
   if (auto noise = root.optional("noise")) {
     if (auto ok = read_noise(*noise, p); !ok) return std::unexpected(ok.error());
   }
@@ -482,6 +545,12 @@ Result<Profile> parse_profile(std::string_view text, std::string_view source,
   }
   if (auto time = root.optional("time")) {
     if (auto ok = read_time(*time, p); !ok) return std::unexpected(ok.error());
+  }
+  if (auto playback = root.optional("playback")) {
+    if (auto ok = needs_version_2(*playback, version); !ok) {
+      return std::unexpected(ok.error());
+    }
+    if (auto ok = read_playback(*playback, p); !ok) return std::unexpected(ok.error());
   }
   return p;
 }
@@ -511,8 +580,24 @@ Result<Profile> load_profile(const std::filesystem::path& path, const ProfileRob
 std::vector<std::string> coverage_gaps(const Profile& profile, const robot::Description& robot) {
   std::vector<std::string> gaps;
   std::vector<double> previous = profile.start;
+  // With a draft, each keyframe is developed from the draft's posture at its instant.
+  std::optional<motion::Motion> draft;
+  if (!profile.draft.empty()) {
+    std::vector<std::string> joints;
+    for (std::size_t m = 0; m < robot.motor_count(); ++m)
+      joints.push_back(robot.motor_joint(m).name);
+    draft.emplace("draft", joints);
+    (void)draft->insert_keyframe({0.0, profile.start, {}});
+    for (const TargetKeyframe& k : profile.draft)
+      (void)draft->insert_keyframe({k.time, k.posture, {}});
+  }
   for (std::size_t k = 0; k < profile.keyframes.size(); ++k) {
     const std::vector<double>& q = profile.keyframes[k].posture;
+    if (draft) {
+      if (auto at = draft->posture_at(profile.keyframes[k].time, draft->interpolation())) {
+        previous = std::move(*at);
+      }
+    }
     for (std::size_t j = 0; j < q.size(); ++j) {
       const double need = q[j] - previous[j];
       if (std::abs(need) <= profile.tolerance) continue;

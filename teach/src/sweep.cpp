@@ -49,10 +49,10 @@ std::string pm(const Stat& s, int digits, double scale = 1.0) {
 
 Result<Config> make_config(const std::string& kernel, bool residual, double gamma, bool symmetry,
                            bool balance, double context_floor, bool decompose, bool pattern_scales,
-                           bool derive_parts) {
+                           bool derive_parts, bool cog_velocity) {
   if (kernel == "protocol") {
     if (residual || gamma >= 0.0 || symmetry || balance || decompose || pattern_scales ||
-        derive_parts) {
+        derive_parts || cog_velocity) {
       return make_error("the protocol reader takes no refinements");
     }
     Config c;
@@ -81,6 +81,7 @@ Result<Config> make_config(const std::string& kernel, bool residual, double gamm
     return make_error("derived parts need a kernel that superposes whole (tbt-norm, tbt-avg)");
   }
   c.options.derive_parts = derive_parts;
+  c.options.cog_velocity = cog_velocity;
   c.name = kernel;
   if (residual) c.name += "+residual";
   if (gamma >= 0.0) c.name += "+gamma";
@@ -94,14 +95,15 @@ Result<Config> make_config(const std::string& kernel, bool residual, double gamm
   } else if (context_floor != interp::kDefaultContextFloor) {
     c.name += "+floor=" + fixed(context_floor, 3);
   }
+  if (cog_velocity) c.name += "+cog";
   return c;
 }
 
 Config recommended_config() {
   const interp::Options o = interp::recommended_options();
-  Config c =
-      *make_config(interp::kernel_name(o.kernel), o.residual, o.projection_gamma, o.symmetry,
-                   o.balance, o.context_floor, o.decompose, o.pattern_scales, o.derive_parts);
+  Config c = *make_config(interp::kernel_name(o.kernel), o.residual, o.projection_gamma, o.symmetry,
+                          o.balance, o.context_floor, o.decompose, o.pattern_scales, o.derive_parts,
+                          o.cog_velocity);
   c.options = o;  // every field, not only those the name spells
   return c;
 }
@@ -134,6 +136,8 @@ std::vector<Config> standard_configs(double gamma, double context_floor) {
       *make_config("tbt-avg", false, -1.0, false, false, context_floor, false, false, true));
   out.push_back(
       *make_config("tbt-avg", false, -1.0, false, false, context_floor, true, false, true));
+  out.push_back(
+      *make_config("tbt-avg", false, -1.0, false, false, context_floor, false, false, true, true));
   out.push_back(*make_config("protocol", false, -1.0, false, false));
   return out;
 }

@@ -104,13 +104,14 @@ bool shares_sensor(const Rule& a, const std::vector<int>& sensors) {
 // removes the most error. None when no rule helps that joint (the teacher then takes a slider).
 std::optional<Use> best_use(const Profile& profile, const robot::Description& robot,
                             std::span<const double> posture, std::span<const double> error,
-                            int keyframe, const std::vector<int>& excluded_sensors) {
+                            int keyframe, std::span<const double> velocity,
+                            const std::vector<int>& excluded_sensors) {
   const std::size_t worst = arg_max_abs(error);
   const std::vector<double> q(posture.begin(), posture.end());
   std::optional<Use> best;
   for (std::size_t i = 0; i < profile.rules.size(); ++i) {
     const Rule& rule = profile.rules[i];
-    if (!rule.when.holds(q, keyframe)) continue;
+    if (!rule.when.holds(q, keyframe, velocity)) continue;
     if (shares_sensor(rule, excluded_sensors)) continue;
     auto u = use_rule(profile, robot, static_cast<int>(i), posture, error);
     if (!u || !(rule.change[worst] * error[worst] > 0.0)) continue;
@@ -135,11 +136,13 @@ struct Plan {
 // worst joints it leaves, on other sensors, unless their sensors together make a combination
 // the protocol gives a meaning of its own (the teacher knows that would mean something else).
 // `known` (the adapting teacher, once cautious): an instruction the robot does not know yet is
-// pressed alone, and only known ones are pressed together.
+// pressed alone, and only known ones are pressed together. `velocity`: how the robot moves at
+// the touch (per motor, rad/s; empty at rest), for the rules' velocity conditions.
 std::optional<Plan> plan_touch(const Profile& profile, const robot::Description& robot,
                                std::span<const double> posture, std::span<const double> error,
-                               int keyframe, const std::vector<bool>* known) {
-  auto first = best_use(profile, robot, posture, error, keyframe, {});
+                               int keyframe, const std::vector<bool>* known,
+                               std::span<const double> velocity) {
+  auto first = best_use(profile, robot, posture, error, keyframe, velocity, {});
   if (!first) return std::nullopt;
   const auto is_known = [&](int rule) {
     return known == nullptr || (*known)[static_cast<std::size_t>(rule)];
@@ -162,7 +165,7 @@ std::optional<Plan> plan_touch(const Profile& profile, const robot::Description&
     if (max_abs(left) <= profile.tolerance) break;
     std::vector<double> at(posture.begin(), posture.end());
     for (std::size_t j = 0; j < at.size(); ++j) at[j] += plan.intended[j];
-    auto next = best_use(profile, robot, at, left, keyframe, sensors);
+    auto next = best_use(profile, robot, at, left, keyframe, velocity, sensors);
     if (!next || !is_known(next->rule)) break;
     std::vector<int> together = sensors;
     for (int s : profile.rules[static_cast<std::size_t>(next->rule)].sensors) together.push_back(s);
@@ -199,8 +202,15 @@ std::string join_rules(const Profile& profile, const std::vector<int>& rules) {
 
 }  // namespace
 
+Result<Studio::Passing> Studio::play_to(double /*time*/, double /*lead*/) {
+  return make_error(ErrorCode::kUnsupported,
+                    "this studio cannot touch while the motion plays (the editor applies a touch "
+                    "only when paused)");
+}
+
 std::vector<double> read_protocol(const Profile& profile, const robot::Description& robot,
-                                  std::span<const Press> presses, std::span<const double> posture) {
+                                  std::span<const Press> presses, std::span<const double> posture,
+                                  std::span<const double> velocity) {
   const std::size_t m = robot.motor_count();
   std::vector<double> pressure(robot.sensor_count(), 0.0);
   for (const Press& p : presses) {
@@ -221,7 +231,7 @@ std::vector<double> read_protocol(const Profile& profile, const robot::Descripti
     if (!pressed) continue;
     Condition joints_only = r->when;
     joints_only.keyframes.clear();
-    if (!joints_only.holds(q, -1)) continue;
+    if (!joints_only.holds(q, -1, velocity)) continue;
     double mean = 0.0;
     for (int s : r->sensors) {
       used[static_cast<std::size_t>(s)] = true;
@@ -289,6 +299,8 @@ Result<RunMetrics> run_teacher(const Profile& profile, const robot::Description&
   std::vector<bool> known_alone(profile.rules.size(), false);
   bool cautious = false;
   double shown_joints = 0.0;
+  const bool playing = profile.playback.playing;
+  std::vector<double> velocity;  // how the robot moves at the touch; empty: at rest (paused)
   for (std::size_t k = 0; k < profile.keyframes.size(); ++k) {
     const TargetKeyframe& target = profile.keyframes[k];
     auto posture = studio.seek(target.time);
@@ -305,8 +317,17 @@ Result<RunMetrics> run_teacher(const Profile& profile, const robot::Description&
       }
       if (max_abs(e) <= tol) break;
       if (presses_here >= profile.touches_per_keyframe) break;  // the teacher moves on
+      if (playing) {
+        // Every press at this instant is made as the motion plays past it: the motion as it is
+        // now (the previous press may have changed it), played up to the instant, the same
+        // posture p, now with the way the robot moves there.
+        auto passing = studio.play_to(target.time, profile.playback.lead);
+        if (!passing) return std::unexpected(passing.error());
+        p = std::move(passing->posture);
+        velocity = std::move(passing->velocity);
+      }
       auto plan = plan_touch(profile, robot, p, e, static_cast<int>(k),
-                             profile.adapt && cautious ? &known_alone : nullptr);
+                             profile.adapt && cautious ? &known_alone : nullptr, velocity);
       if (!plan) {
         // No touch of the protocol helps the worst joint: its slider, set by eye.
         std::vector<double> q = p;
@@ -348,6 +369,7 @@ Result<RunMetrics> run_teacher(const Profile& profile, const robot::Description&
       TouchRecord record;
       record.index = out.touches++;
       record.keyframe = static_cast<int>(k);
+      record.playing = playing;
       record.rules = join_rules(profile, plan->rules);
       bool first_use = false;
       for (int r : plan->rules) {

@@ -397,6 +397,137 @@ def steady():
     )
 
 
+# ---- 5. touching while the motion plays (version 2: teachers/playing/) --------------------
+#
+# A choreographer refines a fast squat as it plays (teach/README.md, "Touching while the motion
+# plays"): the motion before teaching is a rough version of the target (the draft), played over
+# and over; the teacher touches the robot as it passes each keyframe's instant. In `updown` the
+# same press on the top of the head at the same posture means "deeper" while the robot goes down
+# and "higher" while it comes up; in `plain`, the control, it always means deeper and the buttocks
+# always mean higher. Each comes fast (0.25 s from one keyframe to the next: the knees near the
+# servos' 5.2 rad/s) and slow (1 s: a quarter of the speed).
+
+# Per round: the draft's posture half way down and half way up (the same), how much deeper the
+# target is there going down, how much higher coming up, and its bottom (the draft's is 0.6); the
+# lists' lengths differ, so the rounds repeat only after 840. The squat's parameter a: hip -a,
+# knee 2a, ankle -a.
+SQUAT_MIDS = [0.25, 0.3, 0.35, 0.3, 0.25, 0.35, 0.3, 0.28]
+SQUAT_DEEPER = [0.1, 0.15, 0.08, 0.12, 0.18, 0.1, 0.14]
+SQUAT_HIGHER = [0.12, 0.1, 0.18, 0.15, 0.2, 0.14]
+SQUAT_BOTTOMS = [0.7, 0.56, 0.75, 0.64, 0.72]
+SQUAT_ROUNDS = 100
+DRAFT_BOTTOM = 0.6
+
+
+def both_legs(a):
+    legs = merge(squat(a), {"m12.rHipP": -a, "m13.rKnee": 2 * a, "m14.rAnkP": -a})
+    return {k: v + 0.0 for k, v in legs.items()}  # 0.0, not -0.0
+
+
+def squat_motion(segment, hold, rounds):
+    """The draft and the target, keyframe for keyframe: per round standing, half way down, the
+    bottom, half way up, standing again, then a hold until the next round."""
+    draft, target = [], []
+    t = 0.5
+    for r in range(rounds):
+        mid = SQUAT_MIDS[r % len(SQUAT_MIDS)]
+        bottom = SQUAT_BOTTOMS[r % len(SQUAT_BOTTOMS)]
+        # Half way down stays above the bottom, and no segment asks a knee for more than
+        # 0.65 x 2 rad in a quarter of a second (check_squat_speed).
+        deeper = min(SQUAT_DEEPER[r % len(SQUAT_DEEPER)], min(bottom, DRAFT_BOTTOM) - 0.08 - mid)
+        higher = min(SQUAT_HIGHER[r % len(SQUAT_HIGHER)], 0.64 - bottom + mid, mid - 0.05)
+        shape = [(0.0, 0.0), (mid, mid + deeper), (DRAFT_BOTTOM, bottom), (mid, mid - higher),
+                 (0.0, 0.0)]
+        for i, (d, g) in enumerate(shape):
+            at = round(t + i * segment, 3)
+            draft.append({"time": at, "posture": both_legs(round(d, 3))})
+            target.append({"time": at, "posture": both_legs(round(g, 3))})
+        t += 4 * segment + hold
+    check_squat_speed(draft, target)
+    return draft, target
+
+
+def check_squat_speed(draft, target):
+    """Neither the draft nor the target asks a knee for more than the servos' 5.2 rad/s, and the
+    target goes down into its bottom and comes up out of it (so that a keyframe is reached going
+    the way the choreographer means while the teacher develops it in time order)."""
+    for frames in (draft, target):
+        previous = {"time": 0.0, "posture": both_legs(0.0)}
+        for k in frames:
+            dt = k["time"] - previous["time"]
+            speed = abs(k["posture"]["m07.lKnee"] - previous["posture"]["m07.lKnee"]) / dt
+            assert speed <= 5.2, (k, speed)
+            previous = k
+    for i in range(1, len(target) - 1, 5):
+        # Knee values (2 a): half way down above the draft's bottom (so the bottom is reached
+        # going down while it is still the draft's) and above the target's bottom, which is
+        # below half way up.
+        mid_down, bottom, mid_up = (target[i + j]["posture"]["m07.lKnee"] for j in range(3))
+        assert mid_down + 0.15 <= bottom and mid_down + 0.15 <= 2 * DRAFT_BOTTOM
+        assert 0.1 <= mid_up < bottom
+
+
+def squat_rules(direction, segment):
+    """The direction is seen from the knee: bending faster than 0.3 rad/s in the fast squat is
+    going down (0.075 rad/s in the slow one: the same share of its speed)."""
+    legs = both_legs(0.15)
+    up = {k: -v for k, v in legs.items()}
+    moving = round(0.3 * 0.25 / segment, 4)
+    going_down = {"velocity": {"m07.lKnee": {"min": moving}}}
+    coming_up = {"velocity": {"m07.lKnee": {"max": -moving}}}
+    if direction:
+        head = [rule("deeper-going-down", ["s80.headTopF"], legs, when=going_down),
+                rule("higher-coming-up", ["s80.headTopF"], up, when=coming_up)]
+    else:
+        head = [rule("deeper", ["s80.headTopF"], legs)]
+    return head + [rule("stand-up", ["s56.lButt"], up)] + leg_rules()
+
+
+def squat_teacher(name, direction, segment, hold, seed):
+    draft, target = squat_motion(segment, hold, SQUAT_ROUNDS)
+    speed = "fast" if segment < 0.5 else "slow"
+    meaning = (
+        "The same press on the top of the head at the same posture means 'deeper' while the "
+        "robot goes down (the knees bending) and 'higher' while it comes up, as a choreographer "
+        "shapes a squat as it plays; the buttocks mean stand up (higher) in any phase."
+        if direction else
+        "The control: the top of the head always means 'deeper', the buttocks always 'higher', "
+        "whichever way the robot moves.")
+    p = profile(
+        name,
+        f"Refines a {speed} squat while it plays ({segment} s from one keyframe to the next, "
+        f"{SQUAT_ROUNDS} rounds): touches the robot as it passes each keyframe's instant. "
+        + meaning + " Thighs, shins and soles move one joint each. Presses harder for more.",
+        seed,
+        0.05,
+        [],
+        {
+            "superpose": 1,
+            "defaults": {
+                "pressure": {"nominal": 0.5, "min": 0.15, "max": 1.0},
+                "duration": 0.4,
+                "magnitude": "proportional",
+            },
+            "rules": squat_rules(direction, segment),
+        },
+        {"pressure": 0.03, "placement": 0.05, "show": 0.01, "show_fraction": [0.9, 1.0]},
+        {"kind": "outcome", "min_progress": 0.4, "notice_misplaced": LOOKS},
+    )
+    p["version"] = 2
+    p["target"] = {"draft": draft, "keyframes": target}
+    p["playback"] = {"touch": "playing", "lead": 0.5}
+    return p
+
+
+def playing_teachers():
+    return [
+        ("updown_fast.json", squat_teacher("updown-fast", True, 0.25, 0.5, 21)),
+        ("updown_slow.json", squat_teacher("updown-slow", True, 1.0, 1.0, 22)),
+        ("plain_fast.json", squat_teacher("plain-fast", False, 0.25, 0.5, 23)),
+        ("plain_slow.json", squat_teacher("plain-slow", False, 1.0, 1.0, 24)),
+    ]
+
+
 def main():
     # generate.py [--rounds N] [--out DIR]: N rounds of every dance (variants), elsewhere.
     args = sys.argv[1:]
@@ -415,6 +546,14 @@ def main():
     for file, p in [("limb_local.json", limb_local()), ("head_squat.json", head_squat()),
                     ("combo.json", combo()), ("steady.json", steady())]:
         with open(os.path.join(out, file), "w") as f:
+            json.dump(p, f, indent=1)
+            f.write("\n")
+    # The teachers who touch while the motion plays (version 2), apart: a sweep of teachers/
+    # stays the four shipped ones.
+    playing = os.path.join(out, "playing")
+    os.makedirs(playing, exist_ok=True)
+    for file, p in playing_teachers():
+        with open(os.path.join(playing, file), "w") as f:
             json.dump(p, f, indent=1)
             f.write("\n")
 

@@ -117,10 +117,100 @@ TEST(Profile, MalformedJsonSaysWhere) {
 TEST(Profile, FormatAndVersionAreChecked) {
   EXPECT_NE(error_of(replaced(kGood, "tbt-teacher", "tbt-motion")).find("t.json:2: format"),
             std::string::npos);
-  const std::string e = error_of(replaced(kGood, "\"version\": 1", "\"version\": 2"));
-  EXPECT_NE(e.find("t.json:3: version: file is version 2, this build reads up to version 1"),
+  const std::string e = error_of(replaced(kGood, "\"version\": 1", "\"version\": 3"));
+  EXPECT_NE(e.find("t.json:3: version: file is version 3, this build reads up to version 2"),
             std::string::npos)
       << e;
+}
+
+// Version 1 still reads, as it did: touches on the paused motion, no draft, no velocity
+// condition (the profile above is version 1; so are every population profile and the four
+// shipped teachers of teachers/*.json).
+TEST(Profile, AVersion1ProfileStillLoadsAsBefore) {
+  auto p = parse_profile(kGood, "t.json", robot());
+  ASSERT_TRUE(p) << p.error().message;
+  EXPECT_FALSE(p->playback.playing);
+  EXPECT_TRUE(p->draft.empty());
+  for (const Rule& r : p->rules) EXPECT_TRUE(r.when.velocity.empty());
+  // A rule's joint condition holds as before, at rest whatever velocity is (not) given.
+  std::vector<double> q(robot().motor_count(), 0.0);
+  q[static_cast<std::size_t>(motor("m07.lKnee"))] = 0.1;
+  EXPECT_TRUE(p->rules[1].when.holds(q, 1));
+  EXPECT_TRUE(p->rules[1].when.holds(q, 1, std::vector<double>(q.size(), 5.0)));
+}
+
+// Version 2: touches while the motion plays, a draft motion, a rule that holds only while a
+// joint moves one way. A version-1 file may not use them.
+TEST(Profile, Version2PlaybackDraftAndVelocityConditions) {
+  std::string v2 = replaced(kGood, "\"version\": 1", "\"version\": 2");
+  v2 = replaced(v2, "\"keyframes\": [", R"("draft": [
+      {"time": 0.25, "posture": {"m07.lKnee": 0.6}},
+      {"time": 0.75, "mirror": true, "posture": {"m16.lShP": -0.5}}
+    ],
+    "keyframes": [)");
+  v2 = replaced(v2, R"("when": {"joints": {"m07.lKnee": {"min": 0.05}}, "keyframes": [1]})",
+                R"("when": {"velocity": {"m07.lKnee": {"min": 0.3}}})");
+  v2 =
+      replaced(v2, R"("time": {"touch": 3, "undo": 2})",
+               R"("time": {"touch": 3, "undo": 2}, "playback": {"touch": "playing", "lead": 0.8})");
+  auto p = parse_profile(v2, "t.json", robot());
+  ASSERT_TRUE(p) << p.error().message;
+  EXPECT_TRUE(p->playback.playing);
+  EXPECT_DOUBLE_EQ(p->playback.lead, 0.8);
+  ASSERT_EQ(p->draft.size(), 2u);
+  EXPECT_DOUBLE_EQ(p->draft[0].time, 0.25);
+  const auto knee = static_cast<std::size_t>(motor("m07.lKnee"));
+  const auto shoulder = static_cast<std::size_t>(motor("m16.lShP"));
+  const auto right_shoulder = static_cast<std::size_t>(motor("m19.rShP"));
+  EXPECT_DOUBLE_EQ(p->draft[0].posture[knee], 0.6);
+  EXPECT_DOUBLE_EQ(p->draft[1].posture[knee], 0.6) << "held from the draft's previous keyframe";
+  EXPECT_DOUBLE_EQ(p->draft[1].posture[shoulder], -0.5);
+  EXPECT_DOUBLE_EQ(p->draft[1].posture[right_shoulder], -0.5) << "mirrored";
+  const Condition& when = p->rules[1].when;
+  ASSERT_EQ(when.velocity.size(), 1u);
+  std::vector<double> q(robot().motor_count(), 0.0), v(q.size(), 0.0);
+  EXPECT_FALSE(when.holds(q, 0)) << "at rest (paused): no velocity";
+  v[knee] = 0.5;
+  EXPECT_TRUE(when.holds(q, 0, v)) << "the knee bending: going down";
+  v[knee] = -0.5;
+  EXPECT_FALSE(when.holds(q, 0, v)) << "coming up";
+  // Defaults: paused, a half-second lead.
+  auto paused =
+      parse_profile(replaced(v2, R"("touch": "playing", "lead": 0.8)", ""), "t.json", robot());
+  ASSERT_TRUE(paused) << paused.error().message;
+  EXPECT_FALSE(paused->playback.playing);
+  EXPECT_DOUBLE_EQ(paused->playback.lead, 0.5);
+
+  // Each version-2 field in a version-1 file is refused, saying so (the draft is read first).
+  const std::string v1 = error_of(replaced(v2, "\"version\": 2", "\"version\": 1"));
+  EXPECT_NE(v1.find("target.draft: a version-2 field (the file says \"version\": 1)"),
+            std::string::npos)
+      << v1;
+  const std::string v1_velocity =
+      replaced(kGood, R"("when": {"joints": {"m07.lKnee": {"min": 0.05}}, "keyframes": [1]})",
+               R"("when": {"velocity": {"m07.lKnee": {"min": 0.3}}})");
+  EXPECT_NE(error_of(v1_velocity).find("protocol.rules[1].when.velocity: a version-2 field"),
+            std::string::npos)
+      << error_of(v1_velocity);
+  const std::string v1_playback =
+      replaced(kGood, R"("time": {"touch": 3, "undo": 2})",
+               R"("time": {"touch": 3, "undo": 2}, "playback": {"touch": "playing"})");
+  EXPECT_NE(error_of(v1_playback).find("playback: a version-2 field"), std::string::npos)
+      << error_of(v1_playback);
+  // Bounds.
+  EXPECT_NE(error_of(replaced(v2, "\"playing\"", "\"live\"")).find("unknown touch 'live'"),
+            std::string::npos);
+  EXPECT_NE(error_of(replaced(v2, "\"lead\": 0.8", "\"lead\": 11")).find("playback.lead"),
+            std::string::npos);
+  EXPECT_NE(error_of(replaced(v2, "\"time\": 0.25", "\"time\": 0")).find("target.draft[0].time"),
+            std::string::npos)
+      << "the start holds time 0";
+  EXPECT_NE(error_of(replaced(v2, "\"time\": 0.75", "\"time\": 0.25"))
+                .find("not after the previous keyframe's time"),
+            std::string::npos);
+  EXPECT_NE(error_of(replaced(v2, "{\"min\": 0.3}", "{\"min\": 0.3, \"max\": 0.2}"))
+                .find("needs min < max"),
+            std::string::npos);
 }
 
 TEST(Profile, UnknownSensorNamesItsLineAndField) {
@@ -267,6 +357,19 @@ TEST(Profile, ShippedTeachersLoadAndAreExpressible) {
     ++count;
   }
   EXPECT_GE(count, 4) << "at least four teachers ship (teach/README.md)";
+  // The teachers who touch while the motion plays (teachers/playing/, version 2).
+  int playing = 0;
+  for (const auto& entry :
+       std::filesystem::directory_iterator(std::string(TBT_TEACHERS_DIR) + "/playing")) {
+    if (entry.path().extension() != ".json") continue;
+    auto p = load_profile(entry.path(), robot());
+    ASSERT_TRUE(p) << p.error().message;
+    EXPECT_TRUE(p->playback.playing) << entry.path();
+    EXPECT_FALSE(p->draft.empty()) << entry.path();
+    EXPECT_TRUE(coverage_gaps(*p, robot()).empty()) << entry.path();
+    ++playing;
+  }
+  EXPECT_GE(playing, 2) << "a direction-dependent teacher and its control";
 }
 
 }  // namespace

@@ -549,7 +549,12 @@ TEST(Sweep, MatrixOutputsAndBest) {
             "tbt+residual+gamma+symmetry+balance");
   EXPECT_FALSE(make_config("fancy", false, -1.0, false, false));
   const std::vector<Config> all = standard_configs(0.001);
-  EXPECT_EQ(all.size(), 5u * 9u + 3u + 2u + 2u + 2u + 1u);
+  EXPECT_EQ(all.size(), 5u * 9u + 3u + 2u + 2u + 2u + 1u + 1u);
+  EXPECT_EQ(all[all.size() - 2].name, "tbt-avg+derive+cog");
+  EXPECT_TRUE(all[all.size() - 2].options.cog_velocity);
+  EXPECT_FALSE(make_config("protocol", false, -1.0, false, false, interp::kDefaultContextFloor,
+                           false, false, false, true))
+      << "the protocol reader has no context";
   EXPECT_EQ(make_config("tbt-avg", false, -1.0, false, false, interp::kDefaultContextFloor, true,
                         false, true)
                 ->name,

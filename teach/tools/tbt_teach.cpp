@@ -28,7 +28,7 @@ constexpr const char* kUsage =
     "usage:\n"
     "  tbt-teach --teacher FILE [--robot DIR] [--kernel tbt-avg|tbt-norm|tbt|naive|knn|protocol]\n"
     "            [--knn-k K] [--residual] [--decompose] [--pattern-scales] [--derive-parts]\n"
-    "            [--gamma G] [--symmetry] [--balance]\n"
+    "            [--gamma G] [--symmetry] [--balance] [--cog-velocity]\n"
     "            [--max-change RAD]\n"
     "            [--context-floor RAD] [--intensity peak|integral] [--seed N] [--out CSV]\n"
     "            [--joint-noise RAD] [--tilt-noise RAD]\n"
@@ -259,7 +259,7 @@ int main(int argc, char** argv) {
                         "from", "context-floor", "joint-noise", "tilt-noise"},
                        {"residual", "no-residual", "decompose", "no-decompose", "pattern-scales",
                         "no-pattern-scales", "derive-parts", "no-derive-parts", "symmetry",
-                        "balance", "sweep", "check", "help"});
+                        "balance", "cog-velocity", "sweep", "check", "help"});
   if (!parsed) return usage_error(parsed.error().message);
   const cli::Args& args = *parsed;
   if (args.flag("help")) {
@@ -311,7 +311,8 @@ int main(int argc, char** argv) {
       pattern_scales,
       ((recommended.derive_parts && kernel == interp::kernel_name(recommended.kernel)) ||
        args.flag("derive-parts")) &&
-          !args.flag("no-derive-parts"));
+          !args.flag("no-derive-parts"),
+      recommended.cog_velocity || args.flag("cog-velocity"));
   if (!config) return usage_error(config.error().message);
   config->options.knn_k = static_cast<int>(*knn_k);
   config->options.max_change = *max_change;
@@ -324,6 +325,11 @@ int main(int argc, char** argv) {
   const auto s = static_cast<std::uint64_t>(std::llround(*seed));
   if (args.has("editor")) {
     // DDS mode: the interpreter's configuration is tbt-interpreter's own.
+    if (profile->playback.playing || !profile->draft.empty()) {
+      return failure(args.get("teacher") +
+                     ": DDS mode takes neither touches while the motion plays (the editor "
+                     "applies a touch only when paused) nor a draft motion yet");
+    }
     const std::string where = args.get("editor");
     const auto colon = where.rfind(':');
     int port = 0;

@@ -9,6 +9,14 @@
 // undoes it, the teacher's sliders (stopping at the joint limits, as the page's do) show the
 // meaning and the release makes the teach request; its keyframes go to the interpreter for the
 // projection.
+//
+// Touching while the motion plays (play_to): the robot is taken to follow the motion exactly,
+// its feet fixed on the floor; what it would measure on the way (the motion's postures sampled
+// at 100 Hz up to the touch instant, with the IMU sample those postures make: the torso's
+// orientation and the specific force of its motion) runs through tbt::state::CogEstimator, and
+// with Options::cog_velocity its velocity at the touch instant is the context's CoG part. A touch
+// on the paused motion has the CoG at rest (0). teach/README.md lists what this gives the
+// simulated teacher that a real robot would not.
 #include <cstdint>
 #include <vector>
 
@@ -16,6 +24,7 @@
 #include "tbt/interp/interpreter.hpp"
 #include "tbt/motion/motion.hpp"
 #include "tbt/session/session.hpp"
+#include "tbt/state/cog_estimator.hpp"
 #include "tbt/teach/rng.hpp"
 #include "tbt/teach/teacher.hpp"
 
@@ -36,11 +45,24 @@ class FastStudio : public Studio {
   FastStudio(const robot::Description& robot, interp::Options options, std::vector<double> start,
              std::uint64_t seed, interp::EpisodeOptions episode = {}, Measurement measurement = {});
 
+  // The motion before teaching gets these keyframes too, after the start's (Profile::draft).
+  Result<void> add_draft(std::span<const TargetKeyframe> draft);
+
   Result<std::vector<double>> seek(double time) override;
   Result<Response> touch(std::span<const Press> presses) override;
   Result<std::vector<double>> teach(std::span<const double> shown) override;
   Result<void> set_posture(std::span<const double> posture) override;
   Result<void> keep_keyframe() override;
+  Result<Passing> play_to(double time, double lead) override;
+
+  // The context of the last touch seen (posture, tilt, and with Options::cog_velocity the CoG
+  // velocity), as the interpreter got it and the pedal teaches it.
+  const std::vector<double>& last_context() const { return last_context_; }
+  // The CoG estimate at the instant of the last play_to() (at rest before any).
+  const state::CogEstimate& passing_estimate() const { return cog_.estimate(); }
+  // The IMU sample the robot would give at motion time `t` following the motion as it is now,
+  // feet fixed: the orientation, and the specific force averaged over the `period` before t.
+  state::ImuSample imu_at(double t, double period);
 
   // Responds with the protocol read exactly (read_protocol, teacher.hpp) instead of the
   // interpreter's interpretation, and learns nothing: the sweep's `protocol` floor. nullptr: the
@@ -56,6 +78,12 @@ class FastStudio : public Studio {
   Result<interp::EpisodeEvent> frame(const std::vector<float>& press);
   // The session's keyframes to the interpreter (for the projection) after an edit.
   void keyframes_changed();
+  class Window;
+  // The IMU's pose at the posture q, its foot where it is at the zero posture (flat).
+  Eigen::Isometry3d imu_pose(std::span<const double> q);
+  // The IMU's samples at last - n period (n = count ... 0) following the motion `w`.
+  void imu_samples(const Window& w, double last, int count, double period,
+                   std::vector<state::ImuSample>& out);
 
   const robot::Description& robot_;
   interp::Interpreter interpreter_;
@@ -67,6 +95,18 @@ class FastStudio : public Studio {
   const Profile* protocol_ = nullptr;
   std::vector<float> baseline_;  // the soles carry the robot's weight
   std::vector<float> scratch_;
+  // Touching while playing: the estimator, the joint samples' noise, the foot kept on the floor
+  // (the link of the first sole patch, where it is at the zero posture), and the last play_to():
+  // whether the next touch is made while passing, the joints' and the CoG's velocity then.
+  state::CogEstimator cog_;
+  Rng playback_noise_;
+  int foot_ = -1;
+  Eigen::Isometry3d foot_standing_ = Eigen::Isometry3d::Identity();
+  std::vector<Eigen::Isometry3d> poses_;
+  std::vector<state::ImuSample> imu_;
+  bool passing_ = false;
+  std::vector<double> passing_velocity_;
+  Eigen::Vector3d passing_cog_ = Eigen::Vector3d::Zero();
   double clock_ = 0.0;
   std::uint64_t next_id_ = 1;       // of the examples taught
   std::uint64_t next_episode_ = 1;  // of the touches

@@ -1,6 +1,7 @@
 #pragma once
-// A simulated teacher is data: a profile file (JSON, "format": "tbt-teacher", "version": 1; the
-// fields are documented in teach/README.md) giving the target motion, the touch protocol (which
+// A simulated teacher is data: a profile file (JSON, "format": "tbt-teacher", "version": 2 (1 still
+// reads: version 2 added touches while the motion plays, a draft motion and velocity conditions);
+// the fields are documented in teach/README.md) giving the target motion, the touch protocol (which
 // sensors, pressed how hard and how long, mean which joint changes, possibly only in some
 // postures or keyframes, alone or in combination), the tolerance, the noise and a seed.
 //
@@ -9,6 +10,7 @@
 //   "limb.json:41: protocol.rules[3].sensors[0]: no sensor 's99.x' on robot 'm3neony'".
 #include <cstdint>
 #include <filesystem>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -20,7 +22,10 @@
 namespace tbt::teach {
 
 inline constexpr std::string_view kProfileFormat = "tbt-teacher";
-inline constexpr int kProfileVersion = 1;
+// 2: "playback" (touches while the motion plays), "target.draft" (the motion before teaching) and
+// "when.velocity" (a rule that holds only while the robot moves a joint one way). A version-1
+// file reads as before and may not use them.
+inline constexpr int kProfileVersion = 2;
 
 // How the size of a rule's change is chosen for one touch.
 enum class Magnitude {
@@ -36,8 +41,8 @@ enum class Magnitude {
   kToTarget,
 };
 
-// When a rule applies: every listed joint within its range and, if keyframes are listed, the
-// keyframe being developed among them. Empty: always.
+// When a rule applies: every listed joint within its range, every listed joint's velocity within
+// its range and, if keyframes are listed, the keyframe being developed among them. Empty: always.
 struct Condition {
   struct JointRange {
     int motor = -1;
@@ -45,8 +50,13 @@ struct Condition {
     double max = 1e300;
   };
   std::vector<JointRange> joints;
+  // rad/s: the joint's velocity at the touch instant in the motion as it plays (the robot going
+  // down or coming up); every velocity is 0 at a touch on the paused motion. Version 2.
+  std::vector<JointRange> velocity;
   std::vector<int> keyframes;  // indices into Profile::keyframes
-  bool holds(const std::vector<double>& posture, int keyframe) const;
+  // `velocity`: per motor, rad/s; empty: at rest (every joint 0).
+  bool holds(const std::vector<double>& posture, int keyframe,
+             std::span<const double> velocity = {}) const;
 };
 
 struct Rule {
@@ -104,6 +114,17 @@ struct TargetKeyframe {
   std::vector<double> posture;  // per motor, rad (joints not given hold the start posture)
 };
 
+// Where the teacher's touches happen (version 2; teach/README.md, "Touching while the motion
+// plays").
+struct Playback {
+  // false: at the paused keyframe instant (version 1's only way). true: the teacher plays the
+  // motion and touches the robot as it passes each target keyframe's instant; the playback stops
+  // at the touch, the response is applied there, the pedal teaches there, and every further
+  // press at that instant is made during a replay.
+  bool playing = false;
+  double lead = 0.5;  // s of playback before the touch instant (from 0 at the earliest)
+};
+
 struct Profile {
   std::string name;
   std::string description;
@@ -111,7 +132,11 @@ struct Profile {
   std::uint64_t seed = 1;
   double tolerance = 0.05;    // rad, per joint
   std::vector<double> start;  // per motor: the posture of the motion before teaching
+  // More keyframes of the motion before teaching, after the start's at 0 (version 2): a rough
+  // version the teacher refines, so that the motion already moves where it is touched.
+  std::vector<TargetKeyframe> draft;
   std::vector<TargetKeyframe> keyframes;
+  Playback playback;
   std::vector<Rule> rules;
   int superpose = 1;  // at most this many rules pressed together in one touch (disjoint sensors)
   Noise noise;
@@ -176,8 +201,9 @@ std::string_view to_string(Magnitude magnitude);
 std::string_view to_string(Judge judge);
 
 // What the protocol cannot express: for each keyframe, the joints whose target differs from the
-// previous keyframe's (or the start) by more than the tolerance in a direction no rule moves them
-// ("kf 3: m16.lShP -"). A teacher with gaps falls back on the sliders there.
+// previous keyframe's (or the start; with a draft, from the draft's posture at its instant) by
+// more than the tolerance in a direction no rule moves them ("kf 3: m16.lShP -"); conditions are
+// not looked at. A teacher with gaps falls back on the sliders there.
 std::vector<std::string> coverage_gaps(const Profile& profile, const robot::Description& robot);
 
 }  // namespace tbt::teach

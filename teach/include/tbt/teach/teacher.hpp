@@ -50,13 +50,27 @@ class Studio {
   // one is there. A teacher whose posture is already right (a hold) still makes its keyframe, or
   // the instant stays interpolated and moves when its neighbours change.
   virtual Result<void> keep_keyframe() = 0;
+
+  // Touching while the motion plays (Profile::playback): plays the motion from `lead` s before
+  // `time` (from 0 at the earliest) up to `time`, where the next touch() lands while the robot
+  // still moves; the playback stops at that touch, whose response is applied at `time` (the
+  // playhead is there, paused, afterwards). Returns the posture at `time` and each joint's
+  // velocity arriving there (rad/s, motor order): which way the robot was going. A touch after
+  // anything else is a touch on the paused motion. A studio that cannot (the running editor
+  // applies a touch only when paused) says so: kUnsupported.
+  struct Passing {
+    std::vector<double> posture;
+    std::vector<double> velocity;
+  };
+  virtual Result<Passing> play_to(double time, double lead);
 };
 
 struct TouchRecord {
   std::size_t index = 0;  // 0-based among the seen touches
   int keyframe = 0;
-  std::string rules;    // the rules pressed, joined by '+'
-  std::string sensors;  // the sensors actually pressed, joined by '+'
+  bool playing = false;  // made while the motion played (Profile::playback)
+  std::string rules;     // the rules pressed, joined by '+'
+  std::string sensors;   // the sensors actually pressed, joined by '+'
   bool misplaced = false;
   bool taught = false;
   std::string why;            // for a teaching: new, misplaced, wrong, small or large
@@ -116,9 +130,12 @@ Result<RunMetrics> run_teacher(const Profile& profile, const robot::Description&
 // joint ranges hold at `posture` (keyframe conditions count as holding: a reader of the touch
 // cannot know which keyframe the teacher is developing); a rule means its change × the mean
 // pressure of its sensors / nominal (`proportional`) or its change (`fixed`, and `to_target`: the
-// reader cannot know the target). Sensors no rule explains mean nothing. Within the joint limits.
+// reader cannot know the target). A velocity condition holds on `velocity` (per motor, rad/s:
+// how the robot was moving at the touch, which a reader of the touch sees; empty: at rest).
+// Sensors no rule explains mean nothing. Within the joint limits.
 std::vector<double> read_protocol(const Profile& profile, const robot::Description& robot,
-                                  std::span<const Press> presses, std::span<const double> posture);
+                                  std::span<const Press> presses, std::span<const double> posture,
+                                  std::span<const double> velocity = {});
 
 // Each sensor's neighbours (by distance between patch centres at the zero posture, within 6 cm,
 // nearest first, at most 3): where a finger lands when it misses.
