@@ -21,6 +21,7 @@
 #include "tbt/dds/shutdown.hpp"
 #include "tbt/dds/time.hpp"
 #include "tbt/interp/refine.hpp"
+#include "tbt/robot_io/cog_state.hpp"
 
 namespace tbt::editor {
 
@@ -31,6 +32,8 @@ namespace {
 // is lost when joint_states stop for this long.
 constexpr auto kProcessTimeout = std::chrono::milliseconds(3000);
 constexpr auto kRobotTimeout = std::chrono::milliseconds(1000);
+// The CoG estimate older than this is not shown (the page draws nothing, GET /api/state: null).
+constexpr auto kCogTimeout = std::chrono::milliseconds(1000);
 // Examples kept for the list (the oldest ids go first beyond it: memory stays bounded whatever
 // is published on rt/tbt/examples).
 constexpr std::size_t kExamplesKept = 100000;
@@ -168,8 +171,13 @@ Result<void> Editor::start() {
       topics::kImu, [this](const sensor_msgs::msg::dds_::Imu_& m, const auto& info) {
         if (from_robot(imu_source_, info, "imu")) on_imu(m);
       });
-  if (!ir || !pr || !er || !jr || !tr || !dr || !mr)
+  auto gr = participant_.make_reader(topics::kCogState,
+                                     [this](const tmsg::CogState_& g, const auto& info) {
+                                       if (from_cog_source(info)) on_cog_state(g);
+                                     });
+  if (!ir || !pr || !er || !jr || !tr || !dr || !mr || !gr)
     return make_error("cannot create the editor's readers");
+  cog_reader_ = std::move(*gr);
   imu_reader_ = std::move(*mr);
   interpretation_reader_ = std::move(*ir);
   pedal_reader_ = std::move(*pr);
@@ -299,6 +307,8 @@ json Editor::state_locked() {
           {"refused_interpretations", session_.refused_interpretations()},
           {"ignored_robot_samples", ignored_robot_samples_},
           {"refused_pedals", refused_pedals_},
+          {"refused_cog_states", refused_cog_states_},
+          {"ignored_cog_samples", ignored_cog_samples_},
           {"skipped_ticks", skipped_ticks_},
           {"control_priority", control_priority_},
           {"pending_teach", session_.pending_teach()},
@@ -325,7 +335,9 @@ json Editor::state_locked() {
 
 json Editor::state() {
   std::lock_guard<std::mutex> l(mutex_);
-  return state_locked();
+  json s = state_locked();
+  s["cog"] = cog_json_locked(Clock::now(), false);  // the `state` event leaves it out: see run()
+  return s;
 }
 
 json Editor::robot_json() const {
@@ -864,18 +876,32 @@ Result<json> Editor::edit_example(std::uint64_t id, ExampleAction action) {
 // joint_states would keep a lost robot "up" and feed the posture the page shows and teaches).
 bool Editor::from_robot(dds::SourceSelector& selector,
                         const eprosima::fastdds::dds::SampleInfo& info, const char* topic) {
+  return from_source(selector, info, topic, ignored_robot_samples_, "second_robot_source",
+                     last_ignored_report_);
+}
+
+// The CoG estimate is the interpreter's, listened to the same way: a second estimator (another
+// interpreter, a replay) would draw its CoG under this robot.
+bool Editor::from_cog_source(const eprosima::fastdds::dds::SampleInfo& info) {
+  return from_source(cog_source_, info, "cog_state", ignored_cog_samples_, "second_cog_source",
+                     last_cog_ignored_report_);
+}
+
+bool Editor::from_source(dds::SourceSelector& selector,
+                         const eprosima::fastdds::dds::SampleInfo& info, const char* topic,
+                         std::uint64_t& ignored, const char* key, Clock::time_point& last_report) {
   std::lock_guard<std::mutex> l(mutex_);
   const auto verdict = selector.offer(dds::writer_of(info), Clock::now());
   if (verdict != dds::SourceSelector::Verdict::kIgnored) return true;
-  ++ignored_robot_samples_;
-  if (Clock::now() - last_ignored_report_ >= std::chrono::seconds(1)) {
-    last_ignored_report_ = Clock::now();
+  ++ignored;
+  if (Clock::now() - last_report >= std::chrono::seconds(1)) {
+    last_report = Clock::now();
     const std::string what = std::string(topic) + " from a second source, " +
                              dds::describe(*selector.last_ignored()) + ", ignored (listening to " +
                              dds::describe(*selector.current()) + ")";
-    diagnostics_->set_value("second_robot_source", what);
+    diagnostics_->set_value(key, what);
     std::fprintf(stderr, "tbt-editor: %s; %llu samples so far\n", what.c_str(),
-                 static_cast<unsigned long long>(ignored_robot_samples_));
+                 static_cast<unsigned long long>(ignored));
   }
   return false;
 }
@@ -914,6 +940,75 @@ void Editor::on_imu(const sensor_msgs::msg::dds_::Imu_& m) {
   if (!known) return;
   imu_orientation_ = q.normalized();
   last_imu_ = Clock::now();
+}
+
+void Editor::on_cog_state(const tmsg::CogState_& m) {
+  auto why = robot_io::check_cog_state(m);
+  // The simulator's truth (frame "world", rt/tbt/sim/cog_truth) is never drawn: a real robot
+  // has none, and the page would show what no robot can know.
+  if (!why && m.header().frame_id() != robot_io::kOdomFrame) {
+    why = "header.frame_id: '" + m.header().frame_id() + "', not the estimate's '" +
+          robot_io::kOdomFrame + "'";
+  }
+  std::lock_guard<std::mutex> l(mutex_);
+  const auto now = Clock::now();
+  if (why) {
+    // Counted on diagnostics and in the state, said at most once a second; never shown.
+    ++refused_cog_states_;
+    diagnostics_->set_value("refused_cog_states", std::to_string(refused_cog_states_));
+    if (now - last_cog_report_ >= std::chrono::seconds(1)) {
+      last_cog_report_ = now;
+      const std::string what = "refused a cog_state sample: " + to_valid_utf8(*why);
+      diagnostics_->set_value("cog_state_refused", what);
+      std::fprintf(stderr, "tbt-editor: %s; %llu so far\n", what.c_str(),
+                   static_cast<unsigned long long>(refused_cog_states_));
+    }
+    return;
+  }
+  cog_ = m;
+  cog_received_ = now;
+  cog_sent_ = false;
+  cog_worst_ = std::max(cog_worst_, m.state());
+}
+
+namespace {
+const char* cog_state_name(std::uint8_t code) {
+  switch (code) {
+    case tbt_msgs::msg::COG_BALANCED:
+      return "balanced";
+    case tbt_msgs::msg::COG_OFF_BALANCE:
+      return "off_balance";
+    case tbt_msgs::msg::COG_FALLING:
+      return "falling";
+    default:
+      return "unknown";
+  }
+}
+// To 0.1 mm (or 0.1 mm/s): the page draws millimetres; 64 support points stay short.
+double tenth_mm(double v) {
+  return std::round(v * 1e4) / 1e4;
+}
+}  // namespace
+
+json Editor::cog_json_locked(Clock::time_point now, bool worst) const {
+  if (!cog_ || now - cog_received_ > kCogTimeout) return json();
+  const tmsg::CogState_& m = *cog_;
+  json support = json::array();
+  for (const auto& p : m.support()) support.push_back({tenth_mm(p.x()), tenth_mm(p.y())});
+  json j = {{"frame", m.header().frame_id()},
+            {"stamp", dds::to_seconds(m.header().stamp())},
+            {"age", std::chrono::duration<double>(now - cog_received_).count()},
+            {"position",
+             {tenth_mm(m.position().x()), tenth_mm(m.position().y()), tenth_mm(m.position().z())}},
+            {"velocity",
+             {tenth_mm(m.velocity().x()), tenth_mm(m.velocity().y()), tenth_mm(m.velocity().z())}},
+            {"capture_point", {tenth_mm(m.capture_point().x()), tenth_mm(m.capture_point().y())}},
+            {"support", support},
+            {"support_margin", tenth_mm(m.support_margin())},
+            {"capture_margin", tenth_mm(m.capture_margin())},
+            {"state", cog_state_name(m.state())}};
+  if (worst) j["worst_state"] = cog_state_name(std::max(cog_worst_, m.state()));
+  return j;
 }
 
 json Editor::base_pose_locked(Clock::time_point now) const {
@@ -1096,10 +1191,20 @@ void Editor::run() {
           if (json base = base_pose_locked(now); !base.is_null()) joints["base"] = std::move(base);
           events_.publish("joints", to_text(joints));
         }
+        // The CoG estimate (100 Hz from the interpreter): the latest, when a new one came, with
+        // the most severe state since the last event (a fall flagged for 30 ms is not missed).
+        if (!cog_sent_) {
+          if (json cog = cog_json_locked(now, true); !cog.is_null())
+            events_.publish("cog", to_text(cog));
+        }
         json p = json::array();
         for (float x : tactile_peak_) p.push_back(std::round(x * 1000.0F) / 1000.0F);
         events_.publish("tactile", to_text({{"pressure", p}}));
         std::fill(tactile_peak_.begin(), tactile_peak_.end(), 0.0F);
+      }
+      if (ticks % events_every == 0) {  // with or without a page: a later one starts afresh
+        cog_sent_ = true;
+        cog_worst_ = 0;
       }
     }
     (void)autosave_if_due(false);                 // a failure is in last_error; requests answer it

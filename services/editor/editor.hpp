@@ -144,6 +144,20 @@ class Editor {
   void on_example(const tbt_msgs::msg::dds_::TeachingExample_& e);
   bool from_robot(dds::SourceSelector& selector, const eprosima::fastdds::dds::SampleInfo& info,
                   const char* topic);
+  // The same rule for the interpreter's CoG estimate: one writer at a time, the others counted
+  // (ignored_cog_samples) and named on diagnostics (second_cog_source).
+  bool from_cog_source(const eprosima::fastdds::dds::SampleInfo& info);
+  // Both: whether `info`'s writer is the one `selector` listens to; else counted in `ignored`
+  // and named on diagnostics under `key` (at most once a second, `last_report`).
+  bool from_source(dds::SourceSelector& selector, const eprosima::fastdds::dds::SampleInfo& info,
+                   const char* topic, std::uint64_t& ignored, const char* key,
+                   Clock::time_point& last_report);
+  // A sample of rt/tbt/cog_state: checked whole (robot_io::check_cog_state, and its frame must
+  // be the estimate's, "odom"), kept as the latest; a refused one is counted and never shown.
+  void on_cog_state(const tbt_msgs::msg::dds_::CogState_& m);
+  // The latest estimate for the page and the API (null when none came in the last second);
+  // `worst` adds the most severe state since the last `cog` event.
+  json cog_json_locked(Clock::time_point now, bool worst) const;
   void on_joint_states(const sensor_msgs::msg::dds_::JointState_& s);
   void on_tactile(const tbt_msgs::msg::dds_::TactileFrame_& t);
   void on_imu(const sensor_msgs::msg::dds_::Imu_& m);
@@ -152,7 +166,7 @@ class Editor {
   // and y at 0. Null while the IMU or the joints are not known.
   json base_pose_locked(Clock::time_point now) const;
   void on_diagnostics(const tbt_msgs::msg::dds_::Diagnostics_& d, const dds::ParticipantKey& from);
-  json state_locked();
+  json state_locked();  // all but the CoG (state() adds it; the page has the `cog` event)
   json health_locked(Clock::time_point now) const;
   void publish_state_locked();
   void publish_motion_locked();
@@ -204,6 +218,17 @@ class Editor {
   dds::SourceSelector tactile_source_{std::chrono::seconds(1)};
   std::uint64_t ignored_robot_samples_ = 0;
   std::uint64_t refused_pedals_ = 0;  // pedal samples from the bus whose source is not a name
+  // The interpreter's CoG estimate (rt/tbt/cog_state): the latest accepted sample, when it came,
+  // whether the page has had it, the most severe state since the last event (COG_*), and what
+  // was refused or ignored.
+  dds::SourceSelector cog_source_{std::chrono::seconds(1)};
+  std::optional<tbt_msgs::msg::dds_::CogState_> cog_;
+  Clock::time_point cog_received_{};
+  bool cog_sent_ = true;
+  std::uint8_t cog_worst_ = 0;
+  std::uint64_t refused_cog_states_ = 0;
+  std::uint64_t ignored_cog_samples_ = 0;
+  Clock::time_point last_cog_report_{}, last_cog_ignored_report_{};
   Clock::time_point last_ignored_report_{};
   std::optional<Eigen::Quaterniond> imu_orientation_;  // world <- IMU frame
   Clock::time_point last_imu_{};
@@ -230,6 +255,7 @@ class Editor {
   ReaderOf<decltype(topics::kTactile)> tactile_reader_;
   ReaderOf<decltype(topics::kImu)> imu_reader_;
   ReaderOf<decltype(topics::kDiagnostics)> diagnostics_reader_;
+  ReaderOf<decltype(topics::kCogState)> cog_reader_;
   std::unique_ptr<dds::DiagnosticsPublisher> diagnostics_;
 };
 

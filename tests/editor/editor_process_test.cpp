@@ -742,3 +742,88 @@ TEST_F(EditorProcess, ASecondRobotSourceIsIgnoredAndCounted) {
   auto st = state();
   EXPECT_TRUE(st["health"]["robot"].get<bool>());
 }
+
+// The interpreter's CoG estimate (rt/tbt/cog_state) reaches the page's event stream and the state
+// checked: a sample check_cog_state refuses, or one in the simulator's truth's frame ("world"),
+// is counted and never shown; a second estimator is ignored and counted; an estimate that stops
+// is gone from the state after a second. The test is the only estimator here (no interpreter).
+TEST_F(EditorProcess, TheCogEstimateIsCheckedShownFromOneSourceAndGoesStale) {
+  namespace tmsg = tbt_msgs::msg::dds_;
+  auto first = client_->participant().make_writer(tbt::topics::kCogState);
+  auto second = client_->participant().make_writer(tbt::topics::kCogState);
+  ASSERT_TRUE(first && second);
+  ASSERT_TRUE((*first)->wait_for_matched(1, std::chrono::seconds(10)));
+  ASSERT_TRUE((*second)->wait_for_matched(1, std::chrono::seconds(10)));
+  auto sample = [](double height, const char* frame, std::uint8_t state) {
+    tmsg::CogState_ m;
+    m.header().stamp(tbt::dds::stamp_now());
+    m.header().frame_id(frame);
+    m.position().x(0.01);
+    m.position().z(height);
+    m.velocity().x(0.2);
+    m.capture_point().x(0.01 + 0.2 / std::sqrt(9.80665 / height));
+    for (auto [x, y] : {std::pair{-0.04, -0.07}, {0.06, -0.07}, {0.06, 0.07}, {-0.04, 0.07}}) {
+      geometry_msgs::msg::dds_::Point_ p;
+      p.x(x);
+      p.y(y);
+      m.support().push_back(p);
+    }
+    m.support_margin(0.05);
+    m.capture_margin(0.03);
+    m.state(state);
+    return m;
+  };
+  std::atomic<bool> stop{false}, rival{false};
+  std::thread estimator([&] {  // 50 Hz from the first writer; the rest is what may not show
+    int k = 0;
+    while (!stop) {
+      (void)(*first)->write(sample(0.26, "odom", tbt_msgs::msg::COG_BALANCED));
+      auto bad = sample(0.5, "odom", tbt_msgs::msg::COG_FALLING);
+      const int kind = k++ % 4;
+      if (kind == 0) bad.position().x(std::nan(""));
+      if (kind == 1) bad.header().frame_id("world");  // the simulator's truth
+      if (kind == 2) bad.state(7);
+      if (kind == 3) bad.support().resize(65);
+      (void)(*first)->write(bad);
+      if (rival) (void)(*second)->write(sample(0.4, "odom", tbt_msgs::msg::COG_FALLING));
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  });
+  // The first writer is listened to once heard; the second speaks from then on, and is ignored.
+  const bool heard = api_->wait_state([](const json& s) { return !s["cog"].is_null(); });
+  rival = true;
+  const bool counted = api_->wait_state([](const json& s) {
+    return s["refused_cog_states"].get<std::uint64_t>() >= 20 &&
+           s["ignored_cog_samples"].get<std::uint64_t>() >= 10 && !s["cog"].is_null();
+  });
+  auto events = api_->read_events([](const auto& ev) {
+    return std::count_if(ev.begin(), ev.end(), [](const auto& e) { return e.type == "cog"; }) >= 20;
+  });
+  auto st = state();
+  stop = true;
+  estimator.join();
+  ASSERT_TRUE(heard) << "no cog in the state";
+  ASSERT_TRUE(counted) << st.dump();
+  EXPECT_EQ(st["cog"]["frame"], "odom");
+  EXPECT_EQ(st["cog"]["state"], "balanced");
+  EXPECT_NEAR(st["cog"]["position"][2].get<double>(), 0.26, 1e-4);
+  EXPECT_EQ(st["cog"]["support"].size(), 4U);
+  EXPECT_LT(st["cog"]["age"].get<double>(), 1.0);
+  int cog_events = 0;
+  for (const auto& e : events) {
+    if (e.type == "state") {
+      EXPECT_FALSE(e.data.contains("cog")) << "the state event leaves it out";
+    }
+    if (e.type != "cog") continue;
+    ++cog_events;
+    EXPECT_NEAR(e.data["position"][2].get<double>(), 0.26, 1e-4)
+        << "a refused or ignored sample reached the page: " << e.data.dump();
+    EXPECT_EQ(e.data["state"], "balanced");
+    EXPECT_EQ(e.data["worst_state"], "balanced");
+    EXPECT_NEAR(e.data["velocity"][0].get<double>(), 0.2, 1e-4);
+  }
+  EXPECT_GE(cog_events, 20);
+  EXPECT_TRUE(
+      api_->wait_state([](const json& s) { return s["cog"].is_null(); }, std::chrono::seconds(5)))
+      << "an estimate that stopped is still shown: " << state()["cog"].dump();
+}

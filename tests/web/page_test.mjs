@@ -4,8 +4,9 @@
 // first motion over the API): the robot is drawn, play moves it, pause stops it, a click on the
 // head lights its sensor, pedal (space) + slider + release teaches the shown touch, the same
 // click later moves the neck as taught, undo restores it, the taught example is listed and
-// disabled with a click, the robot is drawn at the editor's base pose and Stand up resets it, and
-// a lost interpreter shows the banner. A screenshot of
+// disabled with a click, the robot is drawn at the editor's base pose and Stand up resets it, the
+// CoG estimate is drawn under the robot and a push that throws it over is flagged "falling", and
+// a lost interpreter shows the banner (and the estimate goes). A screenshot of
 // each step goes to --out.
 //
 // node page_test.mjs --sim EXE --interpreter EXE --editor EXE --port N --out DIR --web DIR
@@ -250,6 +251,34 @@ async function run() {
   const [cx, cy, cz] = scene.com;
   check(Math.abs(cx) < 0.06 && Math.abs(cy) < 0.06 && cz > 0.1 && cz < 0.4,
     `the centre of mass is drawn over the feet (${scene.com.map((v) => v.toFixed(3)).join(', ')})`);
+  // The CoG estimate (tbt-interpreter's rt/tbt/cog_state, relayed by the editor): drawn on the
+  // floor with its support polygon under the drawn soles, balanced with a positive margin.
+  const cogStanding = await onPage('the CoG estimate drawn under the robot, balanced', () => {
+    const i = window.tbt.cogInfo();
+    return i.shown === 'balanced' && i.drawn && i.drawn.visible && i.last.support_margin > 0 ? i : false;
+  }, null, 15);
+  const cogDrawn = cogStanding.drawn;
+  check(cogDrawn.support.length >= 3 && cogDrawn.misfit < 0.01,
+    `the estimate's support polygon (${cogDrawn.support.length} points) lies under the drawn soles (their centroids ${(cogDrawn.misfit * 1000).toFixed(1)} mm apart)`);
+  const insidePolygon = (p, poly) => poly.every((a, k) => {
+    const b = poly[(k + 1) % poly.length];
+    return (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) >= 0;   // counter-clockwise
+  });
+  check(insidePolygon(cogDrawn.cog, cogDrawn.support) && insidePolygon(cogDrawn.capture, cogDrawn.support),
+    `the CoG's projection and the capture point are drawn inside it (${cogDrawn.cog.map((v) => v.toFixed(3)).join(', ')})`);
+  check(cogStanding.readout.text === 'balanced' && /^margin [1-9]\d* mm · height \d+ mm · speed 0\.0\d m\/s$/.test(cogStanding.readout.numbers),
+    `the readout: "${cogStanding.readout.text}", "${cogStanding.readout.numbers}"`);
+  const apiCog = (await api('GET', '/api/state')).cog;
+  check(apiCog && apiCog.frame === 'odom' && apiCog.state === 'balanced' && apiCog.support_margin > 0 && apiCog.support.length >= 3,
+    `GET /api/state has the estimate (${apiCog && apiCog.state}, margin ${apiCog && (apiCog.support_margin * 1000).toFixed(0)} mm, ${apiCog && apiCog.support.length} support points)`);
+  await page.uncheck('#show-cog');
+  await onPage('the CoG drawing hidden by its toggle (the readout stays)', () => {
+    const i = window.tbt.cogInfo();
+    return i.drawn && !i.drawn.visible && i.readout.state === 'balanced';
+  });
+  check(await page.evaluate(() => localStorage.getItem('tbt.showCog')) === '0', 'the toggle is kept for the next load');
+  await page.check('#show-cog');
+  await onPage('the CoG drawn again', () => window.tbt.cogInfo().drawn.visible);
   const sliders = await page.locator('[data-testid^="slider-"]').count();
   check(sliders === names.length, `a slider per joint (${sliders})`);
   const limbs = await page.locator('#sliders details.limb > summary').allTextContents();
@@ -764,6 +793,58 @@ async function run() {
     `after Stand up the root is at its standing height again (z ${afterStand.root.position[2].toFixed(3)} m)`);
   await screenshot('stood_up');
 
+  // --- 8g. a push throws the robot over: the page says FALLING from the estimate, then balanced
+  // lying once it rests ---
+  const still = await onPage('the robot standing still, the estimate balanced', () => {
+    const i = window.tbt.cogInfo();
+    return i.shown === 'balanced' && Math.hypot(...i.last.velocity) < 0.02 && i.tilt !== null && i.tilt < 5 ? i : false;
+  }, null, 15);
+  // The fall is over within a second, sooner than a screenshot comes back on a loaded machine:
+  // the page's frames are recorded as the browser composites them (CDP screencast, each stamped),
+  // and the first one drawn while the page said FALLING is kept.
+  const cdp = await context.newCDPSession(page);
+  const frames = [];
+  cdp.on('Page.screencastFrame', (f) => {
+    frames.push({ data: f.data, t: f.metadata.timestamp * 1000 });
+    cdp.send('Page.screencastFrameAck', { sessionId: f.sessionId }).catch(() => {});
+  });
+  await cdp.send('Page.startScreencast', { format: 'png' });
+  const upBack = robot.sensors.find((x) => x.name === 's43.upBack').id;
+  const pushed = Date.now();
+  await api('POST', '/api/touch', { sensor: upBack, force: 15, duration: 0.4 });   // the simulator's finger
+  const fall = await onPage('the page to say FALLING (the estimate)', () => {
+    const i = window.tbt.cogInfo();
+    return i.shown === 'falling' && i.readout.state === 'falling' ? i : false;
+  }, null, 10);
+  const fallEnd = await onPage('the fall flag to go once the estimate stops saying so', (t) => {
+    const i = window.tbt.cogInfo();
+    return i.fallEndedAt > t ? i.fallEndedAt : false;
+  }, fall.fallShownAt, 15);
+  await until('the frames drawn until then', () => frames.some((f) => f.t > fallEnd), 10, 50).catch((e) => log(e.message));
+  await cdp.send('Page.stopScreencast');
+  await cdp.detach();
+  const during = frames.filter((f) => f.t > fall.fallShownAt + 30 && f.t < fallEnd - 30).sort((a, b) => a.t - b.t);
+  ++shot;
+  const fallFile = path.join(opt.out, `${String(shot).padStart(2, '0')}_cog_falling_${SIZES[0][0]}x${SIZES[0][1]}.png`);
+  if (during.length) fs.writeFileSync(fallFile, Buffer.from(during[0].data, 'base64'));
+  else await page.screenshot({ path: fallFile });
+  log(`the page said FALLING ${((fall.fallShownAt - pushed) / 1000).toFixed(2)} s after the touch was sent, for ` +
+    `${((fallEnd - fall.fallShownAt) / 1000).toFixed(2)} s; ${during.length} of ${frames.length} frames recorded drawn then; ` +
+    (during.length ? `screenshot ${fallFile}: the frame at +${((during[0].t - fall.fallShownAt) / 1000).toFixed(2)} s`
+      : `none: screenshot ${fallFile} after it`));
+  check(fall.readout.text === 'FALLING' && fall.drawn.visible && fall.drawn.color === '#d0191f',
+    `the page flags the fall: "${fall.readout.text}" (${fall.readout.numbers}), the drawing red`);
+  check(fall.fallTilt !== null && fall.fallTilt < 45,
+    `said while the drawn trunk was tilted ${fall.fallTilt.toFixed(1)}° (before the simulator's 45° "fallen": from the estimate, not the tilt)`);
+  const lying = await onPage('the robot at rest after the fall: balanced, lying', () => {
+    const i = window.tbt.cogInfo();
+    return i.shown === 'balanced' && i.tilt > 60 && Math.hypot(...i.last.velocity) < 0.02 ? i : false;
+  }, null, 15);
+  check(lying.seen.falling > still.seen.falling && lying.readout.text === 'balanced, lying' && lying.last.support_margin > 0,
+    `at rest: "${lying.readout.text}" (${lying.readout.numbers}); ${lying.seen.falling - still.seen.falling} events said falling`);
+  check(lying.drawn.misfit < 0.02, `lying, the estimate's support is still under the drawn body (centroids ${(lying.drawn.misfit * 1000).toFixed(1)} mm apart)`);
+  await screenshot('cog_lying');
+
   // --- 9. a lost interpreter shows the banner ---
   interpreter.expectedExit = true;
   interpreter.kill('SIGKILL');
@@ -771,6 +852,13 @@ async function run() {
     const b = document.querySelector('#banner');
     return !b.hidden && b.dataset.lost.split(',').includes('interpreter');
   }, null, 15);
+  // ... and its CoG estimate is gone: nothing drawn, the readout says so.
+  const gone = await onPage('the CoG estimate gone with the interpreter', () => {
+    const i = window.tbt.cogInfo();
+    return i.shown === null && i.readout.state === 'none' && !(i.drawn && i.drawn.visible) ? i : false;
+  }, null, 10);
+  check(/^no estimate/.test(gone.readout.text), `the readout: "${gone.readout.text}" (${gone.readout.numbers})`);
+  check((await api('GET', '/api/state')).cog === null, 'GET /api/state: cog null once no estimate came for a second');
   await screenshot('interpreter_lost');
   check(pageErrors.length === 0, `no uncaught errors in the page (${pageErrors.join('; ')})`);
 }

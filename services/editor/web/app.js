@@ -185,6 +185,80 @@ function onJoints(j) {
   if (view) view.setJoints(j.position, j.base);
 }
 
+// ---- the CoG estimate: the readout, and the drawing in the 3D view ---------------------------
+
+// The interpreter's estimate (rt/tbt/cog_state), relayed by the editor as the `cog` event at
+// ~20 Hz with the most severe state since the last one. Shown while the last one is at most
+// COG_STALE_MS old; "falling" is held COG_FALL_HOLD_MS past its last sample, so a fall (half a
+// second from the first sample to the floor) is seen, and the bounce at the impact is one flag. Only the estimate: never the simulator's truth, never the tilt.
+const COG_STALE_MS = 1000;
+const COG_FALL_HOLD_MS = 1000;
+const COG_TEXT = { balanced: 'balanced', off_balance: 'off balance', falling: 'FALLING', unknown: 'unknown' };
+const cog = { last: null, at: 0, fallingUntil: 0, fallTilt: null, fallShownAt: null, fallEndedAt: null, seen: { unknown: 0, balanced: 0, off_balance: 0, falling: 0 }, shown: null, events: 0 };
+
+function onCog(c) {
+  const now = performance.now();
+  cog.last = c;
+  cog.at = now;
+  cog.events += 1;
+  cog.seen[c.worst_state || c.state] = (cog.seen[c.worst_state || c.state] || 0) + 1;
+  if (c.state === 'falling' || c.worst_state === 'falling') {
+    // The drawn trunk's tilt when the estimate began to say so (for the test: it is no tilt rule).
+    if (cog.shown !== 'falling') cog.fallTilt = baseTiltDeg();
+    cog.fallingUntil = now + COG_FALL_HOLD_MS;
+  }
+  showCog();
+}
+
+// The drawn root's tilt (degrees) from the joints event's base pose, or null.
+function baseTiltDeg() {
+  const q = lastJoints && lastJoints.base && lastJoints.base.orientation;
+  if (!q) return null;
+  const [x, y] = q, up = 1 - 2 * (x * x + y * y);   // the root's z axis, its vertical component
+  return Math.acos(Math.max(-1, Math.min(1, up))) * 180 / Math.PI;
+}
+
+function showCog() {
+  const now = performance.now();
+  const c = cog.last && now - cog.at <= COG_STALE_MS ? cog.last : null;
+  const state = !c ? null : now < cog.fallingUntil ? 'falling' : c.state;
+  const box = $('cog-readout');
+  if (!c) {
+    $('cog-state').textContent = 'no estimate';
+    $('cog-none').textContent = cog.last ? 'none in the last second' : 'none yet (rt/tbt/cog_state)';
+  } else {
+    // Lying still: balanced on its side or back. Only a label: falling is the estimate's alone.
+    const tilt = baseTiltDeg();
+    $('cog-state').textContent = COG_TEXT[state] + (state === 'balanced' && tilt !== null && tilt > 60 ? ', lying' : '');
+    const mm = (m) => `${m < 0 ? '−' : ''}${Math.abs(m * 1000).toFixed(0)} mm`;
+    $('cog-margin').textContent = mm(c.support_margin);
+    $('cog-height').textContent = mm(c.position[2]);
+    $('cog-speed').textContent = `${Math.hypot(...c.velocity).toFixed(2)} m/s`;
+  }
+  box.dataset.state = state || 'none';
+  // When "falling" came and went (wall clock, for the test to find the frames that show it).
+  if (state === 'falling' && cog.shown !== 'falling') cog.fallShownAt = Date.now();
+  if (state !== 'falling' && cog.shown === 'falling') cog.fallEndedAt = Date.now();
+  cog.shown = state;
+  if (view) view.setCog(c, state);
+}
+
+function setupCog() {
+  const on = localStorage.getItem('tbt.showCog') !== '0';
+  $('show-cog').checked = on;
+  $('show-cog').onchange = () => {
+    localStorage.setItem('tbt.showCog', $('show-cog').checked ? '1' : '0');
+    if (view) view.setCogEnabled($('show-cog').checked);
+  };
+  showCog();
+  // An estimate that stops coming goes away after COG_STALE_MS (and a held fall ends).
+  setInterval(() => {
+    const now = performance.now();
+    const stale = cog.last && cog.shown !== null && now - cog.at > COG_STALE_MS;
+    if (stale || (cog.shown === 'falling' && now >= cog.fallingUntil)) showCog();
+  }, 200);
+}
+
 // ---- the skin: colours, hover, the touch's live pressure -------------------------------------
 
 let hovered = { map: null, view: null };   // the sensor under the pointer in the map / the 3D view
@@ -594,6 +668,8 @@ async function loadView() {
     timing.viewBuilt = performance.now();
     if (lastJoints) view.setJoints(lastJoints.position, lastJoints.base);
     if (pressure.length) view.setPressure(pressure);
+    view.setCogEnabled($('show-cog').checked);
+    showCog();
   } catch (e) {
     $('view').textContent = `The 3D view needs WebGL: ${e.message}`;
   }
@@ -637,6 +713,7 @@ async function main() {
   setupTouch();
   setupKeys();
   setupControls();
+  setupCog();
   onState(await api.get('/api/state'));
   await refreshMotion();
   refreshCounters();
@@ -646,6 +723,7 @@ async function main() {
     state: (s) => { window.tbt.stateCount += 1; onState(s); },
     joints: onJoints,
     tactile: onTactile,
+    cog: onCog,
     interpretation: onInterpretation,
     motion: () => refreshMotion(),
     counters: () => refreshCounters(),
@@ -680,6 +758,16 @@ window.tbt = {
   motion: () => motion,
   robot: () => info,
   examples: () => [...examples.values()],
+  // The CoG estimate: the last `cog` event, the state shown (null: nothing), how many events of
+  // each (worst) state came, the readout's text, and what the 3D view drew.
+  cogInfo: () => ({
+    last: cog.last, age: cog.last ? (performance.now() - cog.at) / 1000 : null, shown: cog.shown,
+    seen: { ...cog.seen }, events: cog.events, tilt: baseTiltDeg(), fallTilt: cog.fallTilt, fallShownAt: cog.fallShownAt, fallEndedAt: cog.fallEndedAt,
+    readout: { state: $('cog-readout').dataset.state, text: $('cog-state').textContent,
+      numbers: $('cog-readout').dataset.state === 'none' ? $('cog-none').textContent
+        : `margin ${$('cog-margin').textContent} · height ${$('cog-height').textContent} · speed ${$('cog-speed').textContent}` },
+    drawn: view ? view.cogInfo() : null,
+  }),
 };
 
 main().catch((e) => {

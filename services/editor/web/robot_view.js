@@ -1,5 +1,7 @@
 // The robot in 3D: one three.js object per URDF link, posed from the measured joint angles, the
-// skin patches on their links coloured by pressure, and the centre of mass projected on the floor.
+// skin patches on their links coloured by pressure, the centre of mass projected on the floor, and
+// the interpreter's CoG estimate on the floor under it (support polygon, CoG, velocity, capture
+// point).
 // Frames are the URDF's (z up, metres); the camera's up is z so no axis swapping is needed.
 // three.js as bundled by `npm ci` from three_parts.js (only the parts used here).
 import * as THREE from './vendor/three.js';
@@ -7,6 +9,14 @@ import { pressureColor, PRESSED } from './skin_map.js';
 
 const BODY = new THREE.Color(0.8, 0.8, 0.8);
 const HOME = { position: [0.9, 0.5, 0.7], target: [0, 0, 0.24] };   // above the head: its top is touchable
+
+// The CoG estimate's drawing (rt/tbt/cog_state through the editor's `cog` event).
+export const COG_COLORS = { balanced: 0x1f9d45, off_balance: 0xe69a00, falling: 0xd0191f, unknown: 0x7a8594 };
+const COG_ARROW_SCALE = 0.3;   // m of arrow per m/s of horizontal velocity
+const COG_ARROW_MAX = 0.3;     // m: the longest arrow (1 m/s); the readout says the speed
+const COG_ARROW_MIN = 0.004;   // m: shorter (13 mm/s) is standing still: no arrow
+const SUPPORT_MAX = 64;        // CogState_.support holds at most this many points
+const SUPPORT_BAND = 0.005;    // m: the estimator's band (corners this close to the lowest carry)
 
 const v3 = (a) => new THREE.Vector3(a[0], a[1], a[2]);
 const rpyQuat = (rpy) => new THREE.Quaternion().setFromEuler(new THREE.Euler(rpy[0], rpy[1], rpy[2], 'ZYX'));
@@ -69,6 +79,7 @@ export class RobotView {
     this.scene.add(this.base);
     this.build();
     this.buildCom();
+    this.buildCog();
     this.feet = this.findFeet();
     this.placeBase();
 
@@ -154,6 +165,134 @@ export class RobotView {
     this.com = new THREE.Vector3();
   }
 
+  // The CoG estimate's pieces, on the floor: the support polygon (a translucent fill and its
+  // outline), the CoG's ground projection (a ring with a dot), its horizontal velocity (a flat
+  // arrow), the capture point (a diamond). All but the fill are drawn over the robot (no depth
+  // test): the feet and, when it lies, the body would hide them; the fill stays under the body, a
+  // tint of the floor between the feet. Buffers sized once, updated in place.
+  buildCog() {
+    const mat = (opacity, depthTest = false) => new THREE.MeshBasicMaterial({ color: COG_COLORS.unknown, side: THREE.DoubleSide,
+      transparent: true, opacity, depthTest, depthWrite: false });
+    const sized = (n) => new THREE.BufferGeometry().setFromPoints(Array.from({ length: n }, () => new THREE.Vector3()));
+    const overlay = (o, order) => { o.frustumCulled = false; o.renderOrder = order; return o; };
+    this.cogGroup = new THREE.Object3D();
+    this.cogGroup.visible = false;
+    this.cogFill = overlay(new THREE.Mesh(sized(3 * SUPPORT_MAX), mat(0.25, true)), 10);
+    this.cogOutline = overlay(new THREE.Line(sized(SUPPORT_MAX + 1), new THREE.LineBasicMaterial({
+      color: COG_COLORS.unknown, depthTest: false, depthWrite: false, transparent: true })), 11);
+    this.cogArrow = overlay(new THREE.Mesh(sized(9), mat(0.9)), 12);
+    this.cogMarker = overlay(new THREE.Mesh(new THREE.RingGeometry(0.013, 0.019, 32), mat(0.95)), 13);
+    this.cogDot = overlay(new THREE.Mesh(new THREE.RingGeometry(0, 0.005, 16), mat(0.95)), 13);
+    this.cogCapture = overlay(new THREE.Mesh(new THREE.RingGeometry(0.007, 0.012, 4), mat(0.95)), 13);
+    this.cogGroup.add(this.cogFill, this.cogOutline, this.cogArrow, this.cogMarker, this.cogDot, this.cogCapture);
+    this.scene.add(this.cogGroup);
+    this.cogData = null;       // the last estimate given (the editor's `cog` event), or null
+    this.cogState = 'unknown'; // the state its colours show
+    this.cogEnabled = true;    // the page's toggle
+    this.cogDrawn = null;      // what was drawn, in the scene's frame (for info())
+  }
+
+  // The estimate to draw (null: none, or older than the page shows) and the state to colour it
+  // by (the page may hold "falling" a moment past the last falling sample).
+  setCog(cog, state) {
+    this.cogData = cog;
+    this.cogState = state || (cog && cog.state) || 'unknown';
+    this.placeCog();
+  }
+
+  setCogEnabled(on) {
+    this.cogEnabled = on;
+    this.placeCog();
+  }
+
+  // Where the estimate goes in the scene. Its frame (odom) has the scene's axes: both are the
+  // IMU's orientation with the floor at z = 0 (the editor poses the root with the same IMU
+  // orientation, and the estimator turns its kinematics by it). Only x-y differ: odom's origin is
+  // where leg odometry started, the scene's root is at x = y = 0. The estimator builds its support
+  // polygon from the same collision boxes at the same joint angles, moved with its CoM (the hull's
+  // offset from the CoM is kinematic), so translating odom x-y to put the estimate's CoM on the CoM
+  // this view computes (same URDF masses, same pose) puts its support polygon under the drawn soles
+  // exactly, up to the few milliseconds between the two samples. Matching the polygons' centroids
+  // instead would jump by centimetres whenever a corner crosses the 5 mm support band on one side
+  // and not the other (a heel lifting); the CoM moves smoothly. A robot without masses: the
+  // centroids after all. info().cog.misfit says how far the estimate's support sits from the drawn.
+  placeCog() {
+    const c = this.cogData;
+    this.cogGroup.visible = Boolean(c) && this.cogEnabled;
+    this.dirty = true;
+    if (!c) { this.cogDrawn = null; return; }
+    let dx = this.com.x - c.position[0], dy = this.com.y - c.position[1];
+    if (!this.hasMass) {
+      const drawn = polygonCentroid(this.drawnSupport()), est = polygonCentroid(c.support);
+      if (drawn && est) { dx = drawn[0] - est[0]; dy = drawn[1] - est[1]; }
+    }
+    const color = COG_COLORS[this.cogState] ?? COG_COLORS.unknown;
+    for (const o of [this.cogFill, this.cogOutline, this.cogArrow, this.cogMarker, this.cogDot, this.cogCapture]) o.material.color.setHex(color);
+    const Z = 0.002;   // just above the floor grid
+    const pts = c.support.slice(0, SUPPORT_MAX).map(([x, y]) => [x + dx, y + dy]);
+    // The fill: a fan of triangles from the polygon's mean (it is convex); 1-2 points: none.
+    const fill = this.cogFill.geometry.attributes.position;
+    const mx = pts.reduce((a, p) => a + p[0], 0) / (pts.length || 1), my = pts.reduce((a, p) => a + p[1], 0) / (pts.length || 1);
+    let v = 0;
+    if (pts.length >= 3) {
+      pts.forEach((p, i) => {
+        const q = pts[(i + 1) % pts.length];
+        fill.setXYZ(v++, mx, my, Z); fill.setXYZ(v++, p[0], p[1], Z); fill.setXYZ(v++, q[0], q[1], Z);
+      });
+    }
+    fill.needsUpdate = true;
+    this.cogFill.geometry.setDrawRange(0, v);
+    const line = this.cogOutline.geometry.attributes.position;
+    pts.forEach((p, i) => line.setXYZ(i, p[0], p[1], Z));
+    if (pts.length) line.setXYZ(pts.length, pts[0][0], pts[0][1], Z);   // closed
+    line.needsUpdate = true;
+    this.cogOutline.geometry.setDrawRange(0, pts.length > 1 ? pts.length + 1 : 0);
+    const gx = c.position[0] + dx, gy = c.position[1] + dy;
+    this.cogMarker.position.set(gx, gy, Z);
+    this.cogDot.position.set(gx, gy, Z);
+    this.cogCapture.position.set(c.capture_point[0] + dx, c.capture_point[1] + dy, Z);
+    // The velocity arrow: a flat shaft and head in the floor, from the CoG's projection.
+    const [vx, vy] = c.velocity, speed = Math.hypot(vx, vy);
+    const len = Math.min(COG_ARROW_MAX, speed * COG_ARROW_SCALE);
+    const arrow = this.cogArrow.geometry.attributes.position;
+    if (len >= COG_ARROW_MIN) {
+      const ux = vx / speed, uy = vy / speed, nx = -uy, ny = ux;   // along, across
+      const head = Math.min(0.03, len * 0.5), w = 0.004, hw = 0.012;
+      const at = (a, b) => [gx + ux * a + nx * b, gy + uy * a + ny * b, Z];
+      const s0 = 0;   // from the CoG's projection (the marker is drawn over it)
+      const body = Math.max(s0, len - head);
+      const tri = [at(s0, -w), at(body, -w), at(body, w), at(s0, -w), at(body, w), at(s0, w),
+        at(body, -hw), at(Math.max(body + 0.004, len), 0), at(body, hw)];
+      tri.forEach((p, i) => arrow.setXYZ(i, ...p));
+      this.cogArrow.geometry.setDrawRange(0, 9);
+    } else {
+      this.cogArrow.geometry.setDrawRange(0, 0);
+    }
+    arrow.needsUpdate = true;
+    this.cogDrawn = { offset: [dx, dy], cog: [gx, gy], capture: [c.capture_point[0] + dx, c.capture_point[1] + dy],
+      support: pts, arrow: len >= COG_ARROW_MIN ? len : 0, color: '#' + color.toString(16).padStart(6, '0'), state: this.cogState };
+  }
+
+  // The drawn robot's support: the x-y hull of its collision-box corners within the estimator's
+  // band of the lowest one (the rule of common/state's support polygon), in the scene's frame.
+  drawnSupport() {
+    const corners = [];
+    const m = new THREE.Matrix4(), p = new THREE.Vector3();
+    for (const l of this.robot.links) {
+      const obj = this.links.get(l.name);
+      for (const b of l.collisions) {
+        m.compose(v3(b.origin.xyz), rpyQuat(b.origin.rpy), new THREE.Vector3(1, 1, 1)).premultiply(obj.matrixWorld);
+        for (let k = 0; k < 8; ++k) {
+          p.set((k & 1 ? 0.5 : -0.5) * b.size[0], (k & 2 ? 0.5 : -0.5) * b.size[1], (k & 4 ? 0.5 : -0.5) * b.size[2]).applyMatrix4(m);
+          corners.push([p.x, p.y, p.z]);
+        }
+      }
+    }
+    if (!corners.length) return [];
+    const low = Math.min(...corners.map((c) => c[2]));
+    return convexHull(corners.filter((c) => c[2] <= low + SUPPORT_BAND).map((c) => [c[0], c[1]]));
+  }
+
   // Feet are the links with sole patches (normal pointing down); the sole is at their lowest centre.
   findFeet() {
     const feet = new Map();
@@ -216,6 +355,7 @@ export class RobotView {
       m += l.mass;
     }
     if (m > 0) c.multiplyScalar(1 / m);
+    this.hasMass = m > 0;
     this.com.copy(c);
     this.comBall.position.copy(c);
     this.comDisc.position.set(c.x, c.y, 0.0015);
@@ -224,6 +364,7 @@ export class RobotView {
     pos.setXYZ(1, c.x, c.y, 0);
     pos.needsUpdate = true;
     this.comLine.computeLineDistances();
+    if (this.cogData) this.placeCog();   // the estimate moves with the drawn CoM (placeCog)
   }
 
   // positions: radians in robot motor order; base: {position, orientation} or undefined (the
@@ -328,6 +469,7 @@ export class RobotView {
       lastRed: Object.fromEntries(this.lastRed),
       colors,
       com: this.com.toArray(),
+      cog: this.cogInfo(),
       stance: this.stance && this.stance.link,
       basePose: this.basePose,
       // The drawn root: its position and how far its z axis is from the vertical (degrees).
@@ -340,10 +482,52 @@ export class RobotView {
     };
   }
 
+  // The CoG estimate as drawn (null: nothing given), whether it is shown, the drawn robot's
+  // support, and how far the estimate's support polygon's centroid is from the drawn one's (m).
+  cogInfo() {
+    if (!this.cogDrawn) return null;
+    const drawnSupport = this.drawnSupport();
+    const est = polygonCentroid(this.cogDrawn.support), drawn = polygonCentroid(drawnSupport);
+    return { ...this.cogDrawn, visible: this.cogGroup.visible, drawnSupport,
+      misfit: est && drawn ? Math.hypot(est[0] - drawn[0], est[1] - drawn[1]) : null };
+  }
+
   // Where a sensor patch's centre is on the screen (client pixels), for the test to click it.
   sensorScreenPos(id) {
     const p = this.patches[id].getWorldPosition(new THREE.Vector3()).project(this.camera);
     const rect = this.renderer.domElement.getBoundingClientRect();
     return { x: rect.left + (p.x + 1) / 2 * rect.width, y: rect.top + (1 - p.y) / 2 * rect.height };
   }
+}
+
+// The convex hull of x-y points, counter-clockwise (Andrew's monotone chain); collinear points
+// dropped.
+function convexHull(points) {
+  const p = points.slice().sort((a, b) => a[0] - b[0] || a[1] - b[1]);
+  if (p.length < 3) return p;
+  const cross = (o, a, b) => (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]);
+  const half = (list) => {
+    const h = [];
+    for (const q of list) {
+      while (h.length >= 2 && cross(h[h.length - 2], h[h.length - 1], q) <= 1e-12) h.pop();
+      h.push(q);
+    }
+    h.pop();
+    return h;
+  };
+  return [...half(p), ...half(p.slice().reverse())];
+}
+
+// A polygon's area centroid ([x, y]); a point or an edge (or a degenerate polygon): the mean of
+// its points; none: null.
+function polygonCentroid(pts) {
+  if (!pts || !pts.length) return null;
+  let a = 0, cx = 0, cy = 0;
+  for (let i = 0; i < pts.length; ++i) {
+    const [x0, y0] = pts[i], [x1, y1] = pts[(i + 1) % pts.length];
+    const w = x0 * y1 - x1 * y0;
+    a += w; cx += (x0 + x1) * w; cy += (y0 + y1) * w;
+  }
+  if (Math.abs(a) < 1e-9) return [pts.reduce((s, p) => s + p[0], 0) / pts.length, pts.reduce((s, p) => s + p[1], 0) / pts.length];
+  return [cx / (3 * a), cy / (3 * a)];
 }
