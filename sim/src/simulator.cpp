@@ -438,7 +438,11 @@ void Simulator::publish_truth() {
   const state::CogEstimatorOptions rules;
   const double lowest = state::support_polygon(truth_corners_, rules.support_band, truth_.support);
   truth_.contact = lowest <= rules.support_band;  // the floor is at z = 0
-  if (!truth_.contact) truth_.support.clear();
+  state::footprint(truth_corners_, lowest, rules.support_band, truth_.footprint);
+  if (!truth_.contact) {
+    truth_.support.clear();
+    truth_.footprint.clear();
+  }
   truth_.position = world_.centre_of_mass();
   truth_.velocity = world_.centre_of_mass_velocity();
   state::assess_support(rules, truth_);

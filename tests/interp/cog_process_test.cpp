@@ -229,6 +229,25 @@ TEST_F(CogProcess, SwayingOnTheAnklesIsFollowed) {
   EXPECT_EQ(a.estimate_falling, 0);
 }
 
+// A push it recovers from (3 N on the upper back for 0.4 s sways it at up to 0.19 m/s; 3.5 N
+// throws it over) is never "falling": the CoM stays over the feet, even when only the toes still
+// touch the floor.
+TEST_F(CogProcess, APushItRecoversFromIsNotAFall) {
+  const std::int64_t from = now_ns();
+  const int back = *robot_->sensor_index("s43.upBack");
+  ASSERT_TRUE(client_->touch_sensor(back, 3.0, 0.4));
+  ASSERT_TRUE(step(1500));
+  const Agreement a = compare(from);
+  ASSERT_GE(a.pairs, 140);
+  EXPECT_GT(a.fastest, 0.1) << "the push did not move it";
+  EXPECT_EQ(a.truth_falling, 0) << "it fell: the push is too strong for this test";
+  EXPECT_EQ(a.estimate_falling, 0);
+  EXPECT_LT(a.velocity_rms, 0.01);
+  const auto e = estimates_->latest();
+  ASSERT_TRUE(e);
+  EXPECT_EQ(e->state(), tbt_msgs::msg::COG_BALANCED);
+}
+
 // A 15 N push on the upper back for 0.4 s throws it over: the estimate follows the fall and
 // says "falling" while it falls. The impact itself (a few samples where the body bounces on new
 // supports and the IMU's 10 ms means blur an abrupt stop) is not followed closely; once it lies
@@ -237,7 +256,7 @@ TEST_F(CogProcess, AFallIsFollowedAndFlaggedFromTheEstimate) {
   const std::int64_t from = now_ns();
   client_->imu_probe().keep_all(true);
   const int back = *robot_->sensor_index("s43.upBack");
-  ASSERT_TRUE(client_->touch_sensor(back, 15.0, 0.4));
+  ASSERT_TRUE(client_->touch_sensor(back, 3.0, 0.4));
   ASSERT_TRUE(step(1500));
   // When the trunk passed 45 degrees (what a tilt rule would go by): the IMU's z axis.
   double tilted = -1.0;

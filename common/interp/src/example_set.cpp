@@ -459,15 +459,25 @@ void ExampleSet::fit_pattern(Bucket& b, std::size_t p) {
 void ExampleSet::update_context_scales() {
   const auto n = static_cast<double>(size_);
   for (std::size_t j = 0; j < context_size_; ++j) {
-    inv_context_scale_[j] = 1.0 / scale_from(context_sum_[j], context_sum2_[j], n, context_floor_);
+    const double floor = j + tail_ >= context_size_ ? tail_floor_ : context_floor_;
+    inv_context_scale_[j] = 1.0 / scale_from(context_sum_[j], context_sum2_[j], n, floor);
   }
 }
 
 void ExampleSet::set_context_floor(double floor) {
-  if (!(floor >= 0.0) || !std::isfinite(floor)) {
-    throw std::invalid_argument("ExampleSet::set_context_floor: floor must be finite and >= 0");
+  set_context_floor(floor, floor, 0);
+}
+
+void ExampleSet::set_context_floor(double floor, double tail_floor, std::size_t tail) {
+  if (!(floor >= 0.0) || !std::isfinite(floor) || !(tail_floor >= 0.0) ||
+      !std::isfinite(tail_floor) || tail > context_size_) {
+    throw std::invalid_argument(
+        "ExampleSet::set_context_floor: floors must be finite and >= 0, the tail within the "
+        "context");
   }
   context_floor_ = floor;
+  tail_floor_ = tail_floor;
+  tail_ = tail;
   update_context_scales();
 }
 

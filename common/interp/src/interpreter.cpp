@@ -12,8 +12,9 @@ std::string Options::describe() const {
   if (kernel == Kernel::kKnn) s << " k=" << knn_k;
   s << " residual=" << residual << " gamma=" << projection_gamma << " symmetry=" << symmetry
     << " max_change=" << max_change << " clamp=" << clamp_limits << " balance=" << balance
-    << " context_floor=" << context_floor << " cog_velocity=" << cog_velocity
-    << " decompose=" << decompose;
+    << " context_floor=" << context_floor << " cog_velocity=" << cog_velocity;
+  if (cog_velocity) s << " cog_floor=" << cog_floor;
+  s << " decompose=" << decompose;
   // Only when on, so that the line stored with earlier examples still reads the same.
   if (pattern_scales) s << " pattern_scales=1";
   if (derive_parts) s << " derive_parts=1";
@@ -62,8 +63,9 @@ Interpreter::Interpreter(const robot::Description& robot, Options options)
       mirror_(mirror_pairs(robot)),
       derived_(robot.sensor_count(), robot.motor_count() + 2 + (options.cog_velocity ? 3 : 0),
                robot.motor_count()) {
-  derived_.set_context_floor(options.context_floor);
-  examples_.set_context_floor(options.context_floor);
+  const std::size_t cog = options.cog_velocity ? 3 : 0;
+  derived_.set_context_floor(options.context_floor, options.cog_floor, cog);
+  examples_.set_context_floor(options.context_floor, options.cog_floor, cog);
   examples_.set_pattern_scales(options.pattern_scales && options.kernel == Kernel::kTbtAverage);
   scratch_.change.reserve(robot.motor_count());
 }

@@ -213,6 +213,45 @@ TEST(Interpreter, DerivedPartsTellAnInstructionFirstTaughtTogetherWithAnother) {
   EXPECT_NEAR(from_loaded.change[neck], -0.2, 1e-9);
 }
 
+// With the CoG velocity in the context, one touch taught going down (CoG at -0.012 m/s) and
+// coming up (+0.012 m/s: a slow squat) at the same posture means each where it was taught: the velocity's own
+// floor (m/s) lets a slow motion's direction count; under the joints' floor (0.1) the meanings
+// blur toward their mean (0.40 apart against 0.28 here).
+TEST(Interpreter, TheCogVelocityTellsATouchGoingDownFromTheSameTouchComingUp) {
+  const auto head = touch({{80, 0.5f}});
+  const std::size_t knee = *robot().motor_index("m07.lKnee");
+  const auto at = [&](double vz) {
+    std::vector<double> c = context(0.5);
+    c.push_back(0.0);
+    c.push_back(0.0);
+    c.push_back(vz);
+    return c;
+  };
+  const auto taught = [&](double cog_floor) {
+    Options o;
+    o.cog_velocity = true;
+    o.cog_floor = cog_floor;
+    o.clamp_limits = false;
+    Interpreter in(robot(), o);
+    EXPECT_EQ(in.context_size(), robot().motor_count() + 5);
+    EXPECT_TRUE(in.teach(1, head, at(-0.012), change({{"m07.lKnee", 0.2}})));  // deeper
+    EXPECT_TRUE(in.teach(2, head, at(+0.012), change({{"m07.lKnee", -0.2}})));  // higher
+    Prediction down, up;
+    EXPECT_TRUE(in.interpret(head, at(-0.012), down));
+    EXPECT_TRUE(in.interpret(head, at(+0.012), up));
+    return std::pair{down.change[knee], up.change[knee]};
+  };
+  const auto [down, up] = taught(kDefaultCogFloor);
+  EXPECT_GT(down, 0.15);
+  EXPECT_LT(up, -0.15);
+  const auto [blur_down, blur_up] = taught(kDefaultContextFloor);
+  EXPECT_GT(down - up, 0.38);  // each within 0.01 of what was taught
+  EXPECT_LT(std::abs(blur_down - blur_up), 0.8 * (down - up)) << "the rad floor should blur them";
+  Options o;
+  o.cog_velocity = true;
+  EXPECT_NE(o.describe().find("cog_floor=0.01"), std::string::npos) << o.describe();
+}
+
 TEST(Interpreter, ClampingNeverInventsAMoveFromANoisyPosture) {
   Interpreter in(robot(), Options{});
   auto c = context();

@@ -31,7 +31,9 @@ void assess_support(const CogEstimatorOptions& options, CogEstimate& e) {
   }
   e.support_margin = depth_in(e.support, projection);
   e.capture_margin = depth_in(e.support, e.capture_point);
-  if (!e.contact || e.support_margin < -options.falling_margin ||
+  const double over_footprint =
+      e.footprint.empty() ? e.support_margin : depth_in(e.footprint, projection);
+  if (!e.contact || over_footprint < -options.falling_margin ||
       e.velocity.z() < -options.falling_speed) {
     e.status = CogStatus::kFalling;
   } else if (e.capture_margin < 0.0) {
@@ -53,7 +55,9 @@ CogEstimator::CogEstimator(const robot::Description& robot, CogEstimatorOptions 
   corners_.reserve(8 * boxes);
   previous_corners_.reserve(8 * boxes);
   hull_.reserve(3 * 8 * boxes);
+  footprint_.reserve(3 * 8 * boxes);
   estimate_.support.reserve(8 * boxes);
+  estimate_.footprint.reserve(8 * boxes);
 }
 
 const CogEstimate& CogEstimator::update(double t, std::span<const double> q, const ImuSample& imu) {
@@ -83,10 +87,19 @@ const CogEstimate& CogEstimator::update(double t, std::span<const double> q, con
   const bool contact = specific.norm() >= options_.free_fall && has_floor;
   const Eigen::Vector3d arm = com - sensor;
 
+  footprint(corners_, floor, options_.support_band, footprint_);
+
   CogEstimate& e = estimate_;
   const double dt = t - e.t;
-  if (!started_ || !(dt > 0.0) || dt > options_.max_gap ||
-      previous_corners_.size() != corners_.size()) {
+  bool restart = !started_ || !(dt > 0.0) || dt > options_.max_gap ||
+                 previous_corners_.size() != corners_.size();
+  // The kinematic velocity: the CoM relative to the body point lowest now, that point taken to
+  // stay on the floor, over the last sample.
+  const Eigen::Vector3d kinematic =
+      restart ? Eigen::Vector3d::Zero()
+              : Eigen::Vector3d(((com - corners_[lowest]) - (com_ - previous_corners_[lowest])) / dt);
+  if (kinematic.norm() > options_.max_speed) restart = true;  // a jump, not a motion
+  if (restart) {
     // A first sample: at rest, x-y 0 under the CoM.
     started_ = true;
     fresh_ = true;
@@ -95,10 +108,6 @@ const CogEstimate& CogEstimator::update(double t, std::span<const double> q, con
     e.kinematic_velocity.setZero();
     arm_rate_.setZero();
   } else {
-    // The kinematic velocity: the CoM relative to the body point lowest now, that point taken to
-    // stay on the floor, over the last sample.
-    const Eigen::Vector3d kinematic =
-        ((com - corners_[lowest]) - (com_ - previous_corners_[lowest])) / dt;
     const Eigen::Vector3d arm_rate = (arm - imu_arm_) / dt;
     // The IMU's path: its point's velocity change over the sample (its reading is the mean over
     // the sample period), plus how the CoM moved relative to it.
@@ -134,6 +143,8 @@ const CogEstimate& CogEstimator::update(double t, std::span<const double> q, con
   const Point2 shift = e.position.head<2>() - com.head<2>();
   e.support.clear();
   for (const Point2& p : hull_) e.support.push_back(p + shift);
+  e.footprint.clear();
+  for (const Point2& p : footprint_) e.footprint.push_back(p + shift);
   assess_support(options_, e);
   return e;
 }

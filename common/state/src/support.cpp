@@ -125,4 +125,16 @@ double support_polygon(std::span<const Eigen::Vector3d> corners, double band,
   return lowest;
 }
 
+void footprint(std::span<const Eigen::Vector3d> corners, double floor, double band,
+               std::vector<Point2>& hull) {
+  hull.clear();
+  for (std::size_t box = 0; box + 8 <= corners.size(); box += 8) {
+    const auto of_box = corners.subspan(box, 8);
+    if (std::ranges::none_of(of_box, [&](const Eigen::Vector3d& c) { return c.z() <= floor + band; }))
+      continue;
+    for (const Eigen::Vector3d& c : of_box) hull.emplace_back(c.x(), c.y());
+  }
+  convex_hull(hull);
+}
+
 }  // namespace tbt::state

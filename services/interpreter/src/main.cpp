@@ -16,7 +16,7 @@ constexpr const char* kUsage =
     "         [--data-dir DIR] [--kernel tbt-avg|tbt-norm|tbt|naive|knn] [--knn-k K] [--residual]\n"
     "         [--gamma G] [--symmetry] [--max-change RAD] [--no-clamp] [--balance]\n"
     "         [--context-floor RAD] [--threshold X] [--no-derive-parts] [--pattern-scales]\n"
-    "         [--decompose] [--cog-velocity]\n"
+    "         [--decompose] [--cog-velocity] [--cog-floor M/S]\n"
     "         [--release-threshold X] [--hold S] [--intensity peak|integral] [--live-rate HZ]\n"
     "  --user NAME      user profile: examples live in DATA_DIR/NAME.sqlite (default: default)\n"
     "  --data-dir DIR   default $TBT_DATA_DIR, else $HOME/.local/share/tbt\n"
@@ -34,6 +34,7 @@ constexpr const char* kUsage =
     "  --decompose      store a touch partly covered by taught patterns as its uncovered part\n"
     "  --cog-velocity   the context carries the centre of mass's velocity as estimated from the\n"
     "                   joints and the IMU (published on rt/tbt/cog_state either way)\n"
+    "  --cog-floor M/S  no CoG-velocity component's scale below M/S (0.01)\n"
     "  --threshold X    fraction of full scale over the baseline that starts a touch (0.05)\n"
     "  --max-episode S  a touch still on after S seconds ends without a meaning (10)\n"
     "  --export FILE    write the user's examples to FILE (JSON lines, see common/examples_db) and "
@@ -52,6 +53,7 @@ tbt::Result<tbt::interpreter::ServiceOptions> service_options(const tbt::cli::Ar
   TBT_TRY(gamma, args.number("gamma", in.projection_gamma, -1, 1e6));
   TBT_TRY(max_change, args.number("max-change", in.max_change, 0, 10));
   TBT_TRY(floor, args.number("context-floor", in.context_floor, 0, 10));
+  TBT_TRY(cog_floor, args.number("cog-floor", in.cog_floor, 0, 10));
   TBT_TRY(threshold, args.number("threshold", eo.on_threshold, 0.001, 1));
   TBT_TRY(release, args.number("release-threshold", eo.off_threshold, 0.0, 1));
   TBT_TRY(hold, args.number("hold", eo.hold, 0.0, 10));
@@ -73,6 +75,7 @@ tbt::Result<tbt::interpreter::ServiceOptions> service_options(const tbt::cli::Ar
   in.projection_gamma = gamma;
   in.max_change = max_change;
   in.context_floor = floor;
+  in.cog_floor = cog_floor;
   if (args.flag("residual")) in.residual = true;
   if (args.flag("no-residual")) in.residual = false;
   if (args.flag("symmetry")) in.symmetry = true;
@@ -103,7 +106,7 @@ int main(int argc, char** argv) {
   const tbt::cli::Program program("tbt-interpreter", kUsage);
   auto args = program.parse(argc, argv,
                             {"robot", "user", "data-dir", "kernel", "knn-k", "gamma", "max-change",
-                             "context-floor", "threshold", "release-threshold", "hold",
+                             "context-floor", "cog-floor", "threshold", "release-threshold", "hold",
                              "max-episode", "settle", "intensity", "live-rate", "export", "import"},
                             {"residual", "no-residual", "symmetry", "no-clamp", "balance",
                              "verbose", "no-derive-parts", "pattern-scales", "decompose",

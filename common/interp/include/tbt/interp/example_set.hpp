@@ -98,6 +98,9 @@ class ExampleSet {
   // jump from 1 rad to mrad when the second example differs slightly. With a floor the scale is
   // max(spread, floor), continuous from zero spread on. Recomputes every scale: O(dimension).
   void set_context_floor(double floor);
+  // The same with another floor for the last `tail` components (the CoG velocity's three, m/s:
+  // a floor in radians does not fit them).
+  void set_context_floor(double floor, double tail_floor, std::size_t tail);
   double context_floor() const { return context_floor_; }
 
   // kTbtAverage only (off by default): each touch pattern weighs the context with scales of its
@@ -202,6 +205,8 @@ class ExampleSet {
   std::vector<double> inv_touch_scale_;    // 1 / touch_scale(s)
   std::vector<double> inv_context_scale_;  // 1 / context_scale(j)
   double context_floor_ = 0.0;
+  double tail_floor_ = 0.0;  // for the last tail_ components
+  std::size_t tail_ = 0;
   bool pattern_scales_ = false;
 
   // Query scratch, sized at construction (predict is const and allocation-free).

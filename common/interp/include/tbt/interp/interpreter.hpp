@@ -20,6 +20,9 @@ namespace tbt::interp {
 // 0.05, 0.1, 0.2 rad: 436, 433, 397, 378 teachings against 486 without, 3 seeds); it keeps
 // posture-dependent meanings (standing and squatting differ by 0.35 rad and more) apart.
 inline constexpr double kDefaultContextFloor = 0.1;
+// The CoG velocity's floor (Options::cog_floor), m/s: a humanoid of this size barely sways faster
+// than this standing still.
+inline constexpr double kDefaultCogFloor = 0.01;
 
 // Default-constructed, the options are the recommended configuration (recommended_options()).
 struct Options {
@@ -35,6 +38,10 @@ struct Options {
                                                 // (ExampleSet::set_context_floor)
   bool cog_velocity = false;  // context carries the CoG velocity (3 more values), as in the
                               // papers' touch-duration variant
+  // m/s: the CoG velocity's components get this floor instead of context_floor (which is in
+  // radians). 0.1 "rad" as m/s was the fast squat's whole CoG speed, so a slow squat's 0.01-0.03
+  // m/s going down and up barely counted (teach/README.md, touches while playing).
+  double cog_floor = kDefaultCogFloor;
   // tbt-norm, tbt-avg: a touch made partly of taught patterns and partly of sensors no taught
   // pattern covers teaches only the rest: the example stored is the uncovered sensors' touch with
   // the shown change minus what the covered part predicts (Interpreter::teach). Why: taught whole,

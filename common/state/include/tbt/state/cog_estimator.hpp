@@ -17,7 +17,9 @@
 //   in free fall (specific force near 0) it follows the IMU alone.
 // - Support: the x-y hull of the collision-box corners within `support_band` of the lowest; the
 //   margins of the CoM's projection and of the capture point (Pratt's instantaneous capture
-//   point, position + velocity / sqrt(g / height)) inside it; the state (CogStatus).
+//   point, position + velocity / sqrt(g / height)) inside it; the state (CogStatus): falling
+//   when the CoM's projection has left the footprint of what touches the floor (the whole foot
+//   even when only its toes do), or it drops fast, or falls freely.
 //
 // Pure: the caller's clock (each sample's stamp), no DDS; no allocation per update once the first
 // has sized the buffers.
@@ -37,7 +39,7 @@ enum class CogStatus {
   kUnknown = 0,     // nothing estimated yet
   kBalanced = 1,    // the capture point inside the support
   kOffBalance = 2,  // the capture point outside it, the CoM's projection inside
-  kFalling = 3,     // the projection outside the support, the CoM dropping, or free fall
+  kFalling = 3,     // the projection outside the footprint, the CoM dropping, or free fall
 };
 const char* to_string(CogStatus status);  // "unknown", "balanced", "off balance", "falling"
 
@@ -56,6 +58,9 @@ struct CogEstimate {
   Eigen::Vector3d kinematic_velocity = Eigen::Vector3d::Zero();  // m/s, before the fusion
   Point2 capture_point = Point2::Zero();                         // m, odometry frame, on the floor
   std::vector<Point2> support;  // the support polygon, odometry frame, counter-clockwise
+  // The footprint of the boxes that touch the floor (support.hpp, footprint()), same frame: the
+  // CoM over it is not falling even when the contact is an edge (rocking onto the toes).
+  std::vector<Point2> footprint;
   double support_margin = 0.0;  // m (< 0 outside)
   double capture_margin = 0.0;  // m
   bool contact = false;         // touching the floor (not in free fall)
@@ -66,15 +71,18 @@ struct CogEstimatorOptions {
   double time_constant = 0.05;   // s: the IMU's integration trusted over the kinematics for this
   double support_band = 0.005;   // m: corners this close to the lowest carry the robot
   double free_fall = 3.0;        // m/s^2: |specific force| below this is free fall (no contact)
-  double falling_margin = 0.01;  // m: the projection this far outside the support is a fall
+  double falling_margin = 0.01;  // m: the projection this far outside the footprint is a fall
   double falling_speed = 0.8;    // m/s: the CoM dropping faster than this is a fall
+  // m/s: a kinematic velocity faster than this is no motion but a jump of the posture (the
+  // simulator reset, a glitch of the encoders): the estimate restarts there.
+  double max_speed = 5.0;
   double max_gap = 0.1;  // s: samples further apart (or a clock going back) restart the estimate
   double min_height = 0.05;  // m: the height the capture point's pendulum uses at least
 };
 
-// From e.position (x-y over the floor, z the height), e.velocity, e.contact and e.support (the
-// same frame): e.capture_point, both margins and e.status. No support at all (nothing near the
-// floor): margins 0 and falling. The estimator's last step, and what tbt-sim's ground truth uses
+// From e.position (x-y over the floor, z the height), e.velocity, e.contact, e.support and
+// e.footprint (the same frame; an empty footprint: the support's): e.capture_point, both margins
+// and e.status. No support at all (nothing near the floor): margins 0 and falling. The estimator's last step, and what tbt-sim's ground truth uses
 // to be judged by the same rules.
 void assess_support(const CogEstimatorOptions& options, CogEstimate& e);
 
@@ -95,7 +103,7 @@ class CogEstimator {
   CogEstimatorOptions options_;
   std::vector<Eigen::Isometry3d> poses_;
   std::vector<Eigen::Vector3d> corners_, previous_corners_;
-  std::vector<Point2> hull_;
+  std::vector<Point2> hull_, footprint_;
   CogEstimate estimate_;
   bool started_ = false;
   bool fresh_ = false;                                  // the last sample started the estimate

@@ -47,4 +47,11 @@ Point2 area_centroid(std::span<const Point2> hull);
 double support_polygon(std::span<const Eigen::Vector3d> corners, double band,
                        std::vector<Point2>& hull, std::size_t* lowest_index = nullptr);
 
+// The footprint of what carries the robot: the x-y hull of every box (8 consecutive entries of
+// `corners`, as box_corners gives them) with a corner within `band` of `floor`, all its corners.
+// Standing on its toes, the whole foot: the CoM over it rocks back onto the sole; beyond it, the
+// robot falls.
+void footprint(std::span<const Eigen::Vector3d> corners, double floor, double band,
+               std::vector<Point2>& hull);
+
 }  // namespace tbt::state
