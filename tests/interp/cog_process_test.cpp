@@ -143,6 +143,18 @@ class CogProcess : public ::testing::Test {
     return a;
   }
 
+  // A motion on the feet followed: at least `pairs` compared, the truth faster than `moved` (the
+  // motion did move the CoM), the velocity within `rms`, height within 1 cm, x-y within 2 cm,
+  // never "falling".
+  static void expect_followed(const Agreement& a, int pairs, double moved, double rms) {
+    ASSERT_GE(a.pairs, pairs);
+    EXPECT_GT(a.fastest, moved) << "the motion did not move the centre of mass";
+    EXPECT_LT(a.velocity_rms, rms);
+    EXPECT_LT(a.height_worst, 0.01);
+    EXPECT_LT(a.displacement_worst, 0.02);
+    EXPECT_EQ(a.estimate_falling, 0);
+  }
+
   std::int64_t now_ns() {
     const auto t = truths_->latest();
     return t ? stamp_ns(*t) : 0;
@@ -202,13 +214,7 @@ TEST_F(CogProcess, AFastSquatIsFollowed) {
   ASSERT_TRUE(step(600));
   ASSERT_TRUE(legs(0.0, 0.0, 0.0, 0.3));
   ASSERT_TRUE(step(600));
-  const Agreement a = compare(from);
-  ASSERT_GE(a.pairs, 100);
-  EXPECT_GT(a.fastest, 0.1) << "the squat did not move the centre of mass";
-  EXPECT_LT(a.velocity_rms, 0.03);
-  EXPECT_LT(a.height_worst, 0.01);
-  EXPECT_LT(a.displacement_worst, 0.02);
-  EXPECT_EQ(a.estimate_falling, 0);
+  expect_followed(compare(from), 100, 0.1, 0.03);
 }
 
 // Forward and back on the ankles at 0.5 Hz, the commands at 50 Hz as the editor plays (faster or
@@ -220,13 +226,7 @@ TEST_F(CogProcess, SwayingOnTheAnklesIsFollowed) {
     ASSERT_TRUE(legs(0.0, 0.0, 0.05 * std::sin(M_PI * t), 0.02));
     ASSERT_TRUE(step(20));
   }
-  const Agreement a = compare(from);
-  ASSERT_GE(a.pairs, 250);
-  EXPECT_GT(a.fastest, 0.03) << "the sway did not move the centre of mass";
-  EXPECT_LT(a.velocity_rms, 0.02);
-  EXPECT_LT(a.height_worst, 0.01);
-  EXPECT_LT(a.displacement_worst, 0.02);
-  EXPECT_EQ(a.estimate_falling, 0);
+  expect_followed(compare(from), 250, 0.03, 0.02);
 }
 
 // A push it recovers from (3 N on the upper back for 0.4 s sways it at up to 0.19 m/s; 3.5 N

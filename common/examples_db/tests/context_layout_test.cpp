@@ -233,17 +233,9 @@ class ContextLayoutTest : public test::ScratchDir {
   }
 
   static std::vector<std::string> lines_of(const std::filesystem::path& file) {
-    std::vector<std::string> lines;
-    std::istringstream in(test::read_text(file));
-    for (std::string line; std::getline(in, line);) lines.push_back(line);
-    return lines;
+    return test::lines_of(file);
   }
-
-  static std::string join(const std::vector<std::string>& lines) {
-    std::string out;
-    for (const auto& l : lines) out += l + "\n";
-    return out;
-  }
+  static std::string join(const std::vector<std::string>& lines) { return test::join(lines); }
 };
 
 TEST_F(ContextLayoutTest, CheckRecordAcceptsEitherLayoutAndNamesBothLengthsOtherwise) {

@@ -41,17 +41,10 @@ class DatabaseTest : public test::ScratchDir {
     }
     auto done = db->export_file(out);
     EXPECT_TRUE(done.has_value()) << (done ? "" : done.error().message);
-    std::vector<std::string> lines;
-    std::istringstream in(test::read_text(out));
-    for (std::string line; std::getline(in, line);) lines.push_back(line);
-    return lines;
+    return test::lines_of(out);
   }
 
-  static std::string join(const std::vector<std::string>& lines) {
-    std::string out;
-    for (const auto& l : lines) out += l + "\n";
-    return out;
-  }
+  static std::string join(const std::vector<std::string>& lines) { return test::join(lines); }
 };
 
 TEST_F(DatabaseTest, RoundTripsEveryField) {

@@ -104,6 +104,20 @@ inline void write_text(const std::filesystem::path& file, const std::string& tex
   out << text;
 }
 
+// A text file's lines (an export's header and examples), and back.
+inline std::vector<std::string> lines_of(const std::filesystem::path& file) {
+  std::vector<std::string> lines;
+  std::istringstream in(read_text(file));
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  return lines;
+}
+
+inline std::string join(const std::vector<std::string>& lines) {
+  std::string out;
+  for (const auto& l : lines) out += l + "\n";
+  return out;
+}
+
 // Raw SQL on a closed database file, for the tests that damage it on purpose.
 inline void raw_sql(const std::filesystem::path& file, const std::string& sql) {
   sqlite3* db = nullptr;
