@@ -16,6 +16,10 @@
 //
 // Times are the stepping thread's CPU time (the machine is shared; wall time is also printed for
 // the first table): the real-time factor is what one core gives.
+//
+// With MODEL arguments after the iterations (tbt::sim::parse_model's spelling: "classic",
+// "default", "friction=1", "servo=legs,merge=0", ...), it compares those models instead: each bare
+// and full, interleaved, against the first one's steps in the same run.
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -83,13 +87,17 @@ std::unique_ptr<tbt::sim::World> make_world(const tbt::robot::Description& d, bo
 }
 
 // The workload's commands before step i: arms waving, a finger on the chest every half second.
+// (Every 20 ms and 0.5 s of simulated time, whatever the physics step.)
 void drive(const tbt::robot::Description& d, tbt::sim::World& w, int i, int chest) {
-  if (i % 20 == 0) {
+  const double step = w.options().step;
+  const int every_20ms = std::max(1, static_cast<int>(std::lround(0.02 / step)));
+  const int every_500ms = std::max(1, static_cast<int>(std::lround(0.5 / step)));
+  if (i % every_20ms == 0) {
     for (std::size_t m = d.motor_count() - 6; m < d.motor_count(); ++m) {
       w.set_target(m, 0.4 * std::sin(w.time() * 3.0 + m));
     }
   }
-  if (i % 500 == 0) w.touch_sensor(chest, 3.0, 0.2);
+  if (i % every_500ms == 0) w.touch_sensor(chest, 3.0, 0.2);
 }
 
 int chest_sensor(const tbt::robot::Description& d) {
@@ -139,12 +147,10 @@ double run_threads(const tbt::robot::Description& d, int robots, int steps, int 
   return *std::max_element(wall.begin(), wall.end()) / steps;
 }
 
-Timing run(const tbt::robot::Description& d, const Config& c, int steps, int iterations,
+Timing run(const tbt::robot::Description& d, const Config& c, int steps, tbt::sim::WorldOptions o,
            Publishers* pubs) {
-  tbt::sim::WorldOptions o;
   o.skin = c.skin;
   o.imu = c.imu;
-  o.solver_iterations = iterations;
   auto world = tbt::sim::World::create(d, o);
   if (!world) {
     std::fprintf(stderr, "%s\n", world.error().message.c_str());
@@ -184,12 +190,62 @@ Timing run(const tbt::robot::Description& d, const Config& c, int steps, int ite
   return {(thread_cpu_seconds() - c0) / steps, wall / steps};
 }
 
+// Model variants (the model's cost options, sim/README.md), each bare and full, interleaved
+// rounds, median; against the first variant's bare step in the same run. The real-time factor is
+// simulated time per CPU second at each variant's own step.
+int compare_models(const tbt::robot::Description& d, const std::vector<std::string>& specs,
+                   const std::vector<tbt::sim::WorldOptions>& models, int steps, int rounds,
+                   Publishers& pubs) {
+  const Config bare{"bare", false, false, false};
+  const Config full{"full", true, true, true};
+  std::vector<std::vector<double>> bare_t(models.size()), full_t(models.size());
+  for (int r = 0; r < rounds; ++r) {
+    for (std::size_t m = 0; m < models.size(); ++m) {
+      bare_t[m].push_back(run(d, bare, steps, models[m], &pubs).cpu);
+      full_t[m].push_back(run(d, full, steps, models[m], &pubs).cpu);
+    }
+  }
+  auto median = [](std::vector<double> t) {
+    std::sort(t.begin(), t.end());
+    return t[t.size() / 2];
+  };
+  std::printf("robot: %s; %d steps x %d rounds (median), CPU time of the stepping thread\n\n",
+              d.name().c_str(), steps, rounds);
+  std::printf(
+      "| model | step | bare µs/step | full µs/step | full real-time factor | full vs bare | bare "
+      "vs %s's bare | full vs %s's full |\n",
+      specs[0].c_str(), specs[0].c_str());
+  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|\n");
+  const double base_bare = median(bare_t[0]), base_full = median(full_t[0]);
+  for (std::size_t m = 0; m < models.size(); ++m) {
+    const double b = median(bare_t[m]), f = median(full_t[m]);
+    std::printf("| %s | %g ms | %.1f | %.1f | %.1f× | %+.1f %% | %+.1f %% | %+.1f %% |\n",
+                specs[m].c_str(), models[m].step * 1e3, b * 1e6, f * 1e6, models[m].step / f,
+                (f / b - 1.0) * 100.0, (b / base_bare - 1.0) * 100.0,
+                (f / base_full - 1.0) * 100.0);
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   const int steps = argc > 1 ? std::atoi(argv[1]) : 5000;
   const int rounds = argc > 2 ? std::atoi(argv[2]) : 5;
   const int iterations = argc > 3 ? std::atoi(argv[3]) : tbt::sim::WorldOptions{}.solver_iterations;
+  // Model variants to compare (tbt::sim::parse_model's spelling), after the iterations.
+  std::vector<std::string> model_specs;
+  std::vector<tbt::sim::WorldOptions> models;
+  for (int a = 4; a < argc; ++a) {
+    tbt::sim::WorldOptions o;
+    o.solver_iterations = iterations;
+    if (const auto wrong = tbt::sim::parse_model(argv[a], o); !wrong.empty()) {
+      std::fprintf(stderr, "model '%s': %s\n", argv[a], wrong.c_str());
+      return 2;
+    }
+    model_specs.emplace_back(argv[a]);
+    models.push_back(o);
+  }
   auto d = tbt::robot::Description::load(TBT_DEFAULT_ROBOT);
   if (!d) {
     std::fprintf(stderr, "%s\n", d.error().message.c_str());
@@ -228,6 +284,8 @@ int main(int argc, char** argv) {
     pubs.joint_msg.effort().resize(d->motor_count());
   }
 
+  if (!models.empty()) return compare_models(*d, model_specs, models, steps, rounds, pubs);
+
   const std::vector<Config> configs = {{"bare btMultiBody (baseline)", false, false, false},
                                        {"+ skin", true, false, false},
                                        {"+ skin + IMU", true, true, false},
@@ -239,7 +297,9 @@ int main(int argc, char** argv) {
   std::vector<std::vector<double>> times(configs.size()), walls(configs.size());
   for (int r = 0; r < rounds; ++r) {
     for (std::size_t c = 0; c < configs.size(); ++c) {
-      const Timing t = run(*d, configs[c], steps, iterations, &pubs);
+      tbt::sim::WorldOptions o;
+      o.solver_iterations = iterations;
+      const Timing t = run(*d, configs[c], steps, o, &pubs);
       times[c].push_back(t.cpu);
       walls[c].push_back(t.wall);
     }

@@ -1,6 +1,7 @@
 // tbt-sim: the simulated robot on the bus (tbt::sim::Simulator around a tbt::sim::World, see
 // simulator.hpp), or with --board URI the board behind tbt-bridge (board_link.hpp).
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
 #include <string>
 
@@ -16,7 +17,7 @@ namespace {
 constexpr const char* kUsage =
     "usage: tbt-sim [--robot DIR] [--domain N] [--profiles FILE] [--lockstep]\n"
     "               [--physics-rate HZ] [--iterations N] [--tactile-rate HZ] [--joint-rate HZ]\n"
-    "               [--imu-rate HZ] [--seed N] [--quiet] [--no-interpolation]\n"
+    "               [--imu-rate HZ] [--seed N] [--model SPEC] [--quiet] [--no-interpolation]\n"
     "               [--board URI [--board-rate HZ] [--host-timeout S]]\n"
     "  --robot DIR        robot description (robot.urdf + skin.csv); default: the shipped "
     "M3-Neony\n"
@@ -24,6 +25,10 @@ constexpr const char* kUsage =
     "  --physics-rate HZ  physics steps per simulated second (default 1000)\n"
     "  --tactile-rate, --joint-rate, --imu-rate HZ  publishing rates (default 200, 100, 100; 0 = "
     "off)\n"
+    "  --model SPEC       the physics model's cost options, applied last (sim/README.md,\n"
+    "                     Benchmark), e.g. 'classic' for the model before merged fixed links,\n"
+    "                     sphere-box pads and the solver's one-body rows (default: default,\n"
+    "                     or the environment's TBT_SIM_MODEL)\n"
     "  --no-interpolation step to each playback command instead of moving along the line\n"
     "                     between two (JointCommand_'s motion_time / playback_rate)\n"
     "  --board URI        act as the board behind tbt-bridge: speak the CAN protocol over URI\n"
@@ -39,7 +44,7 @@ const tbt::cli::Program program("tbt-sim", kUsage);
 int main(int argc, char** argv) {
   auto args = program.parse(argc, argv,
                             {"robot", "physics-rate", "iterations", "tactile-rate", "joint-rate",
-                             "imu-rate", "seed", "board", "board-rate", "host-timeout"},
+                             "imu-rate", "seed", "model", "board", "board-rate", "host-timeout"},
                             {"lockstep", "quiet", "no-interpolation"});
   if (!args) return program.usage_error(args.error().message);
   if (args->flag("help")) return program.help();
@@ -66,6 +71,15 @@ int main(int argc, char** argv) {
   wo.solver_iterations = static_cast<int>(*iterations);
   wo.seed = static_cast<std::uint64_t>(*seed);
   if (*imu > 0) wo.imu_window = 1.0 / *imu;  // the IMU's mean over its own sample period
+  // --model, or TBT_SIM_MODEL (to run a whole test against a model variant).
+  const char* env_model = std::getenv("TBT_SIM_MODEL");
+  const std::string model = args->get("model", env_model != nullptr ? env_model : "default");
+  if (const auto wrong = tbt::sim::parse_model(model, wo); !wrong.empty()) {
+    return program.usage_error("--model: " + wrong);
+  }
+  if (model != "default") {
+    std::fprintf(stderr, "tbt-sim: model %s\n", tbt::sim::describe_model(wo).c_str());
+  }
   auto world = tbt::sim::World::create(*description, wo);
   if (!world) return program.fail(world.error());
 

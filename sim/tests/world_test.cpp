@@ -20,6 +20,19 @@ namespace {
 using tbt::robot::Description;
 using tbt::sim::World;
 
+// The world's options: the default, or the model variant named by TBT_SIM_MODEL (the benchmark's
+// spelling, e.g. "servo=torque,merge,friction=1"), so that every check here can be run against
+// each of the model's cost options (sim/README.md, Benchmark).
+tbt::sim::WorldOptions world_options() {
+  tbt::sim::WorldOptions o;
+  const char* spec = std::getenv("TBT_SIM_MODEL");
+  if (spec != nullptr) {
+    const auto parsed = tbt::sim::parse_model(spec, o);
+    if (!parsed.empty()) ADD_FAILURE() << "TBT_SIM_MODEL: " << parsed;
+  }
+  return o;
+}
+
 struct Posture {
   const char* name;
   std::map<std::string, double> joints;
@@ -31,7 +44,7 @@ class WorldPhysics : public ::testing::Test {
     auto d = Description::load(TBT_DEFAULT_ROBOT);
     ASSERT_TRUE(d) << d.error().message;
     robot_ = std::make_unique<Description>(std::move(*d));
-    auto w = World::create(*robot_);
+    auto w = World::create(*robot_, world_options());
     ASSERT_TRUE(w) << w.error().message;
     world_ = std::move(*w);
   }
@@ -357,9 +370,10 @@ TEST_F(WorldPhysics, TheCentreOfMassVelocityIsTheRateOfChangeOfTheCentreOfMass) 
   }
   std::ranges::sort(off);
   const double p95 = off[off.size() * 95 / 100];
-  std::printf("[physics] CoM velocity while falling: up to %.3f m/s, off its rate by %.4f m/s "
-              "(95th percentile), %.3f m/s at worst\n",
-              fastest, p95, off.back());
+  std::printf(
+      "[physics] CoM velocity while falling: up to %.3f m/s, off its rate by %.4f m/s "
+      "(95th percentile), %.3f m/s at worst\n",
+      fastest, p95, off.back());
   EXPECT_GT(fastest, 0.3);  // it did fall
   EXPECT_LT(p95, 0.01 * fastest + 1e-3);
 }
@@ -612,7 +626,7 @@ TEST_F(WorldPhysics, TheSameSeedGivesTheSameRunAndAnotherSeedOtherNoise) {
     return std::pair{q, w.skin()};
   };
   auto fresh = [&](std::uint64_t seed) {
-    tbt::sim::WorldOptions o;
+    tbt::sim::WorldOptions o = world_options();
     o.seed = seed;
     auto w = World::create(*robot_, o);
     EXPECT_TRUE(w) << w.error().message;
@@ -630,11 +644,67 @@ TEST_F(WorldPhysics, TheSameSeedGivesTheSameRunAndAnotherSeedOtherNoise) {
   EXPECT_NE(a.second, c.second) << "another seed, other skin noise";
 }
 
+// The model's cost options that change nothing in the physics (sim/README.md, Benchmark): the
+// servo and limit rows on one body are Bullet's two-body rows to the bit; the contact rows from a
+// foot's six responses and the cone's clip by a square root are Bullet's to float rounding.
+TEST(WorldModel, TheSolversOwnRowsAreBulletsRows) {
+  auto d = Description::load(TBT_DEFAULT_ROBOT);
+  ASSERT_TRUE(d) << d.error().message;
+  auto run = [&](const char* spec) {
+    tbt::sim::WorldOptions o;
+    EXPECT_EQ(tbt::sim::parse_model(spec, o), "");
+    auto w = World::create(*d, o);
+    EXPECT_TRUE(w) << w.error().message;
+    World& world = **w;
+    // Standing, a shoulder and an elbow moving (the elbow starts on its limit), a finger.
+    world.set_target(16, -1.0);
+    world.set_target(21, 0.8);
+    for (int i = 0; i < 300; ++i) {
+      if (i == 100) world.touch_sensor(43, 2.0, 0.1);
+      world.step();
+    }
+    std::vector<double> q;
+    for (std::size_t m = 0; m < d->motor_count(); ++m) q.push_back(world.joint_position(m));
+    return q;
+  };
+  const auto bullet = run("rows=bullet,responses=bullet,cone=bullet");
+  const auto one_body = run("rows=one-body,responses=bullet,cone=bullet");
+  const auto ours = run("rows=one-body,responses=link,cone=sqrt");
+  for (std::size_t m = 0; m < bullet.size(); ++m) {
+    EXPECT_EQ(bullet[m], one_body[m]) << d->motor_joint(m).name;
+    EXPECT_NEAR(bullet[m], ours[m], 1e-3) << d->motor_joint(m).name;
+  }
+}
+
+TEST(WorldModel, AModelIsSpelledAsTheBenchAndTbtSimTakeIt) {
+  tbt::sim::WorldOptions o;
+  EXPECT_EQ(tbt::sim::describe_model(o), "default");
+  EXPECT_EQ(tbt::sim::parse_model("classic", o), "");
+  EXPECT_TRUE(o.two_body_joint_rows);
+  EXPECT_FALSE(o.merge_fixed_links);
+  EXPECT_FALSE(o.sphere_box_contacts);
+  EXPECT_EQ(tbt::sim::describe_model(o),
+            "rows=bullet,cone=bullet,responses=bullet,pads=gjk,merge=0");
+  o = {};
+  EXPECT_EQ(tbt::sim::parse_model("servo=legs,gain=0.4,friction=1,rate=500,iterations=12", o), "");
+  EXPECT_EQ(o.servo_model, tbt::sim::WorldOptions::ServoModel::kTorqueOffLegs);
+  EXPECT_EQ(o.torque_servo_gain, 0.4);
+  EXPECT_EQ(o.friction_directions, 1);
+  EXPECT_DOUBLE_EQ(o.step, 0.002);
+  EXPECT_EQ(o.solver_iterations, 12);
+  EXPECT_EQ(tbt::sim::describe_model(o), "servo=legs,gain=0.4,friction=1,rate=500,iterations=12");
+  for (const char* wrong : {"servo=fast", "friction=3", "rate=50", "iterations=2.5", "merge=2",
+                            "gain=-1", "nonsense"}) {
+    tbt::sim::WorldOptions w;
+    EXPECT_NE(tbt::sim::parse_model(wrong, w), "") << wrong;
+  }
+}
+
 // A second description, nothing like the humanoid: the same world runs it unchanged.
 TEST(WorldTurntable, ItsContinuousJointTurnsPastAHalfTurnAndItsSliderStopsAtItsLimit) {
   auto d = Description::load(std::string(TBT_DEFAULT_ROBOT) + "/../turntable");
   ASSERT_TRUE(d) << d.error().message;
-  auto w = World::create(*d);
+  auto w = World::create(*d, world_options());
   ASSERT_TRUE(w) << w.error().message;
   World& world = **w;
   ASSERT_EQ(d->motor_count(), 2u);
@@ -658,7 +728,7 @@ TEST(WorldTurntable, ItsContinuousJointTurnsPastAHalfTurnAndItsSliderStopsAtItsL
 TEST(WorldTouch, AbsurdStimuliAreRefusedWithTheirReason) {
   auto d = Description::load(TBT_DEFAULT_ROBOT);
   ASSERT_TRUE(d) << d.error().message;
-  auto w = World::create(*d);
+  auto w = World::create(*d, world_options());
   ASSERT_TRUE(w) << w.error().message;
   World& world = **w;
   const tbt::sim::Touch ok{0, Eigen::Vector3d(0.0, 0.0, 0.05), Eigen::Vector3d::UnitX(), 5.0, 0.5};
@@ -690,7 +760,7 @@ TEST(WorldTouch, AbsurdStimuliAreRefusedWithTheirReason) {
 TEST(WorldReset, AnImpossiblePoseIsRefusedWithItsReason) {
   auto d = Description::load(TBT_DEFAULT_ROBOT);
   ASSERT_TRUE(d) << d.error().message;
-  auto w = World::create(*d);
+  auto w = World::create(*d, world_options());
   ASSERT_TRUE(w) << w.error().message;
   const World& world = **w;
   EXPECT_EQ(world.check_reset({}, std::nullopt), "");
@@ -717,7 +787,7 @@ TEST(WorldReset, AnImpossiblePoseIsRefusedWithItsReason) {
 TEST(WorldStep, ADivergedStateStopsTheWorldUntilAReset) {
   auto d = Description::load(TBT_DEFAULT_ROBOT);
   ASSERT_TRUE(d) << d.error().message;
-  auto w = World::create(*d);
+  auto w = World::create(*d, world_options());
   ASSERT_TRUE(w) << w.error().message;
   World& world = **w;
   world.step();

@@ -11,6 +11,7 @@
 #include <optional>
 #include <random>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -33,7 +34,7 @@ struct WorldOptions {
   // 1 / imu_window gives them): the acceleration is the velocity change over the window divided
   // by it, so integrating the samples gives the velocity exactly, impacts included. tbt-sim sets
   // it to its IMU's publish period.
-  double imu_window = 0.01;  // s
+  double imu_window = 0.01;        // s
   std::uint64_t seed = 1;          // sensor noise; same seed, same run
   double servo_gain = 0.3;         // position error closed per step by the servo's velocity loop
   double compliant_torque = 0.02;  // N m of resistance left in a compliant joint (back-drivable)
@@ -43,7 +44,77 @@ struct WorldOptions {
   // enough that the robot sinks a tenth of a millimetre.
   double pad_stiffness = 2.0e4;
   double pad_damping = 60.0;
+
+  // The model's cost options (sim/README.md, Benchmark: what each buys, what it changes, what
+  // the physics checks say). The defaults are the fastest that pass every check; "classic"
+  // (parse_model) is the model before them.
+  //
+  // The solver's work, the same physics: each of these, off, is Bullet's own way to the same
+  // rows (to the bit, or to float rounding), kept for the benchmark's comparison.
+  // - Servo and joint-limit rows as Bullet's classes make them, naming the multibody as both of a
+  //   row's bodies (body B's Jacobian part all zeros): twice the solver's work per row (a pass
+  //   over the tree per body). Off: the rows name one body; the physics to the bit.
+  bool two_body_joint_rows = false;
+  // - The contact rows of a link with more than six (a foot on its eight pads: 24) from the
+  //   link's six unit responses, computed once a step, instead of a pass over the tree per row;
+  //   the same rows to float rounding.
+  bool link_contact_responses = true;
+  // - The friction cone's clip as Bullet computes it (the angle of the two friction impulses by
+  //   an atan2, then its sine and cosine, per contact per iteration) instead of the same point by
+  //   one square root.
+  bool bullet_friction_cone = false;
+  //
+  // The model:
+  // - Links fixed to a parent with mass of their own (a hand, a pad) become part of the parent's
+  //   Bullet body (combined mass, centre of mass and inertia; their boxes and pads in its compound
+  //   shape): 22 links instead of 28 for every pass over the tree. The skin and self-contact
+  //   still tell them apart (each contact's child shape names its link). The same rigid body;
+  //   the products of inertia the merge adds (about 1 % of the parent's) are dropped, as the
+  //   description's own are.
+  bool merge_fixed_links = true;
+  // - A sphere (a sole pad) against a box (the floor, a link) by Bullet's sphere-box algorithm:
+  //   the box's closest point to the sphere's centre, in closed form, instead of GJK's iterative
+  //   search for the same point. (Bullet leaves it out of its default configuration as "buggy":
+  //   it once mishandled a sphere whose centre is inside the box, 5.5 mm into the floor for a
+  //   pad; 3.24 handles that case.)
+  bool sphere_box_contacts = true;
+  // - Friction rows per contact: 2 (Bullet's two directions, clipped to a cone) or 1: a pad's one
+  //   direction alternates between its patch's u and v axes over the sole (a checkerboard, so
+  //   each foot holds in both directions and in yaw, with half its pads' friction each way), any
+  //   other contact's follows its sliding velocity.
+  int friction_directions = 2;
+  // - How a position servo acts on its joint:
+  enum class ServoModel {
+    // A motor row in the solver (implicit: it reaches its loop's speed within the step, against
+    // whatever holds the joint, up to its torque): one solver row per motor.
+    kConstraint,
+    // Joints on the path from the root to a sole pad (the legs) keep their rows; the others are
+    // driven by an explicit joint torque (kTorque).
+    kTorqueOffLegs,
+    // Every servo an explicit joint torque from the same velocity loop, clamped to the joint's
+    // effort, its gain set from the joint's own inertia: no solver row. Its joint limits then
+    // make their rows before the joint reaches them (nothing else holds it within the step).
+    kTorque,
+  };
+  ServoModel servo_model = ServoModel::kConstraint;
+  // kTorque*: the fraction of the speed error an explicit servo closes per step at the joint's
+  // free inertia (1 = dead-beat for the joint alone); more inertia behind the joint (a foot on the
+  // floor) closes less.
+  double torque_servo_gain = 0.5;
 };
+
+// A model variant as the benchmark, the tests (TBT_SIM_MODEL) and tbt-sim (--model) spell it:
+// comma-separated, applied in order to `options`: default (nothing), classic (the model before
+// the cost options: rows=bullet, responses=bullet, cone=bullet, merge=0, pads=gjk),
+// rows=bullet|one-body (two_body_joint_rows), responses=bullet|link (link_contact_responses),
+// cone=bullet|sqrt (bullet_friction_cone), merge or merge=0|1 (merge_fixed_links),
+// pads=gjk|sphere-box (sphere_box_contacts), friction=1|2 (friction_directions),
+// servo=row|legs|torque (ServoModel kConstraint, kTorqueOffLegs, kTorque), gain=X
+// (torque_servo_gain), rate=HZ (step = 1 / HZ), iterations=N, loop=X (servo_gain).
+// Empty when it is understood; otherwise what is wrong (and `options` may be half changed).
+std::string parse_model(std::string_view spec, WorldOptions& options);
+// The same spelling of `options`' model (what differs from WorldOptions{}); "default" if nothing.
+std::string describe_model(const WorldOptions& options);
 
 // Pads under the sole sensors: radius (capped by the patch) and how far they stand out below the
 // sole, m.
@@ -138,6 +209,8 @@ class World {
   World(const robot::Description& d, WorldOptions o);
   Result<void> build();
   void apply_servos();
+  void apply_torque_servo(std::size_t motor, double position, double velocity);
+  void update_servo_inertia();
   void update_limits();
   void apply_touches();
   void update_imu();
