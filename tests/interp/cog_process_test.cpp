@@ -256,7 +256,7 @@ TEST_F(CogProcess, AFallIsFollowedAndFlaggedFromTheEstimate) {
   const std::int64_t from = now_ns();
   client_->imu_probe().keep_all(true);
   const int back = *robot_->sensor_index("s43.upBack");
-  ASSERT_TRUE(client_->touch_sensor(back, 3.0, 0.4));
+  ASSERT_TRUE(client_->touch_sensor(back, 15.0, 0.4));
   ASSERT_TRUE(step(1500));
   // When the trunk passed 45 degrees (what a tilt rule would go by): the IMU's z axis.
   double tilted = -1.0;
