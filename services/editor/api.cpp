@@ -204,6 +204,13 @@ void install_api(httplib::Server& server, Editor& editor, const ApiOptions& opti
     if (!r) return reply_error(res, r.error());
     reply(res, {{"index", *r}});
   });
+  server.Post("/api/keyframes/paste", [e](const Req& req, Res& res) {
+    auto b = parse_paste_request(req.body);
+    if (!b) return refuse(res, b.error());
+    auto r = e->write_keyframes(std::move(b->keyframes));
+    if (!r) return reply_error(res, r.error());
+    reply(res, {{"indices", *r}});
+  });
   server.Post("/api/keyframes/move", [e](const Req& req, Res& res) {
     auto b = parse_move_keyframe_request(req.body);
     if (!b) return refuse(res, b.error());

@@ -107,6 +107,36 @@ Result<InsertKeyframeRequest> parse_insert_keyframe_request(std::string_view tex
   return r;
 }
 
+Result<PasteRequest> parse_paste_request(std::string_view text) {
+  TBT_TRY(value,
+          read_body(text, true, "{\"keyframes\": [{\"time\", \"position\", \"mask\"?}, ...]}"));
+  const Node body(body_document(), value);
+  TBT_TRY(list, body.array("keyframes"));
+  if (list.size() == 0) return list.fail("no keyframes given");
+  PasteRequest r;
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    TBT_TRY(k, list.element(i).object());
+    motion::Keyframe keyframe;
+    TBT_TRY(time, k.number("time"));
+    keyframe.time = time;
+    TBT_TRY(position_node, k.required("position"));
+    TBT_TRY(position, position_node.numbers<double>());
+    keyframe.position = std::move(position);
+    if (auto mask = k.optional("mask")) {
+      TBT_TRY(flags, mask->array());
+      // [] would read as "no mask", a whole keyframe: what the file format refuses.
+      if (flags.size() == 0)
+        return flags.fail("must not be empty (leave it out: a whole keyframe)");
+      for (std::size_t j = 0; j < flags.size(); ++j) {
+        TBT_TRY(flag, flags.element(j).boolean());
+        keyframe.mask.push_back(flag);
+      }
+    }
+    r.keyframes.push_back(std::move(keyframe));
+  }
+  return r;
+}
+
 Result<MoveKeyframeRequest> parse_move_keyframe_request(std::string_view text) {
   TBT_TRY(value, read_body(text, true, "{\"index\", \"time\"}"));
   const Node body(body_document(), value);

@@ -41,6 +41,12 @@ struct InsertKeyframeRequest {
   std::optional<double> time;
   std::optional<std::vector<double>> position;
 };
+// POST /api/keyframes/paste: {"keyframes": [{"time", "position", "mask"?}, ...]}, at least one;
+// each keyframe as in the motion file (common/motion/README.md). Their lengths, times and values
+// are the editor's to check.
+struct PasteRequest {
+  std::vector<motion::Keyframe> keyframes;
+};
 // POST /api/keyframes/move: {"index", "time"}.
 struct MoveKeyframeRequest {
   std::size_t index = 0;
@@ -80,6 +86,7 @@ Result<ExportRequest> parse_export_request(std::string_view body);
 Result<PlayRequest> parse_play_request(std::string_view body);
 Result<SeekRequest> parse_seek_request(std::string_view body);
 Result<InsertKeyframeRequest> parse_insert_keyframe_request(std::string_view body);
+Result<PasteRequest> parse_paste_request(std::string_view body);
 Result<MoveKeyframeRequest> parse_move_keyframe_request(std::string_view body);
 Result<KeyframeIndexRequest> parse_keyframe_index_request(std::string_view body);
 Result<InterpolationRequest> parse_interpolation_request(std::string_view body);

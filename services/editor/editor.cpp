@@ -568,6 +568,13 @@ Result<void> Editor::mirror_keyframe(std::size_t index) {
   return r;
 }
 
+Result<std::vector<std::size_t>> Editor::write_keyframes(std::vector<motion::Keyframe> keyframes) {
+  std::lock_guard<std::mutex> l(mutex_);
+  auto r = session_.write_keyframes(std::move(keyframes));
+  flush_locked();
+  return r;
+}
+
 Result<void> Editor::set_interpolation(motion::Interpolation interpolation) {
   std::lock_guard<std::mutex> l(mutex_);
   auto r = session_.set_interpolation(interpolation);

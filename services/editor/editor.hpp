@@ -104,6 +104,8 @@ class Editor {
   Result<std::size_t> move_keyframe(std::size_t index, double t);
   Result<void> delete_keyframe(std::size_t index);
   Result<void> mirror_keyframe(std::size_t index);
+  // A paste: the keyframes written as one edit, whole or nothing (Session::write_keyframes).
+  Result<std::vector<std::size_t>> write_keyframes(std::vector<motion::Keyframe> keyframes);
   Result<void> set_interpolation(motion::Interpolation interpolation);
   Result<void> set_joints(const std::vector<std::pair<std::string, double>>& values);
   Result<void> undo(bool redo);

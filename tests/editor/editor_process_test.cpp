@@ -271,6 +271,101 @@ TEST_F(EditorProcess, KeyframesMoveDeleteAndMirrorLeftRight) {
   EXPECT_EQ(keyframes(), before);
 }
 
+// A paste of several keyframes is one request, applied whole or not at all, and one undo step
+// (POST /api/keyframes/paste): a new keyframe where none is (partial with a mask), else into the
+// one there.
+TEST_F(EditorProcess, APasteOfSeveralKeyframesIsOneRequestAndOneUndoStep) {
+  const auto motors = api_->get("/api/robot").body["motors"];
+  const std::size_t n = motors.size();
+  auto column = [&](const std::string& name) {
+    for (std::size_t j = 0; j < n; ++j)
+      if (motors[j]["name"] == name) return j;
+    ADD_FAILURE() << "no joint " << name;
+    return std::size_t{0};
+  };
+  const std::size_t arm = column("m16.lShP"), knee = column("m07.lKnee");
+  ASSERT_EQ(api_->post("/api/keyframes", {{"time", 0.0}, {"position", std::vector<double>(n, 0.0)}})
+                .status,
+            200);
+  ASSERT_EQ(api_->post("/api/keyframes", {{"time", 1.0}, {"position", std::vector<double>(n, 0.0)}})
+                .status,
+            200);
+  const auto before = keyframes();
+  const auto revision = state()["revision"].get<std::uint32_t>();
+  std::vector<double> raised(n, 0.0), bent(n, 0.0);
+  raised[arm] = -1.0;
+  bent[knee] = 0.8;
+  std::vector<bool> arm_only(n, false);
+  arm_only[arm] = true;
+  const json batch = {{"keyframes",
+                       {{{"time", 1.0}, {"position", bent}},  // replaces the keyframe at 1 s
+                        {{"time", 2.0}, {"position", raised}, {"mask", arm_only}},  // partial
+                        {{"time", 1.5}, {"position", raised}}}}};
+  auto pasted = api_->post("/api/keyframes/paste", batch);
+  ASSERT_EQ(pasted.status, 200) << pasted.text;
+  EXPECT_EQ(pasted.body["indices"], json::array({1, 3, 2}));
+  EXPECT_EQ(state()["revision"].get<std::uint32_t>(), revision + 1) << "one edit";
+  const auto after = keyframes();
+  ASSERT_EQ(after.size(), 4U);
+  EXPECT_EQ(after[1]["position"], json(bent));
+  EXPECT_FALSE(after[1].contains("mask"));
+  EXPECT_EQ(after[2]["position"], json(raised));
+  EXPECT_EQ(after[3]["mask"], json(arm_only)) << "a partial keyframe where none was";
+  // On disk before the answer, as every edit.
+  auto saved = tbt::motion::Motion::load(data_ / "motions" / "autosave.motion.json");
+  ASSERT_TRUE(saved) << saved.error().message;
+  EXPECT_EQ(json::parse(saved->to_json_text())["keyframes"], json(after));
+  // One undo takes the whole paste back, one redo puts it all back.
+  ASSERT_EQ(api_->post("/api/undo").status, 200);
+  EXPECT_EQ(keyframes(), before);
+  ASSERT_EQ(api_->post("/api/redo").status, 200);
+  EXPECT_EQ(keyframes(), after);
+  ASSERT_EQ(api_->post("/api/undo").status, 200);
+  ASSERT_EQ(api_->post("/api/undo").status, 200);
+  EXPECT_EQ(keyframes().size(), 1U) << "the undo before the paste is the second insert";
+  ASSERT_EQ(api_->post("/api/redo").status, 200);
+  ASSERT_EQ(api_->post("/api/redo").status, 200);
+  ASSERT_EQ(keyframes(), after);
+
+  // A bad keyframe refuses the whole batch, naming it; nothing is applied.
+  std::vector<double> wild(n, 0.0);
+  wild[knee] = 9.0;  // past the knee's limit
+  const auto at = state()["revision"];
+  auto refused =
+      api_->post("/api/keyframes/paste",
+                 {{"keyframes",
+                   {{{"time", 3.0}, {"position", raised}}, {{"time", 4.0}, {"position", wild}}}}});
+  EXPECT_EQ(refused.status, 422) << refused.text;
+  EXPECT_NE(refused.text.find("keyframes[1] at 4 s: joint 'm07.lKnee'"), std::string::npos)
+      << refused.text;
+  auto short_one =
+      api_->post("/api/keyframes/paste",
+                 {{"keyframes",
+                   {{{"time", 3.0}, {"position", raised}}, {{"time", 4.0}, {"position", {0.1}}}}}});
+  EXPECT_EQ(short_one.status, 422) << short_one.text;
+  EXPECT_NE(short_one.text.find("keyframes[1] at 4 s"), std::string::npos) << short_one.text;
+  auto twice =
+      api_->post("/api/keyframes/paste",
+                 {{"keyframes",
+                   {{{"time", 3.0}, {"position", raised}}, {{"time", 3.0}, {"position", bent}}}}});
+  EXPECT_EQ(twice.status, 422) << twice.text;
+  EXPECT_NE(twice.text.find("same instant as keyframes[0]"), std::string::npos) << twice.text;
+  auto malformed = api_->post("/api/keyframes/paste",
+                              {{"keyframes",
+                                {{{"time", 3.0}, {"position", raised}},
+                                 {{"time", 4.0}, {"position", raised}, {"mask", {"yes"}}}}}});
+  EXPECT_EQ(malformed.status, 400) << malformed.text;
+  EXPECT_NE(malformed.text.find("keyframes[1].mask[0]"), std::string::npos) << malformed.text;
+  EXPECT_EQ(api_->post("/api/keyframes/paste", {{"keyframes", json::array()}}).status, 400);
+  EXPECT_EQ(api_->post("/api/keyframes/paste", json::object()).status, 400);
+  EXPECT_EQ(state()["revision"], at) << "no refused batch is an edit";
+  EXPECT_EQ(keyframes(), after) << "nothing of a refused batch applied";
+  ASSERT_EQ(api_->post("/api/play").status, 200);
+  EXPECT_EQ(api_->post("/api/keyframes/paste", batch).status, 409) << "not while playing";
+  api_->post("/api/pause");
+  EXPECT_EQ(keyframes(), after);
+}
+
 TEST_F(EditorProcess, SaveLoadExportAndAutosaveRecovery) {
   ASSERT_EQ(api_->post("/api/keyframes", {{"time", 0.0}}).status, 200);
   ASSERT_EQ(api_->post("/api/keyframes", {{"time", 1.0}}).status, 200);

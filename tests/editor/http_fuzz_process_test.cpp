@@ -130,6 +130,8 @@ class Mutator {
         {"POST /api/load", R"({"name": "fuzzed"})"},
         {"POST /api/interpolation", R"({"interpolation": "cubic"})"},
         {"POST /api/keyframes/mirror", R"({"index": 0})"},
+        {"POST /api/keyframes/paste",
+         R"({"keyframes":[{"time":0.5,"position":[0.3]},{"time":1.5,"position":[0.1],"mask":[true]}]})"},
         {"POST /api/compliant", R"({"joints": ["m16.lShP"]})"},
         {"POST /api/examples/1/disable", "{}"},
         {"GET /api/examples", ""},

@@ -111,6 +111,7 @@ let page = null;
 let shot = 0;
 const pageErrors = [];
 const pedalBodies = [];   // what the page sent to POST /api/pedal
+const keyframeRequests = [];   // the page's POSTs under /api/keyframes: { path, body }
 
 // The window sizes every step is looked at: the smallest the layout is made for, and a common
 // large one. The steps run at the first.
@@ -229,6 +230,9 @@ async function run() {
   page.on('requestfailed', (r) => consoleLog.write(`requestfailed: ${r.url()}\n`));
   page.on('request', (r) => {
     if (r.method() === 'POST' && new URL(r.url()).pathname === '/api/pedal') pedalBodies.push(JSON.parse(r.postData()));
+    if (r.method() === 'POST' && new URL(r.url()).pathname.startsWith('/api/keyframes')) {
+      keyframeRequests.push({ path: new URL(r.url()).pathname, body: r.postData() ? JSON.parse(r.postData()) : null });
+    }
   });
   await page.goto(base + '/');
   // Page load: measured and reported (the page's own performance.now() from navigation start),
@@ -420,7 +424,9 @@ async function run() {
   check(rgb[0] >= 193 && rgb[2] <= 85, `the head top is red on the skin map too (${mapCell})`);
   await screenshot('touch_head_red');
   const c = lit.colors[head];
-  check(c[0] > 0.8 && c[1] < 0.35 && c[2] < 0.35, `the pressed patch is red (rgb ${c.map((x) => x.toFixed(2)).join(' ')})`);
+  // The same bound as the map's: the colour of "pressed" at least (the 3D view samples the press
+  // at its own instant: rgb 0.77 0.22 0.31, 197/57/79 of 255, is 0.27 of full scale).
+  check(c[0] >= 192.5 / 255 && c[1] < 0.35 && c[2] <= 85.5 / 255, `the pressed patch is red (rgb ${c.map((x) => x.toFixed(2)).join(' ')})`);
   const sensorLink = Object.fromEntries(robot.sensors.map((s) => [s.id, s.link]));
   const feet = new Set(['l_foot', 'r_foot']);
   const elsewhere = lit.red.filter((id) => sensorLink[id] !== 'head' && !feet.has(sensorLink[id]));
@@ -658,6 +664,105 @@ async function run() {
   await onPage('Shift+drag from 0.3 to 1.5 s selects the keyframes at 0.6 and 1.2 s', () => JSON.stringify(window.tbt.timelineInfo().selected) === '[1,2]');
   await page.keyboard.press('Escape');
   log('ok: copy / paste / delete / multi-select / undo on the timeline');
+
+  // --- 8c'. a paste of several keyframes is one request and one undo step; a paste into the
+  // selected tracks (or a limb from 'paste into') changes only that limb's joints ---
+  const same = (a, b) => JSON.stringify(a) === JSON.stringify(b);
+  const dt = before[2].time - before[1].time;
+  const pasteAt = 1.5;
+  check(!before.some((k) => Math.abs(k.time - pasteAt) < 0.05 || Math.abs(k.time - (pasteAt + dt)) < 0.05) && pasteAt <= before.at(-1).time,
+    `no keyframe where the test pastes (${pasteAt} and ${(pasteAt + dt).toFixed(2)} s), within the motion`);
+  mk = await markAt(before[1].time);
+  await page.mouse.click(mk.x, mk.y);
+  await page.keyboard.down('Shift');
+  await page.mouse.click((await markAt(before[2].time)).x, mk.y);
+  await page.keyboard.up('Shift');
+  await onPage('marks 1 and 2 selected', () => JSON.stringify(window.tbt.timelineInfo().selected) === '[1,2]');
+  await page.keyboard.press('Control+c');
+  await clickTimeline(pasteAt);
+  await onPage(`the playhead at ${pasteAt} s`, (t) => Math.abs(window.tbt.state().playhead - t) < 0.015, pasteAt);
+  keyframeRequests.length = 0;
+  await page.keyboard.press('Control+v');
+  const multi = await onPage('Ctrl+V pastes both copied keyframes, their spacing kept', ([n, times]) => {
+    const k = window.tbt.motion().keyframes;
+    return k.length === n + 2 && times.every((t) => k.some((f) => Math.abs(f.time - t) < 1e-6)) ? k : false;
+  }, [before.length, [pasteAt, Math.round((pasteAt + dt) * 100) / 100]]);
+  check(keyframeRequests.length === 1 && keyframeRequests[0].path === '/api/keyframes/paste' && keyframeRequests[0].body.keyframes.length === 2,
+    `the paste is one request (${keyframeRequests.map((r) => `${r.path} ×${r.body && r.body.keyframes ? r.body.keyframes.length : 1}`).join(', ')})`);
+  const pasted = multi.filter((k) => !before.some((b) => b.time === k.time));
+  check(same(pasted.map((k) => k.position), [before[1].position, before[2].position]), 'the pasted keyframes hold the copied postures');
+  await onPage('the pasted keyframes selected', () => window.tbt.timelineInfo().selected.length === 2);
+  await screenshot('multi_keyframe_paste');
+  await page.keyboard.press('Control+z');
+  await onPage('one Ctrl+Z takes the whole paste back', (want) => JSON.stringify(window.tbt.motion().keyframes) === want, JSON.stringify(before));
+  await page.keyboard.press('Control+y');
+  await onPage('one Ctrl+Y puts it all back', (want) => JSON.stringify(window.tbt.motion().keyframes) === want, JSON.stringify(multi));
+  await page.keyboard.press('Control+z');
+  await onPage('undone again', (want) => JSON.stringify(window.tbt.motion().keyframes) === want, JSON.stringify(before));
+  await page.keyboard.press('Shift+Control+z');
+  await onPage('one Shift+Ctrl+Z redoes it all', (want) => JSON.stringify(window.tbt.motion().keyframes) === want, JSON.stringify(multi));
+  await page.keyboard.press('Control+z');
+  await onPage('and one Ctrl+Z undoes it', (want) => JSON.stringify(window.tbt.motion().keyframes) === want, JSON.stringify(before));
+  log('ok: a paste of two keyframes is one request, one undo and one redo step');
+
+  // Only the left arm: copy the keyframe with the arm raised, select the left arm's track, paste
+  // onto the keyframe at 1.2 s (zero posture); then, from the 'paste into' menu, at the playhead
+  // where no keyframe is (a partial keyframe of the left arm's joints is made).
+  await page.keyboard.press('Escape');
+  mk = await markAt(before[1].time);
+  await page.mouse.click(mk.x, mk.y);
+  await page.keyboard.press('Control+c');
+  await page.click('[data-testid="track-name-left-arm"]');
+  const armTracks = await onPage('the left arm track selected', () => {
+    const i = window.tbt.timelineInfo();
+    return JSON.stringify(i.tracks) === '["limb:left arm"]' ? i : false;
+  });
+  const armCols = armTracks.trackJoints.map((j) => names.indexOf(j));
+  check(armTracks.trackJoints.includes(arm) && armCols.length === 3 && armCols.every((c) => c >= 0),
+    `the left arm track's joints: ${armTracks.trackJoints.join(', ')}`);
+  mk = await markAt(before[2].time);
+  await page.mouse.click(mk.x, mk.y);
+  await onPage('the keyframe at 1.2 s selected, the track still', () => JSON.stringify(window.tbt.timelineInfo().selected) === '[2]' &&
+    window.tbt.timelineInfo().tracks.length === 1);
+  keyframeRequests.length = 0;
+  await page.keyboard.press('Shift+Control+V');
+  const onto = await onPage('Shift+Ctrl+V pastes the left arm onto the selected keyframe', ([i, c, v]) => {
+    const k = window.tbt.motion().keyframes;
+    return Math.abs(k[i].position[c] - v) < 1e-12 ? k : false;
+  }, [2, names.indexOf(arm), before[1].position[names.indexOf(arm)]]);
+  check(onto.length === before.length && onto.every((k, i) => i === 2 || same(k, before[i])), 'no other keyframe changed');
+  check(onto[2].position.every((v, c) => (armCols.includes(c) ? v === before[1].position[c] : v === before[2].position[c])) &&
+    same(onto[2].mask, before[2].mask),
+    "only the left arm's joints changed in it (the copied values), every other joint as it was");
+  check(keyframeRequests.length === 1 && keyframeRequests[0].path === '/api/keyframes/paste' &&
+    same(keyframeRequests[0].body.keyframes[0].mask, names.map((_, c) => armCols.includes(c))), 'one request, the left arm as its mask');
+  await screenshot('partial_paste_onto_a_keyframe');
+  await clickTimeline(pasteAt);   // the ground: the keyframe selection goes, the playhead there
+  const there = await onPage(`the playhead at ${pasteAt} s, no keyframe selected`, (t) => (Math.abs(window.tbt.state().playhead - t) < 0.015 &&
+    window.tbt.timelineInfo().selected.length === 0 ? window.tbt.state().posture : false), pasteAt);
+  await page.selectOption('#kf-paste-into', 'limb:left arm');
+  const partial = await onPage("'paste into' the left arm makes a partial keyframe at the playhead", ([n, t]) => {
+    const k = window.tbt.motion().keyframes;
+    const f = k.find((x) => Math.abs(x.time - t) < 1e-6);
+    return k.length === n + 1 && f ? f : false;
+  }, [before.length, pasteAt]);
+  check(same(partial.mask, names.map((_, c) => armCols.includes(c))), `it sets the left arm's joints only (${partial.mask.filter(Boolean).length} of ${names.length})`);
+  const held = await onPage('the editor holds the copied left arm at the playhead', ([c, v]) => {
+    const p = window.tbt.state().posture;
+    return Math.abs(p[c] - v) < 1e-9 ? p : false;
+  }, [names.indexOf(arm), before[1].position[names.indexOf(arm)]]);
+  check(names.every((_, c) => Math.abs(held[c] - (armCols.includes(c) ? before[1].position[c] : there[c])) < 1e-9),
+    'the posture there: the copied left arm, every other joint as it was');
+  check(await page.inputValue('#kf-paste-into') === '', "the menu back at 'paste into…'");
+  await onPage('the message says it', () => /pasted the left arm into 1 keyframe .*1 new, partial.*one undo step/.test(document.querySelector('#message').textContent));
+  await screenshot('partial_paste_at_the_playhead');
+  await page.keyboard.press('Control+z');
+  await onPage('one Ctrl+Z takes the partial keyframe back', (want) => JSON.stringify(window.tbt.motion().keyframes) === want, JSON.stringify(onto));
+  await page.keyboard.press('Control+z');
+  await onPage('and one the paste onto the keyframe', (want) => JSON.stringify(window.tbt.motion().keyframes) === want, JSON.stringify(before));
+  await page.keyboard.press('Escape');
+  await onPage('Esc clears the track selection too', () => window.tbt.timelineInfo().tracks.length === 0);
+  log('ok: a paste into the selected track, and into a limb from the menu, changes only its joints');
 
   const duration = (await pageState()).duration;
   const playheadAt = (what, t) => onPage(what, (tt) => Math.abs(window.tbt.state().playhead - tt) < 0.006, t);

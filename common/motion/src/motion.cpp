@@ -1,6 +1,7 @@
 // Motion edits, undo/redo and interpolation.
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 #include <string>
 #include <unordered_set>
@@ -183,6 +184,101 @@ Result<void> Motion::set_joints(std::size_t index, std::span<const JointValue> v
   }
   commit(std::move(next));
   return {};
+}
+
+namespace {
+
+std::string seconds(double time) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.9g s", time);
+  return buf;
+}
+
+// "keyframes[2] at 1.5 s: " — which keyframe of a batch a refusal is about.
+std::string batch_place(std::size_t i, double time) {
+  return "keyframes[" + std::to_string(i) + "] at " + seconds(time) + ": ";
+}
+
+// The index of the keyframe at `time` (within kMinKeyframeSpacing; the first such), if any.
+std::optional<std::size_t> find_sorted(const std::vector<Keyframe>& keyframes, double time) {
+  auto at = std::ranges::lower_bound(keyframes, time - kMinKeyframeSpacing, {}, &Keyframe::time);
+  for (; at != keyframes.end() && at->time < time + kMinKeyframeSpacing; ++at) {
+    if (std::abs(at->time - time) < kMinKeyframeSpacing)
+      return static_cast<std::size_t>(at - keyframes.begin());
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+Result<std::vector<std::size_t>> Motion::write_keyframes(std::span<const Keyframe> writes) {
+  if (writes.empty()) return make_error("write_keyframes: no keyframe given");
+  for (std::size_t i = 0; i < writes.size(); ++i) {
+    if (auto ok = validate(writes[i]); !ok) {
+      return make_error(ok.error().code, batch_place(i, writes[i].time) + ok.error().message);
+    }
+  }
+  // No two at one instant (the second would silently overwrite the first): sorted by time, each
+  // against the next.
+  std::vector<std::size_t> order(writes.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::ranges::sort(order, {}, [&](std::size_t i) { return writes[i].time; });
+  for (std::size_t k = 1; k < order.size(); ++k) {
+    const std::size_t a = std::min(order[k - 1], order[k]), b = std::max(order[k - 1], order[k]);
+    if (writes[b].time - writes[a].time < kMinKeyframeSpacing &&
+        writes[a].time - writes[b].time < kMinKeyframeSpacing) {
+      return make_error(batch_place(b, writes[b].time) + "at the same instant as keyframes[" +
+                        std::to_string(a) + "]");
+    }
+  }
+  // Into the keyframes there are (their indices hold until the new ones go in), then the new
+  // ones sorted in: a write never lands on another write, they are 1 us apart.
+  State next = state_;
+  std::vector<double> at_time(writes.size());
+  std::vector<Keyframe> added;
+  std::vector<std::size_t> written_by(state_.keyframes.size(), writes.size());
+  for (std::size_t i = 0; i < writes.size(); ++i) {
+    const Keyframe& w = writes[i];
+    if (auto k = find_sorted(state_.keyframes, w.time)) {
+      // Two writes 1 us apart may straddle one keyframe, within 1 us of both.
+      if (written_by[*k] != writes.size()) {
+        return make_error(batch_place(i, w.time) + "lands on the keyframe at " +
+                          seconds(state_.keyframes[*k].time) + ", as keyframes[" +
+                          std::to_string(written_by[*k]) + "] does");
+      }
+      written_by[*k] = i;
+      Keyframe& into = next.keyframes[*k];
+      if (w.mask.empty()) {
+        into.position = w.position;
+        into.mask.clear();
+      } else {
+        for (std::size_t j = 0; j < joint_count(); ++j) {
+          if (!w.mask[j]) continue;
+          into.position[j] = w.position[j];
+          if (!into.mask.empty()) into.mask[j] = true;
+        }
+      }
+      at_time[i] = into.time;
+    } else {
+      added.push_back(w);
+      at_time[i] = w.time;
+    }
+  }
+  if (!added.empty()) {
+    const auto old_end = static_cast<std::ptrdiff_t>(next.keyframes.size());
+    std::ranges::sort(added, {}, &Keyframe::time);
+    next.keyframes.insert(next.keyframes.end(), std::make_move_iterator(added.begin()),
+                          std::make_move_iterator(added.end()));
+    std::ranges::inplace_merge(next.keyframes, next.keyframes.begin() + old_end, {},
+                               &Keyframe::time);
+  }
+  std::vector<std::size_t> indices;
+  for (double t : at_time) {
+    auto at = std::ranges::lower_bound(next.keyframes, t, {}, &Keyframe::time);
+    indices.push_back(static_cast<std::size_t>(at - next.keyframes.begin()));
+  }
+  commit(std::move(next));
+  return indices;
 }
 
 Result<void> Motion::mirror_keyframe(std::size_t index, std::span<const MirrorPair> pairs) {

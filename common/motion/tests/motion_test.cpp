@@ -283,6 +283,124 @@ TEST(Interpolation, SmoothDoesNotOvershoot) {
   EXPECT_DOUBLE_EQ(at(two, 0.5, kSmooth)[0], 4.0 * (3 * 0.0625 - 2 * 0.015625));
 }
 
+// A paste: several keyframes written as one edit, one undo step whatever their number.
+TEST(WriteKeyframes, ABatchIsOneEditUndoneAndRedoneWhole) {
+  Motion m = three_joints();
+  ASSERT_TRUE(m.insert_keyframe({0.0, {0, 0, 0}, {}}));
+  ASSERT_TRUE(m.insert_keyframe({1.0, {1, 1, 1}, {}}));
+  const auto before = m.keyframes();
+  const Keyframe batch[] = {{2.5, {5, 5, 5}, {}}, {0.5, {2, 2, 2}, {}}, {2.0, {4, 4, 4}, {}}};
+  auto r = m.write_keyframes(batch);
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_EQ(*r, (std::vector<std::size_t>{4, 1, 3}));  // each one's index afterwards, in order
+  ASSERT_EQ(m.keyframes().size(), 5u);
+  EXPECT_EQ(m.keyframes()[1], batch[1]);
+  EXPECT_EQ(m.keyframes()[3], batch[2]);
+  EXPECT_EQ(m.keyframes()[4], batch[0]);
+  const auto after = m.keyframes();
+  ASSERT_TRUE(m.undo());
+  EXPECT_EQ(m.keyframes(), before) << "one undo takes the whole batch back";
+  EXPECT_TRUE(m.can_undo()) << "and no more than the batch";
+  ASSERT_TRUE(m.redo());
+  EXPECT_EQ(m.keyframes(), after) << "one redo puts it all back";
+  EXPECT_FALSE(m.can_redo());
+  ASSERT_TRUE(m.undo());
+  ASSERT_TRUE(m.undo());
+  ASSERT_TRUE(m.undo());
+  EXPECT_TRUE(m.keyframes().empty()) << "the two inserts were an undo step each";
+}
+
+// Where a keyframe already is: a whole one replaces it, a partial one sets only its joints
+// there (they become set in a partial keyframe); where none is, a partial one is made.
+TEST(WriteKeyframes, AWholeKeyframeReplacesAPartialOneSetsItsJointsOrIsMadePartial) {
+  Motion m = three_joints();
+  ASSERT_TRUE(m.insert_keyframe({0.0, {0, 0, 0}, {}}));
+  ASSERT_TRUE(m.insert_keyframe({1.0, {1, 1, 1}, {true, false, false}}));
+  ASSERT_TRUE(m.insert_keyframe({2.0, {2, 2, 2}, {}}));
+  const std::vector<bool> arm_only{false, false, true};
+  const Keyframe batch[] = {
+      {0.0, {7, 7, 7}, arm_only},  // into a whole keyframe: it stays whole, one joint changed
+      {1.0 + 1e-7, {8, 8, 8}, arm_only},  // into the partial one (the same instant): joint set
+      {2.0, {9, 9, 9}, {}},               // whole over whole: replaced
+      {3.0, {6, 6, 6}, arm_only}};        // none there: a partial keyframe
+  auto r = m.write_keyframes(batch);
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_EQ(*r, (std::vector<std::size_t>{0, 1, 2, 3}));
+  const auto& k = m.keyframes();
+  ASSERT_EQ(k.size(), 4u);
+  EXPECT_EQ(k[0], (Keyframe{0.0, {0, 0, 7}, {}}));
+  EXPECT_EQ(k[1], (Keyframe{1.0, {1, 1, 8}, {true, false, true}})) << "its time is kept";
+  EXPECT_EQ(k[2], (Keyframe{2.0, {9, 9, 9}, {}}));
+  EXPECT_EQ(k[3], (Keyframe{3.0, {6, 6, 6}, arm_only}));
+  // At the new partial keyframe only its joint is its own: the others hold the whole one's.
+  EXPECT_EQ(at(m, 3.0, kLin), (std::vector<double>{9, 9, 6}));
+  EXPECT_EQ(at(m, 0.5, kLin), (std::vector<double>{0.5, 2.25, 7.5}));
+}
+
+// One bad keyframe refuses the whole batch, naming it; nothing changes, history included.
+TEST(WriteKeyframes, ABadKeyframeRefusesTheWholeBatchNamingIt) {
+  Motion m = three_joints();
+  ASSERT_TRUE(m.insert_keyframe({0.0, {0, 0, 0}, {}}));
+  const auto before = m.keyframes();
+  struct Case {
+    std::vector<Keyframe> batch;
+    const char* names;
+  };
+  const std::vector<Case> cases = {
+      {{{1.0, {1, 1, 1}, {}}, {2.0, {1, 1}, {}}}, "keyframes[1] at 2 s: "},
+      {{{1.0, {1, 1, 1}, {}}, {2.0, {1, kNaN, 1}, {}}}, "keyframes[1] at 2 s: "},
+      {{{1.0, {1, 1, 1}, {true}}}, "keyframes[0] at 1 s: "},
+      {{{1.0, {1, 1, 1}, {false, false, false}}}, "keyframes[0] at 1 s: "},
+      {{{1.0, {1, 1, 1}, {}}, {-1.0, {1, 1, 1}, {}}}, "keyframes[1] at -1 s: "},
+      {{{1.0, {1, 1, 1}, {}}, {1e12, {1, 1, 1}, {}}}, "keyframes[1] at 1e+12 s: "},
+      {{{1.0, {1, 1, 1}, {}}, {2.0, {1, 1, 1}, {}}, {1.0 + 1e-7, {2, 2, 2}, {}}},
+       "keyframes[2] at 1.0000001 s: at the same instant as keyframes[0]"},
+      {{{0.0, {1, 1, 1}, {}}, {1.5e-6, {1, 1, 1}, {}}, {0.7e-6, {1, 1, 1}, {}}},
+       "keyframes[2] at 7e-07 s: at the same instant as keyframes[0]"},
+      {{}, "no keyframe given"},
+  };
+  for (const auto& c : cases) {
+    auto r = m.write_keyframes(c.batch);
+    ASSERT_FALSE(r) << c.names;
+    EXPECT_NE(r.error().message.find(c.names), std::string::npos) << r.error().message;
+    EXPECT_EQ(m.keyframes(), before) << r.error().message;
+    EXPECT_TRUE(m.can_undo());
+    EXPECT_FALSE(m.can_redo());
+  }
+  const Keyframe day[] = {{1e12, {1, 1, 1}, {}}};
+  EXPECT_EQ(m.write_keyframes(day).error().code, ErrorCode::kOutOfRange);
+  // Two writes 1 us apart that straddle one keyframe (each within 1 us of it) land on it both.
+  ASSERT_TRUE(m.insert_keyframe({1.0, {1, 1, 1}, {}}));
+  const auto with_one = m.keyframes();
+  const Keyframe straddle[] = {{1.0 - 0.6e-6, {2, 2, 2}, {}}, {1.0 + 0.6e-6, {3, 3, 3}, {}}};
+  auto r = m.write_keyframes(straddle);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("keyframes[1] at 1.0000006 s: lands on the keyframe at 1 s, "
+                                   "as keyframes[0] does"),
+            std::string::npos)
+      << r.error().message;
+  EXPECT_EQ(m.keyframes(), with_one);
+  ASSERT_TRUE(m.undo());
+  EXPECT_EQ(m.keyframes(), before) << "the refusals left the history as it was";
+}
+
+TEST(WriteKeyframes, ABatchClearsRedoAndIsBoundedLikeAnyEdit) {
+  Motion m = three_joints();
+  ASSERT_TRUE(m.insert_keyframe({0.0, {0, 0, 0}, {}}));
+  ASSERT_TRUE(m.undo());
+  ASSERT_TRUE(m.can_redo());
+  const Keyframe one[] = {{1.0, {1, 1, 1}, {}}};
+  ASSERT_TRUE(m.write_keyframes(one));
+  EXPECT_FALSE(m.can_redo()) << "a new edit clears the redo stack";
+  for (std::size_t e = 0; e < kMaxHistory + 5; ++e) {
+    const Keyframe k[] = {{1.0, {0.001 * static_cast<double>(e), 0, 0}, {}}};
+    ASSERT_TRUE(m.write_keyframes(k));
+  }
+  std::size_t undone = 0;
+  while (m.undo()) ++undone;
+  EXPECT_EQ(undone, kMaxHistory);
+}
+
 TEST(Motion, AKeyframePastADayIsRefused) {
   Motion m("m", {"a"});
   auto r = m.insert_keyframe({1e12, {0.0}, {}});

@@ -22,16 +22,20 @@ std::vector<std::string> motor_names(const robot::Description& robot) {
 
 // Every value of `position` (the motion's joint order, `motors` its robot motors) within its
 // joint's limits: a keyframe is a posture the robot can take.
+// `what` names the keyframe in a refusal ("keyframe at 1.5 s: joint ...").
 Result<void> within_limits(const robot::Description& robot, const std::vector<std::string>& names,
                            const std::vector<std::size_t>& motors,
-                           const std::vector<double>& position, double time) {
+                           const std::vector<double>& position, double time,
+                           const std::string& what = "keyframe") {
   for (std::size_t j = 0; j < position.size() && j < motors.size(); ++j) {
     const robot::Joint& joint = robot.motor_joint(motors[j]);
     if (!(position[j] >= joint.lower && position[j] <= joint.upper)) {
+      char at[32];
+      std::snprintf(at, sizeof at, " at %.9g s: joint '", time);
       return make_error(ErrorCode::kOutOfRange,
-                        "keyframe at " + std::to_string(time) + " s: joint '" + names[j] +
-                            "': " + std::to_string(position[j]) + " rad is outside its limits [" +
-                            std::to_string(joint.lower) + ", " + std::to_string(joint.upper) + "]");
+                        what + at + names[j] + "': " + std::to_string(position[j]) +
+                            " rad is outside its limits [" + std::to_string(joint.lower) + ", " +
+                            std::to_string(joint.upper) + "]");
     }
   }
   return {};
@@ -352,6 +356,38 @@ Result<void> Session::set_joints(const std::vector<std::pair<std::string, double
   if (mode_ != Mode::kTeach) applied_ = false;  // a manual edit is not the interpretation's
   send_soon(options_.soft_speed);
   return {};
+}
+
+Result<std::vector<std::size_t>> Session::write_keyframes(std::vector<motion::Keyframe> keyframes) {
+  if (mode_ != Mode::kPause)
+    return make_error(ErrorCode::kFailedPrecondition,
+                      "pause (and release the pedal) before pasting keyframes");
+  const auto& names = motion_.joint_names();
+  const std::size_t n = motion_.joint_count();
+  for (std::size_t i = 0; i < keyframes.size(); ++i) {
+    const motion::Keyframe& k = keyframes[i];
+    // A keyframe of the wrong shape is the motion's to refuse, naming it too.
+    if (k.position.size() != n || (!k.mask.empty() && k.mask.size() != n)) continue;
+    std::vector<double> set;  // the values it sets (the others are ignored)
+    std::vector<std::size_t> set_motors;
+    std::vector<std::string> set_names;
+    for (std::size_t j = 0; j < n; ++j) {
+      if (!k.sets(j)) continue;
+      set.push_back(k.position[j]);
+      set_motors.push_back(motor_of_column_[j]);
+      set_names.push_back(names[j]);
+    }
+    if (auto ok = within_limits(robot_, set_names, set_motors, set, k.time,
+                                "keyframes[" + std::to_string(i) + "]");
+        !ok)
+      return std::unexpected(ok.error());
+  }
+  auto r = motion_.write_keyframes(keyframes);
+  if (!r) return make_error(ErrorCode::kOutOfRange, r.error().message);
+  applied_ = false;  // a paste is not the interpretation's: the pedal must not undo it
+  edited();
+  send_soon(options_.soft_speed);
+  return r;
 }
 
 // Undo/redo of the motion's edits (the keyframe an interpretation created included).

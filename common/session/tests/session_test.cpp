@@ -313,6 +313,63 @@ TEST(Session, SlidersAreWholeOrNothingAndStayWithinTheLimits) {
   EXPECT_DOUBLE_EQ(f.s.posture()[motor("m07.lKnee")], 2.4);
 }
 
+// A paste is one edit: one revision, one undo step, whole or nothing, within the limits.
+TEST(Session, APasteIsOneUndoStepWholeOrNothing) {
+  Fixture f;
+  const std::size_t n = robot().motor_count();
+  const std::uint32_t revision = f.s.revision();
+  std::vector<double> raised(n, 0.0);
+  raised[motor("m16.lShP")] = -1.0;
+  raised[motor("m07.lKnee")] = 10.0;  // past its limit, but not set by the partial keyframe
+  std::vector<bool> arm(n, false);
+  arm[motor("m16.lShP")] = true;
+  std::vector<double> whole(n, 0.0);
+  whole[motor("m07.lKnee")] = 0.5;
+  // A stale preview of a touch must not make the pedal undo the paste: touch, then paste.
+  f.s.on_interpretation(final_touch(3, "m01.neckP", 0.2), 0.0);
+  const auto touched = f.s.motion().keyframes();
+  auto r = f.s.write_keyframes({{1.0, raised, arm}, {2.0, whole, {}}, {3.0, whole, {}}});
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_EQ(*r, (std::vector<std::size_t>{1, 2, 3}));
+  EXPECT_EQ(f.s.revision(), revision + 2) << "the touch, then the paste: one revision each";
+  const auto& k = f.s.motion().keyframes();
+  ASSERT_EQ(k.size(), 4u);
+  EXPECT_EQ(k[1].mask, arm) << "a partial keyframe made where none was";
+  EXPECT_EQ(k[2].position, whole) << "the keyframe at 2 s replaced";
+  EXPECT_TRUE(f.s.take_outbox().motion_changed);
+  EXPECT_TRUE(f.s.tick(1.0)) << "the posture at the playhead is sent (at the soft speed)";
+  f.s.pedal(true, "test", 1.0);
+  EXPECT_EQ(f.s.motion().keyframes().size(), 4u) << "the pedal undid the paste";
+  f.s.pedal(false, "test", 1.1);
+  ASSERT_TRUE(f.s.undo(false));
+  EXPECT_EQ(f.s.motion().keyframes(), touched) << "one undo takes the whole paste back";
+  ASSERT_TRUE(f.s.undo(true));
+  EXPECT_EQ(f.s.motion().keyframes().size(), 4u) << "one redo puts it back";
+  ASSERT_TRUE(f.s.undo(false));
+
+  // One value past its joint's limit refuses the batch, naming the keyframe and the joint.
+  const std::uint32_t at = f.s.revision();
+  std::vector<double> bent(n, 0.0);
+  bent[motor("m07.lKnee")] = 2.5;  // the knee stops at 2.4
+  auto bad = f.s.write_keyframes({{1.0, whole, {}}, {1.5, bent, {}}});
+  ASSERT_FALSE(bad);
+  EXPECT_EQ(bad.error().code, ErrorCode::kOutOfRange);
+  EXPECT_NE(bad.error().message.find("keyframes[1] at 1.5 s: joint 'm07.lKnee'"), std::string::npos)
+      << bad.error().message;
+  auto short_one = f.s.write_keyframes({{1.0, whole, {}}, {1.5, {0.0}, {}}});
+  ASSERT_FALSE(short_one);
+  EXPECT_EQ(short_one.error().code, ErrorCode::kOutOfRange);
+  EXPECT_NE(short_one.error().message.find("keyframes[1] at 1.5 s"), std::string::npos)
+      << short_one.error().message;
+  EXPECT_EQ(f.s.revision(), at);
+  EXPECT_EQ(f.s.motion().keyframes(), touched) << "nothing of a refused batch applied";
+
+  ASSERT_TRUE(f.s.play(2.0, std::nullopt, std::nullopt));
+  auto playing = f.s.write_keyframes({{1.0, whole, {}}});
+  ASSERT_FALSE(playing);
+  EXPECT_EQ(playing.error().code, ErrorCode::kFailedPrecondition);
+}
+
 TEST(Session, PlaybackSoftStartsFarFromThePostureThenFollowsTheClock) {
   Fixture f;
   for (std::size_t k = 0; k < robot().motor_count(); ++k) f.s.measure(k, 0.0);

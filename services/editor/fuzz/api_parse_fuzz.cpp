@@ -149,6 +149,40 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
                   "an insert request round-trips");
           });
 
+  // A paste: a non-empty array of keyframes, each an object with a number "time", an array of
+  // numbers "position" and, if present, a non-empty array of booleans "mask" (absent: a whole
+  // keyframe; other members ignored).
+  bool paste = !empty && has("keyframes") && at("keyframes").is_array() && !at("keyframes").empty();
+  for (const Json& k : paste ? at("keyframes") : Json::array()) {
+    paste = paste && k.is_object() && k.contains("time") && k["time"].is_number() &&
+            k.contains("position") && k["position"].is_array();
+    for (const Json& v : paste ? k["position"] : Json::array()) paste = paste && v.is_number();
+    if (paste && k.contains("mask")) {
+      paste = k["mask"].is_array() && !k["mask"].empty();
+      for (const Json& v : paste ? k["mask"] : Json::array()) paste = paste && v.is_boolean();
+    }
+  }
+  verdict("paste", parse_paste_request(text), paste, size, [&](const PasteRequest& r) {
+    check(!r.keyframes.empty() && r.keyframes.size() == at("keyframes").size(),
+          "every keyframe is given");
+    Json list = Json::array();
+    for (const tbt::motion::Keyframe& k : r.keyframes) {
+      check(std::isfinite(k.time), "a pasted time is finite");
+      for (double p : k.position) check(std::isfinite(p), "a pasted position is finite");
+      Json j = {{"time", k.time}, {"position", k.position}};
+      if (!k.mask.empty()) j["mask"] = k.mask;
+      list.push_back(std::move(j));
+    }
+    auto again = parse_paste_request(text_of({{"keyframes", list}}));
+    check(again && again->keyframes.size() == r.keyframes.size(), "a paste request round-trips");
+    for (std::size_t i = 0; again && i < r.keyframes.size(); ++i) {
+      check(again->keyframes[i].time == r.keyframes[i].time &&
+                again->keyframes[i].position == r.keyframes[i].position &&
+                again->keyframes[i].mask == r.keyframes[i].mask,
+            "a pasted keyframe round-trips");
+    }
+  });
+
   verdict("move keyframe", parse_move_keyframe_request(text),
           has("index") && is_index(at("index")) && has("time") && at("time").is_number(), size,
           [&](const MoveKeyframeRequest& r) {

@@ -32,7 +32,8 @@ let pedalRefused = '';   // why the editor refused the pedal just pressed ('' wh
 let shownEpisode = null; // the episode the interpretation panel shows: { episode, final }
 let lastError = '';
 let messageTimer = null;
-let clipboard = null;    // copied keyframes: [{ dt, position }] from the first one
+let clipboard = null;    // copied keyframes: { joints, keys: [{ dt, position }] from the first one }
+let limbGroups = [];     // [{ name, joints }]: the limbs, for 'paste into'
 const shown = { loop: null, speed: null };   // the editor's loop and speed last shown
 
 // A message: the line in the transport bar (for a while) and the message log (kept).
@@ -436,24 +437,87 @@ function copySelected() {
   const kfs = list.map((i) => motion.keyframes[i]);
   clipboard = { joints: motion.joints.join(), keys: kfs.map((k) => ({ dt: k.time - kfs[0].time, position: wholePosture(k) })) };
   $('kf-paste').disabled = false;
-  message(`copied ${kfs.length} keyframe${kfs.length > 1 ? 's' : ''}: Ctrl+V pastes at the playhead`);
+  $('kf-paste-into').disabled = false;
+  message(`copied ${kfs.length} keyframe${kfs.length > 1 ? 's' : ''}: Ctrl+V pastes at the playhead, Shift+Ctrl+V into the selected tracks only`);
 }
 
-async function paste() {
-  if (!clipboard) return message('nothing copied: select keyframes and press Ctrl+C', true);
-  if (!motion || clipboard.joints !== motion.joints.join()) return message('the copied keyframes are of a motion with other joints', true);
-  if (playing()) return message('pause before pasting keyframes', true);
-  const base = timeline.insertAt !== null ? timeline.insertAt : state.playhead;
-  const times = [];
-  for (const c of clipboard.keys) {
-    const time = round2(base + c.dt);
-    if (!(await act('/api/keyframes', { time, position: c.position }))) break;
-    times.push(time);
-  }
-  if (!times.length) return;
+const keyframeAt = (t) => motion.keyframes.find((k) => Math.abs(k.time - t) < 1e-6);
+const sets = (k, c) => !k.mask || !k.mask.length || k.mask[c];
+// A paste's time: an existing keyframe's when it lands on one (within the motion's 1 µs), else on
+// the 10 ms grid of every other edit.
+const pasteTime = (t) => { const k = keyframeAt(t); return k ? k.time : round2(t); };
+// Whether writing keyframe w would change the motion (a paste of what is there already is no
+// edit, and no undo step that undoes nothing).
+function changes(w) {
+  const k = keyframeAt(w.time);
+  if (!k) return true;
+  if (!w.mask) return motion.joints.some((_, c) => !sets(k, c) || k.position[c] !== w.position[c]);
+  return w.mask.some((m, c) => m && (!sets(k, c) || k.position[c] !== w.position[c]));
+}
+
+const plural = (n, what) => `${n} ${what}${n === 1 ? '' : 's'}`;
+const timesText = (ts) => (ts.length <= 5 ? ts.map((t) => t.toFixed(2)).join(', ')
+  : `${ts[0].toFixed(2)} … ${ts[ts.length - 1].toFixed(2)}`) + ' s';
+
+// Writes the keyframes as one request, one edit and one undo step (POST /api/keyframes/paste):
+// whole or nothing. `what` names the joints of a partial paste (null: whole keyframes).
+async function pasteKeyframes(keys, what) {
+  const times = keys.map((k) => k.time);
+  if (!keys.some(changes)) return message(`nothing to paste: the keyframes at ${timesText(times)} already hold what was copied`);
+  const made = keys.filter((k) => !keyframeAt(k.time)).length;
+  const r = await act('/api/keyframes/paste', { keyframes: keys });
+  if (!r) return;
   timeline.setInsertAt(null);
-  message(`pasted ${times.length} keyframe${times.length > 1 ? 's' : ''} at ${times[0].toFixed(2)} s`);
+  message(what === null
+    ? `pasted ${plural(keys.length, 'keyframe')} at ${timesText(times)}${keys.length - made ? ` (${keys.length - made} replaced)` : ''}: one undo step`
+    : `pasted ${what} into ${plural(keys.length, 'keyframe')} at ${timesText(times)}${made ? ` (${made} new, partial)` : ''}: one undo step`);
   await selectTimes(times);
+}
+
+function canPaste() {
+  if (!clipboard) { message('nothing copied: select keyframes and press Ctrl+C', true); return false; }
+  if (!motion || clipboard.joints !== motion.joints.join()) { message('the copied keyframes are of a motion with other joints', true); return false; }
+  if (!state || state.mode !== 'pause') { message('pause (and release the pedal) before pasting keyframes', true); return false; }
+  return true;
+}
+
+// Ctrl+V: the copied keyframes whole, at the playhead or the insertion point, keeping their
+// spacing; one there already is replaced.
+async function paste() {
+  if (!canPaste()) return;
+  const base = timeline.insertAt !== null ? timeline.insertAt : state.playhead;
+  const keys = clipboard.keys.map((c) => ({ time: pasteTime(base + c.dt), position: c.position }));
+  await pasteKeyframes(keys, null);
+}
+
+// Shift+Ctrl+V, 'paste into': only `joints` of the copied keyframes, onto the selected keyframes
+// (one copied keyframe onto each; several keep their spacing from the first selected), else at
+// the playhead or the insertion point; where no keyframe is, a partial one is made (it sets only
+// those joints). `what` names the joints ("the left arm").
+async function pasteInto(joints, what) {
+  if (!canPaste()) return;
+  const mask = motion.joints.map((j) => joints.has(j));
+  if (!mask.some(Boolean)) return message(`${what} has no joint of this motion`, true);
+  const sel = timeline.selectedList();
+  let times;
+  if (sel.length && clipboard.keys.length === 1) times = sel.map((i) => motion.keyframes[i].time);
+  else {
+    const base = sel.length ? motion.keyframes[sel[0]].time : (timeline.insertAt !== null ? timeline.insertAt : state.playhead);
+    times = clipboard.keys.map((c) => pasteTime(base + c.dt));
+  }
+  const keys = times.map((time, i) => ({ time, position: clipboard.keys[Math.min(i, clipboard.keys.length - 1)].position, mask }));
+  await pasteKeyframes(keys, what);
+}
+
+// The selected tracks' joints, named as the tracks are.
+function pasteIntoTracks() {
+  if (!canPaste()) return;
+  const tracks = timeline.selectedTracks();
+  if (!tracks.length) {
+    return message("select the tracks to paste into first: click a track's name in the timeline (Ctrl+click for more), or choose a limb in 'paste into'", true);
+  }
+  const names = tracks.map((k) => { const [kind, name] = k.split(/:(.*)/); return kind === 'joint' ? readableName(name) : name; });
+  return pasteInto(timeline.trackJoints(), `the ${names.join(', ')}`);
 }
 
 function seekStep(dt) {
@@ -512,6 +576,7 @@ function setupKeys() {
     if (typing(e)) return;
     const k = e.key;
     if (ctrl && k.toLowerCase() === 'c') { e.preventDefault(); copySelected(); }
+    else if (ctrl && e.shiftKey && k.toLowerCase() === 'v') { e.preventDefault(); pasteIntoTracks(); }
     else if (ctrl && k.toLowerCase() === 'v') { e.preventDefault(); paste(); }
     else if (ctrl && k.toLowerCase() === 'a') { e.preventDefault(); timeline.selectAll(); }
     else if (ctrl) return;
@@ -528,7 +593,7 @@ function setupKeys() {
     } else if (k === 'ArrowUp' || k === 'ArrowDown') { e.preventDefault(); seekKeyframe(k === 'ArrowUp' ? -1 : 1); }
     else if (k === 'Home') { e.preventDefault(); timeline.reveal(0); act('/api/seek', { time: 0 }); }
     else if (k === 'End') { e.preventDefault(); if (state) { timeline.reveal(state.duration); act('/api/seek', { time: state.duration }); } }
-    else if (k === 'Escape') { timeline.select(null); timeline.setInsertAt(null); }
+    else if (k === 'Escape') { timeline.select(null); timeline.setInsertAt(null); timeline.clearTracks(); }
     else if (k === '+' || k === '=') timeline.zoom(0.5);
     else if (k === '-') timeline.zoom(2);
   });
@@ -575,6 +640,21 @@ function setupControls() {
   $('kf-copy').onclick = copySelected;
   $('kf-paste').onclick = paste;
   $('kf-paste').disabled = true;
+  // 'paste into': the selected tracks, or a limb; the menu goes back to its title.
+  const into = $('kf-paste-into');
+  into.replaceChildren(new Option('paste into…', ''), new Option('the selected tracks (Shift+Ctrl+V)', 'tracks'),
+    ...limbGroups.map((g) => new Option(`the ${g.name}`, `limb:${g.name}`)));
+  into.disabled = true;
+  into.onchange = () => {
+    const v = into.value;
+    into.value = '';
+    into.blur();   // focused, its arrow keys would choose (and paste) again
+    if (v === 'tracks') pasteIntoTracks();
+    else if (v) {
+      const g = limbGroups.find((x) => `limb:${x.name}` === v);
+      pasteInto(new Set(g.joints), `the ${g.name}`);
+    }
+  };
   $('kf-mirror').onclick = () => { if (timeline.selected !== null) act('/api/keyframes/mirror', { index: timeline.selected }); };
   $('interpolation').onchange = () => act('/api/interpolation', { interpolation: $('interpolation').value });
   $('zoom-in').onclick = () => timeline.zoom(0.5);
@@ -687,6 +767,7 @@ async function main() {
   robot = parseUrdf(urdf);
   sensors = parseSkin(skin);
   const groups = limbs(robot);
+  limbGroups = groups;
   skinMap = new SkinMap($('skin-map'), $('skin-scale'), robot, sensors, {
     onHover: (id) => { hovered.map = id; showHover(); },
   });
@@ -697,6 +778,12 @@ async function main() {
     onAddAt: addKeyframeAt,
     onInsertPoint: (t) => {
       $('kf-add').textContent = t === null ? '+ keyframe' : `+ keyframe at ${t.toFixed(2)} s`;
+    },
+    onTrackSelect: (tracks) => {
+      const o = $('kf-paste-into').querySelector('option[value="tracks"]');
+      if (!o) return;
+      o.textContent = tracks.length ? `the selected tracks: ${tracks.map((k) => k.split(/:(.*)/)[1]).map((n) => (n.includes('.') ? readableName(n) : n)).join(', ')} (Shift+Ctrl+V)`
+        : 'the selected tracks (Shift+Ctrl+V)';
     },
     onSelect: (list) => {
       $('kf-delete').disabled = list.length === 0;

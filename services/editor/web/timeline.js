@@ -1,6 +1,7 @@
 // The timeline: a ruler with time labels, the keyframe marks and the playhead; below it a track
-// per limb (click its name to open a track per joint) with the keyframes that set its joints and
-// the interpolated curves, drawn as the editor interpolates them (common/motion: linear, or
+// per limb (click its ▸ to open a track per joint; click a track's name to select the track, for a
+// paste into the selected tracks only) with the keyframes that set its joints and the interpolated
+// curves, drawn as the editor interpolates them (common/motion: linear, or
 // monotone cubic with clamped ends, per joint between the keyframes that set it). Zoom with the
 // wheel over the ruler (Ctrl+wheel over the tracks), pan with Shift+wheel; click to seek (drag to
 // scrub), click a mark to select it (Shift/Ctrl-click adds to the selection), drag a mark to move
@@ -69,13 +70,13 @@ function label(t, step) {
 export class Timeline {
   // ruler, tracks: the two SVGs; groups: [{name, joints}] (limbs); motors: GET /api/robot's
   // motors; nameOf(joint) the readable name.
-  constructor(ruler, tracks, { groups, motors, nameOf, onSeek, onMove, onSelect, onAddAt, onInsertPoint }) {
+  constructor(ruler, tracks, { groups, motors, nameOf, onSeek, onMove, onSelect, onAddAt, onInsertPoint, onTrackSelect }) {
     this.svg = ruler;
     this.tracks = tracks;
     this.groups = groups;
     this.motors = new Map(motors.map((m) => [m.name, m]));
     this.nameOf = nameOf || ((n) => n);
-    Object.assign(this, { onSeek, onMove, onSelect, onAddAt, onInsertPoint });
+    Object.assign(this, { onSeek, onMove, onSelect, onAddAt, onInsertPoint, onTrackSelect });
     this.duration = 0;
     this.playhead = 0;
     this.keyframes = [];
@@ -84,6 +85,7 @@ export class Timeline {
     this.sel = new Set();
     this.primary = null;
     this.expanded = new Set();
+    this.trackSel = new Set();   // selected tracks, by row: 'limb:left arm', 'joint:m16.lShP'
     this.insertAt = null;        // the insertion point past the end, if one was clicked
     this.view = { t0: 0, span: 2, user: false };
     this.drag = null;
@@ -158,7 +160,8 @@ export class Timeline {
     const rows = [...this.tracks.querySelectorAll('[data-row]')].map((r) => r.dataset.row);
     const curves = [...this.tracks.querySelectorAll('path.tl-curve')].map((p) => ({ joint: p.dataset.joint, d: p.getAttribute('d') }));
     return { t0: this.view.t0, span: this.view.span, labels, rows, curves, selected: this.selectedList(),
-      insertAt: this.insertAt, expanded: [...this.expanded] };
+      insertAt: this.insertAt, expanded: [...this.expanded], tracks: this.selectedTracks(),
+      trackJoints: [...this.trackJoints()] };
   }
 
   // ---- data ----
@@ -203,6 +206,35 @@ export class Timeline {
     this.onInsertPoint && this.onInsertPoint(t);
     this.draw();
   }
+  // ---- the selected tracks: the joints a paste into the selected tracks writes ----
+
+  selectedTracks() { return this.rows().map((r) => `${r.kind}:${r.name}`).filter((k) => this.trackSel.has(k)); }
+  // The motion's joints of the selected tracks (a limb's: all of its joints).
+  trackJoints() {
+    const joints = new Set();
+    for (const r of this.rows()) if (this.trackSel.has(`${r.kind}:${r.name}`)) r.joints.forEach((j) => joints.add(j));
+    return joints;
+  }
+  // A click on a track's name selects it alone (again: none); with Ctrl/Shift it is added or
+  // taken out.
+  selectTrack(key, additive) {
+    if (additive) {
+      if (this.trackSel.has(key)) this.trackSel.delete(key); else this.trackSel.add(key);
+    } else if (this.trackSel.size === 1 && this.trackSel.has(key)) {
+      this.trackSel.clear();
+    } else {
+      this.trackSel = new Set([key]);
+    }
+    this.onTrackSelect && this.onTrackSelect(this.selectedTracks());
+    this.draw();
+  }
+  clearTracks() {
+    if (!this.trackSel.size) return;
+    this.trackSel.clear();
+    this.onTrackSelect && this.onTrackSelect([]);
+    this.draw();
+  }
+
   toggle(limb) {
     if (this.expanded.has(limb)) this.expanded.delete(limb); else this.expanded.add(limb);
     this.draw();
@@ -214,6 +246,8 @@ export class Timeline {
     if (e.button !== 0) return;
     const expand = e.target.closest('[data-expand]');
     if (expand) { this.toggle(expand.dataset.expand); return; }
+    const track = e.target.closest('[data-track]');
+    if (track) { this.selectTrack(track.dataset.track, e.shiftKey || e.ctrlKey || e.metaKey); return; }
     const add = e.target.closest('[data-action="add"]');
     if (add) { this.onAddAt(this.insertAt); return; }
     const r = svg.getBoundingClientRect();
@@ -400,18 +434,30 @@ export class Timeline {
     const tMin = this.view.t0, tMax = this.view.t0 + this.view.span;
     const index = new Map(this.joints.map((j, k) => [j, k]));
     let y = 0;
+    let limbSelected = false;   // the joint rows of a selected limb are in the selection too
     rows.forEach((row, r) => {
-      const g = el('g', { 'data-row': `${row.kind}:${row.name}`, 'data-testid': `track-${row.kind}-${row.name.replace(/\s+/g, '-')}` }, back);
-      el('rect', { x: 0, y, width: w, height: row.h, class: `tl-row ${row.kind} ${r % 2 ? 'odd' : ''}` }, g);
+      const key = `${row.kind}:${row.name}`, id = row.name.replace(/\s+/g, '-');
+      if (row.kind === 'limb') limbSelected = this.trackSel.has(key);
+      const sel = this.trackSel.has(key) ? ' selected' : (row.kind === 'joint' && limbSelected ? ' in-selected' : '');
+      const g = el('g', { 'data-row': key, 'data-testid': `track-${row.kind}-${id}` }, back);
+      el('rect', { x: 0, y, width: w, height: row.h, class: `tl-row ${row.kind} ${r % 2 ? 'odd' : ''}${sel}` }, g);
+      if (sel) el('rect', { x: 0, y, width: 3, height: row.h, class: 'tl-row-mark' }, g);
+      const pick = 'click: select this track (Ctrl/Shift+click: add or remove) — Shift+Ctrl+V pastes into the selected tracks only';
       if (row.kind === 'limb') {
-        const t = el('text', { x: 6, y: y + row.h / 2 + 4, class: 'tl-limb', 'data-expand': row.name,
-          'data-testid': `track-toggle-${row.name.replace(/\s+/g, '-')}` }, g);
-        t.textContent = `${this.expanded.has(row.name) ? '▾' : '▸'} ${row.name}`;
+        // The ▸ opens the limb into a track per joint; the name selects the track.
+        const toggle = el('g', { class: 'tl-toggle', 'data-expand': row.name, 'data-testid': `track-toggle-${id}` }, g);
+        el('rect', { x: 0, y, width: 18, height: row.h, class: 'tl-hit' }, toggle);
+        el('text', { x: 6, y: y + row.h / 2 + 4, class: 'tl-limb' }, toggle).textContent = this.expanded.has(row.name) ? '▾' : '▸';
+        const t = el('text', { x: 18, y: y + row.h / 2 + 4, class: `tl-limb tl-name${sel}`, 'data-track': key,
+          'data-testid': `track-name-${id}` }, g);
+        t.textContent = row.name;
+        g.dataset.title = `${row.name}: ${row.joints.length} joint${row.joints.length > 1 ? 's' : ''} · ▸ opens a track per joint · ${pick}`;
       } else {
-        const t = el('text', { x: 18, y: y + row.h / 2 + 4, class: 'tl-joint' }, g);
+        const t = el('text', { x: 24, y: y + row.h / 2 + 4, class: `tl-joint tl-name${sel}`, 'data-track': key,
+          'data-testid': `track-name-${id}` }, g);
         t.textContent = this.nameOf(row.name);
         const m = this.motors.get(row.name);
-        g.dataset.title = `${row.name}: ${(m.lower * 180 / Math.PI).toFixed(0)}° … ${(m.upper * 180 / Math.PI).toFixed(0)}°`;
+        g.dataset.title = `${row.name}: ${(m.lower * 180 / Math.PI).toFixed(0)}° … ${(m.upper * 180 / Math.PI).toFixed(0)}° · ${pick}`;
       }
       el('rect', { x: x0, y: y + 1, width: Math.max(0, xEnd - x0), height: row.h - 2, class: 'tl-lane' }, lanes);
       // Each joint's curve, scaled to its limits within the row.

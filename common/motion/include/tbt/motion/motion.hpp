@@ -83,6 +83,14 @@ class Motion {
   // Sets the given joints (which become set in a partial keyframe); other joints untouched.
   Result<void> set_joints(std::size_t index, std::span<const JointValue> values);
   Result<void> mirror_keyframe(std::size_t index, std::span<const MirrorPair> pairs);
+  // A batch edit (a paste): several keyframes written as ONE edit — one undo step, one redo —
+  // whole or not at all. Each is written at its time: a new keyframe where none is (partial when
+  // it has a mask), else into the keyframe there, which keeps its time: a whole keyframe (empty
+  // mask) replaces it, a partial one sets its joints in it (they become set; the others are
+  // kept). Each is checked as insert_keyframe checks one, and no two may be at one instant; a
+  // refusal names the keyframe ("keyframes[2] at 1.5 s: ...") and changes nothing, history
+  // included. Returns, per keyframe given, its index in the motion afterwards.
+  Result<std::vector<std::size_t>> write_keyframes(std::span<const Keyframe> keyframes);
   Result<void> set_name(std::string name);
   void set_interpolation(Interpolation interpolation);  // the default saved with the file
 

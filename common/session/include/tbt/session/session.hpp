@@ -158,6 +158,12 @@ class Session {
   // the pedal is held this is how the teacher shows the meaning. Whole or nothing: a joint not
   // in the motion, a non-finite value or one outside the joint's limits refuses all.
   Result<void> set_joints(const std::vector<std::pair<std::string, double>>& values);
+  // A paste: several keyframes (the motion's joint order) written as one edit, one undo step,
+  // whole or nothing (motion::Motion::write_keyframes: a new keyframe where none is — partial
+  // with a mask —, else into the one there). Paused only (kFailedPrecondition); every value a
+  // keyframe sets within its joint's limits, else kOutOfRange naming it ("keyframes[2] at 1.5 s:
+  // joint ..."), as is any keyframe the motion refuses. Returns each keyframe's index afterwards.
+  Result<std::vector<std::size_t>> write_keyframes(std::vector<motion::Keyframe> keyframes);
   Result<void> undo(bool redo);
 
   // ---- teaching
