@@ -273,6 +273,7 @@ Result<std::size_t> Session::insert_keyframe(std::optional<double> time,
   }
   auto r = motion_.insert_keyframe({at, position ? std::move(*position) : posture(), {}});
   if (!r) return make_error(ErrorCode::kOutOfRange, r.error().message);
+  applied_ = false;  // a manual edit is not the interpretation's: the pedal must not undo it
   edited();
   return *r;
 }
@@ -283,6 +284,7 @@ Result<std::size_t> Session::move_keyframe(std::size_t index, double time) {
                       "pause (and release the pedal) before moving keyframes");
   auto r = motion_.move_keyframe(index, time);
   if (!r) return make_error(ErrorCode::kOutOfRange, r.error().message);
+  applied_ = false;  // a manual edit is not the interpretation's: the pedal must not undo it
   edited();
   return *r;
 }
@@ -303,6 +305,7 @@ Result<void> Session::mirror_keyframe(std::size_t index) {
     return make_error(ErrorCode::kFailedPrecondition,
                       "pause (and release the pedal) before mirroring");
   if (auto r = motion_.mirror_keyframe(index, mirror_); !r) return out_of_range(r);
+  applied_ = false;  // a manual edit is not the interpretation's: the pedal must not undo it
   edited();
   send_soon(options_.soft_speed);
   return {};
@@ -311,6 +314,7 @@ Result<void> Session::mirror_keyframe(std::size_t index) {
 Result<void> Session::set_interpolation(motion::Interpolation interpolation) {
   if (motion_.interpolation() == interpolation) return {};
   motion_.set_interpolation(interpolation);
+  applied_ = false;  // a manual edit is not the interpretation's: the pedal must not undo it
   edited();
   return {};
 }

@@ -313,6 +313,33 @@ TEST(Session, SlidersAreWholeOrNothingAndStayWithinTheLimits) {
   EXPECT_DOUBLE_EQ(f.s.posture()[motor("m07.lKnee")], 2.4);
 }
 
+// After a touch was applied, a manual edit of the motion (insert, move, mirror, the
+// interpolation) is not the touch's: the pedal then takes nothing back (it used to undo the
+// manual edit, the last on the undo stack, instead of the touch).
+TEST(Session, ThePedalNeverUndoesAManualEditMadeAfterATouch) {
+  for (int edit = 0; edit < 4; ++edit) {
+    Fixture f;  // keyframes at 0 and 2 s, the playhead at 0
+    f.s.on_interpretation(final_touch(3, "m01.neckP", 0.2), 0.0);
+    ASSERT_DOUBLE_EQ(f.s.posture()[motor("m01.neckP")], 0.2) << "the touch applied";
+    switch (edit) {
+      case 0: ASSERT_TRUE(f.s.insert_keyframe(3.0, std::nullopt)); break;
+      case 1: ASSERT_TRUE(f.s.move_keyframe(f.s.motion().keyframes().size() - 1, 2.5)); break;
+      case 2: ASSERT_TRUE(f.s.mirror_keyframe(0)); break;
+      default:
+        ASSERT_TRUE(f.s.set_interpolation(f.s.motion().interpolation() ==
+                                                  motion::Interpolation::kLinear
+                                              ? motion::Interpolation::kSmooth
+                                              : motion::Interpolation::kLinear));
+    }
+    const auto after = f.s.motion().keyframes();
+    const auto interpolation = f.s.motion().interpolation();
+    f.s.pedal(true, "test", 1.0);
+    EXPECT_EQ(f.s.motion().keyframes(), after) << "edit " << edit << " undone by the pedal";
+    EXPECT_EQ(f.s.motion().interpolation(), interpolation) << "edit " << edit;
+    f.s.pedal(false, "test", 1.1);
+  }
+}
+
 // A paste is one edit: one revision, one undo step, whole or nothing, within the limits.
 TEST(Session, APasteIsOneUndoStepWholeOrNothing) {
   Fixture f;
