@@ -25,6 +25,13 @@
 namespace tbt::sim {
 namespace {
 
+// sum + a · b over n entries, added in order (as Bullet's own loops add them: the same rows to
+// the bit).
+btScalar dot_n(const btScalar* a, const btScalar* b, int n, btScalar sum = 0) {
+  for (int i = 0; i < n; ++i) sum += a[i] * b[i];
+  return sum;
+}
+
 btVector3 to_bt(const Eigen::Vector3d& v) {
   return btVector3(v.x(), v.y(), v.z());
 }
@@ -593,18 +600,14 @@ class Solver final : public btMultiBodyConstraintSolver {
     {
       btScalar denom0 = 0, denom1 = 0;
       if (mba != nullptr) {
-        const int n = mba->getNumDofs() + 6;
-        const btScalar* j = &m_data.m_jacobians[c.m_jacAindex];
-        const btScalar* l = &m_data.m_deltaVelocitiesUnitImpulse[c.m_jacAindex];
-        for (int i = 0; i < n; ++i) denom0 += j[i] * l[i];
+        denom0 = dot_n(&m_data.m_jacobians[c.m_jacAindex],
+                       &m_data.m_deltaVelocitiesUnitImpulse[c.m_jacAindex], mba->getNumDofs() + 6);
       } else if (rb0 != nullptr) {
         denom0 = rb0->getInvMass() + normal.dot(c.m_angularComponentA.cross(rel_pos1));
       }
       if (mbb != nullptr) {
-        const int n = mbb->getNumDofs() + 6;
-        const btScalar* j = &m_data.m_jacobians[c.m_jacBindex];
-        const btScalar* l = &m_data.m_deltaVelocitiesUnitImpulse[c.m_jacBindex];
-        for (int i = 0; i < n; ++i) denom1 += j[i] * l[i];
+        denom1 = dot_n(&m_data.m_jacobians[c.m_jacBindex],
+                       &m_data.m_deltaVelocitiesUnitImpulse[c.m_jacBindex], mbb->getNumDofs() + 6);
       } else if (rb1 != nullptr) {
         denom1 = rb1->getInvMass() + normal.dot((-c.m_angularComponentB).cross(rel_pos2));
       }
@@ -620,9 +623,8 @@ class Solver final : public btMultiBodyConstraintSolver {
     }
     btScalar rel_vel = 0;
     if (mba != nullptr) {
-      const int n = mba->getNumDofs() + 6;
-      const btScalar* j = &m_data.m_jacobians[c.m_jacAindex];
-      for (int i = 0; i < n; ++i) rel_vel += mba->getVelocityVector()[i] * j[i];
+      rel_vel = dot_n(mba->getVelocityVector(), &m_data.m_jacobians[c.m_jacAindex],
+                      mba->getNumDofs() + 6, rel_vel);
     } else if (rb0 != nullptr) {
       rel_vel += (rb0->getVelocityInLocalPoint(rel_pos1) +
                   (rb0->getTotalTorque() * rb0->getInvInertiaTensorWorld() * info.m_timeStep)
@@ -631,9 +633,8 @@ class Solver final : public btMultiBodyConstraintSolver {
                      .dot(c.m_contactNormal1);
     }
     if (mbb != nullptr) {
-      const int n = mbb->getNumDofs() + 6;
-      const btScalar* j = &m_data.m_jacobians[c.m_jacBindex];
-      for (int i = 0; i < n; ++i) rel_vel += mbb->getVelocityVector()[i] * j[i];
+      rel_vel = dot_n(mbb->getVelocityVector(), &m_data.m_jacobians[c.m_jacBindex],
+                      mbb->getNumDofs() + 6, rel_vel);
     } else if (rb1 != nullptr) {
       rel_vel += (rb1->getVelocityInLocalPoint(rel_pos2) +
                   (rb1->getTotalTorque() * rb1->getInvInertiaTensorWorld() * info.m_timeStep)

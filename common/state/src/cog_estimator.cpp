@@ -105,7 +105,6 @@ const CogEstimate& CogEstimator::update(double t, std::span<const double> q, con
     fresh_ = true;
     e.position = Eigen::Vector3d(0.0, 0.0, has_floor ? com.z() - floor : 0.0);
     e.velocity.setZero();
-    e.kinematic_velocity.setZero();
     arm_rate_.setZero();
   } else {
     const Eigen::Vector3d arm_rate = (arm - imu_arm_) / dt;
@@ -128,7 +127,6 @@ const CogEstimate& CogEstimator::update(double t, std::span<const double> q, con
     fresh_ = false;
     const Eigen::Vector3d before = e.velocity;
     e.velocity = predicted;
-    e.kinematic_velocity = kinematic;
     arm_rate_ = arm_rate;
     e.position.head<2>() += 0.5 * (before + e.velocity).head<2>() * dt;
     e.position.z() =

@@ -55,7 +55,6 @@ struct CogEstimate {
   double t = 0.0;                                      // s: the stamp of the sample it is at
   Eigen::Vector3d position = Eigen::Vector3d::Zero();  // m, odometry frame (z: over the floor)
   Eigen::Vector3d velocity = Eigen::Vector3d::Zero();  // m/s
-  Eigen::Vector3d kinematic_velocity = Eigen::Vector3d::Zero();  // m/s, before the fusion
   Point2 capture_point = Point2::Zero();                         // m, odometry frame, on the floor
   std::vector<Point2> support;  // the support polygon, odometry frame, counter-clockwise
   // The footprint of the boxes that touch the floor (support.hpp, footprint()), same frame: the
