@@ -373,9 +373,13 @@ TEST_F(TeachingLoop, KilledInterpreterIsReportedTheMotionIsKeptAndTeachingResume
   EXPECT_EQ(state()["taught"], 1);
 
   // It comes back (same database): the editor sees it and the taught touch works again.
+  const std::size_t writers = interpretations_->reader().matched_total();
   start_interpreter();
   ASSERT_TRUE(api_->wait_state([](const json& s) { return s["health"]["interpreter"] == true; },
                                std::chrono::seconds(20)));
+  ASSERT_TRUE(tbt::dds::detail::wait_until(
+      [&] { return interpretations_->reader().matched_total() > writers; },
+      std::chrono::seconds(20)));
   ASSERT_TRUE(
       tbt::testing::step_until_interpreter_ready(*client_, *diagnostics_, interpreter_->pid()));
   auto again = press(sensor);
@@ -540,7 +544,10 @@ TEST_F(TeachingLoop, TaughtExamplesAreListedAndCanBeDisabledEnabledAndDeleted) {
     });
     return ok ? list : json();
   };
+  // Back when the probe is matched with the new process's writer (a volatile interpretation
+  // written before that never arrives) and the new process says its skin is ready.
   auto restart_interpreter = [&](bool hard) {
+    const std::size_t writers = interpretations_->reader().matched_total();
     if (hard) {
       interpreter_->kill_hard();
     } else {
@@ -549,6 +556,9 @@ TEST_F(TeachingLoop, TaughtExamplesAreListedAndCanBeDisabledEnabledAndDeleted) {
     start_interpreter();
     return api_->wait_state([](const json& s) { return s["health"]["interpreter"] == true; },
                             std::chrono::seconds(20)) &&
+           tbt::dds::detail::wait_until(
+               [&] { return interpretations_->reader().matched_total() > writers; },
+               std::chrono::seconds(20)) &&
            tbt::testing::step_until_interpreter_ready(*client_, *diagnostics_, interpreter_->pid());
   };
   auto edit = [&](std::uint64_t id, const std::string& action) {

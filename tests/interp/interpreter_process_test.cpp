@@ -91,12 +91,13 @@ class InterpreterProcess : public ::testing::Test {
   // written before the match never arrives (under load the match came after the first
   // interpretation), and the old process's last "ready" must not stand for the new one's.
   void restart_interpreter(const std::vector<std::string>& extra) {
+    const std::size_t writers = interpretations_->reader().matched_total();
     ASSERT_EQ(interpreter_->stop(), 0);
-    ASSERT_TRUE(tbt::dds::detail::wait_until(
-        [&] { return interpretations_->reader().matched() == 0; }, std::chrono::seconds(20)))
-        << "the stopped interpreter's writer is still matched";
     start_interpreter(extra);
-    ASSERT_TRUE(interpretations_->reader().wait_for_matched(1, std::chrono::seconds(20)));
+    ASSERT_TRUE(tbt::dds::detail::wait_until(
+        [&] { return interpretations_->reader().matched_total() > writers; },
+        std::chrono::seconds(20)))
+        << "the restarted interpreter's writer was never matched";
     ASSERT_TRUE(
         tbt::testing::step_until_interpreter_ready(*client_, *diagnostics_, interpreter_->pid()))
         << "the restarted interpreter never reported its skin baseline ready";

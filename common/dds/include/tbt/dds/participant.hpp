@@ -124,6 +124,9 @@ class Reader {
 
   std::size_t matched() const;
   bool wait_for_matched(std::size_t count, std::chrono::milliseconds timeout) const;
+  // Writers matched since the reader was made, those gone included: a restarted peer's new writer
+  // shows here at once, while its killed predecessor counts in matched() until its lease ends.
+  std::size_t matched_total() const;
 
   // Hands what the reader holds now to the callback, on the caller's thread, and returns how many
   // samples that was. A reliable sample is acknowledged to its writer once it is in the reader's
@@ -258,6 +261,13 @@ std::size_t Reader<Spec>::matched() const {
   eprosima::fastdds::dds::SubscriptionMatchedStatus status;
   reader_->get_subscription_matched_status(status);
   return static_cast<std::size_t>(status.current_count);
+}
+
+template <class Spec>
+std::size_t Reader<Spec>::matched_total() const {
+  eprosima::fastdds::dds::SubscriptionMatchedStatus status;
+  reader_->get_subscription_matched_status(status);
+  return static_cast<std::size_t>(status.total_count);
 }
 
 template <class Spec>
