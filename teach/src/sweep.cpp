@@ -49,10 +49,11 @@ std::string pm(const Stat& s, int digits, double scale = 1.0) {
 
 Result<Config> make_config(const std::string& kernel, bool residual, double gamma, bool symmetry,
                            bool balance, double context_floor, bool decompose, bool pattern_scales,
-                           bool derive_parts, bool cog_velocity) {
+                           bool derive_parts, bool cog_velocity, bool refresh_parts,
+                           bool split_parts) {
   if (kernel == "protocol") {
     if (residual || gamma >= 0.0 || symmetry || balance || decompose || pattern_scales ||
-        derive_parts || cog_velocity) {
+        derive_parts || cog_velocity || refresh_parts || split_parts) {
       return make_error("the protocol reader takes no refinements");
     }
     Config c;
@@ -81,6 +82,11 @@ Result<Config> make_config(const std::string& kernel, bool residual, double gamm
     return make_error("derived parts need a kernel that superposes whole (tbt-norm, tbt-avg)");
   }
   c.options.derive_parts = derive_parts;
+  if ((refresh_parts || split_parts) && !derive_parts) {
+    return make_error("refreshed and split parts need derived parts");
+  }
+  c.options.refresh_parts = refresh_parts;
+  c.options.split_parts = split_parts;
   c.options.cog_velocity = cog_velocity;
   c.name = kernel;
   if (residual) c.name += "+residual";
@@ -90,6 +96,8 @@ Result<Config> make_config(const std::string& kernel, bool residual, double gamm
   if (decompose) c.name += "+decompose";
   if (pattern_scales) c.name += "+pscale";
   if (derive_parts) c.name += "+derive";
+  if (refresh_parts) c.name += "+refresh";
+  if (split_parts) c.name += "+split";
   if (context_floor <= 0.0) {
     c.name += "+nofloor";
   } else if (context_floor != interp::kDefaultContextFloor) {
@@ -103,7 +111,7 @@ Config recommended_config() {
   const interp::Options o = interp::recommended_options();
   Config c = *make_config(interp::kernel_name(o.kernel), o.residual, o.projection_gamma, o.symmetry,
                           o.balance, o.context_floor, o.decompose, o.pattern_scales, o.derive_parts,
-                          o.cog_velocity);
+                          o.cog_velocity, o.refresh_parts, o.split_parts);
   c.options = o;  // every field, not only those the name spells
   return c;
 }
@@ -138,6 +146,10 @@ std::vector<Config> standard_configs(double gamma, double context_floor) {
       *make_config("tbt-avg", false, -1.0, false, false, context_floor, true, false, true));
   out.push_back(
       *make_config("tbt-avg", false, -1.0, false, false, context_floor, false, false, true, true));
+  out.push_back(*make_config("tbt-avg", false, -1.0, false, false, context_floor, false, false,
+                             true, false, true));
+  out.push_back(*make_config("tbt-avg", false, -1.0, false, false, context_floor, false, false,
+                             true, false, false, true));
   out.push_back(*make_config("protocol", false, -1.0, false, false));
   return out;
 }

@@ -28,6 +28,7 @@ constexpr const char* kUsage =
     "usage:\n"
     "  tbt-teach --teacher FILE [--robot DIR] [--kernel tbt-avg|tbt-norm|tbt|naive|knn|protocol]\n"
     "            [--knn-k K] [--residual] [--decompose] [--pattern-scales] [--derive-parts]\n"
+    "            [--refresh-parts] [--split-parts]\n"
     "            [--gamma G] [--symmetry] [--balance] [--cog-velocity]\n"
     "            [--max-change RAD]\n"
     "            [--context-floor RAD] [--intensity peak|integral] [--seed N] [--out CSV]\n"
@@ -258,8 +259,9 @@ int main(int argc, char** argv) {
                         "intensity", "seed", "seeds", "out", "jobs", "configs", "bins", "editor",
                         "from", "context-floor", "joint-noise", "tilt-noise"},
                        {"residual", "no-residual", "decompose", "no-decompose", "pattern-scales",
-                        "no-pattern-scales", "derive-parts", "no-derive-parts", "symmetry",
-                        "balance", "cog-velocity", "sweep", "check", "help"});
+                        "no-pattern-scales", "derive-parts", "no-derive-parts", "refresh-parts",
+                        "no-refresh-parts", "split-parts", "no-split-parts", "symmetry", "balance",
+                        "cog-velocity", "sweep", "check", "help"});
   if (!parsed) return usage_error(parsed.error().message);
   const cli::Args& args = *parsed;
   if (args.flag("help")) {
@@ -312,7 +314,13 @@ int main(int argc, char** argv) {
       ((recommended.derive_parts && kernel == interp::kernel_name(recommended.kernel)) ||
        args.flag("derive-parts")) &&
           !args.flag("no-derive-parts"),
-      recommended.cog_velocity || args.flag("cog-velocity"));
+      recommended.cog_velocity || args.flag("cog-velocity"),
+      ((recommended.refresh_parts && kernel == interp::kernel_name(recommended.kernel)) ||
+       args.flag("refresh-parts")) &&
+          !args.flag("no-refresh-parts"),
+      ((recommended.split_parts && kernel == interp::kernel_name(recommended.kernel)) ||
+       args.flag("split-parts")) &&
+          !args.flag("no-split-parts"));
   if (!config) return usage_error(config.error().message);
   config->options.knn_k = static_cast<int>(*knn_k);
   config->options.max_change = *max_change;

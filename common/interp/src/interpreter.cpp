@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 namespace tbt::interp {
@@ -18,6 +19,8 @@ std::string Options::describe() const {
   // Only when on, so that the line stored with earlier examples still reads the same.
   if (pattern_scales) s << " pattern_scales=1";
   if (derive_parts) s << " derive_parts=1";
+  if (refresh_parts) s << " refresh_parts=1";
+  if (split_parts) s << " split_parts=1";
   return s.str();
 }
 
@@ -55,16 +58,24 @@ Eigen::Vector2d orientation_from_accelerometer(const Eigen::Vector3d& a) {
   return {inclination * std::cos(azimuth), inclination * std::sin(azimuth)};
 }
 
+namespace {
+std::vector<std::vector<double>> body_affinity(const robot::Description& robot);
+}  // namespace
+
 Interpreter::Interpreter(const robot::Description& robot, Options options)
-    : robot_(robot),
+    : derived_(robot.sensor_count(), robot.motor_count() + 2 + (options.cog_velocity ? 3 : 0),
+               robot.motor_count()),
+      split_(robot.sensor_count(), robot.motor_count() + 2 + (options.cog_velocity ? 3 : 0),
+             robot.motor_count()),
+      robot_(robot),
       options_(options),
       examples_(robot.sensor_count(), robot.motor_count() + 2 + (options.cog_velocity ? 3 : 0),
                 robot.motor_count()),
-      mirror_(mirror_pairs(robot)),
-      derived_(robot.sensor_count(), robot.motor_count() + 2 + (options.cog_velocity ? 3 : 0),
-               robot.motor_count()) {
+      mirror_(mirror_pairs(robot)) {
   const std::size_t cog = options.cog_velocity ? 3 : 0;
   derived_.set_context_floor(options.context_floor, options.cog_floor, cog);
+  split_.set_context_floor(options.context_floor, options.cog_floor, cog);
+  if (options.split_parts) affinity_ = body_affinity(robot);
   examples_.set_context_floor(options.context_floor, options.cog_floor, cog);
   examples_.set_pattern_scales(options.pattern_scales && options.kernel == Kernel::kTbtAverage);
   scratch_.change.reserve(robot.motor_count());
@@ -88,6 +99,46 @@ std::vector<std::uint16_t> pressed_sensors(std::span<const float> touch) {
   return out;
 }
 
+bool lives(const Options& o) {
+  return derives(o) && (o.refresh_parts || o.split_parts);
+}
+
+// Per sensor, per motor: 16^-d, d the moving joints on the path between the sensor's link and the
+// motor joint's child link in the link tree (fixed joints count 0).
+std::vector<std::vector<double>> body_affinity(const robot::Description& robot) {
+  const auto& links = robot.links();
+  const auto& joints = robot.joints();
+  const std::size_t n = links.size();
+  std::vector<std::vector<double>> out(robot.sensor_count(),
+                                       std::vector<double>(robot.motor_count(), 0.0));
+  std::vector<int> dist(n);
+  std::vector<int> queue;
+  for (std::size_t s = 0; s < robot.sensor_count(); ++s) {
+    // 0-1 breadth-first search: a fixed joint is an edge of length 0.
+    std::ranges::fill(dist, std::numeric_limits<int>::max());
+    const int start = robot.sensors()[s].link;
+    if (start < 0 || static_cast<std::size_t>(start) >= n) continue;
+    dist[static_cast<std::size_t>(start)] = 0;
+    for (bool changed = true; changed;) {
+      changed = false;
+      for (const robot::Joint& j : joints) {
+        if (j.parent_link < 0 || j.child_link < 0) continue;
+        const int w = j.type == robot::JointType::kFixed ? 0 : 1;
+        auto& a = dist[static_cast<std::size_t>(j.parent_link)];
+        auto& b = dist[static_cast<std::size_t>(j.child_link)];
+        if (a != std::numeric_limits<int>::max() && a + w < b) b = a + w, changed = true;
+        if (b != std::numeric_limits<int>::max() && b + w < a) a = b + w, changed = true;
+      }
+    }
+    for (std::size_t m = 0; m < robot.motor_count(); ++m) {
+      const int child = robot.motor_joint(m).child_link;
+      const int d = child >= 0 ? dist[static_cast<std::size_t>(child)] : 64;
+      out[s][m] = std::pow(16.0, -static_cast<double>(std::min(d, 16)));
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 Result<void> Interpreter::add(const Example& example) {
@@ -104,7 +155,82 @@ Result<void> Interpreter::derive_after(std::uint64_t id, std::span<const float> 
     if (other != id && (sensors.size() <= own.size() || !std::ranges::includes(sensors, own))) {
       continue;
     }
-    if (auto r = derive_from(other); !r) return r;
+    if (auto r = lives(options_) ? derive_live(other) : derive_from(other); !r) return r;
+  }
+  return lives(options_) ? rebuild_parts() : Result<void>{};
+}
+
+Result<void> Interpreter::derive_live(std::uint64_t id) {
+  const auto x = examples_.get(id);
+  if (!x) return {};
+  auto cover = examples_.cover(x->touch, true);
+  if (!cover) return std::unexpected(cover.error());
+  std::vector<float> known(x->touch.size(), 0.0f);
+  std::vector<float> rest(x->touch.size(), 0.0f);
+  std::vector<std::uint16_t> rest_sensors;
+  std::size_t known_count = 0;
+  for (std::size_t s = 0; s < x->touch.size(); ++s) {
+    if (!(x->touch[s] > 0.0f)) continue;
+    if (cover->covered[s] != 0) {
+      known[s] = x->touch[s];
+      ++known_count;
+    } else {
+      rest[s] = x->touch[s];
+      rest_sensors.push_back(static_cast<std::uint16_t>(s));
+    }
+  }
+  LiveParts parts;
+  parts.source = id;
+  if (!rest_sensors.empty() && (known_count > 0 || options_.split_parts)) {
+    std::vector<double> residual = x->change;
+    if (known_count > 0) {
+      Prediction part;
+      if (auto r = examples_.predict(options_.kernel, known, x->context, part, options_.knn_k);
+          !r) {
+        return r;
+      }
+      for (std::size_t j = 0; j < residual.size(); ++j) residual[j] -= part.change[j];
+      parts.derived.push_back(Example{0, rest, x->context, residual});
+    }
+    if (options_.split_parts && rest_sensors.size() > 1) {
+      // Each joint's residual shared among the rest's sensors by their nearness to it.
+      for (const std::uint16_t s : rest_sensors) {
+        Example one{0, std::vector<float>(x->touch.size(), 0.0f), x->context,
+                    std::vector<double>(residual.size(), 0.0)};
+        one.touch[s] = x->touch[s];
+        bool any = false;
+        for (std::size_t j = 0; j < residual.size(); ++j) {
+          double total = 0.0;
+          for (const std::uint16_t t : rest_sensors) total += affinity_[t][j];
+          one.change[j] = total > 0.0 ? residual[j] * affinity_[s][j] / total : 0.0;
+          any = any || one.change[j] != 0.0;
+        }
+        if (any) parts.split.push_back(std::move(one));
+      }
+    }
+  }
+  auto it = std::ranges::find(live_, id, &LiveParts::source);
+  if (it == live_.end()) {
+    live_.push_back(std::move(parts));
+  } else {
+    *it = std::move(parts);
+  }
+  return {};
+}
+
+Result<void> Interpreter::rebuild_parts() {
+  derived_.clear();
+  split_.clear();
+  std::uint64_t next = 1;
+  for (const LiveParts& parts : live_) {
+    for (Example e : parts.derived) {
+      e.id = next++;
+      if (auto r = derived_.add(e); !r) return r;
+    }
+    for (Example e : parts.split) {
+      e.id = next++;
+      if (auto r = split_.add(e); !r) return r;
+    }
   }
   return {};
 }
@@ -143,7 +269,7 @@ Result<void> Interpreter::interpret(std::span<const float> touch, std::span<cons
                                     Prediction& out) const {
   auto r = examples_.predict(options_.kernel, touch, context, out, options_.knn_k);
   if (!r) return r;
-  if (derives(options_) && derived_.size() > 0) {
+  if (derives(options_) && (derived_.size() > 0 || split_.size() > 0)) {
     // The derived parts answer for the pressed sensors no taught pattern covers.
     auto cover = examples_.cover(touch);
     if (!cover) return std::unexpected(cover.error());
@@ -161,6 +287,22 @@ Result<void> Interpreter::interpret(std::span<const float> touch, std::span<cons
         return d;
       }
       for (std::size_t j = 0; j < out.change.size(); ++j) out.change[j] += part.change[j];
+      if (split_.size() > 0) {
+        // The split guesses answer for what no derived part covers either.
+        auto by_derived = derived_.cover(rest);
+        if (!by_derived) return std::unexpected(by_derived.error());
+        bool left = false;
+        for (std::size_t s = 0; s < rest.size(); ++s) {
+          if (by_derived->covered[s] != 0) rest[s] = 0.0f;
+          left = left || rest[s] > 0.0f;
+        }
+        if (left) {
+          if (auto d = split_.predict(options_.kernel, rest, context, part, options_.knn_k); !d) {
+            return d;
+          }
+          for (std::size_t j = 0; j < out.change.size(); ++j) out.change[j] += part.change[j];
+        }
+      }
     }
   }
   const std::size_t m = robot_.motor_count();

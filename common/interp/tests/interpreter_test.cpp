@@ -213,6 +213,93 @@ TEST(Interpreter, DerivedPartsTellAnInstructionFirstTaughtTogetherWithAnother) {
   EXPECT_NEAR(from_loaded.change[neck], -0.2, 1e-9);
 }
 
+// A combination taught after a touch that contained it: without refresh_parts the part derived
+// from that touch stays "the whole minus the combination's patches each alone"; refreshed, it is
+// the whole minus what the combination itself now means.
+TEST(Interpreter, RefreshedPartsFollowACombinationTaughtLater) {
+  const auto a = touch({{3, 0.5f}});
+  const auto b = touch({{40, 0.6f}});
+  const auto ab = touch({{3, 0.5f}, {40, 0.6f}});
+  const auto c_alone = touch({{82, 0.5f}});
+  const auto abc = touch({{3, 0.5f}, {40, 0.6f}, {82, 0.5f}});
+  const auto x = context(0.2);
+  const std::size_t hip = *robot().motor_index("m06.lHipP");
+  const std::size_t waist = *robot().motor_index("m02.waistY");
+  const std::size_t neck = *robot().motor_index("m01.neckP");
+  // a: the hip, b: the waist; a and b together: a squat (both knees), c: the neck.
+  const auto hug_and_c = change({{"m07.lKnee", 0.4}, {"m13.rKnee", 0.4}, {"m01.neckP", 0.25}});
+  for (bool refresh : {false, true}) {
+    Options o;
+    o.refresh_parts = refresh;
+    o.clamp_limits = false;
+    Interpreter in(robot(), o);
+    ASSERT_TRUE(in.teach(1, a, x, change({{"m06.lHipP", 0.3}})));
+    ASSERT_TRUE(in.teach(2, b, x, change({{"m02.waistY", -0.2}})));
+    ASSERT_TRUE(in.teach(3, abc, x, hug_and_c));
+    Prediction p;
+    ASSERT_TRUE(in.interpret(c_alone, x, p));
+    EXPECT_NEAR(p.change[hip], -0.3, 1e-9) << "before the combination: minus both parts";
+    EXPECT_NEAR(p.change[neck], 0.25, 1e-9);
+    ASSERT_TRUE(in.teach(4, ab, x, change({{"m07.lKnee", 0.4}, {"m13.rKnee", 0.4}})));
+    ASSERT_TRUE(in.interpret(c_alone, x, p));
+    EXPECT_NEAR(p.change[neck], 0.25, 1e-9);
+    if (refresh) {
+      EXPECT_NEAR(p.change[hip], 0.0, 1e-9) << "the whole minus the combination taught";
+      EXPECT_NEAR(p.change[waist], 0.0, 1e-9);
+      EXPECT_NEAR(p.change[*robot().motor_index("m07.lKnee")], 0.0, 1e-9);
+      EXPECT_EQ(in.derived().size(), 1u) << "one live part per taught touch";
+    } else {
+      EXPECT_NEAR(p.change[hip], -0.3, 1e-9) << "derived once, kept";
+      EXPECT_NEAR(p.change[waist], 0.2, 1e-9);
+    }
+  }
+}
+
+// Two instructions first pressed together, neither known: with split_parts each alone answers
+// its own limb's share (the left upper arm's patch the left shoulder), and a part derived later
+// from a taught example shadows the guess.
+TEST(Interpreter, SplitPartsShareAWholeTaughtTouchByNearness) {
+  const int left = *robot().sensor_index("s61.lUpArmB");
+  const int right = *robot().sensor_index("s71.rUpArmB");
+  const auto l = touch({{left, 0.5f}});
+  const auto r = touch({{right, 0.5f}});
+  const auto both = touch({{left, 0.5f}, {right, 0.5f}});
+  const auto x = context(0.2);
+  const std::size_t lsh = *robot().motor_index("m16.lShP");
+  const std::size_t rsh = *robot().motor_index("m19.rShP");
+  const auto shown = change({{"m16.lShP", 0.3}, {"m19.rShP", -0.2}});
+  for (bool split : {false, true}) {
+    Options o;
+    o.split_parts = split;
+    o.clamp_limits = false;
+    Interpreter in(robot(), o);
+    ASSERT_TRUE(in.teach(1, both, x, shown));
+    Prediction p;
+    ASSERT_TRUE(in.interpret(l, context(0.3), p));
+    if (!split) {
+      EXPECT_TRUE(std::ranges::all_of(p.change, [](double v) { return v == 0.0; }));
+      EXPECT_EQ(in.split().size(), 0u);
+      continue;
+    }
+    EXPECT_EQ(in.split().size(), 2u);
+    EXPECT_GT(p.change[lsh], 0.29) << "the left shoulder is the left arm's";
+    EXPECT_LT(std::abs(p.change[rsh]), 0.01);
+    ASSERT_TRUE(in.interpret(r, x, p));
+    EXPECT_LT(p.change[rsh], -0.19);
+    EXPECT_LT(std::abs(p.change[lsh]), 0.01);
+    // The whole still means itself, exactly.
+    ASSERT_TRUE(in.interpret(both, x, p));
+    EXPECT_NEAR(p.change[lsh], 0.3, 1e-12);
+    EXPECT_NEAR(p.change[rsh], -0.2, 1e-12);
+    // The left arm taught alone as something else: the right arm is the whole minus it, exactly.
+    ASSERT_TRUE(in.teach(2, l, x, change({{"m16.lShP", 0.1}, {"m19.rShP", 0.05}})));
+    ASSERT_TRUE(in.interpret(r, x, p));
+    EXPECT_NEAR(p.change[rsh], -0.25, 1e-9);
+    EXPECT_NEAR(p.change[lsh], 0.2, 1e-9) << "the derived part, not the split guess";
+    EXPECT_EQ(in.split().size(), 0u) << "nothing left to guess";
+  }
+}
+
 // With the CoG velocity in the context, one touch taught going down (CoG at -0.012 m/s) and
 // coming up (+0.012 m/s: a slow squat) at the same posture means each where it was taught: the velocity's own
 // floor (m/s) lets a slow motion's direction count; under the joints' floor (0.1) the meanings

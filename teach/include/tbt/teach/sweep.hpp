@@ -29,10 +29,13 @@ struct Config {
 // (tbt-avg only; interp::Options::pattern_scales) "+pscale" after it, `derive_parts` (tbt-norm and
 // tbt-avg; interp::Options::derive_parts) "+derive" after that, `cog_velocity`
 // (interp::Options::cog_velocity: the context carries the CoG velocity) "+cog" last.
+// `refresh_parts` and `split_parts` (interp::Options; derived parts only) add "+refresh" and
+// "+split" after "+derive".
 Result<Config> make_config(const std::string& kernel, bool residual, double gamma, bool symmetry,
                            bool balance, double context_floor = interp::kDefaultContextFloor,
                            bool decompose = false, bool pattern_scales = false,
-                           bool derive_parts = false, bool cog_velocity = false);
+                           bool derive_parts = false, bool cog_velocity = false,
+                           bool refresh_parts = false, bool split_parts = false);
 
 // interp::recommended_options() as a configuration of the matrix ("tbt-avg"): the one this
 // sweep chose (teach/README.md, Results). Symmetry is for symmetric motions, on request.
@@ -43,7 +46,8 @@ Config recommended_config();
 // context floor (or the one given); then the plain kernel, tbt-norm with residual storage and
 // the default without the floor; tbt-norm and tbt-avg decomposing; tbt-avg with pattern scales,
 // alone and decomposing; tbt-avg deriving parts, alone and decomposing; the default with the CoG
-// velocity in the context; last the protocol read exactly (a floor, not an interpreter).
+// velocity in the context; tbt-avg deriving parts refreshed, and split; last the protocol read
+// exactly (a floor, not an interpreter).
 std::vector<Config> standard_configs(double gamma,
                                      double context_floor = interp::kDefaultContextFloor);
 

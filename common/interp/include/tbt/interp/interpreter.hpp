@@ -65,6 +65,23 @@ struct Options {
   // than without for any kind of teacher by more than 0.4 points of corrections per touch, 0.7
   // points better on the exact teachers' mean.
   bool derive_parts = true;
+  // derive_parts: the derived parts are kept up to date with what is taught. Each taught touch
+  // keeps one derived part, the one its cover now gives: when a pattern inside it is taught
+  // again (or first taught), the part is derived anew from the covered part's present
+  // prediction and the part derived before is dropped. Without it a part is derived once per
+  // (touch, uncovered sensors) and kept: "hug + an arm" taught whole while the hug's two patches
+  // were known only alone keeps "the arm = the whole minus both patches' meanings" after the hug
+  // itself is taught.
+  bool refresh_parts = false;
+  // derive_parts (implies refresh_parts): the part of a taught touch that nothing taught covers,
+  // when it has several sensors (or is the whole touch: nothing of it taught yet), is also split
+  // into its sensors, each joint's change shared among them by how near the sensor is to the
+  // joint in the body (16^-d for d moving joints between the sensor's link and the joint's):
+  // the weighted minimum-norm solution of "the sensors' meanings add up to the change". These
+  // guesses answer only sensors that neither a taught pattern nor a derived part covers. Why:
+  // two instructions first pressed together (both unknown) and taught whole left each alone
+  // answering nothing, so each had to be taught again (the population's cascade).
+  bool split_parts = false;
 
   // One line naming every option, stored with each example taught under it.
   std::string describe() const;
@@ -111,6 +128,7 @@ class Interpreter {
   std::size_t context_size() const;  // motors + 2 (+ 3 with cog_velocity)
   const ExampleSet& examples() const { return examples_; }
   const ExampleSet& derived() const { return derived_; }  // derive_parts: the derived parts
+  const ExampleSet& split() const { return split_; }      // split_parts: the split guesses
 
   // Adds a stored example (e.g. loaded from the database). Rejects bad input, changes nothing then.
   // With derive_parts, derives what teaching it would have (so a database loaded in the order it
@@ -154,6 +172,19 @@ class Interpreter {
   std::vector<std::pair<std::uint64_t, std::vector<std::uint16_t>>> derived_from_;
   ExampleSet derived_;
   std::uint64_t next_derived_id_ = 1;
+  // refresh_parts, split_parts: the parts each taught touch gives now (ids unset), by its id;
+  // derived_ and split_ are rebuilt from them when one changes.
+  struct LiveParts {
+    std::uint64_t source = 0;
+    std::vector<Example> derived;  // at most one: the uncovered rest as one part
+    std::vector<Example> split;    // split_parts: each sensor of a rest of several alone
+  };
+  Result<void> derive_live(std::uint64_t id);
+  Result<void> rebuild_parts();
+  std::vector<LiveParts> live_;
+  ExampleSet split_;
+  // split_parts: per sensor, per motor, the share weight 16^-d (d: moving joints between them).
+  std::vector<std::vector<double>> affinity_;
 
   const robot::Description& robot_;
   Options options_;
