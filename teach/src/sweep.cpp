@@ -50,10 +50,10 @@ std::string pm(const Stat& s, int digits, double scale = 1.0) {
 Result<Config> make_config(const std::string& kernel, bool residual, double gamma, bool symmetry,
                            bool balance, double context_floor, bool decompose, bool pattern_scales,
                            bool derive_parts, bool cog_velocity, bool refresh_parts,
-                           bool split_parts) {
+                           bool split_parts, bool share_parts) {
   if (kernel == "protocol") {
     if (residual || gamma >= 0.0 || symmetry || balance || decompose || pattern_scales ||
-        derive_parts || cog_velocity || refresh_parts || split_parts) {
+        derive_parts || cog_velocity || refresh_parts || split_parts || share_parts) {
       return make_error("the protocol reader takes no refinements");
     }
     Config c;
@@ -82,11 +82,12 @@ Result<Config> make_config(const std::string& kernel, bool residual, double gamm
     return make_error("derived parts need a kernel that superposes whole (tbt-norm, tbt-avg)");
   }
   c.options.derive_parts = derive_parts;
-  if ((refresh_parts || split_parts) && !derive_parts) {
+  if ((refresh_parts || split_parts || share_parts) && !derive_parts) {
     return make_error("refreshed and split parts need derived parts");
   }
   c.options.refresh_parts = refresh_parts;
   c.options.split_parts = split_parts;
+  c.options.share_parts = share_parts;
   c.options.cog_velocity = cog_velocity;
   c.name = kernel;
   if (residual) c.name += "+residual";
@@ -98,6 +99,7 @@ Result<Config> make_config(const std::string& kernel, bool residual, double gamm
   if (derive_parts) c.name += "+derive";
   if (refresh_parts) c.name += "+refresh";
   if (split_parts) c.name += "+split";
+  if (share_parts) c.name += "+share";
   if (context_floor <= 0.0) {
     c.name += "+nofloor";
   } else if (context_floor != interp::kDefaultContextFloor) {
@@ -111,7 +113,7 @@ Config recommended_config() {
   const interp::Options o = interp::recommended_options();
   Config c = *make_config(interp::kernel_name(o.kernel), o.residual, o.projection_gamma, o.symmetry,
                           o.balance, o.context_floor, o.decompose, o.pattern_scales, o.derive_parts,
-                          o.cog_velocity, o.refresh_parts, o.split_parts);
+                          o.cog_velocity, o.refresh_parts, o.split_parts, o.share_parts);
   c.options = o;  // every field, not only those the name spells
   return c;
 }
@@ -150,6 +152,10 @@ std::vector<Config> standard_configs(double gamma, double context_floor) {
                              true, false, true));
   out.push_back(*make_config("tbt-avg", false, -1.0, false, false, context_floor, false, false,
                              true, false, false, true));
+  out.push_back(*make_config("tbt-avg", false, -1.0, false, false, context_floor, false, false,
+                             true, false, false, false, true));
+  out.push_back(*make_config("tbt-avg", false, -1.0, false, false, context_floor, false, false,
+                             true, false, false, true, true));
   out.push_back(*make_config("protocol", false, -1.0, false, false));
   return out;
 }

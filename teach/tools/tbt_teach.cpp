@@ -28,7 +28,7 @@ constexpr const char* kUsage =
     "usage:\n"
     "  tbt-teach --teacher FILE [--robot DIR] [--kernel tbt-avg|tbt-norm|tbt|naive|knn|protocol]\n"
     "            [--knn-k K] [--residual] [--decompose] [--pattern-scales] [--derive-parts]\n"
-    "            [--refresh-parts] [--split-parts]\n"
+    "            [--refresh-parts] [--split-parts] [--share-parts]\n"
     "            [--gamma G] [--symmetry] [--balance] [--cog-velocity]\n"
     "            [--max-change RAD]\n"
     "            [--context-floor RAD] [--intensity peak|integral] [--seed N] [--out CSV]\n"
@@ -258,10 +258,16 @@ int main(int argc, char** argv) {
                        {"teacher", "teachers", "robot", "kernel", "knn-k", "gamma", "max-change",
                         "intensity", "seed", "seeds", "out", "jobs", "configs", "bins", "editor",
                         "from", "context-floor", "joint-noise", "tilt-noise"},
-                       {"residual", "no-residual", "decompose", "no-decompose", "pattern-scales",
-                        "no-pattern-scales", "derive-parts", "no-derive-parts", "refresh-parts",
-                        "no-refresh-parts", "split-parts", "no-split-parts", "symmetry", "balance",
-                        "cog-velocity", "sweep", "check", "help"});
+                       {"residual",       "no-residual",
+                        "decompose",      "no-decompose",
+                        "pattern-scales", "no-pattern-scales",
+                        "derive-parts",   "no-derive-parts",
+                        "refresh-parts",  "no-refresh-parts",
+                        "split-parts",    "no-split-parts",
+                        "share-parts",    "no-share-parts",
+                        "symmetry",       "balance",
+                        "cog-velocity",   "sweep",
+                        "check",          "help"});
   if (!parsed) return usage_error(parsed.error().message);
   const cli::Args& args = *parsed;
   if (args.flag("help")) {
@@ -320,7 +326,10 @@ int main(int argc, char** argv) {
           !args.flag("no-refresh-parts"),
       ((recommended.split_parts && kernel == interp::kernel_name(recommended.kernel)) ||
        args.flag("split-parts")) &&
-          !args.flag("no-split-parts"));
+          !args.flag("no-split-parts"),
+      ((recommended.share_parts && kernel == interp::kernel_name(recommended.kernel)) ||
+       args.flag("share-parts")) &&
+          !args.flag("no-share-parts"));
   if (!config) return usage_error(config.error().message);
   config->options.knn_k = static_cast<int>(*knn_k);
   config->options.max_change = *max_change;

@@ -21,6 +21,7 @@ std::string Options::describe() const {
   if (derive_parts) s << " derive_parts=1";
   if (refresh_parts) s << " refresh_parts=1";
   if (split_parts) s << " split_parts=1";
+  if (share_parts) s << " share_parts=1";
   return s.str();
 }
 
@@ -75,7 +76,7 @@ Interpreter::Interpreter(const robot::Description& robot, Options options)
   const std::size_t cog = options.cog_velocity ? 3 : 0;
   derived_.set_context_floor(options.context_floor, options.cog_floor, cog);
   split_.set_context_floor(options.context_floor, options.cog_floor, cog);
-  if (options.split_parts) affinity_ = body_affinity(robot);
+  if (options.split_parts || options.share_parts) affinity_ = body_affinity(robot);
   examples_.set_context_floor(options.context_floor, options.cog_floor, cog);
   examples_.set_pattern_scales(options.pattern_scales && options.kernel == Kernel::kTbtAverage);
   scratch_.change.reserve(robot.motor_count());
@@ -100,7 +101,7 @@ std::vector<std::uint16_t> pressed_sensors(std::span<const float> touch) {
 }
 
 bool lives(const Options& o) {
-  return derives(o) && (o.refresh_parts || o.split_parts);
+  return derives(o) && (o.refresh_parts || o.split_parts || o.share_parts);
 }
 
 // Per sensor, per motor: 16^-d, d the moving joints on the path between the sensor's link and the
@@ -190,6 +191,18 @@ Result<void> Interpreter::derive_live(std::uint64_t id) {
         return r;
       }
       for (std::size_t j = 0; j < residual.size(); ++j) residual[j] -= part.change[j];
+      if (options_.share_parts) {
+        // What the covered part's prediction misses on the joints near its own sensors is its
+        // error, not the rest's meaning: the rest keeps its sensors' share of each joint.
+        for (std::size_t j = 0; j < residual.size(); ++j) {
+          double all = 0.0, own = 0.0;
+          for (std::size_t t = 0; t < x->touch.size(); ++t) {
+            if (x->touch[t] > 0.0f) all += affinity_[t][j];
+          }
+          for (const std::uint16_t t : rest_sensors) own += affinity_[t][j];
+          residual[j] = all > 0.0 ? residual[j] * own / all : 0.0;
+        }
+      }
       parts.derived.push_back(Example{0, rest, x->context, residual});
     }
     if (options_.split_parts && rest_sensors.size() > 1) {

@@ -300,6 +300,42 @@ TEST(Interpreter, SplitPartsShareAWholeTaughtTouchByNearness) {
   }
 }
 
+// The left arm taught alone means less than it did inside a whole later taught with the right
+// arm: without share_parts the right arm's derived part moves the left shoulder by the
+// difference; with it the right arm keeps only its own sensor's share of each joint.
+TEST(Interpreter, SharedPartsLeaveTheCoveredPartsErrorToItsOwnLimb) {
+  const int left = *robot().sensor_index("s61.lUpArmB");
+  const int right = *robot().sensor_index("s71.rUpArmB");
+  const auto l = touch({{left, 0.5f}});
+  const auto r = touch({{right, 0.5f}});
+  const auto both = touch({{left, 0.5f}, {right, 0.5f}});
+  const auto x = context(0.2);
+  const std::size_t lsh = *robot().motor_index("m16.lShP");
+  const std::size_t rsh = *robot().motor_index("m19.rShP");
+  for (bool share : {false, true}) {
+    Options o;
+    o.share_parts = share;
+    o.clamp_limits = false;
+    Interpreter in(robot(), o);
+    ASSERT_TRUE(in.teach(1, l, x, change({{"m16.lShP", 0.2}})));
+    ASSERT_TRUE(in.teach(2, both, x, change({{"m16.lShP", 0.3}, {"m19.rShP", -0.2}})));
+    Prediction p;
+    ASSERT_TRUE(in.interpret(r, x, p));
+    if (share) {
+      EXPECT_LT(std::abs(p.change[lsh]), 0.001) << "the left arm's error stays the left arm's";
+      EXPECT_NEAR(p.change[rsh], -0.2, 0.001);
+    } else {
+      EXPECT_NEAR(p.change[lsh], 0.1, 1e-9);
+      EXPECT_NEAR(p.change[rsh], -0.2, 1e-9);
+    }
+    // The whole and the part taught alone still mean what they were taught.
+    ASSERT_TRUE(in.interpret(both, x, p));
+    EXPECT_NEAR(p.change[lsh], 0.3, 1e-12);
+    ASSERT_TRUE(in.interpret(l, x, p));
+    EXPECT_NEAR(p.change[lsh], 0.2, 1e-12);
+  }
+}
+
 // With the CoG velocity in the context, one touch taught going down (CoG at -0.012 m/s) and
 // coming up (+0.012 m/s: a slow squat) at the same posture means each where it was taught: the velocity's own
 // floor (m/s) lets a slow motion's direction count; under the joints' floor (0.1) the meanings

@@ -29,13 +29,14 @@ struct Config {
 // (tbt-avg only; interp::Options::pattern_scales) "+pscale" after it, `derive_parts` (tbt-norm and
 // tbt-avg; interp::Options::derive_parts) "+derive" after that, `cog_velocity`
 // (interp::Options::cog_velocity: the context carries the CoG velocity) "+cog" last.
-// `refresh_parts` and `split_parts` (interp::Options; derived parts only) add "+refresh" and
-// "+split" after "+derive".
+// `refresh_parts`, `split_parts` and `share_parts` (interp::Options; derived parts only) add
+// "+refresh", "+split" and "+share" after "+derive".
 Result<Config> make_config(const std::string& kernel, bool residual, double gamma, bool symmetry,
                            bool balance, double context_floor = interp::kDefaultContextFloor,
                            bool decompose = false, bool pattern_scales = false,
                            bool derive_parts = false, bool cog_velocity = false,
-                           bool refresh_parts = false, bool split_parts = false);
+                           bool refresh_parts = false, bool split_parts = false,
+                           bool share_parts = false);
 
 // interp::recommended_options() as a configuration of the matrix ("tbt-avg"): the one this
 // sweep chose (teach/README.md, Results). Symmetry is for symmetric motions, on request.

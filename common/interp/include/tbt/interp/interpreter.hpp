@@ -82,6 +82,12 @@ struct Options {
   // two instructions first pressed together (both unknown) and taught whole left each alone
   // answering nothing, so each had to be taught again (the population's cascade).
   bool split_parts = false;
+  // derive_parts (implies refresh_parts): a derived part keeps, of each joint's residual (the
+  // whole's change minus the covered part's prediction), only its own sensors' share by body
+  // nearness among all the whole's sensors (as split_parts shares it). Why: the covered part's
+  // prediction at the whole's posture is itself off (a to_target rule taught elsewhere), and
+  // without it the derived part took that error over as moving the covered part's limbs.
+  bool share_parts = false;
 
   // One line naming every option, stored with each example taught under it.
   std::string describe() const;
