@@ -223,6 +223,18 @@ void install_api(httplib::Server& server, Editor& editor, const ApiOptions& opti
     if (!b) return refuse(res, b.error());
     answer(res, *e, e->delete_keyframe(b->index));
   });
+  server.Post("/api/keyframes/delete_selection", [e](const Req& req, Res& res) {
+    auto b = parse_selection_request(req.body, false);
+    if (!b) return refuse(res, b.error());
+    answer(res, *e, e->delete_keyframes(b->indices));
+  });
+  server.Post("/api/keyframes/shift", [e](const Req& req, Res& res) {
+    auto b = parse_selection_request(req.body, true);
+    if (!b) return refuse(res, b.error());
+    auto r = e->move_keyframes(b->indices, b->shift);
+    if (!r) return reply_error(res, r.error());
+    reply(res, {{"indices", *r}});
+  });
   server.Post("/api/keyframes/mirror", [e](const Req& req, Res& res) {
     auto b = parse_keyframe_index_request(req.body);
     if (!b) return refuse(res, b.error());

@@ -152,6 +152,27 @@ Result<KeyframeIndexRequest> parse_keyframe_index_request(std::string_view text)
   return KeyframeIndexRequest{index};
 }
 
+Result<SelectionRequest> parse_selection_request(std::string_view text, bool with_shift) {
+  TBT_TRY(value, read_body(text, true, with_shift ? "{\"indices\": [...], \"shift\"}"
+                                                  : "{\"indices\": [...]}"));
+  const Node body(body_document(), value);
+  TBT_TRY(list, body.array("indices"));
+  if (list.size() == 0) return list.fail("no keyframe given");
+  if (list.size() > kMaxSelection)
+    return list.fail("has " + std::to_string(list.size()) + " indices, at most " +
+                     std::to_string(kMaxSelection));
+  SelectionRequest r;
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    TBT_TRY(index, list.element(i).integer<std::size_t>());
+    r.indices.push_back(index);
+  }
+  if (with_shift) {
+    TBT_TRY(shift, body.number("shift"));
+    r.shift = shift;
+  }
+  return r;
+}
+
 Result<InterpolationRequest> parse_interpolation_request(std::string_view text) {
   TBT_TRY(value, read_body(text, true, "{\"interpolation\": \"linear\" | \"smooth\"}"));
   const Node body(body_document(), value);

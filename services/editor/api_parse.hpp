@@ -56,6 +56,14 @@ struct MoveKeyframeRequest {
 struct KeyframeIndexRequest {
   std::size_t index = 0;
 };
+// POST /api/keyframes/delete_selection: {"indices": [...]}; POST /api/keyframes/shift:
+// {"indices": [...], "shift": s} (the keyframes' indices now, each once; at most
+// kMaxSelection).
+inline constexpr std::size_t kMaxSelection = 10000;
+struct SelectionRequest {
+  std::vector<std::size_t> indices;
+  double shift = 0.0;
+};
 // POST /api/interpolation: {"interpolation": "linear" | "smooth"}.
 struct InterpolationRequest {
   motion::Interpolation interpolation = motion::Interpolation::kLinear;
@@ -89,6 +97,8 @@ Result<InsertKeyframeRequest> parse_insert_keyframe_request(std::string_view bod
 Result<PasteRequest> parse_paste_request(std::string_view body);
 Result<MoveKeyframeRequest> parse_move_keyframe_request(std::string_view body);
 Result<KeyframeIndexRequest> parse_keyframe_index_request(std::string_view body);
+// `with_shift`: the shift request (else the deletion's, which has no "shift").
+Result<SelectionRequest> parse_selection_request(std::string_view body, bool with_shift);
 Result<InterpolationRequest> parse_interpolation_request(std::string_view body);
 Result<JointsRequest> parse_joints_request(std::string_view body);
 Result<PedalRequest> parse_pedal_request(std::string_view body);

@@ -561,6 +561,21 @@ Result<void> Editor::delete_keyframe(std::size_t index) {
   return r;
 }
 
+Result<void> Editor::delete_keyframes(const std::vector<std::size_t>& indices) {
+  std::lock_guard<std::mutex> l(mutex_);
+  auto r = session_.delete_keyframes(indices);
+  flush_locked();
+  return r;
+}
+
+Result<std::vector<std::size_t>> Editor::move_keyframes(const std::vector<std::size_t>& indices,
+                                                        double shift) {
+  std::lock_guard<std::mutex> l(mutex_);
+  auto r = session_.move_keyframes(indices, shift);
+  flush_locked();
+  return r;
+}
+
 Result<void> Editor::mirror_keyframe(std::size_t index) {
   std::lock_guard<std::mutex> l(mutex_);
   auto r = session_.mirror_keyframe(index);
@@ -629,9 +644,10 @@ Result<void> Editor::touch(int sensor, double force, double duration) {
                                                   " does not exist (0.." +
                                                   std::to_string(robot_.sensor_count() - 1) + ")");
   }
-  if (!(std::isfinite(force) && force > 0.0 && force <= 50.0))
-    return make_error(ErrorCode::kInvalidArgument, "'force' must be in (0, 50] N");
-  if (!(std::isfinite(duration) && duration > 0.0 && duration <= 10.0)) {
+  // Force 0 lifts the finger pressing there (the page holds a press by renewing it, then lifts).
+  if (!(std::isfinite(force) && force >= 0.0 && force <= 50.0))
+    return make_error(ErrorCode::kInvalidArgument, "'force' must be in [0, 50] N (0 lifts)");
+  if (force > 0.0 && !(std::isfinite(duration) && duration > 0.0 && duration <= 10.0)) {
     return make_error(ErrorCode::kInvalidArgument, "'duration' must be in (0, 10] s");
   }
   tmsg::TouchStimulus_ t;

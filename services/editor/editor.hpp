@@ -103,6 +103,9 @@ class Editor {
                                       std::optional<std::vector<double>> position);
   Result<std::size_t> move_keyframe(std::size_t index, double t);
   Result<void> delete_keyframe(std::size_t index);
+  Result<void> delete_keyframes(const std::vector<std::size_t>& indices);
+  Result<std::vector<std::size_t>> move_keyframes(const std::vector<std::size_t>& indices,
+                                                  double shift);
   Result<void> mirror_keyframe(std::size_t index);
   // A paste: the keyframes written as one edit, whole or nothing (Session::write_keyframes).
   Result<std::vector<std::size_t>> write_keyframes(std::vector<motion::Keyframe> keyframes);

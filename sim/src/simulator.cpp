@@ -309,6 +309,7 @@ void Simulator::apply_touch(const tmsg::TouchStimulus_& t) {
     if (t.sensor_id() >= static_cast<int>(d.sensor_count()))
       return reject("sim/touch: no sensor " + std::to_string(t.sensor_id()));
     const auto& s = d.sensors()[static_cast<std::size_t>(t.sensor_id())];
+    if (t.force() == 0.0) return lift_touch(s.link, s.centre);
     const Touch touch{s.link, s.centre, s.normal, t.force(), t.duration()};
     if (auto why = world_.check_touch(touch); !why.empty())
       return reject("sim/touch: sensor " + std::to_string(t.sensor_id()) + ": " + why);
@@ -319,6 +320,7 @@ void Simulator::apply_touch(const tmsg::TouchStimulus_& t) {
   auto link = d.link_index(t.link());
   if (!link) return reject("sim/touch: unknown link '" + t.link() + "'");
   Eigen::Vector3d p(t.point().x(), t.point().y(), t.point().z());
+  if (t.force() == 0.0) return lift_touch(*link, p);
   // The surface normal there: that of the nearest patch of the link, else away from its COM.
   Eigen::Vector3d normal = p - d.links()[*link].inertial.com;
   double best = 1e9;
@@ -336,6 +338,12 @@ void Simulator::apply_touch(const tmsg::TouchStimulus_& t) {
     return reject("sim/touch: link '" + t.link() + "': " + why);
   (void)world_.add_touch(touch);
   ++touches_;
+}
+
+// A stimulus of force 0 lifts the finger pressing there; one that ended already (its duration ran
+// out before the lift came) is no error.
+void Simulator::lift_touch(int link, const Eigen::Vector3d& point) {
+  if (world_.lift_touch(link, point)) ++lifts_;
 }
 
 void Simulator::apply_control(const tmsg::SimControl_& c) {
@@ -536,6 +544,7 @@ void Simulator::report(bool now) {
   diagnostics_->set_value("commands", std::to_string(commands_));
   diagnostics_->set_value("commands_interpolated", std::to_string(interpolator_.segments()));
   diagnostics_->set_value("touches", std::to_string(touches_));
+  diagnostics_->set_value("touches_lifted", std::to_string(lifts_));
   if (now) {
     diagnostics_->publish();
   } else {

@@ -1643,12 +1643,42 @@ std::string World::check_touch(const Touch& touch) const {
   return {};
 }
 
+namespace {
+// A finger presses in and lifts off over this time, it does not strike like a hammer (with
+// 10 ms the step's overshoot toppled the robot at 2 N on the forehead, below the static limit of
+// about 2.9 N that its feet allow there).
+constexpr double kTouchRamp = 0.05;  // s
+// Two touches this close on one link are the same finger's place.
+constexpr double kSamePlace = 1e-3;  // m
+}  // namespace
+
 bool World::add_touch(const Touch& touch) {
   if (!check_touch(touch).empty()) return false;
   Touch t = touch;
   t.normal.normalize();
-  impl_->touches.push_back({t, 0.0});
+  auto& touches = impl_->touches;
+  auto same = std::ranges::find_if(touches, [&](const Impl::ActiveTouch& a) {
+    return a.touch.link == t.link && (a.touch.point - t.point).norm() < kSamePlace;
+  });
+  if (same != touches.end()) {
+    // The finger still pressing there: renewed (its force, `duration` from now), not a second
+    // finger on top of it, so that a press held by repeated stimuli stays one press.
+    same->touch.force = t.force;
+    same->touch.normal = t.normal;
+    same->touch.duration = same->elapsed + t.duration;
+    return true;
+  }
+  touches.push_back({t, 0.0});
   return true;
+}
+
+bool World::lift_touch(int link, const Eigen::Vector3d& point) {
+  for (auto& a : impl_->touches) {
+    if (a.touch.link != link || !((a.touch.point - point).norm() < kSamePlace)) continue;
+    a.touch.duration = std::min(a.touch.duration, a.elapsed + kTouchRamp);
+    return true;
+  }
+  return false;
 }
 
 bool World::touch_sensor(int id, double force, double duration) {
@@ -1782,10 +1812,8 @@ void World::apply_touches() {
   const double dt = options_.step;
   for (auto& at : im.touches) {
     const Touch& t = at.touch;
-    // A 50 ms ramp at both ends: a finger presses in, it does not strike like a hammer (with
-    // 10 ms the step's overshoot toppled the robot at 2 N on the forehead, below the static
-    // limit of about 2.9 N that its feet allow there).
-    constexpr double kRamp = 0.05;
+    // A ramp at both ends (kTouchRamp).
+    constexpr double kRamp = kTouchRamp;
     const double ramp = std::min(
         {1.0, (at.elapsed + dt) / kRamp, std::max(0.0, (t.duration - at.elapsed) / kRamp)});
     const double f = t.force * ramp;

@@ -723,6 +723,50 @@ TEST(WorldTurntable, ItsContinuousJointTurnsPastAHalfTurnAndItsSliderStopsAtItsL
   EXPECT_NEAR(world.skin()[0], 0.5, 0.08);
 }
 
+// A press held by repeated stimuli at one place is one finger: renewed, never a second finger on
+// top (the skin would read twice the force), and it ends when lifted, not when its first
+// stimulus's time ran out.
+TEST(WorldTouch, ARenewedTouchIsOneFingerAndALiftEndsIt) {
+  auto d = Description::load(std::string(TBT_DEFAULT_ROBOT) + "/../turntable");
+  ASSERT_TRUE(d) << d.error().message;
+  auto w = World::create(*d, world_options());
+  ASSERT_TRUE(w) << w.error().message;
+  World& world = **w;
+  for (int i = 0; i < 100; ++i) world.step();
+  const auto& sensor = d->sensors()[0];
+  const double force = 0.5 * sensor.full_scale;
+  // The skin's mean over the next `ms` steps.
+  auto read = [&](int ms) {
+    world.update_skin();
+    for (int i = 0; i < ms; ++i) world.step();
+    world.update_skin();
+    return world.skin()[0];
+  };
+  ASSERT_TRUE(world.touch_sensor(0, force, 0.3));
+  for (int i = 0; i < 150; ++i) world.step();
+  EXPECT_NEAR(read(50), 0.5, 0.08) << "the first stimulus presses";
+  for (int k = 0; k < 3; ++k) {  // renewed every 0.2 s, each for 0.3 s from then
+    ASSERT_TRUE(world.touch_sensor(0, force, 0.3));
+    for (int i = 0; i < 150; ++i) world.step();
+    EXPECT_NEAR(read(50), 0.5, 0.08) << "renewal " << k << ": one finger, not two";
+  }
+  // 0.8 s after the first stimulus (0.3 s long): still pressing, at a new force.
+  ASSERT_TRUE(world.touch_sensor(0, 0.25 * sensor.full_scale, 0.3));
+  for (int i = 0; i < 100; ++i) world.step();
+  EXPECT_NEAR(read(50), 0.25, 0.06) << "the renewal's force replaces the finger's";
+  ASSERT_TRUE(world.lift_touch(sensor.link, sensor.centre));
+  for (int i = 0; i < 60; ++i) world.step();
+  EXPECT_LT(read(50), 0.02) << "lifted over the 50 ms ramp, long before its 0.3 s ran out";
+  EXPECT_FALSE(world.lift_touch(sensor.link, sensor.centre)) << "nothing presses there any more";
+  // Another place of the same link is another finger: the two add up where they overlap.
+  ASSERT_TRUE(world.touch_sensor(0, force, 0.5));
+  ASSERT_TRUE(world.add_touch(
+      {sensor.link, sensor.centre + 0.002 * sensor.normal.unitOrthogonal(), sensor.normal, force,
+       0.5}));
+  for (int i = 0; i < 150; ++i) world.step();
+  EXPECT_GT(read(50), 0.8) << "two fingers 2 mm apart press twice as hard";
+}
+
 // The virtual finger is a hand, not a wrecking ball: a stimulus that would break the simulation
 // is refused with its reason, and what is refused changes nothing.
 TEST(WorldTouch, AbsurdStimuliAreRefusedWithTheirReason) {

@@ -366,6 +366,60 @@ TEST_F(EditorProcess, APasteOfSeveralKeyframesIsOneRequestAndOneUndoStep) {
   EXPECT_EQ(keyframes(), after);
 }
 
+// A selection deleted or moved is one request, one edit and one undo step, whole or nothing
+// (POST /api/keyframes/delete_selection, /api/keyframes/shift).
+TEST_F(EditorProcess, ASelectionDeletedOrMovedIsOneRequestAndOneUndoStep) {
+  for (double t : {0.0, 1.0, 2.0, 3.0})
+    ASSERT_EQ(api_->post("/api/keyframes", {{"time", t}}).status, 200);
+  const auto before = keyframes();
+  const auto revision = state()["revision"].get<std::uint32_t>();
+  auto shifted = api_->post("/api/keyframes/shift", {{"indices", {2, 1}}, {"shift", 1.25}});
+  ASSERT_EQ(shifted.status, 200) << shifted.text;
+  EXPECT_EQ(shifted.body["indices"], json::array({3, 1})) << "0, 2.25, 3, 3.25";
+  EXPECT_EQ(state()["revision"].get<std::uint32_t>(), revision + 1) << "one edit";
+  auto times = [&] {
+    std::vector<double> t;
+    for (const auto& k : keyframes()) t.push_back(k["time"].get<double>());
+    return t;
+  };
+  EXPECT_EQ(times(), (std::vector<double>{0.0, 2.25, 3.0, 3.25}));
+  auto saved = tbt::motion::Motion::load(data_ / "motions" / "autosave.motion.json");
+  ASSERT_TRUE(saved) << saved.error().message;
+  EXPECT_EQ(json::parse(saved->to_json_text())["keyframes"], json(keyframes()))
+      << "on disk before the answer";
+  ASSERT_EQ(api_->post("/api/undo").status, 200);
+  EXPECT_EQ(keyframes(), before) << "one undo moves both back";
+  ASSERT_EQ(api_->post("/api/keyframes/delete_selection", {{"indices", {3, 0, 1}}}).status, 200);
+  EXPECT_EQ(times(), (std::vector<double>{2.0}));
+  ASSERT_EQ(api_->post("/api/undo").status, 200);
+  EXPECT_EQ(keyframes(), before) << "one undo brings all three back";
+
+  const auto at = state()["revision"];
+  auto onto = api_->post("/api/keyframes/shift", {{"indices", {0, 1}}, {"shift", 2.0}});
+  EXPECT_EQ(onto.status, 422) << onto.text;
+  EXPECT_NE(onto.text.find("indices[0] (the keyframe at 0 s): would land on the keyframe at 2 s"),
+            std::string::npos)
+      << onto.text;
+  auto twice = api_->post("/api/keyframes/delete_selection", {{"indices", {1, 1}}});
+  EXPECT_EQ(twice.status, 422) << twice.text;
+  EXPECT_NE(twice.text.find("indices[1]: keyframe 1 given twice"), std::string::npos) << twice.text;
+  auto missing = api_->post("/api/keyframes/delete_selection", {{"indices", {0, 9}}});
+  EXPECT_EQ(missing.status, 422) << missing.text;
+  EXPECT_EQ(api_->post("/api/keyframes/delete_selection", {{"indices", json::array()}}).status,
+            400);
+  auto negative = api_->post("/api/keyframes/shift", {{"indices", {-1}}, {"shift", 1.0}});
+  EXPECT_EQ(negative.status, 400) << negative.text;
+  EXPECT_NE(negative.text.find("indices[0]"), std::string::npos) << negative.text;
+  EXPECT_EQ(api_->post("/api/keyframes/shift", {{"indices", {0}}}).status, 400) << "no shift";
+  EXPECT_EQ(state()["revision"], at) << "no refused selection edit is an edit";
+  EXPECT_EQ(keyframes(), before);
+  ASSERT_EQ(api_->post("/api/play").status, 200);
+  EXPECT_EQ(api_->post("/api/keyframes/delete_selection", {{"indices", {0}}}).status, 409)
+      << "not while playing";
+  api_->post("/api/pause");
+  EXPECT_EQ(keyframes(), before);
+}
+
 TEST_F(EditorProcess, SaveLoadExportAndAutosaveRecovery) {
   ASSERT_EQ(api_->post("/api/keyframes", {{"time", 0.0}}).status, 200);
   ASSERT_EQ(api_->post("/api/keyframes", {{"time", 1.0}}).status, 200);

@@ -122,6 +122,8 @@ class Mutator {
         {"POST /api/undo", "{}"},
         {"POST /api/keyframes/move", R"({"index": 0, "time": 2})"},
         {"POST /api/keyframes/delete", R"({"index": 1})"},
+        {"POST /api/keyframes/delete_selection", R"({"indices": [0, 1]})"},
+        {"POST /api/keyframes/shift", R"({"indices": [1, 0], "shift": 0.25})"},
         {"POST /api/touch", R"({"sensor": 3, "force": 2})"},
         {"POST /api/pedal", R"({"pressed": true, "episode": 1})"},
         {"PUT /api/motion",

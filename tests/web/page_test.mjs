@@ -152,12 +152,19 @@ const drawn = (joint) => page.evaluate((j) => window.tbt.sceneInfo().angles[j], 
 
 // Press the robot on the screen where the sensor's patch is drawn: mouse down, hold, up. The
 // page turns the press into a touch of the virtual finger (press time = touch duration).
-async function pressSensor(sensor, holdMs) {
+// The pointer down on the sensor's patch in the 3D view; returns the page's clock then.
+async function pointerDownOn(sensor) {
   const pos = await page.evaluate((id) => window.tbt.sensorScreenPos(id), sensor);
   const picked = await page.evaluate(([x, y]) => window.tbt.pickAt(x, y), [pos.x, pos.y]);
   check(picked && picked.sensor === sensor, `the press at (${pos.x.toFixed(0)}, ${pos.y.toFixed(0)}) picks sensor ${sensor} (got ${JSON.stringify(picked)})`);
   await page.mouse.move(pos.x, pos.y);
+  const down = await page.evaluate(() => performance.now());
   await page.mouse.down();
+  return down;
+}
+
+async function pressSensor(sensor, holdMs) {
+  await pointerDownOn(sensor);
   await page.waitForTimeout(holdMs);   // the press itself lasts this long (it is the input)
   const released = await page.evaluate(() => performance.now());
   await page.mouse.up();
@@ -407,16 +414,31 @@ async function run() {
   await onPage('the playhead at 0 after a click on the timeline', () => window.tbt.state().playhead < 0.015);
   await settled();
   const touchesBefore = (await pageState()).touches;
-  const released = await pressSensor(head, 1000);
-  const lit = await onPage(`the head-top patch (sensor ${head}) drawn red`, ([id, t]) => {
+  // The finger presses while the pointer is down: the skin reads it, live, before the release.
+  const down = await pointerDownOn(head);
+  const lit = await onPage(`the head-top patch (sensor ${head}) drawn red while the pointer is down`, ([id, t]) => {
     const i = window.tbt.sceneInfo(), m = window.tbt.skinMapInfo()[id];
     return i.lastRed[id] > t && i.red.includes(id) && m.pressure >= 0.25 ? { ...i, mapFill: m.fill } : false;
-  }, [head, released], 15);  // a bound for a loaded machine (software WebGL), like the others
+  }, [head, down], 15);  // a bound for a loaded machine (software WebGL), like the others
   const live = await onPage('the touch shown live: the skin reading while the finger presses', () => {
     const i = document.querySelector('#touch-info');
-    return Number(i.dataset.peak) >= 0.25 && /the skin reads/.test(i.textContent) ? i.textContent : false;
+    return i.dataset.pressing === '1' && Number(i.dataset.peak) >= 0.25 && /^touching /.test(i.textContent) ? i.textContent : false;
   }, null, 10);
   check(/touching s80\.headTopF \(head top front\): the skin reads 0\.\d\d \(\d+\.\d N\)/.test(live), `live pressure while pressing: ${live}`);
+  // Held past the finger's first window (0.6 s): still pressing, renewed, not lifted.
+  const heldLive = await onPage('the skin reading 1.2 s after the pointer went down', (t) => {
+    const i = document.querySelector('#touch-info');
+    return performance.now() - t > 1200 && i.dataset.pressing === '1' ? Number(i.dataset.live) : false;
+  }, down, 10);
+  check(heldLive >= 0.25, `the press held 1.2 s still reads ${heldLive.toFixed(2)} (renewed while the pointer is down)`);
+  await page.mouse.up();
+  const liftedText = await onPage('the readout says the finger lifted', () => {
+    const i = document.querySelector('#touch-info');
+    return /the finger lifted$/.test(i.textContent) ? i.textContent : false;
+  }, null, 10);
+  check(/^s80\.headTopF \(head top front\): peak 0\.\d\d/.test(liftedText), `after the release: ${liftedText}`);
+  check(Number(await page.evaluate(() => document.querySelector('#touch-info').dataset.live)) < 0.1,
+    'the skin reads nothing once the finger lifted');
   const mapCell = lit.mapFill;
   const rgb = mapCell.match(/\d+/g).map(Number);
   // At least the colour of "pressed" (0.25 of full scale: rgb(193,55,84)), whatever instant of the
@@ -440,6 +462,7 @@ async function run() {
   }, headName);
   check(/^touch read: /.test(readText), `the panel shows the touch as read: ${readText}`);
   check((await pageState()).keyframes === 4, 'an untaught press adds no keyframe');
+  check((await pageState()).touches === touchesBefore + 1, 'a press held 1.2 s (renewed every 0.2 s) is one touch');
 
   // --- 5. pedal (space) + slider + release teaches ---
   const teachDeg = 17;                             // ≈ 0.3 rad (the slider's step is 0.5°)
@@ -649,9 +672,8 @@ async function run() {
   await page.keyboard.press('Delete');
   await onPage('Delete removes both selected keyframes', (n) => window.tbt.motion().keyframes.length === n - 2, before.length);
   await page.keyboard.press('Control+z');
-  await onPage('one undo brings one back', (n) => window.tbt.motion().keyframes.length === n - 1, before.length);
-  await page.keyboard.press('Control+z');
-  await onPage('a second undo restores the keyframes exactly', (want) => JSON.stringify(window.tbt.motion().keyframes) === want, JSON.stringify(before));
+  await onPage('one undo brings both back, exactly', (want) => JSON.stringify(window.tbt.motion().keyframes) === want, JSON.stringify(before));
+  check(JSON.stringify(await keyframes()) === JSON.stringify(before), 'the deletion of a selection is one undo step');
   await page.keyboard.press('Escape');
   const [b0, b1] = [await page.evaluate(() => window.tbt.timelineX(0.3)), await page.evaluate(() => window.tbt.timelineX(1.5))];
   const rulerBox = await boxOf('#timeline');
@@ -662,6 +684,16 @@ async function run() {
   await page.mouse.up();
   await page.keyboard.up('Shift');
   await onPage('Shift+drag from 0.3 to 1.5 s selects the keyframes at 0.6 and 1.2 s', () => JSON.stringify(window.tbt.timelineInfo().selected) === '[1,2]');
+  // The selection moved together by Alt+→ (0.1 s): one edit, one undo step.
+  await page.keyboard.press('Alt+ArrowRight');
+  const shifted = await onPage('Alt+→ moves both selected keyframes by 0.1 s', ([a, b]) => {
+    const t = window.tbt.motion().keyframes.map((k) => k.time);
+    return t.some((x) => Math.abs(x - a - 0.1) < 1e-6) && t.some((x) => Math.abs(x - b - 0.1) < 1e-6) ? t : false;
+  }, [before[1].time, before[2].time]);
+  check(shifted.length === before.length, `the move keeps every keyframe (${shifted.map((t) => t.toFixed(2)).join(', ')})`);
+  await onPage('both still selected after the move', () => JSON.stringify(window.tbt.timelineInfo().selected) === '[1,2]');
+  await page.keyboard.press('Control+z');
+  await onPage('one undo moves both back, exactly', (want) => JSON.stringify(window.tbt.motion().keyframes) === want, JSON.stringify(before));
   await page.keyboard.press('Escape');
   log('ok: copy / paste / delete / multi-select / undo on the timeline');
 

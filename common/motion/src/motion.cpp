@@ -281,6 +281,74 @@ Result<std::vector<std::size_t>> Motion::write_keyframes(std::span<const Keyfram
   return indices;
 }
 
+// The indices of a batch: each in range, none twice; a refusal names it ("indices[1]: ...").
+static Result<void> check_indices(std::span<const std::size_t> indices, std::size_t count,
+                                  const char* what) {
+  if (indices.empty()) return make_error(std::string(what) + ": no keyframe given");
+  std::vector<bool> seen(count, false);
+  for (std::size_t i = 0; i < indices.size(); ++i) {
+    const std::string place = "indices[" + std::to_string(i) + "]: ";
+    if (auto ok = check_index(indices[i], count); !ok)
+      return make_error(ok.error().code, place + ok.error().message);
+    if (seen[indices[i]])
+      return make_error(place + "keyframe " + std::to_string(indices[i]) + " given twice");
+    seen[indices[i]] = true;
+  }
+  return {};
+}
+
+Result<void> Motion::delete_keyframes(std::span<const std::size_t> indices) {
+  if (auto ok = check_indices(indices, state_.keyframes.size(), "delete_keyframes"); !ok)
+    return ok;
+  std::vector<bool> gone(state_.keyframes.size(), false);
+  for (std::size_t i : indices) gone[i] = true;
+  State next = state_;
+  next.keyframes.clear();
+  for (std::size_t k = 0; k < state_.keyframes.size(); ++k)
+    if (!gone[k]) next.keyframes.push_back(state_.keyframes[k]);
+  commit(std::move(next));
+  return {};
+}
+
+Result<std::vector<std::size_t>> Motion::move_keyframes(std::span<const std::size_t> indices,
+                                                        double shift) {
+  if (auto ok = check_indices(indices, state_.keyframes.size(), "move_keyframes"); !ok)
+    return std::unexpected(ok.error());
+  if (!std::isfinite(shift)) return make_error("move_keyframes: the shift is not finite");
+  std::vector<bool> moving(state_.keyframes.size(), false);
+  for (std::size_t i : indices) moving[i] = true;
+  // They move together, so they keep their spacing among themselves; each must land on a valid
+  // time where no keyframe that stays is.
+  for (std::size_t i = 0; i < indices.size(); ++i) {
+    const double t = state_.keyframes[indices[i]].time + shift;
+    const std::string place = "indices[" + std::to_string(i) + "] (the keyframe at " +
+                              seconds(state_.keyframes[indices[i]].time) + "): ";
+    if (auto ok = check_time(t); !ok) return make_error(ok.error().code, place + ok.error().message);
+    for (std::size_t k = 0; k < state_.keyframes.size(); ++k) {
+      if (!moving[k] && std::abs(state_.keyframes[k].time - t) < kMinKeyframeSpacing)
+        return make_error(place + "would land on the keyframe at " +
+                          seconds(state_.keyframes[k].time));
+    }
+  }
+  State next = state_;
+  for (std::size_t i : indices) next.keyframes[i].time += shift;
+  // Keyframes keep their identity through the sort: their old index rides along.
+  std::vector<std::size_t> order(next.keyframes.size());
+  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::ranges::stable_sort(order, {}, [&](std::size_t k) { return next.keyframes[k].time; });
+  std::vector<Keyframe> sorted;
+  std::vector<std::size_t> new_index(order.size());
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    new_index[order[k]] = k;
+    sorted.push_back(std::move(next.keyframes[order[k]]));
+  }
+  next.keyframes = std::move(sorted);
+  std::vector<std::size_t> result;
+  for (std::size_t i : indices) result.push_back(new_index[i]);
+  commit(std::move(next));
+  return result;
+}
+
 Result<void> Motion::mirror_keyframe(std::size_t index, std::span<const MirrorPair> pairs) {
   if (auto ok = check_index(index, state_.keyframes.size()); !ok) return ok;
   const std::size_t n = joint_count();

@@ -310,6 +310,67 @@ TEST(WriteKeyframes, ABatchIsOneEditUndoneAndRedoneWhole) {
   EXPECT_TRUE(m.keyframes().empty()) << "the two inserts were an undo step each";
 }
 
+// A selection deleted or moved together is one edit: one undo takes it all back.
+TEST(SelectionEdits, DeletingOrMovingSeveralKeyframesIsOneUndoStep) {
+  Motion m = three_joints();
+  for (double t : {0.0, 1.0, 2.0, 3.0}) ASSERT_TRUE(m.insert_keyframe({t, {t, t, t}, {}}));
+  const auto before = m.keyframes();
+  const std::size_t gone[] = {3, 1};
+  ASSERT_TRUE(m.delete_keyframes(gone));
+  ASSERT_EQ(m.keyframes().size(), 2u);
+  EXPECT_EQ(m.keyframes()[0].time, 0.0);
+  EXPECT_EQ(m.keyframes()[1].time, 2.0);
+  ASSERT_TRUE(m.undo());
+  EXPECT_EQ(m.keyframes(), before) << "one undo brings both back";
+
+  // Moved together past a keyframe that stays: they keep their spacing and land in time order.
+  const std::size_t moved[] = {1, 0};
+  auto r = m.move_keyframes(moved, 2.5);
+  ASSERT_TRUE(r) << r.error().message;
+  const auto& k = m.keyframes();
+  ASSERT_EQ(k.size(), 4u);
+  EXPECT_EQ((std::vector<double>{k[0].time, k[1].time, k[2].time, k[3].time}),
+            (std::vector<double>{2.0, 2.5, 3.0, 3.5}));
+  EXPECT_EQ(*r, (std::vector<std::size_t>{3, 1})) << "each one's index afterwards, in order";
+  EXPECT_EQ(k[3].position[0], 1.0) << "the keyframe from 1 s is at 3.5 s";
+  EXPECT_EQ(k[1].position[0], 0.0) << "the keyframe from 0 s is at 2.5 s";
+  ASSERT_TRUE(m.undo());
+  EXPECT_EQ(m.keyframes(), before) << "one undo moves both back";
+  ASSERT_TRUE(m.redo());
+  EXPECT_EQ(m.keyframes()[3].time, 3.5);
+  ASSERT_TRUE(m.undo());
+
+  // Whole or nothing, naming the keyframe: each refusal leaves the motion and its history.
+  struct Case {
+    std::vector<std::size_t> indices;
+    double shift;
+    const char* says;
+  };
+  const std::vector<Case> cases = {
+      {{0, 1}, 1.0, "indices[1] (the keyframe at 1 s): would land on the keyframe at 2 s"},
+      {{2, 0}, -0.5, "indices[1] (the keyframe at 0 s): keyframe time -0.5"},
+      {{1, 4}, 0.1, "indices[1]: keyframe index 4 out of range"},
+      {{1, 1}, 0.1, "indices[1]: keyframe 1 given twice"},
+      {{1}, kNaN, "not finite"},
+      {{}, 0.1, "no keyframe given"},
+  };
+  const std::size_t redo_marker = m.keyframes().size();
+  for (const auto& c : cases) {
+    auto bad = m.move_keyframes(c.indices, c.shift);
+    ASSERT_FALSE(bad) << c.says;
+    EXPECT_NE(bad.error().message.find(c.says), std::string::npos) << bad.error().message;
+    EXPECT_EQ(m.keyframes(), before);
+    EXPECT_TRUE(m.can_redo()) << "a refusal keeps the redo step: " << c.says;
+  }
+  EXPECT_EQ(m.keyframes().size(), redo_marker);
+  const std::size_t out[] = {0, 9};
+  auto bad = m.delete_keyframes(out);
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.error().message.find("indices[1]: keyframe index 9"), std::string::npos)
+      << bad.error().message;
+  EXPECT_EQ(m.keyframes(), before);
+}
+
 // Where a keyframe already is: a whole one replaces it, a partial one sets only its joints
 // there (they become set in a partial keyframe); where none is, a partial one is made.
 TEST(WriteKeyframes, AWholeKeyframeReplacesAPartialOneSetsItsJointsOrIsMadePartial) {

@@ -300,6 +300,30 @@ Result<void> Session::delete_keyframe(std::size_t index) {
   return {};
 }
 
+Result<void> Session::delete_keyframes(const std::vector<std::size_t>& indices) {
+  if (mode_ != Mode::kPause)
+    return make_error(ErrorCode::kFailedPrecondition,
+                      "pause (and release the pedal) before deleting keyframes");
+  if (auto r = motion_.delete_keyframes(indices); !r) return out_of_range(r);
+  applied_ = false;  // a manual edit is not the interpretation's: the pedal must not undo it
+  edited();
+  send_soon(options_.soft_speed);
+  return {};
+}
+
+Result<std::vector<std::size_t>> Session::move_keyframes(const std::vector<std::size_t>& indices,
+                                                         double shift) {
+  if (mode_ != Mode::kPause)
+    return make_error(ErrorCode::kFailedPrecondition,
+                      "pause (and release the pedal) before moving keyframes");
+  auto r = motion_.move_keyframes(indices, shift);
+  if (!r) return make_error(ErrorCode::kOutOfRange, r.error().message);
+  applied_ = false;  // a manual edit is not the interpretation's: the pedal must not undo it
+  edited();
+  send_soon(options_.soft_speed);
+  return r;
+}
+
 Result<void> Session::mirror_keyframe(std::size_t index) {
   if (mode_ != Mode::kPause)
     return make_error(ErrorCode::kFailedPrecondition,

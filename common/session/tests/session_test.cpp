@@ -317,14 +317,17 @@ TEST(Session, SlidersAreWholeOrNothingAndStayWithinTheLimits) {
 // interpolation) is not the touch's: the pedal then takes nothing back (it used to undo the
 // manual edit, the last on the undo stack, instead of the touch).
 TEST(Session, ThePedalNeverUndoesAManualEditMadeAfterATouch) {
-  for (int edit = 0; edit < 4; ++edit) {
+  for (int edit = 0; edit < 6; ++edit) {
     Fixture f;  // keyframes at 0 and 2 s, the playhead at 0
     f.s.on_interpretation(final_touch(3, "m01.neckP", 0.2), 0.0);
     ASSERT_DOUBLE_EQ(f.s.posture()[motor("m01.neckP")], 0.2) << "the touch applied";
+    const std::size_t last = f.s.motion().keyframes().size() - 1;
     switch (edit) {
       case 0: ASSERT_TRUE(f.s.insert_keyframe(3.0, std::nullopt)); break;
-      case 1: ASSERT_TRUE(f.s.move_keyframe(f.s.motion().keyframes().size() - 1, 2.5)); break;
+      case 1: ASSERT_TRUE(f.s.move_keyframe(last, 2.5)); break;
       case 2: ASSERT_TRUE(f.s.mirror_keyframe(0)); break;
+      case 3: ASSERT_TRUE(f.s.move_keyframes({last}, 0.5)); break;
+      case 4: ASSERT_TRUE(f.s.delete_keyframes({last})); break;
       default:
         ASSERT_TRUE(f.s.set_interpolation(f.s.motion().interpolation() ==
                                                   motion::Interpolation::kLinear
@@ -395,6 +398,44 @@ TEST(Session, APasteIsOneUndoStepWholeOrNothing) {
   auto playing = f.s.write_keyframes({{1.0, whole, {}}});
   ASSERT_FALSE(playing);
   EXPECT_EQ(playing.error().code, ErrorCode::kFailedPrecondition);
+}
+
+// A selection deleted or moved is one edit: one revision, one undo step, whole or nothing.
+TEST(Session, ASelectionDeletedOrMovedIsOneUndoStep) {
+  Fixture f;  // keyframes at 0 and 2 s
+  ASSERT_TRUE(f.s.insert_keyframe(1.0, std::nullopt));
+  ASSERT_TRUE(f.s.insert_keyframe(3.0, std::nullopt));
+  const auto before = f.s.motion().keyframes();
+  ASSERT_EQ(before.size(), 4u);
+  (void)f.s.take_outbox();
+  std::uint32_t revision = f.s.revision();
+  auto moved = f.s.move_keyframes({1, 2}, 1.5);
+  ASSERT_TRUE(moved) << moved.error().message;
+  EXPECT_EQ(*moved, (std::vector<std::size_t>{1, 3}));  // 0, 2.5, 3, 3.5
+  EXPECT_EQ(f.s.revision(), revision + 1);
+  EXPECT_TRUE(f.s.take_outbox().motion_changed);
+  EXPECT_DOUBLE_EQ(f.s.motion().keyframes()[3].time, 3.5);
+  ASSERT_TRUE(f.s.undo(false));
+  EXPECT_EQ(f.s.motion().keyframes(), before) << "one undo moves both back";
+  revision = f.s.revision();
+  ASSERT_TRUE(f.s.delete_keyframes({0, 3}));
+  EXPECT_EQ(f.s.revision(), revision + 1);
+  EXPECT_EQ(f.s.motion().keyframes().size(), 2u);
+  ASSERT_TRUE(f.s.undo(false));
+  EXPECT_EQ(f.s.motion().keyframes(), before) << "one undo brings both back";
+  // Refused whole, with the motion's reason: onto a keyframe that stays.
+  auto onto = f.s.move_keyframes({0}, 1.0);
+  ASSERT_FALSE(onto);
+  EXPECT_EQ(onto.error().code, ErrorCode::kOutOfRange);
+  EXPECT_NE(onto.error().message.find("would land on the keyframe at 1 s"), std::string::npos)
+      << onto.error().message;
+  EXPECT_FALSE(f.s.delete_keyframes({1, 7}));
+  EXPECT_EQ(f.s.motion().keyframes(), before);
+  ASSERT_TRUE(f.s.play(2.0, std::nullopt, std::nullopt));
+  auto playing = f.s.delete_keyframes({1});
+  ASSERT_FALSE(playing);
+  EXPECT_EQ(playing.error().code, ErrorCode::kFailedPrecondition);
+  EXPECT_EQ(f.s.move_keyframes({1}, 0.1).error().code, ErrorCode::kFailedPrecondition);
 }
 
 TEST(Session, PlaybackSoftStartsFarFromThePostureThenFollowsTheClock) {

@@ -198,6 +198,28 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
             check(again && again->index == r.index, "an index request round-trips");
           });
 
+  // A selection: a non-empty array "indices" (at most kMaxSelection) of non-negative integers;
+  // the shift's also a number "shift".
+  bool selection = has("indices") && at("indices").is_array() && !at("indices").empty() &&
+                   at("indices").size() <= kMaxSelection;
+  for (const Json& v : selection ? at("indices") : Json::array())
+    selection = selection && is_index(v);
+  for (const bool with_shift : {false, true}) {
+    verdict(with_shift ? "shift selection" : "delete selection",
+            parse_selection_request(text, with_shift),
+            selection && (!with_shift || (has("shift") && at("shift").is_number())), size,
+            [&](const SelectionRequest& r) {
+              check(r.indices.size() == at("indices").size(), "every index is given");
+              check(std::isfinite(r.shift), "a shift is finite");
+              check(with_shift || r.shift == 0.0, "a deletion has no shift");
+              Json j = {{"indices", r.indices}};
+              if (with_shift) j["shift"] = r.shift;
+              auto again = parse_selection_request(text_of(j), with_shift);
+              check(again && again->indices == r.indices && again->shift == r.shift,
+                    "a selection request round-trips");
+            });
+  }
+
   verdict("interpolation", parse_interpolation_request(text),
           has("interpolation") && is_interpolation(at("interpolation")), size,
           [&](const InterpolationRequest& r) {

@@ -12,7 +12,10 @@ import { showInterpretation, showExamples, plotCounters, HealthBanner, MessageLo
 
 const $ = (id) => document.getElementById(id);
 const TOUCH_FORCE = 0.5;            // fraction of the sensor's full scale a click presses with
-const TOUCH_MIN = 0.2, TOUCH_MAX = 2.0;   // press time -> touch duration, s
+// A press on the robot presses the simulator's finger while the pointer is down: sent at once,
+// renewed every TOUCH_RENEW_MS for TOUCH_WINDOW s from then (a page that stops renewing lifts
+// within it), lifted on release; at least TOUCH_MIN s, at most TOUCH_MAX s.
+const TOUCH_MIN = 0.2, TOUCH_MAX = 10.0, TOUCH_WINDOW = 0.6, TOUCH_RENEW_MS = 200;
 const HOLD_MS = 300;                // Space held this long is the pedal; a shorter tap plays/pauses
 const STEP_S = 0.1;                 // the arrow keys' step (Shift: ten of them)
 
@@ -263,7 +266,7 @@ function setupCog() {
 // ---- the skin: colours, hover, the touch's live pressure -------------------------------------
 
 let hovered = { map: null, view: null };   // the sensor under the pointer in the map / the 3D view
-let touchLive = null;                      // { sensor, until }: the touch being pressed now
+let touchLive = null;                      // { sensor, until, peak, pressing }: the touch shown live
 
 function showHover() {
   const text = (id) => (id === null ? '' : sensorText(info.sensors[id], pressure[id] || 0));
@@ -279,15 +282,20 @@ function onTactile(t) {
   if (touchLive) {
     const p = pressure[touchLive.sensor] || 0, s = info.sensors[touchLive.sensor];
     touchLive.peak = Math.max(touchLive.peak, p);
-    $('touch-info').textContent = `touching ${s.name} (${readableName(s.name, 'sensor')}): the skin reads ${p.toFixed(2)} ` +
-      `(${(p * s.full_scale).toFixed(1)} N), peak ${touchLive.peak.toFixed(2)}`;
-    $('touch-info').dataset.live = p.toFixed(3);
-    $('touch-info').dataset.peak = touchLive.peak.toFixed(3);
-    if (performance.now() > touchLive.until) {
+    const readout = $('touch-info');
+    readout.dataset.live = p.toFixed(3);
+    readout.dataset.peak = touchLive.peak.toFixed(3);
+    if (!touchLive.pressing && performance.now() > touchLive.until) {
+      // The readout is not left standing as if it were live: the touch is over.
+      readout.textContent = `${s.name} (${readableName(s.name, 'sensor')}): peak ${touchLive.peak.toFixed(2)} — the finger lifted`;
+      readout.dataset.pressing = '';
       touchLive = null;
       if (view) view.highlight(null);
       skinMap.highlight(null);
+      return;
     }
+    readout.textContent = `${touchLive.pressing ? 'touching' : 'lifting from'} ${s.name} (${readableName(s.name, 'sensor')}): the skin reads ${p.toFixed(2)} ` +
+      `(${(p * s.full_scale).toFixed(1)} N), peak ${touchLive.peak.toFixed(2)}`;
   }
 }
 
@@ -296,6 +304,15 @@ function onTactile(t) {
 function setupTouch() {
   const el = $('view');
   let press = null;
+  // The finger's requests in order: a lift must never overtake the renewal before it.
+  let sent = Promise.resolve();
+  const send = (body) => (sent = sent.then(() => api.post('/api/touch', body).then(() => null, (e) => e)));
+  const lifted = (p) => {
+    if (view) view.highlight(null);
+    skinMap.highlight(null);
+    if (touchLive && touchLive.sensor === p.sensor) touchLive = null;
+    $('touch-info').dataset.pressing = '';
+  };
   // Capture phase: decide before the orbit controls whether this press is a touch or a turn.
   el.addEventListener('pointerdown', (e) => {
     if (!view || e.button !== 0) return;
@@ -307,17 +324,31 @@ function setupTouch() {
       press = { sensor: null };
       return;
     }
-    press = { sensor: hit.sensor, start: performance.now() };
+    const s = info.sensors[hit.sensor];
+    const force = TOUCH_FORCE * s.full_scale;
+    press = { sensor: hit.sensor, start: performance.now(), force };
     view.highlight(hit.sensor);
     skinMap.highlight(hit.sensor);
-    const s = info.sensors[hit.sensor];
-    const tick = () => {
-      if (!press || press.sensor !== s.id) return;
-      const held = Math.min(TOUCH_MAX, (performance.now() - press.start) / 1000);
-      $('touch-info').textContent = `pressing ${s.name} (${readableName(s.name, 'sensor')}, ${s.link}): ${held.toFixed(1)} s — release to touch`;
-      press.timer = setTimeout(tick, 100);
+    $('touch-info').dataset.sensor = hit.sensor;
+    $('touch-info').dataset.pressing = '1';
+    $('touch-info').textContent = `touching ${s.name} (${readableName(s.name, 'sensor')}, ${s.link})…`;
+    // The skin's reading is shown live while the finger presses (and a little after it lifts).
+    touchLive = { sensor: hit.sensor, until: Infinity, peak: 0, pressing: true };
+    const p = press;
+    send({ sensor: p.sensor, force, duration: TOUCH_WINDOW }).then((err) => {
+      if (!err) return;
+      if (press === p) { clearTimeout(p.timer); press = null; view.controls.enabled = true; }
+      message(err.reason || err.message, true);
+      $('touch-info').textContent = `touch of ${s.name} refused`;
+      lifted(p);
+    });
+    const renew = () => {
+      if (press !== p) return;
+      if (performance.now() - p.start >= TOUCH_MAX * 1000) return release();
+      send({ sensor: p.sensor, force, duration: TOUCH_WINDOW });
+      p.timer = setTimeout(renew, TOUCH_RENEW_MS);
     };
-    tick();
+    p.timer = setTimeout(renew, TOUCH_RENEW_MS);
   }, { capture: true });
   const release = async () => {
     if (!press) return;
@@ -327,20 +358,21 @@ function setupTouch() {
     view.controls.enabled = true;
     if (p.sensor === null) return;
     const held = (performance.now() - p.start) / 1000;
-    const duration = Math.min(TOUCH_MAX, Math.max(TOUCH_MIN, held));
     const s = info.sensors[p.sensor];
-    const force = TOUCH_FORCE * s.full_scale;
-    const r = await act('/api/touch', { sensor: p.sensor, force, duration });
-    $('touch-info').dataset.sensor = p.sensor;
-    if (!r) {
-      $('touch-info').textContent = `touch of ${s.name} refused`;
-      view.highlight(null);
-      skinMap.highlight(null);
-      return;
+    // A click presses TOUCH_MIN s at least: the rest of it, else the finger lifts now.
+    const err = await (held < TOUCH_MIN
+      ? send({ sensor: p.sensor, force: p.force, duration: TOUCH_MIN - held })
+      : send({ sensor: p.sensor, force: 0 }));
+    if (err) {
+      message(err.reason || err.message, true);
+      return lifted(p);
     }
-    $('touch-info').textContent = `touched ${s.name} (${s.link}): ${force.toFixed(1)} N for ${duration.toFixed(2)} s`;
-    // The skin's reading is shown live while the finger presses (and a little after).
-    touchLive = { sensor: p.sensor, until: performance.now() + duration * 1000 + 600, peak: 0 };
+    if (touchLive && touchLive.sensor === p.sensor) {
+      touchLive.pressing = false;
+      touchLive.until = performance.now() + Math.max(0, TOUCH_MIN - held) * 1000 + 600;
+    }
+    $('touch-info').dataset.pressing = '';
+    $('touch-info').dataset.held = Math.max(TOUCH_MIN, held).toFixed(2);
   };
   window.addEventListener('pointerup', release, { capture: true });
   window.addEventListener('pointercancel', release, { capture: true });
@@ -406,23 +438,23 @@ async function addKeyframeAt(t) {
 async function deleteSelected() {
   const list = timeline.selectedList();
   if (!list.length) return message('select a keyframe to delete (click its mark)', true);
-  for (const i of list.reverse()) if (!(await act('/api/keyframes/delete', { index: i }))) break;
+  // One request, one edit: one undo brings the whole selection back.
+  if (!(await act('/api/keyframes/delete_selection', { indices: list }))) return;
   timeline.select(null);
   message(`deleted ${list.length} keyframe${list.length > 1 ? 's' : ''}`);
 }
 
-// Moves the keyframes by dt, the farthest in the direction of travel first, so that one moved
-// never passes one still to move (their indices stay valid).
+// Moves the keyframes together by dt (rounded so that the first lands on a 10 ms step; none
+// before 0), as one request and one undo step; the editor refuses the whole move if one would
+// land on a keyframe that stays.
 async function moveKeyframes(indices, dt) {
-  if (!motion) return;
-  const order = indices.slice().sort((a, b) => (dt > 0 ? b - a : a - b));
-  const times = [];
-  for (const i of order) {
-    const t = round2(Math.max(0, motion.keyframes[i].time + dt));
-    if (!(await act('/api/keyframes/move', { index: i, time: t }))) break;
-    times.push(t);
-  }
-  await selectTimes(times);
+  if (!motion || !indices.length) return;
+  const first = Math.min(...indices.map((i) => motion.keyframes[i].time));
+  const shift = round2(Math.max(0, first + dt)) - first;
+  if (Math.abs(shift) < 1e-9) return;
+  const r = await act('/api/keyframes/shift', { indices, shift });
+  if (!r) return;
+  await selectTimes(indices.map((i) => motion.keyframes[i].time + shift));
 }
 
 // A keyframe as a whole posture: a joint it does not set takes the motion's value there.

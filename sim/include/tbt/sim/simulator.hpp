@@ -84,6 +84,7 @@ class Simulator {
   void apply_command(const tbt_msgs::msg::dds_::JointCommand_& command);
   void follow_interpolation();  // the interpolated targets at this instant
   void apply_touch(const tbt_msgs::msg::dds_::TouchStimulus_& touch);
+  void lift_touch(int link, const Eigen::Vector3d& point);
   void apply_control(const tbt_msgs::msg::dds_::SimControl_& control);
   void publish_due();
   void publish_all();
@@ -111,7 +112,8 @@ class Simulator {
   double epoch_ = 0.0;
   double rtf_ = 0.0;     // simulated s per wall s over the last 1000 running steps; 0: unmeasured
   bool behind_ = false;  // said on stderr: below kBehind, until back above kCaughtUp
-  std::uint64_t overruns_ = 0, rejected_ = 0, commands_ = 0, touches_ = 0, tactile_seq_ = 0;
+  std::uint64_t overruns_ = 0, rejected_ = 0, commands_ = 0, touches_ = 0, lifts_ = 0,
+                tactile_seq_ = 0;
   std::unique_ptr<robot_io::SensorWriters> sensors_;
   // The centre of mass's ground truth (rt/tbt/sim/cog_truth) at the joint rate, and its buffers.
   std::unique_ptr<dds::Writer<std::remove_cvref_t<decltype(topics::kSimCogTruth)>>> truth_writer_;

@@ -174,8 +174,13 @@ class World {
   // (0, kMaxTouchForce], a duration outside (0, kMaxTouchDuration], a point that is not finite or
   // farther than kMaxTouchReach from the link's origin, a zero or non-finite normal.
   std::string check_touch(const Touch& touch) const;
-  // Applies it; false (and nothing applied) when check_touch refuses it.
+  // Applies it; false (and nothing applied) when check_touch refuses it. A finger still pressing
+  // at the same place of the link (within 1 mm) is renewed instead: its force and normal become
+  // `touch`'s and it presses `touch.duration` from now (a press held by repeated stimuli).
   bool add_touch(const Touch& touch);
+  // Lifts the finger pressing at `point` of `link` (over the 50 ms ramp); false when none does
+  // (it ended already, or never pressed there).
+  bool lift_touch(int link, const Eigen::Vector3d& point);
   // The touch at the centre of sensor `id`'s patch.
   bool touch_sensor(int id, double force, double duration);
 

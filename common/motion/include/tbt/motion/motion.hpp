@@ -91,6 +91,14 @@ class Motion {
   // refusal names the keyframe ("keyframes[2] at 1.5 s: ...") and changes nothing, history
   // included. Returns, per keyframe given, its index in the motion afterwards.
   Result<std::vector<std::size_t>> write_keyframes(std::span<const Keyframe> keyframes);
+  // Batch edits of a selection, each ONE edit (one undo step), whole or not at all; the indices
+  // are the keyframes' now, each in range and given once (a refusal names it: "indices[1]: ...").
+  // Deletes them all.
+  Result<void> delete_keyframes(std::span<const std::size_t> indices);
+  // Moves them all by `shift` s: each new time valid (not negative, not past kMaxKeyframeTime) and
+  // not on a keyframe that stays. Returns, per index given, the keyframe's index afterwards.
+  Result<std::vector<std::size_t>> move_keyframes(std::span<const std::size_t> indices,
+                                                  double shift);
   Result<void> set_name(std::string name);
   void set_interpolation(Interpolation interpolation);  // the default saved with the file
 

@@ -153,6 +153,12 @@ class Session {
   Result<std::size_t> move_keyframe(std::size_t index, double time);
   Result<void> delete_keyframe(std::size_t index);
   Result<void> mirror_keyframe(std::size_t index);
+  // A selection deleted, or moved by `shift` s, as one edit and one undo step, whole or nothing
+  // (motion::Motion::delete_keyframes, move_keyframes). Paused only. The move returns each
+  // keyframe's index afterwards.
+  Result<void> delete_keyframes(const std::vector<std::size_t>& indices);
+  Result<std::vector<std::size_t>> move_keyframes(const std::vector<std::size_t>& indices,
+                                                  double shift);
   Result<void> set_interpolation(motion::Interpolation interpolation);
   // Sliders: joints of the posture at the playhead, in the keyframe there (made if none). While
   // the pedal is held this is how the teacher shows the meaning. Whole or nothing: a joint not
