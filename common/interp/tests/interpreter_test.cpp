@@ -99,10 +99,14 @@ TEST(Interpreter, DefaultOptionsAreTheRecommendedConfiguration) {
   EXPECT_EQ(o.describe(), Options{}.describe());
   EXPECT_EQ(o.describe(),
             "kernel=tbt-avg residual=0 gamma=-1 symmetry=0 max_change=0 clamp=1 balance=0 "
-            "context_floor=0.1 cog_velocity=0 decompose=0 derive_parts=1");
+            "context_floor=0.1 cog_velocity=0 decompose=0 derive_parts=1 split_parts=1 "
+            "share_parts=1");
   EXPECT_FALSE(o.decompose);
   EXPECT_FALSE(o.pattern_scales);
   EXPECT_TRUE(o.derive_parts);
+  EXPECT_FALSE(o.refresh_parts);  // implied by the two below
+  EXPECT_TRUE(o.split_parts);
+  EXPECT_TRUE(o.share_parts);
 }
 
 // A touch made of a taught pattern and an untaught sensor teaches the untaught sensor alone: what
@@ -170,6 +174,8 @@ TEST(Interpreter, DerivedPartsTellAnInstructionFirstTaughtTogetherWithAnother) {
   for (bool derive : {false, true}) {
     Options o;
     o.derive_parts = derive;
+    o.split_parts = false;  // derived parts alone (the split is tested below)
+    o.share_parts = false;
     o.clamp_limits = false;
     Interpreter in(robot(), o);
     ASSERT_TRUE(in.teach(1, ab, c, both));
@@ -200,6 +206,8 @@ TEST(Interpreter, DerivedPartsTellAnInstructionFirstTaughtTogetherWithAnother) {
   // A database loaded in its order (a restart, a reload after an edit) knows the derived part too.
   Options o;
   o.derive_parts = true;
+  o.split_parts = false;
+  o.share_parts = false;
   o.clamp_limits = false;
   Interpreter taught(robot(), o);
   ASSERT_TRUE(taught.teach(1, ab, c, both));
@@ -231,6 +239,8 @@ TEST(Interpreter, RefreshedPartsFollowACombinationTaughtLater) {
   for (bool refresh : {false, true}) {
     Options o;
     o.refresh_parts = refresh;
+    o.split_parts = false;
+    o.share_parts = false;
     o.clamp_limits = false;
     Interpreter in(robot(), o);
     ASSERT_TRUE(in.teach(1, a, x, change({{"m06.lHipP", 0.3}})));
@@ -271,6 +281,7 @@ TEST(Interpreter, SplitPartsShareAWholeTaughtTouchByNearness) {
   for (bool split : {false, true}) {
     Options o;
     o.split_parts = split;
+    o.share_parts = false;
     o.clamp_limits = false;
     Interpreter in(robot(), o);
     ASSERT_TRUE(in.teach(1, both, x, shown));
@@ -314,6 +325,7 @@ TEST(Interpreter, SharedPartsLeaveTheCoveredPartsErrorToItsOwnLimb) {
   const std::size_t rsh = *robot().motor_index("m19.rShP");
   for (bool share : {false, true}) {
     Options o;
+    o.split_parts = false;
     o.share_parts = share;
     o.clamp_limits = false;
     Interpreter in(robot(), o);

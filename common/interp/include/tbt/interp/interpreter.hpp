@@ -81,13 +81,16 @@ struct Options {
   // guesses answer only sensors that neither a taught pattern nor a derived part covers. Why:
   // two instructions first pressed together (both unknown) and taught whole left each alone
   // answering nothing, so each had to be taught again (the population's cascade).
-  bool split_parts = false;
+  // Default with share_parts since the teachers' population (teach/README.md): together they
+  // were 0.58 points of corrections per touch better on the exact train split (18.0 % against
+  // 18.6 %) and 0.19 on the person-like one, no kind worse by more than 0.4 points.
+  bool split_parts = true;
   // derive_parts (implies refresh_parts): a derived part keeps, of each joint's residual (the
   // whole's change minus the covered part's prediction), only its own sensors' share by body
   // nearness among all the whole's sensors (as split_parts shares it). Why: the covered part's
   // prediction at the whole's posture is itself off (a to_target rule taught elsewhere), and
   // without it the derived part took that error over as moving the covered part's limbs.
-  bool share_parts = false;
+  bool share_parts = true;
 
   // One line naming every option, stored with each example taught under it.
   std::string describe() const;
@@ -110,7 +113,10 @@ struct Options {
 //   helps only symmetric motions; balance costs teachings wherever nothing falls;
 // - the joint limits clamped;
 // - derived parts (the population's train split: 18.6 % corrections per touch against 19.3 %,
-//   the person-like one 18.50 against 18.52; decompose and pattern scales were not better).
+//   the person-like one 18.50 against 18.52; decompose and pattern scales were not better),
+//   split and shared by body nearness (split_parts, share_parts: 18.0 % against 18.6 %, the
+//   person-like 18.3 against 18.5; refresh_parts alone, split_parts alone and share_parts alone
+//   were within a run's spread of derived parts).
 inline Options recommended_options() {
   return Options{};
 }
