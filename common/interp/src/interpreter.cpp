@@ -222,26 +222,59 @@ Result<void> Interpreter::derive_live(std::uint64_t id) {
       }
     }
   }
+  // The same parts as before with other changes (the covered part's prediction moved): their
+  // changes in place. New parts: added. Parts gone or of other sensors: the sets are rebuilt
+  // (rebuild_parts), which is what keeps loading a large database from costing O(n^2) adds.
+  const auto same_touches = [](const std::vector<Example>& a, const std::vector<Example>& b) {
+    return std::ranges::equal(
+        a, b, [](const Example& x, const Example& y) { return x.touch == y.touch; });
+  };
   auto it = std::ranges::find(live_, id, &LiveParts::source);
-  if (it == live_.end()) {
-    live_.push_back(std::move(parts));
-  } else {
+  if (it != live_.end() &&
+      !(same_touches(it->derived, parts.derived) && same_touches(it->split, parts.split))) {
     *it = std::move(parts);
+    parts_stale_ = true;
+    return {};
+  }
+  const auto place = [&](std::vector<Example>& now, std::vector<Example>* before, ExampleSet& set) {
+    for (std::size_t i = 0; i < now.size(); ++i) {
+      if (before != nullptr) {
+        now[i].id = (*before)[i].id;
+        if (!parts_stale_) {
+          if (auto r = set.set_change(now[i].id, now[i].change); !r) return r;
+        }
+      } else {
+        now[i].id = next_derived_id_++;
+        if (!parts_stale_) {
+          if (auto r = set.add(now[i]); !r) return r;
+        }
+      }
+    }
+    return Result<void>{};
+  };
+  const bool had = it != live_.end();
+  if (auto r = place(parts.derived, had ? &it->derived : nullptr, derived_); !r) return r;
+  if (auto r = place(parts.split, had ? &it->split : nullptr, split_); !r) return r;
+  if (had) {
+    *it = std::move(parts);
+  } else {
+    live_.push_back(std::move(parts));
   }
   return {};
 }
 
 Result<void> Interpreter::rebuild_parts() {
+  if (!parts_stale_) return {};
+  parts_stale_ = false;
   derived_.clear();
   split_.clear();
-  std::uint64_t next = 1;
-  for (const LiveParts& parts : live_) {
-    for (Example e : parts.derived) {
-      e.id = next++;
+  for (LiveParts& parts : live_) {
+    for (Example& e : parts.derived) {
+      e.id = next_derived_id_++;
       if (auto r = derived_.add(e); !r) return r;
     }
-    for (Example e : parts.split) {
-      e.id = next++;
+    for (Example& e : parts.split) {
+      e.id = next_derived_id_++;
       if (auto r = split_.add(e); !r) return r;
     }
   }

@@ -184,8 +184,9 @@ class Interpreter {
   std::vector<std::pair<std::uint64_t, std::vector<std::uint16_t>>> derived_from_;
   ExampleSet derived_;
   std::uint64_t next_derived_id_ = 1;
-  // refresh_parts, split_parts: the parts each taught touch gives now (ids unset), by its id;
-  // derived_ and split_ are rebuilt from them when one changes.
+  // refresh_parts, split_parts, share_parts: the parts each taught touch gives now (with their
+  // ids in derived_ and split_), by its id; derived_ and split_ are rebuilt from them when a part
+  // is dropped or covers other sensors (parts_stale_), updated in place otherwise.
   struct LiveParts {
     std::uint64_t source = 0;
     std::vector<Example> derived;  // at most one: the uncovered rest as one part
@@ -194,6 +195,7 @@ class Interpreter {
   Result<void> derive_live(std::uint64_t id);
   Result<void> rebuild_parts();
   std::vector<LiveParts> live_;
+  bool parts_stale_ = false;
   ExampleSet split_;
   // split_parts: per sensor, per motor, the share weight 16^-d (d: moving joints between them).
   std::vector<std::vector<double>> affinity_;
