@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "tbt/dds/diagnostics.hpp"
+#include "tbt/dds/time.hpp"
 #include "tbt/robot/description.hpp"
 #include "tbt/testing/diagnostics.hpp"
 #include "tbt/testing/interpreter_helpers.hpp"
@@ -202,7 +203,8 @@ TEST_F(SimProcess, DiagnosticsSayItIsTheRobotAndTheSimulator) {
 }
 
 // sim/touch by sensor id, and by link and point (the nearest patch's normal), reads on that
-// sensor's index of the tactile frame; released, it goes back to noise.
+// sensor's index of the tactile frame; released, it goes back to noise. A second stimulus there
+// renews the same finger (its force replaces the first's), and force 0 lifts it before its time.
 TEST_F(SimProcess, AFingerPressBySensorOrByLinkAndPointReadsOnThatSensor) {
   int target = -1;
   for (int id : sensors_on("head")) {
@@ -212,30 +214,50 @@ TEST_F(SimProcess, AFingerPressBySensorOrByLinkAndPointReadsOnThatSensor) {
   const auto& s = robot_->sensors()[target];
   auto writer = client_->participant().make_writer(tbt::topics::kSimTouch);
   ASSERT_TRUE(writer) << writer.error().message;
+  tbt::testing::DiagnosticsProbe diagnostics(client_->participant(), tbt::topics::kDiagnostics);
   for (bool by_point : {false, true}) {
+    SCOPED_TRACE(by_point ? "by link and point" : "by sensor id");
     ASSERT_TRUE(client_->reset());
     ASSERT_TRUE(client_->step(300));
-    if (by_point) {
+    auto press = [&](double force, double duration) {
       tbt_msgs::msg::dds_::TouchStimulus_ t;
-      t.sensor_id(-1);
-      t.link(robot_->links()[s.link].name);
-      t.point().x(s.centre.x());
-      t.point().y(s.centre.y());
-      t.point().z(s.centre.z());
-      t.force(0.4 * s.full_scale);
-      t.duration(1.0);
-      ASSERT_TRUE((*writer)->wait_for_matched(1, std::chrono::seconds(10)));
-      ASSERT_TRUE((*writer)->write(t));
-      ASSERT_EQ((*writer)->raw()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0)),
-                eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK);
-    } else {
-      ASSERT_TRUE(client_->touch_sensor(target, 0.4 * s.full_scale, 1.0));
-    }
+      t.header().stamp(tbt::dds::stamp_now());
+      t.sensor_id(by_point ? -1 : target);
+      if (by_point) {
+        t.link(robot_->links()[s.link].name);
+        t.point().x(s.centre.x());
+        t.point().y(s.centre.y());
+        t.point().z(s.centre.z());
+      }
+      t.force(force);
+      t.duration(duration);
+      return (*writer)->wait_for_matched(1, std::chrono::seconds(10)) && (*writer)->write(t) &&
+             (*writer)->raw()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0)) ==
+                 eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK;
+    };
+    ASSERT_TRUE(press(0.4 * s.full_scale, 1.0));
     ASSERT_TRUE(client_->step(200));
-    EXPECT_NEAR(client_->tactile().pressure()[target], 0.4, 0.06)
-        << s.name << (by_point ? " by link and point" : " by id");
+    EXPECT_NEAR(client_->tactile().pressure()[target], 0.4, 0.06) << s.name;
     ASSERT_TRUE(client_->step(900));
-    EXPECT_LT(client_->tactile().pressure()[target], 0.05);
+    EXPECT_LT(client_->tactile().pressure()[target], 0.05) << "released after its second";
+
+    ASSERT_TRUE(press(0.4 * s.full_scale, 1.0));
+    ASSERT_TRUE(client_->step(200));
+    ASSERT_TRUE(press(0.2 * s.full_scale, 1.0));  // renewed: one finger at the new force
+    ASSERT_TRUE(client_->step(150));
+    EXPECT_NEAR(client_->tactile().pressure()[target], 0.2, 0.05) << "not two fingers (0.6)";
+    ASSERT_TRUE(press(0.0, 0.0));  // lifted, 0.35 s into its second
+    ASSERT_TRUE(client_->step(100));
+    EXPECT_LT(client_->tactile().pressure()[target], 0.05) << "lifted before its time ran out";
+    ASSERT_TRUE(press(0.0, 0.0)) << "a lift where nothing presses is no error";
+    const std::string lifted = by_point ? "2" : "1";  // the lift of a finger that pressed
+    auto d = diagnostics.wait(
+        [&](const tbt_msgs::msg::dds_::Diagnostics_& m) {
+          return m.process() == "tbt-sim" &&
+                 tbt::testing::diagnostics_value(m, "touches_lifted").value_or("") == lifted;
+        },
+        std::chrono::seconds(10));
+    EXPECT_TRUE(d) << "diagnostics count " << lifted << " lift(s)";
   }
 }
 
