@@ -15,8 +15,9 @@ constexpr const char* kUsage =
     "usage: tbt-interpreter [--robot DIR] [--domain N] [--profiles FILE] [--user NAME]\n"
     "         [--data-dir DIR] [--kernel tbt-avg|tbt-norm|tbt|naive|knn] [--knn-k K] [--residual]\n"
     "         [--gamma G] [--symmetry] [--max-change RAD] [--no-clamp] [--balance]\n"
-    "         [--context-floor RAD] [--threshold X] [--no-derive-parts] [--pattern-scales]\n"
-    "         [--decompose] [--cog-velocity] [--cog-floor M/S]\n"
+    "         [--context-floor RAD] [--threshold X] [--no-derive-parts] [--no-split-parts]\n"
+    "         [--no-share-parts] [--pattern-scales] [--decompose] [--cog-velocity]\n"
+    "         [--cog-floor M/S]\n"
     "         [--release-threshold X] [--hold S] [--intensity peak|integral] [--live-rate HZ]\n"
     "  --user NAME      user profile: examples live in DATA_DIR/NAME.sqlite (default: default)\n"
     "  --data-dir DIR   default $TBT_DATA_DIR, else $HOME/.local/share/tbt\n"
@@ -30,6 +31,10 @@ constexpr const char* kUsage =
     "                   which measured joints that never repeat exactly defeat)\n"
     "  --no-derive-parts  a touch taught whole teaches only itself (default: the part no smaller\n"
     "                   taught pattern covers is derived from it; common/interp/README.md)\n"
+    "  --no-split-parts a derived rest of several sensors, or a touch nothing of which is taught,\n"
+    "                   is not shared among its sensors by body nearness (default: it is)\n"
+    "  --no-share-parts a derived part keeps the whole's change less the covered part's\n"
+    "                   prediction (default: only its own sensors' share of it)\n"
     "  --pattern-scales each touch pattern fits its own context scales from its examples\n"
     "  --decompose      store a touch partly covered by taught patterns as its uncovered part\n"
     "  --cog-velocity   the context carries the centre of mass's velocity as estimated from the\n"
@@ -82,6 +87,8 @@ tbt::Result<tbt::interpreter::ServiceOptions> service_options(const tbt::cli::Ar
   if (args.flag("no-clamp")) in.clamp_limits = false;
   if (args.flag("balance")) in.balance = true;
   if (args.flag("no-derive-parts")) in.derive_parts = false;
+  if (args.flag("no-split-parts")) in.split_parts = false;
+  if (args.flag("no-share-parts")) in.share_parts = false;
   if (args.flag("pattern-scales")) in.pattern_scales = true;
   if (args.flag("decompose")) in.decompose = true;
   if (args.flag("cog-velocity")) in.cog_velocity = true;
@@ -109,7 +116,8 @@ int main(int argc, char** argv) {
                              "context-floor", "cog-floor", "threshold", "release-threshold", "hold",
                              "max-episode", "settle", "intensity", "live-rate", "export", "import"},
                             {"residual", "no-residual", "symmetry", "no-clamp", "balance",
-                             "verbose", "no-derive-parts", "pattern-scales", "decompose",
+                             "verbose", "no-derive-parts", "no-split-parts", "no-share-parts",
+                             "pattern-scales", "decompose",
                              "cog-velocity"});
   if (!args) return program.usage_error(args.error().message);
   if (args->flag("help")) return program.help();
