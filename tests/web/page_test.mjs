@@ -425,12 +425,12 @@ async function run() {
     return i.dataset.pressing === '1' && Number(i.dataset.peak) >= 0.25 && /^touching /.test(i.textContent) ? i.textContent : false;
   }, null, 10);
   check(/touching s80\.headTopF \(head top front\): the skin reads 0\.\d\d \(\d+\.\d N\)/.test(live), `live pressure while pressing: ${live}`);
-  // Held past the finger's first window (0.6 s): still pressing, renewed, not lifted.
-  const heldLive = await onPage('the skin reading 1.2 s after the pointer went down', (t) => {
+  // Held past the finger's first window (1 s): still pressing, renewed, not lifted.
+  const heldLive = await onPage('the skin reading 1.6 s after the pointer went down', (t) => {
     const i = document.querySelector('#touch-info');
-    return performance.now() - t > 1200 && i.dataset.pressing === '1' ? Number(i.dataset.live) : false;
+    return performance.now() - t > 1600 && i.dataset.pressing === '1' ? Number(i.dataset.live) : false;
   }, down, 10);
-  check(heldLive >= 0.25, `the press held 1.2 s still reads ${heldLive.toFixed(2)} (renewed while the pointer is down)`);
+  check(heldLive >= 0.25, `the press held 1.6 s still reads ${heldLive.toFixed(2)} (renewed while the pointer is down)`);
   await page.mouse.up();
   const liftedText = await onPage('the readout says the finger lifted', () => {
     const i = document.querySelector('#touch-info');
@@ -462,7 +462,7 @@ async function run() {
   }, headName);
   check(/^touch read: /.test(readText), `the panel shows the touch as read: ${readText}`);
   check((await pageState()).keyframes === 4, 'an untaught press adds no keyframe');
-  check((await pageState()).touches === touchesBefore + 1, 'a press held 1.2 s (renewed every 0.2 s) is one touch');
+  check((await pageState()).touches === touchesBefore + 1, 'a press held 1.6 s (renewed every 0.2 s) is one touch');
 
   // --- 5. pedal (space) + slider + release teaches ---
   const teachDeg = 17;                             // ≈ 0.3 rad (the slider's step is 0.5°)

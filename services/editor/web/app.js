@@ -14,8 +14,9 @@ const $ = (id) => document.getElementById(id);
 const TOUCH_FORCE = 0.5;            // fraction of the sensor's full scale a click presses with
 // A press on the robot presses the simulator's finger while the pointer is down: sent at once,
 // renewed every TOUCH_RENEW_MS for TOUCH_WINDOW s from then (a page that stops renewing lifts
-// within it), lifted on release; at least TOUCH_MIN s, at most TOUCH_MAX s.
-const TOUCH_MIN = 0.2, TOUCH_MAX = 10.0, TOUCH_WINDOW = 0.6, TOUCH_RENEW_MS = 200;
+// within it), lifted on release; at least TOUCH_MIN s, at most TOUCH_MAX s. The window rides out
+// a page stalled by its own rendering (software WebGL on a loaded machine) for up to 0.8 s.
+const TOUCH_MIN = 0.2, TOUCH_MAX = 10.0, TOUCH_WINDOW = 1.0, TOUCH_RENEW_MS = 200;
 const HOLD_MS = 300;                // Space held this long is the pedal; a shorter tap plays/pauses
 const STEP_S = 0.1;                 // the arrow keys' step (Shift: ten of them)
 
