@@ -100,6 +100,31 @@ std::vector<std::uint16_t> pressed_sensors(std::span<const float> touch) {
   return out;
 }
 
+// A taught touch's pressed sensors split by what smaller taught patterns cover: the covered
+// (known) part, the rest, the rest's sensors.
+struct CoverSplit {
+  std::vector<float> known, rest;
+  std::vector<std::uint16_t> rest_sensors;
+  std::size_t known_count = 0;
+};
+Result<CoverSplit> split_by_cover(const ExampleSet& examples, std::span<const float> touch) {
+  auto cover = examples.cover(touch, true);
+  if (!cover) return std::unexpected(cover.error());
+  CoverSplit out{std::vector<float>(touch.size(), 0.0f), std::vector<float>(touch.size(), 0.0f),
+                 {}, 0};
+  for (std::size_t s = 0; s < touch.size(); ++s) {
+    if (!(touch[s] > 0.0f)) continue;
+    if (cover->covered[s] != 0) {
+      out.known[s] = touch[s];
+      ++out.known_count;
+    } else {
+      out.rest[s] = touch[s];
+      out.rest_sensors.push_back(static_cast<std::uint16_t>(s));
+    }
+  }
+  return out;
+}
+
 bool lives(const Options& o) {
   return derives(o) && (o.refresh_parts || o.split_parts || o.share_parts);
 }
@@ -164,22 +189,9 @@ Result<void> Interpreter::derive_after(std::uint64_t id, std::span<const float> 
 Result<void> Interpreter::derive_live(std::uint64_t id) {
   const auto x = examples_.get(id);
   if (!x) return {};
-  auto cover = examples_.cover(x->touch, true);
-  if (!cover) return std::unexpected(cover.error());
-  std::vector<float> known(x->touch.size(), 0.0f);
-  std::vector<float> rest(x->touch.size(), 0.0f);
-  std::vector<std::uint16_t> rest_sensors;
-  std::size_t known_count = 0;
-  for (std::size_t s = 0; s < x->touch.size(); ++s) {
-    if (!(x->touch[s] > 0.0f)) continue;
-    if (cover->covered[s] != 0) {
-      known[s] = x->touch[s];
-      ++known_count;
-    } else {
-      rest[s] = x->touch[s];
-      rest_sensors.push_back(static_cast<std::uint16_t>(s));
-    }
-  }
+  auto split = split_by_cover(examples_, x->touch);
+  if (!split) return std::unexpected(split.error());
+  auto& [known, rest, rest_sensors, known_count] = *split;
   LiveParts parts;
   parts.source = id;
   if (!rest_sensors.empty() && (known_count > 0 || options_.split_parts)) {
@@ -284,21 +296,10 @@ Result<void> Interpreter::rebuild_parts() {
 Result<void> Interpreter::derive_from(std::uint64_t id) {
   const auto x = examples_.get(id);
   if (!x) return {};
-  auto cover = examples_.cover(x->touch, true);
-  if (!cover) return std::unexpected(cover.error());
-  std::vector<float> known(x->touch.size(), 0.0f);
-  std::vector<float> rest(x->touch.size(), 0.0f);
-  std::vector<std::uint16_t> rest_sensors;
-  for (std::size_t s = 0; s < x->touch.size(); ++s) {
-    if (!(x->touch[s] > 0.0f)) continue;
-    if (cover->covered[s] != 0) {
-      known[s] = x->touch[s];
-    } else {
-      rest[s] = x->touch[s];
-      rest_sensors.push_back(static_cast<std::uint16_t>(s));
-    }
-  }
-  if (rest_sensors.empty() || rest_sensors.size() == pressed_sensors(x->touch).size()) return {};
+  auto split = split_by_cover(examples_, x->touch);
+  if (!split) return std::unexpected(split.error());
+  auto& [known, rest, rest_sensors, known_count] = *split;
+  if (rest_sensors.empty() || known_count == 0) return {};
   const std::pair<std::uint64_t, std::vector<std::uint16_t>> key{id, rest_sensors};
   if (std::ranges::find(derived_from_, key) != derived_from_.end()) return {};
   derived_from_.push_back(key);
