@@ -176,12 +176,26 @@ Result<void> Interpreter::add(const Example& example) {
 Result<void> Interpreter::derive_after(std::uint64_t id, std::span<const float> touch) {
   // This example's own parts, and those of every taught touch its pattern is part of.
   const std::vector<std::uint16_t> own = pressed_sensors(touch);
+  const auto self = static_cast<std::uint32_t>(pressed_of_.size());
   pressed_of_.emplace_back(id, own);
-  for (const auto& [other, sensors] : pressed_of_) {
+  if (touches_with_.size() < touch.size()) touches_with_.resize(touch.size());
+  for (const std::uint16_t s : own) touches_with_[s].push_back(self);
+  const auto visit = [&](std::size_t position) -> Result<void> {
+    const auto& [other, sensors] = pressed_of_[position];
     if (other != id && (sensors.size() <= own.size() || !std::ranges::includes(sensors, own))) {
-      continue;
+      return {};
     }
-    if (auto r = lives(options_) ? derive_live(other) : derive_from(other); !r) return r;
+    return lives(options_) ? derive_live(other) : derive_from(other);
+  };
+  if (own.empty()) {
+    for (std::size_t p = 0; p < pressed_of_.size(); ++p)
+      if (auto r = visit(p); !r) return r;
+  } else {
+    // In pressed_of_'s order, as a scan of all would visit them.
+    const std::uint16_t rarest = *std::ranges::min_element(
+        own, {}, [&](std::uint16_t s) { return touches_with_[s].size(); });
+    for (const std::uint32_t p : touches_with_[rarest])
+      if (auto r = visit(p); !r) return r;
   }
   return lives(options_) ? rebuild_parts() : Result<void>{};
 }
@@ -241,7 +255,10 @@ Result<void> Interpreter::derive_live(std::uint64_t id) {
     return std::ranges::equal(
         a, b, [](const Example& x, const Example& y) { return x.touch == y.touch; });
   };
-  auto it = std::ranges::find(live_, id, &LiveParts::source);
+  const auto indexed = live_index_.find(id);
+  auto it = indexed == live_index_.end()
+                ? live_.end()
+                : live_.begin() + static_cast<std::ptrdiff_t>(indexed->second);
   if (it != live_.end() &&
       !(same_touches(it->derived, parts.derived) && same_touches(it->split, parts.split))) {
     *it = std::move(parts);
@@ -270,6 +287,7 @@ Result<void> Interpreter::derive_live(std::uint64_t id) {
   if (had) {
     *it = std::move(parts);
   } else {
+    live_index_.emplace(id, live_.size());
     live_.push_back(std::move(parts));
   }
   return {};

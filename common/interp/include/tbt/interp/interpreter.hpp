@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <span>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "tbt/interp/example_set.hpp"
@@ -181,6 +182,9 @@ class Interpreter {
   // derive_parts: the pressed sensors of every taught example, by id, to find the touches a new
   // pattern is part of without reading every example.
   std::vector<std::pair<std::uint64_t, std::vector<std::uint16_t>>> pressed_of_;
+  // Per sensor, the positions in pressed_of_ of the touches pressing it (ascending): a touch
+  // holding a pattern holds the pattern's rarest sensor, so only those are read.
+  std::vector<std::vector<std::uint32_t>> touches_with_;
   std::vector<std::pair<std::uint64_t, std::vector<std::uint16_t>>> derived_from_;
   ExampleSet derived_;
   std::uint64_t next_derived_id_ = 1;
@@ -195,6 +199,7 @@ class Interpreter {
   Result<void> derive_live(std::uint64_t id);
   Result<void> rebuild_parts();
   std::vector<LiveParts> live_;
+  std::unordered_map<std::uint64_t, std::size_t> live_index_;  // source id -> position in live_
   bool parts_stale_ = false;
   ExampleSet split_;
   // split_parts: per sensor, per motor, the share weight 16^-d (d: moving joints between them).
