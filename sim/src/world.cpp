@@ -621,26 +621,27 @@ class Solver final : public btMultiBodyConstraintSolver {
     } else if (cp.m_contactPointFlags & BT_CONTACT_FLAG_FRICTION_ANCHOR) {
       distance = (cp.getPositionWorldOnA() - cp.getPositionWorldOnB()).dot(normal);
     }
+    // A rigid body's velocity at the contact along its normal, with this step's forces applied.
+    const auto rigid_velocity = [&](const btRigidBody* rb, const btVector3& rel_pos,
+                                    const btVector3& contact_normal) {
+      return (rb->getVelocityInLocalPoint(rel_pos) +
+              (rb->getTotalTorque() * rb->getInvInertiaTensorWorld() * info.m_timeStep)
+                  .cross(rel_pos) +
+              rb->getTotalForce() * rb->getInvMass() * info.m_timeStep)
+          .dot(contact_normal);
+    };
     btScalar rel_vel = 0;
     if (mba != nullptr) {
       rel_vel = dot_n(mba->getVelocityVector(), &m_data.m_jacobians[c.m_jacAindex],
                       mba->getNumDofs() + 6, rel_vel);
     } else if (rb0 != nullptr) {
-      rel_vel += (rb0->getVelocityInLocalPoint(rel_pos1) +
-                  (rb0->getTotalTorque() * rb0->getInvInertiaTensorWorld() * info.m_timeStep)
-                      .cross(rel_pos1) +
-                  rb0->getTotalForce() * rb0->getInvMass() * info.m_timeStep)
-                     .dot(c.m_contactNormal1);
+      rel_vel += rigid_velocity(rb0, rel_pos1, c.m_contactNormal1);
     }
     if (mbb != nullptr) {
       rel_vel = dot_n(mbb->getVelocityVector(), &m_data.m_jacobians[c.m_jacBindex],
                       mbb->getNumDofs() + 6, rel_vel);
     } else if (rb1 != nullptr) {
-      rel_vel += (rb1->getVelocityInLocalPoint(rel_pos2) +
-                  (rb1->getTotalTorque() * rb1->getInvInertiaTensorWorld() * info.m_timeStep)
-                      .cross(rel_pos2) +
-                  rb1->getTotalForce() * rb1->getInvMass() * info.m_timeStep)
-                     .dot(c.m_contactNormal2);
+      rel_vel += rigid_velocity(rb1, rel_pos2, c.m_contactNormal2);
     }
     c.m_friction = cp.m_combinedFriction;
     if (!is_friction) {

@@ -377,9 +377,7 @@ TEST_F(TeachingLoop, KilledInterpreterIsReportedTheMotionIsKeptAndTeachingResume
   start_interpreter();
   ASSERT_TRUE(api_->wait_state([](const json& s) { return s["health"]["interpreter"] == true; },
                                std::chrono::seconds(20)));
-  ASSERT_TRUE(tbt::dds::detail::wait_until(
-      [&] { return interpretations_->reader().matched_total() > writers; },
-      std::chrono::seconds(20)));
+  ASSERT_TRUE(interpretations_->wait_for_new_writer(writers));
   ASSERT_TRUE(
       tbt::testing::step_until_interpreter_ready(*client_, *diagnostics_, interpreter_->pid()));
   auto again = press(sensor);
@@ -556,9 +554,7 @@ TEST_F(TeachingLoop, TaughtExamplesAreListedAndCanBeDisabledEnabledAndDeleted) {
     start_interpreter();
     return api_->wait_state([](const json& s) { return s["health"]["interpreter"] == true; },
                             std::chrono::seconds(20)) &&
-           tbt::dds::detail::wait_until(
-               [&] { return interpretations_->reader().matched_total() > writers; },
-               std::chrono::seconds(20)) &&
+           interpretations_->wait_for_new_writer(writers) &&
            tbt::testing::step_until_interpreter_ready(*client_, *diagnostics_, interpreter_->pid());
   };
   auto edit = [&](std::uint64_t id, const std::string& action) {

@@ -94,9 +94,7 @@ class InterpreterProcess : public ::testing::Test {
     const std::size_t writers = interpretations_->reader().matched_total();
     ASSERT_EQ(interpreter_->stop(), 0);
     start_interpreter(extra);
-    ASSERT_TRUE(tbt::dds::detail::wait_until(
-        [&] { return interpretations_->reader().matched_total() > writers; },
-        std::chrono::seconds(20)))
+    ASSERT_TRUE(interpretations_->wait_for_new_writer(writers))
         << "the restarted interpreter's writer was never matched";
     ASSERT_TRUE(
         tbt::testing::step_until_interpreter_ready(*client_, *diagnostics_, interpreter_->pid()))

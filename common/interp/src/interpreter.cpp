@@ -64,7 +64,8 @@ std::vector<std::vector<double>> body_affinity(const robot::Description& robot);
 }  // namespace
 
 Interpreter::Interpreter(const robot::Description& robot, Options options)
-    : derived_(robot.sensor_count(), robot.motor_count() + 2 + (options.cog_velocity ? 3 : 0),
+    : touches_with_(robot.sensor_count()),
+      derived_(robot.sensor_count(), robot.motor_count() + 2 + (options.cog_velocity ? 3 : 0),
                robot.motor_count()),
       split_(robot.sensor_count(), robot.motor_count() + 2 + (options.cog_velocity ? 3 : 0),
              robot.motor_count()),
@@ -178,7 +179,6 @@ Result<void> Interpreter::derive_after(std::uint64_t id, std::span<const float> 
   const std::vector<std::uint16_t> own = pressed_sensors(touch);
   const auto self = static_cast<std::uint32_t>(pressed_of_.size());
   pressed_of_.emplace_back(id, own);
-  if (touches_with_.size() < touch.size()) touches_with_.resize(touch.size());
   for (const std::uint16_t s : own) touches_with_[s].push_back(self);
   const auto visit = [&](std::size_t position) -> Result<void> {
     const auto& [other, sensors] = pressed_of_[position];

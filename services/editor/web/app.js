@@ -359,7 +359,6 @@ function setupTouch() {
     view.controls.enabled = true;
     if (p.sensor === null) return;
     const held = (performance.now() - p.start) / 1000;
-    const s = info.sensors[p.sensor];
     // A click presses TOUCH_MIN s at least: the rest of it, else the finger lifts now.
     const err = await (held < TOUCH_MIN
       ? send({ sensor: p.sensor, force: p.force, duration: TOUCH_MIN - held })
@@ -373,7 +372,6 @@ function setupTouch() {
       touchLive.until = performance.now() + Math.max(0, TOUCH_MIN - held) * 1000 + 600;
     }
     $('touch-info').dataset.pressing = '';
-    $('touch-info').dataset.held = Math.max(TOUCH_MIN, held).toFixed(2);
   };
   window.addEventListener('pointerup', release, { capture: true });
   window.addEventListener('pointercancel', release, { capture: true });

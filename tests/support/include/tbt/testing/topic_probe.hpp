@@ -66,6 +66,12 @@ class TopicProbe {
     return all_;
   }
   dds::Reader<Spec>& reader() { return *reader_; }
+  // Waits until a writer is matched beyond the first `seen` (reader().matched_total() read before
+  // a peer restarted): the restarted peer's own, where a killed one's still counts in matched().
+  bool wait_for_new_writer(std::size_t seen,
+                           std::chrono::milliseconds timeout = std::chrono::seconds(20)) {
+    return dds::detail::wait_until([&] { return reader_->matched_total() > seen; }, timeout);
+  }
 
  private:
   std::mutex mutex_;
