@@ -28,7 +28,7 @@ constexpr const char* kUsage =
     "usage:\n"
     "  tbt-teach --teacher FILE [--robot DIR] [--kernel tbt-avg|tbt-norm|tbt|naive|knn|protocol]\n"
     "            [--knn-k K] [--residual] [--decompose] [--pattern-scales] [--derive-parts]\n"
-    "            [--refresh-parts] [--split-parts] [--share-parts]\n"
+    "            [--refresh-parts] [--split-parts] [--share-parts] [--near-patches]\n"
     "            [--gamma G] [--symmetry] [--balance] [--cog-velocity]\n"
     "            [--max-change RAD]\n"
     "            [--context-floor RAD] [--intensity peak|integral] [--seed N] [--out CSV]\n"
@@ -265,6 +265,7 @@ int main(int argc, char** argv) {
                         "refresh-parts",  "no-refresh-parts",
                         "split-parts",    "no-split-parts",
                         "share-parts",    "no-share-parts",
+                        "near-patches",   "no-near-patches",
                         "symmetry",       "balance",
                         "cog-velocity",   "sweep",
                         "check",          "help"});
@@ -329,7 +330,10 @@ int main(int argc, char** argv) {
           !args.flag("no-split-parts"),
       ((recommended.share_parts && kernel == interp::kernel_name(recommended.kernel)) ||
        args.flag("share-parts")) &&
-          !args.flag("no-share-parts"));
+          !args.flag("no-share-parts"),
+      ((recommended.near_patches && kernel == interp::kernel_name(recommended.kernel)) ||
+       args.flag("near-patches")) &&
+          !args.flag("no-near-patches"));
   if (!config) return usage_error(config.error().message);
   config->options.knn_k = static_cast<int>(*knn_k);
   config->options.max_change = *max_change;

@@ -22,6 +22,7 @@ std::string Options::describe() const {
   if (refresh_parts) s << " refresh_parts=1";
   if (split_parts) s << " split_parts=1";
   if (share_parts) s << " share_parts=1";
+  if (near_patches) s << " near_patches=1";
   return s.str();
 }
 
@@ -61,6 +62,29 @@ Eigen::Vector2d orientation_from_accelerometer(const Eigen::Vector3d& a) {
 
 namespace {
 std::vector<std::vector<double>> body_affinity(const robot::Description& robot);
+
+// Per sensor, the other sensors whose centres lie within `reach` of its own (zero posture),
+// nearest first (ties by index).
+std::vector<std::vector<std::uint16_t>> sensors_near(const robot::Description& robot,
+                                                     double reach) {
+  const auto poses = robot.forward_kinematics();
+  std::vector<Eigen::Vector3d> at;
+  for (const robot::Sensor& s : robot.sensors()) {
+    at.push_back(poses[static_cast<std::size_t>(s.link)] * s.centre);
+  }
+  std::vector<std::vector<std::uint16_t>> out(at.size());
+  std::vector<std::pair<double, std::uint16_t>> near;
+  for (std::size_t i = 0; i < at.size(); ++i) {
+    near.clear();
+    for (std::size_t j = 0; j < at.size(); ++j) {
+      const double d = (at[i] - at[j]).norm();
+      if (j != i && d <= reach) near.emplace_back(d, static_cast<std::uint16_t>(j));
+    }
+    std::ranges::sort(near);
+    for (const auto& [d, j] : near) out[i].push_back(j);
+  }
+  return out;
+}
 }  // namespace
 
 Interpreter::Interpreter(const robot::Description& robot, Options options)
@@ -81,6 +105,39 @@ Interpreter::Interpreter(const robot::Description& robot, Options options)
   examples_.set_context_floor(options.context_floor, options.cog_floor, cog);
   examples_.set_pattern_scales(options.pattern_scales && options.kernel == Kernel::kTbtAverage);
   scratch_.change.reserve(robot.motor_count());
+  if (options.near_patches) {
+    near_ = sensors_near(robot, kNearReach);
+    known_.assign(robot.sensor_count(), 0);
+    near_touch_.assign(robot.sensor_count(), 0.0f);
+  }
+}
+
+void Interpreter::mark_known(std::span<const float> touch) {
+  if (!options_.near_patches) return;
+  for (std::size_t s = 0; s < touch.size() && s < known_.size(); ++s) {
+    if (touch[s] > 0.0f) known_[s] = 1;
+  }
+}
+
+std::span<const float> Interpreter::read_near(std::span<const float> touch,
+                                              std::vector<float>& out) const {
+  if (!options_.near_patches || touch.size() != known_.size()) return touch;
+  bool moved = false;
+  for (std::size_t s = 0; s < touch.size(); ++s) {
+    if (!(touch[s] > 0.0f) || known_[s] != 0) continue;
+    for (const std::uint16_t n : near_[s]) {
+      if (known_[n] == 0) continue;
+      // The nearest known patch only: a farther one is not what the finger missed.
+      if (!moved) out.assign(touch.begin(), touch.end());
+      moved = true;
+      if (touch[n] == 0.0f && out[n] == 0.0f) {
+        out[n] = touch[s];
+        out[s] = 0.0f;
+      }
+      break;
+    }
+  }
+  return moved ? std::span<const float>(out) : touch;
 }
 
 std::size_t Interpreter::context_size() const {
@@ -170,6 +227,7 @@ std::vector<std::vector<double>> body_affinity(const robot::Description& robot) 
 
 Result<void> Interpreter::add(const Example& example) {
   if (auto r = examples_.add(example); !r) return r;
+  mark_known(example.touch);
   // Loading a database derives what teaching its examples in that order derived.
   return derives(options_) ? derive_after(example.id, example.touch) : Result<void>{};
 }
@@ -330,8 +388,9 @@ Result<void> Interpreter::derive_from(std::uint64_t id) {
   return derived_.add(d);
 }
 
-Result<void> Interpreter::interpret(std::span<const float> touch, std::span<const double> context,
-                                    Prediction& out) const {
+Result<void> Interpreter::interpret(std::span<const float> as_read,
+                                    std::span<const double> context, Prediction& out) const {
+  const std::span<const float> touch = read_near(as_read, near_touch_);
   auto r = examples_.predict(options_.kernel, touch, context, out, options_.knn_k);
   if (!r) return r;
   if (derives(options_) && (derived_.size() > 0 || split_.size() > 0)) {
@@ -431,6 +490,7 @@ Result<Interpreter::Taught> Interpreter::teach(std::uint64_t id, std::span<const
     }
   }
   if (auto r = examples_.add(e); !r) return std::unexpected(r.error());
+  mark_known(touch);
   if (options_.residual &&
       (options_.kernel == Kernel::kTbtNormalised || options_.kernel == Kernel::kTbtAverage)) {
     // The prediction is linear in the stored changes, but this example's presence changes the

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "tbt/interp/interpreter.hpp"
@@ -100,13 +101,14 @@ TEST(Interpreter, DefaultOptionsAreTheRecommendedConfiguration) {
   EXPECT_EQ(o.describe(),
             "kernel=tbt-avg residual=0 gamma=-1 symmetry=0 max_change=0 clamp=1 balance=0 "
             "context_floor=0.1 cog_velocity=0 decompose=0 derive_parts=1 split_parts=1 "
-            "share_parts=1");
+            "share_parts=1 near_patches=1");
   EXPECT_FALSE(o.decompose);
   EXPECT_FALSE(o.pattern_scales);
   EXPECT_TRUE(o.derive_parts);
   EXPECT_FALSE(o.refresh_parts);  // implied by the two below
   EXPECT_TRUE(o.split_parts);
   EXPECT_TRUE(o.share_parts);
+  EXPECT_TRUE(o.near_patches);
 }
 
 // A touch made of a taught pattern and an untaught sensor teaches the untaught sensor alone: what
@@ -309,6 +311,79 @@ TEST(Interpreter, SplitPartsShareAWholeTaughtTouchByNearness) {
     EXPECT_NEAR(p.change[lsh], 0.2, 1e-9) << "the derived part, not the split guess";
     EXPECT_EQ(in.split().size(), 0u) << "nothing left to guess";
   }
+}
+
+// The patches within reach of `sensor` on the body at the zero posture, nearest first.
+std::vector<int> sensors_within(int sensor, double reach) {
+  const auto poses = robot().forward_kinematics();
+  const auto at = [&](int s) {
+    const robot::Sensor& d = robot().sensors()[static_cast<std::size_t>(s)];
+    return Eigen::Vector3d(poses[static_cast<std::size_t>(d.link)] * d.centre);
+  };
+  std::vector<std::pair<double, int>> near;
+  for (int s = 0; s < static_cast<int>(robot().sensor_count()); ++s) {
+    const double d = (at(s) - at(sensor)).norm();
+    if (s != sensor && d <= reach) near.emplace_back(d, s);
+  }
+  std::ranges::sort(near);
+  std::vector<int> out;
+  for (auto [d, s] : near) out.push_back(s);
+  return out;
+}
+
+// A finger that misses a taught patch and lands on a neighbour nothing was taught for moves the
+// robot as the taught patch would; a neighbour with a meaning of its own keeps it, a patch out of
+// reach answers nothing, and so does a miss when the taught patch is pressed as well.
+TEST(Interpreter, APressBesideATaughtPatchIsReadAsThatPatch) {
+  const int taught = *robot().sensor_index("s61.lUpArmB");
+  const auto near = sensors_within(taught, kNearReach);
+  ASSERT_GE(near.size(), 2u) << "the upper arm's patches lie within reach of each other";
+  const int miss = near[0];
+  const int other = near[1];
+  const int far = *robot().sensor_index("s16.lHeelIn");
+  ASSERT_EQ(std::ranges::count(near, far), 0);
+  const auto x = context(0.2);
+  const std::size_t lsh = *robot().motor_index("m16.lShP");
+  const auto forward = change({{"m16.lShP", -0.3}});
+  Options o;
+  o.clamp_limits = false;
+  o.near_patches = false;
+  Interpreter off(robot(), o);
+  o.near_patches = true;
+  Interpreter in(robot(), o);
+  ASSERT_TRUE(off.teach(1, touch({{taught, 0.5f}}), x, forward));
+  ASSERT_TRUE(in.teach(1, touch({{taught, 0.5f}}), x, forward));
+  Prediction p, q;
+  ASSERT_TRUE(off.interpret(touch({{miss, 0.5f}}), context(0.25), q));
+  EXPECT_EQ(q.change[lsh], 0.0) << "off: the neighbour means nothing";
+  ASSERT_TRUE(in.interpret(touch({{miss, 0.5f}}), context(0.25), p));
+  EXPECT_NEAR(p.change[lsh], -0.3, 1e-9) << "read as the taught patch, at its pressure";
+  ASSERT_TRUE(in.interpret(touch({{miss, 0.25f}}), x, p));
+  EXPECT_NEAR(p.change[lsh], -0.15, 1e-9);
+  std::vector<float> read_as;
+  const auto read = in.read_near(touch({{miss, 0.5f}}), read_as);
+  EXPECT_EQ(read[static_cast<std::size_t>(taught)], 0.5f);
+  EXPECT_EQ(read[static_cast<std::size_t>(miss)], 0.0f);
+  ASSERT_TRUE(in.interpret(touch({{far, 0.5f}}), x, p));
+  EXPECT_TRUE(std::ranges::all_of(p.change, [](double v) { return v == 0.0; }))
+      << "a heel is not beside the arm";
+  // The taught patch and its neighbour together: the neighbour is not the patch a second time,
+  // the touch reads as it does without the option.
+  ASSERT_TRUE(in.interpret(touch({{taught, 0.5f}, {miss, 0.5f}}), x, p));
+  ASSERT_TRUE(off.interpret(touch({{taught, 0.5f}, {miss, 0.5f}}), x, q));
+  EXPECT_EQ(p.change, q.change);
+  EXPECT_LT(p.change[lsh], -0.1);
+  // The other neighbour taught a meaning of its own keeps it; the stored touch is as read.
+  ASSERT_TRUE(in.teach(2, touch({{other, 0.5f}}), x, change({{"m16.lShP", 0.2}})));
+  EXPECT_EQ(in.examples().get(2)->touch[static_cast<std::size_t>(other)], 0.5f);
+  EXPECT_EQ(in.examples().get(2)->touch[static_cast<std::size_t>(taught)], 0.0f);
+  ASSERT_TRUE(in.interpret(touch({{other, 0.5f}}), x, p));
+  EXPECT_NEAR(p.change[lsh], 0.2, 1e-9);
+  // A database loaded: the patches its examples press are known as the taught ones are.
+  Interpreter loaded(robot(), o);
+  ASSERT_TRUE(loaded.add(*in.examples().get(1)));
+  ASSERT_TRUE(loaded.interpret(touch({{miss, 0.5f}}), x, p));
+  EXPECT_NEAR(p.change[lsh], -0.3, 1e-9);
 }
 
 // The left arm taught alone means less than it did inside a whole later taught with the right

@@ -16,8 +16,8 @@ constexpr const char* kUsage =
     "         [--data-dir DIR] [--kernel tbt-avg|tbt-norm|tbt|naive|knn] [--knn-k K] [--residual]\n"
     "         [--gamma G] [--symmetry] [--max-change RAD] [--no-clamp] [--balance]\n"
     "         [--context-floor RAD] [--threshold X] [--no-derive-parts] [--no-split-parts]\n"
-    "         [--no-share-parts] [--pattern-scales] [--decompose] [--cog-velocity]\n"
-    "         [--cog-floor M/S]\n"
+    "         [--no-share-parts] [--no-near-patches] [--pattern-scales] [--decompose]\n"
+    "         [--cog-velocity] [--cog-floor M/S]\n"
     "         [--release-threshold X] [--hold S] [--intensity peak|integral] [--live-rate HZ]\n"
     "  --user NAME      user profile: examples live in DATA_DIR/NAME.sqlite (default: default)\n"
     "  --data-dir DIR   default $TBT_DATA_DIR, else $HOME/.local/share/tbt\n"
@@ -35,6 +35,8 @@ constexpr const char* kUsage =
     "                   is not shared among its sensors by body nearness (default: it is)\n"
     "  --no-share-parts a derived part keeps the whole's change less the covered part's\n"
     "                   prediction (default: only its own sensors' share of it)\n"
+    "  --no-near-patches a press on a patch no taught touch has pressed means nothing (default:\n"
+    "                   it is read as the nearest taught patch within 6 cm, if that one is free)\n"
     "  --pattern-scales each touch pattern fits its own context scales from its examples\n"
     "  --decompose      store a touch partly covered by taught patterns as its uncovered part\n"
     "  --cog-velocity   the context carries the centre of mass's velocity as estimated from the\n"
@@ -89,6 +91,7 @@ tbt::Result<tbt::interpreter::ServiceOptions> service_options(const tbt::cli::Ar
   if (args.flag("no-derive-parts")) in.derive_parts = false;
   if (args.flag("no-split-parts")) in.split_parts = false;
   if (args.flag("no-share-parts")) in.share_parts = false;
+  if (args.flag("no-near-patches")) in.near_patches = false;
   if (args.flag("pattern-scales")) in.pattern_scales = true;
   if (args.flag("decompose")) in.decompose = true;
   if (args.flag("cog-velocity")) in.cog_velocity = true;
@@ -117,7 +120,7 @@ int main(int argc, char** argv) {
                              "max-episode", "settle", "intensity", "live-rate", "export", "import"},
                             {"residual", "no-residual", "symmetry", "no-clamp", "balance",
                              "verbose", "no-derive-parts", "no-split-parts", "no-share-parts",
-                             "pattern-scales", "decompose",
+                             "no-near-patches", "pattern-scales", "decompose",
                              "cog-velocity"});
   if (!args) return program.usage_error(args.error().message);
   if (args->flag("help")) return program.help();

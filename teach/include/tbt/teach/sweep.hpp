@@ -30,13 +30,14 @@ struct Config {
 // tbt-avg; interp::Options::derive_parts) "+derive" after that, `cog_velocity`
 // (interp::Options::cog_velocity: the context carries the CoG velocity) "+cog" last.
 // `refresh_parts`, `split_parts` and `share_parts` (interp::Options; derived parts only) add
-// "+refresh", "+split" and "+share" after "+derive".
+// "+refresh", "+split" and "+share" after "+derive"; `near_patches` (interp::Options) "+near"
+// after those.
 Result<Config> make_config(const std::string& kernel, bool residual, double gamma, bool symmetry,
                            bool balance, double context_floor = interp::kDefaultContextFloor,
                            bool decompose = false, bool pattern_scales = false,
                            bool derive_parts = false, bool cog_velocity = false,
                            bool refresh_parts = false, bool split_parts = false,
-                           bool share_parts = false);
+                           bool share_parts = false, bool near_patches = false);
 
 // interp::recommended_options() as a configuration of the matrix ("tbt-avg"): the one this
 // sweep chose (teach/README.md, Results). Symmetry is for symmetric motions, on request.
@@ -47,7 +48,8 @@ Config recommended_config();
 // context floor (or the one given); then the plain kernel, tbt-norm with residual storage and
 // the default without the floor; tbt-norm and tbt-avg decomposing; tbt-avg with pattern scales,
 // alone and decomposing; tbt-avg deriving parts, alone and decomposing; the default with the CoG
-// velocity in the context; tbt-avg deriving parts refreshed, and split; last the protocol read
+// velocity in the context; tbt-avg deriving parts refreshed, and split; tbt-avg reading near
+// patches, alone and with split and shared parts; last the protocol read
 // exactly (a floor, not an interpreter).
 std::vector<Config> standard_configs(double gamma,
                                      double context_floor = interp::kDefaultContextFloor);

@@ -24,6 +24,9 @@ inline constexpr double kDefaultContextFloor = 0.1;
 // The CoG velocity's floor (Options::cog_floor), m/s: a humanoid of this size barely sways faster
 // than this standing still.
 inline constexpr double kDefaultCogFloor = 0.01;
+// Options::near_patches: how far from the patch pressed the patch it is read as may lie, m (a
+// patch is 3-5 cm across, so this reaches the patches around it, not the next ones).
+inline constexpr double kNearReach = 0.06;
 
 // Default-constructed, the options are the recommended configuration (recommended_options()).
 struct Options {
@@ -92,6 +95,16 @@ struct Options {
   // prediction at the whole's posture is itself off (a to_target rule taught elsewhere), and
   // without it the derived part took that error over as moving the covered part's limbs.
   bool share_parts = true;
+  // A pressed sensor that no taught touch has ever pressed is read as the nearest one that a
+  // taught touch has pressed, within kNearReach on the body (at the zero posture), unless that
+  // one is pressed too. Why: a finger that misses its patch lands on a neighbour that means
+  // nothing yet, and the robot answered nothing (or a guess) where a person would have taken the
+  // touch for the patch beside it; every such press had to be undone and made again, or taught
+  // to the neighbour as the meaning of its patch. The touch is stored as read all the same.
+  // Default since the teachers' population (teach/README.md): 1.6 points of corrections per
+  // touch better on both train splits (16.4 % against 18.0 %, the person-like 16.7 against 18.3),
+  // no kind worse by more than 0.1 points.
+  bool near_patches = true;
 
   // One line naming every option, stored with each example taught under it.
   std::string describe() const;
@@ -117,7 +130,9 @@ struct Options {
 //   the person-like one 18.50 against 18.52; decompose and pattern scales were not better),
 //   split and shared by body nearness (split_parts, share_parts: 18.0 % against 18.6 %, the
 //   person-like 18.3 against 18.5; refresh_parts alone, split_parts alone and share_parts alone
-//   were within a run's spread of derived parts).
+//   were within a run's spread of derived parts);
+// - a press beside a taught patch read as that patch (near_patches: 16.4 % against 18.0 %, the
+//   person-like 16.7 against 18.3).
 inline Options recommended_options() {
   return Options{};
 }
@@ -142,6 +157,9 @@ class Interpreter {
   const ExampleSet& examples() const { return examples_; }
   const ExampleSet& derived() const { return derived_; }  // derive_parts: the derived parts
   const ExampleSet& split() const { return split_; }      // split_parts: the split guesses
+  // near_patches: the touch as the kernel reads it (the input moved to known neighbours); the
+  // input itself when nothing moves. `out` is the caller's buffer.
+  std::span<const float> read_near(std::span<const float> touch, std::vector<float>& out) const;
 
   // Adds a stored example (e.g. loaded from the database). Rejects bad input, changes nothing then.
   // With derive_parts, derives what teaching it would have (so a database loaded in the order it
@@ -204,6 +222,13 @@ class Interpreter {
   ExampleSet split_;
   // split_parts: per sensor, per motor, the share weight 16^-d (d: moving joints between them).
   std::vector<std::vector<double>> affinity_;
+
+  // near_patches: per sensor, the sensors within kNearReach, nearest first; and per sensor
+  // whether a taught touch has pressed it.
+  std::vector<std::vector<std::uint16_t>> near_;
+  std::vector<char> known_;
+  mutable std::vector<float> near_touch_;
+  void mark_known(std::span<const float> touch);
 
   const robot::Description& robot_;
   Options options_;
