@@ -5,8 +5,9 @@
 //   tbt_interp_bench [max_examples=100000] [seed=1] [max_interpreter_examples=10000]
 //
 // A second table times the whole Interpreter (kernel, derived and split parts, refinements) for
-// the shipped robot description, in three configurations in the same run: Options{} (derived
-// parts split and shared), derived parts only, and no parts (the baseline of its ratios). Up to
+// the shipped robot description, in four configurations in the same run: Options{} (derived
+// parts split and shared, near patches), the same without near patches, derived parts only, and
+// no parts (the baseline of its ratios; neither reads near patches). Up to
 // max_interpreter_examples (10^2, 10^3, 10^4; 0 skips the table) taught examples are loaded
 // through Interpreter::add, as a database load does, then teach and interpret are timed at that
 // size. Why: the parts are kept up to date on every add and teach, and that work grows with what
@@ -302,14 +303,15 @@ void interpreter_table(std::size_t max_examples, std::uint64_t seed) {
     const char* name;
     Options options;
   };
-  Options derive_only;
+  Options no_near;
+  no_near.near_patches = false;
+  Options derive_only = no_near;
   derive_only.split_parts = false;
   derive_only.share_parts = false;
-  Options no_parts;
+  Options no_parts = derive_only;
   no_parts.derive_parts = false;
-  no_parts.split_parts = false;
-  no_parts.share_parts = false;
   const Config configs[] = {{"default (Options{})", Options{}},
+                            {"default, no near_patches", no_near},
                             {"derive_parts only", derive_only},
                             {"no parts (baseline)", no_parts}};
   constexpr std::size_t kConfigs = std::size(configs);
