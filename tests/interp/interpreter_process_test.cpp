@@ -208,6 +208,26 @@ TEST_F(InterpreterProcess, PressTeachPressAgainGivesWhatWasTaught) {
 // A database taught without the CoG velocity opens with --cog-velocity: its example counts as
 // taught with the CoG at rest and still means what it was taught; what is taught then carries
 // the longer context, and the database opens without the option again with both.
+// A sideways push on an arm rocks the robot on its feet: the soles' readings shift, some more
+// than the contact model's springs say. None of that is the person's touch: the touch is the arm
+// alone, so that the same push later matches what was taught on it.
+TEST_F(InterpreterProcess, APushOnTheArmIsATouchOfTheArmAlone) {
+  for (const char* name : {"s61.lUpArmB", "s60.lUpArmF", "s71.rUpArmB", "s70.rUpArmF"}) {
+    const int sensor = *robot_->sensor_index(name);
+    auto touch = press(sensor, 0.2);
+    ASSERT_TRUE(touch) << "no final interpretation of a 2 N push on " << name;
+    EXPECT_TRUE(touch->end_reason().empty()) << name << ": " << touch->end_reason();
+    EXPECT_GT(touch->touch()[sensor], 0.1f) << name;
+    for (std::size_t s = 0; s < touch->touch().size(); ++s) {
+      if (static_cast<int>(s) != sensor) {
+        EXPECT_EQ(touch->touch()[s], 0.0f) << name << " pushed, " << robot_->sensors()[s].name
+                                           << " read as touched";
+      }
+    }
+    ASSERT_TRUE(client_->step(1000)) << "settle after " << name;
+  }
+}
+
 TEST_F(InterpreterProcess, ExamplesTaughtWithoutTheCogVelocityStillMeanItWithIt) {
   const int sensor = head_top();
   const int neck_pitch = *robot_->motor_index("m01.neckP");

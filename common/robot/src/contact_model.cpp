@@ -282,6 +282,15 @@ void ContactModel::predict(std::span<const double> motors, const Eigen::Vector3d
         out.pressure[id] = static_cast<float>(std::max(0.0, f) / sensors[id].full_scale);
         out.support[id] = true;
       }
+      // Every sole of a foot that stands is on the floor, whatever the springs say it carries:
+      // a heel the model lifts off (the weight rocked onto the toes) still rests on the floor,
+      // reads what the real contact puts there, and no finger can reach under it.
+      for (int id : support_) {
+        const int link = sensors[id].link;
+        if (std::ranges::any_of(active, [&](int a) { return sensors[a].link == link; })) {
+          out.support[id] = true;
+        }
+      }
       out.standing = true;
       return;
     }

@@ -23,7 +23,8 @@ std::vector<std::pair<int, int>> self_contact_pairs(const Description& descripti
 
 struct ExpectedContact {
   std::vector<float> pressure;     // per sensor: the predicted reading, fraction of full scale
-  std::vector<bool> support;       // per sensor: a support sensor on the floor now
+  std::vector<bool> support;       // per sensor: a support sensor of a foot on the floor now
+                                   // (it may carry nothing: the weight on the foot's others)
   std::vector<bool> self_contact;  // per sensor: its patch lies against another of the links
   double load = 0.0;               // N the soles carry
   Eigen::Vector2d centre_of_pressure = Eigen::Vector2d::Zero();  // gravity-aligned root frame, m
