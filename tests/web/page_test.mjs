@@ -413,6 +413,15 @@ async function run() {
   await clickTimeline(0);
   await onPage('the playhead at 0 after a click on the timeline', () => window.tbt.state().playhead < 0.015);
   await settled();
+  // How hard a click presses: the "press" slider, 15 % of full scale unless chosen (harder on an
+  // arm topples the simulated robot); this press at 50 %, which the skin then reads.
+  check(await page.locator('[data-testid="press-force-value"]').textContent() === '15 %',
+    'a click presses with 15 % of full scale by default');
+  await page.locator('[data-testid="press-force"]').fill('0.5');
+  check(await page.locator('[data-testid="press-force-value"]').textContent() === '50 %',
+    'the press slider set to 50 %');
+  check(await page.evaluate(() => localStorage.getItem('tbt.pressForce')) === '0.5',
+    'the press strength is kept for the next load');
   const touchesBefore = (await pageState()).touches;
   // The finger presses while the pointer is down: the skin reads it, live, before the release.
   const down = await pointerDownOn(head);

@@ -11,7 +11,15 @@ import { SkinMap, sensorText } from './skin_map.js';
 import { showInterpretation, showExamples, plotCounters, HealthBanner, MessageLog } from './panels.js';
 
 const $ = (id) => document.getElementById(id);
-const TOUCH_FORCE = 0.5;            // fraction of the sensor's full scale a click presses with
+// How hard a click presses, as a fraction of the sensor's full scale: the page's "press" slider,
+// 0.15 unless the user chose otherwise (kept in localStorage). Why not harder by default: 2 N held
+// on the front of an upper arm topples the simulated 2.8 kg robot, which no hand holds (1.8 N held
+// 5 s does not).
+const TOUCH_FORCE_DEFAULT = 0.15;
+const touchForce = () => {
+  const v = Number($('press-force').value);
+  return Number.isFinite(v) ? Math.min(1, Math.max(0.05, v)) : TOUCH_FORCE_DEFAULT;
+};
 // A press on the robot presses the simulator's finger while the pointer is down: sent at once,
 // renewed every TOUCH_RENEW_MS for TOUCH_WINDOW s from then (a page that stops renewing lifts
 // within it), lifted on release; at least TOUCH_MIN s, at most TOUCH_MAX s. The window rides out
@@ -248,6 +256,18 @@ function showCog() {
   if (view) view.setCog(c, state);
 }
 
+function setupPress() {
+  const input = $('press-force');
+  const stored = Number(localStorage.getItem('tbt.pressForce'));
+  input.value = String(stored >= 0.05 && stored <= 1 ? stored : TOUCH_FORCE_DEFAULT);
+  const show = () => { $('press-force-value').textContent = `${Math.round(touchForce() * 100)} %`; };
+  input.oninput = () => {
+    show();
+    localStorage.setItem('tbt.pressForce', String(touchForce()));
+  };
+  show();
+}
+
 function setupCog() {
   const on = localStorage.getItem('tbt.showCog') !== '0';
   $('show-cog').checked = on;
@@ -326,7 +346,7 @@ function setupTouch() {
       return;
     }
     const s = info.sensors[hit.sensor];
-    const force = TOUCH_FORCE * s.full_scale;
+    const force = touchForce() * s.full_scale;
     press = { sensor: hit.sensor, start: performance.now(), force };
     view.highlight(hit.sensor);
     skinMap.highlight(hit.sensor);
@@ -832,6 +852,7 @@ async function main() {
   setupKeys();
   setupControls();
   setupCog();
+  setupPress();
   onState(await api.get('/api/state'));
   await refreshMotion();
   refreshCounters();
