@@ -114,10 +114,10 @@ Result<Config> make_config(const std::string& kernel, bool residual, double gamm
 
 Config recommended_config() {
   const interp::Options o = interp::recommended_options();
-  Config c = *make_config(interp::kernel_name(o.kernel), o.residual, o.projection_gamma, o.symmetry,
-                          o.balance, o.context_floor, o.decompose, o.pattern_scales, o.derive_parts,
-                          o.cog_velocity, o.refresh_parts, o.split_parts, o.share_parts,
-                          o.near_patches);
+  Config c =
+      *make_config(interp::kernel_name(o.kernel), o.residual, o.projection_gamma, o.symmetry,
+                   o.balance, o.context_floor, o.decompose, o.pattern_scales, o.derive_parts,
+                   o.cog_velocity, o.refresh_parts, o.split_parts, o.share_parts, o.near_patches);
   c.options = o;  // every field, not only those the name spells
   return c;
 }

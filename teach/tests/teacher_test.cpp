@@ -559,7 +559,8 @@ TEST(Sweep, MatrixOutputsAndBest) {
   EXPECT_TRUE(all[all.size() - 4].options.split_parts && all[all.size() - 4].options.share_parts);
   EXPECT_FALSE(all[all.size() - 4].options.near_patches);
   EXPECT_EQ(all[all.size() - 3].name, "tbt-avg+near");
-  EXPECT_TRUE(all[all.size() - 3].options.near_patches && !all[all.size() - 3].options.derive_parts);
+  EXPECT_TRUE(all[all.size() - 3].options.near_patches &&
+              !all[all.size() - 3].options.derive_parts);
   EXPECT_EQ(all[all.size() - 2].name, "tbt-avg+derive+split+share+near");
   EXPECT_EQ(all[all.size() - 2].options.describe(), recommended_config().options.describe());
   EXPECT_FALSE(all[all.size() - 8].options.split_parts || all[all.size() - 8].options.share_parts)

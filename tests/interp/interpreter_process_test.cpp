@@ -220,8 +220,8 @@ TEST_F(InterpreterProcess, APushOnTheArmIsATouchOfTheArmAlone) {
     EXPECT_GT(touch->touch()[sensor], 0.1f) << name;
     for (std::size_t s = 0; s < touch->touch().size(); ++s) {
       if (static_cast<int>(s) != sensor) {
-        EXPECT_EQ(touch->touch()[s], 0.0f) << name << " pushed, " << robot_->sensors()[s].name
-                                           << " read as touched";
+        EXPECT_EQ(touch->touch()[s], 0.0f)
+            << name << " pushed, " << robot_->sensors()[s].name << " read as touched";
       }
     }
     ASSERT_TRUE(client_->step(1000)) << "settle after " << name;

@@ -388,8 +388,8 @@ Result<void> Interpreter::derive_from(std::uint64_t id) {
   return derived_.add(d);
 }
 
-Result<void> Interpreter::interpret(std::span<const float> as_read,
-                                    std::span<const double> context, Prediction& out) const {
+Result<void> Interpreter::interpret(std::span<const float> as_read, std::span<const double> context,
+                                    Prediction& out) const {
   const std::span<const float> touch = read_near(as_read, near_touch_);
   auto r = examples_.predict(options_.kernel, touch, context, out, options_.knn_k);
   if (!r) return r;
