@@ -544,6 +544,25 @@ async function run() {
   await onPage('the robot drawn back', ([j, v]) => Math.abs(window.tbt.sceneInfo().angles[j] - v) < 0.05, [neck, neckBefore], 10);
   await screenshot('undone');
 
+  // --- 7a. a press beside the taught patch is read as that patch (the interpreter's near patches) ---
+  const beside = (robot.sensors.find((s) => s.name === 's81.headTopB') || { id: -1 }).id;
+  check(beside >= 0 && beside !== head, 'the head top has a back patch');
+  const at7 = await pageState();
+  await pressSensor(beside, 1000);
+  const nearRead = await onPage('the untaught head-top back patch answered as the taught front one', (n) => {
+    const t = document.querySelector('#interp-touch');
+    return window.tbt.state().touches === n + 1 && t.dataset.readAs ? t.textContent : false;
+  }, at7.touches, 15);
+  check(nearRead.includes(`read as ${headName}, the nearest taught patch`), `the panel says how it read the press: ${nearRead}`);
+  const nearAfter = await onPage('its change applied (a keyframe more)', (k) => {
+    const s = window.tbt.state();
+    return s.keyframes === k + 1 ? s : false;
+  }, at7.keyframes, 15);
+  check(nearAfter.posture[kNeck] - at7.posture[kNeck] > 0.2,
+    `the neck pitch goes up as taught on the front patch (by ${(nearAfter.posture[kNeck] - at7.posture[kNeck]).toFixed(3)})`);
+  await page.click('#undo');
+  await onPage('undo: the keyframe count back again', (k) => window.tbt.state().keyframes === k, at7.keyframes);
+
   // --- 7b. the taught example is listed, and disabling it is one click ---
   const listed = await onPage('the taught example listed with its touch and change', ([name, j]) => {
     const rows = [...document.querySelectorAll('#examples .ex-row')];

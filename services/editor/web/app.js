@@ -189,7 +189,7 @@ function teachTouchText(t) {
 
 function onInterpretation(i) {
   shownEpisode = { episode: i.episode, final: i.final };
-  showInterpretation(i, info.motors.map((m) => m.name));
+  showInterpretation(i, info.motors.map((m) => m.name), (id) => examples.get(id));
 }
 
 function onJoints(j) {

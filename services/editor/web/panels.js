@@ -4,13 +4,26 @@ const DEG = 180 / Math.PI;
 const NS = 'http://www.w3.org/2000/svg';
 
 // interp: the `interpretation` event; motorNames: robot motor order (the change's order).
-export function showInterpretation(interp, motorNames) {
+// `exampleOf(id)`: the taught example with that id as the editor lists it (its touch), if known.
+export function showInterpretation(interp, motorNames, exampleOf = () => undefined) {
   document.getElementById('interp-episode').textContent =
     `episode ${interp.episode}${interp.final ? '' : ' (live)'}`;
   // Where the finger landed as the skin read it (a neighbouring patch means its own instruction).
   const read = (interp.touch || []).slice(0, 4).map((t) => `${t.name} ${t.intensity.toFixed(2)}`);
-  document.getElementById('interp-touch').textContent =
-    read.length ? `touch read: ${read.join(', ')}${interp.touch.length > 4 ? ', …' : ''}` : '';
+  // An example answers only a touch that presses all its patches, so an answering patch that was
+  // not pressed means the interpreter read a press beside a taught patch as that patch.
+  const pressed = new Set((interp.touch || []).map((t) => t.sensor));
+  const borrowed = new Map();
+  for (const id of interp.example_ids || []) {
+    for (const t of (exampleOf(id) || {}).touch || []) {
+      if (!pressed.has(t.sensor)) borrowed.set(t.sensor, t.name);
+    }
+  }
+  const readAs = borrowed.size
+    ? ` — read as ${[...borrowed.values()].join(', ')}, the nearest taught patch` : '';
+  document.getElementById('interp-touch').textContent = read.length
+    ? `touch read: ${read.join(', ')}${interp.touch.length > 4 ? ', …' : ''}${readAs}` : '';
+  document.getElementById('interp-touch').dataset.readAs = [...borrowed.keys()].join(' ');
   const table = document.getElementById('interp-change');
   table.replaceChildren();
   const changed = interp.change.map((c, k) => [motorNames[k], c]).filter(([, c]) => Math.abs(c) > 1e-4);
