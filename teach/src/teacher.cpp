@@ -247,24 +247,12 @@ std::vector<double> read_protocol(const Profile& profile, const robot::Descripti
   return change;
 }
 
+// Where the hand may land instead: one of the 3 nearest patches within 6 cm.
 std::vector<std::vector<int>> sensor_neighbours(const robot::Description& robot) {
   constexpr double kReach = 0.06;  // m
   constexpr std::size_t kMost = 3;
-  const auto poses = robot.forward_kinematics();
-  std::vector<Eigen::Vector3d> at;
-  for (const robot::Sensor& s : robot.sensors()) {
-    at.push_back(poses[static_cast<std::size_t>(s.link)] * s.centre);
-  }
-  std::vector<std::vector<int>> out(at.size());
-  for (std::size_t i = 0; i < at.size(); ++i) {
-    std::vector<std::pair<double, int>> near;
-    for (std::size_t j = 0; j < at.size(); ++j) {
-      const double d = (at[i] - at[j]).norm();
-      if (j != i && d <= kReach) near.emplace_back(d, static_cast<int>(j));
-    }
-    std::ranges::sort(near);
-    for (std::size_t k = 0; k < near.size() && k < kMost; ++k) out[i].push_back(near[k].second);
-  }
+  auto out = robot::sensors_within(robot, kReach);
+  for (auto& near : out) near.resize(std::min(near.size(), kMost));
   return out;
 }
 

@@ -62,29 +62,6 @@ Eigen::Vector2d orientation_from_accelerometer(const Eigen::Vector3d& a) {
 
 namespace {
 std::vector<std::vector<double>> body_affinity(const robot::Description& robot);
-
-// Per sensor, the other sensors whose centres lie within `reach` of its own (zero posture),
-// nearest first (ties by index).
-std::vector<std::vector<std::uint16_t>> sensors_near(const robot::Description& robot,
-                                                     double reach) {
-  const auto poses = robot.forward_kinematics();
-  std::vector<Eigen::Vector3d> at;
-  for (const robot::Sensor& s : robot.sensors()) {
-    at.push_back(poses[static_cast<std::size_t>(s.link)] * s.centre);
-  }
-  std::vector<std::vector<std::uint16_t>> out(at.size());
-  std::vector<std::pair<double, std::uint16_t>> near;
-  for (std::size_t i = 0; i < at.size(); ++i) {
-    near.clear();
-    for (std::size_t j = 0; j < at.size(); ++j) {
-      const double d = (at[i] - at[j]).norm();
-      if (j != i && d <= reach) near.emplace_back(d, static_cast<std::uint16_t>(j));
-    }
-    std::ranges::sort(near);
-    for (const auto& [d, j] : near) out[i].push_back(j);
-  }
-  return out;
-}
 }  // namespace
 
 Interpreter::Interpreter(const robot::Description& robot, Options options)
@@ -106,7 +83,7 @@ Interpreter::Interpreter(const robot::Description& robot, Options options)
   examples_.set_pattern_scales(options.pattern_scales && options.kernel == Kernel::kTbtAverage);
   scratch_.change.reserve(robot.motor_count());
   if (options.near_patches) {
-    near_ = sensors_near(robot, kNearReach);
+    near_ = robot::sensors_within(robot, kNearReach);
     known_.assign(robot.sensor_count(), 0);
     near_touch_.assign(robot.sensor_count(), 0.0f);
   }
@@ -125,13 +102,14 @@ std::span<const float> Interpreter::read_near(std::span<const float> touch,
   bool moved = false;
   for (std::size_t s = 0; s < touch.size(); ++s) {
     if (!(touch[s] > 0.0f) || known_[s] != 0) continue;
-    for (const std::uint16_t n : near_[s]) {
-      if (known_[n] == 0) continue;
+    for (const int n : near_[s]) {
+      const auto k = static_cast<std::size_t>(n);
+      if (known_[k] == 0) continue;
       // The nearest known patch only: a farther one is not what the finger missed.
       if (!moved) out.assign(touch.begin(), touch.end());
       moved = true;
-      if (touch[n] == 0.0f && out[n] == 0.0f) {
-        out[n] = touch[s];
+      if (touch[k] == 0.0f && out[k] == 0.0f) {
+        out[k] = touch[s];
         out[s] = 0.0f;
       }
       break;

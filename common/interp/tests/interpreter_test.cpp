@@ -313,30 +313,12 @@ TEST(Interpreter, SplitPartsShareAWholeTaughtTouchByNearness) {
   }
 }
 
-// The patches within reach of `sensor` on the body at the zero posture, nearest first.
-std::vector<int> sensors_within(int sensor, double reach) {
-  const auto poses = robot().forward_kinematics();
-  const auto at = [&](int s) {
-    const robot::Sensor& d = robot().sensors()[static_cast<std::size_t>(s)];
-    return Eigen::Vector3d(poses[static_cast<std::size_t>(d.link)] * d.centre);
-  };
-  std::vector<std::pair<double, int>> near;
-  for (int s = 0; s < static_cast<int>(robot().sensor_count()); ++s) {
-    const double d = (at(s) - at(sensor)).norm();
-    if (s != sensor && d <= reach) near.emplace_back(d, s);
-  }
-  std::ranges::sort(near);
-  std::vector<int> out;
-  for (auto [d, s] : near) out.push_back(s);
-  return out;
-}
-
 // A finger that misses a taught patch and lands on a neighbour nothing was taught for moves the
 // robot as the taught patch would; a neighbour with a meaning of its own keeps it, a patch out of
 // reach answers nothing, and so does a miss when the taught patch is pressed as well.
 TEST(Interpreter, APressBesideATaughtPatchIsReadAsThatPatch) {
   const int taught = *robot().sensor_index("s61.lUpArmB");
-  const auto near = sensors_within(taught, kNearReach);
+  const auto near = robot::sensors_within(robot(), kNearReach)[static_cast<std::size_t>(taught)];
   ASSERT_GE(near.size(), 2u) << "the upper arm's patches lie within reach of each other";
   const int miss = near[0];
   const int other = near[1];

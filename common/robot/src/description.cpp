@@ -6,6 +6,7 @@
 #include <urdf_parser/urdf_parser.h>
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -406,6 +407,26 @@ const Description& Description::shipped() {
     return std::move(*d);
   }();
   return robot;
+}
+
+std::vector<std::vector<int>> sensors_within(const Description& description, double reach) {
+  const auto poses = description.forward_kinematics();
+  std::vector<Eigen::Vector3d> at;
+  for (const Sensor& s : description.sensors()) {
+    at.push_back(poses[static_cast<std::size_t>(s.link)] * s.centre);
+  }
+  std::vector<std::vector<int>> out(at.size());
+  std::vector<std::pair<double, int>> near;
+  for (std::size_t i = 0; i < at.size(); ++i) {
+    near.clear();
+    for (std::size_t j = 0; j < at.size(); ++j) {
+      const double d = (at[i] - at[j]).norm();
+      if (j != i && d <= reach) near.emplace_back(d, static_cast<int>(j));
+    }
+    std::sort(near.begin(), near.end());
+    for (const auto& [d, j] : near) out[i].push_back(j);
+  }
+  return out;
 }
 
 }  // namespace tbt::robot

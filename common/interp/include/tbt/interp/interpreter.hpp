@@ -225,7 +225,7 @@ class Interpreter {
 
   // near_patches: per sensor, the sensors within kNearReach, nearest first; and per sensor
   // whether a taught touch has pressed it.
-  std::vector<std::vector<std::uint16_t>> near_;
+  std::vector<std::vector<int>> near_;
   std::vector<char> known_;
   mutable std::vector<float> near_touch_;
   void mark_known(std::span<const float> touch);

@@ -153,4 +153,8 @@ class Description {
   Imu imu_;
 };
 
+// Per sensor, the other sensors whose patch centres lie within `reach` m of its own in the zero
+// posture, nearest first (ties by index): the patches a finger that misses one may land on.
+std::vector<std::vector<int>> sensors_within(const Description& description, double reach);
+
 }  // namespace tbt::robot
