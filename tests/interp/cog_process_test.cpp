@@ -72,7 +72,11 @@ class CogProcess : public ::testing::Test {
     ASSERT_TRUE(truths_->reader().wait_for_matched(1, std::chrono::seconds(20)));
     ASSERT_TRUE(estimates_->reader().wait_for_matched(1, std::chrono::seconds(20)))
         << "tbt-interpreter was not discovered";
-    // Standing settled, and the estimator following the sim.
+    // The estimator following the sim: the interpreter may match the sim's joint_states and imu
+    // writers after this process matched both, and a lock-step sample written before that is
+    // lost to it; so step in small batches until an estimate of a batch's last truth comes in.
+    ASSERT_TRUE(step_until_followed()) << "tbt-interpreter never estimated a stepped sample";
+    // Standing settled.
     ASSERT_TRUE(step(500));
   }
   void TearDown() override {
@@ -94,6 +98,20 @@ class CogProcess : public ::testing::Test {
         ->wait([at](const tmsg::CogState_& e) { return stamp_ns(e) >= at; },
                std::chrono::seconds(10))
         .has_value();
+  }
+
+  bool step_until_followed() {
+    for (int i = 0; i < 40; ++i) {
+      if (!client_->step(25)) return false;
+      const auto last = truths_->latest();
+      if (!last) continue;
+      const std::int64_t at = stamp_ns(*last);
+      if (estimates_->wait([at](const tmsg::CogState_& e) { return stamp_ns(e) >= at; },
+                           std::chrono::milliseconds(500))) {
+        return true;
+      }
+    }
+    return false;
   }
 
   // The pairs stamped after `from_ns` and up to `until_ns`, compared.
