@@ -29,6 +29,7 @@ constexpr const char* kUsage =
     "  tbt-teach --teacher FILE [--robot DIR] [--kernel tbt-avg|tbt-norm|tbt|naive|knn|protocol]\n"
     "            [--knn-k K] [--residual] [--decompose] [--pattern-scales] [--derive-parts]\n"
     "            [--refresh-parts] [--split-parts] [--share-parts] [--near-patches]\n"
+    "            [--damp-unexplained]\n"
     "            [--gamma G] [--symmetry] [--balance] [--cog-velocity]\n"
     "            [--max-change RAD]\n"
     "            [--context-floor RAD] [--intensity peak|integral] [--seed N] [--out CSV]\n"
@@ -258,17 +259,30 @@ int main(int argc, char** argv) {
                        {"teacher", "teachers", "robot", "kernel", "knn-k", "gamma", "max-change",
                         "intensity", "seed", "seeds", "out", "jobs", "configs", "bins", "editor",
                         "from", "context-floor", "joint-noise", "tilt-noise"},
-                       {"residual",       "no-residual",
-                        "decompose",      "no-decompose",
-                        "pattern-scales", "no-pattern-scales",
-                        "derive-parts",   "no-derive-parts",
-                        "refresh-parts",  "no-refresh-parts",
-                        "split-parts",    "no-split-parts",
-                        "share-parts",    "no-share-parts",
-                        "near-patches",   "no-near-patches",
-                        "symmetry",       "balance",
-                        "cog-velocity",   "sweep",
-                        "check",          "help"});
+                       {"residual",
+                        "no-residual",
+                        "decompose",
+                        "no-decompose",
+                        "pattern-scales",
+                        "no-pattern-scales",
+                        "derive-parts",
+                        "no-derive-parts",
+                        "refresh-parts",
+                        "no-refresh-parts",
+                        "split-parts",
+                        "no-split-parts",
+                        "share-parts",
+                        "no-share-parts",
+                        "near-patches",
+                        "no-near-patches",
+                        "damp-unexplained",
+                        "no-damp-unexplained",
+                        "symmetry",
+                        "balance",
+                        "cog-velocity",
+                        "sweep",
+                        "check",
+                        "help"});
   if (!parsed) return usage_error(parsed.error().message);
   const cli::Args& args = *parsed;
   if (args.flag("help")) {
@@ -333,7 +347,12 @@ int main(int argc, char** argv) {
           !args.flag("no-share-parts"),
       ((recommended.near_patches && kernel == interp::kernel_name(recommended.kernel)) ||
        args.flag("near-patches")) &&
-          !args.flag("no-near-patches"));
+          !args.flag("no-near-patches"),
+      // Undamped goes with the kernel it is for (tbt-avg); the others always damp.
+      kernel == "tbt-avg" &&
+          ((!recommended.damp_unexplained && kernel == interp::kernel_name(recommended.kernel)) ||
+           args.flag("no-damp-unexplained")) &&
+          !args.flag("damp-unexplained"));
   if (!config) return usage_error(config.error().message);
   config->options.knn_k = static_cast<int>(*knn_k);
   config->options.max_change = *max_change;

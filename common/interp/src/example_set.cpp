@@ -766,7 +766,9 @@ Result<void> ExampleSet::predict(Kernel kernel, std::span<const float> touch,
                                context_size_);
           // kTbtAverage: the context enters the weights relative to the pattern's nearest
           // example (below), the unmatched touch as the design's distance alone.
-          const double beta = 1.0 + std::sqrt((average ? 0.0 : d2) + unmatched);
+          const double beta = average && !damp_unexplained_
+                                  ? 1.0
+                                  : 1.0 + std::sqrt((average ? 0.0 : d2) + unmatched);
           double weight = num / (den * beta);
           if (!std::isnormal(num) || !std::isnormal(den)) {
             // A product under- or overflowed (absurd intensities): factor by factor instead.

@@ -23,6 +23,7 @@ std::string Options::describe() const {
   if (split_parts) s << " split_parts=1";
   if (share_parts) s << " share_parts=1";
   if (near_patches) s << " near_patches=1";
+  if (kernel == Kernel::kTbtAverage && !damp_unexplained) s << " undamped=1";
   return s.str();
 }
 
@@ -81,6 +82,9 @@ Interpreter::Interpreter(const robot::Description& robot, Options options)
   if (options.split_parts || options.share_parts) affinity_ = body_affinity(robot);
   examples_.set_context_floor(options.context_floor, options.cog_floor, cog);
   examples_.set_pattern_scales(options.pattern_scales && options.kernel == Kernel::kTbtAverage);
+  examples_.set_unexplained_damping(options.damp_unexplained);
+  derived_.set_unexplained_damping(options.damp_unexplained);
+  split_.set_unexplained_damping(options.damp_unexplained);
   scratch_.change.reserve(robot.motor_count());
   if (options.near_patches) {
     near_ = robot::sensors_within(robot, kNearReach);
@@ -146,8 +150,8 @@ struct CoverSplit {
 Result<CoverSplit> split_by_cover(const ExampleSet& examples, std::span<const float> touch) {
   auto cover = examples.cover(touch, true);
   if (!cover) return std::unexpected(cover.error());
-  CoverSplit out{std::vector<float>(touch.size(), 0.0f), std::vector<float>(touch.size(), 0.0f),
-                 {}, 0};
+  CoverSplit out{
+      std::vector<float>(touch.size(), 0.0f), std::vector<float>(touch.size(), 0.0f), {}, 0};
   for (std::size_t s = 0; s < touch.size(); ++s) {
     if (!(touch[s] > 0.0f)) continue;
     if (cover->covered[s] != 0) {

@@ -101,7 +101,7 @@ TEST(Interpreter, DefaultOptionsAreTheRecommendedConfiguration) {
   EXPECT_EQ(o.describe(),
             "kernel=tbt-avg residual=0 gamma=-1 symmetry=0 max_change=0 clamp=1 balance=0 "
             "context_floor=0.1 cog_velocity=0 decompose=0 derive_parts=1 split_parts=1 "
-            "share_parts=1 near_patches=1");
+            "share_parts=1 near_patches=1 undamped=1");
   EXPECT_FALSE(o.decompose);
   EXPECT_FALSE(o.pattern_scales);
   EXPECT_TRUE(o.derive_parts);
@@ -109,6 +109,7 @@ TEST(Interpreter, DefaultOptionsAreTheRecommendedConfiguration) {
   EXPECT_TRUE(o.split_parts);
   EXPECT_TRUE(o.share_parts);
   EXPECT_TRUE(o.near_patches);
+  EXPECT_FALSE(o.damp_unexplained);
 }
 
 // A touch made of a taught pattern and an untaught sensor teaches the untaught sensor alone: what
@@ -310,6 +311,43 @@ TEST(Interpreter, SplitPartsShareAWholeTaughtTouchByNearness) {
     EXPECT_NEAR(p.change[rsh], -0.25, 1e-9);
     EXPECT_NEAR(p.change[lsh], 0.2, 1e-9) << "the derived part, not the split guess";
     EXPECT_EQ(in.split().size(), 0u) << "nothing left to guess";
+  }
+}
+
+// An instruction pressed together with a patch nothing taught explains answers whole: the arm's
+// forward swing is the arm's forward swing whatever the heel does. Damped as the design damps, it
+// came out shrunk by the heel's pressure. tbt-norm keeps the design's term either way.
+TEST(Interpreter, AnInstructionBesideAnUnexplainedPatchAnswersWhole) {
+  const int arm = *robot().sensor_index("s61.lUpArmB");
+  const int heel = *robot().sensor_index("s16.lHeelIn");
+  const auto x = context(0.2);
+  const std::size_t lsh = *robot().motor_index("m16.lShP");
+  const auto forward = change({{"m16.lShP", -0.3}});
+  const auto both = touch({{arm, 0.5f}, {heel, 0.5f}});
+  Options o;
+  o.clamp_limits = false;
+  ASSERT_FALSE(o.damp_unexplained) << "the default answers whole";
+  Interpreter whole(robot(), o);
+  o.damp_unexplained = true;
+  Interpreter damped(robot(), o);
+  o.kernel = Kernel::kTbtNormalised;
+  o.damp_unexplained = false;
+  Interpreter norm(robot(), o);
+  for (Interpreter* in : {&whole, &damped, &norm}) {
+    ASSERT_TRUE(in->teach(1, touch({{arm, 0.5f}}), x, forward));
+  }
+  Prediction p;
+  ASSERT_TRUE(whole.interpret(both, x, p));
+  EXPECT_NEAR(p.change[lsh], -0.3, 1e-12);
+  ASSERT_TRUE(damped.interpret(both, x, p));
+  EXPECT_GT(p.change[lsh], -0.2) << "shrunk by the heel's pressure";
+  EXPECT_LT(p.change[lsh], -0.01);
+  ASSERT_TRUE(norm.interpret(both, x, p));
+  EXPECT_GT(p.change[lsh], -0.2) << "tbt-norm damps as the design does";
+  // Alone, damped or not, the arm means what was taught.
+  for (Interpreter* in : {&whole, &damped}) {
+    ASSERT_TRUE(in->interpret(touch({{arm, 0.5f}}), x, p));
+    EXPECT_NEAR(p.change[lsh], -0.3, 1e-12);
   }
 }
 

@@ -16,8 +16,8 @@ constexpr const char* kUsage =
     "         [--data-dir DIR] [--kernel tbt-avg|tbt-norm|tbt|naive|knn] [--knn-k K] [--residual]\n"
     "         [--gamma G] [--symmetry] [--max-change RAD] [--no-clamp] [--balance]\n"
     "         [--context-floor RAD] [--threshold X] [--no-derive-parts] [--no-split-parts]\n"
-    "         [--no-share-parts] [--no-near-patches] [--pattern-scales] [--decompose]\n"
-    "         [--cog-velocity] [--cog-floor M/S]\n"
+    "         [--no-share-parts] [--no-near-patches] [--damp-unexplained] [--pattern-scales]\n"
+    "         [--decompose] [--cog-velocity] [--cog-floor M/S]\n"
     "         [--release-threshold X] [--hold S] [--intensity peak|integral] [--live-rate HZ]\n"
     "  --user NAME      user profile: examples live in DATA_DIR/NAME.sqlite (default: default)\n"
     "  --data-dir DIR   default $TBT_DATA_DIR, else $HOME/.local/share/tbt\n"
@@ -37,6 +37,9 @@ constexpr const char* kUsage =
     "                   prediction (default: only its own sensors' share of it)\n"
     "  --no-near-patches a press on a patch no taught touch has pressed means nothing (default:\n"
     "                   it is read as the nearest taught patch within 6 cm, if that one is free)\n"
+    "  --damp-unexplained tbt-avg: the taught patterns of a touch are shrunk by the pressure no\n"
+    "                   taught pattern explains, as the papers' kernel does (default: they answer\n"
+    "                   whole)\n"
     "  --pattern-scales each touch pattern fits its own context scales from its examples\n"
     "  --decompose      store a touch partly covered by taught patterns as its uncovered part\n"
     "  --cog-velocity   the context carries the centre of mass's velocity as estimated from the\n"
@@ -92,6 +95,7 @@ tbt::Result<tbt::interpreter::ServiceOptions> service_options(const tbt::cli::Ar
   if (args.flag("no-split-parts")) in.split_parts = false;
   if (args.flag("no-share-parts")) in.share_parts = false;
   if (args.flag("no-near-patches")) in.near_patches = false;
+  if (args.flag("damp-unexplained")) in.damp_unexplained = true;
   if (args.flag("pattern-scales")) in.pattern_scales = true;
   if (args.flag("decompose")) in.decompose = true;
   if (args.flag("cog-velocity")) in.cog_velocity = true;
@@ -114,14 +118,14 @@ tbt::Result<tbt::interpreter::ServiceOptions> service_options(const tbt::cli::Ar
 
 int main(int argc, char** argv) {
   const tbt::cli::Program program("tbt-interpreter", kUsage);
-  auto args = program.parse(argc, argv,
-                            {"robot", "user", "data-dir", "kernel", "knn-k", "gamma", "max-change",
-                             "context-floor", "cog-floor", "threshold", "release-threshold", "hold",
-                             "max-episode", "settle", "intensity", "live-rate", "export", "import"},
-                            {"residual", "no-residual", "symmetry", "no-clamp", "balance",
-                             "verbose", "no-derive-parts", "no-split-parts", "no-share-parts",
-                             "no-near-patches", "pattern-scales", "decompose",
-                             "cog-velocity"});
+  auto args =
+      program.parse(argc, argv,
+                    {"robot", "user", "data-dir", "kernel", "knn-k", "gamma", "max-change",
+                     "context-floor", "cog-floor", "threshold", "release-threshold", "hold",
+                     "max-episode", "settle", "intensity", "live-rate", "export", "import"},
+                    {"residual", "no-residual", "symmetry", "no-clamp", "balance", "verbose",
+                     "no-derive-parts", "no-split-parts", "no-share-parts", "no-near-patches",
+                     "damp-unexplained", "pattern-scales", "decompose", "cog-velocity"});
   if (!args) return program.usage_error(args.error().message);
   if (args->flag("help")) return program.help();
   auto options = service_options(*args);
@@ -140,11 +144,10 @@ int main(int argc, char** argv) {
                          "cannot create data directory " + dir.string() + ": " + ec.message()});
   }
   // The robot's limits bound what may be taught or imported (record.hpp, check_record).
-  const auto info = tbt::examples::robot_info(
-      *robot,
-      {.integral = options->episode.integral,
-       .max_episode = options->episode.max_duration,
-       .cog_velocity = options->interpreter.cog_velocity});
+  const auto info =
+      tbt::examples::robot_info(*robot, {.integral = options->episode.integral,
+                                         .max_episode = options->episode.max_duration,
+                                         .cog_velocity = options->interpreter.cog_velocity});
   auto db = tbt::examples::Database::open(dir / (user + ".sqlite"), info);
   if (!db) return program.fail(db.error());
   if (args->has("export")) {

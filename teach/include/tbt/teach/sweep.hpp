@@ -31,13 +31,16 @@ struct Config {
 // (interp::Options::cog_velocity: the context carries the CoG velocity) "+cog" last.
 // `refresh_parts`, `split_parts` and `share_parts` (interp::Options; derived parts only) add
 // "+refresh", "+split" and "+share" after "+derive"; `near_patches` (interp::Options) "+near"
-// after those.
+// after those; `undamped` (tbt-avg only; interp::Options::damp_unexplained off) "+undamped" after
+// that. Without it a configuration damps as the design does, so that every name means what it
+// meant before the default changed.
 Result<Config> make_config(const std::string& kernel, bool residual, double gamma, bool symmetry,
                            bool balance, double context_floor = interp::kDefaultContextFloor,
                            bool decompose = false, bool pattern_scales = false,
                            bool derive_parts = false, bool cog_velocity = false,
                            bool refresh_parts = false, bool split_parts = false,
-                           bool share_parts = false, bool near_patches = false);
+                           bool share_parts = false, bool near_patches = false,
+                           bool undamped = false);
 
 // interp::recommended_options() as a configuration of the matrix ("tbt-avg"): the one this
 // sweep chose (teach/README.md, Results). Symmetry is for symmetric motions, on request.

@@ -118,6 +118,11 @@ class ExampleSet {
   // per passing pattern. Turning it on fits every pattern.
   void set_pattern_scales(bool on);
   bool pattern_scales() const { return pattern_scales_; }
+  // kTbtAverage only (on by default, the design's): the taught patterns a touch contains answer
+  // shrunk by 1 / (1 + the pressure no passing pattern explains). Off, they answer whole whatever
+  // else is pressed (Options::damp_unexplained says why).
+  void set_unexplained_damping(bool on) { damp_unexplained_ = on; }
+  bool unexplained_damping() const { return damp_unexplained_; }
   // The scale of `pattern`'s context component `index` (the pattern given by a touch that
   // presses exactly its sensors): the global context_scale() unless fitted otherwise.
   Result<double> pattern_context_scale(std::span<const float> pattern, std::size_t index) const;
@@ -208,6 +213,7 @@ class ExampleSet {
   double tail_floor_ = 0.0;  // for the last tail_ components
   std::size_t tail_ = 0;
   bool pattern_scales_ = false;
+  bool damp_unexplained_ = true;
 
   // Query scratch, sized at construction (predict is const and allocation-free).
   mutable std::vector<double> query_scaled_;  // t*_s / sigma_s, dense

@@ -105,6 +105,17 @@ struct Options {
   // touch better on both train splits (16.4 % against 18.0 %, the person-like 16.7 against 18.3),
   // no kind worse by more than 0.1 points.
   bool near_patches = true;
+  // tbt-avg: the taught patterns a touch contains are shrunk by the pressure on sensors that no
+  // taught pattern of the touch explains (the design's 1 / (1 + unmatched touch), as tbt and
+  // tbt-norm keep it). Why off: an instruction superposed with one the robot does not know yet
+  // (or knows only as a derived part or split guess, which answer that pressure anyway) came
+  // out at a half or a third of its size, was judged too small or wrong, and the whole touch was
+  // taught as a pattern of its own, whose fixed proportions then answered every later press of
+  // the same instructions at other pressures. Off by default since the teachers' population
+  // (teach/README.md): 0.65 points of corrections per touch better on the exact train split
+  // (15.8 % against 16.4 %; the combinations teachers 23.4 % against 27.3 %), 0.17 on the
+  // person-like one, no kind worse by more than 0.3 points.
+  bool damp_unexplained = false;
 
   // One line naming every option, stored with each example taught under it.
   std::string describe() const;
@@ -132,7 +143,9 @@ struct Options {
 //   person-like 18.3 against 18.5; refresh_parts alone, split_parts alone and share_parts alone
 //   were within a run's spread of derived parts);
 // - a press beside a taught patch read as that patch (near_patches: 16.4 % against 18.0 %, the
-//   person-like 16.7 against 18.3).
+//   person-like 16.7 against 18.3);
+// - the taught patterns of a touch answering whole beside pressure nothing taught explains (no
+//   damp_unexplained: 15.8 % against 16.4 %, the person-like 16.5 against 16.7).
 inline Options recommended_options() {
   return Options{};
 }
