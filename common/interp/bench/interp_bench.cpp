@@ -303,6 +303,8 @@ void interpreter_table(std::size_t max_examples, std::uint64_t seed) {
     const char* name;
     Options options;
   };
+  Options damped;
+  damped.damp_unexplained = true;
   Options no_near;
   no_near.near_patches = false;
   Options derive_only = no_near;
@@ -311,6 +313,7 @@ void interpreter_table(std::size_t max_examples, std::uint64_t seed) {
   Options no_parts = derive_only;
   no_parts.derive_parts = false;
   const Config configs[] = {{"default (Options{})", Options{}},
+                            {"default, damped", damped},
                             {"default, no near_patches", no_near},
                             {"derive_parts only", derive_only},
                             {"no parts (baseline)", no_parts}};
@@ -471,7 +474,8 @@ int main(int argc, char** argv) {
       }
       std::printf("| %zu | %s | %.2f | %.2f | %.2f | %.2f | %.1f | %.1f | %.1fx | %.1f | %.1e |\n",
                   e, all_pressed ? "all 90 (dense)" : "1-5 clustered", tbt.p50, tbt.p99, avg.p50,
-                  avg.p99, base.p50, base.p99, base.p50 / tbt.p50, passing / static_cast<double>(queries), max_diff);
+                  avg.p99, base.p50, base.p99, base.p50 / tbt.p50,
+                  passing / static_cast<double>(queries), max_diff);
       std::fflush(stdout);
     }
   }
