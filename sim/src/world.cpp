@@ -955,6 +955,10 @@ struct World::Impl {
   // standing, 67 with this one); thirty proxies make its n^2 sweep cheap.
   btSimpleBroadphase broadphase;
   Solver solver;
+  // World::hold: the base's centre of mass pose held, and the pose a step ago (its velocity by
+  // difference: the frames of Bullet's base velocities differ between versions).
+  Eigen::Isometry3d hold_pose = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d hold_previous = Eigen::Isometry3d::Identity();
   std::unique_ptr<btMultiBodyDynamicsWorld> world;
   std::unique_ptr<btMultiBody> body;
   std::vector<std::unique_ptr<btCollisionShape>> shapes;
@@ -1592,6 +1596,7 @@ void World::reset(const std::vector<double>& posture,
     }
   }
   im.touches.clear();
+  if (held_) hold(true);  // on the pose reset to
   im.imu_primed = false;
   std::fill(skin_force_.begin(), skin_force_.end(), 0.0);
   skin_samples_ = 0;
@@ -1840,6 +1845,39 @@ void World::apply_touches() {
                 [](const Impl::ActiveTouch& a) { return a.elapsed >= a.touch.duration; });
 }
 
+void World::hold(bool on) {
+  auto& im = *impl_;
+  held_ = on;
+  if (!on) return;
+  btTransform t = im.body->getBaseWorldTransform();
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  const btQuaternion r = t.getRotation();
+  pose.linear() = Eigen::Quaterniond(r.w(), r.x(), r.y(), r.z()).normalized().toRotationMatrix();
+  pose.translation() = Eigen::Vector3d(t.getOrigin().x(), t.getOrigin().y(), t.getOrigin().z());
+  im.hold_pose = im.hold_previous = pose;
+}
+
+void World::apply_hold() {
+  auto& im = *impl_;
+  const btTransform t = im.body->getBaseWorldTransform();
+  const btQuaternion r = t.getRotation();
+  Eigen::Isometry3d now = Eigen::Isometry3d::Identity();
+  now.linear() = Eigen::Quaterniond(r.w(), r.x(), r.y(), r.z()).normalized().toRotationMatrix();
+  now.translation() = Eigen::Vector3d(t.getOrigin().x(), t.getOrigin().y(), t.getOrigin().z());
+  const double dt = options_.step;
+  const Eigen::Vector3d velocity = (now.translation() - im.hold_previous.translation()) / dt;
+  const Eigen::AngleAxisd turned(now.linear() * im.hold_previous.linear().transpose());
+  const Eigen::Vector3d omega = turned.axis() * (turned.angle() / dt);
+  const Eigen::AngleAxisd back(im.hold_pose.linear() * now.linear().transpose());
+  const Eigen::Vector3d force =
+      kHoldStiffness * (im.hold_pose.translation() - now.translation()) - kHoldDamping * velocity;
+  const Eigen::Vector3d torque =
+      kHoldAngularStiffness * back.angle() * back.axis() - kHoldAngularDamping * omega;
+  im.body->addBaseForce(to_bt(force));
+  im.body->addBaseTorque(to_bt(torque));
+  im.hold_previous = now;
+}
+
 void World::accumulate_contacts() {
   auto& im = *impl_;
   const double dt = options_.step;
@@ -1986,6 +2024,7 @@ void World::step() {
   update_limits();
   apply_servos();
   apply_touches();
+  if (held_) apply_hold();
   im.world->stepSimulation(options_.step, 0, options_.step);
   time_ += options_.step;
   ++steps_;

@@ -349,6 +349,47 @@ TEST_F(WorldPhysics, ItFallsWhenAPushTakesItsCentreOfMassOffItsFeetAndNotBefore)
   }
 }
 
+// A steady hand on the trunk: the push that throws the free robot over (15 N on the upper back
+// for 0.4 s, and 5 N held 1.5 s on the front of an upper arm, as the page's click pressed) moves
+// the held one a few millimetres; its weight stays on its feet; let go, it stands where it was.
+TEST_F(WorldPhysics, AHeldRobotStandsAPushThatThrowsTheFreeOneOver) {
+  struct Push {
+    const char* sensor;
+    double force, duration;
+  };
+  for (const Push& push : {Push{"s43.upBack", 15.0, 0.4}, Push{"s60.lUpArmF", 5.0, 1.5}}) {
+    for (const bool held : {false, true}) {
+      world_->reset();
+      run(0.5);
+      world_->hold(held);
+      EXPECT_EQ(world_->held(), held);
+      const Eigen::Vector3d before = world_->link_pose(0).translation();
+      ASSERT_TRUE(world_->touch_sensor(sensor(push.sensor), push.force, push.duration));
+      double worst = 0.0, moved = 0.0;
+      for (int i = 0; i < 300; ++i) {
+        run(0.01);
+        worst = std::max(worst, base_tilt_deg());
+        moved = std::max(moved, (world_->link_pose(0).translation() - before).norm());
+      }
+      std::printf(
+          "[physics] %.0f N on %s for %.1f s, %s: largest tilt %.1f deg, trunk moved %.1f mm\n",
+          push.force, push.sensor, push.duration, held ? "held" : "free", worst, 1000 * moved);
+      if (!held) {
+        EXPECT_GT(worst, 45.0) << push.sensor << ": the free robot falls";
+        continue;
+      }
+      EXPECT_LT(worst, 2.0) << push.sensor;
+      EXPECT_LT(moved, 0.01) << push.sensor;
+      const double weight = robot_->total_mass() * 9.81;
+      EXPECT_NEAR(soles(0.2).load, weight, 0.1 * weight)
+          << "the feet carry the weight, not the hand";
+      world_->hold(false);
+      run(1.0);
+      EXPECT_LT(base_tilt_deg(), 2.0) << "let go, it stands";
+    }
+  }
+}
+
 // The simulator's ground truth of the centre of mass's velocity (published on sim/cog_truth):
 // Bullet's link velocities agree with the centre of mass's own change over a step, standing and
 // falling (but at the impact's steps, where the contact changes the velocity within the step).
@@ -760,9 +801,8 @@ TEST(WorldTouch, ARenewedTouchIsOneFingerAndALiftEndsIt) {
   EXPECT_FALSE(world.lift_touch(sensor.link, sensor.centre)) << "nothing presses there any more";
   // Another place of the same link is another finger: the two add up where they overlap.
   ASSERT_TRUE(world.touch_sensor(0, force, 0.5));
-  ASSERT_TRUE(world.add_touch(
-      {sensor.link, sensor.centre + 0.002 * sensor.normal.unitOrthogonal(), sensor.normal, force,
-       0.5}));
+  ASSERT_TRUE(world.add_touch({sensor.link, sensor.centre + 0.002 * sensor.normal.unitOrthogonal(),
+                               sensor.normal, force, 0.5}));
   for (int i = 0; i < 150; ++i) world.step();
   EXPECT_GT(read(50), 0.8) << "two fingers 2 mm apart press twice as hard";
 }

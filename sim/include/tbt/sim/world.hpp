@@ -135,6 +135,14 @@ inline constexpr double kMaxTouchDuration = 60.0;  // s
 inline constexpr double kMaxTouchReach = 0.5;      // m: from the link's origin
 inline constexpr double kMaxBaseReach = 100.0;     // m: a reset's base from the world's origin
 
+// World::hold: a steady hand on the trunk, a spring and damper pulling the base back to where it
+// was held (N/m, N s/m; N m/rad, N m s/rad). A 10 N push then moves the trunk about 3 mm, where
+// free it throws the 2.8 kg robot over; the weight stays on the feet while they stand.
+inline constexpr double kHoldStiffness = 3000.0;
+inline constexpr double kHoldDamping = 120.0;
+inline constexpr double kHoldAngularStiffness = 60.0;
+inline constexpr double kHoldAngularDamping = 3.0;
+
 struct Touch {
   int link = -1;
   Eigen::Vector3d point = Eigen::Vector3d::Zero();    // link frame
@@ -184,6 +192,12 @@ class World {
   // The touch at the centre of sensor `id`'s patch.
   bool touch_sensor(int id, double force, double duration);
 
+  // A steady hand on the trunk, as a person's other hand holds the robot while a finger presses:
+  // from now on the base is pulled back to the pose it has now (kHold*), until hold(false). A
+  // reset keeps the hand, on the pose reset to.
+  void hold(bool on);
+  bool held() const { return held_; }
+
   // One physics step. If the state comes out of it not finite (the physics diverged), the world
   // stops there: diverged() says where and step() does nothing until a reset (what the world
   // reports meanwhile may be NaN: it must not be published).
@@ -218,6 +232,7 @@ class World {
   void update_servo_inertia();
   void update_limits();
   void apply_touches();
+  void apply_hold();
   void update_imu();
   void check_finite();
   void accumulate_contacts();
@@ -236,6 +251,7 @@ class World {
   ImuReading imu_;
   double time_ = 0.0;
   std::uint64_t steps_ = 0;
+  bool held_ = false;
   std::string diverged_;
   std::mt19937_64 rng_;
 };
