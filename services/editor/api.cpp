@@ -261,6 +261,11 @@ void install_api(httplib::Server& server, Editor& editor, const ApiOptions& opti
     answer(res, *e, e->pedal(b->pressed, b->episode));
   });
   server.Post("/api/stand_up", [e](const Req&, Res& res) { answer(res, *e, e->stand_up()); });
+  server.Post("/api/hold", [e](const Req& req, Res& res) {
+    auto b = parse_hold_request(req.body);
+    if (!b) return refuse(res, b.error());
+    answer(res, *e, e->hold(b->held));
+  });
   server.Post("/api/compliant", [e](const Req& req, Res& res) {
     auto b = parse_compliant_request(req.body);
     if (!b) return refuse(res, b.error());

@@ -207,6 +207,13 @@ Result<PedalRequest> parse_pedal_request(std::string_view text) {
   return r;
 }
 
+Result<HoldRequest> parse_hold_request(std::string_view text) {
+  TBT_TRY(value, read_body(text, true, "{\"held\": true | false}"));
+  const Node body(body_document(), value);
+  TBT_TRY(held, body.boolean("held"));
+  return HoldRequest{held};
+}
+
 Result<CompliantRequest> parse_compliant_request(std::string_view text) {
   TBT_TRY(value, read_body(text, true, "{\"joints\": [names]}"));
   const Node body(body_document(), value);

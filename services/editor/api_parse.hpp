@@ -83,6 +83,10 @@ struct CompliantRequest {
 };
 // POST /api/touch: {"sensor" (>= 0, never truncated: 4294967376 is not sensor 80), "force",
 // "duration"? (0.3 s)}.
+// POST /api/hold: {"held": true | false}.
+struct HoldRequest {
+  bool held = false;
+};
 struct TouchRequest {
   int sensor = 0;
   double force = 0.0;
@@ -104,6 +108,7 @@ Result<JointsRequest> parse_joints_request(std::string_view body);
 Result<PedalRequest> parse_pedal_request(std::string_view body);
 Result<CompliantRequest> parse_compliant_request(std::string_view body);
 Result<TouchRequest> parse_touch_request(std::string_view body);
+Result<HoldRequest> parse_hold_request(std::string_view body);
 // PUT /api/motion: a whole motion file (common/motion/README.md), named "request body" in errors.
 Result<motion::Motion> parse_motion_request(std::string_view body);
 

@@ -274,6 +274,7 @@ json Editor::health_locked(Clock::time_point now) const {
           {"interpreter_ready", interpreter && interpreter_skin_ == "ready"},
           {"simulator", simulator},
           {"fallen", simulator && robot_fallen_},
+          {"held", simulator && robot_held_},
           {"robot_error", robot_error_},
           {"robot_source", robot_source_},
           // Below real time, the interpreter's release hold, playback and stamps stretch in wall
@@ -1084,6 +1085,24 @@ Result<void> Editor::stand_up() {
   return {};
 }
 
+Result<void> Editor::hold(bool held) {
+  if (!control_writer_->wait_for_matched(1, std::chrono::seconds(2))) {
+    return make_error(ErrorCode::kFailedPrecondition,
+                      "no simulator subscribes to rt/tbt/sim/control: hold the robot by hand");
+  }
+  tmsg::SimControl_ c;
+  c.header().stamp(dds::stamp_now());
+  c.command(held ? tbt_msgs::msg::SIM_HOLD : tbt_msgs::msg::SIM_RELEASE);
+  if (!control_writer_->write(c) ||
+      control_writer_->raw()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(2, 0)) !=
+          eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+    return make_error(ErrorCode::kDeadlineExceeded,
+                      held ? "the simulator did not acknowledge the hold"
+                           : "the simulator did not acknowledge the release");
+  }
+  return {};
+}
+
 void Editor::on_diagnostics(const tmsg::Diagnostics_& d, const dds::ParticipantKey& from) {
   std::lock_guard<std::mutex> l(mutex_);
   const auto now = Clock::now();
@@ -1116,6 +1135,7 @@ void Editor::on_diagnostics(const tmsg::Diagnostics_& d, const dds::ParticipantK
     double rtf = std::numeric_limits<double>::quiet_NaN();
     for (const auto& kv : d.values()) {
       if (kv.key() == "fallen") robot_fallen_ = kv.value() == "yes";
+      if (kv.key() == "held") robot_held_ = kv.value() == "yes";
       if (kv.key() == "mode") running = kv.value() == "running";
       if (kv.key() == "real_time_factor") rtf = parse_real_time_factor(kv.value());
     }

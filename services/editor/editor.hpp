@@ -125,6 +125,10 @@ class Editor {
   // at its standing height, every joint at 0) and then moves it at the soft speed to the posture
   // at the playhead. 409 while teaching or without a simulator, 504 when it does not acknowledge.
   Result<void> stand_up();
+  // A steady hand on the simulated robot's trunk (tbt-sim's SIM_HOLD: the trunk pulled back to
+  // where it is, so a press does not throw it over), or let go (SIM_RELEASE). 409 without a
+  // simulator, 504 when it does not acknowledge; health's "held" says what tbt-sim reports.
+  Result<void> hold(bool held);
 
   // The user's taught examples (from rt/tbt/examples), newest first, deleted ones left out.
   json examples();
@@ -212,6 +216,7 @@ class Editor {
   std::optional<Clock::time_point> interpreter_seen_, simulator_seen_;
   std::optional<dds::ParticipantKey> simulator_key_;  // the simulator that last spoke
   bool robot_fallen_ = false;  // tbt-sim's diagnostics say fallen (trunk tilted past 45 deg)
+  bool robot_held_ = false;    // tbt-sim's diagnostics say held (a steady hand on the trunk)
   std::string robot_error_;    // the robot's diagnostics at the error level (its message)
   // tbt-sim's real-time factor while it runs free (not paused or stepped); NaN: unknown.
   double simulator_rtf_ = std::numeric_limits<double>::quiet_NaN();

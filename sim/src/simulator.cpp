@@ -106,6 +106,7 @@ Result<void> Simulator::start() {
   diagnostics_->set_value("motors", std::to_string(d.motor_count()));
   diagnostics_->set_value("sensors", std::to_string(d.sensor_count()));
   diagnostics_->set_value("role", board_ ? "board" : "bus");
+  diagnostics_->set_value("held", "no");
   if (board_) diagnostics_->set_value("board_transport", board_->transport_text());
   return {};
 }
@@ -397,6 +398,17 @@ void Simulator::apply_control(const tmsg::SimControl_& c) {
       world_.reset({}, base);
       interpolator_.reset();  // the reset posture holds until the next command
       publish_all();
+      break;
+    }
+    case tbt_msgs::msg::SIM_HOLD:
+    case tbt_msgs::msg::SIM_RELEASE: {
+      const bool hold = c.command() == tbt_msgs::msg::SIM_HOLD;
+      world_.hold(hold);
+      diagnostics_->set_value("held", hold ? "yes" : "no");
+      if (!options_.quiet) {
+        std::fprintf(stderr, "tbt-sim: %s\n",
+                     hold ? "holding the trunk (a steady hand)" : "trunk let go");
+      }
       break;
     }
     default:

@@ -1,8 +1,8 @@
 // tbt-editor with tbt-sim, as processes, driven through the editor's control API exactly as the
 // page or a script drives it.
 #include <arpa/inet.h>
-#include <signal.h>
 #include <netinet/in.h>
+#include <signal.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -124,8 +124,8 @@ TEST_F(EditorProcess, PlaybackStaysOnTheClockAcrossAStall) {
   ASSERT_EQ(put.status, 200) << put.text;
   ASSERT_EQ(api_->post("/api/seek", {{"time", 0.0}}).status, 200);
   // At the first posture already (a soft start would begin later than the first command).
-  ASSERT_TRUE(client_->joint_probe().wait([](const auto& j) { return std::abs(j.position()[0]) < 0.01; },
-                                          std::chrono::seconds(10)));
+  ASSERT_TRUE(client_->joint_probe().wait(
+      [](const auto& j) { return std::abs(j.position()[0]) < 0.01; }, std::chrono::seconds(10)));
   tbt::testing::TopicProbe<std::remove_cvref_t<decltype(tbt::topics::kJointCommand)>> commands(
       client_->participant(), tbt::topics::kJointCommand);
   commands.keep_all(true);
@@ -503,6 +503,42 @@ TEST_F(EditorProcess, AFallenRobotIsInTheHealth) {
       << "standing again, the robot is not fallen: " << state()["health"].dump();
 }
 
+// POST /api/hold puts a steady hand on the simulated robot's trunk (tbt-sim's SIM_HOLD) and the
+// health says so; held, a push that throws the free robot over (15 N on the upper back for
+// 0.4 s) leaves it standing; {"held": false} lets go. A body that is not {"held": bool} is
+// refused, saying what it wants.
+TEST_F(EditorProcess, HoldingTheRobotKeepsItStandingThroughAPush) {
+  ASSERT_TRUE(api_->wait_state([](const json& s) { return s["health"]["simulator"] == true; }));
+  EXPECT_EQ(state()["health"]["held"], false);
+  auto bad = api_->post("/api/hold", {{"held", "yes"}});
+  EXPECT_EQ(bad.status, 400) << bad.text;
+  EXPECT_NE(bad.text.find("held"), std::string::npos) << bad.text;
+  auto on = api_->post("/api/hold", {{"held", true}});
+  ASSERT_EQ(on.status, 200) << on.text;
+  ASSERT_TRUE(api_->wait_state([](const json& s) { return s["health"]["held"] == true; },
+                               std::chrono::seconds(10)))
+      << "the health does not say the robot is held: " << state()["health"].dump();
+  const int back = *tbt::robot::Description::shipped().sensor_index("s43.upBack");
+  auto push = api_->post("/api/touch", {{"sensor", back}, {"force", 15.0}, {"duration", 0.4}});
+  ASSERT_EQ(push.status, 200) << push.text;
+  // Two seconds of the simulator's time after the push, the trunk's tilt from its IMU.
+  const double from = client_->state_time();
+  EXPECT_TRUE(client_->joint_probe().wait(
+      [&](const auto& j) {
+        return j.header().stamp().sec() + 1e-9 * j.header().stamp().nanosec() > from + 2.0;
+      },
+      std::chrono::seconds(20)));
+  const auto q = client_->imu().orientation();  // the trunk's z axis from the world's
+  const double tilt = std::acos(std::clamp(1.0 - 2.0 * (q.x() * q.x() + q.y() * q.y()), -1.0, 1.0));
+  EXPECT_LT(tilt * 180.0 / M_PI, 5.0) << "held, the push threw the robot over";
+  EXPECT_EQ(state()["health"]["fallen"], false);
+  auto off = api_->post("/api/hold", {{"held", false}});
+  ASSERT_EQ(off.status, 200) << off.text;
+  EXPECT_TRUE(api_->wait_state([](const json& s) { return s["health"]["held"] == false; },
+                               std::chrono::seconds(10)))
+      << "the health still says held: " << state()["health"].dump();
+}
+
 // The base pose on the event stream follows the robot (from its IMU, the lowest collision-box
 // corner on the floor), and POST /api/stand_up puts a fallen simulated robot back on its feet:
 // the simulator's reset (upright, joints at 0), then the posture at the playhead.
@@ -514,9 +550,11 @@ TEST_F(EditorProcess, ASimulatorBehindRealTimeIsInTheHealth) {
   ASSERT_TRUE(api_->wait_state([](const json& s) { return s["health"]["simulator"] == false; },
                                std::chrono::seconds(10)))
       << "the stopped simulator is still in the health";
-  EXPECT_TRUE(state()["health"]["simulator_real_time_factor"].is_null()) << "no simulator, no factor";
-  sim_ = std::make_unique<Process>(TBT_SIM_EXE, std::vector<std::string>{"--physics-rate", "10000", "--iterations", "1000"},
-                                   tbt::testing::log_path("editor_sim_slow_" + name_));
+  EXPECT_TRUE(state()["health"]["simulator_real_time_factor"].is_null())
+      << "no simulator, no factor";
+  sim_ = std::make_unique<Process>(
+      TBT_SIM_EXE, std::vector<std::string>{"--physics-rate", "10000", "--iterations", "1000"},
+      tbt::testing::log_path("editor_sim_slow_" + name_));
   ASSERT_TRUE(api_->wait_state(
       [](const json& s) {
         const json& f = s["health"]["simulator_real_time_factor"];

@@ -449,7 +449,7 @@ void make_control(Rng& r, const Bus&, Storage& st, tbt_msgs_msg_dds__SimControl_
   stamp(c.header, st);
   switch (r.pick(4)) {
     case 0:
-      c.command = static_cast<std::uint8_t>(4 + r.pick(250));
+      c.command = static_cast<std::uint8_t>(6 + r.pick(250));  // past SIM_RELEASE
       break;
     case 1:
       c.command = tbt_msgs_msg_SIM_RESET;

@@ -417,6 +417,56 @@ TEST_F(SimProcess, LyingDownChangesTheImuOrientation) {
   EXPECT_NE(fallen->message().find("fallen"), std::string::npos) << fallen->message();
 }
 
+// sim/control HOLD: a steady hand on the trunk, said on the diagnostics; held, the push that
+// throws the free robot over (15 N on the upper back for 0.4 s) leaves it standing; RELEASE lets
+// go, and the same push throws it over again. A reset keeps the hand.
+TEST_F(SimProcess, HeldATrunkStandsAPushThatThrowsItOverLetGo) {
+  tbt::testing::DiagnosticsProbe diagnostics(client_->participant(), tbt::topics::kDiagnostics);
+  ASSERT_TRUE(diagnostics.reader().wait_for_matched(1, std::chrono::seconds(10)));
+  auto says = [&](const std::string& key, const std::string& value) {
+    return diagnostics
+        .wait(
+            [&](const tbt_msgs::msg::dds_::Diagnostics_& d) {
+              return d.process() == "tbt-sim" &&
+                     tbt::testing::diagnostics_value(d, key).value_or("") == value;
+            },
+            std::chrono::seconds(5))
+        .has_value();
+  };
+  auto control = [&](std::uint8_t command) {
+    tbt_msgs::msg::dds_::SimControl_ c;
+    c.command(command);
+    return client_->send_control(c);
+  };
+  const int back = *robot_->sensor_index("s43.upBack");
+  auto pushed_tilt = [&] {
+    EXPECT_TRUE(client_->step(300));
+    EXPECT_TRUE(client_->touch_sensor(back, 15.0, 0.4));
+    double worst = 0.0;
+    for (int i = 0; i < 30; ++i) {
+      EXPECT_TRUE(client_->step(100));
+      worst = std::max(worst, tilt_deg(client_->imu()));
+    }
+    return worst;
+  };
+  ASSERT_TRUE(client_->step(100));
+  EXPECT_TRUE(says("held", "no")) << "tbt-sim does not say it is not held";
+  ASSERT_TRUE(control(tbt_msgs::msg::SIM_HOLD));
+  ASSERT_TRUE(client_->step(100));
+  EXPECT_TRUE(says("held", "yes")) << "tbt-sim does not say it holds the trunk";
+  ASSERT_TRUE(client_->reset());  // the hand stays, on the pose reset to
+  const double held = pushed_tilt();
+  EXPECT_LT(held, 5.0) << "held, the push threw it over";
+  EXPECT_TRUE(says("fallen", "no"));
+  ASSERT_TRUE(control(tbt_msgs::msg::SIM_RELEASE));
+  ASSERT_TRUE(client_->step(100));
+  EXPECT_TRUE(says("held", "no")) << "tbt-sim does not say it let go";
+  ASSERT_TRUE(client_->reset());
+  const double free = pushed_tilt();
+  EXPECT_GT(free, 45.0) << "let go, the push did not throw it over: the test's push is too weak";
+  std::printf("[sim] 15 N on the upper back for 0.4 s: held %.1f deg, free %.1f deg\n", held, free);
+}
+
 // The tactile frame is indexed by sensor id: standing, both soles read and the head does not.
 TEST_F(SimProcess, StandingTheSolesReadOnTheirSensorIdsAndTheHeadDoesNot) {
   ASSERT_TRUE(client_->step(1000));

@@ -422,6 +422,13 @@ async function run() {
     'the press slider set to 50 %');
   check(await page.evaluate(() => localStorage.getItem('tbt.pressForce')) === '0.5',
     'the press strength is kept for the next load');
+  // "hold the robot": a steady hand on the simulated trunk, as the simulator reports it.
+  check(!(await page.locator('[data-testid="hold"]').isChecked()), 'the robot is not held at first');
+  await page.locator('[data-testid="hold"]').check();
+  await onPage('the editor\'s health says the robot is held', () => window.tbt.state().health.held === true);
+  check(await page.locator('[data-testid="hold"]').isChecked(), 'the hold box stays checked');
+  await page.locator('[data-testid="hold"]').uncheck();
+  await onPage('the editor\'s health says the robot is let go', () => window.tbt.state().health.held === false);
   const touchesBefore = (await pageState()).touches;
   // The finger presses while the pointer is down: the skin reads it, live, before the release.
   const down = await pointerDownOn(head);

@@ -269,6 +269,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
             check(again && again->joints == r.joints, "a compliant request round-trips");
           });
 
+  verdict("hold", parse_hold_request(text), has("held") && at("held").is_boolean(), size,
+          [&](const HoldRequest& r) {
+            auto again = parse_hold_request(text_of({{"held", r.held}}));
+            check(again && again->held == r.held, "a hold request round-trips");
+          });
+
   bool sensor = false;
   if (has("sensor") && at("sensor").is_number_integer()) {
     const Json& s = at("sensor");

@@ -69,6 +69,17 @@ async function act(path, body) {
   }
 }
 
+// The hold box shows what the simulator reports (its diagnostics, through the editor's health),
+// except while a change the user asked for is on its way.
+let holdAsked = null;
+function showHeld(health) {
+  if (!health) return;
+  const box = $('hold');
+  box.disabled = !health.simulator;
+  if (holdAsked === null) box.checked = Boolean(health.held);
+  else if (Boolean(health.held) === holdAsked) holdAsked = null;
+}
+
 let motionRequests = 0;
 let pendingSelect = null;   // keyframe times to select once the motion shown has them
 async function refreshMotion() {
@@ -166,6 +177,7 @@ function onState(s) {
   $('play').disabled = s.keyframes === 0 || s.mode === 'teach';
   $('stand-up').disabled = s.mode === 'teach';
   $('stand-up').classList.toggle('urgent', Boolean(s.health && s.health.fallen));
+  showHeld(s.health);
   // Loop and speed follow the editor when it changes them, and keep the user's choice otherwise
   // (the API takes them with play only).
   if (s.loop !== shown.loop) { $('loop').checked = s.loop; shown.loop = s.loop; }
@@ -682,6 +694,17 @@ function setupControls() {
     if (await act('/api/stand_up')) message('standing the robot up: reset upright, then to the posture at the playhead');
   };
   $('redo').onclick = () => act('/api/redo');
+  $('hold').onchange = async () => {
+    const held = $('hold').checked;
+    holdAsked = held;
+    if (await act('/api/hold', { held })) {
+      message(held ? 'holding the robot: a steady hand on its trunk, a press does not throw it over'
+        : 'the robot let go: it stands on its own again');
+    } else {
+      holdAsked = null;
+      $('hold').checked = !held;
+    }
+  };
   $('kf-add').onclick = async () => {
     if (timeline.insertAt !== null) return addKeyframeAt(timeline.insertAt);
     const r = await act('/api/keyframes');
@@ -869,7 +892,7 @@ async function main() {
     example: onExample,
     taught: (t) => message(`taught: example #${t.example} (episode ${t.episode})`),
     teach_failed: (t) => message(`not taught (episode ${t.episode}): ${t.reason}`, true),
-    health: (h) => banner.setHealth(h),
+    health: (h) => { banner.setHealth(h); showHeld(h); },
   }, (ok) => banner.setConnected(ok));
   // The page is usable from here; three.js loads after this frame is drawn.
   await new Promise((r) => requestAnimationFrame(() => setTimeout(r, 0)));
