@@ -1849,21 +1849,12 @@ void World::hold(bool on) {
   auto& im = *impl_;
   held_ = on;
   if (!on) return;
-  btTransform t = im.body->getBaseWorldTransform();
-  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
-  const btQuaternion r = t.getRotation();
-  pose.linear() = Eigen::Quaterniond(r.w(), r.x(), r.y(), r.z()).normalized().toRotationMatrix();
-  pose.translation() = Eigen::Vector3d(t.getOrigin().x(), t.getOrigin().y(), t.getOrigin().z());
-  im.hold_pose = im.hold_previous = pose;
+  im.hold_pose = im.hold_previous = to_eigen(im.body->getBaseWorldTransform());
 }
 
 void World::apply_hold() {
   auto& im = *impl_;
-  const btTransform t = im.body->getBaseWorldTransform();
-  const btQuaternion r = t.getRotation();
-  Eigen::Isometry3d now = Eigen::Isometry3d::Identity();
-  now.linear() = Eigen::Quaterniond(r.w(), r.x(), r.y(), r.z()).normalized().toRotationMatrix();
-  now.translation() = Eigen::Vector3d(t.getOrigin().x(), t.getOrigin().y(), t.getOrigin().z());
+  const Eigen::Isometry3d now = to_eigen(im.body->getBaseWorldTransform());
   const double dt = options_.step;
   const Eigen::Vector3d velocity = (now.translation() - im.hold_previous.translation()) / dt;
   const Eigen::AngleAxisd turned(now.linear() * im.hold_previous.linear().transpose());
