@@ -83,15 +83,17 @@ Result<void> Simulator::start() {
     if (auto r = start_topics(); !r) return r;
   }
   auto touch = participant_.make_reader(topics::kSimTouch,
-                                        [this](const tmsg::TouchStimulus_& t, const auto&) {
+                                        [this](const tmsg::TouchStimulus_& t, const auto& info) {
                                           std::lock_guard<std::mutex> l(inbox_.mutex);
-                                          inbox_.touches.push_back(t);
+                                          inbox_.touches.emplace_back(
+                                              info.source_timestamp.to_ns(), t);
                                           inbox_.notify();
                                         });
   auto control = participant_.make_reader(topics::kSimControl,
-                                          [this](const tmsg::SimControl_& c, const auto&) {
+                                          [this](const tmsg::SimControl_& c, const auto& info) {
                                             std::lock_guard<std::mutex> l(inbox_.mutex);
-                                            inbox_.controls.push_back(c);
+                                            inbox_.controls.emplace_back(
+                                                info.source_timestamp.to_ns(), c);
                                             inbox_.notify();
                                           });
   if (!touch) return std::unexpected(touch.error());
@@ -238,8 +240,9 @@ void Simulator::wait_board(std::chrono::milliseconds timeout) {
 
 void Simulator::drain_inbox() {
   std::optional<tmsg::JointCommand_> command;
-  std::vector<tmsg::TouchStimulus_> touches;
-  std::deque<tmsg::SimControl_> controls;
+  std::int64_t command_at = 0;
+  std::vector<std::pair<std::int64_t, tmsg::TouchStimulus_>> touches;
+  std::deque<std::pair<std::int64_t, tmsg::SimControl_>> controls;
   {
     std::lock_guard<std::mutex> l(inbox_.mutex);
     controls.swap(inbox_.controls);
@@ -254,6 +257,7 @@ void Simulator::drain_inbox() {
   {
     std::lock_guard<std::mutex> l(inbox_.mutex);
     command.swap(inbox_.command);
+    command_at = inbox_.command_stamp_ns;
     touches.swap(inbox_.touches);
   }
   if (board_ != nullptr) {
@@ -265,9 +269,24 @@ void Simulator::drain_inbox() {
     board_->tick(now);
     if (board_->take_changed()) report(true);
   }
-  if (command) apply_command(*command);
-  for (const auto& t : touches) apply_touch(t);
-  for (const auto& c : controls) apply_control(c);
+  // In the order they were written: a client's "reset (acknowledged), then command" must not
+  // have its command undone by the reset when both wait here (the acknowledgement comes before
+  // this loop takes them). Equal times keep the command, then the touches, then the controls.
+  std::size_t t = 0, k = 0;
+  bool commanded = !command;
+  while (!commanded || t < touches.size() || k < controls.size()) {
+    const std::int64_t next_control =
+        k < controls.size() ? controls[k].first : std::numeric_limits<std::int64_t>::max();
+    if (!commanded && command_at <= next_control &&
+        (t >= touches.size() || command_at <= touches[t].first)) {
+      apply_command(*command);
+      commanded = true;
+    } else if (t < touches.size() && touches[t].first <= next_control) {
+      apply_touch(touches[t++].second);
+    } else {
+      apply_control(controls[k++].second);
+    }
+  }
 }
 
 void Simulator::reject(const std::string& what) {

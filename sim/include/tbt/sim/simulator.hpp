@@ -68,8 +68,10 @@ class Simulator {
     // The source time of the newest command handed over: the listener and take_pending() can
     // deliver at once, and an older command must not replace a newer one.
     std::int64_t command_stamp_ns = std::numeric_limits<std::int64_t>::min();
-    std::vector<tbt_msgs::msg::dds_::TouchStimulus_> touches;
-    std::deque<tbt_msgs::msg::dds_::SimControl_> controls;
+    // Each with its source time: applied in the order they were written, across the topics (a
+    // reset and the command written after it can both be waiting when the loop wakes).
+    std::vector<std::pair<std::int64_t, tbt_msgs::msg::dds_::TouchStimulus_>> touches;
+    std::deque<std::pair<std::int64_t, tbt_msgs::msg::dds_::SimControl_>> controls;
     int wake_fd = -1;  // board mode: an eventfd, so a paused loop can poll it with the transport
     void notify();
   };
