@@ -82,20 +82,18 @@ Result<void> Simulator::start() {
   if (board_ == nullptr) {
     if (auto r = start_topics(); !r) return r;
   }
-  auto touch = participant_.make_reader(topics::kSimTouch,
-                                        [this](const tmsg::TouchStimulus_& t, const auto& info) {
-                                          std::lock_guard<std::mutex> l(inbox_.mutex);
-                                          inbox_.touches.emplace_back(
-                                              info.source_timestamp.to_ns(), t);
-                                          inbox_.notify();
-                                        });
-  auto control = participant_.make_reader(topics::kSimControl,
-                                          [this](const tmsg::SimControl_& c, const auto& info) {
-                                            std::lock_guard<std::mutex> l(inbox_.mutex);
-                                            inbox_.controls.emplace_back(
-                                                info.source_timestamp.to_ns(), c);
-                                            inbox_.notify();
-                                          });
+  auto touch = participant_.make_reader(
+      topics::kSimTouch, [this](const tmsg::TouchStimulus_& t, const auto& info) {
+        std::lock_guard<std::mutex> l(inbox_.mutex);
+        inbox_.touches.emplace_back(info.source_timestamp.to_ns(), t);
+        inbox_.notify();
+      });
+  auto control = participant_.make_reader(
+      topics::kSimControl, [this](const tmsg::SimControl_& c, const auto& info) {
+        std::lock_guard<std::mutex> l(inbox_.mutex);
+        inbox_.controls.emplace_back(info.source_timestamp.to_ns(), c);
+        inbox_.notify();
+      });
   if (!touch) return std::unexpected(touch.error());
   if (!control) return std::unexpected(control.error());
   touch_reader_ = std::move(*touch);
