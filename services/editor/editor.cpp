@@ -1065,20 +1065,11 @@ Result<void> Editor::stand_up() {
     std::lock_guard<std::mutex> l(mutex_);
     if (auto r = session_.begin_stand_up(); !r) return r;
   }
-  // Only the simulator can be reset; a real robot is stood up by hand.
-  if (!control_writer_->wait_for_matched(1, std::chrono::seconds(2))) {
-    return make_error(ErrorCode::kFailedPrecondition,
-                      "no simulator subscribes to rt/tbt/sim/control: stand the robot up by hand");
-  }
-  tmsg::SimControl_ c;  // base pose all zero: tbt-sim's upright standing pose
-  c.header().stamp(dds::stamp_now());
-  c.command(tbt_msgs::msg::SIM_RESET);
-  // The reset must be applied before the posture is sent, or it would undo the posture: wait
-  // for the simulator's acknowledgement (reliable), bounded.
-  if (!control_writer_->write(c) ||
-      control_writer_->raw()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(2, 0)) !=
-          eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
-    return make_error(ErrorCode::kDeadlineExceeded, "the simulator did not acknowledge the reset");
+  // Only the simulator can be reset; a real robot is stood up by hand. The reset must be applied
+  // before the posture is sent, or it would undo the posture: acknowledged first.
+  if (auto r = control_simulator(tbt_msgs::msg::SIM_RESET, "reset", "stand the robot up by hand");
+      !r) {
+    return r;
   }
   std::lock_guard<std::mutex> l(mutex_);
   session_.robot_was_reset();
@@ -1086,19 +1077,25 @@ Result<void> Editor::stand_up() {
 }
 
 Result<void> Editor::hold(bool held) {
+  return held ? control_simulator(tbt_msgs::msg::SIM_HOLD, "hold", "hold the robot by hand")
+              : control_simulator(tbt_msgs::msg::SIM_RELEASE, "release", "let go of it by hand");
+}
+
+Result<void> Editor::control_simulator(std::uint8_t command, const char* what,
+                                       const char* otherwise) {
   if (!control_writer_->wait_for_matched(1, std::chrono::seconds(2))) {
     return make_error(ErrorCode::kFailedPrecondition,
-                      "no simulator subscribes to rt/tbt/sim/control: hold the robot by hand");
+                      std::string("no simulator subscribes to rt/tbt/sim/control: ") + otherwise);
   }
-  tmsg::SimControl_ c;
+  tmsg::SimControl_ c;  // a reset's base pose all zero: tbt-sim's upright standing pose
   c.header().stamp(dds::stamp_now());
-  c.command(held ? tbt_msgs::msg::SIM_HOLD : tbt_msgs::msg::SIM_RELEASE);
+  c.command(command);
+  // Reliable: the simulator's acknowledgement, bounded.
   if (!control_writer_->write(c) ||
       control_writer_->raw()->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(2, 0)) !=
           eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
     return make_error(ErrorCode::kDeadlineExceeded,
-                      held ? "the simulator did not acknowledge the hold"
-                           : "the simulator did not acknowledge the release");
+                      std::string("the simulator did not acknowledge the ") + what);
   }
   return {};
 }

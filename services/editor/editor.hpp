@@ -258,6 +258,9 @@ class Editor {
   WriterOf<decltype(topics::kSimTouch)> touch_writer_;
   WriterOf<decltype(topics::kExampleEdit)> edit_writer_;
   WriterOf<decltype(topics::kSimControl)> control_writer_;
+  // Writes `command` to the simulator and waits (bounded) for its acknowledgement; 409 with no
+  // simulator ("... : <otherwise>"), 504 when the `what` is not acknowledged.
+  Result<void> control_simulator(std::uint8_t command, const char* what, const char* otherwise);
   ReaderOf<decltype(topics::kInterpretation)> interpretation_reader_;
   ReaderOf<decltype(topics::kPedal)> pedal_reader_;
   ReaderOf<decltype(topics::kExamples)> example_reader_;

@@ -89,27 +89,18 @@ class CogProcess : public ::testing::Test {
 
   // Steps the sim, then waits until the estimate of the last truth's stamp is in (the
   // interpreter runs on its own).
-  bool step(std::uint32_t steps) {
+  bool step(std::uint32_t steps, std::chrono::milliseconds wait = std::chrono::seconds(10)) {
     if (!client_->step(steps)) return false;
     const auto last = truths_->latest();
     if (!last) return false;
     const std::int64_t at = stamp_ns(*last);
-    return estimates_
-        ->wait([at](const tmsg::CogState_& e) { return stamp_ns(e) >= at; },
-               std::chrono::seconds(10))
+    return estimates_->wait([at](const tmsg::CogState_& e) { return stamp_ns(e) >= at; }, wait)
         .has_value();
   }
 
   bool step_until_followed() {
     for (int i = 0; i < 40; ++i) {
-      if (!client_->step(25)) return false;
-      const auto last = truths_->latest();
-      if (!last) continue;
-      const std::int64_t at = stamp_ns(*last);
-      if (estimates_->wait([at](const tmsg::CogState_& e) { return stamp_ns(e) >= at; },
-                           std::chrono::milliseconds(500))) {
-        return true;
-      }
+      if (step(25, std::chrono::milliseconds(500))) return true;
     }
     return false;
   }
