@@ -50,11 +50,12 @@ std::string pm(const Stat& s, int digits, double scale = 1.0) {
 Result<Config> make_config(const std::string& kernel, bool residual, double gamma, bool symmetry,
                            bool balance, double context_floor, bool decompose, bool pattern_scales,
                            bool derive_parts, bool cog_velocity, bool refresh_parts,
-                           bool split_parts, bool share_parts, bool near_patches, bool undamped) {
+                           bool split_parts, bool share_parts, bool near_patches, bool undamped,
+                           bool majority) {
   if (kernel == "protocol") {
     if (residual || gamma >= 0.0 || symmetry || balance || decompose || pattern_scales ||
         derive_parts || cog_velocity || refresh_parts || split_parts || share_parts ||
-        near_patches || undamped) {
+        near_patches || undamped || majority) {
       return make_error("the protocol reader takes no refinements");
     }
     Config c;
@@ -94,6 +95,10 @@ Result<Config> make_config(const std::string& kernel, bool residual, double gamm
     return make_error("undamped superposition needs the averaging kernel (tbt-avg)");
   }
   c.options.damp_unexplained = !undamped;
+  if (majority && *k != interp::Kernel::kTbtAverage) {
+    return make_error("the majority meaning needs the averaging kernel (tbt-avg)");
+  }
+  c.options.majority_meaning = majority;
   c.options.cog_velocity = cog_velocity;
   c.name = kernel;
   if (residual) c.name += "+residual";
@@ -108,6 +113,7 @@ Result<Config> make_config(const std::string& kernel, bool residual, double gamm
   if (share_parts) c.name += "+share";
   if (near_patches) c.name += "+near";
   if (undamped) c.name += "+undamped";
+  if (majority) c.name += "+majority";
   if (context_floor <= 0.0) {
     c.name += "+nofloor";
   } else if (context_floor != interp::kDefaultContextFloor) {
@@ -123,7 +129,8 @@ Config recommended_config() {
       *make_config(interp::kernel_name(o.kernel), o.residual, o.projection_gamma, o.symmetry,
                    o.balance, o.context_floor, o.decompose, o.pattern_scales, o.derive_parts,
                    o.cog_velocity, o.refresh_parts, o.split_parts, o.share_parts, o.near_patches,
-                   o.kernel == interp::Kernel::kTbtAverage && !o.damp_unexplained);
+                   o.kernel == interp::Kernel::kTbtAverage && !o.damp_unexplained,
+                   o.kernel == interp::Kernel::kTbtAverage && o.majority_meaning);
   c.options = o;  // every field, not only those the name spells
   return c;
 }
@@ -172,6 +179,8 @@ std::vector<Config> standard_configs(double gamma, double context_floor) {
                              true, false, false, true, true, true));
   out.push_back(*make_config("tbt-avg", false, -1.0, false, false, context_floor, false, false,
                              true, false, false, true, true, true, true));
+  out.push_back(*make_config("tbt-avg", false, -1.0, false, false, context_floor, false, false,
+                             true, false, false, true, true, true, true, true));
   out.push_back(*make_config("protocol", false, -1.0, false, false));
   return out;
 }

@@ -29,7 +29,7 @@ constexpr const char* kUsage =
     "  tbt-teach --teacher FILE [--robot DIR] [--kernel tbt-avg|tbt-norm|tbt|naive|knn|protocol]\n"
     "            [--knn-k K] [--residual] [--decompose] [--pattern-scales] [--derive-parts]\n"
     "            [--refresh-parts] [--split-parts] [--share-parts] [--near-patches]\n"
-    "            [--damp-unexplained]\n"
+    "            [--damp-unexplained] [--no-majority-meaning]\n"
     "            [--gamma G] [--symmetry] [--balance] [--cog-velocity]\n"
     "            [--max-change RAD]\n"
     "            [--context-floor RAD] [--intensity peak|integral] [--seed N] [--out CSV]\n"
@@ -277,6 +277,8 @@ int main(int argc, char** argv) {
                         "no-near-patches",
                         "damp-unexplained",
                         "no-damp-unexplained",
+                        "majority-meaning",
+                        "no-majority-meaning",
                         "symmetry",
                         "balance",
                         "cog-velocity",
@@ -352,7 +354,12 @@ int main(int argc, char** argv) {
       kernel == "tbt-avg" &&
           ((!recommended.damp_unexplained && kernel == interp::kernel_name(recommended.kernel)) ||
            args.flag("no-damp-unexplained")) &&
-          !args.flag("damp-unexplained"));
+          !args.flag("damp-unexplained"),
+      // So does the majority meaning.
+      kernel == "tbt-avg" &&
+          ((recommended.majority_meaning && kernel == interp::kernel_name(recommended.kernel)) ||
+           args.flag("majority-meaning")) &&
+          !args.flag("no-majority-meaning"));
   if (!config) return usage_error(config.error().message);
   config->options.knn_k = static_cast<int>(*knn_k);
   config->options.max_change = *max_change;

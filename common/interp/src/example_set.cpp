@@ -43,6 +43,14 @@ constexpr std::array<double, 4> kWidenings{0.0, 0.25, 1.0, 4.0};
 constexpr std::array<double, 2> kSharpenings{1.0, 0.25};
 constexpr double kFitMargin = 0.9;
 
+// set_majority_meaning: two examples of a pattern agree when their changes are within 37 degrees;
+// the closest this many examples of a pattern vote. Why 0.8 and a closeness squared: the train
+// split of the teachers' population (teach/README.md) over cosines 0, 0.5, 0.8, 0.9, 0.95 and the
+// closeness to the powers 0 (a count), 1, 2, 4, 8: -0.30, -0.80, -0.92, -0.86, -0.82 points of
+// corrections per touch at power 2; -0.72, -0.75, -0.80, -0.82, -0.69 at cosine 0.5.
+constexpr double kAgreeCos = 0.8;
+constexpr std::size_t kMaxVoters = 32;
+
 // x^kAverageSharpness by three squarings (std::pow doubled the dense query's cost).
 double sharpened(double x) {
   static_assert(kAverageSharpness == 8.0);
@@ -168,6 +176,9 @@ ExampleSet::ExampleSet(std::size_t sensors, std::size_t context, std::size_t mot
   bucket_start_.assign(sensors_ + 1, 0);
   query_mask_.assign(words_, 0);
   query_pressed_.reserve(sensors_);
+  vote_norm_.assign(kMaxVoters, 0.0);
+  vote_support_.assign(kMaxVoters, 0.0);
+  vote_closeness_.assign(kMaxVoters, 0.0);
 }
 
 std::size_t ExampleSet::sensors() const {
@@ -259,6 +270,7 @@ Result<void> ExampleSet::add(const Example& example) {
     passing_.resize(grown);
     passing_weight_.resize(grown);
     passing_distance_.resize(grown);
+    vote_order_.resize(grown);
   }
   b.ids.push_back(example.id);
   const std::size_t mask_at = b.masks.size();
@@ -291,6 +303,7 @@ Result<void> ExampleSet::add(const Example& example) {
       pattern_kappa_.resize(2 * (patterns + 1));
       pattern_maximal_.resize(2 * (patterns + 1));
       pattern_nearest_.resize(2 * (patterns + 1));
+      vote_start_.resize(2 * (patterns + 1) + 1);
     }
     ++total_patterns_;
     if (passing_patterns_.size() < total_patterns_ * words_) {
@@ -636,6 +649,80 @@ void ExampleSet::accumulate(const Bucket& b, std::size_t i, double weight, Predi
   for (std::size_t j = 0; j < motors_; ++j) o[j] += weight * m[j];
 }
 
+void ExampleSet::outvote(const Bucket& b, std::size_t count) const {
+  // Group the passing examples by pattern (a counting sort: no allocation, linear).
+  const std::size_t patterns = b.pattern_masks.size() / words_;
+  if (count < 2) return;  // (an empty bucket sized nothing)
+  std::fill_n(vote_start_.begin(), patterns + 1, 0U);
+  for (std::size_t c = 0; c < count; ++c) {
+    if (passing_weight_[c] > 0.0) ++vote_start_[b.pattern[passing_[c]] + 1];
+  }
+  for (std::size_t p = 0; p < patterns; ++p) vote_start_[p + 1] += vote_start_[p];
+  std::uint32_t* order = vote_order_.data();
+  for (std::size_t c = 0; c < count; ++c) {
+    if (passing_weight_[c] > 0.0) order[vote_start_[b.pattern[passing_[c]]]++] = c;
+  }
+  // vote_start_[p] is now where pattern p's group ends (and p - 1's began).
+  const auto change_of = [&](std::uint32_t c) { return b.change.data() + passing_[c] * motors_; };
+  const auto norm_of = [&](std::uint32_t c) {
+    const double* m = change_of(c);
+    double n2 = 0.0;
+    for (std::size_t j = 0; j < motors_; ++j) n2 += m[j] * m[j];
+    return std::sqrt(n2);
+  };
+  // A change of zero length agrees with every other.
+  const auto agree = [&](std::uint32_t x, double nx, std::uint32_t y, double ny) {
+    if (!(nx > 0.0) || !(ny > 0.0)) return true;
+    const double* a = change_of(x);
+    const double* d = change_of(y);
+    double dot = 0.0;
+    for (std::size_t j = 0; j < motors_; ++j) dot += a[j] * d[j];
+    return dot >= kAgreeCos * nx * ny;
+  };
+  // Closest first, equal closeness by id (never by insertion history).
+  const auto closer = [&](std::uint32_t x, std::uint32_t y) {
+    return passing_distance_[x] != passing_distance_[y]
+               ? passing_distance_[x] > passing_distance_[y]
+               : b.ids[passing_[x]] < b.ids[passing_[y]];
+  };
+  for (std::size_t p = 0, begin = 0; p < patterns; begin = vote_start_[p++]) {
+    const std::size_t n = vote_start_[p] - begin;
+    if (n < 2) continue;
+    std::uint32_t* group = order + begin;
+    const std::size_t voters = std::min(n, kMaxVoters);
+    std::partial_sort(group, group + voters, group + n, closer);
+    // The factor is (nearest / falloff)^8: its fourth root is the closeness squared. Each
+    // example supports itself; agreement is symmetric, so each pair is compared once.
+    for (std::size_t v = 0; v < voters; ++v) {
+      vote_norm_[v] = norm_of(group[v]);
+      vote_closeness_[v] = std::sqrt(std::sqrt(passing_distance_[group[v]]));
+      vote_support_[v] = vote_closeness_[v];
+    }
+    for (std::size_t v = 0; v < voters; ++v) {
+      for (std::size_t u = v + 1; u < voters; ++u) {
+        if (agree(group[v], vote_norm_[v], group[u], vote_norm_[u])) {
+          vote_support_[v] += vote_closeness_[u];
+          vote_support_[u] += vote_closeness_[v];
+        }
+      }
+    }
+    std::size_t best = 0;
+    for (std::size_t v = 1; v < voters; ++v) {
+      if (vote_support_[v] > vote_support_[best]) best = v;
+    }
+    const std::uint32_t winner = group[best];
+    for (std::size_t k = 0; k < n; ++k) {
+      const std::uint32_t c = group[k];
+      const bool tied = k < voters && vote_support_[k] == vote_support_[best];
+      if (tied || agree(c, k < voters ? vote_norm_[k] : norm_of(c), winner, vote_norm_[best])) {
+        continue;
+      }
+      pattern_kappa_[b.pattern[passing_[c]]] -= passing_distance_[c];
+      passing_weight_[c] = 0.0;
+    }
+  }
+}
+
 Result<void> ExampleSet::predict(Kernel kernel, std::span<const float> touch,
                                  std::span<const double> context, Prediction& out, int knn_k,
                                  std::optional<std::uint64_t> exclude) const {
@@ -825,6 +912,7 @@ Result<void> ExampleSet::predict(Kernel kernel, std::span<const float> touch,
                                        : 1.0;
             pattern_kappa_[p] += passing_distance_[c];
           }
+          if (majority_meaning_) outvote(b, count);
         }
         for (std::size_t c = 0; c < count; ++c) {
           if (!(passing_weight_[c] > 0.0)) continue;

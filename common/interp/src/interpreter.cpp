@@ -24,6 +24,7 @@ std::string Options::describe() const {
   if (share_parts) s << " share_parts=1";
   if (near_patches) s << " near_patches=1";
   if (kernel == Kernel::kTbtAverage && !damp_unexplained) s << " undamped=1";
+  if (kernel == Kernel::kTbtAverage && majority_meaning) s << " majority=1";
   return s.str();
 }
 
@@ -85,6 +86,10 @@ Interpreter::Interpreter(const robot::Description& robot, Options options)
   examples_.set_unexplained_damping(options.damp_unexplained);
   derived_.set_unexplained_damping(options.damp_unexplained);
   split_.set_unexplained_damping(options.damp_unexplained);
+  const bool majority = options.majority_meaning && options.kernel == Kernel::kTbtAverage;
+  examples_.set_majority_meaning(majority);
+  derived_.set_majority_meaning(majority);
+  split_.set_majority_meaning(majority);
   scratch_.change.reserve(robot.motor_count());
   if (options.near_patches) {
     near_ = robot::sensors_within(robot, kNearReach);

@@ -101,7 +101,7 @@ TEST(Interpreter, DefaultOptionsAreTheRecommendedConfiguration) {
   EXPECT_EQ(o.describe(),
             "kernel=tbt-avg residual=0 gamma=-1 symmetry=0 max_change=0 clamp=1 balance=0 "
             "context_floor=0.1 cog_velocity=0 decompose=0 derive_parts=1 split_parts=1 "
-            "share_parts=1 near_patches=1 undamped=1");
+            "share_parts=1 near_patches=1 undamped=1 majority=1");
   EXPECT_FALSE(o.decompose);
   EXPECT_FALSE(o.pattern_scales);
   EXPECT_TRUE(o.derive_parts);
@@ -110,6 +110,7 @@ TEST(Interpreter, DefaultOptionsAreTheRecommendedConfiguration) {
   EXPECT_TRUE(o.share_parts);
   EXPECT_TRUE(o.near_patches);
   EXPECT_FALSE(o.damp_unexplained);
+  EXPECT_TRUE(o.majority_meaning);
 }
 
 // A touch made of a taught pattern and an untaught sensor teaches the untaught sensor alone: what
@@ -314,6 +315,52 @@ TEST(Interpreter, SplitPartsShareAWholeTaughtTouchByNearness) {
   }
 }
 
+// A patch taught once with another patch's meaning (a finger on the wrong patch, unnoticed) is
+// outvoted by its own examples near the posture, even where that one was taught nearest; a
+// meaning that changes with the posture keeps both sides, each where it was taught.
+TEST(Interpreter, AMeaningTaughtOnceAgainstTheMajorityIsOutvoted) {
+  const int arm = *robot().sensor_index("s61.lUpArmB");
+  const auto pressed = touch({{arm, 0.5f}});
+  const std::size_t shoulder = *robot().motor_index("m16.lShP");
+  const std::size_t elbow = *robot().motor_index("m18.lElbow");
+  Options o;
+  o.clamp_limits = false;
+  ASSERT_TRUE(o.majority_meaning) << "the default";
+  Interpreter majority(robot(), o);
+  o.majority_meaning = false;
+  Interpreter every(robot(), o);
+  for (Interpreter* in : {&majority, &every}) {
+    std::uint64_t id = 1;
+    for (const double knee : {0.22, 0.25, 0.28}) {
+      ASSERT_TRUE(in->teach(id++, pressed, context(knee), change({{"m16.lShP", -0.3}})));
+    }
+    ASSERT_TRUE(in->teach(id++, pressed, context(0.2), change({{"m18.lElbow", 0.3}})));
+  }
+  Prediction p;
+  ASSERT_TRUE(majority.interpret(pressed, context(0.2), p));
+  EXPECT_NEAR(p.change[shoulder], -0.3, 1e-9);
+  EXPECT_NEAR(p.change[elbow], 0.0, 1e-12) << "the one against the majority is left out";
+  ASSERT_TRUE(every.interpret(pressed, context(0.2), p));
+  EXPECT_GT(p.change[elbow], 0.15) << "every example answering: the nearest one's meaning";
+  EXPECT_GT(p.change[shoulder], -0.15);
+
+  // Squat standing, lean squatting: two examples each, far apart in the knee.
+  const int head = *robot().sensor_index("s80.headTopF");
+  const auto top = touch({{head, 0.5f}});
+  const auto squat = change({{"m07.lKnee", 0.3}, {"m13.rKnee", 0.3}});
+  const auto lean = change({{"m06.lHipP", -0.3}});
+  std::uint64_t id = 10;
+  for (const double knee : {0.0, 0.05})
+    ASSERT_TRUE(majority.teach(id++, top, context(knee), squat));
+  for (const double knee : {1.0, 1.05}) ASSERT_TRUE(majority.teach(id++, top, context(knee), lean));
+  ASSERT_TRUE(majority.interpret(top, context(0.02), p));
+  EXPECT_NEAR(p.change[*robot().motor_index("m07.lKnee")], 0.3, 0.01);
+  EXPECT_NEAR(p.change[*robot().motor_index("m06.lHipP")], 0.0, 0.01);
+  ASSERT_TRUE(majority.interpret(top, context(1.02), p));
+  EXPECT_NEAR(p.change[*robot().motor_index("m06.lHipP")], -0.3, 0.01);
+  EXPECT_NEAR(p.change[*robot().motor_index("m07.lKnee")], 0.0, 0.01);
+}
+
 // An instruction pressed together with a patch nothing taught explains answers whole: the arm's
 // forward swing is the arm's forward swing whatever the heel does. Damped as the design damps, it
 // came out shrunk by the heel's pressure. tbt-norm keeps the design's term either way.
@@ -444,9 +491,9 @@ TEST(Interpreter, SharedPartsLeaveTheCoveredPartsErrorToItsOwnLimb) {
 }
 
 // With the CoG velocity in the context, one touch taught going down (CoG at -0.012 m/s) and
-// coming up (+0.012 m/s: a slow squat) at the same posture means each where it was taught: the velocity's own
-// floor (m/s) lets a slow motion's direction count; under the joints' floor (0.1) the meanings
-// blur toward their mean (0.40 apart against 0.28 here).
+// coming up (+0.012 m/s: a slow squat) at the same posture means each where it was taught: the
+// velocity's own floor (m/s) lets a slow motion's direction count; under the joints' floor (0.1)
+// the meanings blur toward their mean (0.40 apart against 0.28 here).
 TEST(Interpreter, TheCogVelocityTellsATouchGoingDownFromTheSameTouchComingUp) {
   const auto head = touch({{80, 0.5f}});
   const std::size_t knee = *robot().motor_index("m07.lKnee");
@@ -462,9 +509,12 @@ TEST(Interpreter, TheCogVelocityTellsATouchGoingDownFromTheSameTouchComingUp) {
     o.cog_velocity = true;
     o.cog_floor = cog_floor;
     o.clamp_limits = false;
+    // The blur is the average's: the majority meaning takes the nearer of two lone examples that
+    // disagree whole, however little nearer.
+    o.majority_meaning = false;
     Interpreter in(robot(), o);
     EXPECT_EQ(in.context_size(), robot().motor_count() + 5);
-    EXPECT_TRUE(in.teach(1, head, at(-0.012), change({{"m07.lKnee", 0.2}})));  // deeper
+    EXPECT_TRUE(in.teach(1, head, at(-0.012), change({{"m07.lKnee", 0.2}})));   // deeper
     EXPECT_TRUE(in.teach(2, head, at(+0.012), change({{"m07.lKnee", -0.2}})));  // higher
     Prediction down, up;
     EXPECT_TRUE(in.interpret(head, at(-0.012), down));

@@ -16,8 +16,9 @@ constexpr const char* kUsage =
     "         [--data-dir DIR] [--kernel tbt-avg|tbt-norm|tbt|naive|knn] [--knn-k K] [--residual]\n"
     "         [--gamma G] [--symmetry] [--max-change RAD] [--no-clamp] [--balance]\n"
     "         [--context-floor RAD] [--threshold X] [--no-derive-parts] [--no-split-parts]\n"
-    "         [--no-share-parts] [--no-near-patches] [--damp-unexplained] [--pattern-scales]\n"
-    "         [--decompose] [--cog-velocity] [--cog-floor M/S]\n"
+    "         [--no-share-parts] [--no-near-patches] [--damp-unexplained]\n"
+    "         [--no-majority-meaning] [--pattern-scales] [--decompose] [--cog-velocity]\n"
+    "         [--cog-floor M/S]\n"
     "         [--release-threshold X] [--hold S] [--intensity peak|integral] [--live-rate HZ]\n"
     "  --user NAME      user profile: examples live in DATA_DIR/NAME.sqlite (default: default)\n"
     "  --data-dir DIR   default $TBT_DATA_DIR, else $HOME/.local/share/tbt\n"
@@ -40,6 +41,9 @@ constexpr const char* kUsage =
     "  --damp-unexplained tbt-avg: the taught patterns of a touch are shrunk by the pressure no\n"
     "                   taught pattern explains, as the papers' kernel does (default: they answer\n"
     "                   whole)\n"
+    "  --no-majority-meaning tbt-avg: every example of a pattern answers (default: those whose\n"
+    "                   change points away from the meaning best supported near the posture are\n"
+    "                   left out)\n"
     "  --pattern-scales each touch pattern fits its own context scales from its examples\n"
     "  --decompose      store a touch partly covered by taught patterns as its uncovered part\n"
     "  --cog-velocity   the context carries the centre of mass's velocity as estimated from the\n"
@@ -96,6 +100,7 @@ tbt::Result<tbt::interpreter::ServiceOptions> service_options(const tbt::cli::Ar
   if (args.flag("no-share-parts")) in.share_parts = false;
   if (args.flag("no-near-patches")) in.near_patches = false;
   if (args.flag("damp-unexplained")) in.damp_unexplained = true;
+  if (args.flag("no-majority-meaning")) in.majority_meaning = false;
   if (args.flag("pattern-scales")) in.pattern_scales = true;
   if (args.flag("decompose")) in.decompose = true;
   if (args.flag("cog-velocity")) in.cog_velocity = true;
@@ -118,14 +123,14 @@ tbt::Result<tbt::interpreter::ServiceOptions> service_options(const tbt::cli::Ar
 
 int main(int argc, char** argv) {
   const tbt::cli::Program program("tbt-interpreter", kUsage);
-  auto args =
-      program.parse(argc, argv,
-                    {"robot", "user", "data-dir", "kernel", "knn-k", "gamma", "max-change",
-                     "context-floor", "cog-floor", "threshold", "release-threshold", "hold",
-                     "max-episode", "settle", "intensity", "live-rate", "export", "import"},
-                    {"residual", "no-residual", "symmetry", "no-clamp", "balance", "verbose",
-                     "no-derive-parts", "no-split-parts", "no-share-parts", "no-near-patches",
-                     "damp-unexplained", "pattern-scales", "decompose", "cog-velocity"});
+  auto args = program.parse(
+      argc, argv,
+      {"robot", "user", "data-dir", "kernel", "knn-k", "gamma", "max-change", "context-floor",
+       "cog-floor", "threshold", "release-threshold", "hold", "max-episode", "settle", "intensity",
+       "live-rate", "export", "import"},
+      {"residual", "no-residual", "symmetry", "no-clamp", "balance", "verbose", "no-derive-parts",
+       "no-split-parts", "no-share-parts", "no-near-patches", "damp-unexplained",
+       "no-majority-meaning", "pattern-scales", "decompose", "cog-velocity"});
   if (!args) return program.usage_error(args.error().message);
   if (args->flag("help")) return program.help();
   auto options = service_options(*args);

@@ -33,14 +33,15 @@ struct Config {
 // "+refresh", "+split" and "+share" after "+derive"; `near_patches` (interp::Options) "+near"
 // after those; `undamped` (tbt-avg only; interp::Options::damp_unexplained off) "+undamped" after
 // that. Without it a configuration damps as the design does, so that every name means what it
-// meant before the default changed.
+// meant before the default changed. `majority` (tbt-avg only; interp::Options::majority_meaning)
+// "+majority" after "+undamped"; without it every example of a pattern answers, as before.
 Result<Config> make_config(const std::string& kernel, bool residual, double gamma, bool symmetry,
                            bool balance, double context_floor = interp::kDefaultContextFloor,
                            bool decompose = false, bool pattern_scales = false,
                            bool derive_parts = false, bool cog_velocity = false,
                            bool refresh_parts = false, bool split_parts = false,
                            bool share_parts = false, bool near_patches = false,
-                           bool undamped = false);
+                           bool undamped = false, bool majority = false);
 
 // interp::recommended_options() as a configuration of the matrix ("tbt-avg"): the one this
 // sweep chose (teach/README.md, Results). Symmetry is for symmetric motions, on request.
@@ -52,7 +53,8 @@ Config recommended_config();
 // the default without the floor; tbt-norm and tbt-avg decomposing; tbt-avg with pattern scales,
 // alone and decomposing; tbt-avg deriving parts, alone and decomposing; the default with the CoG
 // velocity in the context; tbt-avg deriving parts refreshed, and split; tbt-avg reading near
-// patches, alone and with split and shared parts; last the protocol read
+// patches, alone and with split and shared parts; those undamped, and with the majority meaning
+// (the default); last the protocol read
 // exactly (a floor, not an interpreter).
 std::vector<Config> standard_configs(double gamma,
                                      double context_floor = interp::kDefaultContextFloor);

@@ -123,6 +123,13 @@ class ExampleSet {
   // else is pressed (Options::damp_unexplained says why).
   void set_unexplained_damping(bool on) { damp_unexplained_ = on; }
   bool unexplained_damping() const { return damp_unexplained_; }
+  // kTbtAverage only (off by default here; Options::majority_meaning says why): of each pattern
+  // a touch contains, the examples vote on what it means near this context, and those whose
+  // change points away (more than 37 degrees) from the best-supported example's are left out.
+  // An example's support is the summed closeness, (nearest falloff / its falloff)^2, of the
+  // examples agreeing with it; the 32 closest examples of a pattern vote, ties keep every side.
+  void set_majority_meaning(bool on) { majority_meaning_ = on; }
+  bool majority_meaning() const { return majority_meaning_; }
   // The scale of `pattern`'s context component `index` (the pattern given by a touch that
   // presses exactly its sensors): the global context_scale() unless fitted otherwise.
   Result<double> pattern_context_scale(std::span<const float> pattern, std::size_t index) const;
@@ -180,6 +187,9 @@ class ExampleSet {
   double load_query(std::span<const float> touch) const;
   double full_distance2(const Bucket& b, std::size_t i, std::span<const double> context,
                         double query_sq) const;
+  // set_majority_meaning: leaves out (passing weight 0) the outvoted passing examples of bucket
+  // b, whose `count` passing indices are in passing_ with their context factors.
+  void outvote(const Bucket& b, std::size_t count) const;
   void accumulate(const Bucket& b, std::size_t i, double weight, Prediction& out) const;
   // The context scales from the running sums, the floor and the count.
   void update_context_scales();
@@ -214,6 +224,7 @@ class ExampleSet {
   std::size_t tail_ = 0;
   bool pattern_scales_ = false;
   bool damp_unexplained_ = true;
+  bool majority_meaning_ = false;
 
   // Query scratch, sized at construction (predict is const and allocation-free).
   mutable std::vector<double> query_scaled_;  // t*_s / sigma_s, dense
@@ -230,7 +241,12 @@ class ExampleSet {
   mutable std::vector<char> passing_maximal_;               // whether no other one contains them,
   mutable std::vector<std::uint32_t> bucket_start_;         // and where each bucket's begin
   mutable std::vector<std::uint64_t> explained_;            // union of the maximal ones
-  mutable std::vector<double> pattern_inv_;  // set_pattern_scales: inverse scales per pattern
+  mutable std::vector<double> pattern_inv_;        // set_pattern_scales: inverse scales per pattern
+  mutable std::vector<std::uint32_t> vote_order_;  // majority: passing ones grouped by pattern
+  mutable std::vector<std::uint32_t> vote_start_;  // where each pattern's group begins
+  mutable std::vector<double> vote_norm_;          // the voters' |change|
+  mutable std::vector<double> vote_closeness_;     // their closeness squared
+  mutable std::vector<double> vote_support_;       // and their support
   std::size_t total_patterns_ = 0;
 };
 
