@@ -711,12 +711,20 @@ void ExampleSet::outvote(const Bucket& b, std::size_t count) const {
       if (vote_support_[v] > vote_support_[best]) best = v;
     }
     const std::uint32_t winner = group[best];
+    const auto agrees_with_winner = [&](std::size_t k) {
+      return agree(group[k], k < voters ? vote_norm_[k] : norm_of(group[k]), winner,
+                   vote_norm_[best]);
+    };
+    // Only a meaning added after an example outvotes it (bucket order is insertion order): what
+    // was taught last is never overruled by what was taught before.
+    std::uint32_t latest = passing_[winner];
+    for (std::size_t k = 0; k < n; ++k) {
+      if (passing_[group[k]] > latest && agrees_with_winner(k)) latest = passing_[group[k]];
+    }
     for (std::size_t k = 0; k < n; ++k) {
       const std::uint32_t c = group[k];
       const bool tied = k < voters && vote_support_[k] == vote_support_[best];
-      if (tied || agree(c, k < voters ? vote_norm_[k] : norm_of(c), winner, vote_norm_[best])) {
-        continue;
-      }
+      if (tied || passing_[c] > latest || agrees_with_winner(k)) continue;
       pattern_kappa_[b.pattern[passing_[c]]] -= passing_distance_[c];
       passing_weight_[c] = 0.0;
     }

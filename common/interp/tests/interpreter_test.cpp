@@ -316,30 +316,35 @@ TEST(Interpreter, SplitPartsShareAWholeTaughtTouchByNearness) {
 }
 
 // A patch taught once with another patch's meaning (a finger on the wrong patch, unnoticed) is
-// outvoted by its own examples near the posture, even where that one was taught nearest; a
-// meaning that changes with the posture keeps both sides, each where it was taught.
+// outvoted by its own meaning once that is taught after it, even where the stray one was taught
+// nearest; what was taught last is never outvoted; a meaning that changes with the posture keeps
+// both sides, each where it was taught.
 TEST(Interpreter, AMeaningTaughtOnceAgainstTheMajorityIsOutvoted) {
   const int arm = *robot().sensor_index("s61.lUpArmB");
   const auto pressed = touch({{arm, 0.5f}});
   const std::size_t shoulder = *robot().motor_index("m16.lShP");
   const std::size_t elbow = *robot().motor_index("m18.lElbow");
+  const auto forward = change({{"m16.lShP", -0.3}});
   Options o;
   o.clamp_limits = false;
   ASSERT_TRUE(o.majority_meaning) << "the default";
   Interpreter majority(robot(), o);
   o.majority_meaning = false;
   Interpreter every(robot(), o);
+  Prediction p;
   for (Interpreter* in : {&majority, &every}) {
     std::uint64_t id = 1;
     for (const double knee : {0.22, 0.25, 0.28}) {
-      ASSERT_TRUE(in->teach(id++, pressed, context(knee), change({{"m16.lShP", -0.3}})));
+      ASSERT_TRUE(in->teach(id++, pressed, context(knee), forward));
     }
     ASSERT_TRUE(in->teach(id++, pressed, context(0.2), change({{"m18.lElbow", 0.3}})));
+    ASSERT_TRUE(in->interpret(pressed, context(0.2), p));
+    EXPECT_GT(p.change[elbow], 0.15) << "the last taught, nearest, answers";
+    ASSERT_TRUE(in->teach(id++, pressed, context(0.3), forward));
   }
-  Prediction p;
   ASSERT_TRUE(majority.interpret(pressed, context(0.2), p));
   EXPECT_NEAR(p.change[shoulder], -0.3, 1e-9);
-  EXPECT_NEAR(p.change[elbow], 0.0, 1e-12) << "the one against the majority is left out";
+  EXPECT_NEAR(p.change[elbow], 0.0, 1e-12) << "outvoted by the meaning taught after it";
   ASSERT_TRUE(every.interpret(pressed, context(0.2), p));
   EXPECT_GT(p.change[elbow], 0.15) << "every example answering: the nearest one's meaning";
   EXPECT_GT(p.change[shoulder], -0.15);

@@ -1,8 +1,9 @@
 #pragma once
-// Touch episodes from the tactile stream (common/interp/README.md, "Touch episodes"): an episode begins when any sensor
-// rises above its noise threshold over the baseline present before the touch (feet on the floor
-// press the soles all the time), and ends when every sensor has been released for a hold time.
-// Its intensity per sensor is the peak pressure over the baseline, or the integral over the press.
+// Touch episodes from the tactile stream (common/interp/README.md, "Touch episodes"): an episode
+// begins when any sensor rises above its noise threshold over the baseline present before the touch
+// (feet on the floor press the soles all the time), and ends when every sensor has been released
+// for a hold time. Its intensity per sensor is the peak pressure over the baseline, or the integral
+// over the press.
 #include <cstddef>
 #include <cstdint>
 #include <span>

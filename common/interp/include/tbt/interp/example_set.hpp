@@ -125,7 +125,8 @@ class ExampleSet {
   bool unexplained_damping() const { return damp_unexplained_; }
   // kTbtAverage only (off by default here; Options::majority_meaning says why): of each pattern
   // a touch contains, the examples vote on what it means near this context, and those whose
-  // change points away (more than 37 degrees) from the best-supported example's are left out.
+  // change points away (more than 37 degrees) from the best-supported example's are left out —
+  // but only where that meaning was added after them: the example added last is never left out.
   // An example's support is the summed closeness, (nearest falloff / its falloff)^2, of the
   // examples agreeing with it; the 32 closest examples of a pattern vote, ties keep every side.
   void set_majority_meaning(bool on) { majority_meaning_ = on; }

@@ -117,15 +117,17 @@ struct Options {
   // person-like one, no kind worse by more than 0.3 points.
   bool damp_unexplained = false;
   // tbt-avg: of each pattern a touch contains, the examples whose change points away from the
-  // meaning best supported near this context are left out (ExampleSet::set_majority_meaning).
-  // Why: a clumsy teacher's finger on a neighbouring patch, unnoticed, teaches that neighbour the
-  // meaning of the patch meant; averaged with the neighbour's own examples, the wrong one answered
-  // every later press near where it was taught (too small or wrong: 7 % of the clumsy teachers'
-  // touches were taught again on patches taught so). A meaning that changes with the posture
-  // keeps both: the vote weighs the examples by their closeness to this context. On by default
-  // since the teachers' population (teach/README.md): 0.92 points of corrections per touch
-  // better on the exact train split (14.9 % against 15.8 %; the clumsy teachers 18.0 % against
-  // 21.2 %), 0.91 on the person-like one, no kind worse by more than 0.2 points.
+  // meaning best supported near this context are left out, where that meaning was taught after
+  // them (ExampleSet::set_majority_meaning). Why: a clumsy teacher's finger on a neighbouring
+  // patch, unnoticed, teaches that neighbour the meaning of the patch meant; averaged with the
+  // neighbour's own examples, the stray one answered every later press near where it was taught
+  // (too small or wrong: 7 % of the clumsy teachers' touches were taught again on patches taught
+  // so). Why only after them: what the teacher showed last must answer, or a correction would be
+  // outvoted by what it corrects (a held-out run never reached its target so). A meaning that
+  // changes with the posture keeps both: the vote weighs the examples by their closeness to this
+  // context. On by default since the teachers' population (teach/README.md): 0.72 points of
+  // corrections per touch better on the exact train split (15.0 % against 15.8 %; the clumsy
+  // teachers 18.4 % against 21.2 %), 0.64 on the person-like one, no kind worse by more than 0.2.
   bool majority_meaning = true;
 
   // One line naming every option, stored with each example taught under it.
@@ -158,7 +160,8 @@ struct Options {
 // - the taught patterns of a touch answering whole beside pressure nothing taught explains (no
 //   damp_unexplained: 15.8 % against 16.4 %, the person-like 16.5 against 16.7);
 // - of a pattern's examples, only those agreeing with the meaning best supported near the touch's
-//   context (majority_meaning: 14.9 % against 15.8 %, the person-like 15.6 against 16.5).
+//   context, taught after the examples it leaves out (majority_meaning: 15.0 % against 15.8 %,
+//   the person-like 15.9 against 16.5).
 inline Options recommended_options() {
   return Options{};
 }

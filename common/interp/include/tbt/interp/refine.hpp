@@ -1,7 +1,8 @@
 #pragma once
-// Refinements applied to a predicted posture change, each optional (common/interp/README.md, "Refinements"):
-// keyframe-subspace projection with an L1 penalty, left/right mirror symmetry, joint limits and a
-// maximum change per instruction, and keeping the centre of mass over the support polygon.
+// Refinements applied to a predicted posture change, each optional (common/interp/README.md,
+// "Refinements"): keyframe-subspace projection with an L1 penalty, left/right mirror symmetry,
+// joint limits and a maximum change per instruction, and keeping the centre of mass over the
+// support polygon.
 #include <Eigen/Core>
 #include <span>
 #include <vector>
@@ -14,8 +15,8 @@ namespace tbt::interp {
 // Minimises ||change - G rho||^2 + gamma ||rho||_1 over rho, G = [keyframe postures as columns]
 // (papers: gamma ~ 3.5 best), and replaces `change` by G rho. No keyframes: unchanged.
 // Returns rho. gamma <= 0 is least squares (minimum-norm rho if the keyframes are dependent);
-// otherwise exactly (an active-set method on the dual, refine.cpp). A keyframe of another length than
-// `change` is a programming error (std::invalid_argument).
+// otherwise exactly (an active-set method on the dual, refine.cpp). A keyframe of another length
+// than `change` is a programming error (std::invalid_argument).
 Eigen::VectorXd project_onto_keyframes(std::span<double> change,
                                        const std::vector<std::vector<double>>& keyframes,
                                        double gamma);
