@@ -679,7 +679,8 @@ void ExampleSet::outvote(const Bucket& b, std::size_t count) const {
     for (std::size_t j = 0; j < motors_; ++j) dot += a[j] * d[j];
     return dot >= kAgreeCos * nx * ny;
   };
-  // Closest first, equal closeness by id (never by insertion history).
+  // Closest first, equal closeness by id (which examples vote never depends on the order they
+  // were added in; only the rule below, taught after, reads that order).
   const auto closer = [&](std::uint32_t x, std::uint32_t y) {
     return passing_distance_[x] != passing_distance_[y]
                ? passing_distance_[x] > passing_distance_[y]

@@ -127,7 +127,7 @@ struct Options {
   // changes with the posture keeps both: the vote weighs the examples by their closeness to this
   // context. On by default since the teachers' population (teach/README.md): 0.72 points of
   // corrections per touch better on the exact train split (15.0 % against 15.8 %; the clumsy
-  // teachers 18.4 % against 21.2 %), 0.64 on the person-like one, no kind worse by more than 0.2.
+  // teachers 18.3 % against 21.2 %), 0.64 on the person-like one, no kind worse by more than 0.2.
   bool majority_meaning = true;
 
   // One line naming every option, stored with each example taught under it.
