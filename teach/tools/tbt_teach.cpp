@@ -323,43 +323,31 @@ int main(int argc, char** argv) {
     return usage_error("--derive-parts and --no-derive-parts together");
   }
   const std::string kernel = args.get("kernel", interp::kernel_name(recommended.kernel));
-  // The recommended pattern scales go with the kernel they are for; asked for, they must fit it.
-  const bool pattern_scales =
-      ((recommended.pattern_scales && kernel == interp::kernel_name(recommended.kernel)) ||
-       args.flag("pattern-scales")) &&
-      !args.flag("no-pattern-scales");
+  // A refinement the recommendation turns on goes with the kernel it is for (asked for, it must
+  // fit the kernel asked); `on` turns it on, `off` off.
+  const auto refinement = [&](bool recommended_on, const std::string& on, const std::string& off) {
+    return ((recommended_on && kernel == interp::kernel_name(recommended.kernel)) ||
+            args.flag(on)) &&
+           !args.flag(off);
+  };
   auto config = teach::make_config(
       kernel, (recommended.residual || args.flag("residual")) && !args.flag("no-residual"),
       args.has("gamma") ? *gamma : recommended.projection_gamma,
       recommended.symmetry || args.flag("symmetry"), recommended.balance || args.flag("balance"),
       *floor, (recommended.decompose || args.flag("decompose")) && !args.flag("no-decompose"),
-      pattern_scales,
-      ((recommended.derive_parts && kernel == interp::kernel_name(recommended.kernel)) ||
-       args.flag("derive-parts")) &&
-          !args.flag("no-derive-parts"),
+      refinement(recommended.pattern_scales, "pattern-scales", "no-pattern-scales"),
+      refinement(recommended.derive_parts, "derive-parts", "no-derive-parts"),
       recommended.cog_velocity || args.flag("cog-velocity"),
-      ((recommended.refresh_parts && kernel == interp::kernel_name(recommended.kernel)) ||
-       args.flag("refresh-parts")) &&
-          !args.flag("no-refresh-parts"),
-      ((recommended.split_parts && kernel == interp::kernel_name(recommended.kernel)) ||
-       args.flag("split-parts")) &&
-          !args.flag("no-split-parts"),
-      ((recommended.share_parts && kernel == interp::kernel_name(recommended.kernel)) ||
-       args.flag("share-parts")) &&
-          !args.flag("no-share-parts"),
-      ((recommended.near_patches && kernel == interp::kernel_name(recommended.kernel)) ||
-       args.flag("near-patches")) &&
-          !args.flag("no-near-patches"),
-      // Undamped goes with the kernel it is for (tbt-avg); the others always damp.
+      refinement(recommended.refresh_parts, "refresh-parts", "no-refresh-parts"),
+      refinement(recommended.split_parts, "split-parts", "no-split-parts"),
+      refinement(recommended.share_parts, "share-parts", "no-share-parts"),
+      refinement(recommended.near_patches, "near-patches", "no-near-patches"),
+      // Undamped and the majority meaning are tbt-avg's alone; the other kernels always damp and
+      // let every example answer.
       kernel == "tbt-avg" &&
-          ((!recommended.damp_unexplained && kernel == interp::kernel_name(recommended.kernel)) ||
-           args.flag("no-damp-unexplained")) &&
-          !args.flag("damp-unexplained"),
-      // So does the majority meaning.
+          refinement(!recommended.damp_unexplained, "no-damp-unexplained", "damp-unexplained"),
       kernel == "tbt-avg" &&
-          ((recommended.majority_meaning && kernel == interp::kernel_name(recommended.kernel)) ||
-           args.flag("majority-meaning")) &&
-          !args.flag("no-majority-meaning"));
+          refinement(recommended.majority_meaning, "majority-meaning", "no-majority-meaning"));
   if (!config) return usage_error(config.error().message);
   config->options.knn_k = static_cast<int>(*knn_k);
   config->options.max_change = *max_change;

@@ -271,6 +271,7 @@ Result<void> ExampleSet::add(const Example& example) {
     passing_weight_.resize(grown);
     passing_distance_.resize(grown);
     vote_order_.resize(grown);
+    vote_agrees_.resize(grown);
   }
   b.ids.push_back(example.id);
   const std::size_t mask_at = b.masks.size();
@@ -712,20 +713,19 @@ void ExampleSet::outvote(const Bucket& b, std::size_t count) const {
       if (vote_support_[v] > vote_support_[best]) best = v;
     }
     const std::uint32_t winner = group[best];
-    const auto agrees_with_winner = [&](std::size_t k) {
-      return agree(group[k], k < voters ? vote_norm_[k] : norm_of(group[k]), winner,
-                   vote_norm_[best]);
-    };
     // Only a meaning added after an example outvotes it (bucket order is insertion order): what
     // was taught last is never overruled by what was taught before.
     std::uint32_t latest = passing_[winner];
     for (std::size_t k = 0; k < n; ++k) {
-      if (passing_[group[k]] > latest && agrees_with_winner(k)) latest = passing_[group[k]];
+      const std::uint32_t c = group[k];
+      vote_agrees_[k] =
+          agree(c, k < voters ? vote_norm_[k] : norm_of(c), winner, vote_norm_[best]) ? 1 : 0;
+      if (vote_agrees_[k] != 0) latest = std::max(latest, passing_[c]);
     }
     for (std::size_t k = 0; k < n; ++k) {
       const std::uint32_t c = group[k];
       const bool tied = k < voters && vote_support_[k] == vote_support_[best];
-      if (tied || passing_[c] > latest || agrees_with_winner(k)) continue;
+      if (tied || passing_[c] > latest || vote_agrees_[k] != 0) continue;
       pattern_kappa_[b.pattern[passing_[c]]] -= passing_distance_[c];
       passing_weight_[c] = 0.0;
     }

@@ -245,6 +245,7 @@ class ExampleSet {
   mutable std::vector<double> pattern_inv_;        // set_pattern_scales: inverse scales per pattern
   mutable std::vector<std::uint32_t> vote_order_;  // majority: passing ones grouped by pattern
   mutable std::vector<std::uint32_t> vote_start_;  // where each pattern's group begins
+  mutable std::vector<char> vote_agrees_;          // whether each of a group agrees with its winner
   mutable std::vector<double> vote_norm_;          // the voters' |change|
   mutable std::vector<double> vote_closeness_;     // their closeness squared
   mutable std::vector<double> vote_support_;       // and their support
