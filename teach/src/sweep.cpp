@@ -51,11 +51,11 @@ Result<Config> make_config(const std::string& kernel, bool residual, double gamm
                            bool balance, double context_floor, bool decompose, bool pattern_scales,
                            bool derive_parts, bool cog_velocity, bool refresh_parts,
                            bool split_parts, bool share_parts, bool near_patches, bool undamped,
-                           bool majority) {
+                           bool majority, bool complete) {
   if (kernel == "protocol") {
     if (residual || gamma >= 0.0 || symmetry || balance || decompose || pattern_scales ||
         derive_parts || cog_velocity || refresh_parts || split_parts || share_parts ||
-        near_patches || undamped || majority) {
+        near_patches || undamped || majority || complete) {
       return make_error("the protocol reader takes no refinements");
     }
     Config c;
@@ -91,6 +91,8 @@ Result<Config> make_config(const std::string& kernel, bool residual, double gamm
   c.options.split_parts = split_parts;
   c.options.share_parts = share_parts;
   c.options.near_patches = near_patches;
+  if (complete && !near_patches) return make_error("completed patterns need near patches");
+  c.options.complete_patterns = complete;
   if (undamped && *k != interp::Kernel::kTbtAverage) {
     return make_error("undamped superposition needs the averaging kernel (tbt-avg)");
   }
@@ -114,6 +116,7 @@ Result<Config> make_config(const std::string& kernel, bool residual, double gamm
   if (near_patches) c.name += "+near";
   if (undamped) c.name += "+undamped";
   if (majority) c.name += "+majority";
+  if (complete) c.name += "+complete";
   if (context_floor <= 0.0) {
     c.name += "+nofloor";
   } else if (context_floor != interp::kDefaultContextFloor) {
@@ -130,7 +133,8 @@ Config recommended_config() {
                    o.balance, o.context_floor, o.decompose, o.pattern_scales, o.derive_parts,
                    o.cog_velocity, o.refresh_parts, o.split_parts, o.share_parts, o.near_patches,
                    o.kernel == interp::Kernel::kTbtAverage && !o.damp_unexplained,
-                   o.kernel == interp::Kernel::kTbtAverage && o.majority_meaning);
+                   o.kernel == interp::Kernel::kTbtAverage && o.majority_meaning,
+                   o.near_patches && o.complete_patterns);
   c.options = o;  // every field, not only those the name spells
   return c;
 }
@@ -181,6 +185,8 @@ std::vector<Config> standard_configs(double gamma, double context_floor) {
                              true, false, false, true, true, true, true));
   out.push_back(*make_config("tbt-avg", false, -1.0, false, false, context_floor, false, false,
                              true, false, false, true, true, true, true, true));
+  out.push_back(*make_config("tbt-avg", false, -1.0, false, false, context_floor, false, false,
+                             true, false, false, true, true, true, true, true, true));
   out.push_back(*make_config("protocol", false, -1.0, false, false));
   return out;
 }

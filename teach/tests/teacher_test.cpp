@@ -498,7 +498,7 @@ TEST(Sweep, MatrixOutputsAndBest) {
   auto rows = run_sweep({p}, robot(), configs, 2, 2);
   ASSERT_TRUE(rows) << rows.error().message;
   ASSERT_EQ(rows->size(), 4u);
-  EXPECT_EQ((*rows)[0].config, "tbt-avg+derive+split+share+near+undamped+majority");
+  EXPECT_EQ((*rows)[0].config, "tbt-avg+derive+split+share+near+undamped+majority+complete");
   EXPECT_EQ((*rows)[0].seed, p.seed);
   EXPECT_EQ((*rows)[1].seed, p.seed + 1);
   EXPECT_EQ((*rows)[2].config, "naive");
@@ -535,7 +535,8 @@ TEST(Sweep, MatrixOutputsAndBest) {
   // (On a session this short the kernels hardly differ: no claim about which is best here.)
   const BestConfig best_of = best_config(*rows, configs);
   const std::string& best = best_of.name;
-  EXPECT_TRUE(best == "tbt-avg+derive+split+share+near+undamped+majority" || best == "naive")
+  EXPECT_TRUE(best == "tbt-avg+derive+split+share+near+undamped+majority+complete" ||
+              best == "naive")
       << best;
   const std::string md = summary_markdown(*rows, configs, {p}, best);
   EXPECT_NE(md.find("### Teacher `arms`"), std::string::npos);
@@ -550,28 +551,31 @@ TEST(Sweep, MatrixOutputsAndBest) {
             "tbt+residual+gamma+symmetry+balance");
   EXPECT_FALSE(make_config("fancy", false, -1.0, false, false));
   const std::vector<Config> all = standard_configs(0.001);
-  EXPECT_EQ(all.size(), 5u * 9u + 3u + 2u + 2u + 2u + 1u + 4u + 4u + 1u);
-  EXPECT_EQ(all[all.size() - 10].name, "tbt-avg+derive+cog");
-  EXPECT_TRUE(all[all.size() - 10].options.cog_velocity);
-  EXPECT_EQ(all[all.size() - 9].name, "tbt-avg+derive+refresh");
-  EXPECT_EQ(all[all.size() - 8].name, "tbt-avg+derive+split");
-  EXPECT_EQ(all[all.size() - 7].name, "tbt-avg+derive+share");
-  EXPECT_EQ(all[all.size() - 6].name, "tbt-avg+derive+split+share");
-  EXPECT_TRUE(all[all.size() - 6].options.split_parts && all[all.size() - 6].options.share_parts);
-  EXPECT_FALSE(all[all.size() - 6].options.near_patches);
-  EXPECT_EQ(all[all.size() - 5].name, "tbt-avg+near");
-  EXPECT_TRUE(all[all.size() - 5].options.near_patches &&
-              !all[all.size() - 5].options.derive_parts);
+  EXPECT_EQ(all.size(), 5u * 9u + 3u + 2u + 2u + 2u + 1u + 4u + 5u + 1u);
+  EXPECT_EQ(all[all.size() - 11].name, "tbt-avg+derive+cog");
+  EXPECT_TRUE(all[all.size() - 11].options.cog_velocity);
+  EXPECT_EQ(all[all.size() - 10].name, "tbt-avg+derive+refresh");
+  EXPECT_EQ(all[all.size() - 9].name, "tbt-avg+derive+split");
+  EXPECT_EQ(all[all.size() - 8].name, "tbt-avg+derive+share");
+  EXPECT_EQ(all[all.size() - 7].name, "tbt-avg+derive+split+share");
+  EXPECT_TRUE(all[all.size() - 7].options.split_parts && all[all.size() - 7].options.share_parts);
+  EXPECT_FALSE(all[all.size() - 7].options.near_patches);
+  EXPECT_EQ(all[all.size() - 6].name, "tbt-avg+near");
+  EXPECT_TRUE(all[all.size() - 6].options.near_patches &&
+              !all[all.size() - 6].options.derive_parts);
   // Every name without "+undamped" damps as the design does, every one without "+majority" lets
   // every example answer: it means what it meant before.
-  EXPECT_EQ(all[all.size() - 4].name, "tbt-avg+derive+split+share+near");
-  EXPECT_TRUE(all[all.size() - 4].options.damp_unexplained);
+  EXPECT_EQ(all[all.size() - 5].name, "tbt-avg+derive+split+share+near");
+  EXPECT_TRUE(all[all.size() - 5].options.damp_unexplained);
+  EXPECT_FALSE(all[all.size() - 5].options.majority_meaning);
+  EXPECT_EQ(all[all.size() - 4].name, "tbt-avg+derive+split+share+near+undamped");
+  EXPECT_FALSE(all[all.size() - 4].options.damp_unexplained);
   EXPECT_FALSE(all[all.size() - 4].options.majority_meaning);
-  EXPECT_EQ(all[all.size() - 3].name, "tbt-avg+derive+split+share+near+undamped");
-  EXPECT_FALSE(all[all.size() - 3].options.damp_unexplained);
-  EXPECT_FALSE(all[all.size() - 3].options.majority_meaning);
-  EXPECT_EQ(all[all.size() - 2].name, "tbt-avg+derive+split+share+near+undamped+majority");
-  EXPECT_TRUE(all[all.size() - 2].options.majority_meaning);
+  EXPECT_EQ(all[all.size() - 3].name, "tbt-avg+derive+split+share+near+undamped+majority");
+  EXPECT_TRUE(all[all.size() - 3].options.majority_meaning);
+  EXPECT_FALSE(all[all.size() - 3].options.complete_patterns);
+  EXPECT_EQ(all[all.size() - 2].name, "tbt-avg+derive+split+share+near+undamped+majority+complete");
+  EXPECT_TRUE(all[all.size() - 2].options.complete_patterns);
   EXPECT_EQ(all[all.size() - 2].options.describe(), recommended_config().options.describe());
   EXPECT_FALSE(make_config("naive", false, -1.0, false, false, interp::kDefaultContextFloor, false,
                            false, false, false, false, false, false, false, false, true))

@@ -29,6 +29,7 @@ constexpr const char* kUsage =
     "  tbt-teach --teacher FILE [--robot DIR] [--kernel tbt-avg|tbt-norm|tbt|naive|knn|protocol]\n"
     "            [--knn-k K] [--residual] [--decompose] [--pattern-scales] [--derive-parts]\n"
     "            [--refresh-parts] [--split-parts] [--share-parts] [--near-patches]\n"
+    "            [--no-complete-patterns]\n"
     "            [--damp-unexplained] [--no-majority-meaning]\n"
     "            [--gamma G] [--symmetry] [--balance] [--cog-velocity]\n"
     "            [--max-change RAD]\n"
@@ -275,6 +276,8 @@ int main(int argc, char** argv) {
                         "no-share-parts",
                         "near-patches",
                         "no-near-patches",
+                        "complete-patterns",
+                        "no-complete-patterns",
                         "damp-unexplained",
                         "no-damp-unexplained",
                         "majority-meaning",
@@ -347,7 +350,10 @@ int main(int argc, char** argv) {
       kernel == "tbt-avg" &&
           refinement(!recommended.damp_unexplained, "no-damp-unexplained", "damp-unexplained"),
       kernel == "tbt-avg" &&
-          refinement(recommended.majority_meaning, "majority-meaning", "no-majority-meaning"));
+          refinement(recommended.majority_meaning, "majority-meaning", "no-majority-meaning"),
+      refinement(recommended.near_patches && recommended.complete_patterns, "complete-patterns",
+                 "no-complete-patterns") &&
+          refinement(recommended.near_patches, "near-patches", "no-near-patches"));
   if (!config) return usage_error(config.error().message);
   config->options.knn_k = static_cast<int>(*knn_k);
   config->options.max_change = *max_change;

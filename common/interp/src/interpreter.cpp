@@ -23,6 +23,7 @@ std::string Options::describe() const {
   if (split_parts) s << " split_parts=1";
   if (share_parts) s << " share_parts=1";
   if (near_patches) s << " near_patches=1";
+  if (near_patches && complete_patterns) s << " complete_patterns=1";
   if (kernel == Kernel::kTbtAverage && !damp_unexplained) s << " undamped=1";
   if (kernel == Kernel::kTbtAverage && majority_meaning) s << " majority=1";
   return s.str();
@@ -108,6 +109,7 @@ void Interpreter::mark_known(std::span<const float> touch) {
 std::span<const float> Interpreter::read_near(std::span<const float> touch,
                                               std::vector<float>& out) const {
   if (!options_.near_patches || touch.size() != known_.size()) return touch;
+  if (options_.complete_patterns && complete_pattern(touch, out)) return out;
   bool moved = false;
   for (std::size_t s = 0; s < touch.size(); ++s) {
     if (!(touch[s] > 0.0f) || known_[s] != 0) continue;
@@ -125,6 +127,48 @@ std::span<const float> Interpreter::read_near(std::span<const float> touch,
     }
   }
   return moved ? std::span<const float>(out) : touch;
+}
+
+bool Interpreter::complete_pattern(std::span<const float> touch, std::vector<float>& out) const {
+  std::size_t pressed = 0;
+  for (const float v : touch) pressed += v > 0.0f ? 1 : 0;
+  if (pressed < 2) return false;  // a lone press: the nearest known patch (read_near) is likelier
+  auto cover = examples_.cover(touch);
+  if (!cover || cover->whole) return false;
+  bool explained = true;
+  for (std::size_t s = 0; s < touch.size(); ++s) {
+    explained = explained && (!(touch[s] > 0.0f) || cover->covered[s] != 0);
+  }
+  if (explained) return false;
+  // Only a finger on a patch no taught touch has pressed moves (a known one means what it was
+  // taught); the nearest move first, by rank among each sensor's neighbours.
+  out.assign(touch.begin(), touch.end());
+  std::size_t best_rank = SIZE_MAX;
+  std::size_t best_from = 0;
+  std::size_t best_to = 0;
+  for (std::size_t s = 0; s < touch.size(); ++s) {
+    if (!(touch[s] > 0.0f) || known_[s] != 0) continue;
+    const auto& near = near_[s];
+    for (std::size_t r = 0; r < near.size() && r < best_rank; ++r) {
+      const auto n = static_cast<std::size_t>(near[r]);
+      if (touch[n] > 0.0f || known_[n] == 0) continue;
+      out[n] = touch[s];
+      out[s] = 0.0f;
+      auto c = examples_.cover(out);
+      out[s] = touch[s];
+      out[n] = 0.0f;
+      if (c && c->whole) {
+        best_rank = r;
+        best_from = s;
+        best_to = n;
+        break;
+      }
+    }
+  }
+  if (best_rank == SIZE_MAX) return false;
+  out[best_to] = touch[best_from];
+  out[best_from] = 0.0f;
+  return true;
 }
 
 std::size_t Interpreter::context_size() const {

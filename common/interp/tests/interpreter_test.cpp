@@ -101,7 +101,7 @@ TEST(Interpreter, DefaultOptionsAreTheRecommendedConfiguration) {
   EXPECT_EQ(o.describe(),
             "kernel=tbt-avg residual=0 gamma=-1 symmetry=0 max_change=0 clamp=1 balance=0 "
             "context_floor=0.1 cog_velocity=0 decompose=0 derive_parts=1 split_parts=1 "
-            "share_parts=1 near_patches=1 undamped=1 majority=1");
+            "share_parts=1 near_patches=1 complete_patterns=1 undamped=1 majority=1");
   EXPECT_FALSE(o.decompose);
   EXPECT_FALSE(o.pattern_scales);
   EXPECT_TRUE(o.derive_parts);
@@ -109,6 +109,7 @@ TEST(Interpreter, DefaultOptionsAreTheRecommendedConfiguration) {
   EXPECT_TRUE(o.split_parts);
   EXPECT_TRUE(o.share_parts);
   EXPECT_TRUE(o.near_patches);
+  EXPECT_TRUE(o.complete_patterns);
   EXPECT_FALSE(o.damp_unexplained);
   EXPECT_TRUE(o.majority_meaning);
 }
@@ -456,6 +457,56 @@ TEST(Interpreter, APressBesideATaughtPatchIsReadAsThatPatch) {
   ASSERT_TRUE(loaded.add(*in.examples().get(1)));
   ASSERT_TRUE(loaded.interpret(touch({{miss, 0.5f}}), x, p));
   EXPECT_NEAR(p.change[lsh], -0.3, 1e-9);
+}
+
+// A finger that misses one patch of a taught combination lands on a patch nothing was taught
+// for; the patch nearest to it means something else alone, a farther one completes the
+// combination with the rest of the touch: the touch is read as the combination. Pressed alone
+// the same patch is still read as the nearest.
+TEST(Interpreter, AMissedPatchOfATaughtCombinationIsReadAsTheCombination) {
+  const int miss = *robot().sensor_index("s61.lUpArmB");
+  const auto near = robot::sensors_within(robot(), kNearReach)[static_cast<std::size_t>(miss)];
+  ASSERT_GE(near.size(), 2u) << "the upper arm's patches lie within reach of each other";
+  const int nearest = near[0];
+  const int farther = near[1];
+  const int heel = *robot().sensor_index("s16.lHeelIn");
+  ASSERT_EQ(std::ranges::count(near, heel), 0);
+  const auto x = context(0.2);
+  const std::size_t lsh = *robot().motor_index("m16.lShP");
+  const std::size_t rsh = *robot().motor_index("m19.rShP");
+  Options o;
+  o.clamp_limits = false;
+  o.complete_patterns = false;
+  Interpreter off(robot(), o);
+  o.complete_patterns = true;
+  Interpreter in(robot(), o);
+  for (Interpreter* i : {&off, &in}) {
+    ASSERT_TRUE(i->teach(1, touch({{nearest, 0.5f}}), x, change({{"m16.lShP", 0.2}})));
+    ASSERT_TRUE(
+        i->teach(2, touch({{farther, 0.5f}, {heel, 0.5f}}), x, change({{"m19.rShP", -0.3}})));
+  }
+  Prediction p, q;
+  const auto missed = touch({{miss, 0.5f}, {heel, 0.5f}});
+  ASSERT_TRUE(in.interpret(missed, x, p));
+  EXPECT_NEAR(p.change[rsh], -0.3, 1e-9) << "read as the combination taught";
+  EXPECT_NEAR(p.change[lsh], 0.0, 1e-9);
+  std::vector<float> read_as;
+  const auto read = in.read_near(missed, read_as);
+  EXPECT_EQ(read[static_cast<std::size_t>(farther)], 0.5f);
+  EXPECT_EQ(read[static_cast<std::size_t>(miss)], 0.0f);
+  EXPECT_EQ(read[static_cast<std::size_t>(nearest)], 0.0f);
+  ASSERT_TRUE(off.interpret(missed, x, q));
+  EXPECT_GT(q.change[lsh], 0.1) << "off: the miss is read as the nearest patch";
+  // Alone, the miss is the nearest patch either way; a touch of known patches is not moved.
+  for (Interpreter* i : {&off, &in}) {
+    ASSERT_TRUE(i->interpret(touch({{miss, 0.5f}}), x, p));
+    EXPECT_NEAR(p.change[lsh], 0.2, 1e-9);
+  }
+  const auto known = touch({{nearest, 0.5f}, {heel, 0.5f}});
+  ASSERT_TRUE(in.interpret(known, x, p));
+  ASSERT_TRUE(off.interpret(known, x, q));
+  EXPECT_EQ(p.change, q.change);
+  EXPECT_GT(p.change[lsh], 0.1);
 }
 
 // The left arm taught alone means less than it did inside a whole later taught with the right

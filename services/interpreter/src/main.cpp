@@ -16,7 +16,8 @@ constexpr const char* kUsage =
     "         [--data-dir DIR] [--kernel tbt-avg|tbt-norm|tbt|naive|knn] [--knn-k K] [--residual]\n"
     "         [--gamma G] [--symmetry] [--max-change RAD] [--no-clamp] [--balance]\n"
     "         [--context-floor RAD] [--threshold X] [--no-derive-parts] [--no-split-parts]\n"
-    "         [--no-share-parts] [--no-near-patches] [--damp-unexplained]\n"
+    "         [--no-share-parts] [--no-near-patches] [--no-complete-patterns]\n"
+    "         [--damp-unexplained]\n"
     "         [--no-majority-meaning] [--pattern-scales] [--decompose] [--cog-velocity]\n"
     "         [--cog-floor M/S]\n"
     "         [--release-threshold X] [--hold S] [--intensity peak|integral] [--live-rate HZ]\n"
@@ -38,6 +39,8 @@ constexpr const char* kUsage =
     "                   prediction (default: only its own sensors' share of it)\n"
     "  --no-near-patches a press on a patch no taught touch has pressed means nothing (default:\n"
     "                   it is read as the nearest taught patch within 6 cm, if that one is free)\n"
+    "  --no-complete-patterns such a press among others is read as that nearest patch too\n"
+    "                   (default: as the one that makes the touch a taught combination, if any)\n"
     "  --damp-unexplained tbt-avg: the taught patterns of a touch are shrunk by the pressure no\n"
     "                   taught pattern explains, as the papers' kernel does (default: they answer\n"
     "                   whole)\n"
@@ -99,6 +102,7 @@ tbt::Result<tbt::interpreter::ServiceOptions> service_options(const tbt::cli::Ar
   if (args.flag("no-split-parts")) in.split_parts = false;
   if (args.flag("no-share-parts")) in.share_parts = false;
   if (args.flag("no-near-patches")) in.near_patches = false;
+  if (args.flag("no-complete-patterns")) in.complete_patterns = false;
   if (args.flag("damp-unexplained")) in.damp_unexplained = true;
   if (args.flag("no-majority-meaning")) in.majority_meaning = false;
   if (args.flag("pattern-scales")) in.pattern_scales = true;
@@ -129,8 +133,8 @@ int main(int argc, char** argv) {
        "cog-floor", "threshold", "release-threshold", "hold", "max-episode", "settle", "intensity",
        "live-rate", "export", "import"},
       {"residual", "no-residual", "symmetry", "no-clamp", "balance", "verbose", "no-derive-parts",
-       "no-split-parts", "no-share-parts", "no-near-patches", "damp-unexplained",
-       "no-majority-meaning", "pattern-scales", "decompose", "cog-velocity"});
+       "no-split-parts", "no-share-parts", "no-near-patches", "no-complete-patterns",
+       "damp-unexplained", "no-majority-meaning", "pattern-scales", "decompose", "cog-velocity"});
   if (!args) return program.usage_error(args.error().message);
   if (args->flag("help")) return program.help();
   auto options = service_options(*args);

@@ -41,7 +41,7 @@ Result<Config> make_config(const std::string& kernel, bool residual, double gamm
                            bool derive_parts = false, bool cog_velocity = false,
                            bool refresh_parts = false, bool split_parts = false,
                            bool share_parts = false, bool near_patches = false,
-                           bool undamped = false, bool majority = false);
+                           bool undamped = false, bool majority = false, bool complete = false);
 
 // interp::recommended_options() as a configuration of the matrix ("tbt-avg"): the one this
 // sweep chose (teach/README.md, Results). Symmetry is for symmetric motions, on request.

@@ -105,6 +105,16 @@ struct Options {
   // touch better on both train splits (16.4 % against 18.0 %, the person-like 16.7 against 18.3),
   // no kind worse by more than 0.1 points.
   bool near_patches = true;
+  // With near_patches: a touch of several patches that no taught pattern explains (it is not one
+  // itself, and a pressed sensor lies in no taught pattern it contains) is read as the taught
+  // pattern that moving one finger, from a patch no taught touch has pressed to a taught one
+  // within kNearReach, makes of it (the nearest such move first); where there is none, as
+  // near_patches reads it. Why: a finger that misses one patch of a taught combination lands
+  // beside it, and the patch nearest to where it landed need not be the one it missed; the
+  // combination the rest of the touch completes is. A lone press is read as near_patches reads
+  // it (moved to a patch taught alone it answered worse: a lone sensor known only inside taught
+  // touches answers through their parts).
+  bool complete_patterns = true;
   // tbt-avg: the taught patterns a touch contains are shrunk by the pressure on sensors that no
   // taught pattern of the touch explains (the design's 1 / (1 + unmatched touch), as tbt and
   // tbt-norm keep it). Why off: an instruction superposed with one the robot does not know yet
@@ -189,6 +199,8 @@ class Interpreter {
   // near_patches: the touch as the kernel reads it (the input moved to known neighbours); the
   // input itself when nothing moves. `out` is the caller's buffer.
   std::span<const float> read_near(std::span<const float> touch, std::vector<float>& out) const;
+  // complete_patterns: whether one finger moved makes `touch` a taught pattern; `out` is then it.
+  bool complete_pattern(std::span<const float> touch, std::vector<float>& out) const;
 
   // Adds a stored example (e.g. loaded from the database). Rejects bad input, changes nothing then.
   // With derive_parts, derives what teaching it would have (so a database loaded in the order it
