@@ -307,6 +307,8 @@ void interpreter_table(std::size_t max_examples, std::uint64_t seed) {
   damped.damp_unexplained = true;
   Options every;
   every.majority_meaning = false;
+  Options uncompleted;
+  uncompleted.complete_patterns = false;
   Options no_near;
   no_near.near_patches = false;
   Options derive_only = no_near;
@@ -315,9 +317,10 @@ void interpreter_table(std::size_t max_examples, std::uint64_t seed) {
   Options no_parts = derive_only;
   no_parts.derive_parts = false;
   const Config configs[] = {
-      {"default (Options{})", Options{}}, {"default, every example", every},
-      {"default, damped", damped},        {"default, no near_patches", no_near},
-      {"derive_parts only", derive_only}, {"no parts (baseline)", no_parts}};
+      {"default (Options{})", Options{}},    {"default, every example", every},
+      {"default, damped", damped},           {"default, no complete_patterns", uncompleted},
+      {"default, no near_patches", no_near}, {"derive_parts only", derive_only},
+      {"no parts (baseline)", no_parts}};
   constexpr std::size_t kConfigs = std::size(configs);
   constexpr std::size_t kBase = kConfigs - 1;
 

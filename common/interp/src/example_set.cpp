@@ -630,6 +630,19 @@ Result<ExampleSet::Cover> ExampleSet::cover(std::span<const float> touch, bool s
   return out;
 }
 
+bool ExampleSet::is_pattern(std::span<const float> touch) const {
+  if (touch.size() != sensors_) return false;
+  load_query(touch);
+  if (query_pressed_.empty()) return false;
+  // A pattern lives in the bucket of its lowest pressed sensor.
+  const Bucket& b = buckets_[query_pressed_.front()];
+  for (std::size_t p = 0; p < b.pattern_masks.size() / words_; ++p) {
+    const std::uint64_t* pm = b.pattern_masks.data() + p * words_;
+    if (std::equal(pm, pm + words_, query_mask_.data())) return true;
+  }
+  return false;
+}
+
 bool ExampleSet::has_strict_superset(const std::uint64_t* mask, std::size_t patterns) const {
   for (std::size_t q = 0; q < patterns; ++q) {
     const std::uint64_t* other = passing_patterns_.data() + q * words_;

@@ -130,18 +130,18 @@ std::span<const float> Interpreter::read_near(std::span<const float> touch,
 }
 
 bool Interpreter::complete_pattern(std::span<const float> touch, std::vector<float>& out) const {
-  std::size_t pressed = 0;
-  for (const float v : touch) pressed += v > 0.0f ? 1 : 0;
-  if (pressed < 2) return false;  // a lone press: the nearest known patch (read_near) is likelier
-  auto cover = examples_.cover(touch);
-  if (!cover || cover->whole) return false;
-  bool explained = true;
-  for (std::size_t s = 0; s < touch.size(); ++s) {
-    explained = explained && (!(touch[s] > 0.0f) || cover->covered[s] != 0);
-  }
-  if (explained) return false;
   // Only a finger on a patch no taught touch has pressed moves (a known one means what it was
-  // taught); the nearest move first, by rank among each sensor's neighbours.
+  // taught). Such a patch lies in no taught pattern, so no taught pattern explains the touch.
+  std::size_t pressed = 0;
+  bool unknown = false;
+  for (std::size_t s = 0; s < touch.size(); ++s) {
+    if (!(touch[s] > 0.0f)) continue;
+    ++pressed;
+    unknown = unknown || known_[s] == 0;
+  }
+  // A lone press: the nearest known patch (read_near) answered better.
+  if (pressed < 2 || !unknown) return false;
+  // The nearest move first, by rank among each sensor's neighbours.
   out.assign(touch.begin(), touch.end());
   std::size_t best_rank = SIZE_MAX;
   std::size_t best_from = 0;
@@ -154,10 +154,10 @@ bool Interpreter::complete_pattern(std::span<const float> touch, std::vector<flo
       if (touch[n] > 0.0f || known_[n] == 0) continue;
       out[n] = touch[s];
       out[s] = 0.0f;
-      auto c = examples_.cover(out);
+      const bool taught = examples_.is_pattern(out);
       out[s] = touch[s];
       out[n] = 0.0f;
-      if (c && c->whole) {
+      if (taught) {
         best_rank = r;
         best_from = s;
         best_to = n;

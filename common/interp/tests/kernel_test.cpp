@@ -576,6 +576,25 @@ TEST_F(KernelTest, AQueryAllocatesNothingOnceGrown) {
   }
 }
 
+// is_pattern: the pressed set exactly, whatever the intensities; a part or a superset of a taught
+// pattern is not one, nor a touch of the wrong length.
+TEST_F(KernelTest, IsPatternNamesExactlyTheTaughtPressedSets) {
+  ExampleSet set = make_set();
+  EXPECT_FALSE(set.is_pattern(touch({{"s83.chin", 0.5f}}))) << "nothing taught";
+  ASSERT_TRUE(set.add({1, touch({{"s83.chin", 0.5f}, {"s61.lUpArmB", 0.3f}}), context(),
+                       change({{"m01.neckP", 0.3}})}));
+  ASSERT_TRUE(
+      set.add({2, touch({{"s16.lHeelIn", 0.5f}}), context(), change({{"m08.lAnkP", 0.1}})}));
+  EXPECT_TRUE(set.is_pattern(touch({{"s83.chin", 0.1f}, {"s61.lUpArmB", 0.9f}})));
+  EXPECT_TRUE(set.is_pattern(touch({{"s16.lHeelIn", 0.2f}})));
+  EXPECT_FALSE(set.is_pattern(touch({{"s83.chin", 0.5f}})));
+  EXPECT_FALSE(set.is_pattern(touch({{"s61.lUpArmB", 0.5f}})));
+  EXPECT_FALSE(
+      set.is_pattern(touch({{"s83.chin", 0.5f}, {"s61.lUpArmB", 0.3f}, {"s16.lHeelIn", 0.5f}})));
+  EXPECT_FALSE(set.is_pattern(touch({})));
+  EXPECT_FALSE(set.is_pattern(std::vector<float>(n() + 1, 0.5f)));
+}
+
 // The normalised TbT kernel: a taught touch keeps (up to twice) more of its size in an unfamiliar
 // posture, where the papers' kernel lets it fade by 1 / (1 + d); within one pattern nearer
 // contexts still count more.

@@ -153,6 +153,10 @@ class ExampleSet {
   // `strict`: only patterns smaller than the pressed set cover (Interpreter's derived parts).
   Result<Cover> cover(std::span<const float> touch, bool strict = false) const;
 
+  // Whether the pressed set of `touch` is itself a taught pattern (false for a wrong length).
+  // Allocation-free: the query's path (Interpreter's complete_patterns) asks it.
+  bool is_pattern(std::span<const float> touch) const;
+
   // Bytes held per example (for the memory benchmark), amortised.
   double bytes_per_example() const;
 
