@@ -35,6 +35,8 @@ struct Config {
 // that. Without it a configuration damps as the design does, so that every name means what it
 // meant before the default changed. `majority` (tbt-avg only; interp::Options::majority_meaning)
 // "+majority" after "+undamped"; without it every example of a pattern answers, as before.
+// `complete` (with near_patches only; interp::Options::complete_patterns) "+complete" after
+// "+majority"; without it a missed patch is read as the nearest taught one, as before.
 Result<Config> make_config(const std::string& kernel, bool residual, double gamma, bool symmetry,
                            bool balance, double context_floor = interp::kDefaultContextFloor,
                            bool decompose = false, bool pattern_scales = false,
@@ -53,8 +55,8 @@ Config recommended_config();
 // the default without the floor; tbt-norm and tbt-avg decomposing; tbt-avg with pattern scales,
 // alone and decomposing; tbt-avg deriving parts, alone and decomposing; the default with the CoG
 // velocity in the context; tbt-avg deriving parts refreshed, and split; tbt-avg reading near
-// patches, alone and with split and shared parts; those undamped, and with the majority meaning
-// (the default); last the protocol read
+// patches, alone and with split and shared parts; those undamped, with the majority meaning, and
+// completing patterns (the default); last the protocol read
 // exactly (a floor, not an interpreter).
 std::vector<Config> standard_configs(double gamma,
                                      double context_floor = interp::kDefaultContextFloor);

@@ -113,7 +113,10 @@ struct Options {
   // beside it, and the patch nearest to where it landed need not be the one it missed; the
   // combination the rest of the touch completes is. A lone press is read as near_patches reads
   // it (moved to a patch taught alone it answered worse: a lone sensor known only inside taught
-  // touches answers through their parts).
+  // touches answers through their parts). On by default since the teachers' population
+  // (teach/README.md): 0.22 points of corrections per touch better on the exact train split
+  // (14.8 % against 15.0 %; the combinations teachers 22.7 % against 23.3 %), 0.09 on the
+  // person-like one, no kind worse by more than 0.2 points.
   bool complete_patterns = true;
   // tbt-avg: the taught patterns a touch contains are shrunk by the pressure on sensors that no
   // taught pattern of the touch explains (the design's 1 / (1 + unmatched touch), as tbt and
@@ -166,7 +169,9 @@ struct Options {
 //   person-like 18.3 against 18.5; refresh_parts alone, split_parts alone and share_parts alone
 //   were within a run's spread of derived parts);
 // - a press beside a taught patch read as that patch (near_patches: 16.4 % against 18.0 %, the
-//   person-like 16.7 against 18.3);
+//   person-like 16.7 against 18.3), and among other presses as the patch that completes a taught
+//   combination with them (complete_patterns: 14.8 % against 15.0 %, the person-like 15.8
+//   against 15.9);
 // - the taught patterns of a touch answering whole beside pressure nothing taught explains (no
 //   damp_unexplained: 15.8 % against 16.4 %, the person-like 16.5 against 16.7);
 // - of a pattern's examples, only those agreeing with the meaning best supported near the touch's
