@@ -47,15 +47,11 @@ std::string pm(const Stat& s, int digits, double scale = 1.0) {
 
 }  // namespace
 
-Result<Config> make_config(const std::string& kernel, bool residual, double gamma, bool symmetry,
-                           bool balance, double context_floor, bool decompose, bool pattern_scales,
-                           bool derive_parts, bool cog_velocity, bool refresh_parts,
-                           bool split_parts, bool share_parts, bool near_patches, bool undamped,
-                           bool majority, bool complete) {
+Result<Config> make_config(const std::string& kernel, const Refinements& r) {
   if (kernel == "protocol") {
-    if (residual || gamma >= 0.0 || symmetry || balance || decompose || pattern_scales ||
-        derive_parts || cog_velocity || refresh_parts || split_parts || share_parts ||
-        near_patches || undamped || majority || complete) {
+    if (r.residual || r.gamma >= 0.0 || r.symmetry || r.balance || r.decompose ||
+        r.pattern_scales || r.derive_parts || r.cog_velocity || r.refresh_parts || r.split_parts ||
+        r.share_parts || r.near_patches || r.undamped || r.majority || r.complete) {
       return make_error("the protocol reader takes no refinements");
     }
     Config c;
@@ -67,74 +63,85 @@ Result<Config> make_config(const std::string& kernel, bool residual, double gamm
   if (!k) return std::unexpected(k.error());
   Config c;
   c.options.kernel = *k;
-  c.options.residual = residual;
-  c.options.projection_gamma = gamma;
-  c.options.symmetry = symmetry;
-  c.options.balance = balance;
-  c.options.context_floor = context_floor;
-  if (decompose && *k != interp::Kernel::kTbtNormalised && *k != interp::Kernel::kTbtAverage) {
+  c.options.residual = r.residual;
+  c.options.projection_gamma = r.gamma;
+  c.options.symmetry = r.symmetry;
+  c.options.balance = r.balance;
+  c.options.context_floor = r.context_floor;
+  if (r.decompose && *k != interp::Kernel::kTbtNormalised && *k != interp::Kernel::kTbtAverage) {
     return make_error("decompose needs a kernel that superposes whole (tbt-norm, tbt-avg)");
   }
-  c.options.decompose = decompose;
-  if (pattern_scales && *k != interp::Kernel::kTbtAverage) {
+  c.options.decompose = r.decompose;
+  if (r.pattern_scales && *k != interp::Kernel::kTbtAverage) {
     return make_error("pattern scales need the averaging kernel (tbt-avg)");
   }
-  c.options.pattern_scales = pattern_scales;
-  if (derive_parts && *k != interp::Kernel::kTbtNormalised && *k != interp::Kernel::kTbtAverage) {
+  c.options.pattern_scales = r.pattern_scales;
+  if (r.derive_parts && *k != interp::Kernel::kTbtNormalised && *k != interp::Kernel::kTbtAverage) {
     return make_error("derived parts need a kernel that superposes whole (tbt-norm, tbt-avg)");
   }
-  c.options.derive_parts = derive_parts;
-  if ((refresh_parts || split_parts || share_parts) && !derive_parts) {
+  c.options.derive_parts = r.derive_parts;
+  if ((r.refresh_parts || r.split_parts || r.share_parts) && !r.derive_parts) {
     return make_error("refreshed and split parts need derived parts");
   }
-  c.options.refresh_parts = refresh_parts;
-  c.options.split_parts = split_parts;
-  c.options.share_parts = share_parts;
-  c.options.near_patches = near_patches;
-  if (complete && !near_patches) return make_error("completed patterns need near patches");
-  c.options.complete_patterns = complete;
-  if (undamped && *k != interp::Kernel::kTbtAverage) {
+  c.options.refresh_parts = r.refresh_parts;
+  c.options.split_parts = r.split_parts;
+  c.options.share_parts = r.share_parts;
+  c.options.near_patches = r.near_patches;
+  if (r.complete && !r.near_patches) return make_error("completed patterns need near patches");
+  c.options.complete_patterns = r.complete;
+  if (r.undamped && *k != interp::Kernel::kTbtAverage) {
     return make_error("undamped superposition needs the averaging kernel (tbt-avg)");
   }
-  c.options.damp_unexplained = !undamped;
-  if (majority && *k != interp::Kernel::kTbtAverage) {
+  c.options.damp_unexplained = !r.undamped;
+  if (r.majority && *k != interp::Kernel::kTbtAverage) {
     return make_error("the majority meaning needs the averaging kernel (tbt-avg)");
   }
-  c.options.majority_meaning = majority;
-  c.options.cog_velocity = cog_velocity;
+  c.options.majority_meaning = r.majority;
+  c.options.cog_velocity = r.cog_velocity;
   c.name = kernel;
-  if (residual) c.name += "+residual";
-  if (gamma >= 0.0) c.name += "+gamma";
-  if (symmetry) c.name += "+symmetry";
-  if (balance) c.name += "+balance";
-  if (decompose) c.name += "+decompose";
-  if (pattern_scales) c.name += "+pscale";
-  if (derive_parts) c.name += "+derive";
-  if (refresh_parts) c.name += "+refresh";
-  if (split_parts) c.name += "+split";
-  if (share_parts) c.name += "+share";
-  if (near_patches) c.name += "+near";
-  if (undamped) c.name += "+undamped";
-  if (majority) c.name += "+majority";
-  if (complete) c.name += "+complete";
-  if (context_floor <= 0.0) {
+  if (r.residual) c.name += "+residual";
+  if (r.gamma >= 0.0) c.name += "+gamma";
+  if (r.symmetry) c.name += "+symmetry";
+  if (r.balance) c.name += "+balance";
+  if (r.decompose) c.name += "+decompose";
+  if (r.pattern_scales) c.name += "+pscale";
+  if (r.derive_parts) c.name += "+derive";
+  if (r.refresh_parts) c.name += "+refresh";
+  if (r.split_parts) c.name += "+split";
+  if (r.share_parts) c.name += "+share";
+  if (r.near_patches) c.name += "+near";
+  if (r.undamped) c.name += "+undamped";
+  if (r.majority) c.name += "+majority";
+  if (r.complete) c.name += "+complete";
+  if (r.context_floor <= 0.0) {
     c.name += "+nofloor";
-  } else if (context_floor != interp::kDefaultContextFloor) {
-    c.name += "+floor=" + fixed(context_floor, 3);
+  } else if (r.context_floor != interp::kDefaultContextFloor) {
+    c.name += "+floor=" + fixed(r.context_floor, 3);
   }
-  if (cog_velocity) c.name += "+cog";
+  if (r.cog_velocity) c.name += "+cog";
   return c;
 }
 
 Config recommended_config() {
   const interp::Options o = interp::recommended_options();
   Config c =
-      *make_config(interp::kernel_name(o.kernel), o.residual, o.projection_gamma, o.symmetry,
-                   o.balance, o.context_floor, o.decompose, o.pattern_scales, o.derive_parts,
-                   o.cog_velocity, o.refresh_parts, o.split_parts, o.share_parts, o.near_patches,
-                   o.kernel == interp::Kernel::kTbtAverage && !o.damp_unexplained,
-                   o.kernel == interp::Kernel::kTbtAverage && o.majority_meaning,
-                   o.near_patches && o.complete_patterns);
+      *make_config(interp::kernel_name(o.kernel),
+                   {.residual = o.residual,
+                    .gamma = o.projection_gamma,
+                    .symmetry = o.symmetry,
+                    .balance = o.balance,
+                    .context_floor = o.context_floor,
+                    .decompose = o.decompose,
+                    .pattern_scales = o.pattern_scales,
+                    .derive_parts = o.derive_parts,
+                    .cog_velocity = o.cog_velocity,
+                    .refresh_parts = o.refresh_parts,
+                    .split_parts = o.split_parts,
+                    .share_parts = o.share_parts,
+                    .near_patches = o.near_patches,
+                    .undamped = o.kernel == interp::Kernel::kTbtAverage && !o.damp_unexplained,
+                    .majority = o.kernel == interp::Kernel::kTbtAverage && o.majority_meaning,
+                    .complete = o.near_patches && o.complete_patterns});
   c.options = o;  // every field, not only those the name spells
   return c;
 }
@@ -150,44 +157,66 @@ std::vector<Config> standard_configs(double gamma, double context_floor) {
   std::vector<Config> out;
   for (const char* kernel : {"tbt", "tbt-norm", "tbt-avg", "naive", "knn"}) {
     for (const Set& s : sets) {
-      out.push_back(*make_config(kernel, s.residual, s.gamma ? gamma : -1.0, s.symmetry, s.balance,
-                                 context_floor));
+      out.push_back(*make_config(kernel, {.residual = s.residual,
+                                          .gamma = s.gamma ? gamma : -1.0,
+                                          .symmetry = s.symmetry,
+                                          .balance = s.balance,
+                                          .context_floor = context_floor}));
     }
   }
   if (context_floor > 0.0) {
-    out.push_back(*make_config("tbt", false, -1.0, false, false, 0.0));
-    out.push_back(*make_config("tbt-norm", true, -1.0, false, false, 0.0));
-    out.push_back(*make_config("tbt-avg", false, -1.0, false, false, 0.0));
+    out.push_back(*make_config("tbt", {.context_floor = 0.0}));
+    out.push_back(*make_config("tbt-norm", {.residual = true, .context_floor = 0.0}));
+    out.push_back(*make_config("tbt-avg", {.context_floor = 0.0}));
   }
-  out.push_back(*make_config("tbt-norm", false, -1.0, false, false, context_floor, true));
-  out.push_back(*make_config("tbt-avg", false, -1.0, false, false, context_floor, true));
-  out.push_back(*make_config("tbt-avg", false, -1.0, false, false, context_floor, false, true));
-  out.push_back(*make_config("tbt-avg", false, -1.0, false, false, context_floor, true, true));
-  out.push_back(
-      *make_config("tbt-avg", false, -1.0, false, false, context_floor, false, false, true));
-  out.push_back(
-      *make_config("tbt-avg", false, -1.0, false, false, context_floor, true, false, true));
-  out.push_back(
-      *make_config("tbt-avg", false, -1.0, false, false, context_floor, false, false, true, true));
-  out.push_back(*make_config("tbt-avg", false, -1.0, false, false, context_floor, false, false,
-                             true, false, true));
-  out.push_back(*make_config("tbt-avg", false, -1.0, false, false, context_floor, false, false,
-                             true, false, false, true));
-  out.push_back(*make_config("tbt-avg", false, -1.0, false, false, context_floor, false, false,
-                             true, false, false, false, true));
-  out.push_back(*make_config("tbt-avg", false, -1.0, false, false, context_floor, false, false,
-                             true, false, false, true, true));
-  out.push_back(*make_config("tbt-avg", false, -1.0, false, false, context_floor, false, false,
-                             false, false, false, false, false, true));
-  out.push_back(*make_config("tbt-avg", false, -1.0, false, false, context_floor, false, false,
-                             true, false, false, true, true, true));
-  out.push_back(*make_config("tbt-avg", false, -1.0, false, false, context_floor, false, false,
-                             true, false, false, true, true, true, true));
-  out.push_back(*make_config("tbt-avg", false, -1.0, false, false, context_floor, false, false,
-                             true, false, false, true, true, true, true, true));
-  out.push_back(*make_config("tbt-avg", false, -1.0, false, false, context_floor, false, false,
-                             true, false, false, true, true, true, true, true, true));
-  out.push_back(*make_config("protocol", false, -1.0, false, false));
+  out.push_back(*make_config("tbt-norm", {.context_floor = context_floor, .decompose = true}));
+  out.push_back(*make_config("tbt-avg", {.context_floor = context_floor, .decompose = true}));
+  out.push_back(*make_config("tbt-avg", {.context_floor = context_floor, .pattern_scales = true}));
+  out.push_back(*make_config(
+      "tbt-avg", {.context_floor = context_floor, .decompose = true, .pattern_scales = true}));
+  out.push_back(*make_config("tbt-avg", {.context_floor = context_floor, .derive_parts = true}));
+  out.push_back(*make_config(
+      "tbt-avg", {.context_floor = context_floor, .decompose = true, .derive_parts = true}));
+  out.push_back(*make_config(
+      "tbt-avg", {.context_floor = context_floor, .derive_parts = true, .cog_velocity = true}));
+  out.push_back(*make_config(
+      "tbt-avg", {.context_floor = context_floor, .derive_parts = true, .refresh_parts = true}));
+  out.push_back(*make_config(
+      "tbt-avg", {.context_floor = context_floor, .derive_parts = true, .split_parts = true}));
+  out.push_back(*make_config(
+      "tbt-avg", {.context_floor = context_floor, .derive_parts = true, .share_parts = true}));
+  out.push_back(*make_config("tbt-avg", {.context_floor = context_floor,
+                                         .derive_parts = true,
+                                         .split_parts = true,
+                                         .share_parts = true}));
+  out.push_back(*make_config("tbt-avg", {.context_floor = context_floor, .near_patches = true}));
+  out.push_back(*make_config("tbt-avg", {.context_floor = context_floor,
+                                         .derive_parts = true,
+                                         .split_parts = true,
+                                         .share_parts = true,
+                                         .near_patches = true}));
+  out.push_back(*make_config("tbt-avg", {.context_floor = context_floor,
+                                         .derive_parts = true,
+                                         .split_parts = true,
+                                         .share_parts = true,
+                                         .near_patches = true,
+                                         .undamped = true}));
+  out.push_back(*make_config("tbt-avg", {.context_floor = context_floor,
+                                         .derive_parts = true,
+                                         .split_parts = true,
+                                         .share_parts = true,
+                                         .near_patches = true,
+                                         .undamped = true,
+                                         .majority = true}));
+  out.push_back(*make_config("tbt-avg", {.context_floor = context_floor,
+                                         .derive_parts = true,
+                                         .split_parts = true,
+                                         .share_parts = true,
+                                         .near_patches = true,
+                                         .undamped = true,
+                                         .majority = true,
+                                         .complete = true}));
+  out.push_back(*make_config("protocol"));
   return out;
 }
 

@@ -421,8 +421,7 @@ TEST(Teacher, PerceptionNoiseChangesWhatTheTeacherDecides) {
 TEST(Evaluation, DefaultNeedsMarkedlyFewerTeachingsThanTheNaiveKernel) {
   const Profile p = shipped("limb_local.json");
   auto tbt = run_fast(p, robot(), recommended_config().options, p.seed);
-  auto naive =
-      run_fast(p, robot(), make_config("naive", false, -1.0, false, false)->options, p.seed);
+  auto naive = run_fast(p, robot(), make_config("naive")->options, p.seed);
   ASSERT_TRUE(tbt && naive);
   EXPECT_LT(static_cast<double>(tbt->taught), 0.6 * static_cast<double>(naive->taught))
       << "default " << tbt->taught << " naive " << naive->taught;
@@ -493,8 +492,7 @@ TEST(Protocol, IsTheFloorUnderTheDefault) {
 
 TEST(Sweep, MatrixOutputsAndBest) {
   const Profile p = parse(kArms);
-  const std::vector<Config> configs = {recommended_config(),
-                                       *make_config("naive", false, -1.0, false, false)};
+  const std::vector<Config> configs = {recommended_config(), *make_config("naive")};
   auto rows = run_sweep({p}, robot(), configs, 2, 2);
   ASSERT_TRUE(rows) << rows.error().message;
   ASSERT_EQ(rows->size(), 4u);
@@ -547,9 +545,11 @@ TEST(Sweep, MatrixOutputsAndBest) {
   auto svg = curves_svg(curves, "arms", {"tbt+residual", "naive"});
   ASSERT_TRUE(svg) << svg.error().message;
   EXPECT_NE(svg->find("<svg"), std::string::npos);
-  EXPECT_EQ(make_config("tbt", true, 0.001, true, true)->name,
-            "tbt+residual+gamma+symmetry+balance");
-  EXPECT_FALSE(make_config("fancy", false, -1.0, false, false));
+  EXPECT_EQ(
+      make_config("tbt", {.residual = true, .gamma = 0.001, .symmetry = true, .balance = true})
+          ->name,
+      "tbt+residual+gamma+symmetry+balance");
+  EXPECT_FALSE(make_config("fancy"));
   const std::vector<Config> all = standard_configs(0.001);
   EXPECT_EQ(all.size(), 5u * 9u + 3u + 2u + 2u + 2u + 1u + 4u + 5u + 1u);
   EXPECT_EQ(all[all.size() - 11].name, "tbt-avg+derive+cog");
@@ -577,39 +577,30 @@ TEST(Sweep, MatrixOutputsAndBest) {
   EXPECT_EQ(all[all.size() - 2].name, "tbt-avg+derive+split+share+near+undamped+majority+complete");
   EXPECT_TRUE(all[all.size() - 2].options.complete_patterns);
   EXPECT_EQ(all[all.size() - 2].options.describe(), recommended_config().options.describe());
-  EXPECT_FALSE(make_config("naive", false, -1.0, false, false, interp::kDefaultContextFloor, false,
-                           false, false, false, false, false, false, false, false, true))
+  EXPECT_FALSE(make_config("naive", {.majority = true}))
       << "only the averaging kernel takes the majority meaning";
-  EXPECT_FALSE(make_config("tbt-norm", false, -1.0, false, false, interp::kDefaultContextFloor,
-                           false, false, true, false, false, false, false, false, true))
+  EXPECT_FALSE(make_config("tbt-norm", {.derive_parts = true, .undamped = true}))
       << "only the averaging kernel answers undamped";
   EXPECT_FALSE(all[all.size() - 10].options.split_parts || all[all.size() - 10].options.share_parts)
       << "+derive alone is derived parts without the split";
-  EXPECT_FALSE(make_config("tbt-avg", false, -1.0, false, false, interp::kDefaultContextFloor,
-                           false, false, false, false, false, true))
-      << "a split needs derived parts";
-  EXPECT_FALSE(make_config("protocol", false, -1.0, false, false, interp::kDefaultContextFloor,
-                           false, false, false, true))
+  EXPECT_FALSE(make_config("tbt-avg", {.split_parts = true})) << "a split needs derived parts";
+  EXPECT_FALSE(make_config("tbt-avg", {.complete = true})) << "completing needs near patches";
+  EXPECT_EQ(make_config("tbt-avg", {.near_patches = true, .complete = true})->name,
+            "tbt-avg+near+complete");
+  EXPECT_FALSE(make_config("protocol", {.cog_velocity = true}))
       << "the protocol reader has no context";
-  EXPECT_EQ(make_config("tbt-avg", false, -1.0, false, false, interp::kDefaultContextFloor, true,
-                        false, true)
-                ->name,
+  EXPECT_EQ(make_config("tbt-avg", {.decompose = true, .derive_parts = true})->name,
             "tbt-avg+decompose+derive");
-  EXPECT_EQ(
-      make_config("tbt-avg", false, -1.0, false, false, interp::kDefaultContextFloor, true, true)
-          ->name,
-      "tbt-avg+decompose+pscale");
-  EXPECT_FALSE(
-      make_config("tbt-norm", false, -1.0, false, false, interp::kDefaultContextFloor, false, true))
+  EXPECT_EQ(make_config("tbt-avg", {.decompose = true, .pattern_scales = true})->name,
+            "tbt-avg+decompose+pscale");
+  EXPECT_FALSE(make_config("tbt-norm", {.pattern_scales = true}))
       << "pattern scales are the averaging kernel's";
-  EXPECT_EQ(
-      make_config("tbt-avg", false, -1.0, false, false, interp::kDefaultContextFloor, true)->name,
-      "tbt-avg+decompose");
-  EXPECT_FALSE(make_config("tbt", false, -1.0, false, false, interp::kDefaultContextFloor, true))
+  EXPECT_EQ(make_config("tbt-avg", {.decompose = true})->name, "tbt-avg+decompose");
+  EXPECT_FALSE(make_config("tbt", {.decompose = true}))
       << "decompose needs a kernel that superposes whole";
   EXPECT_EQ(all.back().name, "protocol");
   EXPECT_TRUE(all.back().protocol);
-  EXPECT_FALSE(make_config("protocol", true, -1.0, false, false)) << "no refinements";
+  EXPECT_FALSE(make_config("protocol", {.residual = true})) << "no refinements";
 }
 
 }  // namespace

@@ -333,27 +333,30 @@ int main(int argc, char** argv) {
             args.flag(on)) &&
            !args.flag(off);
   };
-  auto config = teach::make_config(
-      kernel, (recommended.residual || args.flag("residual")) && !args.flag("no-residual"),
-      args.has("gamma") ? *gamma : recommended.projection_gamma,
-      recommended.symmetry || args.flag("symmetry"), recommended.balance || args.flag("balance"),
-      *floor, (recommended.decompose || args.flag("decompose")) && !args.flag("no-decompose"),
-      refinement(recommended.pattern_scales, "pattern-scales", "no-pattern-scales"),
-      refinement(recommended.derive_parts, "derive-parts", "no-derive-parts"),
-      recommended.cog_velocity || args.flag("cog-velocity"),
-      refinement(recommended.refresh_parts, "refresh-parts", "no-refresh-parts"),
-      refinement(recommended.split_parts, "split-parts", "no-split-parts"),
-      refinement(recommended.share_parts, "share-parts", "no-share-parts"),
-      refinement(recommended.near_patches, "near-patches", "no-near-patches"),
-      // Undamped and the majority meaning are tbt-avg's alone; the other kernels always damp and
-      // let every example answer.
-      kernel == "tbt-avg" &&
-          refinement(!recommended.damp_unexplained, "no-damp-unexplained", "damp-unexplained"),
-      kernel == "tbt-avg" &&
-          refinement(recommended.majority_meaning, "majority-meaning", "no-majority-meaning"),
-      refinement(recommended.near_patches && recommended.complete_patterns, "complete-patterns",
-                 "no-complete-patterns") &&
-          refinement(recommended.near_patches, "near-patches", "no-near-patches"));
+  teach::Refinements r;
+  r.residual = (recommended.residual || args.flag("residual")) && !args.flag("no-residual");
+  r.gamma = args.has("gamma") ? *gamma : recommended.projection_gamma;
+  r.symmetry = recommended.symmetry || args.flag("symmetry");
+  r.balance = recommended.balance || args.flag("balance");
+  r.context_floor = *floor;
+  r.decompose = (recommended.decompose || args.flag("decompose")) && !args.flag("no-decompose");
+  r.pattern_scales = refinement(recommended.pattern_scales, "pattern-scales", "no-pattern-scales");
+  r.derive_parts = refinement(recommended.derive_parts, "derive-parts", "no-derive-parts");
+  r.cog_velocity = recommended.cog_velocity || args.flag("cog-velocity");
+  r.refresh_parts = refinement(recommended.refresh_parts, "refresh-parts", "no-refresh-parts");
+  r.split_parts = refinement(recommended.split_parts, "split-parts", "no-split-parts");
+  r.share_parts = refinement(recommended.share_parts, "share-parts", "no-share-parts");
+  r.near_patches = refinement(recommended.near_patches, "near-patches", "no-near-patches");
+  // Undamped and the majority meaning are tbt-avg's alone; the other kernels always damp and let
+  // every example answer. Completed patterns go with near patches.
+  r.undamped = kernel == "tbt-avg" &&
+               refinement(!recommended.damp_unexplained, "no-damp-unexplained", "damp-unexplained");
+  r.majority = kernel == "tbt-avg" &&
+               refinement(recommended.majority_meaning, "majority-meaning", "no-majority-meaning");
+  r.complete =
+      r.near_patches && refinement(recommended.near_patches && recommended.complete_patterns,
+                                   "complete-patterns", "no-complete-patterns");
+  auto config = teach::make_config(kernel, r);
   if (!config) return usage_error(config.error().message);
   config->options.knn_k = static_cast<int>(*knn_k);
   config->options.max_change = *max_change;

@@ -37,13 +37,26 @@ struct Config {
 // "+majority" after "+undamped"; without it every example of a pattern answers, as before.
 // `complete` (with near_patches only; interp::Options::complete_patterns) "+complete" after
 // "+majority"; without it a missed patch is read as the nearest taught one, as before.
-Result<Config> make_config(const std::string& kernel, bool residual, double gamma, bool symmetry,
-                           bool balance, double context_floor = interp::kDefaultContextFloor,
-                           bool decompose = false, bool pattern_scales = false,
-                           bool derive_parts = false, bool cog_velocity = false,
-                           bool refresh_parts = false, bool split_parts = false,
-                           bool share_parts = false, bool near_patches = false,
-                           bool undamped = false, bool majority = false, bool complete = false);
+// What a configuration of the matrix turns on, each field the interp::Options one it names.
+struct Refinements {
+  bool residual = false;
+  double gamma = -1.0;  // the projection's penalty, rad^2; < 0: no projection
+  bool symmetry = false;
+  bool balance = false;
+  double context_floor = interp::kDefaultContextFloor;
+  bool decompose = false;
+  bool pattern_scales = false;
+  bool derive_parts = false;
+  bool cog_velocity = false;
+  bool refresh_parts = false;
+  bool split_parts = false;
+  bool share_parts = false;
+  bool near_patches = false;
+  bool undamped = false;  // interp::Options::damp_unexplained off
+  bool majority = false;  // interp::Options::majority_meaning
+  bool complete = false;  // interp::Options::complete_patterns
+};
+Result<Config> make_config(const std::string& kernel, const Refinements& refinements = {});
 
 // interp::recommended_options() as a configuration of the matrix ("tbt-avg"): the one this
 // sweep chose (teach/README.md, Results). Symmetry is for symmetric motions, on request.
