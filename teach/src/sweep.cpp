@@ -185,37 +185,18 @@ std::vector<Config> standard_configs(double gamma, double context_floor) {
       "tbt-avg", {.context_floor = context_floor, .derive_parts = true, .split_parts = true}));
   out.push_back(*make_config(
       "tbt-avg", {.context_floor = context_floor, .derive_parts = true, .share_parts = true}));
-  out.push_back(*make_config("tbt-avg", {.context_floor = context_floor,
-                                         .derive_parts = true,
-                                         .split_parts = true,
-                                         .share_parts = true}));
+  // Split and shared parts, then each later default in turn on top of the one before.
+  Refinements parts{.context_floor = context_floor,
+                    .derive_parts = true,
+                    .split_parts = true,
+                    .share_parts = true};
+  out.push_back(*make_config("tbt-avg", parts));
   out.push_back(*make_config("tbt-avg", {.context_floor = context_floor, .near_patches = true}));
-  out.push_back(*make_config("tbt-avg", {.context_floor = context_floor,
-                                         .derive_parts = true,
-                                         .split_parts = true,
-                                         .share_parts = true,
-                                         .near_patches = true}));
-  out.push_back(*make_config("tbt-avg", {.context_floor = context_floor,
-                                         .derive_parts = true,
-                                         .split_parts = true,
-                                         .share_parts = true,
-                                         .near_patches = true,
-                                         .undamped = true}));
-  out.push_back(*make_config("tbt-avg", {.context_floor = context_floor,
-                                         .derive_parts = true,
-                                         .split_parts = true,
-                                         .share_parts = true,
-                                         .near_patches = true,
-                                         .undamped = true,
-                                         .majority = true}));
-  out.push_back(*make_config("tbt-avg", {.context_floor = context_floor,
-                                         .derive_parts = true,
-                                         .split_parts = true,
-                                         .share_parts = true,
-                                         .near_patches = true,
-                                         .undamped = true,
-                                         .majority = true,
-                                         .complete = true}));
+  for (bool Refinements::*next : {&Refinements::near_patches, &Refinements::undamped,
+                                  &Refinements::majority, &Refinements::complete}) {
+    parts.*next = true;
+    out.push_back(*make_config("tbt-avg", parts));
+  }
   out.push_back(*make_config("protocol"));
   return out;
 }
