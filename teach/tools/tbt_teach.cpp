@@ -353,9 +353,10 @@ int main(int argc, char** argv) {
                refinement(!recommended.damp_unexplained, "no-damp-unexplained", "damp-unexplained");
   r.majority = kernel == "tbt-avg" &&
                refinement(recommended.majority_meaning, "majority-meaning", "no-majority-meaning");
-  r.complete =
-      r.near_patches && refinement(recommended.near_patches && recommended.complete_patterns,
-                                   "complete-patterns", "no-complete-patterns");
+  // (Asked for without near patches, make_config refuses it.)
+  r.complete = (r.near_patches || args.flag("complete-patterns")) &&
+               refinement(recommended.near_patches && recommended.complete_patterns,
+                          "complete-patterns", "no-complete-patterns");
   auto config = teach::make_config(kernel, r);
   if (!config) return usage_error(config.error().message);
   config->options.knn_k = static_cast<int>(*knn_k);

@@ -105,17 +105,16 @@ struct Options {
   // touch better on both train splits (16.4 % against 18.0 %, the person-like 16.7 against 18.3),
   // no kind worse by more than 0.1 points.
   bool near_patches = true;
-  // With near_patches: a touch of several patches that no taught pattern explains (it is not one
-  // itself, and a pressed sensor lies in no taught pattern it contains) is read as the taught
-  // pattern that moving one finger, from a patch no taught touch has pressed to a taught one
-  // within kNearReach, makes of it (the nearest such move first); where there is none, as
-  // near_patches reads it. Why: a finger that misses one patch of a taught combination lands
-  // beside it, and the patch nearest to where it landed need not be the one it missed; the
-  // combination the rest of the touch completes is. A lone press is read as near_patches reads
-  // it (moved to a patch taught alone it answered worse: a lone sensor known only inside taught
-  // touches answers through their parts). On by default since the teachers' population
-  // (teach/README.md): 0.22 points of corrections per touch better on the exact train split
-  // (14.8 % against 15.0 %; the combinations teachers 22.7 % against 23.3 %), 0.09 on the
+  // With near_patches: a touch of several patches, one of which no taught touch has pressed (so
+  // no taught pattern explains it), is read as the taught pattern that moving one finger, from
+  // such a patch to a taught one within kNearReach, makes of it (the nearest such move first);
+  // where there is none, as near_patches reads it. Why: a finger that misses one patch of a taught
+  // combination lands beside it, and the patch nearest to where it landed need not be the one it
+  // missed; the combination the rest of the touch completes is. A lone press is read as
+  // near_patches reads it (moved to a patch taught alone it answered worse: a lone sensor known
+  // only inside taught touches answers through their parts). On by default since the teachers'
+  // population (teach/README.md): 0.22 points of corrections per touch better on the exact train
+  // split (14.8 % against 15.0 %; the combinations teachers 22.7 % against 23.3 %), 0.09 on the
   // person-like one, no kind worse by more than 0.2 points.
   bool complete_patterns = true;
   // tbt-avg: the taught patterns a touch contains are shrunk by the pressure on sensors that no
