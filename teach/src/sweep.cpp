@@ -49,9 +49,8 @@ std::string pm(const Stat& s, int digits, double scale = 1.0) {
 
 Result<Config> make_config(const std::string& kernel, const Refinements& r) {
   if (kernel == "protocol") {
-    if (r.residual || r.gamma >= 0.0 || r.symmetry || r.balance || r.decompose ||
-        r.pattern_scales || r.derive_parts || r.cog_velocity || r.refresh_parts || r.split_parts ||
-        r.share_parts || r.near_patches || r.undamped || r.majority || r.complete) {
+    // Anything but the context floor (which it has no use for) is a refinement it lacks.
+    if (r != Refinements{.context_floor = r.context_floor}) {
       return make_error("the protocol reader takes no refinements");
     }
     Config c;

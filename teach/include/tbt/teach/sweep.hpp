@@ -55,6 +55,7 @@ struct Refinements {
   bool undamped = false;  // interp::Options::damp_unexplained off
   bool majority = false;  // interp::Options::majority_meaning
   bool complete = false;  // interp::Options::complete_patterns
+  bool operator==(const Refinements&) const = default;
 };
 Result<Config> make_config(const std::string& kernel, const Refinements& refinements = {});
 
