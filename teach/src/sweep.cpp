@@ -88,6 +88,7 @@ Result<Config> make_config(const std::string& kernel, const Refinements& r) {
   c.options.near_patches = r.near_patches;
   if (r.complete && !r.near_patches) return make_error("completed patterns need near patches");
   c.options.complete_patterns = r.complete;
+  c.options.push_prior = r.push;
   if (r.undamped && *k != interp::Kernel::kTbtAverage) {
     return make_error("undamped superposition needs the averaging kernel (tbt-avg)");
   }
@@ -112,6 +113,7 @@ Result<Config> make_config(const std::string& kernel, const Refinements& r) {
   if (r.undamped) c.name += "+undamped";
   if (r.majority) c.name += "+majority";
   if (r.complete) c.name += "+complete";
+  if (r.push) c.name += "+push";
   if (r.context_floor <= 0.0) {
     c.name += "+nofloor";
   } else if (r.context_floor != interp::kDefaultContextFloor) {
@@ -140,7 +142,8 @@ Config recommended_config() {
                     .near_patches = o.near_patches,
                     .undamped = o.kernel == interp::Kernel::kTbtAverage && !o.damp_unexplained,
                     .majority = o.kernel == interp::Kernel::kTbtAverage && o.majority_meaning,
-                    .complete = o.near_patches && o.complete_patterns});
+                    .complete = o.near_patches && o.complete_patterns,
+                    .push = o.push_prior});
   c.options = o;  // every field, not only those the name spells
   return c;
 }
@@ -196,6 +199,9 @@ std::vector<Config> standard_configs(double gamma, double context_floor) {
     parts.*next = true;
     out.push_back(*make_config("tbt-avg", parts));
   }
+  // The push prior on top of the default (not a default: interp::Options::push_prior).
+  parts.push = true;
+  out.push_back(*make_config("tbt-avg", parts));
   out.push_back(*make_config("protocol"));
   return out;
 }

@@ -551,37 +551,42 @@ TEST(Sweep, MatrixOutputsAndBest) {
       "tbt+residual+gamma+symmetry+balance");
   EXPECT_FALSE(make_config("fancy"));
   const std::vector<Config> all = standard_configs(0.001);
-  EXPECT_EQ(all.size(), 5u * 9u + 3u + 2u + 2u + 2u + 1u + 4u + 5u + 1u);
-  EXPECT_EQ(all[all.size() - 11].name, "tbt-avg+derive+cog");
-  EXPECT_TRUE(all[all.size() - 11].options.cog_velocity);
-  EXPECT_EQ(all[all.size() - 10].name, "tbt-avg+derive+refresh");
-  EXPECT_EQ(all[all.size() - 9].name, "tbt-avg+derive+split");
-  EXPECT_EQ(all[all.size() - 8].name, "tbt-avg+derive+share");
-  EXPECT_EQ(all[all.size() - 7].name, "tbt-avg+derive+split+share");
-  EXPECT_TRUE(all[all.size() - 7].options.split_parts && all[all.size() - 7].options.share_parts);
-  EXPECT_FALSE(all[all.size() - 7].options.near_patches);
-  EXPECT_EQ(all[all.size() - 6].name, "tbt-avg+near");
-  EXPECT_TRUE(all[all.size() - 6].options.near_patches &&
-              !all[all.size() - 6].options.derive_parts);
+  EXPECT_EQ(all.size(), 5u * 9u + 3u + 2u + 2u + 2u + 1u + 4u + 5u + 1u + 1u);
+  EXPECT_EQ(all[all.size() - 12].name, "tbt-avg+derive+cog");
+  EXPECT_TRUE(all[all.size() - 12].options.cog_velocity);
+  EXPECT_EQ(all[all.size() - 11].name, "tbt-avg+derive+refresh");
+  EXPECT_EQ(all[all.size() - 10].name, "tbt-avg+derive+split");
+  EXPECT_EQ(all[all.size() - 9].name, "tbt-avg+derive+share");
+  EXPECT_EQ(all[all.size() - 8].name, "tbt-avg+derive+split+share");
+  EXPECT_TRUE(all[all.size() - 8].options.split_parts && all[all.size() - 8].options.share_parts);
+  EXPECT_FALSE(all[all.size() - 8].options.near_patches);
+  EXPECT_EQ(all[all.size() - 7].name, "tbt-avg+near");
+  EXPECT_TRUE(all[all.size() - 7].options.near_patches &&
+              !all[all.size() - 7].options.derive_parts);
   // Every name without "+undamped" damps as the design does, every one without "+majority" lets
   // every example answer: it means what it meant before.
-  EXPECT_EQ(all[all.size() - 5].name, "tbt-avg+derive+split+share+near");
-  EXPECT_TRUE(all[all.size() - 5].options.damp_unexplained);
+  EXPECT_EQ(all[all.size() - 6].name, "tbt-avg+derive+split+share+near");
+  EXPECT_TRUE(all[all.size() - 6].options.damp_unexplained);
+  EXPECT_FALSE(all[all.size() - 6].options.majority_meaning);
+  EXPECT_EQ(all[all.size() - 5].name, "tbt-avg+derive+split+share+near+undamped");
+  EXPECT_FALSE(all[all.size() - 5].options.damp_unexplained);
   EXPECT_FALSE(all[all.size() - 5].options.majority_meaning);
-  EXPECT_EQ(all[all.size() - 4].name, "tbt-avg+derive+split+share+near+undamped");
-  EXPECT_FALSE(all[all.size() - 4].options.damp_unexplained);
-  EXPECT_FALSE(all[all.size() - 4].options.majority_meaning);
-  EXPECT_EQ(all[all.size() - 3].name, "tbt-avg+derive+split+share+near+undamped+majority");
-  EXPECT_TRUE(all[all.size() - 3].options.majority_meaning);
-  EXPECT_FALSE(all[all.size() - 3].options.complete_patterns);
-  EXPECT_EQ(all[all.size() - 2].name, "tbt-avg+derive+split+share+near+undamped+majority+complete");
-  EXPECT_TRUE(all[all.size() - 2].options.complete_patterns);
-  EXPECT_EQ(all[all.size() - 2].options.describe(), recommended_config().options.describe());
+  EXPECT_EQ(all[all.size() - 4].name, "tbt-avg+derive+split+share+near+undamped+majority");
+  EXPECT_TRUE(all[all.size() - 4].options.majority_meaning);
+  EXPECT_FALSE(all[all.size() - 4].options.complete_patterns);
+  EXPECT_EQ(all[all.size() - 3].name, "tbt-avg+derive+split+share+near+undamped+majority+complete");
+  EXPECT_TRUE(all[all.size() - 3].options.complete_patterns);
+  EXPECT_EQ(all[all.size() - 3].options.describe(), recommended_config().options.describe());
+  // The push prior on top of the default, last before the floor; not a default.
+  EXPECT_EQ(all[all.size() - 2].name,
+            "tbt-avg+derive+split+share+near+undamped+majority+complete+push");
+  EXPECT_TRUE(all[all.size() - 2].options.push_prior);
+  EXPECT_FALSE(recommended_config().options.push_prior);
   EXPECT_FALSE(make_config("naive", {.majority = true}))
       << "only the averaging kernel takes the majority meaning";
   EXPECT_FALSE(make_config("tbt-norm", {.derive_parts = true, .undamped = true}))
       << "only the averaging kernel answers undamped";
-  EXPECT_FALSE(all[all.size() - 10].options.split_parts || all[all.size() - 10].options.share_parts)
+  EXPECT_FALSE(all[all.size() - 11].options.split_parts || all[all.size() - 11].options.share_parts)
       << "+derive alone is derived parts without the split";
   EXPECT_FALSE(make_config("tbt-avg", {.split_parts = true})) << "a split needs derived parts";
   EXPECT_FALSE(make_config("tbt-avg", {.complete = true})) << "completing needs near patches";

@@ -30,7 +30,7 @@ constexpr const char* kUsage =
     "            [--knn-k K] [--residual] [--decompose] [--pattern-scales] [--derive-parts]\n"
     "            [--refresh-parts] [--split-parts] [--share-parts] [--near-patches]\n"
     "            [--no-complete-patterns]\n"
-    "            [--damp-unexplained] [--no-majority-meaning]\n"
+    "            [--damp-unexplained] [--no-majority-meaning] [--[no-]push-prior]\n"
     "            [--gamma G] [--symmetry] [--balance] [--cog-velocity]\n"
     "            [--max-change RAD]\n"
     "            [--context-floor RAD] [--intensity peak|integral] [--seed N] [--out CSV]\n"
@@ -282,6 +282,8 @@ int main(int argc, char** argv) {
                         "no-damp-unexplained",
                         "majority-meaning",
                         "no-majority-meaning",
+                        "push-prior",
+                        "no-push-prior",
                         "symmetry",
                         "balance",
                         "cog-velocity",
@@ -357,6 +359,7 @@ int main(int argc, char** argv) {
   r.complete = (r.near_patches || args.flag("complete-patterns")) &&
                refinement(recommended.near_patches && recommended.complete_patterns,
                           "complete-patterns", "no-complete-patterns");
+  r.push = refinement(recommended.push_prior, "push-prior", "no-push-prior");
   auto config = teach::make_config(kernel, r);
   if (!config) return usage_error(config.error().message);
   config->options.knn_k = static_cast<int>(*knn_k);

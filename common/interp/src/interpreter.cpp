@@ -26,6 +26,7 @@ std::string Options::describe() const {
   if (near_patches && complete_patterns) s << " complete_patterns=1";
   if (kernel == Kernel::kTbtAverage && !damp_unexplained) s << " undamped=1";
   if (kernel == Kernel::kTbtAverage && majority_meaning) s << " majority=1";
+  if (push_prior) s << " push_prior=1";
   return s.str();
 }
 
@@ -65,6 +66,53 @@ Eigen::Vector2d orientation_from_accelerometer(const Eigen::Vector3d& a) {
 
 namespace {
 std::vector<std::vector<double>> body_affinity(const robot::Description& robot);
+
+// push_prior: per sensor the motor a push on its patch turns and which way, at the zero posture.
+// The push is the patch's inward normal at its centre; a joint turns with it by the torque about
+// its axis over the lever's length (1: the push is square to the lever and the axis).
+void push_joints(const robot::Description& robot, std::vector<int>& motor,
+                 std::vector<double>& sign) {
+  constexpr double kSquare = 0.5;  // of the lever: a joint turned at least this much is the one
+  constexpr int kFirst = 3;        // moving joints up from the patch considered
+  const auto poses = robot.forward_kinematics();
+  motor.assign(robot.sensor_count(), -1);
+  sign.assign(robot.sensor_count(), 0.0);
+  for (const robot::Sensor& sensor : robot.sensors()) {
+    const Eigen::Vector3d at = poses[static_cast<std::size_t>(sensor.link)] * sensor.centre;
+    const Eigen::Vector3d push =
+        -(poses[static_cast<std::size_t>(sensor.link)].linear() * sensor.normal);
+    int best = -1;
+    double best_turn = 0.0, best_torque = 0.0;
+    int seen = 0;
+    for (int link = sensor.link; link >= 0 && seen < kFirst;) {
+      const int j = robot.links()[static_cast<std::size_t>(link)].parent_joint;
+      if (j < 0) break;
+      const robot::Joint& joint = robot.joints()[static_cast<std::size_t>(j)];
+      link = joint.parent_link;
+      if (joint.motor < 0 || joint.type == robot::JointType::kPrismatic) continue;
+      ++seen;
+      const Eigen::Isometry3d frame =
+          poses[static_cast<std::size_t>(joint.parent_link)] * joint.origin;
+      const Eigen::Vector3d lever = at - frame.translation();
+      const double torque = (frame.linear() * joint.axis).dot(lever.cross(push));
+      const double turn = std::abs(torque) / std::max(lever.norm(), 1e-9);
+      if (turn >= kSquare) {
+        best = joint.motor;
+        best_torque = torque;
+        break;
+      }
+      if (turn > best_turn) {
+        best = joint.motor;
+        best_turn = turn;
+        best_torque = torque;
+      }
+    }
+    if (best >= 0 && best_torque != 0.0) {
+      motor[static_cast<std::size_t>(sensor.id)] = best;
+      sign[static_cast<std::size_t>(sensor.id)] = best_torque > 0.0 ? 1.0 : -1.0;
+    }
+  }
+}
 }  // namespace
 
 Interpreter::Interpreter(const robot::Description& robot, Options options)
@@ -97,6 +145,67 @@ Interpreter::Interpreter(const robot::Description& robot, Options options)
     known_.assign(robot.sensor_count(), 0);
     near_touch_.assign(robot.sensor_count(), 0.0f);
   }
+  if (options.push_prior) {
+    push_joints(robot, push_motor_, push_sign_);
+    push_pending_.assign(robot.sensor_count(), 0);
+    push_kept_.assign(robot.sensor_count(), 0);
+  }
+}
+
+void Interpreter::note_step(std::span<const float> touch, std::span<const double> change) {
+  if (!options_.push_prior) return;
+  float pressure = 0.0f;
+  for (float v : touch) pressure = std::max(pressure, v);
+  double size = 0.0;
+  for (double v : change) size = std::max(size, std::abs(v));
+  if (!(pressure > 0.0f) || !(size > 0.0)) return;
+  push_log_sum_ += std::log(size / static_cast<double>(pressure));
+  ++push_count_;
+}
+
+void Interpreter::settle_pushes(bool keep) const {
+  if (!push_pending_any_) return;
+  for (std::size_t s = 0; s < push_pending_.size(); ++s) {
+    if (keep && push_pending_[s] != 0) push_kept_[s] = 1;
+    push_pending_[s] = 0;
+  }
+  push_pending_any_ = false;
+}
+
+Result<void> Interpreter::add_push(std::span<const float> touch, std::span<double> change) const {
+  // The sensors nothing taught answers: no taught pattern, derived part or split guess covers.
+  auto cover = examples_.cover(touch);
+  if (!cover) return std::unexpected(cover.error());
+  std::vector<float> rest(touch.size(), 0.0f);
+  bool any = false;
+  for (std::size_t s = 0; s < touch.size(); ++s) {
+    if (touch[s] > 0.0f && cover->covered[s] == 0) {
+      rest[s] = touch[s];
+      any = true;
+    }
+  }
+  for (const ExampleSet* parts : {&derived_, &split_}) {
+    if (!any || parts->size() == 0) continue;
+    auto by = parts->cover(rest);
+    if (!by) return std::unexpected(by.error());
+    any = false;
+    for (std::size_t s = 0; s < rest.size(); ++s) {
+      if (by->covered[s] != 0) rest[s] = 0.0f;
+      any = any || rest[s] > 0.0f;
+    }
+  }
+  if (!any) return {};
+  const double step =
+      push_count_ > 0 ? std::exp(push_log_sum_ / static_cast<double>(push_count_)) : kPushStep;
+  for (std::size_t s = 0; s < rest.size(); ++s) {
+    const int m = push_motor_[s];
+    if (rest[s] > 0.0f && m >= 0) {
+      change[static_cast<std::size_t>(m)] += push_sign_[s] * step * static_cast<double>(rest[s]);
+      push_pending_[s] = 1;
+      push_pending_any_ = true;
+    }
+  }
+  return {};
 }
 
 void Interpreter::mark_known(std::span<const float> touch) {
@@ -112,7 +221,7 @@ std::span<const float> Interpreter::read_near(std::span<const float> touch,
   if (options_.complete_patterns && complete_pattern(touch, out)) return out;
   bool moved = false;
   for (std::size_t s = 0; s < touch.size(); ++s) {
-    if (!(touch[s] > 0.0f) || known_[s] != 0) continue;
+    if (!(touch[s] > 0.0f) || !movable(s)) continue;
     for (const int n : near_[s]) {
       const auto k = static_cast<std::size_t>(n);
       if (known_[k] == 0) continue;
@@ -132,6 +241,9 @@ std::span<const float> Interpreter::read_near(std::span<const float> touch,
 bool Interpreter::complete_pattern(std::span<const float> touch, std::vector<float>& out) const {
   // Only a finger on a patch no taught touch has pressed moves (a known one means what it was
   // taught). Such a patch lies in no taught pattern, so no taught pattern explains the touch.
+  // A kept push (push_prior) moves too: a taught combination the move completes is the better
+  // reading (on the population's train split: 0.14 points of corrections per touch, the
+  // combinations teachers 0.4).
   std::size_t pressed = 0;
   bool unknown = false;
   for (std::size_t s = 0; s < touch.size(); ++s) {
@@ -259,6 +371,7 @@ std::vector<std::vector<double>> body_affinity(const robot::Description& robot) 
 Result<void> Interpreter::add(const Example& example) {
   if (auto r = examples_.add(example); !r) return r;
   mark_known(example.touch);
+  note_step(example.touch, example.change);
   // Loading a database derives what teaching its examples in that order derived.
   return derives(options_) ? derive_after(example.id, example.touch) : Result<void>{};
 }
@@ -421,6 +534,7 @@ Result<void> Interpreter::derive_from(std::uint64_t id) {
 
 Result<void> Interpreter::interpret(std::span<const float> as_read, std::span<const double> context,
                                     Prediction& out) const {
+  settle_pushes(true);
   const std::span<const float> touch = read_near(as_read, near_touch_);
   auto r = examples_.predict(options_.kernel, touch, context, out, options_.knn_k);
   if (!r) return r;
@@ -463,6 +577,9 @@ Result<void> Interpreter::interpret(std::span<const float> as_read, std::span<co
   const std::size_t m = robot_.motor_count();
   std::span<const double> posture = context.subspan(0, m);
   std::span<double> change(out.change.data(), m);
+  if (options_.push_prior && push_motor_.size() == touch.size()) {
+    if (auto r = add_push(touch, change); !r) return r;
+  }
   if (options_.projection_gamma >= 0.0 && !keyframes_.empty()) {
     project_onto_keyframes(change, keyframes_, options_.projection_gamma);
   }
@@ -486,7 +603,10 @@ Result<Interpreter::Taught> Interpreter::teach(std::uint64_t id, std::span<const
   }
   Taught taught;
   Prediction before;
+  // This touch is taught: what its interpretation answered by a push was not kept.
+  settle_pushes(false);
   if (auto r = interpret(touch, context, before); !r) return std::unexpected(r.error());
+  settle_pushes(false);
   taught.prediction_before = before.change;
   Example e;
   e.id = id;
@@ -522,6 +642,7 @@ Result<Interpreter::Taught> Interpreter::teach(std::uint64_t id, std::span<const
   }
   if (auto r = examples_.add(e); !r) return std::unexpected(r.error());
   mark_known(touch);
+  note_step(touch, shown);
   if (options_.residual &&
       (options_.kernel == Kernel::kTbtNormalised || options_.kernel == Kernel::kTbtAverage)) {
     // The prediction is linear in the stored changes, but this example's presence changes the

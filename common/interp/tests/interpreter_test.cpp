@@ -407,6 +407,91 @@ TEST(Interpreter, AnInstructionBesideAnUnexplainedPatchAnswersWhole) {
 // A finger that misses a taught patch and lands on a neighbour nothing was taught for moves the
 // robot as the taught patch would; a neighbour with a meaning of its own keeps it, a patch out of
 // reach answers nothing, and so does a miss when the taught patch is pressed as well.
+// With nothing taught, a press moves the joint a push there would turn, the way it turns it:
+// the front of the upper arm moves the arm back, the forearm's front opens the elbow, the right
+// cheek turns the head left, the back pushes the trunk forward; by kPushStep per unit of pressure
+// until something is taught, then by the taught examples' typical size.
+TEST(Interpreter, AnUntaughtPressMovesTheJointThePushTurns) {
+  Options o;
+  o.clamp_limits = false;
+  Interpreter off(robot(), o);
+  o.push_prior = true;
+  Interpreter in(robot(), o);
+  EXPECT_NE(in.options().describe().find(" push_prior=1"), std::string::npos);
+  const auto x = context(0.0);
+  const struct {
+    const char* sensor;
+    const char* joint;
+    double sign;
+  } pushes[] = {{"s60.lUpArmF", "m16.lShP", 1.0},    {"s61.lUpArmB", "m16.lShP", -1.0},
+                {"s62.lUpArmOut", "m17.lShR", -1.0}, {"s64.lForearmF", "m18.lElbow", -1.0},
+                {"s85.rCheek", "m00.neckY", 1.0},    {"s43.upBack", "m03.waistP", 1.0},
+                {"s06.lShinF", "m07.lKnee", 1.0}};
+  for (const auto& push : pushes) {
+    const auto t = touch({{*robot().sensor_index(push.sensor), 0.4f}});
+    Prediction p, q;
+    ASSERT_TRUE(in.interpret(t, x, p));
+    const auto expected = change({{push.joint, push.sign * kPushStep * 0.4}});
+    for (std::size_t j = 0; j < p.change.size(); ++j) {
+      EXPECT_NEAR(p.change[j], expected[j], 1e-6) << push.sensor << " motor " << j;
+    }
+    ASSERT_TRUE(off.interpret(t, x, q));
+    EXPECT_TRUE(std::ranges::all_of(q.change, [](double v) { return v == 0.0; }))
+        << "off: " << push.sensor << " means nothing untaught";
+  }
+  // Taught: the taught patch answers what was shown, the untaught ones the examples' size
+  // (0.3 rad at pressure 0.5: 0.6 per unit of pressure).
+  const int chin = *robot().sensor_index("s83.chin");
+  ASSERT_TRUE(in.teach(1, touch({{chin, 0.5f}}), x, change({{"m01.neckP", 0.3}})));
+  Prediction p;
+  ASSERT_TRUE(in.interpret(touch({{chin, 0.25f}}), x, p));
+  EXPECT_NEAR(p.change[*robot().motor_index("m01.neckP")], 0.15, 1e-9);
+  ASSERT_TRUE(in.interpret(touch({{*robot().sensor_index("s43.upBack"), 0.5f}}), x, p));
+  EXPECT_NEAR(p.change[*robot().motor_index("m03.waistP")], 0.3, 1e-6);
+  // Beside a taught instruction the untaught patch adds its push.
+  ASSERT_TRUE(
+      in.interpret(touch({{chin, 0.5f}, {*robot().sensor_index("s85.rCheek"), 0.5f}}), x, p));
+  EXPECT_NEAR(p.change[*robot().motor_index("m01.neckP")], 0.3, 1e-9);
+  EXPECT_NEAR(p.change[*robot().motor_index("m00.neckY")], 0.3, 1e-6);
+}
+
+// A push that the next touch comes after without a teaching was kept: that patch means its push,
+// and a neighbour taught later does not take it over as near patches would take a patch nobody
+// pressed.
+TEST(Interpreter, AKeptPushIsNotReadAsATaughtNeighbour) {
+  const int back = *robot().sensor_index("s61.lUpArmB");
+  const int front = *robot().sensor_index("s60.lUpArmF");
+  const int cheek = *robot().sensor_index("s85.rCheek");
+  const auto near = robot::sensors_within(robot(), kNearReach)[static_cast<std::size_t>(back)];
+  ASSERT_NE(std::ranges::find(near, front), near.end()) << "the front is beside the back";
+  const std::size_t lsh = *robot().motor_index("m16.lShP");
+  const auto x = context(0.0);
+  Options o;
+  o.clamp_limits = false;
+  o.push_prior = true;
+  Prediction p;
+  // Never pressed: the back of the arm is read as the taught front beside it.
+  Interpreter fresh(robot(), o);
+  ASSERT_TRUE(fresh.teach(1, touch({{front, 0.5f}}), x, change({{"m16.lShP", 0.3}})));
+  ASSERT_TRUE(fresh.interpret(touch({{back, 0.5f}}), x, p));
+  EXPECT_NEAR(p.change[lsh], 0.3, 1e-9);
+  // Pressed, its push kept (the cheek came next, untaught): it stays the push, at the examples'
+  // size once the front is taught.
+  Interpreter kept(robot(), o);
+  ASSERT_TRUE(kept.interpret(touch({{back, 0.5f}}), x, p));
+  EXPECT_NEAR(p.change[lsh], -kPushStep * 0.5, 1e-6);
+  ASSERT_TRUE(kept.interpret(touch({{cheek, 0.5f}}), x, p));
+  ASSERT_TRUE(kept.teach(1, touch({{front, 0.5f}}), x, change({{"m16.lShP", 0.3}})));
+  ASSERT_TRUE(kept.interpret(touch({{back, 0.5f}}), x, p));
+  EXPECT_NEAR(p.change[lsh], -0.3, 1e-6);
+  // Pressed and taught at once (a push judged wrong): nothing is kept but what was taught.
+  Interpreter taught(robot(), o);
+  ASSERT_TRUE(taught.interpret(touch({{cheek, 0.5f}}), x, p));
+  ASSERT_TRUE(taught.teach(1, touch({{cheek, 0.5f}}), x, change({{"m00.neckY", -0.2}})));
+  ASSERT_TRUE(taught.interpret(touch({{cheek, 0.5f}}), x, p));
+  EXPECT_NEAR(p.change[*robot().motor_index("m00.neckY")], -0.2, 1e-9);
+}
+
 TEST(Interpreter, APressBesideATaughtPatchIsReadAsThatPatch) {
   const int taught = *robot().sensor_index("s61.lUpArmB");
   const auto near = robot::sensors_within(robot(), kNearReach)[static_cast<std::size_t>(taught)];

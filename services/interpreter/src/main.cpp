@@ -17,7 +17,7 @@ constexpr const char* kUsage =
     "         [--gamma G] [--symmetry] [--max-change RAD] [--no-clamp] [--balance]\n"
     "         [--context-floor RAD] [--threshold X] [--no-derive-parts] [--no-split-parts]\n"
     "         [--no-share-parts] [--no-near-patches] [--no-complete-patterns]\n"
-    "         [--damp-unexplained]\n"
+    "         [--damp-unexplained] [--push-prior]\n"
     "         [--no-majority-meaning] [--pattern-scales] [--decompose] [--cog-velocity]\n"
     "         [--cog-floor M/S]\n"
     "         [--release-threshold X] [--hold S] [--intensity peak|integral] [--live-rate HZ]\n"
@@ -41,6 +41,8 @@ constexpr const char* kUsage =
     "                   it is read as the nearest taught patch within 6 cm, if that one is free)\n"
     "  --no-complete-patterns such a press among others is read as that nearest patch too\n"
     "                   (default: as the one that makes the touch a taught combination, if any)\n"
+    "  --push-prior     a press nothing taught answers moves the joint the push turns, the way\n"
+    "                   it turns it, by the taught examples' typical size (default: nothing)\n"
     "  --damp-unexplained tbt-avg: the taught patterns of a touch are shrunk by the pressure no\n"
     "                   taught pattern explains, as the papers' kernel does (default: they answer\n"
     "                   whole)\n"
@@ -104,6 +106,7 @@ tbt::Result<tbt::interpreter::ServiceOptions> service_options(const tbt::cli::Ar
   if (args.flag("no-near-patches")) in.near_patches = false;
   if (args.flag("no-complete-patterns")) in.complete_patterns = false;
   if (args.flag("damp-unexplained")) in.damp_unexplained = true;
+  if (args.flag("push-prior")) in.push_prior = true;
   if (args.flag("no-majority-meaning")) in.majority_meaning = false;
   if (args.flag("pattern-scales")) in.pattern_scales = true;
   if (args.flag("decompose")) in.decompose = true;
@@ -127,14 +130,15 @@ tbt::Result<tbt::interpreter::ServiceOptions> service_options(const tbt::cli::Ar
 
 int main(int argc, char** argv) {
   const tbt::cli::Program program("tbt-interpreter", kUsage);
-  auto args = program.parse(
-      argc, argv,
-      {"robot", "user", "data-dir", "kernel", "knn-k", "gamma", "max-change", "context-floor",
-       "cog-floor", "threshold", "release-threshold", "hold", "max-episode", "settle", "intensity",
-       "live-rate", "export", "import"},
-      {"residual", "no-residual", "symmetry", "no-clamp", "balance", "verbose", "no-derive-parts",
-       "no-split-parts", "no-share-parts", "no-near-patches", "no-complete-patterns",
-       "damp-unexplained", "no-majority-meaning", "pattern-scales", "decompose", "cog-velocity"});
+  auto args =
+      program.parse(argc, argv,
+                    {"robot", "user", "data-dir", "kernel", "knn-k", "gamma", "max-change",
+                     "context-floor", "cog-floor", "threshold", "release-threshold", "hold",
+                     "max-episode", "settle", "intensity", "live-rate", "export", "import"},
+                    {"residual", "no-residual", "symmetry", "no-clamp", "balance", "verbose",
+                     "no-derive-parts", "no-split-parts", "no-share-parts", "no-near-patches",
+                     "no-complete-patterns", "damp-unexplained", "push-prior",
+                     "no-majority-meaning", "pattern-scales", "decompose", "cog-velocity"});
   if (!args) return program.usage_error(args.error().message);
   if (args->flag("help")) return program.help();
   auto options = service_options(*args);

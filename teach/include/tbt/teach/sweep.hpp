@@ -36,7 +36,8 @@ struct Config {
 // meant before the default changed. `majority` (tbt-avg only; interp::Options::majority_meaning)
 // "+majority" after "+undamped"; without it every example of a pattern answers, as before.
 // `complete` (with near_patches only; interp::Options::complete_patterns) "+complete" after
-// "+majority"; without it a missed patch is read as the nearest taught one, as before.
+// "+majority"; without it a missed patch is read as the nearest taught one, as before. `push`
+// (interp::Options::push_prior) "+push" after "+complete".
 // What a configuration of the matrix turns on, each field the interp::Options one it names.
 struct Refinements {
   bool residual = false;
@@ -55,6 +56,7 @@ struct Refinements {
   bool undamped = false;  // interp::Options::damp_unexplained off
   bool majority = false;  // interp::Options::majority_meaning
   bool complete = false;  // interp::Options::complete_patterns
+  bool push = false;      // interp::Options::push_prior
   bool operator==(const Refinements&) const = default;
 };
 Result<Config> make_config(const std::string& kernel, const Refinements& refinements = {});

@@ -27,6 +27,8 @@ inline constexpr double kDefaultCogFloor = 0.01;
 // Options::near_patches: how far from the patch pressed the patch it is read as may lie, m (a
 // patch is 3-5 cm across, so this reaches the patches around it, not the next ones).
 inline constexpr double kNearReach = 0.06;
+// push_prior: rad per unit of pressure (full scale) before any example is taught.
+inline constexpr double kPushStep = 0.5;
 
 // Default-constructed, the options are the recommended configuration (recommended_options()).
 struct Options {
@@ -141,6 +143,24 @@ struct Options {
   // corrections per touch better on the exact train split (15.0 % against 15.8 %; the clumsy
   // teachers 18.3 % against 21.2 %), 0.64 on the person-like one, no kind worse by more than 0.2.
   bool majority_meaning = true;
+  // A pressed sensor that nothing taught answers (no taught pattern, derived part or split guess
+  // of the touch covers it) moves the joint a push there would move: the first moving joint up
+  // the body from the patch's link that the push turns with at least half its lever (else the one
+  // of the first three it turns most), the way the push turns it, by the taught examples' typical
+  // size per unit of pressure (the geometric mean of largest change over largest pressure;
+  // kPushStep before any) times the press. Where the next interpretation comes without a
+  // teaching in between, the push was kept: that patch then means its push, and near_patches no
+  // longer reads it as a taught neighbour (a push undone by the page's undo, not taught, counts
+  // as kept: the next press is taught). Why: a touch nobody had taught answered nothing and had
+  // to be taught, though most people's instructions are the push's own direction (the front of
+  // the upper arm moves the arm back, the cheek turns the head away). Off by default: on the
+  // teachers' population (teach/README.md) it took 0.51 points off the exact train split's
+  // corrections per touch (14.3 % against 14.8 %; limb-local 1.2 and postural 1.3 points,
+  // combinations 0.2 worse) and 1.07 off the person-like one, but held-out only 0.29 ± 0.21, and
+  // there the learning curve flattens (the last quarter below half the first in 43 runs of 72
+  // against 54: the first quarter needs less teaching) and one clumsy run more ends out of
+  // tolerance. Kept pushes are not stored: a database loaded again knows only what was taught.
+  bool push_prior = false;
 
   // One line naming every option, stored with each example taught under it.
   std::string describe() const;
@@ -272,8 +292,28 @@ class Interpreter {
   // whether a taught touch has pressed it.
   std::vector<std::vector<int>> near_;
   std::vector<char> known_;
+  // push_prior: per sensor, the motor a push there turns (-1: none) and which way (+1, -1); the
+  // sensors the last interpretation answered by their push (pending until the next one, which
+  // keeps them unless a teaching came first) and those kept; the sum of log(largest change /
+  // largest pressure) over the taught examples, and their count.
+  std::vector<int> push_motor_;
+  std::vector<double> push_sign_;
+  mutable std::vector<char> push_pending_;
+  mutable std::vector<char> push_kept_;
+  mutable bool push_pending_any_ = false;
+  double push_log_sum_ = 0.0;
+  std::size_t push_count_ = 0;
+  void note_step(std::span<const float> touch, std::span<const double> change);
+  Result<void> add_push(std::span<const float> touch, std::span<double> change) const;
+  // keep: the pending pushes become kept; else they are dropped (the touch was taught).
+  void settle_pushes(bool keep) const;
   mutable std::vector<float> near_touch_;
   void mark_known(std::span<const float> touch);
+  // near_patches: whether a lone press on sensor s may be read as a neighbour: no taught touch
+  // pressed it, and no push there was kept (push_prior: it means that push).
+  bool movable(std::size_t s) const {
+    return known_[s] == 0 && (push_kept_.empty() || push_kept_[s] == 0);
+  }
 
   const robot::Description& robot_;
   Options options_;
