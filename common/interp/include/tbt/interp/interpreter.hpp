@@ -154,12 +154,13 @@ struct Options {
   // as kept: the next press is taught). Why: a touch nobody had taught answered nothing and had
   // to be taught, though most people's instructions are the push's own direction (the front of
   // the upper arm moves the arm back, the cheek turns the head away). Off by default: on the
-  // teachers' population (teach/README.md) it took 0.51 points off the exact train split's
-  // corrections per touch (14.3 % against 14.8 %; limb-local 1.2 and postural 1.3 points,
-  // combinations 0.2 worse) and 1.07 off the person-like one, but held-out only 0.29 ± 0.21, and
-  // there the learning curve flattens (the last quarter below half the first in 43 runs of 72
-  // against 54: the first quarter needs less teaching) and one clumsy run more ends out of
-  // tolerance. Kept pushes are not stored: a database loaded again knows only what was taught.
+  // teachers' population (teach/README.md) it takes 0.51 points off the exact train split's
+  // corrections per touch (14.3 % against 14.8 %) and 1.07 off the person-like one, but only by
+  // adding touches: a kept push answers at the typical size, not the one wanted, and is never
+  // taught its own, so the teacher presses more often (98 more touches a session on train, 65
+  // held-out), the corrections a session do not fall (+2.1 on train, +5.7 held-out) and the
+  // modelled session takes 4-6 minutes longer. Kept pushes are not stored: a database loaded
+  // again knows only what was taught.
   bool push_prior = false;
 
   // One line naming every option, stored with each example taught under it.
