@@ -67,6 +67,19 @@ Eigen::Vector2d orientation_from_accelerometer(const Eigen::Vector3d& a) {
 namespace {
 std::vector<std::vector<double>> body_affinity(const robot::Description& robot);
 
+// Keeps the pressed sensors of `touch` that no pattern of `set` covers (zeroes the others);
+// whether any is left.
+Result<bool> keep_uncovered(const ExampleSet& set, std::vector<float>& touch) {
+  auto cover = set.cover(touch);
+  if (!cover) return std::unexpected(cover.error());
+  bool left = false;
+  for (std::size_t s = 0; s < touch.size(); ++s) {
+    if (cover->covered[s] != 0 || !(touch[s] > 0.0f)) touch[s] = 0.0f;
+    left = left || touch[s] > 0.0f;
+  }
+  return left;
+}
+
 // push_prior: per sensor the motor a push on its patch turns and which way, at the zero posture.
 // The push is the patch's inward normal at its centre; a joint turns with it by the torque about
 // its axis over the lever's length (1: the push is square to the lever and the axis).
@@ -174,27 +187,13 @@ void Interpreter::settle_pushes(bool keep) const {
 
 Result<void> Interpreter::add_push(std::span<const float> touch, std::span<double> change) const {
   // The sensors nothing taught answers: no taught pattern, derived part or split guess covers.
-  auto cover = examples_.cover(touch);
-  if (!cover) return std::unexpected(cover.error());
-  std::vector<float> rest(touch.size(), 0.0f);
-  bool any = false;
-  for (std::size_t s = 0; s < touch.size(); ++s) {
-    if (touch[s] > 0.0f && cover->covered[s] == 0) {
-      rest[s] = touch[s];
-      any = true;
-    }
+  std::vector<float> rest(touch.begin(), touch.end());
+  for (const ExampleSet* set : {&examples_, &derived_, &split_}) {
+    if (set != &examples_ && set->size() == 0) continue;
+    auto any = keep_uncovered(*set, rest);
+    if (!any) return std::unexpected(any.error());
+    if (!*any) return {};
   }
-  for (const ExampleSet* parts : {&derived_, &split_}) {
-    if (!any || parts->size() == 0) continue;
-    auto by = parts->cover(rest);
-    if (!by) return std::unexpected(by.error());
-    any = false;
-    for (std::size_t s = 0; s < rest.size(); ++s) {
-      if (by->covered[s] != 0) rest[s] = 0.0f;
-      any = any || rest[s] > 0.0f;
-    }
-  }
-  if (!any) return {};
   const double step =
       push_count_ > 0 ? std::exp(push_log_sum_ / static_cast<double>(push_count_)) : kPushStep;
   for (std::size_t s = 0; s < rest.size(); ++s) {
@@ -540,17 +539,10 @@ Result<void> Interpreter::interpret(std::span<const float> as_read, std::span<co
   if (!r) return r;
   if (derives(options_) && (derived_.size() > 0 || split_.size() > 0)) {
     // The derived parts answer for the pressed sensors no taught pattern covers.
-    auto cover = examples_.cover(touch);
-    if (!cover) return std::unexpected(cover.error());
-    std::vector<float> rest(touch.size(), 0.0f);
-    bool any = false;
-    for (std::size_t s = 0; s < touch.size(); ++s) {
-      if (touch[s] > 0.0f && cover->covered[s] == 0) {
-        rest[s] = touch[s];
-        any = true;
-      }
-    }
-    if (any) {
+    std::vector<float> rest(touch.begin(), touch.end());
+    auto any = keep_uncovered(examples_, rest);
+    if (!any) return std::unexpected(any.error());
+    if (*any) {
       Prediction part;
       if (auto d = derived_.predict(options_.kernel, rest, context, part, options_.knn_k); !d) {
         return d;
@@ -558,14 +550,9 @@ Result<void> Interpreter::interpret(std::span<const float> as_read, std::span<co
       for (std::size_t j = 0; j < out.change.size(); ++j) out.change[j] += part.change[j];
       if (split_.size() > 0) {
         // The split guesses answer for what no derived part covers either.
-        auto by_derived = derived_.cover(rest);
-        if (!by_derived) return std::unexpected(by_derived.error());
-        bool left = false;
-        for (std::size_t s = 0; s < rest.size(); ++s) {
-          if (by_derived->covered[s] != 0) rest[s] = 0.0f;
-          left = left || rest[s] > 0.0f;
-        }
-        if (left) {
+        auto left = keep_uncovered(derived_, rest);
+        if (!left) return std::unexpected(left.error());
+        if (*left) {
           if (auto d = split_.predict(options_.kernel, rest, context, part, options_.knn_k); !d) {
             return d;
           }
