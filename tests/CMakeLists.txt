@@ -31,7 +31,7 @@ add_test(NAME tbt_monitor_says_sim_behind
 set_tests_properties(tbt_monitor_says_sim_behind PROPERTIES TIMEOUT 120
                      ENVIRONMENT "TBT_DOMAIN_ID=${monitor_behind_domain}")
 tbt_add_process_test(tbt_interpreter_process_test SOURCES interp/interpreter_process_test.cpp
-                     LIBS tbt::robot)
+                     LIBS tbt::robot tbt::interp)
 # The CoG estimate (tbt-interpreter) against the simulator's truth (tbt-sim).
 tbt_add_process_test(tbt_cog_process_test SOURCES interp/cog_process_test.cpp LIBS tbt::robot)
 

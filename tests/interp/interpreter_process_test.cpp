@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "tbt/dds/time.hpp"
+#include "tbt/interp/interpreter.hpp"
 #include "tbt/robot/description.hpp"
 #include "tbt/testing/diagnostics.hpp"
 #include "tbt/testing/interpreter_helpers.hpp"
@@ -226,6 +227,27 @@ TEST_F(InterpreterProcess, APushOnTheArmIsATouchOfTheArmAlone) {
     }
     ASSERT_TRUE(client_->step(1000)) << "settle after " << name;
   }
+}
+
+// --push-prior: with nothing taught, a press on the front of the left upper arm moves the left
+// shoulder back, by kPushStep per unit of the pressure read, and nothing else; without the option
+// (the first press of PressTeachPressAgainGivesWhatWasTaught) the same untaught press moves
+// nothing.
+TEST_F(InterpreterProcess, WithThePushPriorAnUntaughtPressMovesTheJointThePushTurns) {
+  restart_interpreter({"--push-prior"});
+  const int sensor = *robot_->sensor_index("s60.lUpArmF");
+  const auto shoulder = static_cast<std::size_t>(*robot_->motor_index("m16.lShP"));
+  auto touch = press(sensor, 0.3);
+  ASSERT_TRUE(touch) << "no final interpretation of the press";
+  ASSERT_EQ(touch->change().size(), robot_->motor_count());
+  EXPECT_GT(touch->touch()[sensor], 0.1f);
+  EXPECT_NEAR(touch->change()[shoulder],
+              tbt::interp::kPushStep * static_cast<double>(touch->touch()[sensor]), 1e-5)
+      << "the push on the front of the arm moves the shoulder back";
+  for (std::size_t j = 0; j < touch->change().size(); ++j) {
+    if (j != shoulder) EXPECT_EQ(touch->change()[j], 0.0) << robot_->motor_joint(j).name;
+  }
+  EXPECT_TRUE(touch->example_ids().empty()) << "no taught example answered";
 }
 
 TEST_F(InterpreterProcess, ExamplesTaughtWithoutTheCogVelocityStillMeanItWithIt) {
