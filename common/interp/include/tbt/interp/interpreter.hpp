@@ -237,6 +237,8 @@ class Interpreter {
   }
 
   // Kernel, then the enabled refinements. The posture is the first motors() values of the context.
+  // With push_prior a call also settles the pushes the previous one answered (kept, unless a
+  // teach() came between), so the calls are the touches in their order, as the service makes them.
   Result<void> interpret(std::span<const float> touch, std::span<const double> context,
                          Prediction& out) const;
 
