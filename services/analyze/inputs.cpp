@@ -45,6 +45,9 @@ Result<void> decode(const mcap::MessageView& m, Sample& sample) {
   return {};
 }
 
+// What IDL 7 appended to Interpretation_, at most: alignment to 4, two empty sequences' lengths.
+constexpr std::size_t kIdl7Appended = 3 + 4 + 4;
+
 // The header stamp, or the log time when the publisher left it zero.
 double stamp_seconds(const std_msgs::msg::dds_::Header_& header, std::uint64_t log_time_ns) {
   const auto& t = header.stamp();
@@ -169,8 +172,17 @@ Result<Dataset> load_recording(const std::filesystem::path& file, const robot::D
     } else if (topic == "rt/tbt/interpretation") {
       msg::Interpretation_ s;
       if (auto r = decode<msg::Interpretation_PubSubType>(m, s); !r) {
-        decode_error = r.error().message;
-        return;
+        // Recorded before IDL 7, which appended example_roles and guessed_sensors: the same
+        // bytes with both sequences empty after them are the sample as IDL 7 reads it (only the
+        // episode and whether it is final are read here). Anything else stays refused.
+        std::vector<std::uint8_t> padded(m.data.begin(), m.data.end());
+        padded.resize(padded.size() + kIdl7Appended, 0);
+        mcap::MessageView older = m;
+        older.data = padded;
+        if (!decode<msg::Interpretation_PubSubType>(older, s)) {
+          decode_error = r.error().message;
+          return;
+        }
       }
       if (s.is_final()) finals.push_back({stamp_seconds(s.header(), m.log_time), s.episode_id()});
     } else if (topic == "rt/tbt/editor_state") {

@@ -710,9 +710,26 @@ void Editor::on_interpretation(const tmsg::Interpretation_& i) {
     flush_locked();
   }
   if (!events_.has_subscribers()) return;
+  // What each example is to the answer, and the sensors the push prior guessed for: a peer's
+  // roles that do not pair with its ids, or values no version defines, read as "unknown"; a
+  // guessed sensor the robot lacks is left out.
+  static constexpr const char* kRoles[] = {"taught", "part", "split"};
+  json roles = json::array();
+  const bool paired = i.example_roles().size() == i.example_ids().size();
+  for (std::size_t k = 0; k < i.example_ids().size(); ++k) {
+    const std::uint8_t r = paired ? i.example_roles()[k] : 0xff;
+    roles.push_back(r < std::size(kRoles) ? kRoles[r] : "unknown");
+  }
+  json guessed = json::array();
+  for (const std::uint16_t s : i.guessed_sensors()) {
+    if (s < robot_.sensor_count() && guessed.size() < robot_.sensor_count()) {
+      guessed.push_back({{"sensor", s}, {"name", robot_.sensors()[s].name}});
+    }
+  }
   json j{{"episode", i.episode_id()},      {"final", i.is_final()},
          {"touch", touch_json(x.touch)},   {"change", vector_json(x.change)},
          {"example_ids", i.example_ids()}, {"weights", vector_json(i.weights())},
+         {"example_roles", roles},         {"guessed", guessed},
          {"end_reason", i.end_reason()}};
   // Text from the bus may hold any bytes: invalid UTF-8 is replaced, never thrown.
   events_.publish("interpretation", to_text(j));

@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -721,6 +722,57 @@ TEST_F(EditorProcess, BusTextThatIsNotUtf8ReachesThePageReplaced) {
   ASSERT_NE(st, events.end()) << "the event stream carries the state";
   EXPECT_EQ(st->data["user"], "us" + replaced + "er");
   EXPECT_EQ(state()["refused_pedals"], 1) << "a pedal whose source is not UTF-8 is refused whole";
+  EXPECT_TRUE(editor_->running());
+}
+
+// What each contributing example is to an interpretation (taught, a part of a taught touch, a
+// guess split from one) and the sensors the push prior guessed for reach the page by name; roles
+// that do not pair with the ids or name no role read "unknown", a sensor the robot lacks is left
+// out.
+TEST_F(EditorProcess, AnInterpretationsExampleRolesAndGuessedSensorsReachThePage) {
+  const auto& robot = tbt::robot::Description::shipped();
+  auto iw = client_->participant().make_writer(tbt::topics::kInterpretation);
+  ASSERT_TRUE(iw);
+  ASSERT_TRUE((*iw)->wait_for_matched(1, std::chrono::seconds(10)));
+  const auto sample = [&](std::uint64_t episode, std::vector<std::uint8_t> roles) {
+    tbt_msgs::msg::dds_::Interpretation_ i;
+    i.header().stamp(tbt::dds::stamp_now());
+    i.episode_id(episode);
+    i.is_final(false);
+    std::vector<float> touch(robot.sensor_count(), 0.0f);
+    touch[60] = 0.4f;
+    i.touch(touch);
+    i.change(std::vector<double>(robot.motor_count(), 0.0));
+    i.example_ids({5, 9, 12, 14});
+    i.weights({1.0, 0.5, 0.25, 0.125});
+    i.example_roles(std::move(roles));
+    i.guessed_sensors({60, 60000});
+    return i;
+  };
+  const auto a = sample(7001, {tbt_msgs::msg::EXAMPLE_ROLE_TAUGHT, tbt_msgs::msg::EXAMPLE_ROLE_PART,
+                               tbt_msgs::msg::EXAMPLE_ROLE_SPLIT, 9});
+  const auto b = sample(7002, {tbt_msgs::msg::EXAMPLE_ROLE_PART});
+  std::map<std::uint64_t, json> seen;
+  bool sent = false;
+  api_->read_events(
+      [&](const std::vector<tbt::testing::SseEvent>& ev) {
+        if (!sent) {  // the stream is open: what is published now reaches it
+          sent = (*iw)->write(a) && (*iw)->write(b);
+        }
+        const auto& e = ev.back();
+        if (e.type == "interpretation") seen[e.data["episode"].get<std::uint64_t>()] = e.data;
+        return seen.count(7001) && seen.count(7002);
+      },
+      std::chrono::seconds(10));
+  ASSERT_TRUE(sent);
+  ASSERT_TRUE(seen.count(7001) && seen.count(7002)) << "both interpretations on the event stream";
+  EXPECT_EQ(seen[7001]["example_roles"], json({"taught", "part", "split", "unknown"}));
+  EXPECT_EQ(seen[7001]["example_ids"], json({5, 9, 12, 14}));
+  EXPECT_EQ(seen[7001]["guessed"],
+            json::array({{{"sensor", 60}, {"name", robot.sensors()[60].name}}}))
+      << "the sensor the robot lacks is left out";
+  EXPECT_EQ(seen[7002]["example_roles"], json({"unknown", "unknown", "unknown", "unknown"}))
+      << "one role for four ids pairs with none of them";
   EXPECT_TRUE(editor_->running());
 }
 

@@ -109,6 +109,7 @@ struct Storage {
   std::vector<std::vector<float>> floats;
   std::vector<std::vector<std::uint8_t>> bytes;
   std::vector<std::vector<std::uint64_t>> u64s;
+  std::vector<std::vector<std::uint16_t>> u16s;
   std::vector<std::string> texts;
   std::vector<std::vector<char*>> text_lists;
   std::vector<std::vector<tbt_msgs_msg_dds__KeyValue_>> key_values;
@@ -125,6 +126,7 @@ struct Storage {
     floats.reserve(16);
     bytes.reserve(16);
     u64s.reserve(8);
+    u16s.reserve(8);
     texts.reserve(4096);
     text_lists.reserve(16);
     key_values.reserve(4);
@@ -360,6 +362,19 @@ void make_interpretation(Rng& r, const Bus& bus, Storage& st,
   set_seq(i.change, change);
   set_seq(i.touch, touch);
   i.end_reason = st.text(r.coin() ? std::string() : bad_text(r));
+  // Contributions whose roles do not pair with the ids or name no role, and guessed sensors the
+  // robot lacks: the page is told "unknown" and leaves them out, nothing else changes.
+  auto& ids = st.u64s.emplace_back(r.pick(5), 0);
+  for (auto& id : ids) id = r.next();
+  auto& weights = st.doubles.emplace_back(ids.size(), 0.5);
+  auto& roles = st.bytes.emplace_back(r.coin() ? ids.size() : wrong_length(r, ids.size()), 0);
+  for (auto& role : roles) role = static_cast<std::uint8_t>(r.pick(256));
+  auto& guessed = st.u16s.emplace_back(r.pick(4), 0);
+  for (auto& g : guessed) g = static_cast<std::uint16_t>(r.coin() ? r.pick(bus.sensors) : r.next());
+  set_seq(i.example_ids, ids);
+  set_seq(i.weights, weights);
+  set_seq(i.example_roles, roles);
+  set_seq(i.guessed_sensors, guessed);
 }
 
 void make_teach(Rng& r, const Bus& bus, Storage& st, tbt_msgs_msg_dds__TeachRequest_& t) {

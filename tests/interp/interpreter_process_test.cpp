@@ -172,6 +172,9 @@ TEST_F(InterpreterProcess, PressTeachPressAgainGivesWhatWasTaught) {
       << "the same press should now mean the taught change";
   ASSERT_EQ(second->example_ids().size(), 1u);
   EXPECT_EQ(second->example_ids()[0], ack->id());
+  EXPECT_EQ(second->example_roles(), std::vector<std::uint8_t>{tbt_msgs::msg::EXAMPLE_ROLE_TAUGHT})
+      << "the taught example answers as taught";
+  EXPECT_TRUE(second->guessed_sensors().empty());
 
   // A teach request for an episode the interpreter never saw changes nothing.
   ASSERT_TRUE(teach(9999, shown));
@@ -245,9 +248,14 @@ TEST_F(InterpreterProcess, WithThePushPriorAnUntaughtPressMovesTheJointThePushTu
               tbt::interp::kPushStep * static_cast<double>(touch->touch()[sensor]), 1e-5)
       << "the push on the front of the arm moves the shoulder back";
   for (std::size_t j = 0; j < touch->change().size(); ++j) {
-    if (j != shoulder) EXPECT_EQ(touch->change()[j], 0.0) << robot_->motor_joint(j).name;
+    if (j != shoulder) {
+      EXPECT_EQ(touch->change()[j], 0.0) << robot_->motor_joint(j).name;
+    }
   }
   EXPECT_TRUE(touch->example_ids().empty()) << "no taught example answered";
+  EXPECT_EQ(touch->guessed_sensors(),
+            std::vector<std::uint16_t>{static_cast<std::uint16_t>(sensor)})
+      << "the interpretation says the push guessed for the patch";
 }
 
 TEST_F(InterpreterProcess, ExamplesTaughtWithoutTheCogVelocityStillMeanItWithIt) {

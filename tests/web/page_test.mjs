@@ -1032,6 +1032,30 @@ async function run() {
   check(/^no estimate/.test(gone.readout.text), `the readout: "${gone.readout.text}" (${gone.readout.numbers})`);
   check((await api('GET', '/api/state')).cog === null, 'GET /api/state: cog null once no estimate came for a second');
   await screenshot('interpreter_lost');
+
+  // --- 9a. the panel says what each example is to an answer and what the push prior guessed
+  // (the panel's own code, fed an interpretation as the event stream carries it; no interpreter
+  // sends one now) ---
+  const roles = await page.evaluate(async ([sensor, name, motors]) => {
+    const { showInterpretation } = await import('/panels.js');
+    const change = motors.map((m, k) => (k === 0 ? 0.1 : 0));
+    showInterpretation({
+      episode: 99, final: true, touch: [{ sensor, name, intensity: 0.4 }], change,
+      example_ids: [3, 8, 11], weights: [1, 0.5, 0.25], example_roles: ['taught', 'part', 'split'],
+      guessed: [{ sensor, name }],
+    }, motors, (id) => ({ touch: [id === 3 ? { sensor, name } : { sensor: sensor + 1, name: 'elsewhere' }] }));
+    return {
+      rows: [...document.querySelectorAll('#interp-examples .example')].map((r) => [r.dataset.role, r.textContent]),
+      guessed: document.querySelector('#interp-examples .guessed')?.textContent || '',
+      touch: document.querySelector('#interp-touch').textContent,
+    };
+  }, [head, headName, names]);
+  check(roles.rows.length === 3 && roles.rows[0][0] === 'taught' && !/\(/.test(roles.rows[0][1]) &&
+    / \(part of it\)$/.test(roles.rows[1][1]) && / \(split from it\)$/.test(roles.rows[2][1]),
+    `each example row says its role: ${JSON.stringify(roles.rows)}`);
+  check(roles.guessed.includes(`guessed, nothing taught: ${headName}`), `the push prior's guess is named: ${roles.guessed}`);
+  check(roles.touch.startsWith(`touch read: ${headName}`) && !roles.touch.includes('read as'),
+    `a part's or a split guess's other patches are not read as a borrowed patch: ${roles.touch}`);
   check(pageErrors.length === 0, `no uncaught errors in the page (${pageErrors.join('; ')})`);
 }
 

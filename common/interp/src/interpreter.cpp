@@ -185,26 +185,19 @@ void Interpreter::settle_pushes(bool keep) const {
   push_pending_any_ = false;
 }
 
-Result<void> Interpreter::add_push(std::span<const float> touch, std::span<double> change) const {
-  // The sensors nothing taught answers: no taught pattern, derived part or split guess covers.
-  std::vector<float> rest(touch.begin(), touch.end());
-  for (const ExampleSet* set : {&examples_, &derived_, &split_}) {
-    if (set != &examples_ && set->size() == 0) continue;
-    auto any = keep_uncovered(*set, rest);
-    if (!any) return std::unexpected(any.error());
-    if (!*any) return {};
-  }
+void Interpreter::add_push(std::span<const float> rest, std::span<double> change,
+                           std::vector<std::uint16_t>& guessed) const {
   const double step =
       push_count_ > 0 ? std::exp(push_log_sum_ / static_cast<double>(push_count_)) : kPushStep;
   for (std::size_t s = 0; s < rest.size(); ++s) {
     const int m = push_motor_[s];
     if (rest[s] > 0.0f && m >= 0) {
       change[static_cast<std::size_t>(m)] += push_sign_[s] * step * static_cast<double>(rest[s]);
+      guessed.push_back(static_cast<std::uint16_t>(s));
       push_pending_[s] = 1;
       push_pending_any_ = true;
     }
   }
-  return {};
 }
 
 void Interpreter::mark_known(std::span<const float> touch) {
@@ -475,6 +468,7 @@ Result<void> Interpreter::derive_live(std::uint64_t id) {
         }
       } else {
         now[i].id = next_derived_id_++;
+        part_source_[now[i].id] = id;
         if (!parts_stale_) {
           if (auto r = set.add(now[i]); !r) return r;
         }
@@ -499,13 +493,16 @@ Result<void> Interpreter::rebuild_parts() {
   parts_stale_ = false;
   derived_.clear();
   split_.clear();
+  part_source_.clear();
   for (LiveParts& parts : live_) {
     for (Example& e : parts.derived) {
       e.id = next_derived_id_++;
+      part_source_[e.id] = parts.source;
       if (auto r = derived_.add(e); !r) return r;
     }
     for (Example& e : parts.split) {
       e.id = next_derived_id_++;
+      part_source_[e.id] = parts.source;
       if (auto r = split_.add(e); !r) return r;
     }
   }
@@ -527,6 +524,7 @@ Result<void> Interpreter::derive_from(std::uint64_t id) {
     return r;
   }
   Example d{next_derived_id_++, std::move(rest), x->context, x->change};
+  part_source_[d.id] = id;
   for (std::size_t j = 0; j < d.change.size(); ++j) d.change[j] -= part.change[j];
   return derived_.add(d);
 }
@@ -535,37 +533,58 @@ Result<void> Interpreter::interpret(std::span<const float> as_read, std::span<co
                                     Prediction& out) const {
   settle_pushes(true);
   const std::span<const float> touch = read_near(as_read, near_touch_);
+  out.guessed.clear();
   auto r = examples_.predict(options_.kernel, touch, context, out, options_.knn_k);
   if (!r) return r;
-  if (derives(options_) && (derived_.size() > 0 || split_.size() > 0)) {
-    // The derived parts answer for the pressed sensors no taught pattern covers.
-    std::vector<float> rest(touch.begin(), touch.end());
-    auto any = keep_uncovered(examples_, rest);
+  // Each source answers the pressed sensors the ones before it leave: taught patterns, then the
+  // derived parts, the split guesses and the push prior; `rest` is what is left, once computed.
+  const bool parts = derives(options_) && (derived_.size() > 0 || split_.size() > 0);
+  const bool push = options_.push_prior && push_motor_.size() == touch.size();
+  std::vector<float> rest;
+  bool left = false;
+  bool past_derived = false;  // rest is also what no derived part covers
+  const auto narrow = [&](const ExampleSet& set) -> Result<void> {
+    auto any = keep_uncovered(set, rest);
     if (!any) return std::unexpected(any.error());
-    if (*any) {
-      Prediction part;
-      if (auto d = derived_.predict(options_.kernel, rest, context, part, options_.knn_k); !d) {
-        return d;
-      }
-      for (std::size_t j = 0; j < out.change.size(); ++j) out.change[j] += part.change[j];
-      if (split_.size() > 0) {
-        // The split guesses answer for what no derived part covers either.
-        auto left = keep_uncovered(derived_, rest);
-        if (!left) return std::unexpected(left.error());
-        if (*left) {
-          if (auto d = split_.predict(options_.kernel, rest, context, part, options_.knn_k); !d) {
-            return d;
-          }
-          for (std::size_t j = 0; j < out.change.size(); ++j) out.change[j] += part.change[j];
-        }
+    left = *any;
+    return {};
+  };
+  const auto answer = [&](const ExampleSet& set, Role role) -> Result<void> {
+    Prediction part;
+    if (auto d = set.predict(options_.kernel, rest, context, part, options_.knn_k); !d) return d;
+    for (std::size_t j = 0; j < out.change.size(); ++j) out.change[j] += part.change[j];
+    for (const Contribution& c : part.contributions) {
+      const auto source = part_source_.find(c.id);
+      out.contributions.push_back(
+          {source != part_source_.end() ? source->second : 0, c.weight, role});
+    }
+    return {};
+  };
+  if (parts || push) {
+    rest.assign(touch.begin(), touch.end());
+    if (auto n = narrow(examples_); !n) return n;
+  }
+  if (parts && left) {
+    if (auto a = answer(derived_, Role::kPart); !a) return a;
+    if (split_.size() > 0) {
+      if (auto n = narrow(derived_); !n) return n;
+      past_derived = true;
+      if (left) {
+        if (auto a = answer(split_, Role::kSplit); !a) return a;
       }
     }
   }
   const std::size_t m = robot_.motor_count();
   std::span<const double> posture = context.subspan(0, m);
   std::span<double> change(out.change.data(), m);
-  if (options_.push_prior && push_motor_.size() == touch.size()) {
-    if (auto r = add_push(touch, change); !r) return r;
+  if (push && left) {
+    if (!past_derived && derived_.size() > 0) {
+      if (auto n = narrow(derived_); !n) return n;
+    }
+    if (left && split_.size() > 0) {
+      if (auto n = narrow(split_); !n) return n;
+    }
+    if (left) add_push(rest, change, out.guessed);
   }
   if (options_.projection_gamma >= 0.0 && !keyframes_.empty()) {
     project_onto_keyframes(change, keyframes_, options_.projection_gamma);

@@ -197,6 +197,9 @@ TEST(Interpreter, DerivedPartsTellAnInstructionFirstTaughtTogetherWithAnother) {
     }
     EXPECT_NEAR(alone.change[neck], -0.2, 1e-9) << "the whole minus the part taught alone";
     EXPECT_NEAR(alone.change[hip], 0.0, 1e-9);
+    ASSERT_EQ(alone.contributions.size(), 1u);
+    EXPECT_EQ(alone.contributions[0].id, 1u) << "the whole it is a part of";
+    EXPECT_EQ(alone.contributions[0].role, Role::kPart);
     // The whole still means itself, the taught part too (the derived one fills no covered sensor).
     Prediction whole;
     ASSERT_TRUE(in.interpret(ab, c, whole));
@@ -206,6 +209,9 @@ TEST(Interpreter, DerivedPartsTellAnInstructionFirstTaughtTogetherWithAnother) {
     ASSERT_TRUE(in.teach(3, b, c, change({{"m00.neckY", 0.1}})));
     ASSERT_TRUE(in.interpret(b, c, alone));
     EXPECT_NEAR(alone.change[neck], 0.1, 1e-9);
+    ASSERT_EQ(alone.contributions.size(), 1u);
+    EXPECT_EQ(alone.contributions[0].id, 3u);
+    EXPECT_EQ(alone.contributions[0].role, Role::kTaught);
     EXPECT_EQ(in.derived().size(), 1u) << "derived once";
   }
   // A database loaded in its order (a restart, a reload after an edit) knows the derived part too.
@@ -300,6 +306,9 @@ TEST(Interpreter, SplitPartsShareAWholeTaughtTouchByNearness) {
     EXPECT_EQ(in.split().size(), 2u);
     EXPECT_GT(p.change[lsh], 0.29) << "the left shoulder is the left arm's";
     EXPECT_LT(std::abs(p.change[rsh]), 0.01);
+    ASSERT_EQ(p.contributions.size(), 1u);
+    EXPECT_EQ(p.contributions[0].id, 1u) << "the whole it is split from";
+    EXPECT_EQ(p.contributions[0].role, Role::kSplit);
     ASSERT_TRUE(in.interpret(r, x, p));
     EXPECT_LT(p.change[rsh], -0.19);
     EXPECT_LT(std::abs(p.change[lsh]), 0.01);
@@ -312,6 +321,9 @@ TEST(Interpreter, SplitPartsShareAWholeTaughtTouchByNearness) {
     ASSERT_TRUE(in.interpret(r, x, p));
     EXPECT_NEAR(p.change[rsh], -0.25, 1e-9);
     EXPECT_NEAR(p.change[lsh], 0.2, 1e-9) << "the derived part, not the split guess";
+    ASSERT_EQ(p.contributions.size(), 1u);
+    EXPECT_EQ(p.contributions[0].id, 1u);
+    EXPECT_EQ(p.contributions[0].role, Role::kPart);
     EXPECT_EQ(in.split().size(), 0u) << "nothing left to guess";
   }
 }
@@ -431,6 +443,9 @@ TEST(Interpreter, AnUntaughtPressMovesTheJointThePushTurns) {
     const auto t = touch({{*robot().sensor_index(push.sensor), 0.4f}});
     Prediction p, q;
     ASSERT_TRUE(in.interpret(t, x, p));
+    EXPECT_EQ(p.guessed, std::vector<std::uint16_t>{
+                             static_cast<std::uint16_t>(*robot().sensor_index(push.sensor))});
+    EXPECT_TRUE(p.contributions.empty());
     const auto expected = change({{push.joint, push.sign * kPushStep * 0.4}});
     for (std::size_t j = 0; j < p.change.size(); ++j) {
       EXPECT_NEAR(p.change[j], expected[j], 1e-6) << push.sensor << " motor " << j;
@@ -438,6 +453,7 @@ TEST(Interpreter, AnUntaughtPressMovesTheJointThePushTurns) {
     ASSERT_TRUE(off.interpret(t, x, q));
     EXPECT_TRUE(std::ranges::all_of(q.change, [](double v) { return v == 0.0; }))
         << "off: " << push.sensor << " means nothing untaught";
+    EXPECT_TRUE(q.guessed.empty());
   }
   // Taught: the taught patch answers what was shown, the untaught ones the examples' size
   // (0.3 rad at pressure 0.5: 0.6 per unit of pressure).
@@ -446,6 +462,7 @@ TEST(Interpreter, AnUntaughtPressMovesTheJointThePushTurns) {
   Prediction p;
   ASSERT_TRUE(in.interpret(touch({{chin, 0.25f}}), x, p));
   EXPECT_NEAR(p.change[*robot().motor_index("m01.neckP")], 0.15, 1e-9);
+  EXPECT_TRUE(p.guessed.empty()) << "a taught press is no guess";
   ASSERT_TRUE(in.interpret(touch({{*robot().sensor_index("s43.upBack"), 0.5f}}), x, p));
   EXPECT_NEAR(p.change[*robot().motor_index("m03.waistP")], 0.3, 1e-6);
   // Beside a taught instruction the untaught patch adds its push.
@@ -453,6 +470,10 @@ TEST(Interpreter, AnUntaughtPressMovesTheJointThePushTurns) {
       in.interpret(touch({{chin, 0.5f}, {*robot().sensor_index("s85.rCheek"), 0.5f}}), x, p));
   EXPECT_NEAR(p.change[*robot().motor_index("m01.neckP")], 0.3, 1e-9);
   EXPECT_NEAR(p.change[*robot().motor_index("m00.neckY")], 0.3, 1e-6);
+  EXPECT_EQ(p.guessed, std::vector<std::uint16_t>{
+                           static_cast<std::uint16_t>(*robot().sensor_index("s85.rCheek"))});
+  ASSERT_EQ(p.contributions.size(), 1u);
+  EXPECT_EQ(p.contributions[0].id, 1u);
 }
 
 // A push that the next touch comes after without a teaching was kept: that patch means its push,

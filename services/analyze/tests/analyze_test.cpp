@@ -327,8 +327,10 @@ TEST_F(AnalyzeTest, RecordingGivesTheLearningCurve) {
         in.is_final(final);
         in.touch(std::vector<float>(n_, 0.0f));
         in.change(std::vector<double>(m_, 0.0));
-        put(interpretations, t + (final ? 1.0 : 0.0),
-            serialize<msg::Interpretation_PubSubType>(in));
+        auto bytes = serialize<msg::Interpretation_PubSubType>(in);
+        // The first touches recorded before IDL 7: without its two (empty) sequences' lengths.
+        if (j < 4) bytes.resize(bytes.size() - 8);
+        put(interpretations, t + (final ? 1.0 : 0.0), bytes);
       }
       if (std::find(taught_after.begin(), taught_after.end(), j) == taught_after.end()) continue;
       msg::TeachingExample_ ex;

@@ -2,6 +2,9 @@
 // taught, ratio over time) and the banner saying which process is lost.
 const DEG = 180 / Math.PI;
 const NS = 'http://www.w3.org/2000/svg';
+// How an example answers (the interpretation's example_roles): the taught touch itself, the part
+// of it that no smaller taught pattern covers, or one patch's share split from it.
+const ROLE_TEXT = { taught: '', part: ' (part of it)', split: ' (split from it)' };
 
 // interp: the `interpretation` event; motorNames: robot motor order (the change's order).
 // `exampleOf(id)`: the taught example with that id as the editor lists it (its touch), if known.
@@ -13,8 +16,11 @@ export function showInterpretation(interp, motorNames, exampleOf = () => undefin
   // An example answers only a touch that presses all its patches, so an answering patch that was
   // not pressed means the interpreter read a press beside a taught patch as that patch.
   const pressed = new Set((interp.touch || []).map((t) => t.sensor));
+  const roles = interp.example_roles || [];
   const borrowed = new Map();
-  for (const id of interp.example_ids || []) {
+  for (const [k, id] of (interp.example_ids || []).entries()) {
+    // A part or a split guess comes from a taught touch of more patches than were pressed.
+    if ((roles[k] || 'taught') !== 'taught') continue;
     for (const t of (exampleOf(id) || {}).touch || []) {
       if (!pressed.has(t.sensor)) borrowed.set(t.sensor, t.name);
     }
@@ -27,9 +33,10 @@ export function showInterpretation(interp, motorNames, exampleOf = () => undefin
   const table = document.getElementById('interp-change');
   table.replaceChildren();
   const changed = interp.change.map((c, k) => [motorNames[k], c]).filter(([, c]) => Math.abs(c) > 1e-4);
+  const guessed = interp.guessed || [];
   if (!changed.length) {
     const tr = table.insertRow();
-    tr.insertCell().textContent = interp.example_ids.length ? 'no change' : 'no change (nothing taught matches this touch)';
+    tr.insertCell().textContent = interp.example_ids.length || guessed.length ? 'no change' : 'no change (nothing taught matches this touch)';
   }
   for (const [name, c] of changed) {
     const tr = table.insertRow();
@@ -54,12 +61,23 @@ export function showInterpretation(interp, motorNames, exampleOf = () => undefin
       bar.className = 'bar';
       bar.style.width = `${Math.round((interp.weights[i] / wmax) * 80)}px`;
       const text = document.createElement('span');
-      text.textContent = `#${id}  ${interp.weights[i].toFixed(3)}`;
+      const role = roles[i] || 'taught';
+      row.dataset.role = role;
+      text.textContent = `#${id}  ${interp.weights[i].toFixed(3)}${ROLE_TEXT[role] ?? ` (${role})`}`;
       row.append(text, bar);
       ex.appendChild(row);
     });
   }
+  if (guessed.length) {
+    // The push prior (tbt-interpreter --push-prior): no example, the patch's geometry.
+    const row = document.createElement('div');
+    row.className = 'guessed';
+    row.dataset.sensors = guessed.map((g) => g.sensor).join(' ');
+    row.textContent = `guessed, nothing taught: ${guessed.map((g) => g.name).join(', ')} — moved the way a push there turns the joint`;
+    ex.appendChild(row);
+  }
 }
+
 
 const two = (n) => String(n).padStart(2, '0');
 function when(t) {

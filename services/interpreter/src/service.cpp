@@ -973,7 +973,9 @@ class Service::Impl {
     for (std::size_t i = 0; i < prediction_.contributions.size() && i < kMaxContributions; ++i) {
       msg.example_ids().push_back(prediction_.contributions[i].id);
       msg.weights().push_back(prediction_.contributions[i].weight);
+      msg.example_roles().push_back(static_cast<std::uint8_t>(prediction_.contributions[i].role));
     }
+    msg.guessed_sensors(prediction_.guessed);
     interpretation_writer_->write(msg);
     ++interpretations_;
   }
@@ -1057,7 +1059,7 @@ class Service::Impl {
   tmsg::CogState_ cog_sample_;
   std::unique_ptr<tbt::dds::Writer<std::remove_cvref_t<decltype(tbt::topics::kCogState)>>>
       cog_writer_;
-  std::deque<Tilt> tilts_;        // likewise
+  std::deque<Tilt> tilts_;  // likewise
   // The joint state and IMU sample of the instant of the frame being interpreted.
   std::optional<Posture> posture_;
   std::optional<Tilt> tilt_;

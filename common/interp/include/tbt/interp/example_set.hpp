@@ -54,9 +54,16 @@ struct Example {
   std::vector<double> change;  // the stored posture change, one per motor, rad
 };
 
+// What a contribution's example is to the answer (Interpreter::interpret; the kernel's own
+// contributions are all kTaught): the taught example itself, or a part derived from that taught
+// touch (derive_parts: the part no smaller taught pattern covers), or a guess split from it
+// (split_parts: one sensor's share). The values are the wire's (Interpretation_.example_roles).
+enum class Role : std::uint8_t { kTaught = 0, kPart = 1, kSplit = 2 };
+
 struct Contribution {
-  std::uint64_t id = 0;
+  std::uint64_t id = 0;  // the taught example's id (for a part or a split guess: its source's)
   double weight = 0.0;
+  Role role = Role::kTaught;
 };
 
 // Output of a query, owned by the caller and reused: no allocation once grown. Contributions
@@ -64,6 +71,9 @@ struct Contribution {
 struct Prediction {
   std::vector<double> change;               // one per motor
   std::vector<Contribution> contributions;  // every example with a non-zero weight, heaviest first
+  // Interpreter::interpret with push_prior: the pressed sensors nothing taught answers whose
+  // change is the push's guess (ascending); the kernel leaves it alone.
+  std::vector<std::uint16_t> guessed;
 };
 
 // Not thread-safe: predict() is const but reuses mutable scratch buffers, so concurrent predicts

@@ -239,6 +239,9 @@ class Interpreter {
   // Kernel, then the enabled refinements. The posture is the first motors() values of the context.
   // With push_prior a call also settles the pushes the previous one answered (kept, unless a
   // teach() came between), so the calls are the touches in their order, as the service makes them.
+  // `out.contributions`: the taught examples answering (Role::kTaught), then those whose derived
+  // parts (kPart) and split guesses (kSplit) answer the rest, each block heaviest first; a taught
+  // example may appear in more than one role. `out.guessed`: the sensors the push prior answered.
   Result<void> interpret(std::span<const float> touch, std::span<const double> context,
                          Prediction& out) const;
 
@@ -274,6 +277,9 @@ class Interpreter {
   std::vector<std::pair<std::uint64_t, std::vector<std::uint16_t>>> derived_from_;
   ExampleSet derived_;
   std::uint64_t next_derived_id_ = 1;
+  // The taught example each derived part and split guess (by its id in derived_, split_) comes
+  // from: what interpret() names as their contribution.
+  std::unordered_map<std::uint64_t, std::uint64_t> part_source_;
   // refresh_parts, split_parts, share_parts: the parts each taught touch gives now (with their
   // ids in derived_ and split_), by its id; derived_ and split_ are rebuilt from them when a part
   // is dropped or covers other sensors (parts_stale_), updated in place otherwise.
@@ -307,7 +313,10 @@ class Interpreter {
   double push_log_sum_ = 0.0;
   std::size_t push_count_ = 0;
   void note_step(std::span<const float> touch, std::span<const double> change);
-  Result<void> add_push(std::span<const float> touch, std::span<double> change) const;
+  // The push's guess for the pressed sensors of `rest` (nothing taught answers them), added to
+  // `change`; the sensors go to `guessed`.
+  void add_push(std::span<const float> rest, std::span<double> change,
+                std::vector<std::uint16_t>& guessed) const;
   // keep: the pending pushes become kept; else they are dropped (the touch was taught).
   void settle_pushes(bool keep) const;
   mutable std::vector<float> near_touch_;
