@@ -467,8 +467,7 @@ Result<void> Interpreter::derive_live(std::uint64_t id) {
           if (auto r = set.set_change(now[i].id, now[i].change); !r) return r;
         }
       } else {
-        now[i].id = next_derived_id_++;
-        part_source_[now[i].id] = id;
+        now[i].id = new_part_id(id);
         if (!parts_stale_) {
           if (auto r = set.add(now[i]); !r) return r;
         }
@@ -488,21 +487,31 @@ Result<void> Interpreter::derive_live(std::uint64_t id) {
   return {};
 }
 
+std::uint64_t Interpreter::new_part_id(std::uint64_t source) {
+  // The only place part ids are handed out: id == part_source_base_ + part_source_.size().
+  part_source_.push_back(source);
+  return next_derived_id_++;
+}
+
+std::uint64_t Interpreter::part_source(std::uint64_t part_id) const {
+  const std::uint64_t i = part_id - part_source_base_;  // wraps above size() when below the base
+  return part_id >= part_source_base_ && i < part_source_.size() ? part_source_[i] : 0;
+}
+
 Result<void> Interpreter::rebuild_parts() {
   if (!parts_stale_) return {};
   parts_stale_ = false;
   derived_.clear();
   split_.clear();
   part_source_.clear();
+  part_source_base_ = next_derived_id_;
   for (LiveParts& parts : live_) {
     for (Example& e : parts.derived) {
-      e.id = next_derived_id_++;
-      part_source_[e.id] = parts.source;
+      e.id = new_part_id(parts.source);
       if (auto r = derived_.add(e); !r) return r;
     }
     for (Example& e : parts.split) {
-      e.id = next_derived_id_++;
-      part_source_[e.id] = parts.source;
+      e.id = new_part_id(parts.source);
       if (auto r = split_.add(e); !r) return r;
     }
   }
@@ -523,8 +532,7 @@ Result<void> Interpreter::derive_from(std::uint64_t id) {
   if (auto r = examples_.predict(options_.kernel, known, x->context, part, options_.knn_k); !r) {
     return r;
   }
-  Example d{next_derived_id_++, std::move(rest), x->context, x->change};
-  part_source_[d.id] = id;
+  Example d{new_part_id(id), std::move(rest), x->context, x->change};
   for (std::size_t j = 0; j < d.change.size(); ++j) d.change[j] -= part.change[j];
   return derived_.add(d);
 }
@@ -554,9 +562,7 @@ Result<void> Interpreter::interpret(std::span<const float> as_read, std::span<co
     if (auto d = set.predict(options_.kernel, rest, context, part, options_.knn_k); !d) return d;
     for (std::size_t j = 0; j < out.change.size(); ++j) out.change[j] += part.change[j];
     for (const Contribution& c : part.contributions) {
-      const auto source = part_source_.find(c.id);
-      out.contributions.push_back(
-          {source != part_source_.end() ? source->second : 0, c.weight, role});
+      out.contributions.push_back({part_source(c.id), c.weight, role});
     }
     return {};
   };

@@ -114,6 +114,8 @@ std::string describe(const Verdict& v, const CommandView& c) {
   switch (v.refusal) {
     case Refusal::kNone:
       return "joint_command: accepted";
+    case Refusal::kTimelineInvalid:  // described above, with the command's whole timeline
+      break;
     case Refusal::kLengthMismatch:
       what = n + " names but " + std::to_string(c.positions.size()) + " positions, " +
              std::to_string(c.max_velocities.size()) + " max_velocity, " +

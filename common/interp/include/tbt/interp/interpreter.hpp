@@ -277,9 +277,13 @@ class Interpreter {
   std::vector<std::pair<std::uint64_t, std::vector<std::uint16_t>>> derived_from_;
   ExampleSet derived_;
   std::uint64_t next_derived_id_ = 1;
-  // The taught example each derived part and split guess (by its id in derived_, split_) comes
-  // from: what interpret() names as their contribution.
-  std::unordered_map<std::uint64_t, std::uint64_t> part_source_;
+  // The taught example each derived part and split guess comes from: what interpret() names as
+  // their contribution. Part ids are handed out in order (next_derived_id_), so entry i is the
+  // source of id part_source_base_ + i: a lookup per contribution is an index, not a hash.
+  std::uint64_t part_source_base_ = 1;
+  std::vector<std::uint64_t> part_source_;
+  std::uint64_t new_part_id(std::uint64_t source);
+  std::uint64_t part_source(std::uint64_t part_id) const;
   // refresh_parts, split_parts, share_parts: the parts each taught touch gives now (with their
   // ids in derived_ and split_), by its id; derived_ and split_ are rebuilt from them when a part
   // is dropped or covers other sensors (parts_stale_), updated in place otherwise.
