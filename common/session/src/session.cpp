@@ -494,7 +494,6 @@ void Session::on_interpretation(const Interpretation& i, double now) {
     }
     return;
   }
-  last_touch_ = i.touch;
   if (preview_ && meaningful && preview_->episode == i.episode && preview_->change == i.change &&
       preview_->revision == revision_ && mode_ == Mode::kPause) {
     // Confirmed as previewed: counted now, nothing moves again.
@@ -502,6 +501,7 @@ void Session::on_interpretation(const Interpretation& i, double now) {
     ++counters_.touches;
     count(now);
     last_episode_ = i.episode;
+    last_touch_ = i.touch;
     return;
   }
   if (preview_) withdraw_preview();
@@ -522,7 +522,8 @@ void Session::withdraw_preview() {
 void Session::apply(const Interpretation& i, double now) {
   ++counters_.touches;
   count(now);
-  last_episode_ = i.episode;
+  last_episode_ = i.episode;  // what the pedal teaches: an episode that ended without a meaning
+  last_touch_ = i.touch;      // cannot be, so it keeps the one before, and that one's touch
   (void)apply_change(i);
 }
 

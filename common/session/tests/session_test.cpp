@@ -188,6 +188,25 @@ TEST(Session, NothingMovesForAZeroChangeAnAbortedEpisodeOrWhilePlaying) {
   EXPECT_EQ(f.s.motion().keyframes().size(), 2u);  // counted, not applied
 }
 
+// A touch that ended without a meaning (the robot fell, an aborted episode) cannot be taught: the
+// pedal still teaches the touch before it, and what the page shows as taught is that one's touch.
+TEST(Session, WhatThePedalTeachesIsTheLastMeaningfulTouchAndItsOwnPressedSensors) {
+  Fixture f;
+  f.s.on_interpretation(final_touch(5, "m16.lShP", 0.3), 1.0);
+  Interpretation fell = final_touch(6, "m16.lShP", 0.0);
+  fell.aborted = true;
+  fell.touch.assign(robot().sensor_count(), 0.0f);
+  fell.touch[7] = 0.9f;
+  f.s.on_interpretation(fell, 2.0);
+  for (bool teaching : {false, true}) {
+    if (teaching) f.s.pedal(true, "test", 2.5);
+    ASSERT_TRUE(f.s.teach_episode());
+    EXPECT_EQ(f.s.teach_episode()->episode, 5u) << "teaching: " << teaching;
+    EXPECT_FLOAT_EQ(f.s.teach_episode()->touch[3], 0.4f) << "episode 5's touch";
+    EXPECT_FLOAT_EQ(f.s.teach_episode()->touch[7], 0.0f) << "not the aborted episode's";
+  }
+}
+
 TEST(Session, ThePedalUndoesTheInterpretationAndTeachesWhatIsShown) {
   Fixture f;
   const std::uint32_t revision = f.s.revision();
