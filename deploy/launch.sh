@@ -14,6 +14,8 @@
 # it exists; see deploy/tbt.env.example):
 #   TBT_DOMAIN_ID  DDS domain (0)          TBT_ROBOT  robot description dir (the shipped M3-Neony)
 #   TBT_USER       user profile (default)  TBT_DATA_DIR  examples, motions, recordings
+#   TBT_INTERPRETER_OPTIONS  options for tbt-interpreter wherever it starts (all, workstation,
+#                  interpreter), split at spaces: e.g. "--kernel tbt --push-prior"
 #   TBT_EDITOR_HOST / TBT_EDITOR_PORT      where the editor listens (127.0.0.1:8080)
 #   TBT_DDS_INTERFACE [TBT_DDS_PEERS | TBT_DISCOVERY_SERVER] [TBT_DDS_SHM]: several machines; the
 #                  profiles file is then written by deploy/dds/make_profiles.sh for this interface
@@ -67,6 +69,8 @@ start() {  # start <name> <command...>
 }
 
 interpreter_args=(--user "${TBT_USER:-default}")
+read -ra interpreter_options <<<"${TBT_INTERPRETER_OPTIONS:-}"
+interpreter_args+=("${interpreter_options[@]}")
 editor_args=(--http-port "${TBT_EDITOR_PORT:-8080}" --http-host "${TBT_EDITOR_HOST:-127.0.0.1}")
 [[ -n ${TBT_USER:-} ]] && editor_args+=(--user "$TBT_USER")
 data_dir=${TBT_DATA_DIR:-$HOME/.local/share/tbt}
@@ -140,5 +144,8 @@ case $role in
     ;;
 esac
 echo "tbt: domain $TBT_DOMAIN_ID, profiles $TBT_DDS_PROFILES; Ctrl-C to stop"
-# Whichever process ends first ends the stack: a half-running stack is worse than none.
-wait -n "${pids[@]}" || true
+# Whichever process ends first ends the stack: a half-running stack is worse than none. Its exit
+# status is the stack's (a process that refused its options: that process's).
+status=0
+wait -n "${pids[@]}" || status=$?
+exit "$status"

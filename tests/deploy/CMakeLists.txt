@@ -16,3 +16,11 @@ add_test(NAME tbt_newcomer_session
                  "${CMAKE_BINARY_DIR}" ${newcomer_domain} ${newcomer_port}
                  "${CMAKE_BINARY_DIR}/test-output/newcomer")
 set_tests_properties(tbt_newcomer_session PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77 LABELS process)
+
+# The interpreter's options through deploy/launch.sh (TBT_INTERPRETER_OPTIONS), and a refused one.
+tbt_next_domain_id(launch_options_domain)
+add_test(NAME tbt_launch_interpreter_options
+         COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/launch_options.sh" "${TBT_SOURCE_ROOT}"
+                 "${CMAKE_BINARY_DIR}" ${launch_options_domain}
+                 "${CMAKE_BINARY_DIR}/test-output/launch_options")
+set_tests_properties(tbt_launch_interpreter_options PROPERTIES TIMEOUT 120 LABELS process)
