@@ -58,7 +58,9 @@ stop_all() {
   [[ -n ${profiles_dir:-} ]] && rm -f "$TBT_DDS_PROFILES"
   echo "tbt: stopped"
 }
-trap stop_all INT TERM EXIT
+stopping=0  # a stop asked for (Ctrl-C, SIGTERM: systemctl stop) ends with status 0
+trap 'stopping=1; stop_all' INT TERM
+trap stop_all EXIT
 
 start() {  # start <name> <command...>
   local name=$1
@@ -148,4 +150,5 @@ echo "tbt: domain $TBT_DOMAIN_ID, profiles $TBT_DDS_PROFILES; Ctrl-C to stop"
 # status is the stack's (a process that refused its options: that process's).
 status=0
 wait -n "${pids[@]}" || status=$?
+[[ $stopping == 1 ]] && status=0
 exit "$status"

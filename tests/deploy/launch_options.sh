@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The interpreter's options reach it through deploy/launch.sh (TBT_INTERPRETER_OPTIONS), as a user
 # chooses a baseline kernel or the push prior for the main job; a refused option ends launch.sh
-# with the interpreter's own exit status and message, not a stack that looks started.
+# with the interpreter's own exit status and message, not a stack that looks started; a stop asked
+# for (Ctrl-C) ends it with 0.
 #   launch_options.sh ROOT BUILD DOMAIN OUTDIR
 set -u
 root=$1 build=$2 domain=$3 out=$4
@@ -31,8 +32,11 @@ done
 kill -INT -- "-$stack" 2>/dev/null
 for _ in $(seq 100); do kill -0 "$stack" 2>/dev/null || break; sleep 0.1; done
 kill -KILL -- "-$stack" 2>/dev/null
+wait "$stack"
+stopped=$?
 [[ -n $line ]] || fail "the interpreter never reported its configuration"
 [[ $line == *" kernel=tbt "* ]] || fail "not the papers' kernel: $line"
 [[ $line == *" push_prior=1"* ]] || fail "no push prior: $line"
 [[ $line == *"domain $domain"* ]] || fail "not on domain $domain: $line"
+[[ $stopped == 0 ]] || fail "a stop asked for (Ctrl-C) ended launch.sh with $stopped, not 0"
 echo "launch_options: ok ($line)"
