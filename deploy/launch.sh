@@ -91,10 +91,13 @@ fi
 editor_url="http://${TBT_EDITOR_HOST:-127.0.0.1}:${TBT_EDITOR_PORT:-8080}"
 
 # Waits (up to 60 s) until the editor sees the robot and the interpreter, so the URL printed is
-# ready to use; says which one is missing otherwise.
+# ready to use; says which one is missing otherwise. Fails at once when a process has ended.
 wait_for_peers() {
   local state=""
   for _ in $(seq 120); do
+    for p in "${pids[@]}"; do
+      kill -0 "$p" 2>/dev/null || return 1  # one has ended already: the stack stops (below)
+    done
     state=$(curl -sf "$editor_url/api/state" 2>/dev/null || true)
     if [[ $state == *'"interpreter":true'* && $state == *'"robot":true'* ]]; then
       echo "tbt: ready: the editor sees the robot and the interpreter"
@@ -112,8 +115,7 @@ case $role in
     start tbt-editor "$build/services/editor/tbt-editor" "${robot_args[@]}" "${editor_args[@]}"
     start tbt-recorder "$build/services/recorder/tbt-recorder" record --out "$(recording)" "${record_args[@]}"
     start tbt-monitor "$build/services/monitor/tbt-monitor"
-    wait_for_peers
-    echo "tbt: the editor: $editor_url/ (page), $editor_url/api/state (API)"
+    if wait_for_peers; then echo "tbt: the editor: $editor_url/ (page), $editor_url/api/state (API)"; fi
     ;;
   editor)
     start tbt-editor "$build/services/editor/tbt-editor" "${robot_args[@]}" "${editor_args[@]}" "$@"
@@ -127,8 +129,7 @@ case $role in
     start tbt-interpreter "$build/services/interpreter/tbt-interpreter" "${robot_args[@]}" "${interpreter_args[@]}"
     start tbt-editor "$build/services/editor/tbt-editor" "${robot_args[@]}" "${editor_args[@]}"
     start tbt-recorder "$build/services/recorder/tbt-recorder" record --out "$(recording)" "${record_args[@]}"
-    wait_for_peers
-    echo "tbt: the editor: $editor_url/ (page), $editor_url/api/state (API)"
+    if wait_for_peers; then echo "tbt: the editor: $editor_url/ (page), $editor_url/api/state (API)"; fi
     ;;
   recorder) start tbt-recorder "$build/services/recorder/tbt-recorder" record --out "$(recording)" "${record_args[@]}" "$@" ;;
   robot)

@@ -18,6 +18,15 @@ status=$?
 [[ $status == 2 ]] || fail "a refused option ended launch.sh with $status, not the interpreter's 2"
 grep -q "unknown kernel 'bogus'" "$out/refused.log" || fail "the interpreter's message is not in the log"
 
+# The same in the main job (launch.sh all): the stack stops with status 2 at once, without
+# announcing an editor's page that is going away.
+TBT_EDITOR_PORT=$((21000 + domain)) TBT_INTERPRETER_OPTIONS="--kernel bogus" timeout 60 \
+  bash "$root/deploy/launch.sh" all >"$out/refused_all.log" 2>&1
+status=$?
+[[ $status == 2 ]] || fail "the main job with a refused option ended with $status, not 2"
+grep -q "unknown kernel 'bogus'" "$out/refused_all.log" || fail "no message in the main job's log"
+! grep -q "^tbt: the editor:" "$out/refused_all.log" || fail "the main job announced its page anyway"
+
 # Accepted options: the interpreter reports the configuration it runs (its first log line).
 TBT_INTERPRETER_OPTIONS="--kernel tbt  --push-prior" setsid bash "$root/deploy/launch.sh" interpreter \
   >"$out/accepted.log" 2>&1 &
