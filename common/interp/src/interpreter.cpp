@@ -550,7 +550,6 @@ Result<void> Interpreter::interpret(std::span<const float> as_read, std::span<co
   const bool push = options_.push_prior && push_motor_.size() == touch.size();
   std::vector<float> rest;
   bool left = false;
-  bool past_derived = false;  // rest is also what no derived part covers
   const auto narrow = [&](const ExampleSet& set) -> Result<void> {
     auto any = keep_uncovered(set, rest);
     if (!any) return std::unexpected(any.error());
@@ -570,28 +569,22 @@ Result<void> Interpreter::interpret(std::span<const float> as_read, std::span<co
     rest.assign(touch.begin(), touch.end());
     if (auto n = narrow(examples_); !n) return n;
   }
-  if (parts && left) {
+  if (parts && left) {  // derived_ and split_ are only ever filled where derives(options_)
     if (auto a = answer(derived_, Role::kPart); !a) return a;
-    if (split_.size() > 0) {
+    if (split_.size() > 0 || push) {
       if (auto n = narrow(derived_); !n) return n;
-      past_derived = true;
-      if (left) {
-        if (auto a = answer(split_, Role::kSplit); !a) return a;
+    }
+    if (left && split_.size() > 0) {
+      if (auto a = answer(split_, Role::kSplit); !a) return a;
+      if (push) {
+        if (auto n = narrow(split_); !n) return n;
       }
     }
   }
   const std::size_t m = robot_.motor_count();
   std::span<const double> posture = context.subspan(0, m);
   std::span<double> change(out.change.data(), m);
-  if (push && left) {
-    if (!past_derived && derived_.size() > 0) {
-      if (auto n = narrow(derived_); !n) return n;
-    }
-    if (left && split_.size() > 0) {
-      if (auto n = narrow(split_); !n) return n;
-    }
-    if (left) add_push(rest, change, out.guessed);
-  }
+  if (push && left) add_push(rest, change, out.guessed);
   if (options_.projection_gamma >= 0.0 && !keyframes_.empty()) {
     project_onto_keyframes(change, keyframes_, options_.projection_gamma);
   }
