@@ -21,6 +21,23 @@ std::vector<int> sensor_links(const robot::Description& robot) {
   return links;
 }
 
+// The per-touch log's "answered": the roles of the examples that answered, then the push's guess.
+std::string answered_by(const interp::Prediction& p) {
+  bool role[3] = {false, false, false};
+  for (const interp::Contribution& c : p.contributions) role[static_cast<std::size_t>(c.role)] = true;
+  std::string out;
+  const auto add = [&](bool on, const char* name) {
+    if (!on) return;
+    if (!out.empty()) out += '+';
+    out += name;
+  };
+  add(role[0], "taught");
+  add(role[1], "part");
+  add(role[2], "split");
+  add(!p.guessed.empty(), "guessed");
+  return out.empty() ? "nothing" : out;
+}
+
 }  // namespace
 
 FastStudio::FastStudio(const robot::Description& robot, interp::Options options,
@@ -329,6 +346,7 @@ Result<Studio::Response> FastStudio::touch(std::span<const Press> presses) {
   response.seen = true;
   response.change = prediction.change;
   response.posture = session_.posture();
+  if (protocol_ == nullptr) response.answered = answered_by(prediction);
   return response;
 }
 

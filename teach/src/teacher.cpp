@@ -368,6 +368,7 @@ Result<RunMetrics> run_teacher(const Profile& profile, const robot::Description&
       record.sensors = sensors;
       record.misplaced = misplaced;
       record.error_before = max_abs(truth);
+      record.answered = response->answered;
       out.misplaced += misplaced ? 1 : 0;
 
       const std::vector<double>& got = response->change;

@@ -314,6 +314,37 @@ TEST(FastStudio, APressBecomesTheEpisodeTheInterpreterWouldSee) {
   EXPECT_DOUBLE_EQ(studio.motion().keyframes()[1].time, 0.5);
 }
 
+TEST(FastStudio, SaysWhatAnsweredEachTouch) {
+  // The per-touch log's "answered": a taught pattern, a part derived from one, a split guess.
+  FastStudio studio(robot(), recommended_config().options,
+                    std::vector<double>(robot().motor_count(), 0.0), 1);
+  ASSERT_TRUE(studio.seek(0.5));
+  const int left = sensor("s61.lUpArmB"), right = sensor("s71.rUpArmB");
+  const Press both[] = {{left, 0.5, 0.3}, {right, 0.5, 0.3}};
+  const Press left_alone[] = {{left, 0.5, 0.3}};
+  const Press right_alone[] = {{right, 0.5, 0.3}};
+  auto r = studio.touch(both);
+  ASSERT_TRUE(r && r->seen);
+  EXPECT_EQ(r->answered, "nothing");
+  std::vector<double> shown(robot().motor_count(), 0.0);
+  shown[motor("m16.lShP")] = -0.2;
+  shown[motor("m19.rShP")] = -0.2;
+  ASSERT_TRUE(studio.teach(shown));
+  r = studio.touch(both);
+  ASSERT_TRUE(r && r->seen);
+  EXPECT_EQ(r->answered, "taught");
+  r = studio.touch(left_alone);  // known only inside the pair: its share of it
+  ASSERT_TRUE(r && r->seen);
+  EXPECT_EQ(r->answered, "split");
+  std::ranges::fill(shown, 0.0);
+  shown[motor("m16.lShP")] = -0.2;
+  ASSERT_TRUE(studio.teach(shown));
+  r = studio.touch(right_alone);  // the pair less the left, taught alone
+  ASSERT_TRUE(r && r->seen);
+  EXPECT_EQ(r->answered, "part");
+  EXPECT_LT(r->change[motor("m19.rShP")], -0.1);
+}
+
 TEST(FastStudio, SolesCarryTheWeightAndNeedTheSupportMargin) {
   FastStudio studio(robot(), recommended_config().options,
                     std::vector<double>(robot().motor_count(), 0.0), 2);

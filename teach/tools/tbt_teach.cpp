@@ -91,7 +91,7 @@ void print_metrics(const teach::Profile& p, const std::string& config, std::uint
 std::string log_csv(const teach::RunMetrics& m) {
   std::ostringstream s;
   s << "touch,keyframe,rules,sensors,misplaced,taught,why,cumulative_taught,cumulative_ratio,"
-       "error_before,error_after,intended,along,across\n";
+       "error_before,error_after,intended,along,across,answered\n";
   std::size_t taught = 0;
   for (const teach::TouchRecord& r : m.log) {
     taught += r.taught ? 1 : 0;
@@ -99,7 +99,7 @@ std::string log_csv(const teach::RunMetrics& m) {
       << (r.misplaced ? 1 : 0) << ',' << (r.taught ? 1 : 0) << ',' << r.why << ',' << taught << ','
       << fixed(static_cast<double>(taught) / static_cast<double>(r.index + 1), 4) << ','
       << fixed(r.error_before, 4) << ',' << fixed(r.error_after, 4) << ',' << fixed(r.intended, 4)
-      << ',' << fixed(r.along, 3) << ',' << fixed(r.across, 4) << '\n';
+      << ',' << fixed(r.along, 3) << ',' << fixed(r.across, 4) << ',' << r.answered << '\n';
   }
   return s.str();
 }

@@ -13,7 +13,10 @@ which rules are posture-dependent). Each teaching is put in the first class that
 - new but covered: a new pattern made of taught ones (the superposition failed);
 - postural small / large / wrong: a known posture-dependent rule answered wrong;
 - small / large / wrong: any other known rule answered wrong.
-Prints a Markdown table: each class as % of the kind's touches.
+Prints a Markdown table: each class as % of the kind's touches. Where the logs have the
+`answered` column, a second table: of the touches that pressed only rules pressed before, on the
+patches meant, how often each source of the answer (taught patterns, derived parts, split
+guesses, combinations of them, the push's guess, nothing) had to be taught again.
 """
 import collections
 import csv
@@ -34,6 +37,8 @@ def kind_of(teacher):
 def main():
     population, logs = sys.argv[1], sys.argv[2]
     agg = collections.defaultdict(collections.Counter)
+    # kind -> answered -> [touches, taught]
+    by_source = collections.defaultdict(lambda: collections.defaultdict(lambda: [0, 0]))
     for path in sorted(glob.glob(os.path.join(logs, "*.csv"))):
         teacher = os.path.basename(path).rsplit("-", 1)[0]
         with open(os.path.join(population, teacher + ".json")) as f:
@@ -48,6 +53,11 @@ def main():
                 names = row["rules"].split("+") if row["rules"] else []
                 sensors = frozenset(row["sensors"].split("+")) if row["sensors"] else frozenset()
                 c["touches"] += 1
+                known = all(n in seen for n in names) and row["misplaced"] != "1"
+                if known and row.get("answered"):
+                    cell = by_source[kind_of(teacher)][row["answered"]]
+                    cell[0] += 1
+                    cell[1] += row["taught"] == "1"
                 if row["taught"] == "1":
                     c["taught"] += 1
                     covered = all(any(t <= sensors and s in t for t in taught_sets)
@@ -71,6 +81,21 @@ def main():
         n = c["touches"]
         print(f"| {kind} | {n} | {100 * c['taught'] / n:.1f} | " +
               " | ".join(f"{100 * c[k] / n:.1f}" for k in CLASSES) + " |")
+    if not by_source:
+        return
+    sources = sorted({a for kind in by_source.values() for a in kind})
+    print()
+    print("Touches of known rules on the patches meant, by what answered: taught again % "
+          "(of touches)")
+    print()
+    print("| kind | " + " | ".join(sources) + " |")
+    print("|---|" + "---:|" * len(sources))
+    for kind, cells in sorted(by_source.items()):
+        row = []
+        for a in sources:
+            n, t = cells.get(a, [0, 0])
+            row.append(f"{100 * t / n:.0f} ({n})" if n else "—")
+        print(f"| {kind} | " + " | ".join(row) + " |")
 
 
 if __name__ == "__main__":

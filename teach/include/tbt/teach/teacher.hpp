@@ -38,6 +38,9 @@ class Studio {
     // The sensors the skin read in the touch (the page's read-out), ascending; empty when the
     // studio cannot say (then noticing falls back to whether the finger really slipped).
     std::vector<int> read;
+    // What answered, for the per-touch log: "taught", "part", "split", "guessed" (the push
+    // prior), joined by '+' in that order, or "nothing"; empty when the studio cannot say.
+    std::string answered;
   };
   // Presses the sensors together; the final interpretation is applied at the playhead.
   virtual Result<Response> touch(std::span<const Press> presses) = 0;
@@ -79,6 +82,7 @@ struct TouchRecord {
   double intended = 0.0;  // max |intended change|, rad
   double along = 0.0;     // the response's size along the intended change (1: as intended)
   double across = 0.0;    // max |response - along x intended|: what it moved besides, rad
+  std::string answered;   // Studio::Response::answered
 };
 
 struct RunMetrics {
