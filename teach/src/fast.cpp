@@ -24,7 +24,8 @@ std::vector<int> sensor_links(const robot::Description& robot) {
 // The per-touch log's "answered": the roles of the examples that answered, then the push's guess.
 std::string answered_by(const interp::Prediction& p) {
   bool role[3] = {false, false, false};
-  for (const interp::Contribution& c : p.contributions) role[static_cast<std::size_t>(c.role)] = true;
+  for (const interp::Contribution& c : p.contributions)
+    role[static_cast<std::size_t>(c.role)] = true;
   std::string out;
   const auto add = [&](bool on, const char* name) {
     if (!on) return;
