@@ -516,6 +516,7 @@ void Simulator::report(bool now) {
     diagnostics_->set_value("board_rx_rejected", std::to_string(c.total_rejected()));
     diagnostics_->set_value("board_frames_in", std::to_string(t.frames_received));
     diagnostics_->set_value("board_frames_out", std::to_string(t.frames_sent));
+    diagnostics_->set_value("board_frames_dropped", std::to_string(t.frames_dropped));
     diagnostics_->set_value("board_datagrams_malformed", std::to_string(t.datagrams_malformed));
     diagnostics_->set_value("board_datagrams_replayed", std::to_string(t.datagrams_replayed));
     diagnostics_->set_value("board_datagrams_wrong_version",

@@ -27,6 +27,19 @@
 
 namespace {
 
+// Frames this kernel dropped before any socket saw them (its receive backlog was full), summed
+// over the CPUs: /proc/net/softnet_stat's second column.
+double backlog_drops() {
+  std::ifstream in("/proc/net/softnet_stat");
+  double sum = 0.0;
+  for (std::string line; std::getline(in, line);) {
+    std::istringstream fields(line);
+    unsigned long processed = 0, dropped = 0;
+    if (fields >> std::hex >> processed >> dropped) sum += static_cast<double>(dropped);
+  }
+  return sum;
+}
+
 using namespace tbt::testing::bridge;
 using tbt::testing::log_path;
 using tbt::testing::Process;
@@ -427,6 +440,7 @@ TEST_F(SocketCanBadTraffic, UnknownIdsWrongLengthsAndAFloodAreCountedAndMoveNoth
   // A flood of an unknown id, as fast as the kernel takes it (a real bus carries at most
   // 7 407-9 009 eight-byte frames a second at 1 Mbit/s).
   constexpr int kFlood = 20000;
+  const double backlog_before = backlog_drops();
   const auto t0 = Clock::now();
   ASSERT_EQ(cangen({"-I", "555", "-L", "8", "-D", "r", "-g", "0", "-n", std::to_string(kFlood)}),
             0);
@@ -451,10 +465,18 @@ TEST_F(SocketCanBadTraffic, UnknownIdsWrongLengthsAndAFloodAreCountedAndMoveNoth
   const double read = number(*d2, "decoder.rejected.unknown_id") - n_unknown;
   EXPECT_LE(read, kFlood);
   EXPECT_EQ(number(*d2, "decoder.rejected.wrong_length"), n_length);
+  // None lost unseen: what the bridge did not read the kernel dropped, at the bridge's full socket
+  // (its frames_dropped, which counts the board's frames lost meanwhile too) or before any socket.
+  const double dropped = number(*d2, "frames_dropped");
+  const double backlog = backlog_drops() - backlog_before;
+  EXPECT_GE(read + dropped + backlog, kFlood)
+      << "frames lost and counted nowhere: read " << read << ", dropped at the socket " << dropped
+      << ", in the backlog " << backlog;
   std::printf(
       "flood: %d frames in %.2f s (%.0f frames/s, %.1f x the line rate of 8-byte frames "
-      "with no stuffing); the bridge read %.0f of them, board lost %g times\n",
-      kFlood, flood_s, kFlood / flood_s, kFlood / flood_s / 9009.0, read,
+      "with no stuffing); the bridge read %.0f of them, the kernel dropped %.0f at its socket "
+      "and %.0f before, board lost %g times\n",
+      kFlood, flood_s, kFlood / flood_s, kFlood / flood_s / 9009.0, read, dropped, backlog,
       number(*d2, "board_lost_count"));
 
   // Nothing moved, and nothing was commanded: the robot holds its posture.

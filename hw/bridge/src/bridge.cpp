@@ -694,6 +694,7 @@ void Bridge::update_diagnostics(Clock::time_point now) {
     d.set_value("frames_out", num(ts.frames_sent));
     d.set_value("send_errors", num(ts.send_errors));
     d.set_value("receive_errors", num(ts.receive_errors));
+    d.set_value("frames_dropped", num(ts.frames_dropped));
     d.set_value("datagrams_in", num(ts.datagrams_received));
     d.set_value("datagrams_out", num(ts.datagrams_sent));
     d.set_value("datagrams_malformed", num(ts.datagrams_malformed));

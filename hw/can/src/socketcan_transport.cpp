@@ -4,10 +4,12 @@
 #include <linux/can/raw.h>
 #include <net/if.h>
 #include <poll.h>
+#include <sys/ioctl.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdint>
 #include <cstring>
 
 #include "transports.hpp"
@@ -56,7 +58,13 @@ class SocketCanTransport final : public Transport {
     const auto deadline = Clock::now() + timeout;
     for (;;) {
       canfd_frame in{};
-      const ssize_t n = ::recv(sock_, &in, sizeof(in), MSG_DONTWAIT);
+      iovec io{&in, sizeof(in)};
+      msghdr msg{};
+      msg.msg_iov = &io;
+      msg.msg_iovlen = 1;
+      msg.msg_control = control_;
+      msg.msg_controllen = sizeof(control_);
+      const ssize_t n = ::recvmsg(sock_, &msg, MSG_DONTWAIT);
       if (n < 0) {
         if (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) {
           last_errno_.store(errno, std::memory_order_relaxed);
@@ -74,6 +82,7 @@ class SocketCanTransport final : public Transport {
         }
         continue;
       }
+      note_drops(msg);
       const bool is_fd = n == static_cast<ssize_t>(CANFD_MTU);
       // Error frames and remote frames are not part of the protocol; a short read is a bug.
       if ((!is_fd && n != static_cast<ssize_t>(CAN_MTU)) || (in.can_id & CAN_ERR_FLAG) != 0 ||
@@ -99,8 +108,25 @@ class SocketCanTransport final : public Transport {
   }
 
  private:
+  // The kernel's count of this socket's dropped frames (a 32-bit counter that wraps), attached to
+  // a frame read when it is not 0.
+  void note_drops(msghdr& msg) {
+    for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
+      if (c->cmsg_level != SOL_SOCKET || c->cmsg_type != SO_RXQ_OVFL ||
+          c->cmsg_len < CMSG_LEN(sizeof(std::uint32_t))) {
+        continue;
+      }
+      std::uint32_t now = 0;
+      std::memcpy(&now, CMSG_DATA(c), sizeof(now));
+      add(frames_dropped_, static_cast<std::uint32_t>(now - kernel_drops_));
+      kernel_drops_ = now;
+    }
+  }
+
   int sock_;
   std::string interface_;
+  std::uint32_t kernel_drops_ = 0;  // receive runs on one thread
+  alignas(cmsghdr) unsigned char control_[CMSG_SPACE(sizeof(std::uint32_t))] = {};
 };
 
 }  // namespace
@@ -125,10 +151,28 @@ Result<std::unique_ptr<Transport>> open_socketcan(const TransportUri& uri,
   const unsigned index = ::if_nametoindex(uri.interface.c_str());
   if (index == 0) return fail("no CAN interface '" + uri.interface + "'", errno);
   if (uri.fd) {
+    // An FD socket on a classic interface opens, but then every FD frame fails to send (EINVAL):
+    // refused here, where the cause can be named.
+    ifreq ifr{};
+    std::strncpy(ifr.ifr_name, uri.interface.c_str(), IFNAMSIZ - 1);
+    if (::ioctl(sock, SIOCGIFMTU, &ifr) != 0) return fail("the MTU of " + uri.interface, errno);
+    if (ifr.ifr_mtu != static_cast<int>(CANFD_MTU)) {
+      ::close(sock);
+      return make_error(ErrorCode::kInvalidArgument,
+                        text + ": " + uri.interface + " is not a CAN FD interface (MTU " +
+                            std::to_string(ifr.ifr_mtu) + ", FD needs " +
+                            std::to_string(CANFD_MTU) + ": 'ip link set " + uri.interface +
+                            " type can ... fd on', or 'mtu 72' for vcan); without ?fd=1 it " +
+                            "carries classic frames");
+    }
     const int on = 1;
     if (::setsockopt(sock, SOL_CAN_RAW, CAN_RAW_FD_FRAMES, &on, sizeof(on)) != 0)
       return fail("CAN FD frames (CAN_RAW_FD_FRAMES)", errno);
   }
+  // Counting what the kernel drops for a reader that falls behind (Linux 2.6.33 and later).
+  const int on = 1;
+  if (::setsockopt(sock, SOL_SOCKET, SO_RXQ_OVFL, &on, sizeof(on)) != 0)
+    return fail("counting dropped frames (SO_RXQ_OVFL)", errno);
   sockaddr_can addr{};
   addr.can_family = AF_CAN;
   addr.can_ifindex = static_cast<int>(index);

@@ -66,6 +66,7 @@ TransportStats Transport::stats() const {
   s.frames_received = get(frames_received_);
   s.send_errors = get(send_errors_);
   s.receive_errors = get(receive_errors_);
+  s.frames_dropped = get(frames_dropped_);
   s.datagrams_sent = get(datagrams_sent_);
   s.datagrams_received = get(datagrams_received_);
   s.datagrams_malformed = get(datagrams_malformed_);

@@ -745,12 +745,15 @@ TEST(SocketCan, ClassicAndFdMeetOnlyWhereBothCan) {
   ASSERT_EQ(classic_reader->receive(got, milliseconds(2000)), IoStatus::kOk);
   expect_same(got, small);
 
+  // FD asked for on a classic interface: refused at open, naming the interface and its MTU (it
+  // would open, and then every FD frame would fail to send).
   ASSERT_EQ(mtu_of(classic_bus()), 16) << classic_bus() << " is not a classic CAN interface";
-  OPEN_BUS_OR_SKIP(fd_on_classic, classic_bus(), true);
-  EXPECT_NE(fd_on_classic->send(big), IoStatus::kOk);
-  EXPECT_EQ(fd_on_classic->stats().send_errors, 1u);
-  EXPECT_EQ(fd_on_classic->stats().frames_sent, 0u);
-  EXPECT_EQ(fd_on_classic->send(small), IoStatus::kOk) << "classic frames still go";
+  auto fd_on_classic = open_transport("socketcan://" + classic_bus() + "?fd=1");
+  ASSERT_FALSE(fd_on_classic);
+  EXPECT_EQ(fd_on_classic.error().code, tbt::ErrorCode::kInvalidArgument);
+  EXPECT_NE(fd_on_classic.error().message.find(classic_bus() + " is not a CAN FD interface (MTU 16"),
+            std::string::npos)
+      << fd_on_classic.error().message;
 }
 
 // Remote and error frames are not part of the protocol: skipped and counted, never delivered.
@@ -778,6 +781,46 @@ TEST(SocketCan, RemoteFramesAreCountedAndSkipped) {
   EXPECT_EQ(got.data[0], 1);
   EXPECT_EQ(t->stats().receive_errors, 1u);
   EXPECT_EQ(t->stats().frames_received, 1u);
+}
+
+// A reader that falls behind loses frames in the kernel: each one is counted, none goes unnoticed.
+// The reader's receive queue is made as small as the kernel allows; the flood is sent without
+// reading, then drained, then one more frame tells the count (the kernel attaches it to a frame).
+TEST(SocketCan, FramesTheKernelDropsForASlowReaderAreCounted) {
+  OPEN_BUS_OR_SKIP(reader, classic_bus(), false);
+  OPEN_BUS_OR_SKIP(writer, classic_bus(), false);
+  const int small = 1;  // the kernel raises it to its minimum
+  ASSERT_EQ(::setsockopt(reader->native_handle(), SOL_SOCKET, SO_RCVBUF, &small, sizeof(small)), 0);
+  constexpr int kFlood = 500;
+  std::size_t sent = 0;
+  for (int i = 0; i < kFlood; ++i) {
+    const Frame f = frame(0x300, {static_cast<std::uint8_t>(i), static_cast<std::uint8_t>(i >> 8)});
+    // vcan hands each frame to the readers as it is sent; a full transmit queue refuses it.
+    if (writer->send(f) == IoStatus::kOk) ++sent;
+  }
+  ASSERT_GT(sent, 100u);
+  Frame got;
+  std::size_t read = 0;
+  int last = -1;
+  while (reader->receive(got, milliseconds(200)) == IoStatus::kOk) {
+    const int index = got.data[0] | (got.data[1] << 8);
+    EXPECT_GT(index, last) << "frames come in order, whatever was lost between them";
+    last = index;
+    ++read;
+  }
+  EXPECT_LT(read, sent) << "the queue was too large to overflow";
+  std::printf("slow reader: %zu frames sent, %zu read before the queue drained\n", sent, read);
+  ASSERT_EQ(writer->send(frame(0x301, {0xAA})), IoStatus::kOk);
+  ASSERT_EQ(reader->receive(got, milliseconds(2000)), IoStatus::kOk);
+  EXPECT_EQ(got.id, 0x301u);
+  EXPECT_EQ(reader->stats().frames_received, read + 1);
+  EXPECT_EQ(reader->stats().frames_dropped, sent - read)
+      << "every frame sent was either read or counted as dropped";
+  // Drained, nothing more is lost: the count stays.
+  ASSERT_EQ(writer->send(frame(0x302, {})), IoStatus::kOk);
+  ASSERT_EQ(reader->receive(got, milliseconds(2000)), IoStatus::kOk);
+  EXPECT_EQ(reader->stats().frames_dropped, sent - read);
+  EXPECT_EQ(writer->stats().frames_dropped, 0u);
 }
 
 // Back-to-back ping-pong through the kernel: every frame arrives, whole and in order. The rate is

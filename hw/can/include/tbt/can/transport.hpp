@@ -38,6 +38,10 @@ struct TransportStats {
   std::uint64_t frames_received = 0;
   std::uint64_t send_errors = 0;     // frames not sent (buffer full, invalid, system error)
   std::uint64_t receive_errors = 0;  // failed reads, short or oversized SocketCAN frames
+  // SocketCAN: frames the kernel dropped for this socket because its receive queue was full (a
+  // reader that fell behind), as the kernel reports it with the next frame read (SO_RXQ_OVFL):
+  // drops after the last frame read show with the next one. 0 for UDP (datagrams_lost counts).
+  std::uint64_t frames_dropped = 0;
   std::uint64_t datagrams_sent = 0;
   std::uint64_t datagrams_received = 0;       // delivered: well-formed, from the peer, fresh
   std::uint64_t datagrams_malformed = 0;      // rejected by the datagram parser (never delivered)
@@ -102,7 +106,7 @@ class Transport {
   const bool fd_;
   std::atomic<int> last_errno_{0};
   std::atomic<std::uint64_t> frames_sent_{0}, frames_received_{0}, send_errors_{0},
-      receive_errors_{0}, datagrams_sent_{0}, datagrams_received_{0}, datagrams_malformed_{0},
+      receive_errors_{0}, frames_dropped_{0}, datagrams_sent_{0}, datagrams_received_{0}, datagrams_malformed_{0},
       datagrams_wrong_version_{0}, datagrams_foreign_{0}, datagrams_duplicate_{0},
       datagrams_too_old_{0}, datagrams_stale_session_{0}, datagrams_lost_{0}, peer_sessions_{0};
   std::atomic<std::uint8_t> last_wrong_version_{0};
