@@ -192,6 +192,10 @@ async function run() {
   const editorDir = path.join(tmp, 'editor');
   fs.mkdirSync(robotDir);
   fs.mkdirSync(editorDir);
+  // The user's totals from an earlier run: the page counts on from them.
+  fs.mkdirSync(path.join(editorDir, 'motions'));
+  fs.writeFileSync(path.join(editorDir, 'motions', 'counters.teacher.json'),
+    JSON.stringify({ format: 'tbt-counters', version: 1, user: 'teacher', touches: 3, taught: 2, teach_failed: 0 }));
   log(`domain ${process.env.TBT_DOMAIN_ID ?? '(default)'}, port ${opt.port}, output ${opt.out}`);
   start('sim', opt.sim, []);
   const interpreter = start('interpreter', opt.interpreter,
@@ -258,6 +262,12 @@ async function run() {
   check(linksWithBoxes.every((l) => scene.links.includes(l)),
     `every URDF link with geometry is drawn (${linksWithBoxes.length}: ${scene.links.length} drawn)`);
   check(scene.sensorMeshes === robot.sensors.length, `every sensor has a patch (${scene.sensorMeshes} of ${robot.sensors.length})`);
+  // The user's totals are kept across runs, the curve is this run's: an empty curve says so.
+  const empty = await onPage('the counters panel shows the earlier totals', () => {
+    const e = document.querySelector('[data-testid="plot-empty"]');
+    return document.querySelector('#touches').textContent === '3' && e ? e.textContent : false;
+  }, null, 10);
+  check(empty === 'none since the editor started (3 before)', `the empty curve says the touches were earlier ("${empty}")`);
   check(names.every((n) => n in scene.angles), 'every motor joint is posed');
   const [cx, cy, cz] = scene.com;
   check(Math.abs(cx) < 0.06 && Math.abs(cy) < 0.06 && cz > 0.1 && cz < 0.4,
@@ -509,9 +519,9 @@ async function run() {
   check(Math.abs(box - teachDeg) < 0.06, `the ${neck} number box beside the slider shows ${box}°`);
   await screenshot('teaching');
   await page.keyboard.up('Space');
-  await onPage('taught + 1 after the release', () => window.tbt.state().taught === 1 && window.tbt.state().mode === 'pause', null, 15);
+  await onPage('taught + 1 after the release', () => window.tbt.state().taught === 3 && window.tbt.state().mode === 'pause', null, 15);
   await onPage('the counters panel shows the taught instruction', () =>
-    document.querySelector('#taught').textContent === '1' && document.querySelector('[data-testid="plot-taught"]'), null, 5);
+    document.querySelector('#taught').textContent === '3' && document.querySelector('[data-testid="plot-taught"]'), null, 5);
   await screenshot('taught');
 
   // --- 6. the same click later changes the posture as taught ---

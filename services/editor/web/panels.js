@@ -156,7 +156,9 @@ export function plotCounters(svg, counters) {
   add('rect', { x: L, y: T, width: W - L - R, height: H - T - B, class: 'plot-bg' });
   const s = counters.series;
   if (!s.length) {
-    add('text', { x: W / 2, y: H / 2, class: 'plot-label', 'text-anchor': 'middle' }, 'no touches yet');
+    // The totals are the user's across restarts, the curve this run's.
+    const none = counters.touches ? `none since the editor started (${counters.touches} before)` : 'no touches yet';
+    add('text', { x: W / 2, y: H / 2, class: 'plot-label', 'text-anchor': 'middle', 'data-testid': 'plot-empty' }, none);
     return;
   }
   // A little room after the last sample, so its values show as more than an edge.
