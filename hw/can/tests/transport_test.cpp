@@ -751,8 +751,9 @@ TEST(SocketCan, ClassicAndFdMeetOnlyWhereBothCan) {
   auto fd_on_classic = open_transport("socketcan://" + classic_bus() + "?fd=1");
   ASSERT_FALSE(fd_on_classic);
   EXPECT_EQ(fd_on_classic.error().code, tbt::ErrorCode::kInvalidArgument);
-  EXPECT_NE(fd_on_classic.error().message.find(classic_bus() + " is not a CAN FD interface (MTU 16"),
-            std::string::npos)
+  EXPECT_NE(
+      fd_on_classic.error().message.find(classic_bus() + " is not a CAN FD interface (MTU 16"),
+      std::string::npos)
       << fd_on_classic.error().message;
 }
 

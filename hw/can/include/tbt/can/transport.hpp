@@ -106,9 +106,10 @@ class Transport {
   const bool fd_;
   std::atomic<int> last_errno_{0};
   std::atomic<std::uint64_t> frames_sent_{0}, frames_received_{0}, send_errors_{0},
-      receive_errors_{0}, frames_dropped_{0}, datagrams_sent_{0}, datagrams_received_{0}, datagrams_malformed_{0},
-      datagrams_wrong_version_{0}, datagrams_foreign_{0}, datagrams_duplicate_{0},
-      datagrams_too_old_{0}, datagrams_stale_session_{0}, datagrams_lost_{0}, peer_sessions_{0};
+      receive_errors_{0}, frames_dropped_{0}, datagrams_sent_{0}, datagrams_received_{0},
+      datagrams_malformed_{0}, datagrams_wrong_version_{0}, datagrams_foreign_{0},
+      datagrams_duplicate_{0}, datagrams_too_old_{0}, datagrams_stale_session_{0},
+      datagrams_lost_{0}, peer_sessions_{0};
   std::atomic<std::uint8_t> last_wrong_version_{0};
 };
 
