@@ -561,6 +561,24 @@ async function run() {
   await onPage('the robot drawn back', ([j, v]) => Math.abs(window.tbt.sceneInfo().angles[j] - v) < 0.05, [neck, neckBefore], 10);
   await screenshot('undone');
 
+  // --- 7a'. the skin map's patch presses as the 3D one does (then undone again) ---
+  const cell = page.locator(`[data-testid="skin-cell-${head}"]`);
+  const cellBox = await cell.boundingBox();
+  check(cellBox && cellBox.width > 0, 'the head-top patch is drawn on the skin map');
+  const atMap = await pageState();
+  await page.mouse.move(cellBox.x + cellBox.width / 2, cellBox.y + cellBox.height / 2);
+  await page.mouse.down();
+  await page.waitForTimeout(1000);
+  await page.mouse.up();
+  const mapped = await onPage('a press on the skin map: the taught change applied (touches + 1, a keyframe more)', ([n, k]) => {
+    const s = window.tbt.state();
+    return s.touches === n + 1 && s.keyframes === k + 1 ? s : false;
+  }, [atMap.touches, keyframesBefore], 15);
+  const mapChange = mapped.posture[kNeck] - atMap.posture[kNeck];
+  check(Math.abs(mapChange - taughtRad) < 0.07, `the skin map's press raises the neck pitch as taught (by ${mapChange.toFixed(3)})`);
+  await page.click('#undo');
+  await onPage('undo: the keyframe count back again', (k) => window.tbt.state().keyframes === k, keyframesBefore);
+
   // --- 7a. a press beside the taught patch is read as that patch (the interpreter's near patches) ---
   const beside = (robot.sensors.find((s) => s.name === 's81.headTopB') || { id: -1 }).id;
   check(beside >= 0 && beside !== head, 'the head top has a back patch');

@@ -303,7 +303,7 @@ let touchLive = null;                      // { sensor, until, peak, pressing }:
 
 function showHover() {
   const text = (id) => (id === null ? '' : sensorText(info.sensors[id], pressure[id] || 0));
-  $('skin-hover').textContent = hovered.map !== null ? text(hovered.map) : 'point at a patch for its name and pressure';
+  $('skin-hover').textContent = hovered.map !== null ? text(hovered.map) : 'point at a patch for its name and pressure, press it to touch it';
   $('hover-info').textContent = typeof hovered.view === 'number' ? text(hovered.view) : (hovered.view || '');
 }
 
@@ -346,31 +346,22 @@ function setupTouch() {
     if (touchLive && touchLive.sensor === p.sensor) touchLive = null;
     $('touch-info').dataset.pressing = '';
   };
-  // Capture phase: decide before the orbit controls whether this press is a touch or a turn.
-  el.addEventListener('pointerdown', (e) => {
-    if (!view || e.button !== 0) return;
-    const hit = view.pick(e.clientX, e.clientY);
-    if (!hit) return;                          // the background: turn the view
-    view.controls.enabled = false;
-    if (hit.sensor === null) {
-      $('touch-info').textContent = `${hit.link}: no skin here`;
-      press = { sensor: null };
-      return;
-    }
-    const s = info.sensors[hit.sensor];
+  // A press on a patch, in the 3D view or on the skin map: the finger down until the pointer lifts.
+  const startPress = (sensor) => {
+    const s = info.sensors[sensor];
     const force = touchForce() * s.full_scale;
-    press = { sensor: hit.sensor, start: performance.now(), force };
-    view.highlight(hit.sensor);
-    skinMap.highlight(hit.sensor);
-    $('touch-info').dataset.sensor = hit.sensor;
+    press = { sensor, start: performance.now(), force };
+    if (view) view.highlight(sensor);
+    skinMap.highlight(sensor);
+    $('touch-info').dataset.sensor = sensor;
     $('touch-info').dataset.pressing = '1';
     $('touch-info').textContent = `touching ${s.name} (${readableName(s.name, 'sensor')}, ${s.link})…`;
     // The skin's reading is shown live while the finger presses (and a little after it lifts).
-    touchLive = { sensor: hit.sensor, until: Infinity, peak: 0, pressing: true };
+    touchLive = { sensor, until: Infinity, peak: 0, pressing: true };
     const p = press;
     send({ sensor: p.sensor, force, duration: TOUCH_WINDOW }).then((err) => {
       if (!err) return;
-      if (press === p) { clearTimeout(p.timer); press = null; view.controls.enabled = true; }
+      if (press === p) { clearTimeout(p.timer); press = null; if (view) view.controls.enabled = true; }
       message(err.reason || err.message, true);
       $('touch-info').textContent = `touch of ${s.name} refused`;
       lifted(p);
@@ -382,13 +373,34 @@ function setupTouch() {
       p.timer = setTimeout(renew, TOUCH_RENEW_MS);
     };
     p.timer = setTimeout(renew, TOUCH_RENEW_MS);
+  };
+  // Capture phase: decide before the orbit controls whether this press is a touch or a turn.
+  el.addEventListener('pointerdown', (e) => {
+    if (!view || e.button !== 0) return;
+    const hit = view.pick(e.clientX, e.clientY);
+    if (!hit) return;                          // the background: turn the view
+    view.controls.enabled = false;
+    if (hit.sensor === null) {
+      $('touch-info').textContent = `${hit.link}: no skin here`;
+      press = { sensor: null };
+      return;
+    }
+    startPress(hit.sensor);
   }, { capture: true });
+  // The skin map's patches press too: every patch at once, the back ones without turning the view.
+  $('skin-map').addEventListener('pointerdown', (e) => {
+    if (e.button !== 0 || press) return;
+    const cell = e.target.closest && e.target.closest('.skin-cell');
+    if (!cell || !info.sensors[Number(cell.dataset.sensor)]) return;
+    e.preventDefault();
+    startPress(Number(cell.dataset.sensor));
+  });
   const release = async () => {
     if (!press) return;
     const p = press;
     press = null;
     clearTimeout(p.timer);
-    view.controls.enabled = true;
+    if (view) view.controls.enabled = true;
     if (p.sensor === null) return;
     const held = (performance.now() - p.start) / 1000;
     // A click presses TOUCH_MIN s at least: the rest of it, else the finger lifts now.
