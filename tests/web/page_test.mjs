@@ -579,6 +579,43 @@ async function run() {
   await page.click('#undo');
   await onPage('undo: the keyframe count back again', (k) => window.tbt.state().keyframes === k, keyframesBefore);
 
+  // --- 7a''. Shift keeps a finger down: two patches pressed together are one touch ---
+  const backPatch = (robot.sensors.find((s) => s.name === 's43.upBack') || { id: -1 }).id;
+  check(backPatch >= 0, 'the robot has an upper-back patch');
+  // Held: two fingers at the press slider's 50 % (5 N on the upper back) topple the robot unheld.
+  await page.locator('[data-testid="hold"]').check();
+  await onPage('held for the two-finger touch', () => window.tbt.state().health.held === true);
+  const atCombo = await pageState();
+  await page.keyboard.down('Shift');
+  for (const id of [head, backPatch]) {
+    const b = await page.locator(`[data-testid="skin-cell-${id}"]`).boundingBox();
+    await page.mouse.move(b.x + b.width / 2, b.y + b.height / 2);
+    await page.mouse.down();
+    await page.waitForTimeout(300);
+    await page.mouse.up();
+  }
+  const both = await onPage('both fingers kept down while Shift is held', () => {
+    const t = document.querySelector('#touch-info');
+    return t.dataset.pressing === '1' && t.textContent.includes('with') ? t.textContent : false;
+  }, null, 5);
+  check(both.includes(headName) && both.includes('s43.upBack'), `the view names both fingers: ${both}`);
+  await page.keyboard.up('Shift');
+  const combo = await onPage('one touch of both patches after Shift is released', (n) => {
+    const s = window.tbt.state();
+    const t = document.querySelector('#interp-touch').textContent;
+    return s.touches > n ? `${s.touches - n} touch(es): ${t}` : false;
+  }, atCombo.touches, 15);
+  check(combo.startsWith('1 touch') && combo.includes(headName) && combo.includes('s43.upBack'),
+    `one touch, and the interpretation's touch holds both patches: ${combo}`);
+  await page.waitForTimeout(1500);
+  check((await pageState()).touches === atCombo.touches + 1, 'the two fingers were one touch, not two');
+  if ((await pageState()).keyframes !== keyframesBefore) {
+    await page.click('#undo');
+    await onPage('undo: the keyframes back after the two-finger touch', (k) => window.tbt.state().keyframes === k, keyframesBefore);
+  }
+  await page.locator('[data-testid="hold"]').uncheck();
+  await onPage('let go after the two-finger touch', () => window.tbt.state().health.held === false);
+
   // --- 7a. a press beside the taught patch is read as that patch (the interpreter's near patches) ---
   const beside = (robot.sensors.find((s) => s.name === 's81.headTopB') || { id: -1 }).id;
   check(beside >= 0 && beside !== head, 'the head top has a back patch');

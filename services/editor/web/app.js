@@ -327,8 +327,10 @@ function onTactile(t) {
       skinMap.highlight(null);
       return;
     }
+    // The other fingers down with it (Shift, or a touch screen's), named after it.
+    const others = touchLive.others ? touchLive.others() : '';
     readout.textContent = `${touchLive.pressing ? 'touching' : 'lifting from'} ${s.name} (${readableName(s.name, 'sensor')}): the skin reads ${p.toFixed(2)} ` +
-      `(${(p * s.full_scale).toFixed(1)} N), peak ${touchLive.peak.toFixed(2)}`;
+      `(${(p * s.full_scale).toFixed(1)} N), peak ${touchLive.peak.toFixed(2)}` + (others ? `; with ${others}` : '');
   }
 }
 
@@ -336,39 +338,54 @@ function onTactile(t) {
 
 function setupTouch() {
   const el = $('view');
-  let press = null;
+  // The fingers down: one per pointer (a touch screen's fingers, or the mouse), and those kept
+  // down with Shift (so that a mouse presses several patches at once: a combination), which lift
+  // when Shift is released. Keyed by pointer id; a kept finger is keyed by its own symbol.
+  const presses = new Map();
   // The finger's requests in order: a lift must never overtake the renewal before it.
   let sent = Promise.resolve();
   const send = (body) => (sent = sent.then(() => api.post('/api/touch', body).then(() => null, (e) => e)));
+  const anyDown = () => [...presses.values()].some((p) => !p.kept);
+  const controlsBack = () => { if (view && !anyDown()) view.controls.enabled = true; };
   const lifted = (p) => {
     if (view) view.highlight(null);
     skinMap.highlight(null);
     if (touchLive && touchLive.sensor === p.sensor) touchLive = null;
-    $('touch-info').dataset.pressing = '';
+    if (!presses.size) $('touch-info').dataset.pressing = '';
   };
-  // A press on a patch, in the 3D view or on the skin map: the finger down until the pointer lifts.
-  const startPress = (sensor) => {
+  const names = () => [...presses.values()].filter((p) => p.sensor !== null)
+    .map((p) => info.sensors[p.sensor].name).join(' + ');
+  // A press on a patch, in the 3D view or on the skin map: the finger down until the pointer
+  // lifts (or, kept with Shift, until Shift is released).
+  const startPress = (sensor, key) => {
+    if ([...presses.values()].some((q) => q.sensor === sensor)) return;  // that patch is pressed
     const s = info.sensors[sensor];
     const force = touchForce() * s.full_scale;
-    press = { sensor, start: performance.now(), force };
+    const p = { sensor, start: performance.now(), force, kept: false, key };
+    presses.set(key, p);
     if (view) view.highlight(sensor);
     skinMap.highlight(sensor);
     $('touch-info').dataset.sensor = sensor;
     $('touch-info').dataset.pressing = '1';
-    $('touch-info').textContent = `touching ${s.name} (${readableName(s.name, 'sensor')}, ${s.link})…`;
+    $('touch-info').textContent = presses.size > 1
+      ? `touching ${names()}…`
+      : `touching ${s.name} (${readableName(s.name, 'sensor')}, ${s.link})…`;
     // The skin's reading is shown live while the finger presses (and a little after it lifts).
-    touchLive = { sensor, until: Infinity, peak: 0, pressing: true };
-    const p = press;
+    touchLive = {
+      sensor, until: Infinity, peak: 0, pressing: true,
+      others: () => [...presses.values()].filter((q) => q.sensor !== null && q.sensor !== sensor)
+        .map((q) => info.sensors[q.sensor].name).join(' + '),
+    };
     send({ sensor: p.sensor, force, duration: TOUCH_WINDOW }).then((err) => {
       if (!err) return;
-      if (press === p) { clearTimeout(p.timer); press = null; if (view) view.controls.enabled = true; }
+      if (presses.get(p.key) === p) { clearTimeout(p.timer); presses.delete(p.key); controlsBack(); }
       message(err.reason || err.message, true);
       $('touch-info').textContent = `touch of ${s.name} refused`;
       lifted(p);
     });
     const renew = () => {
-      if (press !== p) return;
-      if (performance.now() - p.start >= TOUCH_MAX * 1000) return release();
+      if (presses.get(p.key) !== p) return;
+      if (performance.now() - p.start >= TOUCH_MAX * 1000) return lift(p);
       send({ sensor: p.sensor, force, duration: TOUCH_WINDOW });
       p.timer = setTimeout(renew, TOUCH_RENEW_MS);
     };
@@ -382,25 +399,24 @@ function setupTouch() {
     view.controls.enabled = false;
     if (hit.sensor === null) {
       $('touch-info').textContent = `${hit.link}: no skin here`;
-      press = { sensor: null };
+      presses.set(e.pointerId, { sensor: null, key: e.pointerId, kept: false });
       return;
     }
-    startPress(hit.sensor);
+    startPress(hit.sensor, e.pointerId);
   }, { capture: true });
   // The skin map's patches press too: every patch at once, the back ones without turning the view.
   $('skin-map').addEventListener('pointerdown', (e) => {
-    if (e.button !== 0 || press) return;
+    if (e.button !== 0 || presses.has(e.pointerId)) return;
     const cell = e.target.closest && e.target.closest('.skin-cell');
     if (!cell || !info.sensors[Number(cell.dataset.sensor)]) return;
     e.preventDefault();
-    startPress(Number(cell.dataset.sensor));
+    startPress(Number(cell.dataset.sensor), e.pointerId);
   });
-  const release = async () => {
-    if (!press) return;
-    const p = press;
-    press = null;
+  const lift = async (p) => {
+    if (presses.get(p.key) !== p) return;
+    presses.delete(p.key);
     clearTimeout(p.timer);
-    if (view) view.controls.enabled = true;
+    controlsBack();
     if (p.sensor === null) return;
     const held = (performance.now() - p.start) / 1000;
     // A click presses TOUCH_MIN s at least: the rest of it, else the finger lifts now.
@@ -415,14 +431,32 @@ function setupTouch() {
       touchLive.pressing = false;
       touchLive.until = performance.now() + Math.max(0, TOUCH_MIN - held) * 1000 + 600;
     }
-    $('touch-info').dataset.pressing = '';
+    if (!presses.size) $('touch-info').dataset.pressing = '';
+  };
+  const release = (e) => {
+    const p = presses.get(e.pointerId);
+    if (!p) return;
+    if (e.type === 'pointerup' && e.shiftKey && p.sensor !== null) {
+      // Kept down: the next patch pressed is pressed together with it.
+      presses.delete(p.key);
+      p.kept = true;
+      p.key = Symbol('kept');
+      presses.set(p.key, p);
+      controlsBack();
+      $('touch-info').textContent = `touching ${names()} — press more with Shift, release Shift to lift`;
+      return;
+    }
+    lift(p);
   };
   window.addEventListener('pointerup', release, { capture: true });
   window.addEventListener('pointercancel', release, { capture: true });
+  const liftKept = () => { for (const p of [...presses.values()]) if (p.kept) lift(p); };
+  window.addEventListener('keyup', (e) => { if (e.key === 'Shift') liftKept(); });
+  window.addEventListener('blur', liftKept);
   // Hover: the patch under the pointer, named with its pressure (one pick per frame at most).
   let hoverAt = null;
   el.addEventListener('pointermove', (e) => {
-    if (!view || press || e.buttons) return;
+    if (!view || presses.size || e.buttons) return;
     const first = hoverAt === null;
     hoverAt = [e.clientX, e.clientY];
     if (!first) return;
