@@ -358,7 +358,7 @@ function setupTouch() {
   // A press on a patch, in the 3D view or on the skin map: the finger down until the pointer
   // lifts (or, kept with Shift, until Shift is released).
   const startPress = (sensor, key) => {
-    if ([...presses.values()].some((q) => q.sensor === sensor)) return;  // that patch is pressed
+    if ([...presses.values()].some((q) => q.sensor === sensor)) return false;  // pressed already
     const s = info.sensors[sensor];
     const force = touchForce() * s.full_scale;
     const p = { sensor, start: performance.now(), force, kept: false, key };
@@ -390,6 +390,7 @@ function setupTouch() {
       p.timer = setTimeout(renew, TOUCH_RENEW_MS);
     };
     p.timer = setTimeout(renew, TOUCH_RENEW_MS);
+    return true;
   };
   // Capture phase: decide before the orbit controls whether this press is a touch or a turn.
   el.addEventListener('pointerdown', (e) => {
@@ -402,7 +403,7 @@ function setupTouch() {
       presses.set(e.pointerId, { sensor: null, key: e.pointerId, kept: false });
       return;
     }
-    startPress(hit.sensor, e.pointerId);
+    if (!startPress(hit.sensor, e.pointerId)) controlsBack();  // the view turns again
   }, { capture: true });
   // The skin map's patches press too: every patch at once, the back ones without turning the view.
   $('skin-map').addEventListener('pointerdown', (e) => {
