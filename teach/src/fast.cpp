@@ -23,18 +23,29 @@ std::vector<int> sensor_links(const robot::Description& robot) {
 
 // The per-touch log's "answered": the roles of the examples that answered, then the push's guess.
 std::string answered_by(const interp::Prediction& p) {
-  bool role[3] = {false, false, false};
-  for (const interp::Contribution& c : p.contributions)
-    role[static_cast<std::size_t>(c.role)] = true;
+  bool taught = false, part = false, split = false;
+  for (const interp::Contribution& c : p.contributions) {
+    switch (c.role) {  // every role named: a new one is a -Wswitch warning here
+      case interp::Role::kTaught:
+        taught = true;
+        break;
+      case interp::Role::kPart:
+        part = true;
+        break;
+      case interp::Role::kSplit:
+        split = true;
+        break;
+    }
+  }
   std::string out;
   const auto add = [&](bool on, const char* name) {
     if (!on) return;
     if (!out.empty()) out += '+';
     out += name;
   };
-  add(role[0], "taught");
-  add(role[1], "part");
-  add(role[2], "split");
+  add(taught, "taught");
+  add(part, "part");
+  add(split, "split");
   add(!p.guessed.empty(), "guessed");
   return out.empty() ? "nothing" : out;
 }
