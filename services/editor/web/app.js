@@ -353,7 +353,9 @@ function setupTouch() {
     if (touchLive && touchLive.sensor === p.sensor) touchLive = null;
     if (!presses.size) $('touch-info').dataset.pressing = '';
   };
-  const names = () => [...presses.values()].filter((p) => p.sensor !== null)
+  // The patches the fingers press, but `except`, joined by ' + '.
+  const names = (except = null) => [...presses.values()]
+    .filter((p) => p.sensor !== null && p.sensor !== except)
     .map((p) => info.sensors[p.sensor].name).join(' + ');
   // A press on a patch, in the 3D view or on the skin map: the finger down until the pointer
   // lifts (or, kept with Shift, until Shift is released).
@@ -371,11 +373,7 @@ function setupTouch() {
       ? `touching ${names()}…`
       : `touching ${s.name} (${readableName(s.name, 'sensor')}, ${s.link})…`;
     // The skin's reading is shown live while the finger presses (and a little after it lifts).
-    touchLive = {
-      sensor, until: Infinity, peak: 0, pressing: true,
-      others: () => [...presses.values()].filter((q) => q.sensor !== null && q.sensor !== sensor)
-        .map((q) => info.sensors[q.sensor].name).join(' + '),
-    };
+    touchLive = { sensor, until: Infinity, peak: 0, pressing: true, others: () => names(sensor) };
     send({ sensor: p.sensor, force, duration: TOUCH_WINDOW }).then((err) => {
       if (!err) return;
       if (presses.get(p.key) === p) { clearTimeout(p.timer); presses.delete(p.key); controlsBack(); }
