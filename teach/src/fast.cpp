@@ -121,8 +121,7 @@ Result<void> FastStudio::add_draft(std::span<const TargetKeyframe> draft) {
     }
   }
   (void)session_.seek(0.0);
-  keyframes_changed();
-  return {};
+  return keyframes_changed();
 }
 
 // The motion's postures over [from, to], asked many times: for linear interpolation (the
@@ -264,9 +263,9 @@ Result<std::vector<double>> FastStudio::seek(double time) {
     if (auto ok = session_.seek(end); !ok) return std::unexpected(ok.error());
     if (auto ok = session_.insert_keyframe(time, session_.posture()); !ok)
       return std::unexpected(ok.error());
-    keyframes_changed();
   }
   if (auto ok = session_.seek(time); !ok) return std::unexpected(ok.error());
+  if (auto ok = keyframes_changed(); !ok) return std::unexpected(ok.error());
   return session_.posture();
 }
 
@@ -338,6 +337,16 @@ Result<Studio::Response> FastStudio::touch(std::span<const Press> presses) {
         last_context_[at + i] = passing_cog_[static_cast<Eigen::Index>(i)];
     }
   }
+  if (protocol_ == nullptr) {
+    // The touch's first live interpretation, as the editor sees one while the finger is still
+    // down: the teacher has moved on from the response before, which the session settles.
+    session::Interpretation live;
+    live.episode = next_episode_;
+    live.change.assign(robot_.motor_count(), 0.0);
+    live.touch = last_touch_;
+    session_.on_interpretation(live, clock_);
+    if (auto ok = keyframes_changed(); !ok) return std::unexpected(ok.error());
+  }
   interp::Prediction prediction;
   if (protocol_ != nullptr) {
     prediction.change = read_protocol(
@@ -352,8 +361,12 @@ Result<Studio::Response> FastStudio::touch(std::span<const Press> presses) {
   interpretation.final = true;
   interpretation.change = prediction.change;
   interpretation.touch = last_touch_;
+  interpretation.inferred = protocol_ == nullptr && interp::inferred(prediction);
   session_.on_interpretation(interpretation, clock_);
-  keyframes_changed();
+  if (interpretation.inferred && interpreter_.options().accept_inferred) {
+    offered_ = Offered{interpretation.episode, last_touch_, last_context_, prediction.change};
+  }
+  if (auto ok = keyframes_changed(); !ok) return std::unexpected(ok.error());
   last_seen_ = true;
   response.seen = true;
   response.change = prediction.change;
@@ -382,8 +395,10 @@ Result<std::vector<double>> FastStudio::teach(std::span<const double> shown) {
     if (auto ok = session_.set_joints(sliders); !ok) return std::unexpected(ok.error());
   }
   session_.pedal(false, kPedal, clock_);
-  session::Outbox out = session_.take_outbox();
-  keyframes_changed();
+  auto drained = take_outbox();
+  if (!drained) return std::unexpected(drained.error());
+  const session::Outbox& out = *drained;
+  if (auto ok = keyframes_changed(); !ok) return std::unexpected(ok.error());
   if (out.teach.size() != 1) return make_error(ErrorCode::kInternal, "teach: no teach request");
   const session::TeachRequest& request = out.teach.front();
   const std::uint64_t id = next_id_++;
@@ -392,7 +407,7 @@ Result<std::vector<double>> FastStudio::teach(std::span<const double> shown) {
     if (!taught) return std::unexpected(taught.error());
   }
   (void)session_.on_example(request.episode, id, clock_);
-  (void)session_.take_outbox();
+  if (auto ok = keyframes_changed(); !ok) return std::unexpected(ok.error());
   last_seen_ = false;
   return session_.posture();
 }
@@ -404,24 +419,35 @@ Result<void> FastStudio::set_posture(std::span<const double> posture) {
   for (std::size_t j = 0; j < posture.size() && j < robot_.motor_count(); ++j)
     sliders.emplace_back(robot_.motor_joint(j).name, posture[j]);
   if (auto ok = session_.set_joints(sliders); !ok) return ok;
-  keyframes_changed();
-  return {};
+  return keyframes_changed();
 }
 
 Result<void> FastStudio::keep_keyframe() {
   if (session_.motion().find_keyframe(session_.playhead())) return {};
   if (auto ok = session_.insert_keyframe(session_.playhead(), session_.posture()); !ok)
     return std::unexpected(ok.error());
-  keyframes_changed();
-  return {};
+  return keyframes_changed();
 }
 
-void FastStudio::keyframes_changed() {
-  (void)session_.take_outbox();  // nothing here publishes: no bus
-  if (interpreter_.options().projection_gamma < 0.0) return;
+Result<session::Outbox> FastStudio::take_outbox() {
+  session::Outbox out = session_.take_outbox();  // nothing here publishes: no bus
+  for (const session::Accepted& a : out.accepted) {
+    if (!offered_ || offered_->episode != a.episode) continue;
+    auto taught =
+        interpreter_.teach(next_id_++, offered_->touch, offered_->context, offered_->change);
+    if (!taught) return std::unexpected(taught.error());
+    offered_.reset();
+  }
+  return out;
+}
+
+Result<void> FastStudio::keyframes_changed() {
+  if (auto out = take_outbox(); !out) return std::unexpected(out.error());
+  if (interpreter_.options().projection_gamma < 0.0) return {};
   std::vector<std::vector<double>> frames;
   for (const motion::Keyframe& k : session_.motion().keyframes()) frames.push_back(k.position);
   interpreter_.set_keyframes(std::move(frames));
+  return {};
 }
 
 Result<RunMetrics> run_fast(const Profile& profile, const robot::Description& robot,

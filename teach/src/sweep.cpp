@@ -89,6 +89,8 @@ Result<Config> make_config(const std::string& kernel, const Refinements& r) {
   if (r.complete && !r.near_patches) return make_error("completed patterns need near patches");
   c.options.complete_patterns = r.complete;
   c.options.push_prior = r.push;
+  if (r.accept && !r.derive_parts) return make_error("accepted inferences need derived parts");
+  c.options.accept_inferred = r.accept;
   if (r.undamped && *k != interp::Kernel::kTbtAverage) {
     return make_error("undamped superposition needs the averaging kernel (tbt-avg)");
   }
@@ -114,6 +116,7 @@ Result<Config> make_config(const std::string& kernel, const Refinements& r) {
   if (r.majority) c.name += "+majority";
   if (r.complete) c.name += "+complete";
   if (r.push) c.name += "+push";
+  if (r.accept) c.name += "+accept";
   if (r.context_floor <= 0.0) {
     c.name += "+nofloor";
   } else if (r.context_floor != interp::kDefaultContextFloor) {
@@ -143,7 +146,8 @@ Config recommended_config() {
                     .undamped = o.kernel == interp::Kernel::kTbtAverage && !o.damp_unexplained,
                     .majority = o.kernel == interp::Kernel::kTbtAverage && o.majority_meaning,
                     .complete = o.near_patches && o.complete_patterns,
-                    .push = o.push_prior});
+                    .push = o.push_prior,
+                    .accept = o.accept_inferred});
   c.options = o;  // every field, not only those the name spells
   return c;
 }
@@ -201,6 +205,10 @@ std::vector<Config> standard_configs(double gamma, double context_floor) {
   }
   // The push prior on top of the default (not a default: interp::Options::push_prior).
   parts.push = true;
+  out.push_back(*make_config("tbt-avg", parts));
+  // Accepted inferences on top of the default (interp::Options::accept_inferred).
+  parts.push = false;
+  parts.accept = true;
   out.push_back(*make_config("tbt-avg", parts));
   out.push_back(*make_config("protocol"));
   return out;

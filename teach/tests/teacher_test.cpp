@@ -345,6 +345,40 @@ TEST(FastStudio, SaysWhatAnsweredEachTouch) {
   EXPECT_LT(r->change[motor("m19.rShP")], -0.1);
 }
 
+// accept_inferred: a split guess the teacher let stand (it touched again without the pedal or a
+// slider) is taught as an example of its own; one taken back by a slider is not.
+TEST(FastStudio, AnInferredResponseLeftStandingIsTaught) {
+  interp::Options options = recommended_config().options;
+  options.accept_inferred = true;
+  FastStudio studio(robot(), options, std::vector<double>(robot().motor_count(), 0.0), 1);
+  ASSERT_TRUE(studio.seek(0.5));
+  const int left = sensor("s61.lUpArmB"), right = sensor("s71.rUpArmB");
+  const Press both[] = {{left, 0.5, 0.3}, {right, 0.5, 0.3}};
+  const Press left_alone[] = {{left, 0.5, 0.3}};
+  const Press right_alone[] = {{right, 0.5, 0.3}};
+  ASSERT_TRUE(studio.touch(both));
+  std::vector<double> shown(robot().motor_count(), 0.0);
+  shown[motor("m16.lShP")] = -0.2;
+  shown[motor("m19.rShP")] = -0.2;
+  ASSERT_TRUE(studio.teach(shown));
+  EXPECT_EQ(studio.interpreter().examples().size(), 1u);
+  auto r = studio.touch(left_alone);
+  ASSERT_TRUE(r && r->seen);
+  EXPECT_EQ(r->answered, "split");
+  ASSERT_TRUE(studio.set_posture(r->posture));  // a slider moved: not left as it answered
+  r = studio.touch(right_alone);
+  ASSERT_TRUE(r && r->seen);
+  EXPECT_EQ(r->answered, "split");
+  EXPECT_EQ(studio.interpreter().examples().size(), 1u) << "the left guess was edited after";
+  const std::vector<double> guessed = r->change;
+  ASSERT_TRUE(studio.seek(1.0));  // moved on: the right guess stood
+  ASSERT_EQ(studio.interpreter().examples().size(), 2u);
+  r = studio.touch(right_alone);
+  ASSERT_TRUE(r && r->seen);
+  EXPECT_EQ(r->answered, "taught") << "the accepted guess now answers as taught";
+  EXPECT_NEAR(r->change[motor("m19.rShP")], guessed[motor("m19.rShP")], 0.02);
+}
+
 TEST(FastStudio, SolesCarryTheWeightAndNeedTheSupportMargin) {
   FastStudio studio(robot(), recommended_config().options,
                     std::vector<double>(robot().motor_count(), 0.0), 2);

@@ -31,6 +31,7 @@ constexpr const char* kUsage =
     "            [--refresh-parts] [--split-parts] [--share-parts] [--near-patches]\n"
     "            [--no-complete-patterns]\n"
     "            [--damp-unexplained] [--no-majority-meaning] [--[no-]push-prior]\n"
+    "            [--[no-]accept-inferred]\n"
     "            [--gamma G] [--symmetry] [--balance] [--cog-velocity]\n"
     "            [--max-change RAD]\n"
     "            [--context-floor RAD] [--intensity peak|integral] [--seed N] [--out CSV]\n"
@@ -284,6 +285,8 @@ int main(int argc, char** argv) {
                         "no-majority-meaning",
                         "push-prior",
                         "no-push-prior",
+                        "accept-inferred",
+                        "no-accept-inferred",
                         "symmetry",
                         "balance",
                         "cog-velocity",
@@ -360,6 +363,8 @@ int main(int argc, char** argv) {
                refinement(recommended.near_patches && recommended.complete_patterns,
                           "complete-patterns", "no-complete-patterns");
   r.push = refinement(recommended.push_prior, "push-prior", "no-push-prior");
+  r.accept = r.derive_parts &&
+             refinement(recommended.accept_inferred, "accept-inferred", "no-accept-inferred");
   auto config = teach::make_config(kernel, r);
   if (!config) return usage_error(config.error().message);
   config->options.knn_k = static_cast<int>(*knn_k);

@@ -27,7 +27,14 @@ std::string Options::describe() const {
   if (kernel == Kernel::kTbtAverage && !damp_unexplained) s << " undamped=1";
   if (kernel == Kernel::kTbtAverage && majority_meaning) s << " majority=1";
   if (push_prior) s << " push_prior=1";
+  if (accept_inferred) s << " accept_inferred=1";
   return s.str();
+}
+
+bool inferred(const Prediction& p) {
+  if (!p.guessed.empty()) return false;
+  return std::ranges::any_of(p.contributions,
+                             [](const Contribution& c) { return c.role != Role::kTaught; });
 }
 
 Result<Kernel> parse_kernel(const std::string& name) {

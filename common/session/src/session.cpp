@@ -201,6 +201,7 @@ Result<void> Session::play(double now, std::optional<double> speed, std::optiona
     speed_ = *speed;
   }
   if (loop) loop_ = *loop;
+  settle_offer();
   if (playhead_ >= motion_.duration() && !loop_) playhead_ = 0.0;
   // Soft start: where the robot is far from the posture at the playhead, it first goes there at
   // the soft speed; playback begins once it has arrived (or after the time that should take).
@@ -245,6 +246,7 @@ Result<void> Session::seek(double time) {
     return make_error(ErrorCode::kInvalidArgument, "time must be a finite number >= 0");
   if (mode_ == Mode::kTeach)
     return make_error(ErrorCode::kFailedPrecondition, "release the pedal before seeking");
+  settle_offer();
   playhead_ = std::min(time, motion_.duration());
   applied_ = false;
   play_origin_time_ = std::numeric_limits<double>::quiet_NaN();  // playing: on from here
@@ -478,6 +480,7 @@ void Session::on_interpretation(const Interpretation& i, double now) {
     last_error_ = "refused " + why;
     return;
   }
+  if (offer_ && offer_->episode != i.episode) settle_offer();  // a new touch: the teacher moved on
   latest_episode_ = i.episode;
   latest_final_ = i.final;
   const bool meaningful = i.final && !i.aborted;
@@ -497,6 +500,7 @@ void Session::on_interpretation(const Interpretation& i, double now) {
   if (preview_ && meaningful && preview_->episode == i.episode && preview_->change == i.change &&
       preview_->revision == revision_ && mode_ == Mode::kPause) {
     // Confirmed as previewed: counted now, nothing moves again.
+    if (i.inferred && preview_->edited) offer_ = Offer{i.episode, revision_};
     preview_.reset();
     ++counters_.touches;
     count(now);
@@ -524,7 +528,13 @@ void Session::apply(const Interpretation& i, double now) {
   count(now);
   last_episode_ = i.episode;  // what the pedal teaches: an episode that ended without a meaning
   last_touch_ = i.touch;      // cannot be, so it keeps the one before, and that one's touch
-  (void)apply_change(i);
+  if (apply_change(i) && i.inferred) offer_ = Offer{i.episode, revision_};
+}
+
+void Session::settle_offer() {
+  if (offer_ && offer_->revision == revision_ && mode_ == Mode::kPause)
+    outbox_.accepted.push_back({offer_->episode});
+  offer_.reset();
 }
 
 bool Session::apply_change(const Interpretation& i) {
@@ -594,6 +604,7 @@ void Session::pedal(bool pressed, std::string_view source, double now) {
       last_error_ = "pedal (" + who + ") ignored: touch the robot first (no episode to teach)";
       return;
     }
+    offer_.reset();  // taught instead
     if (applied_) {
       motion_.undo();
       edited();

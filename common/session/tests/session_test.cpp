@@ -134,6 +134,63 @@ TEST(Session, AReleasedTouchIsPreviewedAndTheFinalConfirmsOrReplacesIt) {
   EXPECT_EQ(f.s.motion().keyframes().size(), keyframes);
 }
 
+// An inferred response the teacher lets stand is reported as accepted once the teacher moves on
+// (the next touch, a seek, play); one the pedal, an undo or a slider took back is not, nor is a
+// response that was taught whole (not inferred).
+TEST(Session, AnInferredResponseLeftStandingIsAcceptedWhenTheTeacherMovesOn) {
+  Fixture f;
+  const auto accepted = [&] {
+    std::vector<std::uint64_t> ids;
+    for (const Accepted& a : f.s.take_outbox().accepted) ids.push_back(a.episode);
+    return ids;
+  };
+  using Ids = std::vector<std::uint64_t>;
+  Interpretation one = final_touch(1, "m16.lShP", 0.3);
+  one.inferred = true;
+  f.s.on_interpretation(one, 1.0);
+  EXPECT_EQ(accepted(), Ids{}) << "not yet: the teacher may still take it back";
+  Interpretation next = final_touch(2, "m16.lShP", 0.1);
+  next.final = false;  // the next touch's first live sample: the teacher moved on
+  f.s.on_interpretation(next, 2.0);
+  EXPECT_EQ(accepted(), Ids{1});
+  next.final = true;  // not inferred: nothing to tell
+  f.s.on_interpretation(next, 2.3);
+  ASSERT_TRUE(f.s.seek(0.5));
+  EXPECT_EQ(accepted(), Ids{});
+
+  // Taken back by the pedal, an undo or a slider: not accepted.
+  Interpretation three = final_touch(3, "m16.lShP", 0.2);
+  three.inferred = true;
+  f.s.on_interpretation(three, 3.0);
+  f.s.pedal(true, "test", 3.1);
+  f.s.pedal(false, "test", 3.2);
+  ASSERT_TRUE(f.s.seek(0.6));
+  EXPECT_EQ(accepted(), Ids{});
+  Interpretation four = three;
+  four.episode = 4;
+  f.s.on_interpretation(four, 4.0);
+  ASSERT_TRUE(f.s.undo(false));
+  ASSERT_TRUE(f.s.seek(0.7));
+  EXPECT_EQ(accepted(), Ids{});
+  Interpretation five = three;
+  five.episode = 5;
+  f.s.on_interpretation(five, 5.0);
+  ASSERT_TRUE(f.s.set_joints({{"m00.neckY", 0.1}}));
+  ASSERT_TRUE(f.s.play(5.5, std::nullopt, std::nullopt));
+  EXPECT_EQ(accepted(), Ids{});
+  f.s.pause();
+
+  // Previewed when the finger lifted and confirmed by its final: accepted at the next play.
+  Interpretation six = released_touch(6, "m16.lShP", 0.2);
+  f.s.on_interpretation(six, 6.0);
+  six.final = true;
+  six.released = false;
+  six.inferred = true;
+  f.s.on_interpretation(six, 6.25);
+  ASSERT_TRUE(f.s.play(6.5, std::nullopt, std::nullopt));
+  EXPECT_EQ(accepted(), Ids{6});
+}
+
 TEST(Session, AnAppliedChangeStopsAtTheJointLimits) {
   Fixture f;
   f.s.on_interpretation(final_touch(1, "m07.lKnee", -0.01), 0.0);  // the knee stops at 0
@@ -342,16 +399,26 @@ TEST(Session, ThePedalNeverUndoesAManualEditMadeAfterATouch) {
     ASSERT_DOUBLE_EQ(f.s.posture()[motor("m01.neckP")], 0.2) << "the touch applied";
     const std::size_t last = f.s.motion().keyframes().size() - 1;
     switch (edit) {
-      case 0: ASSERT_TRUE(f.s.insert_keyframe(3.0, std::nullopt)); break;
-      case 1: ASSERT_TRUE(f.s.move_keyframe(last, 2.5)); break;
-      case 2: ASSERT_TRUE(f.s.mirror_keyframe(0)); break;
-      case 3: ASSERT_TRUE(f.s.move_keyframes({last}, 0.5)); break;
-      case 4: ASSERT_TRUE(f.s.delete_keyframes({last})); break;
+      case 0:
+        ASSERT_TRUE(f.s.insert_keyframe(3.0, std::nullopt));
+        break;
+      case 1:
+        ASSERT_TRUE(f.s.move_keyframe(last, 2.5));
+        break;
+      case 2:
+        ASSERT_TRUE(f.s.mirror_keyframe(0));
+        break;
+      case 3:
+        ASSERT_TRUE(f.s.move_keyframes({last}, 0.5));
+        break;
+      case 4:
+        ASSERT_TRUE(f.s.delete_keyframes({last}));
+        break;
       default:
-        ASSERT_TRUE(f.s.set_interpolation(f.s.motion().interpolation() ==
-                                                  motion::Interpolation::kLinear
-                                              ? motion::Interpolation::kSmooth
-                                              : motion::Interpolation::kLinear));
+        ASSERT_TRUE(
+            f.s.set_interpolation(f.s.motion().interpolation() == motion::Interpolation::kLinear
+                                      ? motion::Interpolation::kSmooth
+                                      : motion::Interpolation::kLinear));
     }
     const auto after = f.s.motion().keyframes();
     const auto interpolation = f.s.motion().interpolation();

@@ -76,8 +76,11 @@ class FastStudio : public Studio {
  private:
   // Feeds one frame: every sensor at its baseline plus `press` (per sensor) plus noise.
   Result<interp::EpisodeEvent> frame(const std::vector<float>& press);
-  // The session's keyframes to the interpreter (for the projection) after an edit.
-  void keyframes_changed();
+  // The session's keyframes to the interpreter (for the projection) after an edit; and what the
+  // session says the teacher accepted (accept_inferred: taught, as the interpreter service does).
+  Result<void> keyframes_changed();
+  // The session's outbox, its accepted responses taught.
+  Result<session::Outbox> take_outbox();
   class Window;
   // The IMU's pose at the posture q, its foot where it is at the zero posture (flat).
   Eigen::Isometry3d imu_pose(std::span<const double> q);
@@ -114,6 +117,14 @@ class FastStudio : public Studio {
   bool last_seen_ = false;
   std::vector<float> last_touch_;
   std::vector<double> last_context_;
+  // accept_inferred: the last response that was inferred, until the session says whether it
+  // stood (the interpreter service keeps its episodes' touches and changes the same way).
+  struct Offered {
+    std::uint64_t episode = 0;
+    std::vector<float> touch;
+    std::vector<double> context, change;
+  };
+  std::optional<Offered> offered_;
 };
 
 // Convenience: one run of the profile's teacher in fast mode (`protocol`: against the protocol

@@ -57,6 +57,7 @@ struct Refinements {
   bool majority = false;  // interp::Options::majority_meaning
   bool complete = false;  // interp::Options::complete_patterns
   bool push = false;      // interp::Options::push_prior
+  bool accept = false;    // interp::Options::accept_inferred
   bool operator==(const Refinements&) const = default;
 };
 Result<Config> make_config(const std::string& kernel, const Refinements& refinements = {});

@@ -162,6 +162,13 @@ struct Options {
   // modelled session takes 4-6 minutes longer. Kept pushes are not stored: a database loaded
   // again knows only what was taught.
   bool push_prior = false;
+  // A response made partly of what the interpreter inferred (inferred(): a derived part or a
+  // split guess answered) that the teacher let stand is taught as an example of its own: the
+  // touch, its context and the change applied, as if shown (the caller learns it stood from
+  // the teaching loop: tbt::session's Outbox::accepted, and calls teach()). Why: an inferred
+  // answer is recomputed from whatever is taught later, and the one that was right once drifted
+  // away from it; inferred answers were taught again 2-5 times as often as taught ones.
+  bool accept_inferred = false;
 
   // One line naming every option, stored with each example taught under it.
   std::string describe() const;
@@ -200,6 +207,10 @@ struct Options {
 inline Options recommended_options() {
   return Options{};
 }
+
+// Whether some of `p` was inferred (Options::accept_inferred): a derived part or a split guess
+// answered, and no push guess (a kept push is already kept, and its size is nobody's choice).
+bool inferred(const Prediction& p);
 
 // Parses a kernel name: "tbt", "tbt-norm", "tbt-avg", "naive", "knn" (kernel_name's inverse).
 Result<Kernel> parse_kernel(const std::string& name);

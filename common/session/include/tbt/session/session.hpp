@@ -54,6 +54,9 @@ struct Interpretation {
   bool released = false;
   std::vector<double> change;  // robot motor order
   std::vector<float> touch;    // per sensor, the touch as the skin read it
+  // Some of the change is what the interpreter inferred (a derived part or a split guess), not
+  // a taught example's: whether the teacher let it stand is worth telling the interpreter.
+  bool inferred = false;
 };
 
 // A posture to command: the one at the playhead.
@@ -85,6 +88,12 @@ struct Taught {
   std::uint64_t example = 0;
 };
 
+// The teacher let an inferred response stand: the final interpretation of `episode` was applied
+// at the paused playhead and nothing undid or edited it before the next touch, seek or play.
+struct Accepted {
+  std::uint64_t episode = 0;
+};
+
 // What happened since the last take_outbox(), for the caller to publish.
 struct Outbox {
   bool motion_changed = false;    // edited or renamed: revision() is new
@@ -93,6 +102,7 @@ struct Outbox {
   std::vector<TeachRequest> teach;
   std::vector<TeachFailure> failed;
   std::vector<Taught> taught;
+  std::vector<Accepted> accepted;
 };
 
 struct Counters {
@@ -246,6 +256,9 @@ class Session {
   // Takes back the preview of a touch that resumed or ended otherwise (one undo step, if the
   // motion was not edited since).
   void withdraw_preview();
+  // The teacher moved on (another touch, a seek, play): the offered response was accepted if
+  // the motion is as it left it.
+  void settle_offer();
 
   const robot::Description& robot_;
   Options options_;
@@ -269,6 +282,13 @@ class Session {
     std::uint64_t revision = 0;  // revision_ right after it
   };
   std::optional<Preview> preview_;
+  // The last applied response that was inferred (Interpretation::inferred), with revision_
+  // right after it, until settle_offer() or the pedal.
+  struct Offer {
+    std::uint64_t episode = 0;
+    std::uint64_t revision = 0;
+  };
+  std::optional<Offer> offer_;
   bool loop_ = false;
   Mode mode_ = Mode::kPause;
   bool send_once_ = false;
