@@ -103,6 +103,17 @@ void Editor::flush_locked() {
     r.keyframe(t.keyframe);
     teach_writer_->write(r);
   }
+  // An inferred response the teacher let stand: a teach request without a shown change, which
+  // the interpreter teaches as it answered (if its accept_inferred is on).
+  for (const session::Accepted& a : out.accepted) {
+    tmsg::TeachRequest_ r;
+    r.header().stamp(dds::stamp_now());
+    r.episode_id(a.episode);
+    r.user(options_.user);
+    r.motion(session_.motion().name());
+    r.keyframe(-1);
+    teach_writer_->write(r);
+  }
   if (out.mode_changed) publish_state_locked();
   for (const session::TeachFailure& f : out.failed)
     events_.publish("teach_failed", to_text({{"episode", f.episode}, {"reason", f.reason}}));
@@ -704,6 +715,13 @@ void Editor::on_interpretation(const tmsg::Interpretation_& i) {
   x.released = !i.is_final() && i.end_reason() == topics::kReleasedReason;
   x.change.assign(i.change().begin(), i.change().end());
   x.touch = i.touch();
+  // Some of it inferred (a derived part or a split guess, no push guess): worth telling the
+  // interpreter whether it stood (interp::inferred, on the wire's roles).
+  x.inferred = i.guessed_sensors().empty() &&
+               std::ranges::any_of(i.example_roles(), [](std::uint8_t r) {
+                 return r == tbt_msgs::msg::EXAMPLE_ROLE_PART ||
+                        r == tbt_msgs::msg::EXAMPLE_ROLE_SPLIT;
+               });
   {
     std::lock_guard<std::mutex> l(mutex_);
     session_.on_interpretation(x, now_locked());
@@ -783,6 +801,20 @@ std::string Editor::user_locked() const {
 
 // An example as the page lists it: the touch as read, the posture it was taught at (its largest
 // joint angles, the trunk's tilt, the keyframe), the shown change as its largest joint changes.
+// An example whose shown change is what the robot answered before it (within a microradian): an
+// accepted response (the interpreter's accept_inferred), or a teaching that showed exactly that.
+namespace {
+bool accepted(const tmsg::TeachingExample_& e) {
+  const auto& shown = e.shown_change();
+  const auto& before = e.prediction_before();
+  if (shown.empty() || shown.size() != before.size()) return false;
+  for (std::size_t k = 0; k < shown.size(); ++k) {
+    if (!(std::abs(shown[k] - before[k]) <= 1e-6)) return false;
+  }
+  return true;
+}
+}  // namespace
+
 json Editor::example_json(const tmsg::TeachingExample_& e) const {
   constexpr double kDeg = 180.0 / M_PI;
   constexpr std::size_t kLargest = 4;
@@ -822,7 +854,8 @@ json Editor::example_json(const tmsg::TeachingExample_& e) const {
           {"tilt_deg", tilt},
           {"motion", e.motion()},
           {"keyframe", e.keyframe()},
-          {"change", largest(e.shown_change(), 0.05)}};
+          {"change", largest(e.shown_change(), 0.05)},
+          {"accepted", accepted(e)}};
 }
 
 json Editor::examples() {

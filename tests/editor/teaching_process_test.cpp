@@ -653,3 +653,79 @@ TEST_F(TeachingLoop, TaughtExamplesAreListedAndCanBeDisabledEnabledAndDeleted) {
 }
 
 }  // namespace
+
+// An inferred response the teacher lets stand is kept: a pair of patches taught together, one of
+// them pressed alone answers by its share of the pair (a split guess), and the next touch tells
+// the interpreter that the guess stood; it is then an example of its own, listed as accepted,
+// not counted as taught. One taken back by undo is not kept.
+TEST_F(TeachingLoop, AnInferredResponseLeftStandingBecomesAnExample) {
+  const int left = *robot_->sensor_index("s62.lUpArmOut");
+  const int right = *robot_->sensor_index("s72.rUpArmOut");
+  const int l_shoulder = *robot_->motor_index("m16.lShP");
+  ASSERT_EQ(api_->post("/api/keyframes", {{"time", 0.0}}).status, 200);
+  // Both patches at once (two virtual fingers), taught: both shoulders back.
+  const double force = 0.5 * robot_->sensors()[left].full_scale;
+  ASSERT_TRUE(client_->touch_sensor(left, force, 0.3));
+  ASSERT_TRUE(client_->touch_sensor(right, force, 0.3));
+  ASSERT_TRUE(client_->step(800));
+  auto pair = interpretations_->wait(
+      [&](const tmsg::Interpretation_& i) { return i.is_final() && i.episode_id() > 0; },
+      std::chrono::seconds(10));
+  ASSERT_TRUE(pair);
+  last_episode_ = pair->episode_id();
+  ASSERT_GT(pair->touch()[left], 0.0f);
+  ASSERT_GT(pair->touch()[right], 0.0f);
+  ASSERT_EQ(pair->end_reason(), "");
+  ASSERT_TRUE(wait_state([](const json& s) { return s["touches"] == 1; }));
+  ASSERT_TRUE(pedal(true));
+  ASSERT_TRUE(wait_state([](const json& s) { return s["mode"] == "teach"; }));
+  ASSERT_EQ(api_->post("/api/joints", {{"m16.lShP", -0.2}, {"m19.rShP", -0.2}}).status, 200);
+  ASSERT_TRUE(client_->step(300));
+  ASSERT_TRUE(pedal(false));
+  ASSERT_TRUE(examples_->wait(
+      [&](const tmsg::TeachingExample_& e) { return e.episode_id() == pair->episode_id(); },
+      std::chrono::seconds(10)));
+  ASSERT_TRUE(wait_state([](const json& s) { return s["taught"] == 1; }));
+  ASSERT_EQ(api_->post("/api/joints", {{"m16.lShP", 0.0}, {"m19.rShP", 0.0}}).status, 200);
+  ASSERT_TRUE(client_->step(300));
+
+  // The left alone: its share of the pair, applied; undone, so not kept.
+  auto undone = press(left);
+  ASSERT_TRUE(undone);
+  ASSERT_FALSE(undone->example_roles().empty());
+  EXPECT_EQ(undone->example_roles()[0], tbt_msgs::msg::EXAMPLE_ROLE_SPLIT);
+  EXPECT_LT(undone->change()[l_shoulder], -0.05);
+  ASSERT_TRUE(wait_state([](const json& s) { return s["touches"] == 2 && s["can_undo"] == true; }));
+  ASSERT_EQ(api_->post("/api/undo").status, 200);
+  ASSERT_TRUE(client_->step(300));
+  // Again, left standing; the next touch (the right alone) tells the interpreter.
+  auto kept = press(left);
+  ASSERT_TRUE(kept);
+  ASSERT_FALSE(kept->example_roles().empty());
+  EXPECT_EQ(kept->example_roles()[0], tbt_msgs::msg::EXAMPLE_ROLE_SPLIT);
+  ASSERT_TRUE(wait_state([](const json& s) { return s["touches"] == 3; }));
+  ASSERT_TRUE(press(right));
+  auto example = examples_->wait(
+      [&](const tmsg::TeachingExample_& e) { return e.episode_id() == kept->episode_id(); },
+      std::chrono::seconds(10));
+  ASSERT_TRUE(example) << "the guess that stood was not kept";
+  EXPECT_EQ(example->shown_change(), kept->change()) << "kept as it answered";
+  EXPECT_FALSE(examples_->wait(
+      [&](const tmsg::TeachingExample_& e) { return e.episode_id() == undone->episode_id(); },
+      std::chrono::milliseconds(0)))
+      << "the guess that was undone was kept";
+  json list;
+  ASSERT_TRUE(wait_state([&](const json&) {
+    list = api_->get("/api/examples").body;
+    return list.is_object() && list["examples"].size() == 2;
+  })) << list.dump();
+  for (const json& e : list["examples"]) {
+    EXPECT_EQ(e["accepted"], e["episode"] == kept->episode_id()) << e.dump();
+  }
+  EXPECT_EQ(api_->get("/api/counters").body["taught"], 1) << "accepted is not taught";
+  // The left alone now answers as taught.
+  auto again = press(left);
+  ASSERT_TRUE(again);
+  ASSERT_FALSE(again->example_roles().empty());
+  EXPECT_EQ(again->example_roles()[0], tbt_msgs::msg::EXAMPLE_ROLE_TAUGHT);
+}

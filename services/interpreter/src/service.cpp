@@ -178,6 +178,8 @@ struct EpisodeRecord {
   std::vector<float> touch;
   std::vector<double> context;
   std::uint64_t taught_as = 0;  // the example taught from it; 0: none yet (one teach per episode)
+  std::vector<double> change;   // the final interpretation's change
+  bool inferred = false;        // some of it inferred (interp::inferred)
 };
 
 // A robot topic listened to from one writer, the first still speaking (dds::SourceSelector):
@@ -718,7 +720,8 @@ class Service::Impl {
     publish_interpretation(detector_.id(), final,
                            released ? tbt::topics::kReleasedReason : std::string());
     if (final) {
-      episodes_kept_[detector_.id()] = {detector_.intensity(), *episode_context_};
+      episodes_kept_[detector_.id()] = {detector_.intensity(), *episode_context_, 0,
+                                        prediction_.change, tbt::interp::inferred(prediction_)};
       while (episodes_kept_.size() > kEpisodesKept) episodes_kept_.erase(episodes_kept_.begin());
     }
   }
@@ -849,15 +852,30 @@ class Service::Impl {
                         "); touch again to teach it anew",
                     "teach_repeated");
     }
+    // No shown change: the teacher accepted the response as this interpreter gave it (the editor
+    // says so when an inferred response stood); taught as shown, with the episode's own touch and
+    // context, where accept_inferred is on and the response was inferred.
+    const bool accepted = r.shown_change().empty();
+    if (accepted && !interpreter_->options().accept_inferred) {
+      ++accepted_ignored_;
+      diagnostics_->set_value("accepted_ignored", std::to_string(accepted_ignored_));
+      return;  // an editor tells every inferred response that stood; this interpreter keeps none
+    }
+    if (accepted && !ep->second.inferred) {
+      return reject(what + ": accepted, but nothing of its response was inferred",
+                    "accept_not_inferred");
+    }
     // The request may carry the touch and context the editor captured; else the episode's own.
-    std::vector<float> touch = r.touch().empty() ? ep->second.touch : r.touch();
+    std::vector<float> touch =
+        r.touch().empty() || accepted ? ep->second.touch : r.touch();
     std::vector<double> context =
-        r.context_values().empty() ? ep->second.context : r.context_values();
+        r.context_values().empty() || accepted ? ep->second.context : r.context_values();
+    const std::vector<double>& shown = accepted ? ep->second.change : r.shown_change();
     if (touch.size() != robot_.sensor_count() || context.size() != interpreter_->context_size() ||
-        r.shown_change().size() != robot_.motor_count()) {
+        shown.size() != robot_.motor_count()) {
       return reject(what + ": " + std::to_string(touch.size()) + " touch, " +
                     std::to_string(context.size()) + " context, " +
-                    std::to_string(r.shown_change().size()) + " change values (expected " +
+                    std::to_string(shown.size()) + " change values (expected " +
                     std::to_string(robot_.sensor_count()) + ", " +
                     std::to_string(interpreter_->context_size()) + ", " +
                     std::to_string(robot_.motor_count()) + ")");
@@ -865,11 +883,11 @@ class Service::Impl {
     // Plausible for this robot (record.hpp: the same check the database makes on insert and
     // import): a shown change of 1e30 or past a joint's range would drive the joints to their
     // limits on the next ordinary touch.
-    if (auto why = tbt::examples::check_teaching(touch, context, r.shown_change(), db_.robot())) {
+    if (auto why = tbt::examples::check_teaching(touch, context, shown, db_.robot())) {
       return reject(what + ": implausible: " + *why, "teach_implausible");
     }
     const std::uint64_t provisional = last_id_ + 1;
-    auto taught = interpreter_->teach(provisional, touch, context, r.shown_change());
+    auto taught = interpreter_->teach(provisional, touch, context, shown);
     if (!taught) return reject(what + ": " + taught.error().message);
     tbt::examples::Record rec;
     rec.episode = r.episode_id();
@@ -878,7 +896,7 @@ class Service::Impl {
         std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
     rec.touch = touch;
     rec.context = context;
-    rec.shown = r.shown_change();
+    rec.shown = shown;
     rec.stored = taught->stored;
     rec.prediction_before = taught->prediction_before;
     rec.motion = r.motion();
@@ -892,7 +910,7 @@ class Service::Impl {
     }
     ep->second.taught_as = *id;
     last_id_ = std::max(last_id_, *id);
-    ++taught_;
+    ++(accepted ? accepted_ : taught_);
     publish_example(rec);  // acknowledged only now that it is durable
   }
 
@@ -1014,6 +1032,7 @@ class Service::Impl {
     diagnostics_->set_value("examples", std::to_string(interpreter_->examples().size()));
     diagnostics_->set_value("episodes", std::to_string(episodes_));
     diagnostics_->set_value("taught", std::to_string(taught_));
+    diagnostics_->set_value("accepted", std::to_string(accepted_));
     diagnostics_->set_value("interpretations", std::to_string(interpretations_));
     diagnostics_->set_value("rejected", std::to_string(rejected_));
     diagnostics_->set_value("episodes_aborted", std::to_string(aborted_));
@@ -1103,6 +1122,7 @@ class Service::Impl {
   std::map<std::string, std::uint64_t> rejected_by_;
   std::uint64_t last_id_ = 0, last_episode_ = 0;
   std::uint64_t episodes_ = 0, taught_ = 0, interpretations_ = 0, rejected_ = 0;
+  std::uint64_t accepted_ = 0, accepted_ignored_ = 0;  // accepted responses kept, ignored
   static constexpr std::chrono::milliseconds kRejectionInterval{100};
   std::chrono::steady_clock::time_point last_rejection_said_{};
 

@@ -459,6 +459,55 @@ TEST_F(ServiceTest, AnEpisodeIsTaughtOnceAReplayIsRefused) {
   EXPECT_EQ(db_->count().value(), 2u);
 }
 
+// accept_inferred: a teach request without a shown change says the teacher let the episode's
+// response stand; an inferred one (here a split guess from a taught pair) is taught as the
+// interpreter answered it, with the episode's own touch and context; a response that was a taught
+// example's already is refused.
+TEST_F(ServiceTest, AnAcceptedInferredResponseIsTaughtAsItAnswered) {
+  const int left = *robot().sensor_index("s61.lUpArmB");
+  const int right = *robot().sensor_index("s71.rUpArmB");
+  examples::Record pair;
+  pair.episode = 100;
+  pair.user = "anna";
+  pair.time = 1.7e9;
+  pair.touch.assign(robot().sensor_count(), 0.0f);
+  pair.touch[static_cast<std::size_t>(left)] = 0.5f;
+  pair.touch[static_cast<std::size_t>(right)] = 0.5f;
+  pair.context.assign(robot().motor_count() + 2, 0.0);
+  pair.shown.assign(robot().motor_count(), 0.0);
+  pair.shown[*robot().motor_index("m16.lShP")] = -0.2;
+  pair.shown[*robot().motor_index("m19.rShP")] = -0.2;
+  pair.stored = pair.shown;
+  pair.prediction_before.assign(robot().motor_count(), 0.0);
+  pair.keyframe = -1;
+  ASSERT_TRUE(db_->insert(pair));
+  start(true);
+  auto bus = connect();
+  auto guess = press(*bus, left);
+  ASSERT_TRUE(guess);
+  ASSERT_EQ(guess->example_roles().size(), 1u);
+  EXPECT_EQ(guess->example_roles()[0], tbt_msgs::msg::EXAMPLE_ROLE_SPLIT);
+  ASSERT_TRUE(bus->teach->write(request(guess->episode_id(), {})));
+  std::optional<tmsg::TeachingExample_> kept;
+  ASSERT_TRUE(bus->examples.wait_for([&](const tmsg::TeachingExample_& e) {
+    if (e.episode_id() != guess->episode_id()) return false;
+    kept = e;
+    return true;
+  }));
+  EXPECT_EQ(kept->shown_change(), guess->change()) << "taught as it answered";
+  EXPECT_EQ(kept->touch(), guess->touch());
+  EXPECT_EQ(kept->context_values(), guess->context_values());
+  ASSERT_TRUE(counted(*bus, "accepted", 1));
+  EXPECT_EQ(db_->count().value(), 2u);
+  auto again = press(*bus, left);
+  ASSERT_TRUE(again);
+  ASSERT_FALSE(again->example_roles().empty());
+  EXPECT_EQ(again->example_roles()[0], tbt_msgs::msg::EXAMPLE_ROLE_TAUGHT);
+  ASSERT_TRUE(bus->teach->write(request(again->episode_id(), {})));
+  ASSERT_TRUE(counted(*bus, "rejected.accept_not_inferred", 1));
+  EXPECT_EQ(db_->count().value(), 2u);
+}
+
 // A reading outside the sensor's range [0, 1] is refused and counted; it starts no touch.
 TEST_F(ServiceTest, ATactileReadingOutsideTheSensorsRangeIsRefused) {
   start(true);

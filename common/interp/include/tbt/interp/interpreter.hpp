@@ -167,8 +167,11 @@ struct Options {
   // touch, its context and the change applied, as if shown (the caller learns it stood from
   // the teaching loop: tbt::session's Outbox::accepted, and calls teach()). Why: an inferred
   // answer is recomputed from whatever is taught later, and the one that was right once drifted
-  // away from it; inferred answers were taught again 2-5 times as often as taught ones.
-  bool accept_inferred = false;
+  // away from it; inferred answers were taught again 2-5 times as often as taught ones. On by
+  // default since the teachers' population (teach/README.md): 0.49 points of corrections per
+  // touch better on the exact train split (14.3 % against 14.8 %; the combinations teachers 1.7
+  // points), 0.18 on the person-like one, no kind worse by more than 0.2 points.
+  bool accept_inferred = true;
 
   // One line naming every option, stored with each example taught under it.
   std::string describe() const;
