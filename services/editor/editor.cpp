@@ -717,11 +717,10 @@ void Editor::on_interpretation(const tmsg::Interpretation_& i) {
   x.touch = i.touch();
   // Some of it inferred (a derived part or a split guess, no push guess): worth telling the
   // interpreter whether it stood (interp::inferred, on the wire's roles).
-  x.inferred = i.guessed_sensors().empty() &&
-               std::ranges::any_of(i.example_roles(), [](std::uint8_t r) {
-                 return r == tbt_msgs::msg::EXAMPLE_ROLE_PART ||
-                        r == tbt_msgs::msg::EXAMPLE_ROLE_SPLIT;
-               });
+  x.inferred =
+      i.guessed_sensors().empty() && std::ranges::any_of(i.example_roles(), [](std::uint8_t r) {
+        return r == tbt_msgs::msg::EXAMPLE_ROLE_PART || r == tbt_msgs::msg::EXAMPLE_ROLE_SPLIT;
+      });
   {
     std::lock_guard<std::mutex> l(mutex_);
     session_.on_interpretation(x, now_locked());

@@ -198,17 +198,16 @@ std::vector<Config> standard_configs(double gamma, double context_floor) {
                     .share_parts = true};
   out.push_back(*make_config("tbt-avg", parts));
   out.push_back(*make_config("tbt-avg", {.context_floor = context_floor, .near_patches = true}));
-  for (bool Refinements::*next : {&Refinements::near_patches, &Refinements::undamped,
-                                  &Refinements::majority, &Refinements::complete}) {
+  for (bool Refinements::*next :
+       {&Refinements::near_patches, &Refinements::undamped, &Refinements::majority,
+        &Refinements::complete, &Refinements::accept}) {
     parts.*next = true;
     out.push_back(*make_config("tbt-avg", parts));
   }
-  // The push prior on top of the default (not a default: interp::Options::push_prior).
+  // The push prior (not a default: interp::Options::push_prior) on top of the default it was
+  // measured against, before accepted inferences.
+  parts.accept = false;
   parts.push = true;
-  out.push_back(*make_config("tbt-avg", parts));
-  // Accepted inferences on top of the default (interp::Options::accept_inferred).
-  parts.push = false;
-  parts.accept = true;
   out.push_back(*make_config("tbt-avg", parts));
   out.push_back(*make_config("protocol"));
   return out;

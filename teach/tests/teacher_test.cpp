@@ -561,7 +561,7 @@ TEST(Sweep, MatrixOutputsAndBest) {
   auto rows = run_sweep({p}, robot(), configs, 2, 2);
   ASSERT_TRUE(rows) << rows.error().message;
   ASSERT_EQ(rows->size(), 4u);
-  EXPECT_EQ((*rows)[0].config, "tbt-avg+derive+split+share+near+undamped+majority+complete");
+  EXPECT_EQ((*rows)[0].config, "tbt-avg+derive+split+share+near+undamped+majority+complete+accept");
   EXPECT_EQ((*rows)[0].seed, p.seed);
   EXPECT_EQ((*rows)[1].seed, p.seed + 1);
   EXPECT_EQ((*rows)[2].config, "naive");
@@ -598,7 +598,7 @@ TEST(Sweep, MatrixOutputsAndBest) {
   // (On a session this short the kernels hardly differ: no claim about which is best here.)
   const BestConfig best_of = best_config(*rows, configs);
   const std::string& best = best_of.name;
-  EXPECT_TRUE(best == "tbt-avg+derive+split+share+near+undamped+majority+complete" ||
+  EXPECT_TRUE(best == "tbt-avg+derive+split+share+near+undamped+majority+complete+accept" ||
               best == "naive")
       << best;
   const std::string md = summary_markdown(*rows, configs, {p}, best);
@@ -616,33 +616,38 @@ TEST(Sweep, MatrixOutputsAndBest) {
       "tbt+residual+gamma+symmetry+balance");
   EXPECT_FALSE(make_config("fancy"));
   const std::vector<Config> all = standard_configs(0.001);
-  EXPECT_EQ(all.size(), 5u * 9u + 3u + 2u + 2u + 2u + 1u + 4u + 5u + 1u + 1u);
-  EXPECT_EQ(all[all.size() - 12].name, "tbt-avg+derive+cog");
-  EXPECT_TRUE(all[all.size() - 12].options.cog_velocity);
-  EXPECT_EQ(all[all.size() - 11].name, "tbt-avg+derive+refresh");
-  EXPECT_EQ(all[all.size() - 10].name, "tbt-avg+derive+split");
-  EXPECT_EQ(all[all.size() - 9].name, "tbt-avg+derive+share");
-  EXPECT_EQ(all[all.size() - 8].name, "tbt-avg+derive+split+share");
-  EXPECT_TRUE(all[all.size() - 8].options.split_parts && all[all.size() - 8].options.share_parts);
-  EXPECT_FALSE(all[all.size() - 8].options.near_patches);
-  EXPECT_EQ(all[all.size() - 7].name, "tbt-avg+near");
-  EXPECT_TRUE(all[all.size() - 7].options.near_patches &&
-              !all[all.size() - 7].options.derive_parts);
+  EXPECT_EQ(all.size(), 5u * 9u + 3u + 2u + 2u + 2u + 1u + 4u + 6u + 1u + 1u);
+  EXPECT_EQ(all[all.size() - 13].name, "tbt-avg+derive+cog");
+  EXPECT_TRUE(all[all.size() - 13].options.cog_velocity);
+  EXPECT_EQ(all[all.size() - 12].name, "tbt-avg+derive+refresh");
+  EXPECT_EQ(all[all.size() - 11].name, "tbt-avg+derive+split");
+  EXPECT_EQ(all[all.size() - 10].name, "tbt-avg+derive+share");
+  EXPECT_EQ(all[all.size() - 9].name, "tbt-avg+derive+split+share");
+  EXPECT_TRUE(all[all.size() - 9].options.split_parts && all[all.size() - 9].options.share_parts);
+  EXPECT_FALSE(all[all.size() - 9].options.near_patches);
+  EXPECT_EQ(all[all.size() - 8].name, "tbt-avg+near");
+  EXPECT_TRUE(all[all.size() - 8].options.near_patches &&
+              !all[all.size() - 8].options.derive_parts);
   // Every name without "+undamped" damps as the design does, every one without "+majority" lets
   // every example answer: it means what it meant before.
-  EXPECT_EQ(all[all.size() - 6].name, "tbt-avg+derive+split+share+near");
-  EXPECT_TRUE(all[all.size() - 6].options.damp_unexplained);
+  EXPECT_EQ(all[all.size() - 7].name, "tbt-avg+derive+split+share+near");
+  EXPECT_TRUE(all[all.size() - 7].options.damp_unexplained);
+  EXPECT_FALSE(all[all.size() - 7].options.majority_meaning);
+  EXPECT_EQ(all[all.size() - 6].name, "tbt-avg+derive+split+share+near+undamped");
+  EXPECT_FALSE(all[all.size() - 6].options.damp_unexplained);
   EXPECT_FALSE(all[all.size() - 6].options.majority_meaning);
-  EXPECT_EQ(all[all.size() - 5].name, "tbt-avg+derive+split+share+near+undamped");
-  EXPECT_FALSE(all[all.size() - 5].options.damp_unexplained);
-  EXPECT_FALSE(all[all.size() - 5].options.majority_meaning);
-  EXPECT_EQ(all[all.size() - 4].name, "tbt-avg+derive+split+share+near+undamped+majority");
-  EXPECT_TRUE(all[all.size() - 4].options.majority_meaning);
-  EXPECT_FALSE(all[all.size() - 4].options.complete_patterns);
-  EXPECT_EQ(all[all.size() - 3].name, "tbt-avg+derive+split+share+near+undamped+majority+complete");
-  EXPECT_TRUE(all[all.size() - 3].options.complete_patterns);
+  EXPECT_EQ(all[all.size() - 5].name, "tbt-avg+derive+split+share+near+undamped+majority");
+  EXPECT_TRUE(all[all.size() - 5].options.majority_meaning);
+  EXPECT_FALSE(all[all.size() - 5].options.complete_patterns);
+  EXPECT_EQ(all[all.size() - 4].name, "tbt-avg+derive+split+share+near+undamped+majority+complete");
+  EXPECT_TRUE(all[all.size() - 4].options.complete_patterns);
+  EXPECT_FALSE(all[all.size() - 4].options.accept_inferred);
+  EXPECT_EQ(all[all.size() - 3].name,
+            "tbt-avg+derive+split+share+near+undamped+majority+complete+accept");
+  EXPECT_TRUE(all[all.size() - 3].options.accept_inferred);
   EXPECT_EQ(all[all.size() - 3].options.describe(), recommended_config().options.describe());
-  // The push prior on top of the default, last before the floor; not a default.
+  // The push prior on top of the default it was measured against, last before the floor; not a
+  // default.
   EXPECT_EQ(all[all.size() - 2].name,
             "tbt-avg+derive+split+share+near+undamped+majority+complete+push");
   EXPECT_TRUE(all[all.size() - 2].options.push_prior);
@@ -651,7 +656,7 @@ TEST(Sweep, MatrixOutputsAndBest) {
       << "only the averaging kernel takes the majority meaning";
   EXPECT_FALSE(make_config("tbt-norm", {.derive_parts = true, .undamped = true}))
       << "only the averaging kernel answers undamped";
-  EXPECT_FALSE(all[all.size() - 11].options.split_parts || all[all.size() - 11].options.share_parts)
+  EXPECT_FALSE(all[all.size() - 12].options.split_parts || all[all.size() - 12].options.share_parts)
       << "+derive alone is derived parts without the split";
   EXPECT_FALSE(make_config("tbt-avg", {.split_parts = true})) << "a split needs derived parts";
   EXPECT_FALSE(make_config("tbt-avg", {.complete = true})) << "completing needs near patches";

@@ -659,9 +659,40 @@ TEST_F(TeachingLoop, TaughtExamplesAreListedAndCanBeDisabledEnabledAndDeleted) {
 // the interpreter that the guess stood; it is then an example of its own, listed as accepted,
 // not counted as taught. One taken back by undo is not kept.
 TEST_F(TeachingLoop, AnInferredResponseLeftStandingBecomesAnExample) {
-  const int left = *robot_->sensor_index("s62.lUpArmOut");
-  const int right = *robot_->sensor_index("s72.rUpArmOut");
+  const int left = *robot_->sensor_index("s52.lShoulder");
+  const int right = *robot_->sensor_index("s53.rShoulder");
   const int l_shoulder = *robot_->motor_index("m16.lShP");
+  const int r_shoulder = *robot_->motor_index("m19.rShP");
+  // The robot at the posture at the playhead before the next press (a press while it still
+  // moves ends without a meaning): stepped on until both shoulders are there, at most 2 s.
+  const auto settled = [&] {
+    for (int i = 0; i < 20; ++i) {
+      const json posture = state()["posture"];
+      if (std::abs(joint(l_shoulder) - posture[l_shoulder].get<double>()) < 0.01 &&
+          std::abs(joint(r_shoulder) - posture[r_shoulder].get<double>()) < 0.01)
+        return true;
+      if (!client_->step(100)) return false;
+    }
+    return false;
+  };
+  // A press and its final interpretation, stepping the lock-step simulator on (at most 2 s more
+  // of sim time) while the episode has not ended: on a loaded machine it can end later in sim
+  // time than the 0.8 s stepped first.
+  const auto press_one = [&](int sensor) -> std::optional<tmsg::Interpretation_> {
+    const std::uint64_t last = last_episode_;
+    if (!client_->touch_sensor(sensor, 0.5 * robot_->sensors()[sensor].full_scale, 0.3))
+      return std::nullopt;
+    if (!client_->step(800)) return std::nullopt;
+    std::optional<tmsg::Interpretation_> f;
+    for (int more = 0; more <= 10 && !f; ++more) {
+      if (more > 0 && !client_->step(200)) return std::nullopt;
+      f = interpretations_->wait(
+          [&](const tmsg::Interpretation_& i) { return i.is_final() && i.episode_id() > last; },
+          std::chrono::seconds(more == 0 ? 5 : 1));
+    }
+    if (f) last_episode_ = f->episode_id();
+    return f;
+  };
   ASSERT_EQ(api_->post("/api/keyframes", {{"time", 0.0}}).status, 200);
   // Both patches at once (two virtual fingers), taught: both shoulders back.
   const double force = 0.5 * robot_->sensors()[left].full_scale;
@@ -687,24 +718,29 @@ TEST_F(TeachingLoop, AnInferredResponseLeftStandingBecomesAnExample) {
       std::chrono::seconds(10)));
   ASSERT_TRUE(wait_state([](const json& s) { return s["taught"] == 1; }));
   ASSERT_EQ(api_->post("/api/joints", {{"m16.lShP", 0.0}, {"m19.rShP", 0.0}}).status, 200);
-  ASSERT_TRUE(client_->step(300));
+  ASSERT_TRUE(settled());
 
   // The left alone: its share of the pair, applied; undone, so not kept.
-  auto undone = press(left);
+  auto undone = press_one(left);
   ASSERT_TRUE(undone);
+  ASSERT_EQ(undone->end_reason(), "");
   ASSERT_FALSE(undone->example_roles().empty());
   EXPECT_EQ(undone->example_roles()[0], tbt_msgs::msg::EXAMPLE_ROLE_SPLIT);
   EXPECT_LT(undone->change()[l_shoulder], -0.05);
   ASSERT_TRUE(wait_state([](const json& s) { return s["touches"] == 2 && s["can_undo"] == true; }));
   ASSERT_EQ(api_->post("/api/undo").status, 200);
-  ASSERT_TRUE(client_->step(300));
+  ASSERT_TRUE(settled());
   // Again, left standing; the next touch (the right alone) tells the interpreter.
-  auto kept = press(left);
+  auto kept = press_one(left);
   ASSERT_TRUE(kept);
+  ASSERT_EQ(kept->end_reason(), "");
   ASSERT_FALSE(kept->example_roles().empty());
   EXPECT_EQ(kept->example_roles()[0], tbt_msgs::msg::EXAMPLE_ROLE_SPLIT);
   ASSERT_TRUE(wait_state([](const json& s) { return s["touches"] == 3; }));
-  ASSERT_TRUE(press(right));
+  ASSERT_TRUE(settled());
+  auto other = press_one(right);
+  ASSERT_TRUE(other);
+  ASSERT_EQ(other->end_reason(), "");
   auto example = examples_->wait(
       [&](const tmsg::TeachingExample_& e) { return e.episode_id() == kept->episode_id(); },
       std::chrono::seconds(10));
@@ -724,8 +760,18 @@ TEST_F(TeachingLoop, AnInferredResponseLeftStandingBecomesAnExample) {
   }
   EXPECT_EQ(api_->get("/api/counters").body["taught"], 1) << "accepted is not taught";
   // The left alone now answers as taught.
-  auto again = press(left);
+  ASSERT_TRUE(wait_state([](const json& s) { return s["touches"] == 4; })) << state().dump();
+  ASSERT_TRUE(settled());
+  auto again = press_one(left);
   ASSERT_TRUE(again);
+  ASSERT_EQ(again->end_reason(), "");
   ASSERT_FALSE(again->example_roles().empty());
-  EXPECT_EQ(again->example_roles()[0], tbt_msgs::msg::EXAMPLE_ROLE_TAUGHT);
+  std::string seen;
+  for (std::size_t k = 0; k < again->example_ids().size(); ++k)
+    seen += " " + std::to_string(again->example_ids()[k]) + ":" +
+            std::to_string(again->example_roles()[k]);
+  for (std::size_t s = 0; s < again->touch().size(); ++s)
+    if (again->touch()[s] > 0.0f) seen += " " + robot_->sensors()[s].name;
+  EXPECT_EQ(again->example_roles()[0], tbt_msgs::msg::EXAMPLE_ROLE_TAUGHT)
+      << seen << " " << api_->get("/api/examples").text;
 }

@@ -101,7 +101,8 @@ TEST(Interpreter, DefaultOptionsAreTheRecommendedConfiguration) {
   EXPECT_EQ(o.describe(),
             "kernel=tbt-avg residual=0 gamma=-1 symmetry=0 max_change=0 clamp=1 balance=0 "
             "context_floor=0.1 cog_velocity=0 decompose=0 derive_parts=1 split_parts=1 "
-            "share_parts=1 near_patches=1 complete_patterns=1 undamped=1 majority=1");
+            "share_parts=1 near_patches=1 complete_patterns=1 undamped=1 majority=1 "
+            "accept_inferred=1");
   EXPECT_FALSE(o.decompose);
   EXPECT_FALSE(o.pattern_scales);
   EXPECT_TRUE(o.derive_parts);
@@ -112,6 +113,7 @@ TEST(Interpreter, DefaultOptionsAreTheRecommendedConfiguration) {
   EXPECT_TRUE(o.complete_patterns);
   EXPECT_FALSE(o.damp_unexplained);
   EXPECT_TRUE(o.majority_meaning);
+  EXPECT_TRUE(o.accept_inferred);
 }
 
 // A touch made of a taught pattern and an untaught sensor teaches the untaught sensor alone: what

@@ -17,7 +17,7 @@ constexpr const char* kUsage =
     "         [--gamma G] [--symmetry] [--max-change RAD] [--no-clamp] [--balance]\n"
     "         [--context-floor RAD] [--threshold X] [--no-derive-parts] [--no-split-parts]\n"
     "         [--no-share-parts] [--no-near-patches] [--no-complete-patterns]\n"
-    "         [--damp-unexplained] [--push-prior]\n"
+    "         [--damp-unexplained] [--push-prior] [--no-accept-inferred]\n"
     "         [--no-majority-meaning] [--pattern-scales] [--decompose] [--cog-velocity]\n"
     "         [--cog-floor M/S]\n"
     "         [--release-threshold X] [--hold S] [--intensity peak|integral] [--live-rate HZ]\n"
@@ -43,6 +43,8 @@ constexpr const char* kUsage =
     "                   (default: as the one that makes the touch a taught combination, if any)\n"
     "  --push-prior     a press nothing taught answers moves the joint the push turns, the way\n"
     "                   it turns it, by the taught examples' typical size (default: nothing)\n"
+    "  --no-accept-inferred a teach request without a shown change (the editor's word that an\n"
+    "                   inferred response stood) is ignored (default: taught as it answered)\n"
     "  --damp-unexplained tbt-avg: the taught patterns of a touch are shrunk by the pressure no\n"
     "                   taught pattern explains, as the papers' kernel does (default: they answer\n"
     "                   whole)\n"
@@ -107,6 +109,7 @@ tbt::Result<tbt::interpreter::ServiceOptions> service_options(const tbt::cli::Ar
   if (args.flag("no-complete-patterns")) in.complete_patterns = false;
   if (args.flag("damp-unexplained")) in.damp_unexplained = true;
   if (args.flag("push-prior")) in.push_prior = true;
+  if (args.flag("no-accept-inferred")) in.accept_inferred = false;
   if (args.flag("no-majority-meaning")) in.majority_meaning = false;
   if (args.flag("pattern-scales")) in.pattern_scales = true;
   if (args.flag("decompose")) in.decompose = true;
@@ -137,7 +140,7 @@ int main(int argc, char** argv) {
                      "max-episode", "settle", "intensity", "live-rate", "export", "import"},
                     {"residual", "no-residual", "symmetry", "no-clamp", "balance", "verbose",
                      "no-derive-parts", "no-split-parts", "no-share-parts", "no-near-patches",
-                     "no-complete-patterns", "damp-unexplained", "push-prior",
+                     "no-complete-patterns", "damp-unexplained", "push-prior", "no-accept-inferred",
                      "no-majority-meaning", "pattern-scales", "decompose", "cog-velocity"});
   if (!args) return program.usage_error(args.error().message);
   if (args->flag("help")) return program.help();

@@ -866,17 +866,15 @@ class Service::Impl {
                     "accept_not_inferred");
     }
     // The request may carry the touch and context the editor captured; else the episode's own.
-    std::vector<float> touch =
-        r.touch().empty() || accepted ? ep->second.touch : r.touch();
+    std::vector<float> touch = r.touch().empty() || accepted ? ep->second.touch : r.touch();
     std::vector<double> context =
         r.context_values().empty() || accepted ? ep->second.context : r.context_values();
     const std::vector<double>& shown = accepted ? ep->second.change : r.shown_change();
     if (touch.size() != robot_.sensor_count() || context.size() != interpreter_->context_size() ||
         shown.size() != robot_.motor_count()) {
       return reject(what + ": " + std::to_string(touch.size()) + " touch, " +
-                    std::to_string(context.size()) + " context, " +
-                    std::to_string(shown.size()) + " change values (expected " +
-                    std::to_string(robot_.sensor_count()) + ", " +
+                    std::to_string(context.size()) + " context, " + std::to_string(shown.size()) +
+                    " change values (expected " + std::to_string(robot_.sensor_count()) + ", " +
                     std::to_string(interpreter_->context_size()) + ", " +
                     std::to_string(robot_.motor_count()) + ")");
     }

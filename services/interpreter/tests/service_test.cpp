@@ -704,8 +704,9 @@ TEST_F(ServiceTest, ATouchWhileTheEstimateSaysFallingEndsWithoutAMeaning) {
   EXPECT_TRUE(standing->end_reason().empty()) << standing->end_reason();
   EXPECT_TRUE(cog.wait_for(
       [](const tmsg::CogState_& c) { return c.state() == tbt_msgs::msg::COG_BALANCED; }));
-  const auto free_fall = [](sensor_msgs::msg::dds_::JointState_&,
-                            sensor_msgs::msg::dds_::Imu_& m) { m.linear_acceleration().z(0.0); };
+  const auto free_fall = [](sensor_msgs::msg::dds_::JointState_&, sensor_msgs::msg::dds_::Imu_& m) {
+    m.linear_acceleration().z(0.0);
+  };
   // Falling during the touch.
   bus->robot->frames(15, sensor);
   bus->robot->forge = free_fall;
