@@ -111,7 +111,11 @@ export function showExamples(container, count, examples, onEdit) {
       row.appendChild(d);
       return d;
     };
-    line('ex-head', `#${e.id} · ${when(e.time)}`);
+    const head = line('ex-head', `#${e.id} · ${when(e.time)}${e.accepted ? ' · accepted' : ''}`);
+    if (e.accepted) {
+      // Not shown with the pedal: an inferred response the teacher let stand, kept as answered.
+      head.title = 'The robot inferred this response and you let it stand: kept as it answered';
+    }
     const touch = e.touch.slice(0, 3).map((t) => `${t.name} ${t.intensity.toFixed(2)}`).join(', ');
     line('ex-line ex-touch', `touch: ${touch || '(nothing read)'}${e.touch.length > 3 ? ', …' : ''}`);
     const posture = e.posture.slice(0, 3).map((p) => `${p.joint} ${p.deg.toFixed(0)}°`).join(', ');
