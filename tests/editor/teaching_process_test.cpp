@@ -652,12 +652,11 @@ TEST_F(TeachingLoop, TaughtExamplesAreListedAndCanBeDisabledEnabledAndDeleted) {
   EXPECT_FALSE(std::getline(in, line)) << "the deleted example is not exported: " << line;
 }
 
-}  // namespace
-
 // An inferred response the teacher lets stand is kept: a pair of patches taught together, one of
 // them pressed alone answers by its share of the pair (a split guess), and the next touch tells
 // the interpreter that the guess stood; it is then an example of its own, listed as accepted,
-// not counted as taught. One taken back by undo is not kept.
+// not counted as taught. One taken back by undo is not kept. (The shoulders' tops: a lone push
+// on the side of an upper arm rocks the robot, and the soles then join the touch.)
 TEST_F(TeachingLoop, AnInferredResponseLeftStandingBecomesAnExample) {
   const int left = *robot_->sensor_index("s52.lShoulder");
   const int right = *robot_->sensor_index("s53.rShoulder");
@@ -675,13 +674,16 @@ TEST_F(TeachingLoop, AnInferredResponseLeftStandingBecomesAnExample) {
     }
     return false;
   };
-  // A press and its final interpretation, stepping the lock-step simulator on (at most 2 s more
-  // of sim time) while the episode has not ended: on a loaded machine it can end later in sim
-  // time than the 0.8 s stepped first.
-  const auto press_one = [&](int sensor) -> std::optional<tmsg::Interpretation_> {
+  // The sensors pressed together and the final interpretation with a meaning, stepping the
+  // lock-step simulator on (at most 2 s more of sim time) while the episode has not ended: on a
+  // loaded machine it can end later in sim time than the 0.8 s stepped first.
+  const auto press_together =
+      [&](std::vector<int> sensors) -> std::optional<tmsg::Interpretation_> {
     const std::uint64_t last = last_episode_;
-    if (!client_->touch_sensor(sensor, 0.5 * robot_->sensors()[sensor].full_scale, 0.3))
-      return std::nullopt;
+    for (int s : sensors) {
+      if (!client_->touch_sensor(s, 0.5 * robot_->sensors()[s].full_scale, 0.3))
+        return std::nullopt;
+    }
     if (!client_->step(800)) return std::nullopt;
     std::optional<tmsg::Interpretation_> f;
     for (int more = 0; more <= 10 && !f; ++more) {
@@ -691,23 +693,29 @@ TEST_F(TeachingLoop, AnInferredResponseLeftStandingBecomesAnExample) {
           std::chrono::seconds(more == 0 ? 5 : 1));
     }
     if (f) last_episode_ = f->episode_id();
+    if (f && !f->end_reason().empty()) {
+      ADD_FAILURE() << "the press ended without a meaning: " << f->end_reason();
+      return std::nullopt;
+    }
     return f;
   };
+  // The role of the heaviest example answering (-1: none answered).
+  const auto first_role = [](const tmsg::Interpretation_& i) {
+    return i.example_roles().empty() ? -1 : static_cast<int>(i.example_roles()[0]);
+  };
+  const int split = tbt_msgs::msg::EXAMPLE_ROLE_SPLIT;
+  const int taught = tbt_msgs::msg::EXAMPLE_ROLE_TAUGHT;
+  const auto touches = [&](int n) {
+    return wait_state([n](const json& s) { return s["touches"] == n; });
+  };
   ASSERT_EQ(api_->post("/api/keyframes", {{"time", 0.0}}).status, 200);
-  // Both patches at once (two virtual fingers), taught: both shoulders back.
-  const double force = 0.5 * robot_->sensors()[left].full_scale;
-  ASSERT_TRUE(client_->touch_sensor(left, force, 0.3));
-  ASSERT_TRUE(client_->touch_sensor(right, force, 0.3));
-  ASSERT_TRUE(client_->step(800));
-  auto pair = interpretations_->wait(
-      [&](const tmsg::Interpretation_& i) { return i.is_final() && i.episode_id() > 0; },
-      std::chrono::seconds(10));
+
+  // Both at once (two virtual fingers), taught: both shoulders back.
+  auto pair = press_together({left, right});
   ASSERT_TRUE(pair);
-  last_episode_ = pair->episode_id();
   ASSERT_GT(pair->touch()[left], 0.0f);
   ASSERT_GT(pair->touch()[right], 0.0f);
-  ASSERT_EQ(pair->end_reason(), "");
-  ASSERT_TRUE(wait_state([](const json& s) { return s["touches"] == 1; }));
+  ASSERT_TRUE(touches(1));
   ASSERT_TRUE(pedal(true));
   ASSERT_TRUE(wait_state([](const json& s) { return s["mode"] == "teach"; }));
   ASSERT_EQ(api_->post("/api/joints", {{"m16.lShP", -0.2}, {"m19.rShP", -0.2}}).status, 200);
@@ -721,26 +729,20 @@ TEST_F(TeachingLoop, AnInferredResponseLeftStandingBecomesAnExample) {
   ASSERT_TRUE(settled());
 
   // The left alone: its share of the pair, applied; undone, so not kept.
-  auto undone = press_one(left);
+  auto undone = press_together({left});
   ASSERT_TRUE(undone);
-  ASSERT_EQ(undone->end_reason(), "");
-  ASSERT_FALSE(undone->example_roles().empty());
-  EXPECT_EQ(undone->example_roles()[0], tbt_msgs::msg::EXAMPLE_ROLE_SPLIT);
+  EXPECT_EQ(first_role(*undone), split);
   EXPECT_LT(undone->change()[l_shoulder], -0.05);
-  ASSERT_TRUE(wait_state([](const json& s) { return s["touches"] == 2 && s["can_undo"] == true; }));
+  ASSERT_TRUE(touches(2));
   ASSERT_EQ(api_->post("/api/undo").status, 200);
   ASSERT_TRUE(settled());
   // Again, left standing; the next touch (the right alone) tells the interpreter.
-  auto kept = press_one(left);
+  auto kept = press_together({left});
   ASSERT_TRUE(kept);
-  ASSERT_EQ(kept->end_reason(), "");
-  ASSERT_FALSE(kept->example_roles().empty());
-  EXPECT_EQ(kept->example_roles()[0], tbt_msgs::msg::EXAMPLE_ROLE_SPLIT);
-  ASSERT_TRUE(wait_state([](const json& s) { return s["touches"] == 3; }));
+  EXPECT_EQ(first_role(*kept), split);
+  ASSERT_TRUE(touches(3));
   ASSERT_TRUE(settled());
-  auto other = press_one(right);
-  ASSERT_TRUE(other);
-  ASSERT_EQ(other->end_reason(), "");
+  ASSERT_TRUE(press_together({right}));
   auto example = examples_->wait(
       [&](const tmsg::TeachingExample_& e) { return e.episode_id() == kept->episode_id(); },
       std::chrono::seconds(10));
@@ -760,18 +762,11 @@ TEST_F(TeachingLoop, AnInferredResponseLeftStandingBecomesAnExample) {
   }
   EXPECT_EQ(api_->get("/api/counters").body["taught"], 1) << "accepted is not taught";
   // The left alone now answers as taught.
-  ASSERT_TRUE(wait_state([](const json& s) { return s["touches"] == 4; })) << state().dump();
+  ASSERT_TRUE(touches(4));
   ASSERT_TRUE(settled());
-  auto again = press_one(left);
+  auto again = press_together({left});
   ASSERT_TRUE(again);
-  ASSERT_EQ(again->end_reason(), "");
-  ASSERT_FALSE(again->example_roles().empty());
-  std::string seen;
-  for (std::size_t k = 0; k < again->example_ids().size(); ++k)
-    seen += " " + std::to_string(again->example_ids()[k]) + ":" +
-            std::to_string(again->example_roles()[k]);
-  for (std::size_t s = 0; s < again->touch().size(); ++s)
-    if (again->touch()[s] > 0.0f) seen += " " + robot_->sensors()[s].name;
-  EXPECT_EQ(again->example_roles()[0], tbt_msgs::msg::EXAMPLE_ROLE_TAUGHT)
-      << seen << " " << api_->get("/api/examples").text;
+  EXPECT_EQ(first_role(*again), taught) << api_->get("/api/examples").text;
 }
+
+}  // namespace
