@@ -6,7 +6,10 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
+#include <optional>
+#include <vector>
 
 #include "tbt/dds/time.hpp"
 #include "tbt/robot/description.hpp"
@@ -110,6 +113,20 @@ class TeachingLoop : public ::testing::Test {
         [&](const tmsg::Interpretation_& i) { return i.is_final() && i.episode_id() > last; },
         std::chrono::seconds(10));
     if (f) last_episode_ = f->episode_id();
+    return f;
+  }
+  // The final interpretation `is_it` picks, stepping the lock-step simulator on (bounded: 2 s
+  // more of sim time) while the episode has not ended yet: on a busy machine (tests in parallel)
+  // it was seen to end later in sim time than the 0.8 s a press steps first.
+  std::optional<tmsg::Interpretation_> final_stepping(
+      const std::function<bool(const tmsg::Interpretation_&)>& is_it) {
+    std::optional<tmsg::Interpretation_> f;
+    for (int more = 0; more <= 10 && !f; ++more) {
+      if (more > 0 && !client_->step(200)) return std::nullopt;
+      f = interpretations_->wait(
+          [&](const tmsg::Interpretation_& i) { return i.is_final() && is_it(i); },
+          std::chrono::seconds(more == 0 ? 5 : 1));
+    }
     return f;
   }
   bool pedal(bool pressed) {
@@ -515,18 +532,9 @@ TEST_F(TeachingLoop, TaughtExamplesAreListedAndCanBeDisabledEnabledAndDeleted) {
     if (!client_->touch_sensor(sensor, 0.5 * robot_->sensors()[sensor].full_scale, 0.3))
       return std::nullopt;
     if (!client_->step(800)) return std::nullopt;
-    // The final interpretation, stepping the lock-step simulator on (bounded: 2 s more of sim
-    // time) while the episode has not ended yet: on a busy machine (tests in parallel) it was
-    // seen to end later in sim time than 0.8 s.
-    std::optional<tmsg::Interpretation_> f;
-    for (int more = 0; more <= 10 && !f; ++more) {
-      if (more > 0 && !client_->step(200)) return std::nullopt;
-      f = interpretations_->wait(
-          [&](const tmsg::Interpretation_& i) {
-            return i.is_final() && tbt::dds::to_seconds(i.header().stamp()) > since;
-          },
-          std::chrono::seconds(more == 0 ? 5 : 1));
-    }
+    const auto f = final_stepping([&](const tmsg::Interpretation_& i) {
+      return tbt::dds::to_seconds(i.header().stamp()) > since;
+    });
     if (!f || !wait_state([&](const json& s) { return s["touches"] == touches + 1; })) return f;
     if (state()["can_undo"] == true && std::abs(f->change()[neck]) > 1e-9) {
       EXPECT_EQ(api_->post("/api/undo").status, 200);
@@ -674,9 +682,7 @@ TEST_F(TeachingLoop, AnInferredResponseLeftStandingBecomesAnExample) {
     }
     return false;
   };
-  // The sensors pressed together and the final interpretation with a meaning, stepping the
-  // lock-step simulator on (at most 2 s more of sim time) while the episode has not ended: on a
-  // loaded machine it can end later in sim time than the 0.8 s stepped first.
+  // The sensors pressed together and the final interpretation, if it has a meaning.
   const auto press_together =
       [&](std::vector<int> sensors) -> std::optional<tmsg::Interpretation_> {
     const std::uint64_t last = last_episode_;
@@ -685,13 +691,8 @@ TEST_F(TeachingLoop, AnInferredResponseLeftStandingBecomesAnExample) {
         return std::nullopt;
     }
     if (!client_->step(800)) return std::nullopt;
-    std::optional<tmsg::Interpretation_> f;
-    for (int more = 0; more <= 10 && !f; ++more) {
-      if (more > 0 && !client_->step(200)) return std::nullopt;
-      f = interpretations_->wait(
-          [&](const tmsg::Interpretation_& i) { return i.is_final() && i.episode_id() > last; },
-          std::chrono::seconds(more == 0 ? 5 : 1));
-    }
+    const auto f =
+        final_stepping([&](const tmsg::Interpretation_& i) { return i.episode_id() > last; });
     if (f) last_episode_ = f->episode_id();
     if (f && !f->end_reason().empty()) {
       ADD_FAILURE() << "the press ended without a meaning: " << f->end_reason();
