@@ -177,7 +177,13 @@ Result<void> Session::set_motion(motion::Motion m) {
   playhead_ = 0.0;
   mode_ = Mode::kPause;
   applied_ = false;
+  offer_.reset();  // a response in the motion replaced is nobody's to accept
+  preview_.reset();
   edited();
+  // Paused at 0, the robot goes to the posture there at the soft speed, as after a seek: a
+  // motion loaded (or recovered at start) otherwise showed one posture while the robot stood in
+  // another, and the first touch then moved it to the loaded posture plus the change at once.
+  if (!motion_.keyframes().empty()) send_soon(options_.soft_speed);
   return {};
 }
 

@@ -649,6 +649,28 @@ TEST(Session, AMotionOfSomeJointsMapsChangesByName) {
   EXPECT_FALSE(s.set_joints({{"m00.neckY", 0.0}}));  // not in this motion
 }
 
+// A motion loaded while paused (the editor's start with a recovered autosave, a file opened on
+// the page) is sent to the robot at the soft speed, as a seek is: the robot stands in the posture
+// the page shows, and a touch's context is that posture.
+TEST(Session, AMotionLoadedIsSentToTheRobot) {
+  Fixture f;
+  (void)f.s.tick(0.0);
+  EXPECT_FALSE(f.s.tick(0.02)) << "nothing due";
+  motion::Motion m("bent", {"m07.lKnee", "m16.lShP"});
+  ASSERT_TRUE(m.insert_keyframe({0.0, {0.6, -0.3}, {}}));
+  ASSERT_TRUE(f.s.set_motion(m));
+  auto c = f.s.tick(0.04);
+  ASSERT_TRUE(c) << "the loaded posture is not sent";
+  ASSERT_EQ(c->position.size(), 2u);
+  EXPECT_DOUBLE_EQ(c->position[0], 0.6);
+  EXPECT_DOUBLE_EQ(c->position[1], -0.3);
+  ASSERT_EQ(c->max_velocity.size(), 2u);
+  EXPECT_DOUBLE_EQ(c->max_velocity[0], Options{}.soft_speed) << "at the soft speed, not a jump";
+  EXPECT_FALSE(f.s.tick(0.06)) << "once";
+  ASSERT_TRUE(f.s.set_motion(motion::Motion("empty", {"m07.lKnee"})));
+  EXPECT_FALSE(f.s.tick(0.08)) << "a motion without keyframes has no posture to send";
+}
+
 TEST(Session, MirroringSwapsTheRobotsLeftAndRight) {
   Fixture f;
   ASSERT_TRUE(f.s.seek(2.0));
