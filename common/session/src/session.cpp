@@ -115,13 +115,20 @@ std::vector<double> Session::posture() const {
 }
 
 bool Session::all_measured() const {
-  return std::ranges::all_of(measured_known_, [](bool k) { return k; });
+  return measured_count_ == measured_known_.size();
 }
 
 void Session::measure(std::size_t motor, double position) {
   if (motor >= measured_.size() || !std::isfinite(position)) return;
   measured_[motor] = position;
+  if (measured_known_[motor]) return;
   measured_known_[motor] = true;
+  // The robot's whole posture is known for the first time (the editor started before the robot,
+  // or its first commands went out before the robot listened): the posture at the playhead goes
+  // to it at the soft speed, so the robot stands as the page shows.
+  if (++measured_count_ == measured_known_.size() && mode_ == Mode::kPause &&
+      !motion_.keyframes().empty())
+    send_soon(options_.soft_speed);
 }
 
 std::optional<std::vector<double>> Session::measured_columns() const {

@@ -671,6 +671,25 @@ TEST(Session, AMotionLoadedIsSentToTheRobot) {
   EXPECT_FALSE(f.s.tick(0.08)) << "a motion without keyframes has no posture to send";
 }
 
+// The editor starts before the robot (or its first command went out before the robot listened):
+// once the robot's whole posture is known, the posture at the playhead goes to it, once.
+TEST(Session, ARobotFirstMeasuredIsSentThePostureAtThePlayhead) {
+  Session s(robot(), Options{});
+  std::vector<double> bent(robot().motor_count(), 0.0);
+  bent[motor("m07.lKnee")] = 0.6;
+  ASSERT_TRUE(s.insert_keyframe(0.0, bent));
+  (void)s.tick(0.0);  // the edit's own command, sent before the robot listened
+  for (std::size_t k = 0; k + 1 < robot().motor_count(); ++k) s.measure(k, 0.0);
+  EXPECT_FALSE(s.tick(0.02)) << "not before the whole posture is known";
+  s.measure(robot().motor_count() - 1, 0.0);
+  auto c = s.tick(0.04);
+  ASSERT_TRUE(c) << "the posture at the playhead is not sent to the robot first measured";
+  EXPECT_DOUBLE_EQ(c->position[motor("m07.lKnee")], 0.6);
+  EXPECT_DOUBLE_EQ(c->max_velocity[motor("m07.lKnee")], Options{}.soft_speed);
+  for (std::size_t k = 0; k < robot().motor_count(); ++k) s.measure(k, 0.01);
+  EXPECT_FALSE(s.tick(0.06)) << "once";
+}
+
 TEST(Session, MirroringSwapsTheRobotsLeftAndRight) {
   Fixture f;
   ASSERT_TRUE(f.s.seek(2.0));

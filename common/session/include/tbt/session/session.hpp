@@ -316,6 +316,7 @@ class Session {
 
   std::vector<double> measured_;
   std::vector<bool> measured_known_;
+  std::size_t measured_count_ = 0;  // of measured_known_ true
   Outbox outbox_;
 };
 
