@@ -110,8 +110,8 @@ void Editor::flush_locked() {
     r.header().stamp(dds::stamp_now());
     r.episode_id(a.episode);
     r.user(options_.user);
-    r.motion(session_.motion().name());
-    r.keyframe(-1);
+    r.motion(a.motion);
+    r.keyframe(a.keyframe);
     teach_writer_->write(r);
   }
   if (out.mode_changed) publish_state_locked();
@@ -798,22 +798,26 @@ std::string Editor::user_locked() const {
   return options_.user.empty() ? interpreter_user_ : options_.user;
 }
 
-// An example as the page lists it: the touch as read, the posture it was taught at (its largest
-// joint angles, the trunk's tilt, the keyframe), the shown change as its largest joint changes.
-// An example whose shown change is what the robot answered before it (within a microradian): an
-// accepted response (the interpreter's accept_inferred), or a teaching that showed exactly that.
 namespace {
+// An example whose shown change is what the robot answered before it (within a microradian) and
+// moves something: an accepted response (the interpreter's accept_inferred), or a teaching that
+// showed exactly that. (A pedal released on an untaught touch without moving a joint shows
+// nothing where nothing was answered: not an accepted response.)
 bool accepted(const tmsg::TeachingExample_& e) {
   const auto& shown = e.shown_change();
   const auto& before = e.prediction_before();
-  if (shown.empty() || shown.size() != before.size()) return false;
+  if (shown.size() != before.size()) return false;
+  bool moves = false;
   for (std::size_t k = 0; k < shown.size(); ++k) {
     if (!(std::abs(shown[k] - before[k]) <= 1e-6)) return false;
+    moves = moves || std::abs(shown[k]) > 1e-6;
   }
-  return true;
+  return moves;
 }
 }  // namespace
 
+// An example as the page lists it: the touch as read, the posture it was taught at (its largest
+// joint angles, the trunk's tilt, the keyframe), the shown change as its largest joint changes.
 json Editor::example_json(const tmsg::TeachingExample_& e) const {
   constexpr double kDeg = 180.0 / M_PI;
   constexpr std::size_t kLargest = 4;

@@ -749,6 +749,7 @@ TEST_F(TeachingLoop, AnInferredResponseLeftStandingBecomesAnExample) {
       std::chrono::seconds(10));
   ASSERT_TRUE(example) << "the guess that stood was not kept";
   EXPECT_EQ(example->shown_change(), kept->change()) << "kept as it answered";
+  EXPECT_EQ(example->keyframe(), 0) << "in the keyframe it was applied in";
   EXPECT_FALSE(examples_->wait(
       [&](const tmsg::TeachingExample_& e) { return e.episode_id() == undone->episode_id(); },
       std::chrono::milliseconds(0)))

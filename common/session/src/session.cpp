@@ -545,8 +545,12 @@ void Session::apply(const Interpretation& i, double now) {
 }
 
 void Session::settle_offer() {
-  if (offer_ && offer_->revision == revision_ && mode_ == Mode::kPause)
-    outbox_.accepted.push_back({offer_->episode});
+  if (offer_ && offer_->revision == revision_ && mode_ == Mode::kPause) {
+    // Before a seek or play moves the playhead: the keyframe is the one the response went into.
+    auto k = motion_.find_keyframe(playhead_);
+    outbox_.accepted.push_back(
+        {offer_->episode, motion_.name(), k ? static_cast<std::int32_t>(*k) : -1});
+  }
   offer_.reset();
 }
 

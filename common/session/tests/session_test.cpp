@@ -152,7 +152,11 @@ TEST(Session, AnInferredResponseLeftStandingIsAcceptedWhenTheTeacherMovesOn) {
   Interpretation next = final_touch(2, "m16.lShP", 0.1);
   next.final = false;  // the next touch's first live sample: the teacher moved on
   f.s.on_interpretation(next, 2.0);
-  EXPECT_EQ(accepted(), Ids{1});
+  const Outbox told = f.s.take_outbox();
+  ASSERT_EQ(told.accepted.size(), 1u);
+  EXPECT_EQ(told.accepted[0].episode, 1u);
+  EXPECT_EQ(told.accepted[0].keyframe, 0) << "the keyframe it went into";
+  EXPECT_EQ(told.accepted[0].motion, f.s.motion().name());
   next.final = true;  // not inferred: nothing to tell
   f.s.on_interpretation(next, 2.3);
   ASSERT_TRUE(f.s.seek(0.5));

@@ -92,6 +92,8 @@ struct Taught {
 // at the paused playhead and nothing undid or edited it before the next touch, seek or play.
 struct Accepted {
   std::uint64_t episode = 0;
+  std::string motion;
+  std::int32_t keyframe = -1;  // the keyframe the response was applied in, -1 none
 };
 
 // What happened since the last take_outbox(), for the caller to publish.
