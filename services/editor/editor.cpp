@@ -93,27 +93,22 @@ void Editor::flush_locked() {
     events_.publish("motion", to_text({{"revision", session_.revision()},
                                        {"keyframes", session_.motion().keyframes().size()}}));
   }
-  for (const session::TeachRequest& t : out.teach) {
+  const auto request = [&](std::uint64_t episode, const std::vector<double>& shown,
+                           const std::string& motion, std::int32_t keyframe) {
     tmsg::TeachRequest_ r;
     r.header().stamp(dds::stamp_now());
-    r.episode_id(t.episode);
-    r.shown_change(t.shown_change);
+    r.episode_id(episode);
+    r.shown_change(shown);
     r.user(options_.user);
-    r.motion(t.motion);
-    r.keyframe(t.keyframe);
+    r.motion(motion);
+    r.keyframe(keyframe);
     teach_writer_->write(r);
-  }
+  };
+  for (const session::TeachRequest& t : out.teach)
+    request(t.episode, t.shown_change, t.motion, t.keyframe);
   // An inferred response the teacher let stand: a teach request without a shown change, which
   // the interpreter teaches as it answered (if its accept_inferred is on).
-  for (const session::Accepted& a : out.accepted) {
-    tmsg::TeachRequest_ r;
-    r.header().stamp(dds::stamp_now());
-    r.episode_id(a.episode);
-    r.user(options_.user);
-    r.motion(a.motion);
-    r.keyframe(a.keyframe);
-    teach_writer_->write(r);
-  }
+  for (const session::Accepted& a : out.accepted) request(a.episode, {}, a.motion, a.keyframe);
   if (out.mode_changed) publish_state_locked();
   for (const session::TeachFailure& f : out.failed)
     events_.publish("teach_failed", to_text({{"episode", f.episode}, {"reason", f.reason}}));
