@@ -263,9 +263,10 @@ Result<std::vector<double>> FastStudio::seek(double time) {
     if (auto ok = session_.seek(end); !ok) return std::unexpected(ok.error());
     if (auto ok = session_.insert_keyframe(time, session_.posture()); !ok)
       return std::unexpected(ok.error());
+    if (auto ok = keyframes_changed(); !ok) return std::unexpected(ok.error());
   }
   if (auto ok = session_.seek(time); !ok) return std::unexpected(ok.error());
-  if (auto ok = keyframes_changed(); !ok) return std::unexpected(ok.error());
+  if (auto out = take_outbox(); !out) return std::unexpected(out.error());  // what the seek settled
   return session_.posture();
 }
 
@@ -345,7 +346,7 @@ Result<Studio::Response> FastStudio::touch(std::span<const Press> presses) {
     live.change.assign(robot_.motor_count(), 0.0);
     live.touch = last_touch_;
     session_.on_interpretation(live, clock_);
-    if (auto ok = keyframes_changed(); !ok) return std::unexpected(ok.error());
+    if (auto out = take_outbox(); !out) return std::unexpected(out.error());
   }
   interp::Prediction prediction;
   if (protocol_ != nullptr) {
@@ -407,7 +408,7 @@ Result<std::vector<double>> FastStudio::teach(std::span<const double> shown) {
     if (!taught) return std::unexpected(taught.error());
   }
   (void)session_.on_example(request.episode, id, clock_);
-  if (auto ok = keyframes_changed(); !ok) return std::unexpected(ok.error());
+  if (auto out = take_outbox(); !out) return std::unexpected(out.error());
   last_seen_ = false;
   return session_.posture();
 }
