@@ -173,6 +173,7 @@ void install_api(httplib::Server& server, Editor& editor, const ApiOptions& opti
     if (!b) return refuse(res, b.error());
     answer(res, *e, e->load(b->name));
   });
+  server.Post("/api/new", [e](const Req&, Res& res) { answer(res, *e, e->new_motion()); });
   server.Post("/api/export", [e](const Req& req, Res& res) {
     auto b = parse_export_request(req.body);
     if (!b) return refuse(res, b.error());

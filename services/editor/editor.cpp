@@ -445,6 +445,14 @@ Result<void> Editor::load(const std::string& name) {
   return r;
 }
 
+Result<void> Editor::new_motion() {
+  std::lock_guard<std::mutex> l(mutex_);
+  auto r = session_.new_motion();
+  flush_locked();
+  if (r) saved_revision_ = session_.revision();
+  return r;
+}
+
 Result<std::string> Editor::export_csv(const std::string& name, double rate_hz,
                                        motion::Interpolation interpolation) {
   auto path = motion_path(name, ".csv");

@@ -73,6 +73,8 @@ class Editor {
   Result<void> set_motion(motion::Motion motion);
   Result<std::string> save(const std::string& name);
   Result<void> load(const std::string& name);
+  // Session::new_motion; nothing to save yet, so it counts as saved.
+  Result<void> new_motion();
   Result<std::string> export_csv(const std::string& name, double rate_hz,
                                  motion::Interpolation interpolation);
   json list_motions();

@@ -465,6 +465,17 @@ TEST_F(EditorProcess, SaveLoadExportAndAutosaveRecovery) {
   EXPECT_EQ(broken.status, 422);
   EXPECT_NE(broken.text.find("time"), std::string::npos) << "names the field: " << broken.text;
   EXPECT_EQ(keyframes(), turn);
+  // New: one keyframe at 0, standing straight, nothing to save or undo yet.
+  auto fresh = api_->post("/api/new", json::object());
+  ASSERT_EQ(fresh.status, 200) << fresh.text;
+  EXPECT_EQ(fresh.body["motion"], "untitled");
+  EXPECT_EQ(fresh.body["saved"], true);
+  EXPECT_EQ(fresh.body["can_undo"], false);
+  const auto started = keyframes();
+  ASSERT_EQ(started.size(), 1u) << json(started);
+  EXPECT_EQ(started[0]["time"], 0.0);
+  EXPECT_EQ(started[0]["position"], json(std::vector<double>(started[0]["position"].size(), 0.0)));
+  EXPECT_EQ(started[0]["position"].size(), 22u) << "every joint of the robot";
   // Autosave: the edit is on disk without saving; a restarted editor recovers it.
   ASSERT_EQ(api_->post("/api/joints", {{"m00.neckY", 0.25}}).status, 200);
   const auto edited = keyframes();

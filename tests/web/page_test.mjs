@@ -393,13 +393,29 @@ async function run() {
   await page.click('#save');
   await onPage('the saved motion in the list', () => [...document.querySelectorAll('#motion-list option')].some((o) => o.value === 'web_test'));
   check((await api('GET', '/api/motions')).motions.includes('web_test'), 'Save wrote the motion');
-  await api('PUT', '/api/motion', { format: 'tbt-motion', version: 1, name: 'blank', joints: names, keyframes: [] });
-  await onPage('the blank motion shown', () => document.querySelectorAll('[data-testid^="keyframe-"]').length === 0);
+  // New, with nothing unsaved: no question, one keyframe standing straight.
+  const dialogs = [];
+  const answer = (accept) => page.once('dialog', (d) => { dialogs.push(d.message()); return accept ? d.accept() : d.dismiss(); });
+  await page.click('#new-motion');
+  await onPage('the new motion shown (1 keyframe mark)', () =>
+    window.tbt.state().motion === 'untitled' && document.querySelectorAll('[data-testid^="keyframe-"]').length === 1);
+  check(dialogs.length === 0, `New asked nothing with the motion saved: ${dialogs}`);
+  check((await api('GET', '/api/motion')).keyframes[0].position.every((q) => q === 0), 'the new keyframe stands straight');
+  // Unsaved edits: Load asks first; dismissed, nothing is replaced.
+  await api('POST', '/api/joints', { [names[0]]: 0.3 });
+  await onPage('the edit shown unsaved', () => window.tbt.state().saved === false);
   await page.selectOption('#motion-list', 'web_test');
+  answer(false);
+  await page.click('#load');
+  await onPage('Load refused in the log', () => document.querySelector('#log').textContent.includes('not loaded'));
+  check(dialogs.length === 1 && dialogs[0].includes("'untitled' has unsaved changes"), `Load asked about the unsaved edit: ${dialogs}`);
+  check((await api('GET', '/api/state')).motion === 'untitled', 'a dismissed Load replaced nothing');
+  answer(true);
   await page.click('#load');
   await onPage('the loaded motion on the timeline (4 keyframe marks)', () =>
     window.tbt.state().motion === 'web_test' && document.querySelectorAll('[data-testid^="keyframe-"]').length === 4);
-  log('ok: Load brought the saved motion back (4 keyframes on the timeline)');
+  check(dialogs.length === 2, 'Load asked again');
+  log('ok: New, then Load past an unsaved edit once confirmed, brought the saved motion back (4 keyframes on the timeline)');
   await settled();
   const armBefore = await drawn(arm);
   await page.click('#play');

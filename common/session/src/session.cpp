@@ -194,6 +194,19 @@ Result<void> Session::set_motion(motion::Motion m) {
   return {};
 }
 
+Result<void> Session::new_motion() {
+  motion::Motion m("untitled", motor_names(robot_));
+  motion::Keyframe k;
+  k.time = 0.0;
+  for (std::size_t j = 0; j < robot_.motor_count(); ++j) {
+    const robot::Joint& joint = robot_.motor_joint(j);
+    k.position.push_back(std::clamp(0.0, joint.lower, joint.upper));
+  }
+  if (auto r = m.insert_keyframe(std::move(k)); !r) return std::unexpected(r.error());
+  // Its one keyframe is where it starts, not an edit to undo.
+  return set_motion(m.snapshot());
+}
+
 Result<void> Session::rename(std::string name) {
   if (motion_.name() == name) return {};
   if (auto r = motion_.set_name(std::move(name)); !r) return out_of_range(r);

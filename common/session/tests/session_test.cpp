@@ -675,6 +675,38 @@ TEST(Session, AMotionLoadedIsSentToTheRobot) {
   EXPECT_FALSE(f.s.tick(0.08)) << "a motion without keyframes has no posture to send";
 }
 
+// "New" on the page: a motion the teacher starts from, standing straight, and the robot goes
+// there; the edits of the motion it replaces are not its undo history.
+TEST(Session, ANewMotionIsOneStandingKeyframeTheRobotGoesTo) {
+  Fixture f;
+  ASSERT_TRUE(f.s.seek(2.0));
+  ASSERT_TRUE(f.s.set_joints({{"m16.lShP", -0.4}}));
+  (void)f.s.tick(0.0);
+  ASSERT_TRUE(f.s.motion().can_undo());
+  const std::uint32_t revision = f.s.revision();
+  ASSERT_TRUE(f.s.new_motion());
+  EXPECT_GT(f.s.revision(), revision);
+  EXPECT_EQ(f.s.motion().name(), "untitled");
+  EXPECT_EQ(f.s.motion().joint_count(), robot().motor_count());
+  ASSERT_EQ(f.s.motion().keyframes().size(), 1u);
+  EXPECT_EQ(f.s.motion().keyframes()[0].time, 0.0);
+  EXPECT_TRUE(f.s.motion().keyframes()[0].mask.empty()) << "a whole keyframe";
+  for (double q : f.s.motion().keyframes()[0].position) EXPECT_EQ(q, 0.0);
+  EXPECT_FALSE(f.s.motion().can_undo()) << "the old motion's edits, or the new keyframe, undoable";
+  EXPECT_EQ(f.s.playhead(), 0.0);
+  EXPECT_TRUE(f.s.take_outbox().motion_changed);
+  auto c = f.s.tick(0.02);
+  ASSERT_TRUE(c) << "the robot is not sent the new motion's posture";
+  EXPECT_DOUBLE_EQ(c->position[motor("m07.lKnee")], 0.0);
+  EXPECT_DOUBLE_EQ(c->max_velocity[motor("m07.lKnee")], Options{}.soft_speed);
+
+  f.s.on_interpretation(final_touch(5, "m16.lShP", 0.3), 1.0);
+  f.s.pedal(true, "test", 1.5);
+  ASSERT_EQ(f.s.mode(), Mode::kTeach);
+  EXPECT_FALSE(f.s.new_motion()) << "replaced while teaching";
+  EXPECT_EQ(f.s.mode(), Mode::kTeach);
+}
+
 // The editor starts before the robot (or its first command went out before the robot listened):
 // once the robot's whole posture is known, the posture at the playhead goes to it, once.
 TEST(Session, ARobotFirstMeasuredIsSentThePostureAtThePlayhead) {

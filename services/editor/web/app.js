@@ -792,12 +792,21 @@ function setupControls() {
     const r = await act('/api/export', { name, rate: 50 });
     if (r) message(`exported ${r.path}`);
   };
+  // Load and New replace the motion, and its undo history with it: unsaved edits are asked about
+  // first (the autosave then holds the new motion, so they would be gone).
+  const mayDiscard = (what) => !state || state.saved ||
+    window.confirm(`The motion '${state.motion}' has unsaved changes. ${what} and lose them?`);
   const load = async () => {
     const name = $('motion-list').value;
     if (!name) return message('choose a motion to load', true);
+    if (!mayDiscard(`Load '${name}'`)) return message(`not loaded: '${state.motion}' is unsaved`);
     if (await act('/api/load', { name })) { message(`loaded ${name}`); $('save-name').value = name; refreshMotion(); }
   };
   $('load').onclick = load;
+  $('new-motion').onclick = async () => {
+    if (!mayDiscard('Start a new motion')) return message(`no new motion: '${state.motion}' is unsaved`);
+    if (await act('/api/new', {})) { message('a new motion: one keyframe at 0 s, standing straight'); $('save-name').value = ''; refreshMotion(); }
+  };
   $('motion-list').ondblclick = load;
   $('refresh-list').onclick = () => refreshMotions();
   $('save-name').addEventListener('keydown', (e) => { if (e.key === 'Enter') $('save').click(); });

@@ -149,6 +149,11 @@ class Session {
   // Replaces the motion (a subset of the robot's joints, any order): kOutOfRange for a joint
   // the robot lacks, kFailedPrecondition while teaching. The playhead goes to 0, paused.
   Result<void> set_motion(motion::Motion motion);
+  // A new motion (as a page's "New"): untitled, every joint of the robot, one keyframe at 0 with
+  // each joint at zero (the robot's reference posture; a joint whose range excludes zero at its
+  // nearest limit), no undo history; the robot goes there at the soft speed. kFailedPrecondition
+  // while teaching.
+  Result<void> new_motion();
   Result<void> rename(std::string name);
 
   // ---- playback
