@@ -130,6 +130,7 @@ class Mutator {
          R"({"format":"tbt-motion","version":1,"name":"f","joints":["m00.neckY"],"interpolation":"linear","keyframes":[{"time":0,"position":[0.1]},{"time":1,"position":[0.2]}]})"},
         {"POST /api/save", R"({"name": "fuzzed"})"},
         {"POST /api/load", R"({"name": "fuzzed"})"},
+        {"POST /api/new", "{}"},
         {"POST /api/interpolation", R"({"interpolation": "cubic"})"},
         {"POST /api/keyframes/mirror", R"({"index": 0})"},
         {"POST /api/keyframes/paste",
