@@ -401,6 +401,14 @@ async function run() {
     window.tbt.state().motion === 'untitled' && document.querySelectorAll('[data-testid^="keyframe-"]').length === 1);
   check(dialogs.length === 0, `New asked nothing with the motion saved: ${dialogs}`);
   check((await api('GET', '/api/motion')).keyframes[0].position.every((q) => q === 0), 'the new keyframe stands straight');
+  // Saved under another motion's name: asked first; dismissed, that file stays as it was.
+  await page.fill('#save-name', 'web_test');
+  answer(false);
+  await page.click('#save');
+  await onPage('Save refused in the log', () => document.querySelector('#log').textContent.includes("the saved 'web_test' is kept"));
+  check(dialogs.length === 1 && dialogs[0].includes("'web_test' is saved already"), `Save asked before replacing web_test: ${dialogs}`);
+  check((await api('GET', '/api/state')).motion === 'untitled', 'a dismissed Save saved nothing');
+  dialogs.length = 0;
   // Unsaved edits: Load asks first; dismissed, nothing is replaced.
   await api('POST', '/api/joints', { [names[0]]: 0.3 });
   await onPage('the edit shown unsaved', () => window.tbt.state().saved === false);
