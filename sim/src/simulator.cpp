@@ -524,7 +524,9 @@ void Simulator::report(bool now) {
     diagnostics_->set_value("board_peer_sessions", std::to_string(t.peer_sessions));
   }
   // A fallen robot explains a session where touches stop working (a press at shoulder height
-  // can topple it); the trunk's tilt from the IMU, fallen beyond 45 degrees.
+  // can topple it): the trunk tilted beyond 45 degrees (the IMU) with the body, not the feet, on
+  // the floor. The tilt alone called a bow fallen: the trunk tilts past 45 degrees with the waist
+  // and hips bent, balanced on the feet.
   if (world_.diverged() != diverged_) {
     diverged_ = world_.diverged();
     if (!diverged_.empty()) {
@@ -550,19 +552,23 @@ void Simulator::report(bool now) {
   }
   const Eigen::Vector3d up = world_.imu().orientation * Eigen::Vector3d::UnitZ();
   const double tilt = std::acos(std::clamp(up.z(), -1.0, 1.0)) * 180.0 / M_PI;
-  const bool fallen = tilt > kFallenTiltDeg;
-  char text[32];
+  const World::Clearance clearance = world_.body_clearance();
+  const bool fallen = tilt > kFallenTiltDeg && clearance.height < kFallenClearance;
+  char text[160];
   std::snprintf(text, sizeof text, "%.1f", tilt);
+  const std::string resting =
+      clearance.link >= 0 ? world_.description().links()[clearance.link].name : std::string();
   diagnostics_->set_value("tilt_deg", text);
   diagnostics_->set_value("fallen", fallen ? "yes" : "no");
   if (fallen != fallen_) {
     fallen_ = fallen;
+    const std::string why =
+        std::string("trunk tilted ") + text + " deg" + (fallen ? ", " + resting + " on the floor" : "");
     diagnostics_->set(fallen ? tbt_msgs::msg::DIAG_WARN : tbt_msgs::msg::DIAG_OK,
-                      fallen ? std::string("the robot has fallen (trunk tilted ") + text + " deg)"
-                             : std::string());
+                      fallen ? "the robot has fallen (" + why + ")" : std::string());
     if (fallen || !options_.quiet) {
-      std::fprintf(stderr, "tbt-sim: %s (trunk tilted %s deg)\n",
-                   fallen ? "the robot has fallen" : "the robot is up again", text);
+      std::fprintf(stderr, "tbt-sim: %s (%s)\n",
+                   fallen ? "the robot has fallen" : "the robot is up again", why.c_str());
     }
   }
   diagnostics_->set_value("mode", paused_ ? "paused" : "running");

@@ -1803,6 +1803,27 @@ void World::apply_torque_servo(std::size_t k, double q, double v) {
   im.effort[k] = torque;
 }
 
+World::Clearance World::body_clearance() const {
+  std::vector<bool> foot(description_.links().size(), false);
+  for (int id : support_pads_) foot[static_cast<std::size_t>(description_.sensors()[id].link)] = true;
+  Clearance out;
+  for (std::size_t l = 0; l < description_.links().size(); ++l) {
+    const auto& boxes = description_.links()[l].collision;
+    if (foot[l] || boxes.empty()) continue;
+    const Eigen::Isometry3d pose = link_pose(static_cast<int>(l));
+    for (const robot::Box& box : boxes) {
+      const Eigen::Isometry3d frame = pose * box.origin;
+      for (int corner = 0; corner < 8; ++corner) {
+        const Eigen::Vector3d c(corner & 1 ? 0.5 : -0.5, corner & 2 ? 0.5 : -0.5,
+                                corner & 4 ? 0.5 : -0.5);
+        const double z = (frame * c.cwiseProduct(box.size)).z();
+        if (z < out.height) out = {static_cast<int>(l), z};
+      }
+    }
+  }
+  return out;
+}
+
 Eigen::Isometry3d World::link_pose(int link) const {
   const auto& im = *impl_;
   const int owner = im.owner[link];

@@ -635,6 +635,40 @@ TEST_F(WorldPhysics, AFingerPressReadsOnItsSensorAndNotOnDistantOnes) {
   EXPECT_LT(world_->skin()[target], 0.05);
 }
 
+// What tells a fall from a bow: standing or bent far forward on its feet, no link but the feet
+// comes near the floor; lying, the body rests on it.
+TEST_F(WorldPhysics, OnlyTheFeetReachTheFloorUntilItLiesOnIt) {
+  world_->reset();
+  run(0.5);
+  const World::Clearance standing = world_->body_clearance();
+  // As the page's sliders bend it: the waist, then the hips, at about the soft speed.
+  ramp_to({{motor("waistP"), 0.8}}, 1.0);
+  ramp_to({{motor("lHipP"), -0.15}, {motor("rHipP"), -0.15}}, 1.0);
+  run(1.0);
+  // The trunk's tilt, as tbt-sim tells a fall by it (the IMU is on the trunk, above the waist).
+  const double bow_tilt =
+      std::acos(std::clamp((world_->imu().orientation * Eigen::Vector3d::UnitZ()).z(), -1.0, 1.0)) *
+      180.0 / M_PI;
+  const World::Clearance bowing = world_->body_clearance();
+  Eigen::Isometry3d lying = Eigen::Isometry3d::Identity();
+  lying.linear() = Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  lying.translation() = Eigen::Vector3d(0, 0, 0.12);
+  world_->reset({}, lying);
+  run(1.5);
+  const World::Clearance down = world_->body_clearance();
+  auto name = [&](const World::Clearance& c) {
+    return c.link >= 0 ? robot_->links()[static_cast<std::size_t>(c.link)].name : std::string("-");
+  };
+  std::printf("[physics] lowest link but the feet: standing %s %.1f mm, bowing (tilt %.0f deg) %s "
+              "%.1f mm, lying %s %.1f mm\n",
+              name(standing).c_str(), 1000 * standing.height, bow_tilt, name(bowing).c_str(),
+              1000 * bowing.height, name(down).c_str(), 1000 * down.height);
+  EXPECT_GT(bow_tilt, 45.0) << "the bow is not as deep as the test means";
+  EXPECT_GT(standing.height, 0.02);
+  EXPECT_GT(bowing.height, 0.02);
+  EXPECT_LT(down.height, 0.005);
+}
+
 TEST_F(WorldPhysics, TheImuReadsGravityStandingAndLyingDown) {
   auto tilt_deg = [](const Eigen::Quaterniond& q) {
     return std::acos(std::clamp((q * Eigen::Vector3d::UnitZ()).z(), -1.0, 1.0)) * 180.0 / M_PI;

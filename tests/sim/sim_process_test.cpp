@@ -397,6 +397,21 @@ TEST_F(SimProcess, LyingDownChangesTheImuOrientation) {
       },
       std::chrono::seconds(5));
   EXPECT_TRUE(standing) << "no diagnostics with fallen=no while standing";
+  // A deep bow, the trunk tilted past 45 degrees on its feet, is no fall.
+  ASSERT_TRUE(client_->command({"m03.waistP"}, {0.8}, {}, {0.8}));
+  ASSERT_TRUE(client_->step(1500));
+  ASSERT_TRUE(client_->command({"m06.lHipP", "m12.rHipP"}, {-0.15, -0.15}, {}, {0.3, 0.3}));
+  ASSERT_TRUE(client_->step(1500));
+  EXPECT_GT(tilt_deg(client_->imu()), 45.0) << "the bow is not as deep as the test means";
+  ASSERT_TRUE(client_->step(100));
+  auto bowing = diagnostics.wait(
+      [](const tbt_msgs::msg::dds_::Diagnostics_& d) {
+        return d.process() == "tbt-sim" && d.level() == tbt_msgs::msg::DIAG_OK &&
+               std::stod(tbt::testing::diagnostics_value(d, "tilt_deg").value_or("0")) > 45.0;
+      },
+      std::chrono::seconds(5));
+  ASSERT_TRUE(bowing) << "no diagnostics of a bow past 45 degrees at level OK";
+  EXPECT_EQ(tbt::testing::diagnostics_value(*bowing, "fallen"), "no") << "a bow called a fall";
 
   Eigen::Isometry3d lying = Eigen::Isometry3d::Identity();
   lying.linear() = Eigen::AngleAxisd(-M_PI / 2, Eigen::Vector3d::UnitY()).toRotationMatrix();
@@ -415,6 +430,8 @@ TEST_F(SimProcess, LyingDownChangesTheImuOrientation) {
   ASSERT_TRUE(fallen) << "no diagnostics with fallen=yes from tbt-sim";
   EXPECT_EQ(fallen->level(), tbt_msgs::msg::DIAG_WARN);
   EXPECT_NE(fallen->message().find("fallen"), std::string::npos) << fallen->message();
+  EXPECT_NE(fallen->message().find("on the floor"), std::string::npos)
+      << "says what it lies on: " << fallen->message();
 }
 
 // sim/control HOLD: a steady hand on the trunk, said on the diagnostics; held, the push that

@@ -7,6 +7,7 @@
 // thread owns a World.
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <random>
@@ -221,6 +222,15 @@ class World {
   Eigen::Isometry3d link_pose(int link) const;
   // Centre of mass of the whole robot, world frame.
   Eigen::Vector3d centre_of_mass() const;
+  // How near the floor the body comes, feet aside: the link, other than those the robot stands
+  // on (the links of its support pads), whose collision boxes reach lowest, and the height of its
+  // lowest box corner (m; the floor is z = 0). A robot lying on the floor rests on such a link; one
+  // on its feet, however far it bends, does not. No such link: -1 and +infinity.
+  struct Clearance {
+    int link = -1;
+    double height = std::numeric_limits<double>::infinity();
+  };
+  Clearance body_clearance() const;
   // Its velocity, world frame (m/s): Bullet's link velocities weighted by the links' masses.
   Eigen::Vector3d centre_of_mass_velocity() const;
 
