@@ -562,8 +562,8 @@ void Simulator::report(bool now) {
   diagnostics_->set_value("fallen", fallen ? "yes" : "no");
   if (fallen != fallen_) {
     fallen_ = fallen;
-    const std::string why =
-        std::string("trunk tilted ") + text + " deg" + (fallen ? ", " + resting + " on the floor" : "");
+    const std::string why = std::string("trunk tilted ") + text + " deg" +
+                            (fallen ? ", " + resting + " on the floor" : "");
     diagnostics_->set(fallen ? tbt_msgs::msg::DIAG_WARN : tbt_msgs::msg::DIAG_OK,
                       fallen ? "the robot has fallen (" + why + ")" : std::string());
     if (fallen || !options_.quiet) {

@@ -1805,7 +1805,8 @@ void World::apply_torque_servo(std::size_t k, double q, double v) {
 
 World::Clearance World::body_clearance() const {
   std::vector<bool> foot(description_.links().size(), false);
-  for (int id : support_pads_) foot[static_cast<std::size_t>(description_.sensors()[id].link)] = true;
+  for (int id : support_pads_)
+    foot[static_cast<std::size_t>(description_.sensors()[id].link)] = true;
   Clearance out;
   for (std::size_t l = 0; l < description_.links().size(); ++l) {
     const auto& boxes = description_.links()[l].collision;

@@ -659,10 +659,11 @@ TEST_F(WorldPhysics, OnlyTheFeetReachTheFloorUntilItLiesOnIt) {
   auto name = [&](const World::Clearance& c) {
     return c.link >= 0 ? robot_->links()[static_cast<std::size_t>(c.link)].name : std::string("-");
   };
-  std::printf("[physics] lowest link but the feet: standing %s %.1f mm, bowing (tilt %.0f deg) %s "
-              "%.1f mm, lying %s %.1f mm\n",
-              name(standing).c_str(), 1000 * standing.height, bow_tilt, name(bowing).c_str(),
-              1000 * bowing.height, name(down).c_str(), 1000 * down.height);
+  std::printf(
+      "[physics] lowest link but the feet: standing %s %.1f mm, bowing (tilt %.0f deg) %s "
+      "%.1f mm, lying %s %.1f mm\n",
+      name(standing).c_str(), 1000 * standing.height, bow_tilt, name(bowing).c_str(),
+      1000 * bowing.height, name(down).c_str(), 1000 * down.height);
   EXPECT_GT(bow_tilt, 45.0) << "the bow is not as deep as the test means";
   EXPECT_GT(standing.height, 0.02);
   EXPECT_GT(bowing.height, 0.02);

@@ -100,7 +100,7 @@ class Simulator {
   // Fallen: the trunk tilted past kFallenTiltDeg and a link other than the feet within
   // kFallenClearance of the floor (World::body_clearance): a deep bow on its feet is not a fall.
   static constexpr double kFallenTiltDeg = 45.0;
-  static constexpr double kFallenClearance = 0.005;  // m
+  static constexpr double kFallenClearance = 0.005;             // m
   static constexpr std::uint64_t kMaxStepsPerRequest = 100000;  // 100 s at the 1 ms step
 
   World& world_;
