@@ -554,7 +554,7 @@ void Simulator::report(bool now) {
   const double tilt = std::acos(std::clamp(up.z(), -1.0, 1.0)) * 180.0 / M_PI;
   const World::Clearance clearance = world_.body_clearance();
   const bool fallen = tilt > kFallenTiltDeg && clearance.height < kFallenClearance;
-  char text[160];
+  char text[32];
   std::snprintf(text, sizeof text, "%.1f", tilt);
   const std::string resting =
       clearance.link >= 0 ? world_.description().links()[clearance.link].name : std::string();
