@@ -330,6 +330,7 @@ json Editor::state_locked() {
           {"can_redo", motion.can_redo()},
           {"revision", session_.revision()},
           {"saved", session_.revision() == saved_revision_},
+          {"file", file_.empty() ? json() : json(file_)},
           {"compliant", compliant},
           {"user", user_locked()},
           {"interpreter_config", interpreter_config_},
@@ -396,6 +397,7 @@ Result<void> Editor::set_motion(motion::Motion m) {
   std::lock_guard<std::mutex> l(mutex_);
   auto r = session_.set_motion(std::move(m));
   flush_locked();
+  if (r) file_.clear();
   return r;
 }
 
@@ -427,6 +429,7 @@ Result<std::string> Editor::save(const std::string& name) {
   if (auto r = session_.motion().save(*path); !r)
     return make_error(ErrorCode::kDataLoss, r.error().message);
   saved_revision_ = session_.revision();
+  file_ = name;
   return path->string();
 }
 
@@ -441,7 +444,10 @@ Result<void> Editor::load(const std::string& name) {
   std::lock_guard<std::mutex> l(mutex_);
   auto r = session_.set_motion(std::move(*m));
   flush_locked();
-  if (r) saved_revision_ = session_.revision();
+  if (r) {
+    saved_revision_ = session_.revision();
+    file_ = name;
+  }
   return r;
 }
 
@@ -449,7 +455,10 @@ Result<void> Editor::new_motion() {
   std::lock_guard<std::mutex> l(mutex_);
   auto r = session_.new_motion();
   flush_locked();
-  if (r) saved_revision_ = session_.revision();
+  if (r) {
+    saved_revision_ = session_.revision();
+    file_.clear();
+  }
   return r;
 }
 

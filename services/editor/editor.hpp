@@ -191,6 +191,9 @@ class Editor {
   std::mutex mutex_;
   session::Session session_;  // the motion, the playhead, the mode, the teaching loop
   std::uint32_t saved_revision_ = 0;
+  // The motion file (its name) the motion was loaded from or last saved to; empty for one made
+  // here (New, PUT, recovered from the autosave): saving it under a saved name replaces another.
+  std::string file_;
   std::uint32_t autosaved_revision_ = 0;
   std::mutex autosave_mutex_;  // one writer of the autosave file; taken before mutex_, never after
   std::optional<Clock::time_point> autosave_failed_;  // the last failure, while failing

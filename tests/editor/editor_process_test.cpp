@@ -430,6 +430,7 @@ TEST_F(EditorProcess, SaveLoadExportAndAutosaveRecovery) {
   ASSERT_EQ(saved.status, 200) << saved.text;
   const auto turn = keyframes();
   EXPECT_EQ(state()["saved"], true);
+  EXPECT_EQ(state()["file"], "turn");
   EXPECT_EQ(api_->get("/api/motions").body["motions"], json::array({"turn"}));
   // A further edit, then load: the saved motion comes back exactly.
   ASSERT_EQ(api_->post("/api/joints", {{"m00.neckY", -0.4}}).status, 200);
@@ -471,6 +472,7 @@ TEST_F(EditorProcess, SaveLoadExportAndAutosaveRecovery) {
   EXPECT_EQ(fresh.body["motion"], "untitled");
   EXPECT_EQ(fresh.body["saved"], true);
   EXPECT_EQ(fresh.body["can_undo"], false);
+  EXPECT_TRUE(fresh.body["file"].is_null()) << "a new motion is no file's: " << fresh.text;
   const auto started = keyframes();
   ASSERT_EQ(started.size(), 1u) << json(started);
   EXPECT_EQ(started[0]["time"], 0.0);

@@ -423,6 +423,12 @@ async function run() {
   await onPage('the loaded motion on the timeline (4 keyframe marks)', () =>
     window.tbt.state().motion === 'web_test' && document.querySelectorAll('[data-testid^="keyframe-"]').length === 4);
   check(dialogs.length === 2, 'Load asked again');
+  // Saved under its own file's name: nothing to ask.
+  await page.fill('#save-name', 'web_test');
+  await page.click('#save');
+  await onPage('saved as web_test in the log', () => document.querySelector('#log').textContent.includes('saved ') &&
+    window.tbt.state().file === 'web_test');
+  check(dialogs.length === 2, `Save over the motion's own file asked: ${dialogs}`);
   log('ok: New, then Load past an unsaved edit once confirmed, brought the saved motion back (4 keyframes on the timeline)');
   await settled();
   const armBefore = await drawn(arm);

@@ -784,9 +784,9 @@ function setupControls() {
   $('keys-help').onclick = () => message($('keys-help').title);
   $('save').onclick = async () => {
     const name = $('save-name').value.trim() || (state && state.motion) || 'untitled';
-    // Saving under another motion's name replaces that file: asked first (the list may be stale,
-    // so the editor's is read now).
-    if (state && name !== state.motion) {
+    // Saving under a saved name other than the motion's own file replaces another motion: asked
+    // first (the list may be stale, so the editor's is read now).
+    if (state && name !== state.file) {
       const saved = await api.get('/api/motions').then((r) => r.motions, () => []);
       if (saved.includes(name) && !window.confirm(`A motion '${name}' is saved already. Replace it with this one?`))
         return message(`not saved: the saved '${name}' is kept`);
