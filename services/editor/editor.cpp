@@ -395,10 +395,16 @@ std::string Editor::motion_json() {
 
 Result<void> Editor::set_motion(motion::Motion m) {
   std::lock_guard<std::mutex> l(mutex_);
-  auto r = session_.set_motion(std::move(m));
+  return motion_replaced_locked(session_.set_motion(std::move(m)), "", false);
+}
+
+Result<void> Editor::motion_replaced_locked(Result<void> replaced, std::string file, bool saved) {
   flush_locked();
-  if (r) file_.clear();
-  return r;
+  if (replaced) {
+    if (saved) saved_revision_ = session_.revision();
+    file_ = std::move(file);
+  }
+  return replaced;
 }
 
 Result<std::filesystem::path> Editor::motion_path(const std::string& name,
@@ -442,24 +448,12 @@ Result<void> Editor::load(const std::string& name) {
   auto m = motion::Motion::load(*path);
   if (!m) return make_error(ErrorCode::kOutOfRange, m.error().message);
   std::lock_guard<std::mutex> l(mutex_);
-  auto r = session_.set_motion(std::move(*m));
-  flush_locked();
-  if (r) {
-    saved_revision_ = session_.revision();
-    file_ = name;
-  }
-  return r;
+  return motion_replaced_locked(session_.set_motion(std::move(*m)), name, true);
 }
 
 Result<void> Editor::new_motion() {
   std::lock_guard<std::mutex> l(mutex_);
-  auto r = session_.new_motion();
-  flush_locked();
-  if (r) {
-    saved_revision_ = session_.revision();
-    file_.clear();
-  }
-  return r;
+  return motion_replaced_locked(session_.new_motion(), "", true);
 }
 
 Result<std::string> Editor::export_csv(const std::string& name, double rate_hz,

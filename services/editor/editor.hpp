@@ -146,6 +146,9 @@ class Editor {
   double now_locked() const;  // the session's clock: seconds since the editor started
   // Publishes what the session has to say: the motion, teach requests, the state, counters.
   void flush_locked();
+  // After the session's motion was replaced (`replaced`: how that went): flushed; on success the
+  // motion is now `file`'s (empty: no file's), and counted as saved if `saved`.
+  Result<void> motion_replaced_locked(Result<void> replaced, std::string file, bool saved);
   void send_command_locked(const session::Command& command);
   void on_interpretation(const tbt_msgs::msg::dds_::Interpretation_& i);
   void on_pedal(bool pressed, const std::string& source);

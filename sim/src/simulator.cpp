@@ -556,14 +556,14 @@ void Simulator::report(bool now) {
   const bool fallen = tilt > kFallenTiltDeg && clearance.height < kFallenClearance;
   char text[32];
   std::snprintf(text, sizeof text, "%.1f", tilt);
-  const std::string resting =
-      clearance.link >= 0 ? world_.description().links()[clearance.link].name : std::string();
   diagnostics_->set_value("tilt_deg", text);
   diagnostics_->set_value("fallen", fallen ? "yes" : "no");
   if (fallen != fallen_) {
     fallen_ = fallen;
-    const std::string why = std::string("trunk tilted ") + text + " deg" +
-                            (fallen ? ", " + resting + " on the floor" : "");
+    // A fall has a link on the floor (its clearance is below kFallenClearance).
+    const std::string why =
+        std::string("trunk tilted ") + text + " deg" +
+        (fallen ? ", " + world_.description().links()[clearance.link].name + " on the floor" : "");
     diagnostics_->set(fallen ? tbt_msgs::msg::DIAG_WARN : tbt_msgs::msg::DIAG_OK,
                       fallen ? "the robot has fallen (" + why + ")" : std::string());
     if (fallen || !options_.quiet) {

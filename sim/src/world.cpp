@@ -1201,6 +1201,9 @@ Result<void> World::build() {
                                               &im.box_sphere);
   }
   support_pads_ = robot::support_sensors(description_);
+  foot_links_.assign(description_.links().size(), false);
+  for (int id : support_pads_)
+    foot_links_[static_cast<std::size_t>(description_.sensors()[id].link)] = true;
   im.solver.friction_directions = options_.friction_directions;
   im.solver.link_responses = options_.link_contact_responses;
   im.solver.bullet_cone = options_.bullet_friction_cone;
@@ -1804,13 +1807,10 @@ void World::apply_torque_servo(std::size_t k, double q, double v) {
 }
 
 World::Clearance World::body_clearance() const {
-  std::vector<bool> foot(description_.links().size(), false);
-  for (int id : support_pads_)
-    foot[static_cast<std::size_t>(description_.sensors()[id].link)] = true;
   Clearance out;
   for (std::size_t l = 0; l < description_.links().size(); ++l) {
     const auto& boxes = description_.links()[l].collision;
-    if (foot[l] || boxes.empty()) continue;
+    if (foot_links_[l] || boxes.empty()) continue;
     const Eigen::Isometry3d pose = link_pose(static_cast<int>(l));
     for (const robot::Box& box : boxes) {
       const Eigen::Isometry3d frame = pose * box.origin;

@@ -254,6 +254,7 @@ class World {
   std::unique_ptr<Impl> impl_;
   std::vector<JointMode> modes_;
   std::vector<int> support_pads_;
+  std::vector<bool> foot_links_;  // per description link: it carries a support pad
   std::vector<std::pair<int, int>> self_pairs_;
   std::vector<float> skin_;
   std::vector<double> skin_force_;  // N per sensor, accumulated over the steps since update_skin
