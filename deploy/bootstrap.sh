@@ -15,6 +15,7 @@ packages=(
   libtinyxml2-dev nlohmann-json3-dev libcpp-httplib-dev libwebsocketpp-dev
   clang-16 libc++-16-dev libc++abi-16-dev libclang-rt-16-dev
   iproute2 procps curl stress-ng python3 python3-websockets
+  gdb  # a test's process that ignores SIGTERM has its threads' backtraces printed
   chromium
   libzstd-dev liblz4-dev
   openssl libssl-dev

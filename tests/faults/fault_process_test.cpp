@@ -4,11 +4,14 @@
 // gone, no acknowledged example and no saved motion is lost, and every recording still opens.
 // The fault table in tests/README.md comes from this test (its log prints one line per fault).
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <thread>
 #include <nlohmann/json.hpp>
 
 #include "tbt/mcap/mcap.hpp"
@@ -243,6 +246,41 @@ TEST_F(Faults, KillEachProcessInTurnDuringATeachingSession) {
     ++files;
   }
   EXPECT_EQ(files, 2);
+}
+
+}  // namespace
+
+namespace {
+
+// A process that ignores SIGTERM is a hang: stop() says which, what each thread was doing (a
+// backtrace where gdb is installed) and how its log ends, before SIGKILL, so a hang seen once in
+// a long run can be found from that run's output alone.
+TEST(ProcessStop, AProcessThatIgnoresSigtermIsDescribedBeforeItIsKilled) {
+  const std::string log = tbt::testing::log_path("ignores_sigterm");
+  std::filesystem::remove(log);
+  Process p("/bin/sh", {"-c", "trap '' TERM; echo 'about to hang'; while :; do sleep 1; done"},
+            log);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  auto log_text = [&] {
+    std::ifstream in(log);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  while (log_text().find("about to hang") == std::string::npos &&
+         std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));  // polled, bounded by deadline
+  ASSERT_NE(log_text().find("about to hang"), std::string::npos) << "the shell did not start";
+  ::testing::internal::CaptureStderr();
+  const int status = p.stop(std::chrono::milliseconds(300));
+  const std::string said = ::testing::internal::GetCapturedStderr();
+  EXPECT_EQ(status, -SIGKILL);
+  EXPECT_NE(said.find("/bin/sh (pid " + std::to_string(p.pid()) + ") did not exit within 0.3 s"),
+            std::string::npos)
+      << said;
+  EXPECT_NE(said.find("thread " + std::to_string(p.pid()) + ": state"), std::string::npos) << said;
+  EXPECT_NE(said.find("about to hang"), std::string::npos) << "the log's tail: " << said;
+  if (::access("/usr/bin/gdb", X_OK) == 0) {
+    EXPECT_NE(said.find("#0 "), std::string::npos) << "no backtrace: " << said;
+  }
 }
 
 }  // namespace

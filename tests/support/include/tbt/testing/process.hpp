@@ -20,12 +20,16 @@ class Process {
   pid_t pid() const { return pid_; }
   bool running();
   // Sends SIGTERM, waits up to `grace`, then SIGKILL. Returns the exit status (-signal if killed).
+  // A process still running after `grace` has what its threads do written to stderr first.
   int stop(std::chrono::milliseconds grace = std::chrono::seconds(5));
   void kill_hard();
   // Waits for the process to exit on its own; returns false on timeout.
   bool wait_exit(std::chrono::milliseconds timeout, int* status = nullptr);
 
  private:
+  void describe_stuck(std::chrono::milliseconds grace);
+  std::string path_;
+  std::string log_path_;
   pid_t pid_ = -1;
   int status_ = 0;
   bool exited_ = false;
