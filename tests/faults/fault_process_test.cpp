@@ -11,8 +11,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <thread>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "tbt/mcap/mcap.hpp"
 #include "tbt/testing/editor_client.hpp"
@@ -189,8 +189,7 @@ TEST_F(Faults, KillEachProcessInTurnDuringATeachingSession) {
         drift = std::max(drift, std::abs(j->position()[neck] - held));
         std::this_thread::sleep_for(std::chrono::milliseconds(10));
       }
-      EXPECT_LT(drift, 0.05)
-          << "the robot held its posture";
+      EXPECT_LT(drift, 0.05) << "the robot held its posture";
       seen = "robot held (neck drift " + std::to_string(drift) + " rad over ~1 s)";
     } else if (victim == "interpreter") {
       EXPECT_TRUE(

@@ -55,21 +55,31 @@ void DiagnosticsPublisher::set_value(const std::string& key, std::string value) 
 }
 
 void DiagnosticsPublisher::publish() {
-  std::lock_guard<std::mutex> lock(mutex_);
-  msg_.header().stamp(stamp_now());
-  msg_.values().clear();
-  for (const auto& [k, v] : values_) {
-    tbt_msgs::msg::dds_::KeyValue_ kv;
-    kv.key(k);
-    kv.value(v);
-    msg_.values().push_back(std::move(kv));
+  tbt_msgs::msg::dds_::Diagnostics_ msg;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    msg_.header().stamp(stamp_now());
+    msg_.values().clear();
+    for (const auto& [k, v] : values_) {
+      tbt_msgs::msg::dds_::KeyValue_ kv;
+      kv.key(k);
+      kv.value(v);
+      msg_.values().push_back(std::move(kv));
+    }
+    msg = msg_;
+    last_ = std::chrono::steady_clock::now();
   }
-  writer_->write(msg_);
-  last_ = std::chrono::steady_clock::now();
+  // Written without the lock: a reader in this process gets the sample inside write(), on this
+  // thread, and its callback may take a lock that is held where set_value() is called.
+  writer_->write(msg);
 }
 
 void DiagnosticsPublisher::publish_if_due() {
-  if (std::chrono::steady_clock::now() - last_ >= std::chrono::seconds(1)) publish();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (std::chrono::steady_clock::now() - last_ < std::chrono::seconds(1)) return;
+  }
+  publish();
 }
 
 }  // namespace tbt::dds

@@ -2,8 +2,12 @@
 #include <gtest/gtest.h>
 
 #include <condition_variable>
+#include <cstdio>
+#include <cstdlib>
+#include <future>
 #include <mutex>
 #include <optional>
+#include <thread>
 
 #include "tbt/dds/diagnostics.hpp"
 
@@ -55,6 +59,41 @@ TEST(Diagnostics, ASampleAnnouncesTheRolesItWasCreatedWith) {
   EXPECT_TRUE(tbt::dds::has_role(*got, tbt::dds::role::kSimulator));
   EXPECT_FALSE(tbt::dds::has_role(*got, "editor"));
   EXPECT_EQ(got->idl_version(), tbt_msgs::msg::IDL_VERSION);
+}
+
+// A process that reads diagnostics too (the editor: whose robot, whose interpreter) is handed its
+// own sample by Fast DDS inside publish(), on the publishing thread. The reader's callback may
+// take the process's lock, and that lock is held where set_value is called (a refused sample
+// counted): publish() holding its own lock across the write made the two wait for each other
+// (the editor hung, once in a long test run). Here the callback sets a value itself, the
+// shortest form of that cycle; the wait for publish() is bounded, and a hang ends the run.
+TEST(Diagnostics, APublishDeliveredToItsOwnProcessMaySetValuesFromTheCallback) {
+  tbt::dds::ParticipantOptions o;
+  o.name = "diag-self";
+  auto p = tbt::dds::Participant::create(o);
+  ASSERT_TRUE(p) << p.error().message;
+  auto diag = tbt::dds::DiagnosticsPublisher::create(**p, "diag-self-test");
+  ASSERT_TRUE(diag) << diag.error().message;
+  std::atomic<int> heard{0};
+  auto reader =
+      (*p)->make_reader(tbt::topics::kDiagnostics, [&](const tmsg::Diagnostics_& d, const auto&) {
+        if (d.process() != "diag-self-test") return;
+        (*diag)->set_value("heard", std::to_string(++heard));
+      });
+  ASSERT_TRUE(reader) << reader.error().message;
+  ASSERT_TRUE((*reader)->wait_for_matched(1, std::chrono::seconds(10)));
+  auto published = std::async(std::launch::async, [&] {
+    for (int i = 0; i < 50 && heard < 3; ++i) {
+      (*diag)->publish();
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  });
+  if (published.wait_for(std::chrono::seconds(20)) != std::future_status::ready) {
+    std::fprintf(stderr, "publish() never returned: it waits for its own sample's callback\n");
+    std::fflush(stderr);
+    std::_Exit(1);  // the publishing thread cannot be joined
+  }
+  EXPECT_GE(heard.load(), 3) << "its own samples did not reach the process's reader";
 }
 
 }  // namespace

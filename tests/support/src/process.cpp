@@ -100,7 +100,9 @@ void Process::describe_stuck(std::chrono::milliseconds grace) {
     const int policy = ::sched_getscheduler(tid);
     std::fprintf(stderr, "  thread %d: state %s, %s, in %s\n", static_cast<int>(tid),
                  close == std::string::npos ? "?" : stat.substr(close + 2, 1).c_str(),
-                 policy == SCHED_FIFO ? "SCHED_FIFO" : policy == SCHED_RR ? "SCHED_RR" : "normal",
+                 policy == SCHED_FIFO ? "SCHED_FIFO"
+                 : policy == SCHED_RR ? "SCHED_RR"
+                                      : "normal",
                  read("wchan").c_str());
   }
   if (::access("/usr/bin/gdb", X_OK) == 0) {

@@ -90,6 +90,9 @@ class Writer {
   ~Writer();
 
   // Returns false when the middleware refused the sample (e.g. resources exhausted).
+  // A reader of the topic in this process gets the sample inside write(), on the caller's
+  // thread (Fast DDS's intraprocess delivery): never write while holding a lock that one of this
+  // process's reader callbacks takes, or the two wait for each other.
   bool write(const Type& sample) { return writer_->write(const_cast<Type*>(&sample)); }
   std::size_t matched() const;
   // Waits until at least `count` readers match; false on timeout.
