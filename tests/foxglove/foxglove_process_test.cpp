@@ -101,7 +101,9 @@ class FoxgloveProcess : public ::testing::Test {
 
   void TearDown() override {
     if (client_) client_->stop();
-    if (foxglove_) EXPECT_EQ(foxglove_->stop(), 0) << "tbt-foxglove did not stop cleanly";
+    if (foxglove_) {
+      EXPECT_EQ(foxglove_->stop(), 0) << "tbt-foxglove did not stop cleanly";
+    }
     joints_reader_.reset();
     tactile_reader_.reset();
     commands_reader_.reset();

@@ -83,8 +83,12 @@ class CogProcess : public ::testing::Test {
     estimates_.reset();
     truths_.reset();
     client_.reset();
-    if (interpreter_) EXPECT_EQ(interpreter_->stop(), 0) << "tbt-interpreter did not stop cleanly";
-    if (sim_) EXPECT_EQ(sim_->stop(), 0);
+    if (interpreter_) {
+      EXPECT_EQ(interpreter_->stop(), 0) << "tbt-interpreter did not stop cleanly";
+    }
+    if (sim_) {
+      EXPECT_EQ(sim_->stop(), 0);
+    }
   }
 
   // Steps the sim, then waits until the estimate of the last truth's stamp is in (the
