@@ -108,7 +108,9 @@ class FoxgloveProcess : public ::testing::Test {
     tactile_reader_.reset();
     commands_reader_.reset();
     sim_client_.reset();
-    if (sim_) EXPECT_EQ(sim_->stop(), 0);
+    if (sim_) {
+      EXPECT_EQ(sim_->stop(), 0);
+    }
   }
 
   // Starts tbt-foxglove on a free port and returns its address, read from its first line.
