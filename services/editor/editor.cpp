@@ -426,15 +426,23 @@ Result<std::filesystem::path> Editor::motion_path(const std::string& name,
 Result<std::string> Editor::save(const std::string& name) {
   auto path = motion_path(name, ".motion.json");
   if (!path) return std::unexpected(path.error());
-  std::lock_guard<std::mutex> l(mutex_);
-  auto renamed = session_.rename(name);
-  flush_locked();
-  if (!renamed) return std::unexpected(renamed.error());
+  std::optional<motion::Motion> copy;
+  std::uint32_t revision = 0;
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    auto renamed = session_.rename(name);
+    flush_locked();
+    if (!renamed) return std::unexpected(renamed.error());
+    copy.emplace(session_.motion().snapshot());
+    revision = session_.revision();
+  }
+  // Written outside the lock (two fsyncs): a slow disk never stalls playback or the bus. An edit
+  // made meanwhile is after what the file holds: the motion is not saved then.
   std::error_code ec;
   std::filesystem::create_directories(options_.motions_dir, ec);
-  if (auto r = session_.motion().save(*path); !r)
-    return make_error(ErrorCode::kDataLoss, r.error().message);
-  saved_revision_ = session_.revision();
+  if (auto r = copy->save(*path); !r) return make_error(ErrorCode::kDataLoss, r.error().message);
+  std::lock_guard<std::mutex> l(mutex_);
+  saved_revision_ = revision;
   file_ = name;
   return path->string();
 }

@@ -258,6 +258,9 @@ class Editor {
   using WriterOf = std::unique_ptr<dds::Writer<std::remove_cvref_t<Spec>>>;
   template <class Spec>
   using ReaderOf = std::unique_ptr<dds::Reader<std::remove_cvref_t<Spec>>>;
+  // Declared before the readers, so destroyed after them: their callbacks set values on it until
+  // the last one is gone.
+  std::unique_ptr<dds::DiagnosticsPublisher> diagnostics_;
   WriterOf<decltype(topics::kJointCommand)> command_writer_;
   WriterOf<decltype(topics::kEditorState)> state_writer_;
   WriterOf<decltype(topics::kMotion)> motion_writer_;
@@ -277,7 +280,6 @@ class Editor {
   ReaderOf<decltype(topics::kImu)> imu_reader_;
   ReaderOf<decltype(topics::kDiagnostics)> diagnostics_reader_;
   ReaderOf<decltype(topics::kCogState)> cog_reader_;
-  std::unique_ptr<dds::DiagnosticsPublisher> diagnostics_;
 };
 
 }  // namespace tbt::editor

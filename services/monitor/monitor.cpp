@@ -106,10 +106,14 @@ struct State {
 
 const char* cog_name(std::uint8_t state) {
   switch (state) {
-    case tbt_msgs::msg::COG_BALANCED: return "balanced";
-    case tbt_msgs::msg::COG_OFF_BALANCE: return "OFF BALANCE";
-    case tbt_msgs::msg::COG_FALLING: return "FALLING";
-    default: return "unknown";
+    case tbt_msgs::msg::COG_BALANCED:
+      return "balanced";
+    case tbt_msgs::msg::COG_OFF_BALANCE:
+      return "OFF BALANCE";
+    case tbt_msgs::msg::COG_FALLING:
+      return "FALLING";
+    default:
+      return "unknown";
   }
 }
 
@@ -282,18 +286,25 @@ int main(int argc, char** argv) {
     return ioctl(STDOUT_FILENO, TIOCGWINSZ, &w) == 0 ? std::pair<int, int>(w.ws_row, w.ws_col)
                                                      : std::pair<int, int>(0, 0);
   };
+  std::FILE* out = stdout;  // the summary's buffer while it is written (below)
   const auto pin = [&](int r) {
     rows = r;
     // Room for the status row, then the region above it (DECSTBM homes the cursor: restored).
-    if (rows >= 3) std::printf("\n\033[A\0337\033[1;%dr\0338", rows - 1);
+    if (rows >= 3) std::fprintf(out, "\n\033[A\0337\033[1;%dr\0338", rows - 1);
   };
   if (pinned) pin(terminal_size().first);
   std::fflush(stdout);
   const auto event = [&](const std::string& text) {
-    std::printf("%s %s\n", clock_now().c_str(), text.c_str());
+    std::fprintf(out, "%s %s\n", clock_now().c_str(), text.c_str());
   };
   for (long n = 1; !tbt::dds::ShutdownSignal::wait_for(std::chrono::seconds(1)); ++n) {
-    std::lock_guard<std::mutex> l(st.mutex);
+    // The summary is written into a buffer under the lock and printed after it: stdout may block
+    // (a paused pager, a terminal stopped with Ctrl-S), and the callbacks wait on this lock.
+    char* summary = nullptr;
+    std::size_t summary_size = 0;
+    std::FILE* buffer = open_memstream(&summary, &summary_size);
+    out = buffer != nullptr ? buffer : stdout;
+    std::unique_lock<std::mutex> l(st.mutex);
     std::map<std::string, std::uint64_t> rate;
     for (const char* t : {"tactile", "joint_states", "imu", "diagnostics"})
       rate[t] = st.counts[t] - last[t];
@@ -365,30 +376,31 @@ int main(int argc, char** argv) {
       for (const char* t : {"tactile", "joint_states", "imu", "diagnostics"})
         rates += std::string(" ") + t + " " + std::to_string(rate[t]) + "/s";
       const std::string where = top >= 0 ? sensor_name(static_cast<std::size_t>(top)) : "none";
-      std::printf(
+      std::fprintf(
+          out,
           "[%4lds]%s | skin %zu sensors, %d pressed, max %.2f (%s), lost %s | %zu joints | "
           "IMU tilt %.1f° |a| %.2f m/s²\n",
           n, rates.c_str(), st.pressure.size(), pressed, top >= 0 ? st.pressure[top] : 0.0f,
           where.c_str(), lost.c_str(), st.joint_pos.size(), incl, st.accel.norm());
       for (const auto& [who, source] : st.diagnostics)
-        std::printf("        %s %s\n", who.c_str(), source.line.c_str());
+        std::fprintf(out, "        %s %s\n", who.c_str(), source.line.c_str());
       if (cog_fresh) {
         const auto& v = st.cog->velocity();
-        std::printf("        %s: height %.3f m, speed %.3f m/s, capture point margin %.0f mm%s\n",
-                    cog_text.c_str(), st.cog->position().z(),
-                    std::sqrt(v.x() * v.x() + v.y() * v.y() + v.z() * v.z()),
-                    1000.0 * st.cog->capture_margin(),
-                    st.cog_refused ? (", " + std::to_string(st.cog_refused) + " refused").c_str()
-                                   : "");
+        std::fprintf(
+            out, "        %s: height %.3f m, speed %.3f m/s, capture point margin %.0f mm%s\n",
+            cog_text.c_str(), st.cog->position().z(),
+            std::sqrt(v.x() * v.x() + v.y() * v.y() + v.z() * v.z()),
+            1000.0 * st.cog->capture_margin(),
+            st.cog_refused ? (", " + std::to_string(st.cog_refused) + " refused").c_str() : "");
       }
       if (st.sources_ignored > 0) {
-        std::printf("        (%llu diagnostics from more than %zu sources not listed)\n",
-                    static_cast<unsigned long long>(st.sources_ignored), kMaxSources);
+        std::fprintf(out, "        (%llu diagnostics from more than %zu sources not listed)\n",
+                     static_cast<unsigned long long>(st.sources_ignored), kMaxSources);
       }
       if (!st.last_interpretation.empty() || st.examples > 0) {
-        std::printf("        interpretations %llu, examples %llu; last: %s\n",
-                    static_cast<unsigned long long>(st.counts["interpretation"]),
-                    static_cast<unsigned long long>(st.examples), st.last_interpretation.c_str());
+        std::fprintf(out, "        interpretations %llu, examples %llu; last: %s\n",
+                     static_cast<unsigned long long>(st.counts["interpretation"]),
+                     static_cast<unsigned long long>(st.examples), st.last_interpretation.c_str());
       }
     } else {
       // The status line: the simulator's pace, the streams, losses, tilt, the processes, the
@@ -418,14 +430,21 @@ int main(int argc, char** argv) {
         const auto [r, c] = terminal_size();
         if (r != rows) pin(r);
         if (rows >= 3) {
-          std::printf("\0337\033[%d;1H\033[K%s\0338", rows,
-                      fit(line, static_cast<std::size_t>(std::max(c - 1, 20))).c_str());
+          std::fprintf(out, "\0337\033[%d;1H\033[K%s\0338", rows,
+                       fit(line, static_cast<std::size_t>(std::max(c - 1, 20))).c_str());
         } else {
-          std::printf("%s\n", line.c_str());
+          std::fprintf(out, "%s\n", line.c_str());
         }
       } else if (n % static_cast<long>(*interval) == 0 || n == 1 || last_one) {
-        std::printf("%s\n", line.c_str());
+        std::fprintf(out, "%s\n", line.c_str());
       }
+    }
+    l.unlock();
+    if (buffer != nullptr) {
+      std::fclose(buffer);
+      std::fwrite(summary, 1, summary_size, stdout);
+      std::free(summary);
+      out = stdout;
     }
     std::fflush(stdout);
     if (*count > 0 && n >= static_cast<long>(*count)) break;
