@@ -655,7 +655,10 @@ Result<void> Editor::pedal(bool pressed, std::optional<std::uint64_t> episode) {
   p.header().stamp(dds::stamp_now());
   p.pressed(pressed);
   p.source("tbt-editor");
-  pedal_writer_->write(p);  // others (recorder, page) see it; our own reader ignores a repeat
+  // Others (recorder, page) see it; our own reader ignores a repeat. Written outside the lock:
+  // that reader gets the sample inside write(), and while it takes a board's pedal it holds its
+  // own mutex and waits for ours.
+  pedal_writer_->write(p);
   return {};
 }
 
