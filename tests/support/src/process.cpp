@@ -88,22 +88,24 @@ void Process::describe_stuck(std::chrono::milliseconds grace) {
   const std::string task = "/proc/" + std::to_string(pid_) + "/task";
   std::error_code ec;
   for (const auto& t : std::filesystem::directory_iterator(task, ec)) {
-    auto read = [&](const char* name) {
+    auto first_line = [&](const char* name) {
       std::ifstream in(t.path() / name);
       std::string line;
       std::getline(in, line);
       return line;
     };
-    const std::string stat = read("stat");
+    const std::string stat = first_line("stat");
     const auto close = stat.rfind(')');
     const pid_t tid = static_cast<pid_t>(std::atoi(t.path().filename().c_str()));
     const int policy = ::sched_getscheduler(tid);
     std::fprintf(stderr, "  thread %d: state %s, %s, in %s\n", static_cast<int>(tid),
-                 close == std::string::npos ? "?" : stat.substr(close + 2, 1).c_str(),
+                 close == std::string::npos || close + 2 >= stat.size()
+                     ? "?"
+                     : stat.substr(close + 2, 1).c_str(),
                  policy == SCHED_FIFO ? "SCHED_FIFO"
                  : policy == SCHED_RR ? "SCHED_RR"
                                       : "normal",
-                 read("wchan").c_str());
+                 first_line("wchan").c_str());
   }
   if (::access("/usr/bin/gdb", X_OK) == 0) {
     const std::string gdb = "timeout 30 /usr/bin/gdb -p " + std::to_string(pid_) +
