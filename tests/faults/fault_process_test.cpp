@@ -3,6 +3,7 @@
 // others keep running and re-discover it, the simulator holds the robot while the editor is
 // gone, no acknowledged example and no saved motion is lost, and every recording still opens.
 // The fault table in tests/README.md comes from this test (its log prints one line per fault).
+// Last, the test harness's own fault: a process that ignores SIGTERM is described, then killed.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
