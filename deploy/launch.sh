@@ -17,7 +17,7 @@
 #   TBT_INTERPRETER_OPTIONS  options for tbt-interpreter wherever it starts (all, workstation,
 #                  interpreter), split at spaces: e.g. "--kernel tbt --push-prior"
 #   TBT_EDITOR_HOST / TBT_EDITOR_PORT      where the editor listens (127.0.0.1:8080)
-#   TBT_DDS_INTERFACE [TBT_DDS_PEERS | TBT_DISCOVERY_SERVER] [TBT_DDS_SHM]: several machines; the
+#   TBT_DDS_INTERFACE [TBT_DDS_PEERS | TBT_DISCOVERY_SERVER] : several machines; the
 #                  profiles file is then written by deploy/dds/make_profiles.sh for this interface
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)

@@ -8,7 +8,7 @@
 #                          (for networks without multicast); empty = multicast discovery
 #   TBT_DISCOVERY_SERVER   ADDR:PORT of a `fastdds discovery -i 0` server: this host is its client
 #                          (replaces both of the above for discovery)
-#   TBT_DDS_SHM            1 (default) keeps shared memory for processes on the same host
+# UDP only, as profiles.xml (why there). TBT_DDS_SHM, which once chose shared memory, is ignored.
 set -euo pipefail
 out=${1:?usage: make_profiles.sh OUT_FILE}
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
@@ -18,13 +18,14 @@ ip_re='^[0-9]{1,3}(\.[0-9]{1,3}){3}$'
 
 locator() { printf '            <locator><udpv4><address>%s</address>%s</udpv4></locator>\n' "$1" "${2:+<port>$2</port>}"; }
 
+if [[ -n ${TBT_DDS_SHM:-} ]]; then
+  echo "make_profiles: TBT_DDS_SHM is no longer used: TbT's processes talk over UDP only" >&2
+fi
+
 block=$(mktemp)
 trap 'rm -f "$block"' EXIT
 {
   echo '    <transport_descriptors>'
-  if [[ ${TBT_DDS_SHM:-1} == 1 ]]; then
-    echo '      <transport_descriptor><transport_id>tbt_shm</transport_id><type>SHM</type></transport_descriptor>'
-  fi
   echo '      <transport_descriptor><transport_id>tbt_udp</transport_id><type>UDPv4</type>'
   echo "        <interfaceWhiteList><address>$iface</address></interfaceWhiteList>"
   echo '        <maxInitialPeersRange>32</maxInitialPeersRange>' 
@@ -33,7 +34,6 @@ trap 'rm -f "$block"' EXIT
   echo '    <participant profile_name="tbt_participant" is_default_profile="true">'
   echo '      <rtps>'
   echo '        <userTransports>'
-  [[ ${TBT_DDS_SHM:-1} == 1 ]] && echo '          <transport_id>tbt_shm</transport_id>'
   echo '          <transport_id>tbt_udp</transport_id>'
   echo '        </userTransports>'
   echo '        <useBuiltinTransports>false</useBuiltinTransports>'

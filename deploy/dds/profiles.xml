@@ -3,8 +3,9 @@
   TbT's Fast DDS profiles, loaded by every process at start-up (TBT_DDS_PROFILES overrides the
   path), so an operator changes transports, discovery or QoS without rebuilding.
 
-  Participant: shared memory plus UDP restricted to loopback, so by default nothing leaves this
-  machine. For several machines deploy/dds/make_profiles.sh writes a variant of this file for one
+  Participant: UDP restricted to loopback, so by default nothing leaves this machine. No shared
+  memory: with the unicast locators given here Fast DDS 2.9 sent no data through it, yet each
+  process made a 0.5 MiB segment in /dev/shm that stayed there whenever the process was killed. For several machines deploy/dds/make_profiles.sh writes a variant of this file for one
   network interface, with unicast peers, multicast, or a discovery server (see deploy/README.md).
 
   QoS profiles by name, one data_writer and one data_reader each (the design's table):
@@ -20,10 +21,6 @@
     <!-- BEGIN participant (deploy/dds/make_profiles.sh replaces this block for several machines) -->
     <transport_descriptors>
       <transport_descriptor>
-        <transport_id>tbt_shm</transport_id>
-        <type>SHM</type>
-      </transport_descriptor>
-      <transport_descriptor>
         <transport_id>tbt_udp_loopback</transport_id>
         <type>UDPv4</type>
         <interfaceWhiteList>
@@ -38,7 +35,6 @@
     <participant profile_name="tbt_participant" is_default_profile="true">
       <rtps>
         <userTransports>
-          <transport_id>tbt_shm</transport_id>
           <transport_id>tbt_udp_loopback</transport_id>
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>

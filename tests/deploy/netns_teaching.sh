@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The teaching loop across three "machines": network namespaces joined by veth links to a bridge
-# (in a fourth namespace, the "switch"), UDP only (no shared memory), each host started by
+# (in a fourth namespace, the "switch"), UDP, each host started by
 # deploy/launch.sh with its role and a profiles file made for its interface by make_profiles.sh:
 #   sim host          launch.sh sim
 #   interpreter host  launch.sh interpreter
@@ -61,7 +61,7 @@ done
 host_env() {  # host_env <host>: the settings of that host
   local h=$1 peers=()
   for o in "${hosts[@]}"; do [[ $o != "$h" ]] && peers+=("${ip[$o]}"); done
-  echo TBT_DOMAIN_ID="$domain" TBT_DDS_INTERFACE="${ip[$h]}" TBT_DDS_SHM=0 TBT_BUILD_DIR="$build" \
+  echo TBT_DOMAIN_ID="$domain" TBT_DDS_INTERFACE="${ip[$h]}" TBT_BUILD_DIR="$build" \
     TBT_DATA_DIR="$out/data_$h" TBT_RUNTIME_DIR="$out/run_$h" TBT_USER=teacher TBT_EDITOR_PORT=8080 HOME="$out"
   if [[ $mode == discovery ]]; then
     echo TBT_DISCOVERY_SERVER="$net.254:11811"

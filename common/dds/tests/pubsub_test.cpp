@@ -135,4 +135,26 @@ TEST(PubSub, ShippedProfilesBindOnlyLoopback) {
   EXPECT_GT(checked, 0) << "no UDP socket found: the check saw nothing";
 }
 
+// No shared memory: the shipped profiles carry the bus over loopback UDP (with their unicast
+// locators Fast DDS never sent data through shared memory, and each process's segment stayed in
+// /dev/shm when it was killed). A participant with a writer and a reader maps no Fast DDS segment.
+TEST(PubSub, ShippedProfilesUseNoSharedMemory) {
+  tbt::dds::ParticipantOptions o;
+  o.name = "no-shm-check";
+  auto p = tbt::dds::Participant::create(o);
+  ASSERT_TRUE(p) << p.error().message;
+  auto w = (*p)->make_writer(tbt::topics::kTactile);
+  auto r = (*p)->make_reader(tbt::topics::kTactile, [](const auto&, const auto&) {});
+  ASSERT_TRUE(w && r);
+  std::ifstream maps("/proc/self/maps");
+  int mapped = 0;
+  for (std::string line; std::getline(maps, line);) {
+    if (line.find("/dev/shm/") != std::string::npos) {
+      ++mapped;
+      ADD_FAILURE() << "mapped: " << line;
+    }
+  }
+  EXPECT_EQ(mapped, 0);
+}
+
 }  // namespace

@@ -6,7 +6,7 @@
 // arrives on rt/joint_states and on rt/tbt/tactile at its own subscriber (the sample's number is
 // written into servo positions and pressures). The baseline sends a datagram of the same size to
 // an echo process and takes the time until it is back: two UDP hops and one process wake-up,
-// where the bridge path is one UDP hop, decode, DDS write and one DDS hop (shared memory).
+// where the bridge path is one UDP hop, decode, DDS write and one DDS hop (UDP on loopback).
 //
 //   tbt_bridge_bench [--samples N] [--rounds R] [--rate HZ] [--fd]
 #include <arpa/inet.h>
