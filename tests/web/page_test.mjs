@@ -1027,6 +1027,20 @@ async function run() {
   await onPage('a double-click past the end adds a keyframe there at once', () =>
     JSON.stringify(window.tbt.motion().keyframes.map((k) => k.time)) === '[0,1.5,2]');
   await screenshot('extended_past_the_end');
+  // From the keyboard: at the end, → moves the insertion point on (the playhead stays at the
+  // end); back inside the motion the arrows seek again.
+  await page.evaluate(() => document.activeElement && document.activeElement.blur());
+  await page.keyboard.press('End');
+  await onPage('End: the playhead at the end (2 s)', () => Math.abs(window.tbt.state().playhead - 2) < 1e-6);
+  await page.keyboard.press('Shift+ArrowRight');
+  await onPage('Shift+→ at the end: the insertion point 1 s past it', () =>
+    window.tbt.timelineInfo().insertAt === 3 && document.querySelector('#kf-add').textContent.includes('3.00 s'));
+  await page.keyboard.press('ArrowLeft');
+  await onPage('← moves the insertion point back 0.1 s', () => window.tbt.timelineInfo().insertAt === 2.9);
+  check(Math.abs((await pageState()).playhead - 2) < 1e-6, 'the playhead stayed at the end');
+  await page.keyboard.press('Shift+ArrowLeft');
+  await onPage('Shift+← back inside the motion: no insertion point, the playhead at 1.9 s', () =>
+    window.tbt.timelineInfo().insertAt === null && Math.abs(window.tbt.state().playhead - 1.9) < 1e-6);
 
   // --- 8f. the message log keeps the history ---
   await page.keyboard.press('Escape');

@@ -630,8 +630,17 @@ function pasteIntoTracks() {
 
 function seekStep(dt) {
   if (!state) return;
-  const t = Math.min(state.duration, Math.max(0, round2(state.playhead + dt)));
+  // Past the end the arrows move the insertion point, as a click there does, so a motion is
+  // extended from the keyboard too (a new one's single keyframe: → then + keyframe).
+  const from = timeline.insertAt !== null ? timeline.insertAt : state.playhead;
+  const t = Math.max(0, round2(from + dt));
   timeline.reveal(t);
+  if (t > state.duration + 1e-9) {
+    timeline.setInsertAt(t);
+    if (state.playhead < state.duration - 1e-9) act('/api/seek', { time: state.duration });
+    return;
+  }
+  if (timeline.insertAt !== null) timeline.setInsertAt(null);
   act('/api/seek', { time: t });
 }
 
