@@ -5,7 +5,8 @@
 
   Participant: UDP restricted to loopback, so by default nothing leaves this machine. No shared
   memory: with the unicast locators given here Fast DDS 2.9 sent no data through it, yet each
-  process made a 0.5 MiB segment in /dev/shm that stayed there whenever the process was killed. For several machines deploy/dds/make_profiles.sh writes a variant of this file for one
+  process made a 0.5 MiB segment in /dev/shm that stayed there whenever the process was killed.
+  For several machines deploy/dds/make_profiles.sh writes a variant of this file for one
   network interface, with unicast peers, multicast, or a discovery server (see deploy/README.md).
 
   QoS profiles by name, one data_writer and one data_reader each (the design's table):

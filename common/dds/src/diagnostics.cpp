@@ -58,15 +58,14 @@ void DiagnosticsPublisher::publish() {
   tbt_msgs::msg::dds_::Diagnostics_ msg;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    msg_.header().stamp(stamp_now());
-    msg_.values().clear();
+    msg = msg_;
+    msg.header().stamp(stamp_now());
     for (const auto& [k, v] : values_) {
       tbt_msgs::msg::dds_::KeyValue_ kv;
       kv.key(k);
       kv.value(v);
-      msg_.values().push_back(std::move(kv));
+      msg.values().push_back(std::move(kv));
     }
-    msg = msg_;
     last_ = std::chrono::steady_clock::now();
   }
   // Written without the lock: a reader in this process gets the sample inside write(), on this

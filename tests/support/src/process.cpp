@@ -9,6 +9,7 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
@@ -115,10 +116,10 @@ void Process::describe_stuck(std::chrono::milliseconds grace) {
   }
   if (!log_path_.empty()) {
     std::ifstream in(log_path_);
-    std::vector<std::string> lines;
+    std::deque<std::string> lines;
     for (std::string line; std::getline(in, line);) {
       lines.push_back(std::move(line));
-      if (lines.size() > 30) lines.erase(lines.begin());
+      if (lines.size() > 30) lines.pop_front();
     }
     std::fprintf(stderr, "  the end of its log (%s):\n", log_path_.c_str());
     for (const auto& line : lines) std::fprintf(stderr, "    %s\n", line.c_str());
